@@ -1,0 +1,320 @@
+"""Containers for a derivation and the linear-algebra steps that solve it.
+
+A :class:`ClosedForm` is what every derivation returns and every emitter
+consumes: ordered inputs, the governing equations as assembled (for LaTeX),
+a chain of named intermediates (:class:`Block`), and the outputs written in
+terms of inputs and intermediates.  Keeping the intermediates named (epsilon,
+mu_r, the CMC inertia, H0^c, ...) is what keeps the closed forms small: the
+solution of a 3x3 system is written with explicit cofactors of a *symbolic*
+matrix instead of an expanded nested determinant.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+
+@dataclass(frozen=True)
+class Port:
+    """A named input or output of a derivation.
+
+    ``value`` holds the symbols (inputs) or expressions (outputs).  Matrices are
+    flattened row-major when emitted; ``shape`` keeps the logical shape.
+    """
+
+    name: str
+    value: sp.Matrix
+    description: str
+    latex: str = ""
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return tuple(self.value.shape)  # type: ignore[return-value]
+
+    @property
+    def size(self) -> int:
+        return self.value.rows * self.value.cols
+
+    def flat(self) -> list[sp.Expr]:
+        """Row-major entries (the emitted layout)."""
+        return [self.value[j, k] for j in range(self.value.rows) for k in range(self.value.cols)]
+
+
+@dataclass(frozen=True)
+class Block:
+    """A named intermediate: fresh symbols standing for a value.
+
+    ``symbols`` and ``value`` have the same shape; symmetric blocks reuse one
+    symbol for (j, k) and (k, j).
+    """
+
+    name: str
+    symbols: sp.Matrix
+    value: sp.Matrix
+    description: str
+    latex: str = ""
+    tag: str = ""  # paper equation that defines it, e.g. "15"
+
+    def pairs(self) -> list[tuple[sp.Symbol, sp.Expr]]:
+        """Unique (symbol, value) pairs, row-major, first occurrence wins."""
+        seen: dict[sp.Symbol, sp.Expr] = {}
+        for s, v in zip(self.symbols, self.value, strict=True):
+            if isinstance(s, sp.Symbol) and s not in seen:
+                seen[s] = v
+        return list(seen.items())
+
+
+@dataclass(frozen=True)
+class Equation:
+    """A governing equation as assembled, ``lhs = rhs``, with the paper's number."""
+
+    tag: str
+    lhs: sp.Matrix | sp.Expr
+    rhs: sp.Matrix | sp.Expr
+    description: str
+
+
+@dataclass
+class ClosedForm:
+    """Everything one emitted function needs, in a fixed order."""
+
+    name: str
+    module: str
+    summary: str
+    inputs: list[Port]
+    outputs: list[Port]
+    blocks: list[Block] = field(default_factory=list)
+    equations: list[Equation] = field(default_factory=list)
+
+    def input(self, name: str) -> Port:
+        return next(p for p in self.inputs if p.name == name)
+
+    def output(self, name: str) -> Port:
+        return next(p for p in self.outputs if p.name == name)
+
+    def block(self, name: str) -> Block:
+        return next(b for b in self.blocks if b.name == name)
+
+    def expand(self, expr: sp.Matrix | sp.Expr) -> sp.Matrix | sp.Expr:
+        """Substitute every intermediate back, latest first."""
+        return expand_blocks(expr, self.blocks)
+
+    def expanded_output(self, name: str) -> sp.Matrix:
+        return self.expand(self.output(name).value)
+
+
+# --------------------------------------------------------------------------
+# Linear algebra with named intermediates
+
+
+def symbol_matrix(name: str, rows: int, cols: int, symmetric: bool = False) -> sp.Matrix:
+    """Fresh symbols ``name_jk`` (``name_k`` for a column)."""
+
+    def entry(j: int, k: int) -> sp.Symbol:
+        if cols == 1:
+            return sp.Symbol(f"{name}_{j + 1}", real=True)
+        a, b = sorted((j, k)) if symmetric else (j, k)
+        return sp.Symbol(f"{name}_{a + 1}{b + 1}", real=True)
+
+    return sp.Matrix(rows, cols, entry)
+
+
+def is_scalar_identity(A: sp.Matrix) -> bool:
+    """True if A == a*1 for a scalar a (then a solve is a division)."""
+    n = A.rows
+    off = all(sp.simplify(A[j, k]) == 0 for j in range(n) for k in range(n) if j != k)
+    return off and all(sp.simplify(A[j, j] - A[0, 0]) == 0 for j in range(n))
+
+
+def cofactor_solve(A: sp.Matrix, b: sp.Matrix, det: sp.Expr) -> sp.Matrix:
+    """``A^-1 b`` for a 3x3 A by explicit cofactors (no nested determinants)."""
+    adj = sp.Matrix(
+        3,
+        3,
+        lambda j, k: A[(k + 1) % 3, (j + 1) % 3] * A[(k + 2) % 3, (j + 2) % 3]
+        - A[(k + 1) % 3, (j + 2) % 3] * A[(k + 2) % 3, (j + 1) % 3],
+    )
+    return adj * b / det
+
+
+def det3(A: sp.Matrix) -> sp.Expr:
+    """Determinant by expansion along the first row."""
+    return (
+        A[0, 0] * (A[1, 1] * A[2, 2] - A[1, 2] * A[2, 1])
+        - A[0, 1] * (A[1, 0] * A[2, 2] - A[1, 2] * A[2, 0])
+        + A[0, 2] * (A[1, 0] * A[2, 1] - A[1, 1] * A[2, 0])
+    )
+
+
+def linear_parts(residual: sp.Matrix, unknowns: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix]:
+    """Split ``residual = A x - b`` (linear in x) into (A, b), unexpanded.
+
+    Expanding here would multiply out every product of named intermediates and
+    bloat later steps; linearity is instead checked exactly at a rational
+    point (a non-linear residual would fail it almost surely).
+    """
+    A = residual.jacobian(unknowns)
+    b = -residual.xreplace(dict.fromkeys(unknowns, 0))
+    point = {
+        sym: sp.Rational(7 + 3 * n, 11 + 5 * n)
+        for n, sym in enumerate(sorted(residual.free_symbols, key=str))
+    }
+    gap = (A * unknowns - b - residual).xreplace(point)
+    if any(sp.nsimplify(g) != 0 for g in gap):
+        raise ValueError("residual is not linear in the unknowns")
+    return A, b
+
+
+@dataclass(frozen=True)
+class BlockSpec:
+    """Name, description and typesetting of an intermediate still to be valued."""
+
+    name: str
+    description: str
+    latex: str = ""
+    tag: str = ""
+    symmetric: bool = False
+
+
+def make_block(spec: BlockSpec, value: sp.Matrix) -> Block:
+    """A block whose symbol is 0 wherever ``value`` is identically 0.
+
+    Structural zeros (planar bodies, diagonal inertias) then stay zeros in
+    every expression that uses the block, so specialised closed forms come
+    out short instead of relying on later cancellation.
+    """
+    value = sp.Matrix(value)
+    symbols = symbol_matrix(spec.name, value.rows, value.cols, spec.symmetric)
+    symbols = sp.Matrix(
+        value.rows,
+        value.cols,
+        lambda j, k: 0 if sp.expand(value[j, k]) == 0 else symbols[j, k],
+    )
+    return Block(spec.name, symbols, value, spec.description, spec.latex, spec.tag)
+
+
+def expand_blocks(expr, blocks: Sequence[Block]):
+    """Substitute blocks back into ``expr``, latest first."""
+    for blk in reversed(list(blocks)):
+        expr = expr.xreplace(dict(blk.pairs()))
+    return expr
+
+
+def same(a: sp.Matrix, b: sp.Matrix) -> bool:
+    """Exact symbolic equality of two matrices of rational functions."""
+    return all(sp.cancel(sp.expand(e)) == 0 for e in sp.Matrix(a - b))
+
+
+def recognise(value: sp.Matrix, structured: sp.Matrix, blocks: Sequence[Block]) -> sp.Matrix:
+    """Return ``structured`` after checking it equals ``value`` once ``blocks``
+    are expanded: a derived quantity re-expressed through named intermediates."""
+    if not same(expand_blocks(value, blocks), expand_blocks(structured, blocks)):
+        raise AssertionError("structured form does not equal the derived value")
+    return structured
+
+
+@dataclass(frozen=True)
+class Step:
+    """One block-elimination step: solve ``residuals[residual]`` for ``unknown``.
+
+    ``matrix``/``rhs`` name the coefficient matrix and right-hand side of the
+    3x3 system when it is not a multiple of the identity (the right-hand side
+    is only named when it no longer depends on unsolved unknowns).
+    """
+
+    unknown: sp.Matrix
+    residual: int
+    matrix: BlockSpec | None = None
+    rhs: BlockSpec | None = None
+
+
+@dataclass
+class Elimination:
+    """Result of :func:`block_eliminate`: explicit solutions and new blocks."""
+
+    solutions: dict[sp.Symbol, sp.Expr]
+    blocks: list[Block]
+    #: (unknown, value) per step, each value in terms of unknowns solved later;
+    #: in reverse order they form a compact chain of definitions.
+    partial: list[tuple[sp.Matrix, sp.Matrix]]
+
+    def solve(self, unknown: sp.Matrix) -> sp.Matrix:
+        return unknown.xreplace(self.solutions)
+
+
+def block_eliminate(
+    residuals: Sequence[sp.Matrix],
+    steps: Sequence[Step],
+    context: Sequence[Block] = (),
+    identify: dict[str, sp.Matrix] | None = None,
+) -> Elimination:
+    """Block Gaussian elimination of linear vector equations.
+
+    ``residuals[k] == 0`` are linear in the unknown vectors.  Each step solves
+    one residual for one unknown, in terms of the unknowns not yet solved, and
+    substitutes into the others.  A scalar-times-identity system is a division;
+    any other 3x3 system is solved by explicit cofactors of a named symbolic
+    matrix.  ``identify`` may give a structured form (in terms of ``context``
+    blocks) for a named matrix or right-hand side; it is checked symbolically
+    against what the elimination produced and, if equal, used in its place so
+    that the closed form reads physically.  Back-substitution finally makes
+    every unknown explicit.
+    """
+    identify = identify or {}
+    res = [sp.Matrix(r) for r in residuals]
+    partial: list[tuple[sp.Matrix, sp.Matrix]] = []
+    blocks: list[Block] = []
+
+    def named(spec: BlockSpec, value: sp.Matrix) -> Block:
+        chosen = identify.get(spec.name, value)
+        known = [*context, *blocks]
+        if not same(expand_blocks(chosen, known), expand_blocks(value, known)):
+            raise AssertionError(f"identification of {spec.name} does not match the elimination")
+        blk = make_block(spec, chosen)
+        blocks.append(blk)
+        return blk
+
+    for n, step in enumerate(steps):
+        later = {s for st in steps[n + 1 :] for s in st.unknown.free_symbols}
+        A, b = linear_parts(res[step.residual], step.unknown)
+        if is_scalar_identity(A):
+            x = b / sp.factor(A[0, 0])
+        else:
+            if step.matrix is None:
+                raise ValueError("a non-scalar 3x3 step needs a named matrix block")
+            Ab = named(step.matrix, A)
+            det_spec = BlockSpec(
+                f"det_{step.matrix.name}",
+                f"determinant of {step.matrix.name}",
+                rf"\det {step.matrix.latex}" if step.matrix.latex else "",
+            )
+            det_blk = make_block(det_spec, sp.Matrix([det3(Ab.symbols)]))
+            blocks.append(det_blk)
+            if b.free_symbols & later:
+                # The right-hand side still holds unsolved unknowns: name the
+                # inverse, so that later steps see a compact linear map.
+                inv = make_block(
+                    BlockSpec(
+                        f"{step.matrix.name}_inv",
+                        f"inverse of {step.matrix.name}",
+                        rf"{step.matrix.latex}^{{-1}}" if step.matrix.latex else "",
+                        symmetric=step.matrix.symmetric,
+                    ),
+                    cofactor_solve(Ab.symbols, sp.eye(3), det_blk.symbols[0]),
+                )
+                blocks.append(inv)
+                x = inv.symbols * b
+            else:
+                if step.rhs is not None:
+                    b = named(step.rhs, b).symbols
+                x = cofactor_solve(Ab.symbols, b, det_blk.symbols[0])
+        sub = dict(zip(step.unknown, x, strict=True))
+        res = [r.xreplace(sub) for r in res]
+        partial.append((step.unknown, x))
+    solved: dict[sp.Symbol, sp.Expr] = {}
+    for unknown, x in reversed(partial):
+        solved.update(zip(unknown, x.xreplace(solved), strict=True))
+    return Elimination(solved, blocks, partial)

@@ -1,0 +1,118 @@
+"""Initial contact (impulsive): the public ``contact`` function.
+
+Evaluates the generated closed forms of Eqs. (1)-(10) (``prescribed``) or of
+the appendix (``torque-free``, zero contact torque).  All vectors are in main
+axes at the instant of contact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from docking import _validate as v
+from docking._batch import evaluate
+from docking._loader import load
+from docking.vehicle import Vehicle
+
+Model = Literal["prescribed", "torque-free"]
+_FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
+
+
+@dataclass(frozen=True)
+class ContactResult:
+    """State just after contact, and the loads on M.  Arrays carry a leading
+    batch axis when the inputs did."""
+
+    V0: np.ndarray  #: velocity of M after contact [m/s]
+    v0: np.ndarray  #: velocity of m after contact [m/s]
+    Omega0: np.ndarray  #: angular velocity of M after contact [rad/s]
+    omega0: np.ndarray  #: angular velocity of m after contact [rad/s]
+    impulse: np.ndarray  #: contact impulse I_c on M, Eq. (9) [N s]
+    torque: np.ndarray  #: concentrated contact torque tau_c on M, Eq. (10) [N m s]
+    energy_loss: np.ndarray  #: kinetic energy before minus after [J]
+    H0c: np.ndarray  #: system angular momentum about the CMC [kg m^2/s]
+
+    def to_dict(self) -> dict:
+        """Plain JSON-ready dict with exactly the result's fields."""
+        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in fields(self)}
+
+
+def contact(
+    main: Vehicle,
+    rendezvous: Vehicle,
+    *,
+    main_point: ArrayLike,
+    rendezvous_point: ArrayLike,
+    relative_velocity: ArrayLike,
+    relative_angular_velocity: ArrayLike | None = None,
+    model: Model = "prescribed",
+) -> ContactResult:
+    """Solve the initial-contact phase.
+
+    Parameters
+    ----------
+    main, rendezvous : the vehicles M and m before contact.
+    main_point : contact point C_M from M's mass centre, main axes [m]
+        (so P = -main_point).
+    rendezvous_point : contact point C_m from m's mass centre, rendezvous axes
+        [m] (so p = -C rendezvous_point).
+    relative_velocity : q̇_c, velocity of C_m relative to C_M just after
+        contact, main axes [m/s], Eq. (3).
+    relative_angular_velocity : ν0 = ω0 - Ω0, main axes [rad/s], Eq. (4).
+        Required for ``prescribed``; not allowed for ``torque-free``, where it
+        is an output (``omega0 - Omega0``).
+    model : ``"prescribed"`` (Eqs. 1-10) or ``"torque-free"`` (appendix).
+
+    Every argument may carry one leading batch axis N.
+    """
+    if model not in _FUNCTIONS:
+        raise v.InputError("model", f"must be 'prescribed' or 'torque-free', got {model!r}")
+    if not isinstance(main, Vehicle):
+        raise v.InputError("main", f"expected a Vehicle, got {type(main).__name__}")
+    if not isinstance(rendezvous, Vehicle):
+        raise v.InputError("rendezvous", f"expected a Vehicle, got {type(rendezvous).__name__}")
+    if np.any(np.abs(main.attitude - np.eye(3)) > v.ROTATION_TOL):
+        raise v.InputError(
+            "main.attitude", "main axes are the reference frame; the main vehicle's attitude "
+            "must be the identity (give the rendezvous vehicle's attitude relative to M)"
+        )
+    args = {
+        "M": main.mass,
+        "I": main.inertia,
+        "U0": main.velocity,
+        "Lambda0": main.angular_velocity,
+        "m": rendezvous.mass,
+        "i": rendezvous.inertia,
+        "C": rendezvous.attitude,
+        "u0": rendezvous.velocity,
+        "lambda0": rendezvous.angular_velocity,
+        "main_point": v.vector(main_point, "main_point"),
+        "rendezvous_point": v.vector(rendezvous_point, "rendezvous_point"),
+        "qdot_c": v.vector(relative_velocity, "relative_velocity"),
+    }
+    extra = [
+        ("main_point", args["main_point"], 1),
+        ("rendezvous_point", args["rendezvous_point"], 1),
+        ("relative_velocity", args["qdot_c"], 1),
+    ]
+    if model == "prescribed":
+        if relative_angular_velocity is None:
+            raise v.InputError(
+                "relative_angular_velocity",
+                "required by the prescribed model (pass [0, 0, 0] for no relative rotation)",
+            )
+        args["nu0"] = v.vector(relative_angular_velocity, "relative_angular_velocity")
+        extra.append(("relative_angular_velocity", args["nu0"], 1))
+    elif relative_angular_velocity is not None:
+        raise v.InputError(
+            "relative_angular_velocity",
+            "not allowed with model='torque-free': the relative rate follows from zero contact "
+            "torque (it is omega0 - Omega0 of the result)",
+        )
+    batch = v.batch_size([*main._batched(), *rendezvous._batched(), *extra])
+    out = evaluate(load(_FUNCTIONS[model]), args, batch)
+    return ContactResult(**out)
