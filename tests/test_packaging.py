@@ -1,0 +1,44 @@
+"""The wheel carries the generated functions, LaTeX and built-in scenarios."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from tests.conftest import ROOT
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wheel")
+    p = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+         "-w", str(out), str(ROOT)],
+        capture_output=True, text=True, timeout=300,
+    )
+    if p.returncode != 0 and "No module named" in p.stderr:
+        pytest.skip(f"cannot build a wheel here: {p.stderr.strip().splitlines()[-1]}")
+    assert p.returncode == 0, p.stderr
+    (whl,) = out.glob("*.whl")
+    return zipfile.ZipFile(whl)
+
+
+def test_wheel_contains_generated_functions_and_scenarios(wheel):
+    names = set(wheel.namelist())
+    manifest = json.loads(wheel.read("docking/_generated/manifest.json"))
+    for fn in manifest["functions"].values():
+        assert f"docking/_generated/{fn['file']}" in names
+    for path in manifest["files"]:
+        assert f"docking/_generated/{path}" in names, path
+    from docking.scenario import builtin_names
+
+    for name in builtin_names():
+        assert f"docking/scenarios/{name}.toml" in names
+    assert any(n.endswith("entry_points.txt") for n in names)
+    assert "docking = docking.cli:main" in wheel.read(
+        next(n for n in names if n.endswith("entry_points.txt"))
+    ).decode()
