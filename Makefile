@@ -4,7 +4,7 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: help venv test demo regenerate-equations lint format bench clean
+.PHONY: help venv test demo regenerate-equations lint format bench clean docs
 
 help:
 	@echo "make demo                  run the built-in scenarios"
@@ -12,6 +12,7 @@ help:
 	@echo "make regenerate-equations  re-derive with sympy and rewrite generated/"
 	@echo "make lint | format         ruff check / ruff format"
 	@echo "make bench                 benchmarks (ratios against in-process baselines)"
+	@echo "make docs                  docs/derivation.pdf from the LaTeX export (needs pdflatex)"
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -40,6 +41,17 @@ format: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
+
+# The standalone LaTeX document (docking.latex(standalone=True)) -> docs/derivation.pdf,
+# and the Example 2 latch figure of docs/derivation.md (docs/render.py).
+docs: $(STAMP)
+	@if ! command -v pdflatex >/dev/null 2>&1; then \
+	  echo "make docs: no TeX engine found (pdflatex is not on PATH), so docs/derivation.pdf was not built." >&2; \
+	  echo "  Install one, e.g. apt-get install texlive-latex-base texlive-latex-recommended." >&2; \
+	  echo "  The LaTeX source needs none: python -c 'import docking; print(docking.latex(standalone=True))'" >&2; \
+	  exit 1; \
+	fi
+	$(PY) docs/render.py
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info demo-output

@@ -116,7 +116,9 @@ class RigidBody:
     def symbolic(
         cls, label: str, mass: str, inertia: str, structure: Structure = "general"
     ) -> RigidBody:
-        return cls(label, scalar(mass, positive=True), inertia_tensor(inertia, structure), structure)
+        return cls(
+            label, scalar(mass, positive=True), inertia_tensor(inertia, structure), structure
+        )
 
     def inertia_in_main_axes(self, attitude: sp.Matrix | None = None) -> sp.Matrix:
         """``C i C^T``: the tensor in main-axes components (NOTATION.md)."""

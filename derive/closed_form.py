@@ -134,8 +134,10 @@ def cofactor_solve(A: sp.Matrix, b: sp.Matrix, det: sp.Expr) -> sp.Matrix:
     adj = sp.Matrix(
         3,
         3,
-        lambda j, k: A[(k + 1) % 3, (j + 1) % 3] * A[(k + 2) % 3, (j + 2) % 3]
-        - A[(k + 1) % 3, (j + 2) % 3] * A[(k + 2) % 3, (j + 1) % 3],
+        lambda j, k: (
+            A[(k + 1) % 3, (j + 1) % 3] * A[(k + 2) % 3, (j + 2) % 3]
+            - A[(k + 1) % 3, (j + 2) % 3] * A[(k + 2) % 3, (j + 1) % 3]
+        ),
     )
     return adj * b / det
 

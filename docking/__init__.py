@@ -6,7 +6,37 @@ package never imports sympy.
 
 from docking._validate import InputError
 from docking.contact import ContactResult, contact
+from docking.forces import ControlForce, ManeuverState
+from docking.latch import latch  # shadows the submodule name
+from docking.latex import latex  # shadows the submodule name; `from docking.latex import X` works
+from docking.maneuver import ManeuverResult
+from docking.scenario import (
+    ContactSpec,
+    LatchSpec,
+    ManeuverSpec,
+    Scenario,
+    ScenarioError,
+    load_scenario,
+)
+from docking.simulate import LatchResult, SimulationResult, simulate  # shadows the submodule name
+from docking.sweep import SweepResult, SweepSpec  # docking.sweep.sweep runs one
 from docking.vehicle import Vehicle, inertia_tensor
 
-__all__ = ["ContactResult", "InputError", "Vehicle", "contact", "inertia_tensor"]
+__all__ = ["ContactResult", "InputError", "Vehicle", "contact", "inertia_tensor", "latex"]
+__all__ += ["latch"]
+__all__ += [
+    "ContactSpec",
+    "ControlForce",
+    "LatchResult",
+    "LatchSpec",
+    "ManeuverResult",
+    "ManeuverSpec",
+    "ManeuverState",
+    "Scenario",
+    "ScenarioError",
+    "SimulationResult",
+    "load_scenario",
+    "simulate",
+]
+__all__ += ["SweepResult", "SweepSpec"]
 __version__ = "0.1.0"

@@ -13,6 +13,8 @@ import numpy as np
 
 SYMMETRY_TOL = 1e-9
 ROTATION_TOL = 1e-9
+#: Smallest principal moment, relative to the largest, of a positive-definite inertia.
+PD_TOL = 1e-12
 
 
 class InputError(ValueError):
@@ -53,19 +55,69 @@ def matrix(value, field: str) -> np.ndarray:
     return _array(value, field, (3, 3))
 
 
+def _components(a: np.ndarray) -> np.ndarray:
+    """The nine entries of (..., 3, 3) matrices as nine contiguous arrays (row-major):
+    elementwise arithmetic on them is far faster than on strided 3x3 stacks."""
+    return np.ascontiguousarray(np.moveaxis(a.reshape(a.shape[:-2] + (9,)), -1, 0))
+
+
+def _symmetric_eigenvalues(a: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Ascending eigenvalues of symmetric 3x3 tensors, shape (..., 3).
+
+    Closed form (the trigonometric solution of the characteristic cubic),
+    vectorised over the batch; it can be off by ~1e-8 of the largest moment
+    near repeated eigenvalues, so the cases whose checks below are within
+    1e-6 of a threshold are recomputed with LAPACK (``eigvalsh``).
+    """
+    with np.errstate(all="ignore"):  # 0/0 (a zero tensor) is caught below, per case
+        # Scaled to entries of at most 1, so that no square over- or underflows.
+        size = np.abs(c).max(axis=0)
+        a00, a01, a02, _, a11, a12, _, _, a22 = c / size
+        t = (a00 + a11 + a22) / 3
+        b00, b11, b22 = a00 - t, a11 - t, a22 - t
+        off = a01 * a01 + a02 * a02 + a12 * a12
+        p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2 * off) / 6)
+        det = (
+            b00 * (b11 * b22 - a12 * a12)
+            - a01 * (a01 * b22 - a12 * a02)
+            + a02 * (a01 * a12 - b11 * a02)
+        )
+        r = np.where(p > 0, det / (2 * p * p * p), 0.0)
+        phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3
+        top = t + 2 * p * np.cos(phi)
+        low = t + 2 * p * np.cos(phi + 2 * np.pi / 3)
+        lam = np.stack([low, 3 * t - low - top, top], axis=-1) * size[..., None]
+        scale = np.abs(lam).max(axis=-1)
+    near = (
+        (np.abs(lam[..., 0]) <= 1e-6 * scale)
+        | (np.abs(lam[..., 0] + lam[..., 1] - lam[..., 2]) <= 1e-6 * scale)
+        | ~np.isfinite(scale)
+    )
+    if np.any(near):
+        if lam.ndim == 1:
+            return np.linalg.eigvalsh(a)
+        lam[near] = np.linalg.eigvalsh(a[near])
+    return lam
+
+
 def inertia(value, field: str) -> np.ndarray:
     """A symmetric positive-definite tensor obeying the triangle inequality."""
     a = matrix(value, field)
-    scale = np.max(np.abs(a), axis=(-2, -1), keepdims=True)
-    asym = np.abs(a - np.swapaxes(a, -1, -2)) > SYMMETRY_TOL * np.maximum(scale, 1e-300)
-    if np.any(asym):
+    c = _components(a)
+    scale = np.abs(c).max(axis=0)
+    asym = np.maximum(np.maximum(np.abs(c[1] - c[3]), np.abs(c[2] - c[6])), np.abs(c[5] - c[7]))
+    if np.any(asym > SYMMETRY_TOL * np.maximum(scale, 1e-300)):
         raise InputError(field, "inertia tensor is not symmetric")
-    moments = np.linalg.eigvalsh(a)  # ascending, per case
-    if np.any(moments[..., 0] <= 0):
+    moments = _symmetric_eigenvalues(a, c)  # ascending, per case
+    # A zero moment (a rod about its axis) rotated into other axes comes back
+    # as +-1e-17 or so: count moments below 1e-12 of the largest as zero.
+    low = moments[..., 0] <= PD_TOL * moments[..., 2]
+    if np.any(low):
+        worst = np.flatnonzero(np.atleast_1d(low))[0]
+        exact = np.linalg.eigvalsh(a.reshape(-1, 3, 3)[worst])  # for the message only
         raise InputError(
             field,
-            "inertia tensor is not positive-definite (principal moments "
-            f"{np.atleast_2d(moments)[np.argmin(np.atleast_2d(moments)[:, 0])].tolist()})",
+            f"inertia tensor is not positive-definite (principal moments {exact.tolist()})",
         )
     gap = moments[..., 0] + moments[..., 1] - moments[..., 2]
     if np.any(gap < -1e-9 * moments[..., 2]):
@@ -80,10 +132,24 @@ def inertia(value, field: str) -> np.ndarray:
 def rotation(value, field: str) -> np.ndarray:
     """A proper rotation matrix: orthonormal and det +1 within 1e-9."""
     a = matrix(value, field)
-    err = np.abs(a @ np.swapaxes(a, -1, -2) - np.eye(3)).max(axis=(-2, -1))
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _components(a)
+    err = np.abs(c00 * c00 + c01 * c01 + c02 * c02 - 1)
+    for gram in (
+        c10 * c10 + c11 * c11 + c12 * c12 - 1,
+        c20 * c20 + c21 * c21 + c22 * c22 - 1,
+        c00 * c10 + c01 * c11 + c02 * c12,
+        c00 * c20 + c01 * c21 + c02 * c22,
+        c10 * c20 + c11 * c21 + c12 * c22,
+    ):
+        err = np.maximum(err, np.abs(gram))
     if np.any(err > ROTATION_TOL):
         raise InputError(field, f"not orthonormal (|C C^T - 1| = {np.max(err):.3g} > 1e-9)")
-    if np.any(np.linalg.det(a) < 0):
+    det = (
+        c00 * (c11 * c22 - c12 * c21)
+        - c01 * (c10 * c22 - c12 * c20)
+        + c02 * (c10 * c21 - c11 * c20)
+    )
+    if np.any(det < 0):
         raise InputError(field, "det = -1: a reflection, not a rotation")
     return a
 

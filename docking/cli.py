@@ -49,12 +49,23 @@ def _load(spec: str):
 
 @app.command()
 @click.argument("scenario")
-@click.option("--json", "json_out", metavar="PATH|-",
-              help="Write simulate(...).to_dict() as JSON ('-' = stdout, summary suppressed).")
-@click.option("--plot", type=click.Path(path_type=Path), metavar="DIR",
-              help="Write the figures into DIR.")
-@click.option("--format", "fmt", type=click.Choice(["png", "svg"]), default="png",
-              show_default=True, help="Figure format.")
+@click.option(
+    "--json",
+    "json_out",
+    metavar="PATH|-",
+    help="Write simulate(...).to_dict() as JSON ('-' = stdout, summary suppressed).",
+)
+@click.option(
+    "--plot", type=click.Path(path_type=Path), metavar="DIR", help="Write the figures into DIR."
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["png", "svg"]),
+    default="png",
+    show_default=True,
+    help="Figure format.",
+)
 def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> None:
     """Run SCENARIO (a TOML file or a built-in name): contact, maneuver and
     latch; print a summary table."""
@@ -115,8 +126,13 @@ def check(scenario: str) -> None:
 
 
 @app.command()
-@click.option("--phase", type=click.Choice(["contact", "maneuver", "latch", "examples", "all"]),
-              default="all", show_default=True, help="Which fragment.")
+@click.option(
+    "--phase",
+    type=click.Choice(["contact", "maneuver", "latch", "examples", "all"]),
+    default="all",
+    show_default=True,
+    help="Which fragment.",
+)
 @click.option("--standalone", is_flag=True, help="A complete document (article, amsmath).")
 @click.option("-o", "--output", type=click.Path(path_type=Path), help="Write to FILE.")
 def latex(phase: str, standalone: bool, output: Path | None) -> None:
@@ -132,6 +148,60 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     else:
         output.write_text(text)
         print(f"wrote {output}", file=sys.stderr)
+
+
+@app.command()
+@click.argument("scenario")
+@click.option("--samples", "-n", type=int, required=True, help="Number of dispersed dockings.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed (>= 0).")
+@click.option(
+    "--workers",
+    type=int,
+    default=None,
+    help="Processes of the local pool (default: the core count; 1 = no pool).",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    help="An existing Dask cluster (tcp://host:port) instead of the local pool.",
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    metavar="FILE",
+    help="Write the per-sample records (.parquet or .csv).",
+)
+@click.option(
+    "--plot",
+    type=click.Path(path_type=Path),
+    metavar="DIR",
+    help="Write histograms and scatter plots into DIR.",
+)
+def sweep(
+    scenario: str,
+    samples: int,
+    seed: int,
+    workers: int | None,
+    scheduler: str | None,
+    out: Path | None,
+    plot: Path | None,
+) -> None:
+    """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table,
+    or a built-in name); progress on stderr, percentile table on stdout."""
+    from docking import sweep as sw
+
+    if out is not None and out.suffix not in (".parquet", ".csv"):
+        raise InputError("--out", f"must end in .parquet or .csv, got {out.name!r}")
+    res = sw.sweep(
+        scenario, samples, seed=seed, workers=workers, scheduler=scheduler, progress=True
+    )
+    sys.stdout.write(res.summary() + "\n")
+    if out is not None:
+        sw.write_records(res, out)
+        print(f"wrote {out}", file=sys.stderr)
+    if plot is not None:
+        for path in sw.write_plots(res, plot):
+            print(f"wrote {path}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

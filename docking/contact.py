@@ -77,8 +77,9 @@ def contact(
         raise v.InputError("rendezvous", f"expected a Vehicle, got {type(rendezvous).__name__}")
     if np.any(np.abs(main.attitude - np.eye(3)) > v.ROTATION_TOL):
         raise v.InputError(
-            "main.attitude", "main axes are the reference frame; the main vehicle's attitude "
-            "must be the identity (give the rendezvous vehicle's attitude relative to M)"
+            "main.attitude",
+            "main axes are the reference frame; the main vehicle's attitude "
+            "must be the identity (give the rendezvous vehicle's attitude relative to M)",
         )
     args = {
         "M": main.mass,

@@ -101,13 +101,24 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     cf = np.asarray(m.control_force)
     fig, ax = plt.subplots(figsize=(8, 4))
     if cf.size == 0:
-        ax.text(0.5, 0.5, "no control forces in this scenario", ha="center", va="center",
-                transform=ax.transAxes)
+        ax.text(
+            0.5,
+            0.5,
+            "no control forces in this scenario",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+        )
     else:
         for j in range(cf.shape[1]):
             for k in range(3):
-                ax.plot(t, cf[:, j, k], color=_COLORS[k], ls=("-", "--", ":", "-.")[j % 4],
-                        label=f"F{j + 1},{k + 1}")
+                ax.plot(
+                    t,
+                    cf[:, j, k],
+                    color=_COLORS[k],
+                    ls=("-", "--", ":", "-.")[j % 4],
+                    label=f"F{j + 1},{k + 1}",
+                )
         ax.legend(loc="best", fontsize="small", ncol=cf.shape[1])
     ax.set_xlabel("time since contact t [s]")
     ax.set_ylabel("control force on M, main axes [N]")

@@ -88,9 +88,12 @@ def inertia_tensor(
     d = v.vector(moments, "moments")
     p = v.vector(products, "products")
     s = -1.0 if convention == "integral" else 1.0
+    p = s * p + 0.0  # + 0.0 turns -0.0 into 0.0
     t = np.zeros(np.broadcast_shapes(d.shape, p.shape)[:-1] + (3, 3))
     t[..., 0, 0], t[..., 1, 1], t[..., 2, 2] = d[..., 0], d[..., 1], d[..., 2]
-    t[..., 0, 1] = t[..., 1, 0] = s * p[..., 0]
-    t[..., 0, 2] = t[..., 2, 0] = s * p[..., 1]
-    t[..., 1, 2] = t[..., 2, 1] = s * p[..., 2]
-    return v.inertia(t, "inertia")
+    t[..., 0, 1] = t[..., 1, 0] = p[..., 0]
+    t[..., 0, 2] = t[..., 2, 0] = p[..., 1]
+    t[..., 1, 2] = t[..., 2, 1] = p[..., 2]
+    # Name the argument at fault: the moments alone, or the products with them.
+    v.inertia(np.einsum("...j,jk->...jk", d, np.eye(3)), "moments")
+    return v.inertia(t, "products")

@@ -130,7 +130,9 @@ BAD = {
         r"main\.velocity",
     ),
     "inconsistent-relative-velocity": (
-        _scenario_text(**{"relative_velocity = [0.0, 0.1, 0.0]": "relative_velocity = [0.0, 0.2, 0.0]"}),
+        _scenario_text(
+            **{"relative_velocity = [0.0, 0.1, 0.0]": "relative_velocity = [0.0, 0.2, 0.0]"}
+        ),
         r"contact\.relative_velocity",
     ),
     "zero-duration": (

@@ -23,8 +23,12 @@ def test_generated_tree_matches_a_fresh_regeneration():
             problems.append(f"stale file in generated/ (no longer emitted): {rel}")
         elif files[rel] != committed[rel]:
             diff = difflib.unified_diff(
-                committed[rel].splitlines(), files[rel].splitlines(),
-                f"generated/{rel} (committed)", f"generated/{rel} (regenerated)", lineterm="", n=2,
+                committed[rel].splitlines(),
+                files[rel].splitlines(),
+                f"generated/{rel} (committed)",
+                f"generated/{rel} (regenerated)",
+                lineterm="",
+                n=2,
             )
             problems.append("\n".join(list(diff)[:80]))
     assert not problems, (

@@ -16,9 +16,21 @@ from tests.conftest import ROOT
 def wheel(tmp_path_factory):
     out = tmp_path_factory.mktemp("wheel")
     p = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
-         "-w", str(out), str(ROOT)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(out),
+            str(ROOT),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     if p.returncode != 0 and "No module named" in p.stderr:
         pytest.skip(f"cannot build a wheel here: {p.stderr.strip().splitlines()[-1]}")
@@ -39,6 +51,7 @@ def test_wheel_contains_generated_functions_and_scenarios(wheel):
     for name in builtin_names():
         assert f"docking/scenarios/{name}.toml" in names
     assert any(n.endswith("entry_points.txt") for n in names)
-    assert "docking = docking.cli:main" in wheel.read(
-        next(n for n in names if n.endswith("entry_points.txt"))
-    ).decode()
+    assert (
+        "docking = docking.cli:main"
+        in wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
+    )

@@ -59,8 +59,30 @@ class CasadiPrinter(StrPrinter):
             return f"{sign}{float(abs(coeff))!r}*{self.parenthesize(rest, 50)}"
         return super()._print_Mul(expr)
 
+    def _print_Add(self, expr: sp.Add, order=None) -> str:
+        # sympy distributes a rational factor over a sum (1/2 (a + b) becomes
+        # a/2 + b/2); when every term carries the same one, print it once.
+        content, rest = expr.as_content_primitive()
+        if (
+            content not in (1, -1)
+            and rest.is_Add
+            and all(abs(t.as_coeff_Mul()[0]) == 1 for t in rest.args)
+        ):
+            sign = "-" if content < 0 else ""
+            return f"{sign}{float(abs(content))!r}*({super()._print_Add(rest, order)})"
+        return super()._print_Add(expr, order)
+
     def _print_Pi(self, expr: sp.Expr) -> str:
         return "ca.pi"
+
+
+def _is_copy(expr: sp.Expr) -> bool:
+    """A number, a symbol, or a number times a symbol."""
+    if expr.is_Number or expr.is_Symbol:
+        return True
+    return bool(
+        expr.is_Mul and len(expr.args) == 2 and expr.args[0].is_Number and expr.args[1].is_Symbol
+    )
 
 
 def _print(expr: sp.Expr) -> str:
@@ -85,6 +107,10 @@ def emit_function_source(cf: ClosedForm) -> str:
         if not pairs:
             return
         reps, reduced = sp.cse([v for _, v in pairs], symbols=counter, order="canonical")
+        # x*(1/d) is two operations where x/d is one: keep reciprocals inline.
+        recip = {sym: val for sym, val in reps if val.is_Pow and val.exp == -1}
+        reps = [(sym, val.xreplace(recip)) for sym, val in reps if sym not in recip]
+        reduced = [r.xreplace(recip) for r in reduced]
         for sym, val in reps:
             body.append(f"    {sym} = {_print(val)}")
         for (target, _), val in zip(pairs, reduced, strict=True):
@@ -97,13 +123,26 @@ def emit_function_source(cf: ClosedForm) -> str:
                 seen.add(e)
                 if str(e) != p.name:  # a scalar port is its own symbol
                     body.append(f"    {e} = {p.name}[{k}]")
+    # A block entry that is only a copy or a signed copy of a symbol (P = -c_M,
+    # p = -rho', a named matrix equal to an input) is substituted into what
+    # follows instead of being assigned: sympy then folds the signs, so the
+    # emitted graph has no negations that only undo each other.
+    inline: dict[sp.Symbol, sp.Expr] = {}
     for blk in cf.blocks:
-        body.append(f"    # {blk.name}: {blk.description}" + (f", Eq. ({blk.tag})" if blk.tag else ""))
-        stage([(str(s), v) for s, v in blk.pairs()])
+        header = f"    # {blk.name}: {blk.description}" + (f", Eq. ({blk.tag})" if blk.tag else "")
+        pairs = [(sym, val.xreplace(inline)) for sym, val in blk.pairs()]
+        kept = []
+        for sym, val in pairs:
+            if _is_copy(val):
+                inline[sym] = val
+            else:
+                kept.append((str(sym), val))
+        body.append(header if kept else f"{header} (substituted below)")
+        stage(kept)
     body.append("    # outputs")
     out_names: list[str] = []
     for p in cf.outputs:
-        flat = p.flat()
+        flat = [e.xreplace(inline) for e in p.flat()]
         targets = [f"_{p.name}_{k}" for k in range(len(flat))]
         stage(list(zip(targets, flat, strict=True)))
         body.append(f"    _{p.name} = ca.vertcat({', '.join(targets)})")

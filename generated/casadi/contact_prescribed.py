@@ -30,7 +30,7 @@ OUTPUTS = (
     ('omega0', (3, 1), 'angular velocity of m after contact [rad/s]'),
     ('impulse', (3, 1), 'contact impulse I_c on M, Eq. (9) [N s]'),
     ('torque', (3, 1), 'concentrated contact torque tau_c on M, Eq. (10) [N m s]'),
-    ('energy_loss', (1, 1), 'kinetic energy before minus after [J]'),
+    ('energy_loss', (1, 1), 'kinetic energy before minus after, the work of the contact impulses [J]'),
     ('H0c', (3, 1), 'system angular momentum about the CMC [kg m^2/s]'),
 )
 
@@ -99,18 +99,16 @@ def build() -> ca.Function:
     eps_1 = m/M
     # mu_r: reduced mass M m/(M+m) = m/(1+eps), Eq. (16)
     mu_r_1 = m/(eps_1 + 1)
-    # P: contact point to M's mass centre
-    P_1 = -cM_1
-    P_2 = -cM_2
-    P_3 = -cM_3
-    # p: contact point to m's mass centre
-    p_1 = -C_11*rho_1 - C_12*rho_2 - C_13*rho_3
-    p_2 = -C_21*rho_1 - C_22*rho_2 - C_23*rho_3
-    p_3 = -C_31*rho_1 - C_32*rho_2 - C_33*rho_3
+    # P: contact point to M's mass centre (substituted below)
+    # rho_M: contact point C_m from m's mass centre, main axes, C rho
+    rho_M_1 = C_11*rho_1 + C_12*rho_2 + C_13*rho_3
+    rho_M_2 = C_21*rho_1 + C_22*rho_2 + C_23*rho_3
+    rho_M_3 = C_31*rho_1 + C_32*rho_2 + C_33*rho_3
+    # p: contact point to m's mass centre (substituted below)
     # q: m's mass centre relative to M's
-    q_1 = -P_1 + p_1
-    q_2 = -P_2 + p_2
-    q_3 = -P_3 + p_3
+    q_1 = cM_1 - rho_M_1
+    q_2 = cM_2 - rho_M_2
+    q_3 = cM_3 - rho_M_3
     # iM: inertia of m in main axes, C i C^T
     cse0 = C_11*i_11 + C_12*i_12 + C_13*i_13
     cse1 = C_11*i_12 + C_12*i_22 + C_13*i_23
@@ -132,67 +130,85 @@ def build() -> ca.Function:
     sigma0_1 = iM_11*lambda0_1 + iM_12*lambda0_2 + iM_13*lambda0_3
     sigma0_2 = iM_12*lambda0_1 + iM_22*lambda0_2 + iM_23*lambda0_3
     sigma0_3 = iM_13*lambda0_1 + iM_23*lambda0_2 + iM_33*lambda0_3
+    # mr: first moment of m about the CMC, m r = mu_r q = -M R, Eq. (15)
+    mr_1 = mu_r_1*q_1
+    mr_2 = mu_r_1*q_2
+    mr_3 = mu_r_1*q_3
+    # du0: velocity of m's mass centre relative to M's before contact, u0 - U0
+    du0_1 = -U0_1 + u0_1
+    du0_2 = -U0_2 + u0_2
+    du0_3 = -U0_3 + u0_3
     # H0c: system angular momentum about the CMC, Eq. (17)
-    cse6 = -U0_3 + u0_3
-    cse7 = -U0_2 + u0_2
-    cse8 = -U0_1 + u0_1
-    H0c_1 = Sigma0_1 + mu_r_1*(cse6*q_2 - cse7*q_3) + sigma0_1
-    H0c_2 = Sigma0_2 + mu_r_1*(-cse6*q_1 + cse8*q_3) + sigma0_2
-    H0c_3 = Sigma0_3 + mu_r_1*(cse7*q_1 - cse8*q_2) + sigma0_3
+    H0c_1 = Sigma0_1 - du0_2*mr_3 + du0_3*mr_2 + sigma0_1
+    H0c_2 = Sigma0_2 + du0_1*mr_3 - du0_3*mr_1 + sigma0_2
+    H0c_3 = Sigma0_3 - du0_1*mr_2 + du0_2*mr_1 + sigma0_3
+    # qdot_m: velocity of C_m relative to C_M just before contact, Eq. (3)
+    qdot_m_1 = -Lambda0_2*cM_3 + Lambda0_3*cM_2 + du0_1 + lambda0_2*rho_M_3 - lambda0_3*rho_M_2
+    qdot_m_2 = Lambda0_1*cM_3 - Lambda0_3*cM_1 + du0_2 - lambda0_1*rho_M_3 + lambda0_3*rho_M_1
+    qdot_m_3 = -Lambda0_1*cM_2 + Lambda0_2*cM_1 + du0_3 + lambda0_1*rho_M_2 - lambda0_2*rho_M_1
+    # qdotp0: velocity of m's mass centre relative to M, seen in main axes, just after contact, Eq. (21)
+    qdotp0_1 = -nu0_2*rho_M_3 + nu0_3*rho_M_2 + qdot_c_1
+    qdotp0_2 = nu0_1*rho_M_3 - nu0_3*rho_M_1 + qdot_c_2
+    qdotp0_3 = -nu0_1*rho_M_2 + nu0_2*rho_M_1 + qdot_c_3
     # J0: system inertia about the CMC at contact
-    cse9 = q_2**2
-    cse10 = q_3**2
-    cse11 = mu_r_1*q_1
-    cse12 = q_1**2
-    J0_11 = I_11 + iM_11 + mu_r_1*(cse10 + cse9)
-    J0_12 = I_12 - cse11*q_2 + iM_12
-    J0_13 = I_13 - cse11*q_3 + iM_13
-    J0_22 = I_22 + iM_22 + mu_r_1*(cse10 + cse12)
-    J0_23 = I_23 + iM_23 - mu_r_1*q_2*q_3
-    J0_33 = I_33 + iM_33 + mu_r_1*(cse12 + cse9)
+    cse6 = mr_2*q_2
+    cse7 = mr_3*q_3
+    cse8 = mr_1*q_1
+    J0_11 = I_11 + cse6 + cse7 + iM_11
+    J0_12 = I_12 + iM_12 - mr_1*q_2
+    J0_13 = I_13 + iM_13 - mr_1*q_3
+    J0_22 = I_22 + cse7 + cse8 + iM_22
+    J0_23 = I_23 + iM_23 - mr_2*q_3
+    J0_33 = I_33 + cse6 + cse8 + iM_33
+    # b0: right-hand side of the system for Omega0: H0c less the prescribed relative motion
+    b0_1 = H0c_1 - iM_11*nu0_1 - iM_12*nu0_2 - iM_13*nu0_3 - mr_2*qdotp0_3 + mr_3*qdotp0_2
+    b0_2 = H0c_2 - iM_12*nu0_1 - iM_22*nu0_2 - iM_23*nu0_3 + mr_1*qdotp0_3 - mr_3*qdotp0_1
+    b0_3 = H0c_3 - iM_13*nu0_1 - iM_23*nu0_2 - iM_33*nu0_3 - mr_1*qdotp0_2 + mr_2*qdotp0_1
+    # adj_J0: adjugate of J0 (explicit cofactors)
+    adj_J0_11 = J0_22*J0_33 - J0_23**2
+    adj_J0_12 = -J0_12*J0_33 + J0_13*J0_23
+    adj_J0_13 = J0_12*J0_23 - J0_13*J0_22
+    adj_J0_22 = J0_11*J0_33 - J0_13**2
+    adj_J0_23 = -J0_11*J0_23 + J0_12*J0_13
+    adj_J0_33 = J0_11*J0_22 - J0_12**2
     # det_J0: determinant of J0
-    det_J0_1 = J0_11*(J0_22*J0_33 - J0_23**2) - J0_12*(J0_12*J0_33 - J0_13*J0_23) + J0_13*(J0_12*J0_23 - J0_13*J0_22)
-    # b0: right-hand side of the system for Omega0
-    cse13 = nu0_1*p_2 - nu0_2*p_1 + qdot_c_3
-    cse14 = -nu0_1*p_3 + nu0_3*p_1 + qdot_c_2
-    cse15 = nu0_2*p_3 - nu0_3*p_2 + qdot_c_1
-    b0_1 = H0c_1 - iM_11*nu0_1 - iM_12*nu0_2 - iM_13*nu0_3 - mu_r_1*(cse13*q_2 - cse14*q_3)
-    b0_2 = H0c_2 - iM_12*nu0_1 - iM_22*nu0_2 - iM_23*nu0_3 - mu_r_1*(-cse13*q_1 + cse15*q_3)
-    b0_3 = H0c_3 - iM_13*nu0_1 - iM_23*nu0_2 - iM_33*nu0_3 - mu_r_1*(cse14*q_1 - cse15*q_2)
+    det_J0_1 = J0_11*adj_J0_11 + J0_12*adj_J0_12 + J0_13*adj_J0_13
     # Omega0: Omega0 just after contact
-    cse16 = 1/det_J0_1
-    cse17 = -J0_12*J0_33 + J0_13*J0_23
-    cse18 = J0_12*J0_23 - J0_13*J0_22
-    cse19 = -J0_11*J0_23 + J0_12*J0_13
-    Omega0_1 = cse16*(b0_1*(J0_22*J0_33 - J0_23**2) + b0_2*cse17 + b0_3*cse18)
-    Omega0_2 = cse16*(b0_1*cse17 + b0_2*(J0_11*J0_33 - J0_13**2) + b0_3*cse19)
-    Omega0_3 = cse16*(b0_1*cse18 + b0_2*cse19 + b0_3*(J0_11*J0_22 - J0_12**2))
-    # v0: v0 just after contact
-    cse20 = Omega0_2 + nu0_2
-    cse21 = Omega0_3 + nu0_3
-    cse22 = 1/M
-    cse23 = M/(M + m)
-    cse24 = Omega0_1 + nu0_1
-    v0_1 = cse23*(-Omega0_2*P_3 + Omega0_3*P_2 + cse20*p_3 - cse21*p_2 + cse22*(M*U0_1 + m*u0_1) + qdot_c_1)
-    v0_2 = cse23*(Omega0_1*P_3 - Omega0_3*P_1 + cse21*p_1 + cse22*(M*U0_2 + m*u0_2) - cse24*p_3 + qdot_c_2)
-    v0_3 = cse23*(-Omega0_1*P_2 + Omega0_2*P_1 - cse20*p_1 + cse22*(M*U0_3 + m*u0_3) + cse24*p_2 + qdot_c_3)
-    # V0: V0 just after contact
-    cse25 = 1/M
-    V0_1 = cse25*(M*U0_1 + m*u0_1 - m*v0_1)
-    V0_2 = cse25*(M*U0_2 + m*u0_2 - m*v0_2)
-    V0_3 = cse25*(M*U0_3 + m*u0_3 - m*v0_3)
-    # omega0: omega0 just after contact
+    Omega0_1 = (adj_J0_11*b0_1 + adj_J0_12*b0_2 + adj_J0_13*b0_3)/det_J0_1
+    Omega0_2 = (adj_J0_12*b0_1 + adj_J0_22*b0_2 + adj_J0_23*b0_3)/det_J0_1
+    Omega0_3 = (adj_J0_13*b0_1 + adj_J0_23*b0_2 + adj_J0_33*b0_3)/det_J0_1
+    # omega0: omega0 just after contact, Eq. (4)
     omega0_1 = Omega0_1 + nu0_1
     omega0_2 = Omega0_2 + nu0_2
     omega0_3 = Omega0_3 + nu0_3
+    # qdot0: velocity of m's mass centre relative to M's just after contact, v0 - V0
+    qdot0_1 = Omega0_2*q_3 - Omega0_3*q_2 + qdotp0_1
+    qdot0_2 = -Omega0_1*q_3 + Omega0_3*q_1 + qdotp0_2
+    qdot0_3 = Omega0_1*q_2 - Omega0_2*q_1 + qdotp0_3
+    # Ic: contact impulse on M, Eq. (9)
+    Ic_1 = mu_r_1*(du0_1 - qdot0_1)
+    Ic_2 = mu_r_1*(du0_2 - qdot0_2)
+    Ic_3 = mu_r_1*(du0_3 - qdot0_3)
+    # V0: V0 just after contact, Eq. (9)
+    V0_1 = Ic_1/M + U0_1
+    V0_2 = Ic_2/M + U0_2
+    V0_3 = Ic_3/M + U0_3
+    # v0: v0 just after contact, Eq. (1)
+    v0_1 = -Ic_1/m + u0_1
+    v0_2 = -Ic_2/m + u0_2
+    v0_3 = -Ic_3/m + u0_3
     # H0: angular momentum of M after contact, Eq. (5)
     H0_1 = I_11*Omega0_1 + I_12*Omega0_2 + I_13*Omega0_3
     H0_2 = I_12*Omega0_1 + I_22*Omega0_2 + I_23*Omega0_3
     H0_3 = I_13*Omega0_1 + I_23*Omega0_2 + I_33*Omega0_3
-    # h0: angular momentum of m after contact, Eq. (6)
-    h0_1 = iM_11*omega0_1 + iM_12*omega0_2 + iM_13*omega0_3
-    h0_2 = iM_12*omega0_1 + iM_22*omega0_2 + iM_23*omega0_3
-    h0_3 = iM_13*omega0_1 + iM_23*omega0_2 + iM_33*omega0_3
+    # dH0: change of M's angular momentum, H0 - Sigma0 = I_c x P + tau_c, Eq. (10)
+    dH0_1 = H0_1 - Sigma0_1
+    dH0_2 = H0_2 - Sigma0_2
+    dH0_3 = H0_3 - Sigma0_3
+    # tau_c: concentrated contact torque on M, Eq. (10)
+    tau_c_1 = Ic_2*cM_3 - Ic_3*cM_2 + dH0_1
+    tau_c_2 = -Ic_1*cM_3 + Ic_3*cM_1 + dH0_2
+    tau_c_3 = Ic_1*cM_2 - Ic_2*cM_1 + dH0_3
     # outputs
     _V0_0 = V0_1
     _V0_1 = V0_2
@@ -210,19 +226,15 @@ def build() -> ca.Function:
     _omega0_1 = omega0_2
     _omega0_2 = omega0_3
     _omega0 = ca.vertcat(_omega0_0, _omega0_1, _omega0_2)
-    _impulse_0 = M*(-U0_1 + V0_1)
-    _impulse_1 = M*(-U0_2 + V0_2)
-    _impulse_2 = M*(-U0_3 + V0_3)
+    _impulse_0 = Ic_1
+    _impulse_1 = Ic_2
+    _impulse_2 = Ic_3
     _impulse = ca.vertcat(_impulse_0, _impulse_1, _impulse_2)
-    cse26 = M*(-U0_3 + V0_3)
-    cse27 = -U0_2 + V0_2
-    cse28 = M*P_3
-    cse29 = -U0_1 + V0_1
-    _torque_0 = H0_1 + P_2*cse26 - Sigma0_1 - cse27*cse28
-    _torque_1 = H0_2 - P_1*cse26 - Sigma0_2 + cse28*cse29
-    _torque_2 = H0_3 + M*P_1*cse27 - M*P_2*cse29 - Sigma0_3
+    _torque_0 = tau_c_1
+    _torque_1 = tau_c_2
+    _torque_2 = tau_c_3
     _torque = ca.vertcat(_torque_0, _torque_1, _torque_2)
-    _energy_loss_0 = -0.5*(M*((-U0_1 + V0_1)*(U0_1 + V0_1) + (-U0_2 + V0_2)*(U0_2 + V0_2) + (-U0_3 + V0_3)*(U0_3 + V0_3))) - 0.5*(m*((-u0_1 + v0_1)*(u0_1 + v0_1) + (-u0_2 + v0_2)*(u0_2 + v0_2) + (-u0_3 + v0_3)*(u0_3 + v0_3))) - 0.5*((H0_1 + Sigma0_1)*(-Lambda0_1 + Omega0_1)) - 0.5*((H0_2 + Sigma0_2)*(-Lambda0_2 + Omega0_2)) - 0.5*((H0_3 + Sigma0_3)*(-Lambda0_3 + Omega0_3)) - 0.5*((h0_1 + sigma0_1)*(-lambda0_1 + omega0_1)) - 0.5*((h0_2 + sigma0_2)*(-lambda0_2 + omega0_2)) - 0.5*((h0_3 + sigma0_3)*(-lambda0_3 + omega0_3))
+    _energy_loss_0 = 0.5*(Ic_1*(du0_1 + lambda0_2*rho_M_3 - lambda0_3*rho_M_2 + qdot_c_1) + Ic_2*(du0_2 - lambda0_1*rho_M_3 + lambda0_3*rho_M_1 + qdot_c_2) + Ic_3*(du0_3 + lambda0_1*rho_M_2 - lambda0_2*rho_M_1 + qdot_c_3) - Lambda0_1*dH0_1 - Lambda0_2*dH0_2 - Lambda0_3*dH0_3 + tau_c_1*(lambda0_1 + nu0_1) + tau_c_2*(lambda0_2 + nu0_2) + tau_c_3*(lambda0_3 + nu0_3))
     _energy_loss = ca.vertcat(_energy_loss_0)
     _H0c_0 = H0c_1
     _H0c_1 = H0c_2

@@ -29,7 +29,7 @@ OUTPUTS = (
     ('omega0', (3, 1), 'angular velocity of m after contact [rad/s]'),
     ('impulse', (3, 1), 'contact impulse I_c on M, Eq. (9) [N s]'),
     ('torque', (3, 1), 'concentrated contact torque tau_c on M, Eq. (10) [N m s]'),
-    ('energy_loss', (1, 1), 'kinetic energy before minus after [J]'),
+    ('energy_loss', (1, 1), 'kinetic energy before minus after, the work of the contact impulses [J]'),
     ('H0c', (3, 1), 'system angular momentum about the CMC [kg m^2/s]'),
 )
 
@@ -94,18 +94,16 @@ def build() -> ca.Function:
     eps_1 = m/M
     # mu_r: reduced mass M m/(M+m) = m/(1+eps), Eq. (16)
     mu_r_1 = m/(eps_1 + 1)
-    # P: contact point to M's mass centre
-    P_1 = -cM_1
-    P_2 = -cM_2
-    P_3 = -cM_3
-    # p: contact point to m's mass centre
-    p_1 = -C_11*rho_1 - C_12*rho_2 - C_13*rho_3
-    p_2 = -C_21*rho_1 - C_22*rho_2 - C_23*rho_3
-    p_3 = -C_31*rho_1 - C_32*rho_2 - C_33*rho_3
+    # P: contact point to M's mass centre (substituted below)
+    # rho_M: contact point C_m from m's mass centre, main axes, C rho
+    rho_M_1 = C_11*rho_1 + C_12*rho_2 + C_13*rho_3
+    rho_M_2 = C_21*rho_1 + C_22*rho_2 + C_23*rho_3
+    rho_M_3 = C_31*rho_1 + C_32*rho_2 + C_33*rho_3
+    # p: contact point to m's mass centre (substituted below)
     # q: m's mass centre relative to M's
-    q_1 = -P_1 + p_1
-    q_2 = -P_2 + p_2
-    q_3 = -P_3 + p_3
+    q_1 = cM_1 - rho_M_1
+    q_2 = cM_2 - rho_M_2
+    q_3 = cM_3 - rho_M_3
     # iM: inertia of m in main axes, C i C^T
     cse0 = C_11*i_11 + C_12*i_12 + C_13*i_13
     cse1 = C_11*i_12 + C_12*i_22 + C_13*i_23
@@ -127,149 +125,110 @@ def build() -> ca.Function:
     sigma0_1 = iM_11*lambda0_1 + iM_12*lambda0_2 + iM_13*lambda0_3
     sigma0_2 = iM_12*lambda0_1 + iM_22*lambda0_2 + iM_23*lambda0_3
     sigma0_3 = iM_13*lambda0_1 + iM_23*lambda0_2 + iM_33*lambda0_3
+    # mr: first moment of m about the CMC, m r = mu_r q = -M R, Eq. (15)
+    mr_1 = mu_r_1*q_1
+    mr_2 = mu_r_1*q_2
+    mr_3 = mu_r_1*q_3
+    # du0: velocity of m's mass centre relative to M's before contact, u0 - U0
+    du0_1 = -U0_1 + u0_1
+    du0_2 = -U0_2 + u0_2
+    du0_3 = -U0_3 + u0_3
     # H0c: system angular momentum about the CMC, Eq. (17)
-    cse6 = -U0_3 + u0_3
-    cse7 = -U0_2 + u0_2
-    cse8 = -U0_1 + u0_1
-    H0c_1 = Sigma0_1 + mu_r_1*(cse6*q_2 - cse7*q_3) + sigma0_1
-    H0c_2 = Sigma0_2 + mu_r_1*(-cse6*q_1 + cse8*q_3) + sigma0_2
-    H0c_3 = Sigma0_3 + mu_r_1*(cse7*q_1 - cse8*q_2) + sigma0_3
-    # Jm: inertia of m about the contact point, reduced mass
-    cse9 = p_2**2
-    cse10 = p_3**2
-    cse11 = mu_r_1*p_1
-    cse12 = p_1**2
-    Jm_11 = iM_11 + mu_r_1*(cse10 + cse9)
-    Jm_12 = -cse11*p_2 + iM_12
-    Jm_13 = -cse11*p_3 + iM_13
-    Jm_22 = iM_22 + mu_r_1*(cse10 + cse12)
-    Jm_23 = iM_23 - mu_r_1*p_2*p_3
-    Jm_33 = iM_33 + mu_r_1*(cse12 + cse9)
-    # det_Jm: determinant of Jm
-    det_Jm_1 = Jm_11*(Jm_22*Jm_33 - Jm_23**2) - Jm_12*(Jm_12*Jm_33 - Jm_13*Jm_23) + Jm_13*(Jm_12*Jm_23 - Jm_13*Jm_22)
-    # Jm_inv: inverse of Jm
-    cse13 = 1/det_Jm_1
-    Jm_inv_11 = cse13*(Jm_22*Jm_33 - Jm_23**2)
-    Jm_inv_12 = cse13*(-Jm_12*Jm_33 + Jm_13*Jm_23)
-    Jm_inv_13 = cse13*(Jm_12*Jm_23 - Jm_13*Jm_22)
-    Jm_inv_22 = cse13*(Jm_11*Jm_33 - Jm_13**2)
-    Jm_inv_23 = cse13*(-Jm_11*Jm_23 + Jm_12*Jm_13)
-    Jm_inv_33 = cse13*(Jm_11*Jm_22 - Jm_12**2)
-    # K0: Schur complement of the system for Omega0
-    cse14 = 1/(M + m)
-    cse15 = M*cse14
-    cse16 = P_2*cse15
-    cse17 = m*p_1
-    cse18 = cse16*cse17
-    cse19 = P_3*cse15
-    cse20 = cse17*cse19
-    cse21 = cse16*p_2
-    cse22 = cse19*p_3
-    cse23 = m*(-cse21 - cse22)
-    cse24 = -Jm_inv_13*cse23 - Jm_inv_23*cse18 - Jm_inv_33*cse20
-    cse25 = -Jm_inv_11*cse23 - Jm_inv_12*cse18 - Jm_inv_13*cse20
-    cse26 = P_3 + cse24*p_1 - cse25*p_3
-    cse27 = -Jm_inv_12*cse23 - Jm_inv_22*cse18 - Jm_inv_23*cse20
-    cse28 = -P_2 + cse25*p_2 - cse27*p_1
-    cse29 = cse14*m
-    cse30 = P_2*cse29
-    cse31 = P_1*cse15
-    cse32 = m*p_2
-    cse33 = cse31*cse32
-    cse34 = cse19*cse32
-    cse35 = cse31*p_1
-    cse36 = m*(-cse22 - cse35)
-    cse37 = -Jm_inv_11*cse33 - Jm_inv_12*cse36 - Jm_inv_13*cse34
-    cse38 = -Jm_inv_12*cse33 - Jm_inv_22*cse36 - Jm_inv_23*cse34
-    cse39 = P_1 + cse37*p_2 - cse38*p_1
-    cse40 = -Jm_inv_13*cse33 - Jm_inv_23*cse36 - Jm_inv_33*cse34
-    cse41 = -cse37*p_3 + cse40*p_1
-    cse42 = m*p_3
-    cse43 = cse31*cse42
-    cse44 = cse16*cse42
-    cse45 = m*(-cse21 - cse35)
-    cse46 = -Jm_inv_12*cse43 - Jm_inv_22*cse44 - Jm_inv_23*cse45
-    cse47 = -Jm_inv_11*cse43 - Jm_inv_12*cse44 - Jm_inv_13*cse45
-    cse48 = -cse46*p_1 + cse47*p_2
-    cse49 = -Jm_inv_13*cse43 - Jm_inv_23*cse44 - Jm_inv_33*cse45
-    cse50 = -P_1 - cse47*p_3 + cse49*p_1
-    cse51 = -cse24*p_2 + cse27*p_3
-    cse52 = P_3*cse29
-    cse53 = P_1*cse29
-    cse54 = -P_3 + cse38*p_3 - cse40*p_2
-    cse55 = P_2 + cse46*p_3 - cse49*p_2
-    K0_11 = I_11 + M*(P_3*cse14*cse26*m - cse28*cse30)
-    K0_12 = I_12 + M*(P_3*cse14*cse41*m - cse30*cse39)
-    K0_13 = I_13 + M*(P_3*cse14*cse50*m - cse30*cse48)
-    K0_21 = I_12 + M*(cse28*cse53 - cse51*cse52)
-    K0_22 = I_22 + M*(cse39*cse53 - cse52*cse54)
-    K0_23 = I_23 + M*(cse48*cse53 - cse52*cse55)
-    K0_31 = I_13 + M*(P_2*cse14*cse51*m - cse26*cse53)
-    K0_32 = I_23 + M*(P_2*cse14*cse54*m - cse41*cse53)
-    K0_33 = I_33 + M*(P_2*cse14*cse55*m - cse50*cse53)
+    H0c_1 = Sigma0_1 - du0_2*mr_3 + du0_3*mr_2 + sigma0_1
+    H0c_2 = Sigma0_2 + du0_1*mr_3 - du0_3*mr_1 + sigma0_2
+    H0c_3 = Sigma0_3 - du0_1*mr_2 + du0_2*mr_1 + sigma0_3
+    # qdot_m: velocity of C_m relative to C_M just before contact, Eq. (3)
+    qdot_m_1 = -Lambda0_2*cM_3 + Lambda0_3*cM_2 + du0_1 + lambda0_2*rho_M_3 - lambda0_3*rho_M_2
+    qdot_m_2 = Lambda0_1*cM_3 - Lambda0_3*cM_1 + du0_2 - lambda0_1*rho_M_3 + lambda0_3*rho_M_1
+    qdot_m_3 = -Lambda0_1*cM_2 + Lambda0_2*cM_1 + du0_3 + lambda0_1*rho_M_2 - lambda0_2*rho_M_1
+    # det_I: determinant of I
+    det_I_1 = I_11*(I_22*I_33 - I_23**2) + I_12*(-I_12*I_33 + I_13*I_23) + I_13*(I_12*I_23 - I_13*I_22)
+    # I_inv: inverse of M's inertia tensor
+    I_inv_11 = (I_22*I_33 - I_23**2)/det_I_1
+    I_inv_12 = (-I_12*I_33 + I_13*I_23)/det_I_1
+    I_inv_13 = (I_12*I_23 - I_13*I_22)/det_I_1
+    I_inv_22 = (I_11*I_33 - I_13**2)/det_I_1
+    I_inv_23 = (-I_11*I_23 + I_12*I_13)/det_I_1
+    I_inv_33 = (I_11*I_22 - I_12**2)/det_I_1
+    # det_iM: determinant of iM
+    det_iM_1 = iM_11*(iM_22*iM_33 - iM_23**2) + iM_12*(-iM_12*iM_33 + iM_13*iM_23) + iM_13*(iM_12*iM_23 - iM_13*iM_22)
+    # iM_inv: inverse of m's inertia in main axes
+    iM_inv_11 = (iM_22*iM_33 - iM_23**2)/det_iM_1
+    iM_inv_12 = (-iM_12*iM_33 + iM_13*iM_23)/det_iM_1
+    iM_inv_13 = (iM_12*iM_23 - iM_13*iM_22)/det_iM_1
+    iM_inv_22 = (iM_11*iM_33 - iM_13**2)/det_iM_1
+    iM_inv_23 = (-iM_11*iM_23 + iM_12*iM_13)/det_iM_1
+    iM_inv_33 = (iM_11*iM_22 - iM_12**2)/det_iM_1
+    # W_M: change of M's angular velocity per unit impulse, I^-1 [P]x^T
+    cse8 = I_inv_12*cM_3
+    cse9 = I_inv_13*cM_2
+    cse10 = -I_inv_23*cM_1
+    W_M_11 = cse8 - cse9
+    W_M_12 = -I_inv_11*cM_3 + I_inv_13*cM_1
+    W_M_13 = I_inv_11*cM_2 - I_inv_12*cM_1
+    W_M_21 = I_inv_22*cM_3 - I_inv_23*cM_2
+    W_M_22 = -cse10 - cse8
+    W_M_23 = I_inv_12*cM_2 - I_inv_22*cM_1
+    W_M_31 = I_inv_23*cM_3 - I_inv_33*cM_2
+    W_M_32 = -I_inv_13*cM_3 + I_inv_33*cM_1
+    W_M_33 = cse10 + cse9
+    # W_m: change of m's angular velocity per unit impulse, i'^-1 [p]x
+    cse11 = iM_inv_12*rho_M_3
+    cse12 = iM_inv_13*rho_M_2
+    cse13 = -iM_inv_23*rho_M_1
+    W_m_11 = -cse11 + cse12
+    W_m_12 = iM_inv_11*rho_M_3 - iM_inv_13*rho_M_1
+    W_m_13 = -iM_inv_11*rho_M_2 + iM_inv_12*rho_M_1
+    W_m_21 = -iM_inv_22*rho_M_3 + iM_inv_23*rho_M_2
+    W_m_22 = cse11 + cse13
+    W_m_23 = -iM_inv_12*rho_M_2 + iM_inv_22*rho_M_1
+    W_m_31 = -iM_inv_23*rho_M_3 + iM_inv_33*rho_M_2
+    W_m_32 = iM_inv_13*rho_M_3 - iM_inv_33*rho_M_1
+    W_m_33 = -cse12 - cse13
+    # K0: collision matrix: inverse effective mass at the contact point
+    K0_11 = W_M_21*cM_3 - W_M_31*cM_2 - W_m_21*rho_M_3 + W_m_31*rho_M_2 + 1/mu_r_1
+    K0_12 = W_M_22*cM_3 - W_M_32*cM_2 - W_m_22*rho_M_3 + W_m_32*rho_M_2
+    K0_13 = W_M_23*cM_3 - W_M_33*cM_2 - W_m_23*rho_M_3 + W_m_33*rho_M_2
+    K0_22 = -W_M_12*cM_3 + W_M_32*cM_1 + W_m_12*rho_M_3 - W_m_32*rho_M_1 + 1/mu_r_1
+    K0_23 = -W_M_13*cM_3 + W_M_33*cM_1 + W_m_13*rho_M_3 - W_m_33*rho_M_1
+    K0_33 = W_M_13*cM_2 - W_M_23*cM_1 - W_m_13*rho_M_2 + W_m_23*rho_M_1 + 1/mu_r_1
+    # b0: velocity of C_m relative to C_M to be removed, qdot_m - qdot_c
+    b0_1 = -qdot_c_1 + qdot_m_1
+    b0_2 = -qdot_c_2 + qdot_m_2
+    b0_3 = -qdot_c_3 + qdot_m_3
+    # adj_K0: adjugate of K0 (explicit cofactors)
+    adj_K0_11 = K0_22*K0_33 - K0_23**2
+    adj_K0_12 = -K0_12*K0_33 + K0_13*K0_23
+    adj_K0_13 = K0_12*K0_23 - K0_13*K0_22
+    adj_K0_22 = K0_11*K0_33 - K0_13**2
+    adj_K0_23 = -K0_11*K0_23 + K0_12*K0_13
+    adj_K0_33 = K0_11*K0_22 - K0_12**2
     # det_K0: determinant of K0
-    det_K0_1 = K0_11*(K0_22*K0_33 - K0_23*K0_32) - K0_12*(K0_21*K0_33 - K0_23*K0_31) + K0_13*(K0_21*K0_32 - K0_22*K0_31)
-    # b0: right-hand side of the system for Omega0
-    cse56 = 1/M
-    cse57 = M*U0_3 + m*u0_3
-    cse58 = cse56*cse57 + qdot_c_3
-    cse59 = 1/(M + m)
-    cse60 = M*cse59
-    cse61 = cse58*cse60
-    cse62 = M*U0_2 + m*u0_2
-    cse63 = cse56*cse62 + qdot_c_2
-    cse64 = m*(p_2*u0_3 - p_3*u0_2) - m*(-cse60*cse63*p_3 + cse61*p_2) + sigma0_1
-    cse65 = M*U0_1 + m*u0_1
-    cse66 = cse56*cse65 + qdot_c_1
-    cse67 = m*(-p_1*u0_3 + p_3*u0_1) - m*(M*cse59*cse66*p_3 - cse61*p_1) + sigma0_2
-    cse68 = m*(p_1*u0_2 - p_2*u0_1) - m*(cse60*cse63*p_1 - cse60*cse66*p_2) + sigma0_3
-    cse69 = Jm_inv_11*cse64 + Jm_inv_12*cse67 + Jm_inv_13*cse68
-    cse70 = Jm_inv_12*cse64 + Jm_inv_22*cse67 + Jm_inv_23*cse68
-    cse71 = cse60*m
-    cse72 = cse56*(cse57 - cse71*(cse58 + cse69*p_2 - cse70*p_1))
-    cse73 = Jm_inv_13*cse64 + Jm_inv_23*cse67 + Jm_inv_33*cse68
-    cse74 = cse62 - cse71*(cse63 - cse69*p_3 + cse73*p_1)
-    cse75 = cse65 - cse71*(cse66 + cse70*p_3 - cse73*p_2)
-    b0_1 = M*(P_2*U0_3 - P_3*U0_2) - M*(P_2*cse72 - P_3*cse56*cse74) + Sigma0_1
-    b0_2 = M*(-P_1*U0_3 + P_3*U0_1) - M*(-P_1*cse72 + P_3*cse56*cse75) + Sigma0_2
-    b0_3 = M*(P_1*U0_2 - P_2*U0_1) - M*(P_1*cse56*cse74 - P_2*cse56*cse75) + Sigma0_3
-    # Omega0: Omega0 just after contact
-    cse76 = 1/det_K0_1
-    Omega0_1 = cse76*(b0_1*(K0_22*K0_33 - K0_23*K0_32) + b0_2*(-K0_12*K0_33 + K0_13*K0_32) + b0_3*(K0_12*K0_23 - K0_13*K0_22))
-    Omega0_2 = cse76*(b0_1*(-K0_21*K0_33 + K0_23*K0_31) + b0_2*(K0_11*K0_33 - K0_13*K0_31) + b0_3*(-K0_11*K0_23 + K0_13*K0_21))
-    Omega0_3 = cse76*(b0_1*(K0_21*K0_32 - K0_22*K0_31) + b0_2*(-K0_11*K0_32 + K0_12*K0_31) + b0_3*(K0_11*K0_22 - K0_12*K0_21))
-    # omega0: omega0 just after contact
-    cse77 = 1/M
-    cse78 = 1/(M + m)
-    cse79 = M*cse78
-    cse80 = cse79*(-Omega0_1*P_2 + Omega0_2*P_1 + cse77*(M*U0_3 + m*u0_3) + qdot_c_3)
-    cse81 = Omega0_1*P_3 - Omega0_3*P_1 + cse77*(M*U0_2 + m*u0_2) + qdot_c_2
-    cse82 = m*(p_2*u0_3 - p_3*u0_2) - m*(-cse79*cse81*p_3 + cse80*p_2) + sigma0_1
-    cse83 = -Omega0_2*P_3 + Omega0_3*P_2 + cse77*(M*U0_1 + m*u0_1) + qdot_c_1
-    cse84 = m*(-p_1*u0_3 + p_3*u0_1) - m*(M*cse78*cse83*p_3 - cse80*p_1) + sigma0_2
-    cse85 = m*(p_1*u0_2 - p_2*u0_1) - m*(cse79*cse81*p_1 - cse79*cse83*p_2) + sigma0_3
-    omega0_1 = Jm_inv_11*cse82 + Jm_inv_12*cse84 + Jm_inv_13*cse85
-    omega0_2 = Jm_inv_12*cse82 + Jm_inv_22*cse84 + Jm_inv_23*cse85
-    omega0_3 = Jm_inv_13*cse82 + Jm_inv_23*cse84 + Jm_inv_33*cse85
-    # v0: v0 just after contact
-    cse86 = 1/M
-    cse87 = M/(M + m)
-    v0_1 = cse87*(-Omega0_2*P_3 + Omega0_3*P_2 + cse86*(M*U0_1 + m*u0_1) + omega0_2*p_3 - omega0_3*p_2 + qdot_c_1)
-    v0_2 = cse87*(Omega0_1*P_3 - Omega0_3*P_1 + cse86*(M*U0_2 + m*u0_2) - omega0_1*p_3 + omega0_3*p_1 + qdot_c_2)
-    v0_3 = cse87*(-Omega0_1*P_2 + Omega0_2*P_1 + cse86*(M*U0_3 + m*u0_3) + omega0_1*p_2 - omega0_2*p_1 + qdot_c_3)
-    # V0: V0 just after contact
-    cse88 = 1/M
-    V0_1 = cse88*(M*U0_1 + m*u0_1 - m*v0_1)
-    V0_2 = cse88*(M*U0_2 + m*u0_2 - m*v0_2)
-    V0_3 = cse88*(M*U0_3 + m*u0_3 - m*v0_3)
+    det_K0_1 = K0_11*adj_K0_11 + K0_12*adj_K0_12 + K0_13*adj_K0_13
+    # Ic: contact impulse on M, Eq. (9)
+    Ic_1 = (adj_K0_11*b0_1 + adj_K0_12*b0_2 + adj_K0_13*b0_3)/det_K0_1
+    Ic_2 = (adj_K0_12*b0_1 + adj_K0_22*b0_2 + adj_K0_23*b0_3)/det_K0_1
+    Ic_3 = (adj_K0_13*b0_1 + adj_K0_23*b0_2 + adj_K0_33*b0_3)/det_K0_1
+    # Omega0: Omega0 just after contact, Eq. (2')
+    Omega0_1 = Ic_1*W_M_11 + Ic_2*W_M_12 + Ic_3*W_M_13 + Lambda0_1
+    Omega0_2 = Ic_1*W_M_21 + Ic_2*W_M_22 + Ic_3*W_M_23 + Lambda0_2
+    Omega0_3 = Ic_1*W_M_31 + Ic_2*W_M_32 + Ic_3*W_M_33 + Lambda0_3
+    # omega0: omega0 just after contact, Eq. (4')
+    omega0_1 = Ic_1*W_m_11 + Ic_2*W_m_12 + Ic_3*W_m_13 + lambda0_1
+    omega0_2 = Ic_1*W_m_21 + Ic_2*W_m_22 + Ic_3*W_m_23 + lambda0_2
+    omega0_3 = Ic_1*W_m_31 + Ic_2*W_m_32 + Ic_3*W_m_33 + lambda0_3
+    # V0: V0 just after contact, Eq. (9)
+    V0_1 = Ic_1/M + U0_1
+    V0_2 = Ic_2/M + U0_2
+    V0_3 = Ic_3/M + U0_3
+    # v0: v0 just after contact, Eq. (1)
+    v0_1 = -Ic_1/m + u0_1
+    v0_2 = -Ic_2/m + u0_2
+    v0_3 = -Ic_3/m + u0_3
     # H0: angular momentum of M after contact, Eq. (5)
     H0_1 = I_11*Omega0_1 + I_12*Omega0_2 + I_13*Omega0_3
     H0_2 = I_12*Omega0_1 + I_22*Omega0_2 + I_23*Omega0_3
     H0_3 = I_13*Omega0_1 + I_23*Omega0_2 + I_33*Omega0_3
-    # h0: angular momentum of m after contact, Eq. (6)
-    h0_1 = iM_11*omega0_1 + iM_12*omega0_2 + iM_13*omega0_3
-    h0_2 = iM_12*omega0_1 + iM_22*omega0_2 + iM_23*omega0_3
-    h0_3 = iM_13*omega0_1 + iM_23*omega0_2 + iM_33*omega0_3
     # outputs
     _V0_0 = V0_1
     _V0_1 = V0_2
@@ -287,19 +246,15 @@ def build() -> ca.Function:
     _omega0_1 = omega0_2
     _omega0_2 = omega0_3
     _omega0 = ca.vertcat(_omega0_0, _omega0_1, _omega0_2)
-    _impulse_0 = M*(-U0_1 + V0_1)
-    _impulse_1 = M*(-U0_2 + V0_2)
-    _impulse_2 = M*(-U0_3 + V0_3)
+    _impulse_0 = Ic_1
+    _impulse_1 = Ic_2
+    _impulse_2 = Ic_3
     _impulse = ca.vertcat(_impulse_0, _impulse_1, _impulse_2)
-    cse89 = M*(-U0_3 + V0_3)
-    cse90 = -U0_2 + V0_2
-    cse91 = M*P_3
-    cse92 = -U0_1 + V0_1
-    _torque_0 = H0_1 + P_2*cse89 - Sigma0_1 - cse90*cse91
-    _torque_1 = H0_2 - P_1*cse89 - Sigma0_2 + cse91*cse92
-    _torque_2 = H0_3 + M*P_1*cse90 - M*P_2*cse92 - Sigma0_3
+    _torque_0 = ca.SX(0)
+    _torque_1 = ca.SX(0)
+    _torque_2 = ca.SX(0)
     _torque = ca.vertcat(_torque_0, _torque_1, _torque_2)
-    _energy_loss_0 = -0.5*(M*((-U0_1 + V0_1)*(U0_1 + V0_1) + (-U0_2 + V0_2)*(U0_2 + V0_2) + (-U0_3 + V0_3)*(U0_3 + V0_3))) - 0.5*(m*((-u0_1 + v0_1)*(u0_1 + v0_1) + (-u0_2 + v0_2)*(u0_2 + v0_2) + (-u0_3 + v0_3)*(u0_3 + v0_3))) - 0.5*((H0_1 + Sigma0_1)*(-Lambda0_1 + Omega0_1)) - 0.5*((H0_2 + Sigma0_2)*(-Lambda0_2 + Omega0_2)) - 0.5*((H0_3 + Sigma0_3)*(-Lambda0_3 + Omega0_3)) - 0.5*((h0_1 + sigma0_1)*(-lambda0_1 + omega0_1)) - 0.5*((h0_2 + sigma0_2)*(-lambda0_2 + omega0_2)) - 0.5*((h0_3 + sigma0_3)*(-lambda0_3 + omega0_3))
+    _energy_loss_0 = 0.5*(Ic_1*(qdot_c_1 + qdot_m_1) + Ic_2*(qdot_c_2 + qdot_m_2) + Ic_3*(qdot_c_3 + qdot_m_3))
     _energy_loss = ca.vertcat(_energy_loss_0)
     _H0c_0 = H0c_1
     _H0c_1 = H0c_2

@@ -1,0 +1,21 @@
+"""Benchmarks (``make bench`` = ``python -m benchmarks``), not tests.
+
+Every benchmark compares against a baseline run in the same process and
+prints the ratio.  A benchmark is a module in this package with a ``NAME``
+and a ``main()`` (keyword options it accepts are passed from the command
+line); list it in :data:`MODULES` to have ``python -m benchmarks`` run it.
+
+Timings are for one core: the casadi evaluations use serial maps, and the BLAS
+and OpenMP thread pools are limited to one thread before numpy is imported
+(unless the environment already says otherwise).
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+#: Benchmark modules run by ``python -m benchmarks``, in order.
+MODULES: tuple[str, ...] = ("benchmarks.contact", "benchmarks.docking", "benchmarks.sweep")

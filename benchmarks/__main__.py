@@ -1,0 +1,35 @@
+"""``python -m benchmarks [NAME ...] [--cases N] [--repeat R]``: run the benchmarks."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import inspect
+import sys
+
+from benchmarks import MODULES
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
+    ap.add_argument("names", nargs="*", help="benchmarks to run (default: all in MODULES)")
+    ap.add_argument("--cases", type=int, default=None, help="batch size (where applicable)")
+    ap.add_argument("--repeat", type=int, default=None, help="timed repetitions (best is kept)")
+    args = ap.parse_args(argv)
+    mods = [importlib.import_module(m) for m in MODULES]
+    by_name = {getattr(m, "NAME", m.__name__.rsplit(".", 1)[-1]): m for m in mods}
+    unknown = sorted(set(args.names) - set(by_name))
+    if unknown:
+        ap.error(f"unknown benchmark(s) {', '.join(unknown)}; known: {', '.join(by_name)}")
+    options = {"cases": args.cases, "repeat": args.repeat}
+    for name, mod in by_name.items():
+        if args.names and name not in args.names:
+            continue
+        accepted = inspect.signature(mod.main).parameters
+        mod.main(**{k: v for k, v in options.items() if v is not None and k in accepted})
+        print()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""Full-docking benchmark: ``docking.simulate`` against the independent scipy formulation.
+
+The scenario is the built-in ``idss-3d`` case (non-principal inertias,
+misaligned axes) with constant-velocity/constant-rate profiles (so the latch
+carries loads) and two attitude control forces added, so the maneuver is
+integrated from Eq. (16) with forces; 201 samples, rtol 1e-10.  Both sides
+compute contact, maneuver and latch.
+
+Equal accuracy: a reference solution is computed with the independent
+formulation at rtol 1e-13; the runtime's error against it is measured, and the
+scipy formulation is timed at the loosest tolerance (from a ladder) whose error
+is no larger.  Times are the best of ``repeat`` runs in the same process, on
+one core; the runtime's first call, which builds its integrator, is reported
+separately.
+
+Run: ``python -m benchmarks.docking`` (or through ``make bench``).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from docking.scenario import Scenario, builtin_dict
+from docking.simulate import simulate
+from tests import independent as ind
+
+NAME = "docking"
+SCIPY_LADDER = (1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+
+
+def scenario_dict() -> dict:
+    d = builtin_dict("idss-3d")
+    d["maneuver"]["samples"] = 201
+    d["maneuver"]["rtol"] = 1e-10
+    # Constant-rate profiles leave relative rates at T, so the latch carries loads.
+    d["maneuver"]["translation"] = "constant-velocity"
+    d["maneuver"]["rotation"] = "constant-rate"
+    # Two thruster pairs on M holding attitude about E2 and E3 (Eq. 44 in 3-D).
+    d["maneuver"]["force"] = [
+        {
+            "lever_arm": [-8.0, 2.0, 0.0],
+            "direction": [0.0, 0.0, 1.0],
+            "axis": [0.0, 1.0, 0.0],
+            "k_attitude": 2.0e3,
+            "k_rate": 8.0e4,
+        },
+        {
+            "lever_arm": [-8.0, 0.0, 2.0],
+            "direction": [0.0, 1.0, 0.0],
+            "axis": [0.0, 0.0, -1.0],
+            "k_attitude": 2.0e3,
+            "k_rate": 8.0e4,
+        },
+    ]
+    return d
+
+
+def _error(Omega, impulse, ref) -> float:
+    eO = np.max(np.abs(Omega - ref["Omega"])) / np.max(np.abs(ref["Omega"]))
+    scale = max(np.max(np.abs(ref["latch"]["impulse"])), 1e-300)
+    eI = np.max(np.abs(impulse - ref["latch"]["impulse"])) / scale
+    return float(max(eO, eI))
+
+
+def _best_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
+    d = scenario_dict()
+    params = ind.from_scenario(d)
+    samples = d["maneuver"]["samples"]
+    ref = ind.simulate(params, samples=samples, rtol=1e-13, atol=1e-16)
+
+    sc = Scenario.from_dict(d)
+    t0 = time.perf_counter()
+    res = simulate(sc)
+    first = time.perf_counter() - t0
+    err_rt = _error(res.maneuver.Omega, res.latch.impulse, ref)
+    t_rt = _best_time(lambda: simulate(sc), repeats)
+
+    chosen = None
+    for rtol in SCIPY_LADDER:
+        out = ind.simulate(params, samples=samples, rtol=rtol, atol=rtol * 1e-4)
+        err = _error(out["Omega"], out["latch"]["impulse"], ref)
+        if err <= err_rt:
+            chosen = (rtol, err)
+            break
+    if chosen is None:  # the ladder's tightest; report it as is
+        rtol = SCIPY_LADDER[-1]
+        chosen = (rtol, err)
+    rtol_sp, err_sp = chosen
+    t_sp = _best_time(
+        lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
+        scipy_repeats,
+    )
+    return {
+        "scenario": "idss-3d, constant-rate profiles, 2 control forces, 201 samples",
+        "runtime_rtol": d["maneuver"]["rtol"],
+        "runtime_error": err_rt,
+        "runtime_first_call_s": first,
+        "runtime_s": t_rt,
+        "scipy_rtol": rtol_sp,
+        "scipy_error": err_sp,
+        "scipy_s": t_sp,
+        "speedup": t_sp / t_rt,
+    }
+
+
+def report(r: dict) -> str:
+    return "\n".join(
+        [
+            f"full docking ({r['scenario']})",
+            f"  docking.simulate  rtol {r['runtime_rtol']:.0e}: {r['runtime_s'] * 1e3:8.2f} ms/sim"
+            f"  (first call {r['runtime_first_call_s'] * 1e3:.0f} ms),"
+            f" error {r['runtime_error']:.1e}",
+            f"  scipy two-body    rtol {r['scipy_rtol']:.0e}: {r['scipy_s'] * 1e3:8.2f} ms/sim"
+            f"  error {r['scipy_error']:.1e}",
+            f"  speed-up at equal accuracy: {r['speedup']:.0f}x (target >= 10x)",
+        ]
+    )
+
+
+def main(repeat: int | None = None) -> None:
+    r = 5 if repeat is None else max(1, repeat)
+    print(report(run(repeats=4 * r, scipy_repeats=r)))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,211 @@
+"""Sweep benchmarks: the fast batch path of ``docking sweep``.
+
+1. Batched contact, Eqs. (1)-(10): the compiled ``contact_prescribed`` mapped
+   over blocks of cases through zero-copy buffers, one core, against a numpy
+   baseline that stacks the 18x18 linear systems of the momentum balances
+   (tests/independent.py's formulation) and calls batched ``numpy.linalg.solve``.
+2. Full docking (contact, maneuver with 201 samples at rtol 1e-10, latch) of
+   the dispersed ``benchmarks.docking`` scenario (control forces, loaded
+   latch): a sweep on a local pool of 2 processes (pool start-up included),
+   against the independent scipy formulation (tests/independent.py, DOP853 at
+   the same rtol) on one core.
+3. ``docking sweep`` of 10^5 full dockings through the command line (wall
+   time, progress bar on stderr), only with ``--cases 100000`` or more.
+
+Run: ``python -m benchmarks sweep [--cases N]``.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from benchmarks.docking import scenario_dict
+from docking import _loader
+from docking import sweep as sw
+from tests import independent as ind
+
+NAME = "sweep"
+
+DISPERSIONS = {
+    "rendezvous.velocity": {"distribution": "normal", "sigma": [0.01, 0.005, 0.005]},
+    "rendezvous.angular_velocity": {"distribution": "normal", "sigma": 0.0005},
+    "rendezvous.attitude": {"distribution": "rotation", "max_angle": 0.03},
+    "rendezvous.inertia": {"distribution": "normal", "sigma": [500, 500, 500], "max_angle": 0.02},
+    "main.mass": {"distribution": "uniform", "low": 58000.0, "high": 62000.0},
+    "contact.main_point": {"distribution": "normal", "sigma": 0.02},
+}
+
+
+def _best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def contact_args(n: int, rng) -> dict:
+    M, m = rng.uniform(2e3, 2e4, n), rng.uniform(5e2, 5e3, n)
+    I = np.array([ind.random_inertia(rng, s) for s in 1.5 * M[:64]])[np.arange(n) % 64]
+    i = np.array([ind.random_inertia(rng, s) for s in m[:64]])[np.arange(n) % 64]
+    C = np.array([ind.random_rotation(rng) for _ in range(64)])[np.arange(n) % 64]
+    vec = lambda s: rng.uniform(-s, s, (n, 3))  # noqa: E731
+    return {
+        "M": M,
+        "I": I,
+        "U0": vec(0.5),
+        "Lambda0": vec(0.01),
+        "m": m,
+        "i": i,
+        "C": C,
+        "u0": vec(0.5),
+        "lambda0": vec(0.02),
+        "main_point": vec(3),
+        "rendezvous_point": vec(2),
+        "qdot_c": vec(0.1),
+        "nu0": vec(0.02),
+    }
+
+
+def numpy_contact(a: dict) -> np.ndarray:
+    """Eqs. (1)-(10) as batched 18x18 solves (the independent formulation, vectorised)."""
+    n = a["M"].size
+    E = np.eye(3)
+
+    def cross(w):
+        K = np.zeros((w.shape[0], 3, 3))
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
+        K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
+        return K
+
+    C = a["C"]
+    iM = C @ a["i"] @ np.swapaxes(C, 1, 2)
+    P = -a["main_point"]
+    p = -np.einsum("nij,nj->ni", C, a["rendezvous_point"])
+    A = np.zeros((n, 18, 18))
+    b = np.zeros((n, 18))
+    M, m = a["M"][:, None, None], a["m"][:, None, None]
+    s = [slice(3 * k, 3 * k + 3) for k in range(6)]
+    V, v, Om, om, Ic, tc = s
+    A[:, s[0], V], A[:, s[0], Ic], b[:, s[0]] = M * E, -E, a["M"][:, None] * a["U0"]
+    A[:, s[1], v], A[:, s[1], Ic], b[:, s[1]] = m * E, E, a["m"][:, None] * a["u0"]
+    A[:, s[2], Om], A[:, s[2], Ic], A[:, s[2], tc] = a["I"], cross(P), -E
+    b[:, s[2]] = np.einsum("nij,nj->ni", a["I"], a["Lambda0"])
+    A[:, s[3], om], A[:, s[3], Ic], A[:, s[3], tc] = iM, -cross(p), E
+    b[:, s[3]] = np.einsum("nij,nj->ni", iM, a["lambda0"])
+    A[:, s[4], v], A[:, s[4], om], A[:, s[4], V], A[:, s[4], Om] = E, cross(p), -E, -cross(P)
+    b[:, s[4]] = a["qdot_c"]
+    A[:, s[5], om], A[:, s[5], Om], b[:, s[5]] = E, -E, a["nu0"]
+    return np.linalg.solve(A, b[..., None])[..., 0]
+
+
+def bench_contact(n: int, repeat: int) -> dict:
+    rng = np.random.default_rng(1)
+    a = contact_args(n, rng)
+    gen = _loader.load("contact_prescribed")
+    fn = sw._Mapped(gen.function, True, None, sw.CLOSED_FORM_BLOCK)
+    out = sw._call_generated(gen, fn, a, n)
+    z = numpy_contact(a)
+    err = np.abs(out["impulse"] - z[:, 12:15]).max() / np.abs(z[:, 12:15]).max()
+    t_c = _best(lambda: sw._call_generated(gen, fn, a, n), repeat)
+    t_np = _best(lambda: numpy_contact(a), max(1, repeat // 2))
+    return {
+        "n": n,
+        "compiled": fn.compiled,
+        "casadi": n / t_c,
+        "numpy": n / t_np,
+        "ratio": t_np / t_c,
+        "err": err,
+    }
+
+
+def bench_docking(n: int) -> dict:
+    d = scenario_dict()
+    d["dispersions"] = DISPERSIONS
+    spec = sw.load_spec(d, seed=1)
+    sw.run_chunk(spec, 0, 4)  # compile / load the libraries once (cached for the workers)
+    t1 = time.perf_counter()
+    sw.sweep(spec, n // 4, workers=1)
+    one = (n // 4) / (time.perf_counter() - t1)
+    t = time.perf_counter()
+    sw.sweep(spec, n, workers=2)
+    two = n / (time.perf_counter() - t)
+    # the independent scipy formulation, same scenario and rtol, one core
+    s = ind.from_scenario(scenario_dict())
+    k = 3
+    ts = _best(lambda: ind.simulate(s, samples=201, rtol=1e-10, atol=1e-13), k)
+    return {
+        "n": n,
+        "one_core": one,
+        "two_cores": two,
+        "scipy": 1.0 / ts,
+        "ratio": two / (1.0 / ts),
+        "ratio_per_core": one / (1.0 / ts),
+    }
+
+
+def bench_cli(n: int) -> float:
+    d = scenario_dict()
+    import tomli_w
+
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "sweep.toml"
+        p.write_text(tomli_w.dumps({**d, "dispersions": DISPERSIONS}))
+        t = time.perf_counter()
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "docking",
+                "sweep",
+                str(p),
+                "--samples",
+                str(n),
+                "--workers",
+                "2",
+                "--out",
+                str(Path(tmp) / "r.parquet"),
+            ],
+            check=True,
+        )
+        return time.perf_counter() - t
+
+
+def main(cases: int | None = None, repeat: int | None = None) -> None:
+    r = repeat or 5
+    if cases is not None and cases < 0:  # -1: contact only (quick check)
+        print(bench_contact(1_000_000, r))
+        return
+    c = bench_contact(1_000_000, r)
+    print(
+        "sweep: batched contact, Eqs. (1)-(10), one core, "
+        f"{c['n']} cases ({'compiled C' if c['compiled'] else 'CasADi VM'})"
+    )
+    print(f"  docking (mapped, buffers)   {c['casadi'] / 1e6:8.2f} M cases/s   (target >= 5)")
+    print(f"  numpy batched linalg.solve  {c['numpy'] / 1e6:8.2f} M cases/s")
+    print(f"  ratio {c['ratio']:.1f}x (target >= 10x); max rel. difference {c['err']:.1e}")
+    n = 4000 if cases is None else min(cases, 20000)
+    f = bench_docking(n)
+    print(
+        "sweep: full docking (contact, maneuver 201 samples rtol 1e-10, latch), "
+        f"{f['n']} dispersed cases"
+    )
+    print(f"  docking sweep, 2 processes  {f['two_cores']:8.0f} sims/s   (target >= 1000)")
+    print(f"  docking sweep, 1 process    {f['one_core']:8.0f} sims/s")
+    print(f"  scipy formulation, 1 core   {f['scipy']:8.1f} sims/s")
+    print(
+        f"  ratio {f['ratio']:.0f}x on 2 cores, {f['ratio_per_core']:.0f}x per core (target >= 10x)"
+    )
+    if cases is not None and cases >= 100_000:
+        wall = bench_cli(cases)
+        print(
+            f"sweep: `docking sweep --samples {cases} --workers 2`: {wall:.1f} s wall "
+            "(target < 180 s)"
+        )

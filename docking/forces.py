@@ -1,0 +1,173 @@
+"""Control forces on the main vehicle during the maneuver (Eqs. 11, 13, 44).
+
+Each :class:`ControlForce` acts on M at a lever arm L from M's mass centre,
+along a direction d fixed in M, with the proportional-derivative magnitude of
+the paper's Eq. (44) generalised to 3-D:
+
+    F = -(k_attitude θ·a + k_rate Ω·a) d
+
+where θ is M's rotation vector since contact (the axis-angle vector of the
+attitude quaternion), Ω M's angular velocity and a a feedback axis fixed in M.
+``direction`` and ``axis`` are normalised.  Everything is in main axes at t.
+
+A Python callable ``law(t, state) -> [(lever_arm, force), ...]`` may be given
+instead (:data:`ForceLaw`); ``state`` is a :class:`ManeuverState`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+from docking import _validate as v
+
+#: Parameters per force in the integrator's parameter vector.
+N_FORCE_PARAMS = 11
+
+# Below this squared sine of half the rotation angle, θ uses its series: the
+# closed form's derivative is 0/0 at θ = 0, where the integration starts.
+_SERIES_S2 = 1e-10
+
+
+class ManeuverState(NamedTuple):
+    """What a force law sees: M's state at time t."""
+
+    quat: np.ndarray  #: attitude, scalar-first, main axes at t -> main axes at contact
+    Omega: np.ndarray  #: angular velocity of M, main axes at t [rad/s]
+    VC: np.ndarray  #: CMC velocity, main axes at contact (inertial) [m/s]
+    rotation_vector: np.ndarray  #: θ, M's rotation since contact [rad]
+
+
+#: ``law(t, state)`` returns the forces on M as (lever arm, force) pairs, main axes at t.
+ForceLaw = Callable[[float, ManeuverState], Sequence[tuple[ArrayLike, ArrayLike]]]
+
+
+@dataclass(frozen=True, eq=False)
+class ControlForce:
+    """A proportional control force on M, Eq. (44) in 3-D.
+
+    Parameters
+    ----------
+    lever_arm : L, point of application from M's mass centre, main axes [m].
+    direction : d, line of action fixed in M (normalised).
+    axis : a, feedback axis fixed in M (normalised).
+    k_attitude : attitude gain [N/rad].
+    k_rate : rate gain [N s/rad].
+    name : prefix of error messages (the scenario key).
+    """
+
+    lever_arm: ArrayLike
+    direction: ArrayLike
+    axis: ArrayLike
+    k_attitude: float = 0.0
+    k_rate: float = 0.0
+    name: str = "force"
+
+    def __post_init__(self) -> None:
+        n = self.name
+        set_ = object.__setattr__
+        set_(
+            self, "lever_arm", _single(v.vector(self.lever_arm, f"{n}.lever_arm"), f"{n}.lever_arm")
+        )
+        set_(self, "direction", _unit(self.direction, f"{n}.direction"))
+        set_(self, "axis", _unit(self.axis, f"{n}.axis"))
+        set_(
+            self,
+            "k_attitude",
+            float(_single(v.scalar(self.k_attitude, f"{n}.k_attitude"), f"{n}.k_attitude")),
+        )
+        set_(self, "k_rate", float(_single(v.scalar(self.k_rate, f"{n}.k_rate"), f"{n}.k_rate")))
+
+    def params(self) -> np.ndarray:
+        return np.concatenate(
+            [self.lever_arm, self.direction, self.axis, [self.k_attitude, self.k_rate]]
+        )
+
+
+def _single(a: np.ndarray, field: str) -> np.ndarray:
+    if a.ndim not in (0, 1):
+        raise v.InputError(field, "a maneuver takes one case, not a batch")
+    return a
+
+
+def _unit(value, field: str) -> np.ndarray:
+    a = _single(v.vector(value, field), field)
+    n = float(np.linalg.norm(a))
+    if not n > 0:
+        raise v.InputError(field, "must be a non-zero vector")
+    return a / n
+
+
+def rotation_vector(quat) -> ca.SX:
+    """θ = 2 atan2(|v|, w) v/|v| for quat = (w, v), differentiable at θ = 0.
+
+    Invariant to the quaternion's scale.  The angle runs continuously in
+    [0, 2π) as w changes sign (the trajectory starts at the identity).
+    """
+    w, vec = quat[0], quat[1:4]
+    s2 = ca.dot(vec, vec)
+    small = ca.logic_and(s2 < _SERIES_S2 * (w * w), w > 0)
+    # atan(x)/x = 1 - x²/3 + x⁴/5 - ..., x = |v|/w: the series never divides by |v|.
+    x2 = s2 / (w * w + (1 - small))  # guarded denominator in the unused branch
+    series = 2 / (w + (1 - small)) * (1 - x2 / 3 + x2 * x2 / 5)
+    s_safe = ca.sqrt(ca.if_else(small, 1, s2))
+    exact = 2 * ca.atan2(s_safe, w) / s_safe
+    return ca.if_else(small, series, exact) * vec
+
+
+def rotation_vector_np(quat: np.ndarray) -> np.ndarray:
+    """Numeric :func:`rotation_vector` for arrays of shape (..., 4)."""
+    q = np.asarray(quat, dtype=float)
+    w, vec = q[..., 0], q[..., 1:]
+    s = np.linalg.norm(vec, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        f = np.where(s > 1e-300, 2 * np.arctan2(s, w) / np.where(s > 1e-300, s, 1.0), 2 / w)
+    return f[..., None] * vec
+
+
+def params(forces: Sequence[ControlForce]) -> np.ndarray:
+    """Numeric parameter vector of a list of forces."""
+    if not forces:
+        return np.zeros(0)
+    return np.concatenate([f.params() for f in forces])
+
+
+def expressions(quat, Omega, p, count: int) -> tuple[list[ca.SX], ca.SX, ca.SX]:
+    """Per-force vectors, resultant F and moment N = Σ L_k x F_k (SX), from the
+    parameter vector ``p`` of ``count`` forces."""
+    theta = rotation_vector(quat)
+    each: list[ca.SX] = []
+    F = ca.SX.zeros(3)
+    N = ca.SX.zeros(3)
+    for k in range(count):
+        b = k * N_FORCE_PARAMS
+        L, d, a = p[b : b + 3], p[b + 3 : b + 6], p[b + 6 : b + 9]
+        k_att, k_rate = p[b + 9], p[b + 10]
+        Fk = -(k_att * ca.dot(theta, a) + k_rate * ca.dot(Omega, a)) * d
+        each.append(Fk)
+        F += Fk
+        N += ca.cross(L, Fk)
+    return each, F, N
+
+
+def evaluate_law(law: ForceLaw, t: float, state: ManeuverState, field: str = "forces"):
+    """Call a user force law; returns (levers (K, 3), forces (K, 3))."""
+    try:
+        pairs = list(law(t, state))
+    except Exception as exc:  # noqa: BLE001 -- report the user's failure with the field
+        raise v.InputError(field, f"the force law raised {type(exc).__name__}: {exc}") from exc
+    levers = np.zeros((len(pairs), 3))
+    forces = np.zeros((len(pairs), 3))
+    for k, pair in enumerate(pairs):
+        try:
+            L, F = pair
+        except (TypeError, ValueError) as exc:
+            raise v.InputError(field, f"item {k} must be a (lever_arm, force) pair") from exc
+        levers[k] = _single(v.vector(L, f"{field}[{k}].lever_arm"), f"{field}[{k}].lever_arm")
+        forces[k] = _single(v.vector(F, f"{field}[{k}].force"), f"{field}[{k}].force")
+    return levers, forces

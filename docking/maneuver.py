@@ -1,0 +1,519 @@
+"""The continuous maneuver: integration of M's motion, Eqs. (11)-(22).
+
+The right-hand side is the generated ``maneuver_rates`` function (Eq. 16 solved
+for Ω̇ with Eqs. 18-22, the attitude quaternion's kinematics and Eq. 11), fed
+with the prescribed relative motion (:mod:`docking.profiles`) and the control
+forces (:mod:`docking.forces`), and integrated with ``casadi.integrator``.
+
+Numerical set-up (why, not what):
+
+- Without control forces the default is Eq. (17), the first integral: only
+  the attitude is integrated and Ω follows algebraically from the constant
+  h^c (generated ``maneuver_angular_velocity``), so h^c is conserved to
+  rounding.  With forces, Ω is integrated from Eq. (16) solved for Ω̇
+  (generated ``maneuver_rates``).
+- Time is normalised, τ = t/T, and the state is scaled: Ω̃ = Ω T (radians per
+  maneuver duration, the same scale as the quaternion's vector part) and
+  ΔV = (V^c - V^c_0)/V_s.  One scalar absolute tolerance then means the same
+  thing for every component, and the integrator depends on the scenario only
+  through its parameter vector, so it is built once per combination of
+  profiles, number of forces, samples, tolerance and method, and reused.
+- The quaternion stays normalised: the generated kinematics receive q/|q|, and
+  the stabilising term κ(1 - |q|²) q (κ = 1 per maneuver duration) is added to
+  its rate.  It vanishes on the exact solution and damps the integrator's
+  drift of |q| instead of letting it accumulate.  Outputs are renormalised.
+- ``abstol = rtol * 1e-3`` on the scaled states: quaternion components and Ω̃
+  pass through zero, where the relative tolerance alone would be meaningless.
+- The default method is ``erk`` (adaptive Runge-Kutta 5(4)): the problem is
+  smooth and, for realistic gains, not stiff, and at equal ``rtol`` it was the
+  more accurate of the two (global error about ``rtol`` on the paper's
+  examples and random 3-D cases, against 10-30 ``rtol`` for CVODES) at the
+  same cost.  ``cvodes`` (BDF) is there for stiff cases.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+from docking import _loader
+from docking import _validate as v
+from docking import forces as fz
+from docking.profiles import N_PARAMS as N_MOTION_PARAMS
+from docking.profiles import Motion, quaternion_matrix
+
+Method = Literal["cvodes", "erk"]
+METHODS: tuple[str, ...] = ("cvodes", "erk")
+
+_KAPPA = 1.0  # quaternion norm stabilisation gain, per unit τ
+_ABSTOL_FACTOR = 1e-3
+_MAX_STEPS = 100_000
+
+# Parameter vector layout: M, I(9), m, i(9), g(3), T, Vs, VC0(3), H0c(3), motion, forces.
+_P_M, _P_I, _P_m, _P_i, _P_g, _P_T, _P_VS, _P_VC0, _P_HC = (
+    0,
+    slice(1, 10),
+    10,
+    slice(11, 20),
+    slice(20, 23),
+    23,
+    24,
+    slice(25, 28),
+    slice(28, 31),
+)
+_P_MOTION = slice(31, 31 + N_MOTION_PARAMS)
+_P_FORCES0 = 31 + N_MOTION_PARAMS
+
+
+@dataclass(frozen=True)
+class ManeuverResult:
+    """M's motion during the maneuver, sampled on the output grid.
+
+    Vectors are in main axes at the sample's instant unless noted.  Arrays have
+    the sample index first.  ``to_dict()`` returns the keys of the scenario
+    output (``t`` ... ``VC_T``); the other fields are for analysis.
+    """
+
+    t: np.ndarray  #: sample times [s], 0 ... T
+    Omega: np.ndarray  #: angular velocity of M [rad/s]
+    attitude: np.ndarray  #: quaternion, scalar-first, main axes at t -> at contact
+    rotation_vector: np.ndarray  #: θ, M's rotation since contact [rad]
+    control_force: np.ndarray  #: (samples, K, 3) each control force on M [N]
+    mechanism_force: np.ndarray  #: force of the docking mechanism on M [N]
+    mechanism_torque: np.ndarray  #: mechanism torque on M about its mass centre [N m]
+    Omega_T: np.ndarray  #: Ω at T, main axes at T [rad/s]
+    VC_T: np.ndarray  #: CMC velocity at T, main axes at T [m/s]
+    VC: np.ndarray = field(repr=False)  #: CMC velocity, main axes at contact [m/s]
+    hc: np.ndarray = field(repr=False)  #: system angular momentum about the CMC [kg m^2/s]
+    Hc: np.ndarray = field(repr=False)  #: hc in main axes at contact [kg m^2/s]
+    port_position: np.ndarray = field(repr=False)  #: s(t) [m]
+    q: np.ndarray = field(repr=False)  #: m's mass centre from M's [m]
+    qdot_rel: np.ndarray = field(repr=False)  #: q̇' [m/s]
+    C: np.ndarray = field(repr=False)  #: (samples, 3, 3) m's attitude relative to M
+    nu: np.ndarray = field(repr=False)  #: ν [rad/s]
+    lever_arm: np.ndarray = field(repr=False)  #: (samples, K, 3) lever arms of the forces [m]
+
+    _KEYS = (
+        "t",
+        "Omega",
+        "attitude",
+        "rotation_vector",
+        "control_force",
+        "mechanism_force",
+        "mechanism_torque",
+        "Omega_T",
+        "VC_T",
+    )
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict of the scenario output keys."""
+        return {k: np.asarray(getattr(self, k)).tolist() for k in self._KEYS}
+
+
+@dataclass(frozen=True)
+class _Model:
+    integrator: ca.Function
+    outputs: ca.Function  # mapped over the samples: (tau, x, P) -> ...
+
+
+def _generated(name: str) -> ca.Function:
+    return _loader.load(name).function
+
+
+def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN=None):
+    """The scaled ODE right-hand side and everything the outputs need (SX).
+
+    State: quaternion (4), then Ω̃ = Ω T (3, rates formulation only), then
+    ΔV (3), then the motion's auxiliary state.  ``FN`` = (F, N) symbols when
+    the forces come from outside (a force law); else the Eq. (44) forces.
+    """
+    T = P[_P_T]
+    t = tau * T
+    quat = x[0:4]
+    qn = quat / ca.norm_2(quat)
+    k = 4 if first_integral else 7
+    c = x[k + 3 :]
+    mo = dict(zip(motion.function.name_out(), motion.function(t, P[_P_MOTION], c), strict=True))
+    body = {
+        "M": P[_P_M],
+        "I": P[_P_I],
+        "m": P[_P_m],
+        "i": P[_P_i],
+        "quat": qn,
+        "q": mo["q"],
+        "qdot_rel": mo["qdot_rel"],
+        "C": mo["C"],
+        "nu": mo["nu"],
+    }
+    if first_integral:
+        # Eq. (17): without control forces h^c is constant in inertial axes,
+        # and Ω follows algebraically from the attitude.
+        Omega = _generated("maneuver_angular_velocity").call({**body, "Hc": P[_P_HC]})["Omega"]
+    else:
+        Omega = x[4:7] / T
+    if FN is None:
+        each, F, N = fz.expressions(qn, Omega, P[_P_FORCES0:], n_forces)
+    else:
+        each, (F, N) = [], FN
+    r = _generated("maneuver_rates").call(
+        {
+            **body,
+            "Omega": Omega,
+            "qddot_rel": mo["qddot_rel"],
+            "nudot": mo["nudot"],
+            "F": F,
+            "N": N,
+            "g": P[_P_g],
+        }
+    )
+    parts = [T * r["quat_dot"] + _KAPPA * (1 - ca.dot(quat, quat)) * quat]
+    if not first_integral:
+        parts.append(T * T * r["Omega_dot"])
+    parts.append(T * r["VC_dot"] / P[_P_VS])
+    if motion.n_aux:
+        rate = motion.aux_rate(t, P[_P_MOTION], c)
+        parts.append(T * rate + _KAPPA * (1 - ca.dot(c, c)) * c)
+    outs = _outputs(P, x[k : k + 3], r, mo, qn, Omega, each)
+    return ca.vertcat(*parts), outs
+
+
+def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
+    R = quaternion_matrix(qn)
+    return {
+        "Omega": Omega,
+        "attitude": qn,
+        "rotation_vector": fz.rotation_vector(qn),
+        "control_force": ca.vertcat(*each) if each else ca.SX.zeros(0),
+        "mechanism_force": r["mechanism_force"],
+        "mechanism_torque": r["mechanism_torque"],
+        "VC": P[_P_VC0] + dV * P[_P_VS],
+        "hc": r["hc"],
+        "Hc": R @ r["hc"],
+        "port_position": mo["s"],
+        "q": mo["q"],
+        "qdot_rel": mo["qdot_rel"],
+        "C": mo["C"],
+        "nu": mo["nu"],
+    }
+
+
+def _opts(method: str, rtol: float) -> dict:
+    # CVODES keeps its defaults beyond the tolerances: BDF with Newton iterations
+    # on the AD Jacobian (finite differences through a force-law callback).
+    return {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol, "max_num_steps": _MAX_STEPS}
+
+
+def _grid(samples: int) -> list[float]:
+    return np.linspace(0.0, 1.0, samples).tolist()
+
+
+def _n_state(motion: Motion, first_integral: bool) -> int:
+    return (7 if first_integral else 10) + motion.n_aux
+
+
+def _build(
+    motion: Motion, n_forces: int, samples: int, rtol: float, method: str, first_integral: bool
+) -> _Model:
+    tau = ca.SX.sym("tau")
+    x = ca.SX.sym("x", _n_state(motion, first_integral))
+    P = ca.SX.sym("P", _P_FORCES0 + fz.N_FORCE_PARAMS * n_forces)
+    rhs, outs = _dynamics(tau, x, P, motion, n_forces, first_integral)
+    dae = {"t": tau, "x": x, "p": P, "ode": rhs}
+    integ = ca.integrator("maneuver", method, dae, 0.0, _grid(samples), _opts(method, rtol))
+    out = ca.Function(
+        "maneuver_outputs", [tau, x, P], list(outs.values()), ["tau", "x", "P"], list(outs)
+    )
+    return _Model(integ, out.map(samples, "serial"))
+
+
+_CACHE: dict[tuple, _Model] = {}
+_CACHE_SIZE = 32
+
+
+def _model(
+    motion: Motion, n_forces: int, samples: int, rtol: float, method: str, first_integral: bool
+) -> _Model:
+    if motion.key is None:
+        return _build(motion, n_forces, samples, rtol, method, first_integral)
+    key = (motion.key, n_forces, samples, rtol, method, first_integral)
+    model = _CACHE.get(key)
+    if model is None:
+        if len(_CACHE) >= _CACHE_SIZE:
+            _CACHE.pop(next(iter(_CACHE)))
+        model = _CACHE[key] = _build(motion, n_forces, samples, rtol, method, first_integral)
+    return model
+
+
+def _velocity_scale(motion: Motion, gravity: np.ndarray, VC0: np.ndarray) -> float:
+    start = motion.at_start()
+    T = motion.duration
+    span = float(np.linalg.norm(start["q"])) + float(np.linalg.norm(start["sdot"])) * T
+    vs = max(float(np.linalg.norm(gravity)) * T, span / T, float(np.linalg.norm(VC0)) * 1e-6)
+    return vs if vs > 0 else 1.0
+
+
+Formulation = Literal["auto", "rates", "first-integral"]
+
+
+def integrate(
+    *,
+    main_mass: float,
+    main_inertia: ArrayLike,
+    rendezvous_mass: float,
+    rendezvous_inertia: ArrayLike,
+    Omega0: ArrayLike,
+    VC0: ArrayLike,
+    H0c: ArrayLike,
+    motion: Motion,
+    forces: Sequence[fz.ControlForce] | fz.ForceLaw = (),
+    gravity: ArrayLike = (0.0, 0.0, 0.0),
+    samples: int = 201,
+    rtol: float = 1e-10,
+    method: Method = "erk",
+    formulation: Formulation = "auto",
+) -> ManeuverResult:
+    """Integrate M's motion from just after contact (t = 0+) to T.
+
+    Parameters
+    ----------
+    main_mass, main_inertia : M and I (main axes).
+    rendezvous_mass, rendezvous_inertia : m and i (rendezvous axes).
+    Omega0 : M's angular velocity just after contact (main axes) [rad/s].
+    VC0 : CMC velocity, main axes at contact, Eq. (12) [m/s].
+    H0c : system angular momentum about the CMC after contact, main axes at
+        contact [kg m^2/s] (the constant of Eq. 17).
+    motion : the prescribed relative motion (:mod:`docking.profiles`).
+    forces : control forces (:class:`~docking.forces.ControlForce`), or a force
+        law ``law(t, state)`` (integrated through a Python callback: slower).
+    gravity : uniform g, main axes at contact [m/s^2] (acts at the CMC, Eq. 11).
+    samples : number of output times, evenly spaced over [0, T], >= 2.
+    rtol : relative tolerance of the integrator.
+    method : ``"erk"`` (default: CasADi's adaptive explicit Runge-Kutta 5(4);
+        the global error of the results is about ``rtol``) or ``"cvodes"``
+        (Sundials CVODES, BDF with Newton iterations on the AD Jacobian: for
+        stiff cases such as very high feedback gains; at equal ``rtol`` its
+        global error is typically 10-30 times larger).
+    formulation : ``"rates"`` integrates Ω from Eq. (16) solved for Ω̇
+        (generated ``maneuver_rates``); ``"first-integral"`` integrates only
+        the attitude and takes Ω from Eq. (17) (generated
+        ``maneuver_angular_velocity``), which holds only without control
+        forces and conserves h^c exactly.  ``"auto"`` (default) uses the first
+        integral when there are no control forces.
+    """
+    if method not in METHODS:
+        raise v.InputError(
+            "maneuver.method", f"must be one of {', '.join(METHODS)}, got {method!r}"
+        )
+    if formulation not in ("auto", "rates", "first-integral"):
+        raise v.InputError(
+            "formulation", f"must be 'auto', 'rates' or 'first-integral', got {formulation!r}"
+        )
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+        raise v.InputError("maneuver.samples", f"must be an integer >= 2, got {samples!r}")
+    samples = int(samples)
+    rtol = float(v.scalar(rtol, "maneuver.rtol", positive=True))
+    if not 1e-15 <= rtol <= 1e-3:
+        raise v.InputError("maneuver.rtol", f"must lie in [1e-15, 1e-3], got {rtol}")
+    g = v.vector(gravity, "maneuver.gravity")
+    Om0, VC0, H0c = (v.vector(a, n) for a, n in ((Omega0, "Omega0"), (VC0, "VC0"), (H0c, "H0c")))
+    law = callable(forces)
+    if not law:
+        forces = tuple(forces)
+        for k, f in enumerate(forces):
+            if not isinstance(f, fz.ControlForce):
+                raise v.InputError(f"maneuver.force[{k}]", f"expected a ControlForce, got {f!r}")
+    forced = law or len(forces) > 0
+    if formulation == "first-integral" and forced:
+        raise v.InputError(
+            "formulation", "the first integral (Eq. 17) holds only without control forces"
+        )
+    first_integral = formulation == "first-integral" or (formulation == "auto" and not forced)
+    T = motion.duration
+    vs = _velocity_scale(motion, g, VC0)
+    base = np.concatenate(
+        [
+            [float(main_mass)],
+            np.asarray(main_inertia, dtype=float).reshape(9),
+            [float(rendezvous_mass)],
+            np.asarray(rendezvous_inertia, dtype=float).reshape(9),
+            g,
+            [T, vs],
+            VC0,
+            H0c,
+            motion.params,
+        ]
+    )
+    x0 = np.concatenate(
+        [[1.0, 0.0, 0.0, 0.0], [] if first_integral else Om0 * T, np.zeros(3), motion.aux0]
+    )
+    if law:
+        res = _integrate_law(base, x0, motion, forces, samples, rtol, method)
+    else:
+        P = np.concatenate([base, fz.params(forces)])
+        model = _model(motion, len(forces), samples, rtol, method, first_integral)
+        xs = _run(model.integrator, x0, P)
+        out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
+        res = {
+            k: np.asarray(val, dtype=float).T
+            for k, val in zip(model.outputs.name_out(), out, strict=True)
+        }
+        levers = np.array([f.lever_arm for f in forces]).reshape(len(forces), 3)
+        res["lever_arm"] = np.broadcast_to(levers, (samples, len(forces), 3)).copy()
+        res["control_force"] = res["control_force"].reshape(samples, len(forces), 3)
+    return _result(res, T, samples)
+
+
+def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
+    try:
+        xf = integ(x0=x0, p=P)["xf"]
+    except RuntimeError as exc:
+        raise RuntimeError(
+            "maneuver: the integrator failed (the scenario may be numerically extreme, or the "
+            f"tolerance too tight): {exc}"
+        ) from exc
+    xs = np.asarray(xf, dtype=float)
+    if not np.all(np.isfinite(xs)):
+        raise RuntimeError("maneuver: the integration produced non-finite values")
+    return xs
+
+
+def _result(res: dict, T: float, samples: int) -> ManeuverResult:
+    t = np.linspace(0.0, T, samples)
+    att = res["attitude"]
+    att = att / np.linalg.norm(att, axis=1, keepdims=True)
+    R_T = _quat_to_matrix(att[-1])
+    return ManeuverResult(
+        t=t,
+        Omega=res["Omega"],
+        attitude=att,
+        rotation_vector=res["rotation_vector"],
+        control_force=res["control_force"],
+        mechanism_force=res["mechanism_force"],
+        mechanism_torque=res["mechanism_torque"],
+        Omega_T=res["Omega"][-1].copy(),
+        VC_T=R_T.T @ res["VC"][-1],
+        VC=res["VC"],
+        hc=res["hc"],
+        Hc=res["Hc"],
+        port_position=res["port_position"],
+        q=res["q"],
+        qdot_rel=res["qdot_rel"],
+        C=res["C"].reshape(samples, 3, 3),
+        nu=res["nu"],
+        lever_arm=res["lever_arm"],
+    )
+
+
+def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+# --------------------------------------------------------------------------
+# force laws given as Python callables
+# --------------------------------------------------------------------------
+
+
+class _LawCallback(ca.Callback):
+    """F and N of a user force law, as a CasADi node (numeric only; finite
+    differences if a Jacobian is asked for)."""
+
+    def __init__(self, law, base: np.ndarray, nx: int):
+        ca.Callback.__init__(self)
+        self.law = law
+        self.T = float(base[_P_T])
+        self.vs = float(base[_P_VS])
+        self.VC0 = np.asarray(base[_P_VC0], dtype=float)
+        self.nx = nx
+        self.construct("force_law", {"enable_fd": True})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 2
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(1, 1) if i == 0 else ca.Sparsity.dense(self.nx, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(3, 1)
+
+    def eval(self, arg):
+        tau = float(arg[0])
+        x = np.asarray(arg[1], dtype=float).ravel()
+        _, _, F, N = _apply_law(self.law, tau * self.T, _state(x, self.T, self.vs, self.VC0))
+        return [ca.DM(F), ca.DM(N)]
+
+
+def _state(x: np.ndarray, T: float, vs: float, VC0: np.ndarray) -> fz.ManeuverState:
+    q = x[0:4] / np.linalg.norm(x[0:4])
+    return fz.ManeuverState(q, x[4:7] / T, VC0 + x[7:10] * vs, fz.rotation_vector_np(q))
+
+
+def _apply_law(law, t: float, state: fz.ManeuverState):
+    levers, forces = fz.evaluate_law(law, t, state)
+    F = forces.sum(axis=0) if len(forces) else np.zeros(3)
+    N = np.cross(levers, forces).sum(axis=0) if len(forces) else np.zeros(3)
+    return levers, forces, F, N
+
+
+def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict:
+    nx = _n_state(motion, False)
+    tau, x = ca.SX.sym("tau"), ca.SX.sym("x", nx)
+    P = ca.SX.sym("P", _P_FORCES0)
+    F_in, N_in = ca.SX.sym("F", 3), ca.SX.sym("N", 3)
+    rhs, outs = _dynamics(tau, x, P, motion, 0, False, FN=(F_in, N_in))
+    ode_fn = ca.Function("ode", [tau, x, P, F_in, N_in], [rhs])
+    out_fn = ca.Function(
+        "maneuver_outputs",
+        [tau, x, P, F_in, N_in],
+        list(outs.values()),
+        ["tau", "x", "P", "F", "N"],
+        list(outs),
+    )
+    cb = _LawCallback(law, base, nx)
+    # The callback cannot live in an SX graph: assemble the ODE in MX.
+    tau_m, x_m, P_m = ca.MX.sym("tau"), ca.MX.sym("x", nx), ca.MX.sym("P", _P_FORCES0)
+    F_m, N_m = cb(tau_m, x_m)
+    dae = {"t": tau_m, "x": x_m, "p": P_m, "ode": ode_fn(tau_m, x_m, P_m, F_m, N_m)}
+    integ = ca.integrator("maneuver_law", method, dae, 0.0, _grid(samples), _opts(method, rtol))
+    xs = _run(integ, x0, base)
+    grid = np.linspace(0.0, 1.0, samples)
+    T, vs, VC0 = float(base[_P_T]), float(base[_P_VS]), np.asarray(base[_P_VC0])
+    rows: list[dict] = []
+    levers_all, forces_all = [], []
+    for k in range(samples):
+        xk = xs[:, k]
+        levers, forces, F, N = _apply_law(law, grid[k] * T, _state(xk, T, vs, VC0))
+        vals = out_fn(grid[k], xk, base, F, N)
+        rows.append(
+            {
+                n: np.asarray(val, dtype=float).ravel()
+                for n, val in zip(out_fn.name_out(), vals, strict=True)
+            }
+        )
+        levers_all.append(levers)
+        forces_all.append(forces)
+    if len({len(f) for f in forces_all}) != 1:
+        raise v.InputError(
+            "maneuver.force", "the force law must return the same number of forces at every time"
+        )
+    res = {n: np.array([row[n] for row in rows]) for n in rows[0]}
+    res["control_force"] = np.array(forces_all)
+    res["lever_arm"] = np.array(levers_all)
+    return res
+
+
+__all__ = ["METHODS", "ManeuverResult", "integrate"]

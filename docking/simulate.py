@@ -1,0 +1,154 @@
+"""The whole docking: contact -> maneuver -> latch (:func:`simulate`).
+
+1. Contact (impulsive, Eqs. 1-10), with the prescriptions implied by the
+   maneuver at t = 0+ (q̇_c = ṡ(0+), ν0 = ν(0+)).
+2. Maneuver (Eqs. 11-22), integrated from Ω0 and V^c_0 (Eq. 12).
+3. Latch (impulsive, Eqs. 23-33) at T, from the prescribed q_T, q̇'_T, ν_T,
+   C_T and the integrated Ω_T, V^c_T, all in main axes at T.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from docking import _validate as v
+from docking.contact import ContactResult, contact
+from docking.latch import LatchResult, latch
+from docking.maneuver import ManeuverResult, integrate
+from docking.profiles import CONSISTENCY_TOL
+from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+
+#: Keys of the ``latch`` part of :meth:`SimulationResult.to_dict` (the scenario output).
+LATCH_KEYS = ("OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss")
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Result of :func:`simulate`; ``maneuver`` and ``latch`` are None when the
+    scenario has no such phase."""
+
+    scenario: Scenario
+    contact: ContactResult
+    maneuver: ManeuverResult | None
+    latch: LatchResult | None
+
+    def to_dict(self) -> dict:
+        """JSON-ready: ``contact`` and, when present, ``maneuver`` and ``latch``."""
+        out: dict[str, Any] = {"contact": self.contact.to_dict()}
+        if self.maneuver is not None:
+            out["maneuver"] = self.maneuver.to_dict()
+        if self.latch is not None:
+            d = self.latch.to_dict()
+            out["latch"] = {k: d[k] for k in LATCH_KEYS}
+        return out
+
+
+def _latch(scenario: Scenario, maneuver: ManeuverResult) -> LatchResult:
+    """The latch at the end of ``maneuver``: prescribed q_T, q̇'_T, ν_T, C_T
+    (t -> T-) and the integrated Ω_T, V^c_T, all in main axes at T."""
+    return latch(
+        scenario.main,
+        scenario.rendezvous,
+        relative_attitude=maneuver.C[-1],
+        q=maneuver.q[-1],
+        qdot_rel=maneuver.qdot_rel[-1],
+        nu=maneuver.nu[-1],
+        Omega_T=maneuver.Omega_T,
+        VC_T=maneuver.VC_T,
+        latch_point=scenario.latch.main_point,
+    )
+
+
+def simulate(scenario: Scenario | str | Path) -> SimulationResult:
+    """Run a scenario: contact, then (if present) the maneuver and the latch.
+
+    ``scenario`` is a :class:`~docking.Scenario`, the name of a built-in
+    scenario, or the path of a TOML file.
+    """
+    sc = _as_scenario(scenario)
+    problems = sc.problems()
+    if problems:
+        raise ScenarioError(problems)
+    ct = sc.contact
+    qdot_c, nu0 = sc.contact_prescriptions()
+    res_c = contact(
+        sc.main,
+        sc.rendezvous,
+        main_point=ct.main_point,
+        rendezvous_point=ct.rendezvous_point,
+        relative_velocity=qdot_c,
+        relative_angular_velocity=nu0,
+        model=ct.model,
+    )
+    _finite("contact", res_c.to_dict())
+    if sc.maneuver is None:
+        return SimulationResult(sc, res_c, None, None)
+
+    mv = sc.maneuver
+    M, m = float(sc.main.mass), float(sc.rendezvous.mass)
+    VC0 = (M * np.asarray(res_c.V0) + m * np.asarray(res_c.v0)) / (M + m)  # Eq. (12)
+    res_m = integrate(
+        main_mass=M,
+        main_inertia=sc.main.inertia,
+        rendezvous_mass=m,
+        rendezvous_inertia=sc.rendezvous.inertia,
+        Omega0=res_c.Omega0,
+        VC0=VC0,
+        H0c=res_c.H0c,
+        motion=sc.motion(),
+        forces=mv.forces,
+        gravity=mv.gravity,
+        samples=mv.samples,
+        rtol=mv.rtol,
+        method=mv.method,
+    )
+    _finite("maneuver", res_m.to_dict())
+    if sc.relative_form and sc.latch is not None:
+        _check_relative_end(sc, res_m)
+    res_l = None
+    if sc.latch is not None:
+        res_l = _latch(sc, res_m)
+        _finite("latch", res_l.to_dict())
+    return SimulationResult(sc, res_c, res_m, res_l)
+
+
+def _check_relative_end(sc: Scenario, res: ManeuverResult) -> None:
+    # With q(t) and nu(t) the end of the path is known only after integrating C(t).
+    la = sc.latch
+    for key, want, got in (
+        ("port_position", la.port_position, res.port_position[-1]),
+        ("relative_attitude", la.relative_attitude, res.C[-1]),
+    ):
+        if want is not None:
+            scale = max(1.0, float(np.max(np.abs(want))))
+            if np.max(np.abs(got - want)) > CONSISTENCY_TOL * scale:
+                raise v.InputError(
+                    f"latch.{key}",
+                    f"differs from the end of the prescribed q(t), nu(t) maneuver: {got.tolist()}",
+                )
+
+
+def _as_scenario(scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, str) and scenario in builtin_names():
+        return builtin(scenario)
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario)
+    raise v.InputError(
+        "scenario", f"expected a Scenario, a built-in name or a TOML path, got {scenario!r}"
+    )
+
+
+def _finite(phase: str, d: dict) -> None:
+    for key, val in d.items():
+        if not np.all(np.isfinite(np.asarray(val, dtype=float))):
+            raise v.InputError(
+                "scenario",
+                f"the {phase} phase produced non-finite values in {key!r}: the "
+                "scenario is numerically degenerate",
+            )

@@ -1,0 +1,857 @@
+"""Monte Carlo dispersion sweeps (``docking sweep``).
+
+A sweep runs one scenario many times with the inputs dispersed as its
+``[dispersions]`` table says (:mod:`docking.dispersions`).  Samples are
+processed in chunks; every chunk is a pure function of (scenario, seed, sample
+indices), so the records are identical, bit for bit, whatever the chunking,
+the worker count or the scheduler.
+
+Per chunk (the fast batch path):
+
+1. the dispersed inputs (counter-based random numbers, vectorised);
+2. the maneuver's contact prescriptions q̇_c = ṡ(0+), ν0 = ν(0+) from the
+   prescribed motion, evaluated for the whole chunk;
+3. contact, Eqs. (1)-(10), for the whole chunk: the generated closed form
+   mapped over a fixed block of cases, compiled to C (:mod:`docking.compiled`)
+   and called through zero-copy buffers;
+4. the maneuver, Eqs. (11)-(22): a mapped CasADi integrator over the block
+   (each case is its own adaptive integration, so a case's result does not
+   depend on its block-mates), with the right-hand side compiled, then a
+   compiled post-processing function (peak mechanism loads, state at T);
+5. latch, Eqs. (23)-(33), for the whole chunk, like the contact.
+
+Chunks run in this process (``workers=1``), in a local pool of processes
+(``workers=K``), or on an existing Dask cluster (``scheduler="tcp://..."``).
+Workers import only ``docking`` (never sympy).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from docking import _loader
+from docking import compiled as cc
+from docking import dispersions as ds
+from docking import forces as fz
+from docking import maneuver as mv
+from docking._validate import InputError
+from docking.profiles import N_PARAMS as N_MOTION_PARAMS
+from docking.profiles import axis_angle, quaternion_matrix
+from docking.scenario import (
+    CONSISTENCY_TOL,
+    Scenario,
+    builtin_dict,
+    builtin_names,
+    read_toml,
+)
+
+#: Cases per compiled block (a chunk is processed in blocks, the last padded).
+BLOCK = 256
+
+#: Cases per compiled block of the contact and latch closed forms.
+CLOSED_FORM_BLOCK = 4096
+
+#: Percentiles of the summary table.
+PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
+
+#: Key outputs (scalars): name -> description.
+OUTPUTS: dict[str, str] = {
+    "contact_impulse": "|I_c|, contact impulse on M, Eq. (9) [N s]",
+    "contact_torque": "|tau_c|, concentrated contact torque on M, Eq. (10) [N m s]",
+    "contact_energy_loss": "kinetic energy dissipated at contact [J]",
+    "theta_T": "|theta(T)|, M's rotation during the maneuver [rad]",
+    "peak_mechanism_force": "max over the maneuver of |mechanism force on M| [N]",
+    "peak_mechanism_torque": "max over the maneuver of |mechanism torque on M| [N m]",
+    "latch_impulse": "|I_L|, latch impulse on M, Eq. (31) [N s]",
+    "latch_torque": "|tau_L|, concentrated latch torque on M, Eq. (32) [N m s]",
+    "latch_energy_loss": "kinetic energy dissipated at latching [J]",
+    "final_rate": "|Omega_T^c|, angular rate of the latched vehicles, Eq. (29) [rad/s]",
+}
+_CONTACT_ONLY = ("contact_impulse", "contact_torque", "contact_energy_loss")
+_AXES = "xyz"
+
+
+# --------------------------------------------------------------------------
+# the sweep description (picklable: it is what travels to the workers)
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A sweep: the nominal scenario dict, its dispersions, the seed, and how
+    to evaluate (``compiled``, ``compiler``).  Plain data, sent to workers."""
+
+    scenario: dict
+    dispersions: dict = field(default_factory=dict)
+    seed: int = 0
+    name: str = ""
+    compiled: bool = True
+    compiler: str | None = None
+
+    def digest(self) -> str:
+        text = json.dumps(
+            [self.scenario, self.dispersions, self.seed, self.compiled, self.compiler],
+            sort_keys=True,
+            default=repr,
+        )
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+def load_spec(
+    source: str | Path | Mapping,
+    *,
+    seed: int = 0,
+    compiled: bool = True,
+    compiler: str | None = None,
+) -> SweepSpec:
+    """A :class:`SweepSpec` from a TOML path, a built-in name or a dict.
+
+    The ``[dispersions]`` table is split off; the rest must be a valid
+    scenario.  Raises :class:`~docking.InputError` naming the key.
+    """
+    if isinstance(source, Mapping):
+        d, name = dict(source), ""
+    elif isinstance(source, str) and source in builtin_names():
+        d, name = builtin_dict(source), source
+    else:
+        p = Path(source)
+        d, name = read_toml(p), p.stem
+    table = d.pop("dispersions", {})
+    ds.seed_key(seed)  # validates the seed
+    spec = SweepSpec(d, table, int(seed), name, compiled, compiler)
+    _engine(spec)  # validates scenario and dispersions now, in the caller
+    return spec
+
+
+def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
+    """Sample ``index`` as an ordinary :class:`~docking.Scenario` (for
+    :func:`docking.simulate.simulate`): the reference the batch path must match."""
+    eng = _engine(spec)
+    s = ds.sample(eng.dispersions, spec.seed, np.array([index]))
+    d = json.loads(json.dumps(spec.scenario))
+    for key, val in s.values.items():
+        section, name = key.split(".", 1)
+        d.setdefault(section, {})[name] = np.asarray(val[0]).tolist()
+    return Scenario.from_dict(d, name=f"{spec.name}#{index}")
+
+
+# --------------------------------------------------------------------------
+# the per-process engine
+# --------------------------------------------------------------------------
+
+
+def _buffered(fn: ca.Function, inputs: list[np.ndarray], out_sizes: list[int], n: int):
+    """Call a mapped function on C-ordered (n, size) arrays through zero-copy buffers."""
+    buf, trigger = fn.buffer()
+    keep = []
+    for k, a in enumerate(inputs):
+        a = np.ascontiguousarray(a, dtype=float)
+        keep.append(a)
+        buf.set_arg(k, memoryview(a))
+    outs = []
+    for k, size in enumerate(out_sizes):
+        r = np.empty((n, size))
+        buf.set_res(k, memoryview(r))
+        outs.append(r)
+    trigger()
+    return outs
+
+
+class _Mapped:
+    """A per-case function evaluated in fixed blocks of ``BLOCK`` cases.
+
+    Inputs and outputs are (n, size) arrays, one row per case; a partial
+    block is padded with copies of its first case (results discarded).
+    """
+
+    def __init__(self, fn: ca.Function, compiled: bool, compiler: str | None, block: int = BLOCK):
+        self.fn = fn
+        self.block = block
+        self.in_sizes = [fn.size1_in(k) * fn.size2_in(k) for k in range(fn.n_in())]
+        self.out_sizes = [fn.size1_out(k) * fn.size2_out(k) for k in range(fn.n_out())]
+        self.mapped, self.compiled = cc.mapped(fn, block, compiled=compiled, compiler=compiler)
+
+    def __call__(self, inputs: list[np.ndarray], n: int) -> list[np.ndarray]:
+        ins = []
+        for a, s in zip(inputs, self.in_sizes, strict=True):
+            a = np.asarray(a, dtype=float)
+            # one row per case, or a single case broadcast over the chunk
+            ins.append(np.broadcast_to(a.reshape(n if a.size == n * s else 1, s), (n, s)))
+        outs = [np.empty((n, s)) for s in self.out_sizes]
+        B = self.block
+        for b0 in range(0, n, B):
+            b1 = min(b0 + B, n)
+            blk = []
+            for a in ins:
+                part = a[b0:b1]
+                if b1 - b0 < B:
+                    part = np.concatenate(
+                        [part, np.broadcast_to(part[:1], (B - (b1 - b0), part.shape[1]))]
+                    )
+                blk.append(part)
+            res = _buffered(self.mapped, blk, self.out_sizes, B)
+            for o, r in zip(outs, res, strict=True):
+                o[b0:b1] = r[: b1 - b0]
+        return outs
+
+
+def _generated(name: str, compiled: bool, compiler: str | None):
+    gen = _loader.load(name)
+    return gen, _Mapped(gen.function, compiled, compiler, CLOSED_FORM_BLOCK)
+
+
+@dataclass
+class _Engine:
+    spec: SweepSpec
+    scenario: Scenario
+    dispersions: tuple
+    contact_gen: Any
+    contact_fn: _Mapped
+    motion_fn: Any = None
+    post_fn: Any = None
+    latch_gen: Any = None
+    latch_fn: Any = None
+    integrator: Any = None
+    first_integral: bool = False
+    n_p: int = 0
+    compiled: bool = False
+
+
+@functools.lru_cache(maxsize=8)
+def _engine_cached(digest: str, spec_json: str) -> _Engine:
+    spec = SweepSpec(**json.loads(spec_json))
+    return _build_engine(spec)
+
+
+def _engine(spec: SweepSpec) -> _Engine:
+    text = json.dumps(
+        {
+            "scenario": spec.scenario,
+            "dispersions": spec.dispersions,
+            "seed": spec.seed,
+            "name": spec.name,
+            "compiled": spec.compiled,
+            "compiler": spec.compiler,
+        },
+        sort_keys=True,
+    )
+    return _engine_cached(spec.digest(), text)
+
+
+def _build_engine(spec: SweepSpec) -> _Engine:
+    sc = Scenario.from_dict(spec.scenario, name=spec.name)
+    disp = ds.parse(spec.dispersions, sc)
+    model = sc.contact.model
+    cname = "contact_prescribed" if model == "prescribed" else "contact_torque_free"
+    cgen, cfn = _generated(cname, spec.compiled, spec.compiler)
+    eng = _Engine(spec, sc, disp, cgen, cfn, compiled=cfn.compiled)
+    mvs = sc.maneuver
+    if mvs is None:
+        return eng
+    if callable(mvs.forces) or sc.relative_form:
+        raise InputError("maneuver", "a sweep needs a maneuver given by profiles and ControlForces")
+    motion = sc.motion()
+    n_forces = len(mvs.forces)
+    first_integral = n_forces == 0  # the default formulation of maneuver.integrate ("auto")
+    eng.first_integral = first_integral
+    nx = (7 if first_integral else 10) + motion.n_aux
+    n_p = mv._P_FORCES0 + fz.N_FORCE_PARAMS * n_forces
+    eng.n_p = n_p
+    # motion at t = 0+, per case: (p) -> q, sdot, nu
+    p_m = ca.SX.sym("p", N_MOTION_PARAMS)
+    mo = dict(
+        zip(motion.function.name_out(), motion.function(ca.SX(0.0), p_m, ca.SX(0, 1)), strict=True)
+    )
+    start = ca.Function("sweep_start", [p_m], [mo["q"], mo["sdot"], mo["nu"]])
+    eng.motion_fn = _Mapped(start, spec.compiled, spec.compiler)
+    # the ODE right-hand side (the maneuver module's own dynamics), compiled
+    tau = ca.SX.sym("tau")
+    x = ca.SX.sym("x", nx)
+    P = ca.SX.sym("P", n_p)
+    rhs, outs = mv._dynamics(tau, x, P, motion, n_forces, first_integral)
+    e = ca.SX(0, 1)
+    dae = ca.Function(
+        "sweep_ode",
+        [tau, x, e, P, e],
+        [rhs, e, e, e],
+        ["t", "x", "z", "p", "u"],
+        ["ode", "alg", "quad", "zero"],
+    )
+    if spec.compiled:
+        dae, _ = cc.compile_function(dae, compiler=spec.compiler)
+    samples = mvs.samples
+    integ = ca.integrator(
+        "maneuver", mvs.method, dae, 0.0, mv._grid(samples), mv._opts(mvs.method, mvs.rtol)
+    )
+    eng.integrator = integ.map(BLOCK, "serial")
+    # post-processing per case: peak loads over the grid and the state at T
+    out_fn = ca.Function(
+        "sweep_out", [tau, x, P], [outs["mechanism_force"], outs["mechanism_torque"]]
+    )
+    xs = ca.MX.sym("xs", nx, samples)
+    Pm = ca.MX.sym("P", n_p)
+    mf, mt = out_fn.map(samples, "serial")(ca.DM(mv._grid(samples)).T, xs, Pm)
+    end = ca.Function(
+        "sweep_end",
+        [tau, x, P],
+        [
+            outs[k]
+            for k in ("Omega", "attitude", "rotation_vector", "VC", "q", "qdot_rel", "C", "nu")
+        ],
+    )
+    Om, qn, th, VC, q, qd, C, nu = end(1.0, xs[:, -1], Pm)
+    qq = ca.SX.sym("qq", 4)
+    rot = ca.Function("R", [qq], [quaternion_matrix(qq / ca.norm_2(qq))])
+    VC_T = rot(qn).T @ VC  # main axes at T (simulate: R_T^T VC(T))
+    post = ca.Function(
+        "sweep_post",
+        [xs, Pm],
+        [
+            ca.mmax(ca.sqrt(ca.sum1(mf * mf))),
+            ca.mmax(ca.sqrt(ca.sum1(mt * mt))),
+            Om,
+            ca.norm_2(th),
+            VC_T,
+            q,
+            qd,
+            C,
+            nu,
+        ],
+    )
+    eng.post_fn = _Mapped(post, spec.compiled, spec.compiler)
+    if sc.latch is not None:
+        eng.latch_gen, eng.latch_fn = _generated("latch", spec.compiled, spec.compiler)
+    return eng
+
+
+# --------------------------------------------------------------------------
+# one chunk
+# --------------------------------------------------------------------------
+
+
+def _values(eng: _Engine, s: ds.Samples, n: int) -> dict[str, np.ndarray]:
+    """Every input of the chunk, (n, *shape): dispersed or the nominal broadcast."""
+    sc = eng.scenario
+    ct, la, mvs = sc.contact, sc.latch, sc.maneuver
+    nominal: dict[str, Any] = {}
+    for veh in ("main", "rendezvous"):
+        V = getattr(sc, veh)
+        for k in ("mass", "inertia", "velocity", "angular_velocity", "attitude"):
+            nominal[f"{veh}.{k}"] = getattr(V, k)
+    nominal["contact.main_point"] = ct.main_point
+    nominal["contact.rendezvous_point"] = ct.rendezvous_point
+    if mvs is None:
+        nominal["contact.relative_velocity"] = ct.relative_velocity
+        nominal["contact.relative_angular_velocity"] = (
+            ct.relative_angular_velocity
+            if ct.relative_angular_velocity is not None
+            else np.zeros(3)
+        )
+    else:
+        nominal["maneuver.duration"] = mvs.duration
+        nominal["maneuver.gravity"] = mvs.gravity
+    if la is not None:
+        nominal["latch.main_point"] = la.main_point
+    out = {}
+    for k, val in nominal.items():
+        a = np.asarray(val, dtype=float)
+        out[k] = s.values[k] if k in s.values else np.broadcast_to(a, (n, *a.shape))
+    if la is not None:
+        # defaults follow the (possibly dispersed) contact values, as in Scenario.motion()
+        out["latch.port_position"] = s.values.get(
+            "latch.port_position",
+            out["contact.main_point"]
+            if la.port_position is None
+            else np.broadcast_to(la.port_position, (n, 3)),
+        )
+        out["latch.relative_attitude"] = s.values.get(
+            "latch.relative_attitude",
+            out["rendezvous.attitude"]
+            if la.relative_attitude is None
+            else np.broadcast_to(la.relative_attitude, (n, 3, 3)),
+        )
+    elif mvs is not None:
+        out["latch.port_position"] = out["contact.main_point"]
+        out["latch.relative_attitude"] = out["rendezvous.attitude"]
+    return out
+
+
+def _motion_params(eng: _Engine, val: dict, n: int) -> np.ndarray:
+    """The prescribed motion's parameter vector per case (docking.profiles layout)."""
+    nom = eng.scenario.motion().params
+    p = np.broadcast_to(nom, (n, N_MOTION_PARAMS)).copy()
+    p[:, 0:3] = val["contact.rendezvous_point"]
+    p[:, 3:6] = val["contact.main_point"]
+    p[:, 6:9] = val["latch.port_position"]
+    C0, CT = val["rendezvous.attitude"], val["latch.relative_attitude"]
+    p[:, 9:18] = C0.reshape(n, 9)
+    keys = {"rendezvous.attitude", "latch.relative_attitude"}
+    if keys & {d.key for d in eng.dispersions}:
+        for k in range(n):
+            axis, angle = axis_angle(CT[k] @ C0[k].T)
+            p[k, 18:21], p[k, 21] = axis, angle
+    p[:, 22] = val["maneuver.duration"]
+    return p
+
+
+def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
+    """Records of samples ``start`` ... ``stop - 1`` (a pure function of its arguments)."""
+    eng = _engine(spec)
+    sc = eng.scenario
+    index = np.arange(start, stop, dtype=np.int64)
+    n = index.size
+    s = ds.sample(eng.dispersions, spec.seed, index)
+    val = _values(eng, s, n)
+    rec: dict[str, np.ndarray] = {"sample": index}
+    rec.update(s.columns)
+    mvs = sc.maneuver
+    if mvs is not None:
+        pm = _motion_params(eng, val, n)
+        q0, sdot0, nu0 = eng.motion_fn([pm], n)
+        qdot_c = sdot0
+    else:
+        qdot_c = np.broadcast_to(val["contact.relative_velocity"], (n, 3))
+        nu0 = np.broadcast_to(val["contact.relative_angular_velocity"], (n, 3))
+    args = {
+        "M": val["main.mass"],
+        "I": val["main.inertia"],
+        "U0": val["main.velocity"],
+        "Lambda0": val["main.angular_velocity"],
+        "m": val["rendezvous.mass"],
+        "i": val["rendezvous.inertia"],
+        "C": val["rendezvous.attitude"],
+        "u0": val["rendezvous.velocity"],
+        "lambda0": val["rendezvous.angular_velocity"],
+        "main_point": val["contact.main_point"],
+        "rendezvous_point": val["contact.rendezvous_point"],
+        "qdot_c": qdot_c,
+        "nu0": nu0,
+    }
+    c = _call_generated(eng.contact_gen, eng.contact_fn, args, n)
+    _finite(c, "contact", index)
+    _vector_columns(rec, "contact_impulse", c["impulse"])
+    _vector_columns(rec, "contact_torque", c["torque"])
+    rec["contact_energy_loss"] = c["energy_loss"].reshape(n)
+    if mvs is None:
+        return rec
+    if sc.contact.model == "torque-free":
+        after = c["omega0"] - c["Omega0"]
+        scale = np.maximum(1.0, np.max(np.abs(nu0), axis=1))
+        bad = np.flatnonzero(np.max(np.abs(after - nu0), axis=1) > CONSISTENCY_TOL * scale)
+        if bad.size:
+            raise InputError(
+                "dispersions",
+                f"sample {int(index[bad[0]])}: with a torque-free "
+                "contact omega0 - Omega0 disagrees with the maneuver's nu(0+)",
+            )
+    M, m = val["main.mass"].reshape(n), val["rendezvous.mass"].reshape(n)
+    T = np.broadcast_to(val["maneuver.duration"], (n,)).astype(float)
+    g = np.broadcast_to(val["maneuver.gravity"], (n, 3))
+    VC0 = (M[:, None] * c["V0"] + m[:, None] * c["v0"]) / (M + m)[:, None]  # Eq. (12)
+    # velocity scale: as maneuver._velocity_scale, per case
+    span = np.linalg.norm(q0, axis=1) + np.linalg.norm(sdot0, axis=1) * T
+    vs = np.maximum(
+        np.maximum(np.linalg.norm(g, axis=1) * T, span / T), np.linalg.norm(VC0, axis=1) * 1e-6
+    )
+    vs = np.where(vs > 0, vs, 1.0)
+    P = np.zeros((n, eng.n_p))
+    P[:, mv._P_M], P[:, mv._P_I] = M, np.reshape(val["main.inertia"], (n, 9))
+    P[:, mv._P_m], P[:, mv._P_i] = m, np.reshape(val["rendezvous.inertia"], (n, 9))
+    P[:, mv._P_g], P[:, mv._P_T], P[:, mv._P_VS] = g, T, vs
+    P[:, mv._P_VC0], P[:, mv._P_HC] = VC0, c["H0c"]
+    P[:, mv._P_MOTION] = pm
+    P[:, mv._P_FORCES0 :] = fz.params(mvs.forces)
+    parts = [np.broadcast_to([1.0, 0.0, 0.0, 0.0], (n, 4))]
+    if not eng.first_integral:
+        parts.append(c["Omega0"] * T[:, None])
+    parts.append(np.zeros((n, 3)))
+    x0 = np.concatenate(parts, axis=1)
+    xs = _integrate(eng, x0, P, index)
+    pk_f, pk_t, Om, th, VC_T, q_T, qd_T, C_T, nu_T = eng.post_fn([xs, P], n)
+    rec["theta_T"] = th.reshape(n)
+    rec["peak_mechanism_force"] = pk_f.reshape(n)
+    rec["peak_mechanism_torque"] = pk_t.reshape(n)
+    if sc.latch is None:
+        return rec
+    largs = {
+        "M": M,
+        "I": val["main.inertia"],
+        "m": m,
+        "i": val["rendezvous.inertia"],
+        "C_T": C_T,
+        "q_T": q_T,
+        "qdot_rel_T": qd_T,
+        "nu_T": nu_T,
+        "Omega_T": Om,
+        "VC_T": VC_T,
+        "latch_point": val["latch.main_point"],
+    }
+    lt = _call_generated(eng.latch_gen, eng.latch_fn, largs, n)
+    _finite(lt, "latch", index)
+    _vector_columns(rec, "latch_impulse", lt["impulse"])
+    _vector_columns(rec, "latch_torque", lt["torque"])
+    rec["latch_energy_loss"] = lt["energy_loss"].reshape(n)
+    _vector_columns(rec, "final_rate", lt["OmegaC_T"])
+    return rec
+
+
+def _integrate(eng: _Engine, x0: np.ndarray, P: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(n, nx * samples) states, case-major: one adaptive integration per case."""
+    n, nx = x0.shape
+    S = eng.scenario.maneuver.samples
+    out = np.empty((n, nx * S))
+    for b0 in range(0, n, BLOCK):
+        b1 = min(b0 + BLOCK, n)
+        k = b1 - b0
+        X0 = np.empty((BLOCK, nx))
+        PP = np.empty((BLOCK, P.shape[1]))
+        X0[:k], PP[:k] = x0[b0:b1], P[b0:b1]
+        X0[k:], PP[k:] = x0[b0], P[b0]
+        try:
+            xf = eng.integrator(x0=X0.T, p=PP.T)["xf"]
+        except RuntimeError as exc:
+            raise RuntimeError(
+                f"maneuver: the integrator failed in samples {int(index[b0])}-"
+                f"{int(index[b1 - 1])}: {exc}"
+            ) from exc
+        # xf is nx x (S * BLOCK): case j's states are columns j*S ... (j+1)*S-1, so
+        # the C-ordered rows of xf.T, grouped by case, are each case's nx x S
+        # block in column-major order (what the post-processing takes)
+        a = np.asarray(xf, dtype=float).T.reshape(BLOCK, S * nx)
+        out[b0:b1] = a[:k]
+    if not np.all(np.isfinite(out)):
+        bad = int(index[np.flatnonzero(~np.all(np.isfinite(out), axis=1))[0]])
+        raise RuntimeError(f"maneuver: non-finite states in sample {bad}")
+    return out
+
+
+def _call_generated(gen, fn: _Mapped, args: Mapping[str, np.ndarray], n: int) -> dict:
+    # _Mapped takes (n, size) rows or one case (matrices flattened row-major)
+    res = fn([args[name] for name, _, _ in gen.inputs], n)
+    return {name: r for (name, _, _), r in zip(gen.outputs, res, strict=True)}
+
+
+def _vector_columns(rec: dict, name: str, a: np.ndarray) -> None:
+    rec[name] = np.linalg.norm(a, axis=1)
+    for j in range(3):
+        rec[f"{name}.{_AXES[j]}"] = np.ascontiguousarray(a[:, j])
+
+
+def _finite(d: dict, phase: str, index: np.ndarray) -> None:
+    for key, a in d.items():
+        ok = np.all(np.isfinite(a), axis=1)
+        if not np.all(ok):
+            raise InputError(
+                "dispersions",
+                f"sample {int(index[np.flatnonzero(~ok)[0]])}: the {phase} phase "
+                f"produced non-finite {key!r} (numerically degenerate case)",
+            )
+
+
+# --------------------------------------------------------------------------
+# the sweep
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Per-sample records (columns, one row per sample, in sample order)."""
+
+    columns: dict[str, np.ndarray]
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    compiled: bool
+
+    def __len__(self) -> int:
+        return int(self.columns["sample"].size)
+
+    def percentiles(self) -> dict[str, dict[str, float]]:
+        """output -> {"p50", "p90", "p99", "p99.87", "max"} (numpy's linear percentiles)."""
+        return percentiles(self.columns, self.outputs)
+
+    def summary(self) -> str:
+        return summary_table(self.columns, self.outputs)
+
+
+def _chunks(samples: int, chunk: int) -> list[tuple[int, int]]:
+    return [(a, min(a + chunk, samples)) for a in range(0, samples, chunk)]
+
+
+def sweep(
+    source: str | Path | Mapping | SweepSpec,
+    samples: int,
+    *,
+    seed: int = 0,
+    workers: int | None = 1,
+    scheduler: str | None = None,
+    chunk: int | None = None,
+    progress: bool = False,
+    compiled: bool = True,
+    compiler: str | None = None,
+) -> SweepResult:
+    """Run a Monte Carlo sweep of ``samples`` dispersed dockings.
+
+    ``workers``: processes of a local pool (``None`` = the core count, 1 = this
+    process).  ``scheduler``: address of an existing Dask cluster
+    (``tcp://host:port``), which then replaces the local pool.  ``chunk``:
+    samples per task (default: about 8 tasks per worker, at most 2,000).
+    Records do not depend on ``workers``, ``scheduler`` or ``chunk``.
+    """
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
+        raise InputError("--samples", f"must be an integer >= 1, got {samples!r}")
+    spec = (
+        source
+        if isinstance(source, SweepSpec)
+        else load_spec(source, seed=seed, compiled=compiled, compiler=compiler)
+    )
+    if workers is None:
+        workers = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError("--workers", f"must be an integer >= 1, got {workers!r}")
+    if chunk is None:
+        chunk = max(64, min(2000, math.ceil(samples / (8 * workers))))
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise InputError("chunk", f"must be an integer >= 1, got {chunk!r}")
+    parts = _chunks(int(samples), chunk)
+    bar = _progress(int(samples), progress)
+    try:
+        if scheduler is not None:
+            results = _run_dask(spec, parts, scheduler, bar)
+        elif workers == 1:
+            results = {}
+            for a, b in parts:
+                results[a] = run_chunk(spec, a, b)
+                bar(b - a)
+        else:
+            results = _run_pool(spec, parts, workers, bar)
+    finally:
+        bar(None)
+    cols = _concatenate([results[a] for a, _ in parts])
+    outputs = tuple(k for k in OUTPUTS if k in cols)
+    inputs = tuple(k for k in cols if k != "sample" and not _is_output(k))
+    return SweepResult(cols, inputs, outputs, _engine(spec).compiled)
+
+
+def _is_output(name: str) -> bool:
+    return name.split(".")[0] in OUTPUTS
+
+
+def _concatenate(parts: list[dict]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def _progress(total: int, enabled: bool) -> Callable[[int | None], None]:
+    if not enabled:
+        return lambda k: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, unit="sim", file=sys.stderr, dynamic_ncols=True, mininterval=0.2)
+
+    def update(k: int | None) -> None:
+        if k is None:
+            bar.close()
+        else:
+            bar.update(k)
+
+    return update
+
+
+def _worker_init() -> None:
+    np.seterr(all="ignore")
+
+
+def _run_pool(spec, parts, workers, bar) -> dict:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # spawn: workers start clean (no inherited casadi threads or locks)
+    ctx = mp.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as ex:
+        futs = {ex.submit(run_chunk, spec, a, b): (a, b) for a, b in parts}
+        results = {}
+        for f in as_completed(futs):
+            a, b = futs[f]
+            results[a] = f.result()
+            bar(b - a)
+    return results
+
+
+def _run_dask(spec, parts, address, bar) -> dict:
+    try:
+        from distributed import Client, as_completed
+    except ImportError as exc:  # pragma: no cover - a declared dependency
+        raise InputError("--scheduler", "needs dask.distributed (pip install distributed)") from exc
+    try:
+        client = Client(address, timeout="10s")
+    except OSError as exc:
+        raise InputError("--scheduler", f"cannot connect to {address}: {exc}") from exc
+    try:
+        futs = [client.submit(run_chunk, spec, a, b, pure=False) for a, b in parts]
+        where = {f.key: p for f, p in zip(futs, parts, strict=True)}
+        results = {}
+        for f in as_completed(futs):
+            a, b = where[f.key]
+            results[a] = f.result()
+            bar(b - a)
+    finally:
+        client.close()
+    return results
+
+
+# --------------------------------------------------------------------------
+# summary, files, plots
+# --------------------------------------------------------------------------
+
+
+def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[str, float]]:
+    out = {}
+    for name in outputs:
+        a = np.asarray(columns[name], dtype=float)
+        row = {f"p{p:g}": float(np.percentile(a, p)) for p in PERCENTILES}
+        row["max"] = float(np.max(a))
+        out[name] = row
+    return out
+
+
+def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
+    """Text table: output, p50, p90, p99, p99.87, max."""
+    stats = percentiles(columns, outputs)
+    heads = ["output", *(f"p{p:g}" for p in PERCENTILES), "max"]
+    rows = [[name, *(f"{v:.6g}" for v in stats[name].values())] for name in outputs]
+    n = len(next(iter(columns.values())))
+    widths = [max(len(r[j]) for r in [heads, *rows]) for j in range(len(heads))]
+    lines = [f"{n} samples"]
+    lines.append(
+        "  ".join(
+            h.ljust(w) if j == 0 else h.rjust(w)
+            for j, (h, w) in enumerate(zip(heads, widths, strict=True))
+        )
+    )
+    for r in rows:
+        lines.append(
+            "  ".join(
+                c.ljust(w) if j == 0 else c.rjust(w)
+                for j, (c, w) in enumerate(zip(r, widths, strict=True))
+            )
+        )
+    return "\n".join(lines)
+
+
+def write_records(result: SweepResult, path: str | Path) -> Path:
+    """Write the records as Parquet (``.parquet``) or CSV (``.csv``, 17 digits)."""
+    p = Path(path)
+    cols = result.columns
+    if p.suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        pq.write_table(pa.table({k: np.asarray(v) for k, v in cols.items()}), p)
+    elif p.suffix == ".csv":
+        names = list(cols)
+        data = np.column_stack([np.asarray(cols[k], dtype=float) for k in names])
+        fmt = ["%d" if k == "sample" else "%.17g" for k in names]
+        np.savetxt(p, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
+    else:
+        raise InputError("--out", f"must end in .parquet or .csv, got {p.name!r}")
+    return p
+
+
+def read_records(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a records file written by :func:`write_records`."""
+    p = Path(path)
+    if p.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        t = pq.read_table(p)
+        return {k: t.column(k).to_numpy() for k in t.column_names}
+    with p.open() as fh:
+        names = fh.readline().strip().split(",")
+    data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+    return {k: data[:, j] for j, k in enumerate(names)}
+
+
+def most_correlated(columns: Mapping[str, np.ndarray], output: str, inputs) -> str | None:
+    """The input with the largest |Pearson correlation| with ``output`` (None if none varies)."""
+    y = np.asarray(columns[output], dtype=float)
+    if np.ptp(y) == 0:
+        return None
+    best, best_r = None, -1.0
+    for name in inputs:
+        x = np.asarray(columns[name], dtype=float)
+        if np.ptp(x) == 0:
+            continue
+        r = abs(float(np.corrcoef(x, y)[0, 1]))
+        if np.isfinite(r) and r > best_r:
+            best, best_r = name, r
+    return best
+
+
+def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
+    """One histogram per key output and one scatter against its most correlated input."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    cols = result.columns
+    for name in result.outputs:
+        y = np.asarray(cols[name], dtype=float)
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.hist(y, bins=60)
+        ax.set_xlabel(OUTPUTS[name])
+        ax.set_ylabel("samples")
+        ax.set_title(f"{name}: p99 {np.percentile(y, 99):.4g}, max {y.max():.4g}")
+        fig.tight_layout()
+        path = out / f"hist_{name}.{fmt}"
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+        xname = most_correlated(cols, name, result.inputs)
+        if xname is None:
+            continue
+        x = np.asarray(cols[xname], dtype=float)
+        r = float(np.corrcoef(x, y)[0, 1])
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.scatter(x, y, s=2, alpha=0.4)
+        ax.set_xlabel(xname)
+        ax.set_ylabel(OUTPUTS[name])
+        ax.set_title(f"{name} vs {xname} (r = {r:.3f})")
+        fig.tight_layout()
+        path = out / f"scatter_{name}.{fmt}"
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+__all__ = [
+    "BLOCK",
+    "OUTPUTS",
+    "PERCENTILES",
+    "SweepResult",
+    "SweepSpec",
+    "dispersed_scenario",
+    "load_spec",
+    "percentiles",
+    "read_records",
+    "run_chunk",
+    "summary_table",
+    "sweep",
+    "write_plots",
+    "write_records",
+]

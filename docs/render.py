@@ -1,0 +1,195 @@
+"""Build docs/derivation.pdf and docs/example2-latch.png (``make docs``).
+
+- ``derivation.pdf``: the standalone document of :func:`docking.latex`
+  (every shipped fragment), compiled twice with pdflatex.
+- ``example2-latch.png``: the Example 2 latch result as exported (the
+  ``\\tag{60}`` display of ``generated/latex/examples.tex``, copied verbatim)
+  next to the paper's Eq. (60) as printed, rendered with pdflatex and
+  pdftoppm and cropped.
+
+Needs pdflatex; pdftoppm (poppler-utils) and Pillow only for the PNG.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+sys.path.insert(0, str(ROOT))
+
+import docking  # noqa: E402
+
+#: The paper's Eq. (60) as printed (the OCR's ``\mathbf{I}_{L}`` line and
+#: braces restored; NOTATION.md).
+PAPER_60 = r"""\begin{align*}
+\mathbf{I}_L &= \left[0,\; m(1+\epsilon)^{-1}(\mu_0/I_T^{\mathrm{c}})(bI - ai)\right] \\
+\boldsymbol{\tau}_L &= \left[-(\mu_0/I_T^{\mathrm{c}})
+  \{Ii + m(1+\epsilon)^{-1}(b^2 I + a^2 i)\}\right]
+\end{align*}"""
+
+
+def pdflatex(tex: str, workdir: Path, name: str, runs: int = 1) -> Path:
+    (workdir / f"{name}.tex").write_text(tex, encoding="utf-8")
+    for _ in range(runs):
+        out = subprocess.run(
+            ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", f"{name}.tex"],
+            cwd=workdir, capture_output=True, text=True,
+        )  # fmt: skip
+        if out.returncode != 0:
+            log = (workdir / f"{name}.log").read_text(errors="replace")
+            raise SystemExit(f"pdflatex failed on {name}.tex:\n{log[-2000:]}")
+    return workdir / f"{name}.pdf"
+
+
+def exported_display(tag: str) -> str:
+    """The align environment of generated/latex/examples.tex holding \\tag{tag}."""
+    text = docking.latex("examples")
+    for env in re.findall(r"\\begin\{align\}\n.*?\n\\end\{align\}", text, re.S):
+        if f"\\tag{{{tag}}}" in env:
+            return (
+                env.replace("\\tag{" + tag + "}", "")
+                .replace(r" \notag", "")
+                .replace(r"\begin{align}", r"\begin{align*}")
+                .replace(r"\end{align}", r"\end{align*}")
+            )
+    raise SystemExit(f"no \\tag{{{tag}}} display in the exported examples")
+
+
+MARKDOWN = """# The derivation as LaTeX
+
+`docking.latex()` returns the closed forms that `derive` emitted into
+`generated/latex/` (see the README, "LaTeX export"); `make docs` compiles the
+standalone document to [`derivation.pdf`](derivation.pdf), renders the figure
+below and rewrites this page (`docs/render.py`: pdflatex, then pdftoppm).
+
+## Example 2, latching: the export next to the paper's Eq. (60)
+
+![Exported Eq. (60) beside the paper's Eq. (60)](example2-latch.png)
+
+Left, the display numbered (60) in `generated/latex/examples.tex`, as emitted;
+right, the paper's Eq. (60) as printed (C. Grubin, *Docking Dynamics for
+Rigid-Body Spacecraft*). They agree term by term: the latch impulse on M is
+$[0,\\ m(1+\\epsilon)^{-1}(\\mu_0/I_T^{\\mathrm{c}})(bI - ai)]$ and the latch
+torque $-(\\mu_0/I_T^{\\mathrm{c}})\\{Ii + m(1+\\epsilon)^{-1}(b^2I + a^2i)\\}$;
+the paper writes the torque as the one-component vector $[\\tau_3]$ of its Eq.
+(34b), the export as its component. The test suite checks the exported display
+against these formulas symbolically (`tests/test_latex.py`).
+
+The same two results as LaTeX source, side by side:
+
+<table>
+<tr><th>exported (<code>docking.latex("examples")</code>)</th><th>paper, Eq. (60)</th></tr>
+<tr><td>
+
+```latex
+@EXPORTED@
+```
+
+</td><td>
+
+```latex
+@PAPER@
+```
+
+</td></tr>
+</table>
+
+$I_T^{\\mathrm{c}}$, the moment of inertia of the latched pair about the CMC,
+is exported under Eq. (53) with the paper's definition $I^{\\mathrm{c}}(T)$,
+$\\delta(T) = 0$:
+
+```latex
+@DEFINITION@
+```
+
+Every display in `generated/latex/` is printed from the symbolic derivation and,
+in `examples.tex`, checked equal to the derived expression before it is written;
+the round-trip test parses each exported planar expression back with sympy's
+LaTeX parser and compares it with its source.
+"""
+
+
+def write_markdown() -> None:
+    text = docking.latex("examples")
+    (env60,) = [
+        e
+        for e in re.findall(r"\\begin\{align\}\n.*?\n\\end\{align\}", text, re.S)
+        if "\\tag{60}" in e
+    ]
+    (defs,) = [
+        e
+        for e in re.findall(r"\\begin\{align\*\}\n.*?\n\\end\{align\*\}", text, re.S)
+        if "I_T^{\\mathrm{c}} &=" in e
+    ]
+    paper = PAPER_60.removeprefix("\\begin{align*}\n").removesuffix("\n\\end{align*}")
+    md = MARKDOWN.replace("@EXPORTED@", env60).replace("@PAPER@", paper)
+    (DOCS / "derivation.md").write_text(md.replace("@DEFINITION@", defs), encoding="utf-8")
+    print("wrote docs/derivation.md")
+
+
+def figure(workdir: Path) -> None:
+    if not shutil.which("pdftoppm"):
+        print(
+            "docs/render.py: pdftoppm not found (poppler-utils); skipped the PNG", file=sys.stderr
+        )
+        return
+    from PIL import Image, ImageChops
+
+    tex = "\n".join(
+        [
+            r"\documentclass[11pt]{article}",
+            r"\usepackage[paperwidth=19cm,paperheight=7cm,margin=4mm]{geometry}",
+            r"\usepackage{amsmath}",
+            r"\pagestyle{empty}",
+            r"\begin{document}",
+            r"\noindent\begin{minipage}[t]{0.49\textwidth}\centering",
+            r"\textbf{Exported} (\texttt{docking.latex('examples')}, Eq.~(60))",
+            exported_display("60"),
+            r"\end{minipage}\hfill\begin{minipage}[t]{0.49\textwidth}\centering",
+            r"\textbf{Paper}, Eq.~(60) as printed",
+            PAPER_60,
+            r"\end{minipage}",
+            r"\end{document}",
+        ]
+    )
+    pdf = pdflatex(tex, workdir, "example2-latch")
+    subprocess.run(["pdftoppm", "-r", "160", "-png", "-singlefile", str(pdf),
+                    str(workdir / "example2-latch")], check=True)  # fmt: skip
+    img = Image.open(workdir / "example2-latch.png").convert("RGB")
+    bbox = ImageChops.difference(img, Image.new("RGB", img.size, "white")).getbbox()
+    if bbox:
+        pad = 12
+        img = img.crop(
+            (
+                max(bbox[0] - pad, 0),
+                max(bbox[1] - pad, 0),
+                min(bbox[2] + pad, img.width),
+                min(bbox[3] + pad, img.height),
+            )
+        )
+    img.save(DOCS / "example2-latch.png", optimize=True)
+    print("wrote docs/example2-latch.png")
+
+
+def main() -> int:
+    if not shutil.which("pdflatex"):
+        print("docs/render.py: no TeX engine (pdflatex) found; nothing built", file=sys.stderr)
+        return 1
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        pdf = pdflatex(docking.latex("all", standalone=True), work, "derivation", runs=2)
+        shutil.copy(pdf, DOCS / "derivation.pdf")
+        print("wrote docs/derivation.pdf")
+        figure(work)
+    write_markdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,158 @@
+"""Compiled C path: agrees with the CasADi VM, is cached, and falls back without a compiler."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from docking import _loader
+from docking import compiled as cc
+from docking import sweep as sw
+from docking.scenario import builtin_path
+from tests import independent as ind
+
+DISPERSIONS = """
+[dispersions]
+"rendezvous.velocity" = { distribution = "normal", sigma = [0.01, 0.005, 0.005] }
+"rendezvous.attitude" = { distribution = "rotation", max_angle = 0.05 }
+"main.inertia" = { distribution = "normal", sigma = [2e4, 2e4, 2e4], max_angle = 0.05 }
+"latch.main_point" = { distribution = "normal", sigma = 0.05 }
+"""
+LOADED = (
+    builtin_path("idss-3d")
+    .read_text()
+    .replace('translation = "minimum-jerk"', 'translation = "constant-velocity"')
+    .replace('rotation = "minimum-jerk"', 'rotation = "constant-rate"')
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def cache(tmp_path_factory):
+    path = tmp_path_factory.getbasetemp() / "docking-cache"
+    old = os.environ.get("DOCKING_CACHE_DIR")
+    os.environ["DOCKING_CACHE_DIR"] = str(path)
+    yield path
+    if old is None:
+        os.environ.pop("DOCKING_CACHE_DIR", None)
+    else:
+        os.environ["DOCKING_CACHE_DIR"] = old
+
+
+def _random_contact_args(n: int, rng):
+    M, m = rng.uniform(2e3, 2e4, n), rng.uniform(5e2, 5e3, n)
+    I = np.array([ind.random_inertia(rng, s) for s in 1.5 * M])
+    i = np.array([ind.random_inertia(rng, s) for s in m])
+    C = np.array([ind.random_rotation(rng) for _ in range(n)])
+    vec = lambda s: rng.uniform(-s, s, (n, 3))  # noqa: E731
+    return {
+        "M": M,
+        "I": I,
+        "U0": vec(0.5),
+        "Lambda0": vec(0.01),
+        "m": m,
+        "i": i,
+        "C": C,
+        "u0": vec(0.5),
+        "lambda0": vec(0.02),
+        "main_point": vec(3),
+        "rendezvous_point": vec(2),
+        "qdot_c": vec(0.1),
+        "nu0": vec(0.02),
+    }
+
+
+@pytest.mark.parametrize("name", ["contact_prescribed", "contact_torque_free"])
+def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
+    gen = _loader.load(name)
+    rng = np.random.default_rng(4)
+    n = 700  # not a multiple of the block: exercises the padding
+    args = _random_contact_args(n, rng)
+    comp = sw._Mapped(gen.function, True, None)
+    vm = sw._Mapped(gen.function, False, None)
+    assert comp.compiled and not vm.compiled
+    a = sw._call_generated(gen, comp, args, n)
+    b = sw._call_generated(gen, vm, args, n)
+    for key in a:
+        scale = np.maximum(1.0, np.abs(b[key]))
+        assert np.max(np.abs(a[key] - b[key]) / scale) <= 1e-12, key
+    if name == "contact_prescribed":
+        for k in (0, 351, 699):
+            ref = ind.solve_contact(
+                *(
+                    args[x][k]
+                    for x in (
+                        "M",
+                        "I",
+                        "m",
+                        "i",
+                        "C",
+                        "U0",
+                        "Lambda0",
+                        "u0",
+                        "lambda0",
+                        "main_point",
+                        "rendezvous_point",
+                        "qdot_c",
+                        "nu0",
+                    )
+                )
+            )
+            rel = np.abs(a["impulse"][k] - ref["impulse"]).max() / np.abs(ref["impulse"]).max()
+            assert rel < 1e-9
+
+
+def test_compiled_and_vm_sweeps_agree(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(LOADED + DISPERSIONS)
+    a = sw.sweep(p, 300, seed=9, compiled=True)
+    b = sw.sweep(p, 300, seed=9, compiled=False)
+    assert a.compiled and not b.compiled
+    assert np.max(np.abs(a.columns["latch_impulse"])) > 1.0
+    for k, col in b.columns.items():
+        scale = max(1.0, float(np.max(np.abs(col))))
+        assert np.max(np.abs(a.columns[k] - col)) <= 1e-12 * scale, k
+
+
+def test_cache_key_and_reuse(tmp_path, monkeypatch):
+    monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))
+    fn = _loader.load("latch").function.map(3, "serial")
+    f1, ok1 = cc.compile_function(fn)
+    libs = sorted(tmp_path.glob("*.so"))
+    assert ok1 and len(libs) == 1
+    mtime = libs[0].stat().st_mtime_ns
+    cc._LOADED.clear()
+    f2, ok2 = cc.compile_function(fn)  # found on disk, not rebuilt
+    assert ok2 and libs[0].stat().st_mtime_ns == mtime
+    assert f2.name_in() == fn.name_in() and f2.name_out() == fn.name_out()
+    # other flags -> another library
+    cc.compile_function(fn, flags=("-O1",))
+    assert len(list(tmp_path.glob("*.so"))) == 2
+
+
+def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
+    monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))  # empty: nothing cached
+    monkeypatch.setenv("DOCKING_CC", str(tmp_path / "no-such-cc"))
+    cc._NOTIFIED.clear()
+    cc._LOADED.clear()
+    sw._engine_cached.cache_clear()
+    fn = _loader.load("contact_prescribed").function.map(4, "serial")
+    f, ok = cc.compile_function(fn)
+    assert not ok and f is fn
+    err = capfd.readouterr().err
+    assert err.count("\n") == 1 and "not found" in err and "virtual machine" in err
+    p = tmp_path / "s.toml"
+    p.write_text(LOADED + DISPERSIONS)
+    res = sw.sweep(p, 40, seed=1)
+    assert not res.compiled
+    assert "virtual machine" not in capfd.readouterr().err  # notice once per compiler
+    monkeypatch.delenv("DOCKING_CC")
+    sw._engine_cached.cache_clear()
+    ref = sw.sweep(p, 40, seed=1)
+    assert ref.compiled
+    for k, col in ref.columns.items():
+        assert np.max(np.abs(res.columns[k] - col)) <= 1e-12 * max(1.0, np.max(np.abs(col))), k
+    # the compiler parameter overrides the environment as well
+    f, ok = cc.compile_function(_loader.load("latch").function, compiler=str(tmp_path / "nope"))
+    assert not ok
