@@ -25,8 +25,13 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
+# The three built-in scenarios: summaries on stdout, figures in demo-output/.
 demo: $(STAMP)
-	$(PY) -m docking.examples
+	@for s in paper-example-1 paper-example-2 idss-3d; do \
+	  echo "== docking run $$s --plot demo-output"; \
+	  $(VENV)/bin/docking run $$s --plot demo-output || exit $$?; \
+	  echo; \
+	done
 
 regenerate-equations: $(STAMP)
 	$(PY) -m derive.emit generated

@@ -18,4 +18,9 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 #: Benchmark modules run by ``python -m benchmarks``, in order.
-MODULES: tuple[str, ...] = ("benchmarks.contact", "benchmarks.docking", "benchmarks.sweep")
+MODULES: tuple[str, ...] = (
+    "benchmarks.contact",
+    "benchmarks.docking",
+    "benchmarks.sweep",
+    "benchmarks.cli",
+)

@@ -329,7 +329,15 @@ class Scenario:
         scenario, errors = _parse(d, "")
         if errors:
             return errors
-        return scenario.problems()
+        errors = scenario.problems()
+        if not errors and "dispersions" in d:
+            from docking.dispersions import parse
+
+            try:
+                parse(d["dispersions"], scenario)
+            except InputError as exc:
+                errors = list(getattr(exc, "errors", [exc]))
+        return errors
 
     # ---------------------------------------------------------- consistency
     def motion(self) -> Motion:
@@ -665,7 +673,9 @@ def _parse(d: Mapping[str, Any], name: str) -> tuple[Scenario | None, list[Input
     _keys(
         d,
         "",
-        ("main", "rendezvous", "contact", "maneuver", "latch"),
+        # [dispersions] belongs to sweeps (docking.dispersions); a scenario
+        # built from such a file is the nominal case.
+        ("main", "rendezvous", "contact", "maneuver", "latch", "dispersions"),
         ("main", "rendezvous", "contact"),
         e,
     )
