@@ -6,7 +6,8 @@
    (tests/independent.py's formulation) and calls batched ``numpy.linalg.solve``.
 2. Full docking (contact, maneuver with 201 samples at rtol 1e-10, latch) of
    the dispersed ``benchmarks.docking`` scenario (control forces, loaded
-   latch): a sweep on a local pool of 2 processes (pool start-up included),
+   latch): a sweep on a local pool of 2 processes (pool start-up included;
+   also shown without it, as it is paid once per sweep) and in this process,
    against the independent scipy formulation (tests/independent.py, DOP853 at
    the same rtol) on one core.
 3. ``docking sweep`` of 10^5 full dockings through the command line (wall
@@ -17,6 +18,7 @@ Run: ``python -m benchmarks sweep [--cases N]``.
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import tempfile
@@ -126,25 +128,63 @@ def bench_contact(n: int, repeat: int) -> dict:
     }
 
 
+def _cold_setup() -> float:
+    """Engine build and compilation of the benchmark sweep with an empty disk cache
+    (a fresh process, so nothing is reused from this one)."""
+    code = (
+        "import time; t = time.perf_counter()\n"
+        "from benchmarks.docking import scenario_dict\n"
+        "from benchmarks.sweep import DISPERSIONS\n"
+        "from docking import sweep as sw\n"
+        "d = scenario_dict(); d['dispersions'] = DISPERSIONS\n"
+        "sw.run_chunk(sw.load_spec(d, seed=1), 0, 4)\n"
+        "print(time.perf_counter() - t)\n"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "DOCKING_CACHE_DIR": tmp}
+        out = subprocess.run(
+            [sys.executable, "-c", code],
+            check=True,
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=Path(__file__).resolve().parents[1],
+        )
+    return float(out.stdout.split()[-1])
+
+
 def bench_docking(n: int) -> dict:
     d = scenario_dict()
     d["dispersions"] = DISPERSIONS
     spec = sw.load_spec(d, seed=1)
-    sw.run_chunk(spec, 0, 4)  # compile / load the libraries once (cached for the workers)
+    # one-off: compile the libraries (cached on disk for the workers), outside the timings
+    t = time.perf_counter()
+    sw.run_chunk(spec, 0, 4)
+    setup = time.perf_counter() - t
+    cold = _cold_setup()
     t1 = time.perf_counter()
-    sw.sweep(spec, n // 4, workers=1)
-    one = (n // 4) / (time.perf_counter() - t1)
+    sw.sweep(spec, n, workers=1)
+    one = n / (time.perf_counter() - t1)
+    # pool start-up alone (spawn, imports, engine build from the disk cache): paid once per sweep
+    t = time.perf_counter()
+    sw.sweep(spec, 2, workers=2, chunk=1)
+    startup = time.perf_counter() - t
     t = time.perf_counter()
     sw.sweep(spec, n, workers=2)
-    two = n / (time.perf_counter() - t)
+    wall = time.perf_counter() - t
     # the independent scipy formulation, same scenario and rtol, one core
     s = ind.from_scenario(scenario_dict())
     k = 3
     ts = _best(lambda: ind.simulate(s, samples=201, rtol=1e-10, atol=1e-13), k)
+    two = n / wall
     return {
         "n": n,
+        "setup": setup,
+        "cold": cold,
+        "startup": startup,
         "one_core": one,
         "two_cores": two,
+        "two_cores_steady": n / max(wall - startup, 1e-9),
         "scipy": 1.0 / ts,
         "ratio": two / (1.0 / ts),
         "ratio_per_core": one / (1.0 / ts),
@@ -197,8 +237,17 @@ def main(cases: int | None = None, repeat: int | None = None) -> None:
         "sweep: full docking (contact, maneuver 201 samples rtol 1e-10, latch), "
         f"{f['n']} dispersed cases"
     )
-    print(f"  docking sweep, 2 processes  {f['two_cores']:8.0f} sims/s   (target >= 1000)")
+    print(
+        f"  docking sweep, 2 processes  {f['two_cores']:8.0f} sims/s   (target >= 1000; "
+        f"pool start-up {f['startup']:.2f} s included)"
+    )
+    print(f"    without the pool start-up {f['two_cores_steady']:8.0f} sims/s")
     print(f"  docking sweep, 1 process    {f['one_core']:8.0f} sims/s")
+    print(
+        f"  not timed above: engine build + compile {f['cold']:.2f} s from an empty disk "
+        f"cache (once per machine), {f['setup']:.2f} s here; with a cold compile the "
+        f"2-process figure would be {f['n'] / (f['n'] / f['two_cores'] + f['cold']):.0f} sims/s"
+    )
     print(f"  scipy formulation, 1 core   {f['scipy']:8.1f} sims/s")
     print(
         f"  ratio {f['ratio']:.0f}x on 2 cores, {f['ratio_per_core']:.0f}x per core (target >= 10x)"

@@ -140,3 +140,24 @@ class RigidBody:
         """``1/2 m |v|^2 + 1/2 omega . (C i C^T) omega``."""
         rot = (omega.T * self.angular_momentum(omega, attitude))[0, 0]
         return sp.Rational(1, 2) * (self.mass * velocity.dot(velocity) + rot)
+
+
+_INERTIA_PORT = {"M": ("I", "main axes"), "m": ("i", "rendezvous axes")}
+
+
+def mass_ports(body: RigidBody):
+    """The emitted inputs of a vehicle's mass properties: its mass and its
+    inertia tensor (named as in NOTATION.md: M, I for the main vehicle; m, i
+    for the rendezvous vehicle)."""
+    from derive.closed_form import Port  # closed_form does not depend on bodies
+
+    inertia, axes = _INERTIA_PORT[body.label]
+    return [
+        Port(body.label, sp.Matrix([body.mass]), f"mass of {body.label} [kg]", body.label),
+        Port(
+            inertia,
+            body.inertia,
+            f"inertia tensor of {body.label} about its mass centre, {axes} [kg m^2]",
+            rf"\mathbf{{{inertia}}}",
+        ),
+    ]

@@ -43,6 +43,7 @@ from derive.bodies import (
     RigidBody,
     Structure,
     direction_cosines,
+    mass_ports,
     rotation,
     skew,
     translation,
@@ -649,7 +650,7 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
     defs = definitions(s)
     eqs = assemble(s, model, defs)
     res = residuals_of(eqs)
-    M, m = s.main.mass, s.rdv.mass
+    M = s.main.mass
     P, Sigma0 = _sym(defs, "P"), _sym(defs, "Sigma0")
     chain = (
         _solve_prescribed(s, defs, res)
@@ -713,13 +714,7 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
     blocks = [*defs, *chain.blocks]
 
     inputs = [
-        Port("M", sp.Matrix([M]), "mass of M [kg]", "M"),
-        Port(
-            "I",
-            s.main.inertia,
-            "inertia tensor of M about its mass centre, main axes [kg m^2]",
-            r"\mathbf{I}",
-        ),
+        *mass_ports(s.main),
         Port("U0", s.U0, "velocity of M before contact [m/s]", r"\mathbf{U}_0"),
         Port(
             "Lambda0",
@@ -727,13 +722,7 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
             "angular velocity of M before contact [rad/s]",
             r"\boldsymbol{\Lambda}_0",
         ),
-        Port("m", sp.Matrix([m]), "mass of m [kg]", "m"),
-        Port(
-            "i",
-            s.rdv.inertia,
-            "inertia tensor of m about its mass centre, rendezvous axes [kg m^2]",
-            r"\mathbf{i}",
-        ),
+        *mass_ports(s.rdv),
         Port("C", s.C, "DCM from rendezvous axes to main axes", r"\mathbf{C}"),
         Port("u0", s.u0, "velocity of m before contact [m/s]", r"\mathbf{u}_0"),
         Port(

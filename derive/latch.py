@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from derive.bodies import RigidBody, rotation, scalar, translation
+from derive.bodies import RigidBody, mass_ports, rotation, scalar, translation
 from derive.closed_form import BlockSpec, ClosedForm, Equation, Port, Step, block_eliminate
 from derive.closed_form import recognise as _recognise
 from derive.kinematics import inertial_rate, rates_of
@@ -194,20 +194,8 @@ def solve(s: LatchSymbols) -> ClosedForm:
     torque = Sigma_T - H_T - impulse.cross(P_L)
 
     inputs = [
-        Port("M", sp.Matrix([M]), "mass of M [kg]", "M"),
-        Port(
-            "I",
-            s.main.inertia,
-            "inertia tensor of M about its mass centre, main axes [kg m^2]",
-            r"\mathbf{I}",
-        ),
-        Port("m", sp.Matrix([m]), "mass of m [kg]", "m"),
-        Port(
-            "i",
-            s.rdv.inertia,
-            "inertia tensor of m about its mass centre, rendezvous axes [kg m^2]",
-            r"\mathbf{i}",
-        ),
+        *mass_ports(s.main),
+        *mass_ports(s.rdv),
         Port("C_T", s.C_T, "DCM from rendezvous axes to main axes at T", r"\mathbf{C}_T"),
         Port("q_T", s.q_T, "m's mass centre relative to M's at T, main axes [m]", r"\mathbf{q}_T"),
         Port(

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from derive.bodies import RigidBody, rotation, scalar, skew, translation
+from derive.bodies import RigidBody, mass_ports, rotation, scalar, skew, translation
 from derive.closed_form import (
     Block,
     BlockSpec,
@@ -228,20 +228,8 @@ def maneuver_symbols() -> ManeuverSymbols:
 def _common_inputs(s: ManeuverSymbols) -> list[Port]:
     r = s.rel
     return [
-        Port("M", sp.Matrix([r.main.mass]), "mass of M [kg]", "M"),
-        Port(
-            "I",
-            r.main.inertia,
-            "inertia tensor of M about its mass centre, main axes [kg m^2]",
-            r"\mathbf{I}",
-        ),
-        Port("m", sp.Matrix([r.rdv.mass]), "mass of m [kg]", "m"),
-        Port(
-            "i",
-            r.rdv.inertia,
-            "inertia tensor of m about its mass centre, rendezvous axes [kg m^2]",
-            r"\mathbf{i}",
-        ),
+        *mass_ports(r.main),
+        *mass_ports(r.rdv),
         Port(
             "quat",
             s.quat,

@@ -14,9 +14,10 @@ Per chunk (the fast batch path):
 3. contact, Eqs. (1)-(10), for the whole chunk: the generated closed form
    mapped over a fixed block of cases, compiled to C (:mod:`docking.compiled`)
    and called through zero-copy buffers;
-4. the maneuver, Eqs. (11)-(22): a mapped CasADi integrator over the block
+4. the maneuver, Eqs. (11)-(22): the CasADi integrator (``erk``: the whole
+   integrator compiled to C) called once per case through a zero-copy buffer
    (each case is its own adaptive integration, so a case's result does not
-   depend on its block-mates), with the right-hand side compiled, then a
+   depend on its chunk-mates), then a
    compiled post-processing function (peak mechanism loads, state at T);
 5. latch, Eqs. (23)-(33), for the whole chunk, like the contact.
 
@@ -62,6 +63,14 @@ BLOCK = 256
 
 #: Cases per compiled block of the contact and latch closed forms.
 CLOSED_FORM_BLOCK = 4096
+
+#: C compiler flags of the compiled maneuver integrator (part of its cache key).
+#: ``-fno-semantic-interposition`` lets the compiler inline CasADi's small
+#: helpers (casadi_sq, axpy, ...) inside the shared library instead of calling
+#: them through the PLT (about 20 % of the integration).  None of them changes
+#: a floating-point result (no fast-math; no FMA contraction, even where FMA
+#: is in the base instruction set, and no -march).
+INTEGRATOR_FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
 
 #: Percentiles of the summary table.
 PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
@@ -289,13 +298,22 @@ def _build_engine(spec: SweepSpec) -> _Engine:
         ["t", "x", "z", "p", "u"],
         ["ode", "alg", "quad", "zero"],
     )
-    if spec.compiled:
-        dae, _ = cc.compile_function(dae, compiler=spec.compiler)
     samples = mvs.samples
-    integ = ca.integrator(
-        "maneuver", mvs.method, dae, 0.0, mv._grid(samples), mv._opts(mvs.method, mvs.rtol)
-    )
-    eng.integrator = integ.map(BLOCK, "serial")
+    grid, opts = mv._grid(samples), mv._opts(mvs.method, mvs.rtol)
+    if spec.compiled and mvs.method == "erk":
+        # The whole adaptive integrator (steps, error control, dense output and
+        # the right-hand side) code-generated and compiled as one C function:
+        # inside the CasADi VM each right-hand-side call goes through the
+        # integrator's oracle, which times it with clock() (a system call),
+        # and that overhead was three quarters of the maneuver's cost.  The
+        # generated steps are the VM's own, so the results do not change.
+        integ = ca.integrator("maneuver", mvs.method, dae, 0.0, grid, opts)
+        integ, _ = cc.compile_function(integ, compiler=spec.compiler, flags=INTEGRATOR_FLAGS)
+    else:
+        if spec.compiled:  # CVODES cannot be code-generated: compile its right-hand side
+            dae, _ = cc.compile_function(dae, compiler=spec.compiler)
+        integ = ca.integrator("maneuver", mvs.method, dae, 0.0, grid, opts)
+    eng.integrator = integ
     # post-processing per case: peak loads over the grid and the state at T
     out_fn = ca.Function(
         "sweep_out", [tau, x, P], [outs["mechanism_force"], outs["mechanism_torque"]]
@@ -508,29 +526,36 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
 
 
 def _integrate(eng: _Engine, x0: np.ndarray, P: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """(n, nx * samples) states, case-major: one adaptive integration per case."""
+    """(n, nx * samples) states, case-major: one adaptive integration per case.
+
+    Each case is one call of the (compiled) integrator through a zero-copy
+    buffer, reading its row of ``x0``/``P`` and writing its row of the result:
+    no padding, so a case's result and its cost do not depend on the chunk.
+    """
     n, nx = x0.shape
     S = eng.scenario.maneuver.samples
+    x0 = np.ascontiguousarray(x0, dtype=float)
+    P = np.ascontiguousarray(P, dtype=float)
+    # row j holds case j's nx x S states in column-major order (what the
+    # post-processing takes), which is the integrator's xf layout
     out = np.empty((n, nx * S))
-    for b0 in range(0, n, BLOCK):
-        b1 = min(b0 + BLOCK, n)
-        k = b1 - b0
-        X0 = np.empty((BLOCK, nx))
-        PP = np.empty((BLOCK, P.shape[1]))
-        X0[:k], PP[:k] = x0[b0:b1], P[b0:b1]
-        X0[k:], PP[k:] = x0[b0], P[b0]
+    buf, trigger = eng.integrator.buffer()
+    for j in range(n):
+        buf.set_arg(0, memoryview(x0[j]))
+        buf.set_arg(2, memoryview(P[j]))
+        buf.set_res(0, memoryview(out[j]))
         try:
-            xf = eng.integrator(x0=X0.T, p=PP.T)["xf"]
+            trigger()
+            failed = buf.ret() != 0
         except RuntimeError as exc:
             raise RuntimeError(
-                f"maneuver: the integrator failed in samples {int(index[b0])}-"
-                f"{int(index[b1 - 1])}: {exc}"
+                f"maneuver: the integrator failed in sample {int(index[j])}: {exc}"
             ) from exc
-        # xf is nx x (S * BLOCK): case j's states are columns j*S ... (j+1)*S-1, so
-        # the C-ordered rows of xf.T, grouped by case, are each case's nx x S
-        # block in column-major order (what the post-processing takes)
-        a = np.asarray(xf, dtype=float).T.reshape(BLOCK, S * nx)
-        out[b0:b1] = a[:k]
+        if failed:
+            raise RuntimeError(
+                f"maneuver: the integrator failed in sample {int(index[j])} "
+                "(step limit or step size underflow)"
+            )
     if not np.all(np.isfinite(out)):
         bad = int(index[np.flatnonzero(~np.all(np.isfinite(out), axis=1))[0]])
         raise RuntimeError(f"maneuver: non-finite states in sample {bad}")
