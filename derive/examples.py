@@ -83,18 +83,52 @@ EX2 = Example2Symbols()
 
 
 @dataclass(frozen=True)
+class Quadrature:
+    """How a result integrates the maneuver's angular velocity (Eqs. 41, 55).
+
+    ``general`` is the integral as a function of one end of its range,
+    ``variable`` (the other end fixed), with the constants of the integrand in
+    ``held`` kept as symbols.  At ``variable = start`` the range is empty and
+    ``general`` vanishes; ``d general / d variable == rate``, the integrand in
+    that variable.  Both were checked when the result was derived (for
+    Example 2 on the integral in its generic coefficients, before they were
+    substituted).
+
+    ``held`` pairs each held symbol with the name of the example result whose
+    value it stands for (``"H0c"``) and that value: the result's ``derived``
+    is ``general`` at those values.  Holding them matters when a value depends
+    on ``variable`` (H_0^c of Example 2 on delta_0): the integrand does not.
+
+    ``domain`` is the interval of ``variable`` on which the integrand and
+    ``general`` are continuous, so that any other expression with the same
+    derivative there and the same (zero) value at ``start`` is the same
+    function on it (the test of :func:`derive.emit.latex.equal_by_derivative`).
+    """
+
+    general: sp.Expr
+    variable: sp.Symbol
+    start: sp.Expr
+    rate: sp.Expr
+    held: tuple[tuple[sp.Symbol, str, sp.Expr], ...]
+    domain: sp.Interval
+
+
+@dataclass(frozen=True)
 class PaperResult:
     """One of the paper's printed results, as derived here.
 
     ``tag`` is the paper's equation number ("37", "51a"); results the paper
     prints without a number have ``tag == ""``.  A planar vector is a 2x1
     Matrix [A_1, A_2] and a rotation the scalar A_3 (the paper's Eq. 34).
+    ``integral`` is set for a result obtained by integrating over the maneuver
+    (theta_T, Eqs. 43 and 56).
     """
 
     tag: str
     name: str
     derived: sp.Expr | sp.Matrix
     description: str
+    integral: Quadrature | None = None
 
 
 # --------------------------------------------------------------------------
@@ -391,6 +425,9 @@ class MotionSymbols:
     k_theta: sp.Symbol = _real("k_theta")  #: attitude gain, Eq. (44)
     k_Omega: sp.Symbol = _real("k_Omega")  #: rate gain, Eq. (44)
     delta: sp.Symbol = _real("delta")  #: attitude error of m during the maneuver, Eq. (52b)
+    #: H^c about X3 held as a constant of the first integral (Eq. 17); the
+    #: examples substitute H_0^c from the contact phase for it.
+    Hc: sp.Symbol = _real("H_c")
 
 
 MOTION = MotionSymbols()
@@ -546,11 +583,12 @@ def _example_1_maneuver() -> tuple[PaperResult, ...]:
             e.M,
             e.I,
             motion,
-            [(s.quat, _z_quaternion(mo.theta)), (s.Hc, [z, z, H0c])],
+            [(s.quat, _z_quaternion(mo.theta)), (s.Hc, [z, z, mo.Hc])],
         ),
         allowed,
     )
-    Omega = fi.output("Omega")[2]
+    Omega_H = fi.output("Omega")[2]  # for any H^c: the integrand of Eq. (41)
+    Omega = tidy(Omega_H.xreplace({mo.Hc: H0c}))
     # Eq. (16) with the two control forces of Eq. (44), a couple (see above).
     force = -(mo.k_theta * mo.theta + mo.k_Omega * mo.thetadot)
     E1, E2 = sp.Matrix([1, 0, 0]), sp.Matrix([0, 1, 0])
@@ -594,6 +632,7 @@ def _example_1_maneuver() -> tuple[PaperResult, ...]:
             "Example 1: system angular momentum about the CMC, "
             "Eq. (16)'s bracket, with Omega = Omega(t)",
         ),
+        *_example_1_attitude(Omega_H, H0c),
         PaperResult(
             "45",
             "Ic",
@@ -618,8 +657,50 @@ def _example_1_maneuver() -> tuple[PaperResult, ...]:
 
 
 def example_1_maneuver() -> list[PaperResult]:
-    """Example 1, continuous maneuver: Eqs. (40), (45), (46)."""
+    """Example 1, continuous maneuver: Eqs. (40), (43), (45), (46)."""
     return list(_example_1_maneuver())
+
+
+def _example_1_attitude(Omega_H: sp.Expr, H0c: sp.Expr) -> list[PaperResult]:
+    """Eqs. (41)-(43): theta_T = int_0^T Omega dt with nu T = 2b - D.
+
+    ``Omega_H`` is the first integral's Omega(t) for a held H^c.  sympy
+    integrates the rational function of t directly; the result is a function
+    of the final separation D (through T), zero at D = 2b (T = 0), with
+    d theta_T/dD = -Omega(T)/nu.  The integrand's denominator 2I + (M/2)(2b -
+    nu t)^2 never vanishes, so theta_T is continuous in D, and the paper's
+    arctangent form is certified against it on 0 < D <= 2b.
+    """
+    e, mo = EX1, MOTION
+    T = (2 * e.b - e.D) / e.nu  # Eq. (42)
+    general = sp.integrate(Omega_H, (mo.t, 0, T))
+    if general.has(sp.Integral, sp.Piecewise):
+        raise AssertionError("Eq. (41) of Example 1 did not integrate in closed form")
+    rate = -Omega_H.xreplace({mo.t: T}) / e.nu
+    if sp.simplify(sp.diff(general, e.D) - rate) != 0 or general.xreplace({e.D: 2 * e.b}) != 0:
+        raise AssertionError("theta_T of Example 1 is not the integral of Omega")
+    quad = Quadrature(
+        general, e.D, 2 * e.b, rate, ((mo.Hc, "H0c", H0c),), sp.Interval.Lopen(0, 2 * e.b)
+    )
+    return [
+        PaperResult(
+            "43",
+            "theta_T",
+            general.xreplace({mo.Hc: H0c}),
+            "Example 1: total attitude change of both vehicles over the maneuver, the "
+            "integral (41) of Omega with T from Eq. (42)",
+            quad,
+        ),
+        PaperResult(
+            "43", "r_g", sp.sqrt(e.I / e.M), "Example 1: radius of gyration of each vehicle"
+        ),
+        PaperResult(
+            "43",
+            "H0c",
+            H0c,
+            "Example 1: angular momentum of the system about the CMC, from the contact phase",
+        ),
+    ]
 
 
 @functools.cache
@@ -637,17 +718,19 @@ def _example_2_maneuver() -> tuple[PaperResult, ...]:
             e.m,
             e.i,
             _example_2_motion(mo.delta),
-            [(s.quat, _z_quaternion(mo.theta)), (s.Hc, [z, z, H0c])],
+            [(s.quat, _z_quaternion(mo.theta)), (s.Hc, [z, z, mo.Hc])],
         ),
         _fields(EX2) | _fields(MOTION),
     )
-    Omega = fi.output("Omega")[2]
+    Omega_H = fi.output("Omega")[2]  # for any H^c: the integrand of Eq. (55)
+    Omega = tidy(Omega_H.xreplace({mo.Hc: H0c}))
     # Eq. (53) reads I^c(t) Omega = i(t) mu_0 + H0c: J_33 and the mu_0 part of b_3.
     Ic = fi.value(first.block("J").symbols[2, 2])
-    b = fi.value(first.block("b").symbols[2])
-    i_t = tidy(sp.diff(b, e.mu_0))
-    if tidy(b - i_t * e.mu_0 - H0c) != 0:
+    b_H = fi.value(first.block("b").symbols[2])
+    i_t = tidy(sp.diff(b_H, e.mu_0))
+    if tidy(b_H - i_t * e.mu_0 - mo.Hc) != 0:
         raise AssertionError("b of Example 2 is not i(t) mu0 + H0c")
+    b = tidy(b_H.xreplace({mo.Hc: H0c}))
     return (
         PaperResult(
             "53",
@@ -663,12 +746,99 @@ def _example_2_maneuver() -> tuple[PaperResult, ...]:
         ),
         PaperResult("53", "i_t", i_t, "Example 2: coefficient of mu0 in the right-hand side"),
         PaperResult("53", "b", b, "Example 2: right-hand side i(t) mu0 + H0c"),
+        *_example_2_attitude(Omega_H, Ic, i_t, H0c),
     )
 
 
 def example_2_maneuver() -> list[PaperResult]:
-    """Example 2, continuous maneuver: Eq. (53)."""
+    """Example 2, continuous maneuver: Eqs. (53), (56)."""
     return list(_example_2_maneuver())
+
+
+def _example_2_attitude(
+    Omega_H: sp.Expr, Ic: sp.Expr, i_t: sp.Expr, H0c: sp.Expr
+) -> list[PaperResult]:
+    """Eqs. (54)-(56): theta_T = int_0^T Omega dt = (1/mu_0) int_0^delta_0 Omega d delta.
+
+    delta = delta_0 - mu_0 t (Eq. 52b) runs from delta_0 to 0 (Eq. 54), so
+    dt = -d delta / mu_0.  ``Omega_H``, the first integral's Omega for a held
+    H^c, is (P + Q cos delta)/(A + B cos delta), where A + B and A - B are
+    positive multiples of I^c(0) and I^c(pi), moments of inertia about the CMC.
+    With u = tan(delta/2) (so |delta_0| < pi) the integrand is rational in u;
+    sympy integrates its partial fractions with A + B, A - B as positive symbols
+    and P, Q as real ones (so that it writes arctangents, not complex
+    logarithms), which are substituted afterwards.  The result is continuous on
+    |delta_0| < pi and vanishes at delta_0 = 0.  I_1 and I_2 are the paper's
+    abbreviations under Eq. (56): I_1^2 = I^c(0) I^c(pi) and I_2 = 2 i(t) - I^c(t)
+    (constant).
+    """
+    e, mo = EX2, MOTION
+    c = sp.Dummy("c")
+    num, den = sp.fraction(sp.cancel(Omega_H.xreplace({sp.cos(mo.delta): c})))
+    if num.has(mo.delta) or den.has(mo.delta):
+        raise AssertionError("Omega of Example 2 is not rational in cos(delta)")
+    pn, pd = sp.Poly(num, c), sp.Poly(den, c)
+    if pn.degree() > 1 or pd.degree() != 1:
+        raise AssertionError("Omega of Example 2 is not (P + Q cos)/(A + B cos)")
+    Ic_0, Ic_pi = Ic.xreplace({mo.delta: 0}), Ic.xreplace({mo.delta: sp.pi})
+    if not all(tidy(pd.eval(k) / x).is_positive for k, x in ((1, Ic_0), (-1, Ic_pi))):
+        raise AssertionError("A +- B of Example 2 are not multiples of I^c(0), I^c(pi)")
+    u, U = sp.Dummy("u", real=True), sp.Dummy("U", real=True)
+    S, Dm = sp.Dummy("S", positive=True), sp.Dummy("Dm", positive=True)
+    P, Q = sp.Dummy("P", real=True), sp.Dummy("Q", real=True)
+    cos_u = (1 - u**2) / (1 + u**2)
+    rate_u = sp.cancel(
+        (P + Q * cos_u) / ((S + Dm) / 2 + (S - Dm) / 2 * cos_u) * 2 / (1 + u**2) / e.mu_0
+    )
+    F = sp.Add(
+        *[sp.simplify(sp.integrate(t, (u, 0, U))) for t in sp.Add.make_args(sp.apart(rate_u, u))]
+    )
+    if F.has(sp.Integral, sp.log) or F.xreplace({U: 0}) != 0:
+        raise AssertionError("Eq. (55) of Example 2 did not integrate to arctangents")
+    if sp.simplify(sp.diff(F, U) - rate_u.xreplace({u: U})) != 0:
+        raise AssertionError("theta_T of Example 2 is not the integral of Omega")
+    values = {
+        S: pd.eval(1),
+        Dm: pd.eval(-1),
+        P: pn.as_expr().xreplace({c: 0}),
+        Q: pn.as_expr().diff(c),
+        U: sp.tan(e.delta_0 / 2),
+    }
+    atans = sorted(F.atoms(sp.atan), key=sp.default_sort_key)
+    parts = sp.collect(sp.expand(F), atans, evaluate=False)
+    if set(parts) != set(atans):
+        raise AssertionError("theta_T of Example 2 is not a sum of arctangents")
+    general = sp.Add(*[tidy(parts[a].xreplace(values)) * a.xreplace(values) for a in atans])
+    rate = Omega_H.xreplace({mo.delta: e.delta_0}) / e.mu_0
+    quad = Quadrature(
+        general,
+        e.delta_0,
+        sp.Integer(0),
+        rate,
+        ((mo.Hc, "H0c", H0c),),
+        sp.Interval.open(-sp.pi, sp.pi),
+    )
+    I_2 = tidy(2 * i_t - Ic)
+    if I_2.has(mo.delta):
+        raise AssertionError("2 i(t) - I^c(t) of Example 2 is not constant")
+    return [
+        PaperResult(
+            "56",
+            "theta_T",
+            general.xreplace({mo.Hc: H0c}),
+            "Example 2: total attitude change of M over the maneuver, the integral (55) of "
+            "Omega with T from Eq. (54)",
+            quad,
+        ),
+        PaperResult(
+            "56",
+            "I_1",
+            sp.sqrt(tidy(Ic_0 * Ic_pi)),
+            "Example 2: positive square root of Ic(0) Ic(pi), the moments of inertia about "
+            "the CMC at delta = 0 and delta = pi",
+        ),
+        PaperResult("56", "I_2", I_2, "Example 2: constant 2 i(t) - Ic(t)"),
+    ]
 
 
 def _latch_data(s, M, I, m, i, C_T, q_T, qdot_rel_T, nu_T, Omega_T, latch_point):

@@ -86,6 +86,60 @@ def value_of(expr, values: dict):
     return expr
 
 
+def same_function(a, b, x, x0) -> bool:
+    """``a`` and ``b`` are the same function of ``x`` on an interval through
+    ``x0`` on which both are continuous: they agree at ``x0`` and their
+    derivatives in ``x`` are equal (``same``, after writing trigonometric
+    functions of ``x`` through half angles, x = 2w).  Continuity is the
+    caller's to know: an arctangent's branch jump is invisible to it."""
+    if not same(a.xreplace({x: x0}), b.xreplace({x: x0})):
+        return False
+    d = sp.diff(a, x) - sp.diff(b, x)
+    if any(f.has(x) for f in d.atoms(sp.sin, sp.cos, sp.tan)):
+        w = sp.Dummy("w", real=True)
+        d = d.xreplace({x: 2 * w}).replace(sp.tan, lambda arg: sp.sin(arg) / sp.cos(arg))
+        d = sp.expand_trig(d)
+    return same(d, 0)
+
+
+def integrals():
+    """The examples' results that integrate Omega over the maneuver (theta_T,
+    Eqs. 43 and 56), keyed by their derived value."""
+    from derive.examples import example_1_maneuver, example_2_maneuver
+
+    return {
+        r.derived: r.integral
+        for fn in (example_1_maneuver, example_2_maneuver)
+        for r in fn()
+        if r.integral is not None
+    }
+
+
+def held_form(got, values: dict, quad):
+    """A parsed integral display with the named quantities' values in, except
+    the constants the integral holds (H_0^c), which become its held symbols."""
+    swap = {}
+    for sym, _name, value in quad.held:
+        (named,) = [s for s, v in values.items() if v == value]
+        swap[named] = sym
+    return value_of(got.xreplace(swap), values)
+
+
+def same_integral(got, values: dict, quad) -> bool:
+    """A parsed arctangent display equals the derived integral: as functions of
+    the moving end of the range with H_0^c held (same_function; the paper's
+    forms are continuous on ``quad.domain``), and at a point inside it."""
+    shown = held_form(got, values, quad)
+    if not same_function(shown, quad.general, quad.variable, quad.start):
+        return False
+    free = sorted(shown.free_symbols | quad.general.free_symbols, key=str)
+    point = {s: sp.Rational(7 + n, 5 + 2 * n) for n, s in enumerate(free)}
+    lo, hi = (sp.sympify(e).xreplace(point) for e in (quad.domain.start, quad.domain.end))
+    point[quad.variable] = lo + (hi - lo) * sp.Rational(2, 7)
+    diff = sp.N((shown - quad.general).xreplace(point), 30)
+    return abs(complex(diff)) < 1e-25
+
+
 def round_trip(text: str, frag: Fragment) -> list[tuple[str, object]]:
     """Parse every row of ``text`` and check it against its source; returns
     (tag of the display, parsed relation or (label, value)) per row."""
@@ -96,7 +150,16 @@ def round_trip(text: str, frag: Fragment) -> list[tuple[str, object]]:
         tag = row.tag  # a display's number sits on its first row only
         assert row_tag in ("", tag)
         names, values = frag.scope(row)
-        if row.lhs is None:
+        if row.lhs is None and row.rhs.has(sp.atan):
+            # theta_T (Eqs. 43, 56): sympy cannot simplify one arctangent form
+            # into another, so the parsed display is compared with the derived
+            # integral by derivative and value at the start of the range.
+            label, rhs = tex.split("&=", 1)
+            got = parse_back(rhs, names)
+            quad = integrals()[row.rhs]
+            assert same_integral(got, values, quad), f"round trip changed {tex!r}"
+            parsed.append((tag, (label.strip(), held_form(got, values, quad))))
+        elif row.lhs is None:
             label, rhs = tex.split("&=", 1)
             got = parse_back(rhs, names)
             assert same(value_of(got, values), row.rhs), f"round trip changed {tex!r}"
@@ -264,15 +327,16 @@ def test_examples_round_trip_through_sympys_parser(examples):
     assert len(parsed) == len(frag.rows) > 20
 
 
-#: The paper's numbered results that derive.examples provides (it derives no
-#: theta_T, so Eqs. (43) and (56) are not among them).
-EXAMPLE_TAGS = {"37", "40", "45", "46", "47", "48", "51a", "51b", "53", "57", "58", "59", "60"}
+#: The paper's numbered results that derive.examples provides.
+EXAMPLE_TAGS = {
+    "37", "40", "43", "45", "46", "47", "48", "51a", "51b", "53", "56", "57", "58", "59", "60",
+}  # fmt: skip
 
 
 def test_examples_equation_numbers_are_the_papers(examples):
     """Each tagged display of the examples is the paper's equation of that
-    number: the values below are typed from the paper (Eqs. 37, 40, 45, 47,
-    48, 51a, 51b, 53, 57, 59, 60 and the definitions under them)."""
+    number: the values below are typed from the paper (Eqs. 37, 40, 43, 45,
+    47, 48, 51a, 51b, 53, 56, 57, 59, 60 and the definitions under them)."""
     from derive.examples import EX1, EX2, MOTION
 
     frag, parsed = examples
@@ -328,9 +392,29 @@ def test_examples_equation_numbers_are_the_papers(examples):
         ("60", r"\mathbf{I}_L"): sp.Matrix([0, mu * (e2.mu_0 / ITc) * (b * e2.I - a * e2.i)]),
         ("60", r"\tau_L"): -(e2.mu_0 / ITc) * (e2.I * e2.i + mu * (b**2 * e2.I + a**2 * e2.i)),
     }
+    # Eqs. (43) and (56) with H_0^c held as a symbol (the theta_T rows are read
+    # back that way, see round_trip), and the abbreviations printed with them.
+    Hc = MOTION.Hc
+    rg = sp.sqrt(e1.I / e1.M)
+    I1_sq = (e2.I + e2.i) ** 2 + 2 * (e2.I + e2.i) * mu * (a**2 + b**2) + mu**2 * (a**2 - b**2) ** 2
+    I1, I2 = sp.sqrt(I1_sq), e2.i - e2.I + mu * (b**2 - a**2)
+    paper |= {
+        ("43", "r_g^{2}"): rg**2,
+        ("43", r"H_0^{\mathrm{c}}"): e1.I * e1.lambda_0,  # Eq. (40)
+        ("56", "I_1^{2}"): I1_sq,
+        ("56", "I_2"): I2,
+    }
+    theta_43 = (
+        Hc / (e1.M * rg * e1.nu) * sp.atan(rg * (2 * e1.b - e1.D) / (2 * rg**2 + e1.b * e1.D))
+    )
+    theta_56 = d / 2 + (1 / I1) * (2 * Hc / e2.mu_0 + I2) * sp.atan(I1 / ITc * sp.tan(d / 2))
     for key, want in paper.items():
         assert key in value, key
         assert same(value[key], want), key
+    # Both vanish where the range is empty (D = 2b, delta_0 = 0) and the paper's
+    # arguments are continuous on it (D > 0, |delta_0| < pi).
+    assert same_function(value[("43", r"\theta_T")], theta_43, e1.D, 2 * e1.b)
+    assert same_function(value[("56", r"\theta_T")], theta_56, d, 0)
     # The paper's equations between named quantities, Eqs. (40), (51b), (53),
     # (59), with the named quantities' derived values substituted.
     assert same(relations["51b"].lhs, I0c * Omega0_2)

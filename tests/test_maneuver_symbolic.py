@@ -12,7 +12,10 @@ and against an independent Newton-Euler formulation.
   the first integral returning the Ω that produced h^c.
 """
 
+import random
+
 import casadi as ca
+import mpmath
 import numpy as np
 import pytest
 import sympy as sp
@@ -283,3 +286,160 @@ def test_generated_signatures_are_the_contract():
     first = load("maneuver_angular_velocity")
     assert [p[0] for p in first.inputs] == "M I m i quat q qdot_rel C nu Hc".split()
     assert [p[0] for p in first.outputs][:1] == ["Omega"]
+
+
+# --------------------------------------------------------------------------
+# The attitude change over the maneuver, theta_T (Eqs. 41-43 and 54-56)
+#
+# The derived theta_T (derive.examples: sympy's integral of the first
+# integral's Omega, with H^c held as the symbol MOTION.Hc) and the paper's
+# printed arctangent forms are compared as functions of the moving end of the
+# range: D for Example 1 (nu T = 2b - D), delta_0 for Example 2 (delta(T) = 0).
+# Both vanish where the range is empty and have the same derivative; both are
+# continuous on the range (the paper's arctangent arguments have no pole for
+# D > 0 and |delta_0| < pi), so they are the same function there.  mpmath
+# quadrature of Omega(t) checks the printed formulas at random parameter values.
+
+
+def _zero_trig(d) -> bool:
+    """``d`` (rational in symbols, radicals, sin and cos) is zero: its
+    numerator, reduced with sin^2 + cos^2 = 1, expands to 0."""
+    args = sorted({f.args[0] for f in d.atoms(sp.sin, sp.cos)}, key=sp.default_sort_key)
+    sub, pairs = {}, []
+    for n, x in enumerate(args):
+        S, C = sp.Dummy(f"s{n}"), sp.Dummy(f"c{n}")
+        sub[sp.sin(x)], sub[sp.cos(x)] = S, C
+        pairs.append((S, C))
+    num = sp.expand(sp.numer(sp.together(d.xreplace(sub))))
+    for S, C in pairs:
+        num = sp.rem(num, S**2 + C**2 - 1, S)
+    return sp.expand(num) == 0
+
+
+_W = sp.Dummy("w", real=True)
+
+
+def _in_half_angles(expr, x):
+    """Trigonometric functions of x through sin and cos of half angles, x = 2w."""
+    if not any(f.has(x) for f in expr.atoms(sp.sin, sp.cos, sp.tan)):
+        return expr
+    out = expr.xreplace({x: 2 * _W}).replace(sp.tan, lambda a: sp.sin(a) / sp.cos(a))
+    return sp.expand_trig(out)
+
+
+def _derivative_in(expr, x):
+    return _in_half_angles(sp.diff(expr, x), x)
+
+
+def _same_function(a, b, x, x0) -> bool:
+    """Equal at x0 and equal derivatives in x (continuity is the caller's)."""
+    at = {x: x0}
+    return _zero_trig(a.xreplace(at) - b.xreplace(at)) and _zero_trig(
+        _derivative_in(a, x) - _derivative_in(b, x)
+    )
+
+
+def _mp(x) -> mpmath.mpf:
+    return mpmath.mpf(str(sp.N(x, 30)))
+
+
+def _quadrature(Omega, t, T, values) -> mpmath.mpf:
+    """int_0^T Omega dt by mpmath (tanh-sinh), at the current working precision."""
+    f = sp.lambdify(t, Omega.xreplace(values), "mpmath")
+    return mpmath.quad(f, [0, _mp(T.xreplace(values))])
+
+
+def _rand(rng, lo, hi):
+    return sp.Rational(rng.uniform(lo, hi)).limit_denominator(10**6)
+
+
+def test_example_1_attitude_change_eq43():
+    e, mo = EX1, MOTION
+    res = example_1_maneuver()
+    (theta,) = [r for r in res if r.name == "theta_T"]
+    quad, Hc = theta.integral, MOTION.Hc
+    rg = sp.sqrt(e.I / e.M)  # the radius of gyration under Eq. (43)
+    eq43 = Hc / (e.M * rg * e.nu) * sp.atan(rg * (2 * e.b - e.D) / (2 * rg**2 + e.b * e.D))
+    assert quad.variable == e.D and quad.start == 2 * e.b  # T = 0 at D = 2b, Eq. (42)
+    assert _same_function(quad.general, eq43, e.D, 2 * e.b)
+    # The printed form differentiates to the integrand as the paper prints it,
+    # Eq. (40) at t = T, times dT/dD = -1/nu.
+    Ic_T = 2 * e.I + e.M / 2 * e.D**2
+    assert _zero_trig(_derivative_in(eq43, e.D) + Hc / Ic_T / e.nu)
+    H0c = e.I * e.lambda_0  # Eq. (40)
+    assert quad.held == ((Hc, "H0c", H0c),)
+    assert theta.derived == quad.general.xreplace({Hc: H0c})
+    assert _zero(_result(res, "r_g") - rg)
+    assert _zero(_result(res, "H0c") - H0c)
+
+    rng = random.Random(43)
+    T = (2 * e.b - e.D) / e.nu
+    with mpmath.workdps(30):
+        for _ in range(3):
+            b = _rand(rng, 0.5, 3.0)
+            values = {
+                e.M: _rand(rng, 100, 5000),
+                e.I: _rand(rng, 50, 5000),
+                e.b: b,
+                e.D: b * _rand(rng, 0.1, 1.9),  # 0 < D < 2b
+                e.nu: _rand(rng, 0.01, 0.5),
+                e.lambda_0: _rand(rng, 0.001, 0.1),
+            }
+            want = _quadrature(_result(res, "Omega"), mo.t, T, values)
+            printed = _mp(eq43.xreplace({Hc: H0c}).xreplace(values))
+            derived = _mp(theta.derived.xreplace(values))
+            assert abs(printed / want - 1) < 1e-12
+            assert abs(derived / want - 1) < 1e-12
+
+
+def test_example_2_attitude_change_eq56():
+    e, mo = EX2, MOTION
+    res = example_2_maneuver()
+    (theta,) = [r for r in res if r.name == "theta_T"]
+    quad, Hc, d0 = theta.integral, MOTION.Hc, e.delta_0
+    mu_r = e.m / (1 + e.m / e.M)  # m (1 + eps)^-1
+    # Under Eq. (56): I_1, I_2 and I_T^c = I^c(t) at t = T (delta = 0).
+    I1 = sp.sqrt(
+        (e.I + e.i) ** 2
+        + 2 * (e.I + e.i) * mu_r * (e.a**2 + e.b**2)
+        + mu_r**2 * (e.a**2 - e.b**2) ** 2
+    )
+    I2 = e.i - e.I + mu_r * (e.b**2 - e.a**2)
+    ITc = e.I + e.i + mu_r * (e.a + e.b) ** 2
+    eq56 = d0 / 2 + (1 / I1) * (2 * Hc / e.mu_0 + I2) * sp.atan(I1 / ITc * sp.tan(d0 / 2))
+    assert quad.variable == d0 and quad.start == 0  # the range is empty at delta_0 = 0
+    assert _same_function(quad.general, eq56, d0, 0)
+    # The printed form differentiates to Eq. (53) as printed, over mu_0 (dt = -d delta/mu_0).
+    Ic = e.I + e.i + mu_r * (e.a**2 + e.b**2 + 2 * e.a * e.b * sp.cos(d0))
+    i_t = e.i + mu_r * e.b * (e.a * sp.cos(d0) + e.b)
+    rate = (i_t * e.mu_0 + Hc) / (Ic * e.mu_0)
+    assert _zero_trig(_derivative_in(eq56, d0) - _in_half_angles(rate, d0))
+    H0c = -mu_r * (e.a * e.u_0 + e.b * e.U_0) * sp.sin(d0)  # under Eq. (51b)
+    ((sym, name, value),) = quad.held
+    assert sym == Hc and name == "H0c" and _zero(value - H0c)
+    assert theta.derived == quad.general.xreplace({Hc: value})
+    assert _zero(_result(res, "I_1") ** 2 - I1**2)
+    assert _zero(_result(res, "I_2") - I2)
+
+    rng = random.Random(56)
+    T = d0 / e.mu_0  # Eq. (54)
+    Omega_t = _result(res, "Omega").xreplace({mo.delta: d0 - e.mu_0 * mo.t})  # Eq. (52b)
+    with mpmath.workdps(30):
+        for _ in range(3):
+            values = {
+                e.M: _rand(rng, 100, 5000),
+                e.I: _rand(rng, 50, 5000),
+                e.m: _rand(rng, 50, 3000),
+                e.i: _rand(rng, 20, 3000),
+                e.a: _rand(rng, 0.5, 5.0),
+                e.b: _rand(rng, 0.5, 5.0),
+                d0: _rand(rng, 0.05, 3.0),  # 0 < delta_0 < pi: 0 < arctan < pi/2
+                e.U_0: _rand(rng, 0.01, 0.5),
+                e.u_0: _rand(rng, 0.01, 0.5),
+                e.mu_0: _rand(rng, 0.005, 0.2),
+            }
+            want = _quadrature(Omega_t, mo.t, T, values)
+            printed = _mp(eq56.xreplace({Hc: H0c}).xreplace(values))
+            derived = _mp(theta.derived.xreplace(values))
+            assert abs(printed / want - 1) < 1e-12
+            assert abs(derived / want - 1) < 1e-12

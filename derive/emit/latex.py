@@ -19,7 +19,11 @@ paper's ``(1+epsilon)^{-1}``, named quantities of the example (H_0^c, I_0^c,
 I_T^c, ...) are recognised as factors and divisors, and the paper's relations
 (Eqs. 40, 51b, 53, 59) are stated between them.  Every candidate arrangement
 is an exact rewriting; the one printed (the narrowest, see :func:`_score`) is
-checked equal to the derived expression before it is written.
+checked equal to the derived expression before it is written.  The attitude
+changes theta_T (Eqs. 43, 56), integrals over the maneuver, print in the
+paper's arctangent form (:data:`INTEGRAL_FORMS`), certified equal to the
+derived integral by :func:`equal_by_derivative`; r_g and I_1, square roots,
+print as their squares.
 
 Notation follows NOTATION.md: a vector or tensor is bold as a whole (the
 ``latex`` of its Port or Block) and its components carry the index after the
@@ -938,7 +942,7 @@ PAPER_NAMES: dict[str | tuple[str, str], str] = {
     "Omega": r"\Omega", "hc": r"h^{\mathrm{c}}", "Ic": r"I^{\mathrm{c}}", "i_t": "i(t)",
     "torque_c": r"N^{\mathrm{c}}", "OmegaC_T": r"\Omega_T^{\mathrm{c}}", "Omega_T": r"\Omega_T",
     "qdot_T": r"\dot{\mathbf{q}}_T", "R_T": r"\mathbf{R}_T", "I_Tc": r"I_T^{\mathrm{c}}",
-    "i_T": "i_T",
+    "i_T": "i_T", "theta_T": r"\theta_T", "r_g": "r_g", "I_1": "I_1", "I_2": "I_2",
     ("contact", "impulse"): r"\mathbf{I}_c", ("contact", "torque"): r"\tau_c",
     ("latch", "impulse"): r"\mathbf{I}_L", ("latch", "torque"): r"\tau_L",
 }  # fmt: skip
@@ -965,6 +969,7 @@ EXAMPLE_WORDS = {
     "Omega0": r"\Omega_0", "omega0": r"\omega_0", "mu0": r"\mu_0", "H0c": r"H_0^{\mathrm{c}}",
     "I0c": r"I_0^{\mathrm{c}}", "i0": "i_0", "b0": "b_0", "Omega": r"\Omega",
     "Omega_dot": r"\dot{\Omega}", "delta": r"\delta", "J0": r"\mathbf{I}_0^{\mathrm{c}}",
+    "Ic": r"I^{\mathrm{c}}", "pi": r"\pi",
 }  # fmt: skip
 
 #: Results that only restate a relation's right-hand side.
@@ -991,6 +996,9 @@ class PaperContext:
     scalars: dict[str, sp.Symbol] = field(default_factory=dict)
     eps: sp.Symbol | None = None
     nu0: sp.Expr = sp.Integer(0)
+    #: Names never offered for recognition in other results (the attitude
+    #: change theta_T and the abbreviations printed with it).
+    private: set[str] = field(default_factory=set)
 
     def add(self, name: str, value: sp.Expr, latex: str, sym: sp.Symbol | None = None) -> None:
         sym = sym or sp.Symbol(f"paper_{name}", real=True)
@@ -1008,7 +1016,9 @@ class PaperContext:
             if name == before:
                 break
             v = self.values[s]
-            if name not in exclude and not v.is_Symbol and not v.is_number:
+            if name in exclude or name in self.private:
+                continue
+            if not v.is_Symbol and not v.is_number:
                 out.append((s, v))
         return out
 
@@ -1303,6 +1313,8 @@ def _prepare(fn_name: str, results: Sequence, ctx: PaperContext) -> object | Non
             if r.name in ("impulse", "torque", "V1", "V2", "v1", "v2"):
                 continue  # phase-specific results, not named quantities
             ctx.add(r.name, r.derived, _label(phase, r.name))
+    integral_tags = {r.tag for r in results if _integral(r) is not None}
+    ctx.private |= {r.name for r in results if r.tag in integral_tags and r.name in ctx.symbols}
     if phase == "maneuver" and "delta" in ctx.scalars:
         # I_T^c = I^c(T) and i_T = i(T), with delta(T) = 0 (Eqs. 54, 56, 59).
         d = ctx.scalars["delta"]
@@ -1362,6 +1374,150 @@ def _value_of(expr, ctx: PaperContext) -> sp.Expr:
     return out
 
 
+# --------------------------------------------------------------------------
+# Integrals over the maneuver (theta_T, Eqs. 43 and 56)
+
+
+def _integral(result):
+    """The :class:`derive.examples.Quadrature` of a result, if it has one."""
+    return getattr(result, "integral", None)
+
+
+def _theta_43(q: Callable[[str], sp.Expr]) -> sp.Expr:
+    """Eq. (43): [H_0^c/(M r_g nu)] arctan[r_g (2b - D)/(2 r_g^2 + bD)]."""
+    H, rg, M, nu, b, D = (q(n) for n in ("H0c", "r_g", "M", "nu", "b", "D"))
+    arg = rg * (2 * b - D) / (2 * rg**2 + b * D)
+    return Juxtapose(H / (M * rg * nu), sp.atan(arg, evaluate=False))
+
+
+def _theta_56(q: Callable[[str], sp.Expr]) -> sp.Expr:
+    """Eq. (56): delta_0/2 + (1/I_1)[(2H_0^c/mu_0) + I_2] arctan[(I_1/I_T^c) tan(delta_0/2)]."""
+    d0, H, mu0, I1, I2, ITc = (q(n) for n in ("delta_0", "H0c", "mu_0", "I_1", "I_2", "I_Tc"))
+    arg = I1 / ITc * sp.tan(d0 / 2)
+    return Terms(
+        d0 / 2, Juxtapose(1 / I1, Bracket(Terms(2 * H / mu0, I2)), sp.atan(arg, evaluate=False))
+    )
+
+
+#: The paper's printed form of an integral result, by equation number: the
+#: arrangement of the example's named quantities (as RELATIONS are), certified
+#: equal to the derived integral by :func:`equal_by_derivative` before it is
+#: written.
+INTEGRAL_FORMS: dict[str, Callable[[Callable[[str], sp.Expr]], sp.Expr]] = {
+    "43": _theta_43,
+    "56": _theta_56,
+}
+
+
+def _in_half_angles(expr: sp.Expr, x: sp.Symbol) -> sp.Expr:
+    """Trigonometric functions of multiples of x/2 as polynomials in sin and cos
+    of x/2 (tan as sin/cos), so that :func:`_is_zero` can reduce them."""
+    if not any(f.has(x) for f in expr.atoms(sp.sin, sp.cos, sp.tan)):
+        return expr
+    w = sp.Dummy("w", real=True)
+    out = expr.xreplace({x: 2 * w}).replace(sp.tan, lambda a: sp.sin(a) / sp.cos(a))
+    return sp.expand_trig(out)
+
+
+def _sample_points(exprs, variable: sp.Symbol, domain: sp.Interval) -> list[dict]:
+    """Generic parameter values, and three values of ``variable`` inside ``domain``."""
+    free = sorted(set().union(*(e.free_symbols for e in exprs)) - {variable}, key=str)
+    point = {s: sp.Rational(3 + (7 * n) % 11, 5 + (3 * n) % 7) for n, s in enumerate(free)}
+    lo, hi = (sp.sympify(x).xreplace(point) for x in (domain.start, domain.end))
+    return [{**point, variable: lo + (hi - lo) * sp.Rational(k, 20)} for k in (3, 11, 19)]
+
+
+def _is_zero(d: sp.Expr) -> bool:
+    """A rational function of symbols, radicals and sines and cosines is zero:
+    its numerator, reduced with sin^2 + cos^2 = 1, expands to 0.  (Unlike
+    :func:`equal`, it does not expand before bringing to one fraction, which
+    is what keeps the derivatives of Eq. (56) fast.)"""
+    args = sorted({f.args[0] for f in d.atoms(sp.sin, sp.cos)}, key=sp.default_sort_key)
+    sub, pairs = {}, []
+    for n, x in enumerate(args):
+        S, C = sp.Dummy(f"s{n}"), sp.Dummy(f"c{n}")
+        sub[sp.sin(x)], sub[sp.cos(x)] = S, C
+        pairs.append((S, C))
+    num = sp.expand(sp.numer(sp.together(d.xreplace(sub))))
+    for S, C in pairs:
+        num = sp.rem(num, S**2 + C**2 - 1, S)
+    return sp.expand(num) == 0 or equal(d, 0)
+
+
+def equal_by_derivative(
+    a: sp.Expr, b: sp.Expr, variable: sp.Symbol, start: sp.Expr, domain: sp.Interval
+) -> bool:
+    """``a == b`` as functions of ``variable`` on ``domain``.
+
+    Two functions that are continuous on an interval, have the same
+    derivative on it and agree at one point of it (``start``) are equal there.
+    The value at ``start`` and the derivatives are compared exactly (with
+    :func:`equal` and :func:`_is_zero`, after writing trigonometric functions
+    of ``variable`` through half angles); continuity on ``domain`` is the caller's statement
+    (``Quadrature.domain``), guarded here by comparing ``a`` and ``b`` at three
+    points inside it: a branch jump of an arctangent would show there, since
+    equal derivatives cannot see it.
+    """
+    at = {variable: start}
+    if not equal(a.xreplace(at), b.xreplace(at)):
+        return False
+    if not _is_zero(_in_half_angles(sp.diff(a, variable) - sp.diff(b, variable), variable)):
+        return False
+    for point in _sample_points((a, b), variable, domain):
+        va, vb = (complex(sp.N(x.xreplace(point), 30)) for x in (a, b))
+        if abs(va - vb) > 1e-20 * max(1.0, abs(va)):
+            return False
+    return True
+
+
+def _integral_form(res, ctx: PaperContext) -> sp.Expr:
+    """The paper's form of an integral result (:data:`INTEGRAL_FORMS`), checked
+    equal to the derived integral with the held constants (H_0^c) as symbols."""
+    quad = _integral(res)
+
+    def q(name: str) -> sp.Expr:
+        found = ctx.symbols.get(name)
+        found = ctx.scalars.get(name) if found is None else found
+        if found is None:
+            raise AssertionError(f"Eq. ({res.tag}) needs {name}, which the example lacks")
+        return found
+
+    shown = INTEGRAL_FORMS[res.tag](q)
+    held = {}
+    for sym, name, value in quad.held:
+        if not equal(ctx.values[q(name)], value):
+            raise AssertionError(f"{name} of Eq. ({res.tag}) is not the held constant's value")
+        held[q(name)] = sym
+    general = _value_of(plain(shown).xreplace(held), ctx)
+    if not equal_by_derivative(general, quad.general, quad.variable, quad.start, quad.domain):
+        raise AssertionError(f"paper form of Eq. ({res.tag}) does not equal the derived integral")
+    values = {sym: value for sym, _, value in quad.held}
+    if quad.general.xreplace(values) != res.derived:
+        raise AssertionError(f"{res.name} of Eq. ({res.tag}) is not its integral's value")
+    return shown
+
+
+def _integral_note(quad, printer: DockingLatexPrinter) -> str:
+    v, start = printer.doprint(quad.variable), printer.doprint(quad.start)
+    return (
+        r"The arctangent is the principal value (the paper's $0 < \tan^{-1} < \pi/2$ for a "
+        "positive argument). The display and the derived integral both vanish at "
+        f"${v} = {start}$ and have the same derivative in ${v}$ on "
+        f"${v} \\in {printer.doprint(quad.domain)}$, where both are continuous: they are "
+        "equal there (checked symbolically before the display is written)."
+    )
+
+
+def _is_root(expr) -> bool:
+    """A square root of a rational expression (r_g, I_1): printed as its square."""
+    if isinstance(expr, sp.MatrixBase):
+        return False
+    roots = [p for p in expr.atoms(sp.Pow) if p.exp == sp.Rational(1, 2)]
+    return bool(roots) and not any(
+        p.exp.is_Rational and p.exp.q == 2 for p in (expr**2).atoms(sp.Pow)
+    )
+
+
 def example_displays(
     fn_name: str, results: Sequence, printer: DockingLatexPrinter, ctx: PaperContext
 ) -> list[Display]:
@@ -1379,6 +1535,7 @@ def example_displays(
     names = {r.name for r in results}
     groups: dict[str, list[Row]] = {}
     intros: dict[str, str] = {}
+    notes: dict[str, str] = {}
     hidden: set[str] = set(RELATION_RHS)
     described: dict[str, list[tuple[str, str]]] = {}
     for res in results:
@@ -1400,6 +1557,19 @@ def example_displays(
             parts = [_chain_value(spec, port, k, {"Omega0"}).xreplace(omega) for k in comps]
             structured = sp.Matrix(parts) if isinstance(res.derived, sp.MatrixBase) else parts[0]
         pool = ctx.pool(before=res.name)
+        if _integral(res) is not None:
+            shown = _integral_form(res, ctx)
+            groups[key].append(Row(_label(phase, res.name), shown, source=res.derived))
+            notes[key] = _integral_note(_integral(res), printer)
+            continue
+        if _is_root(res.derived):
+            # The paper defines r_g = (I/M)^{1/2}, I_1 = [...]^{1/2}: the square is
+            # a sum that can break across lines.
+            square = res.derived**2
+            shown = paper_form(square, ctx, printer, pool)
+            _check(shown, square, ctx, f"{res.name}^2 (Eq. {res.tag})")
+            groups[key].append(Row(_label(phase, res.name) + "^{2}", shown, source=square))
+            continue
         if isinstance(structured, sp.MatrixBase):
             shown = sp.Matrix([paper_form(x, ctx, printer, pool) for x in structured])
         else:
@@ -1422,6 +1592,10 @@ def example_displays(
             r"At latching $\delta(T) = 0$ (Eq.~54), which defines "
             r"$I_T^{\mathrm{c}} = I^{\mathrm{c}}(T)$ and $i_T = i(T)$:"
         )
+        if notes:  # I_T^c before the integral display that uses it (Eq. 56)
+            order = [k for k in groups if k != key]
+            first = min(order.index(k) for k in notes)
+            groups = {k: groups[k] for k in [*order[:first], key, *order[first:]]}
     displays = []
     for key, rows in groups.items():
         if not rows:
@@ -1440,6 +1614,8 @@ def example_displays(
                 for lbl, what in items
             )
             outro += "."
+        if key in notes:
+            outro = f"{outro} {notes[key]}".strip()
         displays.append(Display(tuple(rows), tag, intro, outro))
     return displays
 
