@@ -53,29 +53,6 @@ def _best(fn, repeat: int) -> float:
     return best
 
 
-def contact_args(n: int, rng) -> dict:
-    M, m = rng.uniform(2e3, 2e4, n), rng.uniform(5e2, 5e3, n)
-    I = np.array([ind.random_inertia(rng, s) for s in 1.5 * M[:64]])[np.arange(n) % 64]
-    i = np.array([ind.random_inertia(rng, s) for s in m[:64]])[np.arange(n) % 64]
-    C = np.array([ind.random_rotation(rng) for _ in range(64)])[np.arange(n) % 64]
-    vec = lambda s: rng.uniform(-s, s, (n, 3))  # noqa: E731
-    return {
-        "M": M,
-        "I": I,
-        "U0": vec(0.5),
-        "Lambda0": vec(0.01),
-        "m": m,
-        "i": i,
-        "C": C,
-        "u0": vec(0.5),
-        "lambda0": vec(0.02),
-        "main_point": vec(3),
-        "rendezvous_point": vec(2),
-        "qdot_c": vec(0.1),
-        "nu0": vec(0.02),
-    }
-
-
 def numpy_contact(a: dict) -> np.ndarray:
     """Eqs. (1)-(10) as batched 18x18 solves (the independent formulation, vectorised)."""
     n = a["M"].size
@@ -110,7 +87,7 @@ def numpy_contact(a: dict) -> np.ndarray:
 
 def bench_contact(n: int, repeat: int) -> dict:
     rng = np.random.default_rng(1)
-    a = contact_args(n, rng)
+    a = ind.random_contact_args(n, rng, distinct=64)
     gen = _loader.load("contact_prescribed")
     fn = sw._Mapped(gen.function, True, None, sw.CLOSED_FORM_BLOCK)
     out = sw._call_generated(gen, fn, a, n)

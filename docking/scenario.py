@@ -466,16 +466,7 @@ class Scenario:
                 )
             )
         if not errors and ct.model == "torque-free":
-            from docking.contact import contact  # local: contact imports nothing of ours
-
-            res = contact(
-                self.main,
-                self.rendezvous,
-                main_point=ct.main_point,
-                rendezvous_point=ct.rendezvous_point,
-                relative_velocity=qdot_c,
-                model="torque-free",
-            )
+            res = self.solve_contact()
             after = np.asarray(res.omega0) - np.asarray(res.Omega0)
             if not _close(after, nu0):
                 errors.append(
@@ -495,6 +486,30 @@ class Scenario:
         return mv is not None and (
             mv.relative_position is not None or mv.relative_angular_velocity is not None
         )
+
+    def solve_contact(self):
+        """The contact phase of this scenario (a ContactResult), solved once.
+
+        The prescriptions are :meth:`contact_prescriptions`; both the
+        torque-free consistency check and :func:`docking.simulate` use it.
+        """
+        cached = self.__dict__.get("_contact")
+        if cached is None:
+            from docking.contact import contact  # local: contact imports nothing of ours
+
+            ct = self.contact
+            qdot_c, nu0 = self.contact_prescriptions()
+            cached = contact(
+                self.main,
+                self.rendezvous,
+                main_point=ct.main_point,
+                rendezvous_point=ct.rendezvous_point,
+                relative_velocity=qdot_c,
+                relative_angular_velocity=nu0,
+                model=ct.model,
+            )
+            object.__setattr__(self, "_contact", cached)
+        return cached
 
     def contact_prescriptions(self) -> tuple[np.ndarray, np.ndarray | None]:
         """(q̇_c, ν0) for the contact phase: from the maneuver at 0+ when there is one."""

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from docking import _validate as v
-from docking.contact import ContactResult, contact
+from docking.contact import ContactResult
 from docking.latch import LatchResult, latch
 from docking.maneuver import ManeuverResult, integrate
 from docking.profiles import CONSISTENCY_TOL
@@ -73,17 +73,7 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
     problems = sc.problems()
     if problems:
         raise ScenarioError(problems)
-    ct = sc.contact
-    qdot_c, nu0 = sc.contact_prescriptions()
-    res_c = contact(
-        sc.main,
-        sc.rendezvous,
-        main_point=ct.main_point,
-        rendezvous_point=ct.rendezvous_point,
-        relative_velocity=qdot_c,
-        relative_angular_velocity=nu0,
-        model=ct.model,
-    )
+    res_c = sc.solve_contact()
     _finite("contact", res_c.to_dict())
     if sc.maneuver is None:
         return SimulationResult(sc, res_c, None, None)

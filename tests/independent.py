@@ -431,3 +431,36 @@ def random_scenario(
     if rotation == "none":
         del d["latch"]["relative_attitude"]
     return d
+
+
+def random_contact_args(n: int, rng, distinct: int | None = None) -> dict:
+    """Seeded random 3-D inputs of the ``contact_*`` functions for ``n`` cases.
+
+    ``distinct`` (benchmarks) limits how many different inertias and attitudes
+    are drawn, then repeats them, to keep set-up time out of the measurement.
+    """
+    M, m = rng.uniform(2e3, 2e4, n), rng.uniform(5e2, 5e3, n)
+    k = n if distinct is None else min(n, distinct)
+    pick = np.arange(n) % k
+    I = np.array([random_inertia(rng, s) for s in 1.5 * M[:k]])[pick]
+    i = np.array([random_inertia(rng, s) for s in m[:k]])[pick]
+    C = np.array([random_rotation(rng) for _ in range(k)])[pick]
+
+    def vec(s):
+        return rng.uniform(-s, s, (n, 3))
+
+    return {
+        "M": M,
+        "I": I,
+        "U0": vec(0.5),
+        "Lambda0": vec(0.01),
+        "m": m,
+        "i": i,
+        "C": C,
+        "u0": vec(0.5),
+        "lambda0": vec(0.02),
+        "main_point": vec(3),
+        "rendezvous_point": vec(2),
+        "qdot_c": vec(0.1),
+        "nu0": vec(0.02),
+    }

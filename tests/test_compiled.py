@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 import pytest
 
 from docking import _loader
 from docking import compiled as cc
 from docking import sweep as sw
-from docking.scenario import builtin_path
 from tests import independent as ind
+from tests.conftest import loaded_idss_text
 
 DISPERSIONS = """
 [dispersions]
@@ -20,47 +18,10 @@ DISPERSIONS = """
 "main.inertia" = { distribution = "normal", sigma = [2e4, 2e4, 2e4], max_angle = 0.05 }
 "latch.main_point" = { distribution = "normal", sigma = 0.05 }
 """
-LOADED = (
-    builtin_path("idss-3d")
-    .read_text()
-    .replace('translation = "minimum-jerk"', 'translation = "constant-velocity"')
-    .replace('rotation = "minimum-jerk"', 'rotation = "constant-rate"')
-)
+LOADED = loaded_idss_text()
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    path = tmp_path_factory.getbasetemp() / "docking-cache"
-    old = os.environ.get("DOCKING_CACHE_DIR")
-    os.environ["DOCKING_CACHE_DIR"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("DOCKING_CACHE_DIR", None)
-    else:
-        os.environ["DOCKING_CACHE_DIR"] = old
-
-
-def _random_contact_args(n: int, rng):
-    M, m = rng.uniform(2e3, 2e4, n), rng.uniform(5e2, 5e3, n)
-    I = np.array([ind.random_inertia(rng, s) for s in 1.5 * M])
-    i = np.array([ind.random_inertia(rng, s) for s in m])
-    C = np.array([ind.random_rotation(rng) for _ in range(n)])
-    vec = lambda s: rng.uniform(-s, s, (n, 3))  # noqa: E731
-    return {
-        "M": M,
-        "I": I,
-        "U0": vec(0.5),
-        "Lambda0": vec(0.01),
-        "m": m,
-        "i": i,
-        "C": C,
-        "u0": vec(0.5),
-        "lambda0": vec(0.02),
-        "main_point": vec(3),
-        "rendezvous_point": vec(2),
-        "qdot_c": vec(0.1),
-        "nu0": vec(0.02),
-    }
+pytestmark = pytest.mark.usefixtures("compiled_cache")
 
 
 @pytest.mark.parametrize("name", ["contact_prescribed", "contact_torque_free"])
@@ -68,7 +29,7 @@ def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
     gen = _loader.load(name)
     rng = np.random.default_rng(4)
     n = 700  # not a multiple of the block: exercises the padding
-    args = _random_contact_args(n, rng)
+    args = ind.random_contact_args(n, rng)
     comp = sw._Mapped(gen.function, True, None)
     vm = sw._Mapped(gen.function, False, None)
     assert comp.compiled and not vm.compiled

@@ -3,7 +3,6 @@ workers / chunking / scheduler, percentiles, CLI."""
 
 from __future__ import annotations
 
-import os
 import re
 import sys
 
@@ -15,6 +14,7 @@ from docking.cli import main
 from docking.scenario import builtin_path
 from docking.simulate import simulate
 from tests import independent as ind
+from tests.conftest import loaded_idss_text
 
 DISPERSIONS = """
 [dispersions]
@@ -30,26 +30,10 @@ low = [0.0011, -0.00493, 0.0007]
 high = [0.0031, -0.00293, 0.0027]
 """
 
-# constant-rate profiles leave relative motion at T: the latch carries loads
-LOADED = (
-    builtin_path("idss-3d")
-    .read_text()
-    .replace('translation = "minimum-jerk"', 'translation = "constant-velocity"')
-    .replace('rotation = "minimum-jerk"', 'rotation = "constant-rate"')
-)
+LOADED = loaded_idss_text()
 
 
-@pytest.fixture(scope="module", autouse=True)
-def cache(tmp_path_factory):
-    # one compiled-library cache for the session (spawned workers inherit it)
-    path = tmp_path_factory.getbasetemp() / "docking-cache"
-    old = os.environ.get("DOCKING_CACHE_DIR")
-    os.environ["DOCKING_CACHE_DIR"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("DOCKING_CACHE_DIR", None)
-    else:
-        os.environ["DOCKING_CACHE_DIR"] = old
+pytestmark = pytest.mark.usefixtures("compiled_cache")
 
 
 @pytest.fixture(scope="module")
