@@ -7,6 +7,7 @@ leading batch axis; :func:`batch_size` reconciles them.
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Iterable
 
 import numpy as np
@@ -17,20 +18,119 @@ ROTATION_TOL = 1e-9
 PD_TOL = 1e-12
 
 
+#: Characters of an offending value echoed in a message (the rest is elided).
+ECHO_CHARS = 80
+
+
+def short(value, limit: int = ECHO_CHARS) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, cheap for any size or depth.
+
+    Messages echo what the user gave; a ten-million-element list or a
+    5,000-deep nesting must not become a 50 MB line (or a RecursionError).
+    """
+    r = reprlib.Repr()
+    r.maxlevel, r.maxlist, r.maxtuple, r.maxdict = 3, 8, 8, 6
+    r.maxstring, r.maxother, r.maxlong = limit, limit, limit
+    try:
+        if isinstance(value, np.ndarray):
+            with np.printoptions(threshold=12, edgeitems=3, precision=6):
+                text = repr(value)
+        else:
+            text = r.repr(value)
+    except Exception:  # noqa: BLE001 - a broken __repr__ must not hide the real error
+        text = f"<{type(value).__name__}>"
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class InputError(ValueError):
-    """A bad input, with the dotted name of the field it came from."""
+    """A bad input, with the dotted name of the field it came from.
+
+    Picklable (a sweep's worker raises it and the parent re-raises it).
+    """
 
     def __init__(self, field: str, reason: str):
         self.field = field
         self.reason = reason
         super().__init__(f"{field}: {reason}")
 
+    def __reduce__(self):
+        return (type(self), (self.field, self.reason))
+
+
+#: numpy dtype kinds accepted as numbers: signed and unsigned integers, floats.
+_REAL_KINDS = "iuf"
+
+
+def _kind_name(a: np.ndarray, value) -> str:
+    kind = a.dtype.kind
+    names = {
+        "b": "a boolean",
+        "U": "a string",
+        "S": "bytes",
+        "c": "a complex number",
+        "M": "a datetime",
+        "m": "a time delta",
+        "V": "a structured value",
+    }
+    if kind in names:
+        return names[kind]
+    return f"a {type(value).__name__}"
+
+
+def _contains_bool(value) -> bool:
+    """True if a (nested) Python sequence holds a bool (numpy turns [1, True] into ints)."""
+    stack = [value]
+    while stack:
+        x = stack.pop()
+        if isinstance(x, (bool, np.bool_)):
+            return True
+        if isinstance(x, (list, tuple)):
+            stack.extend(x)
+    return False
+
+
+def real_array(value, field: str) -> np.ndarray:
+    """``value`` as a float array, by the one coercion rule of every numeric input.
+
+    Accepted: real numbers (int, float, numpy integer and floating scalars)
+    and (nested) sequences or numpy arrays of them.  Refused with
+    :class:`InputError`: bools, strings, bytes, complex numbers, datetimes,
+    ragged nestings, other objects, and integers beyond the float range.
+    NaN and inf pass here (the shape checks refuse them).
+    """
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise InputError(
+            field, f"expected a number, got {_kind_name(np.asarray(value), value)} {short(value)}"
+        )
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError, OverflowError, RecursionError) as exc:
+        raise InputError(field, f"expected numbers, got {short(value)}") from exc
+    if a.dtype.kind == "O":
+        # Python ints beyond int64, None, dicts, Decimals, ...: only real numbers pass.
+        items = a.ravel()
+        for x in items:
+            if isinstance(x, (bool, np.bool_)) or not isinstance(
+                x, (int, float, np.integer, np.floating)
+            ):
+                where = "" if x is value else f" in {short(value)}"
+                raise InputError(field, f"expected numbers, got {short(x)}{where}")
+        try:
+            return a.astype(float)
+        except OverflowError as exc:
+            raise InputError(field, f"a number beyond the float range: {short(value)}") from exc
+    if a.dtype.kind not in _REAL_KINDS:
+        raise InputError(
+            field, f"expected a real number, got {_kind_name(a, value)} {short(value)}"
+        )
+    if isinstance(value, (list, tuple)) and _contains_bool(value):
+        raise InputError(field, f"expected numbers, got a boolean in {short(value)}")
+    return a.astype(float, copy=False)
+
 
 def _array(value, field: str, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputError(field, f"expected numbers of shape {shape}, got {value!r}") from exc
+    a = real_array(value, field)
     nd = len(shape)
     if a.shape[a.ndim - nd :] != shape or a.ndim not in (nd, nd + 1):
         want = f"{shape} or (N, {', '.join(map(str, shape))})" if shape else "a number or (N,)"

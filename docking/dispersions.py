@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from docking._validate import InputError
+from docking._validate import InputError, real_array, short
 from docking.scenario import Scenario
 
 #: Dispersible keys -> kind of value.
@@ -131,34 +131,48 @@ class Dispersion:
 # --------------------------------------------------------------------------
 
 
-def _flatten(table: Mapping, prefix: str = "") -> dict[str, Any]:
-    """Nested tables ([dispersions.main.mass]) -> dotted keys; a leaf has 'distribution'."""
+#: Deepest nesting of [dispersions] tables (the longest dispersible key has 2 parts).
+MAX_DEPTH = 8
+
+
+def _flatten(table: Mapping) -> dict[str, Any]:
+    """Nested tables ([dispersions.main.mass]) -> dotted keys; a leaf has 'distribution'.
+
+    Iterative and depth-limited: a 3,000-deep table is an error, not a RecursionError.
+    """
     out: dict[str, Any] = {}
-    for k, val in table.items():
-        key = f"{prefix}.{k}" if prefix else str(k)
-        if isinstance(val, Mapping) and "distribution" not in val and key not in KEYS:
-            out.update(_flatten(val, key))
-        else:
-            out[key] = val
+    stack: list[tuple[Mapping, str, int]] = [(table, "", 0)]
+    while stack:
+        tab, prefix, depth = stack.pop()
+        for k, val in tab.items():
+            key = f"{prefix}.{k}" if prefix else str(k)
+            if isinstance(val, Mapping) and "distribution" not in val and key not in KEYS:
+                if depth + 1 >= MAX_DEPTH:
+                    raise InputError(
+                        f"dispersions.{short(key, 60)}",
+                        f"tables nested deeper than {MAX_DEPTH} levels (unknown key)",
+                    )
+                stack.append((val, key, depth + 1))
+            else:
+                out[key] = val
     return out
 
 
 def _components(x, field_: str, n: int, *, nonneg: bool = False) -> np.ndarray:
-    if isinstance(x, bool) or not (
-        isinstance(x, (int, float))
-        or (
-            isinstance(x, (list, tuple))
-            and len(x) == n
-            and all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in x)
-        )
-    ):
-        want = "a number" if n == 1 else f"a number or a list of {n} numbers"
-        raise InputError(field_, f"expected {want}, got {x!r}")
-    a = np.broadcast_to(np.asarray(x, dtype=float), (n,)).copy()
+    want = "a number" if n == 1 else f"a number or a list of {n} numbers"
+    if isinstance(x, Mapping):
+        raise InputError(field_, f"expected {want}, got a table {short(x)}")
+    try:
+        a = real_array(x, field_)  # the one coercion rule of numeric inputs
+    except InputError as exc:
+        raise InputError(field_, f"expected {want}: {exc.reason}") from exc
+    if a.shape not in ((), (n,)):
+        raise InputError(field_, f"expected {want}, got {short(x)}")
+    a = np.broadcast_to(a, (n,)).copy()
     if not np.all(np.isfinite(a)):
         raise InputError(field_, "contains NaN or inf")
     if nonneg and np.any(a < 0):
-        raise InputError(field_, f"must be >= 0, got {x!r}")
+        raise InputError(field_, f"must be >= 0, got {short(x)}")
     return a
 
 
@@ -202,60 +216,79 @@ def _nominal(sc: Scenario, key: str) -> np.ndarray:
     return np.array(la.main_point, dtype=float)
 
 
-def parse(table: Any, scenario: Scenario) -> tuple[Dispersion, ...]:
+def parse(table: Any, scenario: Scenario | None) -> tuple[Dispersion, ...]:
     """Validate a ``[dispersions]`` table against its nominal scenario.
 
     Returns the dispersions sorted by key.  Unknown keys, distributions or
-    fields, and bad parameters raise :class:`~docking.InputError` naming the
-    dotted key (``dispersions.rendezvous.velocity.sigma``).
+    fields, and bad parameters are :class:`~docking.InputError` naming the
+    dotted key (``dispersions.rendezvous.velocity.sigma``); every problem is
+    found, and several are raised together as a
+    :class:`~docking.scenario.ScenarioError`.  With ``scenario=None`` (the
+    nominal scenario is itself invalid) only what does not need the nominal
+    values is checked, and nothing is returned.
     """
+    from docking.scenario import ScenarioError
+
     if table is None:
         return ()
     if not isinstance(table, Mapping):
-        raise InputError("dispersions", f"expected a table, got {table!r}")
+        raise InputError("dispersions", f"expected a table, got {short(table)}")
     out = []
+    errors: list[InputError] = []
     for key, spec in sorted(_flatten(table).items()):
-        field_ = f"dispersions.{key}"
-        if key not in KEYS:
-            raise InputError(field_, f"unknown key (dispersible: {', '.join(KEYS)})")
-        if not isinstance(spec, Mapping):
-            raise InputError(field_, f"expected a table with 'distribution', got {spec!r}")
-        kind = KEYS[key]
-        allowed = _DISTRIBUTIONS[kind]
-        dist = spec.get("distribution")
-        if dist not in allowed:
-            raise InputError(
-                f"{field_}.distribution",
-                f"must be one of {', '.join(repr(a) for a in allowed)}, got {dist!r}",
-            )
-        fields_ = set(_FIELDS[dist]) | ({"max_angle"} if kind == "inertia" else set())
-        for k in spec:
-            if k != "distribution" and k not in fields_:
-                raise InputError(
-                    f"{field_}.{k}", f"unknown field (allowed: {', '.join(sorted(fields_))})"
-                )
-        for k in _FIELDS[dist]:
-            if k not in spec:
-                raise InputError(f"{field_}.{k}", f"missing (required by '{dist}')")
-        nominal = _nominal(scenario, key)
-        n = 1 if kind == "positive" else 3
-        sigma = low = high = None
-        if dist == "normal":
-            sigma = _components(spec["sigma"], f"{field_}.sigma", n, nonneg=True)
-        elif dist == "uniform":
-            low = _components(spec["low"], f"{field_}.low", n)
-            high = _components(spec["high"], f"{field_}.high", n)
-            if np.any(high < low):
-                raise InputError(f"{field_}.high", "must be >= low in every component")
-        max_angle = 0.0
-        if "max_angle" in spec:
-            max_angle = float(
-                _components(spec["max_angle"], f"{field_}.max_angle", 1, nonneg=True)[0]
-            )
-            if max_angle > math.pi:
-                raise InputError(f"{field_}.max_angle", f"must lie in [0, pi], got {max_angle}")
-        out.append(Dispersion(key, dist, nominal, sigma, low, high, max_angle))
+        try:
+            d = _parse_one(key, spec, scenario)
+        except InputError as exc:
+            errors.extend(getattr(exc, "errors", [exc]))
+            continue
+        if d is not None:
+            out.append(d)
+    if errors:
+        raise ScenarioError(errors)
     return tuple(out)
+
+
+def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | None:
+    field_ = f"dispersions.{key}"
+    if key not in KEYS:
+        raise InputError(field_, f"unknown key (dispersible: {', '.join(KEYS)})")
+    if not isinstance(spec, Mapping):
+        raise InputError(field_, f"expected a table with 'distribution', got {short(spec)}")
+    kind = KEYS[key]
+    allowed = _DISTRIBUTIONS[kind]
+    dist = spec.get("distribution")
+    if not isinstance(dist, str) or dist not in allowed:
+        raise InputError(
+            f"{field_}.distribution",
+            f"must be one of {', '.join(repr(a) for a in allowed)}, got {short(dist)}",
+        )
+    fields_ = set(_FIELDS[dist]) | ({"max_angle"} if kind == "inertia" else set())
+    for k in spec:
+        if k != "distribution" and k not in fields_:
+            raise InputError(
+                f"{field_}.{k}", f"unknown field (allowed: {', '.join(sorted(fields_))})"
+            )
+    for k in _FIELDS[dist]:
+        if k not in spec:
+            raise InputError(f"{field_}.{k}", f"missing (required by '{dist}')")
+    n = 1 if kind == "positive" else 3
+    sigma = low = high = None
+    if dist == "normal":
+        sigma = _components(spec["sigma"], f"{field_}.sigma", n, nonneg=True)
+    elif dist == "uniform":
+        low = _components(spec["low"], f"{field_}.low", n)
+        high = _components(spec["high"], f"{field_}.high", n)
+        if np.any(high < low):
+            raise InputError(f"{field_}.high", "must be >= low in every component")
+    max_angle = 0.0
+    if "max_angle" in spec:
+        max_angle = float(_components(spec["max_angle"], f"{field_}.max_angle", 1, nonneg=True)[0])
+        if max_angle > math.pi:
+            raise InputError(f"{field_}.max_angle", f"must lie in [0, pi], got {max_angle}")
+    if scenario is None:
+        return None
+    nominal = _nominal(scenario, key)
+    return Dispersion(key, dist, nominal, sigma, low, high, max_angle)
 
 
 # --------------------------------------------------------------------------
@@ -291,7 +324,7 @@ def philox4x32(counter: np.ndarray, key: tuple[int, int]) -> np.ndarray:
 def seed_key(seed: int) -> tuple[int, int]:
     """The Philox key of a sweep seed (any integer >= 0)."""
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError("seed", f"must be an integer >= 0, got {seed!r}")
+        raise InputError("seed", f"must be an integer >= 0, got {short(seed)}")
     words = np.random.SeedSequence(int(seed)).generate_state(2, dtype=np.uint32)
     return int(words[0]), int(words[1])
 

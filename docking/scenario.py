@@ -58,7 +58,6 @@ key; :meth:`Scenario.validate` collects all of them in one pass, and
 from __future__ import annotations
 
 import functools
-import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -124,6 +123,9 @@ class ScenarioError(InputError):
             ValueError.__init__(self, f"{len(self.errors)} problems in the scenario:\n{lines}")
             self.field, self.reason = first.field, first.reason
 
+    def __reduce__(self):
+        return (type(self), (self.errors,))
+
     def __str__(self) -> str:
         return self.args[0]
 
@@ -161,7 +163,7 @@ class ContactSpec:
         )
         if self.model not in MODELS:
             raise InputError(
-                "contact.model", f"must be one of {', '.join(MODELS)}, got {self.model!r}"
+                "contact.model", f"must be one of {', '.join(MODELS)}, got {v.short(self.model)}"
             )
         for name in ("relative_velocity", "relative_angular_velocity"):
             val = getattr(self, name)
@@ -212,12 +214,13 @@ class ManeuverSpec:
             if isinstance(val, str):
                 if val not in options:
                     raise InputError(
-                        f"maneuver.{name}", f"must be one of {', '.join(options)}, got {val!r}"
+                        f"maneuver.{name}",
+                        f"must be one of {', '.join(options)}, got {v.short(val)}",
                     )
             elif not callable(val):
                 raise InputError(
                     f"maneuver.{name}",
-                    f"expected a profile name or a function of time, got {val!r}",
+                    f"expected a profile name or a function of time, got {v.short(val)}",
                 )
         set_(
             self, "gravity", _one(v.vector(self.gravity, "maneuver.gravity"), 1, "maneuver.gravity")
@@ -225,7 +228,7 @@ class ManeuverSpec:
         n = self.samples
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_SAMPLES:
             raise InputError(
-                "maneuver.samples", f"must be an integer in [2, {MAX_SAMPLES}], got {n!r}"
+                "maneuver.samples", f"must be an integer in [2, {MAX_SAMPLES}], got {v.short(n)}"
             )
         set_(self, "samples", int(n))
         rtol = float(_one(v.scalar(self.rtol, "maneuver.rtol", positive=True), 0, "maneuver.rtol"))
@@ -236,11 +239,14 @@ class ManeuverSpec:
             forces = tuple(self.forces)
             for k, f in enumerate(forces):
                 if not isinstance(f, ControlForce):
-                    raise InputError(f"maneuver.force[{k}]", f"expected a ControlForce, got {f!r}")
+                    raise InputError(
+                        f"maneuver.force[{k}]", f"expected a ControlForce, got {v.short(f)}"
+                    )
             set_(self, "forces", forces)
         if self.method not in METHODS:
             raise InputError(
-                "maneuver.method", f"must be one of {', '.join(METHODS)}, got {self.method!r}"
+                "maneuver.method",
+                f"must be one of {', '.join(METHODS)}, got {v.short(self.method)}",
             )
 
 
@@ -327,16 +333,17 @@ class Scenario:
     def validate(d: Mapping[str, Any]) -> list[InputError]:
         """Every problem of a scenario dict, without raising (empty if valid)."""
         scenario, errors = _parse(d, "")
-        if errors:
-            return errors
-        errors = scenario.problems()
-        if not errors and "dispersions" in d:
+        if not errors:
+            errors = scenario.problems()
+        if isinstance(d, Mapping) and "dispersions" in d:
             from docking.dispersions import parse
 
             try:
-                parse(d["dispersions"], scenario)
+                # against the nominal values when the scenario is valid; otherwise
+                # the checks that do not need them, so that every problem shows
+                parse(d["dispersions"], None if errors else scenario)
             except InputError as exc:
-                errors = list(getattr(exc, "errors", [exc]))
+                errors = [*errors, *getattr(exc, "errors", [exc])]
         return errors
 
     # ---------------------------------------------------------- consistency
@@ -552,48 +559,46 @@ class _Errors:
 
 
 def _is_number(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_)
+    )
+
+
+def _real(x, key: str, e: _Errors, shape: tuple[int, ...], want: str) -> Any:
+    """``x`` as a float array of ``shape`` by the one coercion rule (docking._validate)."""
+    if isinstance(x, Mapping):
+        return e.add(key, f"expected {want}, got a table {v.short(x)}")
+    try:
+        a = v.real_array(x, key)
+    except InputError as exc:
+        return e.add(key, exc.reason if not shape else f"expected {want}: {exc.reason}")
+    if a.shape != shape:
+        return e.add(key, f"expected {want}, got {v.short(x)}")
+    if not np.all(np.isfinite(a)):
+        return e.add(key, "contains NaN or inf" if shape else f"must be finite, got {v.short(x)}")
+    return a
 
 
 def _number(x, key: str, e: _Errors, *, positive: bool = False) -> Any:
-    if not _is_number(x):
-        return e.add(key, f"expected a number, got {x!r}")
-    if not math.isfinite(x):
-        return e.add(key, f"must be finite, got {x!r}")
-    if positive and not x > 0:
-        return e.add(key, f"must be positive, got {x!r}")
-    return float(x)
+    a = _real(x, key, e, (), "a number")
+    if a is _BAD:
+        return _BAD
+    if positive and not a > 0:
+        return e.add(key, f"must be positive, got {v.short(x)}")
+    return float(a)
 
 
 def _vector(x, key: str, e: _Errors) -> Any:
-    if not (isinstance(x, (list, tuple)) and len(x) == 3 and all(_is_number(c) for c in x)):
-        return e.add(key, f"expected a list of 3 numbers, got {x!r}")
-    a = np.array(x, dtype=float)
-    if not np.all(np.isfinite(a)):
-        return e.add(key, "contains NaN or inf")
-    return a
+    return _real(x, key, e, (3,), "a list of 3 numbers")
 
 
 def _matrix(x, key: str, e: _Errors) -> Any:
-    ok = (
-        isinstance(x, (list, tuple))
-        and len(x) == 3
-        and all(
-            isinstance(r, (list, tuple)) and len(r) == 3 and all(_is_number(c) for c in r)
-            for r in x
-        )
-    )
-    if not ok:
-        return e.add(key, f"expected a 3x3 list of lists of numbers, got {x!r}")
-    a = np.array(x, dtype=float)
-    if not np.all(np.isfinite(a)):
-        return e.add(key, "contains NaN or inf")
-    return a
+    return _real(x, key, e, (3, 3), "a 3x3 list of lists of numbers")
 
 
 def _table(x, key: str, e: _Errors) -> Any:
     if not isinstance(x, Mapping):
-        return e.add(key, f"expected a table, got {x!r}")
+        return e.add(key, f"expected a table, got {v.short(x)}")
     return x
 
 
@@ -622,7 +627,9 @@ def _inertia(x, key: str, e: _Errors) -> Any:
                 return e.add(f"{key}.convention", "required with products: 'integral' or 'tensor'")
             conv = "tensor"
         if conv not in ("integral", "tensor"):
-            return e.add(f"{key}.convention", f"must be 'integral' or 'tensor', got {conv!r}")
+            return e.add(
+                f"{key}.convention", f"must be 'integral' or 'tensor', got {v.short(conv)}"
+            )
         if moments is _BAD or products is _BAD:
             return _BAD
 
@@ -659,7 +666,7 @@ def _attitude(x, key: str, e: _Errors) -> Any:
 
 def _choice(x, key: str, options: Sequence[str], e: _Errors) -> Any:
     if not isinstance(x, str) or x not in options:
-        return e.add(key, f"must be one of {', '.join(repr(o) for o in options)}, got {x!r}")
+        return e.add(key, f"must be one of {', '.join(repr(o) for o in options)}, got {v.short(x)}")
     return x
 
 
@@ -788,8 +795,8 @@ def _maneuver(mv: Mapping, e: _Errors) -> Any:
     ro = _choice(mv.get("rotation", "none"), "maneuver.rotation", ROTATIONS, e)
     g = _vector(mv.get("gravity", [0, 0, 0]), "maneuver.gravity", e)
     n = mv.get("samples", 201)
-    if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_SAMPLES:
-        n = e.add("maneuver.samples", f"must be an integer in [2, {MAX_SAMPLES}], got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 2 <= n <= MAX_SAMPLES:
+        n = e.add("maneuver.samples", f"must be an integer in [2, {MAX_SAMPLES}], got {v.short(n)}")
     rtol = _number(mv.get("rtol", 1e-10), "maneuver.rtol", e, positive=True)
     if rtol is not _BAD and not 1e-15 <= rtol <= 1e-3:
         rtol = e.add("maneuver.rtol", f"must lie in [1e-15, 1e-3], got {rtol!r}")
@@ -835,16 +842,76 @@ def _maneuver(mv: Mapping, e: _Errors) -> Any:
 # --------------------------------------------------------------------------
 
 
+#: Largest scenario file read, in bytes (a scenario is a few kB; anything near
+#: this is not one, and /dev/zero or a huge file must not be read to the end).
+MAX_FILE_BYTES = 16 * 2**20
+
+#: Deepest nesting of tables and arrays in a scenario (the schema needs 4).
+MAX_DEPTH = 32
+
+
+def _depth_problem(d: Any) -> str | None:
+    """The dotted key of the first value nested deeper than MAX_DEPTH, else None."""
+    stack: list[tuple[Any, int, str]] = [(d, 0, "")]
+    while stack:
+        x, depth, key = stack.pop()
+        if depth > MAX_DEPTH:
+            return key or "(top level)"
+        if isinstance(x, Mapping):
+            stack.extend((val, depth + 1, f"{key}.{k}" if key else str(k)) for k, val in x.items())
+        elif isinstance(x, (list, tuple)):
+            stack.extend((val, depth + 1, f"{key}[{j}]") for j, val in enumerate(x))
+    return None
+
+
+def parse_toml(text: str, source: str) -> dict:
+    """TOML text -> dict, with the depth limit; errors name ``source``."""
+    try:
+        d = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(source, f"not valid TOML: {v.short(str(exc), 200)}") from exc
+    except RecursionError as exc:
+        raise InputError(
+            source, f"arrays or inline tables nested too deeply (limit {MAX_DEPTH})"
+        ) from exc
+    where = _depth_problem(d)
+    if where is not None:
+        raise InputError(source, f"nested deeper than {MAX_DEPTH} levels (at {v.short(where, 60)})")
+    return d
+
+
 def read_toml(path: str | Path) -> dict:
-    """The raw dict of a TOML scenario file (syntax errors name the file)."""
+    """The raw dict of a TOML scenario file.
+
+    Bounded: at most :data:`MAX_FILE_BYTES` are read and nesting is limited to
+    :data:`MAX_DEPTH`; every problem (missing, a directory, unreadable, not
+    UTF-8, too large, too deep, bad syntax) is an :class:`InputError` naming
+    the file.
+    """
     p = Path(path)
+    src = str(p)
     try:
         with p.open("rb") as fh:
-            return tomllib.load(fh)
+            data = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError as exc:
-        raise InputError(str(p), "no such scenario file") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(str(p), f"not valid TOML: {exc}") from exc
+        raise InputError(src, "no such scenario file") from exc
+    except IsADirectoryError as exc:
+        raise InputError(src, "is a directory, not a scenario file") from exc
+    except PermissionError as exc:
+        raise InputError(src, "cannot read the scenario file: permission denied") from exc
+    except OSError as exc:
+        raise InputError(src, f"cannot read the scenario file: {exc.strerror or exc}") from exc
+    if len(data) > MAX_FILE_BYTES:
+        raise InputError(
+            src, f"larger than {MAX_FILE_BYTES // 2**20} MB: not a scenario file (the limit)"
+        )
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            src, f"not a UTF-8 text file (invalid byte at offset {exc.start}): is it binary?"
+        ) from exc
+    return parse_toml(text, src)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -865,7 +932,9 @@ def builtin_description(name: str) -> str:
 
 def _check_builtin(name: str) -> None:
     if name not in BUILTINS:
-        raise InputError("scenario", f"no built-in scenario {name!r}; known: {', '.join(BUILTINS)}")
+        raise InputError(
+            "scenario", f"no built-in scenario {v.short(name)}; known: {', '.join(BUILTINS)}"
+        )
 
 
 @functools.cache
@@ -876,7 +945,7 @@ def _builtin_text(name: str) -> str:
 def builtin_dict(name: str) -> dict:
     """The raw dict of a built-in scenario (a fresh copy each call)."""
     _check_builtin(name)
-    return tomllib.loads(_builtin_text(name))
+    return parse_toml(_builtin_text(name), name)
 
 
 def builtin_path(name: str) -> Path:
