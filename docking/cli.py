@@ -1,21 +1,31 @@
 """The ``docking`` command line (also ``python -m docking``).
 
-Exit codes: 0 success; 2 usage or scenario error (message on stderr, no
-traceback); 1 internal failure.
+Exit codes: 0 success; 2 usage or scenario error (one line on stderr naming
+the file, key or option, no traceback); 1 internal failure; 130 interrupted
+(SIGINT or SIGTERM).  Output paths are checked before any computation, and
+outputs are written through a temporary file and a rename.
 """
 
 from __future__ import annotations
 
 import json
+import signal
 import sys
+import warnings
 from pathlib import Path
 
 import click
-import numpy as np
 
-from docking._validate import InputError
+from docking import _paths
+from docking._validate import InputError, short
 
-EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+#: Exception class -> (exit code, message prefix), most specific first.  A new
+#: kind of failure with its own code (a load limit, say) is one more row.
+EXIT_CODES: list[tuple[type[BaseException], int, str]] = [
+    (InputError, EXIT_USAGE, "error"),
+]
 
 
 @click.group(
@@ -72,6 +82,10 @@ def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> Non
     from docking.simulate import simulate
     from docking.summary import summary
 
+    if json_out is not None and json_out != "-":
+        _paths.check_output_file(json_out, "--json")
+    if plot is not None:
+        _paths.check_output_dir(plot, "--plot")
     sc = _load(scenario)
     res = simulate(sc)
     d = res.to_dict()
@@ -80,7 +94,7 @@ def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> Non
     else:
         sys.stdout.write(summary(res) + "\n")
         if json_out is not None:
-            Path(json_out).write_text(json.dumps(d, indent=1, allow_nan=False) + "\n")
+            _paths.write_text_atomic(json_out, json.dumps(d, indent=1, allow_nan=False) + "\n")
             print(f"wrote {json_out}", file=sys.stderr)
     if plot is not None:
         from docking.plots import write_plots
@@ -139,6 +153,8 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     """Print the derivation as LaTeX (the fragments emitted into generated/latex)."""
     from docking.latex import latex as render
 
+    if output is not None:
+        _paths.check_output_file(output, "--output")
     try:
         text = render(phase, standalone=standalone)
     except ValueError as exc:
@@ -146,7 +162,7 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     if output is None:
         sys.stdout.write(text)
     else:
-        output.write_text(text)
+        _paths.write_text_atomic(output, text)
         print(f"wrote {output}", file=sys.stderr)
 
 
@@ -190,42 +206,91 @@ def sweep(
     or a built-in name); progress on stderr, percentile table on stdout."""
     from docking import sweep as sw
 
-    if out is not None and out.suffix not in (".parquet", ".csv"):
-        raise InputError("--out", f"must end in .parquet or .csv, got {out.name!r}")
+    # every option is checked before the (long) computation starts
+    if out is not None:
+        sw.check_records_path(out, "--out")
+    if plot is not None:
+        _paths.check_output_dir(plot, "--plot")
     res = sw.sweep(
-        scenario, samples, seed=seed, workers=workers, scheduler=scheduler, progress=True
+        scenario,
+        samples,
+        seed=seed,
+        workers=workers,
+        scheduler=scheduler,
+        progress=True,
+        out=out,
+        keep="outputs",
     )
     sys.stdout.write(res.summary() + "\n")
     if out is not None:
-        sw.write_records(res, out)
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
-        for path in sw.write_plots(res, plot):
+        for path in sw.write_plots(res.for_plots(), plot):
             print(f"wrote {path}", file=sys.stderr)
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread like SIGINT's KeyboardInterrupt."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    raise Interrupted()
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    # one line, no source location: the user did nothing wrong in our files
+    print(f"warning: {short(str(message), 400)}", file=sys.stderr)
+
+
+def _exit_code(exc: BaseException) -> int:
+    for cls, code, prefix in EXIT_CODES:
+        if isinstance(exc, cls):
+            print(f"{prefix}: {_one_line(exc)}", file=sys.stderr)
+            return code
+    print(f"internal error ({type(exc).__name__}): {_one_line(exc)}", file=sys.stderr)
+    return EXIT_INTERNAL
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message, bounded (several scenario problems stay one per line)."""
+    lines = str(exc).splitlines() or [""]
+    return "\n".join(short(ln, 400) for ln in lines[:50])
 
 
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point; returns (and exits with) the exit code."""
-    np.seterr(all="ignore")
+    old_term = None
     try:
-        rv = app.main(args=argv, prog_name="docking", standalone_mode=False)
-        code = rv if isinstance(rv, int) else EXIT_OK
-    except click.exceptions.Exit as exc:
-        code = exc.exit_code
-    except click.exceptions.Abort:
-        print("aborted", file=sys.stderr)
-        code = EXIT_INTERNAL
-    except click.exceptions.ClickException as exc:  # usage errors
-        exc.show()
-        code = EXIT_USAGE
-    except InputError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        code = EXIT_USAGE
-    except BrokenPipeError:
-        code = EXIT_OK
-    except Exception as exc:  # noqa: BLE001 - the contract is exit code 1, one line
-        print(f"internal error ({type(exc).__name__}): {exc}", file=sys.stderr)
-        code = EXIT_INTERNAL
+        old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (an embedding application): leave it
+        pass
+    try:
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_warning
+            code = _main(argv)
+    finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
     if argv is None:
         sys.exit(code)
     return code
+
+
+def _main(argv: list[str] | None) -> int:
+    try:
+        rv = app.main(args=argv, prog_name="docking", standalone_mode=False)
+        return rv if isinstance(rv, int) else EXIT_OK
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except (click.exceptions.Abort, KeyboardInterrupt):
+        # click turns a KeyboardInterrupt into Abort; the sweep has already
+        # stopped its workers and removed its temporary file
+        print("interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except click.exceptions.ClickException as exc:  # usage errors
+        exc.show()
+        return EXIT_USAGE
+    except BrokenPipeError:
+        return EXIT_OK
+    except Exception as exc:  # noqa: BLE001 - the contract: one line, a code from the table
+        return _exit_code(exc)

@@ -34,7 +34,8 @@ import json
 import math
 import os
 import sys
-from collections.abc import Callable, Mapping
+import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,12 +43,12 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from docking import _loader
+from docking import _loader, _paths
 from docking import compiled as cc
 from docking import dispersions as ds
 from docking import forces as fz
 from docking import maneuver as mv
-from docking._validate import InputError
+from docking._validate import InputError, short
 from docking.profiles import N_PARAMS as N_MOTION_PARAMS
 from docking.profiles import axis_angle, quaternion_matrix
 from docking.scenario import (
@@ -71,6 +72,9 @@ CLOSED_FORM_BLOCK = 4096
 #: a floating-point result (no fast-math; no FMA contraction, even where FMA
 #: is in the base instruction set, and no -march).
 INTEGRATOR_FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
+
+#: Deepest nesting of a scenario dict given to :func:`load_spec`.
+MAX_SPEC_DEPTH = 32
 
 #: Percentiles of the summary table.
 PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
@@ -131,17 +135,44 @@ def load_spec(
     scenario.  Raises :class:`~docking.InputError` naming the key.
     """
     if isinstance(source, Mapping):
-        d, name = dict(source), ""
+        d, name = _plain(source, "scenario", 0), ""
     elif isinstance(source, str) and source in builtin_names():
         d, name = builtin_dict(source), source
-    else:
+    elif isinstance(source, (str, Path)):
         p = Path(source)
         d, name = read_toml(p), p.stem
-    table = d.pop("dispersions", {})
+    else:
+        raise InputError(
+            "scenario", f"expected a TOML path, a built-in name or a dict, got {short(source)}"
+        )
+    table = d.pop("dispersions", None)
+    if not table:
+        raise InputError(
+            "dispersions",
+            f"{name or 'the scenario'} has no [dispersions] table, so every sample would be "
+            'the same docking; add one, e.g. [dispersions] "main.mass" = '
+            '{ distribution = "normal", sigma = 100 } (see docking/dispersions.py)',
+        )
     ds.seed_key(seed)  # validates the seed
     spec = SweepSpec(d, table, int(seed), name, compiled, compiler)
     _engine(spec)  # validates scenario and dispersions now, in the caller
     return spec
+
+
+def _plain(x: Any, key: str, depth: int) -> Any:
+    """A scenario dict as plain JSON-able data: numpy scalars and arrays become
+    Python numbers and lists (a sweep spec is hashed and sent to workers)."""
+    if depth > MAX_SPEC_DEPTH:
+        raise InputError(key, f"nested deeper than {MAX_SPEC_DEPTH} levels")
+    if isinstance(x, Mapping):
+        return {str(k): _plain(val, f"{key}.{k}", depth + 1) for k, val in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(val, f"{key}[{j}]", depth + 1) for j, val in enumerate(x)]
+    if isinstance(x, (np.ndarray, np.generic)):
+        if x.dtype.kind not in "iuf":  # bools, strings, ...: refused by the scenario checks
+            return x.tolist()
+        return np.asarray(x, dtype=float).tolist()
+    return x
 
 
 def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
@@ -590,14 +621,33 @@ def _finite(d: dict, phase: str, index: np.ndarray) -> None:
 # --------------------------------------------------------------------------
 
 
+#: Most samples of one sweep.  The summary's exact percentiles keep every key
+#: output in memory (80 bytes a sample), so this bounds the sweep's memory;
+#: run more with other seeds.
+MAX_SWEEP_SAMPLES = 10_000_000
+
+#: Samples whose full records a sweep keeps in memory for the figures (when it
+#: does not keep them all): they are i.i.d., so the first ones are a random subset.
+PREVIEW_SAMPLES = 200_000
+
+#: Local pool size limit, as a multiple of the core count.
+MAX_WORKERS_PER_CORE = 4
+
+
 @dataclass(frozen=True)
 class SweepResult:
-    """Per-sample records (columns, one row per sample, in sample order)."""
+    """Per-sample records (columns, one row per sample, in sample order).
+
+    ``columns`` holds every record column, or (a sweep run with
+    ``keep="outputs"``) only ``sample`` and the key outputs; ``preview`` then
+    holds every column of the first :data:`PREVIEW_SAMPLES` samples.
+    """
 
     columns: dict[str, np.ndarray]
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     compiled: bool
+    preview: dict[str, np.ndarray] | None = None
 
     def __len__(self) -> int:
         return int(self.columns["sample"].size)
@@ -609,9 +659,62 @@ class SweepResult:
     def summary(self) -> str:
         return summary_table(self.columns, self.outputs)
 
+    def for_plots(self) -> SweepResult:
+        """The result with every column (the preview when not all were kept)."""
+        if self.preview is None:
+            return self
+        return SweepResult(self.preview, self.inputs, self.outputs, self.compiled)
+
 
 def _chunks(samples: int, chunk: int) -> list[tuple[int, int]]:
     return [(a, min(a + chunk, samples)) for a in range(0, samples, chunk)]
+
+
+def cores() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def check_workers(workers: Any) -> int:
+    """Validate a local pool size: refused above 4x the cores, warned above the cores."""
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InputError("--workers", f"must be an integer >= 1, got {short(workers)}")
+    n = cores()
+    if workers > MAX_WORKERS_PER_CORE * n:
+        raise InputError(
+            "--workers",
+            f"{workers} processes on {n} core(s) would only thrash (at most "
+            f"{MAX_WORKERS_PER_CORE * n}, {MAX_WORKERS_PER_CORE}x the cores; best: {n})",
+        )
+    if workers > n:
+        import warnings
+
+        warnings.warn(
+            f"--workers {workers} is more than the {n} core(s): expect it to be slower, not faster",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+    return int(workers)
+
+
+_SCHEMES = ("tcp", "tls", "ws", "wss", "inproc", "ucx")
+
+
+def check_scheduler(address: Any) -> str:
+    """A Dask scheduler address: ``scheme://host:port`` (no spaces)."""
+    import re
+
+    if not isinstance(address, str) or not re.fullmatch(
+        rf"(?:{'|'.join(_SCHEMES)})://[^\s/]+/?", address
+    ):
+        raise InputError(
+            "--scheduler",
+            f"expected a Dask scheduler address such as tcp://host:8786, got {short(address)}",
+        )
+    return address
 
 
 def sweep(
@@ -625,48 +728,79 @@ def sweep(
     progress: bool = False,
     compiled: bool = True,
     compiler: str | None = None,
+    out: str | Path | None = None,
+    keep: str = "all",
 ) -> SweepResult:
     """Run a Monte Carlo sweep of ``samples`` dispersed dockings.
 
     ``workers``: processes of a local pool (``None`` = the core count, 1 = this
-    process).  ``scheduler``: address of an existing Dask cluster
-    (``tcp://host:port``), which then replaces the local pool.  ``chunk``:
-    samples per task (default: about 8 tasks per worker, at most 2,000).
-    Records do not depend on ``workers``, ``scheduler`` or ``chunk``.
+    process; more than the cores warns, more than 4x is refused).
+    ``scheduler``: address of an existing Dask cluster (``tcp://host:port``),
+    which then replaces the local pool.  ``chunk``: samples per task (default:
+    about 8 tasks per worker, at most 2,000).  Records do not depend on
+    ``workers``, ``scheduler`` or ``chunk``.
+
+    ``out``: a ``.parquet`` or ``.csv`` file the records stream to, chunk by
+    chunk in sample order, through a temporary file renamed at the end (an
+    interrupted or failed sweep leaves no file).  ``keep="outputs"`` keeps only
+    ``sample`` and the key outputs in memory (plus the first
+    :data:`PREVIEW_SAMPLES` full records for figures), so memory stays
+    bounded; ``keep="all"`` keeps every column.
+
+    An interrupt (KeyboardInterrupt, or SIGTERM turned into one by the CLI)
+    cancels the pending chunks and stops the workers before it propagates.
     """
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
-        raise InputError("--samples", f"must be an integer >= 1, got {samples!r}")
+    if (
+        isinstance(samples, bool)
+        or not isinstance(samples, (int, np.integer))
+        or not 1 <= samples <= MAX_SWEEP_SAMPLES
+    ):
+        raise InputError(
+            "--samples",
+            f"must be an integer in [1, {MAX_SWEEP_SAMPLES:,}] (the summary holds every "
+            f"output in memory; run more sweeps with other --seed), got {short(samples)}",
+        )
+    if keep not in ("all", "outputs"):
+        raise InputError("keep", f"must be 'all' or 'outputs', got {short(keep)}")
+    if scheduler is not None:
+        scheduler = check_scheduler(scheduler)
+    if workers is None:
+        workers = cores()
+    workers = check_workers(workers) if scheduler is None else 1
+    out_path = None if out is None else check_records_path(out)
     spec = (
         source
         if isinstance(source, SweepSpec)
         else load_spec(source, seed=seed, compiled=compiled, compiler=compiler)
     )
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise InputError("--workers", f"must be an integer >= 1, got {workers!r}")
     if chunk is None:
         chunk = max(64, min(2000, math.ceil(samples / (8 * workers))))
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
-        raise InputError("chunk", f"must be an integer >= 1, got {chunk!r}")
+        raise InputError("chunk", f"must be an integer >= 1, got {short(chunk)}")
     parts = _chunks(int(samples), chunk)
     bar = _progress(int(samples), progress)
+    writer = None if out_path is None else _RecordWriter(out_path)
+    sink = _Sink(parts, writer, keep, bar, workers if scheduler is None else None)
     try:
         if scheduler is not None:
-            results = _run_dask(spec, parts, scheduler, bar)
+            _run_dask(spec, parts, scheduler, sink)
         elif workers == 1:
-            results = {}
             for a, b in parts:
-                results[a] = run_chunk(spec, a, b)
-                bar(b - a)
+                with np.errstate(all="ignore"):  # non-finite results are checked per case
+                    rec = run_chunk(spec, a, b)
+                sink.add(a, b, rec)
         else:
-            results = _run_pool(spec, parts, workers, bar)
+            _run_pool(spec, parts, workers, sink)
+        result = sink.result(_engine(spec).compiled)
+        if writer is not None:
+            writer.commit()
+    except BaseException:
+        if writer is not None:
+            writer.discard()
+        raise
     finally:
-        bar(None)
-    cols = _concatenate([results[a] for a, _ in parts])
-    outputs = tuple(k for k in OUTPUTS if k in cols)
-    inputs = tuple(k for k in cols if k != "sample" and not _is_output(k))
-    return SweepResult(cols, inputs, outputs, _engine(spec).compiled)
+        bar.close()
+    return result
 
 
 def _is_output(name: str) -> bool:
@@ -677,62 +811,235 @@ def _concatenate(parts: list[dict]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def _progress(total: int, enabled: bool) -> Callable[[int | None], None]:
-    if not enabled:
-        return lambda k: None
-    from tqdm import tqdm
+class _Sink:
+    """Takes chunks in completion order; writes and keeps them in sample order."""
 
-    bar = tqdm(total=total, unit="sim", file=sys.stderr, dynamic_ncols=True, mininterval=0.2)
+    def __init__(self, parts, writer, keep: str, bar, workers: int | None):
+        self.starts = [a for a, _ in parts]
+        self.total = parts[-1][1]
+        self.next = 0
+        self.pending: dict[int, tuple[int, dict]] = {}
+        self.writer = writer
+        self.keep = keep
+        self.bar = bar
+        self.workers = workers
+        self.kept: list[dict] = []
+        self.preview: list[dict] = []
+        self.preview_n = 0
+        self.names: list[str] | None = None
+        self.t0 = time.perf_counter()
+        self.done = 0
 
-    def update(k: int | None) -> None:
-        if k is None:
-            bar.close()
+    @property
+    def backlog(self) -> int:
+        """Chunks done but not yet written (they wait for an earlier one)."""
+        return len(self.pending)
+
+    def add(self, a: int, b: int, rec: dict) -> None:
+        self.pending[a] = (b, rec)
+        while self.next < len(self.starts) and self.starts[self.next] in self.pending:
+            b_, r = self.pending.pop(self.starts[self.next])
+            self.next += 1
+            self._take(r)
+        if self.done == 0:
+            self._estimate(b - a)
+        self.done += b - a
+        self.bar.update(b - a)
+
+    def _estimate(self, n: int) -> None:
+        dt = time.perf_counter() - self.t0
+        if self.workers:  # chunks run `workers` at a time
+            est = dt * math.ceil(self.total / n / self.workers)
         else:
-            bar.update(k)
+            est = dt * self.total / n
+        if est > 5:
+            self.bar.note(
+                f"first chunk of {n} samples took {dt:.1f} s: the sweep of {self.total} "
+                f"samples should take about {_duration(est)}"
+            )
 
-    return update
+    def _take(self, rec: dict) -> None:
+        if self.names is None:
+            self.names = list(rec)
+        if self.writer is not None:
+            self.writer.write(rec)
+        if self.keep == "all":
+            self.kept.append(rec)
+            return
+        self.kept.append({k: rec[k] for k in rec if k == "sample" or k in OUTPUTS})
+        if self.preview_n < PREVIEW_SAMPLES:
+            m = min(PREVIEW_SAMPLES - self.preview_n, len(rec["sample"]))
+            self.preview.append({k: c[:m] for k, c in rec.items()})
+            self.preview_n += m
+
+    def result(self, compiled: bool) -> SweepResult:
+        assert not self.pending and self.next == len(self.starts)
+        cols = _concatenate(self.kept)
+        self.kept = []
+        names = self.names or list(cols)
+        outputs = tuple(k for k in OUTPUTS if k in names)
+        inputs = tuple(k for k in names if k != "sample" and not _is_output(k))
+        preview = None if self.keep == "all" else _concatenate(self.preview)
+        return SweepResult(cols, inputs, outputs, compiled, preview)
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class _Progress:
+    """The progress bar (tqdm when installed, else a line now and then) and notes."""
+
+    def __init__(self, total: int, enabled: bool):
+        self.enabled = enabled
+        self.total = total
+        self.done = 0
+        self.last = 0.0
+        self.bar = None
+        if enabled:
+            try:
+                from tqdm import tqdm
+            except ImportError:  # the [sweep] extra is not installed: plain lines
+                self.bar = None
+            else:
+                self.bar = tqdm(
+                    total=total, unit="sim", file=sys.stderr, dynamic_ncols=True, mininterval=0.2
+                )
+
+    def update(self, k: int) -> None:
+        self.done += k
+        if self.bar is not None:
+            self.bar.update(k)
+        elif self.enabled and time.perf_counter() - self.last > 5:
+            self.last = time.perf_counter()
+            print(f"{self.done}/{self.total} samples", file=sys.stderr)
+
+    def note(self, text: str) -> None:
+        if not self.enabled:
+            return
+        if self.bar is not None:
+            self.bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _progress(total: int, enabled: bool) -> _Progress:
+    return _Progress(total, enabled)
 
 
 def _worker_init() -> None:
-    np.seterr(all="ignore")
+    import signal
+
+    # The parent handles interrupts (and stops the workers): a Ctrl-C sent to
+    # the whole process group must not print a traceback from every worker.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_pool(spec, parts, workers, bar) -> dict:
+def _chunk_quietly(spec: SweepSpec, a: int, b: int) -> dict[str, np.ndarray]:
+    with np.errstate(all="ignore"):  # non-finite results are checked per case
+        return run_chunk(spec, a, b)
+
+
+def _reraise(exc: BaseException, a: int, b: int):
+    """A chunk's error in the parent: user errors keep their field and gain the samples."""
+    if isinstance(exc, InputError):
+        if "sample" in exc.reason or hasattr(exc, "errors"):
+            raise exc
+        raise InputError(exc.field, f"{exc.reason} (in samples {a}-{b - 1})") from exc
+    raise exc
+
+
+def _stop_pool(ex) -> None:
+    """Cancel the queued chunks and stop the workers now (not after the queue)."""
+    ex.shutdown(wait=False, cancel_futures=True)
+    # ProcessPoolExecutor has no public terminate before Python 3.14.
+    procs = list(getattr(ex, "_processes", {}).values())
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=2)
+        if p.is_alive():
+            p.kill()
+            p.join(timeout=1)
+
+
+def _run_pool(spec, parts, workers, sink: _Sink) -> None:
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
 
     # spawn: workers start clean (no inherited casadi threads or locks)
     ctx = mp.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init) as ex:
-        futs = {ex.submit(run_chunk, spec, a, b): (a, b) for a, b in parts}
-        results = {}
-        for f in as_completed(futs):
-            a, b = futs[f]
-            results[a] = f.result()
-            bar(b - a)
-    return results
+    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    # A bounded window of submitted chunks: memory (chunks done but waiting for
+    # an earlier one to be written) stays bounded, and an interrupt has little
+    # queued work to cancel.
+    window = 2 * workers
+    todo = list(parts)
+    running: dict = {}
+    try:
+        while todo or running:
+            while todo and len(running) + sink.backlog < window:
+                a, b = todo.pop(0)
+                running[ex.submit(_chunk_quietly, spec, a, b)] = (a, b)
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for f in sorted(done, key=lambda f: running[f][0]):
+                a, b = running.pop(f)
+                try:
+                    rec = f.result()
+                except BrokenProcessPool as exc:
+                    raise RuntimeError(
+                        f"a sweep worker died while computing samples {a}-{b - 1} "
+                        "(killed, or out of memory)"
+                    ) from exc
+                except Exception as exc:  # noqa: BLE001 - re-raised with the samples
+                    _reraise(exc, a, b)
+                sink.add(a, b, rec)
+    except BaseException:
+        _stop_pool(ex)
+        raise
+    ex.shutdown(wait=True)
 
 
-def _run_dask(spec, parts, address, bar) -> dict:
+def _run_dask(spec, parts, address, sink: _Sink) -> None:
     try:
         from distributed import Client, as_completed
-    except ImportError as exc:  # pragma: no cover - a declared dependency
-        raise InputError("--scheduler", "needs dask.distributed (pip install distributed)") from exc
+    except ImportError as exc:
+        raise InputError(
+            "--scheduler",
+            "needs dask.distributed: pip install 'docking-dynamics[sweep]'",
+        ) from exc
     try:
         client = Client(address, timeout="10s")
-    except OSError as exc:
-        raise InputError("--scheduler", f"cannot connect to {address}: {exc}") from exc
+    except (OSError, ValueError, TypeError) as exc:
+        raise InputError("--scheduler", f"cannot connect to {address}: {short(exc, 200)}") from exc
+    futs = []
     try:
-        futs = [client.submit(run_chunk, spec, a, b, pure=False) for a, b in parts]
+        futs = [client.submit(_chunk_quietly, spec, a, b, pure=False) for a, b in parts]
         where = {f.key: p for f, p in zip(futs, parts, strict=True)}
-        results = {}
         for f in as_completed(futs):
             a, b = where[f.key]
-            results[a] = f.result()
-            bar(b - a)
+            try:
+                rec = f.result()
+            except Exception as exc:  # noqa: BLE001 - re-raised with the samples
+                _reraise(exc, a, b)
+            sink.add(a, b, rec)
+    except BaseException:
+        if futs:
+            client.cancel(futs)
+        raise
     finally:
         client.close()
-    return results
 
 
 # --------------------------------------------------------------------------
@@ -774,36 +1081,102 @@ def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
     return "\n".join(lines)
 
 
-def write_records(result: SweepResult, path: str | Path) -> Path:
-    """Write the records as Parquet (``.parquet``) or CSV (``.csv``, 17 digits)."""
+def check_records_path(path: str | Path, option: str = "--out") -> Path:
+    """A records file we can write (suffix, directory, pyarrow for Parquet)."""
     p = Path(path)
-    cols = result.columns
+    if p.suffix not in (".parquet", ".csv"):
+        raise InputError(option, f"must end in .parquet or .csv, got {short(p.name)}")
+    _paths.check_output_file(p, option)
     if p.suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError as exc:
+            raise InputError(
+                option,
+                "writing Parquet needs pyarrow: pip install 'docking-dynamics[sweep]' "
+                "(or write .csv)",
+            ) from exc
+    return p
 
-        pq.write_table(pa.table({k: np.asarray(v) for k, v in cols.items()}), p)
-    elif p.suffix == ".csv":
-        names = list(cols)
-        data = np.column_stack([np.asarray(cols[k], dtype=float) for k in names])
-        fmt = ["%d" if k == "sample" else "%.17g" for k in names]
-        np.savetxt(p, data, delimiter=",", header=",".join(names), comments="", fmt=fmt)
-    else:
-        raise InputError("--out", f"must end in .parquet or .csv, got {p.name!r}")
+
+class _RecordWriter:
+    """Records streamed chunk by chunk to a temporary file, renamed by commit()."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.tmp = _paths.temporary_beside(path)
+        self.names: list[str] | None = None
+        self.fh = None
+        self.parquet = None
+
+    def write(self, rec: Mapping[str, np.ndarray]) -> None:
+        if self.names is None:
+            self.names = list(rec)
+        if self.path.suffix == ".parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.table({k: np.asarray(rec[k]) for k in self.names})
+            if self.parquet is None:
+                self.parquet = pq.ParquetWriter(self.tmp, table.schema)
+            self.parquet.write_table(table)
+            return
+        if self.fh is None:
+            self.fh = self.tmp.open("w")
+            self.fh.write(",".join(self.names) + "\n")
+        data = np.column_stack([np.asarray(rec[k], dtype=float) for k in self.names])
+        fmt = ["%d" if k == "sample" else "%.17g" for k in self.names]
+        np.savetxt(self.fh, data, delimiter=",", fmt=fmt)
+
+    def _close(self) -> None:
+        if self.parquet is not None:
+            self.parquet.close()
+            self.parquet = None
+        if self.fh is not None:
+            self.fh.close()
+            self.fh = None
+
+    def commit(self) -> None:
+        self._close()
+        _paths.commit(self.tmp, self.path)
+
+    def discard(self) -> None:
+        try:
+            self._close()
+        finally:
+            _paths.discard(self.tmp)
+
+
+def write_records(result: SweepResult, path: str | Path) -> Path:
+    """Write the records as Parquet (``.parquet``) or CSV (``.csv``, 17 digits),
+    through a temporary file renamed at the end."""
+    p = check_records_path(path)
+    w = _RecordWriter(p)
+    try:
+        w.write(result.columns)
+        w.commit()
+    except BaseException:
+        w.discard()
+        raise
     return p
 
 
 def read_records(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a records file written by :func:`write_records`."""
+    """Read a records file written by :func:`write_records` or :func:`sweep`."""
     p = Path(path)
-    if p.suffix == ".parquet":
-        import pyarrow.parquet as pq
+    try:
+        if p.suffix == ".parquet":
+            import pyarrow.parquet as pq
 
-        t = pq.read_table(p)
-        return {k: t.column(k).to_numpy() for k in t.column_names}
-    with p.open() as fh:
-        names = fh.readline().strip().split(",")
-    data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+            t = pq.read_table(p)
+            return {k: t.column(k).to_numpy() for k in t.column_names}
+        with p.open() as fh:
+            names = fh.readline().strip().split(",")
+        data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise InputError(str(p), f"not a readable records file: {short(str(exc), 120)}") from exc
+    if data.shape[1] != len(names):
+        raise InputError(str(p), f"{data.shape[1]} columns but {len(names)} names in the header")
     return {k: data[:, j] for j, k in enumerate(names)}
 
 
@@ -877,6 +1250,8 @@ __all__ = [
     "run_chunk",
     "summary_table",
     "sweep",
+    "MAX_SWEEP_SAMPLES",
+    "check_records_path",
     "write_plots",
     "write_records",
 ]

@@ -11,7 +11,7 @@ import pytest
 
 from docking import sweep as sw
 from docking.cli import main
-from docking.scenario import builtin_path
+from docking.scenario import builtin_dict, builtin_path
 from docking.simulate import simulate
 from tests import independent as ind
 from tests.conftest import loaded_idss_text
@@ -108,7 +108,7 @@ def ds_values(spec, k):
 def test_contact_only_sweep_matches_independent_linear_solve(tmp_path):
     """No maneuver: the batched closed forms of Eqs. (1)-(10) against plain 18x18 solves."""
     text = builtin_path("paper-example-2").read_text()
-    d = sw.load_spec("paper-example-2").scenario
+    d = builtin_dict("paper-example-2")  # a sweep needs [dispersions]: added below
     assert "maneuver" in d
     d.pop("maneuver")
     d.pop("latch", None)
