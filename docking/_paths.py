@@ -26,8 +26,16 @@ def _existing_ancestor(p: Path) -> Path:
 def _writable_dir(d: Path, option: str, what: str) -> None:
     if not d.is_dir():
         raise InputError(option, f"{short(str(d))} is not a directory ({what})")
-    if not os.access(d, os.W_OK | os.X_OK):
-        raise InputError(option, f"directory {short(str(d))} is not writable ({what})")
+    # os.access says yes to root on a read-only mount: really create a file
+    try:
+        fd, probe = tempfile.mkstemp(dir=d, prefix=".docking-probe-")
+    except OSError as exc:
+        reason = exc.strerror or "cannot create a file"
+        raise InputError(
+            option, f"directory {short(str(d))} is not writable: {reason.lower()} ({what})"
+        ) from exc
+    os.close(fd)
+    os.unlink(probe)
 
 
 def check_output_file(path: str | Path, option: str) -> Path:

@@ -43,6 +43,11 @@ def short(value, limit: int = ECHO_CHARS) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def clip(text: str, limit: int = ECHO_CHARS) -> str:
+    """``text`` cut to ``limit`` characters (with "..." when cut)."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 class InputError(ValueError):
     """A bad input, with the dotted name of the field it came from.
 
@@ -121,8 +126,9 @@ def real_array(value, field: str) -> np.ndarray:
         except OverflowError as exc:
             raise InputError(field, f"a number beyond the float range: {short(value)}") from exc
     if a.dtype.kind not in _REAL_KINDS:
+        how = " in " if a.ndim else " "
         raise InputError(
-            field, f"expected a real number, got {_kind_name(a, value)} {short(value)}"
+            field, f"expected real numbers, got {_kind_name(a, value)}{how}{short(value)}"
         )
     if isinstance(value, (list, tuple)) and _contains_bool(value):
         raise InputError(field, f"expected numbers, got a boolean in {short(value)}")

@@ -17,7 +17,7 @@ from pathlib import Path
 import click
 
 from docking import _paths
-from docking._validate import InputError, short
+from docking._validate import InputError, clip
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -239,7 +239,7 @@ def _on_sigterm(signum, frame) -> None:
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
     # one line, no source location: the user did nothing wrong in our files
-    print(f"warning: {short(str(message), 400)}", file=sys.stderr)
+    print(f"warning: {clip(str(message), 400)}", file=sys.stderr)
 
 
 def _exit_code(exc: BaseException) -> int:
@@ -254,7 +254,7 @@ def _exit_code(exc: BaseException) -> int:
 def _one_line(exc: BaseException) -> str:
     """The message, bounded (several scenario problems stay one per line)."""
     lines = str(exc).splitlines() or [""]
-    return "\n".join(short(ln, 400) for ln in lines[:50])
+    return "\n".join(clip(ln, 400) for ln in lines[:50])
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -69,8 +69,8 @@ def contact(
 
     Every argument may carry one leading batch axis N.
     """
-    if model not in _FUNCTIONS:
-        raise v.InputError("model", f"must be 'prescribed' or 'torque-free', got {model!r}")
+    if not isinstance(model, str) or model not in _FUNCTIONS:
+        raise v.InputError("model", f"must be 'prescribed' or 'torque-free', got {v.short(model)}")
     if not isinstance(main, Vehicle):
         raise v.InputError("main", f"expected a Vehicle, got {type(main).__name__}")
     if not isinstance(rendezvous, Vehicle):

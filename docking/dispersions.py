@@ -57,7 +57,7 @@ from typing import Any
 
 import numpy as np
 
-from docking._validate import InputError, real_array, short
+from docking._validate import InputError, clip, real_array, short
 from docking.scenario import Scenario
 
 #: Dispersible keys -> kind of value.
@@ -149,7 +149,7 @@ def _flatten(table: Mapping) -> dict[str, Any]:
             if isinstance(val, Mapping) and "distribution" not in val and key not in KEYS:
                 if depth + 1 >= MAX_DEPTH:
                     raise InputError(
-                        f"dispersions.{short(key, 60)}",
+                        f"dispersions.{clip(key, 60)}",
                         f"tables nested deeper than {MAX_DEPTH} levels (unknown key)",
                     )
                 stack.append((val, key, depth + 1))
@@ -430,7 +430,7 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
             if bad.size:
                 raise InputError(
                     field_,
-                    f"sample {int(index[bad[0]])} gives {val[bad[0]]!r} <= 0 (it must "
+                    f"sample {int(index[bad[0]])} gives {float(val[bad[0]])!r} <= 0 (it must "
                     "stay positive): reduce the dispersion",
                 )
             cols[d.key] = val

@@ -869,14 +869,14 @@ def parse_toml(text: str, source: str) -> dict:
     try:
         d = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(source, f"not valid TOML: {v.short(str(exc), 200)}") from exc
+        raise InputError(source, f"not valid TOML: {v.clip(str(exc), 200)}") from exc
     except RecursionError as exc:
         raise InputError(
             source, f"arrays or inline tables nested too deeply (limit {MAX_DEPTH})"
         ) from exc
     where = _depth_problem(d)
     if where is not None:
-        raise InputError(source, f"nested deeper than {MAX_DEPTH} levels (at {v.short(where, 60)})")
+        raise InputError(source, f"nested deeper than {MAX_DEPTH} levels (at {v.clip(where, 60)})")
     return d
 
 

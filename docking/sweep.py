@@ -960,9 +960,10 @@ def _reraise(exc: BaseException, a: int, b: int):
 
 def _stop_pool(ex) -> None:
     """Cancel the queued chunks and stop the workers now (not after the queue)."""
+    # ProcessPoolExecutor has no public terminate before Python 3.14; shutdown
+    # forgets the processes, so take them first.
+    procs = list((getattr(ex, "_processes", None) or {}).values())
     ex.shutdown(wait=False, cancel_futures=True)
-    # ProcessPoolExecutor has no public terminate before Python 3.14.
-    procs = list(getattr(ex, "_processes", {}).values())
     for p in procs:
         if p.is_alive():
             p.terminate()
