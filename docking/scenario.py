@@ -325,6 +325,7 @@ class Scenario:
         scenario, errors = _parse(d, name)
         if not errors:
             errors = scenario.problems()
+        errors = [*errors, *_dispersion_errors(d, None if errors else scenario)]
         if errors:
             raise ScenarioError(errors)
         return scenario
@@ -335,16 +336,7 @@ class Scenario:
         scenario, errors = _parse(d, "")
         if not errors:
             errors = scenario.problems()
-        if isinstance(d, Mapping) and "dispersions" in d:
-            from docking.dispersions import parse
-
-            try:
-                # against the nominal values when the scenario is valid; otherwise
-                # the checks that do not need them, so that every problem shows
-                parse(d["dispersions"], None if errors else scenario)
-            except InputError as exc:
-                errors = [*errors, *getattr(exc, "errors", [exc])]
-        return errors
+        return [*errors, *_dispersion_errors(d, None if errors else scenario)]
 
     # ---------------------------------------------------------- consistency
     def motion(self) -> Motion:
@@ -525,6 +517,20 @@ class Scenario:
             return ct.relative_velocity, ct.relative_angular_velocity
         start = self.motion().at_start()
         return start["sdot"], (start["nu"] if ct.model == "prescribed" else None)
+
+
+def _dispersion_errors(d: Any, scenario: Scenario | None) -> list[InputError]:
+    """Problems of a [dispersions] table: against the nominal values when the
+    scenario is valid, otherwise the checks that need none (so all show at once)."""
+    if not isinstance(d, Mapping) or "dispersions" not in d:
+        return []
+    from docking.dispersions import parse
+
+    try:
+        parse(d["dispersions"], scenario)
+    except InputError as exc:
+        return list(getattr(exc, "errors", [exc]))
+    return []
 
 
 def _close(a, b) -> bool:

@@ -1,11 +1,27 @@
-"""Golden-directory test: regenerating gives exactly the committed generated/."""
+"""Golden-directory test: regenerating gives exactly the committed generated/.
+
+The manifest records the sympy and casadi versions the tree was emitted with;
+an allowed upgrade (a patch release) changes them with identical equations,
+so the versions are compared as information, not as a failure.
+"""
 
 import difflib
+import json
+import warnings
 
 from derive.emit import build_all, render
 from tests.conftest import ROOT
 
 GENERATED = ROOT / "generated"
+
+#: Manifest entries that record the tools, not the equations.
+VERSION_KEYS = ("sympy", "casadi")
+
+
+def _without_versions(text: str) -> tuple[str, dict]:
+    d = json.loads(text)
+    versions = {k: d.pop(k, None) for k in VERSION_KEYS}
+    return json.dumps(d, indent=1, sort_keys=True), versions
 
 
 def test_generated_tree_matches_a_fresh_regeneration():
@@ -16,6 +32,17 @@ def test_generated_tree_matches_a_fresh_regeneration():
         if p.is_file() and "__pycache__" not in p.parts
     }
     problems = []
+    if "manifest.json" in files and "manifest.json" in committed:
+        files = dict(files)
+        files["manifest.json"], fresh = _without_versions(files["manifest.json"])
+        committed["manifest.json"], old = _without_versions(committed["manifest.json"])
+        if fresh != old:
+            warnings.warn(
+                f"generated/ was emitted with {old}, this environment has {fresh}: the "
+                "equations are compared, the versions only reported",
+                UserWarning,
+                stacklevel=1,
+            )
     for rel in sorted(set(files) | set(committed)):
         if rel not in committed:
             problems.append(f"missing from generated/: {rel}")
@@ -39,3 +66,12 @@ def test_generated_tree_matches_a_fresh_regeneration():
 
 def test_regeneration_is_deterministic():
     assert render(build_all()) == render(build_all())
+
+
+def test_a_tool_version_difference_alone_is_not_a_difference():
+    text = (GENERATED / "manifest.json").read_text()
+    d = json.loads(text)
+    d["casadi"], d["sympy"] = "3.8.99", "1.14.99"  # an allowed patch upgrade
+    assert _without_versions(json.dumps(d))[0] == _without_versions(text)[0]
+    d["inputs_sha256"] = "0" * 64  # anything else still counts
+    assert _without_versions(json.dumps(d))[0] != _without_versions(text)[0]
