@@ -807,10 +807,6 @@ def _is_output(name: str) -> bool:
     return name.split(".")[0] in OUTPUTS
 
 
-def _concatenate(parts: list[dict]) -> dict[str, np.ndarray]:
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-
-
 class _Sink:
     """Takes chunks in completion order; writes and keeps them in sample order."""
 
@@ -823,9 +819,10 @@ class _Sink:
         self.keep = keep
         self.bar = bar
         self.workers = workers
-        self.kept: list[dict] = []
-        self.preview: list[dict] = []
-        self.preview_n = 0
+        self.columns: dict[str, np.ndarray] = {}
+        self.preview: dict[str, np.ndarray] | None = None
+        self.preview_n = min(PREVIEW_SAMPLES, self.total)
+        self.filled = 0
         self.names: list[str] | None = None
         self.t0 = time.perf_counter()
         self.done = 0
@@ -860,27 +857,35 @@ class _Sink:
 
     def _take(self, rec: dict) -> None:
         if self.names is None:
+            # preallocated, filled in sample order: no concatenation copy at the end
             self.names = list(rec)
+            kept = (
+                self.names
+                if self.keep == "all"
+                else [k for k in self.names if k == "sample" or k in OUTPUTS]
+            )
+            self.columns = {k: np.empty(self.total, dtype=rec[k].dtype) for k in kept}
+            if self.keep != "all":
+                n = min(PREVIEW_SAMPLES, self.total)
+                self.preview = {k: np.empty(n, dtype=rec[k].dtype) for k in self.names}
         if self.writer is not None:
             self.writer.write(rec)
-        if self.keep == "all":
-            self.kept.append(rec)
-            return
-        self.kept.append({k: rec[k] for k in rec if k == "sample" or k in OUTPUTS})
-        if self.preview_n < PREVIEW_SAMPLES:
-            m = min(PREVIEW_SAMPLES - self.preview_n, len(rec["sample"]))
-            self.preview.append({k: c[:m] for k, c in rec.items()})
-            self.preview_n += m
+        a = self.filled
+        b = a + len(rec["sample"])
+        for k, col in self.columns.items():
+            col[a:b] = rec[k]
+        if self.preview is not None and a < self.preview_n:
+            m = min(b, self.preview_n) - a
+            for k, col in self.preview.items():
+                col[a : a + m] = rec[k][:m]
+        self.filled = b
 
     def result(self, compiled: bool) -> SweepResult:
-        assert not self.pending and self.next == len(self.starts)
-        cols = _concatenate(self.kept)
-        self.kept = []
-        names = self.names or list(cols)
+        assert not self.pending and self.next == len(self.starts) and self.filled == self.total
+        names = self.names or []
         outputs = tuple(k for k in OUTPUTS if k in names)
         inputs = tuple(k for k in names if k != "sample" and not _is_output(k))
-        preview = None if self.keep == "all" else _concatenate(self.preview)
-        return SweepResult(cols, inputs, outputs, compiled, preview)
+        return SweepResult(self.columns, inputs, outputs, compiled, self.preview)
 
 
 def _duration(seconds: float) -> str:
