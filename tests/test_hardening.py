@@ -278,6 +278,7 @@ def test_interrupting_a_pool_sweep_is_prompt_and_leaves_nothing(tmp_path, sweep_
     assert p.returncode == 130, err
     assert elapsed < 5, elapsed
     assert "interrupted" in err and "Traceback" not in err, err
+    assert "should take about" in err  # the estimate after the first chunk
     assert sorted(q.name for q in tmp_path.iterdir()) == ["sweep.toml"]  # no file, no .part
     time.sleep(0.5)
     assert not [w for w in workers if _alive(w)], "orphan workers"
@@ -388,3 +389,16 @@ def test_load_spec_takes_numpy_values():
     d["main"]["velocity"] = np.array(["a", "b", "c"])
     with pytest.raises(InputError, match="main.velocity"):
         sw.load_spec(d)
+
+
+def test_check_reports_scenario_and_dispersion_problems_together(capsys, tmp_path):
+    text = (BAD / "three-bad-dispersions.toml").read_text().replace(
+        "[main]\nmass = 1000.0", "[main]\nmass = -1000.0", 1
+    )
+    assert "mass = -1000.0" in text
+    f = tmp_path / "both.toml"
+    f.write_text(text)
+    code, _, err = run_main(capsys, "check", str(f))
+    for key in (r"main\.mass", r"dispersions\.main\.colour", r"dispersions\.rendezvous\.mass"):
+        assert_clean(code, err, key)
+    assert "4 problem(s)" in err
