@@ -202,8 +202,9 @@ def sweep(
     out: Path | None,
     plot: Path | None,
 ) -> None:
-    """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table,
-    or a built-in name); progress on stderr, percentile table on stdout."""
+    """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table);
+    progress and the estimated duration on stderr, percentile table on stdout.
+    Records stream to --out (written whole or not at all); Ctrl-C stops it."""
     from docking import sweep as sw
 
     # every option is checked before the (long) computation starts

@@ -392,8 +392,10 @@ def test_load_spec_takes_numpy_values():
 
 
 def test_check_reports_scenario_and_dispersion_problems_together(capsys, tmp_path):
-    text = (BAD / "three-bad-dispersions.toml").read_text().replace(
-        "[main]\nmass = 1000.0", "[main]\nmass = -1000.0", 1
+    text = (
+        (BAD / "three-bad-dispersions.toml")
+        .read_text()
+        .replace("[main]\nmass = 1000.0", "[main]\nmass = -1000.0", 1)
     )
     assert "mass = -1000.0" in text
     f = tmp_path / "both.toml"

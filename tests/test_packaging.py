@@ -23,7 +23,7 @@ def wheel(tmp_path_factory):
             "wheel",
             "--no-deps",
             "--no-build-isolation",
-            "-q",
+            "-v",  # the build backend's own output, to look for its warnings
             "-w",
             str(out),
             str(ROOT),
@@ -36,10 +36,11 @@ def wheel(tmp_path_factory):
         pytest.skip(f"cannot build a wheel here: {p.stderr.strip().splitlines()[-1]}")
     assert p.returncode == 0, p.stderr
     (whl,) = out.glob("*.whl")
-    return zipfile.ZipFile(whl)
+    return zipfile.ZipFile(whl), p.stdout + p.stderr
 
 
 def test_wheel_contains_generated_functions_and_scenarios(wheel):
+    wheel, _ = wheel
     names = set(wheel.namelist())
     manifest = json.loads(wheel.read("docking/_generated/manifest.json"))
     for fn in manifest["functions"].values():
@@ -55,3 +56,15 @@ def test_wheel_contains_generated_functions_and_scenarios(wheel):
         "docking = docking.cli:main"
         in wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
     )
+
+
+def test_wheel_ships_only_the_runtime(wheel):
+    wheel, _ = wheel
+    tops = {n.split("/")[0] for n in wheel.namelist()}
+    assert {t for t in tops if not t.endswith(".dist-info")} == {"docking"}, tops
+
+
+def test_the_build_prints_no_setuptools_warning(wheel):
+    _, log = wheel
+    for needle in ("SetuptoolsDeprecationWarning", "Package would be ignored", "is deprecated"):
+        assert needle not in log, needle
