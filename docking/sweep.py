@@ -766,7 +766,8 @@ def sweep(
         scheduler = check_scheduler(scheduler)
     if workers is None:
         workers = cores()
-    workers = check_workers(workers) if scheduler is None else 1
+    # with a scheduler, --workers is not used (the cluster has its own): chunks as for a pool
+    workers = check_workers(workers) if scheduler is None else cores()
     out_path = None if out is None else check_records_path(out)
     spec = (
         source
