@@ -834,13 +834,13 @@ class _Sink:
         return len(self.pending)
 
     def add(self, a: int, b: int, rec: dict) -> None:
+        if self.done == 0:  # before anything is written
+            self._estimate(b - a)
         self.pending[a] = (b, rec)
         while self.next < len(self.starts) and self.starts[self.next] in self.pending:
-            b_, r = self.pending.pop(self.starts[self.next])
+            _, r = self.pending.pop(self.starts[self.next])
             self.next += 1
             self._take(r)
-        if self.done == 0:
-            self._estimate(b - a)
         self.done += b - a
         self.bar.update(b - a)
 
