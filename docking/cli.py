@@ -1,7 +1,8 @@
 """The ``docking`` command line (also ``python -m docking``).
 
 Exit codes: 0 success; 2 usage or scenario error (message on stderr, no
-traceback); 1 internal failure.
+traceback); 1 internal failure; 3 a load limit of the scenario's [limits]
+exceeded (the run's outputs are written first).
 """
 
 from __future__ import annotations
@@ -14,8 +15,10 @@ import click
 import numpy as np
 
 from docking._validate import InputError
+from docking.report import LimitExceeded
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
+EXIT_LIMIT = 3
 
 
 @click.group(
@@ -27,7 +30,8 @@ def app() -> None:
     continuous maneuver and latching, from a TOML scenario.
 
     SI units; every vector is in main axes at the instant concerned.
-    Exit codes: 0 success, 2 usage or scenario error, 1 internal failure.
+    Exit codes: 0 success, 2 usage or scenario error, 1 internal failure,
+    3 a load limit ([limits]) exceeded.
     """
 
 
@@ -66,13 +70,25 @@ def _load(spec: str):
     show_default=True,
     help="Figure format.",
 )
-def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> None:
+@click.option(
+    "--csv",
+    "csv_dir",
+    type=click.Path(path_type=Path),
+    metavar="DIR",
+    help="Write the maneuver time series to DIR/<scenario>-maneuver.csv (header with units).",
+)
+def run(
+    scenario: str, json_out: str | None, plot: Path | None, fmt: str, csv_dir: Path | None
+) -> None:
     """Run SCENARIO (a TOML file or a built-in name): contact, maneuver and
-    latch; print a summary table."""
+    latch; print a summary table with the peak loads and, with [limits], each
+    limit and margin (exit code 3 when a limit is exceeded)."""
+    from docking import report
     from docking.simulate import simulate
     from docking.summary import summary
 
     sc = _load(scenario)
+    _warn(sc)
     res = simulate(sc)
     d = res.to_dict()
     if json_out == "-":
@@ -87,6 +103,17 @@ def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> Non
 
         for path in write_plots(res, plot, fmt):
             print(f"wrote {path}", file=sys.stderr)
+    if csv_dir is not None:
+        if res.maneuver is None:
+            raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
+        print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)
+    report.check_limits(res)
+
+
+def _warn(sc) -> None:
+    """Likely mistakes (Scenario.warnings) on stderr, one line each."""
+    for w in sc.warnings():
+        print(f"warning: {w.field}: {w.reason}", file=sys.stderr)
 
 
 @app.command()
@@ -122,6 +149,9 @@ def check(scenario: str) -> None:
             print(f"{e.field}: {e.reason}", file=sys.stderr)
         print(f"{scenario}: {len(errors)} problem(s)", file=sys.stderr)
         raise click.exceptions.Exit(EXIT_USAGE)
+    # Likely mistakes that are not errors: angles in degrees, speeds beyond the
+    # envelope, a control law that is unstable about the initial state.
+    _warn(Scenario.from_dict(d, name=Path(scenario).stem))
     print(f"{scenario}: OK")
 
 
@@ -221,6 +251,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = EXIT_USAGE
+    except LimitExceeded as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = EXIT_LIMIT
     except BrokenPipeError:
         code = EXIT_OK
     except Exception as exc:  # noqa: BLE001 - the contract is exit code 1, one line

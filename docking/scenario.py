@@ -81,6 +81,7 @@ from docking.profiles import (
     motion,
     relative_motion,
 )
+from docking.report import LOADS
 from docking.vehicle import Vehicle, inertia_tensor
 
 if sys.version_info >= (3, 11):
@@ -91,6 +92,15 @@ else:  # pragma: no cover
 InputError = v.InputError
 
 MODELS = ("prescribed", "torque-free")
+
+#: An ``angle`` above this [rad] draws a warning: degrees were probably meant.
+ANGLE_WARN = 1.0
+
+#: The documented envelope of contact conditions; beyond it a scenario still
+#: runs but draws a warning (a speed in mm/s or a rate in deg/s, most often).
+#: Relative speed of the mass centres |u0 - U0| and of the contact points
+#: |q̇_c| [m/s]; any angular velocity, and relative rate |ν0| [rad/s].
+ENVELOPE = {"speed": 1.0, "rate": 0.1}
 MAX_SAMPLES = 100_000
 
 #: Built-in scenarios: name -> one-line description.
@@ -277,6 +287,26 @@ class LatchSpec:
             )
 
 
+@dataclass(frozen=True, eq=False)
+class PortSpec:
+    """[port]: M's docking port, in which the mechanism is designed.
+
+    ``point``: the interface point on M from M's mass centre, main axes [m]
+    (``None``: ``latch.main_point``, or ``contact.main_point`` without a latch).
+    ``attitude``: C_p, port axes -> main axes (default identity).
+    """
+
+    point: np.ndarray | None = None
+    attitude: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        if self.point is not None:
+            set_(self, "point", _one(v.vector(self.point, "port.point"), 1, "port.point"))
+        att = np.eye(3) if self.attitude is None else self.attitude
+        set_(self, "attitude", _one(v.rotation(att, "port.attitude"), 2, "port.attitude"))
+
+
 def _one(a: np.ndarray, ndim: int, field_: str) -> np.ndarray:
     if a.ndim != ndim:
         raise InputError(field_, "a scenario is one case, not a batch")
@@ -293,8 +323,14 @@ class Scenario:
     maneuver: ManeuverSpec | None = None
     latch: LatchSpec | None = None
     name: str = ""
+    port: PortSpec | None = None
+    limits: Mapping[str, float] | None = None
 
     def __post_init__(self) -> None:
+        if self.port is not None and not isinstance(self.port, PortSpec):
+            raise InputError("port", f"expected a PortSpec, got {type(self.port).__name__}")
+        if self.limits is not None:
+            object.__setattr__(self, "limits", _check_limits(self.limits))
         for key, veh in (("main", self.main), ("rendezvous", self.rendezvous)):
             if not isinstance(veh, Vehicle):
                 raise InputError(key, f"expected a Vehicle, got {type(veh).__name__}")
@@ -338,6 +374,132 @@ class Scenario:
             except InputError as exc:
                 errors = list(getattr(exc, "errors", [exc]))
         return errors
+
+    def warnings(self) -> list[InputError]:
+        """Likely mistakes that are not errors: an ``angle`` above ~1 rad (degrees
+        meant?) and speeds or rates beyond :data:`ENVELOPE`; each names its key."""
+        out = list(self.__dict__.get("_parse_warnings", ()))
+        speed, rate = ENVELOPE["speed"], ENVELOPE["rate"]
+        rel = np.asarray(self.rendezvous.velocity) - np.asarray(self.main.velocity)
+        checks = [
+            ("rendezvous.velocity", rel, speed, "m/s", "relative speed |u0 - U0|"),
+            ("main.angular_velocity", self.main.angular_velocity, rate, "rad/s", "|Lambda0|"),
+            (
+                "rendezvous.angular_velocity",
+                self.rendezvous.angular_velocity,
+                rate,
+                "rad/s",
+                "|lambda0|",
+            ),
+        ]
+        ct = self.contact
+        if ct.relative_velocity is not None:
+            checks.append(
+                ("contact.relative_velocity", ct.relative_velocity, speed, "m/s", "|qdot_c|")
+            )
+        if ct.relative_angular_velocity is not None:
+            checks.append(
+                (
+                    "contact.relative_angular_velocity",
+                    ct.relative_angular_velocity,
+                    rate,
+                    "rad/s",
+                    "|nu0|",
+                )
+            )
+        if self.maneuver is not None and not self.problems():
+            from docking.report import stability_warning
+
+            text = stability_warning(self)
+            if text is not None:
+                out.append(InputError("maneuver.force", text))
+        for key, val, lim, unit, what in checks:
+            mag = float(np.linalg.norm(val))
+            if mag > lim:
+                out.append(
+                    InputError(
+                        key,
+                        f"{what} = {mag:g} {unit} is beyond the documented envelope "
+                        f"({lim:g} {unit}); check the units",
+                    )
+                )
+        return out
+
+    def to_dict(self) -> dict | None:
+        """The scenario in the file schema (plain lists and numbers), such that
+        ``Scenario.from_dict(sc.to_dict())`` is the same scenario; ``None`` when
+        it holds Python functions (user profiles or a force law)."""
+        mv = self.maneuver
+        if mv is not None and (
+            not isinstance(mv.translation, str)
+            or not isinstance(mv.rotation, str)
+            or callable(mv.forces)
+            or self.relative_form
+        ):
+            return None
+
+        def lst(a):
+            return np.asarray(a, dtype=float).tolist()
+
+        def vehicle(veh, attitude):
+            d = {
+                "mass": float(veh.mass),
+                "inertia": lst(veh.inertia),
+                "velocity": lst(veh.velocity),
+                "angular_velocity": lst(veh.angular_velocity),
+            }
+            if attitude:
+                d["attitude"] = lst(veh.attitude)
+            return d
+
+        ct = self.contact
+        out: dict[str, Any] = {
+            "main": vehicle(self.main, False),
+            "rendezvous": vehicle(self.rendezvous, True),
+        }
+        c = {
+            "main_point": lst(ct.main_point),
+            "rendezvous_point": lst(ct.rendezvous_point),
+            "model": ct.model,
+        }
+        for k in ("relative_velocity", "relative_angular_velocity"):
+            if getattr(ct, k) is not None:
+                c[k] = lst(getattr(ct, k))
+        out["contact"] = c
+        if mv is not None:
+            out["maneuver"] = {
+                "duration": mv.duration,
+                "translation": mv.translation,
+                "rotation": mv.rotation,
+                "gravity": lst(mv.gravity),
+                "samples": mv.samples,
+                "rtol": mv.rtol,
+                "method": mv.method,
+                "force": [
+                    {
+                        "lever_arm": lst(f.lever_arm),
+                        "direction": lst(f.direction),
+                        "axis": lst(f.axis),
+                        "k_attitude": f.k_attitude,
+                        "k_rate": f.k_rate,
+                    }
+                    for f in mv.forces
+                ],
+            }
+        la = self.latch
+        if la is not None:
+            out["latch"] = {"main_point": lst(la.main_point)}
+            if la.port_position is not None:
+                out["latch"]["port_position"] = lst(la.port_position)
+            if la.relative_attitude is not None:
+                out["latch"]["relative_attitude"] = lst(la.relative_attitude)
+        if self.port is not None:
+            out["port"] = {"attitude": lst(self.port.attitude)}
+            if self.port.point is not None:
+                out["port"]["point"] = lst(self.port.point)
+        if self.limits:
+            out["limits"] = dict(self.limits)
+        return out
 
     # ---------------------------------------------------------- consistency
     def motion(self) -> Motion:
@@ -399,6 +561,12 @@ class Scenario:
             return errors
         if la is not None and mv is None:
             errors.append(InputError("latch", "latching needs a [maneuver] (the docking time T)"))
+        for k in self.limits or {}:
+            phase = LOADS[k][2]
+            if (phase == "maneuver" and mv is None) or (phase == "latch" and la is None):
+                errors.append(
+                    InputError(f"limits.{k}", f"the scenario has no [{phase}] to load it")
+                )
         if mv is None:
             if ct.relative_velocity is None:
                 errors.append(
@@ -535,6 +703,10 @@ _BAD = object()
 class _Errors:
     def __init__(self) -> None:
         self.items: list[InputError] = []
+        self.warnings: list[InputError] = []
+
+    def warn(self, field_: str, reason: str) -> None:
+        self.warnings.append(InputError(field_, reason))
 
     def add(self, field_: str, reason: str) -> object:
         self.items.append(InputError(field_, reason))
@@ -639,22 +811,100 @@ def _inertia(x, key: str, e: _Errors) -> Any:
     return e.run(lambda: v.inertia(a, key))
 
 
+def _angle(x: Mapping, key: str, e: _Errors) -> Any:
+    """``angle`` [rad] or ``angle_deg`` [deg] of an angle table (exactly one)."""
+    if ("angle" in x) == ("angle_deg" in x):
+        return e.add(f"{key}.angle", "give exactly one of angle (rad) or angle_deg (deg)")
+    if "angle_deg" in x:
+        deg = _number(x["angle_deg"], f"{key}.angle_deg", e)
+        return deg if deg is _BAD else math.radians(deg)
+    angle = _number(x["angle"], f"{key}.angle", e)
+    if angle is not _BAD and abs(angle) > ANGLE_WARN:
+        e.warn(
+            f"{key}.angle",
+            f"{angle:g} rad ({math.degrees(angle):g} deg) is more than {ANGLE_WARN:g} rad: "
+            "if degrees were meant, write angle_deg",
+        )
+    return angle
+
+
+def _axis_angle(x, key: str, e: _Errors) -> Any:
+    _keys(x, key, ("axis", "angle", "angle_deg"), ("axis",), e)
+    if "axis" not in x:
+        return _BAD
+    axis = _vector(x["axis"], f"{key}.axis", e)
+    angle = _angle(x, key, e)
+    if axis is _BAD or angle is _BAD:
+        return _BAD
+    if not np.linalg.norm(axis) > 0:
+        return e.add(f"{key}.axis", "must be a non-zero vector")
+    return axis_angle_matrix(axis, angle)
+
+
 def _attitude(x, key: str, e: _Errors) -> Any:
+    """A DCM, ``{axis, angle | angle_deg}``, or ``{mated, misalignment}``.
+
+    ``{mated = C_mated, misalignment = {axis, angle}}`` is the mated attitude
+    turned by the misalignment, a rotation about ``axis`` in main axes:
+    C = R(axis, angle) C_mated.
+    """
+    if isinstance(x, Mapping) and ("mated" in x or "misalignment" in x):
+        _keys(x, key, ("mated", "misalignment"), ("mated", "misalignment"), e)
+        if "mated" not in x or "misalignment" not in x:
+            return _BAD
+        if isinstance(x["mated"], Mapping) and "mated" in x["mated"]:
+            return e.add(f"{key}.mated", "must be a DCM or {axis, angle}, not another mated table")
+        mated = _attitude(x["mated"], f"{key}.mated", e)
+        mis = x["misalignment"]
+        if not isinstance(mis, Mapping):
+            return e.add(f"{key}.misalignment", f"expected a table {{axis, angle}}, got {mis!r}")
+        R = _axis_angle(mis, f"{key}.misalignment", e)
+        if mated is _BAD or R is _BAD:
+            return _BAD
+        return R @ mated
     if isinstance(x, Mapping):
-        _keys(x, key, ("axis", "angle"), ("axis", "angle"), e)
-        if "axis" not in x or "angle" not in x:
-            return _BAD
-        axis = _vector(x["axis"], f"{key}.axis", e)
-        angle = _number(x["angle"], f"{key}.angle", e)
-        if axis is _BAD or angle is _BAD:
-            return _BAD
-        if not np.linalg.norm(axis) > 0:
-            return e.add(f"{key}.axis", "must be a non-zero vector")
-        return axis_angle_matrix(axis, angle)
+        return _axis_angle(x, key, e)
     a = _matrix(x, key, e)
     if a is _BAD:
         return _BAD
     return e.run(lambda: v.rotation(a, key))
+
+
+def _port(x, e: _Errors) -> Any:
+    sec = _table(x, "port", e)
+    if sec is _BAD:
+        return _BAD
+    _keys(sec, "port", ("point", "attitude"), (), e)
+    point = _vector(sec["point"], "port.point", e) if "point" in sec else None
+    att = _attitude(sec["attitude"], "port.attitude", e) if "attitude" in sec else None
+    if point is _BAD or att is _BAD:
+        return _BAD
+    return e.run(lambda: PortSpec(point, att))
+
+
+def _limits(x, e: _Errors) -> Any:
+    sec = _table(x, "limits", e)
+    if sec is _BAD:
+        return _BAD
+    _keys(sec, "limits", tuple(LOADS), (), e)
+    out = {}
+    for k, val in sec.items():
+        if k in LOADS:
+            out[k] = _number(val, f"limits.{k}", e, positive=True)
+    if any(val is _BAD for val in out.values()):
+        return _BAD
+    return out
+
+
+def _check_limits(limits: Mapping[str, float]) -> dict[str, float]:
+    if not isinstance(limits, Mapping):
+        raise InputError("limits", f"expected a mapping of load name -> limit, got {limits!r}")
+    out = {}
+    for k, val in limits.items():
+        if k not in LOADS:
+            raise InputError(f"limits.{k}", f"unknown load (allowed: {', '.join(LOADS)})")
+        out[k] = float(_one(v.scalar(val, f"limits.{k}", positive=True), 0, f"limits.{k}"))
+    return out
 
 
 def _choice(x, key: str, options: Sequence[str], e: _Errors) -> Any:
@@ -690,7 +940,7 @@ def _parse(d: Mapping[str, Any], name: str) -> tuple[Scenario | None, list[Input
         "",
         # [dispersions] belongs to sweeps (docking.dispersions); a scenario
         # built from such a file is the nominal case.
-        ("main", "rendezvous", "contact", "maneuver", "latch", "dispersions"),
+        ("main", "rendezvous", "contact", "maneuver", "latch", "port", "limits", "dispersions"),
         ("main", "rendezvous", "contact"),
         e,
     )
@@ -770,16 +1020,21 @@ def _parse(d: Mapping[str, Any], name: str) -> tuple[Scenario | None, list[Input
             if not any(x is _BAD for x in (lp, pp, rel)):
                 latch = LatchSpec(lp, pp, rel)
 
-    if e.items or any(x is _BAD for x in (main, rdv, contact, maneuver, latch)):
+    port = _port(d["port"], e) if "port" in d else None
+    limits = _limits(d["limits"], e) if "limits" in d else None
+
+    if e.items or any(x is _BAD for x in (main, rdv, contact, maneuver, latch, port, limits)):
         return None, e.items
-    return Scenario(main, rdv, contact, maneuver, latch, name), []
+    sc = Scenario(main, rdv, contact, maneuver, latch, name, port, limits)
+    object.__setattr__(sc, "_parse_warnings", tuple(e.warnings))
+    return sc, []
 
 
 def _maneuver(mv: Mapping, e: _Errors) -> Any:
     _keys(
         mv,
         "maneuver",
-        ("duration", "translation", "rotation", "gravity", "samples", "rtol", "force"),
+        ("duration", "translation", "rotation", "gravity", "samples", "rtol", "method", "force"),
         ("duration",),
         e,
     )
@@ -825,9 +1080,10 @@ def _maneuver(mv: Mapping, e: _Errors) -> Any:
             forces.append(_BAD)
             continue
         forces.append(e.run(lambda vals=vals, key=key: ControlForce(**vals, name=key)))
-    if any(x is _BAD for x in (T, tr, ro, g, n, rtol, *forces)):
+    method = _choice(mv.get("method", "erk"), "maneuver.method", METHODS, e)
+    if any(x is _BAD for x in (T, tr, ro, g, n, rtol, method, *forces)):
         return _BAD
-    return ManeuverSpec(T, tr, ro, g, n, rtol, tuple(forces))
+    return ManeuverSpec(T, tr, ro, g, n, rtol, tuple(forces), method=method)
 
 
 # --------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from docking import _validate as v
+from docking import report
 from docking.contact import ContactResult
 from docking.latch import LatchResult, latch
 from docking.maneuver import ManeuverResult, integrate
@@ -37,14 +38,17 @@ class SimulationResult:
     latch: LatchResult | None
 
     def to_dict(self) -> dict:
-        """JSON-ready: ``contact`` and, when present, ``maneuver`` and ``latch``."""
+        """JSON-ready: ``contact`` and, when present, ``maneuver`` and ``latch``;
+        then ``peaks``, ``limits`` and ``meta`` (:mod:`docking.report`).
+
+        Units and frames: ``docs/json-output.md``."""
         out: dict[str, Any] = {"contact": self.contact.to_dict()}
         if self.maneuver is not None:
             out["maneuver"] = self.maneuver.to_dict()
         if self.latch is not None:
             d = self.latch.to_dict()
             out["latch"] = {k: d[k] for k in LATCH_KEYS}
-        return out
+        return report.extend(out, self)
 
 
 def _latch(scenario: Scenario, maneuver: ManeuverResult) -> LatchResult:

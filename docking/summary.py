@@ -1,8 +1,15 @@
-"""The human-readable summary table printed by ``docking run``."""
+"""The human-readable summary table printed by ``docking run``.
+
+Round-off is shown as round-off: a number below ``report.ROUNDOFF`` (1e-9) of
+its phase's natural scale (:func:`docking.report.scales`: the contact impulse
+for impulses, and so on) prints as 0.  The JSON keeps the raw numbers.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+
+from docking import report
 
 
 def _vec(a) -> str:
@@ -14,51 +21,91 @@ def _row(label: str, unit: str, value) -> str:
     return f"  {label:<38s} {unit:<10s} {_vec(value) if np.ndim(value) else f'{float(value): .6g}'}"
 
 
-def _peak(t: np.ndarray, x: np.ndarray) -> tuple[float, float]:
-    mag = np.linalg.norm(x.reshape(len(t), -1, 3), axis=-1).max(axis=-1)
-    k = int(np.argmax(mag))
-    return float(mag[k]), float(t[k])
-
-
 def summary(result) -> str:
-    """Contact, maneuver and latch figures with units (main axes at the instant)."""
+    """Contact, maneuver and latch figures with units (main axes at the instant),
+    then the peak loads and, with [limits], each limit, peak and margin."""
     sc = result.scenario
     c = result.contact
+    s = report.scales(result)
+
+    def r(label, unit, value, kind):
+        return _row(label, unit, report.clean(value, s[kind]))
+
     lines = [f"Scenario: {sc.name or '(unnamed)'}"]
     lines += [
         f"Initial contact (impulsive, model {sc.contact.model}), main axes at contact",
-        _row("contact impulse on M, I_c", "N s", c.impulse),
-        _row("contact torque on M, tau_c", "N m s", c.torque),
-        _row("M angular velocity after, Omega0", "rad/s", c.Omega0),
-        _row("m angular velocity after, omega0", "rad/s", c.omega0),
-        _row("M velocity after, V0", "m/s", c.V0),
-        _row("m velocity after, v0", "m/s", c.v0),
-        _row("energy dissipated at contact", "J", c.energy_loss),
+        r("contact impulse on M, I_c", "N s", c.impulse, "impulse"),
+        r("contact torque on M, tau_c", "N m s", c.torque, "angular_impulse"),
+        r("M angular velocity after, Omega0", "rad/s", c.Omega0, "rate"),
+        r("m angular velocity after, omega0", "rad/s", c.omega0, "rate"),
+        r("M velocity after, V0", "m/s", c.V0, "velocity"),
+        r("m velocity after, v0", "m/s", c.v0, "velocity"),
+        r("kinetic energy lost at contact", "J", c.energy_loss, "energy"),
     ]
+    if float(c.energy_loss) < -report.ROUNDOFF * s["energy"]:
+        lines.append("    (negative: the mechanism adds energy)")
     m = result.maneuver
     if m is not None:
         theta_T = m.rotation_vector[-1]
-        f_pk, f_t = _peak(m.t, m.mechanism_force)
-        n_pk, n_t = _peak(m.t, m.mechanism_torque)
         lines += [
             f"Continuous maneuver, T = {m.t[-1]:.6g} s ({len(m.t)} samples)",
-            _row("M rotation vector at T, theta_T", "rad", theta_T),
-            _row("M rotation angle at T, |theta_T|", "deg", np.degrees(np.linalg.norm(theta_T))),
-            _row("M angular velocity at T-, Omega_T", "rad/s", m.Omega_T),
-            _row(f"peak mechanism force on M (t={f_t:.4g} s)", "N", f_pk),
-            _row(f"peak mechanism torque on M (t={n_t:.4g} s)", "N m", n_pk),
+            r("M rotation vector at T, theta_T", "rad", theta_T, "angle"),
+            r(
+                "M rotation angle at T, |theta_T|",
+                "deg",
+                np.degrees(np.linalg.norm(theta_T)),
+                "angle",
+            ),
+            r("M angular velocity at T-, Omega_T", "rad/s", m.Omega_T, "rate"),
         ]
-        if m.control_force.size:
-            c_pk, c_t = _peak(m.t, m.control_force)
-            lines.append(_row(f"peak control force (t={c_t:.4g} s)", "N", c_pk))
     la = result.latch
     if la is not None:
         lines += [
             "Latching (impulsive), main axes at T",
-            _row("latch impulse on M, I_L", "N s", la.impulse),
-            _row("latch torque on M, tau_L", "N m s", la.torque),
-            _row("final angular velocity, Omega_T^c", "rad/s", la.OmegaC_T),
-            _row("final velocity of M, U_T", "m/s", la.U_T),
-            _row("energy dissipated at latch", "J", la.energy_loss),
+            r("latch impulse on M, I_L", "N s", la.impulse, "impulse"),
+            r("latch torque on M, tau_L", "N m s", la.torque, "angular_impulse"),
+            r("final angular velocity, Omega_T^c", "rad/s", la.OmegaC_T, "rate"),
+            r("final velocity of M, U_T", "m/s", la.U_T, "velocity"),
+            r("kinetic energy lost at latch", "J", la.energy_loss, "energy"),
         ]
+        if float(la.energy_loss) < -report.ROUNDOFF * s["energy"]:
+            lines.append("    (negative: the mechanism adds energy)")
+    lines += _loads_table(result, s)
     return "\n".join(lines)
+
+
+_KIND = {
+    "port_force": "force",
+    "port_moment": "moment",
+    "mechanism_force": "force",
+    "mechanism_torque": "moment",
+    "control_force": "force",
+    "contact_impulse": "impulse",
+    "contact_torque": "angular_impulse",
+    "latch_impulse": "impulse",
+    "latch_torque": "angular_impulse",
+}
+
+
+def _loads_table(result, s) -> list[str]:
+    r_p, C_p = report.port_frame(result.scenario)
+    pk = report.peaks(result)
+    lim = report.limits(result, pk)
+    port = f"port at {_vec(r_p)} m"
+    if not np.allclose(C_p, np.eye(3)):
+        port += ", port axes rotated"
+    lines = [f"Peak loads on M (magnitudes; {port})"]
+    head = f"  {'load':<18s} {'unit':<6s} {'peak':>12s} {'at t [s]':>9s}"
+    if lim:
+        head += f" {'limit':>12s} {'margin':>9s}"
+    lines.append(head)
+    for k, p in pk.items():
+        value = float(report.clean(p["value"], s[_KIND[k]]))
+        row = f"  {k:<18s} {report.LOADS[k][0]:<6s} {value:>12.6g} {p['t']:>9.4g}"
+        if k in lim:
+            mg = lim[k]["margin"]
+            row += f" {lim[k]['limit']:>12.6g} {'inf' if mg is None else f'{mg:.3g}':>9s}"
+            if lim[k]["peak"] > lim[k]["limit"]:
+                row += "  EXCEEDED"
+        lines.append(row)
+    return lines

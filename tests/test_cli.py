@@ -34,7 +34,7 @@ def test_run_example_1_json_latch_impulse_is_M_nu_over_2():
     p = docking("run", "paper-example-1", "--json", "-")
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
-    assert set(d) == {"contact", "maneuver", "latch"}
+    assert set(d) == {"contact", "maneuver", "latch", "peaks", "limits", "meta"}
     # The scenario's own values, read back through the CLI (not hard-coded).
     from docking.scenario import builtin
 

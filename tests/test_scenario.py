@@ -75,8 +75,11 @@ def test_load_scenario_from_toml(tmp_path, ex1):
     sc = load_scenario(path)
     assert sc.name == "mine"
     a, b = simulate(sc).to_dict(), simulate("paper-example-1").to_dict()
+    assert a.pop("meta")["scenario"] == b.pop("meta")["scenario"]  # the names differ
     assert json.dumps(a) == json.dumps(b)
-    assert simulate(str(path)).to_dict() == a
+    c = simulate(str(path)).to_dict()
+    assert c.pop("meta")["name"] == "mine"
+    assert c == a
     bad = tmp_path / "bad.toml"
     bad.write_text("[main]\nmass = \n")
     with pytest.raises(InputError) as err:
@@ -218,7 +221,7 @@ def test_port_path_must_start_at_contact_point():
 def test_contact_only(ex1):
     d = {k: ex1[k] for k in ("main", "rendezvous", "contact")}
     res = simulate(Scenario.from_dict(d))
-    assert set(res.to_dict()) == {"contact"}
+    assert set(res.to_dict()) == {"contact", "peaks", "limits", "meta"}
     direct = docking.contact(
         res.scenario.main,
         res.scenario.rendezvous,
@@ -227,7 +230,8 @@ def test_contact_only(ex1):
         relative_velocity=[0, 0.1, 0],
         relative_angular_velocity=[0, 0, 0],
     )
-    assert res.to_dict()["contact"] == direct.to_dict()
+    out = res.to_dict()["contact"]
+    assert {k: out[k] for k in direct.to_dict()} == direct.to_dict()
     for key in ("relative_velocity", "relative_angular_velocity"):
         e = copy.deepcopy(d)
         del e["contact"][key]
@@ -246,7 +250,7 @@ def test_maneuver_without_latch(ex1):
     d["maneuver"]["translation"] = "none"
     d["contact"]["relative_velocity"] = [0, 0, 0]
     res = simulate(Scenario.from_dict(d))
-    assert set(res.to_dict()) == {"contact", "maneuver"}
+    assert set(res.to_dict()) == {"contact", "maneuver", "peaks", "limits", "meta"}
 
 
 def test_torque_free_contact_and_the_maneuver(ex1):

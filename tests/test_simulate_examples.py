@@ -213,7 +213,7 @@ def test_builtin_output_is_json_ready_and_conserves_momentum(name):
     res = simulate(name)
     d = res.to_dict()
     json.dumps(d, allow_nan=False)
-    assert set(d) == {"contact", "maneuver", "latch"}
+    assert set(d) == {"contact", "maneuver", "latch", "peaks", "limits", "meta"}
     assert set(d["maneuver"]) == {
         "t",
         "Omega",
@@ -224,8 +224,19 @@ def test_builtin_output_is_json_ready_and_conserves_momentum(name):
         "mechanism_torque",
         "Omega_T",
         "VC_T",
+        "port_force",
+        "port_moment",
     }
-    assert set(d["latch"]) == {"OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss"}
+    assert set(d["latch"]) == {
+        "OmegaC_T",
+        "V_T",
+        "U_T",
+        "impulse",
+        "torque",
+        "energy_loss",
+        "port_impulse",
+        "port_torque",
+    }
     assert len(d["maneuver"]["t"]) == 201
     sc = res.scenario
     mv, la = res.maneuver, res.latch

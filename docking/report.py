@@ -1,0 +1,491 @@
+"""What a mechanism engineer reports from a run: loads at the docking port,
+peaks, rated limits and margins, round-off, and the self-description of the
+output (``meta``).
+
+Everything here works from a finished :class:`~docking.simulate.SimulationResult`
+(duck-typed: ``scenario``, ``contact``, ``maneuver``, ``latch``); nothing is
+integrated again.
+
+Port frame ([port] in a scenario): the interface point r_p on M (from M's mass
+centre, main axes) and C_p, the DCM from port axes to main axes.  With f_M and
+n_M the mechanism force and torque on M (n_M about M's mass centre), the loads
+at the port, in port axes, are
+
+    port_force  = C_pᵀ f_M
+    port_moment = C_pᵀ (n_M - r_p × f_M)
+
+(the moment about the interface point).  The impulsive phases likewise: an
+impulse I acting at the point r (from M's mass centre) with the concentrated
+torque τ has the moment τ + r × I about M's mass centre (Eqs. 10, 32, with
+P = -r), hence C_pᵀ (τ + (r - r_p) × I) about the interface point.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+#: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
+LOADS: dict[str, tuple[str, str, str]] = {
+    "port_force": ("N", "mechanism force on M at the port", "maneuver"),
+    "port_moment": ("N m", "mechanism moment on M about the interface point", "maneuver"),
+    "mechanism_force": ("N", "mechanism force on M", "maneuver"),
+    "mechanism_torque": ("N m", "mechanism torque on M about its mass centre", "maneuver"),
+    "control_force": ("N", "largest single control force on M", "maneuver"),
+    "contact_impulse": ("N s", "contact impulse I_c on M", "contact"),
+    "contact_torque": ("N m s", "concentrated contact torque tau_c on M", "contact"),
+    "latch_impulse": ("N s", "latch impulse I_L on M", "latch"),
+    "latch_torque": ("N m s", "concentrated latch torque tau_L on M", "latch"),
+}
+
+#: Below this fraction of its phase's natural scale a number is round-off.
+ROUNDOFF = 1e-9
+
+#: Sweep record columns of the loads (``docking.sweep.OUTPUTS``).
+SWEEP_COLUMNS: dict[str, str] = {
+    "mechanism_force": "peak_mechanism_force",
+    "mechanism_torque": "peak_mechanism_torque",
+    "contact_impulse": "contact_impulse",
+    "contact_torque": "contact_torque",
+    "latch_impulse": "latch_impulse",
+    "latch_torque": "latch_torque",
+}
+
+
+class LimitExceeded(Exception):
+    """A rated load limit was exceeded (``docking run`` exits with code 3).
+
+    ``exceeded`` maps each exceeded load to ``{"limit", "peak", "margin"}``.
+    """
+
+    def __init__(self, exceeded: Mapping[str, Mapping[str, float]]):
+        self.exceeded = dict(exceeded)
+        parts = [
+            f"{k} peak {r['peak']:.6g} {LOADS[k][0]} > limit {r['limit']:.6g} {LOADS[k][0]} "
+            f"(margin {r['margin']:.3g})"
+            for k, r in self.exceeded.items()
+        ]
+        super().__init__("load limit exceeded: " + "; ".join(parts))
+
+
+# --------------------------------------------------------------------------
+# port loads
+# --------------------------------------------------------------------------
+
+
+def port_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
+    """(r_p, C_p): the interface point [m, main axes] and port -> main DCM.
+
+    Defaults: ``latch.main_point`` (``contact.main_point`` without a latch)
+    and the identity."""
+    port = getattr(scenario, "port", None)
+    point = None if port is None else port.point
+    if point is None:
+        la = scenario.latch
+        point = la.main_point if la is not None else scenario.contact.main_point
+    C_p = np.eye(3) if port is None else np.asarray(port.attitude, dtype=float)
+    return np.asarray(point, dtype=float), C_p
+
+
+def at_port(
+    r_p: np.ndarray,
+    C_p: np.ndarray,
+    force: np.ndarray,
+    moment: np.ndarray,
+    point: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A force (or impulse) and its moment moved to the port, in port axes.
+
+    ``moment`` is about ``point`` (default M's mass centre); arrays (..., 3).
+    Returns (C_pᵀ f, C_pᵀ (n + (point - r_p) × f)).
+    """
+    f = np.asarray(force, dtype=float)
+    n = np.asarray(moment, dtype=float)
+    arm = -np.asarray(r_p, dtype=float) if point is None else np.asarray(point) - r_p
+    n_p = n + np.cross(np.broadcast_to(arm, f.shape), f)
+    return f @ C_p, n_p @ C_p  # rows: (C_pᵀ x)ᵀ = xᵀ C_p
+
+
+def port_loads(result) -> dict[str, dict[str, np.ndarray]]:
+    """Loads at the port, per phase: ``contact`` and ``latch`` {"port_impulse",
+    "port_torque"}, ``maneuver`` {"port_force", "port_moment"} (samples x 3)."""
+    sc = result.scenario
+    r_p, C_p = port_frame(sc)
+    out: dict[str, dict[str, np.ndarray]] = {}
+    c = result.contact
+    imp, tor = at_port(r_p, C_p, c.impulse, c.torque, sc.contact.main_point)
+    out["contact"] = {"port_impulse": imp, "port_torque": tor}
+    m = result.maneuver
+    if m is not None:
+        f, n = at_port(r_p, C_p, m.mechanism_force, m.mechanism_torque)
+        out["maneuver"] = {"port_force": f, "port_moment": n}
+    la = result.latch
+    if la is not None:
+        imp, tor = at_port(r_p, C_p, la.impulse, la.torque, sc.latch.main_point)
+        out["latch"] = {"port_impulse": imp, "port_torque": tor}
+    return out
+
+
+# --------------------------------------------------------------------------
+# peaks and limits
+# --------------------------------------------------------------------------
+
+
+def _peak(t: np.ndarray, x: np.ndarray) -> dict[str, float]:
+    x = np.asarray(x, dtype=float)
+    if x.size == 0:
+        return {"value": 0.0, "t": 0.0}
+    mag = np.linalg.norm(x.reshape(len(t), -1, 3), axis=-1).max(axis=-1)
+    k = int(np.argmax(mag))
+    return {"value": float(mag[k]), "t": float(t[k])}
+
+
+def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
+    """name -> {"value": largest magnitude, "t": its time [s]} for each load of
+    :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T)."""
+    ports = port_loads(result) if ports is None else ports
+    c, m, la = result.contact, result.maneuver, result.latch
+    out: dict[str, dict[str, float]] = {}
+    if m is not None:
+        t = np.asarray(m.t)
+        out["port_force"] = _peak(t, ports["maneuver"]["port_force"])
+        out["port_moment"] = _peak(t, ports["maneuver"]["port_moment"])
+        out["mechanism_force"] = _peak(t, m.mechanism_force)
+        out["mechanism_torque"] = _peak(t, m.mechanism_torque)
+        out["control_force"] = _peak(t, m.control_force)
+    out["contact_impulse"] = {"value": _norm(c.impulse), "t": 0.0}
+    out["contact_torque"] = {"value": _norm(c.torque), "t": 0.0}
+    if la is not None:
+        T = float(m.t[-1])
+        out["latch_impulse"] = {"value": _norm(la.impulse), "t": T}
+        out["latch_torque"] = {"value": _norm(la.torque), "t": T}
+    return {k: out[k] for k in LOADS if k in out}
+
+
+def _norm(x) -> float:
+    return float(np.linalg.norm(np.asarray(x, dtype=float)))
+
+
+def margin(limit: float, peak: float) -> float | None:
+    """limit/peak - 1 (None for a zero peak: an unbounded margin)."""
+    return None if peak == 0 else limit / peak - 1.0
+
+
+def limits(result, pk: Mapping | None = None) -> dict[str, dict[str, Any]]:
+    """name -> {"limit", "peak", "margin"} for the scenario's [limits]."""
+    pk = peaks(result) if pk is None else pk
+    lim = getattr(result.scenario, "limits", None) or {}
+    out = {}
+    for k in LOADS:
+        if k in lim:
+            peak = pk[k]["value"]
+            out[k] = {"limit": float(lim[k]), "peak": peak, "margin": margin(lim[k], peak)}
+    return out
+
+
+def exceeded(lim: Mapping[str, Mapping[str, Any]]) -> dict[str, Mapping[str, Any]]:
+    """The entries of :func:`limits` whose peak is above the limit."""
+    return {k: r for k, r in lim.items() if r["peak"] > r["limit"]}
+
+
+def check_limits(result) -> None:
+    """Raise :class:`LimitExceeded` naming every exceeded limit."""
+    bad = exceeded(limits(result))
+    if bad:
+        raise LimitExceeded(bad)
+
+
+# --------------------------------------------------------------------------
+# sweeps: exceedance fractions
+# --------------------------------------------------------------------------
+
+
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k/n (95 % by default)."""
+    if n <= 0:
+        raise ValueError("n must be positive")
+    p = k / n
+    d = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / d
+    half = z / d * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def exceedance(
+    columns: Mapping[str, np.ndarray], lim: Mapping[str, float]
+) -> dict[str, dict[str, Any]]:
+    """name -> {"limit", "count", "samples", "fraction", "ci95": [low, high]} for
+    each limit with a sweep record column (:data:`SWEEP_COLUMNS`); the interval
+    is Wilson's."""
+    out = {}
+    for k in LOADS:
+        col = SWEEP_COLUMNS.get(k)
+        if k not in lim or col is None or col not in columns:
+            continue
+        y = np.asarray(columns[col], dtype=float)
+        count = int(np.count_nonzero(y > lim[k]))
+        lo, hi = wilson(count, y.size)
+        out[k] = {
+            "limit": float(lim[k]),
+            "count": count,
+            "samples": int(y.size),
+            "fraction": count / y.size,
+            "ci95": [lo, hi],
+        }
+    return out
+
+
+def exceedance_table(ex: Mapping[str, Mapping[str, Any]], lim: Mapping[str, float]) -> str:
+    """Text of :func:`exceedance`, one line per limit (and a note for limits
+    the sweep records do not carry)."""
+    lines = ["limit exceedance (fraction of samples, Wilson 95 % interval)"]
+    for k, r in ex.items():
+        lo, hi = r["ci95"]
+        lines.append(
+            f"  {k:<18s} > {r['limit']:<10.6g} {LOADS[k][0]:<6s} {r['count']:>7d} / "
+            f"{r['samples']:<7d} = {r['fraction']:.4g}  [{lo:.4g}, {hi:.4g}]"
+        )
+    for k in lim:
+        if k not in ex:
+            lines.append(f"  {k:<18s} not in the sweep records (see docking run)")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# round-off
+# --------------------------------------------------------------------------
+
+
+def scales(result) -> dict[str, float]:
+    """Natural scales of the run, per kind of quantity (for :func:`clean`).
+
+    impulse: the largest of |I_c|, |I_L|; angular_impulse: of |tau_c|, |tau_L|
+    and the impulse scale times the largest port lever arm; force and moment
+    likewise over the maneuver (and the impulse over T); rate and velocity:
+    the largest angular or linear velocity before or after the impulses;
+    energy: the kinetic energy before contact (and the energies lost)."""
+    sc, c, m, la = result.scenario, result.contact, result.maneuver, result.latch
+    arms = [sc.contact.main_point, sc.contact.rendezvous_point]
+    if sc.latch is not None:
+        arms.append(sc.latch.main_point)
+    L = max(max(_norm(a) for a in arms), 1e-300)
+    imp = max(_norm(c.impulse), _norm(la.impulse) if la is not None else 0.0)
+    ang = max(_norm(c.torque), _norm(la.torque) if la is not None else 0.0, L * imp)
+    rates = [sc.main.angular_velocity, sc.rendezvous.angular_velocity, c.Omega0, c.omega0]
+    vels = [sc.main.velocity, sc.rendezvous.velocity, c.V0, c.v0]
+    force, moment, T = 0.0, 0.0, 1.0
+    if m is not None:
+        T = float(m.t[-1])
+        force = max(_peak(m.t, m.mechanism_force)["value"], _peak(m.t, m.control_force)["value"])
+        moment = _peak(m.t, m.mechanism_torque)["value"]
+        rates += [m.Omega_T]
+        vels += [m.VC_T]
+    if la is not None:
+        rates += [la.OmegaC_T]
+        vels += [la.V_T, la.U_T]
+    force = max(force, imp / T)
+    M, mm = float(sc.main.mass), float(sc.rendezvous.mass)
+    ke = 0.5 * M * _norm(sc.main.velocity) ** 2 + 0.5 * mm * _norm(sc.rendezvous.velocity) ** 2
+    ke += 0.5 * float(sc.main.angular_velocity @ sc.main.inertia @ sc.main.angular_velocity)
+    lam, C = sc.rendezvous.angular_velocity, sc.rendezvous.attitude
+    ke += 0.5 * float(lam @ C @ sc.rendezvous.inertia @ C.T @ lam)
+    energy = max(ke, abs(float(c.energy_loss)), abs(float(la.energy_loss)) if la else 0.0)
+    return {
+        "impulse": imp,
+        "angular_impulse": ang,
+        "force": force,
+        "moment": max(moment, L * force),
+        "rate": max(_norm(r) for r in rates),
+        "velocity": max(_norm(x) for x in vels),
+        "energy": energy,
+        "angle": math.pi,
+    }
+
+
+def clean(x, scale: float, rel: float = ROUNDOFF) -> np.ndarray:
+    """``x`` with round-off set to zero, for display: the whole vector when its
+    magnitude is below ``rel * scale``, else each component below it."""
+    a = np.array(x, dtype=float)
+    tol = rel * scale
+    if np.linalg.norm(a) < tol:
+        return np.zeros_like(a)
+    a[np.abs(a) < tol] = 0.0
+    return a
+
+
+def is_roundoff(values, scale: float, rel: float = ROUNDOFF) -> bool:
+    """True when every value is below ``rel * scale`` (round-off, not a result)."""
+    a = np.abs(np.asarray(values, dtype=float))
+    return bool(a.size == 0 or np.max(a) < rel * scale)
+
+
+# --------------------------------------------------------------------------
+# control-law stability
+# --------------------------------------------------------------------------
+
+
+def _skew(w) -> np.ndarray:
+    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=float)
+
+
+def closed_loop_eigenvalues(scenario, Omega0=None) -> np.ndarray:
+    """Eigenvalues [1/s] of M's attitude loop under the scenario's control
+    forces (Eq. 44 in 3-D), linearised about the initial state.
+
+    Model: both vehicles as one rigid body with the inertia I about the CMC at
+    contact (I + C i Cᵀ + μ_r(|q|² E - q qᵀ), q = main_point - C ρ), state
+    (θ, Ω) with θ̇ = Ω and I Ω̇ = -Ω × I Ω + Σ L_k × F_k, F_k = -(k_att θ·a_k
+    + k_rate Ω·a_k) d_k, linearised at θ = 0, Ω = Ω0 (``Omega0``, default the
+    contact's).  A positive real part means the law drives M away: usually a
+    sign error in ``k_attitude``/``k_rate``.  Empty without control forces."""
+    mv = scenario.maneuver
+    if mv is None or callable(mv.forces) or not mv.forces:
+        return np.zeros(0, dtype=complex)
+    if Omega0 is None:
+        Omega0 = np.asarray(scenario.solve_contact().Omega0, dtype=float)
+    M, mm = float(scenario.main.mass), float(scenario.rendezvous.mass)
+    C = np.asarray(scenario.rendezvous.attitude, dtype=float)
+    q = scenario.contact.main_point - C @ scenario.contact.rendezvous_point
+    mu = M * mm / (M + mm)
+    Ic = scenario.main.inertia + C @ scenario.rendezvous.inertia @ C.T
+    Ic = Ic + mu * (q @ q * np.eye(3) - np.outer(q, q))
+    Ka, Kr = np.zeros((3, 3)), np.zeros((3, 3))
+    for f in mv.forces:
+        b = np.cross(f.lever_arm, f.direction)
+        Ka += f.k_attitude * np.outer(b, f.axis)
+        Kr += f.k_rate * np.outer(b, f.axis)
+    Iinv = np.linalg.inv(Ic)
+    gyro = _skew(Omega0) @ Ic - _skew(Ic @ Omega0)
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Iinv @ Ka, -Iinv @ (gyro + Kr)]])
+    return np.linalg.eigvals(A)
+
+
+def stability_warning(scenario) -> str | None:
+    """A one-line warning when :func:`closed_loop_eigenvalues` has one with a
+    positive real part (above 1e-9 per maneuver duration), else None."""
+    eig = closed_loop_eigenvalues(scenario)
+    if eig.size == 0:
+        return None
+    k = int(np.argmax(eig.real))
+    lam = eig[k]
+    if lam.real <= 1e-9 / scenario.maneuver.duration:
+        return None
+    text = f"{lam.real:.4g}" + (
+        f" {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4g}j" if abs(lam.imag) > 1e-12 else ""
+    )
+    return (
+        f"the control law is unstable about the initial state: eigenvalue {text} 1/s "
+        f"(grows e-fold every {1 / lam.real:.3g} s, {scenario.maneuver.duration * lam.real:.3g} "
+        "e-folds over the maneuver); check the signs of k_attitude and k_rate (Eq. 44)"
+    )
+
+
+# --------------------------------------------------------------------------
+# time series as CSV
+# --------------------------------------------------------------------------
+
+
+def maneuver_columns(result) -> dict[str, np.ndarray]:
+    """The maneuver's time series as named columns with units, one row per
+    sample: ``"t [s]"``, ``"Omega_1 [rad/s]"``, ... (main axes at t unless the
+    name says port; the attitude quaternion is scalar first)."""
+    m = result.maneuver
+    if m is None:
+        raise ValueError("the scenario has no maneuver: no time series")
+    ports = port_loads(result)["maneuver"]
+    cols: dict[str, np.ndarray] = {"t [s]": np.asarray(m.t, dtype=float)}
+
+    def vec(name, unit, a):
+        a = np.asarray(a, dtype=float)
+        for k in range(a.shape[-1]):
+            cols[f"{name}_{k + 1} [{unit}]"] = a[:, k]
+
+    vec("Omega", "rad/s", m.Omega)
+    q = np.asarray(m.attitude, dtype=float)
+    for k, c in enumerate("wxyz"):
+        cols[f"quaternion_{c} [-]"] = q[:, k]
+    vec("theta", "rad", m.rotation_vector)
+    vec("mechanism_force", "N", m.mechanism_force)
+    vec("mechanism_torque", "N m", m.mechanism_torque)
+    vec("port_force", "N", ports["port_force"])
+    vec("port_moment", "N m", ports["port_moment"])
+    cf = np.asarray(m.control_force, dtype=float)
+    for j in range(cf.shape[1] if cf.ndim == 3 else 0):
+        vec(f"control_force{j + 1}", "N", cf[:, j])
+    return cols
+
+
+def write_csv(result, outdir: str | Path) -> Path:
+    """Write ``outdir/<scenario>-maneuver.csv`` (:func:`maneuver_columns`, a
+    header row of names with units, 17 significant digits); returns the path."""
+    cols = maneuver_columns(result)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{result.scenario.name or 'scenario'}-maneuver.csv"
+    data = np.column_stack(list(cols.values()))
+    np.savetxt(path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.17g")
+    return path
+
+
+# --------------------------------------------------------------------------
+# the to_dict hook
+# --------------------------------------------------------------------------
+
+
+def meta(result) -> dict[str, Any]:
+    """``version``, ``name``, ``scenario`` (the input as a schema dict, or None
+    when it holds Python functions), ``units`` and the resolved ``port``."""
+    from docking import __version__
+
+    sc = result.scenario
+    r_p, C_p = port_frame(sc)
+    return {
+        "version": __version__,
+        "name": sc.name,
+        "scenario": sc.to_dict(),
+        "units": "SI (m, kg, s, rad, N); vectors in main axes unless a key says port",
+        "port": {"point": r_p.tolist(), "attitude": C_p.tolist()},
+    }
+
+
+def extend(out: dict[str, Any], result) -> dict[str, Any]:
+    """Add the port loads, ``peaks``, ``limits`` and ``meta`` to a
+    :meth:`SimulationResult.to_dict` dict (in place; also returned)."""
+    ports = port_loads(result)
+    for phase, loads in ports.items():
+        if phase in out:
+            out[phase].update({k: np.asarray(val).tolist() for k, val in loads.items()})
+    pk = peaks(result, ports)
+    out["peaks"] = pk
+    out["limits"] = limits(result, pk)
+    out["meta"] = meta(result)
+    return out
+
+
+__all__ = [
+    "LOADS",
+    "LimitExceeded",
+    "at_port",
+    "check_limits",
+    "clean",
+    "closed_loop_eigenvalues",
+    "exceedance",
+    "exceedance_table",
+    "extend",
+    "is_roundoff",
+    "limits",
+    "maneuver_columns",
+    "margin",
+    "meta",
+    "peaks",
+    "port_frame",
+    "port_loads",
+    "scales",
+    "stability_warning",
+    "wilson",
+    "write_csv",
+]
