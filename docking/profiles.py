@@ -24,7 +24,21 @@ translation         rotation                    blend f(τ) of the displacement
 ``minimum-jerk``    ``minimum-jerk``            f = 10τ³ - 15τ⁴ + 6τ⁵ (zero rate
                                                 and acceleration at both ends)
 ``none``            ``none``                    f = 0 (port held / attitude held)
+``from-contact``    ``from-contact``            minimum-jerk, plus a start-rate
+                                                term that decays to rest at T
 ==================  ==========================  ================================
+
+``from-contact`` starts the maneuver where the contact left it, and ends at
+rest relative to M (as ``minimum-jerk``):
+
+- translation: s(t) = s0 + (s(T) - s0) f(τ) + q̇_c T τ(1 - τ)², so ṡ(0+) = q̇_c,
+  the contact's ``relative_velocity``;
+- rotation: C(t) = R(a, φ f(τ)) R(n, |ν0| T τ(1 - τ)²) C(0), n = ν0/|ν0|, so
+  ν(0+) = ν0: for a torque-free contact the relative rate the contact left,
+  ω0 - Ω0 (appendix), for the prescribed model ``relative_angular_velocity``.
+
+With them a torque-free contact (appendix) can be followed by a maneuver,
+whose ν(0+) must equal ω0 - Ω0.
 
 Python users may give their own s(t) and C(t) (or q(t) and ν(t)) as functions
 of a CasADi time symbol; see :func:`motion`.  The contact phase's prescriptions
@@ -45,8 +59,12 @@ from numpy.typing import ArrayLike
 
 from docking import _validate as v
 
-TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none")
-ROTATIONS: tuple[str, ...] = ("constant-rate", "minimum-jerk", "none")
+TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none", "from-contact")
+ROTATIONS: tuple[str, ...] = ("constant-rate", "minimum-jerk", "none", "from-contact")
+
+#: Profiles that start from the contact's rates (they need start_velocity /
+#: start_angular_velocity in :func:`motion`).
+FROM_CONTACT = "from-contact"
 
 #: Tolerance for "the path starts at the contact point" and similar identities.
 CONSISTENCY_TOL = 1e-9
@@ -65,7 +83,9 @@ _P_RHO, _P_S0, _P_ST, _P_C0, _P_AXIS, _P_ANGLE, _P_T = (
     21,
     22,
 )
-N_PARAMS = 23
+# The "from-contact" profiles' start rates: q̇_c, and ν0 as a unit axis and a rate.
+_P_SDOT0, _P_NU0_AXIS, _P_NU0_RATE = slice(23, 26), slice(26, 29), 29
+N_PARAMS = 30
 
 #: Outputs of :attr:`Motion.function`, in order (matrices flattened row-major).
 OUTPUTS: tuple[tuple[str, int, str], ...] = (
@@ -89,7 +109,7 @@ def blend(kind: str, tau):
     """The displacement fraction f(τ) of a profile (works on floats and SX)."""
     if kind in ("constant-velocity", "constant-rate"):
         return tau
-    if kind == "minimum-jerk":
+    if kind in ("minimum-jerk", FROM_CONTACT):
         return tau**3 * (10 - 15 * tau + 6 * tau**2)
     if kind == "none":
         return 0 * tau
@@ -307,6 +327,8 @@ def motion(
     rotation: str | TimeFunction = "none",
     port_position: ArrayLike | None = None,
     relative_attitude: ArrayLike | None = None,
+    start_velocity: ArrayLike | None = None,
+    start_angular_velocity: ArrayLike | None = None,
 ) -> Motion:
     """Build the prescribed relative motion from profiles or user functions.
 
@@ -328,6 +350,10 @@ def motion(
         be given as a check.
     relative_attitude : C(T) for a profile (default C(0)); with a user C(t),
         optional check.
+    start_velocity : ṡ(0+) = q̇_c [m/s, main axes], for the ``from-contact``
+        translation (required by it, not used otherwise).
+    start_angular_velocity : ν(0+) = ν0 [rad/s, main axes], for the
+        ``from-contact`` rotation (required by it, not used otherwise).
 
     Field names in errors follow the scenario schema (``maneuver.translation``,
     ``latch.port_position``, ...).
@@ -383,6 +409,23 @@ def motion(
     params[_P_RHO], params[_P_S0], params[_P_ST] = rho, s0, sT
     params[_P_C0] = C0.reshape(9)
     params[_P_AXIS], params[_P_ANGLE], params[_P_T] = axis, angle, T
+    params[_P_NU0_AXIS] = (0.0, 0.0, 1.0)
+    for kind, value, key, name in (
+        (translation, start_velocity, "contact.relative_velocity", "translation"),
+        (rotation, start_angular_velocity, "contact.relative_angular_velocity", "rotation"),
+    ):
+        if not (isinstance(kind, str) and kind == FROM_CONTACT):
+            continue
+        if value is None:
+            raise v.InputError(key, f"required by maneuver.{name} = 'from-contact'")
+        w = v.vector(value, key)
+        if w.ndim != 1:
+            raise v.InputError(key, "a maneuver takes one case, not a batch")
+        if name == "translation":
+            params[_P_SDOT0] = w
+        elif np.linalg.norm(w) > 0:
+            params[_P_NU0_AXIS] = w / np.linalg.norm(w)
+            params[_P_NU0_RATE] = np.linalg.norm(w)
 
     key = None
     if isinstance(translation, str) and isinstance(rotation, str):
@@ -412,14 +455,22 @@ def _motion_function(translation, rotation) -> ca.Function:
     t = ca.SX.sym("t")
     p = ca.SX.sym("p", N_PARAMS)
     tau = t / p[_P_T]
+    # Start-rate term of "from-contact": h(0) = h(T) = h'(T) = 0, h'(0) = 1.
+    h = t * (1 - tau) ** 2
     if isinstance(translation, str):
         s = p[_P_S0] + (p[_P_ST] - p[_P_S0]) * blend(translation, tau)
+        if translation == FROM_CONTACT:
+            s = s + p[_P_SDOT0] * h
     else:
         s = _sx_vector(
             _call_user(translation, t, "maneuver.translation"), "maneuver.translation", t
         )
     if isinstance(rotation, str):
         C = rodrigues(p[_P_AXIS], p[_P_ANGLE] * blend(rotation, tau)) @ from_row_major(p[_P_C0])
+        if rotation == FROM_CONTACT:
+            R1 = rodrigues(p[_P_AXIS], p[_P_ANGLE] * blend(rotation, tau))
+            R2 = rodrigues(p[_P_NU0_AXIS], p[_P_NU0_RATE] * h)
+            C = R1 @ R2 @ from_row_major(p[_P_C0])
     else:
         C = _sx_matrix(_call_user(rotation, t, "maneuver.rotation"), "maneuver.rotation", t)
     outs = _derived(t, s, C, p[_P_RHO])

@@ -24,8 +24,12 @@ Schema (SI units; vectors in main axes at contact unless noted)::
 
     [maneuver]             # optional: without it only the contact is solved
     duration = 30.0        # T, s (required, > 0)
-    translation = "none"   # "constant-velocity" | "minimum-jerk" | "none"
-    rotation = "none"      # "constant-rate" | "minimum-jerk" | "none"
+    translation = "none"   # "constant-velocity" | "minimum-jerk" | "none" | "from-contact"
+    rotation = "none"      # "constant-rate" | "minimum-jerk" | "none" | "from-contact"
+                           # from-contact: start at q̇_c = contact.relative_velocity, and at
+                           # ν0 (prescribed: contact.relative_angular_velocity; torque-free:
+                           # ω0 - Ω0 of the contact), end at rest (docking.profiles)
+    method = "erk"         # integrator: "erk" | "cvodes"
     gravity = [0, 0, 0]    # uniform g, m/s^2
     samples = 201          # output times over [0, T]
     rtol = 1e-10           # integrator tolerance
@@ -41,6 +45,25 @@ Schema (SI units; vectors in main axes at contact unless noted)::
     main_point = [..]      # latching point on M from M's mass centre (required): P_L = -main_point
     port_position = [..]   # s(T), where m's port ends, main axes (default: the contact point)
     relative_attitude = [[..]]  # C(T), DCM or {axis, angle} (default C(0))
+
+    [port]                 # optional: M's docking port (loads in port axes: docking.report)
+    point = [..]           # interface point from M's mass centre, main axes (default
+                           # latch.main_point, or contact.main_point without a latch)
+    attitude = [[..]]      # C_p, port axes -> main axes (default identity)
+
+    [limits]               # optional rated magnitudes, SI, named as the peaks
+    port_force = 500.0     # N; also port_moment, mechanism_force, mechanism_torque,
+                           # control_force, contact_impulse, contact_torque,
+                           # latch_impulse, latch_torque (docking.report.LOADS)
+
+Attitudes (``rendezvous.attitude``, ``latch.relative_attitude``,
+``port.attitude``) are a DCM, ``{axis = [..], angle = rad}`` or ``{axis,
+angle_deg = deg}``, or ``{mated = <attitude>, misalignment = {axis, angle |
+angle_deg}}``: the mated attitude turned by the misalignment about an axis in
+main axes, C = R(axis, angle) C_mated.  An ``angle`` above 1 rad draws a
+warning (degrees meant?), as do speeds and rates beyond :data:`ENVELOPE` and a
+control law that is unstable about the initial state
+(:meth:`Scenario.warnings`).
 
 Inertia may also be given as a table ``{moments = [I11, I22, I33], products =
 [P12, P13, P23], convention = "integral" | "tensor"}`` (see
@@ -73,6 +96,7 @@ from docking.forces import ControlForce, ForceLaw
 from docking.maneuver import METHODS
 from docking.profiles import (
     CONSISTENCY_TOL,
+    FROM_CONTACT,
     ROTATIONS,
     TRANSLATIONS,
     Motion,
@@ -117,6 +141,10 @@ BUILTINS: dict[str, str] = {
         "Realistic 3-D capture inside the IDSS envelope: non-principal inertias, 4 deg "
         "misalignment, 0.08 m/s closing, 0.04 m/s lateral, 0.2 deg/s rates; minimum-jerk "
         "retraction and alignment"
+    ),
+    "torque-free-capture": (
+        "Torque-free contact (appendix) then a maneuver from the contact's rates: the "
+        "idss-3d vehicles, a pivoting capture ring, from-contact profiles, port loads and limits"
     ),
 }
 
@@ -550,7 +578,41 @@ class Scenario:
             rotation=mv.rotation,
             port_position=None if la is None else la.port_position,
             relative_attitude=None if la is None else la.relative_attitude,
+            start_velocity=ct.relative_velocity,
+            start_angular_velocity=self._start_rate(),
         )
+
+    def _start_rate(self) -> np.ndarray | None:
+        """ν0 for a ``from-contact`` rotation: the prescribed model's
+        ``relative_angular_velocity``, or for a torque-free contact the rate it
+        leaves, ω0 - Ω0 (appendix), which needs only q̇_c = ṡ(0+)."""
+        mv, ct = self.maneuver, self.contact
+        if not (isinstance(mv.rotation, str) and mv.rotation == FROM_CONTACT):
+            return None
+        if ct.model == "prescribed":
+            return ct.relative_angular_velocity
+        from docking.contact import contact  # local: contact imports nothing of ours
+
+        la = self.latch
+        # s(t) does not depend on the rotation: q̇_c from the translation alone.
+        qdot_c = motion(
+            duration=mv.duration,
+            rendezvous_point=ct.rendezvous_point,
+            main_point=ct.main_point,
+            attitude=self.rendezvous.attitude,
+            translation=mv.translation,
+            port_position=None if la is None else la.port_position,
+            start_velocity=ct.relative_velocity,
+        ).at_start()["sdot"]
+        res = contact(
+            self.main,
+            self.rendezvous,
+            main_point=ct.main_point,
+            rendezvous_point=ct.rendezvous_point,
+            relative_velocity=qdot_c,
+            model="torque-free",
+        )
+        return np.asarray(res.omega0) - np.asarray(res.Omega0)
 
     def problems(self) -> list[InputError]:
         """Cross-field problems (all that can be found), as a list."""

@@ -103,7 +103,7 @@ def _loads_table(result, s) -> list[str]:
         value = float(report.clean(p["value"], s[_KIND[k]]))
         row = f"  {k:<18s} {report.LOADS[k][0]:<6s} {value:>12.6g} {p['t']:>9.4g}"
         if k in lim:
-            mg = lim[k]["margin"]
+            mg = None if value == 0 else lim[k]["margin"]  # a round-off peak: unbounded
             row += f" {lim[k]['limit']:>12.6g} {'inf' if mg is None else f'{mg:.3g}':>9s}"
             if lim[k]["peak"] > lim[k]["limit"]:
                 row += "  EXCEEDED"

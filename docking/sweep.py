@@ -408,6 +408,13 @@ def _values(eng: _Engine, s: ds.Samples, n: int) -> dict[str, np.ndarray]:
 
 def _motion_params(eng: _Engine, val: dict, n: int) -> np.ndarray:
     """The prescribed motion's parameter vector per case (docking.profiles layout)."""
+    mvs = eng.scenario.maneuver
+    if eng.dispersions and "from-contact" in (mvs.translation, mvs.rotation):
+        # The start rates depend on the (dispersed) contact: not in the batch path yet.
+        raise InputError(
+            "maneuver.rotation" if mvs.rotation == "from-contact" else "maneuver.translation",
+            "'from-contact' profiles are not supported in dispersed sweeps yet",
+        )
     nom = eng.scenario.motion().params
     p = np.broadcast_to(nom, (n, N_MOTION_PARAMS)).copy()
     p[:, 0:3] = val["contact.rendezvous_point"]

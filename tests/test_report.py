@@ -1,0 +1,297 @@
+"""Port loads, peaks, limits and margins, CSV, self-describing JSON, round-off
+(docking.report) and the rough edges of issue 15."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+import docking
+from docking import report
+from docking.cli import main
+from docking.profiles import axis_angle_matrix
+from docking.scenario import Scenario, builtin, builtin_dict
+from docking.simulate import simulate
+from tests import independent as ind
+
+
+def _rel(a, b, scale=None):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    s = float(np.max(np.abs(b))) if scale is None else scale
+    return float(np.max(np.abs(a - b)) / max(s, 1e-300))
+
+
+def _write(tmp_path, d, name="case"):
+    import tomli_w
+
+    p = tmp_path / f"{name}.toml"
+    p.write_bytes(tomli_w.dumps(d).encode())
+    return p
+
+
+# ------------------------------------------------------------------ port loads
+def test_port_loads_are_the_transform_of_the_mechanism_loads_for_a_rotated_offset_port():
+    d = builtin_dict("paper-example-2")
+    C_p = axis_angle_matrix([0.3, -0.5, 0.8], 0.7)
+    r_p = np.array([1.3, -0.4, 0.25])
+    d["port"] = {"point": r_p.tolist(), "attitude": C_p.tolist()}
+    res = simulate(Scenario.from_dict(d))
+    out = res.to_dict()
+    m = res.maneuver
+    f_p, n_p = np.array(out["maneuver"]["port_force"]), np.array(out["maneuver"]["port_moment"])
+    f, n = m.mechanism_force, m.mechanism_torque
+    assert np.max(np.linalg.norm(f, axis=1)) > 0.1  # a loaded maneuver
+    # Back to main axes about M's mass centre: f = C_p f_p, n = C_p n_p + r_p x f.
+    fs = np.max(np.abs(f))
+    assert _rel(f_p @ C_p.T, f, fs) < 1e-12
+    assert _rel(n_p @ C_p.T + np.cross(r_p, f_p @ C_p.T), n, np.max(np.abs(n)) + fs) < 1e-12
+    # Contact: the angular impulse about the interface point is I(Ω0 - Λ0) - r_p x I_c (Eq. 10)
+    # and the impulse is M (V0 - U0) (Eq. 9), both in port axes.
+    c, sc = res.contact, res.scenario
+    I_c = float(sc.main.mass) * (c.V0 - sc.main.velocity)
+    ang = sc.main.inertia @ (c.Omega0 - sc.main.angular_velocity) - np.cross(r_p, I_c)
+    assert _rel(C_p @ out["contact"]["port_impulse"], I_c) < 1e-12
+    assert _rel(C_p @ out["contact"]["port_torque"], ang) < 1e-12
+    # Latch likewise (Eqs. 31-32): M (U_T - V_T) and I (Ω_T^c - Ω_T) - r_p x I_L.
+    la = res.latch
+    I_L = float(sc.main.mass) * (la.U_T - la.V_T)
+    ang = sc.main.inertia @ (la.OmegaC_T - m.Omega_T) - np.cross(r_p, I_L)
+    assert _rel(C_p @ out["latch"]["port_impulse"], I_L) < 1e-12
+    assert _rel(C_p @ out["latch"]["port_torque"], ang) < 1e-12
+    # Peaks are the maxima of the magnitudes over the samples.
+    pk = out["peaks"]
+    k = int(np.argmax(np.linalg.norm(n_p, axis=1)))
+    assert pk["port_moment"] == {"value": float(np.linalg.norm(n_p[k])), "t": float(m.t[k])}
+    assert pk["latch_impulse"]["t"] == m.t[-1] and pk["contact_impulse"]["t"] == 0.0
+
+
+# ------------------------------------------------------------------ limits
+def test_limit_at_half_the_peak_exits_3_naming_it_and_twice_the_peak_exits_0(tmp_path, capsys):
+    d = builtin_dict("paper-example-1")
+    peak = simulate("paper-example-1").to_dict()["peaks"]
+    d["limits"] = {"port_force": 0.5 * peak["port_force"]["value"]}
+    path = _write(tmp_path, d, "half")
+    assert main(["run", str(path)]) == 3
+    err = capsys.readouterr().err
+    assert "port_force" in err and "margin -0.5" in err
+    assert "Traceback" not in err
+
+    d["limits"] = {
+        "port_force": 2 * peak["port_force"]["value"],
+        "latch_impulse": 2 * peak["latch_impulse"]["value"],
+    }
+    path = _write(tmp_path, d, "twice")
+    out = tmp_path / "out.json"
+    assert main(["run", str(path), "--json", str(out)]) == 0
+    lim = json.loads(out.read_text())["limits"]
+    assert set(lim) == {"port_force", "latch_impulse"}
+    for r in lim.values():
+        assert r["margin"] == pytest.approx(1.0, abs=1e-15)
+    text = capsys.readouterr().out
+    assert re.search(r"port_force\s+N\s+\S+\s+\S+\s+\S+\s+1\b", text)
+
+
+def test_limits_are_validated(tmp_path):
+    d = builtin_dict("paper-example-1")
+    d["limits"] = {"port_forse": 1.0, "latch_impulse": -2.0}
+    fields = {e.field for e in Scenario.validate(d)}
+    assert fields == {"limits.port_forse", "limits.latch_impulse"}
+    d = {k: builtin_dict("paper-example-1")[k] for k in ("main", "rendezvous", "contact")}
+    d["limits"] = {"latch_impulse": 1.0}
+    assert [e.field for e in Scenario.validate(d)] == ["limits.latch_impulse"]
+
+
+def test_wilson_interval_covers_and_matches_its_definition():
+    lo, hi = report.wilson(0, 100)
+    assert lo == 0.0 and 0.03 < hi < 0.04  # the "rule of three" region
+    # Wilson's interval is where |p̂ - p| = z sqrt(p(1-p)/n).
+    z, k, n = 1.959963984540054, 7, 40
+    for p in report.wilson(k, n):
+        assert abs(k / n - p) == pytest.approx(z * math.sqrt(p * (1 - p) / n), rel=1e-12)
+
+
+# ------------------------------------------------------------------ CSV and JSON
+def test_csv_has_one_row_per_sample_and_a_header_with_units(tmp_path):
+    assert main(["run", "paper-example-2", "--csv", str(tmp_path)]) == 0
+    path = tmp_path / "paper-example-2-maneuver.csv"
+    rows = list(csv.reader(path.open()))
+    res = simulate("paper-example-2")
+    head, body = rows[0], np.array(rows[1:], dtype=float)
+    assert head[:4] == ["t [s]", "Omega_1 [rad/s]", "Omega_2 [rad/s]", "Omega_3 [rad/s]"]
+    assert all(h.endswith("]") and " [" in h for h in head)
+    assert body.shape == (len(res.maneuver.t), len(head))
+    assert np.array_equal(body[:, 0], res.maneuver.t)
+    j = head.index("port_moment_3 [N m]")
+    assert np.array_equal(body[:, j], np.array(res.to_dict()["maneuver"]["port_moment"])[:, 2])
+
+
+@pytest.mark.parametrize("name", ["idss-3d", "torque-free-capture"])
+def test_json_round_trips_through_meta_scenario(name):
+    out = simulate(name).to_dict()
+    meta = out["meta"]
+    assert meta["version"] == docking.__version__ and meta["name"] == name
+    again = simulate(Scenario.from_dict(json.loads(json.dumps(meta["scenario"])), name=name))
+    assert again.to_dict() == out
+
+
+# ------------------------------------------------------------------ round-off
+def test_roundoff_prints_as_zero_and_the_json_keeps_it(capsys):
+    res = simulate("idss-3d")  # the latch carries no load: I_L is round-off
+    raw = np.asarray(res.to_dict()["latch"]["impulse"])
+    assert 0 < np.linalg.norm(raw) < 1e-9 * np.linalg.norm(res.contact.impulse)
+    assert main(["run", "idss-3d"]) == 0
+    text = capsys.readouterr().out
+    assert re.search(r"latch impulse on M, I_L\s+N s\s+\[ 0,  0,  0\]", text)
+    assert "e-1" not in text  # no 1e-14-sized numbers anywhere
+
+
+# ------------------------------------------------------------------ torque-free contact, then a maneuver
+def test_torque_free_capture_contact_satisfies_the_appendix_equations():
+    res = simulate("torque-free-capture")
+    sc, c = res.scenario, res.contact
+    M, m = float(sc.main.mass), float(sc.rendezvous.mass)
+    C0 = sc.rendezvous.attitude
+    P, p = -sc.contact.main_point, -C0 @ sc.contact.rendezvous_point
+    iM = C0 @ sc.rendezvous.inertia @ C0.T
+    Ic = np.asarray(c.impulse)
+    s = np.linalg.norm(Ic)
+    assert np.max(np.abs(c.torque)) == 0.0  # τ_c = 0
+    assert _rel(M * (c.V0 - sc.main.velocity), Ic, s) < 1e-12  # Eq. (9)
+    assert _rel(m * (c.v0 - sc.rendezvous.velocity), -Ic, s) < 1e-12
+    L = s * np.linalg.norm(P)
+    assert _rel(sc.main.inertia @ (c.Omega0 - sc.main.angular_velocity), np.cross(Ic, P), L) < 1e-12
+    assert _rel(iM @ (c.omega0 - sc.rendezvous.angular_velocity), np.cross(p, Ic), L) < 1e-12
+    # Eq. (3): the contact points separate at the prescribed q̇_c ...
+    qdot_c = (c.v0 + np.cross(p, c.omega0)) - (c.V0 + np.cross(P, c.Omega0))
+    assert _rel(qdot_c, sc.contact.relative_velocity) < 1e-12
+    # ... and the maneuver starts from the contact's rates: ṡ(0+) = q̇_c, ν(0+) = ω0 - Ω0.
+    start = sc.motion().at_start()
+    assert _rel(start["sdot"], sc.contact.relative_velocity) < 1e-12
+    assert _rel(start["nu"], c.omega0 - c.Omega0) < 1e-12
+    assert np.linalg.norm(c.omega0 - c.Omega0) > 1e-3  # a real relative rate, not zero
+    end = sc.motion().at(sc.maneuver.duration)  # ends at rest, where the latch says
+    assert np.max(np.abs(end["sdot"])) < 1e-15 and np.max(np.abs(end["nu"])) < 1e-15
+    assert _rel(end["C"], sc.latch.relative_attitude) < 1e-12
+
+
+class _FromContact(ind.Prescribed):
+    """The from-contact profiles in closed form (scipy rotations), independent of AD."""
+
+    sdot0 = np.zeros(3)
+    nu0 = np.zeros(3)
+
+    def at(self, t):
+        T, tau = self.T, t / self.T
+        f, f1, f2 = ind.blend("minimum-jerk", tau)
+        h, h1, h2 = t * (1 - tau) ** 2, (1 - tau) * (1 - 3 * tau), (6 * tau - 4) / T
+        ds = self.sT - self.s0
+        s = self.s0 + ds * f + self.sdot0 * h
+        sd = ds * f1 / T + self.sdot0 * h1
+        sdd = ds * f2 / T**2 + self.sdot0 * h2
+        from scipy.spatial.transform import Rotation
+
+        R1 = Rotation.from_rotvec(self.rotvec * f).as_matrix()
+        R2 = Rotation.from_rotvec(self.nu0 * h).as_matrix()
+        C = R1 @ R2 @ self.C0
+        w1, w1d = self.rotvec * f1 / T, self.rotvec * f2 / T**2
+        w2, w2d = R1 @ (self.nu0 * h1), R1 @ (self.nu0 * h2)
+        nu = w1 + w2
+        nud = w1d + np.cross(w1, w2) + w2d
+        c = C @ self.rho
+        q = s - c
+        qd = sd - np.cross(nu, c)
+        qdd = sdd - np.cross(nud, c) - np.cross(nu, np.cross(nu, c))
+        return dict(s=s, sdot=sd, C=C, nu=nu, nudot=nud, q=q, qdot=qd, qddot=qdd)
+
+
+def test_torque_free_capture_maneuver_matches_the_independent_formulation(monkeypatch):
+    res = simulate("torque-free-capture")
+    sc, c = res.scenario, res.contact
+    d = builtin_dict("torque-free-capture")
+    d["rendezvous"]["attitude"] = sc.rendezvous.attitude.tolist()
+    params = ind.from_scenario(d)
+    _FromContact.sdot0 = np.asarray(sc.contact.relative_velocity)
+    _FromContact.nu0 = np.asarray(c.omega0) - np.asarray(c.Omega0)
+    monkeypatch.setattr(ind, "Prescribed", _FromContact)
+    ref = ind.simulate(params, samples=sc.maneuver.samples)
+    # The independent contact (prescribed model with ν0 = ω0 - Ω0) needs no torque.
+    assert np.max(np.abs(ref["contact"]["torque"])) < 1e-9 * np.linalg.norm(c.impulse)
+    m = res.maneuver
+    assert _rel(m.Omega, ref["Omega"]) < 1e-8
+    assert _rel(m.mechanism_force, ref["mechanism_force"]) < 1e-6
+    assert _rel(m.mechanism_torque, ref["mechanism_torque"]) < 1e-6
+    assert _rel(res.latch.OmegaC_T, ref["latch"]["OmegaC_T"]) < 1e-8
+
+
+# ------------------------------------------------------------------ section 7
+def test_attitude_forms_mated_misalignment_and_angle_deg():
+    d = builtin_dict("idss-3d")
+    C = builtin("idss-3d").rendezvous.attitude
+    d["rendezvous"]["attitude"] = {
+        "mated": [[-1.0, 0, 0], [0, -1.0, 0], [0, 0, 1.0]],
+        "misalignment": {"axis": [0.3, 0.8, 0.52], "angle_deg": 4.0},
+    }
+    assert np.max(np.abs(Scenario.from_dict(d).rendezvous.attitude - C)) < 1e-15
+    d["rendezvous"]["attitude"]["misalignment"] = {"axis": [0.3, 0.8, 0.52], "angle": 4.0}
+    warnings = Scenario.from_dict(d).warnings()
+    assert [w.field for w in warnings] == ["rendezvous.attitude.misalignment.angle"]
+    assert "angle_deg" in warnings[0].reason
+    d["rendezvous"]["attitude"] = {"axis": [0, 0, 1], "angle": 0.1, "angle_deg": 5.0}
+    assert [e.field for e in Scenario.validate(d)] == ["rendezvous.attitude.angle"]
+
+
+def test_speed_beyond_the_envelope_warns(tmp_path, capsys):
+    d = builtin_dict("paper-example-1")
+    d["rendezvous"]["velocity"] = [80.0, 0.0, 0.0]  # cm/s typed as m/s
+    path = _write(tmp_path, d)
+    assert main(["check", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: rendezvous.velocity" in err and "envelope" in err
+
+
+def test_check_warns_of_an_unstable_control_law_with_its_eigenvalue(tmp_path, capsys):
+    d = builtin_dict("idss-3d")
+    d["maneuver"]["force"] = [
+        {
+            "lever_arm": [-8.0, 2.0, 0.0],
+            "direction": [0.0, 0.0, 1.0],
+            "axis": [0.0, 1.0, 0.0],
+            "k_attitude": 2.0e3,
+            "k_rate": 8.0e4,
+        }
+    ]
+    assert report.stability_warning(Scenario.from_dict(d)) is None
+    eig = report.closed_loop_eigenvalues(Scenario.from_dict(d))
+    assert np.max(eig.real) < 1e-12
+    # The wrong sign: the torque L x F then pushes θ2 further (Eq. 44).
+    d["maneuver"]["force"][0]["k_attitude"] = -2.0e3
+    sc = Scenario.from_dict(d)
+    eig = report.closed_loop_eigenvalues(sc)
+    lam = float(np.max(eig.real))
+    # Pure θ2 loop: I_22 θ̈ = -(L x d)_2 k θ with the CMC inertia, so λ = sqrt(8 k / I_22) roughly.
+    assert lam > 0
+    path = _write(tmp_path, d)
+    assert main(["check", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert "warning: maneuver.force" in err and f"{lam:.4g}" in err
+    # And it does drive M away: the same gain with either sign, over the maneuver.
+    angles = []
+    for k in (1.0e4, -1.0e4):
+        d["maneuver"]["force"][0]["k_attitude"] = k
+        res = simulate(Scenario.from_dict(d))
+        angles.append(np.linalg.norm(res.maneuver.rotation_vector[-1]))
+    assert angles[1] > 3 * angles[0]
+
+
+def test_energy_loss_label_says_what_a_negative_value_means(capsys):
+    assert main(["run", "paper-example-1"]) == 0
+    text = capsys.readouterr().out
+    assert "energy dissipated" not in text
+    assert "kinetic energy lost at contact" in text and "mechanism adds energy" in text
+
+
+import re  # noqa: E402
