@@ -226,6 +226,14 @@ def sweep(
         scenario, samples, seed=seed, workers=workers, scheduler=scheduler, progress=True
     )
     sys.stdout.write(res.summary() + "\n")
+    from docking import report
+
+    for name in report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None):
+        print(f"{name}: round-off in every sample (below 1e-9 of its scale): 0", file=sys.stderr)
+    limits = (res.spec.scenario.get("limits") if res.spec is not None else None) or {}
+    if limits:
+        sys.stdout.write(report.exceedance_table(report.exceedance(res.columns, limits), limits))
+        sys.stdout.write("\n")
     if out is not None:
         sw.write_records(res, out)
         print(f"wrote {out}", file=sys.stderr)

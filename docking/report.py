@@ -257,6 +257,61 @@ def exceedance_table(ex: Mapping[str, Mapping[str, Any]], lim: Mapping[str, floa
     return "\n".join(lines)
 
 
+#: Units of the scenario keys a sweep disperses (record columns "section.key[.x]").
+KEY_UNITS: dict[str, str] = {
+    "mass": "kg",
+    "inertia": "kg m^2",
+    "velocity": "m/s",
+    "angular_velocity": "rad/s",
+    "attitude": "rad",
+    "relative_attitude": "rad",
+    "main_point": "m",
+    "rendezvous_point": "m",
+    "port_position": "m",
+    "relative_velocity": "m/s",
+    "relative_angular_velocity": "rad/s",
+    "duration": "s",
+    "gravity": "m/s^2",
+}
+
+
+def column_unit(name: str) -> str:
+    """The unit of a sweep record column (``"-"`` for the sample index)."""
+    from docking.sweep import OUTPUTS
+
+    parts = name.split(".")
+    if parts[0] in OUTPUTS:  # "latch_impulse" and its components "latch_impulse.x"
+        text = OUTPUTS[parts[0]]
+        return text[text.rindex("[") + 1 : -1] if text.endswith("]") else "-"
+    if "rotation" in parts[2:]:  # a dispersed rotation (its vector or angle)
+        return "rad"
+    return KEY_UNITS.get(parts[1], "-") if len(parts) > 1 else "-"
+
+
+def parquet_metadata(result) -> dict[bytes, bytes]:
+    """Schema metadata of a sweep's Parquet file: ``docking`` (JSON with the
+    package version, the scenario name, the nominal scenario and its dispersions,
+    the seed and the sample count) and ``units`` (JSON: column -> unit)."""
+    import json
+
+    from docking import __version__
+
+    spec = getattr(result, "spec", None)
+    info = {
+        "version": __version__,
+        "samples": len(result),
+        "name": None if spec is None else spec.name,
+        "seed": None if spec is None else spec.seed,
+        "scenario": None if spec is None else spec.scenario,
+        "dispersions": None if spec is None else spec.dispersions,
+    }
+    units = {k: column_unit(k) for k in result.columns}
+    return {
+        b"docking": json.dumps(info, default=repr).encode(),
+        b"units": json.dumps(units).encode(),
+    }
+
+
 # --------------------------------------------------------------------------
 # round-off
 # --------------------------------------------------------------------------
@@ -433,6 +488,41 @@ def write_csv(result, outdir: str | Path) -> Path:
     return path
 
 
+def sweep_roundoff(columns: Mapping[str, np.ndarray], scenario: Mapping | None = None) -> list[str]:
+    """Sweep outputs that are round-off in every sample: below :data:`ROUNDOFF`
+    of their family's scale (impulses: the largest contact or latch impulse;
+    torques: the largest torque, or impulse times the port lever arm; energies:
+    the largest energy lost; peak loads: impulse over T, times the lever arm)."""
+
+    def top(*names):
+        vals = [np.max(np.abs(columns[k])) for k in names if k in columns]
+        return float(max(vals)) if vals else 0.0
+
+    L, T = 1.0, 1.0
+    if scenario:
+        pts = [
+            scenario.get("contact", {}).get("main_point"),
+            scenario.get("latch", {}).get("main_point"),
+        ]
+        L = max([float(np.linalg.norm(x)) for x in pts if x is not None] + [1e-300])
+        T = float(scenario.get("maneuver", {}).get("duration", 1.0))
+    imp = top("contact_impulse", "latch_impulse")
+    tor = max(top("contact_torque", "latch_torque"), imp * L)
+    force = max(top("peak_mechanism_force"), imp / T)
+    scale = {
+        "contact_impulse": imp,
+        "latch_impulse": imp,
+        "contact_torque": tor,
+        "latch_torque": tor,
+        "contact_energy_loss": top("contact_energy_loss", "latch_energy_loss"),
+        "latch_energy_loss": top("contact_energy_loss", "latch_energy_loss"),
+        "peak_mechanism_force": force,
+        "peak_mechanism_torque": max(top("peak_mechanism_torque"), force * L),
+        "theta_T": math.pi,
+    }
+    return [k for k, sc in scale.items() if k in columns and is_roundoff(columns[k], sc)]
+
+
 # --------------------------------------------------------------------------
 # the to_dict hook
 # --------------------------------------------------------------------------
@@ -474,6 +564,7 @@ __all__ = [
     "at_port",
     "check_limits",
     "clean",
+    "column_unit",
     "closed_loop_eigenvalues",
     "exceedance",
     "exceedance_table",
@@ -483,11 +574,13 @@ __all__ = [
     "maneuver_columns",
     "margin",
     "meta",
+    "parquet_metadata",
     "peaks",
     "port_frame",
     "port_loads",
     "scales",
     "stability_warning",
+    "sweep_roundoff",
     "wilson",
     "write_csv",
 ]

@@ -605,6 +605,8 @@ class SweepResult:
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
     compiled: bool
+    #: The sweep that produced the records (scenario, dispersions, seed), if known.
+    spec: SweepSpec | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return int(self.columns["sample"].size)
@@ -673,7 +675,7 @@ def sweep(
     cols = _concatenate([results[a] for a, _ in parts])
     outputs = tuple(k for k in OUTPUTS if k in cols)
     inputs = tuple(k for k in cols if k != "sample" and not _is_output(k))
-    return SweepResult(cols, inputs, outputs, _engine(spec).compiled)
+    return SweepResult(cols, inputs, outputs, _engine(spec).compiled, spec)
 
 
 def _is_output(name: str) -> bool:
@@ -789,7 +791,11 @@ def write_records(result: SweepResult, path: str | Path) -> Path:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        pq.write_table(pa.table({k: np.asarray(v) for k, v in cols.items()}), p)
+        from docking.report import parquet_metadata
+
+        table = pa.table({k: np.asarray(v) for k, v in cols.items()})
+        table = table.replace_schema_metadata(parquet_metadata(result))
+        pq.write_table(table, p)
     elif p.suffix == ".csv":
         names = list(cols)
         data = np.column_stack([np.asarray(cols[k], dtype=float) for k in names])
@@ -831,44 +837,11 @@ def most_correlated(columns: Mapping[str, np.ndarray], output: str, inputs) -> s
 
 
 def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
-    """One histogram per key output and one scatter against its most correlated input."""
-    import matplotlib
+    """One histogram per key output and one scatter against its most correlated input
+    (:func:`docking.sweep_plots.write_plots`)."""
+    from docking.sweep_plots import write_plots as _write
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    cols = result.columns
-    for name in result.outputs:
-        y = np.asarray(cols[name], dtype=float)
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.hist(y, bins=60)
-        ax.set_xlabel(OUTPUTS[name])
-        ax.set_ylabel("samples")
-        ax.set_title(f"{name}: p99 {np.percentile(y, 99):.4g}, max {y.max():.4g}")
-        fig.tight_layout()
-        path = out / f"hist_{name}.{fmt}"
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
-        xname = most_correlated(cols, name, result.inputs)
-        if xname is None:
-            continue
-        x = np.asarray(cols[xname], dtype=float)
-        r = float(np.corrcoef(x, y)[0, 1])
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.scatter(x, y, s=2, alpha=0.4)
-        ax.set_xlabel(xname)
-        ax.set_ylabel(OUTPUTS[name])
-        ax.set_title(f"{name} vs {xname} (r = {r:.3f})")
-        fig.tight_layout()
-        path = out / f"scatter_{name}.{fmt}"
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
-    return written
+    return _write(result, outdir, fmt)
 
 
 __all__ = [

@@ -14,7 +14,7 @@ import docking
 from docking import report
 from docking.cli import main
 from docking.profiles import axis_angle_matrix
-from docking.scenario import Scenario, builtin, builtin_dict
+from docking.scenario import Scenario, builtin, builtin_dict, builtin_path
 from docking.simulate import simulate
 from tests import independent as ind
 
@@ -149,7 +149,7 @@ def test_roundoff_prints_as_zero_and_the_json_keeps_it(capsys):
     assert "e-1" not in text  # no 1e-14-sized numbers anywhere
 
 
-# ------------------------------------------------------------------ torque-free contact, then a maneuver
+# ------------------------------------------- torque-free contact, then a maneuver
 def test_torque_free_capture_contact_satisfies_the_appendix_equations():
     res = simulate("torque-free-capture")
     sc, c = res.scenario, res.contact
@@ -295,3 +295,57 @@ def test_energy_loss_label_says_what_a_negative_value_means(capsys):
 
 
 import re  # noqa: E402
+
+
+# ------------------------------------------------------------------ sweeps
+@pytest.mark.usefixtures("compiled_cache")
+def test_sweep_exceedance_fraction_agrees_with_counting_the_records(tmp_path, capsys):
+    from docking import sweep as sw
+    from tests.conftest import loaded_idss_text
+    from tests.test_sweep import DISPERSIONS
+
+    path = tmp_path / "limits.toml"
+    nominal = simulate(Scenario.from_dict(builtin_dict("idss-3d"))).to_dict()["peaks"]
+    text = (
+        loaded_idss_text()
+        + f"\n[limits]\ncontact_impulse = {nominal['contact_impulse']['value']}\n"
+    )
+    path.write_text(text + DISPERSIONS)
+    out = tmp_path / "r.parquet"
+    argv = ["sweep", str(path), "-n", "200", "--seed", "3", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    cols = sw.read_records(out)
+    k = int(np.count_nonzero(cols["contact_impulse"] > nominal["contact_impulse"]["value"]))
+    assert 0 < k < 200
+    line = re.search(
+        r"contact_impulse\s+>\s+\S+\s+N s\s+(\d+) / (\d+)\s+= (\S+)\s+\[(\S+), (\S+)\]", printed
+    )
+    assert line, printed
+    assert int(line.group(1)) == k and int(line.group(2)) == 200
+    assert float(line.group(3)) == pytest.approx(k / 200, rel=1e-3)
+    lo, hi = report.wilson(k, 200)
+    assert float(line.group(4)) == pytest.approx(lo, rel=1e-3) and lo < k / 200 < hi
+    # Parquet metadata: scenario, seed, version, units.
+    import pyarrow.parquet as pq
+
+    md = pq.read_schema(out).metadata
+    info, units = json.loads(md[b"docking"]), json.loads(md[b"units"])
+    assert info["seed"] == 3 and info["version"] == docking.__version__
+    assert info["scenario"]["limits"] == {"contact_impulse": nominal["contact_impulse"]["value"]}
+    assert units["contact_impulse"] == "N s" and units["rendezvous.velocity.x"] == "m/s"
+    assert set(units) == set(cols)
+
+
+@pytest.mark.usefixtures("compiled_cache")
+def test_sweep_does_not_plot_roundoff_as_a_distribution(tmp_path):
+    from docking import sweep as sw
+    from tests.test_sweep import DISPERSIONS
+
+    path = tmp_path / "unloaded.toml"  # idss-3d: the latch carries no load
+    path.write_text(builtin_path("idss-3d").read_text() + DISPERSIONS)
+    res = sw.sweep(path, 64, workers=1)
+    assert np.max(res.columns["latch_impulse"]) < 1e-9 * np.min(res.columns["contact_impulse"])
+    names = {p.name for p in sw.write_plots(res, tmp_path / "plots")}
+    assert "hist_latch_impulse.png" not in names and "hist_latch_torque.png" not in names
+    assert "hist_contact_impulse.png" in names and "hist_theta_T.png" in names

@@ -1,0 +1,94 @@
+"""Figures of a Monte Carlo sweep (moved from :mod:`docking.sweep`).
+
+One histogram per key output, with its symbol and unit on the axis and the
+p50 and p99 lines, and one scatter against its most correlated input.  θ_T is
+given in degrees beside radians.  An output that is round-off in every sample
+(:func:`docking.report.sweep_roundoff`, e.g. the latch impulse of a latch that
+carries no load) is not drawn as a distribution.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from docking import report
+
+#: Axis labels: output -> (symbol in mathtext, unit).
+LABELS: dict[str, tuple[str, str]] = {
+    "contact_impulse": (r"contact impulse $|I_c|$", "N s"),
+    "contact_torque": (r"contact torque $|\tau_c|$", "N m s"),
+    "contact_energy_loss": (r"kinetic energy lost at contact $\Delta E_c$", "J"),
+    "theta_T": (r"rotation of M during the maneuver $|\theta_T|$", "rad"),
+    "peak_mechanism_force": (r"peak mechanism force $\max_t |f_M|$", "N"),
+    "peak_mechanism_torque": (r"peak mechanism torque $\max_t |n_M|$", "N m"),
+    "latch_impulse": (r"latch impulse $|I_L|$", "N s"),
+    "latch_torque": (r"latch torque $|\tau_L|$", "N m s"),
+    "latch_energy_loss": (r"kinetic energy lost at latch $\Delta E_L$", "J"),
+    "final_rate": (r"final rate $|\Omega_T^c|$", "rad/s"),
+}
+
+
+def _label(name: str) -> str:
+    sym, unit = LABELS.get(name, (name, report.column_unit(name)))
+    return f"{sym} [{unit}]"
+
+
+def _input_label(name: str) -> str:
+    unit = report.column_unit(name)
+    return f"{name} [{unit}]"
+
+
+def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
+    """Write the sweep's figures into ``outdir``; returns the paths."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from docking.sweep import most_correlated
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    cols = result.columns
+    spec = getattr(result, "spec", None)
+    skip = set(report.sweep_roundoff(cols, None if spec is None else spec.scenario))
+
+    def save(fig, path):
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        written.append(path)
+
+    for name in result.outputs:
+        if name in skip:
+            continue
+        y = np.asarray(cols[name], dtype=float)
+        p50, p99 = np.percentile(y, 50), np.percentile(y, 99)
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        ax.hist(y, bins=60, color="tab:blue", alpha=0.8)
+        ax.axvline(p50, color="k", ls="--", lw=1, label=f"p50 = {p50:.4g}")
+        ax.axvline(p99, color="tab:red", ls="-", lw=1.2, label=f"p99 = {p99:.4g}")
+        ax.set_xlabel(_label(name))
+        ax.set_ylabel("samples")
+        ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
+        ax.set_title(f"{len(y)} samples, max {y.max():.4g}", fontsize="medium")
+        if name == "theta_T":
+            sec = ax.secondary_xaxis("top", functions=(np.degrees, np.radians))
+            sec.set_xlabel(r"$|\theta_T|$ [deg]")
+        save(fig, out / f"hist_{name}.{fmt}")
+        xname = most_correlated(cols, name, result.inputs)
+        if xname is None:
+            continue
+        x = np.asarray(cols[xname], dtype=float)
+        r = float(np.corrcoef(x, y)[0, 1])
+        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        ax.scatter(x, y, s=2, alpha=0.4)
+        ax.axhline(p99, color="tab:red", lw=1, label=f"p99 = {p99:.4g}")
+        ax.set_xlabel(_input_label(xname))
+        ax.set_ylabel(_label(name))
+        ax.legend(loc="best", fontsize="small")
+        ax.set_title(f"most correlated input: r = {r:.3f}", fontsize="medium")
+        save(fig, out / f"scatter_{name}.{fmt}")
+    return written
