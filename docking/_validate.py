@@ -7,6 +7,7 @@ leading batch axis; :func:`batch_size` reconciles them.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable
 
 import numpy as np
@@ -17,11 +18,20 @@ ROTATION_TOL = 1e-9
 PD_TOL = 1e-12
 
 
+_NUMPY_SCALAR = re.compile(r"np\.(?:float|int|uint|bool_?|complex)\d*\(([^()]*)\)")
+
+
+def plain(text: str) -> str:
+    """``text`` with numpy scalar reprs (``np.float64(3.0)``) shown as plain numbers."""
+    return _NUMPY_SCALAR.sub(r"\1", text)
+
+
 class InputError(ValueError):
     """A bad input, with the dotted name of the field it came from."""
 
     def __init__(self, field: str, reason: str):
         self.field = field
+        reason = plain(reason)
         self.reason = reason
         super().__init__(f"{field}: {reason}")
 

@@ -222,6 +222,8 @@ def sweep(
 
     if out is not None and out.suffix not in (".parquet", ".csv"):
         raise InputError("--out", f"must end in .parquet or .csv, got {out.name!r}")
+    if seed < 0:
+        raise InputError("--seed", f"must be an integer >= 0, got {seed}")
     res = sw.sweep(
         scenario, samples, seed=seed, workers=workers, scheduler=scheduler, progress=True
     )

@@ -33,7 +33,7 @@ class ContactResult:
     omega0: np.ndarray  #: angular velocity of m after contact [rad/s]
     impulse: np.ndarray  #: contact impulse I_c on M, Eq. (9) [N s]
     torque: np.ndarray  #: concentrated contact torque tau_c on M, Eq. (10) [N m s]
-    energy_loss: np.ndarray  #: kinetic energy before minus after [J]
+    energy_loss: float | np.ndarray  #: kinetic energy before minus after [J]; (N,) for a batch
     H0c: np.ndarray  #: system angular momentum about the CMC [kg m^2/s]
 
     def to_dict(self) -> dict:
@@ -68,6 +68,26 @@ def contact(
     model : ``"prescribed"`` (Eqs. 1-10) or ``"torque-free"`` (appendix).
 
     Every argument may carry one leading batch axis N.
+
+    Returns
+    -------
+    ContactResult
+        All vectors in **main axes at the instant of contact** (the inertial
+        reference), shape (3,) or (N, 3):
+
+        - ``V0``, ``v0`` [m/s]: mass-centre velocities of M and m just after contact;
+        - ``Omega0``, ``omega0`` [rad/s]: angular velocities Ω0, ω0 just after;
+        - ``impulse`` [N s]: the contact impulse I_c **on M**, Eq. (9) (on m: -I_c);
+        - ``torque`` [N m s]: the concentrated contact torque τ_c on M, Eq. (10)
+          (zero for ``torque-free``);
+        - ``energy_loss`` [J]: kinetic energy before minus after (negative when
+          the mechanism adds energy); a float, or (N,) for a batch;
+        - ``H0c`` [kg m²/s]: system angular momentum about the CMC.
+
+    Raises
+    ------
+    InputError
+        Naming the argument (and, in a batch, the first failing sample).
     """
     if model not in _FUNCTIONS:
         raise v.InputError("model", f"must be 'prescribed' or 'torque-free', got {model!r}")
@@ -76,9 +96,11 @@ def contact(
     if not isinstance(rendezvous, Vehicle):
         raise v.InputError("rendezvous", f"expected a Vehicle, got {type(rendezvous).__name__}")
     if np.any(np.abs(main.attitude - np.eye(3)) > v.ROTATION_TOL):
+        bad = np.abs(main.attitude - np.eye(3)).reshape(-1, 9).max(axis=1) > v.ROTATION_TOL
+        where = f"batch sample {int(np.argmax(bad))}: " if main.attitude.ndim == 3 else ""
         raise v.InputError(
             "main.attitude",
-            "main axes are the reference frame; the main vehicle's attitude "
+            f"{where}main axes are the reference frame; the main vehicle's attitude "
             "must be the identity (give the rendezvous vehicle's attitude relative to M)",
         )
     args = {
@@ -116,4 +138,6 @@ def contact(
         )
     batch = v.batch_size([*main._batched(), *rendezvous._batched(), *extra])
     out = evaluate(load(_FUNCTIONS[model]), args, batch)
+    if batch is None:  # one case: a plain float, not a 0-d array
+        out["energy_loss"] = float(np.asarray(out["energy_loss"]).reshape(()))
     return ContactResult(**out)

@@ -72,6 +72,29 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
 
     ``scenario`` is a :class:`~docking.Scenario`, the name of a built-in
     scenario, or the path of a TOML file.
+
+    Returns
+    -------
+    SimulationResult
+        ``contact`` (a :class:`~docking.ContactResult`: V0, v0 [m/s], Omega0,
+        omega0 [rad/s], impulse I_c [N s] and torque τ_c [N m s] on M,
+        energy_loss [J], H0c [kg m²/s]; main axes at contact); ``maneuver`` (a
+        :class:`~docking.ManeuverResult`, sample index first: t [s], Omega
+        [rad/s] and the mechanism_force [N] and mechanism_torque [N m] on M
+        about its mass centre, in main axes at t; attitude quaternion and
+        rotation_vector θ [rad] relative to the main axes at contact) and
+        ``latch`` (a LatchResult: OmegaC_T [rad/s], V_T, U_T [m/s], impulse I_L
+        [N s] and torque τ_L [N m s] on M, energy_loss [J]; main axes at T),
+        each None when the scenario has no such phase.  ``to_dict()`` adds the
+        loads in port axes about the interface point, ``peaks``, ``limits`` and
+        ``meta`` (:mod:`docking.report`; key by key in ``docs/json-output.md``).
+        Loads act **on M**; on m they are the negatives.
+
+    Raises
+    ------
+    InputError
+        A bad scenario, naming the dotted key (:class:`~docking.ScenarioError`
+        with every problem found).
     """
     sc = _as_scenario(scenario)
     problems = sc.problems()

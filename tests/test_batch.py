@@ -59,7 +59,7 @@ def test_unbatched_arguments_broadcast(model):
 def test_unbatched_call_gives_unbatched_shapes():
     d = random_cases(1, seed=4)
     r = call({k: v[0] for k, v in d.items()}, "prescribed")
-    assert r.V0.shape == (3,) and r.energy_loss.shape == () and r.H0c.shape == (3,)
+    assert r.V0.shape == (3,) and type(r.energy_loss) is float and r.H0c.shape == (3,)
     r1 = call(d, "prescribed")
     assert r1.V0.shape == (1, 3) and r1.energy_loss.shape == (1,)
     np.testing.assert_array_equal(r1.V0[0], r.V0)

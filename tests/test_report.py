@@ -349,3 +349,53 @@ def test_sweep_does_not_plot_roundoff_as_a_distribution(tmp_path):
     names = {p.name for p in sw.write_plots(res, tmp_path / "plots")}
     assert "hist_latch_impulse.png" not in names and "hist_latch_torque.png" not in names
     assert "hist_contact_impulse.png" in names and "hist_theta_T.png" in names
+
+
+def test_run_plots_skip_control_forces_without_any_and_draw_port_loads(tmp_path):
+    from docking.plots import write_plots
+    from tests.conftest import ROOT
+
+    res = simulate("paper-example-1")
+    names = [p.name for p in write_plots(res, tmp_path / "a")]
+    assert "paper-example-1-control-forces.png" not in names
+    assert "paper-example-1-port-loads.png" in names
+    sys_path = str(ROOT)
+    import sys
+
+    if sys_path not in sys.path:
+        sys.path.insert(0, sys_path)
+    from benchmarks.docking import scenario_dict
+
+    forced = simulate(Scenario.from_dict(scenario_dict(), name="forced"))
+    names = [p.name for p in write_plots(forced, tmp_path / "b")]
+    assert "forced-control-forces.png" in names
+
+
+def test_api_docs_have_returns_with_units_and_frames():
+    import pydoc
+
+    for fn in (docking.contact, docking.simulate):
+        text = pydoc.render_doc(fn, renderer=pydoc.plaintext)
+        assert "Returns" in text and "main axes" in text
+        assert "[N s]" in text and "[rad/s]" in text
+
+
+def test_energy_loss_is_a_float_and_batch_errors_name_the_sample():
+    res = simulate("paper-example-1")
+    assert type(res.contact.energy_loss) is float
+    inertia = np.stack([np.eye(3), np.eye(3), np.diag([1.0, 1.0, 3.0])])
+    with pytest.raises(docking.InputError, match="batch sample 2") as err:
+        docking.Vehicle(mass=[1.0, 1.0, 1.0], inertia=inertia, name="main")
+    assert err.value.field == "main.inertia"
+    with pytest.raises(docking.InputError, match="batch sample 1"):
+        docking.Vehicle(mass=[1.0, -1.0, 1.0], inertia=np.eye(3)[None].repeat(3, 0), name="main")
+
+
+def test_error_text_has_plain_numbers_and_option_names(capsys):
+    from docking.scenario import ManeuverSpec
+
+    with pytest.raises(docking.InputError) as err:
+        ManeuverSpec(duration=1.0, samples=np.float64(3.5))
+    assert "np.float64" not in str(err.value) and "3.5" in str(err.value)
+    assert main(["sweep", "idss-3d", "-n", "2", "--seed", "-1"]) == 2
+    assert "--seed" in capsys.readouterr().err
