@@ -25,9 +25,9 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# The three built-in scenarios: summaries on stdout, figures in demo-output/.
+# The built-in scenarios: summaries on stdout, figures in demo-output/.
 demo: $(STAMP)
-	@for s in paper-example-1 paper-example-2 idss-3d; do \
+	@for s in paper-example-1 paper-example-2 idss-3d torque-free-capture; do \
 	  echo "== docking run $$s --plot demo-output"; \
 	  $(VENV)/bin/docking run $$s --plot demo-output || exit $$?; \
 	  echo; \

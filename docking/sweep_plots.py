@@ -55,6 +55,10 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     cols = result.columns
     spec = getattr(result, "spec", None)
     skip = set(report.sweep_roundoff(cols, None if spec is None else spec.scenario))
+    limits = {}
+    if spec is not None:
+        lim = spec.scenario.get("limits") or {}
+        limits = {col: lim[k] for k, col in report.SWEEP_COLUMNS.items() if k in lim}
 
     def save(fig, path):
         fig.savefig(path, dpi=110, bbox_inches="tight")
@@ -70,9 +74,18 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         ax.hist(y, bins=60, color="tab:blue", alpha=0.8)
         ax.axvline(p50, color="k", ls="--", lw=1, label=f"p50 = {p50:.4g}")
         ax.axvline(p99, color="tab:red", ls="-", lw=1.2, label=f"p99 = {p99:.4g}")
+        if name in limits:
+            frac = float(np.mean(y > limits[name]))
+            ax.axvline(
+                limits[name],
+                color="tab:purple",
+                ls="-.",
+                lw=1.4,
+                label=f"limit = {limits[name]:.4g} (exceeded by {frac:.3g})",
+            )
         ax.set_xlabel(_label(name))
         ax.set_ylabel("samples")
-        ax.legend(loc="upper right", fontsize="small", framealpha=0.9)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
         ax.set_title(f"{len(y)} samples, max {y.max():.4g}", fontsize="medium")
         if name == "theta_T":
             sec = ax.secondary_xaxis("top", functions=(np.degrees, np.radians))
@@ -88,7 +101,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         ax.axhline(p99, color="tab:red", lw=1, label=f"p99 = {p99:.4g}")
         ax.set_xlabel(_input_label(xname))
         ax.set_ylabel(_label(name))
-        ax.legend(loc="best", fontsize="small")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
         ax.set_title(f"most correlated input: r = {r:.3f}", fontsize="medium")
         save(fig, out / f"scatter_{name}.{fmt}")
     return written

@@ -13,7 +13,7 @@ import pytest
 
 from tests.conftest import ROOT
 
-BUILTINS = ("paper-example-1", "paper-example-2", "idss-3d")
+BUILTINS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
 
 
 def docking(*args: str, cwd=None) -> subprocess.CompletedProcess:

@@ -44,7 +44,12 @@ def ex1() -> dict:
 
 
 def test_builtins_are_valid_and_described():
-    assert set(builtin_names()) == {"paper-example-1", "paper-example-2", "idss-3d"}
+    assert set(builtin_names()) == {
+        "paper-example-1",
+        "paper-example-2",
+        "idss-3d",
+        "torque-free-capture",
+    }
     for name in builtin_names():
         assert Scenario.validate(builtin_dict(name)) == []
         assert builtin(name).name == name
