@@ -227,10 +227,13 @@ def sweep(
     res = sw.sweep(
         scenario, samples, seed=seed, workers=workers, scheduler=scheduler, progress=True
     )
-    sys.stdout.write(res.summary() + "\n")
     from docking import report
 
-    for name in report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None):
+    # Round-off prints as 0 (the records keep the raw numbers).
+    noise = report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None)
+    shown = {**res.columns, **{k: np.zeros_like(res.columns[k]) for k in noise}}
+    sys.stdout.write(sw.summary_table(shown, res.outputs) + "\n")
+    for name in noise:
         print(f"{name}: round-off in every sample (below 1e-9 of its scale): 0", file=sys.stderr)
     limits = (res.spec.scenario.get("limits") if res.spec is not None else None) or {}
     if limits:

@@ -22,7 +22,8 @@ Distributions
     ``low`` and ``high`` per component: absolute bounds, not offsets.
 ``rotation`` (attitudes: ``rendezvous.attitude``, ``latch.relative_attitude``)
     the nominal DCM premultiplied by a rotation about a uniformly distributed
-    axis, by an angle uniform in [0, ``max_angle``] [rad]: C = R C_nominal (the
+    axis, by an angle uniform in [0, ``max_angle``] [rad] (or ``max_angle_deg``
+    [deg]): C = R C_nominal (the
     perturbation is expressed in main axes).
 
 Inertia tensors (``main.inertia``, ``rendezvous.inertia``) stay physical: the
@@ -228,6 +229,14 @@ def parse(table: Any, scenario: Scenario) -> tuple[Dispersion, ...]:
                 f"{field_}.distribution",
                 f"must be one of {', '.join(repr(a) for a in allowed)}, got {dist!r}",
             )
+        if "max_angle_deg" in spec:  # the same angle in degrees
+            if "max_angle" in spec:
+                raise InputError(f"{field_}.max_angle", "give max_angle or max_angle_deg, not both")
+            deg = spec["max_angle_deg"]
+            if isinstance(deg, bool) or not isinstance(deg, (int, float)):
+                raise InputError(f"{field_}.max_angle_deg", f"expected a number, got {deg!r}")
+            spec = {k: val for k, val in spec.items() if k != "max_angle_deg"}
+            spec["max_angle"] = math.radians(deg)
         fields_ = set(_FIELDS[dist]) | ({"max_angle"} if kind == "inertia" else set())
         for k in spec:
             if k != "distribution" and k not in fields_:

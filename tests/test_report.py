@@ -338,17 +338,31 @@ def test_sweep_exceedance_fraction_agrees_with_counting_the_records(tmp_path, ca
 
 
 @pytest.mark.usefixtures("compiled_cache")
-def test_sweep_does_not_plot_roundoff_as_a_distribution(tmp_path):
+def test_sweep_prints_roundoff_as_zero_and_does_not_plot_it(tmp_path, capsys):
     from docking import sweep as sw
     from tests.test_sweep import DISPERSIONS
 
     path = tmp_path / "unloaded.toml"  # idss-3d: the latch carries no load
     path.write_text(builtin_path("idss-3d").read_text() + DISPERSIONS)
-    res = sw.sweep(path, 64, workers=1)
-    assert np.max(res.columns["latch_impulse"]) < 1e-9 * np.min(res.columns["contact_impulse"])
-    names = {p.name for p in sw.write_plots(res, tmp_path / "plots")}
+    out, plots = tmp_path / "r.csv", tmp_path / "plots"
+    argv = ["sweep", str(path), "-n", "64", "--workers", "1", "--out", str(out)]
+    assert main([*argv, "--plot", str(plots)]) == 0
+    text = capsys.readouterr().out
+    cols = sw.read_records(out)
+    assert 0 < np.max(cols["latch_impulse"]) < 1e-9 * np.min(cols["contact_impulse"])
+    assert re.search(r"^latch_impulse(\s+0){5}$", text, re.M)
+    names = {p.name for p in plots.iterdir()}
     assert "hist_latch_impulse.png" not in names and "hist_latch_torque.png" not in names
     assert "hist_contact_impulse.png" in names and "hist_theta_T.png" in names
+
+
+def test_dispersion_max_angle_deg_is_max_angle_in_degrees():
+    from docking import dispersions as ds
+
+    sc = builtin("idss-3d")
+    a = ds.parse({"rendezvous.attitude": {"distribution": "rotation", "max_angle_deg": 2.0}}, sc)
+    b = ds.parse({"rendezvous.attitude": {"distribution": "rotation", "max_angle": 2.0}}, sc)
+    assert a[0].max_angle == math.radians(2.0) and b[0].max_angle == 2.0
 
 
 def test_run_plots_skip_control_forces_without_any_and_draw_port_loads(tmp_path):
