@@ -28,7 +28,10 @@ from docking.profiles import (
 )
 from tests import independent as ind
 
-PAIRS = list(itertools.product(TRANSLATIONS, ROTATIONS))
+# "from-contact" needs the contact's start rates: tests/test_report.py covers it.
+PAIRS = [
+    (a, b) for a, b in itertools.product(TRANSLATIONS, ROTATIONS) if "from-contact" not in (a, b)
+]
 
 
 def _case(rng, translation, rotation):

@@ -208,14 +208,56 @@ class _FromContact(ind.Prescribed):
         return dict(s=s, sdot=sd, C=C, nu=nu, nudot=nud, q=q, qdot=qd, qddot=qdd)
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_from_contact_profiles_match_their_closed_form(seed):
+    from docking.profiles import motion
+
+    rng = np.random.default_rng(seed)
+    C0 = ind.random_rotation(rng)
+    CT = ind.random_rotation(rng, 2.5) @ C0
+    s0 = rng.uniform(-3, 3, 3)
+    kw = dict(
+        duration=rng.uniform(2, 50),
+        rendezvous_point=rng.uniform(-2, 2, 3),
+        main_point=s0,
+        attitude=C0,
+        translation="from-contact",
+        rotation="from-contact",
+        port_position=s0 + rng.uniform(-1, 1, 3),
+        relative_attitude=CT,
+        start_velocity=rng.uniform(-0.1, 0.1, 3),
+        start_angular_velocity=rng.uniform(-0.05, 0.05, 3),
+    )
+    mo = motion(**kw)
+    ref = _FromContact(
+        kw["duration"], kw["rendezvous_point"], s0, kw["port_position"], C0, CT, "x", "x"
+    )
+    ref.sdot0, ref.nu0 = kw["start_velocity"], kw["start_angular_velocity"]
+    T = kw["duration"]
+    for t in np.linspace(0, T, 7):
+        got, want = mo.at(t), ref.at(t)
+        for name, wname in (("s", "s"), ("sdot", "sdot"), ("C", "C"), ("q", "q")):
+            assert _rel(got[name], want[wname], max(1.0, np.abs(want[wname]).max())) < 1e-12
+        for name, wname in (("qdot_rel", "qdot"), ("qddot_rel", "qddot"), ("nu", "nu")):
+            assert _rel(got[name], want[wname], max(1.0, np.abs(want[wname]).max())) < 1e-12
+        assert _rel(got["nudot"], want["nudot"], max(1.0, np.abs(want["nudot"]).max())) < 1e-12
+    a, b = mo.at(0.0), mo.at(T)
+    assert _rel(a["sdot"], kw["start_velocity"]) < 1e-13
+    assert _rel(a["nu"], kw["start_angular_velocity"]) < 1e-13
+    assert np.abs(b["sdot"]).max() < 1e-14 and np.abs(b["nu"]).max() < 1e-14
+    assert np.abs(b["C"] - CT).max() < 1e-12 and np.abs(b["s"] - kw["port_position"]).max() < 1e-12
+    with pytest.raises(docking.InputError, match="contact.relative_velocity"):
+        motion(**{**kw, "start_velocity": None})
+
+
 def test_torque_free_capture_maneuver_matches_the_independent_formulation(monkeypatch):
     res = simulate("torque-free-capture")
     sc, c = res.scenario, res.contact
     d = builtin_dict("torque-free-capture")
     d["rendezvous"]["attitude"] = sc.rendezvous.attitude.tolist()
     params = ind.from_scenario(d)
-    _FromContact.sdot0 = np.asarray(sc.contact.relative_velocity)
-    _FromContact.nu0 = np.asarray(c.omega0) - np.asarray(c.Omega0)
+    monkeypatch.setattr(_FromContact, "sdot0", np.asarray(sc.contact.relative_velocity))
+    monkeypatch.setattr(_FromContact, "nu0", np.asarray(c.omega0) - np.asarray(c.Omega0))
     monkeypatch.setattr(ind, "Prescribed", _FromContact)
     ref = ind.simulate(params, samples=sc.maneuver.samples)
     # The independent contact (prescribed model with ν0 = ω0 - Ω0) needs no torque.
