@@ -88,6 +88,8 @@ def run(
     from docking.summary import summary
 
     sc = _load(scenario)
+    if csv_dir is not None and sc.maneuver is None:
+        raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
     _warn(sc)
     res = simulate(sc)
     d = res.to_dict()
@@ -104,8 +106,6 @@ def run(
         for path in write_plots(res, plot, fmt):
             print(f"wrote {path}", file=sys.stderr)
     if csv_dir is not None:
-        if res.maneuver is None:
-            raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
         print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)
     report.check_limits(res)
 
