@@ -50,6 +50,27 @@ def _array(value, field: str, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
+def indexed(check, value, field: str, ndim: int, **kw) -> np.ndarray:
+    """``check(value, field, **kw)``; when a batch (one more axis than ``ndim``)
+    fails, the error names the first failing sample.  The search runs only on
+    the failure path, so a valid batch costs nothing more."""
+    try:
+        return check(value, field, **kw)
+    except InputError as exc:
+        try:
+            a = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise exc from None
+        if a.ndim != ndim + 1:
+            raise
+        for k in range(a.shape[0]):
+            try:
+                check(a[k], field, **kw)
+            except InputError as one:
+                raise InputError(field, f"batch sample {k}: {one.reason}") from exc
+        raise
+
+
 def scalar(value, field: str, positive: bool = False) -> np.ndarray:
     a = _array(value, field, ())
     if positive and np.any(a <= 0):

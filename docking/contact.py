@@ -113,9 +113,9 @@ def contact(
         "C": rendezvous.attitude,
         "u0": rendezvous.velocity,
         "lambda0": rendezvous.angular_velocity,
-        "main_point": v.vector(main_point, "main_point"),
-        "rendezvous_point": v.vector(rendezvous_point, "rendezvous_point"),
-        "qdot_c": v.vector(relative_velocity, "relative_velocity"),
+        "main_point": v.indexed(v.vector, main_point, "main_point", 1),
+        "rendezvous_point": v.indexed(v.vector, rendezvous_point, "rendezvous_point", 1),
+        "qdot_c": v.indexed(v.vector, relative_velocity, "relative_velocity", 1),
     }
     extra = [
         ("main_point", args["main_point"], 1),
@@ -128,7 +128,7 @@ def contact(
                 "relative_angular_velocity",
                 "required by the prescribed model (pass [0, 0, 0] for no relative rotation)",
             )
-        args["nu0"] = v.vector(relative_angular_velocity, "relative_angular_velocity")
+        args["nu0"] = v.indexed(v.vector, relative_angular_velocity, "relative_angular_velocity", 1)
         extra.append(("relative_angular_velocity", args["nu0"], 1))
     elif relative_angular_velocity is not None:
         raise v.InputError(

@@ -40,16 +40,16 @@ class Vehicle:
     def __post_init__(self) -> None:
         n = self.name
         set_ = object.__setattr__
-        set_(self, "mass", _indexed(v.scalar, self.mass, f"{n}.mass", 0, positive=True))
-        set_(self, "inertia", _indexed(v.inertia, self.inertia, f"{n}.inertia", 2))
-        set_(self, "velocity", _indexed(v.vector, self.velocity, f"{n}.velocity", 1))
+        set_(self, "mass", v.indexed(v.scalar, self.mass, f"{n}.mass", 0, positive=True))
+        set_(self, "inertia", v.indexed(v.inertia, self.inertia, f"{n}.inertia", 2))
+        set_(self, "velocity", v.indexed(v.vector, self.velocity, f"{n}.velocity", 1))
         set_(
             self,
             "angular_velocity",
-            _indexed(v.vector, self.angular_velocity, f"{n}.angular_velocity", 1),
+            v.indexed(v.vector, self.angular_velocity, f"{n}.angular_velocity", 1),
         )
         att = np.eye(3) if self.attitude is None else self.attitude
-        set_(self, "attitude", _indexed(v.rotation, att, f"{n}.attitude", 2))
+        set_(self, "attitude", v.indexed(v.rotation, att, f"{n}.attitude", 2))
         v.batch_size(self._batched())
 
     def _batched(self):
@@ -66,26 +66,6 @@ class Vehicle:
         return Vehicle(
             self.mass, self.inertia, self.velocity, self.angular_velocity, self.attitude, name
         )
-
-
-def _indexed(check, value, field: str, ndim: int, **kw) -> np.ndarray:
-    """``check(value, field)``; when a batch fails, the error names the first
-    failing sample (found only on the failure path: no cost otherwise)."""
-    try:
-        return check(value, field, **kw)
-    except v.InputError as exc:
-        try:
-            a = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise exc from None
-        if a.ndim != ndim + 1:
-            raise
-        for k in range(a.shape[0]):
-            try:
-                check(a[k], field, **kw)
-            except v.InputError as one:
-                raise v.InputError(field, f"batch sample {k}: {one.reason}") from exc
-        raise
 
 
 Convention = Literal["integral", "tensor"]

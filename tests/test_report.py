@@ -445,6 +445,17 @@ def test_energy_loss_is_a_float_and_batch_errors_name_the_sample():
     assert err.value.field == "main.inertia"
     with pytest.raises(docking.InputError, match="batch sample 1"):
         docking.Vehicle(mass=[1.0, -1.0, 1.0], inertia=np.eye(3)[None].repeat(3, 0), name="main")
+    two = docking.Vehicle(mass=[1.0, 1.0], inertia=np.eye(3)[None].repeat(2, 0))
+    with pytest.raises(docking.InputError, match="batch sample 1: contains NaN") as err:
+        docking.contact(
+            two,
+            two,
+            main_point=[[1.0, 0, 0], [np.nan, 0, 0]],
+            rendezvous_point=[1.0, 0, 0],
+            relative_velocity=[0.0, 0, 0],
+            relative_angular_velocity=[0.0, 0, 0],
+        )
+    assert err.value.field == "main_point"
 
 
 def test_error_text_has_plain_numbers_and_option_names(capsys):
