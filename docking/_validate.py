@@ -7,6 +7,7 @@ leading batch axis; :func:`batch_size` reconciles them.
 
 from __future__ import annotations
 
+import re
 import reprlib
 from collections.abc import Iterable
 
@@ -48,6 +49,14 @@ def clip(text: str, limit: int = ECHO_CHARS) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+_NUMPY_SCALAR = re.compile(r"np\.(?:float|int|uint|bool_?|complex)\d*\(([^()]*)\)")
+
+
+def plain(text: str) -> str:
+    """``text`` with numpy scalar reprs (``np.float64(3.0)``) shown as plain numbers."""
+    return _NUMPY_SCALAR.sub(r"\1", text)
+
+
 class InputError(ValueError):
     """A bad input, with the dotted name of the field it came from.
 
@@ -56,6 +65,7 @@ class InputError(ValueError):
 
     def __init__(self, field: str, reason: str):
         self.field = field
+        reason = plain(reason)
         self.reason = reason
         super().__init__(f"{field}: {reason}")
 
@@ -144,6 +154,27 @@ def _array(value, field: str, shape: tuple[int, ...]) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise InputError(field, "contains NaN or inf")
     return a
+
+
+def indexed(check, value, field: str, ndim: int, **kw) -> np.ndarray:
+    """``check(value, field, **kw)``; when a batch (one more axis than ``ndim``)
+    fails, the error names the first failing sample.  The search runs only on
+    the failure path, so a valid batch costs nothing more."""
+    try:
+        return check(value, field, **kw)
+    except InputError as exc:
+        try:
+            a = real_array(value, field)
+        except InputError:
+            raise exc from None
+        if a.ndim != ndim + 1:
+            raise
+        for k in range(a.shape[0]):
+            try:
+                check(a[k], field, **kw)
+            except InputError as one:
+                raise InputError(field, f"batch sample {k}: {one.reason}") from exc
+        raise
 
 
 def scalar(value, field: str, positive: bool = False) -> np.ndarray:

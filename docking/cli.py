@@ -1,8 +1,9 @@
 """The ``docking`` command line (also ``python -m docking``).
 
 Exit codes: 0 success; 2 usage or scenario error (one line on stderr naming
-the file, key or option, no traceback); 1 internal failure; 130 interrupted
-(SIGINT or SIGTERM).  Output paths are checked before any computation, and
+the file, key or option, no traceback); 1 internal failure; 3 a load limit of
+the scenario's [limits] exceeded (the run's outputs are written first); 130
+interrupted (SIGINT or SIGTERM).  Output paths are checked before any computation, and
 outputs are written through a temporary file and a rename.
 """
 
@@ -18,13 +19,16 @@ import click
 
 from docking import _paths
 from docking._validate import InputError, clip
+from docking.report import LimitExceeded
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_LIMIT = 3
 
 #: Exception class -> (exit code, message prefix), most specific first.  A new
 #: kind of failure with its own code (a load limit, say) is one more row.
 EXIT_CODES: list[tuple[type[BaseException], int, str]] = [
     (InputError, EXIT_USAGE, "error"),
+    (LimitExceeded, EXIT_LIMIT, "error"),
 ]
 
 
@@ -37,7 +41,8 @@ def app() -> None:
     continuous maneuver and latching, from a TOML scenario.
 
     SI units; every vector is in main axes at the instant concerned.
-    Exit codes: 0 success, 2 usage or scenario error, 1 internal failure.
+    Exit codes: 0 success, 2 usage or scenario error, 1 internal failure,
+    3 a load limit ([limits]) exceeded.
     """
 
 
@@ -76,9 +81,20 @@ def _load(spec: str):
     show_default=True,
     help="Figure format.",
 )
-def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> None:
+@click.option(
+    "--csv",
+    "csv_dir",
+    type=click.Path(path_type=Path),
+    metavar="DIR",
+    help="Write the maneuver time series to DIR/<scenario>-maneuver.csv (header with units).",
+)
+def run(
+    scenario: str, json_out: str | None, plot: Path | None, fmt: str, csv_dir: Path | None
+) -> None:
     """Run SCENARIO (a TOML file or a built-in name): contact, maneuver and
-    latch; print a summary table."""
+    latch; print a summary table with the peak loads and, with [limits], each
+    limit and margin (exit code 3 when a limit is exceeded)."""
+    from docking import report
     from docking.simulate import simulate
     from docking.summary import summary
 
@@ -86,7 +102,12 @@ def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> Non
         _paths.check_output_file(json_out, "--json")
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
+    if csv_dir is not None:
+        _paths.check_output_dir(csv_dir, "--csv")
     sc = _load(scenario)
+    if csv_dir is not None and sc.maneuver is None:
+        raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
+    _warn(sc)
     res = simulate(sc)
     d = res.to_dict()
     if json_out == "-":
@@ -101,6 +122,15 @@ def run(scenario: str, json_out: str | None, plot: Path | None, fmt: str) -> Non
 
         for path in write_plots(res, plot, fmt):
             print(f"wrote {path}", file=sys.stderr)
+    if csv_dir is not None:
+        print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)
+    report.check_limits(res)
+
+
+def _warn(sc) -> None:
+    """Likely mistakes (Scenario.warnings) on stderr, one line each."""
+    for w in sc.warnings():
+        print(f"warning: {w.field}: {w.reason}", file=sys.stderr)
 
 
 @app.command()
@@ -136,6 +166,9 @@ def check(scenario: str) -> None:
             print(f"{e.field}: {e.reason}", file=sys.stderr)
         print(f"{scenario}: {len(errors)} problem(s)", file=sys.stderr)
         raise click.exceptions.Exit(EXIT_USAGE)
+    # Likely mistakes that are not errors: angles in degrees, speeds beyond the
+    # envelope, a control law that is unstable about the initial state.
+    _warn(Scenario.from_dict(d, name=Path(scenario).stem))
     print(f"{scenario}: OK")
 
 
@@ -212,6 +245,8 @@ def sweep(
         sw.check_records_path(out, "--out")
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
+    if seed < 0:
+        raise InputError("--seed", f"must be an integer >= 0, got {seed}")
     res = sw.sweep(
         scenario,
         samples,
@@ -222,7 +257,20 @@ def sweep(
         out=out,
         keep="outputs",
     )
-    sys.stdout.write(res.summary() + "\n")
+    import numpy as np
+
+    from docking import report
+
+    # Round-off prints as 0 (the records keep the raw numbers).
+    noise = report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None)
+    shown = {**res.columns, **{k: np.zeros_like(res.columns[k]) for k in noise}}
+    sys.stdout.write(sw.summary_table(shown, res.outputs) + "\n")
+    for name in noise:
+        print(f"{name}: round-off in every sample (below 1e-9 of its scale): 0", file=sys.stderr)
+    limits = (res.spec.scenario.get("limits") if res.spec is not None else None) or {}
+    if limits:
+        sys.stdout.write(report.exceedance_table(report.exceedance(res.columns, limits), limits))
+        sys.stdout.write("\n")
     if out is not None:
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:

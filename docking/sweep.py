@@ -439,6 +439,13 @@ def _values(eng: _Engine, s: ds.Samples, n: int) -> dict[str, np.ndarray]:
 
 def _motion_params(eng: _Engine, val: dict, n: int) -> np.ndarray:
     """The prescribed motion's parameter vector per case (docking.profiles layout)."""
+    mvs = eng.scenario.maneuver
+    if eng.dispersions and "from-contact" in (mvs.translation, mvs.rotation):
+        # The start rates depend on the (dispersed) contact: not in the batch path yet.
+        raise InputError(
+            "maneuver.rotation" if mvs.rotation == "from-contact" else "maneuver.translation",
+            "'from-contact' profiles are not supported in dispersed sweeps yet",
+        )
     nom = eng.scenario.motion().params
     p = np.broadcast_to(nom, (n, N_MOTION_PARAMS)).copy()
     p[:, 0:3] = val["contact.rendezvous_point"]
@@ -648,6 +655,8 @@ class SweepResult:
     outputs: tuple[str, ...]
     compiled: bool
     preview: dict[str, np.ndarray] | None = None
+    #: The sweep that produced the records (scenario, dispersions, seed), if known.
+    spec: SweepSpec | None = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return int(self.columns["sample"].size)
@@ -780,7 +789,7 @@ def sweep(
         raise InputError("chunk", f"must be an integer >= 1, got {short(chunk)}")
     parts = _chunks(int(samples), chunk)
     bar = _progress(int(samples), progress)
-    writer = None if out_path is None else _RecordWriter(out_path)
+    writer = None if out_path is None else _RecordWriter(out_path, spec, int(samples))
     sink = _Sink(parts, writer, keep, bar, workers if scheduler is None else None)
     try:
         if scheduler is not None:
@@ -792,7 +801,7 @@ def sweep(
                 sink.add(a, b, rec)
         else:
             _run_pool(spec, parts, workers, sink)
-        result = sink.result(_engine(spec).compiled)
+        result = sink.result(_engine(spec).compiled, spec)
         if writer is not None:
             writer.commit()
     except BaseException:
@@ -881,12 +890,12 @@ class _Sink:
                 col[a : a + m] = rec[k][:m]
         self.filled = b
 
-    def result(self, compiled: bool) -> SweepResult:
+    def result(self, compiled: bool, spec: SweepSpec | None = None) -> SweepResult:
         assert not self.pending and self.next == len(self.starts) and self.filled == self.total
         names = self.names or []
         outputs = tuple(k for k in OUTPUTS if k in names)
         inputs = tuple(k for k in names if k != "sample" and not _is_output(k))
-        return SweepResult(self.columns, inputs, outputs, compiled, self.preview)
+        return SweepResult(self.columns, inputs, outputs, compiled, self.preview, spec)
 
 
 def _duration(seconds: float) -> str:
@@ -1109,8 +1118,9 @@ def check_records_path(path: str | Path, option: str = "--out") -> Path:
 class _RecordWriter:
     """Records streamed chunk by chunk to a temporary file, renamed by commit()."""
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, spec: SweepSpec | None = None, samples: int | None = None):
         self.path = path
+        self.spec, self.samples = spec, samples
         self.tmp = _paths.temporary_beside(path)
         self.names: list[str] | None = None
         self.fh = None
@@ -1123,7 +1133,12 @@ class _RecordWriter:
             import pyarrow as pa
             import pyarrow.parquet as pq
 
+            from docking.report import parquet_metadata
+
             table = pa.table({k: np.asarray(rec[k]) for k in self.names})
+            # scenario, seed, version and units travel with the records
+            meta = parquet_metadata(self.spec, self.names, self.samples)
+            table = table.replace_schema_metadata(meta)
             if self.parquet is None:
                 self.parquet = pq.ParquetWriter(self.tmp, table.schema)
             self.parquet.write_table(table)
@@ -1158,7 +1173,7 @@ def write_records(result: SweepResult, path: str | Path) -> Path:
     """Write the records as Parquet (``.parquet``) or CSV (``.csv``, 17 digits),
     through a temporary file renamed at the end."""
     p = check_records_path(path)
-    w = _RecordWriter(p)
+    w = _RecordWriter(p, result.spec, len(result))
     try:
         w.write(result.columns)
         w.commit()
@@ -1204,44 +1219,11 @@ def most_correlated(columns: Mapping[str, np.ndarray], output: str, inputs) -> s
 
 
 def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
-    """One histogram per key output and one scatter against its most correlated input."""
-    import matplotlib
+    """One histogram per key output and one scatter against its most correlated input
+    (:func:`docking.sweep_plots.write_plots`)."""
+    from docking.sweep_plots import write_plots as _write
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    cols = result.columns
-    for name in result.outputs:
-        y = np.asarray(cols[name], dtype=float)
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.hist(y, bins=60)
-        ax.set_xlabel(OUTPUTS[name])
-        ax.set_ylabel("samples")
-        ax.set_title(f"{name}: p99 {np.percentile(y, 99):.4g}, max {y.max():.4g}")
-        fig.tight_layout()
-        path = out / f"hist_{name}.{fmt}"
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
-        xname = most_correlated(cols, name, result.inputs)
-        if xname is None:
-            continue
-        x = np.asarray(cols[xname], dtype=float)
-        r = float(np.corrcoef(x, y)[0, 1])
-        fig, ax = plt.subplots(figsize=(6, 4))
-        ax.scatter(x, y, s=2, alpha=0.4)
-        ax.set_xlabel(xname)
-        ax.set_ylabel(OUTPUTS[name])
-        ax.set_title(f"{name} vs {xname} (r = {r:.3f})")
-        fig.tight_layout()
-        path = out / f"scatter_{name}.{fmt}"
-        fig.savefig(path)
-        plt.close(fig)
-        written.append(path)
-    return written
+    return _write(result, outdir, fmt)
 
 
 __all__ = [

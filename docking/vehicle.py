@@ -40,12 +40,16 @@ class Vehicle:
     def __post_init__(self) -> None:
         n = self.name
         set_ = object.__setattr__
-        set_(self, "mass", v.scalar(self.mass, f"{n}.mass", positive=True))
-        set_(self, "inertia", v.inertia(self.inertia, f"{n}.inertia"))
-        set_(self, "velocity", v.vector(self.velocity, f"{n}.velocity"))
-        set_(self, "angular_velocity", v.vector(self.angular_velocity, f"{n}.angular_velocity"))
+        set_(self, "mass", v.indexed(v.scalar, self.mass, f"{n}.mass", 0, positive=True))
+        set_(self, "inertia", v.indexed(v.inertia, self.inertia, f"{n}.inertia", 2))
+        set_(self, "velocity", v.indexed(v.vector, self.velocity, f"{n}.velocity", 1))
+        set_(
+            self,
+            "angular_velocity",
+            v.indexed(v.vector, self.angular_velocity, f"{n}.angular_velocity", 1),
+        )
         att = np.eye(3) if self.attitude is None else self.attitude
-        set_(self, "attitude", v.rotation(att, f"{n}.attitude"))
+        set_(self, "attitude", v.indexed(v.rotation, att, f"{n}.attitude", 2))
         v.batch_size(self._batched())
 
     def _batched(self):
