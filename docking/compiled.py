@@ -24,7 +24,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import casadi as ca
@@ -100,6 +100,50 @@ def compile_function(
     return loaded, True
 
 
+def compile_keyed(
+    name: str,
+    key: Sequence[str],
+    make: Callable[[], ca.Function],
+    *,
+    compiler: str | None = None,
+    flags: Sequence[str] = DEFAULT_FLAGS,
+    build: bool = True,
+) -> tuple[ca.Function, bool]:
+    """Like :func:`compile_function`, but the library is found by ``key`` (a
+    description of what ``make()`` builds) without building the function:
+    a warm start only loads the library.  ``build=False`` never compiles
+    (returns ``(None, False)`` when the library is not on disk).
+    """
+    cc = compiler_command(compiler)
+    h = hashlib.sha256()
+    for part in (*key, ca.__version__, cc, "\0".join(flags), sys.platform):
+        h.update(part.encode() + b"\0")
+    digest = h.hexdigest()[:24]
+    lib = cache_dir() / f"{name}-{digest}.so"
+    if (name, digest) in _LOADED:
+        return _LOADED[(name, digest)], True
+    if not lib.exists():
+        if not build:
+            return None, False
+        exe = shutil.which(cc)
+        if exe is None:
+            _notice(cc, f"C compiler {cc!r} not found")
+            return None, False
+        fn = make()
+        if fn.name() != name:
+            raise ValueError(f"function {fn.name()!r} built for the library {name!r}")
+        try:
+            _build(_source(fn), lib, exe, flags)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = getattr(exc, "stderr", "") or str(exc)
+            first = (detail.strip().splitlines() or [""])[0][:200]
+            _notice(cc, f"compiling with {cc!r} failed ({first})")
+            return None, False
+    loaded = ca.external(name, str(lib))
+    _LOADED[(name, digest)] = loaded
+    return loaded, True
+
+
 def _build(source: str, lib: Path, exe: str, flags: Sequence[str]) -> None:
     lib.parent.mkdir(parents=True, exist_ok=True)
     # Build in a private temporary directory, then rename: concurrent workers
@@ -135,4 +179,11 @@ def mapped(
     return compile_function(m, compiler=compiler, flags=flags)
 
 
-__all__ = ["DEFAULT_FLAGS", "cache_dir", "compile_function", "compiler_command", "mapped"]
+__all__ = [
+    "DEFAULT_FLAGS",
+    "cache_dir",
+    "compile_function",
+    "compile_keyed",
+    "compiler_command",
+    "mapped",
+]

@@ -16,6 +16,7 @@ instead (:data:`ForceLaw`); ``state`` is a :class:`ManeuverState`.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -26,8 +27,18 @@ from numpy.typing import ArrayLike
 
 from docking import _validate as v
 
+#: The parameters of one force in the integrator's parameter vector, in order:
+#: (name, size, unit, description).  :meth:`ControlForce.params` and
+#: :func:`expressions` follow it; :mod:`docking.engine` lays out p from it.
+PARAMETERS: tuple[tuple[str, int, str, str], ...] = (
+    ("lever_arm", 3, "m", "L, point of application from M's mass centre, main axes"),
+    ("direction", 3, "1", "d, unit line of action fixed in M"),
+    ("axis", 3, "1", "a, unit feedback axis fixed in M"),
+    ("k_attitude", 1, "N/rad", "attitude gain"),
+    ("k_rate", 1, "N s/rad", "rate gain"),
+)
 #: Parameters per force in the integrator's parameter vector.
-N_FORCE_PARAMS = 11
+N_FORCE_PARAMS = sum(size for _, size, _, _ in PARAMETERS)
 
 # Below this squared sine of half the rotation angle, θ uses its series: the
 # closed form's derivative is 0/0 at θ = 0, where the integration starts.
@@ -137,21 +148,41 @@ def params(forces: Sequence[ControlForce]) -> np.ndarray:
     return np.concatenate([f.params() for f in forces])
 
 
+@functools.cache
+def resultant_function(count: int) -> ca.Function:
+    """(L, F_k) of ``count`` forces (each 3 x count, one column per force) ->
+    resultant F = Σ F_k and moment N = Σ L_k x F_k about M's mass centre
+    (Eqs. 11, 13): the one place the moment of the control forces is formed."""
+    L, F = ca.SX.sym("L", 3, count), ca.SX.sym("F", 3, count)
+    Fs, Ns = ca.SX.zeros(3), ca.SX.zeros(3)
+    for k in range(count):
+        Fs += F[:, k]
+        Ns += ca.cross(L[:, k], F[:, k])
+    return ca.Function("force_resultant", [L, F], [Fs, Ns], ["L", "F_k"], ["F", "N"])
+
+
+def resultant(levers: np.ndarray, forces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Numeric :func:`resultant_function`: levers and forces (K, 3) -> F, N."""
+    levers, forces = np.asarray(levers, dtype=float), np.asarray(forces, dtype=float)
+    F, N = resultant_function(len(forces))(levers.T, forces.T)
+    return np.asarray(F, dtype=float).ravel(), np.asarray(N, dtype=float).ravel()
+
+
 def expressions(quat, Omega, p, count: int) -> tuple[list[ca.SX], ca.SX, ca.SX]:
     """Per-force vectors, resultant F and moment N = Σ L_k x F_k (SX), from the
     parameter vector ``p`` of ``count`` forces."""
     theta = rotation_vector(quat)
     each: list[ca.SX] = []
-    F = ca.SX.zeros(3)
-    N = ca.SX.zeros(3)
+    levers: list[ca.SX] = []
     for k in range(count):
         b = k * N_FORCE_PARAMS
         L, d, a = p[b : b + 3], p[b + 3 : b + 6], p[b + 6 : b + 9]
         k_att, k_rate = p[b + 9], p[b + 10]
-        Fk = -(k_att * ca.dot(theta, a) + k_rate * ca.dot(Omega, a)) * d
-        each.append(Fk)
-        F += Fk
-        N += ca.cross(L, Fk)
+        each.append(-(k_att * ca.dot(theta, a) + k_rate * ca.dot(Omega, a)) * d)
+        levers.append(L)
+    if not count:
+        return each, ca.SX.zeros(3), ca.SX.zeros(3)
+    F, N = resultant_function(count)(ca.horzcat(*levers), ca.horzcat(*each))
     return each, F, N
 
 

@@ -45,7 +45,7 @@ from docking import _loader
 from docking import _validate as v
 from docking import forces as fz
 from docking.profiles import N_PARAMS as N_MOTION_PARAMS
-from docking.profiles import Motion, quaternion_matrix
+from docking.profiles import Motion, quaternion_matrix, quaternion_matrix_np
 
 Method = Literal["cvodes", "erk"]
 METHODS: tuple[str, ...] = ("cvodes", "erk")
@@ -249,6 +249,49 @@ def _model(
     return model
 
 
+def model(
+    motion: Motion, n_forces: int, samples: int, rtol: float, method: str, first_integral: bool
+):
+    """The integrator and the sampled-output function of a maneuver structure
+    (cached by ``motion.key``): ``.integrator`` maps (x0, p) to the states on
+    the grid of :func:`grid`; ``.outputs`` maps (τ row, states, p) to the
+    sampled outputs.  p is laid out by :func:`parameter_vector`."""
+    return _model(motion, n_forces, samples, rtol, method, first_integral)
+
+
+def integrator_options(method: str, rtol: float) -> dict:
+    """Options of the maneuver's ``casadi.integrator`` for ``method`` and ``rtol``."""
+    return _opts(method, rtol)
+
+
+def grid(samples: int) -> list[float]:
+    """The output grid in normalised time τ = t/T."""
+    return _grid(samples)
+
+
+def state_size(motion: Motion, first_integral: bool) -> int:
+    """Length of the scaled integrator state."""
+    return _n_state(motion, first_integral)
+
+
+def parameter_vector(*, M, I, m, i, g, T, vs, VC0, H0c, motion, forces):
+    """The integrator's parameter vector (SX, MX or numbers, via ``casadi.vertcat``)
+    in the layout of the right-hand side: masses, inertias (row-major), g, T, the
+    velocity scale V_s, V^c_0 (Eq. 12), H^c_0, the motion's and the forces' parameters."""
+    return ca.vertcat(M, I, m, i, g, T, vs, VC0, H0c, motion, forces)
+
+
+def initial_state(Omega0, T, first_integral: bool, aux0=()):
+    """The scaled initial state: identity attitude, Ω̃ = Ω0 T (rates only), ΔV = 0."""
+    parts = [ca.DM([1.0, 0.0, 0.0, 0.0])]
+    if not first_integral:
+        parts.append(Omega0 * T)
+    parts.append(ca.DM.zeros(3))
+    if len(aux0):
+        parts.append(ca.DM(np.asarray(aux0, dtype=float)))
+    return ca.vertcat(*parts)
+
+
 def _velocity_scale(motion: Motion, gravity: np.ndarray, VC0: np.ndarray) -> float:
     start = motion.at_start()
     T = motion.duration
@@ -386,7 +429,7 @@ def _result(res: dict, T: float, samples: int) -> ManeuverResult:
     t = np.linspace(0.0, T, samples)
     att = res["attitude"]
     att = att / np.linalg.norm(att, axis=1, keepdims=True)
-    R_T = _quat_to_matrix(att[-1])
+    R_T = quaternion_matrix_np(att[-1])
     return ManeuverResult(
         t=t,
         Omega=res["Omega"],
@@ -406,17 +449,6 @@ def _result(res: dict, T: float, samples: int) -> ManeuverResult:
         C=res["C"].reshape(samples, 3, 3),
         nu=res["nu"],
         lever_arm=res["lever_arm"],
-    )
-
-
-def _quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
     )
 
 
@@ -464,8 +496,7 @@ def _state(x: np.ndarray, T: float, vs: float, VC0: np.ndarray) -> fz.ManeuverSt
 
 def _apply_law(law, t: float, state: fz.ManeuverState):
     levers, forces = fz.evaluate_law(law, t, state)
-    F = forces.sum(axis=0) if len(forces) else np.zeros(3)
-    N = np.cross(levers, forces).sum(axis=0) if len(forces) else np.zeros(3)
+    F, N = fz.resultant(levers, forces) if len(forces) else (np.zeros(3), np.zeros(3))
     return levers, forces, F, N
 
 
@@ -516,4 +547,14 @@ def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict
     return res
 
 
-__all__ = ["METHODS", "ManeuverResult", "integrate"]
+__all__ = [
+    "METHODS",
+    "ManeuverResult",
+    "grid",
+    "initial_state",
+    "integrate",
+    "integrator_options",
+    "model",
+    "parameter_vector",
+    "state_size",
+]

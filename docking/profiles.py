@@ -43,6 +43,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from docking import _loader
 from docking import _validate as v
 
 TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none")
@@ -54,18 +55,36 @@ CONSISTENCY_TOL = 1e-9
 #: A user profile: a function of the CasADi time symbol (an SX scalar).
 TimeFunction = Callable[[ca.SX], object]
 
-# Layout of the numeric parameter vector of every motion (one layout for all, so
-# a compiled integrator can be reused across scenarios with the same profiles).
-_P_RHO, _P_S0, _P_ST, _P_C0, _P_AXIS, _P_ANGLE, _P_T = (
-    slice(0, 3),
-    slice(3, 6),
-    slice(6, 9),
-    slice(9, 18),
-    slice(18, 21),
-    21,
-    22,
+#: The numeric parameters of every profile motion, in order: (name, size, unit,
+#: description).  One layout for all profiles, so a compiled integrator serves
+#: every scenario with the same profiles; :mod:`docking.engine` lays its
+#: parameter vector out from this table (names shared with the contact ports
+#: are the same quantity).
+PARAMETERS: tuple[tuple[str, int, str, str], ...] = (
+    ("rendezvous_point", 3, "m", "rho, m's port from m's mass centre, rendezvous axes"),
+    ("main_point", 3, "m", "s(0), the contact point from M's mass centre, main axes"),
+    ("port_position", 3, "m", "s(T), the port position at latching, main axes"),
+    ("C", 9, "1", "C(0), m's attitude at contact, rendezvous -> main axes (row-major)"),
+    ("axis", 3, "1", "unit axis of the rotation C(T) C(0)^T, main axes"),
+    ("angle", 1, "rad", "angle of the rotation C(T) C(0)^T"),
+    ("T", 1, "s", "duration of the maneuver"),
 )
-N_PARAMS = 23
+
+
+def _slices() -> dict[str, slice | int]:
+    out: dict[str, slice | int] = {}
+    k = 0
+    for name, size, _, _ in PARAMETERS:
+        out[name] = k if size == 1 else slice(k, k + size)
+        k += size
+    return out
+
+
+_SLICES = _slices()
+_P_RHO, _P_S0, _P_ST, _P_C0, _P_AXIS, _P_ANGLE, _P_T = (
+    _SLICES[name] for name, _, _, _ in PARAMETERS
+)
+N_PARAMS = sum(size for _, size, _, _ in PARAMETERS)
 
 #: Outputs of :attr:`Motion.function`, in order (matrices flattened row-major).
 OUTPUTS: tuple[tuple[str, int, str], ...] = (
@@ -166,13 +185,18 @@ def axis_angle(R: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def quaternion_matrix(quat) -> ca.SX:
-    """Rotation matrix of a unit quaternion (scalar first), SX."""
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    return ca.vertcat(
-        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
+    """Rotation matrix of a unit quaternion (scalar first), SX: the generated
+    ``quaternion_dcm`` (the one quaternion -> DCM conversion)."""
+    return from_row_major(_loader.load("quaternion_dcm").function(quat))
+
+
+def quaternion_matrix_np(quat: ArrayLike) -> np.ndarray:
+    """Numeric :func:`quaternion_matrix`: (..., 4) -> (..., 3, 3)."""
+    q = np.asarray(quat, dtype=float)
+    fn = _loader.load("quaternion_dcm").function
+    flat = q.reshape(-1, 4)
+    R = np.asarray(fn.map(flat.shape[0])(flat.T), dtype=float).T
+    return R.reshape(q.shape[:-1] + (3, 3))
 
 
 def quaternion_product(a, b) -> ca.SX:
@@ -387,7 +411,7 @@ def motion(
     key = None
     if isinstance(translation, str) and isinstance(rotation, str):
         key = ("profiles", translation, rotation)
-        fn = _profile_function(translation, rotation)
+        fn = profile_function(translation, rotation)
     else:
         fn = _motion_function(translation, rotation)
     m = Motion(fn, None, params, np.zeros(0), T, key)
@@ -403,7 +427,9 @@ def motion(
 
 
 @functools.cache
-def _profile_function(translation: str, rotation: str) -> ca.Function:
+def profile_function(translation: str, rotation: str) -> ca.Function:
+    """The :attr:`Motion.function` of a pair of built-in profiles, (t, p, c) ->
+    :data:`OUTPUTS`, with p laid out as :data:`PARAMETERS`."""
     # Built-in profiles differ only in the numeric parameters: one function each.
     return _motion_function(translation, rotation)
 

@@ -16,6 +16,9 @@ from typing import Any
 import numpy as np
 
 from docking import _validate as v
+from docking import engine
+from docking._batch import evaluate
+from docking._loader import load
 from docking.contact import ContactResult
 from docking.latch import LatchResult, latch
 from docking.maneuver import ManeuverResult, integrate
@@ -73,6 +76,16 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
     problems = sc.problems()
     if problems:
         raise ScenarioError(problems)
+    if engine.supports(sc):
+        # The engine at N = 1: one function from p to every output (compiled
+        # when its library is already in the disk cache).
+        res_c, res_m, res_l = engine.run(sc, compiled="cached")
+        _finite("contact", res_c.to_dict())
+        if res_m is not None:
+            _finite("maneuver", res_m.to_dict())
+        if res_l is not None:
+            _finite("latch", res_l.to_dict())
+        return SimulationResult(sc, res_c, res_m, res_l)
     res_c = sc.solve_contact()
     _finite("contact", res_c.to_dict())
     if sc.maneuver is None:
@@ -80,14 +93,13 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
 
     mv = sc.maneuver
     M, m = float(sc.main.mass), float(sc.rendezvous.mass)
-    VC0 = (M * np.asarray(res_c.V0) + m * np.asarray(res_c.v0)) / (M + m)  # Eq. (12)
     res_m = integrate(
         main_mass=M,
         main_inertia=sc.main.inertia,
         rendezvous_mass=m,
         rendezvous_inertia=sc.rendezvous.inertia,
         Omega0=res_c.Omega0,
-        VC0=VC0,
+        VC0=cmc_velocity(M, res_c.V0, m, res_c.v0),
         H0c=res_c.H0c,
         motion=sc.motion(),
         forces=mv.forces,
@@ -104,6 +116,19 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
         res_l = _latch(sc, res_m)
         _finite("latch", res_l.to_dict())
     return SimulationResult(sc, res_c, res_m, res_l)
+
+
+def cmc_velocity(M, V, m, v) -> np.ndarray:
+    """V^c, Eq. (12), from the generated ``cmc_velocity`` (batched over a leading axis)."""
+    gen = load("cmc_velocity")
+    args = {
+        "M": np.asarray(M, float),
+        "V": np.asarray(V, float),
+        "m": np.asarray(m, float),
+        "v": np.asarray(v, float),
+    }
+    batch = None if args["V"].ndim == 1 else args["V"].shape[0]
+    return evaluate(gen, args, batch)["VC"]
 
 
 def _check_relative_end(sc: Scenario, res: ManeuverResult) -> None:

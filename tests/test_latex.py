@@ -199,7 +199,8 @@ def planar():
 def test_one_fragment_per_registered_phase_is_emitted(forms, frags):
     """(test_golden compares the files themselves with generated/.)"""
     files = render(forms)
-    phases = {phase_of(cf) for cf in forms.values()}
+    # derive.frames holds the shared plumbing (Eq. 12, quaternion -> DCM), not exported
+    phases = {phase_of(cf) for cf in forms.values() if cf.module != "derive.frames"}
     assert "" not in phases, "a derivation that belongs to no paper phase"
     expected = {f"latex/{p}.tex" for p in phases}
     if examples_fragment() is not None:

@@ -1,0 +1,639 @@
+"""The docking engine: the whole docking as one differentiable CasADi function.
+
+For a scenario *structure* (:class:`Structure`: the contact model, the profile
+kinds, the number of control forces, the output grid and the integrator), the
+engine builds one ``casadi.Function`` ``docking_engine(p) -> outputs``:
+
+1. contact, Eqs. (1)-(10) (generated ``contact_prescribed`` or
+   ``contact_torque_free``), with q̇_c = ṡ(0+) and ν0 = ν(0+) from the
+   prescribed motion when there is a maneuver;
+2. V^c_0 by Eq. (12) (generated ``cmc_velocity``), then the maneuver,
+   Eqs. (11)-(22): a ``casadi.integrator`` node inside the same graph
+   (:mod:`docking.maneuver`), its states mapped to the sampled outputs;
+3. latch, Eqs. (23)-(33) (generated ``latch``), from the prescribed motion
+   and the integrated Ω_T, V^c_T at T.
+
+The function is differentiable end to end (``jacobian``, ``forward`` and
+``reverse`` go through the integrator's sensitivities).  Its input p is one
+flat vector laid out by :func:`layout`, which is built from the generated
+functions' ports (names, shapes, descriptions and units as derive emits them)
+and the parameter tables of :mod:`docking.profiles` and :mod:`docking.forces`;
+nothing is numbered by hand.  Outputs are named ``contact_*``, ``maneuver_*``
+and ``latch_*`` (:func:`output_names`); sampled maneuver outputs have one
+column per sample.
+
+The function is built once per structure and cached in the process.  With
+``compiled=True`` it is code-generated to C, compiled once and kept on disk
+(:mod:`docking.compiled`), keyed by the structure, the casadi version, the
+compiler, its flags and a hash of the generated functions and of the engine's
+sources; ``compiled="cached"`` uses such a library only if it is already
+there.  Without a C compiler the CasADi virtual machine runs the same graph.
+
+Typical use::
+
+    st = structure(scenario)
+    p = pack(scenario)
+    out = function(st)(p=p)          # dict of casadi.DM
+    res = unpack(st, out, p)         # numpy arrays, per phase
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import casadi as ca
+import numpy as np
+
+from docking import _loader
+from docking import compiled as cc
+from docking import forces as fz
+from docking import maneuver as mv
+from docking import profiles as pf
+from docking._validate import InputError
+
+#: Contact model -> generated function.
+CONTACT_FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
+
+#: C compiler flags of the compiled engine (part of its cache key): no fast-math
+#: and no FMA contraction, so the compiled numbers are the VM's IEEE numbers;
+#: ``-fno-semantic-interposition`` lets CasADi's small helpers be inlined.
+FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
+
+#: Scenario key of each parameter that is a scenario value as it stands.
+SCENARIO_KEYS: dict[str, str] = {
+    "M": "main.mass",
+    "I": "main.inertia",
+    "U0": "main.velocity",
+    "Lambda0": "main.angular_velocity",
+    "m": "rendezvous.mass",
+    "i": "rendezvous.inertia",
+    "C": "rendezvous.attitude",
+    "u0": "rendezvous.velocity",
+    "lambda0": "rendezvous.angular_velocity",
+    "main_point": "contact.main_point",
+    "rendezvous_point": "contact.rendezvous_point",
+    "qdot_c": "contact.relative_velocity",
+    "nu0": "contact.relative_angular_velocity",
+    "g": "maneuver.gravity",
+    "T": "maneuver.duration",
+    "port_position": "latch.port_position",
+    "latch_point": "latch.main_point",
+}
+
+
+@dataclass(frozen=True)
+class Structure:
+    """What fixes the engine's graph: everything but the numbers in p.
+
+    ``translation``/``rotation`` are None for a contact-only scenario;
+    ``samples``, ``rtol`` and ``method`` then do not matter (0, 0.0, "").
+    """
+
+    model: Literal["prescribed", "torque-free"]
+    translation: str | None = None
+    rotation: str | None = None
+    n_forces: int = 0
+    samples: int = 0
+    rtol: float = 0.0
+    method: str = ""
+    latch: bool = False
+
+    @property
+    def maneuver(self) -> bool:
+        return self.translation is not None
+
+    @property
+    def first_integral(self) -> bool:
+        """Without control forces the maneuver uses Eq. (17), as ``integrate("auto")``."""
+        return self.n_forces == 0
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One parameter in p: ``p[start:stop]`` (matrices row-major)."""
+
+    name: str  #: port name (as in ``generated/``), or ``force[k].<name>``
+    shape: tuple[int, ...]  #: () scalar, (3,) vector, (3, 3) matrix
+    unit: str  #: SI unit, "1" when dimensionless
+    description: str
+    key: str | None  #: the scenario key it comes from, when it is one as it stands
+    start: int
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=int))
+
+    @property
+    def stop(self) -> int:
+        return self.start + self.size
+
+
+_UNIT = re.compile(r"\s*\[([^\[\]]+)\]\s*$")
+
+
+def _split_unit(description: str) -> tuple[str, str]:
+    m = _UNIT.search(description)
+    if m is None:
+        return description, "1"
+    return description[: m.start()], m.group(1)
+
+
+def _shape(port_shape: tuple[int, int]) -> tuple[int, ...]:
+    if port_shape == (1, 1):
+        return ()
+    if port_shape[1] == 1:
+        return (port_shape[0],)
+    return tuple(port_shape)
+
+
+def supports(scenario) -> bool:
+    """Whether a :class:`~docking.Scenario` runs through the engine: a maneuver
+    given by built-in profiles and :class:`~docking.forces.ControlForce` lists
+    (user functions of time, force laws and the (q, ν) form use
+    :func:`docking.maneuver.integrate`)."""
+    mvs = scenario.maneuver
+    if mvs is None:
+        return True
+    return (
+        isinstance(mvs.translation, str)
+        and isinstance(mvs.rotation, str)
+        and not callable(mvs.forces)
+        and not scenario.relative_form
+    )
+
+
+def structure(scenario) -> Structure:
+    """The :class:`Structure` of a :class:`~docking.Scenario`."""
+    if not supports(scenario):
+        raise InputError(
+            "maneuver",
+            "the engine needs a maneuver given by profiles and ControlForces "
+            "(not user functions of time, a force law or q(t), nu(t))",
+        )
+    model = scenario.contact.model
+    mvs = scenario.maneuver
+    if mvs is None:
+        return Structure(model)
+    return Structure(
+        model,
+        mvs.translation,
+        mvs.rotation,
+        len(mvs.forces),
+        int(mvs.samples),
+        float(mvs.rtol),
+        str(mvs.method),
+        scenario.latch is not None,
+    )
+
+
+@functools.cache
+def layout(st: Structure) -> tuple[Slot, ...]:
+    """Every slot of p, in order, with its unit (see ``docs/engine.md``).
+
+    The contact ports of the generated closed form come first (without q̇_c
+    and ν0 when a maneuver prescribes them), then g (a port of
+    ``maneuver_rates``), the motion parameters of :data:`docking.profiles.PARAMETERS`
+    not already present, each force's :data:`docking.forces.PARAMETERS`, and
+    the latching point (a port of ``latch``).
+    """
+    slots: list[Slot] = []
+
+    def add(name, shape, unit, description, key) -> None:
+        start = slots[-1].stop if slots else 0
+        slots.append(Slot(name, shape, unit, description, key, start))
+
+    def add_port(name, port_shape, text) -> None:
+        desc, unit = _split_unit(text)
+        add(name, _shape(port_shape), unit, desc, SCENARIO_KEYS.get(name))
+
+    implied = {"qdot_c", "nu0"} if st.maneuver else set()
+    for name, shape, text in _loader.load(CONTACT_FUNCTIONS[st.model]).inputs:
+        if name not in implied:
+            add_port(name, shape, text)
+    if st.maneuver:
+        rates = {n: (s, t) for n, s, t in _loader.load("maneuver_rates").inputs}
+        add_port("g", *rates["g"])
+        have = {s.name for s in slots}
+        for name, size, unit, desc in pf.PARAMETERS:
+            if name not in have:
+                add(name, () if size == 1 else (size,), unit, desc, SCENARIO_KEYS.get(name))
+        for k in range(st.n_forces):
+            for name, size, unit, desc in fz.PARAMETERS:
+                key = f"maneuver.force[{k}].{name}"
+                add(f"force[{k}].{name}", () if size == 1 else (size,), unit, desc, key)
+        if st.latch:
+            latch_in = {n: (s, t) for n, s, t in _loader.load("latch").inputs}
+            add_port("latch_point", *latch_in["latch_point"])
+    return tuple(slots)
+
+
+def size(st: Structure) -> int:
+    """Length of p."""
+    return layout(st)[-1].stop
+
+
+def _motion_values(scenario) -> dict[str, np.ndarray]:
+    mo = scenario.motion()
+    out, k = {}, 0
+    for name, size_, _, _ in pf.PARAMETERS:
+        out[name] = np.asarray(mo.params[k : k + size_], dtype=float)
+        k += size_
+    return out
+
+
+def pack(scenario, st: Structure | None = None) -> np.ndarray:
+    """p of a :class:`~docking.Scenario` (validated as it was built)."""
+    st = structure(scenario) if st is None else st
+    sc = scenario
+    vals: dict[str, Any] = {
+        "M": sc.main.mass,
+        "I": sc.main.inertia,
+        "U0": sc.main.velocity,
+        "Lambda0": sc.main.angular_velocity,
+        "m": sc.rendezvous.mass,
+        "i": sc.rendezvous.inertia,
+        "C": sc.rendezvous.attitude,
+        "u0": sc.rendezvous.velocity,
+        "lambda0": sc.rendezvous.angular_velocity,
+        "main_point": sc.contact.main_point,
+        "rendezvous_point": sc.contact.rendezvous_point,
+    }
+    if st.maneuver:
+        vals.update(_motion_values(sc))
+        vals["g"] = sc.maneuver.gravity
+        for k, f in enumerate(sc.maneuver.forces):
+            for name, _, _, _ in fz.PARAMETERS:
+                vals[f"force[{k}].{name}"] = getattr(f, name)
+        if st.latch:
+            vals["latch_point"] = sc.latch.main_point
+    else:
+        vals["qdot_c"] = sc.contact.relative_velocity
+        if st.model == "prescribed":
+            nu0 = sc.contact.relative_angular_velocity
+            vals["nu0"] = np.zeros(3) if nu0 is None else nu0
+    return pack_values(st, vals)
+
+
+def pack_values(st: Structure, values: Mapping[str, Any], n: int | None = None) -> np.ndarray:
+    """p from values keyed by slot name: shape (size,), or (n, size) for n cases
+    (each value then (n, *shape) or one case broadcast)."""
+    L = layout(st)
+    rows = 1 if n is None else n
+    p = np.empty((rows, L[-1].stop))
+    for s in L:
+        if s.name not in values:
+            raise KeyError(f"no value for engine parameter {s.name!r}")
+        a = np.asarray(values[s.name], dtype=float)
+        p[:, s.start : s.stop] = a.reshape(-1, s.size) if a.size != s.size else a.reshape(s.size)
+    return p[0] if n is None else p
+
+
+def _velocity_scale(q0, sdot0, g, T, VC0):
+    """Symbolic twin of :func:`docking.maneuver`'s velocity scale V_s (it only
+    scales the integrator's state, so its value does not change the solution)."""
+    span = ca.norm_2(q0) + ca.norm_2(sdot0) * T
+    vs = ca.fmax(ca.fmax(ca.norm_2(g) * T, span / T), ca.norm_2(VC0) * 1e-6)
+    return ca.if_else(vs > 0, vs, 1.0)
+
+
+def _contact_outputs() -> tuple[tuple[str, tuple[int, int], str], ...]:
+    return _loader.load("contact_prescribed").outputs
+
+
+#: Sampled outputs of the maneuver (one column per sample), as ``maneuver_<name>``.
+SAMPLED = (
+    "Omega",
+    "attitude",
+    "rotation_vector",
+    "control_force",
+    "mechanism_force",
+    "mechanism_torque",
+    "VC",
+    "hc",
+    "Hc",
+    "port_position",
+    "q",
+    "qdot_rel",
+    "C",
+    "nu",
+)
+#: Outputs of the latch closed form reported as ``latch_<name>``.
+LATCH = ("OmegaC_T", "V_T", "U_T", "R_T", "qdot_T", "impulse", "torque", "energy_loss", "HcT")
+
+
+@functools.cache
+def _build(st: Structure) -> ca.Function:
+    L = layout(st)
+    p = ca.MX.sym("p", L[-1].stop)
+    x = {s.name: p[s.start : s.stop] for s in L}
+    cgen = _loader.load(CONTACT_FUNCTIONS[st.model])
+    outs: dict[str, ca.MX] = {}
+    if st.maneuver:
+        motion_fn = pf.profile_function(st.translation, st.rotation)
+        pm = ca.vertcat(*[x[name] for name, _, _, _ in pf.PARAMETERS])
+        mo0 = motion_fn.call({"t": 0.0, "p": pm, "c": ca.MX(0, 1)})
+        x["qdot_c"] = mo0["sdot"]
+        x["nu0"] = mo0["nu"]
+    c = cgen.function.call({name: x[name] for name, _, _ in cgen.inputs})
+    for name, _, _ in cgen.outputs:
+        outs[f"contact_{name}"] = c[name]
+    if st.maneuver:
+        T = x["T"]
+        VC0 = _loader.load("cmc_velocity").function.call(
+            {"M": x["M"], "V": c["V0"], "m": x["m"], "v": c["v0"]}
+        )["VC"]
+        vs = _velocity_scale(mo0["q"], mo0["sdot"], x["g"], T, VC0)
+        forces = [x[f"force[{k}].{name}"] for k in range(st.n_forces) for name, *_ in fz.PARAMETERS]
+        P = mv.parameter_vector(
+            M=x["M"],
+            I=x["I"],
+            m=x["m"],
+            i=x["i"],
+            g=x["g"],
+            T=T,
+            vs=vs,
+            VC0=VC0,
+            H0c=c["H0c"],
+            motion=pm,
+            forces=ca.vertcat(*forces) if forces else ca.MX(0, 1),
+        )
+        model = mv.model(
+            _motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral
+        )
+        x0 = mv.initial_state(c["Omega0"], T, st.first_integral)
+        xs = model.integrator(x0=x0, p=P)["xf"]
+        grid = ca.DM(mv.grid(st.samples)).T
+        sampled = model.outputs.call({"tau": grid, "x": xs, "P": P})
+        for name in SAMPLED:
+            outs[f"maneuver_{name}"] = sampled[name]
+        Omega_T = sampled["Omega"][:, -1]
+        R_T = pf.from_row_major(_loader.load("quaternion_dcm").function(sampled["attitude"][:, -1]))
+        VC_T = R_T.T @ sampled["VC"][:, -1]  # main axes at T
+        outs["maneuver_Omega_T"] = Omega_T
+        outs["maneuver_VC_T"] = VC_T
+        if st.latch:
+            lat = _loader.load("latch").function.call(
+                {
+                    "M": x["M"],
+                    "I": x["I"],
+                    "m": x["m"],
+                    "i": x["i"],
+                    "C_T": sampled["C"][:, -1],
+                    "q_T": sampled["q"][:, -1],
+                    "qdot_rel_T": sampled["qdot_rel"][:, -1],
+                    "nu_T": sampled["nu"][:, -1],
+                    "Omega_T": Omega_T,
+                    "VC_T": VC_T,
+                    "latch_point": x["latch_point"],
+                }
+            )
+            for name in LATCH:
+                outs[f"latch_{name}"] = lat[name]
+    return ca.Function("docking_engine", [p], list(outs.values()), ["p"], list(outs))
+
+
+def _motion(st: Structure) -> pf.Motion:
+    # A profile motion is fixed by its key; the numbers travel in p.
+    return pf.Motion(
+        pf.profile_function(st.translation, st.rotation),
+        None,
+        np.zeros(pf.N_PARAMS),
+        np.zeros(0),
+        1.0,
+        ("profiles", st.translation, st.rotation),
+    )
+
+
+def output_names(st: Structure) -> tuple[str, ...]:
+    """Names of the engine function's outputs, in order."""
+    return tuple(_build(st).name_out())
+
+
+@functools.cache
+def _sources_digest() -> str:
+    """The generated functions and the engine's sources: what the graph is made of."""
+    h = hashlib.sha256()
+    h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
+    here = Path(__file__).resolve().parent
+    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "compiled.py"):
+        h.update((here / name).read_bytes())
+    return h.hexdigest()
+
+
+def _cache_key(st: Structure) -> list[str]:
+    return [repr(st), _sources_digest()]
+
+
+Compiled = bool | Literal["cached"]
+
+
+def function(st: Structure, compiled: Compiled = False, compiler: str | None = None) -> ca.Function:
+    """The engine ``docking_engine(p) -> outputs`` of a structure.
+
+    ``compiled``: False, the CasADi VM; True, C code generated and compiled
+    once (disk-cached; the VM when no C compiler works); ``"cached"``, the
+    compiled library if it is already on disk, else the VM.  CVODES cannot be
+    code-generated, so ``method="cvodes"`` always runs in the VM.
+    """
+    return _function(st, compiled, compiler)[0]
+
+
+def is_compiled(st: Structure, compiled: Compiled = True, compiler: str | None = None) -> bool:
+    """Whether :func:`function` returns a compiled library for these arguments."""
+    return _function(st, compiled, compiler)[1]
+
+
+@functools.lru_cache(maxsize=64)
+def _function(st: Structure, compiled: Compiled, compiler: str | None) -> tuple[ca.Function, bool]:
+    if not compiled or st.method == "cvodes":
+        return _build(st), False
+    fn, ok = cc.compile_keyed(
+        "docking_engine",
+        _cache_key(st),
+        lambda: _build(st),
+        compiler=compiler,
+        flags=FLAGS,
+        build=compiled is True,
+    )
+    return (fn, True) if ok else (_build(st), False)
+
+
+# --------------------------------------------------------------------------
+# evaluation and results
+# --------------------------------------------------------------------------
+
+
+def evaluate(
+    st: Structure,
+    p: np.ndarray,
+    *,
+    outputs: Sequence[str] | None = None,
+    compiled: Compiled = False,
+    compiler: str | None = None,
+    index: np.ndarray | None = None,
+) -> dict[str, np.ndarray]:
+    """The engine on n cases: p (n, size) -> {output: (n, rows * columns)}.
+
+    Each case is one call through a zero-copy buffer (each maneuver is its own
+    adaptive integration, so a case's numbers do not depend on the batch).
+    Outputs not asked for are written to a scratch buffer.  Column-major per
+    case: a sampled output's row is its columns (samples) one after another.
+    ``index`` names the cases in error messages (default 0 ... n-1).
+    """
+    fn = function(st, compiled, compiler)
+    p = np.ascontiguousarray(np.atleast_2d(p), dtype=float)
+    n = p.shape[0]
+    names = fn.name_out()
+    want = set(names if outputs is None else outputs)
+    unknown = want - set(names)
+    if unknown:
+        raise KeyError(f"no engine output(s) {sorted(unknown)}; known: {names}")
+    sizes = [fn.numel_out(k) for k in range(fn.n_out())]
+    res = {nm: np.empty((n, sz)) for nm, sz in zip(names, sizes, strict=True) if nm in want}
+    scratch = {
+        k: np.empty(sz)
+        for k, (nm, sz) in enumerate(zip(names, sizes, strict=True))
+        if nm not in want
+    }
+    buf, trigger = fn.buffer()
+    for k, a in scratch.items():
+        buf.set_res(k, memoryview(a))
+    slots = [(k, res[nm]) for k, nm in enumerate(names) if nm in want]
+    index = np.arange(n) if index is None else index
+    for j in range(n):
+        buf.set_arg(0, memoryview(p[j]))
+        for k, a in slots:
+            buf.set_res(k, memoryview(a[j]))
+        try:
+            trigger()
+            failed = buf.ret() != 0
+        except RuntimeError as exc:
+            raise RuntimeError(
+                f"engine: the evaluation failed in case {int(index[j])}: {exc}"
+            ) from exc
+        if failed:
+            raise RuntimeError(
+                f"engine: the integrator failed in case {int(index[j])} "
+                "(step limit or step size underflow)"
+            )
+    return res
+
+
+def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str, dict]:
+    """One case's outputs (names -> DM or flat arrays) as numpy arrays, per phase.
+
+    Returns ``{"contact": {...}, "maneuver": {...}, "latch": {...}}`` (phases
+    the structure has): vectors (3,), sampled outputs (samples, ...), matrices
+    (3, 3) or (samples, 3, 3), with ``maneuver["t"]`` and ``["lever_arm"]``.
+    """
+    p = np.asarray(p, dtype=float).reshape(-1)
+    fn = _build(st)
+    out: dict[str, dict] = {"contact": {}}
+    for k, name in enumerate(fn.name_out()):
+        phase, key = name.split("_", 1)
+        rows = fn.size1_out(k)
+        a = np.asarray(outputs[name], dtype=float).reshape(-1)
+        if phase == "maneuver" and key in SAMPLED:
+            a = a.reshape(st.samples, rows)  # column-major (rows, samples)
+            if key == "C":
+                a = a.reshape(st.samples, 3, 3)
+            elif key == "control_force":
+                a = a.reshape(st.samples, st.n_forces, 3)
+        elif a.size == 1:
+            a = a.reshape(())
+        out.setdefault(phase, {})[key] = a
+    if st.maneuver:
+        L = {s.name: s for s in layout(st)}
+        T = p[L["T"].start]
+        m = out["maneuver"]
+        m["t"] = np.linspace(0.0, T, st.samples)
+        levers = np.array(
+            [p[L[f"force[{k}].lever_arm"].start :][:3] for k in range(st.n_forces)]
+        ).reshape(st.n_forces, 3)
+        m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+    return out
+
+
+def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
+    """(ContactResult, ManeuverResult | None, LatchResult | None) of one case."""
+    from docking.contact import ContactResult
+    from docking.latch import LatchResult
+
+    d = unpack(st, outputs, p)
+    c = ContactResult(**d["contact"])
+    if not st.maneuver:
+        return c, None, None
+    m = d["maneuver"]
+    man = mv.ManeuverResult(**{k: m[k] for k in _MANEUVER_FIELDS})
+    lat = None
+    if st.latch:
+        la = d["latch"]
+        lat = LatchResult(**{k: la[k] for k in _latch_fields()})
+    return c, man, lat
+
+
+_MANEUVER_FIELDS = (
+    "t",
+    "Omega",
+    "attitude",
+    "rotation_vector",
+    "control_force",
+    "mechanism_force",
+    "mechanism_torque",
+    "Omega_T",
+    "VC_T",
+    "VC",
+    "hc",
+    "Hc",
+    "port_position",
+    "q",
+    "qdot_rel",
+    "C",
+    "nu",
+    "lever_arm",
+)
+
+
+@functools.cache
+def _latch_fields() -> tuple[str, ...]:
+    from dataclasses import fields
+
+    from docking.latch import LatchResult
+
+    return tuple(f.name for f in fields(LatchResult))
+
+
+def run(scenario, compiled: Compiled = "cached"):
+    """One scenario through the engine: (ContactResult, ManeuverResult, LatchResult)."""
+    st = structure(scenario)
+    p = pack(scenario, st)
+    out = evaluate(st, p[None, :], compiled=compiled)
+    return results(st, {k: v[0] for k, v in out.items()}, p)
+
+
+__all__ = [
+    "CONTACT_FUNCTIONS",
+    "FLAGS",
+    "SAMPLED",
+    "SCENARIO_KEYS",
+    "Slot",
+    "Structure",
+    "evaluate",
+    "function",
+    "is_compiled",
+    "layout",
+    "output_names",
+    "pack",
+    "pack_values",
+    "results",
+    "run",
+    "size",
+    "structure",
+    "supports",
+]
