@@ -14,8 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking import _validate as v
-from docking._batch import evaluate
-from docking._loader import load
+from docking import engine
 from docking.vehicle import Vehicle
 
 Model = Literal["prescribed", "torque-free"]
@@ -115,5 +114,5 @@ def contact(
             "torque (it is omega0 - Omega0 of the result)",
         )
     batch = v.batch_size([*main._batched(), *rendezvous._batched(), *extra])
-    out = evaluate(load(_FUNCTIONS[model]), args, batch)
+    out = engine.closed_form(_FUNCTIONS[model], args, batch)
     return ContactResult(**out)

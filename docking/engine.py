@@ -50,7 +50,7 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 
-from docking import _loader
+from docking import _batch, _loader
 from docking import compiled as cc
 from docking import forces as fz
 from docking import maneuver as mv
@@ -327,8 +327,22 @@ SAMPLED = (
 LATCH = ("OmegaC_T", "V_T", "U_T", "R_T", "qdot_T", "impulse", "torque", "energy_loss", "HcT")
 
 
+def _restricted(fn: ca.Function, names: Sequence[str], name: str) -> ca.Function:
+    """``fn`` with only the outputs ``names``: an SX function of the same
+    expressions (the same operations, so the same numbers), pruned."""
+    args = [ca.SX.sym(fn.name_in(k), fn.sparsity_in(k)) for k in range(fn.n_in())]
+    res = fn.call(dict(zip(fn.name_in(), args, strict=True)))
+    return ca.Function(name, args, [res[k] for k in names], fn.name_in(), list(names))
+
+
+#: What the latch and the end-of-maneuver outputs take from the state at T.
+_END = ("Omega", "attitude", "VC", "C", "q", "qdot_rel", "nu")
+
+
 @functools.cache
-def _build(st: Structure) -> ca.Function:
+def _build(
+    st: Structure, outputs: tuple[str, ...] | None = None, packed: bool = False
+) -> ca.Function:
     L = layout(st)
     p = ca.MX.sym("p", L[-1].stop)
     x = {s.name: p[s.start : s.stop] for s in L}
@@ -369,12 +383,18 @@ def _build(st: Structure) -> ca.Function:
         x0 = mv.initial_state(c["Omega0"], T, st.first_integral)
         xs = model.integrator(x0=x0, p=P)["xf"]
         grid = ca.DM(mv.grid(st.samples)).T
-        sampled = model.outputs.call({"tau": grid, "x": xs, "P": P})
-        for name in SAMPLED:
-            outs[f"maneuver_{name}"] = sampled[name]
-        Omega_T = sampled["Omega"][:, -1]
-        R_T = pf.from_row_major(_loader.load("quaternion_dcm").function(sampled["attitude"][:, -1]))
-        VC_T = R_T.T @ sampled["VC"][:, -1]  # main axes at T
+        names = [k for k in SAMPLED if outputs is None or f"maneuver_{k}" in outputs]
+        if names:
+            sampled_fn = _restricted(model.per_sample, names, "maneuver_sampled")
+            sampled = sampled_fn.map(st.samples, "serial").call({"tau": grid, "x": xs, "P": P})
+            for name in names:
+                outs[f"maneuver_{name}"] = sampled[name]
+        end = _restricted(model.per_sample, _END, "maneuver_end").call(
+            {"tau": grid[-1], "x": xs[:, -1], "P": P}
+        )
+        Omega_T = end["Omega"]
+        R_T = pf.from_row_major(_loader.load("quaternion_dcm").function(end["attitude"]))
+        VC_T = R_T.T @ end["VC"]  # main axes at T
         outs["maneuver_Omega_T"] = Omega_T
         outs["maneuver_VC_T"] = VC_T
         if st.latch:
@@ -384,10 +404,10 @@ def _build(st: Structure) -> ca.Function:
                     "I": x["I"],
                     "m": x["m"],
                     "i": x["i"],
-                    "C_T": sampled["C"][:, -1],
-                    "q_T": sampled["q"][:, -1],
-                    "qdot_rel_T": sampled["qdot_rel"][:, -1],
-                    "nu_T": sampled["nu"][:, -1],
+                    "C_T": end["C"],
+                    "q_T": end["q"],
+                    "qdot_rel_T": end["qdot_rel"],
+                    "nu_T": end["nu"],
                     "Omega_T": Omega_T,
                     "VC_T": VC_T,
                     "latch_point": x["latch_point"],
@@ -395,6 +415,16 @@ def _build(st: Structure) -> ca.Function:
             )
             for name in LATCH:
                 outs[f"latch_{name}"] = lat[name]
+    if outputs is not None:
+        unknown = sorted(set(outputs) - set(outs))
+        if unknown:
+            raise KeyError(f"no engine output(s) {unknown}; known: {list(outs)}")
+        outs = {k: v for k, v in outs.items() if k in outputs}
+    # dense ports: an identically zero output (the torque-free torque) stays a port of zeros
+    outs = {k: ca.densify(v) for k, v in outs.items()}
+    if packed:  # one output port: one buffer pointer per case in evaluate()
+        flat = ca.vertcat(*[ca.vec(v) for v in outs.values()])
+        return ca.Function("docking_engine", [p], [flat], ["p"], ["packed"])
     return ca.Function("docking_engine", [p], list(outs.values()), ["p"], list(outs))
 
 
@@ -433,35 +463,67 @@ def _cache_key(st: Structure) -> list[str]:
 Compiled = bool | Literal["cached"]
 
 
-def function(st: Structure, compiled: Compiled = False, compiler: str | None = None) -> ca.Function:
+def function(
+    st: Structure,
+    compiled: Compiled = False,
+    compiler: str | None = None,
+    outputs: Sequence[str] | None = None,
+) -> ca.Function:
     """The engine ``docking_engine(p) -> outputs`` of a structure.
 
     ``compiled``: False, the CasADi VM; True, C code generated and compiled
     once (disk-cached; the VM when no C compiler works); ``"cached"``, the
     compiled library if it is already on disk, else the VM.  CVODES cannot be
     code-generated, so ``method="cvodes"`` always runs in the VM.
+    ``outputs``: only these outputs (in the order of :func:`output_names`);
+    what they do not need is not computed.
     """
-    return _function(st, compiled, compiler)[0]
+    return _function(st, compiled, compiler, _names(st, outputs))[0]
 
 
-def is_compiled(st: Structure, compiled: Compiled = True, compiler: str | None = None) -> bool:
-    """Whether :func:`function` returns a compiled library for these arguments."""
-    return _function(st, compiled, compiler)[1]
+def _names(st: Structure, outputs: Sequence[str] | None) -> tuple[str, ...] | None:
+    if outputs is None:
+        return None
+    want = set(outputs)
+    unknown = sorted(want - set(output_names(st)))
+    if unknown:
+        raise KeyError(f"no engine output(s) {unknown}; known: {output_names(st)}")
+    return tuple(k for k in output_names(st) if k in want)
 
 
-@functools.lru_cache(maxsize=64)
-def _function(st: Structure, compiled: Compiled, compiler: str | None) -> tuple[ca.Function, bool]:
+def is_compiled(
+    st: Structure,
+    compiled: Compiled = True,
+    compiler: str | None = None,
+    outputs: Sequence[str] | None = None,
+) -> bool:
+    """Whether :func:`function` returns a compiled library for these arguments
+    (builds and compiles it if ``compiled`` is True)."""
+    return _function(st, compiled, compiler, _names(st, outputs))[1]
+
+
+def _function(
+    st: Structure,
+    compiled: Compiled,
+    compiler: str | None,
+    outputs: tuple[str, ...] | None,
+    packed: bool = False,
+) -> tuple[ca.Function, bool]:
+    # docking.compiled remembers loaded libraries; a failed attempt is not
+    # remembered, so a compiler or a library that appears later is used.
     if not compiled or st.method == "cvodes":
-        return _build(st), False
+        return _build(st, outputs, packed), False
     fn, ok = cc.compile_keyed(
         "docking_engine",
-        _cache_key(st),
-        lambda: _build(st),
+        [*_cache_key(st), repr(outputs), repr(packed)],
+        lambda: _build(st, outputs, packed),
         compiler=compiler,
         flags=FLAGS,
         build=compiled is True,
     )
-    return (fn, True) if ok else (_build(st), False)
+    if not ok:
+        return _build(st, outputs, packed), False
+    return fn, True
 
 
 # --------------------------------------------------------------------------
@@ -482,34 +544,24 @@ def evaluate(
 
     Each case is one call through a zero-copy buffer (each maneuver is its own
     adaptive integration, so a case's numbers do not depend on the batch).
-    Outputs not asked for are written to a scratch buffer.  Column-major per
+    ``outputs`` restricts the function (:func:`function`); the outputs it
+    shares with the full function have the same bits.  Column-major per
     case: a sampled output's row is its columns (samples) one after another.
     ``index`` names the cases in error messages (default 0 ... n-1).
     """
-    fn = function(st, compiled, compiler)
+    names = _names(st, outputs)
+    fn = _function(st, compiled, compiler, names, True)[0]
+    names = output_names(st) if names is None else names
+    full = _build(st, names)
+    sizes = [full.numel_out(k) for k in range(full.n_out())]
     p = np.ascontiguousarray(np.atleast_2d(p), dtype=float)
     n = p.shape[0]
-    names = fn.name_out()
-    want = set(names if outputs is None else outputs)
-    unknown = want - set(names)
-    if unknown:
-        raise KeyError(f"no engine output(s) {sorted(unknown)}; known: {names}")
-    sizes = [fn.numel_out(k) for k in range(fn.n_out())]
-    res = {nm: np.empty((n, sz)) for nm, sz in zip(names, sizes, strict=True) if nm in want}
-    scratch = {
-        k: np.empty(sz)
-        for k, (nm, sz) in enumerate(zip(names, sizes, strict=True))
-        if nm not in want
-    }
+    packed = np.empty((n, sum(sizes)))
     buf, trigger = fn.buffer()
-    for k, a in scratch.items():
-        buf.set_res(k, memoryview(a))
-    slots = [(k, res[nm]) for k, nm in enumerate(names) if nm in want]
     index = np.arange(n) if index is None else index
     for j in range(n):
         buf.set_arg(0, memoryview(p[j]))
-        for k, a in slots:
-            buf.set_res(k, memoryview(a[j]))
+        buf.set_res(0, memoryview(packed[j]))
         try:
             trigger()
             failed = buf.ret() != 0
@@ -522,7 +574,88 @@ def evaluate(
                 f"engine: the integrator failed in case {int(index[j])} "
                 "(step limit or step size underflow)"
             )
-    return res
+    out, k = {}, 0
+    for name, sz in zip(names, sizes, strict=True):
+        out[name] = packed[:, k : k + sz]
+        k += sz
+    return out
+
+
+# --------------------------------------------------------------------------
+# the closed-form parts, batched (contact(), latch())
+# --------------------------------------------------------------------------
+
+#: Cases per compiled block of a closed form (a batch is cut into blocks, the
+#: last padded); below it, or without a compiled library, the VM path of
+#: :mod:`docking._batch` (16 cases per VM call).
+CLOSED_FORM_BLOCK = 4096
+
+
+def _closed_form_block(name: str, compiler: str | None, build: bool):
+    gen = _loader.load(name)
+    mapped_name = f"{name}_block{CLOSED_FORM_BLOCK}"
+    fn, ok = cc.compile_keyed(
+        mapped_name,
+        [repr(sorted(_loader.manifest()["files"].items())), name, str(CLOSED_FORM_BLOCK)],
+        lambda: gen.function.map(mapped_name, "serial", CLOSED_FORM_BLOCK, [], []),
+        compiler=compiler,
+        flags=FLAGS,
+        build=build,
+    )
+    return fn if ok else None
+
+
+def closed_form(
+    name: str,
+    args: Mapping[str, np.ndarray],
+    batch: int | None,
+    *,
+    compiled: Compiled = True,
+    compiler: str | None = None,
+) -> dict[str, np.ndarray]:
+    """A generated closed form (``contact_prescribed``, ``latch``, ...) on
+    validated arrays, as :func:`docking._batch.evaluate` (same arguments and
+    shapes): batches of at least :data:`CLOSED_FORM_BLOCK` cases run through
+    the compiled block (compiled once per machine when ``compiled`` is True),
+    the rest of the batch and small batches through the VM."""
+    gen = _loader.load(name)
+    n = 0 if batch is None else batch
+    block = None
+    if compiled and n >= CLOSED_FORM_BLOCK:
+        block = _closed_form_block(name, compiler, compiled is True)
+    if block is None:
+        return _batch.evaluate(gen, args, batch)
+    whole = n - n % CLOSED_FORM_BLOCK
+    ins, tails = [], {}
+    for pname, shape, _ in gen.inputs:
+        size_ = shape[0] * shape[1]
+        a = np.asarray(args[pname], dtype=float)
+        if a.size == n * size_:
+            a = np.ascontiguousarray(a.reshape(n, size_))
+            tails[pname] = a[whole:].reshape((n - whole, *_shape(shape)))
+        else:  # one case broadcast over the batch
+            tails[pname] = a
+            a = np.ascontiguousarray(
+                np.broadcast_to(a.reshape(1, size_), (CLOSED_FORM_BLOCK, size_))
+            )
+        ins.append((a, a.shape[0] == n))
+    out = {pname: np.empty((n, shape[0] * shape[1])) for pname, shape, _ in gen.outputs}
+    outs = list(out.values())
+    buf, trigger = block.buffer()
+    B = CLOSED_FORM_BLOCK
+    for b0 in range(0, whole, B):
+        for k, (a, batched) in enumerate(ins):
+            buf.set_arg(k, memoryview(a[b0 : b0 + B] if batched else a))
+        for k, r in enumerate(outs):
+            buf.set_res(k, memoryview(r[b0 : b0 + B]))
+        trigger()
+    if whole < n:
+        rest = _batch.evaluate(gen, tails, n - whole)
+        for pname, _, _ in gen.outputs:
+            out[pname][whole:] = rest[pname].reshape(n - whole, -1)
+    for pname, shape, _ in gen.outputs:
+        out[pname] = out[pname].reshape((n, *_shape(shape)))
+    return out
 
 
 def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str, dict]:
@@ -618,7 +751,9 @@ def run(scenario, compiled: Compiled = "cached"):
 
 
 __all__ = [
+    "CLOSED_FORM_BLOCK",
     "CONTACT_FUNCTIONS",
+    "closed_form",
     "FLAGS",
     "SAMPLED",
     "SCENARIO_KEYS",

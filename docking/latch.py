@@ -13,8 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking import _validate as v
-from docking._batch import evaluate
-from docking._loader import load
+from docking import engine
 from docking.vehicle import Vehicle
 
 
@@ -106,5 +105,5 @@ def latch(
         "VC_T": named["VC_T"],
         "latch_point": named["latch_point"],
     }
-    out = evaluate(load("latch"), args, batch)
+    out = engine.closed_form("latch", args, batch)
     return LatchResult(**out)

@@ -119,6 +119,7 @@ class ManeuverResult:
 class _Model:
     integrator: ca.Function
     outputs: ca.Function  # mapped over the samples: (tau, x, P) -> ...
+    per_sample: ca.Function  # the same, at one sample
 
 
 def _generated(name: str) -> ca.Function:
@@ -228,7 +229,7 @@ def _build(
     out = ca.Function(
         "maneuver_outputs", [tau, x, P], list(outs.values()), ["tau", "x", "P"], list(outs)
     )
-    return _Model(integ, out.map(samples, "serial"))
+    return _Model(integ, out.map(samples, "serial"), out)
 
 
 _CACHE: dict[tuple, _Model] = {}
@@ -255,7 +256,8 @@ def model(
     """The integrator and the sampled-output function of a maneuver structure
     (cached by ``motion.key``): ``.integrator`` maps (x0, p) to the states on
     the grid of :func:`grid`; ``.outputs`` maps (τ row, states, p) to the
-    sampled outputs.  p is laid out by :func:`parameter_vector`."""
+    sampled outputs, ``.per_sample`` is the same at one sample.  p is laid out
+    by :func:`parameter_vector`."""
     return _model(motion, n_forces, samples, rtol, method, first_integral)
 
 

@@ -144,44 +144,67 @@ def axis_angle_matrix(axis: ArrayLike, angle: float) -> np.ndarray:
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (scalar first, w >= 0) of a rotation matrix (Shepperd)."""
+    """Unit quaternion (scalar first, w >= 0) of a rotation matrix (Shepperd);
+    R of shape (3, 3) or (N, 3, 3), vectorised."""
     R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    cands = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(cands))
-    if k == 0:
-        w = math.sqrt(max(1.0 + tr, 0.0)) / 2
-        q = np.array(
-            [
-                w,
-                (R[2, 1] - R[1, 2]) / (4 * w),
-                (R[0, 2] - R[2, 0]) / (4 * w),
-                (R[1, 0] - R[0, 1]) / (4 * w),
-            ]
-        )
-    else:
-        i = k - 1
-        j, l = (i + 1) % 3, (i + 2) % 3
-        x = math.sqrt(max(1.0 + 2 * R[i, i] - tr, 0.0)) / 2
-        q = np.empty(4)
-        q[0] = (R[l, j] - R[j, l]) / (4 * x)
-        q[1 + i] = x
-        q[1 + j] = (R[j, i] + R[i, j]) / (4 * x)
-        q[1 + l] = (R[l, i] + R[i, l]) / (4 * x)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    one = R.ndim == 2
+    R = R.reshape(-1, 3, 3)
+    n = R.shape[0]
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    cands = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    best = np.argmax(cands, axis=1)
+    q = np.empty((n, 4))
+    with np.errstate(all="ignore"):  # each case uses only its own branch
+        w = np.sqrt(np.maximum(1.0 + tr, 0.0)) / 2
+        b0 = best == 0
+        q[b0, 0] = w[b0]
+        q[b0, 1] = (R[b0, 2, 1] - R[b0, 1, 2]) / (4 * w[b0])
+        q[b0, 2] = (R[b0, 0, 2] - R[b0, 2, 0]) / (4 * w[b0])
+        q[b0, 3] = (R[b0, 1, 0] - R[b0, 0, 1]) / (4 * w[b0])
+        for i in range(3):
+            sel = best == i + 1
+            if not np.any(sel):
+                continue
+            j, l = (i + 1) % 3, (i + 2) % 3
+            Rs = R[sel]
+            x = np.sqrt(np.maximum(1.0 + 2 * Rs[:, i, i] - tr[sel], 0.0)) / 2
+            q[sel, 0] = (Rs[:, l, j] - Rs[:, j, l]) / (4 * x)
+            q[sel, 1 + i] = x
+            q[sel, 1 + j] = (Rs[:, j, i] + Rs[:, i, j]) / (4 * x)
+            q[sel, 1 + l] = (Rs[:, l, i] + Rs[:, i, l]) / (4 * x)
+    norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
+    q /= norm[:, None]
+    q[q[:, 0] < 0] *= -1
+    return q[0] if one else q
+
+
+def relative_rotation(CT: np.ndarray, C0: np.ndarray) -> np.ndarray:
+    """C(T) C(0)^T for (3, 3) or (N, 3, 3) stacks, elementwise in a fixed order
+    (so one case and a batch give the same bits; BLAS may use FMA)."""
+    CT, C0 = np.asarray(CT, dtype=float), np.asarray(C0, dtype=float)
+    return (
+        CT[..., :, 0, None] * C0[..., None, :, 0]
+        + CT[..., :, 1, None] * C0[..., None, :, 1]
+        + CT[..., :, 2, None] * C0[..., None, :, 2]
+    )
 
 
 def axis_angle(R: np.ndarray) -> tuple[np.ndarray, float]:
-    """Axis (unit) and angle in [0, π] of a rotation matrix.
+    """Axis (unit) and angle in [0, π] of a rotation matrix; R (3, 3) or
+    (N, 3, 3) (then arrays (N, 3) and (N,)), vectorised.
 
     A null rotation returns the axis E3 (any axis would do).
     """
-    q = matrix_to_quaternion(R)
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-300:
-        return np.array([0.0, 0.0, 1.0]), 0.0
-    return q[1:] / s, 2.0 * math.atan2(s, q[0])
+    R = np.asarray(R, dtype=float)
+    q = np.atleast_2d(matrix_to_quaternion(R))
+    s = np.sqrt(q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
+    null = s < 1e-300
+    with np.errstate(all="ignore"):
+        axis = np.where(null[:, None], [0.0, 0.0, 1.0], q[:, 1:] / s[:, None])
+    angle = np.where(null, 0.0, 2.0 * np.arctan2(s, q[:, 0]))
+    if R.ndim == 2:
+        return axis[0], float(angle[0])
+    return axis, angle
 
 
 def quaternion_matrix(quat) -> ca.SX:
@@ -402,7 +425,7 @@ def motion(
                 f"attitude at latch differs from it (C(T) = {CT.tolist()})",
             )
 
-    axis, angle = axis_angle(CT @ C0.T)
+    axis, angle = axis_angle(relative_rotation(CT, C0))
     params = np.zeros(N_PARAMS)
     params[_P_RHO], params[_P_S0], params[_P_ST] = rho, s0, sT
     params[_P_C0] = C0.reshape(9)

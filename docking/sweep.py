@@ -6,20 +6,16 @@ processed in chunks; every chunk is a pure function of (scenario, seed, sample
 indices), so the records are identical, bit for bit, whatever the chunking,
 the worker count or the scheduler.
 
-Per chunk (the fast batch path):
+Per chunk:
 
-1. the dispersed inputs (counter-based random numbers, vectorised);
-2. the maneuver's contact prescriptions q̇_c = ṡ(0+), ν0 = ν(0+) from the
-   prescribed motion, evaluated for the whole chunk;
-3. contact, Eqs. (1)-(10), for the whole chunk: the generated closed form
-   mapped over a fixed block of cases, compiled to C (:mod:`docking.compiled`)
-   and called through zero-copy buffers;
-4. the maneuver, Eqs. (11)-(22): the CasADi integrator (``erk``: the whole
-   integrator compiled to C) called once per case through a zero-copy buffer
-   (each case is its own adaptive integration, so a case's result does not
-   depend on its chunk-mates), then a
-   compiled post-processing function (peak mechanism loads, state at T);
-5. latch, Eqs. (23)-(33), for the whole chunk, like the contact.
+1. the dispersed inputs (counter-based random numbers, vectorised), laid out
+   as the docking engine's parameter vector p (:func:`docking.engine.layout`);
+2. the engine (:mod:`docking.engine`: contact, Eq. 12, the maneuver's
+   integrator and the latch in one CasADi function, compiled to C once per
+   machine) called once per case through zero-copy buffers, so a case's
+   result does not depend on its chunk-mates and equals, bit for bit,
+   :func:`docking.simulate.simulate` of the same dispersed scenario;
+3. the records: norms and components of the loads, θ_T, peak mechanism loads.
 
 Chunks run in this process (``workers=1``), in a local pool of processes
 (``workers=K``), or on an existing Dask cluster (``scheduler="tcp://..."``).
@@ -39,17 +35,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
-from docking import _loader
-from docking import compiled as cc
 from docking import dispersions as ds
-from docking import forces as fz
-from docking import maneuver as mv
+from docking import engine
 from docking._validate import InputError
-from docking.profiles import N_PARAMS as N_MOTION_PARAMS
-from docking.profiles import axis_angle, quaternion_matrix
+from docking.profiles import axis_angle, relative_rotation
 from docking.scenario import (
     CONSISTENCY_TOL,
     Scenario,
@@ -57,20 +48,6 @@ from docking.scenario import (
     builtin_names,
     read_toml,
 )
-
-#: Cases per compiled block (a chunk is processed in blocks, the last padded).
-BLOCK = 256
-
-#: Cases per compiled block of the contact and latch closed forms.
-CLOSED_FORM_BLOCK = 4096
-
-#: C compiler flags of the compiled maneuver integrator (part of its cache key).
-#: ``-fno-semantic-interposition`` lets the compiler inline CasADi's small
-#: helpers (casadi_sq, axpy, ...) inside the shared library instead of calling
-#: them through the PLT (about 20 % of the integration).  None of them changes
-#: a floating-point result (no fast-math; no FMA contraction, even where FMA
-#: is in the base instruction set, and no -march).
-INTEGRATOR_FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
 
 #: Percentiles of the summary table.
 PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
@@ -161,80 +138,15 @@ def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
 # --------------------------------------------------------------------------
 
 
-def _buffered(fn: ca.Function, inputs: list[np.ndarray], out_sizes: list[int], n: int):
-    """Call a mapped function on C-ordered (n, size) arrays through zero-copy buffers."""
-    buf, trigger = fn.buffer()
-    keep = []
-    for k, a in enumerate(inputs):
-        a = np.ascontiguousarray(a, dtype=float)
-        keep.append(a)
-        buf.set_arg(k, memoryview(a))
-    outs = []
-    for k, size in enumerate(out_sizes):
-        r = np.empty((n, size))
-        buf.set_res(k, memoryview(r))
-        outs.append(r)
-    trigger()
-    return outs
-
-
-class _Mapped:
-    """A per-case function evaluated in fixed blocks of ``BLOCK`` cases.
-
-    Inputs and outputs are (n, size) arrays, one row per case; a partial
-    block is padded with copies of its first case (results discarded).
-    """
-
-    def __init__(self, fn: ca.Function, compiled: bool, compiler: str | None, block: int = BLOCK):
-        self.fn = fn
-        self.block = block
-        self.in_sizes = [fn.size1_in(k) * fn.size2_in(k) for k in range(fn.n_in())]
-        self.out_sizes = [fn.size1_out(k) * fn.size2_out(k) for k in range(fn.n_out())]
-        self.mapped, self.compiled = cc.mapped(fn, block, compiled=compiled, compiler=compiler)
-
-    def __call__(self, inputs: list[np.ndarray], n: int) -> list[np.ndarray]:
-        ins = []
-        for a, s in zip(inputs, self.in_sizes, strict=True):
-            a = np.asarray(a, dtype=float)
-            # one row per case, or a single case broadcast over the chunk
-            ins.append(np.broadcast_to(a.reshape(n if a.size == n * s else 1, s), (n, s)))
-        outs = [np.empty((n, s)) for s in self.out_sizes]
-        B = self.block
-        for b0 in range(0, n, B):
-            b1 = min(b0 + B, n)
-            blk = []
-            for a in ins:
-                part = a[b0:b1]
-                if b1 - b0 < B:
-                    part = np.concatenate(
-                        [part, np.broadcast_to(part[:1], (B - (b1 - b0), part.shape[1]))]
-                    )
-                blk.append(part)
-            res = _buffered(self.mapped, blk, self.out_sizes, B)
-            for o, r in zip(outs, res, strict=True):
-                o[b0:b1] = r[: b1 - b0]
-        return outs
-
-
-def _generated(name: str, compiled: bool, compiler: str | None):
-    gen = _loader.load(name)
-    return gen, _Mapped(gen.function, compiled, compiler, CLOSED_FORM_BLOCK)
-
-
 @dataclass
 class _Engine:
+    """What a process needs to run chunks of a sweep: the nominal scenario,
+    its dispersions and the docking engine's structure (built once)."""
+
     spec: SweepSpec
     scenario: Scenario
     dispersions: tuple
-    contact_gen: Any
-    contact_fn: _Mapped
-    motion_fn: Any = None
-    post_fn: Any = None
-    latch_gen: Any = None
-    latch_fn: Any = None
-    integrator: Any = None
-    first_integral: bool = False
-    n_p: int = 0
+    structure: engine.Structure
     compiled: bool = False
 
 
@@ -262,96 +174,12 @@ def _engine(spec: SweepSpec) -> _Engine:
 def _build_engine(spec: SweepSpec) -> _Engine:
     sc = Scenario.from_dict(spec.scenario, name=spec.name)
     disp = ds.parse(spec.dispersions, sc)
-    model = sc.contact.model
-    cname = "contact_prescribed" if model == "prescribed" else "contact_torque_free"
-    cgen, cfn = _generated(cname, spec.compiled, spec.compiler)
-    eng = _Engine(spec, sc, disp, cgen, cfn, compiled=cfn.compiled)
-    mvs = sc.maneuver
-    if mvs is None:
-        return eng
-    if callable(mvs.forces) or sc.relative_form:
+    if not engine.supports(sc):
         raise InputError("maneuver", "a sweep needs a maneuver given by profiles and ControlForces")
-    motion = sc.motion()
-    n_forces = len(mvs.forces)
-    first_integral = n_forces == 0  # the default formulation of maneuver.integrate ("auto")
-    eng.first_integral = first_integral
-    nx = (7 if first_integral else 10) + motion.n_aux
-    n_p = mv._P_FORCES0 + fz.N_FORCE_PARAMS * n_forces
-    eng.n_p = n_p
-    # motion at t = 0+, per case: (p) -> q, sdot, nu
-    p_m = ca.SX.sym("p", N_MOTION_PARAMS)
-    mo = dict(
-        zip(motion.function.name_out(), motion.function(ca.SX(0.0), p_m, ca.SX(0, 1)), strict=True)
-    )
-    start = ca.Function("sweep_start", [p_m], [mo["q"], mo["sdot"], mo["nu"]])
-    eng.motion_fn = _Mapped(start, spec.compiled, spec.compiler)
-    # the ODE right-hand side (the maneuver module's own dynamics), compiled
-    tau = ca.SX.sym("tau")
-    x = ca.SX.sym("x", nx)
-    P = ca.SX.sym("P", n_p)
-    rhs, outs = mv._dynamics(tau, x, P, motion, n_forces, first_integral)
-    e = ca.SX(0, 1)
-    dae = ca.Function(
-        "sweep_ode",
-        [tau, x, e, P, e],
-        [rhs, e, e, e],
-        ["t", "x", "z", "p", "u"],
-        ["ode", "alg", "quad", "zero"],
-    )
-    samples = mvs.samples
-    grid, opts = mv._grid(samples), mv._opts(mvs.method, mvs.rtol)
-    if spec.compiled and mvs.method == "erk":
-        # The whole adaptive integrator (steps, error control, dense output and
-        # the right-hand side) code-generated and compiled as one C function:
-        # inside the CasADi VM each right-hand-side call goes through the
-        # integrator's oracle, which times it with clock() (a system call),
-        # and that overhead was three quarters of the maneuver's cost.  The
-        # generated steps are the VM's own, so the results do not change.
-        integ = ca.integrator("maneuver", mvs.method, dae, 0.0, grid, opts)
-        integ, _ = cc.compile_function(integ, compiler=spec.compiler, flags=INTEGRATOR_FLAGS)
-    else:
-        if spec.compiled:  # CVODES cannot be code-generated: compile its right-hand side
-            dae, _ = cc.compile_function(dae, compiler=spec.compiler)
-        integ = ca.integrator("maneuver", mvs.method, dae, 0.0, grid, opts)
-    eng.integrator = integ
-    # post-processing per case: peak loads over the grid and the state at T
-    out_fn = ca.Function(
-        "sweep_out", [tau, x, P], [outs["mechanism_force"], outs["mechanism_torque"]]
-    )
-    xs = ca.MX.sym("xs", nx, samples)
-    Pm = ca.MX.sym("P", n_p)
-    mf, mt = out_fn.map(samples, "serial")(ca.DM(mv._grid(samples)).T, xs, Pm)
-    end = ca.Function(
-        "sweep_end",
-        [tau, x, P],
-        [
-            outs[k]
-            for k in ("Omega", "attitude", "rotation_vector", "VC", "q", "qdot_rel", "C", "nu")
-        ],
-    )
-    Om, qn, th, VC, q, qd, C, nu = end(1.0, xs[:, -1], Pm)
-    qq = ca.SX.sym("qq", 4)
-    rot = ca.Function("R", [qq], [quaternion_matrix(qq / ca.norm_2(qq))])
-    VC_T = rot(qn).T @ VC  # main axes at T (simulate: R_T^T VC(T))
-    post = ca.Function(
-        "sweep_post",
-        [xs, Pm],
-        [
-            ca.mmax(ca.sqrt(ca.sum1(mf * mf))),
-            ca.mmax(ca.sqrt(ca.sum1(mt * mt))),
-            Om,
-            ca.norm_2(th),
-            VC_T,
-            q,
-            qd,
-            C,
-            nu,
-        ],
-    )
-    eng.post_fn = _Mapped(post, spec.compiled, spec.compiler)
-    if sc.latch is not None:
-        eng.latch_gen, eng.latch_fn = _generated("latch", spec.compiled, spec.compiler)
-    return eng
+    st = engine.structure(sc)
+    # builds (and compiles, once per machine) the engine now, in the caller
+    ok = engine.is_compiled(st, spec.compiled, spec.compiler) if spec.compiled else False
+    return _Engine(spec, sc, disp, st, ok)
 
 
 # --------------------------------------------------------------------------
@@ -406,65 +234,79 @@ def _values(eng: _Engine, s: ds.Samples, n: int) -> dict[str, np.ndarray]:
     return out
 
 
-def _motion_params(eng: _Engine, val: dict, n: int) -> np.ndarray:
-    """The prescribed motion's parameter vector per case (docking.profiles layout)."""
-    nom = eng.scenario.motion().params
-    p = np.broadcast_to(nom, (n, N_MOTION_PARAMS)).copy()
-    p[:, 0:3] = val["contact.rendezvous_point"]
-    p[:, 3:6] = val["contact.main_point"]
-    p[:, 6:9] = val["latch.port_position"]
-    C0, CT = val["rendezvous.attitude"], val["latch.relative_attitude"]
-    p[:, 9:18] = C0.reshape(n, 9)
-    keys = {"rendezvous.attitude", "latch.relative_attitude"}
-    if keys & {d.key for d in eng.dispersions}:
-        for k in range(n):
-            axis, angle = axis_angle(CT[k] @ C0[k].T)
-            p[k, 18:21], p[k, 21] = axis, angle
-    p[:, 22] = val["maneuver.duration"]
-    return p
+def _parameters(eng: _Engine, val: dict, n: int) -> np.ndarray:
+    """The engine's p for every case of the chunk, (n, size), by slot name."""
+    st, sc = eng.structure, eng.scenario
+    by_slot: dict[str, np.ndarray] = {}
+    for slot in engine.layout(st):
+        if slot.key is not None and slot.key in val:
+            by_slot[slot.name] = val[slot.key]
+    if st.maneuver:
+        nominal = engine.pack(sc, st)
+        for slot in engine.layout(st):
+            if slot.name not in by_slot:  # not dispersible: the nominal value
+                by_slot[slot.name] = nominal[slot.start : slot.stop]
+        keys = {"rendezvous.attitude", "latch.relative_attitude"}
+        if keys & {d.key for d in eng.dispersions}:
+            # the rotation C(T) C(0)^T of the attitude profile, per case
+            C0, CT = val["rendezvous.attitude"], val["latch.relative_attitude"]
+            by_slot["axis"], by_slot["angle"] = axis_angle(relative_rotation(CT, C0))
+    return engine.pack_values(st, by_slot, n)
+
+
+#: Engine outputs a sweep record is made of.
+_RECORD_OUTPUTS = (
+    "contact_impulse",
+    "contact_torque",
+    "contact_energy_loss",
+    "contact_Omega0",
+    "contact_omega0",
+)
+_MANEUVER_OUTPUTS = (
+    "maneuver_rotation_vector",
+    "maneuver_mechanism_force",
+    "maneuver_mechanism_torque",
+    "maneuver_nu",
+)
+_LATCH_OUTPUTS = ("latch_impulse", "latch_torque", "latch_energy_loss", "latch_OmegaC_T")
 
 
 def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
-    """Records of samples ``start`` ... ``stop - 1`` (a pure function of its arguments)."""
+    """Records of samples ``start`` ... ``stop - 1`` (a pure function of its arguments).
+
+    Each sample is one evaluation of the docking engine (:mod:`docking.engine`),
+    the same function :func:`docking.simulate.simulate` evaluates.
+    """
     eng = _engine(spec)
-    sc = eng.scenario
+    st = eng.structure
     index = np.arange(start, stop, dtype=np.int64)
     n = index.size
     s = ds.sample(eng.dispersions, spec.seed, index)
     val = _values(eng, s, n)
     rec: dict[str, np.ndarray] = {"sample": index}
     rec.update(s.columns)
-    mvs = sc.maneuver
-    if mvs is not None:
-        pm = _motion_params(eng, val, n)
-        q0, sdot0, nu0 = eng.motion_fn([pm], n)
-        qdot_c = sdot0
-    else:
-        qdot_c = np.broadcast_to(val["contact.relative_velocity"], (n, 3))
-        nu0 = np.broadcast_to(val["contact.relative_angular_velocity"], (n, 3))
-    args = {
-        "M": val["main.mass"],
-        "I": val["main.inertia"],
-        "U0": val["main.velocity"],
-        "Lambda0": val["main.angular_velocity"],
-        "m": val["rendezvous.mass"],
-        "i": val["rendezvous.inertia"],
-        "C": val["rendezvous.attitude"],
-        "u0": val["rendezvous.velocity"],
-        "lambda0": val["rendezvous.angular_velocity"],
-        "main_point": val["contact.main_point"],
-        "rendezvous_point": val["contact.rendezvous_point"],
-        "qdot_c": qdot_c,
-        "nu0": nu0,
-    }
-    c = _call_generated(eng.contact_gen, eng.contact_fn, args, n)
+    P = _parameters(eng, val, n)
+    wanted = list(_RECORD_OUTPUTS)
+    if st.maneuver:
+        wanted += _MANEUVER_OUTPUTS
+    if st.latch:
+        wanted += _LATCH_OUTPUTS
+    try:
+        out = engine.evaluate(
+            st, P, outputs=wanted, compiled=eng.compiled, compiler=spec.compiler, index=index
+        )
+    except RuntimeError as exc:
+        raise RuntimeError(f"maneuver: {exc}") from exc
+    c = {k.split("_", 1)[1]: out[k] for k in _RECORD_OUTPUTS}
     _finite(c, "contact", index)
     _vector_columns(rec, "contact_impulse", c["impulse"])
     _vector_columns(rec, "contact_torque", c["torque"])
     rec["contact_energy_loss"] = c["energy_loss"].reshape(n)
-    if mvs is None:
+    if not st.maneuver:
         return rec
-    if sc.contact.model == "torque-free":
+    S = st.samples
+    if st.model == "torque-free":
+        nu0 = out["maneuver_nu"][:, :3]  # ν(0+), the first sample
         after = c["omega0"] - c["Omega0"]
         scale = np.maximum(1.0, np.max(np.abs(nu0), axis=1))
         bad = np.flatnonzero(np.max(np.abs(after - nu0), axis=1) > CONSISTENCY_TOL * scale)
@@ -474,98 +316,21 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
                 f"sample {int(index[bad[0]])}: with a torque-free "
                 "contact omega0 - Omega0 disagrees with the maneuver's nu(0+)",
             )
-    M, m = val["main.mass"].reshape(n), val["rendezvous.mass"].reshape(n)
-    T = np.broadcast_to(val["maneuver.duration"], (n,)).astype(float)
-    g = np.broadcast_to(val["maneuver.gravity"], (n, 3))
-    VC0 = (M[:, None] * c["V0"] + m[:, None] * c["v0"]) / (M + m)[:, None]  # Eq. (12)
-    # velocity scale: as maneuver._velocity_scale, per case
-    span = np.linalg.norm(q0, axis=1) + np.linalg.norm(sdot0, axis=1) * T
-    vs = np.maximum(
-        np.maximum(np.linalg.norm(g, axis=1) * T, span / T), np.linalg.norm(VC0, axis=1) * 1e-6
-    )
-    vs = np.where(vs > 0, vs, 1.0)
-    P = np.zeros((n, eng.n_p))
-    P[:, mv._P_M], P[:, mv._P_I] = M, np.reshape(val["main.inertia"], (n, 9))
-    P[:, mv._P_m], P[:, mv._P_i] = m, np.reshape(val["rendezvous.inertia"], (n, 9))
-    P[:, mv._P_g], P[:, mv._P_T], P[:, mv._P_VS] = g, T, vs
-    P[:, mv._P_VC0], P[:, mv._P_HC] = VC0, c["H0c"]
-    P[:, mv._P_MOTION] = pm
-    P[:, mv._P_FORCES0 :] = fz.params(mvs.forces)
-    parts = [np.broadcast_to([1.0, 0.0, 0.0, 0.0], (n, 4))]
-    if not eng.first_integral:
-        parts.append(c["Omega0"] * T[:, None])
-    parts.append(np.zeros((n, 3)))
-    x0 = np.concatenate(parts, axis=1)
-    xs = _integrate(eng, x0, P, index)
-    pk_f, pk_t, Om, th, VC_T, q_T, qd_T, C_T, nu_T = eng.post_fn([xs, P], n)
-    rec["theta_T"] = th.reshape(n)
-    rec["peak_mechanism_force"] = pk_f.reshape(n)
-    rec["peak_mechanism_torque"] = pk_t.reshape(n)
-    if sc.latch is None:
+    m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS}
+    _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
+    # the same numpy reductions a caller applies to simulate()'s arrays
+    rec["theta_T"] = np.linalg.norm(m["rotation_vector"][:, -1], axis=1)
+    rec["peak_mechanism_force"] = np.linalg.norm(m["mechanism_force"], axis=2).max(axis=1)
+    rec["peak_mechanism_torque"] = np.linalg.norm(m["mechanism_torque"], axis=2).max(axis=1)
+    if not st.latch:
         return rec
-    largs = {
-        "M": M,
-        "I": val["main.inertia"],
-        "m": m,
-        "i": val["rendezvous.inertia"],
-        "C_T": C_T,
-        "q_T": q_T,
-        "qdot_rel_T": qd_T,
-        "nu_T": nu_T,
-        "Omega_T": Om,
-        "VC_T": VC_T,
-        "latch_point": val["latch.main_point"],
-    }
-    lt = _call_generated(eng.latch_gen, eng.latch_fn, largs, n)
+    lt = {k.split("_", 1)[1]: out[k] for k in _LATCH_OUTPUTS}
     _finite(lt, "latch", index)
     _vector_columns(rec, "latch_impulse", lt["impulse"])
     _vector_columns(rec, "latch_torque", lt["torque"])
     rec["latch_energy_loss"] = lt["energy_loss"].reshape(n)
     _vector_columns(rec, "final_rate", lt["OmegaC_T"])
     return rec
-
-
-def _integrate(eng: _Engine, x0: np.ndarray, P: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """(n, nx * samples) states, case-major: one adaptive integration per case.
-
-    Each case is one call of the (compiled) integrator through a zero-copy
-    buffer, reading its row of ``x0``/``P`` and writing its row of the result:
-    no padding, so a case's result and its cost do not depend on the chunk.
-    """
-    n, nx = x0.shape
-    S = eng.scenario.maneuver.samples
-    x0 = np.ascontiguousarray(x0, dtype=float)
-    P = np.ascontiguousarray(P, dtype=float)
-    # row j holds case j's nx x S states in column-major order (what the
-    # post-processing takes), which is the integrator's xf layout
-    out = np.empty((n, nx * S))
-    buf, trigger = eng.integrator.buffer()
-    for j in range(n):
-        buf.set_arg(0, memoryview(x0[j]))
-        buf.set_arg(2, memoryview(P[j]))
-        buf.set_res(0, memoryview(out[j]))
-        try:
-            trigger()
-            failed = buf.ret() != 0
-        except RuntimeError as exc:
-            raise RuntimeError(
-                f"maneuver: the integrator failed in sample {int(index[j])}: {exc}"
-            ) from exc
-        if failed:
-            raise RuntimeError(
-                f"maneuver: the integrator failed in sample {int(index[j])} "
-                "(step limit or step size underflow)"
-            )
-    if not np.all(np.isfinite(out)):
-        bad = int(index[np.flatnonzero(~np.all(np.isfinite(out), axis=1))[0]])
-        raise RuntimeError(f"maneuver: non-finite states in sample {bad}")
-    return out
-
-
-def _call_generated(gen, fn: _Mapped, args: Mapping[str, np.ndarray], n: int) -> dict:
-    # _Mapped takes (n, size) rows or one case (matrices flattened row-major)
-    res = fn([args[name] for name, _, _ in gen.inputs], n)
-    return {name: r for (name, _, _), r in zip(gen.outputs, res, strict=True)}
 
 
 def _vector_columns(rec: dict, name: str, a: np.ndarray) -> None:
@@ -865,7 +630,6 @@ def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> li
 
 
 __all__ = [
-    "BLOCK",
     "OUTPUTS",
     "PERCENTILES",
     "SweepResult",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from docking import _loader
+from docking import _batch, _loader, engine
 from docking import compiled as cc
 from docking import sweep as sw
 from tests import independent as ind
@@ -28,18 +28,16 @@ pytestmark = pytest.mark.usefixtures("compiled_cache")
 def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
     gen = _loader.load(name)
     rng = np.random.default_rng(4)
-    n = 700  # not a multiple of the block: exercises the padding
+    n = engine.CLOSED_FORM_BLOCK + 700  # one compiled block, the rest through the VM
     args = ind.random_contact_args(n, rng)
-    comp = sw._Mapped(gen.function, True, None)
-    vm = sw._Mapped(gen.function, False, None)
-    assert comp.compiled and not vm.compiled
-    a = sw._call_generated(gen, comp, args, n)
-    b = sw._call_generated(gen, vm, args, n)
+    a = engine.closed_form(name, args, n, compiled=True)
+    assert list(cc.cache_dir().glob(f"{name}_block*.so"))  # it was compiled
+    b = _batch.evaluate(gen, args, n)  # the VM, 16 cases per call
     for key in a:
         scale = np.maximum(1.0, np.abs(b[key]))
         assert np.max(np.abs(a[key] - b[key]) / scale) <= 1e-12, key
     if name == "contact_prescribed":
-        for k in (0, 351, 699):
+        for k in (0, 351, n - 1):
             ref = ind.solve_contact(
                 *(
                     args[x][k]
