@@ -56,71 +56,60 @@ def matrix(value, field: str) -> np.ndarray:
 
 
 def _components(a: np.ndarray) -> np.ndarray:
-    """The nine entries of (..., 3, 3) matrices as nine contiguous arrays (row-major):
-    elementwise arithmetic on them is far faster than on strided 3x3 stacks."""
-    return np.ascontiguousarray(np.moveaxis(a.reshape(a.shape[:-2] + (9,)), -1, 0))
+    """The nine entries of (..., 3, 3) matrices as nine arrays (row-major), views
+    of ``a``: elementwise arithmetic on them beats 3x3 stacks, and (measured)
+    copying them to contiguous rows first costs more than the strided reads."""
+    return np.moveaxis(a.reshape(a.shape[:-2] + (9,)), -1, 0)
 
 
-def _symmetric_eigenvalues(a: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """Ascending eigenvalues of symmetric 3x3 tensors, shape (..., 3).
-
-    Closed form (the trigonometric solution of the characteristic cubic),
-    vectorised over the batch; it can be off by ~1e-8 of the largest moment
-    near repeated eigenvalues, so the cases whose checks below are within
-    1e-6 of a threshold are recomputed with LAPACK (``eigvalsh``).
-    """
-    with np.errstate(all="ignore"):  # 0/0 (a zero tensor) is caught below, per case
-        # Scaled to entries of at most 1, so that no square over- or underflows.
-        size = np.abs(c).max(axis=0)
-        a00, a01, a02, _, a11, a12, _, _, a22 = c / size
-        t = (a00 + a11 + a22) / 3
-        b00, b11, b22 = a00 - t, a11 - t, a22 - t
-        off = a01 * a01 + a02 * a02 + a12 * a12
-        p = np.sqrt((b00 * b00 + b11 * b11 + b22 * b22 + 2 * off) / 6)
-        det = (
-            b00 * (b11 * b22 - a12 * a12)
-            - a01 * (a01 * b22 - a12 * a02)
-            + a02 * (a01 * a12 - b11 * a02)
-        )
-        r = np.where(p > 0, det / (2 * p * p * p), 0.0)
-        phi = np.arccos(np.clip(r, -1.0, 1.0)) / 3
-        top = t + 2 * p * np.cos(phi)
-        low = t + 2 * p * np.cos(phi + 2 * np.pi / 3)
-        lam = np.stack([low, 3 * t - low - top, top], axis=-1) * size[..., None]
-        scale = np.abs(lam).max(axis=-1)
-    near = (
-        (np.abs(lam[..., 0]) <= 1e-6 * scale)
-        | (np.abs(lam[..., 0] + lam[..., 1] - lam[..., 2]) <= 1e-6 * scale)
-        | ~np.isfinite(scale)
+def _positive_definite(c: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """Whether the symmetric tensors with row-major components ``c`` (nine
+    arrays), plus ``shift`` times the identity, are positive-definite: the
+    leading principal minors (Sylvester's criterion), closed form, vectorised."""
+    a00, a01, a02, _, a11, a12, _, _, a22 = c
+    a00, a11, a22 = a00 + shift, a11 + shift, a22 + shift
+    m2 = a00 * a11 - a01 * a01
+    det = (
+        a00 * (a11 * a22 - a12 * a12)
+        - a01 * (a01 * a22 - a12 * a02)
+        + a02 * (a01 * a12 - a11 * a02)
     )
-    if np.any(near):
-        if lam.ndim == 1:
-            return np.linalg.eigvalsh(a)
-        lam[near] = np.linalg.eigvalsh(a[near])
-    return lam
+    return (a00 > 0) & (m2 > 0) & (det > 0)
 
 
 def inertia(value, field: str) -> np.ndarray:
-    """A symmetric positive-definite tensor obeying the triangle inequality."""
+    """A symmetric positive-definite tensor obeying the triangle inequality.
+
+    No eigen-decomposition: with t = tr I, the smallest principal moment
+    exceeds ``PD_TOL`` times the largest when I - PD_TOL t E is
+    positive-definite (the largest moment lies in [t/3, t], so the tolerance
+    is the relative one up to that factor), and the triangle inequality
+    I1 + I2 >= I3, i.e. I3 <= t/2, holds exactly when (t/2) E - I is
+    positive semi-definite, tested with a relative slack of 1e-9 as
+    (t/2)(1 + 1e-9) E - I positive-definite.  Both tests are Sylvester's
+    criterion on the entries scaled by t, vectorised over the batch.
+    """
     a = matrix(value, field)
     c = _components(a)
-    scale = np.abs(c).max(axis=0)
+    scale = np.abs(c[0])
+    for k in range(1, 9):
+        scale = np.maximum(scale, np.abs(c[k]))
     asym = np.maximum(np.maximum(np.abs(c[1] - c[3]), np.abs(c[2] - c[6])), np.abs(c[5] - c[7]))
     if np.any(asym > SYMMETRY_TOL * np.maximum(scale, 1e-300)):
         raise InputError(field, "inertia tensor is not symmetric")
-    moments = _symmetric_eigenvalues(a, c)  # ascending, per case
-    # A zero moment (a rod about its axis) rotated into other axes comes back
-    # as +-1e-17 or so: count moments below 1e-12 of the largest as zero.
-    low = moments[..., 0] <= PD_TOL * moments[..., 2]
-    if np.any(low):
-        worst = np.flatnonzero(np.atleast_1d(low))[0]
+    with np.errstate(all="ignore"):  # a zero tensor gives 0/0, caught as not PD
+        tr = c[0] + c[4] + c[8]
+        u = c / np.where(tr > 0, tr, np.nan)  # scaled: no square over- or underflows
+        pd = (tr > 0) & _positive_definite(u, -PD_TOL)
+    if not np.all(pd):
+        worst = np.flatnonzero(~np.atleast_1d(pd))[0]
         exact = np.linalg.eigvalsh(a.reshape(-1, 3, 3)[worst])  # for the message only
         raise InputError(
             field,
             f"inertia tensor is not positive-definite (principal moments {exact.tolist()})",
         )
-    gap = moments[..., 0] + moments[..., 1] - moments[..., 2]
-    if np.any(gap < -1e-9 * moments[..., 2]):
+    neg = -u  # (t/2)(1 + 1e-9) E - I, scaled by t
+    if not np.all(_positive_definite(neg, 0.5 * (1 + 1e-9))):
         raise InputError(
             field,
             "principal moments break the triangle inequality (I1 + I2 >= I3): no rigid body "
@@ -152,6 +141,80 @@ def rotation(value, field: str) -> np.ndarray:
     if np.any(det < 0):
         raise InputError(field, "det = -1: a reflection, not a rotation")
     return a
+
+
+#: Magnitudes beyond which a square over- or underflows (about 1e154 and
+#: 1e-154): an input there can drive a closed form out of range.
+HUGE, TINY = 1e150, 1e-150
+
+
+def extreme_inputs(inputs: Iterable[tuple[str, np.ndarray, int]], case: int | None) -> list[str]:
+    """``field: why`` for the inputs of one case whose magnitude is out of range
+    (``(field, array, per-case ndim)`` as :func:`batch_size` takes them); an
+    inertia tensor also by its smallest principal moment."""
+    out = []
+    for field, a, nd in inputs:
+        a = np.asarray(a, dtype=float)
+        x = a[case] if case is not None and a.ndim == nd + 1 else a
+        mag = np.abs(x)
+        if x.shape == (3, 3) and field.endswith("inertia"):
+            lam = np.linalg.eigvalsh(0.5 * (x + x.T)) if np.all(np.isfinite(x)) else mag.ravel()
+            low = float(np.min(np.abs(lam)))
+            if 0 < low < TINY:
+                out.append(f"{field}: principal moment {low:.3g}")
+                continue
+        if x.ndim == 1 and x.size == 3:
+            norm = float(np.sqrt(np.sum(np.square(mag / max(float(mag.max()), 1e-300)))))
+            norm *= float(mag.max())
+            if norm > HUGE:
+                out.append(f"{field}: |{field.rsplit('.', 1)[-1]}| = {norm:.3g}")
+                continue
+        big = float(mag.max()) if mag.size else 0.0
+        small = mag[mag > 0]
+        if big > HUGE:
+            out.append(f"{field}: magnitude {big:.3g}")
+        elif small.size and float(small.min()) < TINY:
+            out.append(f"{field}: magnitude {float(small.min()):.3g}")
+    return out
+
+
+def check_finite(
+    phase: str,
+    outputs: dict[str, np.ndarray],
+    inputs: Iterable[tuple[str, np.ndarray, int]],
+    batch: int | None,
+) -> None:
+    """Raise :class:`InputError` when an output of ``phase`` is not finite, naming
+    the inputs of the first such case that are out of range (or all of them as
+    numerically degenerate when none is)."""
+    bad = None
+    for key, val in outputs.items():
+        a = np.asarray(val, dtype=float)
+        if batch is None:
+            if not np.all(np.isfinite(a)):
+                bad = (key, None)
+                break
+        else:
+            ok = np.isfinite(a.reshape(batch, -1)).all(axis=1)
+            if not ok.all():
+                bad = (key, int(np.flatnonzero(~ok)[0]))
+                break
+    if bad is None:
+        return
+    key, case = bad
+    inputs = list(inputs)
+    where = "" if case is None else f" (case {case})"
+    named = extreme_inputs(inputs, case)
+    if named:
+        raise InputError(
+            named[0].split(":", 1)[0],
+            f"drives the {phase} result {key!r} out of floating-point range{where}: "
+            + "; ".join(named),
+        )
+    raise InputError(
+        ", ".join(f for f, _, _ in inputs),
+        f"the {phase} result {key!r} is not finite{where}: the inputs are numerically degenerate",
+    )
 
 
 def batch_size(arrays: Iterable[tuple[str, np.ndarray, int]]) -> int | None:

@@ -113,6 +113,8 @@ def contact(
             "not allowed with model='torque-free': the relative rate follows from zero contact "
             "torque (it is omega0 - Omega0 of the result)",
         )
-    batch = v.batch_size([*main._batched(), *rendezvous._batched(), *extra])
+    fields_ = [*main.batch_fields(), *rendezvous.batch_fields(), *extra]
+    batch = v.batch_size(fields_)
     out = engine.closed_form(_FUNCTIONS[model], args, batch)
+    v.check_finite("contact", out, fields_, batch)
     return ContactResult(**out)

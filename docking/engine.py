@@ -55,7 +55,7 @@ from docking import compiled as cc
 from docking import forces as fz
 from docking import maneuver as mv
 from docking import profiles as pf
-from docking._validate import InputError
+from docking._validate import InputError, check_finite, extreme_inputs
 
 #: Contact model -> generated function.
 CONTACT_FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
@@ -231,6 +231,88 @@ def layout(st: Structure) -> tuple[Slot, ...]:
             latch_in = {n: (s, t) for n, s, t in _loader.load("latch").inputs}
             add_port("latch_point", *latch_in["latch_point"])
     return tuple(slots)
+
+
+def layout_markdown(st: Structure) -> str:
+    """The layout of p as a Markdown table (``docs/engine.md`` holds the one of
+    :data:`REFERENCE`; a test keeps the two in step)."""
+    rows = ["| slot | p[...] | shape | unit | scenario key | what |", "|---|---|---|---|---|---|"]
+    for s in layout(st):
+        shape = "x".join(map(str, s.shape)) if s.shape else "1"
+        where = str(s.start) if s.size == 1 else f"{s.start}:{s.stop}"
+        key = f"`{s.key}`" if s.key else "-"
+        rows.append(f"| `{s.name}` | {where} | {shape} | {s.unit} | {key} | {s.description} |")
+    return "\n".join(rows) + "\n"
+
+
+def outputs_markdown(st: Structure) -> str:
+    """The engine's outputs of a structure as a Markdown table (shape per case)."""
+    fn = _build(st)
+    rows = ["| output | rows x columns | unit | what |", "|---|---|---|---|"]
+    for k, name in enumerate(fn.name_out()):
+        desc, unit = _describe_output(st, name)
+        rows.append(f"| `{name}` | {fn.size1_out(k)}x{fn.size2_out(k)} | {unit} | {desc} |")
+    return "\n".join(rows) + "\n"
+
+
+def _describe_output(st: Structure, name: str) -> tuple[str, str]:
+    phase, key = name.split("_", 1)
+    if phase == "contact":
+        ports = _loader.load(CONTACT_FUNCTIONS[st.model]).outputs
+    elif phase == "latch":
+        ports = _loader.load("latch").outputs
+    else:
+        text = _MANEUVER_DESCRIPTIONS[key]
+        return _split_unit(text)
+    text = next(t for n, _, t in ports if n == key)
+    return _split_unit(text)
+
+
+_MANEUVER_DESCRIPTIONS = {
+    "Omega": "angular velocity of M, main axes at t, per sample [rad/s]",
+    "attitude": "quaternion of M, scalar first, main axes at t -> at contact, per sample [1]",
+    "rotation_vector": "theta, M's rotation since contact, per sample [rad]",
+    "control_force": "each control force on M (3 per force), main axes at t, per sample [N]",
+    "mechanism_force": "force of the docking mechanism on M, per sample [N]",
+    "mechanism_torque": "mechanism torque on M about its mass centre, per sample [N m]",
+    "VC": "CMC velocity, main axes at contact, per sample [m/s]",
+    "hc": "system angular momentum about the CMC, main axes at t, per sample [kg m^2/s]",
+    "Hc": "hc in main axes at contact, per sample [kg m^2/s]",
+    "port_position": "s(t), m's port from M's mass centre, per sample [m]",
+    "q": "m's mass centre from M's, main axes, per sample [m]",
+    "qdot_rel": "q', rate of q as seen in main axes, per sample [m/s]",
+    "C": "DCM rendezvous -> main axes (row-major), per sample [1]",
+    "nu": "angular velocity of m relative to M, per sample [rad/s]",
+    "Omega_T": "Omega at T, main axes at T [rad/s]",
+    "VC_T": "V^c_T, CMC velocity, main axes at T [m/s]",
+}
+
+#: The structure whose layout ``docs/engine.md`` prints: the benchmark docking
+#: (prescribed contact, constant-velocity/constant-rate profiles, two control
+#: forces, 201 samples, rtol 1e-10, latch).
+REFERENCE = Structure(
+    "prescribed", "constant-velocity", "constant-rate", 2, 201, 1e-10, "erk", True
+)
+
+
+_MARKERS = {
+    "layout": ("<!-- engine.layout: begin -->", "<!-- engine.layout: end -->"),
+    "outputs": ("<!-- engine.outputs: begin -->", "<!-- engine.outputs: end -->"),
+}
+
+
+def document_tables(text: str) -> str:
+    """``text`` (``docs/engine.md``) with its generated tables rewritten:
+    between the markers, :func:`layout_markdown` and :func:`outputs_markdown`
+    of :data:`REFERENCE` (``python -m docking.engine docs/engine.md``)."""
+    for what, (begin, end) in _MARKERS.items():
+        table = layout_markdown(REFERENCE) if what == "layout" else outputs_markdown(REFERENCE)
+        head, sep, rest = text.partition(begin)
+        _, sep2, tail = rest.partition(end)
+        if not sep or not sep2:
+            raise ValueError(f"the document has no {begin} ... {end} markers")
+        text = f"{head}{begin}\n{table}{end}{tail}"
+    return text
 
 
 def size(st: Structure) -> int:
@@ -671,7 +753,8 @@ def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str
     for k, name in enumerate(fn.name_out()):
         phase, key = name.split("_", 1)
         rows = fn.size1_out(k)
-        a = np.asarray(outputs[name], dtype=float).reshape(-1)
+        a = np.asarray(outputs[name], dtype=float)
+        a = a.reshape(-1, order="F")  # a DM (rows x columns) or a column-major row
         if phase == "maneuver" and key in SAMPLED:
             a = a.reshape(st.samples, rows)  # column-major (rows, samples)
             if key == "C":
@@ -746,24 +829,49 @@ def run(scenario, compiled: Compiled = "cached"):
     """One scenario through the engine: (ContactResult, ManeuverResult, LatchResult)."""
     st = structure(scenario)
     p = pack(scenario, st)
-    out = evaluate(st, p[None, :], compiled=compiled)
-    return results(st, {k: v[0] for k, v in out.items()}, p)
+    named = [
+        (s.key or s.name, p[s.start : s.stop].reshape(s.shape), len(s.shape)) for s in layout(st)
+    ]
+    try:
+        out = {k: v[0] for k, v in evaluate(st, p[None, :], compiled=compiled).items()}
+    except RuntimeError as exc:
+        extreme = extreme_inputs(named, None)
+        if extreme:
+            raise InputError(
+                extreme[0].split(":", 1)[0],
+                f"drives the maneuver out of floating-point range ({exc}): " + "; ".join(extreme),
+            ) from exc
+        raise
+    check_finite("docking", out, named, None)
+    return results(st, out, p)
+
+
+if __name__ == "__main__":  # python -m docking.engine docs/engine.md
+    import sys
+
+    for _path in sys.argv[1:]:
+        _doc = Path(_path)
+        _doc.write_text(document_tables(_doc.read_text()))
 
 
 __all__ = [
     "CLOSED_FORM_BLOCK",
     "CONTACT_FUNCTIONS",
     "closed_form",
+    "document_tables",
     "FLAGS",
     "SAMPLED",
     "SCENARIO_KEYS",
+    "REFERENCE",
     "Slot",
     "Structure",
     "evaluate",
     "function",
     "is_compiled",
     "layout",
+    "layout_markdown",
     "output_names",
+    "outputs_markdown",
     "pack",
     "pack_values",
     "results",

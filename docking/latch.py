@@ -83,15 +83,14 @@ def latch(
         "VC_T": v.vector(VC_T, "VC_T"),
         "latch_point": v.vector(latch_point, "latch_point"),
     }
-    batch = v.batch_size(
-        [
-            (f"{main.name}.mass", main.mass, 0),
-            (f"{main.name}.inertia", main.inertia, 2),
-            (f"{rendezvous.name}.mass", rendezvous.mass, 0),
-            (f"{rendezvous.name}.inertia", rendezvous.inertia, 2),
-            *((name, a, 2 if name == "relative_attitude" else 1) for name, a in named.items()),
-        ]
-    )
+    fields_ = [
+        (f"{main.name}.mass", main.mass, 0),
+        (f"{main.name}.inertia", main.inertia, 2),
+        (f"{rendezvous.name}.mass", rendezvous.mass, 0),
+        (f"{rendezvous.name}.inertia", rendezvous.inertia, 2),
+        *((name, a, 2 if name == "relative_attitude" else 1) for name, a in named.items()),
+    ]
+    batch = v.batch_size(fields_)
     args = {
         "M": main.mass,
         "I": main.inertia,
@@ -106,4 +105,5 @@ def latch(
         "latch_point": named["latch_point"],
     }
     out = engine.closed_form("latch", args, batch)
+    v.check_finite("latch", out, fields_, batch)
     return LatchResult(**out)

@@ -318,18 +318,54 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
             )
     m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS}
     _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
-    # the same numpy reductions a caller applies to simulate()'s arrays
-    rec["theta_T"] = np.linalg.norm(m["rotation_vector"][:, -1], axis=1)
-    rec["peak_mechanism_force"] = np.linalg.norm(m["mechanism_force"], axis=2).max(axis=1)
-    rec["peak_mechanism_torque"] = np.linalg.norm(m["mechanism_torque"], axis=2).max(axis=1)
+    _maneuver_columns(rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"])
     if not st.latch:
         return rec
     lt = {k.split("_", 1)[1]: out[k] for k in _LATCH_OUTPUTS}
     _finite(lt, "latch", index)
+    _latch_columns(rec, lt)
+    return rec
+
+
+def _maneuver_columns(rec: dict, rotation_vector, mechanism_force, mechanism_torque) -> None:
+    """θ_T and the peak mechanism loads from (n, samples, 3) arrays."""
+    rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
+    rec["peak_mechanism_force"] = np.linalg.norm(mechanism_force, axis=2).max(axis=1)
+    rec["peak_mechanism_torque"] = np.linalg.norm(mechanism_torque, axis=2).max(axis=1)
+
+
+def _latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
+    n = lt["impulse"].shape[0]
     _vector_columns(rec, "latch_impulse", lt["impulse"])
     _vector_columns(rec, "latch_torque", lt["torque"])
-    rec["latch_energy_loss"] = lt["energy_loss"].reshape(n)
+    rec["latch_energy_loss"] = np.asarray(lt["energy_loss"]).reshape(n)
     _vector_columns(rec, "final_rate", lt["OmegaC_T"])
+
+
+def records(result) -> dict[str, np.ndarray]:
+    """The record columns (one row) of a :class:`~docking.simulate.SimulationResult`,
+    by the same reductions :func:`run_chunk` applies to the engine's outputs."""
+    rec: dict[str, np.ndarray] = {}
+    c = result.contact
+    _vector_columns(rec, "contact_impulse", np.asarray(c.impulse)[None, :])
+    _vector_columns(rec, "contact_torque", np.asarray(c.torque)[None, :])
+    rec["contact_energy_loss"] = np.asarray(c.energy_loss).reshape(1)
+    if result.maneuver is not None:
+        m = result.maneuver
+        _maneuver_columns(
+            rec, m.rotation_vector[None], m.mechanism_force[None], m.mechanism_torque[None]
+        )
+    if result.latch is not None:
+        la = result.latch
+        _latch_columns(
+            rec,
+            {
+                "impulse": np.asarray(la.impulse)[None, :],
+                "torque": np.asarray(la.torque)[None, :],
+                "energy_loss": np.asarray(la.energy_loss).reshape(1),
+                "OmegaC_T": np.asarray(la.OmegaC_T)[None, :],
+            },
+        )
     return rec
 
 
@@ -638,6 +674,7 @@ __all__ = [
     "load_spec",
     "percentiles",
     "read_records",
+    "records",
     "run_chunk",
     "summary_table",
     "sweep",

@@ -46,9 +46,10 @@ class Vehicle:
         set_(self, "angular_velocity", v.vector(self.angular_velocity, f"{n}.angular_velocity"))
         att = np.eye(3) if self.attitude is None else self.attitude
         set_(self, "attitude", v.rotation(att, f"{n}.attitude"))
-        v.batch_size(self._batched())
+        v.batch_size(self.batch_fields())
 
-    def _batched(self):
+    def batch_fields(self) -> list[tuple[str, np.ndarray, int]]:
+        """(field, array, per-case ndim) of every input (for batch-size checks)."""
         n = self.name
         return [
             (f"{n}.mass", self.mass, 0),

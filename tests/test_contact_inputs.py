@@ -282,11 +282,13 @@ def test_inertia_tensor_names_the_argument_at_fault():
 
 
 def test_fast_inertia_check_decides_like_lapack():
-    """The batched validation computes principal moments in closed form and
-    falls back to LAPACK near a threshold: its decisions (positive-definite,
-    triangle inequality) equal those from ``np.linalg.eigvalsh`` on tensors
-    placed on both sides of, and very close to, each boundary."""
-    from docking._validate import PD_TOL, _components, _symmetric_eigenvalues
+    """The batched validation decides positive-definiteness and the triangle
+    inequality without an eigen-decomposition (Sylvester's criterion on
+    shifted tensors).  Its decisions equal those from ``np.linalg.eigvalsh``
+    on tensors placed on both sides of, and very close to, each boundary,
+    except inside the documented tolerance bands (smallest/largest moment in
+    [PD_TOL, 3 PD_TOL]; (I1 + I2 - I3)/I3 in [-2e-9, -1e-9])."""
+    from docking._validate import PD_TOL, InputError, inertia
 
     rng = np.random.default_rng(12)
     n = 4000
@@ -299,14 +301,24 @@ def test_fast_inertia_check_decides_like_lapack():
     tensors = np.einsum("nij,nj,nkj->nik", q, moments, q)
     tensors = (tensors + np.swapaxes(tensors, 1, 2)) / 2
 
-    def decisions(lam):
-        pd = lam[:, 0] > PD_TOL * lam[:, 2]
-        triangle = lam[:, 0] + lam[:, 1] - lam[:, 2] >= -1e-9 * lam[:, 2]
-        return pd, triangle
+    lam = np.linalg.eigvalsh(tensors)
+    pd_margin = lam[:, 0] / lam[:, 2]
+    tri_margin = (lam[:, 0] + lam[:, 1] - lam[:, 2]) / lam[:, 2]
+    slow_pd = pd_margin > PD_TOL
+    slow_ok = slow_pd & (tri_margin >= -1e-9)
+    clear = ~((pd_margin > 0.5 * PD_TOL) & (pd_margin < 4 * PD_TOL))
+    clear &= ~((tri_margin > -3e-9) & (tri_margin < -0.5e-9)) | ~slow_pd
 
-    fast = decisions(_symmetric_eigenvalues(tensors, _components(tensors)))
-    slow = decisions(np.linalg.eigvalsh(tensors))
-    np.testing.assert_array_equal(fast[0], slow[0])
-    np.testing.assert_array_equal(fast[1] | ~fast[0], slow[1] | ~slow[0])
-    assert slow[0].sum() > n // 4 and (~slow[0]).sum() > n // 20  # both sides are tested
-    assert (slow[1] & slow[0]).sum() > n // 4 and (~slow[1] & slow[0]).sum() > n // 20
+    def accepted(t):
+        try:
+            inertia(t, "I")
+        except InputError:
+            return False
+        return True
+
+    fast_ok = np.array([accepted(t) for t in tensors])
+    np.testing.assert_array_equal(fast_ok[clear], slow_ok[clear])
+    assert accepted(tensors[slow_ok]) and not accepted(tensors)  # the batch as a whole
+    assert clear.sum() > 0.95 * n
+    assert slow_pd.sum() > n // 4 and (~slow_pd).sum() > n // 20  # both sides are tested
+    assert slow_ok.sum() > n // 4 and (~slow_ok & slow_pd).sum() > n // 20
