@@ -56,6 +56,16 @@ def check_casadi_version() -> None:
 
 
 @functools.cache
+def ports(name: str) -> Generated:
+    """The port metadata of ``name`` without building its function (``function`` is None)."""
+    known = manifest()["functions"]
+    if name not in known:
+        raise KeyError(f"no generated function {name!r}; known: {', '.join(sorted(known))}")
+    mod = importlib.import_module(f"docking._generated.casadi.{name}")
+    return Generated(None, tuple(mod.INPUTS), tuple(mod.OUTPUTS))
+
+
+@functools.cache
 def load(name: str) -> Generated:
     """The generated function ``name`` (for example ``"contact_prescribed"``)."""
     known = manifest()["functions"]

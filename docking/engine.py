@@ -41,6 +41,8 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import math
+import os
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -127,7 +129,7 @@ class Slot:
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape, dtype=int))
+        return math.prod(self.shape)
 
     @property
     def stop(self) -> int:
@@ -213,11 +215,11 @@ def layout(st: Structure) -> tuple[Slot, ...]:
         add(name, _shape(port_shape), unit, desc, SCENARIO_KEYS.get(name))
 
     implied = {"qdot_c", "nu0"} if st.maneuver else set()
-    for name, shape, text in _loader.load(CONTACT_FUNCTIONS[st.model]).inputs:
+    for name, shape, text in _loader.ports(CONTACT_FUNCTIONS[st.model]).inputs:
         if name not in implied:
             add_port(name, shape, text)
     if st.maneuver:
-        rates = {n: (s, t) for n, s, t in _loader.load("maneuver_rates").inputs}
+        rates = {n: (s, t) for n, s, t in _loader.ports("maneuver_rates").inputs}
         add_port("g", *rates["g"])
         have = {s.name for s in slots}
         for name, size, unit, desc in pf.PARAMETERS:
@@ -228,7 +230,7 @@ def layout(st: Structure) -> tuple[Slot, ...]:
                 key = f"maneuver.force[{k}].{name}"
                 add(f"force[{k}].{name}", () if size == 1 else (size,), unit, desc, key)
         if st.latch:
-            latch_in = {n: (s, t) for n, s, t in _loader.load("latch").inputs}
+            latch_in = {n: (s, t) for n, s, t in _loader.ports("latch").inputs}
             add_port("latch_point", *latch_in["latch_point"])
     return tuple(slots)
 
@@ -258,9 +260,9 @@ def outputs_markdown(st: Structure) -> str:
 def _describe_output(st: Structure, name: str) -> tuple[str, str]:
     phase, key = name.split("_", 1)
     if phase == "contact":
-        ports = _loader.load(CONTACT_FUNCTIONS[st.model]).outputs
+        ports = _loader.ports(CONTACT_FUNCTIONS[st.model]).outputs
     elif phase == "latch":
-        ports = _loader.load("latch").outputs
+        ports = _loader.ports("latch").outputs
     else:
         text = _MANEUVER_DESCRIPTIONS[key]
         return _split_unit(text)
@@ -385,7 +387,7 @@ def _velocity_scale(q0, sdot0, g, T, VC0):
 
 
 def _contact_outputs() -> tuple[tuple[str, tuple[int, int], str], ...]:
-    return _loader.load("contact_prescribed").outputs
+    return _loader.ports("contact_prescribed").outputs
 
 
 #: Sampled outputs of the maneuver (one column per sample), as ``maneuver_<name>``.
@@ -591,10 +593,16 @@ def _function(
     outputs: tuple[str, ...] | None,
     packed: bool = False,
 ) -> tuple[ca.Function, bool]:
-    # docking.compiled remembers loaded libraries; a failed attempt is not
-    # remembered, so a compiler or a library that appears later is used.
+    # Loaded libraries are remembered per cache location and compiler; a failed
+    # attempt is not, so a compiler or a library that appears later is used.
     if not compiled or st.method == "cvodes":
         return _build(st, outputs, packed), False
+    env = tuple(
+        os.environ.get(k) for k in ("DOCKING_CACHE_DIR", "XDG_CACHE_HOME", "DOCKING_CC", "CC")
+    )
+    memo = (st, compiler, outputs, packed, env)
+    if memo in _LOADED:
+        return _LOADED[memo], True
     fn, ok = cc.compile_keyed(
         "docking_engine",
         [*_cache_key(st), repr(outputs), repr(packed)],
@@ -605,7 +613,11 @@ def _function(
     )
     if not ok:
         return _build(st, outputs, packed), False
+    _LOADED[memo] = fn
     return fn, True
+
+
+_LOADED: dict[tuple, ca.Function] = {}
 
 
 # --------------------------------------------------------------------------
@@ -748,15 +760,13 @@ def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str
     (3, 3) or (samples, 3, 3), with ``maneuver["t"]`` and ``["lever_arm"]``.
     """
     p = np.asarray(p, dtype=float).reshape(-1)
-    fn = _build(st)
     out: dict[str, dict] = {"contact": {}}
-    for k, name in enumerate(fn.name_out()):
+    for name, val in outputs.items():
         phase, key = name.split("_", 1)
-        rows = fn.size1_out(k)
-        a = np.asarray(outputs[name], dtype=float)
+        a = np.asarray(val, dtype=float)
         a = a.reshape(-1, order="F")  # a DM (rows x columns) or a column-major row
         if phase == "maneuver" and key in SAMPLED:
-            a = a.reshape(st.samples, rows)  # column-major (rows, samples)
+            a = a.reshape(st.samples, a.size // st.samples)  # column-major (rows, samples)
             if key == "C":
                 a = a.reshape(st.samples, 3, 3)
             elif key == "control_force":
@@ -832,8 +842,9 @@ def run(scenario, compiled: Compiled = "cached"):
     named = [
         (s.key or s.name, p[s.start : s.stop].reshape(s.shape), len(s.shape)) for s in layout(st)
     ]
+    fn = function(st, compiled)  # named outputs: a warm start builds no graph
     try:
-        out = {k: v[0] for k, v in evaluate(st, p[None, :], compiled=compiled).items()}
+        out, flat = _call_one(fn, p)
     except RuntimeError as exc:
         extreme = extreme_inputs(named, None)
         if extreme:
@@ -842,8 +853,34 @@ def run(scenario, compiled: Compiled = "cached"):
                 f"drives the maneuver out of floating-point range ({exc}): " + "; ".join(extreme),
             ) from exc
         raise
-    check_finite("docking", out, named, None)
+    if not np.all(np.isfinite(flat)):
+        check_finite("docking", out, named, None)
     return results(st, out, p)
+
+
+@functools.lru_cache(maxsize=64)
+def _ports_out(fn: ca.Function) -> tuple[list[str], list[int]]:
+    return fn.name_out(), [fn.numel_out(k) for k in range(fn.n_out())]
+
+
+def _call_one(fn: ca.Function, p: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """One case through a zero-copy buffer: every output a view (column-major)
+    of one flat array, which is returned too."""
+    names, sizes = _ports_out(fn)
+    flat = np.empty(sum(sizes))
+    buf, trigger = fn.buffer()
+    p = np.ascontiguousarray(p, dtype=float)
+    buf.set_arg(0, memoryview(p))
+    out, k0 = {}, 0
+    for k, (name, sz) in enumerate(zip(names, sizes, strict=True)):
+        view = flat[k0 : k0 + sz]
+        buf.set_res(k, memoryview(view))
+        out[name] = view
+        k0 += sz
+    trigger()
+    if buf.ret() != 0:
+        raise RuntimeError("engine: the integrator failed (step limit or step size underflow)")
+    return out, flat
 
 
 if __name__ == "__main__":  # python -m docking.engine docs/engine.md

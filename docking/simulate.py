@@ -79,12 +79,8 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
     if engine.supports(sc):
         # The engine at N = 1: one function from p to every output (compiled
         # when its library is already in the disk cache).
+        # (engine.run checks every output for finiteness, naming the inputs)
         res_c, res_m, res_l = engine.run(sc, compiled="cached")
-        _finite("contact", res_c.to_dict())
-        if res_m is not None:
-            _finite("maneuver", res_m.to_dict())
-        if res_l is not None:
-            _finite("latch", res_l.to_dict())
         return SimulationResult(sc, res_c, res_m, res_l)
     res_c = sc.solve_contact()
     _finite("contact", res_c.to_dict())
