@@ -1,7 +1,9 @@
 """Benchmarks (``make bench`` = ``python -m benchmarks``), not tests.
 
 Every benchmark compares against a baseline run in the same process and
-prints the ratio.  A benchmark is a module in this package with a ``NAME``
+prints the ratio.  ``benchmarks.targets`` measures the engine's four targets
+and writes ``benchmarks/results.json``; ``python -m benchmarks`` exits 1 when
+one of them is missed.  A benchmark is a module in this package with a ``NAME``
 and a ``main()`` (keyword options it accepts are passed from the command
 line); list it in :data:`MODULES` to have ``python -m benchmarks`` run it.
 
@@ -19,6 +21,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 #: Benchmark modules run by ``python -m benchmarks``, in order.
 MODULES: tuple[str, ...] = (
+    "benchmarks.targets",
     "benchmarks.contact",
     "benchmarks.docking",
     "benchmarks.sweep",

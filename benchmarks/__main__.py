@@ -22,13 +22,19 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         ap.error(f"unknown benchmark(s) {', '.join(unknown)}; known: {', '.join(by_name)}")
     options = {"cases": args.cases, "repeat": args.repeat}
+    missed = []
     for name, mod in by_name.items():
         if args.names and name not in args.names:
             continue
         accepted = inspect.signature(mod.main).parameters
-        mod.main(**{k: v for k, v in options.items() if v is not None and k in accepted})
+        out = mod.main(**{k: v for k, v in options.items() if v is not None and k in accepted})
+        # a benchmark with targets returns its figures (benchmarks.targets)
+        if isinstance(out, list):
+            missed += [f["name"] for f in out if isinstance(f, dict) and not f.get("met", True)]
         print()
-    return 0
+    for name in missed:
+        print(f"target missed: {name}", file=sys.stderr)
+    return 1 if missed else 0
 
 
 if __name__ == "__main__":

@@ -28,7 +28,8 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks.docking import scenario_dict
-from docking import _loader
+from docking import compiled as cc
+from docking import engine
 from docking import sweep as sw
 from tests import independent as ind
 
@@ -88,16 +89,14 @@ def numpy_contact(a: dict) -> np.ndarray:
 def bench_contact(n: int, repeat: int) -> dict:
     rng = np.random.default_rng(1)
     a = ind.random_contact_args(n, rng, distinct=64)
-    gen = _loader.load("contact_prescribed")
-    fn = sw._Mapped(gen.function, True, None, sw.CLOSED_FORM_BLOCK)
-    out = sw._call_generated(gen, fn, a, n)
+    out = engine.closed_form("contact_prescribed", a, n)  # compiles the block once
     z = numpy_contact(a)
     err = np.abs(out["impulse"] - z[:, 12:15]).max() / np.abs(z[:, 12:15]).max()
-    t_c = _best(lambda: sw._call_generated(gen, fn, a, n), repeat)
+    t_c = _best(lambda: engine.closed_form("contact_prescribed", a, n), repeat)
     t_np = _best(lambda: numpy_contact(a), max(1, repeat // 2))
     return {
         "n": n,
-        "compiled": fn.compiled,
+        "compiled": bool(list(cc.cache_dir().glob("contact_prescribed_block*.so"))),
         "casadi": n / t_c,
         "numpy": n / t_np,
         "ratio": t_np / t_c,

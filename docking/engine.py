@@ -386,10 +386,6 @@ def _velocity_scale(q0, sdot0, g, T, VC0):
     return ca.if_else(vs > 0, vs, 1.0)
 
 
-def _contact_outputs() -> tuple[tuple[str, tuple[int, int], str], ...]:
-    return _loader.ports("contact_prescribed").outputs
-
-
 #: Sampled outputs of the maneuver (one column per sample), as ``maneuver_<name>``.
 SAMPLED = (
     "Omega",
@@ -618,6 +614,17 @@ def _function(
 
 
 _LOADED: dict[tuple, ca.Function] = {}
+
+
+def prepare(
+    st: Structure,
+    outputs: Sequence[str] | None = None,
+    compiled: Compiled = True,
+    compiler: str | None = None,
+) -> bool:
+    """Build (and with ``compiled=True`` compile, once per machine) the function
+    :func:`evaluate` runs for these outputs; returns whether it is compiled."""
+    return _function(st, compiled, compiler, _names(st, outputs), True)[1] if compiled else False
 
 
 # --------------------------------------------------------------------------
@@ -911,6 +918,7 @@ __all__ = [
     "outputs_markdown",
     "pack",
     "pack_values",
+    "prepare",
     "results",
     "run",
     "size",

@@ -177,9 +177,21 @@ def _build_engine(spec: SweepSpec) -> _Engine:
     if not engine.supports(sc):
         raise InputError("maneuver", "a sweep needs a maneuver given by profiles and ControlForces")
     st = engine.structure(sc)
-    # builds (and compiles, once per machine) the engine now, in the caller
-    ok = engine.is_compiled(st, spec.compiled, spec.compiler) if spec.compiled else False
+    # builds (and compiles, once per machine) the function run_chunk evaluates, now
+    ok = engine.prepare(st, _wanted(st), spec.compiled, spec.compiler)
     return _Engine(spec, sc, disp, st, ok)
+
+
+def _wanted(st: engine.Structure) -> list[str]:
+    """The engine outputs a record of this structure is made of."""
+    wanted = list(_RECORD_OUTPUTS)
+    if st.maneuver:
+        wanted += _MANEUVER_OUTPUTS
+        if st.model != "torque-free":  # ν(0+) is only needed for the torque-free check
+            wanted.remove("maneuver_nu")
+    if st.latch:
+        wanted += _LATCH_OUTPUTS
+    return wanted
 
 
 # --------------------------------------------------------------------------
@@ -286,14 +298,9 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     rec: dict[str, np.ndarray] = {"sample": index}
     rec.update(s.columns)
     P = _parameters(eng, val, n)
-    wanted = list(_RECORD_OUTPUTS)
-    if st.maneuver:
-        wanted += _MANEUVER_OUTPUTS
-    if st.latch:
-        wanted += _LATCH_OUTPUTS
     try:
         out = engine.evaluate(
-            st, P, outputs=wanted, compiled=eng.compiled, compiler=spec.compiler, index=index
+            st, P, outputs=_wanted(st), compiled=eng.compiled, compiler=spec.compiler, index=index
         )
     except RuntimeError as exc:
         raise RuntimeError(f"maneuver: {exc}") from exc
@@ -316,7 +323,7 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
                 f"sample {int(index[bad[0]])}: with a torque-free "
                 "contact omega0 - Omega0 disagrees with the maneuver's nu(0+)",
             )
-    m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS}
+    m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS if k in out}
     _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
     _maneuver_columns(rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"])
     if not st.latch:

@@ -1,0 +1,297 @@
+"""The four performance targets of the docking engine, each beside its baseline.
+
+``python -m benchmarks targets`` (part of ``make bench``) measures, in one run
+on this machine, and writes ``benchmarks/results.json`` (each figure, its
+baseline and its target; ``met`` says whether the target holds):
+
+1. ``contact()`` through the public API, both ``Vehicle``s built (validated)
+   in the timing, N = 200,000 random 3-D cases, against the numpy batched
+   12 x 12 assemble-and-solve of ``benchmarks.contact`` (the same baseline for
+   every ratio), both models: target >= 30x.
+2. ``simulate()`` warm, the 3-D docking of ``benchmarks.docking`` (two attitude
+   controllers, 201 samples, rtol 1e-10), compiled engine: target <= 0.6 ms
+   per docking; the ratio to the scipy two-body formulation of
+   ``tests/independent.py`` at equal accuracy (the loosest scipy tolerance
+   whose error against a tight reference is at most the engine's) is reported
+   beside it.
+3. ``docking sweep`` of 20,000 ``idss-3d`` dockings with three dispersions,
+   ``--workers 2``, wall time of the command including start-up (compiled
+   libraries cached): target >= 15,000 dockings/s; baseline: the same
+   dockings as a serial loop of ``simulate()`` in this process (per docking).
+4. Cold start of ``docking run paper-example-1`` with the compiled cache warm
+   (process start to exit, best of 5): target <= 0.3 s; baseline
+   ``python -c "import numpy, casadi"``.
+
+Timings are best-of-k (min) to reject interference from other jobs on the
+shared machine.  A missed target is recorded as such; ``main`` returns the
+figures and ``python -m benchmarks`` exits 1 when any target is missed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+NAME = "targets"
+RESULTS = Path(__file__).resolve().parent / "results.json"
+ROOT = Path(__file__).resolve().parents[1]
+
+DISPERSIONS = {
+    "rendezvous.velocity": {"distribution": "normal", "sigma": [0.01, 0.005, 0.005]},
+    "rendezvous.attitude": {"distribution": "rotation", "max_angle": 0.03},
+    "main.mass": {"distribution": "uniform", "low": 58000, "high": 62000},
+}
+
+
+def _best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _figure(name, value, unit, target, better, baseline_name, baseline_value, **extra) -> dict:
+    met = value >= target if better == "higher" else value <= target
+    return {
+        "name": name,
+        "value": value,
+        "unit": unit,
+        "target": target,
+        "better": better,
+        "met": bool(met),
+        "baseline": baseline_name,
+        "baseline_value": baseline_value,
+        **extra,
+    }
+
+
+def bench_contact(n: int, repeat: int) -> list[dict]:
+    from benchmarks.contact import assemble, numpy_solve, random_cases
+    from docking import Vehicle, contact, engine
+
+    d = random_cases(n)
+    out = []
+    for model in ("prescribed", "torque-free"):
+        extra = {"relative_angular_velocity": d["nu0"]} if model == "prescribed" else {}
+
+        def api(model=model, extra=extra):
+            main = Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
+            rdv = Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
+            return contact(
+                main,
+                rdv,
+                main_point=d["main_point"],
+                rendezvous_point=d["rendezvous_point"],
+                relative_velocity=d["qdot_c"],
+                model=model,
+                **extra,
+            )
+
+        res = api()  # compiles the closed-form block once (disk-cached), outside the timing
+        A, b = assemble(d, model)
+        x = numpy_solve(A, b)
+        got = np.concatenate([res.V0, res.v0, res.Omega0, res.omega0], axis=1)
+        agree = float(np.max(np.abs(got - x) / np.max(np.abs(x), axis=1, keepdims=True)))
+        t_np = _best(lambda model=model: numpy_solve(*assemble(d, model)), max(2, repeat // 2))
+        t_api = _best(api, repeat)
+        out.append(
+            _figure(
+                f"contact() {model}, N = {n}, incl. Vehicle validation: x numpy",
+                t_np / t_api,
+                "x",
+                30.0,
+                "higher",
+                "numpy batched 12x12 assemble + np.linalg.solve [cases/s]",
+                n / t_np,
+                rate=n / t_api,
+                agreement=agree,
+                compiled_block=engine.CLOSED_FORM_BLOCK,
+            )
+        )
+    return out
+
+
+def bench_simulate(repeat: int) -> dict:
+    from benchmarks.docking import SCIPY_LADDER, _error, scenario_dict
+    from docking import engine
+    from docking.scenario import Scenario
+    from docking.simulate import simulate
+    from tests import independent as ind
+
+    d = scenario_dict()
+    sc = Scenario.from_dict(d)
+    st = engine.structure(sc)
+    compiled = engine.is_compiled(st, True)  # compile once (disk cache), outside the timing
+    res = simulate(sc)
+    params = ind.from_scenario(d)
+    samples = d["maneuver"]["samples"]
+    ref = ind.simulate(params, samples=samples, rtol=1e-13, atol=1e-16)
+    err = _error(res.maneuver.Omega, res.latch.impulse, ref)
+    t = _best(lambda: simulate(sc), 40 * repeat)
+    chosen = None
+    for rtol in SCIPY_LADDER:
+        o = ind.simulate(params, samples=samples, rtol=rtol, atol=rtol * 1e-4)
+        e = _error(o["Omega"], o["latch"]["impulse"], ref)
+        if e <= err:
+            chosen = (rtol, e)
+            break
+    if chosen is None:
+        chosen = (SCIPY_LADDER[-1], e)
+    rtol_sp, err_sp = chosen
+    t_sp = _best(
+        lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
+        max(2, repeat // 2),
+    )
+    return _figure(
+        "simulate() warm, 3-D docking, 2 attitude controllers, 201 samples, rtol 1e-10",
+        t * 1e3,
+        "ms per docking",
+        0.6,
+        "lower",
+        f"scipy two-body formulation at equal accuracy (rtol {rtol_sp:.0e}) [ms per docking]",
+        t_sp * 1e3,
+        ratio_to_baseline=t_sp / t,
+        error=err,
+        baseline_error=err_sp,
+        compiled=compiled,
+    )
+
+
+def bench_sweep(n: int) -> dict:
+    import tomli_w
+
+    from docking import engine
+    from docking import sweep as sw
+    from docking.scenario import Scenario, builtin_dict
+    from docking.simulate import simulate
+
+    d = builtin_dict("idss-3d")
+    spec = sw.load_spec({**d, "dispersions": DISPERSIONS}, seed=1)  # compiles once, cached
+    sw.run_chunk(spec, 0, 4)
+    sc = Scenario.from_dict(d)
+    engine.is_compiled(engine.structure(sc), True)
+    k = 200
+    t_loop = _best(lambda: [simulate(sc) for _ in range(k)], 3) / k
+    with tempfile.TemporaryDirectory() as tmp:
+        p = Path(tmp) / "sweep.toml"
+        p.write_text(tomli_w.dumps({**d, "dispersions": DISPERSIONS}))
+        cmd = [sys.executable, "-m", "docking", "sweep", str(p), "--samples", str(n)]
+        cmd += ["--workers", "2", "--out", str(Path(tmp) / "r.parquet")]
+
+        def run():
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+
+        wall = _best(run, 2)
+    return _figure(
+        f"docking sweep idss-3d, {n} dockings, 3 dispersions, --workers 2, wall incl. start-up",
+        n / wall,
+        "dockings/s",
+        15000.0,
+        "higher",
+        "serial simulate() loop in one process [dockings/s]",
+        1.0 / t_loop,
+        wall_s=wall,
+    )
+
+
+def bench_cold_start(repeat: int) -> dict:
+    from docking import engine
+    from docking.scenario import builtin
+
+    engine.is_compiled(engine.structure(builtin("paper-example-1")), True)
+
+    def run(args):
+        subprocess.run([sys.executable, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+
+    base = _best(lambda: run(["-c", "import numpy, casadi"]), repeat)
+    cold = _best(lambda: run(["-m", "docking", "run", "paper-example-1"]), repeat)
+    return _figure(
+        "cold start of docking run paper-example-1, compiled cache warm",
+        cold,
+        "s",
+        0.3,
+        "lower",
+        'python -c "import numpy, casadi" [s]',
+        base,
+    )
+
+
+def measure(cases: int = 200_000, repeat: int = 5, sweep_cases: int = 20_000) -> dict:
+    figures = [*bench_contact(cases, repeat), bench_simulate(repeat), bench_sweep(sweep_cases)]
+    figures.append(bench_cold_start(repeat))
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
+    return {
+        "machine": {
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "load_average_1min_at_end": load,
+            "python": platform.python_version(),
+            "casadi": ca.__version__,
+            "numpy": np.__version__,
+        },
+        "figures": figures,
+    }
+
+
+def table(results: dict) -> str:
+    """The README's performance table (Markdown) from a results dict."""
+    rows = [
+        "| target | measured | baseline (same run) | met? |",
+        "|---|---|---|---|",
+    ]
+    for f in results["figures"]:
+        sign = ">=" if f["better"] == "higher" else "<="
+        base = f"{f['baseline']}: {f['baseline_value']:.4g}"
+        if "ratio_to_baseline" in f:
+            base += f" ({f['ratio_to_baseline']:.0f}x slower than the engine)"
+        rows.append(
+            f"| {f['name']} {sign} {f['target']:g} {f['unit']} | {f['value']:.4g} {f['unit']} "
+            f"| {base} | {'yes' if f['met'] else '**no**'} |"
+        )
+    m = results["machine"]
+    rows.append("")
+    rows.append(
+        f"Measured on {m['processor']} ({m['cpus']} cores, shared; load average "
+        f"{m['load_average_1min_at_end']:.1f} at the end), Python {m['python']}, casadi "
+        f"{m['casadi']}, numpy {m['numpy']}."
+    )
+    return "\n".join(rows) + "\n"
+
+
+README = ROOT / "README.md"
+MARKERS = ("<!-- benchmarks/results.json: begin -->", "<!-- benchmarks/results.json: end -->")
+
+
+def readme_with_table(text: str, results: dict) -> str:
+    """The README text with the generated table between its markers."""
+    begin, end = MARKERS
+    head, sep, rest = text.partition(begin)
+    _, sep2, tail = rest.partition(end)
+    if not sep or not sep2:
+        raise ValueError(f"README.md has no {begin} ... {end} markers")
+    return f"{head}{begin}\n{table(results)}{end}{tail}"
+
+
+def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
+    results = measure(cases or 200_000, repeat or 5)
+    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    README.write_text(readme_with_table(README.read_text(), results))
+    print(table(results))
+    print(f"written {RESULTS.relative_to(ROOT)} and the table of README.md")
+    return results["figures"]
+
+
+if __name__ == "__main__":
+    figs = main()
+    sys.exit(0 if all(f["met"] for f in figs) else 1)
