@@ -187,6 +187,8 @@ def check_finite(
     """Raise :class:`InputError` when an output of ``phase`` is not finite, naming
     the inputs of the first such case that are out of range (or all of them as
     numerically degenerate when none is)."""
+    if all(np.isfinite(np.asarray(val, dtype=float)).all() for val in outputs.values()):
+        return
     bad = None
     for key, val in outputs.items():
         a = np.asarray(val, dtype=float)

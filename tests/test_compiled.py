@@ -28,6 +28,7 @@ pytestmark = pytest.mark.usefixtures("compiled_cache")
 def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
     gen = _loader.load(name)
     rng = np.random.default_rng(4)
+    cc._LOADED.clear()  # load (or build) it from this session's cache directory
     n = engine.CLOSED_FORM_BLOCK + 700  # one compiled block, the rest through the VM
     args = ind.random_contact_args(n, rng)
     a = engine.closed_form(name, args, n, compiled=True)
