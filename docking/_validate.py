@@ -7,8 +7,12 @@ leading batch axis; :func:`batch_size` reconciles them.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 from collections.abc import Iterable
+from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 SYMMETRY_TOL = 1e-9
@@ -56,16 +60,30 @@ def matrix(value, field: str) -> np.ndarray:
 
 
 def _components(a: np.ndarray) -> np.ndarray:
-    """The nine entries of (..., 3, 3) matrices as nine arrays (row-major), views
-    of ``a``: elementwise arithmetic on them beats 3x3 stacks, and (measured)
-    copying them to contiguous rows first costs more than the strided reads."""
-    return np.moveaxis(a.reshape(a.shape[:-2] + (9,)), -1, 0)
+    """The nine entries of (..., 3, 3) matrices as nine contiguous arrays (row-major):
+    one transposing copy, then every elementwise operation reads contiguous
+    memory (on strided rows each one would read all nine entries' cache lines)."""
+    return np.ascontiguousarray(np.moveaxis(a.reshape(a.shape[:-2] + (9,)), -1, 0))
 
 
-def _positive_definite(c: np.ndarray, shift: np.ndarray) -> np.ndarray:
+class _NumpyOps:
+    abs = staticmethod(np.abs)
+    max = staticmethod(np.maximum)
+    where = staticmethod(np.where)
+    both = staticmethod(np.logical_and)
+
+
+class _CasadiOps:
+    abs = staticmethod(ca.fabs)
+    max = staticmethod(ca.fmax)
+    where = staticmethod(ca.if_else)
+    both = staticmethod(ca.logic_and)
+
+
+def _positive_definite(c, shift, o=_NumpyOps):
     """Whether the symmetric tensors with row-major components ``c`` (nine
     arrays), plus ``shift`` times the identity, are positive-definite: the
-    leading principal minors (Sylvester's criterion), closed form, vectorised."""
+    leading principal minors (Sylvester's criterion), closed form."""
     a00, a01, a02, _, a11, a12, _, _, a22 = c
     a00, a11, a22 = a00 + shift, a11 + shift, a22 + shift
     m2 = a00 * a11 - a01 * a01
@@ -74,7 +92,103 @@ def _positive_definite(c: np.ndarray, shift: np.ndarray) -> np.ndarray:
         - a01 * (a01 * a22 - a12 * a02)
         + a02 * (a01 * a12 - a11 * a02)
     )
-    return (a00 > 0) & (m2 > 0) & (det > 0)
+    return o.both(o.both(a00 > 0, m2 > 0), det > 0)
+
+
+def _inertia_flags(c, o=_NumpyOps):
+    """(symmetric, positive-definite, triangle inequality) per case, from the
+    nine components: one formula for numpy and for the compiled kernel."""
+    scale = o.abs(c[0])
+    for k in range(1, 9):
+        scale = o.max(scale, o.abs(c[k]))
+    asym = o.max(o.max(o.abs(c[1] - c[3]), o.abs(c[2] - c[6])), o.abs(c[5] - c[7]))
+    symmetric = asym <= SYMMETRY_TOL * o.max(scale, 1e-300)
+    tr = c[0] + c[4] + c[8]
+    d = o.where(tr > 0, tr, np.nan)
+    u = [ck / d for ck in c]  # scaled by the trace: no square over- or underflows
+    pd = o.both(tr > 0, _positive_definite(u, -PD_TOL, o))
+    # (t/2)(1 + 1e-9) E - I, scaled by t
+    triangle = _positive_definite([-x for x in u], 0.5 * (1 + 1e-9), o)
+    return symmetric, pd, triangle
+
+
+def _rotation_flags(c, o=_NumpyOps):
+    """(max |C C^T - 1| entry, det) per case, from the nine components."""
+    c00, c01, c02, c10, c11, c12, c20, c21, c22 = c
+    err = o.abs(c00 * c00 + c01 * c01 + c02 * c02 - 1)
+    for gram in (
+        c10 * c10 + c11 * c11 + c12 * c12 - 1,
+        c20 * c20 + c21 * c21 + c22 * c22 - 1,
+        c00 * c10 + c01 * c11 + c02 * c12,
+        c00 * c20 + c01 * c21 + c02 * c22,
+        c10 * c20 + c11 * c21 + c12 * c22,
+    ):
+        err = o.max(err, o.abs(gram))
+    det = (
+        c00 * (c11 * c22 - c12 * c21)
+        - c01 * (c10 * c22 - c12 * c20)
+        + c02 * (c10 * c21 - c11 * c20)
+    )
+    return err, det
+
+
+#: Batches at least this long are checked by a compiled kernel first (the same
+#: formulas, one pass over each case in C); only a batch it flags goes through
+#: the numpy checks, which name the problem.
+KERNEL_BLOCK = 4096
+
+
+@functools.cache
+def _kernel(kind: str):
+    from docking import compiled as cc  # no docking imports there: no cycle
+
+    x = ca.SX.sym("x", 9)
+    c = [x[k] for k in range(9)]
+    if kind == "inertia":
+        flags = _inertia_flags(c, _CasadiOps)
+        ok = ca.logic_and(ca.logic_and(flags[0], flags[1]), flags[2])
+    else:
+        err, det = _rotation_flags(c, _CasadiOps)
+        ok = ca.logic_and(err <= ROTATION_TOL, det >= 0)
+    name = f"check_{kind}_block{KERNEL_BLOCK}"
+    fn = ca.Function(f"check_{kind}", [x], [ok], ["x"], ["ok"])
+    source = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    lib, compiled = cc.compile_keyed(
+        name,
+        [source, kind, repr((SYMMETRY_TOL, ROTATION_TOL, PD_TOL))],
+        lambda: fn.map(name, "serial", KERNEL_BLOCK, [], []),
+        flags=("-O2", "-ffp-contract=off"),
+    )
+    return lib if compiled else None
+
+
+def _kernel_accepts(kind: str, a: np.ndarray) -> bool:
+    """True when the compiled kernel passes every case of a long batch."""
+    n = a.shape[0] if a.ndim == 3 else 0
+    if n < KERNEL_BLOCK:
+        return False
+    fn = _kernel(kind)
+    if fn is None:
+        return False
+    rows = np.ascontiguousarray(a.reshape(n, 9))
+    whole = n - n % KERNEL_BLOCK
+    ok = np.empty(whole)
+    buf, trigger = fn.buffer()
+    for b0 in range(0, whole, KERNEL_BLOCK):
+        buf.set_arg(0, memoryview(rows[b0 : b0 + KERNEL_BLOCK]))
+        buf.set_res(0, memoryview(ok[b0 : b0 + KERNEL_BLOCK]))
+        trigger()
+    if not np.all(ok == 1):
+        return False
+    if whole < n:  # the tail by the numpy formulas
+        c = _components(a[whole:])
+        if kind == "inertia":
+            with np.errstate(all="ignore"):
+                f = _inertia_flags(c)
+            return bool(np.all(f[0] & f[1] & f[2]))
+        err, det = _rotation_flags(c)
+        return bool(np.all(err <= ROTATION_TOL) and np.all(det >= 0))
+    return True
 
 
 def inertia(value, field: str) -> np.ndarray:
@@ -87,20 +201,16 @@ def inertia(value, field: str) -> np.ndarray:
     I1 + I2 >= I3, i.e. I3 <= t/2, holds exactly when (t/2) E - I is
     positive semi-definite, tested with a relative slack of 1e-9 as
     (t/2)(1 + 1e-9) E - I positive-definite.  Both tests are Sylvester's
-    criterion on the entries scaled by t, vectorised over the batch.
+    criterion on the entries scaled by t, vectorised over the batch (long
+    batches in a compiled kernel of the same formulas).
     """
     a = matrix(value, field)
-    c = _components(a)
-    scale = np.abs(c[0])
-    for k in range(1, 9):
-        scale = np.maximum(scale, np.abs(c[k]))
-    asym = np.maximum(np.maximum(np.abs(c[1] - c[3]), np.abs(c[2] - c[6])), np.abs(c[5] - c[7]))
-    if np.any(asym > SYMMETRY_TOL * np.maximum(scale, 1e-300)):
-        raise InputError(field, "inertia tensor is not symmetric")
+    if _kernel_accepts("inertia", a):
+        return a
     with np.errstate(all="ignore"):  # a zero tensor gives 0/0, caught as not PD
-        tr = c[0] + c[4] + c[8]
-        u = c / np.where(tr > 0, tr, np.nan)  # scaled: no square over- or underflows
-        pd = (tr > 0) & _positive_definite(u, -PD_TOL)
+        symmetric, pd, triangle = _inertia_flags(_components(a))
+    if not np.all(symmetric):
+        raise InputError(field, "inertia tensor is not symmetric")
     if not np.all(pd):
         worst = np.flatnonzero(~np.atleast_1d(pd))[0]
         exact = np.linalg.eigvalsh(a.reshape(-1, 3, 3)[worst])  # for the message only
@@ -108,8 +218,7 @@ def inertia(value, field: str) -> np.ndarray:
             field,
             f"inertia tensor is not positive-definite (principal moments {exact.tolist()})",
         )
-    neg = -u  # (t/2)(1 + 1e-9) E - I, scaled by t
-    if not np.all(_positive_definite(neg, 0.5 * (1 + 1e-9))):
+    if not np.all(triangle):
         raise InputError(
             field,
             "principal moments break the triangle inequality (I1 + I2 >= I3): no rigid body "
@@ -121,23 +230,11 @@ def inertia(value, field: str) -> np.ndarray:
 def rotation(value, field: str) -> np.ndarray:
     """A proper rotation matrix: orthonormal and det +1 within 1e-9."""
     a = matrix(value, field)
-    c00, c01, c02, c10, c11, c12, c20, c21, c22 = _components(a)
-    err = np.abs(c00 * c00 + c01 * c01 + c02 * c02 - 1)
-    for gram in (
-        c10 * c10 + c11 * c11 + c12 * c12 - 1,
-        c20 * c20 + c21 * c21 + c22 * c22 - 1,
-        c00 * c10 + c01 * c11 + c02 * c12,
-        c00 * c20 + c01 * c21 + c02 * c22,
-        c10 * c20 + c11 * c21 + c12 * c22,
-    ):
-        err = np.maximum(err, np.abs(gram))
+    if _kernel_accepts("rotation", a):
+        return a
+    err, det = _rotation_flags(_components(a))
     if np.any(err > ROTATION_TOL):
         raise InputError(field, f"not orthonormal (|C C^T - 1| = {np.max(err):.3g} > 1e-9)")
-    det = (
-        c00 * (c11 * c22 - c12 * c21)
-        - c01 * (c10 * c22 - c12 * c20)
-        + c02 * (c10 * c21 - c11 * c20)
-    )
     if np.any(det < 0):
         raise InputError(field, "det = -1: a reflection, not a rotation")
     return a

@@ -322,3 +322,45 @@ def test_fast_inertia_check_decides_like_lapack():
     assert clear.sum() > 0.95 * n
     assert slow_pd.sum() > n // 4 and (~slow_pd).sum() > n // 20  # both sides are tested
     assert slow_ok.sum() > n // 4 and (~slow_ok & slow_pd).sum() > n // 20
+
+
+def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
+    """Long batches are checked by a compiled kernel of the same formulas: on
+    tensors and matrices near every threshold its per-case decisions equal the
+    numpy ones, and a batch with one bad case still raises, naming the field."""
+    from docking import _validate as v
+
+    rng = np.random.default_rng(5)
+    n = 2 * v.KERNEL_BLOCK
+    x, y = rng.uniform(0.1, 1.0, (2, n))
+    offset = rng.choice([-1.0, 1.0], n) * 10 ** rng.uniform(-14, -6, n)
+    z = np.where(rng.random(n) < 0.5, x + y + offset * (x + y), rng.uniform(0.1, 1.0, n))
+    x = np.where(rng.random(n) < 0.3, np.abs(offset) * z * 1e2, x)
+    moments = np.stack([x, y, z], axis=1) * 10 ** rng.uniform(-3, 6, n)[:, None]
+    q, _ = np.linalg.qr(rng.standard_normal((n, 3, 3)))
+    tensors = np.einsum("nij,nj,nkj->nik", q, moments, q)
+    tensors = (tensors + np.swapaxes(tensors, 1, 2)) / 2
+    rots = q * np.sign(np.linalg.det(q))[:, None, None]
+    rots = rots + rng.choice([0.0, 1.0], (n, 1, 1)) * 10 ** rng.uniform(-11, -8, (n, 3, 3))
+    rots[::7] *= -1.0  # reflections
+    for kind, batch, numpy_ok in (
+        ("inertia", tensors, lambda f: f[0] & f[1] & f[2]),
+        ("rotation", rots, lambda f: (f[0] <= v.ROTATION_TOL) & (f[1] >= 0)),
+    ):
+        fn = v._kernel(kind)
+        assert fn is not None  # a compiler is there in the test environment
+        rows = np.ascontiguousarray(batch.reshape(n, 9))
+        got = np.concatenate(
+            [np.asarray(fn(rows[k : k + v.KERNEL_BLOCK].T)).ravel() for k in (0, v.KERNEL_BLOCK)]
+        )
+        flags = (v._inertia_flags if kind == "inertia" else v._rotation_flags)(v._components(batch))
+        want = numpy_ok(flags)
+        np.testing.assert_array_equal(got == 1, want)
+        assert 0.1 * n < want.sum() < 0.9 * n  # both sides
+        good = batch[want]
+        good = np.concatenate([good] * (1 + v.KERNEL_BLOCK // len(good)))[: v.KERNEL_BLOCK + 10]
+        (v.inertia if kind == "inertia" else v.rotation)(good, "x")  # accepted
+        bad = good.copy()
+        bad[-3] = batch[~want][0]
+        with pytest.raises(v.InputError, match="^x: "):
+            (v.inertia if kind == "inertia" else v.rotation)(bad, "x")
