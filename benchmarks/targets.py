@@ -16,14 +16,16 @@ baseline and its target; ``met`` says whether the target holds):
    beside it.
 3. ``docking sweep`` of 20,000 ``idss-3d`` dockings with three dispersions,
    ``--workers 2``, wall time of the command including start-up (compiled
-   libraries cached): target >= 15,000 dockings/s; baseline: the same
-   dockings as a serial loop of ``simulate()`` in this process (per docking).
+   libraries cached): target >= 15,000 dockings/s; baseline: ``simulate()``
+   of the nominal docking in this process (best single call).  The CPU time
+   of the command and its workers is recorded beside the wall time.
 4. Cold start of ``docking run paper-example-1`` with the compiled cache warm
    (process start to exit, best of 5): target <= 0.3 s; baseline
    ``python -c "import numpy, casadi"``.
 
 Timings are best-of-k (min) to reject interference from other jobs on the
-shared machine.  A missed target is recorded as such; ``main`` returns the
+shared machine (under load a process is preempted every few milliseconds, so
+means are several times the best).  A missed target is recorded as such; ``main`` returns the
 figures and ``python -m benchmarks`` exits 1 when any target is missed.
 """
 
@@ -59,6 +61,16 @@ def _best(fn, repeat: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
+
+
+def _cpu_of(fn) -> float:
+    """CPU time (user + system) of the child processes ``fn`` runs and waits for."""
+    import resource
+
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    fn()
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
 def _figure(name, value, unit, target, better, baseline_name, baseline_value, **extra) -> dict:
@@ -181,8 +193,7 @@ def bench_sweep(n: int) -> dict:
     sw.run_chunk(spec, 0, 4)
     sc = Scenario.from_dict(d)
     engine.is_compiled(engine.structure(sc), True)
-    k = 200
-    t_loop = _best(lambda: [simulate(sc) for _ in range(k)], 3) / k
+    t_loop = _best(lambda: simulate(sc), 200)  # best single docking, as for simulate()
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "sweep.toml"
         p.write_text(tomli_w.dumps({**d, "dispersions": DISPERSIONS}))
@@ -193,15 +204,20 @@ def bench_sweep(n: int) -> dict:
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
 
         wall = _best(run, 2)
+        cpu = _cpu_of(run)
     return _figure(
         f"docking sweep idss-3d, {n} dockings, 3 dispersions, --workers 2, wall incl. start-up",
         n / wall,
         "dockings/s",
         15000.0,
         "higher",
-        "serial simulate() loop in one process [dockings/s]",
+        "serial simulate() in one process, best single docking [dockings/s]",
         1.0 / t_loop,
         wall_s=wall,
+        cpu_s=cpu,
+        dockings_per_cpu_s=n / cpu,
+        note="on a loaded machine the wall time includes waiting for the CPU; cpu_s is the "
+        "CPU time of the command and its workers",
     )
 
 
@@ -216,6 +232,7 @@ def bench_cold_start(repeat: int) -> dict:
 
     base = _best(lambda: run(["-c", "import numpy, casadi"]), repeat)
     cold = _best(lambda: run(["-m", "docking", "run", "paper-example-1"]), repeat)
+    cpu = min(_cpu_of(lambda: run(["-m", "docking", "run", "paper-example-1"])) for _ in range(3))
     return _figure(
         "cold start of docking run paper-example-1, compiled cache warm",
         cold,
@@ -224,6 +241,7 @@ def bench_cold_start(repeat: int) -> dict:
         "lower",
         'python -c "import numpy, casadi" [s]',
         base,
+        cpu_s=cpu,
     )
 
 
