@@ -14,8 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking import _validate as v
-from docking._batch import evaluate
-from docking._loader import load
+from docking import engine
 from docking.vehicle import Vehicle
 
 Model = Literal["prescribed", "torque-free"]
@@ -34,6 +33,12 @@ class ContactResult:
     impulse: np.ndarray  #: contact impulse I_c on M, Eq. (9) [N s]
     torque: np.ndarray  #: concentrated contact torque tau_c on M, Eq. (10) [N m s]
     energy_loss: float | np.ndarray  #: kinetic energy before minus after [J]; (N,) for a batch
+
+    def __post_init__(self) -> None:
+        # one case: a plain float, not a 0-d array (whichever path built the result)
+        e = np.asarray(self.energy_loss)
+        if e.ndim == 0:
+            object.__setattr__(self, "energy_loss", float(e))
     H0c: np.ndarray  #: system angular momentum about the CMC [kg m^2/s]
 
     def to_dict(self) -> dict:
@@ -136,8 +141,10 @@ def contact(
             "not allowed with model='torque-free': the relative rate follows from zero contact "
             "torque (it is omega0 - Omega0 of the result)",
         )
-    batch = v.batch_size([*main._batched(), *rendezvous._batched(), *extra])
-    out = evaluate(load(_FUNCTIONS[model]), args, batch)
+    fields_ = [*main.batch_fields(), *rendezvous.batch_fields(), *extra]
+    batch = v.batch_size(fields_)
+    out = engine.closed_form(_FUNCTIONS[model], args, batch)
+    v.check_finite("contact", out, fields_, batch)
     if batch is None:  # one case: a plain float, not a 0-d array
         out["energy_loss"] = float(np.asarray(out["energy_loss"]).reshape(()))
     return ContactResult(**out)

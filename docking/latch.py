@@ -13,8 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking import _validate as v
-from docking._batch import evaluate
-from docking._loader import load
+from docking import engine
 from docking.vehicle import Vehicle
 
 
@@ -30,7 +29,13 @@ class LatchResult:
     qdot_T: np.ndarray  #: q̇_T, inertial velocity of m relative to M, Eq. (25) [m/s]
     impulse: np.ndarray  #: latch impulse I_L on M, Eq. (31) [N s]
     torque: np.ndarray  #: concentrated latch torque τ_L on M, Eq. (32) [N m s]
-    energy_loss: np.ndarray  #: kinetic energy before minus after latching [J]
+    energy_loss: float | np.ndarray  #: kinetic energy lost at latching [J]; (N,) for a batch
+
+    def __post_init__(self) -> None:
+        # one case: a plain float, not a 0-d array (whichever path built the result)
+        e = np.asarray(self.energy_loss)
+        if e.ndim == 0:
+            object.__setattr__(self, "energy_loss", float(e))
     HcT: np.ndarray  #: system angular momentum about the CMC, Eq. (27) [kg m^2/s]
 
     def to_dict(self) -> dict:
@@ -84,15 +89,14 @@ def latch(
         "VC_T": v.vector(VC_T, "VC_T"),
         "latch_point": v.vector(latch_point, "latch_point"),
     }
-    batch = v.batch_size(
-        [
-            (f"{main.name}.mass", main.mass, 0),
-            (f"{main.name}.inertia", main.inertia, 2),
-            (f"{rendezvous.name}.mass", rendezvous.mass, 0),
-            (f"{rendezvous.name}.inertia", rendezvous.inertia, 2),
-            *((name, a, 2 if name == "relative_attitude" else 1) for name, a in named.items()),
-        ]
-    )
+    fields_ = [
+        (f"{main.name}.mass", main.mass, 0),
+        (f"{main.name}.inertia", main.inertia, 2),
+        (f"{rendezvous.name}.mass", rendezvous.mass, 0),
+        (f"{rendezvous.name}.inertia", rendezvous.inertia, 2),
+        *((name, a, 2 if name == "relative_attitude" else 1) for name, a in named.items()),
+    ]
+    batch = v.batch_size(fields_)
     args = {
         "M": main.mass,
         "I": main.inertia,
@@ -106,5 +110,6 @@ def latch(
         "VC_T": named["VC_T"],
         "latch_point": named["latch_point"],
     }
-    out = evaluate(load("latch"), args, batch)
+    out = engine.closed_form("latch", args, batch)
+    v.check_finite("latch", out, fields_, batch)
     return LatchResult(**out)

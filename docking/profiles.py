@@ -57,6 +57,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from docking import _loader
 from docking import _validate as v
 
 TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none", "from-contact")
@@ -72,20 +73,40 @@ CONSISTENCY_TOL = 1e-9
 #: A user profile: a function of the CasADi time symbol (an SX scalar).
 TimeFunction = Callable[[ca.SX], object]
 
-# Layout of the numeric parameter vector of every motion (one layout for all, so
-# a compiled integrator can be reused across scenarios with the same profiles).
-_P_RHO, _P_S0, _P_ST, _P_C0, _P_AXIS, _P_ANGLE, _P_T = (
-    slice(0, 3),
-    slice(3, 6),
-    slice(6, 9),
-    slice(9, 18),
-    slice(18, 21),
-    21,
-    22,
+#: The numeric parameters of every profile motion, in order: (name, size, unit,
+#: description).  One layout for all profiles, so a compiled integrator serves
+#: every scenario with the same profiles; :mod:`docking.engine` lays its
+#: parameter vector out from this table (names shared with the contact ports
+#: are the same quantity).
+PARAMETERS: tuple[tuple[str, int, str, str], ...] = (
+    ("rendezvous_point", 3, "m", "rho, m's port from m's mass centre, rendezvous axes"),
+    ("main_point", 3, "m", "s(0), the contact point from M's mass centre, main axes"),
+    ("port_position", 3, "m", "s(T), the port position at latching, main axes"),
+    ("C", 9, "1", "C(0), m's attitude at contact, rendezvous -> main axes (row-major)"),
+    ("axis", 3, "1", "unit axis of the rotation C(T) C(0)^T, main axes"),
+    ("angle", 1, "rad", "angle of the rotation C(T) C(0)^T"),
+    ("T", 1, "s", "duration of the maneuver"),
+    # the "from-contact" profiles' start rates (zero for the other profiles)
+    ("start_velocity", 3, "m/s", "qdot_c = s'(0+), from-contact translation start, main axes"),
+    ("start_axis", 3, "1", "unit axis of nu0, start of the from-contact rotation, main axes"),
+    ("start_rate", 1, "rad/s", "|nu0|, start rate of the from-contact rotation"),
 )
-# The "from-contact" profiles' start rates: q̇_c, and ν0 as a unit axis and a rate.
-_P_SDOT0, _P_NU0_AXIS, _P_NU0_RATE = slice(23, 26), slice(26, 29), 29
-N_PARAMS = 30
+
+
+def _slices() -> dict[str, slice | int]:
+    out: dict[str, slice | int] = {}
+    k = 0
+    for name, size, _, _ in PARAMETERS:
+        out[name] = k if size == 1 else slice(k, k + size)
+        k += size
+    return out
+
+
+_SLICES = _slices()
+(_P_RHO, _P_S0, _P_ST, _P_C0, _P_AXIS, _P_ANGLE, _P_T, _P_SDOT0, _P_NU0_AXIS, _P_NU0_RATE) = (
+    _SLICES[name] for name, _, _, _ in PARAMETERS
+)
+N_PARAMS = sum(size for _, size, _, _ in PARAMETERS)
 
 #: Outputs of :attr:`Motion.function`, in order (matrices flattened row-major).
 OUTPUTS: tuple[tuple[str, int, str], ...] = (
@@ -145,54 +166,82 @@ def axis_angle_matrix(axis: ArrayLike, angle: float) -> np.ndarray:
 
 
 def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (scalar first, w >= 0) of a rotation matrix (Shepperd)."""
+    """Unit quaternion (scalar first, w >= 0) of a rotation matrix (Shepperd);
+    R of shape (3, 3) or (N, 3, 3), vectorised."""
     R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
-    cands = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
-    k = int(np.argmax(cands))
-    if k == 0:
-        w = math.sqrt(max(1.0 + tr, 0.0)) / 2
-        q = np.array(
-            [
-                w,
-                (R[2, 1] - R[1, 2]) / (4 * w),
-                (R[0, 2] - R[2, 0]) / (4 * w),
-                (R[1, 0] - R[0, 1]) / (4 * w),
-            ]
-        )
-    else:
-        i = k - 1
-        j, l = (i + 1) % 3, (i + 2) % 3
-        x = math.sqrt(max(1.0 + 2 * R[i, i] - tr, 0.0)) / 2
-        q = np.empty(4)
-        q[0] = (R[l, j] - R[j, l]) / (4 * x)
-        q[1 + i] = x
-        q[1 + j] = (R[j, i] + R[i, j]) / (4 * x)
-        q[1 + l] = (R[l, i] + R[i, l]) / (4 * x)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    one = R.ndim == 2
+    R = R.reshape(-1, 3, 3)
+    n = R.shape[0]
+    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
+    cands = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    best = np.argmax(cands, axis=1)
+    q = np.empty((n, 4))
+    with np.errstate(all="ignore"):  # each case uses only its own branch
+        w = np.sqrt(np.maximum(1.0 + tr, 0.0)) / 2
+        b0 = best == 0
+        q[b0, 0] = w[b0]
+        q[b0, 1] = (R[b0, 2, 1] - R[b0, 1, 2]) / (4 * w[b0])
+        q[b0, 2] = (R[b0, 0, 2] - R[b0, 2, 0]) / (4 * w[b0])
+        q[b0, 3] = (R[b0, 1, 0] - R[b0, 0, 1]) / (4 * w[b0])
+        for i in range(3):
+            sel = best == i + 1
+            if not np.any(sel):
+                continue
+            j, l = (i + 1) % 3, (i + 2) % 3
+            Rs = R[sel]
+            x = np.sqrt(np.maximum(1.0 + 2 * Rs[:, i, i] - tr[sel], 0.0)) / 2
+            q[sel, 0] = (Rs[:, l, j] - Rs[:, j, l]) / (4 * x)
+            q[sel, 1 + i] = x
+            q[sel, 1 + j] = (Rs[:, j, i] + Rs[:, i, j]) / (4 * x)
+            q[sel, 1 + l] = (Rs[:, l, i] + Rs[:, i, l]) / (4 * x)
+    norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
+    q /= norm[:, None]
+    q[q[:, 0] < 0] *= -1
+    return q[0] if one else q
+
+
+def relative_rotation(CT: np.ndarray, C0: np.ndarray) -> np.ndarray:
+    """C(T) C(0)^T for (3, 3) or (N, 3, 3) stacks, elementwise in a fixed order
+    (so one case and a batch give the same bits; BLAS may use FMA)."""
+    CT, C0 = np.asarray(CT, dtype=float), np.asarray(C0, dtype=float)
+    return (
+        CT[..., :, 0, None] * C0[..., None, :, 0]
+        + CT[..., :, 1, None] * C0[..., None, :, 1]
+        + CT[..., :, 2, None] * C0[..., None, :, 2]
+    )
 
 
 def axis_angle(R: np.ndarray) -> tuple[np.ndarray, float]:
-    """Axis (unit) and angle in [0, π] of a rotation matrix.
+    """Axis (unit) and angle in [0, π] of a rotation matrix; R (3, 3) or
+    (N, 3, 3) (then arrays (N, 3) and (N,)), vectorised.
 
     A null rotation returns the axis E3 (any axis would do).
     """
-    q = matrix_to_quaternion(R)
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-300:
-        return np.array([0.0, 0.0, 1.0]), 0.0
-    return q[1:] / s, 2.0 * math.atan2(s, q[0])
+    R = np.asarray(R, dtype=float)
+    q = np.atleast_2d(matrix_to_quaternion(R))
+    s = np.sqrt(q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
+    null = s < 1e-300
+    with np.errstate(all="ignore"):
+        axis = np.where(null[:, None], [0.0, 0.0, 1.0], q[:, 1:] / s[:, None])
+    angle = np.where(null, 0.0, 2.0 * np.arctan2(s, q[:, 0]))
+    if R.ndim == 2:
+        return axis[0], float(angle[0])
+    return axis, angle
 
 
 def quaternion_matrix(quat) -> ca.SX:
-    """Rotation matrix of a unit quaternion (scalar first), SX."""
-    w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    return ca.vertcat(
-        ca.horzcat(1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
-        ca.horzcat(2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
-        ca.horzcat(2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
-    )
+    """Rotation matrix of a unit quaternion (scalar first), SX: the generated
+    ``quaternion_dcm`` (the one quaternion -> DCM conversion)."""
+    return from_row_major(_loader.load("quaternion_dcm").function(quat))
+
+
+def quaternion_matrix_np(quat: ArrayLike) -> np.ndarray:
+    """Numeric :func:`quaternion_matrix`: (..., 4) -> (..., 3, 3)."""
+    q = np.asarray(quat, dtype=float)
+    fn = _loader.load("quaternion_dcm").function
+    flat = q.reshape(-1, 4)
+    R = np.asarray(fn.map(flat.shape[0])(flat.T), dtype=float).T
+    return R.reshape(q.shape[:-1] + (3, 3))
 
 
 def quaternion_product(a, b) -> ca.SX:
@@ -404,7 +453,7 @@ def motion(
                 f"attitude at latch differs from it (C(T) = {CT.tolist()})",
             )
 
-    axis, angle = axis_angle(CT @ C0.T)
+    axis, angle = axis_angle(relative_rotation(CT, C0))
     params = np.zeros(N_PARAMS)
     params[_P_RHO], params[_P_S0], params[_P_ST] = rho, s0, sT
     params[_P_C0] = C0.reshape(9)
@@ -430,7 +479,7 @@ def motion(
     key = None
     if isinstance(translation, str) and isinstance(rotation, str):
         key = ("profiles", translation, rotation)
-        fn = _profile_function(translation, rotation)
+        fn = profile_function(translation, rotation)
     else:
         fn = _motion_function(translation, rotation)
     m = Motion(fn, None, params, np.zeros(0), T, key)
@@ -446,7 +495,9 @@ def motion(
 
 
 @functools.cache
-def _profile_function(translation: str, rotation: str) -> ca.Function:
+def profile_function(translation: str, rotation: str) -> ca.Function:
+    """The :attr:`Motion.function` of a pair of built-in profiles, (t, p, c) ->
+    :data:`OUTPUTS`, with p laid out as :data:`PARAMETERS`."""
     # Built-in profiles differ only in the numeric parameters: one function each.
     return _motion_function(translation, rotation)
 

@@ -50,9 +50,10 @@ class Vehicle:
         )
         att = np.eye(3) if self.attitude is None else self.attitude
         set_(self, "attitude", v.indexed(v.rotation, att, f"{n}.attitude", 2))
-        v.batch_size(self._batched())
+        v.batch_size(self.batch_fields())
 
-    def _batched(self):
+    def batch_fields(self) -> list[tuple[str, np.ndarray, int]]:
+        """(field, array, per-case ndim) of every input (for batch-size checks)."""
         n = self.name
         return [
             (f"{n}.mass", self.mass, 0),
