@@ -1,9 +1,12 @@
-"""LaTeX export (issue 5): round trip through sympy's parser, the paper's
+"""LaTeX export (issues 5, 11): round trip through sympy's parser, the paper's
 equation numbers, the A4 line width, and a pdflatex compile.
 
 The round trip reads the rows back out of the fragment *text* (as written to
-generated/latex/) and parses them with ``parse_latex(..., backend="lark")``;
-each must equal the derived expression it was printed from.
+generated/latex/) and parses them with ``parse_latex(..., backend="lark")``:
+every row of every committed fragment must equal, at random points, the
+derived expression it was printed from (derive.emit.roundtrip, which
+``make regenerate-equations`` runs too); the planar contact and the examples
+are also compared symbolically with the paper's equations.
 """
 
 from __future__ import annotations
@@ -13,48 +16,27 @@ import re
 import shutil
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 import sympy as sp
 
 from derive.closed_form import expand_blocks
 from derive.emit import build_all, render
-from derive.emit.latex import (
-    LINE_BUDGET,
-    Fragment,
-    examples_fragment,
-    fragments,
-    parse_back,
-    phase_fragment,
-    phase_of,
-    tex_width,
-)
+from derive.emit.latex import examples_fragment, fragments, phase_fragment, phase_of
+from derive.emit.layout import LINE_BUDGET, Fragment, pieces, tex_width
+from derive.emit.printer import DockingLatexPrinter
+from derive.emit.roundtrip import check_fragment, parse_back, rows_in
 from derive.specialise import specialised, substitute
 from tests.conftest import ROOT
 
 ALIGN = re.compile(r"\\begin\{(align\*?)\}\n(.*?)\n\\end\{\1\}", re.S)
-TAG = re.compile(r" \\tag\{([^{}]*)\}$")
 PDFLATEX = shutil.which("pdflatex")
 
 
 def display_lines(text: str) -> list[str]:
     """Every rendered line of every display, as in the file."""
     return [line for _, body in ALIGN.findall(text) for line in body.split(" \\\\\n")]
-
-
-def rows_in(text: str) -> list[tuple[str, str]]:
-    """(tag, row) for every display row of a fragment, continuations joined."""
-    rows: list[list[str]] = []
-    for _, body in ALIGN.findall(text):
-        for line in body.split(" \\\\\n"):
-            m = TAG.search(line)
-            tag = m.group(1) if m else ""
-            line = TAG.sub("", line).removesuffix(r" \notag")
-            if line.startswith("&\\quad "):
-                rows[-1][1] += " " + line
-            else:
-                rows.append([tag, line])
-    return [(tag, row) for tag, row in rows]
 
 
 def same(a, b) -> bool:
@@ -229,6 +211,56 @@ def test_fragments_structure_through_named_intermediates(forms, frags):
 
 # --------------------------------------------------------------------------
 # Round trip
+
+COMMITTED = ROOT / "generated" / "latex"
+
+
+@pytest.mark.parametrize("phase", ["contact", "maneuver", "latch", "examples"])
+def test_every_display_of_the_committed_fragment_round_trips(frags, phase):
+    """Every row of generated/latex/<phase>.tex, read back with sympy's lark
+    parser, equals what it was printed from at random points (rel. 1e-12)."""
+    if phase not in frags:
+        pytest.skip(f"no {phase} fragment is emitted")
+    text = (COMMITTED / f"{phase}.tex").read_text()
+    assert len(rows_in(text)) == len(frags[phase].rows) > 0
+    bad = check_fragment(f"generated/latex/{phase}.tex", text, frags[phase])
+    assert not bad, "\n".join(map(str, bad))
+
+
+def test_the_round_trip_catches_a_lost_parenthesis(frags):
+    """The old printer's fault (issue 11): a broken product whose front factor
+    is a sum, printed without its parentheses, as the old latch.tex printed the
+    latch energy loss.  Put back into the text, it fails the check, which names
+    the file, the equation and the two values."""
+    frag = frags["latch"]
+    good = r"\frac{\Omega_{T,1} - \Omega^{\mathrm{c}}_{T,1}}{2} \bigl("
+    old = r"\frac{\Omega_{T,1}}{2} - \frac{\Omega^{\mathrm{c}}_{T,1}}{2} \bigl("
+    assert frag.text.count(good) == 1
+    rows = [replace(r, tex=r.tex.replace(good, old)) for r in frag.rows]
+    bent = Fragment(frag.text.replace(good, old), rows, frag.names, frag.values)
+    assert check_fragment("latch.tex", frag.text, frag) == []
+    bad = check_fragment("latch.tex", bent.text, bent)
+    assert len(bad) == 1, bad
+    assert str(bad[0]).startswith("latch.tex, untagged display: read back ")
+    assert float(bad[0].shown) != pytest.approx(float(bad[0].derived), rel=1e-6)
+
+
+def test_a_broken_product_keeps_the_sum_in_front_of_it_together():
+    """A product broken across lines whose other factors hold a sum: that
+    front factor stays one group, never a/2 - b/2 (c + ...)."""
+    a, b, *cs = sp.symbols("a b c1:30")
+    inner = sp.Add(*[c * x for c, x in zip(cs[:-1], cs[1:], strict=True)])
+    printer = DockingLatexPrinter()
+    cases = {
+        sp.Mul(sp.Rational(1, 2), a - b, inner): r"\frac{a - b}{2} \bigl(",  # as in latch.tex
+        sp.Add(a / 2, -b / 2) * inner: r"\left(\frac{a}{2} - \frac{b}{2}\right) \bigl(",
+        -sp.Mul(a - b, inner) / (1 + b): r"- \frac{a - b}{1 + b} \bigl(",
+    }
+    for expr, start in cases.items():
+        chunks = pieces(expr, printer, 30)
+        assert len(chunks) > 1 and chunks[0].startswith(start), chunks[0]
+        back = parse_back(" ".join(chunks), printer.used)
+        assert sp.expand(back - expr) == 0
 
 
 @pytest.fixture(scope="module")
