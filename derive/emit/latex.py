@@ -51,6 +51,7 @@ from derive.emit.printer import (
     symbol_names,
 )
 from derive.emit.roundtrip import require_round_trip
+from derive.governing import VectorForms, vector_forms
 
 
 def _equation_tag(description: str) -> str:
@@ -84,8 +85,26 @@ def _known_names(cf: ClosedForm) -> dict[str, str]:
     return known
 
 
-def closed_form_section(cf: ClosedForm, w: Writer, level: str = "subsection") -> None:
-    """One derivation: inputs, governing equations, intermediates, outputs."""
+VECTOR_NOTATION = (
+    "in the paper's vector notation: components in main axes, $\\times$ the cross product, "
+    "$\\mathbf{A} \\cdot \\mathbf{b}$ a tensor applied to a vector (or a scalar product), "
+    "$\\mathbf{C} \\, \\mathbf{i} \\, \\mathbf{C}^{T}$ a matrix product, "
+    "$\\left[\\mathbf{a}\\right]_{\\times}$ the matrix of $\\mathbf{a} \\times$ and "
+    "$\\mathbf{1}$ the unit tensor; products read left to right"
+)
+
+
+def closed_form_section(
+    cf: ClosedForm, w: Writer, level: str = "subsection", vector: bool = False
+) -> None:
+    """One derivation: inputs, governing equations, intermediates, outputs.
+
+    With ``vector``, the governing equations and every intermediate and output
+    that has one are printed in vector form (:func:`derive.governing.vector_forms`,
+    checked equal to the components); the rest, the solutions of the 3x3
+    systems, in components.
+    """
+    forms = vector_forms(cf) if vector else VectorForms()
     p = w.printer
     known = _known_names(cf)
     # The solved unknowns are blocks without typesetting of their own; the
@@ -107,12 +126,33 @@ def closed_form_section(cf: ClosedForm, w: Writer, level: str = "subsection") ->
             + "\n".join(items)
             + "\n\\end{description}"
         )
-    if cf.equations:
+    if cf.equations and forms.equations:
+        w.text(
+            f"\\paragraph{{Governing equations,}} {VECTOR_NOTATION}.  Each is checked "
+            "against its components as assembled from the body descriptions; symbols "
+            "not yet defined are defined under the solution below."
+        )
+        for name, (_vec, what) in forms.defined.items():
+            w.text(f"Here ${name}$ is {what}.")
+    elif cf.equations:
         w.text(
             "\\paragraph{Governing equations,} as assembled from the body descriptions "
             "(components along $\\mathbf{E}_1$, $\\mathbf{E}_2$, $\\mathbf{E}_3$)."
         )
+    if cf.equations:
         for eq in cf.equations:
+            if eq.tag in forms.equations:
+                veq = forms.equations[eq.tag]
+                row = Row(
+                    veq.lhs,
+                    veq.rhs,
+                    source=sp.Matrix(eq.rhs),
+                    lhs_source=sp.Matrix(eq.lhs),
+                    blocks=forms.expand[("equation", eq.tag)],
+                )
+                intro = describe(sentence(eq.description), known) + f", Eq.~({eq.tag}):"
+                w.display(Display((row,), eq.tag, intro))
+                continue
             lhs = eq.lhs if isinstance(eq.lhs, sp.MatrixBase) else sp.Matrix([eq.lhs])
             rhs = eq.rhs if isinstance(eq.rhs, sp.MatrixBase) else sp.Matrix([eq.rhs])
             rows = tuple(
@@ -124,7 +164,17 @@ def closed_form_section(cf: ClosedForm, w: Writer, level: str = "subsection") ->
     if cf.blocks:
         w.text("\\paragraph{Closed-form solution,} through named intermediates, in order.")
         for blk in cf.blocks:
-            rows = _rows_of(blk.symbols, blk.value, p)
+            if blk.name in forms.blocks:
+                rows = [
+                    Row(
+                        blk.latex,
+                        forms.blocks[blk.name],
+                        source=blk.value,
+                        blocks=forms.expand[("block", blk.name)],
+                    )
+                ]
+            else:
+                rows = _rows_of(blk.symbols, blk.value, p)
             if not rows:
                 continue
             port = by_symbols.get(tuple(blk.symbols))
@@ -137,6 +187,25 @@ def closed_form_section(cf: ClosedForm, w: Writer, level: str = "subsection") ->
     if outs:
         w.text("\\paragraph{Outputs} in terms of the intermediates.")
         for port in outs:
+            if port.name in forms.outputs:
+                value = port.value if port.size > 1 else port.value[0]
+                rows = [
+                    Row(
+                        port.latex,
+                        forms.outputs[port.name],
+                        source=value,
+                        blocks=forms.expand[("output", port.name)],
+                    )
+                ]
+                label = inline_math(port.latex) or escape_text(port.name)
+                w.display(
+                    Display(
+                        tuple(rows),
+                        _equation_tag(port.description),
+                        f"{label}: {describe(port.description, known)}.",
+                    )
+                )
+                continue
             rows = []
             r, c = port.shape
             for k, value in enumerate(port.flat()):
@@ -168,8 +237,12 @@ def phase_of(cf: ClosedForm) -> str:
     return ""
 
 
-def phase_fragment(phase: str, forms: Sequence[ClosedForm], title: str = "") -> Fragment:
-    """The fragment of one phase from its derivations (in the given order)."""
+def phase_fragment(
+    phase: str, forms: Sequence[ClosedForm], title: str = "", vector: bool = False
+) -> Fragment:
+    """The fragment of one phase from its derivations (in the given order);
+    ``vector`` as in :func:`closed_form_section` (the emitted fragments; a
+    specialisation, planar say, reads best in components)."""
     w = Writer(symbol_names(forms))
     w.text(HEADER.rstrip())
     w.text(f"\\section{{{title or PHASE_TITLES[phase]}}}")
@@ -181,7 +254,7 @@ def phase_fragment(phase: str, forms: Sequence[ClosedForm], title: str = "") -> 
         "ordinary positive-definite inertia tensors."
     )
     for cf in forms:
-        closed_form_section(cf, w)
+        closed_form_section(cf, w, vector=vector)
     return w.fragment()
 
 
@@ -203,7 +276,7 @@ def fragments(forms: dict[str, ClosedForm]) -> dict[str, Fragment]:
             if frag is not None:
                 out[phase] = frag
         elif phase in by_phase:
-            out[phase] = phase_fragment(phase, by_phase[phase])
+            out[phase] = phase_fragment(phase, by_phase[phase], vector=True)
     return out
 
 

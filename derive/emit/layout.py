@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from derive.emit.printer import DockingLatexPrinter, component_latex, plain
+from derive.vector import Vec, chunks, named_spellings
 
 PHASES: tuple[str, ...] = ("contact", "maneuver", "latch", "examples")
 PHASE_TITLES = {
@@ -253,6 +254,11 @@ class Row:
     #: (variable, interval): the display equals ``source`` only for the
     #: variable inside the interval (an arctangent form, Eqs. 43 and 56).
     domain: tuple[sp.Symbol, sp.Interval] | None = None
+    #: A vector row (``lhs``/``rhs`` a :class:`~derive.vector.Vec`): the
+    #: components of the left side it states (an equation's), and the named
+    #: intermediates to substitute back before comparing.
+    lhs_source: sp.Matrix | None = None
+    blocks: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -279,6 +285,9 @@ class Exported:
     symbol: sp.Symbol | None = None  # the intermediate a definition row defines
     context: str = ""  # key into Fragment.contexts (the example number), if any
     domain: tuple[sp.Symbol, sp.Interval] | None = None  # see Row.domain
+    #: For a vector row: the named intermediates (Blocks) to substitute back
+    #: before comparing; None for a component row.
+    blocks: tuple | None = None
 
 
 @dataclass
@@ -293,6 +302,8 @@ class Fragment:
     values: dict[sp.Symbol, sp.Expr] = field(default_factory=dict)
     #: Per context (the examples: "1", "2"), the names and values its rows use.
     contexts: dict[str, tuple[dict, dict]] = field(default_factory=dict)
+    #: Bold vectors and tensors the vector rows print: spelling -> components.
+    vectors: dict[str, sp.Matrix] = field(default_factory=dict)
 
     def scope(self, row: Exported) -> tuple[dict, dict]:
         """(names, values) for reading ``row`` back."""
@@ -306,6 +317,21 @@ class Writer:
         self.printer = DockingLatexPrinter(names)
         self.parts: list[str] = []
         self.rows: list[Exported] = []
+        self.vectors: dict[str, sp.Matrix] = {}
+
+    def _tex(self, x) -> str:
+        if isinstance(x, str):
+            return x
+        if isinstance(x, Vec):
+            self.vectors.update(named_spellings(x))
+            return x.latex(self.printer.doprint)
+        return self.printer.doprint(x)
+
+    def _chunks(self, x, budget: float) -> list[str]:
+        if isinstance(x, Vec):
+            self.vectors.update(named_spellings(x))
+            return chunks(x, self.printer.doprint)
+        return pieces(x, self.printer, budget)
 
     def text(self, tex: str) -> None:
         self.parts.append(tex.rstrip() + "\n")
@@ -313,10 +339,9 @@ class Writer:
     def display(self, disp: Display) -> None:
         if disp.intro:
             self.text(disp.intro)
-        p = self.printer
         disp = Display(tuple(self._vectors(disp.rows)), disp.tag, disp.intro, disp.outro)
         lines: list[str] = []
-        lhs_texts = [r.lhs if isinstance(r.lhs, str) else p.doprint(r.lhs) for r in disp.rows]
+        lhs_texts = [self._tex(r.lhs) for r in disp.rows]
         # Equations whose left side is a long expression (the governing
         # equations) are left-aligned; short left sides align at "=".
         assembled = any(
@@ -328,11 +353,11 @@ class Writer:
             if isinstance(row.rhs, sp.MatrixBase):
                 rhs_chunks = [self._vector_tex(row.rhs)]
             else:
-                rhs_chunks = pieces(row.rhs, p, LINE_BUDGET - 6)
+                rhs_chunks = self._chunks(row.rhs, LINE_BUDGET - 6)
             if assembled:
                 # "before = after": the left side is an expression too, broken
                 # like the right; rows are left-aligned, "=" opens the right side.
-                left = pack(pieces(row.lhs, p, LINE_BUDGET - 6), LINE_BUDGET, LINE_BUDGET - 2)
+                left = pack(self._chunks(row.lhs, LINE_BUDGET - 6), LINE_BUDGET, LINE_BUDGET - 2)
                 right = pack(["= " + rhs_chunks[0], *rhs_chunks[1:]], LINE_BUDGET, LINE_BUDGET - 2)
                 if (
                     len(left) == 1
@@ -347,16 +372,23 @@ class Writer:
                 body = pack(rhs_chunks, first, first - 2.0)
                 row_lines = [f"{lhs_tex} &= {body[0]}"] + [CONTINUATION + s for s in body[1:]]
             lines.append(row_lines)
-            lhs = None if isinstance(row.lhs, str) else plain(row.lhs)
+            if isinstance(row.lhs, str):
+                lhs = None
+            elif isinstance(row.lhs, Vec):
+                lhs = row.lhs_source
+            else:
+                lhs = plain(row.lhs)
             source = row.rhs if row.source is None else row.source
+            is_vector = isinstance(row.rhs, Vec)
             self.rows.append(
                 Exported(
                     disp.tag,
                     " ".join(row_lines),
                     lhs,
-                    plain(source),
+                    source if is_vector else plain(source),
                     row.symbol,
                     domain=row.domain,
+                    blocks=tuple(row.blocks) if is_vector else None,
                 )
             )
         env = "align" if disp.tag else "align*"
@@ -381,6 +413,7 @@ class Writer:
         out: list[Row] = []
         for row in rows:
             if not isinstance(row.rhs, sp.MatrixBase) or not isinstance(row.lhs, str):
+                # (a Vec row stays whole: it is one vector equation)
                 out.append(row)
                 continue
             width = tex_width(row.lhs) + 2.6 + tex_width(self._vector_tex(row.rhs))
@@ -393,4 +426,6 @@ class Writer:
         return out
 
     def fragment(self) -> Fragment:
-        return Fragment("".join(self.parts), self.rows, dict(self.printer.used))
+        return Fragment(
+            "".join(self.parts), self.rows, dict(self.printer.used), vectors=dict(self.vectors)
+        )

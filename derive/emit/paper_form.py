@@ -427,12 +427,43 @@ def paper_form(f: sp.Expr, ctx: PaperContext, printer: DockingLatexPrinter, pool
         inner = _named(over, ctx, pool)
         for arr in [inner] if inner is not None else _arrangements(over, ctx):
             candidates.append(_divide(arr, sym))
+    candidates += _through_rate(f, ctx, pool)
     best, score = f, _score(printer.doprint(f))
     for cand in candidates:
         sc = _score(printer.doprint(cand))
         if sc < score - 1e-9:
             best, score = cand, sc
     return best
+
+
+#: Named rates a result may be written through as a term (Eq. 58).
+TERM_RATES = ("Omega_T",)
+
+
+def _through_rate(f: sp.Expr, ctx: PaperContext, pool) -> list[sp.Expr]:
+    """``f = rest + B x`` through a named rate x (Omega_T), when rest and B are
+    short: the paper's ``b mu_0 - (a + b) Omega_T`` (Eq. 58).  B is read off a
+    derivative in a symbol of x's value; the identity is exact by
+    construction (rest is what remains)."""
+    out = []
+    size = _complexity(f)
+    for name in TERM_RATES:
+        sym = ctx.symbols.get(name)
+        if sym is None or all(s != sym for s, _ in pool):
+            continue
+        value = _value_of(sym, ctx)
+        for x in sorted(value.free_symbols & f.free_symbols, key=str):
+            dv = sp.diff(value, x)
+            if dv == 0:
+                continue
+            coeff = sp.factor(sp.cancel(sp.diff(f, x) / dv))
+            if coeff == 0 or coeff.has(x) or not sp.fraction(coeff)[1].is_number:
+                continue
+            rest = sp.factor(sp.cancel(f - coeff * value))
+            if _complexity(rest) + _complexity(coeff) < size / 2:
+                out.append(Terms(rest, _juxt(coeff, [sym])))
+            break
+    return out
 
 
 def _divide(arr: sp.Expr, sym: sp.Symbol) -> sp.Expr:

@@ -305,18 +305,33 @@ def check_row(file: str, tex: str, row: Exported, frag: Fragment, rng) -> list[M
         return Mismatch(file, row.tag, tex, shown, derived)
 
     try:
-        if row.lhs is None:
+        if row.blocks is not None:
+            from derive.closed_form import expand_blocks
+            from derive.emit.vector_parse import parse_vector
+
+            def full(x):
+                x = sp.Matrix(x) if isinstance(x, sp.MatrixBase) else sp.sympify(x)
+                return expand_blocks(x, row.blocks)
+
+            if row.lhs is None:
+                got = parse_vector(tex.split("&=", 1)[1], names, frag.vectors)
+                pairs = [(full(got), full(row.rhs))]
+            else:
+                got = parse_vector(tex, names, frag.vectors)
+                if not isinstance(got, tuple):
+                    return [miss("not an equation", "an equation")]
+                pairs = [(full(got[0] - got[1]), full(row.lhs - row.rhs))]
+        elif row.lhs is None:
             _, rhs = tex.split("&=", 1)
             got = parse_back(rhs, names)
             pairs = [(value_of(got, values), row.rhs)]
         else:
             got = parse_back(tex, names)
-            if not isinstance(got, (sp.Equality, tuple)):
+            if not isinstance(got, sp.Equality):
                 return [miss("not an equation", "an equation")]
-            lhs, rhs = (got.lhs, got.rhs) if isinstance(got, sp.Equality) else got
-            pairs = [(lhs, row.lhs), (rhs, row.rhs)]
+            pairs = [(got.lhs, row.lhs), (got.rhs, row.rhs)]
             if values:
-                pairs.append((value_of(lhs, values), value_of(rhs, values)))
+                pairs.append((value_of(got.lhs, values), value_of(got.rhs, values)))
     except Exception as exc:  # a display the parser cannot read fails the check
         return [miss(f"unreadable ({type(exc).__name__}: {exc})", "an expression")]
     out = []
