@@ -59,6 +59,13 @@ def _equation_tag(description: str) -> str:
     return m.group(1) if m else ""
 
 
+def _key(latex: str, value) -> tuple[str, str]:
+    """What a definition shows: its symbol and its value (as printed)."""
+    if hasattr(value, "latex"):  # a vector form
+        return latex, value.latex(str)
+    return latex, sp.srepr(value)
+
+
 def _is_own_symbols(value: sp.Matrix) -> bool:
     return all(isinstance(e, sp.Symbol) or e == 0 for e in value)
 
@@ -73,13 +80,17 @@ def _rows_of(symbols: sp.Matrix, value: sp.Matrix, printer: DockingLatexPrinter)
     return rows
 
 
+#: Code names without a digit or underscore that descriptions use ("determinant of Jc").
+CODE_NAMES = {"eps", "Jc", "iM", "J", "I", "K0"}
+
+
 def _known_names(cf: ClosedForm) -> dict[str, str]:
     """Port and block names worth typesetting in prose."""
     known: dict[str, str] = {}
     for item in [*cf.inputs, *cf.outputs, *cf.blocks]:
         # English words ("impulse", "torque") stay words; code names have a
         # digit or an underscore in them.
-        code_like = re.search(r"[0-9_]", item.name) or item.name == "eps"
+        code_like = re.search(r"[0-9_]", item.name) or item.name in CODE_NAMES
         if item.latex and code_like and item.name not in known:
             known[item.name] = item.latex
     return known
@@ -115,11 +126,17 @@ def closed_form_section(
         f"Derivation \\texttt{{{escape_text(cf.name)}}} "
         f"(module \\texttt{{{escape_text(cf.module)}}})."
     )
+    # Each symbol is defined once per fragment: inputs and intermediates that
+    # an earlier derivation of the fragment defined alike are not repeated.
+    fresh = [port for port in cf.inputs if _key(port.latex, port.value) not in w.seen]
+    if vector and len(fresh) < len(cf.inputs):
+        w.text("Inputs as above" + ("." if not fresh else ", and:"))
     items = [
         f"  \\item[{inline_math(port.latex) or escape_text(port.name)}] "
         f"{describe(port.description, known)}"
-        for port in cf.inputs
+        for port in (fresh if vector else cf.inputs)
     ]
+    w.seen |= {_key(port.latex, port.value) for port in cf.inputs}
     if items:
         w.text(
             "\\paragraph{Inputs.}\n\\begin{description}\n"
@@ -163,7 +180,16 @@ def closed_form_section(
                 w.display(Display(rows, eq.tag, intro))
     if cf.blocks:
         w.text("\\paragraph{Closed-form solution,} through named intermediates, in order.")
+        shown = {
+            blk.name: _key(blk.latex, forms.blocks.get(blk.name, blk.value)) for blk in cf.blocks
+        }
+        again = [blk for blk in cf.blocks if vector and blk.latex and shown[blk.name] in w.seen]
+        if again:
+            w.text("As above: " + ", ".join(inline_math(blk.latex) for blk in again) + ".")
         for blk in cf.blocks:
+            if blk.name in {b.name for b in again}:
+                continue
+            w.seen.add(shown[blk.name])
             if blk.name in forms.blocks:
                 rows = [
                     Row(

@@ -318,6 +318,8 @@ class Writer:
         self.parts: list[str] = []
         self.rows: list[Exported] = []
         self.vectors: dict[str, sp.Matrix] = {}
+        #: (symbol, value) of every definition written so far.
+        self.seen: set[tuple[str, str]] = set()
 
     def _tex(self, x) -> str:
         if isinstance(x, str):

@@ -226,9 +226,51 @@ def inline_math(tex: str) -> str:
     return f"${tex}$" if tex else ""
 
 
+#: Formulas that derive's descriptions write in ASCII, as math (NOTATION.md).
+ASCII_MATH = {
+    "C i C^T nu + mu_r q x qdot'": r"\mathbf{C} \, \mathbf{i} \, \mathbf{C}^{T} \boldsymbol{\nu}"
+    r" + \mu_r \mathbf{q} \times \dot{\mathbf{q}}'",
+    "I + C i C^T + mu_r(|q|^2 1 - q q^T)": r"\mathbf{I} + \mathbf{C} \, \mathbf{i} \, "
+    r"\mathbf{C}^{T} + \mu_r \left(\left|\mathbf{q}\right|^{2} \mathbf{1} - \mathbf{q} \, "
+    r"\mathbf{q}^{T}\right)",
+    "C_T i C_T^T": r"\mathbf{C}_T \, \mathbf{i} \, \mathbf{C}_T^{T}",
+    "C i C^T": r"\mathbf{C} \, \mathbf{i} \, \mathbf{C}^{T}",
+    "I^-1 [P]x^T": r"\mathbf{I}^{-1} \left[\mathbf{P}\right]_{\times}^{T}",
+    "i'^-1 [p]x": r"\mathbf{i}'^{-1} \left[\mathbf{p}\right]_{\times}",
+    "m r = mu_r q = -M R": r"m\mathbf{r} = \mu_r \mathbf{q} = -M \mathbf{R}",
+    "M m/(M+m) = m/(1+eps)": r"M m/(M+m) = m/(1+\epsilon)",
+    "m/M": "m/M",
+    "C rho": r"\mathbf{C} \, \boldsymbol{\rho}",
+    "u0 - U0": r"\mathbf{u}_0 - \mathbf{U}_0",
+    "v0 - V0": r"\mathbf{v}_0 - \mathbf{V}_0",
+    "H0 - Sigma0 = I_c x P + tau_c": r"\mathbf{H}_0 - \boldsymbol{\Sigma}_0 = \mathbf{I}_c "
+    r"\times \mathbf{P} + \boldsymbol{\tau}_c",
+    "qdot_m - qdot_c": r"\dot{\mathbf{q}}_c^- - \dot{\mathbf{q}}_c",
+    "1/2 quat x [0, Omega]": r"\tfrac{1}{2} \boldsymbol{\eta} \otimes "
+    r"\left[0, \boldsymbol{\Omega}\right]",
+    "P_L = -latch_point": r"\mathbf{P}_L = -\mathbf{c}_L",
+    "J Omega_dot = b": r"\mathbf{J} \cdot \dot{\boldsymbol{\Omega}} = \mathbf{b}",
+    "J Omega = b": r"\mathbf{J} \cdot \boldsymbol{\Omega} = \mathbf{b}",
+    "kg m^2/s": r"kg m$^{2}$/s",
+}
+_ASCII_MATH = re.compile("|".join(re.escape(k) for k in sorted(ASCII_MATH, key=len, reverse=True)))
+
+
 def describe(text: str, known: dict[str, str]) -> str:
-    """A description as LaTeX text: derive names (``Omega0``, ``mu_r``) and
-    ``X_y``, ``x^2`` become math, everything else is escaped."""
+    """A description as LaTeX text: the formulas of :data:`ASCII_MATH` and
+    derive names (``Omega0``, ``mu_r``), ``X_y``, ``x^2`` become math,
+    everything else is escaped."""
+    parts, pos = [], 0
+    for m in _ASCII_MATH.finditer(text):
+        parts.append(_describe_words(text[pos : m.start()], known))
+        tex = ASCII_MATH[m.group(0)]
+        parts.append(tex if "$" in tex else f"${tex}$")
+        pos = m.end()
+    parts.append(_describe_words(text[pos:], known))
+    return "".join(parts)
+
+
+def _describe_words(text: str, known: dict[str, str]) -> str:
     out = []
     for m in re.finditer(
         r"[A-Za-z][A-Za-z0-9_]*(?:\^[A-Za-z0-9]+)?|\^[A-Za-z0-9]+|[^A-Za-z^]+|\^", text
@@ -245,7 +287,7 @@ def describe(text: str, known: dict[str, str]) -> str:
             out.append(f"{escape_text(base)}$^{{{power}}}$")
             continue
         if power:  # C_T^T: the base as a word of its own, then the power
-            head = describe(base, known)
+            head = _describe_words(base, known)
             out.append(
                 head[:-1] + f"^{{{power}}}$" if head.endswith("$") else f"{head}$^{{{power}}}$"
             )
