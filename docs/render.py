@@ -109,13 +109,26 @@ $\\delta(T) = 0$:
 ```
 
 Every display in `generated/latex/` is printed from the symbolic derivation and,
-in `examples.tex`, checked equal to the derived expression before it is written;
-the round-trip test parses each exported planar expression back with sympy's
-LaTeX parser and compares it with its source.
+in `examples.tex`, checked equal to the derived expression before it is written.
+Every display of every fragment is also read back from the text (sympy's LaTeX
+parser, `lark` backend; vector rows by `derive/emit/vector_parse.py`, their
+scalars by sympy) and compared at random points with the expression it was
+printed from (relative difference below 1e-12): `make regenerate-equations`
+refuses to write a fragment that fails, and `tests/test_latex.py` checks the
+committed files. The governing equations and the intermediates are in the
+paper's vector notation (checked against the components assembled from the body
+descriptions); only the solutions of the 3x3 systems are in components.
+[`derivation.pdf`](derivation.pdf) has @PAGES@ pages.
 """
 
 
-def write_markdown() -> None:
+def page_count(pdf: Path) -> int:
+    """Pages of a pdflatex output, from its log."""
+    log = pdf.with_suffix(".log").read_text(errors="replace")
+    return int(re.findall(r"Output written on \S+ \((\d+) pages?", log)[-1])
+
+
+def write_markdown(pages: int) -> None:
     text = docking.latex("examples")
     (env60,) = [
         e
@@ -129,7 +142,8 @@ def write_markdown() -> None:
     ]
     paper = PAPER_60.removeprefix("\\begin{align*}\n").removesuffix("\n\\end{align*}")
     md = MARKDOWN.replace("@EXPORTED@", env60).replace("@PAPER@", paper)
-    (DOCS / "derivation.md").write_text(md.replace("@DEFINITION@", defs), encoding="utf-8")
+    md = md.replace("@DEFINITION@", defs).replace("@PAGES@", str(pages))
+    (DOCS / "derivation.md").write_text(md, encoding="utf-8")
     print("wrote docs/derivation.md")
 
 
@@ -185,9 +199,10 @@ def main() -> int:
         work = Path(tmp)
         pdf = pdflatex(docking.latex("all", standalone=True), work, "derivation", runs=2)
         shutil.copy(pdf, DOCS / "derivation.pdf")
-        print("wrote docs/derivation.pdf")
+        pages = page_count(pdf)
+        print(f"wrote docs/derivation.pdf ({pages} pages)")
         figure(work)
-    write_markdown()
+    write_markdown(pages)
     return 0
 
 

@@ -196,8 +196,9 @@ def test_fragments_structure_through_named_intermediates(forms, frags):
     for name in (
         r"\epsilon &=",
         r"\mu_r &=",
-        r"H^{\mathrm{c}}_{0,3} &=",
-        r"I^{\mathrm{c}}_{0,11} &=",
+        r"\mathbf{H}_0^{\mathrm{c}} &= \boldsymbol{\Sigma}_0 + \boldsymbol{\sigma}_0 + m\mathbf{r}",
+        r"\mathbf{I}_0^{\mathrm{c}} &= \mathbf{I} + \mathbf{i}' + ",
+        r"\mathbf{i}' &= \mathbf{C} \, \mathbf{i} \, \mathbf{C}^{T}",
     ):
         assert name in text
     omega = [r for r in frags["contact"].rows if r.tex.startswith(r"\Omega_{0,1} &=")][0]
@@ -207,6 +208,62 @@ def test_fragments_structure_through_named_intermediates(forms, frags):
     # Vectors bold as a whole, the CMC superscript upright (NOTATION.md).
     assert r"$\mathbf{H}_0^{\mathrm{c}}$" in text and r"$\mathbf{P}$" in text
     assert r"$\boldsymbol{\Omega}_0$" in text and r"$\boldsymbol{\nu}_0$" in text
+
+
+#: The paper's equation numbers each fragment carried before issue 11 (the
+#: vector forms must keep every one).
+TAGS_BEFORE_ISSUE_11 = {
+    "contact": {"1", "2", "2'", "3", "4", "4'", "5", "7", "8", "9", "10", "15", "16", "17", "21"},
+    "maneuver": {"11", "15", "16", "17", "21", "22"},
+    "latch": {"15", "16", "18", "24", "25", "26", "27", "28", "29", "30", "31", "32"},
+    "examples": {
+        "37", "40", "43", "45", "46", "47", "48", "51a", "51b", "53", "56", "57", "58", "59",
+        "60",
+    },
+}  # fmt: skip
+
+#: The governing equations, by fragment, that print in vector form.
+GOVERNING = {
+    "contact": ["1", "2", "3", "4", "2'", "4'", "9"],
+    "maneuver": ["16", "17"],
+    "latch": ["29"],
+}
+
+
+def test_every_paper_equation_number_is_kept(frags):
+    for phase, before in TAGS_BEFORE_ISSUE_11.items():
+        committed = (COMMITTED / f"{phase}.tex").read_text()
+        now = set(re.findall(r"\\tag\{([^{}]*)\}", committed))
+        assert before <= now, (phase, sorted(before - now))
+
+
+def test_governing_equations_print_in_vector_form(frags):
+    """Eqs. (1)-(4), (2'), (4'), (9), (16), (17), (29): one vector row each,
+    with cross products and contractions, no components."""
+    for phase, tags in GOVERNING.items():
+        rows = [
+            (r.tag, r.tex) for r in frags[phase].rows if r.blocks is not None and r.lhs is not None
+        ]
+        for tag in tags:
+            texs = [tex for t, tex in rows if t == tag]
+            assert texs, (phase, tag)
+            for tex in texs:
+                assert r"\times" in tex or r"\cdot" in tex or tag in ("1", "4", "9"), (tag, tex)
+                assert not re.search(r"_\{[^{}]*,\d+\}", tex), (tag, tex)  # no component
+
+
+def test_the_vector_reader_catches_a_swapped_cross_product(frags):
+    """Reading back is not printing again: q x Omega instead of Omega x q in
+    the latch fragment's Eq. (25) fails the check."""
+    frag = frags["latch"]
+    good = r"\boldsymbol{\Omega}_T \times \mathbf{q}_T \tag{25}"
+    bad_text = r"\mathbf{q}_T \times \boldsymbol{\Omega}_T \tag{25}"
+    assert frag.text.count(good) == 1
+    swap = good.removesuffix(r" \tag{25}"), bad_text.removesuffix(r" \tag{25}")
+    rows = [replace(r, tex=r.tex.replace(*swap)) if r.tag == "25" else r for r in frag.rows]
+    bent = Fragment(frag.text.replace(good, bad_text), rows, frag.names, vectors=frag.vectors)
+    bad = check_fragment("latch.tex", bent.text, bent)
+    assert len(bad) == 1 and str(bad[0]).startswith("latch.tex, Eq. (25): read back ")
 
 
 # --------------------------------------------------------------------------
@@ -227,19 +284,22 @@ def test_every_display_of_the_committed_fragment_round_trips(frags, phase):
     assert not bad, "\n".join(map(str, bad))
 
 
-def test_the_round_trip_catches_a_lost_parenthesis(frags):
+def test_the_round_trip_catches_a_lost_parenthesis(forms):
     """The old printer's fault (issue 11): a broken product whose front factor
     is a sum, printed without its parentheses, as the old latch.tex printed the
-    latch energy loss.  Put back into the text, it fails the check, which names
-    the file, the equation and the two values."""
-    frag = frags["latch"]
+    latch energy loss in components.  Put back into that row, it fails the
+    check, which names the file, the equation and the two values."""
+    frag = phase_fragment("latch", [forms["latch"]])  # in components
     good = r"\frac{\Omega_{T,1} - \Omega^{\mathrm{c}}_{T,1}}{2} \bigl("
     old = r"\frac{\Omega_{T,1}}{2} - \frac{\Omega^{\mathrm{c}}_{T,1}}{2} \bigl("
-    assert frag.text.count(good) == 1
-    rows = [replace(r, tex=r.tex.replace(good, old)) for r in frag.rows]
-    bent = Fragment(frag.text.replace(good, old), rows, frag.names, frag.values)
-    assert check_fragment("latch.tex", frag.text, frag) == []
-    bad = check_fragment("latch.tex", bent.text, bent)
+    (row,) = [r for r in frag.rows if good in r.tex]
+
+    def alone(r):
+        text = "\\begin{align*}\n" + r.tex + "\n\\end{align*}\n"
+        return check_fragment("latch.tex", text, Fragment(text, [r], frag.names))
+
+    assert alone(row) == []
+    bad = alone(replace(row, tex=row.tex.replace(good, old)))
     assert len(bad) == 1, bad
     assert str(bad[0]).startswith("latch.tex, untagged display: read back ")
     assert float(bad[0].shown) != pytest.approx(float(bad[0].derived), rel=1e-6)

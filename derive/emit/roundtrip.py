@@ -20,10 +20,13 @@ tests run it on the committed files.
 
 from __future__ import annotations
 
+import hashlib
+import os
 import random
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import sympy as sp
 
@@ -121,14 +124,50 @@ _INNERMOST = re.compile(r"\(([^()]*)\)")
 _PARSED: dict[str, sp.Basic] = {}
 
 
-def _parse_once(text: str) -> sp.Basic:
-    """sympy's lark parser, memoised by text (a group repeats across rows)."""
-    text = " ".join(text.split())
-    if text not in _PARSED:
-        from sympy.parsing.latex import parse_latex
+def cache_dir() -> Path | None:
+    """Where parses are kept between runs: ``$DOCKING_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/docking``, else ``~/.cache/docking`` (``latex-parse/``);
+    ``DOCKING_LATEX_PARSE_CACHE=0`` turns it off."""
+    if os.environ.get("DOCKING_LATEX_PARSE_CACHE", "1") == "0":
+        return None
+    env = os.environ.get("DOCKING_CACHE_DIR")
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    base = Path(env) if env else (Path(xdg) if xdg else Path.home() / ".cache") / "docking"
+    return base / "latex-parse"
 
-        _PARSED[text] = _resolve(parse_latex(text, backend="lark"))
-    return _PARSED[text]
+
+def _parse_once(text: str) -> sp.Basic:
+    """sympy's lark parser, memoised by text: in the process (a group repeats
+    across rows) and on disk (sympy's output for exactly this input and sympy
+    version, so that an unchanged fragment is not parsed again on the next
+    regeneration; the Earley parser takes about 2 ms a character)."""
+    text = " ".join(text.split())
+    if text in _PARSED:
+        return _PARSED[text]
+    root = cache_dir()
+    key = hashlib.sha256(f"{sp.__version__}\0{text}".encode()).hexdigest()
+    path = root / key[:2] / key if root else None
+    if path is not None and path.is_file():
+        try:
+            value = sp.sympify(path.read_text(encoding="utf-8"))
+        except (sp.SympifyError, SyntaxError, TypeError, ValueError):
+            value = None
+        if value is not None:
+            _PARSED[text] = value
+            return value
+    from sympy.parsing.latex import parse_latex
+
+    value = _resolve(parse_latex(text, backend="lark"))
+    _PARSED[text] = value
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
+            tmp.write_text(sp.srepr(value), encoding="utf-8")
+            tmp.replace(path)
+        except OSError:
+            pass  # a read-only cache only costs time
+    return value
 
 
 def parse_grouped(text: str) -> sp.Basic:
