@@ -154,15 +154,15 @@ def _shape(port_shape: tuple[int, int]) -> tuple[int, ...]:
 
 def supports(scenario) -> bool:
     """Whether a :class:`~docking.Scenario` runs through the engine: a maneuver
-    given by built-in profiles and :class:`~docking.forces.ControlForce` lists
+    given by built-in or Bezier profiles and :class:`~docking.forces.ControlForce` lists
     (user functions of time, force laws and the (q, ν) form use
     :func:`docking.maneuver.integrate`)."""
     mvs = scenario.maneuver
     if mvs is None:
         return True
     return (
-        isinstance(mvs.translation, str)
-        and isinstance(mvs.rotation, str)
+        isinstance(mvs.translation, (str, pf.Bezier))
+        and isinstance(mvs.rotation, (str, pf.Bezier))
         and not callable(mvs.forces)
         and not scenario.relative_form
     )
@@ -182,8 +182,8 @@ def structure(scenario) -> Structure:
         return Structure(model)
     return Structure(
         model,
-        mvs.translation,
-        mvs.rotation,
+        pf.profile_kind(mvs.translation),
+        pf.profile_kind(mvs.rotation),
         len(mvs.forces),
         int(mvs.samples),
         float(mvs.rtol),
@@ -198,8 +198,9 @@ def layout(st: Structure) -> tuple[Slot, ...]:
 
     The contact ports of the generated closed form come first (without q̇_c
     and ν0 when a maneuver prescribes them), then g (a port of
-    ``maneuver_rates``), the motion parameters of :data:`docking.profiles.PARAMETERS`
-    not already present, each force's :data:`docking.forces.PARAMETERS`, and
+    ``maneuver_rates``), the motion parameters of :func:`docking.profiles.parameters`
+    (:data:`~docking.profiles.PARAMETERS`, then a Bezier profile's interior control
+    points) not already present, each force's :data:`docking.forces.PARAMETERS`, and
     the latching point (a port of ``latch``).
     """
     slots: list[Slot] = []
@@ -220,7 +221,7 @@ def layout(st: Structure) -> tuple[Slot, ...]:
         rates = {n: (s, t) for n, s, t in _loader.load("maneuver_rates").inputs}
         add_port("g", *rates["g"])
         have = {s.name for s in slots}
-        for name, size, unit, desc in pf.PARAMETERS:
+        for name, size, unit, desc in pf.parameters(st.translation, st.rotation):
             if name not in have:
                 add(name, () if size == 1 else (size,), unit, desc, SCENARIO_KEYS.get(name))
         for k in range(st.n_forces):
@@ -241,7 +242,9 @@ def size(st: Structure) -> int:
 def _motion_values(scenario) -> dict[str, np.ndarray]:
     mo = scenario.motion()
     out, k = {}, 0
-    for name, size_, _, _ in pf.PARAMETERS:
+    mvs = scenario.maneuver
+    kinds = pf.profile_kind(mvs.translation), pf.profile_kind(mvs.rotation)
+    for name, size_, _, _ in pf.parameters(*kinds):
         out[name] = np.asarray(mo.params[k : k + size_], dtype=float)
         k += size_
     return out
@@ -336,7 +339,7 @@ def _build(st: Structure) -> ca.Function:
     outs: dict[str, ca.MX] = {}
     if st.maneuver:
         motion_fn = pf.profile_function(st.translation, st.rotation)
-        pm = ca.vertcat(*[x[name] for name, _, _, _ in pf.PARAMETERS])
+        pm = ca.vertcat(*[x[name] for name, *_ in pf.parameters(st.translation, st.rotation)])
         mo0 = motion_fn.call({"t": 0.0, "p": pm, "c": ca.MX(0, 1)})
         x["qdot_c"] = mo0["sdot"]
         x["nu0"] = mo0["nu"]
@@ -403,7 +406,7 @@ def _motion(st: Structure) -> pf.Motion:
     return pf.Motion(
         pf.profile_function(st.translation, st.rotation),
         None,
-        np.zeros(pf.N_PARAMS),
+        np.zeros(pf.n_params(st.translation, st.rotation)),
         np.zeros(0),
         1.0,
         ("profiles", st.translation, st.rotation),

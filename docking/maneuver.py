@@ -70,6 +70,13 @@ _P_MOTION = slice(31, 31 + N_MOTION_PARAMS)
 _P_FORCES0 = 31 + N_MOTION_PARAMS
 
 
+def _motion_slots(motion: Motion) -> tuple[slice, int]:
+    """(motion slice, first force slot) of P: a Bézier motion carries its
+    interior control points after the common motion parameters."""
+    n = 31 + int(np.size(motion.params))
+    return slice(31, n), n
+
+
 @dataclass(frozen=True)
 class ManeuverResult:
     """M's motion during the maneuver, sampled on the output grid.
@@ -138,7 +145,8 @@ def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN
     qn = quat / ca.norm_2(quat)
     k = 4 if first_integral else 7
     c = x[k + 3 :]
-    mo = dict(zip(motion.function.name_out(), motion.function(t, P[_P_MOTION], c), strict=True))
+    p_motion, p_forces0 = _motion_slots(motion)
+    mo = dict(zip(motion.function.name_out(), motion.function(t, P[p_motion], c), strict=True))
     body = {
         "M": P[_P_M],
         "I": P[_P_I],
@@ -157,7 +165,7 @@ def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN
     else:
         Omega = x[4:7] / T
     if FN is None:
-        each, F, N = fz.expressions(qn, Omega, P[_P_FORCES0:], n_forces)
+        each, F, N = fz.expressions(qn, Omega, P[p_forces0:], n_forces)
     else:
         each, (F, N) = [], FN
     r = _generated("maneuver_rates").call(
@@ -176,7 +184,7 @@ def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN
         parts.append(T * T * r["Omega_dot"])
     parts.append(T * r["VC_dot"] / P[_P_VS])
     if motion.n_aux:
-        rate = motion.aux_rate(t, P[_P_MOTION], c)
+        rate = motion.aux_rate(t, P[p_motion], c)
         parts.append(T * rate + _KAPPA * (1 - ca.dot(c, c)) * c)
     outs = _outputs(P, x[k : k + 3], r, mo, qn, Omega, each)
     return ca.vertcat(*parts), outs
@@ -221,7 +229,7 @@ def _build(
 ) -> _Model:
     tau = ca.SX.sym("tau")
     x = ca.SX.sym("x", _n_state(motion, first_integral))
-    P = ca.SX.sym("P", _P_FORCES0 + fz.N_FORCE_PARAMS * n_forces)
+    P = ca.SX.sym("P", _motion_slots(motion)[1] + fz.N_FORCE_PARAMS * n_forces)
     rhs, outs = _dynamics(tau, x, P, motion, n_forces, first_integral)
     dae = {"t": tau, "x": x, "p": P, "ode": rhs}
     integ = ca.integrator("maneuver", method, dae, 0.0, _grid(samples), _opts(method, rtol))
@@ -503,7 +511,8 @@ def _apply_law(law, t: float, state: fz.ManeuverState):
 def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict:
     nx = _n_state(motion, False)
     tau, x = ca.SX.sym("tau"), ca.SX.sym("x", nx)
-    P = ca.SX.sym("P", _P_FORCES0)
+    n_p = _motion_slots(motion)[1]
+    P = ca.SX.sym("P", n_p)
     F_in, N_in = ca.SX.sym("F", 3), ca.SX.sym("N", 3)
     rhs, outs = _dynamics(tau, x, P, motion, 0, False, FN=(F_in, N_in))
     ode_fn = ca.Function("ode", [tau, x, P, F_in, N_in], [rhs])
@@ -516,7 +525,7 @@ def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict
     )
     cb = _LawCallback(law, base, nx)
     # The callback cannot live in an SX graph: assemble the ODE in MX.
-    tau_m, x_m, P_m = ca.MX.sym("tau"), ca.MX.sym("x", nx), ca.MX.sym("P", _P_FORCES0)
+    tau_m, x_m, P_m = ca.MX.sym("tau"), ca.MX.sym("x", nx), ca.MX.sym("P", n_p)
     F_m, N_m = cb(tau_m, x_m)
     dae = {"t": tau_m, "x": x_m, "p": P_m, "ode": ode_fn(tau_m, x_m, P_m, F_m, N_m)}
     integ = ca.integrator("maneuver_law", method, dae, 0.0, _grid(samples), _opts(method, rtol))

@@ -26,6 +26,18 @@ translation         rotation                    blend f(τ) of the displacement
 ``none``            ``none``                    f = 0 (port held / attitude held)
 ==================  ==========================  ================================
 
+Bézier (Bernstein) profiles of degree n (:class:`Bezier`, scenario syntax
+``translation = { kind = "bezier", points = [[x, y, z], ...] }`` and
+``rotation = { kind = "bezier", points = [phi0, ..., phin], axis = [..] }``):
+the port path is s(t) = Σ_k B_k^n(τ) P_k with B_k^n(τ) = C(n, k) τ^k (1-τ)^(n-k)
+and control points P_k in main axes (P_0 = s(0), P_n = s(T)); the attitude is
+C(t) = R(a, φ(τ)) C(0), φ(τ) = Σ_k B_k^n(τ) φ_k, a rotation by the Bézier
+angle φ about a fixed axis a (φ_0 = 0).  Only the interior points travel in the
+parameter vector (:func:`parameters`): the end points are s(0), s(T) and the
+angle of C(T) C(0)^T, so a Bézier motion meets the contact and latch by
+construction.  Degree 5 with blend points (0, 0, 0, 1, 1, 1) is minimum jerk,
+degree 1 is constant velocity (:func:`bezier_blend_points`).
+
 Python users may give their own s(t) and C(t) (or q(t) and ν(t)) as functions
 of a CasADi time symbol; see :func:`motion`.  The contact phase's prescriptions
 are those of the maneuver at t = 0+: ν0 = ν(0+) and q̇_c = ṡ(0+), which equals
@@ -48,6 +60,11 @@ from docking import _validate as v
 
 TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none")
 ROTATIONS: tuple[str, ...] = ("constant-rate", "minimum-jerk", "none")
+
+#: Scenario ``kind`` of a Bézier profile table; its structure key is ``bezier-<degree>``.
+BEZIER = "bezier"
+#: Highest Bézier degree accepted (the Bernstein basis is evaluated directly).
+MAX_BEZIER_DEGREE = 20
 
 #: Tolerance for "the path starts at the contact point" and similar identities.
 CONSISTENCY_TOL = 1e-9
@@ -85,6 +102,168 @@ _P_RHO, _P_S0, _P_ST, _P_C0, _P_AXIS, _P_ANGLE, _P_T = (
     _SLICES[name] for name, _, _, _ in PARAMETERS
 )
 N_PARAMS = sum(size for _, size, _, _ in PARAMETERS)
+
+# --------------------------------------------------------------------------
+# Bézier profiles
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class Bezier:
+    """A Bézier (Bernstein polynomial) profile of degree n = ``len(points) - 1``.
+
+    As a translation: ``points`` (n+1, 3) are the control points P_k of the
+    port path s(t) = Σ B_k^n(t/T) P_k [m], main axes; P_0 must be the contact
+    point (``contact.main_point``) and P_n the port position at latch.
+
+    As a rotation: ``points`` (n+1,) are the control angles φ_k [rad] of m's
+    rotation about the fixed unit ``axis`` (main axes): C(t) = R(axis, φ(t)) C(0),
+    φ(t) = Σ B_k^n(t/T) φ_k; φ_0 must be 0.  Without ``axis`` it is the axis
+    of C(T) C(0)^T (``latch.relative_attitude``), φ_n then its angle in [0, π].
+    """
+
+    points: np.ndarray
+    axis: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        try:
+            a = np.array(self.points, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise v.InputError("points", f"expected an array of numbers: {exc}") from exc
+        if a.ndim not in (1, 2) or (a.ndim == 2 and a.shape[1] != 3):
+            raise v.InputError(
+                "points", f"expected (n+1,) angles or (n+1, 3) points, got shape {a.shape}"
+            )
+        if not 2 <= a.shape[0] <= MAX_BEZIER_DEGREE + 1:
+            raise v.InputError(
+                "points",
+                f"a Bezier profile of degree 1 to {MAX_BEZIER_DEGREE} needs 2 to "
+                f"{MAX_BEZIER_DEGREE + 1} points, got {a.shape[0]}",
+            )
+        if not np.all(np.isfinite(a)):
+            raise v.InputError("points", "contains NaN or inf")
+        a.setflags(write=False)
+        object.__setattr__(self, "points", a)
+        if self.axis is not None:
+            k = v.vector(self.axis, "axis")
+            n = float(np.linalg.norm(k))
+            if k.ndim != 1 or not n > 0:
+                raise v.InputError("axis", "must be one non-zero 3-vector")
+            k = k / n
+            k.setflags(write=False)
+            object.__setattr__(self, "axis", k)
+
+    @property
+    def degree(self) -> int:
+        return int(self.points.shape[0]) - 1
+
+    @property
+    def kind(self) -> str:
+        """The structure key, ``bezier-<degree>``."""
+        return bezier_kind(self.degree)
+
+    def to_dict(self) -> dict:
+        """The scenario-file form, ``{kind = "bezier", points = [...], axis = [...]}``."""
+        d: dict = {"kind": BEZIER, "points": self.points.tolist()}
+        if self.axis is not None:
+            d["axis"] = self.axis.tolist()
+        return d
+
+
+def bezier_kind(degree: int) -> str:
+    """The profile key of a Bézier profile of ``degree``."""
+    return f"{BEZIER}-{int(degree)}"
+
+
+def bezier_degree(kind) -> int | None:
+    """The degree of a Bézier profile key (``"bezier-7"`` -> 7), else None."""
+    if isinstance(kind, Bezier):
+        return kind.degree
+    if isinstance(kind, str) and kind.startswith(BEZIER + "-"):
+        tail = kind[len(BEZIER) + 1 :]
+        if tail.isdigit() and 1 <= int(tail) <= MAX_BEZIER_DEGREE:
+            return int(tail)
+    return None
+
+
+def profile_kind(profile) -> object:
+    """The structure key of a profile: its name, ``bezier-<n>`` for a
+    :class:`Bezier`, the callable itself for a user function."""
+    return profile.kind if isinstance(profile, Bezier) else profile
+
+
+def parameters(translation, rotation) -> tuple[tuple[str, int, str, str], ...]:
+    """The motion parameters of a pair of profiles: :data:`PARAMETERS`, then,
+    for Bézier profiles of degree n > 1, their interior control points
+    (``translation_points``: P_1 ... P_{n-1}, row-major; ``rotation_points``:
+    φ_1 ... φ_{n-1}); the end points are the slots s(0), s(T) and the angle."""
+    out = list(PARAMETERS)
+    nt, nr = bezier_degree(translation), bezier_degree(rotation)
+    if nt is not None and nt > 1:
+        out.append(
+            (
+                "translation_points",
+                3 * (nt - 1),
+                "m",
+                f"interior control points P_1..P_{nt - 1} of the degree-{nt} Bezier "
+                "port path s(t), main axes (row-major)",
+            )
+        )
+    if nr is not None and nr > 1:
+        out.append(
+            (
+                "rotation_points",
+                nr - 1,
+                "rad",
+                f"interior control angles phi_1..phi_{nr - 1} of the degree-{nr} Bezier "
+                "rotation about the axis",
+            )
+        )
+    return tuple(out)
+
+
+def n_params(translation, rotation) -> int:
+    """Length of the motion parameter vector of a pair of profiles."""
+    return sum(size for _, size, _, _ in parameters(translation, rotation))
+
+
+def bernstein(n: int, tau) -> list:
+    """The Bernstein basis B_k^n(τ), k = 0..n (floats, numpy arrays or SX)."""
+    return [math.comb(n, k) * tau**k * (1 - tau) ** (n - k) for k in range(n + 1)]
+
+
+def elevate(points: ArrayLike, degree: int) -> np.ndarray:
+    """Control points of the same Bézier curve at a higher ``degree`` (exact)."""
+    P = np.asarray(points, dtype=float)
+    n = P.shape[0] - 1
+    if degree < n:
+        raise ValueError(f"cannot lower a degree-{n} Bezier curve to degree {degree}")
+    for m in range(n + 1, degree + 1):
+        w = (np.arange(m + 1) / m).reshape((-1,) + (1,) * (P.ndim - 1))
+        Pm = np.concatenate([P[:1], P])  # P_{i-1}, with P_{-1} unused (w_0 = 0)
+        Pp = np.concatenate([P, P[-1:]])  # P_i, with P_{m} unused (1 - w_m = 0)
+        P = w * Pm + (1 - w) * Pp
+    return P
+
+
+#: Each built-in blend f(τ) as Bernstein coefficients of its own (lowest) degree.
+_BLEND_POINTS = {
+    "constant-velocity": (0.0, 1.0),
+    "constant-rate": (0.0, 1.0),
+    "minimum-jerk": (0.0, 0.0, 0.0, 1.0, 1.0, 1.0),
+    "none": (0.0, 0.0),
+}
+
+
+def bezier_blend_points(kind: str, degree: int) -> np.ndarray:
+    """The Bernstein coefficients of the blend f(τ) of built-in profile ``kind``
+    at ``degree`` (exact: f is a polynomial of degree 1 or 5, raised by degree
+    elevation).  Raises ValueError if ``degree`` is below the blend's own."""
+    if kind not in _BLEND_POINTS:
+        raise ValueError(f"no Bezier form of profile {kind!r}")
+    return elevate(np.array(_BLEND_POINTS[kind]), degree)
+
+
 
 #: Outputs of :attr:`Motion.function`, in order (matrices flattened row-major).
 OUTPUTS: tuple[tuple[str, int, str], ...] = (
@@ -327,8 +506,8 @@ def motion(
     rendezvous_point: ArrayLike,
     main_point: ArrayLike,
     attitude: ArrayLike,
-    translation: str | TimeFunction = "none",
-    rotation: str | TimeFunction = "none",
+    translation: str | Bezier | TimeFunction = "none",
+    rotation: str | Bezier | TimeFunction = "none",
     port_position: ArrayLike | None = None,
     relative_attitude: ArrayLike | None = None,
 ) -> Motion:
@@ -348,6 +527,9 @@ def motion(
         time symbol returning a 3x3 DCM expression.  It must start at
         ``attitude`` (and stay orthonormal: that is the user's responsibility;
         it is checked at t = 0 and t = T).
+        A :class:`Bezier` of (n+1, 3) points is the port path's control
+        polygon (from ``main_point`` to ``port_position``).
+        A :class:`Bezier` of (n+1,) angles turns m about a fixed axis.
     port_position : s(T) for a profile (default s(0)).  With a user s(t) it may
         be given as a check.
     relative_attitude : C(T) for a profile (default C(0)); with a user C(t),
@@ -403,22 +585,31 @@ def motion(
             )
 
     axis, angle = axis_angle(CT @ C0.T)
-    params = np.zeros(N_PARAMS)
+    extra: list[np.ndarray] = []
+    if isinstance(translation, Bezier):
+        sT = _bezier_translation(translation, s0, port_position)
+        extra.append(translation.points[1:-1].reshape(-1))
+    if isinstance(rotation, Bezier):
+        axis, angle = _bezier_rotation(rotation, C0, relative_attitude, axis, angle)
+        extra.append(rotation.points[1:-1])
+    kt, kr = profile_kind(translation), profile_kind(rotation)
+    params = np.zeros(n_params(kt, kr))
     params[_P_RHO], params[_P_S0], params[_P_ST] = rho, s0, sT
     params[_P_C0] = C0.reshape(9)
     params[_P_AXIS], params[_P_ANGLE], params[_P_T] = axis, angle, T
+    params[N_PARAMS:] = np.concatenate(extra) if extra else np.zeros(0)
 
     key = None
-    if isinstance(translation, str) and isinstance(rotation, str):
-        key = ("profiles", translation, rotation)
-        fn = profile_function(translation, rotation)
+    if isinstance(kt, str) and isinstance(kr, str):
+        key = ("profiles", kt, kr)
+        fn = profile_function(kt, kr)
     else:
-        fn = _motion_function(translation, rotation)
+        fn = _motion_function(kt, kr)
     m = Motion(fn, None, params, np.zeros(0), T, key)
 
     # User functions: the path must start at the contact point and end where
     # the latch says (when it says).
-    if not isinstance(translation, str) or not isinstance(rotation, str):
+    if not isinstance(kt, str) or not isinstance(kr, str):
         start, end = m.at(0.0), m.at(T)
         _check_user_ends(
             start, end, s0, C0, port_position, relative_attitude, translation, rotation
@@ -436,21 +627,92 @@ def profile_function(translation: str, rotation: str) -> ca.Function:
 
 def _motion_function(translation, rotation) -> ca.Function:
     t = ca.SX.sym("t")
-    p = ca.SX.sym("p", N_PARAMS)
+    p = ca.SX.sym("p", n_params(translation, rotation))
     tau = t / p[_P_T]
-    if isinstance(translation, str):
+    extra = {}
+    k = N_PARAMS
+    for name, size, _, _ in parameters(translation, rotation)[len(PARAMETERS) :]:
+        extra[name] = p[k : k + size]
+        k += size
+    nt, nr = bezier_degree(translation), bezier_degree(rotation)
+    if nt is not None:
+        inner = ca.reshape(extra.get("translation_points", ca.SX(0, 1)), 3, nt - 1)
+        pts = [p[_P_S0]] + [inner[:, j] for j in range(nt - 1)] + [p[_P_ST]]
+        s = sum(b * P for b, P in zip(bernstein(nt, tau), pts, strict=True))
+    elif isinstance(translation, str):
         s = p[_P_S0] + (p[_P_ST] - p[_P_S0]) * blend(translation, tau)
     else:
         s = _sx_vector(
             _call_user(translation, t, "maneuver.translation"), "maneuver.translation", t
         )
-    if isinstance(rotation, str):
+    if nr is not None:
+        inner = extra.get("rotation_points", ca.SX(0, 1))
+        phis = [0] + [inner[j] for j in range(nr - 1)] + [p[_P_ANGLE]]
+        phi = sum(b * f for b, f in zip(bernstein(nr, tau), phis, strict=True))
+        C = rodrigues(p[_P_AXIS], phi) @ from_row_major(p[_P_C0])
+    elif isinstance(rotation, str):
         C = rodrigues(p[_P_AXIS], p[_P_ANGLE] * blend(rotation, tau)) @ from_row_major(p[_P_C0])
     else:
         C = _sx_matrix(_call_user(rotation, t, "maneuver.rotation"), "maneuver.rotation", t)
     outs = _derived(t, s, C, p[_P_RHO])
     c = ca.SX.sym("c", 0)
     return ca.Function("motion", [t, p, c], outs, ["t", "p", "c"], [o[0] for o in OUTPUTS])
+
+
+def _bezier_translation(b: Bezier, s0: np.ndarray, port_position) -> np.ndarray:
+    """Check a Bézier port path against the contact and latch; its end s(T)."""
+    name = "maneuver.translation.points"
+    if b.points.ndim != 2:
+        raise v.InputError(name, f"a translation takes (n+1, 3) points, got shape {b.points.shape}")
+    if b.axis is not None:
+        raise v.InputError("maneuver.translation.axis", "only a rotation has an axis")
+    if not _close(b.points[0], s0):
+        raise v.InputError(
+            name,
+            f"the first point {b.points[0].tolist()} must be the contact point "
+            f"contact.main_point = {s0.tolist()}",
+        )
+    end = b.points[-1].copy()
+    if port_position is not None and not _close(end, np.asarray(port_position, dtype=float)):
+        raise v.InputError(
+            "latch.port_position",
+            f"differs from the last Bezier point of the port path {end.tolist()}",
+        )
+    return end
+
+
+def _bezier_rotation(b: Bezier, C0, relative_attitude, axis0, angle0):
+    """Check a Bézier rotation against the contact and latch; its (axis, end angle)."""
+    name = "maneuver.rotation.points"
+    phi = b.points
+    if phi.ndim != 1:
+        raise v.InputError(name, f"a rotation takes n+1 angles [rad], got shape {phi.shape}")
+    if abs(phi[0]) > CONSISTENCY_TOL:
+        raise v.InputError(name, f"the first angle must be 0 (C(0) is the contact attitude), got {phi[0]!r}")
+    if b.axis is None:
+        if relative_attitude is None and np.any(phi != 0):
+            raise v.InputError(
+                "maneuver.rotation.axis", "required unless latch.relative_attitude gives the axis"
+            )
+        axis = axis0
+        if abs(phi[-1] - angle0) > CONSISTENCY_TOL * max(1.0, abs(angle0)):
+            raise v.InputError(
+                name,
+                f"the last angle {phi[-1]!r} must be the angle of C(T) C(0)^T, {angle0!r} rad "
+                "(or give the axis)",
+            )
+    else:
+        axis = b.axis.copy()
+        if relative_attitude is not None:
+            CT = np.asarray(relative_attitude, dtype=float)
+            end = axis_angle_matrix(axis, float(phi[-1])) @ C0
+            if not _close(end, CT):
+                raise v.InputError(
+                    "latch.relative_attitude",
+                    f"differs from the end of the Bezier rotation, R(axis, {phi[-1]!r}) C(0) = "
+                    f"{end.tolist()}",
+                )
+    return axis, float(phi[-1])
 
 
 def _check_user_ends(start, end, s0, C0, port_position, relative_attitude, translation, rotation):

@@ -24,8 +24,12 @@ Schema (SI units; vectors in main axes at contact unless noted)::
 
     [maneuver]             # optional: without it only the contact is solved
     duration = 30.0        # T, s (required, > 0)
-    translation = "none"   # "constant-velocity" | "minimum-jerk" | "none"
-    rotation = "none"      # "constant-rate" | "minimum-jerk" | "none"
+    translation = "none"   # "constant-velocity" | "minimum-jerk" | "none", or a Bezier
+                           # port path: { kind = "bezier", points = [[x, y, z], ...] } (m,
+                           # main axes; first = contact.main_point, last = s(T))
+    rotation = "none"      # "constant-rate" | "minimum-jerk" | "none", or a Bezier angle
+                           # about a fixed axis: { kind = "bezier", points = [0, ..., phi_n],
+                           # axis = [..] } (rad; axis default: that of C(T) C(0)^T)
     gravity = [0, 0, 0]    # uniform g, m/s^2
     samples = 201          # output times over [0, T]
     rtol = 1e-10           # integrator tolerance
@@ -72,9 +76,11 @@ from docking import _validate as v
 from docking.forces import ControlForce, ForceLaw
 from docking.maneuver import METHODS
 from docking.profiles import (
+    BEZIER,
     CONSISTENCY_TOL,
     ROTATIONS,
     TRANSLATIONS,
+    Bezier,
     Motion,
     TimeFunction,
     axis_angle_matrix,
@@ -184,8 +190,8 @@ class ManeuverSpec:
     """
 
     duration: float
-    translation: str | TimeFunction = "none"
-    rotation: str | TimeFunction = "none"
+    translation: str | Bezier | TimeFunction = "none"
+    rotation: str | Bezier | TimeFunction = "none"
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     samples: int = 201
     rtol: float = 1e-10
@@ -214,10 +220,18 @@ class ManeuverSpec:
                     raise InputError(
                         f"maneuver.{name}", f"must be one of {', '.join(options)}, got {val!r}"
                     )
+            elif isinstance(val, Bezier):
+                want = 2 if name == "translation" else 1
+                if val.points.ndim != want:
+                    shape = "(n+1, 3) points [m]" if want == 2 else "n+1 angles [rad]"
+                    raise InputError(
+                        f"maneuver.{name}.points",
+                        f"a Bezier {name} takes {shape}, got shape {val.points.shape}",
+                    )
             elif not callable(val):
                 raise InputError(
                     f"maneuver.{name}",
-                    f"expected a profile name or a function of time, got {val!r}",
+                    f"expected a profile name, a Bezier or a function of time, got {val!r}",
                 )
         set_(
             self, "gravity", _one(v.vector(self.gravity, "maneuver.gravity"), 1, "maneuver.gravity")
@@ -663,6 +677,49 @@ def _choice(x, key: str, options: Sequence[str], e: _Errors) -> Any:
     return x
 
 
+def _profile(x, key: str, options: Sequence[str], e: _Errors) -> Any:
+    """A profile name, or a Bézier table ``{kind = "bezier", points, axis}``."""
+    if not isinstance(x, Mapping):
+        if not isinstance(x, str) or x not in options:
+            return e.add(
+                key,
+                f"must be one of {', '.join(repr(o) for o in options)} or a table "
+                f"{{kind = {BEZIER!r}, points = [...]}}, got {x!r}",
+            )
+        return x
+    rotation = key.endswith("rotation")
+    allowed = ("kind", "points", "axis") if rotation else ("kind", "points")
+    _keys(x, key, allowed, ("kind", "points"), e)
+    if "kind" in x and x["kind"] != BEZIER:
+        return e.add(f"{key}.kind", f"must be {BEZIER!r}, got {x['kind']!r}")
+    if "kind" not in x or "points" not in x:
+        return _BAD
+    pts = x["points"]
+    if rotation:
+        ok = isinstance(pts, list) and all(_is_number(c) for c in pts)
+        want = "a list of angles [rad]"
+    else:
+        ok = isinstance(pts, list) and all(
+            isinstance(r, list) and len(r) == 3 and all(_is_number(c) for c in r) for r in pts
+        )
+        want = "a list of [x, y, z] points [m]"
+    if not ok:
+        return e.add(f"{key}.points", f"expected {want}, got {pts!r}")
+    axis = None
+    if "axis" in x:
+        axis = _vector(x["axis"], f"{key}.axis", e)
+        if axis is _BAD:
+            return _BAD
+
+    def build():
+        try:
+            return Bezier(np.array(pts, dtype=float), axis)
+        except InputError as exc:
+            raise InputError(f"{key}.{exc.field}", exc.reason) from exc
+
+    return e.run(build)
+
+
 def _vehicle(sec: Mapping, prefix: str, e: _Errors, *, attitude: bool) -> Any:
     allowed = ["mass", "inertia", "velocity", "angular_velocity"]
     if attitude:
@@ -784,8 +841,8 @@ def _maneuver(mv: Mapping, e: _Errors) -> Any:
         e,
     )
     T = _number(mv["duration"], "maneuver.duration", e, positive=True) if "duration" in mv else _BAD
-    tr = _choice(mv.get("translation", "none"), "maneuver.translation", TRANSLATIONS, e)
-    ro = _choice(mv.get("rotation", "none"), "maneuver.rotation", ROTATIONS, e)
+    tr = _profile(mv.get("translation", "none"), "maneuver.translation", TRANSLATIONS, e)
+    ro = _profile(mv.get("rotation", "none"), "maneuver.rotation", ROTATIONS, e)
     g = _vector(mv.get("gravity", [0, 0, 0]), "maneuver.gravity", e)
     n = mv.get("samples", 201)
     if isinstance(n, bool) or not isinstance(n, int) or not 2 <= n <= MAX_SAMPLES:
