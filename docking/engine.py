@@ -297,11 +297,18 @@ def pack_values(st: Structure, values: Mapping[str, Any], n: int | None = None) 
     return p[0] if n is None else p
 
 
+def _norm(v):
+    """|v|, with a finite derivative at v = 0 (``norm_2``'s is 0/0 there, and
+    a NaN in any directional derivative spoils the whole sensitivity)."""
+    s2 = ca.sumsqr(v)
+    return ca.if_else(s2 > 0, ca.sqrt(ca.if_else(s2 > 0, s2, 1)), 0)
+
+
 def _velocity_scale(q0, sdot0, g, T, VC0):
     """Symbolic twin of :func:`docking.maneuver`'s velocity scale V_s (it only
     scales the integrator's state, so its value does not change the solution)."""
-    span = ca.norm_2(q0) + ca.norm_2(sdot0) * T
-    vs = ca.fmax(ca.fmax(ca.norm_2(g) * T, span / T), ca.norm_2(VC0) * 1e-6)
+    span = _norm(q0) + _norm(sdot0) * T
+    vs = ca.fmax(ca.fmax(_norm(g) * T, span / T), _norm(VC0) * 1e-6)
     return ca.if_else(vs > 0, vs, 1.0)
 
 
