@@ -204,6 +204,99 @@ def sweep(
             print(f"wrote {path}", file=sys.stderr)
 
 
+@app.command()
+@click.argument("scenario")
+@click.option(
+    "--objective",
+    required=True,
+    metavar="NAME",
+    help="force-l2, torque-l2, peak-force, peak-torque, attitude, latch-impulse or "
+    "latch-torque (formulas and units: docking.optimize).",
+)
+@click.option("--degree", type=int, default=7, show_default=True, help="Bezier degree.")
+@click.option(
+    "--limit",
+    "limits",
+    multiple=True,
+    metavar="NAME=VALUE",
+    help="A limit (SI): stroke, speed, rate, acceleration, angular-acceleration, force, "
+    "torque. Repeatable.",
+)
+@click.option(
+    "--free-ends", is_flag=True, help="Let the rates at 0+ and T- change (keep_ends=False)."
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    metavar="FILE",
+    help="Write the optimised scenario (TOML, runnable with docking run).",
+)
+@click.option(
+    "--plot",
+    type=click.Path(path_type=Path),
+    metavar="DIR",
+    help="Write the baseline and optimised profiles and loads into DIR.",
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["png", "svg"]),
+    default="png",
+    show_default=True,
+    help="Figure format.",
+)
+@click.option("--quiet", is_flag=True, help="Do not show the solver's iterations.")
+def optimize(
+    scenario: str,
+    objective: str,
+    degree: int,
+    limits: tuple[str, ...],
+    free_ends: bool,
+    out: Path | None,
+    plot: Path | None,
+    fmt: str,
+    quiet: bool,
+) -> None:
+    """Design the maneuver of SCENARIO (a TOML file or a built-in name) that
+    minimises an objective: Bezier profiles chosen by IPOPT on the docking
+    engine.  Prints baseline against optimised; exit 2 if the solver fails."""
+    from docking import optimize as opt
+
+    parsed: dict[str, float] = {}
+    for item in limits:
+        name, eq, value = item.partition("=")
+        try:
+            parsed[name.strip()] = float(value)
+        except ValueError:
+            eq = ""
+        if not eq:
+            raise InputError("--limit", f"expected NAME=VALUE (e.g. stroke=0.5), got {item!r}")
+    if not (scenario in _builtin_names() or Path(scenario).exists()):
+        _load(scenario)  # the one-line message for a missing file
+    res = opt.optimize(
+        scenario,
+        objective,
+        degree=degree,
+        limits=parsed or None,
+        keep_ends=not free_ends,
+        verbose=not quiet,
+    )
+    sys.stdout.flush()
+    print(opt.comparison(res))
+    if out is not None:
+        res.write(out)
+        print(f"wrote {out}", file=sys.stderr)
+    if plot is not None:
+        for path in opt.write_plots(res, plot, fmt):
+            print(f"wrote {path}", file=sys.stderr)
+
+
+def _builtin_names() -> tuple[str, ...]:
+    from docking.scenario import builtin_names
+
+    return builtin_names()
+
+
 def main(argv: list[str] | None = None) -> int:
     """Console-script entry point; returns (and exits with) the exit code."""
     np.seterr(all="ignore")

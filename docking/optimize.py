@@ -140,6 +140,7 @@ class OptimizationResult:
     limits: dict
     degree: int
     keep_ends: bool
+    source: dict | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def reduction(self) -> float:
@@ -168,6 +169,33 @@ class OptimizationResult:
             "limits": {k: dict(v) for k, v in self.limits.items()},
             "profile": profile,
         }
+
+    def to_toml(self) -> str:
+        """:attr:`scenario` as a TOML scenario file (the input file's tables and
+        keys, with the optimised profiles), headed by a comment on the design."""
+        d = _scenario_dict(self.scenario, self.source)
+        if not self.keep_ends:
+            for k in ("relative_velocity", "relative_angular_velocity"):
+                d["contact"].pop(k, None)  # implied by the new start rates
+        head = [
+            f"# Written by docking optimize: objective {self.name} "
+            f"({OBJECTIVES[self.name][0]}) [{self.unit}]",
+            f"# baseline {self.baseline:.6g}, optimised {self.objective:.6g} "
+            f"({-100 * self.reduction:+.1f} %); Bezier degree {self.degree}, "
+            f"keep_ends = {str(self.keep_ends).lower()}",
+        ]
+        for k, c in self.limits.items():
+            head.append(
+                f"# limit {k} {c['limit']:g} {LIMITS[k][1]}: peak {c['peak']:.6g} "
+                f"at t = {c['t']:.4g} s"
+            )
+        return "\n".join(head) + "\n\n" + dumps_toml(d)
+
+    def write(self, path: str | Path) -> Path:
+        """Write :meth:`to_toml` to ``path``."""
+        path = Path(path)
+        path.write_text(self.to_toml())
+        return path
 
 
 # --------------------------------------------------------------------------
@@ -399,6 +427,7 @@ def optimize(
     limits: Mapping[str, float] | None = None,
     keep_ends: bool = True,
     verbose: bool = False,
+    hessian: str = "exact",
     max_iter: int = 300,
     tol: float = 1e-9,
 ) -> OptimizationResult:
@@ -408,11 +437,14 @@ def optimize(
     path, with a [maneuver] given by profiles (and ControlForces).
     ``objective`` is one of :data:`OBJECTIVES`; ``degree`` the Bézier degree
     (>= 3 with ``keep_ends``); ``limits`` a mapping of :data:`LIMITS` to
-    magnitudes; ``verbose`` shows the solver's iterations.  See the module
+    magnitudes; ``verbose`` shows the solver's iterations; ``hessian`` is
+    ``"exact"`` (second-order sensitivities through the integrator: few
+    iterations) or ``"limited-memory"`` (L-BFGS: cheap iterations, many more
+    of them); ``max_iter`` and ``tol`` go to IPOPT.  See the module
     docstring.  Raises :class:`OptimizationError` (an ``InputError``) when the
     solver fails, naming the reason.
     """
-    sc, _ = _as_scenario(scenario)
+    sc, source = _as_scenario(scenario)
     if objective not in OBJECTIVES:
         raise InputError("objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
     if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
@@ -422,6 +454,8 @@ def optimize(
     if not low <= degree <= pf.MAX_BEZIER_DEGREE:
         raise InputError("degree", f"must lie in [{low}, {pf.MAX_BEZIER_DEGREE}], got {degree}")
     lim = _check_limits_arg(limits)
+    if hessian not in ("exact", "limited-memory"):
+        raise InputError("hessian", f"must be 'exact' or 'limited-memory', got {hessian!r}")
     if sc.maneuver is None:
         raise InputError("maneuver", "the scenario has no maneuver to design")
     if not engine.supports(sc):
@@ -501,8 +535,7 @@ def optimize(
     if g:
         nlp["g"] = ca.vertcat(*g)
     opts = {
-        "ipopt.hessian_approximation": "limited-memory",
-        "ipopt.limited_memory_max_history": 20,
+        "ipopt.hessian_approximation": hessian,
         "ipopt.tol": tol,
         "ipopt.acceptable_tol": 1e-6,
         "ipopt.acceptable_iter": 5,
@@ -557,6 +590,7 @@ def optimize(
         checked,
         degree,
         bool(keep_ends),
+        source,
     )
 
 
@@ -643,3 +677,257 @@ def check_limits(scenario: Scenario, limits: Mapping[str, float]) -> dict[str, d
                 j = int(np.argmax(a))
                 out[k] = {"limit": lim[k], "peak": float(a[j]), "t": float(m.t[j]), "holds": bool(a[j] <= lim[k])}
     return out
+
+
+# --------------------------------------------------------------------------
+# scenario files
+# --------------------------------------------------------------------------
+
+
+def _scenario_dict(sc: Scenario, source: Mapping | None = None) -> dict:
+    """The scenario-file dict of ``sc``: ``source`` (the file it was read
+    from) with its maneuver profiles replaced, else built from the fields."""
+    mv = sc.maneuver
+
+    def profile(val):
+        return val.to_dict() if isinstance(val, pf.Bezier) else val
+
+    if source is not None:
+        d = json.loads(json.dumps(source))  # a deep copy of plain data
+        d["maneuver"]["translation"] = profile(mv.translation)
+        d["maneuver"]["rotation"] = profile(mv.rotation)
+        return d
+
+    def vehicle(veh, attitude: bool) -> dict:
+        out = {
+            "mass": float(veh.mass),
+            "inertia": np.asarray(veh.inertia).tolist(),
+            "velocity": np.asarray(veh.velocity).tolist(),
+            "angular_velocity": np.asarray(veh.angular_velocity).tolist(),
+        }
+        if attitude:
+            out["attitude"] = np.asarray(veh.attitude).tolist()
+        return out
+
+    ct = sc.contact
+    d: dict = {
+        "main": vehicle(sc.main, False),
+        "rendezvous": vehicle(sc.rendezvous, True),
+        "contact": {
+            "main_point": ct.main_point.tolist(),
+            "rendezvous_point": ct.rendezvous_point.tolist(),
+            "model": ct.model,
+        },
+    }
+    if mv is not None:
+        d["maneuver"] = {
+            "duration": mv.duration,
+            "translation": profile(mv.translation),
+            "rotation": profile(mv.rotation),
+            "gravity": mv.gravity.tolist(),
+            "samples": mv.samples,
+            "rtol": mv.rtol,
+        }
+        if mv.forces:
+            d["maneuver"]["force"] = [
+                {
+                    "lever_arm": np.asarray(f.lever_arm).tolist(),
+                    "direction": np.asarray(f.direction).tolist(),
+                    "axis": np.asarray(f.axis).tolist(),
+                    "k_attitude": float(f.k_attitude),
+                    "k_rate": float(f.k_rate),
+                }
+                for f in mv.forces
+            ]
+    if sc.latch is not None:
+        la = sc.latch
+        d["latch"] = {"main_point": la.main_point.tolist()}
+        if la.port_position is not None:
+            d["latch"]["port_position"] = la.port_position.tolist()
+        if la.relative_attitude is not None:
+            d["latch"]["relative_attitude"] = la.relative_attitude.tolist()
+    return d
+
+
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_key(k: str) -> str:
+    return k if _BARE_KEY.match(k) else json.dumps(k)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        x = float(v)
+        if not math.isfinite(x):
+            raise ValueError(f"cannot write a non-finite number {x!r} to a scenario file")
+        return repr(x)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)
+    if isinstance(v, np.ndarray):
+        v = v.tolist()
+    if isinstance(v, (list, tuple)):
+        if v and all(isinstance(x, (list, tuple, np.ndarray)) for x in v):
+            rows = ",\n".join("    " + _toml_value(x) for x in v)
+            return "[\n" + rows + ",\n]"
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, Mapping):
+        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    raise TypeError(f"cannot write {type(v).__name__} to a scenario file")
+
+
+def _is_tables(v) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(x, Mapping) for x in v)
+
+
+def dumps_toml(d: Mapping) -> str:
+    """A scenario dict as TOML (top-level tables as sections; a table value
+    holding multi-line arrays as a sub-section; lists of tables as ``[[...]]``).
+    ``tomllib.loads`` of the text gives ``d`` back."""
+    lines: list[str] = []
+
+    def section(name: str, sec: Mapping, header: str) -> None:
+        lines.append(header)
+        subs, arrays = [], []
+        for k, v in sec.items():
+            if _is_tables(v):
+                arrays.append((k, v))
+            elif isinstance(v, Mapping) and "\n" in _toml_value(v):
+                subs.append((k, v))
+            else:
+                lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
+        lines.append("")
+        for k, v in subs:
+            full = f"{name}.{_toml_key(k)}"
+            section(full, v, f"[{full}]")
+        for k, items in arrays:
+            full = f"{name}.{_toml_key(k)}"
+            for item in items:
+                section(full, item, f"[[{full}]]")
+
+    for k, v in d.items():
+        if not isinstance(v, Mapping):
+            lines.insert(0, f"{_toml_key(k)} = {_toml_value(v)}")
+    for k, v in d.items():
+        if isinstance(v, Mapping):
+            section(_toml_key(k), v, f"[{_toml_key(k)}]")
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
+# --------------------------------------------------------------------------
+# figures
+# --------------------------------------------------------------------------
+
+
+def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
+    """Two figures into ``outdir``: the baseline and optimised profiles (port
+    displacement s(t) - s(0) per axis, rotation angle of C(t) C(0)^T) and their
+    mechanism loads |f_M|, |n_M|, each pair on shared axes."""
+    from docking.simulate import simulate
+
+    if fmt not in ("png", "svg"):
+        raise InputError("--format", f"must be png or svg, got {fmt!r}")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = (
+        ("baseline", simulate(result.baseline_scenario).maneuver, "--"),
+        ("optimised", simulate(result.scenario).maneuver, "-"),
+    )
+    name = result.baseline_scenario.name or "scenario"
+    colors = ("tab:blue", "tab:orange", "tab:green")
+    written = []
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for label, m, style in runs:
+        ds = m.port_position - m.port_position[0]
+        for k in range(3):
+            axes[0].plot(m.t, ds[:, k], style, color=colors[k], label=f"{label}, axis {k + 1}")
+        C0 = m.C[0]
+        angle = np.degrees([pf.axis_angle(C @ C0.T)[1] for C in m.C])
+        axes[1].plot(m.t, angle, style, color="k", label=label)
+    axes[0].set_ylabel("port displacement s(t) - s(0) [m]")
+    axes[1].set_ylabel("rotation angle of m, C(t) C(0)$^T$ [deg]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="x-small", ncol=2)
+    axes[0].set_title(f"{name}: baseline and optimised ({result.name}) profiles")
+    fig.tight_layout()
+    path = out / f"{name}-optimized-profiles.{fmt}"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    written.append(path)
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for label, m, style in runs:
+        axes[0].plot(m.t, np.linalg.norm(m.mechanism_force, axis=1), style, label=label)
+        axes[1].plot(m.t, np.linalg.norm(m.mechanism_torque, axis=1), style, label=label)
+    axes[0].set_ylabel("|f_M|, mechanism force on M [N]")
+    axes[1].set_ylabel("|n_M|, mechanism torque on M [N m]")
+    axes[1].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+    axes[0].set_title(
+        f"{name}: {result.name} {result.baseline:.4g} -> {result.objective:.4g} {result.unit}"
+    )
+    fig.tight_layout()
+    path = out / f"{name}-optimized-loads.{fmt}"
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    written.append(path)
+    return written
+
+
+def comparison(result: OptimizationResult) -> str:
+    """A text table: the objective and the main loads, baseline against optimised."""
+    from docking.simulate import simulate
+
+    rows = [(result.name, result.unit, result.baseline, result.objective)]
+    sims = [simulate(result.baseline_scenario), simulate(result.scenario)]
+
+    def peaks(r):
+        m, la = r.maneuver, r.latch
+        vals = [
+            float(np.max(np.linalg.norm(m.mechanism_force, axis=1))),
+            float(np.max(np.linalg.norm(m.mechanism_torque, axis=1))),
+            float(np.linalg.norm(m.rotation_vector[-1])),
+        ]
+        if la is not None:
+            vals += [float(np.linalg.norm(la.impulse)), float(np.linalg.norm(la.torque))]
+        return vals
+
+    labels = [
+        ("peak mechanism force |f_M|", "N"),
+        ("peak mechanism torque |n_M|", "N m"),
+        ("M rotation at T, |theta_T|", "rad"),
+        ("latch impulse |I_L|", "N s"),
+        ("latch torque |tau_L|", "N m s"),
+    ]
+    for (lab, unit), b, o in zip(labels, peaks(sims[0]), peaks(sims[1]), strict=False):
+        rows.append((lab, unit, b, o))
+    out = [f"{'':32s} {'unit':10s} {'baseline':>13s} {'optimised':>13s} {'change':>9s}"]
+    for lab, unit, b, o in rows:
+        change = f"{100 * (o / b - 1):+8.1f}%" if abs(b) > 1e-12 else f"{'':9s}"
+        out.append(f"{lab:32s} {unit:10s} {b:13.6g} {o:13.6g} {change}")
+    st = result.status
+    out.append(
+        f"solver: IPOPT {st['return_status']}, {st['iterations']} iterations, "
+        f"{st['time']:.2f} s; Bezier degree {result.degree}"
+    )
+    for k, c in result.limits.items():
+        verdict = "holds" if c["holds"] else "EXCEEDED"
+        out.append(
+            f"limit {k} {c['limit']:g} {LIMITS[k][1]}: peak {c['peak']:.6g} at t = "
+            f"{c['t']:.4g} s ({verdict}, checked on a fine grid)"
+        )
+    return "\n".join(out)
