@@ -103,9 +103,19 @@ def examples() -> None:
 @app.command()
 @click.argument("name")
 def show(name: str) -> None:
-    """Print built-in scenario NAME as TOML, to start a new one from."""
-    from docking.scenario import builtin_path
+    """Print built-in scenario NAME as TOML, to start a new one from (a TOML
+    file NAME is validated and printed as the toolkit writes scenarios)."""
+    from docking.scenario import Scenario, ScenarioError, builtin_names, builtin_path, read_toml
 
+    if name not in builtin_names() and Path(name).is_file():
+        from docking.optimize import dumps_toml
+
+        d = read_toml(name)
+        errors = Scenario.validate(d)
+        if errors:
+            raise ScenarioError(errors)
+        sys.stdout.write(dumps_toml(d))
+        return
     sys.stdout.write(builtin_path(name).read_text())
 
 

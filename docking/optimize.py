@@ -42,7 +42,8 @@ A profile ``"none"`` stays ``"none"``.
 |ṡ(t)| [m/s], ``rate`` |ν(t)| [rad/s], ``acceleration`` |s̈(t)| [m/s²],
 ``angular-acceleration`` |ν̇(t)| [rad/s²] (kinematic, constrained on a grid
 of :data:`KINEMATIC_POINTS` instants), ``force`` |f_M(t)| [N] and ``torque``
-|n_M(t)| [N m] (constrained at the engine's samples).  Each is imposed with a
+|n_M(t)| [N m] (constrained at the engine's samples, at least
+:data:`LOAD_LIMIT_SAMPLES` of them).  Each is imposed with a
 relative margin :data:`LIMIT_MARGIN`, and checked after the fact on a grid
 :data:`CHECK_FACTOR` times finer (``OptimizationResult.limits``).
 """
@@ -89,6 +90,7 @@ LIMITS: dict[str, tuple[str, str]] = {
     "force": ("|f_M(t)|, mechanism force on M", "N"),
     "torque": ("|n_M(t)|, mechanism torque on M", "N m"),
 }
+_LOAD_OBJECTIVES = ("force-l2", "torque-l2", "peak-force", "peak-torque")
 _KINEMATIC = ("stroke", "speed", "rate", "acceleration", "angular-acceleration")
 
 #: Instants of the kinematic limit constraints over [0, T].
@@ -96,10 +98,18 @@ KINEMATIC_POINTS = 401
 #: Limits are imposed as (1 - LIMIT_MARGIN) * limit, so that they hold between
 #: the constrained instants too.
 LIMIT_MARGIN = 1e-3
+#: Least number of engine samples on which force and torque limits are imposed.
+LOAD_LIMIT_SAMPLES = 201
 #: The after-the-fact check uses a grid this many times finer.
 CHECK_FACTOR = 4
 
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+_INFEASIBLE = (
+    "Infeasible_Problem_Detected",
+    "Restoration_Failed",
+    "Search_Direction_Becomes_Too_Small",
+    "Error_In_Step_Computation",
+)
 _REASONS = {
     "Infeasible_Problem_Detected": "the limits cannot all be met (infeasible)",
     "Maximum_Iterations_Exceeded": "the solver reached its iteration limit",
@@ -378,7 +388,10 @@ def _problem(sc_b: Scenario, keep_ends: bool) -> _Problem:
             for c in range(width):
                 free.append(sl.start + (j - 1) * width + c)
                 scale.append(unit)
-    kin = [slice(slots[name].start, slots[name].stop) for name, *_ in pf.parameters(st.translation, st.rotation)]
+    kin = [
+        slice(slots[name].start, slots[name].stop)
+        for name, *_ in pf.parameters(st.translation, st.rotation)
+    ]
     return _Problem(st, p0, np.array(free, dtype=int), np.array(scale), kin)
 
 
@@ -427,7 +440,7 @@ def optimize(
     limits: Mapping[str, float] | None = None,
     keep_ends: bool = True,
     verbose: bool = False,
-    hessian: str = "exact",
+    hessian: str = "auto",
     max_iter: int = 300,
     tol: float = 1e-9,
 ) -> OptimizationResult:
@@ -439,8 +452,12 @@ def optimize(
     (>= 3 with ``keep_ends``); ``limits`` a mapping of :data:`LIMITS` to
     magnitudes; ``verbose`` shows the solver's iterations; ``hessian`` is
     ``"exact"`` (second-order sensitivities through the integrator: few
-    iterations) or ``"limited-memory"`` (L-BFGS: cheap iterations, many more
-    of them); ``max_iter`` and ``tol`` go to IPOPT.  See the module
+    iterations), ``"limited-memory"`` (L-BFGS: cheap iterations, more of
+    them) or ``"auto"``: exact for the load objectives (on ``idss-3d``
+    torque-l2 took 7 iterations against 179 with L-BFGS), L-BFGS for the
+    end-state ones (attitude: 9 cheap iterations, where the exact Hessian of
+    the final state cost 20 times more); ``max_iter`` and ``tol`` go to
+    IPOPT.  See the module
     docstring.  Raises :class:`OptimizationError` (an ``InputError``) when the
     solver fails, naming the reason.
     """
@@ -454,8 +471,10 @@ def optimize(
     if not low <= degree <= pf.MAX_BEZIER_DEGREE:
         raise InputError("degree", f"must lie in [{low}, {pf.MAX_BEZIER_DEGREE}], got {degree}")
     lim = _check_limits_arg(limits)
-    if hessian not in ("exact", "limited-memory"):
-        raise InputError("hessian", f"must be 'exact' or 'limited-memory', got {hessian!r}")
+    if hessian not in ("auto", "exact", "limited-memory"):
+        raise InputError("hessian", f"must be 'auto', 'exact' or 'limited-memory', got {hessian!r}")
+    if hessian == "auto":
+        hessian = "exact" if objective in _LOAD_OBJECTIVES else "limited-memory"
     if sc.maneuver is None:
         raise InputError("maneuver", "the scenario has no maneuver to design")
     if not engine.supports(sc):
@@ -471,6 +490,10 @@ def optimize(
         raise ScenarioError(problems)
 
     samples = sc.maneuver.samples | 1  # Simpson needs an odd count
+    if "force" in lim or "torque" in lim:
+        # Sampled load limits: a grid fine enough that the margin covers the
+        # load's excursion between the constrained samples.
+        samples = max(samples, LOAD_LIMIT_SAMPLES)
     base = _with_profiles(sc, sc.maneuver.translation, sc.maneuver.rotation, samples)
     tr, ro = _bezier_profiles(sc, degree)
     start = _with_profiles(sc, tr, ro, samples)
@@ -515,16 +538,22 @@ def optimize(
     pm = ca.vertcat(*[p[s] for s in prob.kin_index])
     if any(k in _KINEMATIC for k in lim):
         kv = _kinematic_values(kin_fn, pm, T, KINEMATIC_POINTS)
-        kv0 = _kinematic_values(kin_fn, ca.DM(prob.p0[np.r_[tuple(prob.kin_index)]]), T, KINEMATIC_POINTS)
+        kv0 = _kinematic_values(
+            kin_fn, ca.DM(prob.p0[np.r_[tuple(prob.kin_index)]]), T, KINEMATIC_POINTS
+        )
         for k in _KINEMATIC:
             if k not in lim:
                 continue
             bound = (lim[k] * (1 - LIMIT_MARGIN)) ** 2
             ends = np.asarray(ca.DM(kv0[k]), dtype=float).ravel()[[0, -1]]
-            _check_kept_ends(k, lim[k], ends, keep_ends)
-            g.append(ca.vec(kv[k]) / bound)
-            lbg.append(-np.inf * np.ones(KINEMATIC_POINTS))
-            ubg.append(np.ones(KINEMATIC_POINTS))
+            _check_kept_ends(k, lim[k], ends, keep_ends, sc)
+            # The end values are fixed (kept ends: checked above against the
+            # limit itself); the constraints hold the instants in between.
+            inner = slice(1, -1) if keep_ends or k == "stroke" else slice(None)
+            rows = ca.vec(kv[k])[inner]
+            g.append(rows / bound)
+            lbg.append(-np.inf * np.ones(rows.shape[0]))
+            ubg.append(np.ones(rows.shape[0]))
     for k, key in (("force", "maneuver_mechanism_force"), ("torque", "maneuver_mechanism_torque")):
         if k in lim:
             bound = (lim[k] * (1 - LIMIT_MARGIN)) ** 2
@@ -565,16 +594,17 @@ def optimize(
     }
     if status["return_status"] not in _SUCCESS:
         reason = _REASONS.get(status["return_status"], "the solver did not converge")
-        field_ = "limits" if lim and "nfeasib" in status["return_status"] + reason else "objective"
-        raise OptimizationError(
-            field_, f"{reason} (IPOPT: {status['return_status']})", status
-        )
+        infeasible = status["return_status"] in _INFEASIBLE
+        field_ = "limits" if lim and infeasible else "objective"
+        raise OptimizationError(field_, f"{reason} (IPOPT: {status['return_status']})", status)
     y_opt = np.asarray(sol["x"], dtype=float).ravel()[:n]
     p_opt = prob.p0.copy()
     p_opt[prob.free] += prob.scale * y_opt
     result_sc = _scenario_from_p(sc, start, prob, p_opt)
     # The objective of the scenario as written (packed afresh, not p_opt).
-    again = _with_profiles(result_sc, result_sc.maneuver.translation, result_sc.maneuver.rotation, samples)
+    again = _with_profiles(
+        result_sc, result_sc.maneuver.translation, result_sc.maneuver.rotation, samples
+    )
     st_again = engine.structure(again)
     out_opt = engine.function(st_again)(p=engine.pack(again, st_again))
     value = _value(objective, _loads(objective, out_opt, T))
@@ -611,20 +641,40 @@ def _floor(objective: str, out, sc: Scenario) -> float:
     return 1e-300
 
 
-def _check_kept_ends(name: str, limit: float, ends_sq: np.ndarray, keep_ends: bool) -> None:
+def _check_kept_ends(
+    name: str, limit: float, ends_sq: np.ndarray, keep_ends: bool, sc: Scenario
+) -> None:
+    """Limits no profile can meet, reported before any solve: below what the
+    kept ends impose, or below the mean speed or rate of the whole travel."""
+    unit = LIMITS[name][1]
     ends = np.sqrt(np.maximum(ends_sq, 0.0))
+    worst = 0.0
     if name == "stroke":
-        ends = ends[-1:]
-    elif not keep_ends and name in ("speed", "rate"):
-        return
-    if name in ("acceleration", "angular-acceleration"):
-        return  # free at the ends
-    worst = float(np.max(ends))
-    if worst > limit * (1 - LIMIT_MARGIN):
+        worst = float(ends[-1])
+    elif name in ("speed", "rate") and keep_ends:
+        worst = float(np.max(ends))
+    if worst > limit:
         raise OptimizationError(
             f"limits.{name}",
-            f"the limit {limit:g} {LIMITS[name][1]} is below the value the kept ends impose "
-            f"({worst:.6g} {LIMITS[name][1]}): infeasible",
+            f"the limit {limit:g} {unit} is below the value the kept ends impose "
+            f"({worst:.6g} {unit}): infeasible",
+        )
+    params = sc.motion().params
+    T = float(sc.maneuver.duration)
+    if name == "speed":
+        travel = params[_motion_slot("port_position")] - params[_motion_slot("main_point")]
+        mean = float(np.linalg.norm(travel)) / T
+    elif name == "rate":
+        mean = abs(float(params[_motion_slot("angle")][0])) / T
+    else:
+        return
+    if sc.maneuver.rotation == "none" and name == "rate":
+        return
+    if mean > limit * (1 - LIMIT_MARGIN):
+        raise OptimizationError(
+            f"limits.{name}",
+            f"the limit {limit:g} {unit} is below the mean {name} the travel needs in "
+            f"T = {T:g} s ({mean:.6g} {unit}): infeasible",
         )
 
 
@@ -663,19 +713,28 @@ def check_limits(scenario: Scenario, limits: Mapping[str, float]) -> dict[str, d
             if k in lim:
                 a = np.sqrt(np.maximum(np.asarray(ca.DM(kv[k]), dtype=float).ravel(), 0.0))
                 j = int(np.argmax(a))
-                out[k] = {"limit": lim[k], "peak": float(a[j]), "t": float(t[j]), "holds": bool(a[j] <= lim[k])}
+                out[k] = {
+                    "limit": lim[k],
+                    "peak": float(a[j]),
+                    "t": float(t[j]),
+                    "holds": bool(a[j] <= lim[k]),
+                }
     if "force" in lim or "torque" in lim:
         from docking.simulate import simulate
 
-        fine = _with_profiles(
-            scenario, mv.translation, mv.rotation, CHECK_FACTOR * (mv.samples - 1) + 1
-        )
+        n = max(mv.samples | 1, LOAD_LIMIT_SAMPLES)
+        fine = _with_profiles(scenario, mv.translation, mv.rotation, CHECK_FACTOR * (n - 1) + 1)
         m = simulate(fine).maneuver
         for k, arr in (("force", m.mechanism_force), ("torque", m.mechanism_torque)):
             if k in lim:
                 a = np.linalg.norm(arr, axis=1)
                 j = int(np.argmax(a))
-                out[k] = {"limit": lim[k], "peak": float(a[j]), "t": float(m.t[j]), "holds": bool(a[j] <= lim[k])}
+                out[k] = {
+                    "limit": lim[k],
+                    "peak": float(a[j]),
+                    "t": float(m.t[j]),
+                    "holds": bool(a[j] <= lim[k]),
+                }
     return out
 
 

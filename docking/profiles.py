@@ -264,7 +264,6 @@ def bezier_blend_points(kind: str, degree: int) -> np.ndarray:
     return elevate(np.array(_BLEND_POINTS[kind]), degree)
 
 
-
 #: Outputs of :attr:`Motion.function`, in order (matrices flattened row-major).
 OUTPUTS: tuple[tuple[str, int, str], ...] = (
     ("s", 3, "port position of m from M's mass centre, main axes [m]"),
@@ -688,7 +687,9 @@ def _bezier_rotation(b: Bezier, C0, relative_attitude, axis0, angle0):
     if phi.ndim != 1:
         raise v.InputError(name, f"a rotation takes n+1 angles [rad], got shape {phi.shape}")
     if abs(phi[0]) > CONSISTENCY_TOL:
-        raise v.InputError(name, f"the first angle must be 0 (C(0) is the contact attitude), got {phi[0]!r}")
+        raise v.InputError(
+            name, f"the first angle must be 0 (C(0) is the contact attitude), got {phi[0]!r}"
+        )
     if b.axis is None:
         if relative_attitude is None and np.any(phi != 0):
             raise v.InputError(
