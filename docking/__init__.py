@@ -10,6 +10,11 @@ from docking.forces import ControlForce, ManeuverState
 from docking.latch import latch  # shadows the submodule name
 from docking.latex import latex  # shadows the submodule name; `from docking.latex import X` works
 from docking.maneuver import ManeuverResult
+from docking.optimize import (  # shadows the submodule name; `from docking.optimize import X` works
+    OptimizationError,
+    OptimizationResult,
+    optimize,
+)
 from docking.scenario import (
     ContactSpec,
     LatchSpec,
@@ -39,4 +44,5 @@ __all__ += [
     "simulate",
 ]
 __all__ += ["SweepResult", "SweepSpec"]
+__all__ += ["OptimizationError", "OptimizationResult", "optimize"]
 __version__ = "0.1.0"

@@ -270,7 +270,7 @@ def optimize(
     """Design the maneuver of SCENARIO (a TOML file or a built-in name) that
     minimises an objective: Bezier profiles chosen by IPOPT on the docking
     engine.  Prints baseline against optimised; exit 2 if the solver fails."""
-    from docking import optimize as opt
+    from docking.optimize import comparison, optimize, write_plots
 
     parsed: dict[str, float] = {}
     for item in limits:
@@ -283,7 +283,7 @@ def optimize(
             raise InputError("--limit", f"expected NAME=VALUE (e.g. stroke=0.5), got {item!r}")
     if not (scenario in _builtin_names() or Path(scenario).exists()):
         _load(scenario)  # the one-line message for a missing file
-    res = opt.optimize(
+    res = optimize(
         scenario,
         objective,
         degree=degree,
@@ -292,12 +292,12 @@ def optimize(
         verbose=not quiet,
     )
     sys.stdout.flush()
-    print(opt.comparison(res))
+    print(comparison(res))
     if out is not None:
         res.write(out)
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
-        for path in opt.write_plots(res, plot, fmt):
+        for path in write_plots(res, plot, fmt):
             print(f"wrote {path}", file=sys.stderr)
 
 

@@ -913,8 +913,8 @@ def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png"
         C0 = m.C[0]
         angle = np.degrees([pf.axis_angle(C @ C0.T)[1] for C in m.C])
         axes[1].plot(m.t, angle, style, color="k", label=label)
-    axes[0].set_ylabel("port displacement s(t) - s(0) [m]")
-    axes[1].set_ylabel("rotation angle of m, C(t) C(0)$^T$ [deg]")
+    axes[0].set_ylabel("port travel s(t) - s(0) [m]")
+    axes[1].set_ylabel("angle of C(t) C(0)$^T$ [deg]")
     axes[1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
