@@ -547,9 +547,11 @@ def optimize(
             bound = (lim[k] * (1 - LIMIT_MARGIN)) ** 2
             ends = np.asarray(ca.DM(kv0[k]), dtype=float).ravel()[[0, -1]]
             _check_kept_ends(k, lim[k], ends, keep_ends, sc)
-            # The end values are fixed (kept ends: checked above against the
-            # limit itself); the constraints hold the instants in between.
-            inner = slice(1, -1) if keep_ends or k == "stroke" else slice(None)
+            # Values fixed at the ends (the stroke; speed and rate with kept
+            # ends) were checked above against the limit itself: constrain the
+            # instants in between.  Accelerations are free at the ends.
+            fixed = k == "stroke" or (keep_ends and k in ("speed", "rate"))
+            inner = slice(1, -1) if fixed else slice(None)
             rows = ca.vec(kv[k])[inner]
             g.append(rows / bound)
             lbg.append(-np.inf * np.ones(rows.shape[0]))
