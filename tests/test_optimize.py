@@ -59,7 +59,7 @@ def _line(samples: int = 101, translation="minimum-jerk") -> dict:
 
 @pytest.fixture(scope="module")
 def line_result():
-    return optimize(Scenario.from_dict(_line(), name="line"), "force-l2")
+    return optimize(Scenario.from_dict(_line(samples=201), name="line"), "force-l2")
 
 
 def test_known_optimum_force_l2(line_result):
@@ -69,7 +69,7 @@ def test_known_optimum_force_l2(line_result):
     assert r.status["success"] and r.status["solver"] == "ipopt"
     # The optimum is the cubic: its degree-7 control points are the elevated
     # cubic's (P0 = P1 = s(0), P2..P5 on the cubic's polygon, P6 = P7 = s(T)),
-    # up to the Simpson sum's discretisation of the integral (101 samples).
+    # up to the Simpson sum's discretisation of the integral (201 samples).
     s0 = np.array([2.0, 0, 0])
     cubic = s0 + np.outer(pf.elevate(np.array([0, 0, 1, 1.0]), 7), [-D, 0, 0])
     assert np.abs(r.scenario.maneuver.translation.points - cubic).max() < 1e-5 * D
@@ -80,8 +80,8 @@ def test_simulate_reproduces_the_objective(line_result):
     res = simulate(r.scenario)
     mm = res.maneuver
     f2 = np.sum(mm.mechanism_force**2, axis=1)
-    # Trapezoid on 101 samples of a quadratic in t: error T^2/(12 N^2) f2''.
-    assert abs(np.trapezoid(f2, mm.t) / r.objective - 1) < 2e-4
+    # Trapezoid on 201 samples of a quadratic in t: error T^2/(12 N^2) f2''.
+    assert abs(np.trapezoid(f2, mm.t) / r.objective - 1) < 1e-4
     # And the line docking is what the test says: f_M = -mu_r s''.
     sddot = -np.gradient(np.gradient(mm.port_position[:, 0], mm.t), mm.t)
     mid = slice(5, -5)
