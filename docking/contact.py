@@ -39,6 +39,7 @@ class ContactResult:
         e = np.asarray(self.energy_loss)
         if e.ndim == 0:
             object.__setattr__(self, "energy_loss", float(e))
+
     H0c: np.ndarray  #: system angular momentum about the CMC [kg m^2/s]
 
     def to_dict(self) -> dict:

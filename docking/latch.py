@@ -36,6 +36,7 @@ class LatchResult:
         e = np.asarray(self.energy_loss)
         if e.ndim == 0:
             object.__setattr__(self, "energy_loss", float(e))
+
     HcT: np.ndarray  #: system angular momentum about the CMC, Eq. (27) [kg m^2/s]
 
     def to_dict(self) -> dict:
