@@ -152,7 +152,9 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
 
 @app.command()
 @click.argument("scenario")
-@click.option("--samples", "-n", type=int, required=True, help="Number of dispersed dockings.")
+@click.option(
+    "--samples", "-n", type=int, default=None, help="Number of dispersed dockings (mc, both)."
+)
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed (>= 0).")
 @click.option(
     "--workers",
@@ -177,31 +179,169 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     metavar="DIR",
     help="Write histograms and scatter plots into DIR.",
 )
+@click.option(
+    "--method",
+    type=click.Choice(["mc", "lincov", "both"]),
+    default="mc",
+    show_default=True,
+    help="Monte Carlo, linear covariance (one exact Jacobian), or both side by side.",
+)
 def sweep(
     scenario: str,
-    samples: int,
+    samples: int | None,
     seed: int,
     workers: int | None,
     scheduler: str | None,
     out: Path | None,
     plot: Path | None,
+    method: str = "mc",
 ) -> None:
     """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table,
-    or a built-in name); progress on stderr, percentile table on stdout."""
+    or a built-in name); progress on stderr, percentile table on stdout.
+    With --method lincov|both also (or only) the linear covariance of the
+    outputs; the Monte Carlo run adds each output's correlations and
+    standardised regression coefficients on the dispersed inputs."""
     from docking import sweep as sw
 
     if out is not None and out.suffix not in (".parquet", ".csv"):
         raise InputError("--out", f"must end in .parquet or .csv, got {out.name!r}")
+    if method == "lincov":
+        _lincov_report(scenario, sw.OUTPUTS, None)
+        return
+    if samples is None:
+        raise InputError("--samples", "required with --method mc or both")
     res = sw.sweep(
         scenario, samples, seed=seed, workers=workers, scheduler=scheduler, progress=True
     )
     sys.stdout.write(res.summary() + "\n")
+    _mc_sensitivity_report(res)
+    if method == "both":
+        _lincov_report(scenario, res.outputs, res.columns)
     if out is not None:
         sw.write_records(res, out)
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
         for path in sw.write_plots(res, plot):
             print(f"wrote {path}", file=sys.stderr)
+
+
+def _mc_sensitivity_report(res) -> None:
+    from docking import lincov as lc
+
+    s = lc.mc_sensitivity(res.columns, res.inputs, res.outputs)
+    sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + "\n")
+
+
+def _lincov_report(scenario: str, outputs, columns) -> None:
+    from docking import lincov as lc
+
+    names = [n for n in outputs if columns is None or n in columns]
+    result, rows = lc.sweep_lincov(scenario, _present(scenario, names))
+    sys.stdout.write("\n" + lc.lincov_table(rows, columns) + "\n")
+    for note in result.notes:
+        print(f"note: {note}", file=sys.stderr)
+
+
+def _present(scenario: str, names) -> list[str]:
+    """The sweep outputs the scenario's phases produce."""
+    from docking import lincov as lc
+    from docking import sensitivity as sn
+
+    sc, _ = lc.split(scenario)
+    have = set(sn.output_keys(sc))
+    keep = []
+    for n in names:
+        key = lc.SWEEP_OUTPUTS.get(n)
+        phase_ok = key in have if key else sc.maneuver is not None
+        if phase_ok:
+            keep.append(n)
+    return keep
+
+
+@app.command()
+@click.argument("scenario")
+@click.option(
+    "--output",
+    "outputs",
+    multiple=True,
+    metavar="KEY",
+    help="Output key (repeat, or comma-separated); default every differentiable output.",
+)
+@click.option(
+    "--wrt",
+    multiple=True,
+    metavar="KEY",
+    help="Input key (repeat, or comma-separated); default every differentiable input.",
+)
+@click.option(
+    "--json",
+    "json_out",
+    metavar="PATH|-",
+    help="Write the derivatives as JSON ('-' = stdout, table suppressed).",
+)
+@click.option(
+    "--plot",
+    type=click.Path(path_type=Path),
+    metavar="DIR",
+    help="Tornado charts of the variance contributions (needs [dispersions]).",
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["png", "svg"]),
+    default="png",
+    show_default=True,
+    help="Figure format.",
+)
+def sensitivity(
+    scenario: str,
+    outputs: tuple[str, ...],
+    wrt: tuple[str, ...],
+    json_out: str | None,
+    plot: Path | None,
+    fmt: str,
+) -> None:
+    """Exact derivatives (automatic differentiation) of SCENARIO's outputs with
+    respect to its inputs: a table per output with units and elasticities."""
+    from docking import lincov as lc
+    from docking import sensitivity as sn
+
+    def keys(given):
+        flat = [k.strip() for g in given for k in g.split(",") if k.strip()]
+        return flat or None
+
+    nominal, disp = lc.split(_source(scenario))
+    sens = sn.sensitivity(nominal, keys(outputs), keys(wrt))
+    if json_out == "-":
+        sys.stdout.write(json.dumps(sn.to_dict(sens), allow_nan=False) + "\n")
+    else:
+        sys.stdout.write(sn.table(sens))
+        if json_out is not None:
+            Path(json_out).write_text(json.dumps(sn.to_dict(sens), indent=1) + "\n")
+            print(f"wrote {json_out}", file=sys.stderr)
+    if plot is not None:
+        if not disp:
+            raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
+        result = lc.lincov(_source(scenario), list(sens))
+        for note in result.notes:
+            print(f"note: {note}", file=sys.stderr)
+        for path in lc.write_tornado(result, plot, fmt):
+            print(f"wrote {path}", file=sys.stderr)
+
+
+def _source(spec: str):
+    """A built-in name as it stands, else a path that must exist."""
+    from docking.scenario import builtin_names
+
+    if spec in builtin_names():
+        return spec
+    if not Path(spec).exists():
+        raise InputError(
+            "SCENARIO",
+            f"{spec!r} is neither a file nor a built-in scenario "
+            f"(built-ins: {', '.join(builtin_names())})",
+        )
+    return Path(spec)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -284,6 +284,11 @@ def simulate(s: dict, *, samples=201, rtol=1e-12, atol=1e-14, method="DOP853") -
         latch=latch,
         VC=(s["M"] * Y[:, 0:3] + s["m"] * Y[:, 3:6]) / (s["M"] + s["m"]),
         C_drift=float(np.max(np.abs(RM.T @ Rm - end["C"]))),
+        # the state just before latching, main axes at T (the latch's inputs)
+        V_T=RM.T @ yT[0:3],
+        v_T=RM.T @ yT[3:6],
+        omega_T=RM.T @ Rm @ yT[17:20],
+        C_T=RM.T @ Rm,
         nfev=sol.nfev,
     )
 

@@ -1,0 +1,455 @@
+"""Linear covariance analysis (LinCov) of a sweep scenario, and the Monte Carlo
+sensitivity summary.
+
+:func:`lincov` propagates a ``[dispersions]`` table (:mod:`docking.dispersions`)
+to the outputs through one exact Jacobian (:func:`docking.sensitivity.sensitivity`):
+mean ≈ y(nominal) + J (E[x] - x_nominal) and covariance J Σ Jᵀ, the dispersions
+being independent.  Each dispersion is written as a linear map of a few random
+variables with known mean and variance:
+
+- ``normal`` (vectors, scalars): the components, σ²; exact for the linearised model;
+- ``uniform``: the components, mean (low + high)/2, variance (high - low)²/12;
+- ``rotation`` of an attitude, C = R C_nominal with R a rotation by an angle
+  uniform in [0, max_angle] about a uniform axis: the rotation vector δθ,
+  mean 0 and covariance max_angle²/9 · 1 (E[φ²] = max²/3, E[a aᵀ] = 1/3);
+- inertia tensors: the principal moments (normal or uniform, as above) through
+  dI = V diag(dw) Vᵀ, and the turn of the principal axes δφ (as a rotation)
+  through dI = [δφ]x I - I [δφ]x.
+
+Only normal dispersions are propagated as they are; the others are
+linearised through their first two moments, and :attr:`LinCov.notes` says so
+(also: the triangle-inequality clip of the sampled moments is not modelled).
+
+:func:`mc_sensitivity` summarises a Monte Carlo run: for every output, the
+Pearson correlation with every dispersed input and the standardised regression
+coefficients (SRC) of a linear fit on all of them, with its R².
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from docking import dispersions as ds
+from docking import sensitivity as sn
+from docking._validate import InputError
+from docking.scenario import Scenario, builtin_dict, builtin_names, read_toml
+
+_AXES = "xyz"
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A random variable of a dispersion: dx (of the input key) = column * dv."""
+
+    label: str
+    key: str
+    column: np.ndarray  #: d(input)/d(variable), the input's shape
+    mean: float  #: E[v] - v_nominal
+    variance: float
+
+
+def _vector_variables(d: ds.Dispersion) -> list[Variable]:
+    n = d.nominal.size
+    out = []
+    for j in range(n):
+        col = np.zeros(n)
+        col[j] = 1.0
+        label = d.key if n == 1 else f"{d.key}.{_AXES[j]}"
+        if d.distribution == "normal":
+            mean, var = 0.0, float(d.sigma[j]) ** 2
+        else:
+            lo, hi = float(d.low[j]), float(d.high[j])
+            mean, var = 0.5 * (lo + hi) - float(d.nominal.reshape(-1)[j]), (hi - lo) ** 2 / 12
+        out.append(Variable(label, d.key, col.reshape(d.nominal.shape), mean, var))
+    return out
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=float)
+
+
+def variables(d: ds.Dispersion) -> list[Variable]:
+    """The random variables of one dispersion (module docstring)."""
+    if d.kind in ("positive", "vector"):
+        return _vector_variables(d)
+    rot_var = d.max_angle**2 / 9.0
+    if d.kind == "attitude":
+        return [
+            Variable(f"{d.key}.rotation.{_AXES[j]}", d.key, np.eye(3)[j], 0.0, rot_var)
+            for j in range(3)
+        ]
+    # inertia: principal moments, then the turn of the axes
+    w, V = np.linalg.eigh(d.nominal)
+    out = []
+    if d.distribution in ("normal", "uniform"):
+        for j in range(3):
+            col = np.outer(V[:, j], V[:, j])
+            if d.distribution == "normal":
+                mean, var = 0.0, float(d.sigma[j]) ** 2
+            else:
+                lo, hi = float(d.low[j]), float(d.high[j])
+                mean, var = 0.5 * (lo + hi) - float(w[j]), (hi - lo) ** 2 / 12
+            out.append(Variable(f"{d.key}.moment{j + 1}", d.key, col, mean, var))
+    if d.distribution == "rotation" or d.max_angle > 0:
+        for j in range(3):
+            K = _skew(np.eye(3)[j])
+            col = K @ d.nominal - d.nominal @ K
+            out.append(Variable(f"{d.key}.axes.{_AXES[j]}", d.key, col, 0.0, rot_var))
+    return out
+
+
+def _notes(disp: Sequence[ds.Dispersion]) -> list[str]:
+    notes = []
+    for d in disp:
+        if d.distribution == "uniform":
+            notes.append(
+                f"{d.key}: uniform, linearised through its mean and variance ((high - low)^2/12)"
+            )
+        if d.distribution == "rotation" or (d.kind == "inertia" and d.max_angle > 0):
+            what = "axes turned" if d.kind == "inertia" else "rotation"
+            notes.append(
+                f"{d.key}: {what} by a uniform angle up to {d.max_angle:g} rad about a uniform "
+                "axis, linearised through its covariance max_angle^2/9"
+            )
+        if d.kind == "inertia" and d.distribution in ("normal", "uniform"):
+            notes.append(f"{d.key}: the triangle-inequality clip of the moments is not modelled")
+    return notes
+
+
+@dataclass
+class LinCov:
+    """Result of :func:`lincov`.
+
+    ``mean[y]``, ``sigma[y]`` (output shape), ``covariance`` over the
+    flattened outputs in order (``index[y]`` gives each output's slice),
+    ``contributions[y][label]``: the variance of each output component due to
+    each random variable (they add up to ``sigma[y]**2``), ``nominal[y]``,
+    ``units[y]``, ``notes``.
+    """
+
+    outputs: tuple[str, ...]
+    nominal: dict[str, np.ndarray]
+    mean: dict[str, np.ndarray]
+    sigma: dict[str, np.ndarray]
+    covariance: np.ndarray
+    index: dict[str, slice]
+    contributions: dict[str, dict[str, np.ndarray]]
+    units: dict[str, str]
+    notes: list[str] = field(default_factory=list)
+
+    def norm(self, output: str) -> tuple[float, float, float]:
+        """(nominal, mean, σ) of |y|, linearised about the nominal y (u = y/|y|)."""
+        y = np.asarray(self.nominal[output], dtype=float).reshape(-1)
+        r = np.linalg.norm(y)
+        if r == 0:
+            return 0.0, float("nan"), float("nan")
+        u = y / r
+        sl = self.index[output]
+        cov = self.covariance[sl, sl]
+        mean = float(u @ np.asarray(self.mean[output]).reshape(-1))
+        return float(r), mean, float(math.sqrt(max(u @ cov @ u, 0.0)))
+
+
+def split(source: str | Path | Mapping) -> tuple[Scenario, tuple[ds.Dispersion, ...]]:
+    """(nominal scenario, dispersions) of a sweep source: TOML path, built-in name or dict."""
+    if isinstance(source, Mapping):
+        d = dict(source)
+        name = ""
+    elif isinstance(source, str) and source in builtin_names():
+        d, name = builtin_dict(source), source
+    else:
+        p = Path(source)
+        d, name = read_toml(p), p.stem
+    table = d.pop("dispersions", None)
+    sc = Scenario.from_dict(d, name=name)
+    return sc, ds.parse(table, sc)
+
+
+def lincov(
+    scenario: str | Path | Mapping,
+    outputs: Sequence[str] | None = None,
+    *,
+    dispersions: Mapping | None = None,
+    compiled: sn.Compiled = "cached",
+) -> LinCov:
+    """Linear covariance of ``outputs`` (dotted keys, default every differentiable
+    output) under the scenario's ``[dispersions]`` (or ``dispersions``, a table
+    of the same form).  See the module docstring."""
+    sc, disp = split(scenario)
+    if dispersions is not None:
+        disp = ds.parse(dispersions, sc)
+    if not disp:
+        raise InputError("dispersions", "the scenario has no [dispersions] to propagate")
+    keys = sorted({d.key for d in disp})
+    sens = sn.sensitivity(sc, outputs, keys, compiled=compiled)
+    outs = tuple(sens)
+    var = [v for d in disp for v in variables(d)]
+    sizes = [int(np.prod(np.shape(sens.values[o]), dtype=int)) for o in outs]
+    index, k = {}, 0
+    for o, s in zip(outs, sizes, strict=True):
+        index[o] = slice(k, k + s)
+        k += s
+    # A: d(flattened outputs)/d(variables)
+    A = np.zeros((k, len(var)))
+    for j, v in enumerate(var):
+        for o in outs:
+            J = sens[o][v.key]
+            col = np.tensordot(J, v.column, axes=v.column.ndim) if v.column.ndim else J * v.column
+            A[index[o], j] = np.asarray(col).reshape(-1)
+    variances = np.array([v.variance for v in var])
+    means = np.array([v.mean for v in var])
+    cov = (A * variances) @ A.T
+    y0 = np.concatenate([np.asarray(sens.values[o], dtype=float).reshape(-1) for o in outs])
+    mean = y0 + A @ means
+    contrib = {
+        o: {
+            v.label: (A[index[o], j] ** 2 * v.variance).reshape(np.shape(sens.values[o]))
+            for j, v in enumerate(var)
+        }
+        for o in outs
+    }
+    shape = {o: np.shape(sens.values[o]) for o in outs}
+    return LinCov(
+        outputs=outs,
+        nominal={o: np.asarray(sens.values[o]) for o in outs},
+        mean={o: mean[index[o]].reshape(shape[o]) for o in outs},
+        sigma={o: np.sqrt(np.maximum(np.diag(cov)[index[o]], 0.0)).reshape(shape[o]) for o in outs},
+        covariance=cov,
+        index=index,
+        contributions=contrib,
+        units=dict(sens.output_units),
+        notes=_notes(disp),
+    )
+
+
+# --------------------------------------------------------------------------
+# the sweep's outputs: norms of the vectors
+# --------------------------------------------------------------------------
+
+#: Sweep output (docking.sweep.OUTPUTS) -> differentiable output whose norm it is.
+SWEEP_OUTPUTS: dict[str, str | None] = {
+    "contact_impulse": "contact.impulse",
+    "contact_torque": "contact.torque",
+    "contact_energy_loss": "contact.energy_loss",
+    "theta_T": "maneuver.theta_T",
+    "peak_mechanism_force": None,  # a maximum over time: not differentiable
+    "peak_mechanism_torque": None,
+    "latch_impulse": "latch.impulse",
+    "latch_torque": "latch.torque",
+    "latch_energy_loss": "latch.energy_loss",
+    "final_rate": "latch.OmegaC_T",
+}
+
+
+def sweep_lincov(source: str | Path | Mapping, names: Sequence[str]) -> tuple[LinCov, dict]:
+    """LinCov of the sweep outputs ``names``: (result, {name: row}) where a row
+    holds nominal, mean, sigma and mean + 3 sigma of the norm (or the scalar),
+    and of each component ``name.x`` ... (NaN where not differentiable)."""
+    wanted = [SWEEP_OUTPUTS[n] for n in names if SWEEP_OUTPUTS.get(n)]
+    lc = lincov(source, list(dict.fromkeys(wanted)))
+    rows: dict[str, dict[str, float]] = {}
+    for n in names:
+        key = SWEEP_OUTPUTS.get(n)
+        if key is None:
+            rows[n] = {"nominal": math.nan, "mean": math.nan, "sigma": math.nan}
+            continue
+        y = np.asarray(lc.nominal[key], dtype=float)
+        if y.ndim == 0:
+            nom, mean, sig = float(y), float(lc.mean[key]), float(lc.sigma[key])
+        else:
+            nom, mean, sig = lc.norm(key)
+        rows[n] = {"nominal": nom, "mean": mean, "sigma": sig}
+        if y.ndim:
+            for j in range(3):
+                rows[f"{n}.{_AXES[j]}"] = {
+                    "nominal": float(y[j]),
+                    "mean": float(lc.mean[key][j]),
+                    "sigma": float(lc.sigma[key][j]),
+                }
+    for r in rows.values():
+        r["mean+3sigma"] = r["mean"] + 3 * r["sigma"]
+    return lc, rows
+
+
+def _fmt(x: float) -> str:
+    return "n/a" if not np.isfinite(x) else f"{x:.6g}"
+
+
+def _table(heads: list[str], rows: list[list[str]]) -> list[str]:
+    widths = [max(len(r[j]) for r in [heads, *rows]) for j in range(len(heads))]
+
+    def line(cells):
+        return "  ".join(
+            c.ljust(w) if j == 0 else c.rjust(w)
+            for j, (c, w) in enumerate(zip(cells, widths, strict=True))
+        )
+
+    return [line(heads), *(line(r) for r in rows)]
+
+
+def lincov_table(rows: Mapping[str, Mapping[str, float]], mc: Mapping | None = None) -> str:
+    """Text table of :func:`sweep_lincov` rows; with ``mc`` (sweep columns) the
+    Monte Carlo mean, σ, p99.87 and max beside them."""
+    heads = ["output", "nominal", "LinCov mean", "sigma", "mean+3sigma"]
+    if mc is not None:
+        heads += ["MC mean", "MC sigma", "MC p99.87", "MC max"]
+    body = []
+    for name, r in rows.items():
+        cells = [name, *(_fmt(r[k]) for k in ("nominal", "mean", "sigma", "mean+3sigma"))]
+        if mc is not None:
+            if name in mc:
+                a = np.asarray(mc[name], dtype=float)
+                cells += [
+                    _fmt(float(a.mean())),
+                    _fmt(float(a.std(ddof=1)) if a.size > 1 else math.nan),
+                    _fmt(float(np.percentile(a, 99.87))),
+                    _fmt(float(a.max())),
+                ]
+            else:
+                cells += ["n/a"] * 4
+        body.append(cells)
+    lines = ["LinCov (linear covariance, one exact Jacobian): sigma and the 3-sigma bound"]
+    lines += _table(heads, body)
+    lines.append("  n/a: a maximum over time, or the norm of a zero vector, has no derivative")
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# Monte Carlo sensitivity summary
+# --------------------------------------------------------------------------
+
+
+def regressors(inputs: Sequence[str]) -> list[str]:
+    """The record columns that are the dispersions' random variables: scalars,
+    vector components, attitude rotation vectors and principal moments."""
+    out = []
+    for name in inputs:
+        if name in ds.KEYS:
+            out.append(name)
+            continue
+        for key in ds.KEYS:
+            if not name.startswith(key + "."):
+                continue
+            rest = name[len(key) + 1 :]
+            if rest in ("x", "y", "z") or rest in ("rotation.x", "rotation.y", "rotation.z"):
+                out.append(name)
+            elif rest in ("moment1", "moment2", "moment3"):
+                out.append(name)
+    return out
+
+
+@dataclass(frozen=True)
+class MCSensitivity:
+    """``r[output][input]`` Pearson correlations, ``src[output][input]``
+    standardised regression coefficients, ``r2[output]`` of the linear fit."""
+
+    inputs: tuple[str, ...]
+    r: dict[str, dict[str, float]]
+    src: dict[str, dict[str, float]]
+    r2: dict[str, float]
+
+
+def mc_sensitivity(columns: Mapping[str, np.ndarray], inputs, outputs) -> MCSensitivity:
+    """Correlations and SRCs of every output against every dispersed input."""
+    names = [n for n in regressors(inputs) if np.ptp(np.asarray(columns[n], dtype=float)) > 0]
+    X = np.column_stack([np.asarray(columns[n], dtype=float) for n in names]) if names else None
+    r: dict[str, dict[str, float]] = {}
+    src: dict[str, dict[str, float]] = {}
+    r2: dict[str, float] = {}
+    for o in outputs:
+        y = np.asarray(columns[o], dtype=float)
+        r[o], src[o] = {}, {}
+        if X is None or np.ptp(y) == 0 or y.size < 3:
+            r2[o] = math.nan
+            continue
+        Z = (X - X.mean(axis=0)) / X.std(axis=0)
+        yz = (y - y.mean()) / y.std()
+        for j, n in enumerate(names):
+            r[o][n] = float(np.mean(Z[:, j] * yz))
+        beta, *_ = np.linalg.lstsq(Z, yz, rcond=None)
+        resid = yz - Z @ beta
+        r2[o] = float(1.0 - resid @ resid / (yz @ yz))
+        for j, n in enumerate(names):
+            src[o][n] = float(beta[j])
+    return MCSensitivity(tuple(names), r, src, r2)
+
+
+def mc_sensitivity_table(s: MCSensitivity) -> str:
+    """Text: per output, r and SRC of every dispersed input (largest |SRC| first)."""
+    lines = [
+        "Monte Carlo sensitivity: Pearson r and standardised regression coefficients (SRC) "
+        "of each output on the dispersed inputs"
+    ]
+    for o, rs in s.r.items():
+        if not rs:
+            lines.append(f"{o}: constant, no sensitivity")
+            continue
+        lines.append(f"{o} (R^2 of the linear fit {s.r2[o]:.4f})")
+        order = sorted(rs, key=lambda n: -abs(s.src[o][n]))
+        body = [[f"  {n}", f"{rs[n]:+.4f}", f"{s.src[o][n]:+.4f}"] for n in order]
+        lines += _table(["  input", "r", "SRC"], body)
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------
+# tornado chart
+# --------------------------------------------------------------------------
+
+
+def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 10) -> list[Path]:
+    """One tornado chart per output: the ±1σ swing due to each random variable
+    (largest contributions to the variance first), labelled with its share."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    for o in lc.outputs:
+        y = np.asarray(lc.nominal[o], dtype=float)
+        comps = [()] if y.ndim == 0 else [(j,) for j in range(y.size)]
+        fig, axes = plt.subplots(1, len(comps), figsize=(4.2 * len(comps) + 1.5, 4.5), squeeze=False)
+        for ax, c in zip(axes[0], comps, strict=True):
+            contrib = {k: float(np.asarray(v)[c]) for k, v in lc.contributions[o].items()}
+            total = sum(contrib.values())
+            order = sorted(contrib, key=lambda k: -contrib[k])[:top][::-1]
+            nom = float(y[c])
+            sig = [math.sqrt(contrib[k]) for k in order]
+            ax.barh(range(len(order)), [2 * s for s in sig], left=[nom - s for s in sig])
+            ax.axvline(nom, color="k", lw=0.8)
+            ax.set_yticks(range(len(order)))
+            share = [100 * contrib[k] / total if total > 0 else 0.0 for k in order]
+            ax.set_yticklabels([f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)])
+            comp = "" if not c else f".{_AXES[c[0]]}"
+            ax.set_title(f"{o}{comp}: sigma {math.sqrt(max(total, 0)):.3g} {lc.units[o]}")
+            ax.set_xlabel(f"{o}{comp} [{lc.units[o]}], nominal +/- 1 sigma per input")
+        fig.tight_layout()
+        path = out / f"tornado_{o.replace('.', '_')}.{fmt}"
+        fig.savefig(path)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+__all__ = [
+    "SWEEP_OUTPUTS",
+    "LinCov",
+    "MCSensitivity",
+    "Variable",
+    "lincov",
+    "lincov_table",
+    "mc_sensitivity",
+    "mc_sensitivity_table",
+    "regressors",
+    "split",
+    "sweep_lincov",
+    "variables",
+    "write_tornado",
+]

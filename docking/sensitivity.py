@@ -1,0 +1,724 @@
+"""Exact sensitivities of the docking's loads and final state (automatic differentiation).
+
+:func:`sensitivity` differentiates the engine (:mod:`docking.engine`: the
+whole docking as one CasADi function of a flat parameter vector p) with
+CasADi's algorithmic differentiation: through the generated closed forms of
+contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver's
+integrator (Eqs. 11-22) by its forward or adjoint sensitivity equations.  No
+finite differences are involved.
+
+Inputs are dotted scenario keys (:data:`INPUTS`), outputs dotted keys of
+``simulate(...).to_dict()`` with a fixed shape (:data:`OUTPUTS`).  The map from
+scenario keys to p is linear at the nominal point, with three exceptions
+handled here, all to first order exactly:
+
+- ``rendezvous.attitude`` and ``latch.relative_attitude`` are perturbed by a
+  small rotation δθ (main axes), C = exp([δθ]x) C0: three columns.  The
+  engine describes the maneuver's rotation C(T) C(0)^T by an axis and an angle
+  (``docking.profiles``), so their derivatives come from the rotation's
+  logarithm, differentiated here;
+- inertia tensors stay symmetric: ``sens[y]["main.inertia"][..., j, k]`` is
+  the symmetric gradient G with dy = Σ_jk G_jk dI_jk for every symmetric dI;
+- defaults follow their source, as in :meth:`Scenario.motion` and the sweeps:
+  without ``latch.port_position`` the port ends at ``contact.main_point``,
+  without ``latch.relative_attitude`` C(T) = C(0).
+
+Units are SI, frames those of the output (contact results in main axes at
+contact, latch results and M's final state in main axes at T).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+import casadi as ca
+import numpy as np
+
+from docking import _loader, engine
+from docking import compiled as cc
+from docking import profiles as pf
+from docking._validate import InputError
+from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+
+# --------------------------------------------------------------------------
+# outputs
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Output:
+    """A differentiable output: ``key`` of ``simulate().to_dict()``."""
+
+    key: str
+    engine_name: str  #: output of the engine function
+    shape: tuple[int, ...]
+    unit: str
+    description: str
+    last_column: bool = False  #: a sampled engine output taken at t = T
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=int))
+
+
+_UNIT = re.compile(r"\s*\[([^\[\]]+)\]\s*$")
+
+
+def _split_unit(text: str) -> tuple[str, str]:
+    m = _UNIT.search(text)
+    return (text, "1") if m is None else (text[: m.start()], m.group(1))
+
+
+#: Keys of the latch part of ``to_dict()`` (docking.simulate.LATCH_KEYS).
+_LATCH_KEYS = ("OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss")
+
+
+@functools.cache
+def _outputs() -> dict[str, Output]:
+    out: dict[str, Output] = {}
+    for name, shape, text in _loader.load("contact_prescribed").outputs:
+        desc, unit = _split_unit(text)
+        sh = () if shape == (1, 1) else (shape[0],)
+        out[f"contact.{name}"] = Output(f"contact.{name}", f"contact_{name}", sh, unit, desc)
+    latch = {n: (s, t) for n, s, t in _loader.load("latch").outputs}
+    for name in _LATCH_KEYS:
+        shape, text = latch[name]
+        desc, unit = _split_unit(text)
+        sh = () if shape == (1, 1) else (shape[0],)
+        out[f"latch.{name}"] = Output(f"latch.{name}", f"latch_{name}", sh, unit, desc)
+    out["maneuver.Omega_T"] = Output(
+        "maneuver.Omega_T",
+        "maneuver_Omega_T",
+        (3,),
+        "rad/s",
+        "angular velocity of M at T-, Eq. (24), main axes at T",
+    )
+    out["maneuver.VC_T"] = Output(
+        "maneuver.VC_T", "maneuver_VC_T", (3,), "m/s", "CMC velocity at T, main axes at T"
+    )
+    out["maneuver.theta_T"] = Output(
+        "maneuver.theta_T",
+        "maneuver_rotation_vector",
+        (3,),
+        "rad",
+        "M's rotation vector at T (rotation since contact), main axes at contact",
+        last_column=True,
+    )
+    return out
+
+
+#: Sampled outputs of ``to_dict()["maneuver"]`` (no fixed shape).
+_TIME_HISTORIES = (
+    "t",
+    "Omega",
+    "attitude",
+    "rotation_vector",
+    "control_force",
+    "mechanism_force",
+    "mechanism_torque",
+)
+#: Maxima over time (the sweep's records): not differentiable.
+_MAXIMA = ("peak_mechanism_force", "peak_mechanism_torque")
+
+
+def output_keys(scenario=None) -> tuple[str, ...]:
+    """The differentiable outputs (of ``scenario``'s phases when given)."""
+    keys = tuple(_outputs())
+    if scenario is None:
+        return keys
+    sc = as_scenario(scenario)
+    phases = {"contact"}
+    if sc.maneuver is not None:
+        phases.add("maneuver")
+        if sc.latch is not None:
+            phases.add("latch")
+    return tuple(k for k in keys if k.split(".")[0] in phases)
+
+
+def resolve_output(key: str, sc: Scenario) -> Output:
+    """The :class:`Output` of ``key``; InputError naming it if it has no derivative."""
+    outs = _outputs()
+    if key in outs:
+        o = outs[key]
+        phase = key.split(".")[0]
+        if phase == "maneuver" and sc.maneuver is None:
+            raise InputError(key, "the scenario has no [maneuver]")
+        if phase == "latch" and sc.latch is None:
+            raise InputError(key, "the scenario has no [latch]")
+        return o
+    section, _, name = key.partition(".")
+    if name in _MAXIMA or key in _MAXIMA:
+        raise InputError(key, "a maximum over time is not differentiable")
+    if section == "maneuver" and name in _TIME_HISTORIES:
+        raise InputError(
+            key,
+            "a time history has no fixed shape; differentiable: maneuver.Omega_T, "
+            "maneuver.VC_T, maneuver.theta_T",
+        )
+    raise InputError(key, f"not a differentiable output (known: {', '.join(outs)})")
+
+
+# --------------------------------------------------------------------------
+# inputs
+# --------------------------------------------------------------------------
+
+#: Differentiable scenario keys -> unit.  ``maneuver.force[k].<name>`` for
+#: every force k as well (:data:`FORCE_INPUTS`).
+INPUTS: dict[str, str] = {
+    "main.mass": "kg",
+    "main.inertia": "kg m^2",
+    "main.velocity": "m/s",
+    "main.angular_velocity": "rad/s",
+    "rendezvous.mass": "kg",
+    "rendezvous.inertia": "kg m^2",
+    "rendezvous.attitude": "rad",
+    "rendezvous.velocity": "m/s",
+    "rendezvous.angular_velocity": "rad/s",
+    "contact.main_point": "m",
+    "contact.rendezvous_point": "m",
+    "contact.relative_velocity": "m/s",
+    "contact.relative_angular_velocity": "rad/s",
+    "maneuver.duration": "s",
+    "maneuver.gravity": "m/s^2",
+    "latch.main_point": "m",
+    "latch.port_position": "m",
+    "latch.relative_attitude": "rad",
+}
+FORCE_INPUTS: dict[str, str] = {"k_attitude": "N/rad", "k_rate": "N s/rad", "lever_arm": "m"}
+
+#: Scenario keys that fix the engine's structure: no derivative.
+STRUCTURAL = (
+    "contact.model",
+    "maneuver.translation",
+    "maneuver.rotation",
+    "maneuver.samples",
+    "maneuver.rtol",
+    "maneuver.method",
+)
+
+_SLOT = {  # scenario key -> engine slot, where the key is the slot as it stands
+    "main.mass": "M",
+    "main.inertia": "I",
+    "main.velocity": "U0",
+    "main.angular_velocity": "Lambda0",
+    "rendezvous.mass": "m",
+    "rendezvous.inertia": "i",
+    "rendezvous.velocity": "u0",
+    "rendezvous.angular_velocity": "lambda0",
+    "contact.main_point": "main_point",
+    "contact.rendezvous_point": "rendezvous_point",
+    "contact.relative_velocity": "qdot_c",
+    "contact.relative_angular_velocity": "nu0",
+    "maneuver.duration": "T",
+    "maneuver.gravity": "g",
+    "latch.main_point": "latch_point",
+    "latch.port_position": "port_position",
+}
+_FORCE_KEY = re.compile(r"^maneuver\.force\[(\d+)\]\.(\w+)$")
+
+
+def input_keys(scenario) -> tuple[str, ...]:
+    """The differentiable inputs of ``scenario`` (every key :func:`sensitivity` accepts)."""
+    sc = as_scenario(scenario)
+    st = engine.structure(sc)
+    out = []
+    for key in INPUTS:
+        try:
+            _tangent(key, sc, st)
+        except InputError:
+            continue
+        out.append(key)
+    for k in range(st.n_forces):
+        out += [f"maneuver.force[{k}].{name}" for name in FORCE_INPUTS]
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class Input:
+    """A differentiable input: p = p0 + D z to first order, z of ``shape``."""
+
+    key: str
+    shape: tuple[int, ...]
+    unit: str
+    nominal: np.ndarray
+    D: np.ndarray  #: (len(p), size): the columns of dp/dz
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=int))
+
+
+def _slots(st: engine.Structure) -> dict[str, engine.Slot]:
+    return {s.name: s for s in engine.layout(st)}
+
+
+def _unit_columns(slot: engine.Slot, n_p: int) -> np.ndarray:
+    D = np.zeros((n_p, slot.size))
+    D[slot.start + np.arange(slot.size), np.arange(slot.size)] = 1.0
+    return D
+
+
+def _symmetric_columns(slot: engine.Slot, n_p: int) -> np.ndarray:
+    # column (j, k): dI = (E_jk + E_kj)/2, so J D is the symmetric gradient
+    D = np.zeros((n_p, 9))
+    for j in range(3):
+        for k in range(3):
+            D[slot.start + 3 * j + k, 3 * j + k] += 0.5
+            D[slot.start + 3 * k + j, 3 * j + k] += 0.5
+    return D
+
+
+@functools.cache
+def _log_map() -> ca.Function:
+    """d(axis, angle)/dδθ of R(δθ) = A exp([δθ]x) B at δθ = 0 (A B the nominal
+    rotation): the engine's axis-angle parameters of the maneuver's rotation."""
+    d = ca.SX.sym("dtheta", 3)
+    A = ca.SX.sym("A", 3, 3)
+    B = ca.SX.sym("B", 3, 3)
+    R = A @ (ca.SX.eye(3) + pf.skew(d)) @ B  # exp to first order: exact first derivatives
+    w = pf.vee(R)  # sin(angle) axis
+    s = ca.norm_2(w)
+    angle = ca.atan2(s, (ca.trace(R) - 1) / 2)
+    axis = w / s
+    y = ca.vertcat(axis, angle)
+    J = ca.substitute(ca.jacobian(y, d), d, ca.DM.zeros(3))
+    y0 = ca.substitute(y, d, ca.DM.zeros(3))
+    return ca.Function("rotation_log_jacobian", [A, B], [y0, J], ["A", "B"], ["axis_angle", "J"])
+
+
+#: Below this angle (or this close to a half turn) the axis of C(T) C(0)^T is
+#: ill-defined and so is the engine's derivative by axis and angle.
+_ANGLE_TOL = 1e-6
+
+
+def _rotation_columns(key: str, sc: Scenario, st: engine.Structure, L, n_p: int) -> np.ndarray:
+    """dp/dδθ for C0 -> exp([δθ]x) C0 (``rendezvous.attitude``) or CT ->
+    exp([δθ]x) CT (``latch.relative_attitude``)."""
+    D = np.zeros((n_p, 3))
+    C0 = np.asarray(sc.rendezvous.attitude, dtype=float)
+    la = sc.latch
+    explicit_CT = la is not None and la.relative_attitude is not None
+    if key == "rendezvous.attitude":
+        s = L["C"]
+        for j in range(3):
+            dC = pf_skew_np(np.eye(3)[j]) @ C0
+            D[s.start : s.stop, j] = dC.reshape(9)
+    moving = st.maneuver and st.rotation != "none"
+    if key == "rendezvous.attitude" and not (moving and explicit_CT):
+        return D  # C(T) follows C(0) (or does not matter): the axis and angle stay
+    CT = np.asarray(la.relative_attitude, dtype=float)
+    # R = CT C0^T; rendezvous.attitude: R(δθ) = CT C0^T exp(-[δθ]x), so A = R0,
+    # B = I with δθ -> -δθ; latch.relative_attitude: R(δθ) = exp([δθ]x) CT C0^T.
+    R0 = CT @ C0.T
+    if key == "rendezvous.attitude":
+        y0, J = _log_map()(R0, np.eye(3))
+        J = -np.asarray(J)
+    else:
+        y0, J = _log_map()(np.eye(3), R0)
+        J = np.asarray(J)
+    angle = float(np.asarray(y0)[3, 0])
+    if not _ANGLE_TOL < angle < np.pi - _ANGLE_TOL:
+        raise InputError(
+            key,
+            f"the maneuver's rotation C(T) C(0)^T turns by {angle:.3g} rad: its axis, a "
+            "parameter of the engine, is not differentiable at a null or half turn",
+        )
+    a, t = L["axis"], L["angle"]
+    D[a.start : a.stop, :] = J[0:3, :]
+    D[t.start, :] = J[3, :]
+    return D
+
+
+def pf_skew_np(w: np.ndarray) -> np.ndarray:
+    """[w]x as a numpy array."""
+    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=float)
+
+
+def _nominal(key: str, sc: Scenario) -> np.ndarray:
+    section, name = key.split(".", 1)
+    if key.endswith("attitude"):
+        return np.zeros(3)  # δθ
+    if section in ("main", "rendezvous"):
+        return np.asarray(getattr(getattr(sc, section), name), dtype=float)
+    if section == "contact":
+        return np.asarray(getattr(sc.contact, name), dtype=float)
+    m = _FORCE_KEY.match(key)
+    if m:
+        return np.asarray(getattr(sc.maneuver.forces[int(m.group(1))], m.group(2)), dtype=float)
+    if section == "maneuver":
+        return np.asarray(getattr(sc.maneuver, name), dtype=float)
+    la = sc.latch
+    if name == "port_position":
+        return np.asarray(
+            sc.contact.main_point if la.port_position is None else la.port_position, dtype=float
+        )
+    return np.asarray(la.main_point, dtype=float)
+
+
+def _tangent(key: str, sc: Scenario, st: engine.Structure) -> Input:
+    """The :class:`Input` of ``key``; InputError naming it when it has no derivative."""
+    L = _slots(st)
+    n_p = engine.size(st)
+    section = key.split(".", 1)[0]
+    m = _FORCE_KEY.match(key)
+    if m:
+        k, name = int(m.group(1)), m.group(2)
+        if sc.maneuver is None or k >= st.n_forces:
+            raise InputError(key, f"the scenario has no force {k} ([[maneuver.force]])")
+        if name not in FORCE_INPUTS:
+            raise InputError(
+                key,
+                f"not a differentiable input of a force (differentiable: "
+                f"{', '.join(FORCE_INPUTS)}; direction and axis are unit vectors)",
+            )
+        slot = L[f"force[{k}].{name}"]
+        return Input(key, slot.shape, FORCE_INPUTS[name], _nominal(key, sc), _unit_columns(slot, n_p))
+    if key in STRUCTURAL or (section == "maneuver" and key.startswith("maneuver.force")):
+        raise InputError(key, "a structural key (it fixes the equations, not a number in them)")
+    if key not in INPUTS:
+        raise InputError(key, f"not a differentiable input (known: {', '.join(INPUTS)})")
+    if section in ("maneuver", "latch") and sc.maneuver is None:
+        raise InputError(key, "the scenario has no [maneuver]")
+    if section == "latch" and sc.latch is None:
+        raise InputError(key, "the scenario has no [latch]")
+    if key in ("contact.relative_velocity", "contact.relative_angular_velocity"):
+        if sc.maneuver is not None:
+            raise InputError(
+                key,
+                "with a [maneuver] the contact prescriptions are implied by the maneuver at "
+                "t = 0+; differentiate with respect to the velocities or the geometry instead",
+            )
+        if key.endswith("angular_velocity") and st.model == "torque-free":
+            raise InputError(key, "not an input of the torque-free model")
+    if key == "latch.port_position" and st.translation == "none":
+        raise InputError(key, "translation 'none' holds the port at the contact point")
+    if key == "latch.relative_attitude" and st.rotation == "none":
+        raise InputError(key, "rotation 'none' holds m's attitude at C(0)")
+    unit = INPUTS[key]
+    if key.endswith("attitude"):
+        D = _rotation_columns(key, sc, st, L, n_p)
+        return Input(key, (3,), unit, np.zeros(3), D)
+    slot = L[_SLOT[key]]
+    D = _symmetric_columns(slot, n_p) if key.endswith("inertia") else _unit_columns(slot, n_p)
+    if key == "contact.main_point" and st.maneuver and "port_position" in L:
+        la = sc.latch
+        if la is None or la.port_position is None:  # the port ends where it started
+            D = D + _unit_columns(L["port_position"], n_p)
+    return Input(key, slot.shape, unit, _nominal(key, sc), D)
+
+
+# --------------------------------------------------------------------------
+# scenarios
+# --------------------------------------------------------------------------
+
+
+def as_scenario(scenario: Scenario | str | Path | Mapping) -> Scenario:
+    """A :class:`~docking.Scenario` from itself, a built-in name, a TOML path or a dict
+    (a ``[dispersions]`` table in it is ignored here)."""
+    if isinstance(scenario, Scenario):
+        sc = scenario
+    elif isinstance(scenario, Mapping):
+        sc = Scenario.from_dict(scenario)
+    elif isinstance(scenario, str) and scenario in builtin_names():
+        sc = builtin(scenario)
+    elif isinstance(scenario, (str, Path)):
+        sc = load_scenario(scenario)
+    else:
+        raise InputError(
+            "scenario",
+            f"expected a Scenario, a built-in name, a TOML path or a dict, got {scenario!r}",
+        )
+    problems = sc.problems()
+    if problems:
+        raise ScenarioError(problems)
+    if not engine.supports(sc):
+        raise InputError(
+            "maneuver",
+            "sensitivities need a maneuver given by profiles and ControlForces "
+            "(not user functions of time, a force law or q(t), nu(t))",
+        )
+    return sc
+
+
+# --------------------------------------------------------------------------
+# the Jacobian
+# --------------------------------------------------------------------------
+
+
+def _digest() -> str:
+    """What the Jacobian's graph is made of: the generated functions and the sources."""
+    h = hashlib.sha256()
+    h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
+    here = Path(__file__).resolve().parent
+    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "sensitivity.py"):
+        h.update((here / name).read_bytes())
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=32)
+def _jacobian_function(st: engine.Structure, outputs: tuple[Output, ...], nz: int) -> ca.Function:
+    """(z, p0, D) -> (y, dy/dz) of y = the outputs at p = p0 + D z (MX, VM)."""
+    fn = engine.function(st)
+    n_p = engine.size(st)
+    z = ca.MX.sym("z", nz)
+    p0 = ca.MX.sym("p0", n_p)
+    D = ca.MX.sym("D", n_p, nz)
+    res = fn.call({"p": p0 + ca.mtimes(D, z)})
+    parts = []
+    for o in outputs:
+        e = res[o.engine_name]
+        parts.append(e[:, -1] if o.last_column else ca.vec(e))
+    y = ca.vertcat(*parts)
+    return ca.Function(
+        "docking_sensitivity", [z, p0, D], [y, ca.jacobian(y, z)], ["z", "p0", "D"], ["y", "J"]
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: int, build: bool):
+    if st.method == "cvodes":
+        return None
+    fn, ok = cc.compile_keyed(
+        "docking_sensitivity",
+        [repr(st), repr(outputs), str(nz), _digest()],
+        lambda: _jacobian_function(st, outputs, nz),
+        flags=engine.FLAGS,
+        build=build,
+    )
+    return fn if ok else None
+
+
+class Sensitivity(dict):
+    """``sens[output][input]``: ∂output/∂input, an ndarray of shape
+    (*output shape, *input shape), SI units, the output's frame.
+
+    Also: ``values[output]`` (nominal outputs), ``inputs[input]`` (nominal
+    inputs; zeros for a rotation δθ), ``output_units``, ``input_units``,
+    ``scenario``.
+    """
+
+    values: dict[str, np.ndarray]
+    inputs: dict[str, np.ndarray]
+    output_units: dict[str, str]
+    input_units: dict[str, str]
+    scenario: Scenario
+
+    def unit(self, output: str, input: str) -> str:
+        """Unit of ``self[output][input]``, e.g. ``"N s per kg"``."""
+        return f"{self.output_units[output]} per {self.input_units[input]}"
+
+    def elasticity(self, output: str, input: str) -> np.ndarray:
+        """∂ln y/∂ln x, elementwise (NaN where y or x is zero, or x is a rotation)."""
+        J = self[output][input]
+        y = np.asarray(self.values[output], dtype=float)
+        x = np.asarray(self.inputs[input], dtype=float)
+        yy = y.reshape(y.shape + (1,) * x.ndim)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            e = J * x / yy
+        ok = (yy != 0) & (x != 0)
+        if input.endswith("attitude"):
+            ok = np.zeros_like(ok)
+        return np.where(np.broadcast_to(ok, e.shape), e, np.nan)
+
+
+Compiled = bool | str
+
+
+def sensitivity(
+    scenario: Scenario | str | Path | Mapping,
+    outputs: Sequence[str] | str | None = None,
+    wrt: Sequence[str] | str | None = None,
+    *,
+    compiled: Compiled = "cached",
+) -> Sensitivity:
+    """Exact derivatives of ``outputs`` with respect to ``wrt`` (module docstring).
+
+    ``scenario``: a :class:`~docking.Scenario`, a built-in name, a TOML path or a
+    dict.  ``outputs`` (default: every one of :func:`output_keys`) and ``wrt``
+    (default: every one of :func:`input_keys`) are dotted keys.  Returns a
+    :class:`Sensitivity`, ``sens[output][input]`` of shape (*output shape,
+    *input shape).  A key with no derivative raises :class:`~docking.InputError`
+    naming it.  ``compiled``: ``"cached"`` uses the compiled Jacobian if it is
+    on disk, True compiles it once (C compiler; falls back to the VM), False
+    always runs the CasADi VM.
+    """
+    sc = as_scenario(scenario)
+    st = engine.structure(sc)
+    out_keys = _keys(outputs, output_keys(sc))
+    in_keys = _keys(wrt, input_keys(sc))
+    outs = tuple(resolve_output(k, sc) for k in out_keys)
+    ins = [_tangent(k, sc, st) for k in in_keys]
+    if not outs:
+        raise InputError("outputs", "no outputs given")
+    if not ins:
+        raise InputError("wrt", "no inputs given")
+    D = np.concatenate([i.D for i in ins], axis=1)
+    p0 = engine.pack(sc, st)
+    nz = D.shape[1]
+    fn = None
+    if compiled:
+        fn = _compiled_jacobian(st, outs, nz, compiled is True)
+    if fn is None:
+        fn = _jacobian_function(st, outs, nz)
+    y, J = fn(np.zeros(nz), p0, D)
+    y = np.asarray(y, dtype=float).reshape(-1)
+    J = np.asarray(J, dtype=float).reshape(y.size, nz)
+    if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
+        raise RuntimeError("sensitivity: the derivatives are not finite (degenerate scenario)")
+    sens = Sensitivity()
+    sens.values, sens.inputs, sens.scenario = {}, {}, sc
+    sens.output_units = {o.key: o.unit for o in outs}
+    sens.input_units = {i.key: i.unit for i in ins}
+    for i in ins:
+        sens.inputs[i.key] = i.nominal
+    r = 0
+    for o in outs:
+        rows = slice(r, r + o.size)
+        sens.values[o.key] = y[rows].reshape(o.shape)
+        block = {}
+        c = 0
+        for i in ins:
+            block[i.key] = J[rows, c : c + i.size].reshape(o.shape + i.shape)
+            c += i.size
+        sens[o.key] = block
+        r += o.size
+    return sens
+
+
+def _keys(given, default: tuple[str, ...]) -> list[str]:
+    if given is None:
+        return list(default)
+    if isinstance(given, str):
+        given = [given]
+    keys = list(dict.fromkeys(given))
+    for k in keys:
+        if not isinstance(k, str):
+            raise InputError("keys", f"expected dotted keys (strings), got {k!r}")
+    return keys
+
+
+def tangent(scenario, key: str) -> Input:
+    """The first-order map of input ``key`` into the engine's p (p = p0 + D z)."""
+    sc = as_scenario(scenario)
+    return _tangent(key, sc, engine.structure(sc))
+
+
+def describe(out_key: str) -> Output:
+    """The :class:`Output` record of a differentiable output key (unit, shape, description)."""
+    outs = _outputs()
+    if out_key not in outs:
+        raise InputError(out_key, f"not a differentiable output (known: {', '.join(outs)})")
+    return outs[out_key]
+
+
+
+
+# --------------------------------------------------------------------------
+# reports
+# --------------------------------------------------------------------------
+
+_AXES = "xyz"
+
+
+def _components(key: str, shape: tuple[int, ...]) -> list[tuple[str, tuple[int, ...]]]:
+    """Labels and indices of an input's components (symmetric tensors: j <= k)."""
+    if shape == ():
+        return [(key, ())]
+    if len(shape) == 1:
+        part = "rotation." if key.endswith("attitude") else ""
+        return [(f"{key}.{part}{_AXES[j]}", (j,)) for j in range(shape[0])]
+    return [(f"{key}.{j + 1}{k + 1}", (j, k)) for j in range(3) for k in range(j, 3)]
+
+
+def _vec(a: np.ndarray) -> str:
+    a = np.atleast_1d(a)
+    cells = ["-" if not np.isfinite(x) else f"{x:.4g}" for x in a]
+    return cells[0] if len(cells) == 1 else "[" + ", ".join(cells) + "]"
+
+
+def table(sens: Sensitivity) -> str:
+    """Text: per output, ∂y/∂x with units and the elasticities ∂ln y/∂ln x
+    ("-" where y or x is zero, or x is a rotation)."""
+    lines = []
+    for o, block in sens.items():
+        desc = describe(o)
+        lines.append(
+            f"{o} [{desc.unit}]: {desc.description.strip()}; nominal {_vec(sens.values[o])}"
+        )
+        rows = []
+        for i, J in block.items():
+            E = sens.elasticity(o, i)
+            nd = len(sens.values[o].shape)
+            for label, idx in _components(i, sens.inputs[i].shape):
+                sel = (slice(None),) * nd + idx
+                rows.append([f"  {label}", sens.unit(o, i), _vec(J[sel]), _vec(E[sel])])
+        heads = ["  input", "unit", "d output / d input", "elasticity"]
+        widths = [max(len(r[j]) for r in [heads, *rows]) for j in range(4)]
+        for r in [heads, *rows]:
+            lines.append("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def to_dict(sens: Sensitivity) -> dict:
+    """JSON-ready: outputs and inputs (nominal, unit) and every block with its
+    unit and elasticities (null where undefined)."""
+
+    def clean(a):
+        a = np.asarray(a, dtype=float)
+        return np.where(np.isfinite(a), a, np.nan).tolist()
+
+    def nulls(x):
+        if isinstance(x, list):
+            return [nulls(v) for v in x]
+        return None if x != x else x  # NaN -> null
+
+    return {
+        "scenario": sens.scenario.name,
+        "outputs": {
+            o: {"unit": sens.output_units[o], "value": clean(sens.values[o])} for o in sens
+        },
+        "inputs": {
+            i: {
+                "unit": sens.input_units[i],
+                "value": clean(sens.inputs[i]),
+                "note": "a small rotation dtheta, C = exp([dtheta]x) C0" if i.endswith("attitude")
+                else None,
+            }
+            for i in sens.inputs
+        },
+        "sensitivity": {
+            o: {
+                i: {
+                    "unit": sens.unit(o, i),
+                    "value": clean(J),
+                    "elasticity": nulls(clean(sens.elasticity(o, i))),
+                }
+                for i, J in block.items()
+            }
+            for o, block in sens.items()
+        },
+    }
+
+
+__all__ = [
+    "FORCE_INPUTS",
+    "INPUTS",
+    "STRUCTURAL",
+    "Input",
+    "Output",
+    "Sensitivity",
+    "as_scenario",
+    "describe",
+    "input_keys",
+    "output_keys",
+    "resolve_output",
+    "sensitivity",
+    "table",
+    "tangent",
+    "to_dict",
+]
