@@ -29,6 +29,7 @@ contact, latch results and M's final state in main axes at T).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import re
@@ -188,6 +189,8 @@ INPUTS: dict[str, str] = {
     "latch.port_position": "m",
     "latch.relative_attitude": "rad",
 }
+#: Inputs perturbed by a small rotation δθ, C = exp([δθ]x) C0 (three columns).
+ROTATIONS = ("rendezvous.attitude", "latch.relative_attitude")
 FORCE_INPUTS: dict[str, str] = {"k_attitude": "N/rad", "k_rate": "N s/rad", "lever_arm": "m"}
 
 #: Scenario keys that fix the engine's structure: no derivative.
@@ -340,7 +343,7 @@ def pf_skew_np(w: np.ndarray) -> np.ndarray:
 
 def _nominal(key: str, sc: Scenario) -> np.ndarray:
     section, name = key.split(".", 1)
-    if key.endswith("attitude"):
+    if key in ROTATIONS:
         return np.zeros(3)  # δθ
     if section in ("main", "rendezvous"):
         return np.asarray(getattr(getattr(sc, section), name), dtype=float)
@@ -399,7 +402,7 @@ def _tangent(key: str, sc: Scenario, st: engine.Structure) -> Input:
     if key == "latch.relative_attitude" and st.rotation == "none":
         raise InputError(key, "rotation 'none' holds m's attitude at C(0)")
     unit = INPUTS[key]
-    if key.endswith("attitude"):
+    if key in ROTATIONS:
         D = _rotation_columns(key, sc, st, L, n_p)
         return Input(key, (3,), unit, np.zeros(3), D)
     slot = L[_SLOT[key]]
@@ -520,7 +523,7 @@ class Sensitivity(dict):
         with np.errstate(divide="ignore", invalid="ignore"):
             e = J * x / yy
         ok = (yy != 0) & (x != 0)
-        if input.endswith("attitude"):
+        if input in ROTATIONS:
             ok = np.zeros_like(ok)
         return np.where(np.broadcast_to(ok, e.shape), e, np.nan)
 
@@ -559,6 +562,11 @@ def sensitivity(
     D = np.concatenate([i.D for i in ins], axis=1)
     p0 = engine.pack(sc, st)
     nz = D.shape[1]
+    if st.maneuver:
+        # Every differentiable output is at t = T: the output grid {0, T} is
+        # enough (the adaptive steps do not depend on the grid, so the numbers
+        # are those of the full grid), and its sensitivities cost less.
+        st = dataclasses.replace(st, samples=2)
     fn = None
     if compiled:
         fn = _compiled_jacobian(st, outs, nz, compiled is True)
@@ -629,7 +637,7 @@ def _components(key: str, shape: tuple[int, ...]) -> list[tuple[str, tuple[int, 
     if shape == ():
         return [(key, ())]
     if len(shape) == 1:
-        part = "rotation." if key.endswith("attitude") else ""
+        part = "rotation." if key in ROTATIONS else ""
         return [(f"{key}.{part}{_AXES[j]}", (j,)) for j in range(shape[0])]
     return [(f"{key}.{j + 1}{k + 1}", (j, k)) for j in range(3) for k in range(j, 3)]
 
@@ -686,7 +694,7 @@ def to_dict(sens: Sensitivity) -> dict:
             i: {
                 "unit": sens.input_units[i],
                 "value": clean(sens.inputs[i]),
-                "note": "a small rotation dtheta, C = exp([dtheta]x) C0" if i.endswith("attitude")
+                "note": "a small rotation dtheta, C = exp([dtheta]x) C0" if i in ROTATIONS
                 else None,
             }
             for i in sens.inputs
@@ -708,6 +716,7 @@ def to_dict(sens: Sensitivity) -> dict:
 __all__ = [
     "FORCE_INPUTS",
     "INPUTS",
+    "ROTATIONS",
     "STRUCTURAL",
     "Input",
     "Output",

@@ -25,6 +25,7 @@ from tests import independent as ind
 
 SLOW = os.environ.get("DOCKING_SLOW_TESTS") == "1"
 TOL = 1e-6
+STEP = 1e-3
 
 OUTPUTS = [
     "contact.V0",
@@ -98,7 +99,7 @@ def _perturbed(d: dict, key: str, direction: np.ndarray, h: float) -> dict:
     else:
         tab, field = e[section], name
     val = np.asarray(tab[field], dtype=float)
-    if key.endswith("attitude"):
+    if key in sn.ROTATIONS:
         R = Rotation.from_rotvec(h * direction).as_matrix()
         tab[field] = (R @ val).tolist()
     else:
@@ -114,9 +115,11 @@ def _direction(key: str, shape: tuple[int, ...], rng) -> np.ndarray:
 
 
 def _step(key: str, d: dict) -> float:
-    """A central-difference step: 1e-4 of the input's scale."""
-    if key.endswith("attitude"):
-        return 1e-4
+    """A central-difference step: STEP of the input's scale (truncation error of
+    the fourth-order stencil about STEP^4 of the derivative; the reference's
+    integration noise, about 1e-10 of |y| in the latch loads, is divided by it)."""
+    if key in sn.ROTATIONS:
+        return STEP
     section, name = key.split(".", 1)
     if key.startswith("maneuver.force["):
         k, field = int(key[len("maneuver.force[")]), key.rsplit(".", 1)[1]
@@ -125,14 +128,14 @@ def _step(key: str, d: dict) -> float:
         val = d[section].get(name, d["contact"]["main_point"] if name == "port_position" else 0)
     scale = float(np.max(np.abs(np.asarray(val, dtype=float))))
     floors = {"velocity": 0.1, "angular_velocity": 0.01, "gravity": 1.0}
-    return 1e-4 * max(scale, floors.get(name, 1e-3))
+    return STEP * max(scale, floors.get(name, 1e-3))
 
 
 def _fd(d: dict, key: str, v: np.ndarray) -> dict[str, np.ndarray]:
+    """Central difference of fourth order, (-f(2h) + 8 f(h) - 8 f(-h) + f(-2h)) / 12h."""
     h = _step(key, d)
-    plus = independent_outputs(_perturbed(d, key, v, h))
-    minus = independent_outputs(_perturbed(d, key, v, -h))
-    return {k: (plus[k] - minus[k]) / (2 * h) for k in plus}
+    f = {k: independent_outputs(_perturbed(d, key, v, k * h)) for k in (-2, -1, 1, 2)}
+    return {o: (-f[2][o] + 8 * f[1][o] - 8 * f[-1][o] + f[-2][o]) / (12 * h) for o in f[1]}
 
 
 def _check_block(J: np.ndarray, v: np.ndarray, fd: np.ndarray, what: str, floor=0.0) -> None:
@@ -156,7 +159,7 @@ def _random_dict(seed: int, translation: str, rotation: str) -> dict:
 
 CASES = [
     (2024, "constant-velocity", "constant-rate"),
-    (7, "minimum-jerk", "constant-rate"),
+    (8, "minimum-jerk", "constant-rate"),
 ]
 
 
@@ -186,7 +189,7 @@ def test_every_block_matches_independent_fd(seed, translation, rotation):
             if key.endswith("inertia"):
                 v = 0.5 * (v + v.T)
             fd = _fd(d, key, v)
-            x_scale = _step(key, d) / 1e-4
+            x_scale = _step(key, d) / STEP
             for o in OUTPUTS:
                 floor = np.max(np.abs(base[o])) / x_scale
                 _check_block(sens[o][key], v, fd[o], f"d {o} / d {key}", floor)
@@ -217,7 +220,7 @@ def test_contact_only_inputs_match_independent():
     for key in ("contact.relative_velocity", "contact.relative_angular_velocity", "rendezvous.attitude"):
         for j in range(3):
             v = np.eye(3)[j]
-            hh = h if not key.endswith("attitude") else 1e-5
+            hh = h if not key in sn.ROTATIONS else 1e-5
             a, b = solve(_perturbed(d, key, v, hh)), solve(_perturbed(d, key, v, -hh))
             for o in outs:
                 name = o.split(".")[1]
