@@ -14,8 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking import _validate as v
-from docking._batch import evaluate
-from docking._loader import load
+from docking import engine
 from docking.vehicle import Vehicle
 
 Model = Literal["prescribed", "torque-free"]
@@ -114,6 +113,8 @@ def contact(
             "not allowed with model='torque-free': the relative rate follows from zero contact "
             "torque (it is omega0 - Omega0 of the result)",
         )
-    batch = v.batch_size([*main._batched(), *rendezvous._batched(), *extra])
-    out = evaluate(load(_FUNCTIONS[model]), args, batch)
+    fields_ = [*main.batch_fields(), *rendezvous.batch_fields(), *extra]
+    batch = v.batch_size(fields_)
+    out = engine.closed_form(_FUNCTIONS[model], args, batch)
+    v.check_finite("contact", out, fields_, batch)
     return ContactResult(**out)

@@ -13,8 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking import _validate as v
-from docking._batch import evaluate
-from docking._loader import load
+from docking import engine
 from docking.vehicle import Vehicle
 
 
@@ -84,15 +83,14 @@ def latch(
         "VC_T": v.vector(VC_T, "VC_T"),
         "latch_point": v.vector(latch_point, "latch_point"),
     }
-    batch = v.batch_size(
-        [
-            (f"{main.name}.mass", main.mass, 0),
-            (f"{main.name}.inertia", main.inertia, 2),
-            (f"{rendezvous.name}.mass", rendezvous.mass, 0),
-            (f"{rendezvous.name}.inertia", rendezvous.inertia, 2),
-            *((name, a, 2 if name == "relative_attitude" else 1) for name, a in named.items()),
-        ]
-    )
+    fields_ = [
+        (f"{main.name}.mass", main.mass, 0),
+        (f"{main.name}.inertia", main.inertia, 2),
+        (f"{rendezvous.name}.mass", rendezvous.mass, 0),
+        (f"{rendezvous.name}.inertia", rendezvous.inertia, 2),
+        *((name, a, 2 if name == "relative_attitude" else 1) for name, a in named.items()),
+    ]
+    batch = v.batch_size(fields_)
     args = {
         "M": main.mass,
         "I": main.inertia,
@@ -106,5 +104,6 @@ def latch(
         "VC_T": named["VC_T"],
         "latch_point": named["latch_point"],
     }
-    out = evaluate(load("latch"), args, batch)
+    out = engine.closed_form("latch", args, batch)
+    v.check_finite("latch", out, fields_, batch)
     return LatchResult(**out)
