@@ -415,7 +415,7 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
     for o in lc.outputs:
         y = np.asarray(lc.nominal[o], dtype=float)
         comps = [()] if y.ndim == 0 else [(j,) for j in range(y.size)]
-        fig, axes = plt.subplots(1, len(comps), figsize=(4.2 * len(comps) + 1.5, 4.5), squeeze=False)
+        fig, axes = plt.subplots(1, len(comps), figsize=(5.6 * len(comps), 4.5), squeeze=False)
         for ax, c in zip(axes[0], comps, strict=True):
             contrib = {k: float(np.asarray(v)[c]) for k, v in lc.contributions[o].items()}
             total = sum(contrib.values())
@@ -429,7 +429,7 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
             ax.set_yticklabels([f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)])
             comp = "" if not c else f".{_AXES[c[0]]}"
             ax.set_title(f"{o}{comp}: sigma {math.sqrt(max(total, 0)):.3g} {lc.units[o]}")
-            ax.set_xlabel(f"{o}{comp} [{lc.units[o]}], nominal +/- 1 sigma per input")
+            ax.set_xlabel(f"[{lc.units[o]}]: nominal +/- 1 sigma of each input")
         fig.tight_layout()
         path = out / f"tornado_{o.replace('.', '_')}.{fmt}"
         fig.savefig(path)
