@@ -1,0 +1,92 @@
+"""``docking sensitivity`` and ``docking sweep --method lincov|both`` from the command line."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from docking import sensitivity as sn
+from docking.scenario import builtin_dict
+from tests.test_cli import docking, no_traceback
+
+DISPERSIONS = {
+    "rendezvous.velocity": {"distribution": "normal", "sigma": [0.01, 0.005, 0.005]},
+    "rendezvous.attitude": {"distribution": "rotation", "max_angle": 0.02},
+    "main.mass": {"distribution": "uniform", "low": 58000.0, "high": 62000.0},
+}
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    import tomli_w
+
+    d = builtin_dict("idss-3d")
+    d["dispersions"] = DISPERSIONS
+    path = tmp_path_factory.mktemp("sens") / "idss-sweep.toml"
+    path.write_bytes(tomli_w.dumps(d).encode())
+    return path
+
+
+def test_json_matches_the_api_with_units_and_elasticities():
+    p = docking(
+        "sensitivity", "paper-example-2", "--output", "latch.torque,contact.energy_loss",
+        "--wrt", "main.mass", "--wrt", "rendezvous.attitude", "--json", "-",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    d = json.loads(p.stdout)
+    api = sn.sensitivity(
+        "paper-example-2", ["latch.torque", "contact.energy_loss"], ["main.mass", "rendezvous.attitude"]
+    )
+    blk = d["sensitivity"]["latch.torque"]["main.mass"]
+    assert blk["unit"] == "N m s per kg"
+    assert np.allclose(blk["value"], api["latch.torque"]["main.mass"], rtol=1e-12, atol=0)
+    # elasticity = (x / y) dy/dx where both are non-zero, null elsewhere
+    y = np.array(d["outputs"]["latch.torque"]["value"])
+    x = d["inputs"]["main.mass"]["value"]
+    for j, e in enumerate(blk["elasticity"]):
+        if y[j] == 0:
+            assert e is None
+        else:
+            assert e == pytest.approx(blk["value"][j] * x / y[j], rel=1e-12)
+    att = d["sensitivity"]["contact.energy_loss"]["rendezvous.attitude"]
+    assert att["unit"] == "J per rad" and len(att["value"]) == 3
+    assert all(e is None for e in att["elasticity"])  # a rotation has no logarithm
+
+
+def test_table_and_errors():
+    p = docking("sensitivity", "idss-3d", "--output", "maneuver.Omega_T", "--wrt", "main.mass")
+    assert p.returncode == 0, p.stderr
+    assert "maneuver.Omega_T [rad/s]" in p.stdout and "rad/s per kg" in p.stdout
+    for args, key in (
+        (("--wrt", "maneuver.translation"), "maneuver.translation"),
+        (("--output", "peak_mechanism_force"), "peak_mechanism_force"),
+        (("--plot", "out"), "--plot"),
+    ):
+        p = docking("sensitivity", "idss-3d", *args)
+        assert p.returncode == 2, p.stderr
+        assert key in p.stderr
+        no_traceback(p)
+
+
+def test_tornado_charts(sweep_file, tmp_path):
+    p = docking(
+        "sensitivity", str(sweep_file), "--output", "contact.impulse,maneuver.theta_T",
+        "--wrt", "main.mass", "--plot", str(tmp_path),
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    for name in ("tornado_contact_impulse.png", "tornado_maneuver_theta_T.png"):
+        assert (tmp_path / name).stat().st_size > 1000
+    assert "note: main.mass: uniform" in p.stderr
+
+
+def test_sweep_lincov_and_both(sweep_file):
+    p = docking("sweep", str(sweep_file), "--method", "lincov")
+    assert p.returncode == 0, p.stderr
+    assert "LinCov" in p.stdout and "mean+3sigma" in p.stdout and "MC" not in p.stdout
+    p = docking("sweep", str(sweep_file), "--method", "both", "-n", "300", "--workers", "1")
+    assert p.returncode == 0, p.stderr
+    assert "MC p99.87" in p.stdout and "SRC" in p.stdout and "R^2" in p.stdout
+    p = docking("sweep", str(sweep_file))
+    assert p.returncode == 2 and "--samples" in p.stderr
