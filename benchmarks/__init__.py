@@ -26,4 +26,5 @@ MODULES: tuple[str, ...] = (
     "benchmarks.docking",
     "benchmarks.sweep",
     "benchmarks.cli",
+    "benchmarks.sensitivity",
 )

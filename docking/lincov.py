@@ -408,6 +408,7 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -424,6 +425,7 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
             sig = [math.sqrt(contrib[k]) for k in order]
             ax.barh(range(len(order)), [2 * s for s in sig], left=[nom - s for s in sig])
             ax.axvline(nom, color="k", lw=0.8)
+            ax.xaxis.set_major_locator(MaxNLocator(4))
             ax.set_yticks(range(len(order)))
             share = [100 * contrib[k] / total if total > 0 else 0.0 for k in order]
             ax.set_yticklabels([f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)])
