@@ -36,6 +36,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
@@ -379,7 +380,9 @@ def _tangent(key: str, sc: Scenario, st: engine.Structure) -> Input:
                 f"{', '.join(FORCE_INPUTS)}; direction and axis are unit vectors)",
             )
         slot = L[f"force[{k}].{name}"]
-        return Input(key, slot.shape, FORCE_INPUTS[name], _nominal(key, sc), _unit_columns(slot, n_p))
+        return Input(
+            key, slot.shape, FORCE_INPUTS[name], _nominal(key, sc), _unit_columns(slot, n_p)
+        )
     if key in STRUCTURAL or (section == "maneuver" and key.startswith("maneuver.force")):
         raise InputError(key, "a structural key (it fixes the equations, not a number in them)")
     if key not in INPUTS:
@@ -623,8 +626,6 @@ def describe(out_key: str) -> Output:
     return outs[out_key]
 
 
-
-
 # --------------------------------------------------------------------------
 # reports
 # --------------------------------------------------------------------------
@@ -694,7 +695,8 @@ def to_dict(sens: Sensitivity) -> dict:
             i: {
                 "unit": sens.input_units[i],
                 "value": clean(sens.inputs[i]),
-                "note": "a small rotation dtheta, C = exp([dtheta]x) C0" if i in ROTATIONS
+                "note": "a small rotation dtheta, C = exp([dtheta]x) C0"
+                if i in ROTATIONS
                 else None,
             }
             for i in sens.inputs

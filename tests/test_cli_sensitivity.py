@@ -37,7 +37,9 @@ def test_json_matches_the_api_with_units_and_elasticities():
     assert p.returncode == 0, p.stderr
     d = json.loads(p.stdout)
     api = sn.sensitivity(
-        "paper-example-2", ["latch.torque", "contact.energy_loss"], ["main.mass", "rendezvous.attitude"]
+        "paper-example-2",
+        ["latch.torque", "contact.energy_loss"],
+        ["main.mass", "rendezvous.attitude"],
     )
     blk = d["sensitivity"]["latch.torque"]["main.mass"]
     assert blk["unit"] == "N m s per kg"

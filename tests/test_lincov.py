@@ -4,9 +4,9 @@ Monte Carlo sensitivity summary.
 For small normal dispersions the outputs are linear in the inputs to well
 below the statistical error, so the LinCov sigma must match the sample standard
 deviation within its sampling error: for n normal samples the relative standard
-error of s is 1/sqrt(2(n - 1)).  The tolerance is 4 of them (0.5 % at n = 20,000,
-hence the issue's 2 %; 6.3 % for the n = 2,000 run of ``make test``) plus 0.5 %
-for what is left of the nonlinearity.  ``DOCKING_SLOW_TESTS=1`` runs n = 20,000.
+error of s is 1/sqrt(2(n - 1)).  The tolerance is 4 of them (4 x 0.5 % = 2 % at
+n = 20,000, the issue's figure; 6.3 % at n = 2,000, the run of ``make test``) plus
+0.5 % for what is left of the nonlinearity.  ``DOCKING_SLOW_TESTS=1`` runs n = 20,000.
 """
 
 from __future__ import annotations
@@ -46,7 +46,9 @@ def test_lincov_sigma_matches_monte_carlo():
     d = _scenario()
     names = ["contact_impulse", "latch_torque"]
     result, rows = lc.sweep_lincov(d, names)
-    assert result.notes == ["rendezvous.inertia: the triangle-inequality clip of the moments is not modelled"]
+    assert result.notes == [
+        "rendezvous.inertia: the triangle-inequality clip of the moments is not modelled"
+    ]
     mc = sw.sweep(d, N, seed=3, workers=1)
     tol = 4 / math.sqrt(2 * (N - 1)) + 0.005
     for name in names:
@@ -83,8 +85,12 @@ def test_non_normal_dispersions_are_linearised_by_their_variance():
     res = lc.lincov(d, ["latch.energy_loss"])
     from docking import sensitivity as sn
 
-    g = float(sn.sensitivity(d, ["latch.energy_loss"], ["main.mass"])["latch.energy_loss"]["main.mass"])
-    assert math.isclose(float(res.sigma["latch.energy_loss"]), abs(g) * 60 / math.sqrt(12), rel_tol=1e-12)
+    g = float(
+        sn.sensitivity(d, ["latch.energy_loss"], ["main.mass"])["latch.energy_loss"]["main.mass"]
+    )
+    assert math.isclose(
+        float(res.sigma["latch.energy_loss"]), abs(g) * 60 / math.sqrt(12), rel_tol=1e-12
+    )
     assert math.isclose(
         float(res.mean["latch.energy_loss"]),
         float(res.nominal["latch.energy_loss"]) + g * 10,

@@ -204,7 +204,12 @@ def test_contact_only_inputs_match_independent():
     d["contact"]["relative_angular_velocity"] = rng.uniform(-0.02, 0.02, 3).tolist()
     sc = Scenario.from_dict(d)
     outs = [k for k in OUTPUTS if k.startswith("contact.") and k not in ("contact.H0c",)]
-    sens = sn.sensitivity(sc, outs, ["contact.relative_velocity", "contact.relative_angular_velocity", "rendezvous.attitude"], compiled=False)
+    sens = sn.sensitivity(
+        sc,
+        outs,
+        ["contact.relative_velocity", "contact.relative_angular_velocity", "rendezvous.attitude"],
+        compiled=False,
+    )
 
     def solve(e):
         s = Scenario.from_dict(e)
@@ -217,10 +222,14 @@ def test_contact_only_inputs_match_independent():
         )  # fmt: skip
 
     h = 1e-6
-    for key in ("contact.relative_velocity", "contact.relative_angular_velocity", "rendezvous.attitude"):
+    for key in (
+        "contact.relative_velocity",
+        "contact.relative_angular_velocity",
+        "rendezvous.attitude",
+    ):
         for j in range(3):
             v = np.eye(3)[j]
-            hh = h if not key in sn.ROTATIONS else 1e-5
+            hh = h if key not in sn.ROTATIONS else 1e-5
             a, b = solve(_perturbed(d, key, v, hh)), solve(_perturbed(d, key, v, -hh))
             for o in outs:
                 name = o.split(".")[1]
