@@ -7,9 +7,9 @@ profiles, two attitude controllers, 201 samples, rtol 1e-10, a loaded latch):
 1. a full Jacobian of 5 outputs (contact impulse and torque, latch impulse and
    torque, Ω_T) with respect to 9 inputs (both masses, m's velocity, rate and
    attitude, both contact points, T, the latching point: 23 columns) by
-   :func:`docking.sensitivity.sensitivity`, warm (its function built), against
+   :func:`docking.sensitivity`, warm (its function built), against
    one warm ``simulate()`` of the same scenario: target <= 5x;
-2. :func:`docking.lincov.lincov` of every differentiable output under the
+2. :func:`docking.lincov` of every differentiable output under the
    dispersions of :mod:`benchmarks.targets` (m's velocity normal, m's attitude
    rotation, M's mass uniform), warm, against a 10^4-sample Monte Carlo of the
    same scenario and dispersions (``docking.sweep.sweep``, compiled, one
@@ -76,8 +76,8 @@ def _figure(name, value, unit, target, better, baseline, baseline_value, **extra
 
 
 def measure(repeat: int = 5, samples: int = 10_000) -> dict:
-    from docking import lincov as lc
-    from docking import sensitivity as sn
+    from docking import covariance as lc
+    from docking import sensitivities as sn
     from docking import sweep as sw
     from docking.scenario import Scenario
     from docking.simulate import simulate

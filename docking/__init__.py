@@ -6,6 +6,7 @@ package never imports sympy.
 
 from docking._validate import InputError
 from docking.contact import ContactResult, contact
+from docking.covariance import lincov  # linear covariance of a sweep scenario
 from docking.forces import ControlForce, ManeuverState
 from docking.latch import latch  # shadows the submodule name
 from docking.latex import latex  # shadows the submodule name; `from docking.latex import X` works
@@ -18,6 +19,7 @@ from docking.scenario import (
     ScenarioError,
     load_scenario,
 )
+from docking.sensitivities import sensitivity  # exact derivatives (AD through the engine)
 from docking.simulate import LatchResult, SimulationResult, simulate  # shadows the submodule name
 from docking.sweep import SweepResult, SweepSpec  # docking.sweep.sweep runs one
 from docking.vehicle import Vehicle, inertia_tensor
@@ -39,4 +41,5 @@ __all__ += [
     "simulate",
 ]
 __all__ += ["SweepResult", "SweepSpec"]
+__all__ += ["lincov", "sensitivity"]
 __version__ = "0.1.0"

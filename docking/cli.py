@@ -226,14 +226,14 @@ def sweep(
 
 
 def _mc_sensitivity_report(res) -> None:
-    from docking import lincov as lc
+    from docking import covariance as lc
 
     s = lc.mc_sensitivity(res.columns, res.inputs, res.outputs)
     sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + "\n")
 
 
 def _lincov_report(scenario: str, outputs, columns) -> None:
-    from docking import lincov as lc
+    from docking import covariance as lc
 
     names = [n for n in outputs if columns is None or n in columns]
     result, rows = lc.sweep_lincov(scenario, _present(scenario, names))
@@ -244,8 +244,8 @@ def _lincov_report(scenario: str, outputs, columns) -> None:
 
 def _present(scenario: str, names) -> list[str]:
     """The sweep outputs the scenario's phases produce."""
-    from docking import lincov as lc
-    from docking import sensitivity as sn
+    from docking import covariance as lc
+    from docking import sensitivities as sn
 
     sc, _ = lc.split(scenario)
     have = set(sn.output_keys(sc))
@@ -303,8 +303,8 @@ def sensitivity(
 ) -> None:
     """Exact derivatives (automatic differentiation) of SCENARIO's outputs with
     respect to its inputs: a table per output with units and elasticities."""
-    from docking import lincov as lc
-    from docking import sensitivity as sn
+    from docking import covariance as lc
+    from docking import sensitivities as sn
 
     def keys(given):
         flat = [k.strip() for g in given for k in g.split(",") if k.strip()]

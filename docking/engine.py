@@ -444,7 +444,7 @@ def _build(
         )["VC"]
         # V_s only scales a state (VC = VC0 + ΔV V_s is exact for any V_s), so
         # its derivatives are zero; declaring them so keeps the norms' 0/0 at
-        # g = 0 or ṡ(0) = 0 out of the sensitivities (docking.sensitivity).
+        # g = 0 or ṡ(0) = 0 out of the sensitivities (docking.sensitivities).
         vs = ca.stop_diff(_velocity_scale(mo0["q"], mo0["sdot"], x["g"], T, VC0), 1)
         forces = [x[f"force[{k}].{name}"] for k in range(st.n_forces) for name, *_ in fz.PARAMETERS]
         P = mv.parameter_vector(

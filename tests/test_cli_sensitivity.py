@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from docking import sensitivity as sn
+from docking import sensitivities as sn
 from docking.scenario import builtin_dict
 from tests.test_cli import docking, no_traceback
 

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from docking import InputError
-from docking import lincov as lc
+from docking import covariance as lc
 from docking import sweep as sw
 from tests import independent as ind
 
@@ -83,7 +83,7 @@ def test_non_normal_dispersions_are_linearised_by_their_variance():
     M = d["main"]["mass"]
     d["dispersions"] = {"main.mass": {"distribution": "uniform", "low": M - 20, "high": M + 40}}
     res = lc.lincov(d, ["latch.energy_loss"])
-    from docking import sensitivity as sn
+    from docking import sensitivities as sn
 
     g = float(
         sn.sensitivity(d, ["latch.energy_loss"], ["main.mass"])["latch.energy_loss"]["main.mass"]

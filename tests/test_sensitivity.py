@@ -19,7 +19,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from docking import InputError
-from docking import sensitivity as sn
+from docking import sensitivities as sn
 from docking.scenario import Scenario, builtin_dict
 from tests import independent as ind
 

@@ -460,7 +460,7 @@ def _digest() -> str:
     h = hashlib.sha256()
     h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
     here = Path(__file__).resolve().parent
-    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "sensitivity.py"):
+    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "sensitivities.py"):
         h.update((here / name).read_bytes())
     return h.hexdigest()
 

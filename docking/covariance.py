@@ -2,7 +2,7 @@
 sensitivity summary.
 
 :func:`lincov` propagates a ``[dispersions]`` table (:mod:`docking.dispersions`)
-to the outputs through one exact Jacobian (:func:`docking.sensitivity.sensitivity`):
+to the outputs through one exact Jacobian (:func:`docking.sensitivity`):
 mean ≈ y(nominal) + J (E[x] - x_nominal) and covariance J Σ Jᵀ, the dispersions
 being independent.  Each dispersion is written as a linear map of a few random
 variables with known mean and variance:
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from docking import dispersions as ds
-from docking import sensitivity as sn
+from docking import sensitivities as sn
 from docking._validate import InputError
 from docking.scenario import Scenario, builtin_dict, builtin_names, read_toml
 
