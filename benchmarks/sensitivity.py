@@ -77,6 +77,7 @@ def _figure(name, value, unit, target, better, baseline, baseline_value, **extra
 
 def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     from docking import covariance as lc
+    from docking import engine
     from docking import sensitivities as sn
     from docking import sweep as sw
     from docking.scenario import Scenario
@@ -84,13 +85,18 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
 
     d = scenario_dict()
     sc = Scenario.from_dict(d)
+    st = engine.structure(sc)
+    engine.is_compiled(st, True)  # simulate() runs the compiled engine (built once, cached)
     simulate(sc)
     t_sim = _best(lambda: simulate(sc), 4 * repeat)
+    t_vm = _best(lambda: engine.function(st)(engine.pack(sc, st)), 2 * repeat)
     t0 = time.perf_counter()
     sens = sn.sensitivity(sc, OUTPUTS, WRT)
     first = time.perf_counter() - t0
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
+    # compiled when its library is on disk (sensitivity(..., compiled=True) builds it once)
     t_jac = _best(lambda: sn.sensitivity(sc, OUTPUTS, WRT), repeat)
+    t_jac_vm = _best(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
     figs = [
         _figure(
             f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({columns} columns), "
@@ -99,10 +105,14 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
             "x simulate()",
             5.0,
             "lower",
-            "simulate() warm, the same scenario [ms]",
+            "simulate() warm, compiled engine, the same scenario [ms]",
             t_sim * 1e3,
             jacobian_ms=t_jac * 1e3,
+            jacobian_compiled=bool(t_jac < 0.5 * t_jac_vm),
             first_call_s=first,
+            jacobian_vm_ms=t_jac_vm * 1e3,
+            engine_vm_ms=t_vm * 1e3,
+            vm_ratio=t_jac_vm / t_vm,
         )
     ]
     dd = dict(d, dispersions=DISPERSIONS)
@@ -136,12 +146,15 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     }
 
 
+_FIELDS = ("name", "value", "unit", "target", "better", "met", "baseline", "baseline_value")
+
+
 def main(repeat: int | None = None) -> list[dict]:
     results = measure(repeat or 5)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
     print(table(results))
     for f in results["figures"]:
-        extra = {k: v for k, v in f.items() if k.endswith("_ms") or k.endswith("_s")}
+        extra = {k: v for k, v in f.items() if k not in _FIELDS}
         print(f"  {f['name']}: {extra}")
     print(f"written {RESULTS.name}")
     return results["figures"]
