@@ -480,7 +480,7 @@ class SweepResult:
         """The result with every column (the preview when not all were kept)."""
         if self.preview is None:
             return self
-        return SweepResult(self.preview, self.inputs, self.outputs, self.compiled)
+        return SweepResult(self.preview, self.inputs, self.outputs, self.compiled, None, self.spec)
 
 
 def _chunks(samples: int, chunk: int) -> list[tuple[int, int]]:
