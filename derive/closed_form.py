@@ -88,6 +88,30 @@ class ClosedForm:
     outputs: list[Port]
     blocks: list[Block] = field(default_factory=list)
     equations: list[Equation] = field(default_factory=list)
+    #: The chain emitted for CasADi when it differs from ``blocks`` (the paper's
+    #: arrangement, kept for LaTeX and the symbolic tests): a numerically stable
+    #: arrangement of the same closed form, proven equal to it by the derivation
+    #: (see :func:`ldl_solve`).  The outputs are the same expressions; they refer
+    #: to symbols that both chains define.
+    numeric_blocks: list[Block] | None = None
+    #: Outputs of the numeric arrangement, when they differ (same names and shapes).
+    numeric_outputs: list[Port] | None = None
+
+    @property
+    def emitted_blocks(self) -> list[Block]:
+        """The chain the CasADi printer emits."""
+        return self.blocks if self.numeric_blocks is None else self.numeric_blocks
+
+    @property
+    def emitted_outputs(self) -> list[Port]:
+        """The outputs the CasADi printer emits (same names and shapes as ``outputs``)."""
+        if self.numeric_outputs is None:
+            return self.outputs
+        if [(p.name, p.shape) for p in self.numeric_outputs] != [
+            (p.name, p.shape) for p in self.outputs
+        ]:
+            raise AssertionError(f"{self.name}: numeric outputs differ from the paper's ports")
+        return self.numeric_outputs
 
     def input(self, name: str) -> Port:
         return next(p for p in self.inputs if p.name == name)
@@ -320,3 +344,113 @@ def block_eliminate(
     for unknown, x in reversed(partial):
         solved.update(zip(unknown, x.xreplace(solved), strict=True))
     return Elimination(solved, blocks, partial)
+
+
+# --------------------------------------------------------------------------
+# Numerically stable arrangements (emitted for CasADi only)
+
+
+def ldl_solve(
+    name: str, A: sp.Matrix, B: sp.Matrix, description: str, target: sp.Matrix | None = None
+) -> tuple[list[Block], sp.Matrix]:
+    """Blocks solving ``A X = B`` for a symmetric positive-definite ``A`` by a
+    closed-form LDL^T factorisation and substitution, and the symbols of X.
+
+    Why: the adjugate/determinant (Cramer) solution loses digits in proportion
+    to the square of A's condition number, and an explicit inverse times a
+    matrix is not backward stable either; LDL^T without pivoting is backward
+    stable for SPD matrices (Higham, Accuracy and Stability, Thm. 10.3), so the
+    error of X is that of a LAPACK solve.  ``A`` is usually the symbols of a
+    named matrix (so the factorisation is a handful of scalar operations on
+    them); ``target`` gives X's symbols (default fresh ``name_jk``).
+
+    Proof: ``A X - B`` is checked to vanish identically as a rational function
+    of A's and B's entries once the factor blocks are expanded; X is then
+    ``A^-1 B`` for every invertible A, i.e. equal to the paper's cofactor
+    solution.
+    """
+    n, k = A.rows, B.cols
+    L: dict[tuple[int, int], sp.Expr] = {}
+    d: dict[int, sp.Expr] = {}
+    blocks: list[Block] = []
+
+    def sym(label: str) -> sp.Symbol:
+        return sp.Symbol(f"{name}_{label}", real=True)
+
+    for j in range(n):
+        dj = A[j, j] - sum((L[j, c] ** 2 * d[c] for c in range(j)), sp.Integer(0))
+        d[j] = sym(f"d{j + 1}")
+        blocks.append(
+            Block(
+                f"ldl_{name}_d{j + 1}",
+                sp.Matrix([d[j]]),
+                sp.Matrix([dj]),
+                f"LDL^T pivot {j + 1} of {description}",
+            )
+        )
+        rows = list(range(j + 1, n))
+        if not rows:
+            continue
+        vals = [
+            (A[r, j] - sum((L[r, c] * L[j, c] * d[c] for c in range(j)), sp.Integer(0))) / d[j]
+            for r in rows
+        ]
+        syms = [sym(f"l{r + 1}{j + 1}") for r in rows]
+        L.update({(r, j): s_ for r, s_ in zip(rows, syms, strict=True)})
+        blocks.append(
+            Block(
+                f"ldl_{name}_l{j + 1}",
+                sp.Matrix(syms),
+                sp.Matrix(vals),
+                f"LDL^T multipliers, column {j + 1} of {description}",
+            )
+        )
+    # Forward substitution L Y = B, then X = L^-T D^-1 Y.
+    Y = sp.zeros(n, k)
+    for r in range(n):
+        for c in range(k):
+            Y[r, c] = B[r, c] - sum((L[r, j] * Y[j, c] for j in range(r)), sp.Integer(0))
+    ys = sp.Matrix(n, k, lambda r, c: sym(f"y{r + 1}{c + 1}") if k > 1 else sym(f"y{r + 1}"))
+    ys = sp.Matrix(n, k, lambda r, c: 0 if Y[r, c] == 0 else ys[r, c])
+    blocks.append(
+        Block(f"ldl_{name}_y", ys, Y, f"forward substitution for {description}")
+    )
+    X = sp.zeros(n, k)
+    for r in reversed(range(n)):
+        for c in range(k):
+            X[r, c] = ys[r, c] / d[r] - sum(
+                (L[j, r] * X[j, c] for j in range(r + 1, n)), sp.Integer(0)
+            )
+    if target is None:
+        target = symbol_matrix(name, n, k)
+    blocks.append(Block(name, target, X, f"solution of {description} by LDL^T"))
+    gap = A * expand_blocks(target, blocks) - B
+    if any(sp.cancel(sp.together(e)) != 0 for e in gap):
+        raise AssertionError(f"{name}: LDL^T solution does not satisfy A X = B")
+    return blocks, target
+
+
+def ldl_replacement(
+    blocks: Sequence[Block],
+    matrix: str,
+    rhs: sp.Matrix,
+    solution: sp.Matrix,
+    target: sp.Matrix,
+    A: sp.Matrix | None = None,
+) -> list[Block]:
+    """LDL^T blocks that give ``target`` the value of the paper's ``solution`` of
+    ``A x = rhs`` (A the named symmetric block ``matrix``).
+
+    ``solution`` is the paper's arrangement (cofactors over ``det_<matrix>``,
+    ``adj_<matrix>`` or ``<matrix>_inv``; ``A`` gives the matrix when it is not a block);
+    it is checked to solve ``A x = rhs`` (determinant expanded), and
+    :func:`ldl_solve` proves the same of ``target``: both are ``A^-1 rhs``.
+    """
+    if A is None:
+        A = next(b for b in blocks if b.name == matrix).symbols
+    dets = [b for b in blocks if b.name in (f"adj_{matrix}", f"det_{matrix}", f"{matrix}_inv")]
+    gap = A * expand_blocks(solution, dets) - rhs
+    if any(sp.cancel(sp.together(e)) != 0 for e in gap):
+        raise AssertionError(f"the paper's solution does not solve the {matrix} system")
+    new, _ = ldl_solve(str(target[0]).rsplit("_", 1)[0], A, rhs, f"{matrix} x = b", target)
+    return new

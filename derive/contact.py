@@ -57,6 +57,8 @@ from derive.closed_form import (
     Step,
     block_eliminate,
     expand_blocks,
+    ldl_replacement,
+    ldl_solve,
     linear_parts,
     make_block,
     recognise,
@@ -712,6 +714,11 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
             "energy loss, emitted form",
         )
     blocks = [*defs, *chain.blocks]
+    numeric = (
+        _numeric_prescribed(s, defs, chain.blocks)
+        if model == "prescribed"
+        else _numeric_torque_free(s, defs, chain.blocks)
+    )
 
     inputs = [
         *mass_ports(s.main),
@@ -808,7 +815,98 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
         outputs=outputs,
         blocks=blocks,
         equations=list(eqs),
+        numeric_blocks=numeric,
     )
+
+
+# --------------------------------------------------------------------------
+# The arrangements emitted for CasADi (numerically stable, proven equal)
+
+
+def _pick(blocks: Sequence[Block], *names: str) -> list[Block]:
+    return [next(b for b in blocks if b.name == n) for n in names]
+
+
+def _numeric_prescribed(
+    s: ContactSymbols, defs: list[Block], chain: Sequence[Block]
+) -> list[Block] | None:
+    """Eq. (2) solved for the *change* dΩ = Ω0 - Λ0 by LDL^T:
+
+        I_0^c dΩ = i' (λ0 - Λ0 - ν0) + μ_r q x w,   w = (u0 - U0) - q̇'_0 - Λ0 x q,
+
+    then I_c = μ_r (w - dΩ x q), ΔH0 = I dΩ.  Why: with the cofactor solution
+    the loss grows with the square of the condition number of I_0^c, and
+    I Ω0 - Σ0 cancels when M >> m; here nothing cancels and the 3x3 solve is
+    backward stable.  Proof: I_0^c Λ0 + rhs = b0 identically (any symmetric
+    i'), ldl_solve proves I_0^c dΩ = rhs, and I_c, ΔH0 through dΩ equal the
+    paper's with Ω0 = Λ0 + dΩ.
+    """
+    if active(s.Omega0) != [0, 1, 2]:
+        return None  # planar specialisations are not emitted
+    mu_r = _sym(defs, "mu_r")[0]
+    q, iM, du0 = _sym(defs, "q"), _sym(defs, "iM"), _sym(defs, "du0")
+    J0, b0 = _sym(chain, "J0"), _sym(chain, "b0")
+    light = _light([*defs, *chain])
+    c = _Chain([*_pick(chain, "qdotp0", "J0")])
+    qdotp0 = _sym(chain, "qdotp0")
+    w = c.add(
+        BlockSpec("w", "relative velocity to remove: (u0 - U0) - qdot'_0 - Lambda0 x q"),
+        du0 - qdotp0 - s.Lambda0.cross(q),
+    ).symbols
+    rhs = c.add(
+        BlockSpec("c0", "right-hand side of I_0^c dOmega0 = c0"),
+        iM * ((s.lambda0 - s.Lambda0) - s.nu0) + mu_r * q.cross(w),
+    ).symbols
+    _check(J0 * s.Lambda0 + rhs, b0, [*light, *c.blocks], "I_0^c Lambda0 + c0 = b0")
+    dOmega = rotation("dOmega0")
+    new, _ = ldl_solve("dOmega0", J0, rhs, "I_0^c dOmega0 = c0", dOmega)
+    c.blocks.extend(new)
+    c.own("Omega0", s.Omega0, s.Lambda0 + dOmega, "Omega0 just after contact")
+    c.blocks.extend(_pick(chain, "omega0"))
+    Ic = mu_r * (w - dOmega.cross(q))
+    at = dict(zip(s.Omega0, s.Lambda0 + dOmega, strict=True))
+    paper_Ic = _pick(chain, "Ic")[0].value.xreplace(_sym_map(chain, "qdot0")).xreplace(at)
+    _check(Ic, paper_Ic, [*light, *c.blocks[:-len(new) - 2]], "I_c through dOmega0")
+    c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
+    c.blocks.extend(_pick(chain, "V0", "v0"))
+    dH0 = _pick(chain, "dH0")[0]
+    _check(
+        s.main.inertia * dOmega,
+        expand_blocks(dH0.value, _pick(chain, "H0")).xreplace(at),
+        light,
+        "Delta H0 through dOmega0",
+    )
+    c.own("dH0", dH0.symbols, s.main.inertia * dOmega, dH0.description)
+    c.blocks.extend(_pick(chain, "tau_c"))
+    return [*defs, *c.blocks]
+
+
+def _sym_map(blocks: Sequence[Block], name: str) -> dict[sp.Symbol, sp.Expr]:
+    return dict(_pick(blocks, name)[0].pairs())
+
+
+def _numeric_torque_free(
+    s: ContactSymbols, defs: list[Block], chain: Sequence[Block]
+) -> list[Block] | None:
+    """W_M = I^-1 [P]x^T, W_m = i'^-1 [p]x and K0 I_c = b0 by LDL^T solves.
+
+    Why: the paper's arrangement inverts I and i' through cofactors; the
+    error then grows with the square of their condition numbers (slip of the
+    contact point 1.7e-7 m/s at principal moments (1e-3, 1e3, 1e3)).  Proof:
+    ldl_replacement checks that the paper's values solve the same systems.
+    """
+    if active(s.Ic) != [0, 1, 2]:
+        return None
+    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
+    W_M, W_m, K0 = (_pick(chain, n)[0] for n in ("W_M", "W_m", "K0"))
+    out: list[Block] = []
+    out += ldl_replacement(chain, "I", skew(P).T, W_M.value, W_M.symbols, A=s.main.inertia)
+    out += ldl_replacement(chain, "iM", skew(p), W_m.value, W_m.symbols, A=iM)
+    out += [K0, *_pick(chain, "b0")]
+    Ic = _pick(chain, "Ic")[0]
+    out += ldl_replacement(chain, "K0", _sym(chain, "b0"), Ic.value, s.Ic)
+    out += _pick(chain, "Omega0", "omega0", "V0", "v0", "H0")
+    return [*defs, *out]
 
 
 @register("contact_prescribed")

@@ -18,12 +18,23 @@ descriptions:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import sympy as sp
 
 from derive.bodies import RigidBody, mass_ports, rotation, scalar, translation
-from derive.closed_form import BlockSpec, ClosedForm, Equation, Port, Step, block_eliminate
+from derive.closed_form import (
+    Block,
+    BlockSpec,
+    ClosedForm,
+    Equation,
+    Port,
+    Step,
+    block_eliminate,
+    expand_blocks,
+    ldl_solve,
+    same,
+)
 from derive.closed_form import recognise as _recognise
 from derive.kinematics import inertial_rate, rates_of
 from derive.maneuver import Chain, cmc_inertia_form, cmc_positions, mass_blocks
@@ -192,6 +203,9 @@ def solve(s: LatchSymbols) -> ClosedForm:
     P_L = -s.latch_point
     Sigma_T = s.main.angular_momentum(OmegaC)
     torque = Sigma_T - H_T - impulse.cross(P_L)
+    numeric_blocks, numeric_values = _numeric(
+        s, chain.blocks, HcT, iM, mu_r, {"impulse": impulse, "torque": torque, "loss": squares}
+    )
 
     inputs = [
         *mass_ports(s.main),
@@ -274,7 +288,67 @@ def solve(s: LatchSymbols) -> ClosedForm:
         outputs=outputs,
         blocks=chain.blocks,
         equations=[latched],
+        numeric_blocks=numeric_blocks,
+        numeric_outputs=[
+            replace(p, value=numeric_values.get(p.name, p.value)) for p in outputs
+        ],
     )
+
+
+def _numeric(
+    s: LatchSymbols,
+    blocks: list[Block],
+    HcT: sp.Matrix,
+    iM: sp.Matrix,
+    mu_r: sp.Expr,
+    paper: dict[str, sp.Matrix],
+) -> tuple[list[Block], dict[str, sp.Matrix]]:
+    """The arrangement emitted for CasADi: Eq. (29) solved for the *change*
+    dΩ = Ω_T^c - Ω_T, I_T^c dΩ = i'_T ν_T + μ_r q_T x q̇'_T, by LDL^T.
+
+    Why: when M >> m, Ω_T^c - Ω_T is tiny, and the paper's torque
+    I Ω_T^c - H_T (and the impulse μ_r q̇_T + M Ω_T^c x R_T) cancel
+    catastrophically (38 % error at M = 5e7 kg, m = 0.1 kg); written through
+    dΩ no term cancels.  Proof: I_T^c Ω_T + (the new right-hand side) = H_T^c
+    identically (any symmetric i'); ldl_solve proves I_T^c dΩ = rhs; and every
+    output re-expressed through dΩ equals the paper's with Ω_T^c = Ω_T + dΩ.
+    """
+    Jc = next(b for b in blocks if b.name == "Jc").symbols
+    light = [b for b in blocks if b.name != "iM"]
+    rhs_value = iM * s.nu_T + mu_r * s.q_T.cross(s.qdot_rel_T)
+    if not same(
+        expand_blocks(Jc * s.Omega_T + rhs_value - HcT, light), sp.zeros(3, 1)
+    ):  # pragma: no cover - a derivation error
+        raise AssertionError("latch: I_T^c Omega_T + rhs != H_T^c")
+    chain = Chain([b for b in blocks if b.name in _BEFORE_SOLVE])
+    rhs = chain.add(
+        BlockSpec("c", "right-hand side of I_T^c dOmega = c: i'_T nu_T + mu_r q_T x qdot'_T"),
+        rhs_value,
+    )
+    dOmega = rotation("dOmega")
+    new, _ = ldl_solve("dOmega", Jc, rhs, "I_T^c dOmega = c", dOmega)
+    chain.blocks.extend(new)
+    chain.keep("OmegaC_T", s.OmegaC_T, s.Omega_T + dOmega, "angular velocity after latching")
+    chain.blocks.extend(b for b in blocks if b.name == "U")
+    impulse = mu_r * (s.qdot_rel_T - dOmega.cross(s.q_T))
+    torque = s.main.inertia * dOmega + impulse.cross(s.latch_point)
+    dq = s.qdot_rel_T - dOmega.cross(s.q_T)
+    dw = s.nu_T - dOmega
+    loss = sp.Matrix(
+        [(dOmega.dot(s.main.inertia * dOmega) + dw.dot(iM * dw) + mu_r * dq.dot(dq)) / 2]
+    )
+    values = {"impulse": impulse, "torque": torque, "loss": loss}
+    at = dict(zip(s.OmegaC_T, s.Omega_T + dOmega, strict=True))
+    for key, value in values.items():
+        if not same(
+            expand_blocks(paper[key].xreplace(at), light), expand_blocks(value, light)
+        ):  # pragma: no cover - a derivation error
+            raise AssertionError(f"latch: {key} through dOmega differs from the paper's")
+    return chain.blocks, {"impulse": impulse, "torque": torque, "energy_loss": loss}
+
+
+#: Blocks of the paper's chain that precede the solve of Eq. (29).
+_BEFORE_SOLVE = ("eps", "mu_r", "iM", "R", "r", "qdot", "V", "v", "H", "h", "HcT", "Jc")
 
 
 @register("latch")

@@ -22,7 +22,7 @@ force-free first integral, Eq. 17, solved for Ω).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import sympy as sp
 
@@ -35,6 +35,7 @@ from derive.closed_form import (
     Port,
     Step,
     block_eliminate,
+    ldl_replacement,
     make_block,
     recognise,
 )
@@ -47,6 +48,10 @@ from derive.kinematics import (
     time_derivative,
 )
 from derive.registry import register
+
+
+def _sym(blocks: list[Block], name: str) -> sp.Matrix:
+    return next(b for b in blocks if b.name == name).symbols
 
 
 def quaternion(name: str) -> sp.Matrix:
@@ -359,6 +364,9 @@ def solve_rates(s: ManeuverSymbols) -> ClosedForm:
         },
     )
     chain.blocks.extend(elim.blocks)
+    # CasADi gets J Omega_dot = b solved by LDL^T instead of cofactors (proven
+    # equal by ldl_replacement); the paper's form stays for LaTeX and the tests.
+    before = list(chain.blocks)
     Omega_dot = chain.keep(
         "Omega_dot",
         s.Omega_dot,
@@ -367,6 +375,11 @@ def solve_rates(s: ManeuverSymbols) -> ClosedForm:
         r"\dot{\boldsymbol{\Omega}}",
         "16",
     )
+    numeric = [
+        *(b for b in before if b.name != "det_J"),
+        *ldl_replacement(before, "J", _sym(before, "b"), elim.solve(s.Omega_dot), s.Omega_dot),
+    ]
+    n_paper = len(chain.blocks)
     # Eq. (22): q̈ by the transport theorem applied to q̇, checked as printed.
     qdot_value = next(b for b in chain.blocks if b.name == "qdot").value
     qddot = recognise(
@@ -445,6 +458,7 @@ def solve_rates(s: ManeuverSymbols) -> ClosedForm:
         outputs=outputs,
         blocks=chain.blocks,
         equations=[balance],
+        numeric_blocks=[*numeric, *chain.blocks[n_paper:]],
     )
 
 
@@ -471,6 +485,11 @@ def solve_first_integral(s: ManeuverSymbols) -> ClosedForm:
         identify={"J": hs.J_form, "b": Hc_t - hs.h_rel},
     )
     chain.blocks.extend(elim.blocks)
+    # CasADi gets J Omega = b solved by LDL^T instead of cofactors (proven equal).
+    numeric = [
+        *(b for b in chain.blocks if b.name != "det_J"),
+        *ldl_replacement(chain.blocks, "J", _sym(chain.blocks, "b"), elim.solve(r.Omega), r.Omega),
+    ]
     inputs = [
         *_common_inputs(s),
         *(p for p in _rate_inputs(s) if p.name in ("q", "qdot_rel", "C", "nu")),
@@ -498,6 +517,8 @@ def solve_first_integral(s: ManeuverSymbols) -> ClosedForm:
         outputs=outputs,
         blocks=chain.blocks,
         equations=[integral],
+        numeric_blocks=numeric,
+        numeric_outputs=[replace(outputs[0], value=r.Omega)],
     )
 
 

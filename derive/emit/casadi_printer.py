@@ -128,7 +128,7 @@ def emit_function_source(cf: ClosedForm) -> str:
     # follows instead of being assigned: sympy then folds the signs, so the
     # emitted graph has no negations that only undo each other.
     inline: dict[sp.Symbol, sp.Expr] = {}
-    for blk in cf.blocks:
+    for blk in cf.emitted_blocks:
         header = f"    # {blk.name}: {blk.description}" + (f", Eq. ({blk.tag})" if blk.tag else "")
         pairs = [(sym, val.xreplace(inline)) for sym, val in blk.pairs()]
         kept = []
@@ -141,7 +141,7 @@ def emit_function_source(cf: ClosedForm) -> str:
         stage(kept)
     body.append("    # outputs")
     out_names: list[str] = []
-    for p in cf.outputs:
+    for p in cf.emitted_outputs:
         flat = [e.xreplace(inline) for e in p.flat()]
         targets = [f"_{p.name}_{k}" for k in range(len(flat))]
         stage(list(zip(targets, flat, strict=True)))

@@ -160,35 +160,49 @@ def build() -> ca.Function:
     J0_22 = I_22 + cse7 + cse8 + iM_22
     J0_23 = I_23 + iM_23 - mr_2*q_3
     J0_33 = I_33 + cse6 + cse8 + iM_33
-    # b0: right-hand side of the system for Omega0: H0c less the prescribed relative motion
-    b0_1 = H0c_1 - iM_11*nu0_1 - iM_12*nu0_2 - iM_13*nu0_3 - mr_2*qdotp0_3 + mr_3*qdotp0_2
-    b0_2 = H0c_2 - iM_12*nu0_1 - iM_22*nu0_2 - iM_23*nu0_3 + mr_1*qdotp0_3 - mr_3*qdotp0_1
-    b0_3 = H0c_3 - iM_13*nu0_1 - iM_23*nu0_2 - iM_33*nu0_3 - mr_1*qdotp0_2 + mr_2*qdotp0_1
-    # adj_J0: adjugate of J0 (explicit cofactors)
-    adj_J0_11 = J0_22*J0_33 - J0_23**2
-    adj_J0_12 = -J0_12*J0_33 + J0_13*J0_23
-    adj_J0_13 = J0_12*J0_23 - J0_13*J0_22
-    adj_J0_22 = J0_11*J0_33 - J0_13**2
-    adj_J0_23 = -J0_11*J0_23 + J0_12*J0_13
-    adj_J0_33 = J0_11*J0_22 - J0_12**2
-    # det_J0: determinant of J0
-    det_J0_1 = J0_11*adj_J0_11 + J0_12*adj_J0_12 + J0_13*adj_J0_13
+    # w: relative velocity to remove: (u0 - U0) - qdot'_0 - Lambda0 x q
+    w_1 = -Lambda0_2*q_3 + Lambda0_3*q_2 + du0_1 - qdotp0_1
+    w_2 = Lambda0_1*q_3 - Lambda0_3*q_1 + du0_2 - qdotp0_2
+    w_3 = -Lambda0_1*q_2 + Lambda0_2*q_1 + du0_3 - qdotp0_3
+    # c0: right-hand side of I_0^c dOmega0 = c0
+    cse9 = -Lambda0_1 + lambda0_1 - nu0_1
+    cse10 = -Lambda0_2 + lambda0_2 - nu0_2
+    cse11 = -Lambda0_3 + lambda0_3 - nu0_3
+    c0_1 = cse10*iM_12 + cse11*iM_13 + cse9*iM_11 + mu_r_1*(q_2*w_3 - q_3*w_2)
+    c0_2 = cse10*iM_22 + cse11*iM_23 + cse9*iM_12 + mu_r_1*(-q_1*w_3 + q_3*w_1)
+    c0_3 = cse10*iM_23 + cse11*iM_33 + cse9*iM_13 + mu_r_1*(q_1*w_2 - q_2*w_1)
+    # ldl_dOmega0_d1: LDL^T pivot 1 of I_0^c dOmega0 = c0 (substituted below)
+    # ldl_dOmega0_l1: LDL^T multipliers, column 1 of I_0^c dOmega0 = c0
+    dOmega0_l21 = J0_12/J0_11
+    dOmega0_l31 = J0_13/J0_11
+    # ldl_dOmega0_d2: LDL^T pivot 2 of I_0^c dOmega0 = c0
+    dOmega0_d2 = -J0_11*dOmega0_l21**2 + J0_22
+    # ldl_dOmega0_l2: LDL^T multipliers, column 2 of I_0^c dOmega0 = c0
+    dOmega0_l32 = (-J0_11*dOmega0_l21*dOmega0_l31 + J0_23)/dOmega0_d2
+    # ldl_dOmega0_d3: LDL^T pivot 3 of I_0^c dOmega0 = c0
+    dOmega0_d3 = -J0_11*dOmega0_l31**2 + J0_33 - dOmega0_d2*dOmega0_l32**2
+    # ldl_dOmega0_y: forward substitution for I_0^c dOmega0 = c0
+    cse13 = -c0_1*dOmega0_l21 + c0_2
+    dOmega0_y2 = cse13
+    dOmega0_y3 = -c0_1*dOmega0_l31 + c0_3 - cse13*dOmega0_l32
+    # dOmega0: solution of I_0^c dOmega0 = c0 by LDL^T
+    cse14 = dOmega0_y3/dOmega0_d3
+    cse15 = -cse14*dOmega0_l32 + dOmega0_y2/dOmega0_d2
+    dOmega0_1 = -cse14*dOmega0_l31 - cse15*dOmega0_l21 + c0_1/J0_11
+    dOmega0_2 = cse15
+    dOmega0_3 = cse14
     # Omega0: Omega0 just after contact
-    Omega0_1 = (adj_J0_11*b0_1 + adj_J0_12*b0_2 + adj_J0_13*b0_3)/det_J0_1
-    Omega0_2 = (adj_J0_12*b0_1 + adj_J0_22*b0_2 + adj_J0_23*b0_3)/det_J0_1
-    Omega0_3 = (adj_J0_13*b0_1 + adj_J0_23*b0_2 + adj_J0_33*b0_3)/det_J0_1
+    Omega0_1 = Lambda0_1 + dOmega0_1
+    Omega0_2 = Lambda0_2 + dOmega0_2
+    Omega0_3 = Lambda0_3 + dOmega0_3
     # omega0: omega0 just after contact, Eq. (4)
     omega0_1 = Omega0_1 + nu0_1
     omega0_2 = Omega0_2 + nu0_2
     omega0_3 = Omega0_3 + nu0_3
-    # qdot0: velocity of m's mass centre relative to M's just after contact, v0 - V0
-    qdot0_1 = Omega0_2*q_3 - Omega0_3*q_2 + qdotp0_1
-    qdot0_2 = -Omega0_1*q_3 + Omega0_3*q_1 + qdotp0_2
-    qdot0_3 = Omega0_1*q_2 - Omega0_2*q_1 + qdotp0_3
     # Ic: contact impulse on M, Eq. (9)
-    Ic_1 = mu_r_1*(du0_1 - qdot0_1)
-    Ic_2 = mu_r_1*(du0_2 - qdot0_2)
-    Ic_3 = mu_r_1*(du0_3 - qdot0_3)
+    Ic_1 = mu_r_1*(-dOmega0_2*q_3 + dOmega0_3*q_2 + w_1)
+    Ic_2 = mu_r_1*(dOmega0_1*q_3 - dOmega0_3*q_1 + w_2)
+    Ic_3 = mu_r_1*(-dOmega0_1*q_2 + dOmega0_2*q_1 + w_3)
     # V0: V0 just after contact, Eq. (9)
     V0_1 = Ic_1/M + U0_1
     V0_2 = Ic_2/M + U0_2
@@ -197,14 +211,10 @@ def build() -> ca.Function:
     v0_1 = -Ic_1/m + u0_1
     v0_2 = -Ic_2/m + u0_2
     v0_3 = -Ic_3/m + u0_3
-    # H0: angular momentum of M after contact, Eq. (5)
-    H0_1 = I_11*Omega0_1 + I_12*Omega0_2 + I_13*Omega0_3
-    H0_2 = I_12*Omega0_1 + I_22*Omega0_2 + I_23*Omega0_3
-    H0_3 = I_13*Omega0_1 + I_23*Omega0_2 + I_33*Omega0_3
-    # dH0: change of M's angular momentum, H0 - Sigma0 = I_c x P + tau_c, Eq. (10)
-    dH0_1 = H0_1 - Sigma0_1
-    dH0_2 = H0_2 - Sigma0_2
-    dH0_3 = H0_3 - Sigma0_3
+    # dH0: change of M's angular momentum, H0 - Sigma0 = I_c x P + tau_c
+    dH0_1 = I_11*dOmega0_1 + I_12*dOmega0_2 + I_13*dOmega0_3
+    dH0_2 = I_12*dOmega0_1 + I_22*dOmega0_2 + I_23*dOmega0_3
+    dH0_3 = I_13*dOmega0_1 + I_23*dOmega0_2 + I_33*dOmega0_3
     # tau_c: concentrated contact torque on M, Eq. (10)
     tau_c_1 = Ic_2*cM_3 - Ic_3*cM_2 + dH0_1
     tau_c_2 = -Ic_1*cM_3 + Ic_3*cM_1 + dH0_2

@@ -111,8 +111,6 @@ def build() -> ca.Function:
     J_22 = I_22 + iM_22 + mu_r_1*(cse10 + cse8)
     J_23 = I_23 + iM_23 - mu_r_1*q_2*q_3
     J_33 = I_33 + iM_33 + mu_r_1*(cse10 + cse7)
-    # det_J: determinant of J
-    det_J_1 = J_11*(J_22*J_33 - J_23**2) - J_12*(J_12*J_33 - J_13*J_23) + J_13*(J_12*J_23 - J_13*J_22)
     # b: right-hand side of J Omega = b
     cse11 = 2*quat_1
     cse12 = cse11*quat_4
@@ -125,13 +123,30 @@ def build() -> ca.Function:
     b_1 = Hc_1*(-cse15 - cse16) + Hc_2*(cse12 + cse13*quat_3) + Hc_3*(-cse14 + 2*quat_2*quat_4) - h_rel_1
     b_2 = Hc_1*(-cse12 + 2*quat_2*quat_3) + Hc_2*(-cse16 - cse18) + Hc_3*(cse17 + 2*quat_3*quat_4) - h_rel_2
     b_3 = Hc_1*(cse13*quat_4 + cse14) + Hc_2*(-cse17 + 2*quat_3*quat_4) + Hc_3*(-cse15 - cse18 + 1) - h_rel_3
+    # ldl_Omega_d1: LDL^T pivot 1 of J x = b (substituted below)
+    # ldl_Omega_l1: LDL^T multipliers, column 1 of J x = b
+    Omega_l21 = J_12/J_11
+    Omega_l31 = J_13/J_11
+    # ldl_Omega_d2: LDL^T pivot 2 of J x = b
+    Omega_d2 = -J_11*Omega_l21**2 + J_22
+    # ldl_Omega_l2: LDL^T multipliers, column 2 of J x = b
+    Omega_l32 = (-J_11*Omega_l21*Omega_l31 + J_23)/Omega_d2
+    # ldl_Omega_d3: LDL^T pivot 3 of J x = b
+    Omega_d3 = -J_11*Omega_l31**2 + J_33 - Omega_d2*Omega_l32**2
+    # ldl_Omega_y: forward substitution for J x = b
+    cse20 = -Omega_l21*b_1 + b_2
+    Omega_y2 = cse20
+    Omega_y3 = -Omega_l31*b_1 - Omega_l32*cse20 + b_3
+    # Omega: solution of J x = b by LDL^T
+    cse21 = Omega_y3/Omega_d3
+    cse22 = -Omega_l32*cse21 + Omega_y2/Omega_d2
+    Omega_1 = -Omega_l21*cse22 - Omega_l31*cse21 + b_1/J_11
+    Omega_2 = cse22
+    Omega_3 = cse21
     # outputs
-    cse20 = -J_12*J_33 + J_13*J_23
-    cse21 = J_12*J_23 - J_13*J_22
-    cse22 = -J_11*J_23 + J_12*J_13
-    _Omega_0 = (b_1*(J_22*J_33 - J_23**2) + b_2*cse20 + b_3*cse21)/det_J_1
-    _Omega_1 = (b_1*cse20 + b_2*(J_11*J_33 - J_13**2) + b_3*cse22)/det_J_1
-    _Omega_2 = (b_1*cse21 + b_2*cse22 + b_3*(J_11*J_22 - J_12**2))/det_J_1
+    _Omega_0 = Omega_1
+    _Omega_1 = Omega_2
+    _Omega_2 = Omega_3
     _Omega = ca.vertcat(_Omega_0, _Omega_1, _Omega_2)
     return ca.Function(
         NAME,

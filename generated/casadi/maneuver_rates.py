@@ -175,8 +175,6 @@ def build() -> ca.Function:
     J_22 = I_22 + iM_22 + mu_r_1*(cse20 + cse22)
     J_23 = I_23 + iM_23 - mu_r_1*q_2*q_3
     J_33 = I_33 + iM_33 + mu_r_1*(cse19 + cse22)
-    # det_J: determinant of J
-    det_J_1 = J_11*(J_22*J_33 - J_23**2) - J_12*(J_12*J_33 - J_13*J_23) + J_13*(J_12*J_23 - J_13*J_22)
     # b: right-hand side of J Omega_dot = b
     cse23 = J_13*Omega_1 + J_23*Omega_2 + J_33*Omega_3 + h_rel_3
     cse24 = J_12*Omega_1 + J_22*Omega_2 + J_23*Omega_3 + h_rel_2
@@ -184,13 +182,26 @@ def build() -> ca.Function:
     b_1 = -F_2*R_3 + F_3*R_2 - J_dot_11*Omega_1 - J_dot_12*Omega_2 - J_dot_13*Omega_3 + N_1 - Omega_2*cse23 + Omega_3*cse24 - h_rel_dot_1
     b_2 = F_1*R_3 - F_3*R_1 - J_dot_12*Omega_1 - J_dot_22*Omega_2 - J_dot_23*Omega_3 + N_2 + Omega_1*cse23 - Omega_3*cse25 - h_rel_dot_2
     b_3 = -F_1*R_2 + F_2*R_1 - J_dot_13*Omega_1 - J_dot_23*Omega_2 - J_dot_33*Omega_3 + N_3 - Omega_1*cse24 + Omega_2*cse25 - h_rel_dot_3
-    # Omega_dot: angular acceleration of M, Eq. (16)
-    cse27 = -J_12*J_33 + J_13*J_23
-    cse28 = J_12*J_23 - J_13*J_22
-    cse29 = -J_11*J_23 + J_12*J_13
-    Omega_dot_1 = (b_1*(J_22*J_33 - J_23**2) + b_2*cse27 + b_3*cse28)/det_J_1
-    Omega_dot_2 = (b_1*cse27 + b_2*(J_11*J_33 - J_13**2) + b_3*cse29)/det_J_1
-    Omega_dot_3 = (b_1*cse28 + b_2*cse29 + b_3*(J_11*J_22 - J_12**2))/det_J_1
+    # ldl_Omega_dot_d1: LDL^T pivot 1 of J x = b (substituted below)
+    # ldl_Omega_dot_l1: LDL^T multipliers, column 1 of J x = b
+    Omega_dot_l21 = J_12/J_11
+    Omega_dot_l31 = J_13/J_11
+    # ldl_Omega_dot_d2: LDL^T pivot 2 of J x = b
+    Omega_dot_d2 = -J_11*Omega_dot_l21**2 + J_22
+    # ldl_Omega_dot_l2: LDL^T multipliers, column 2 of J x = b
+    Omega_dot_l32 = (-J_11*Omega_dot_l21*Omega_dot_l31 + J_23)/Omega_dot_d2
+    # ldl_Omega_dot_d3: LDL^T pivot 3 of J x = b
+    Omega_dot_d3 = -J_11*Omega_dot_l31**2 + J_33 - Omega_dot_d2*Omega_dot_l32**2
+    # ldl_Omega_dot_y: forward substitution for J x = b
+    cse27 = -Omega_dot_l21*b_1 + b_2
+    Omega_dot_y2 = cse27
+    Omega_dot_y3 = -Omega_dot_l31*b_1 - Omega_dot_l32*cse27 + b_3
+    # Omega_dot: solution of J x = b by LDL^T
+    cse28 = Omega_dot_y3/Omega_dot_d3
+    cse29 = -Omega_dot_l32*cse28 + Omega_dot_y2/Omega_dot_d2
+    Omega_dot_1 = -Omega_dot_l21*cse29 - Omega_dot_l31*cse28 + b_1/J_11
+    Omega_dot_2 = cse29
+    Omega_dot_3 = cse28
     # qddot: inertial acceleration of m relative to M, Eq. (22)
     cse30 = 2*qdot_rel_3
     cse31 = 2*Omega_3
