@@ -364,47 +364,45 @@ def ldl_solve(
     named matrix (so the factorisation is a handful of scalar operations on
     them); ``target`` gives X's symbols (default fresh ``name_jk``).
 
-    Proof: ``A X - B`` is checked to vanish identically as a rational function
-    of A's and B's entries once the factor blocks are expanded; X is then
-    ``A^-1 B`` for every invertible A, i.e. equal to the paper's cofactor
-    solution.
+    Proof (:func:`_prove_ldl`, each identity exact): L D Lᵀ = A, L Y = B and
+    D Lᵀ X = Y, hence A X = B; X is then ``A^-1 B`` for every invertible A,
+    i.e. equal to the paper's cofactor solution.
     """
     n, k = A.rows, B.cols
-    L: dict[tuple[int, int], sp.Expr] = {}
+    L: dict[tuple[int, int], sp.Expr] = {}  # multipliers, t * (1/d)
+    t: dict[tuple[int, int], sp.Expr] = {}  # their numerators, L_rj d_j
     d: dict[int, sp.Expr] = {}
+    inv: dict[int, sp.Expr] = {}  # 1/d_j: one division per pivot, not per use
     blocks: list[Block] = []
 
     def sym(label: str) -> sp.Symbol:
         return sp.Symbol(f"{name}_{label}", real=True)
 
+    def add(label: str, syms: list[sp.Symbol], vals: list[sp.Expr], what: str) -> None:
+        blocks.append(
+            Block(f"ldl_{name}_{label}", sp.Matrix(syms), sp.Matrix(vals), f"{what} of {description}")
+        )
+
     for j in range(n):
-        dj = A[j, j] - sum((L[j, c] ** 2 * d[c] for c in range(j)), sp.Integer(0))
-        d[j] = sym(f"d{j + 1}")
-        blocks.append(
-            Block(
-                f"ldl_{name}_d{j + 1}",
-                sp.Matrix([d[j]]),
-                sp.Matrix([dj]),
-                f"LDL^T pivot {j + 1} of {description}",
-            )
-        )
         rows = list(range(j + 1, n))
-        if not rows:
-            continue
-        vals = [
-            (A[r, j] - sum((L[r, c] * L[j, c] * d[c] for c in range(j)), sp.Integer(0))) / d[j]
-            for r in rows
-        ]
-        syms = [sym(f"l{r + 1}{j + 1}") for r in rows]
-        L.update({(r, j): s_ for r, s_ in zip(rows, syms, strict=True)})
-        blocks.append(
-            Block(
-                f"ldl_{name}_l{j + 1}",
-                sp.Matrix(syms),
-                sp.Matrix(vals),
-                f"LDL^T multipliers, column {j + 1} of {description}",
-            )
-        )
+        if j:
+            vals = [
+                A[r, j] - sum((L[r, c] * t[j, c] for c in range(j)), sp.Integer(0)) for r in rows
+            ]
+            syms = [sym(f"t{r + 1}{j + 1}") for r in rows]
+            t.update({(r, j): s_ for r, s_ in zip(rows, syms, strict=True)})
+            if rows:
+                add(f"t{j + 1}", syms, vals, f"LDL^T numerators, column {j + 1}")
+        else:
+            t.update({(r, 0): A[r, 0] for r in rows})
+        d[j], inv[j] = sym(f"d{j + 1}"), sym(f"r{j + 1}")
+        dj = A[j, j] - sum((L[j, c] * t[j, c] for c in range(j)), sp.Integer(0))
+        add(f"d{j + 1}", [d[j]], [dj], f"LDL^T pivot {j + 1}")
+        add(f"r{j + 1}", [inv[j]], [1 / d[j]], f"reciprocal of LDL^T pivot {j + 1}")
+        if rows:
+            syms = [sym(f"l{r + 1}{j + 1}") for r in rows]
+            add(f"l{j + 1}", syms, [t[r, j] * inv[j] for r in rows], f"LDL^T multipliers, column {j + 1}")
+            L.update({(r, j): s_ for r, s_ in zip(rows, syms, strict=True)})
     # Forward substitution L Y = B, then X = L^-T D^-1 Y.
     Y = sp.zeros(n, k)
     for r in range(n):
@@ -418,15 +416,13 @@ def ldl_solve(
     X = sp.zeros(n, k)
     for r in reversed(range(n)):
         for c in range(k):
-            X[r, c] = ys[r, c] / d[r] - sum(
+            X[r, c] = ys[r, c] * inv[r] - sum(
                 (L[j, r] * X[j, c] for j in range(r + 1, n)), sp.Integer(0)
             )
     if target is None:
         target = symbol_matrix(name, n, k)
     blocks.append(Block(name, target, X, f"solution of {description} by LDL^T"))
-    gap = A * expand_blocks(target, blocks) - B
-    if any(sp.cancel(sp.together(e)) != 0 for e in gap):
-        raise AssertionError(f"{name}: LDL^T solution does not satisfy A X = B")
+    _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name)
     return blocks, target
 
 
@@ -454,3 +450,56 @@ def ldl_replacement(
         raise AssertionError(f"the paper's solution does not solve the {matrix} system")
     new, _ = ldl_solve(str(target[0]).rsplit("_", 1)[0], A, rhs, f"{matrix} x = b", target)
     return new
+
+
+def _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name) -> None:
+    """The three identities behind :func:`ldl_solve`, each checked exactly on
+    the symbols of the factors (one level of definitions substituted), so the
+    proof stays small for any size: L D Lᵀ = A, L Y = B, D Lᵀ X = Y."""
+    n, k = A.rows, B.cols
+    value = {s_: v for blk in blocks for s_, v in blk.pairs()}
+    recip = {inv[j]: 1 / d[j] for j in range(n)}
+
+    def l(r: int, c: int) -> sp.Expr:
+        return sp.Integer(1) if r == c else L.get((r, c), sp.Integer(0))
+
+    def zero(e: sp.Expr) -> bool:
+        return sp.cancel(sp.together(e)) == 0
+
+    def lval(r: int, c: int) -> sp.Expr:  # L_rc = t_rc / d_c
+        return value[L[r, c]].xreplace(recip)
+
+    for r in range(n):
+        for j in range(r + 1):
+            # (L D L^T)_rj with one factor L_jc written as t_jc / d_c, and the
+            # last term through the definitions of t_rj (or d_j) from A_rj.
+            lower = sum((l(r, c) * lval(j, c) * d[c] for c in range(j)), sp.Integer(0))
+            if r == j:
+                last = value[d[j]]
+            else:
+                num = lval(r, j) * d[j]
+                last = num.xreplace({num_s: value.get(num_s, num_s) for num_s in num.free_symbols})
+            if not zero(lower + last - A[r, j]):
+                raise AssertionError(f"{name}: L D L^T != A at ({r + 1}, {j + 1})")
+    T = sp.Matrix(n, k, lambda r, c: ys[r, c] * inv[r] - sum(
+        (l(j, r) * target[j, c] for j in range(r + 1, n)), sp.Integer(0)))
+    ymap = {ys[r, c]: Y[r, c] for r in range(n) for c in range(k) if ys[r, c] != 0}
+    for r in range(n):
+        for c in range(k):
+            earlier = sum((l(r, j) * ys[j, c] for j in range(r)), sp.Integer(0))
+            ysym = B[r, c] - earlier  # row r of L Y = B, solved for Y_r
+            if not zero(ysym.xreplace(ymap) - Y[r, c]):
+                raise AssertionError(f"{name}: emitted Y is not the forward substitution")
+            if not zero(ysym + earlier - B[r, c]) or (ys[r, c] == 0 and not zero(Y[r, c])):
+                raise AssertionError(f"{name}: L Y != B")
+            tail = sum((l(j, r) * target[j, c] for j in range(r + 1, n)), sp.Integer(0))
+            back = d[r] * (T[r, c] + tail).xreplace(recip)
+            if not zero(back - ys[r, c]):
+                raise AssertionError(f"{name}: D L^T X != Y")
+    # The emitted X is T with the later rows substituted (back substitution).
+    done: dict[sp.Symbol, sp.Expr] = {}
+    for r in reversed(range(n)):
+        for c in range(k):
+            if not zero(T[r, c].xreplace(done) - X[r, c]):
+                raise AssertionError(f"{name}: emitted X is not the back substitution")
+        done.update({target[r, c]: X[r, c] for c in range(k)})

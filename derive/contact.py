@@ -717,7 +717,7 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
     numeric = (
         _numeric_prescribed(s, defs, chain.blocks)
         if model == "prescribed"
-        else _numeric_torque_free(s, defs, chain.blocks)
+        else _numeric_torque_free(s, defs, chain.blocks, res)
     )
 
     inputs = [
@@ -886,27 +886,63 @@ def _sym_map(blocks: Sequence[Block], name: str) -> dict[sp.Symbol, sp.Expr]:
 
 
 def _numeric_torque_free(
-    s: ContactSymbols, defs: list[Block], chain: Sequence[Block]
+    s: ContactSymbols, defs: list[Block], chain: Sequence[Block], res: Sequence[sp.Matrix]
 ) -> list[Block] | None:
-    """W_M = I^-1 [P]x^T, W_m = i'^-1 [p]x and K0 I_c = b0 by LDL^T solves.
+    """The appendix solved for the changes of both angular velocities,
+    z = (Ω0 - Λ0, ω0 - λ0), by LDL^T of the 6x6 SPD system
 
-    Why: the paper's arrangement inverts I and i' through cofactors; the
-    error then grows with the square of their condition numbers (slip of the
-    contact point 1.7e-7 m/s at principal moments (1e-3, 1e3, 1e3)).  Proof:
-    ldl_replacement checks that the paper's values solve the same systems.
+        (diag(I, i') + μ_r Bᵀ B) z = -μ_r Bᵀ b0,   B = [-[P]x, [p]x],
+
+    then I_c = μ_r (b0 + B z) (Eq. 3 with Eqs. 1, 9).  Why: the paper's K0
+    holds [p]xᵀ i'⁻¹ [p]x, which for a slender body is huge along one
+    direction; forming it rounds away the rest of K0, and the error grows
+    with the square of i's condition number (slip of the contact point
+    1.7e-7 m/s at principal moments (1e-3, 1e3, 1e3)).  The 6x6 matrix is the
+    generalised inertia of the two rotations, positive definite whatever the
+    bodies, and never inverted.  Proof: with z free, I_c as above, V0, v0
+    from Eqs. (9), (1), the residuals of Eqs. (1), (3), (9) vanish
+    identically and those of Eqs. (2'), (4') are the rows of the 6x6 system;
+    ldl_solve proves that system solved; the governing equations have one
+    solution, which the paper's closed form is.
     """
     if active(s.Ic) != [0, 1, 2]:
         return None
+    M, m = s.main.mass, s.rdv.mass
+    mu_r = _sym(defs, "mu_r")[0]
     P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
-    W_M, W_m, K0 = (_pick(chain, n)[0] for n in ("W_M", "W_m", "K0"))
-    out: list[Block] = []
-    out += ldl_replacement(chain, "I", skew(P).T, W_M.value, W_M.symbols, A=s.main.inertia)
-    out += ldl_replacement(chain, "iM", skew(p), W_m.value, W_m.symbols, A=iM)
-    out += [K0, *_pick(chain, "b0")]
-    Ic = _pick(chain, "Ic")[0]
-    out += ldl_replacement(chain, "K0", _sym(chain, "b0"), Ic.value, s.Ic)
-    out += _pick(chain, "Omega0", "omega0", "V0", "v0", "H0")
-    return [*defs, *out]
+    b0 = _pick(chain, "b0")[0]
+    c = _Chain([])
+    B = sp.Matrix.hstack(-skew(P), skew(p))
+    K6 = c.add(
+        BlockSpec(
+            "K6",
+            "generalised inertia of the two rotations at contact, diag(I, i') + mu_r B^T B",
+            symmetric=True,
+        ),
+        sp.diag(s.main.inertia, iM) + mu_r * B.T * B,
+    ).symbols
+    c.blocks.append(b0)
+    rhs = c.add(
+        BlockSpec("c6", "right-hand side of K6 z = c6, -mu_r B^T b0"), -mu_r * B.T * b0.symbols
+    ).symbols
+    z = sp.Matrix([sp.Symbol(f"z_{k + 1}", real=True) for k in range(6)])
+    Ic = mu_r * (b0.symbols + B * z)
+    sub = dict(zip(s.Omega0, s.Lambda0 + z[:3, 0], strict=True))
+    sub |= dict(zip(s.omega0, s.lambda0 + z[3:, 0], strict=True))
+    sub |= dict(zip(s.V0, s.U0 + Ic / M, strict=True)) | dict(zip(s.v0, s.u0 - Ic / m, strict=True))
+    sub |= dict(zip(s.Ic, Ic, strict=True))
+    rows = K6 * z - rhs
+    light = _light([*defs, *c.blocks])
+    # res: (1), (2'), (3), (4'), (9); (2') and (4') are after - before.
+    want = [sp.zeros(3, 1), rows[:3, 0], sp.zeros(3, 1), rows[3:, 0], sp.zeros(3, 1)]
+    for k, (r, w) in enumerate(zip(res, want, strict=True)):
+        _check(r.xreplace(sub), w, light, f"torque-free residual {k} through K6")
+    new, _ = ldl_solve("z", K6, rhs, "K6 z = c6", z)
+    c.blocks.extend(new)
+    c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
+    c.own("Omega0", s.Omega0, s.Lambda0 + z[:3, 0], "Omega0 just after contact, Eq. (2')")
+    c.own("omega0", s.omega0, s.lambda0 + z[3:, 0], "omega0 just after contact, Eq. (4')")
+    return [*defs, *c.blocks, *_pick(chain, "V0", "v0", "H0")]
 
 
 @register("contact_prescribed")

@@ -1,0 +1,80 @@
+"""What the numerically stable arrangement costs (issue 9): batched contact,
+the emitted (stable) functions against the paper's cofactor arrangement.
+
+Both arrangements come from the same derivation: ``generated/`` holds the
+stable one, and the paper's (``ClosedForm.blocks``: explicit cofactors,
+inverses of I and i') is emitted again here, at bench time, by the same
+CasADi printer (``derive`` needs sympy; deriving takes a few seconds and is
+not timed).  The two are evaluated the way the public API does (16 cases per
+VM call, unrolled, serial maps, zero-copy buffers) on the same seeded cases
+as ``benchmarks.contact``, alternately, best of ``repeat`` runs each, on one
+core.  Target: stable / paper <= 1.3.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+
+from benchmarks.contact import MODELS, _buffered, best_time, random_cases
+from docking._batch import CHUNK, _unrolled
+from docking._loader import load
+
+NAME = "accuracy-cost"
+TARGET = 1.3
+
+
+def paper_arrangement(name: str) -> ca.Function:
+    """The paper's (cofactor) arrangement of derivation ``name``, emitted now."""
+    from derive.emit.casadi_printer import emit_function_source
+    from derive.registry import derivations
+
+    cf = derivations()[name]()
+    paper = dataclasses.replace(cf, numeric_blocks=None, numeric_outputs=None)
+    scope: dict = {}
+    exec(compile(emit_function_source(paper), f"<paper {name}>", "exec"), scope)  # noqa: S102
+    return scope["build"]()
+
+
+def _timer(fn: ca.Function, d: dict[str, np.ndarray], n: int):
+    names = [fn.name_in(k) for k in range(fn.n_in())]
+    inputs = [np.ascontiguousarray(d[k].reshape(n, -1)) for k in names]
+    outputs = [np.empty((n, fn.size1_out(k) * fn.size2_out(k))) for k in range(fn.n_out())]
+    mapped = _unrolled(fn).map(n // CHUNK, "serial")
+    keep = _buffered(mapped, inputs, outputs)
+    return keep, outputs
+
+
+def main(cases: int = 100_000, repeat: int = 15) -> dict[str, float]:
+    n = cases - cases % CHUNK
+    d = random_cases(n, seed=0)
+    ratios: dict[str, float] = {}
+    print(f"Stable vs paper arrangement, batched contact, {n} cases, 16 per VM call, one core")
+    print(f"{'model':<12} {'instr. paper':>12} {'instr. stable':>13} "
+          f"{'paper M/s':>10} {'stable M/s':>11} {'ratio':>6}")  # fmt: skip
+    for model, name in MODELS.items():
+        stable, paper = load(name).function, paper_arrangement(name)
+        (ks, out_s), (kp, out_p) = _timer(stable, d, n), _timer(paper, d, n)
+        t_s, t_p = float("inf"), float("inf")
+        for _ in range(3):  # alternate, so that load changes hit both
+            t_p = min(t_p, best_time(kp[1], max(1, repeat // 3)))
+            t_s = min(t_s, best_time(ks[1], max(1, repeat // 3)))
+        ratio = t_s / t_p
+        ratios[model] = ratio
+        agree = max(
+            float(np.max(np.abs(a - b) / (1 + np.abs(b)))) for a, b in zip(out_s, out_p, strict=True)
+        )
+        print(
+            f"{model:<12} {paper.n_instructions():>12} {stable.n_instructions():>13} "
+            f"{n / t_p / 1e6:>10.2f} {n / t_s / 1e6:>11.2f} {ratio:>6.2f}"
+            f"   (max rel. difference of outputs {agree:.1e})"
+        )
+    worst = max(ratios.values())
+    print(f"worst ratio {worst:.2f} (target <= {TARGET}): {'met' if worst <= TARGET else 'NOT met'}")
+    return ratios
+
+
+if __name__ == "__main__":
+    main()

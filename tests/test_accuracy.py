@@ -1,0 +1,337 @@
+"""Accuracy of the emitted closed forms against a 40-digit reference (issue 9).
+
+Each impulsive phase is also written as the plain linear system of its
+governing equations (momentum balances and kinematic conditions, with the
+impulse and torque of Eqs. (9), (10), (31), (32) as unknowns).  That system is
+solved twice: in 40-digit arithmetic (mpmath, the reference) and in float64
+with LAPACK (``numpy.linalg.solve``, the backward-stable baseline).  Every
+output of the generated function must be within 30 times the baseline's error
+plus 1e-13 of the output's size -- on valid but ill-conditioned bodies
+(principal-moment condition numbers 1 to 1e6, rod-like so that the triangle
+inequality holds), mass ratios m/M from 1e-6 to 1e6 (1e-9 to 1e9 for the
+latch) and random attitudes.  The maneuver's per-step 3x3 solve (Eq. 17) is
+held to the same bar, and its angular momentum about the CMC to 30 times the
+drift of the independent two-body formulation.
+
+The bodies, inputs and float64 numbers are the same for all three; the
+reference works on the float64 inputs exactly (as rationals), so only the
+arithmetic differs.
+"""
+
+from __future__ import annotations
+
+import mpmath
+import numpy as np
+import pytest
+
+from docking._loader import load
+
+mp = mpmath.mp.clone() if hasattr(mpmath.mp, "clone") else mpmath.mp
+mp.dps = 40
+
+CONDITIONS = (1.0, 1e2, 1e4, 1e6)
+FACTOR, FLOOR = 30.0, 1e-13
+
+
+# ---------------------------------------------------------------- random valid bodies
+def rotation(rng: np.random.Generator) -> np.ndarray:
+    """A uniformly random rotation matrix (QR of a Gaussian, sign-fixed)."""
+    Q, R = np.linalg.qr(rng.standard_normal((3, 3)))
+    Q = Q @ np.diag(np.sign(np.diag(R)))
+    return Q if np.linalg.det(Q) > 0 else -Q
+
+
+def inertia(rng: np.random.Generator, mass: float, kappa: float) -> tuple[np.ndarray, float]:
+    """A physical inertia tensor with principal-moment condition number ``kappa``.
+
+    Rod-like moments (1/kappa, 1, c) with 1 <= c <= 1 + 1/kappa satisfy the
+    triangle inequality; they are scaled by m r_g^2 and turned by a random
+    rotation (non-principal axes).  Returns (tensor, r_g)."""
+    rg = 10 ** rng.uniform(-1, np.log10(30))
+    a = 1.0 / kappa
+    moments = np.array([a, 1.0, 1.0 + a * rng.uniform()]) * mass * rg**2
+    Q = rotation(rng)
+    J = Q @ np.diag(moments) @ Q.T
+    return (J + J.T) / 2, rg
+
+
+def direction(rng: np.random.Generator) -> np.ndarray:
+    v = rng.standard_normal(3)
+    return v / np.linalg.norm(v)
+
+
+# ---------------------------------------------------------------- arithmetic in both precisions
+def to_mp(x):
+    return np.vectorize(lambda v: mp.mpf(float(v)), otypes=[object])(np.asarray(x, dtype=float))
+
+
+def skew(a) -> np.ndarray:
+    z = a[0] * 0
+    return np.array([[z, -a[2], a[1]], [a[2], z, -a[0]], [-a[1], a[0], z]], dtype=a.dtype)
+
+
+def cross(a, b) -> np.ndarray:
+    return skew(a) @ b
+
+
+def solve(A, b, exact: bool) -> np.ndarray:
+    if exact:
+        x = mp.lu_solve(mp.matrix(A.tolist()), mp.matrix(b.tolist()))
+        return np.array([x[k] for k in range(A.shape[0])], dtype=object)
+    return np.linalg.solve(A.astype(float), b.astype(float))
+
+
+def norm(x) -> float:
+    return float(mp.sqrt(sum(mp.mpf(v) ** 2 for v in np.ravel(x))))
+
+
+def err(x, ref) -> float:
+    return norm(np.asarray([mp.mpf(float(a)) - b for a, b in zip(np.ravel(x), np.ravel(ref))]))
+
+
+# ---------------------------------------------------------------- the linear systems
+def contact_system(d: dict, model: str, exact: bool) -> dict:
+    """Eqs. (1)-(4), (9), (10) (prescribed) or (1), (2'), (3), (4'), (9)
+    (torque-free) as one linear system, solved; the outputs derived from it."""
+    c = (lambda v: to_mp(v)) if exact else (lambda v: np.asarray(v, dtype=float))
+    M, m = c(d["M"]), c(d["m"])
+    I, i, C = c(d["I"]), c(d["i"]), c(d["C"])
+    U0, L0, u0, l0 = c(d["U0"]), c(d["Lambda0"]), c(d["u0"]), c(d["lambda0"])
+    P, p = -c(d["main_point"]), -(C @ c(d["rendezvous_point"]))
+    qc, nu0 = c(d["qdot_c"]), c(d.get("nu0", np.zeros(3)))
+    iM = C @ i @ C.T
+    Sig, sig = I @ L0, iM @ l0
+    one, zero = np.eye(3, dtype=int).astype(M.dtype), np.zeros((3, 3), dtype=int).astype(M.dtype)
+    one = one * (M / M)
+    zero = zero * (M * 0)
+    n = 18 if model == "prescribed" else 15
+    A = np.array([[M * 0] * n for _ in range(n)], dtype=object if exact else float)
+    b = np.array([M * 0] * n, dtype=object if exact else float)
+
+    def put(row, col, blk):
+        A[row : row + 3, col : col + 3] = blk
+
+    V, v, W, w, J, T = 0, 3, 6, 9, 12, 15
+    put(0, V, M * one), put(0, v, m * one)
+    b[0:3] = M * U0 + m * u0
+    put(6, V, -one), put(6, v, one), put(6, W, -skew(P)), put(6, w, skew(p))
+    b[6:9] = qc
+    put(12, V, M * one), put(12, J, -one)
+    b[12:15] = M * U0
+    if model == "prescribed":
+        put(3, V, M * skew(P)), put(3, v, m * skew(p)), put(3, W, I), put(3, w, iM)
+        b[3:6] = Sig + M * cross(P, U0) + sig + m * cross(p, u0)
+        put(9, W, -one), put(9, w, one)
+        b[9:12] = nu0
+        put(15, W, I), put(15, J, skew(P)), put(15, T, -one)
+        b[15:18] = Sig
+    else:
+        put(3, V, M * skew(P)), put(3, W, I)
+        b[3:6] = Sig + M * cross(P, U0)
+        put(9, v, m * skew(p)), put(9, w, iM)
+        b[9:12] = sig + m * cross(p, u0)
+    x = solve(A, b, exact)
+    V0, v0, Om0, om0, Ic = x[0:3], x[3:6], x[6:9], x[9:12], x[12:15]
+    tau = x[15:18] if model == "prescribed" else np.array([M * 0] * 3)
+    qm = (u0 - U0) + cross(p, l0) - cross(P, L0)
+    if exact:  # the definition: kinetic energy before minus after
+        loss = (
+            M * U0.dot(U0) + L0.dot(Sig) + m * u0.dot(u0) + l0.dot(sig)
+            - M * V0.dot(V0) - Om0.dot(I @ Om0) - m * v0.dot(v0) - om0.dot(iM @ om0)
+        ) / 2
+    else:  # the work of the impulses from the LAPACK unknowns (more accurate)
+        loss = Ic.dot(qc + qm) / 2 + tau.dot(nu0 + l0 - L0) / 2
+    q = p - P
+    R, r = -m / (M + m) * q, M / (M + m) * q
+    H0c = Sig + sig + M * cross(R, U0) + m * cross(r, u0)
+    return {
+        "V0": V0, "v0": v0, "Omega0": Om0, "omega0": om0, "impulse": Ic,
+        "torque": tau, "energy_loss": np.array([loss]), "H0c": H0c,
+    }  # fmt: skip
+
+
+def latch_system(d: dict, exact: bool) -> dict:
+    """Eqs. (29)-(32) as one linear system in (Omega_T^c, U_T, I_L, tau_L)."""
+    c = (lambda v: to_mp(v)) if exact else (lambda v: np.asarray(v, dtype=float))
+    M, m = c(d["M"]), c(d["m"])
+    I, i, C = c(d["I"]), c(d["i"]), c(d["C_T"])
+    q, qr, nu, Om, VC = c(d["q_T"]), c(d["qdot_rel_T"]), c(d["nu_T"]), c(d["Omega_T"]), c(d["VC_T"])
+    PL = -c(d["latch_point"])
+    iM = C @ i @ C.T
+    R, r = -m / (M + m) * q, M / (M + m) * q
+    qd = qr + cross(Om, q)
+    V, v = VC - m / (M + m) * qd, VC + M / (M + m) * qd
+    H, h = I @ Om, iM @ (Om + nu)
+    one = np.eye(3).astype(object) * (M / M) if exact else np.eye(3)
+
+    def par(x):
+        return x.dot(x) * one - np.outer(x, x)
+
+    Jc = I + iM + M * par(R) + m * par(r)
+    Hc = H + h + M * cross(R, V - VC) + m * cross(r, v - VC)
+    A = np.array([[M * 0] * 12 for _ in range(12)], dtype=object if exact else float)
+    b = np.array([M * 0] * 12, dtype=object if exact else float)
+    A[0:3, 0:3] = Jc
+    b[0:3] = Hc
+    A[3:6, 3:6], A[3:6, 0:3] = one, skew(R)
+    b[3:6] = VC
+    A[6:9, 6:9], A[6:9, 3:6] = one, -M * one
+    b[6:9] = -M * V
+    A[9:12, 9:12], A[9:12, 0:3], A[9:12, 6:9] = one, -I, -skew(PL)
+    b[9:12] = -H
+    x = solve(A, b, exact)
+    Oc, U, IL, tau = x[0:3], x[3:6], x[6:9], x[9:12]
+    mu = M * m / (M + m)
+    dW, dw, dq = Om - Oc, Om + nu - Oc, qd - cross(Oc, q)
+    loss = (dW.dot(I @ dW) + dw.dot(iM @ dw) + mu * dq.dot(dq)) / 2
+    return {
+        "OmegaC_T": Oc, "V_T": V, "U_T": U, "R_T": R, "qdot_T": qd, "impulse": IL,
+        "torque": tau, "energy_loss": np.array([loss]), "HcT": Hc,
+    }  # fmt: skip
+
+
+def first_integral_system(d: dict, exact: bool) -> dict:
+    """Eq. (17) at one instant: J Omega = R(quat)^T H^c - i' nu - mu_r q x q'."""
+    c = (lambda v: to_mp(v)) if exact else (lambda v: np.asarray(v, dtype=float))
+    M, m = c(d["M"]), c(d["m"])
+    I, i, C = c(d["I"]), c(d["i"]), c(d["C"])
+    qt, q, qr, nu, Hc = c(d["quat"]), c(d["q"]), c(d["qdot_rel"]), c(d["nu"]), c(d["Hc"])
+    w, x, y, z = qt
+    Rq = np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+    iM = C @ i @ C.T
+    mu = M * m / (M + m)
+    one = np.eye(3).astype(object) * (M / M) if exact else np.eye(3)
+    J = I + iM + mu * (q.dot(q) * one - np.outer(q, q))
+    b = Rq.T @ Hc - iM @ nu - mu * cross(q, qr)
+    return {"Omega": solve(J, b, exact)}
+
+
+# ---------------------------------------------------------------- random cases
+def contact_case(rng: np.random.Generator, kappa: float, model: str) -> dict:
+    M = 10 ** rng.uniform(2, 5)
+    m = M * 10 ** rng.uniform(-6, 6)
+    I, RG = inertia(rng, M, kappa)
+    i, rg = inertia(rng, m, kappa)
+    d = {
+        "M": M, "I": I, "U0": 0.1 * rng.standard_normal(3), "Lambda0": 0.01 * rng.standard_normal(3),
+        "m": m, "i": i, "C": rotation(rng), "u0": 0.1 * rng.standard_normal(3),
+        "lambda0": 0.01 * rng.standard_normal(3),
+        "main_point": RG * rng.uniform(0.5, 2) * direction(rng),
+        "rendezvous_point": rg * rng.uniform(0.5, 2) * direction(rng),
+        "qdot_c": 0.01 * rng.standard_normal(3),
+    }  # fmt: skip
+    if model == "prescribed":
+        d["nu0"] = 0.01 * rng.standard_normal(3)
+    return d
+
+
+def latch_case(rng: np.random.Generator, kappa: float) -> dict:
+    M = 10 ** rng.uniform(2, 5)
+    m = M * 10 ** rng.uniform(-9, 9)
+    I, RG = inertia(rng, M, kappa)
+    i, rg = inertia(rng, m, kappa)
+    return {
+        "M": M, "I": I, "m": m, "i": i, "C_T": rotation(rng),
+        "q_T": (RG + rg) * rng.uniform(0.5, 2) * direction(rng),
+        "qdot_rel_T": 0.01 * rng.standard_normal(3), "nu_T": 0.01 * rng.standard_normal(3),
+        "Omega_T": 0.01 * rng.standard_normal(3), "VC_T": 0.1 * rng.standard_normal(3),
+        "latch_point": RG * rng.uniform(0.5, 2) * direction(rng),
+    }  # fmt: skip
+
+
+def maneuver_case(rng: np.random.Generator, kappa: float) -> dict:
+    d = latch_case(rng, kappa)
+    quat = rng.standard_normal(4)
+    return {
+        "M": d["M"], "I": d["I"], "m": d["m"], "i": d["i"], "quat": quat / np.linalg.norm(quat),
+        "q": d["q_T"], "qdot_rel": d["qdot_rel_T"], "C": d["C_T"], "nu": d["nu_T"],
+        "Hc": (d["I"] @ d["Omega_T"]) * rng.uniform(0.5, 2),
+    }  # fmt: skip
+
+
+def evaluate(name: str, d: dict) -> dict:
+    gen = load(name)
+    args = [np.ravel(np.asarray(d[p[0]], dtype=float)) for p in gen.inputs]
+    out = gen.function(*args)
+    out = out if isinstance(out, (list, tuple)) else [out]
+    return {p[0]: np.ravel(np.asarray(o, dtype=float)) for p, o in zip(gen.outputs, out)}
+
+
+def check(closed: dict, lapack: dict, ref: dict, where: str) -> list[str]:
+    """The outputs that miss the bar, with their errors."""
+    bad = []
+    for key, x_ref in ref.items():
+        e_c, e_l = err(closed[key], x_ref), err(lapack[key], x_ref)
+        bound = FACTOR * e_l + FLOOR * norm(x_ref)
+        if not e_c <= bound:
+            bad.append(f"{where} {key}: closed form {e_c:.3g}, LAPACK {e_l:.3g}, |ref| {norm(x_ref):.3g}")
+    return bad
+
+
+CASES = 6  # per condition number; x4 condition numbers
+
+
+@pytest.mark.parametrize("model", ["prescribed", "torque-free"])
+def test_contact_as_accurate_as_lapack(model):
+    rng = np.random.default_rng(9001 if model == "prescribed" else 9002)
+    name = "contact_prescribed" if model == "prescribed" else "contact_torque_free"
+    bad = []
+    for kappa in CONDITIONS:
+        for n in range(CASES):
+            d = contact_case(rng, kappa, model)
+            bad += check(
+                evaluate(name, d),
+                contact_system(d, model, exact=False),
+                contact_system(d, model, exact=True),
+                f"kappa={kappa:g} m/M={d['m'] / d['M']:.2g} case {n}",
+            )
+    assert not bad, "\n".join(bad)
+
+
+def test_latch_as_accurate_as_lapack():
+    rng = np.random.default_rng(9003)
+    bad = []
+    for kappa in CONDITIONS:
+        for n in range(CASES):
+            d = latch_case(rng, kappa)
+            bad += check(
+                evaluate("latch", d),
+                latch_system(d, exact=False),
+                latch_system(d, exact=True),
+                f"kappa={kappa:g} m/M={d['m'] / d['M']:.2g} case {n}",
+            )
+    assert not bad, "\n".join(bad)
+
+
+def test_latch_extreme_mass_ratio():
+    """The case of the issue: M = 5e7 kg, m = 0.1 kg (38 % torque error before)."""
+    rng = np.random.default_rng(9004)
+    d = latch_case(rng, 1e2)
+    d["M"], d["m"] = 5e7, 0.1
+    d["I"] = d["I"] / np.trace(d["I"]) * 5e7 * 30.0
+    d["i"] = d["i"] / np.trace(d["i"]) * 0.1 * 0.01
+    bad = check(
+        evaluate("latch", d), latch_system(d, exact=False), latch_system(d, exact=True), "M=5e7 m=0.1"
+    )
+    assert not bad, "\n".join(bad)
+
+
+def test_first_integral_solve_as_accurate_as_lapack():
+    rng = np.random.default_rng(9005)
+    bad = []
+    for kappa in CONDITIONS:
+        for n in range(CASES):
+            d = maneuver_case(rng, kappa)
+            bad += check(
+                evaluate("maneuver_angular_velocity", d),
+                first_integral_system(d, exact=False),
+                first_integral_system(d, exact=True),
+                f"kappa={kappa:g} m/M={d['m'] / d['M']:.2g} case {n}",
+            )
+    assert not bad, "\n".join(bad)
