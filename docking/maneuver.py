@@ -52,7 +52,14 @@ METHODS: tuple[str, ...] = ("cvodes", "erk")
 
 _KAPPA = 1.0  # quaternion norm stabilisation gain, per unit τ
 _ABSTOL_FACTOR = 1e-3
-_MAX_STEPS = 100_000
+#: Step budget of one integration, in total and per output interval: erk's
+#: steps do not depend on the output times, so giving every interval the whole
+#: budget and checking the total afterwards (``_run``) makes success
+#: independent of ``samples`` (it used to be 100,000 per interval).
+_MAX_STEPS = 500_000
+#: Adaptive RK45 steps per radian M turns, at rtol = 1e-10 (measured: 5.5 at
+#: 2.9e-10 on a fast-spinning case); they scale as rtol^(-1/5).
+_STEPS_PER_RAD = 7.0
 
 # Parameter vector layout: M, I(9), m, i(9), g(3), T, Vs, VC0(3), H0c(3), motion, forces.
 _P_M, _P_I, _P_m, _P_i, _P_g, _P_T, _P_VS, _P_VC0, _P_HC = (
@@ -205,7 +212,28 @@ def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
 def _opts(method: str, rtol: float) -> dict:
     # CVODES keeps its defaults beyond the tolerances: BDF with Newton iterations
     # on the AD Jacobian (finite differences through a force-law callback).
+    # max_num_steps is per output interval; the total is checked in _run.
     return {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol, "max_num_steps": _MAX_STEPS}
+
+
+def _turn_check(Omega0: np.ndarray, T: float, rtol: float, method: str) -> None:
+    """Refuse, before integrating, a maneuver that cannot fit the step budget.
+
+    M turns about |Omega0| T radians, and an explicit integrator must resolve
+    every turn; past the budget it would grind for minutes and then fail.
+    """
+    theta = float(np.linalg.norm(Omega0)) * T
+    if method != "erk" or theta == 0.0:
+        return
+    steps = _STEPS_PER_RAD * theta * (1e-10 / rtol) ** 0.2
+    if steps > _MAX_STEPS:
+        raise v.InputError(
+            "maneuver.duration",
+            f"M would turn about {theta:.3g} rad (|Omega0| = {np.linalg.norm(Omega0):.3g} rad/s "
+            f"for T = {T:.6g} s), about {steps:.2g} integrator steps at rtol = {rtol:g}; "
+            f"the envelope is {_MAX_STEPS:,} steps (see README, Numerical envelope): shorten "
+            "the maneuver or loosen maneuver.rtol",
+        )
 
 
 def _grid(samples: int) -> list[float]:
@@ -334,6 +362,7 @@ def integrate(
         )
     first_integral = formulation == "first-integral" or (formulation == "auto" and not forced)
     T = motion.duration
+    _turn_check(Om0, T, rtol, method)
     vs = _velocity_scale(motion, g, VC0)
     base = np.concatenate(
         [
@@ -369,16 +398,28 @@ def integrate(
 
 
 def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Integrate; a failure of the integrator on valid input is the scenario's
+    (too long, too fast or too stiff for the method), reported as an
+    InputError naming the keys to change (CLI exit 2), never a bare casadi error."""
+    T = float(P[_P_T])
+    hint = (
+        f"the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps or "
+        "smaller steps than the integrator can take (see README, Numerical envelope): shorten "
+        "maneuver.duration, loosen maneuver.rtol, or for stiff control gains use "
+        "maneuver.method = 'cvodes'"
+    )
     try:
         xf = integ(x0=x0, p=P)["xf"]
     except RuntimeError as exc:
-        raise RuntimeError(
-            "maneuver: the integrator failed (the scenario may be numerically extreme, or the "
-            f"tolerance too tight): {exc}"
-        ) from exc
+        raise v.InputError("maneuver.duration", hint) from exc
+    steps = integ.stats().get("n_steps", 0)
+    if steps > _MAX_STEPS:  # the same verdict for any number of output samples
+        raise v.InputError("maneuver.duration", hint)
     xs = np.asarray(xf, dtype=float)
     if not np.all(np.isfinite(xs)):
-        raise RuntimeError("maneuver: the integration produced non-finite values")
+        raise v.InputError(
+            "maneuver", "the integration produced non-finite values (see README, Numerical envelope)"
+        )
     return xs
 
 

@@ -1,0 +1,214 @@
+"""The maneuver integrator inside its documented envelope (issue 9, README
+"Numerical envelope"): every valid scenario either succeeds or raises a named
+error (InputError/ScenarioError, CLI exit 2) -- never a bare RuntimeError --
+and success does not depend on the number of output samples.
+
+``python -m tests.test_integrator_envelope [N]`` runs the full sweep (N = 1200
+by default) and prints the tally; the test suite runs a reduced one.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from docking._validate import InputError
+from docking.cli import main as cli_main
+from docking.scenario import Scenario
+from docking.simulate import simulate
+from tests.independent import random_rotation
+
+TRANSLATIONS = ("constant-velocity", "minimum-jerk", "none")
+ROTATIONS = ("constant-rate", "minimum-jerk", "none")
+
+
+def _inertia(rng: np.random.Generator, mass: float) -> list:
+    """A valid tensor: principal-moment condition number up to 1e8 (log-uniform),
+    rod-, plate- or box-like, triangle inequality kept, random principal axes."""
+    kappa = 10 ** rng.uniform(0, 8)
+    shape = rng.integers(3)
+    if shape == 0:  # rod: (1/kappa, 1, 1 + small)
+        mom = np.array([1 / kappa, 1.0, 1.0 + rng.uniform() / kappa])
+    elif shape == 1:  # plate: (a, b, a + b), condition (a + b)/a
+        a = 1.0 / max(kappa - 1.0, 1e-12) if kappa > 2 else rng.uniform(0.5, 1.0)
+        mom = np.array([a, 1.0, a + 1.0])
+    else:
+        x, y = rng.uniform(0.5, 2.0, 2)
+        mom = np.array([x, y, rng.uniform(abs(x - y), x + y)])
+    rg = 10 ** rng.uniform(-2, 1.5)
+    Q = random_rotation(rng)
+    J = Q @ np.diag(mom * mass * rg**2) @ Q.T
+    return ((J + J.T) / 2).tolist()
+
+
+def random_valid_scenario(rng: np.random.Generator) -> dict:
+    """A random scenario inside the envelope: masses 1e-3..1e7 kg (m/M 1e-10..1e10),
+    inertia condition <= 1e8, durations 1 s..1e5 s, any profile, 0-2 forces."""
+    M, m = 10 ** rng.uniform(-3, 7), 10 ** rng.uniform(-3, 7)
+    size = 10 ** rng.uniform(-1, 1)
+    T = 10 ** rng.uniform(0, 5)
+    tr, ro = TRANSLATIONS[rng.integers(3)], ROTATIONS[rng.integers(3)]
+    main_point = size * rng.uniform(-1, 1, 3)
+    n_forces = int(rng.integers(3)) if rng.uniform() < 0.3 else 0
+    d = {
+        "main": {
+            "mass": M,
+            "inertia": _inertia(rng, M),
+            "velocity": rng.uniform(-0.5, 0.5, 3).tolist(),
+            "angular_velocity": rng.uniform(-0.01, 0.01, 3).tolist(),
+        },
+        "rendezvous": {
+            "mass": m,
+            "inertia": _inertia(rng, m),
+            "attitude": random_rotation(rng).tolist(),
+            "velocity": rng.uniform(-0.5, 0.5, 3).tolist(),
+            "angular_velocity": rng.uniform(-0.01, 0.01, 3).tolist(),
+        },
+        "contact": {
+            "main_point": main_point.tolist(),
+            "rendezvous_point": (size * rng.uniform(-1, 1, 3)).tolist(),
+            "model": "prescribed",  # torque-free contact needs nu(0+) to match: not random
+        },
+        "maneuver": {
+            "duration": T,
+            "translation": tr,
+            "rotation": ro,
+            "samples": int(rng.integers(2, 60)),
+            "rtol": float(10 ** rng.uniform(-12, -6)),
+            "force": [
+                {
+                    "lever_arm": (size * rng.uniform(-1, 1, 3)).tolist(),
+                    "direction": rng.normal(size=3).tolist(),
+                    "axis": rng.normal(size=3).tolist(),
+                    "k_attitude": rng.uniform(0, 1) * M * size**2 / T**2,
+                    "k_rate": rng.uniform(0, 1) * M * size**2 / T,
+                }
+                for _ in range(n_forces)
+            ],
+        },
+        "latch": {"main_point": (size * rng.uniform(-1, 1, 3)).tolist()},
+    }
+    if tr != "none":
+        d["latch"]["port_position"] = (main_point + size * rng.uniform(-0.3, 0.3, 3)).tolist()
+    if ro != "none":
+        d["latch"]["relative_attitude"] = (
+            random_rotation(rng, 0.5) @ np.asarray(d["rendezvous"]["attitude"])
+        ).tolist()
+    return d
+
+
+def run_one(d: dict) -> str:
+    """'ok', 'named: <field>' or the name of the unexpected exception."""
+    try:
+        simulate(Scenario.from_dict(d))
+    except InputError as exc:  # includes ScenarioError
+        return f"named: {exc.field}"
+    except Exception as exc:  # noqa: BLE001 - that is what is being counted
+        return f"{type(exc).__name__}: {str(exc)[:160]}"
+    return "ok"
+
+
+def sweep(n: int, seed: int = 1200) -> dict[str, int]:
+    rng = np.random.default_rng(seed)
+    tally: dict[str, int] = {}
+    for k in range(n):
+        d = random_valid_scenario(rng)
+        outcome = run_one(d)
+        key = outcome if not outcome.startswith("named") else outcome.split(" (")[0]
+        tally[key] = tally.get(key, 0) + 1
+        if not (outcome == "ok" or outcome.startswith("named")):
+            print(f"case {k}: {outcome}", file=sys.stderr)
+    return tally
+
+
+def test_random_valid_scenarios_succeed_or_name_the_cause():
+    tally = sweep(60, seed=7)
+    unexpected = {k: c for k, c in tally.items() if not (k == "ok" or k.startswith("named"))}
+    assert not unexpected, tally
+    assert tally.get("ok", 0) >= 50, tally  # the envelope is not just a list of errors
+
+
+def _held(samples: int) -> dict:
+    """The issue's case: M = 0.0025 kg, m = 1e6 kg with a near-rod inertia
+    (condition 1e8), held pose, 236 s (about 7,700 adaptive steps)."""
+    rng = np.random.default_rng(3)
+    Q = random_rotation(rng)
+    rod = Q @ np.diag([1e-8, 1.0, 1.0]) @ Q.T
+    return {
+        "main": {
+            "mass": 0.0025,
+            "inertia": (0.0025 * 0.01 * np.eye(3)).tolist(),
+            "velocity": [0.01, 0.0, 0.0],
+            "angular_velocity": [0.001, -0.002, 0.003],
+        },
+        "rendezvous": {
+            "mass": 1e6,
+            "inertia": (4e6 * (rod + rod.T) / 2).tolist(),
+            "attitude": random_rotation(rng).tolist(),
+            "velocity": [0.0, 0.0, 0.0],
+            "angular_velocity": [0.0, 0.0, 0.0005],
+        },
+        "contact": {"main_point": [0.1, 0.05, 0.0], "rendezvous_point": [3.0, 1.0, 0.5]},
+        "maneuver": {
+            "duration": 236.0,
+            "translation": "none",
+            "rotation": "none",
+            "samples": samples,
+        },
+        "latch": {"main_point": [0.1, 0.0, 0.0]},
+    }
+
+
+@pytest.mark.parametrize("budget", [3000, 20000])
+def test_verdict_does_not_depend_on_samples(monkeypatch, budget):
+    """With any step budget, the held case succeeds for every number of samples
+    or fails for every one with the same named error (the budget used to be per
+    output interval, so fewer samples meant fewer steps allowed)."""
+    import docking.maneuver as mv  # noqa: PLC0415
+
+    monkeypatch.setattr(mv, "_MAX_STEPS", budget)
+    monkeypatch.setattr(mv, "_CACHE", {})
+    verdicts = set()
+    for samples in (2, 3, 11):
+        try:
+            simulate(Scenario.from_dict(_held(samples)))
+            verdicts.add("ok")
+        except InputError as exc:
+            verdicts.add(exc.field)
+    assert len(verdicts) == 1, verdicts
+    assert verdicts == ({"ok"} if budget > 10000 else {"maneuver.duration"})
+
+
+def test_success_does_not_depend_on_samples():
+    a = simulate(Scenario.from_dict(_held(3)))
+    b = simulate(Scenario.from_dict(_held(11)))
+    # the same instants (t = 0, T/2, T are on both grids) agree
+    np.testing.assert_allclose(a.maneuver.Omega[[0, -1]], b.maneuver.Omega[[0, -1]], rtol=1e-8,
+                               atol=1e-12 * np.abs(b.maneuver.Omega).max())  # fmt: skip
+    np.testing.assert_allclose(a.maneuver.Omega[1], b.maneuver.Omega[5], rtol=1e-8,
+                               atol=1e-12 * np.abs(b.maneuver.Omega).max())  # fmt: skip
+    np.testing.assert_allclose(a.latch.impulse, b.latch.impulse, rtol=1e-8, atol=1e-15)
+
+
+def test_absurd_duration_is_a_named_error(tmp_path, capsys):
+    d = _held(11)
+    d["maneuver"]["duration"] = 1e9
+    with pytest.raises(InputError) as err:
+        simulate(Scenario.from_dict(d))
+    assert "maneuver.duration" in str(err.value)
+    import tomli_w  # noqa: PLC0415 - only here
+
+    path = tmp_path / "long.toml"
+    path.write_text(tomli_w.dumps(d))
+    assert cli_main(["run", str(path)]) == 2
+    err_text = capsys.readouterr().err
+    assert "maneuver.duration" in err_text and "Traceback" not in err_text
+
+
+if __name__ == "__main__":
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 1200
+    result = sweep(n)
+    print(result)
+    sys.exit(0 if all(k == "ok" or k.startswith("named") for k in result) else 1)
