@@ -20,6 +20,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 #: Benchmark modules run by ``python -m benchmarks``, in order.
 MODULES: tuple[str, ...] = (
     "benchmarks.contact",
+    "benchmarks.accuracy_cost",
     "benchmarks.docking",
     "benchmarks.sweep",
     "benchmarks.cli",

@@ -64,7 +64,8 @@ def main(cases: int = 100_000, repeat: int = 15) -> dict[str, float]:
         ratio = t_s / t_p
         ratios[model] = ratio
         agree = max(
-            float(np.max(np.abs(a - b) / (1 + np.abs(b)))) for a, b in zip(out_s, out_p, strict=True)
+            float(np.max(np.abs(a - b) / (1 + np.abs(b))))
+            for a, b in zip(out_s, out_p, strict=True)
         )
         print(
             f"{model:<12} {paper.n_instructions():>12} {stable.n_instructions():>13} "
@@ -72,7 +73,9 @@ def main(cases: int = 100_000, repeat: int = 15) -> dict[str, float]:
             f"   (max rel. difference of outputs {agree:.1e})"
         )
     worst = max(ratios.values())
-    print(f"worst ratio {worst:.2f} (target <= {TARGET}): {'met' if worst <= TARGET else 'NOT met'}")
+    print(
+        f"worst ratio {worst:.2f} (target <= {TARGET}): {'met' if worst <= TARGET else 'NOT met'}"
+    )
     return ratios
 
 

@@ -380,7 +380,9 @@ def ldl_solve(
 
     def add(label: str, syms: list[sp.Symbol], vals: list[sp.Expr], what: str) -> None:
         blocks.append(
-            Block(f"ldl_{name}_{label}", sp.Matrix(syms), sp.Matrix(vals), f"{what} of {description}")
+            Block(
+                f"ldl_{name}_{label}", sp.Matrix(syms), sp.Matrix(vals), f"{what} of {description}"
+            )
         )
 
     for j in range(n):
@@ -401,7 +403,12 @@ def ldl_solve(
         add(f"r{j + 1}", [inv[j]], [1 / d[j]], f"reciprocal of LDL^T pivot {j + 1}")
         if rows:
             syms = [sym(f"l{r + 1}{j + 1}") for r in rows]
-            add(f"l{j + 1}", syms, [t[r, j] * inv[j] for r in rows], f"LDL^T multipliers, column {j + 1}")
+            add(
+                f"l{j + 1}",
+                syms,
+                [t[r, j] * inv[j] for r in rows],
+                f"LDL^T multipliers, column {j + 1}",
+            )
             L.update({(r, j): s_ for r, s_ in zip(rows, syms, strict=True)})
     # Forward substitution L Y = B, then X = L^-T D^-1 Y.
     Y = sp.zeros(n, k)
@@ -410,9 +417,7 @@ def ldl_solve(
             Y[r, c] = B[r, c] - sum((L[r, j] * Y[j, c] for j in range(r)), sp.Integer(0))
     ys = sp.Matrix(n, k, lambda r, c: sym(f"y{r + 1}{c + 1}") if k > 1 else sym(f"y{r + 1}"))
     ys = sp.Matrix(n, k, lambda r, c: 0 if Y[r, c] == 0 else ys[r, c])
-    blocks.append(
-        Block(f"ldl_{name}_y", ys, Y, f"forward substitution for {description}")
-    )
+    blocks.append(Block(f"ldl_{name}_y", ys, Y, f"forward substitution for {description}"))
     X = sp.zeros(n, k)
     for r in reversed(range(n)):
         for c in range(k):
@@ -460,7 +465,7 @@ def _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name) -> None:
     value = {s_: v for blk in blocks for s_, v in blk.pairs()}
     recip = {inv[j]: 1 / d[j] for j in range(n)}
 
-    def l(r: int, c: int) -> sp.Expr:
+    def lower_unit(r: int, c: int) -> sp.Expr:  # L with its unit diagonal
         return sp.Integer(1) if r == c else L.get((r, c), sp.Integer(0))
 
     def zero(e: sp.Expr) -> bool:
@@ -473,7 +478,7 @@ def _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name) -> None:
         for j in range(r + 1):
             # (L D L^T)_rj with one factor L_jc written as t_jc / d_c, and the
             # last term through the definitions of t_rj (or d_j) from A_rj.
-            lower = sum((l(r, c) * lval(j, c) * d[c] for c in range(j)), sp.Integer(0))
+            lower = sum((lower_unit(r, c) * lval(j, c) * d[c] for c in range(j)), sp.Integer(0))
             if r == j:
                 last = value[d[j]]
             else:
@@ -481,18 +486,24 @@ def _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name) -> None:
                 last = num.xreplace({num_s: value.get(num_s, num_s) for num_s in num.free_symbols})
             if not zero(lower + last - A[r, j]):
                 raise AssertionError(f"{name}: L D L^T != A at ({r + 1}, {j + 1})")
-    T = sp.Matrix(n, k, lambda r, c: ys[r, c] * inv[r] - sum(
-        (l(j, r) * target[j, c] for j in range(r + 1, n)), sp.Integer(0)))
+    T = sp.Matrix(
+        n,
+        k,
+        lambda r, c: (
+            ys[r, c] * inv[r]
+            - sum((lower_unit(j, r) * target[j, c] for j in range(r + 1, n)), sp.Integer(0))
+        ),
+    )
     ymap = {ys[r, c]: Y[r, c] for r in range(n) for c in range(k) if ys[r, c] != 0}
     for r in range(n):
         for c in range(k):
-            earlier = sum((l(r, j) * ys[j, c] for j in range(r)), sp.Integer(0))
+            earlier = sum((lower_unit(r, j) * ys[j, c] for j in range(r)), sp.Integer(0))
             ysym = B[r, c] - earlier  # row r of L Y = B, solved for Y_r
             if not zero(ysym.xreplace(ymap) - Y[r, c]):
                 raise AssertionError(f"{name}: emitted Y is not the forward substitution")
             if not zero(ysym + earlier - B[r, c]) or (ys[r, c] == 0 and not zero(Y[r, c])):
                 raise AssertionError(f"{name}: L Y != B")
-            tail = sum((l(j, r) * target[j, c] for j in range(r + 1, n)), sp.Integer(0))
+            tail = sum((lower_unit(j, r) * target[j, c] for j in range(r + 1, n)), sp.Integer(0))
             back = d[r] * (T[r, c] + tail).xreplace(recip)
             if not zero(back - ys[r, c]):
                 raise AssertionError(f"{name}: D L^T X != Y")

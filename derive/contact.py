@@ -57,7 +57,6 @@ from derive.closed_form import (
     Step,
     block_eliminate,
     expand_blocks,
-    ldl_replacement,
     ldl_solve,
     linear_parts,
     make_block,
@@ -866,7 +865,7 @@ def _numeric_prescribed(
     Ic = mu_r * (w - dOmega.cross(q))
     at = dict(zip(s.Omega0, s.Lambda0 + dOmega, strict=True))
     paper_Ic = _pick(chain, "Ic")[0].value.xreplace(_sym_map(chain, "qdot0")).xreplace(at)
-    _check(Ic, paper_Ic, [*light, *c.blocks[:-len(new) - 2]], "I_c through dOmega0")
+    _check(Ic, paper_Ic, [*light, *c.blocks[: -len(new) - 2]], "I_c through dOmega0")
     c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
     c.blocks.extend(_pick(chain, "V0", "v0"))
     dH0 = _pick(chain, "dH0")[0]

@@ -289,9 +289,7 @@ def solve(s: LatchSymbols) -> ClosedForm:
         blocks=chain.blocks,
         equations=[latched],
         numeric_blocks=numeric_blocks,
-        numeric_outputs=[
-            replace(p, value=numeric_values.get(p.name, p.value)) for p in outputs
-        ],
+        numeric_outputs=[replace(p, value=numeric_values.get(p.name, p.value)) for p in outputs],
     )
 
 

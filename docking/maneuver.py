@@ -418,7 +418,8 @@ def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
     xs = np.asarray(xf, dtype=float)
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
-            "maneuver", "the integration produced non-finite values (see README, Numerical envelope)"
+            "maneuver",
+            "the integration produced non-finite values (see README, Numerical envelope)",
         )
     return xs
 

@@ -86,7 +86,9 @@ def norm(x) -> float:
 
 
 def err(x, ref) -> float:
-    return norm(np.asarray([mp.mpf(float(a)) - b for a, b in zip(np.ravel(x), np.ravel(ref))]))
+    return norm(
+        np.asarray([mp.mpf(float(a)) - b for a, b in zip(np.ravel(x), np.ravel(ref), strict=True)])
+    )
 
 
 # ---------------------------------------------------------------- the linear systems
@@ -136,8 +138,14 @@ def contact_system(d: dict, model: str, exact: bool) -> dict:
     qm = (u0 - U0) + cross(p, l0) - cross(P, L0)
     if exact:  # the definition: kinetic energy before minus after
         loss = (
-            M * U0.dot(U0) + L0.dot(Sig) + m * u0.dot(u0) + l0.dot(sig)
-            - M * V0.dot(V0) - Om0.dot(I @ Om0) - m * v0.dot(v0) - om0.dot(iM @ om0)
+            M * U0.dot(U0)
+            + L0.dot(Sig)
+            + m * u0.dot(u0)
+            + l0.dot(sig)
+            - M * V0.dot(V0)
+            - Om0.dot(I @ Om0)
+            - m * v0.dot(v0)
+            - om0.dot(iM @ om0)
         ) / 2
     else:  # the work of the impulses from the LAPACK unknowns (more accurate)
         loss = Ic.dot(qc + qm) / 2 + tau.dot(nu0 + l0 - L0) / 2
@@ -219,8 +227,9 @@ def contact_case(rng: np.random.Generator, kappa: float, model: str) -> dict:
     I, RG = inertia(rng, M, kappa)
     i, rg = inertia(rng, m, kappa)
     d = {
-        "M": M, "I": I, "U0": 0.1 * rng.standard_normal(3), "Lambda0": 0.01 * rng.standard_normal(3),
-        "m": m, "i": i, "C": rotation(rng), "u0": 0.1 * rng.standard_normal(3),
+        "M": M, "I": I, "U0": 0.1 * rng.standard_normal(3),
+        "Lambda0": 0.01 * rng.standard_normal(3), "m": m, "i": i, "C": rotation(rng),
+        "u0": 0.1 * rng.standard_normal(3),
         "lambda0": 0.01 * rng.standard_normal(3),
         "main_point": RG * rng.uniform(0.5, 2) * direction(rng),
         "rendezvous_point": rg * rng.uniform(0.5, 2) * direction(rng),
@@ -260,7 +269,9 @@ def evaluate(name: str, d: dict) -> dict:
     args = [np.ravel(np.asarray(d[p[0]], dtype=float)) for p in gen.inputs]
     out = gen.function(*args)
     out = out if isinstance(out, (list, tuple)) else [out]
-    return {p[0]: np.ravel(np.asarray(o, dtype=float)) for p, o in zip(gen.outputs, out)}
+    return {
+        p[0]: np.ravel(np.asarray(o, dtype=float)) for p, o in zip(gen.outputs, out, strict=True)
+    }
 
 
 def check(closed: dict, lapack: dict, ref: dict, where: str) -> list[str]:
@@ -270,7 +281,9 @@ def check(closed: dict, lapack: dict, ref: dict, where: str) -> list[str]:
         e_c, e_l = err(closed[key], x_ref), err(lapack[key], x_ref)
         bound = FACTOR * e_l + FLOOR * norm(x_ref)
         if not e_c <= bound:
-            bad.append(f"{where} {key}: closed form {e_c:.3g}, LAPACK {e_l:.3g}, |ref| {norm(x_ref):.3g}")
+            bad.append(
+                f"{where} {key}: closed form {e_c:.3g}, LAPACK {e_l:.3g}, |ref| {norm(x_ref):.3g}"
+            )
     return bad
 
 
@@ -317,7 +330,10 @@ def test_latch_extreme_mass_ratio():
     d["I"] = d["I"] / np.trace(d["I"]) * 5e7 * 30.0
     d["i"] = d["i"] / np.trace(d["i"]) * 0.1 * 0.01
     bad = check(
-        evaluate("latch", d), latch_system(d, exact=False), latch_system(d, exact=True), "M=5e7 m=0.1"
+        evaluate("latch", d),
+        latch_system(d, exact=False),
+        latch_system(d, exact=True),
+        "M=5e7 m=0.1",
     )
     assert not bad, "\n".join(bad)
 
@@ -335,3 +351,122 @@ def test_first_integral_solve_as_accurate_as_lapack():
                 f"kappa={kappa:g} m/M={d['m'] / d['M']:.2g} case {n}",
             )
     assert not bad, "\n".join(bad)
+
+
+# ---------------------------------------------------------------- maneuver: H^c conserved
+def _independent_hc_drift(d: dict, rtol: float) -> float:
+    """Relative drift of H^c over the maneuver of the two-free-body formulation
+    (tests/independent.py, scipy DOP853) at ``rtol``."""
+    from scipy.integrate import solve_ivp  # noqa: PLC0415
+
+    from tests import independent as ind  # noqa: PLC0415
+
+    s = ind.from_scenario(d)
+    mo = ind.Prescribed(
+        s["T"], s["rho"], s["main_point"], s["sT"], s["C0"], s["CT"],
+        s["translation"], s["rotation"],
+    )  # fmt: skip
+    start = mo.at(0.0)
+    c = ind.solve_contact(
+        s["M"], s["I"], s["m"], s["i"], s["C0"], s["U0"], s["Lambda0"], s["u0"],
+        s["lambda0"], s["main_point"], s["rho"], start["sdot"], start["nu"],
+    )  # fmt: skip
+    bodies = ind.TwoBodies(s["M"], s["I"], s["m"], s["i"], mo, s["forces"], s["g"])
+    quat0, omega0 = ind.mat_to_quat(s["C0"]), s["C0"].T @ c["omega0"]
+    y0 = np.concatenate([c["V0"], c["v0"], [1, 0, 0, 0], c["Omega0"], quat0, omega0])
+    t = np.linspace(0.0, s["T"], 21)
+    sol = solve_ivp(bodies.rhs, (0.0, s["T"]), y0, method="DOP853", t_eval=t, rtol=rtol,
+                    atol=rtol * 1e-3)  # fmt: skip
+    assert sol.success, sol.message
+    mu = s["M"] * s["m"] / (s["M"] + s["m"])
+    H = []
+    for tk, y in zip(t, sol.y.T, strict=True):
+        RM, Rm = ind.qmat(y[6:10]), ind.qmat(y[13:17])
+        q = RM @ mo.at(tk)["q"]
+        H.append(
+            RM @ s["I"] @ y[10:13] + Rm @ s["i"] @ y[17:20] + mu * np.cross(q, y[3:6] - y[0:3])
+        )
+    H = np.array(H)
+    return float(np.max(np.linalg.norm(H - H[0], axis=1)) / np.linalg.norm(H[0]))
+
+
+@pytest.mark.parametrize(
+    "kappa, ratio",
+    [(1e2, 1.0), (1e4, 1e-3), (1e6, 1e3)],
+    ids=["k1e2-r1", "k1e4-r1e-3", "k1e6-r1e3"],
+)
+def test_maneuver_conserves_hc_as_well_as_two_free_bodies(kappa, ratio):
+    """Force-free maneuver: H^c about the CMC (inertial) is constant, Eq. (17).
+    Its drift through the runtime -- first integral (default) and Eq. (16)
+    integrated for Omega_dot ("rates") -- stays within 30x the drift of the
+    independent two-body formulation at the same rtol (plus 1e-13)."""
+    from docking.maneuver import integrate  # noqa: PLC0415
+    from docking.scenario import Scenario  # noqa: PLC0415
+    from docking.simulate import simulate  # noqa: PLC0415
+    from tests import independent as ind  # noqa: PLC0415
+
+    rtol = 1e-10
+    rng = np.random.default_rng(int(np.log10(kappa)) * 10 + 3)
+    d = ind.random_scenario(rng, "minimum-jerk", "constant-rate", n_forces=0, gravity=False,
+                            samples=21)  # fmt: skip
+    M = d["main"]["mass"]
+    d["rendezvous"]["mass"] = m = M * ratio
+    d["main"]["inertia"] = inertia(rng, M, kappa)[0].tolist()
+    d["rendezvous"]["inertia"] = inertia(rng, m, kappa)[0].tolist()
+    d["maneuver"]["rtol"] = rtol
+    theirs = _independent_hc_drift(d, rtol)
+    sc = Scenario.from_dict(d)
+    res = simulate(sc)
+    c = res.contact
+    H0 = np.linalg.norm(c.H0c)
+    first = float(np.max(np.linalg.norm(res.maneuver.Hc - c.H0c, axis=1)) / H0)
+    rates = integrate(
+        main_mass=M, main_inertia=sc.main.inertia, rendezvous_mass=m,
+        rendezvous_inertia=sc.rendezvous.inertia, Omega0=c.Omega0,
+        VC0=(M * c.V0 + m * c.v0) / (M + m), H0c=c.H0c, motion=sc.motion(), samples=21,
+        rtol=rtol, formulation="rates",
+    )  # fmt: skip
+    drift = float(np.max(np.linalg.norm(rates.Hc - c.H0c, axis=1)) / H0)
+    bound = FACTOR * theirs + FLOOR
+    print(f"H^c drift: first integral {first:.2e}, rates {drift:.2e}, two free bodies {theirs:.2e}")
+    assert first <= bound, (first, theirs)
+    assert drift <= bound, (drift, theirs)
+
+
+# ---------------------------------------------------------------- emitted == paper's arrangement
+@pytest.fixture(scope="module")
+def forms():
+    from derive.registry import derivations  # noqa: PLC0415
+
+    return {name: build() for name, build in derivations().items()}
+
+
+def _chain_values(blocks, outputs, point):
+    env = dict(point)
+    for blk in blocks:
+        for sym, val in blk.pairs():
+            env[sym] = val.xreplace(env)  # exact rationals: evaluates as it goes
+    return {p.name: [e.xreplace(env) for e in p.flat()] for p in outputs}
+
+
+def test_emitted_arrangement_equals_the_papers_exactly(forms):
+    """Every emitted function has its own stable arrangement (derive proves it
+    equal to the paper's chain symbolically when it builds it; the golden test
+    keeps generated/ equal to what derive emits).  Independently of those
+    proofs: both chains give the same outputs, exactly, at a rational point."""
+    import sympy as sp  # noqa: PLC0415
+
+    for name, cf in forms.items():
+        assert cf.numeric_blocks is not None, name
+        symbols = sorted({s for p in cf.inputs for s in p.value.free_symbols}, key=str)
+        point = {s: sp.Rational(3 + 7 * k % 23, 5 + k % 11) for k, s in enumerate(symbols)}
+        paper = _chain_values(cf.blocks, cf.outputs, point)
+        emitted = _chain_values(cf.emitted_blocks, cf.emitted_outputs, point)
+        for key in paper:
+            assert all(
+                sp.Rational(a) == sp.Rational(b)
+                for a, b in zip(paper[key], emitted[key], strict=True)
+            ), (
+                name,
+                key,
+            )
