@@ -231,8 +231,8 @@ def _turn_check(Omega0: np.ndarray, T: float, rtol: float, method: str) -> None:
             "maneuver.duration",
             f"M would turn about {theta:.3g} rad (|Omega0| = {np.linalg.norm(Omega0):.3g} rad/s "
             f"for T = {T:.6g} s), about {steps:.2g} integrator steps at rtol = {rtol:g}; "
-            f"the envelope is {_MAX_STEPS:,} steps (see README, Numerical envelope): shorten "
-            "the maneuver or loosen maneuver.rtol",
+            f"the envelope is {_MAX_STEPS:,} steps (README: 'Numerical accuracy and "
+            "envelope'): shorten the maneuver or loosen maneuver.rtol",
         )
 
 
@@ -404,9 +404,9 @@ def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
     T = float(P[_P_T])
     hint = (
         f"the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps or "
-        "smaller steps than the integrator can take (see README, Numerical envelope): shorten "
-        "maneuver.duration, loosen maneuver.rtol, or for stiff control gains use "
-        "maneuver.method = 'cvodes'"
+        "smaller steps than the integrator can take (README: 'Numerical accuracy and "
+        "envelope'): shorten maneuver.duration, loosen maneuver.rtol, or for stiff control "
+        "gains use maneuver.method = 'cvodes'"
     )
     try:
         xf = integ(x0=x0, p=P)["xf"]
@@ -419,7 +419,8 @@ def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
             "maneuver",
-            "the integration produced non-finite values (see README, Numerical envelope)",
+            "the integration produced non-finite values "
+            "(README: 'Numerical accuracy and envelope')",
         )
     return xs
 
