@@ -110,7 +110,7 @@ def run_one(d: dict) -> str:
     return "ok"
 
 
-def sweep(n: int, seed: int = 1200) -> dict[str, int]:
+def sweep(n: int, seed: int = 1200, progress: int = 0) -> dict[str, int]:
     rng = np.random.default_rng(seed)
     tally: dict[str, int] = {}
     for k in range(n):
@@ -120,6 +120,8 @@ def sweep(n: int, seed: int = 1200) -> dict[str, int]:
         tally[key] = tally.get(key, 0) + 1
         if not (outcome == "ok" or outcome.startswith("named")):
             print(f"case {k}: {outcome}", file=sys.stderr)
+        if progress and (k + 1) % progress == 0:
+            print(f"{k + 1} cases: {tally}", file=sys.stderr, flush=True)
     return tally
 
 
@@ -209,6 +211,7 @@ def test_absurd_duration_is_a_named_error(tmp_path, capsys):
 
 if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 1200
-    result = sweep(n)
+    seed = int(sys.argv[2]) if len(sys.argv) > 2 else 1200
+    result = sweep(n, seed, progress=50)
     print(result)
     sys.exit(0 if all(k == "ok" or k.startswith("named") for k in result) else 1)
