@@ -23,6 +23,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 MODULES: tuple[str, ...] = (
     "benchmarks.targets",
     "benchmarks.contact",
+    "benchmarks.accuracy_cost",
     "benchmarks.docking",
     "benchmarks.sweep",
     "benchmarks.cli",

@@ -57,6 +57,7 @@ from derive.closed_form import (
     Step,
     block_eliminate,
     expand_blocks,
+    ldl_solve,
     linear_parts,
     make_block,
     recognise,
@@ -712,6 +713,11 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
             "energy loss, emitted form",
         )
     blocks = [*defs, *chain.blocks]
+    numeric = (
+        _numeric_prescribed(s, defs, chain.blocks)
+        if model == "prescribed"
+        else _numeric_torque_free(s, defs, chain.blocks, res)
+    )
 
     inputs = [
         *mass_ports(s.main),
@@ -808,7 +814,134 @@ def solve(s: ContactSymbols, model: str) -> ClosedForm:
         outputs=outputs,
         blocks=blocks,
         equations=list(eqs),
+        numeric_blocks=numeric,
     )
+
+
+# --------------------------------------------------------------------------
+# The arrangements emitted for CasADi (numerically stable, proven equal)
+
+
+def _pick(blocks: Sequence[Block], *names: str) -> list[Block]:
+    return [next(b for b in blocks if b.name == n) for n in names]
+
+
+def _numeric_prescribed(
+    s: ContactSymbols, defs: list[Block], chain: Sequence[Block]
+) -> list[Block] | None:
+    """Eq. (2) solved for the *change* dΩ = Ω0 - Λ0 by LDL^T:
+
+        I_0^c dΩ = i' (λ0 - Λ0 - ν0) + μ_r q x w,   w = (u0 - U0) - q̇'_0 - Λ0 x q,
+
+    then I_c = μ_r (w - dΩ x q), ΔH0 = I dΩ.  Why: with the cofactor solution
+    the loss grows with the square of the condition number of I_0^c, and
+    I Ω0 - Σ0 cancels when M >> m; here nothing cancels and the 3x3 solve is
+    backward stable.  Proof: I_0^c Λ0 + rhs = b0 identically (any symmetric
+    i'), ldl_solve proves I_0^c dΩ = rhs, and I_c, ΔH0 through dΩ equal the
+    paper's with Ω0 = Λ0 + dΩ.
+    """
+    if active(s.Omega0) != [0, 1, 2]:
+        return None  # planar specialisations are not emitted
+    mu_r = _sym(defs, "mu_r")[0]
+    q, iM, du0 = _sym(defs, "q"), _sym(defs, "iM"), _sym(defs, "du0")
+    J0, b0 = _sym(chain, "J0"), _sym(chain, "b0")
+    light = _light([*defs, *chain])
+    c = _Chain([*_pick(chain, "qdotp0", "J0")])
+    qdotp0 = _sym(chain, "qdotp0")
+    w = c.add(
+        BlockSpec("w", "relative velocity to remove: (u0 - U0) - qdot'_0 - Lambda0 x q"),
+        du0 - qdotp0 - s.Lambda0.cross(q),
+    ).symbols
+    rhs = c.add(
+        BlockSpec("c0", "right-hand side of I_0^c dOmega0 = c0"),
+        iM * ((s.lambda0 - s.Lambda0) - s.nu0) + mu_r * q.cross(w),
+    ).symbols
+    _check(J0 * s.Lambda0 + rhs, b0, [*light, *c.blocks], "I_0^c Lambda0 + c0 = b0")
+    dOmega = rotation("dOmega0")
+    new, _ = ldl_solve("dOmega0", J0, rhs, "I_0^c dOmega0 = c0", dOmega)
+    c.blocks.extend(new)
+    c.own("Omega0", s.Omega0, s.Lambda0 + dOmega, "Omega0 just after contact")
+    c.blocks.extend(_pick(chain, "omega0"))
+    Ic = mu_r * (w - dOmega.cross(q))
+    at = dict(zip(s.Omega0, s.Lambda0 + dOmega, strict=True))
+    paper_Ic = _pick(chain, "Ic")[0].value.xreplace(_sym_map(chain, "qdot0")).xreplace(at)
+    _check(Ic, paper_Ic, [*light, *c.blocks[: -len(new) - 2]], "I_c through dOmega0")
+    c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
+    c.blocks.extend(_pick(chain, "V0", "v0"))
+    dH0 = _pick(chain, "dH0")[0]
+    _check(
+        s.main.inertia * dOmega,
+        expand_blocks(dH0.value, _pick(chain, "H0")).xreplace(at),
+        light,
+        "Delta H0 through dOmega0",
+    )
+    c.own("dH0", dH0.symbols, s.main.inertia * dOmega, dH0.description)
+    c.blocks.extend(_pick(chain, "tau_c"))
+    return [*defs, *c.blocks]
+
+
+def _sym_map(blocks: Sequence[Block], name: str) -> dict[sp.Symbol, sp.Expr]:
+    return dict(_pick(blocks, name)[0].pairs())
+
+
+def _numeric_torque_free(
+    s: ContactSymbols, defs: list[Block], chain: Sequence[Block], res: Sequence[sp.Matrix]
+) -> list[Block] | None:
+    """The appendix solved for the changes of both angular velocities,
+    z = (Ω0 - Λ0, ω0 - λ0), by LDL^T of the 6x6 SPD system
+
+        (diag(I, i') + μ_r Bᵀ B) z = -μ_r Bᵀ b0,   B = [-[P]x, [p]x],
+
+    then I_c = μ_r (b0 + B z) (Eq. 3 with Eqs. 1, 9).  Why: the paper's K0
+    holds [p]xᵀ i'⁻¹ [p]x, which for a slender body is huge along one
+    direction; forming it rounds away the rest of K0, and the error grows
+    with the square of i's condition number (slip of the contact point
+    1.7e-7 m/s at principal moments (1e-3, 1e3, 1e3)).  The 6x6 matrix is the
+    generalised inertia of the two rotations, positive definite whatever the
+    bodies, and never inverted.  Proof: with z free, I_c as above, V0, v0
+    from Eqs. (9), (1), the residuals of Eqs. (1), (3), (9) vanish
+    identically and those of Eqs. (2'), (4') are the rows of the 6x6 system;
+    ldl_solve proves that system solved; the governing equations have one
+    solution, which the paper's closed form is.
+    """
+    if active(s.Ic) != [0, 1, 2]:
+        return None
+    M, m = s.main.mass, s.rdv.mass
+    mu_r = _sym(defs, "mu_r")[0]
+    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
+    b0 = _pick(chain, "b0")[0]
+    c = _Chain([])
+    B = sp.Matrix.hstack(-skew(P), skew(p))
+    K6 = c.add(
+        BlockSpec(
+            "K6",
+            "generalised inertia of the two rotations at contact, diag(I, i') + mu_r B^T B",
+            symmetric=True,
+        ),
+        sp.diag(s.main.inertia, iM) + mu_r * B.T * B,
+    ).symbols
+    c.blocks.append(b0)
+    rhs = c.add(
+        BlockSpec("c6", "right-hand side of K6 z = c6, -mu_r B^T b0"), -mu_r * B.T * b0.symbols
+    ).symbols
+    z = sp.Matrix([sp.Symbol(f"z_{k + 1}", real=True) for k in range(6)])
+    Ic = mu_r * (b0.symbols + B * z)
+    sub = dict(zip(s.Omega0, s.Lambda0 + z[:3, 0], strict=True))
+    sub |= dict(zip(s.omega0, s.lambda0 + z[3:, 0], strict=True))
+    sub |= dict(zip(s.V0, s.U0 + Ic / M, strict=True)) | dict(zip(s.v0, s.u0 - Ic / m, strict=True))
+    sub |= dict(zip(s.Ic, Ic, strict=True))
+    rows = K6 * z - rhs
+    light = _light([*defs, *c.blocks])
+    # res: (1), (2'), (3), (4'), (9); (2') and (4') are after - before.
+    want = [sp.zeros(3, 1), rows[:3, 0], sp.zeros(3, 1), rows[3:, 0], sp.zeros(3, 1)]
+    for k, (r, w) in enumerate(zip(res, want, strict=True)):
+        _check(r.xreplace(sub), w, light, f"torque-free residual {k} through K6")
+    new, _ = ldl_solve("z", K6, rhs, "K6 z = c6", z)
+    c.blocks.extend(new)
+    c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
+    c.own("Omega0", s.Omega0, s.Lambda0 + z[:3, 0], "Omega0 just after contact, Eq. (2')")
+    c.own("omega0", s.omega0, s.lambda0 + z[3:, 0], "omega0 just after contact, Eq. (4')")
+    return [*defs, *c.blocks, *_pick(chain, "V0", "v0", "H0")]
 
 
 @register("contact_prescribed")
