@@ -334,6 +334,11 @@ def _motion_values(scenario) -> dict[str, np.ndarray]:
     return out
 
 
+@functools.lru_cache(maxsize=64)
+def _slots(st: Structure) -> dict[str, Slot]:
+    return {s.name: s for s in layout(st)}
+
+
 def pack(scenario, st: Structure | None = None) -> np.ndarray:
     """p of a :class:`~docking.Scenario` (validated as it was built)."""
     st = structure(scenario) if st is None else st
@@ -684,10 +689,8 @@ def evaluate(
                 f"engine: the evaluation failed in case {int(index[j])}: {exc}"
             ) from exc
         if failed:
-            raise RuntimeError(
-                f"engine: the integrator failed in case {int(index[j])} "
-                "(step limit or step size underflow)"
-            )
+            T = float(p[j, _slots(st)["T"].start]) if st.maneuver else float("nan")
+            raise mv.integration_failure(T, f"sample {int(index[j])}: ")
     out, k = {}, 0
     for name, sz in zip(names, sizes, strict=True):
         out[name] = packed[:, k : k + sz]
@@ -863,6 +866,7 @@ def run(scenario, compiled: Compiled = "cached"):
         (s.key or s.name, p[s.start : s.stop].reshape(s.shape), len(s.shape)) for s in layout(st)
     ]
     fn = function(st, compiled)  # named outputs: a warm start builds no graph
+    T = float(p[_slots(st)["T"].start]) if st.maneuver else 0.0
     try:
         out, flat = _call_one(fn, p)
     except RuntimeError as exc:
@@ -872,9 +876,14 @@ def run(scenario, compiled: Compiled = "cached"):
                 extreme[0].split(":", 1)[0],
                 f"drives the maneuver out of floating-point range ({exc}): " + "; ".join(extreme),
             ) from exc
+        if st.maneuver:
+            raise mv.integration_failure(T) from exc
         raise
     if not np.all(np.isfinite(flat)):
         check_finite("docking", out, named, None)
+    if st.maneuver:
+        # the step-budget verdict of maneuver.integrate, whatever the output samples
+        mv.check_turns(out["contact_Omega0"], T, st.rtol, st.method)
     return results(st, out, p)
 
 

@@ -225,7 +225,7 @@ def _opts(method: str, rtol: float) -> dict:
     return {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol, "max_num_steps": _MAX_STEPS}
 
 
-def _turn_check(Omega0: np.ndarray, T: float, rtol: float, method: str) -> None:
+def check_turns(Omega0: np.ndarray, T: float, rtol: float, method: str) -> None:
     """Refuse, before integrating, a maneuver that cannot fit the step budget.
 
     M turns about |Omega0| T radians, and an explicit integrator must resolve
@@ -415,7 +415,7 @@ def integrate(
         )
     first_integral = formulation == "first-integral" or (formulation == "auto" and not forced)
     T = motion.duration
-    _turn_check(Om0, T, rtol, method)
+    check_turns(Om0, T, rtol, method)
     vs = _velocity_scale(motion, g, VC0)
     base = np.concatenate(
         [
@@ -450,24 +450,31 @@ def integrate(
     return _result(res, T, samples)
 
 
+def integration_failure(T: float, case: str = "") -> v.InputError:
+    """The error for an integrator that failed on valid input: the scenario is
+    too long, too fast or too stiff for the method (CLI exit 2, naming the keys
+    to change), never a bare casadi error.  ``case`` names a sweep sample."""
+    return v.InputError(
+        "maneuver.duration",
+        f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
+        "or smaller steps than the integrator can take (README: 'Numerical accuracy and "
+        "envelope'): shorten maneuver.duration, loosen maneuver.rtol, or for stiff control "
+        "gains use maneuver.method = 'cvodes'",
+    )
+
+
 def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
     """Integrate; a failure of the integrator on valid input is the scenario's
     (too long, too fast or too stiff for the method), reported as an
     InputError naming the keys to change (CLI exit 2), never a bare casadi error."""
     T = float(P[_P_T])
-    hint = (
-        f"the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps or "
-        "smaller steps than the integrator can take (README: 'Numerical accuracy and "
-        "envelope'): shorten maneuver.duration, loosen maneuver.rtol, or for stiff control "
-        "gains use maneuver.method = 'cvodes'"
-    )
     try:
         xf = integ(x0=x0, p=P)["xf"]
     except RuntimeError as exc:
-        raise v.InputError("maneuver.duration", hint) from exc
+        raise integration_failure(T) from exc
     steps = integ.stats().get("n_steps", 0)
     if steps > _MAX_STEPS:  # the same verdict for any number of output samples
-        raise v.InputError("maneuver.duration", hint)
+        raise integration_failure(T)
     xs = np.asarray(xf, dtype=float)
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
@@ -608,6 +615,8 @@ __all__ = [
     "initial_state",
     "integrate",
     "integrator_options",
+    "check_turns",
+    "integration_failure",
     "model",
     "parameter_vector",
     "state_size",

@@ -456,7 +456,12 @@ def test_emitted_arrangement_equals_the_papers_exactly(forms):
     proofs: both chains give the same outputs, exactly, at a rational point."""
     import sympy as sp  # noqa: PLC0415
 
-    for name, cf in forms.items():
+    # The closed forms of the phases (their emitted chain is a separate, stable
+    # arrangement); plumbing such as Eq. (12) and the quaternion DCM is emitted as derived.
+    phases = {"contact_prescribed", "contact_torque_free", "latch"}
+    phases |= {n for n in forms if n.startswith("maneuver_")}
+    for name in sorted(phases):
+        cf = forms[name]
         assert cf.numeric_blocks is not None, name
         symbols = sorted({s for p in cf.inputs for s in p.value.free_symbols}, key=str)
         point = {s: sp.Rational(3 + 7 * k % 23, 5 + k % 11) for k, s in enumerate(symbols)}

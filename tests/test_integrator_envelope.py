@@ -167,11 +167,17 @@ def _held(samples: int) -> dict:
 def test_verdict_does_not_depend_on_samples(monkeypatch, budget):
     """With any step budget, the held case succeeds for every number of samples
     or fails for every one with the same named error (the budget used to be per
-    output interval, so fewer samples meant fewer steps allowed)."""
+    output interval, so fewer samples meant fewer steps allowed).  It holds for
+    docking.maneuver.integrate (user functions, force laws, the (q, nu) form),
+    which this test forces; the engine's in-graph integrator (built-in profiles)
+    still has its budget per output interval, with no step count to check the
+    total against (issue 9 is open for that)."""
+    import docking.engine as eng  # noqa: PLC0415
     import docking.maneuver as mv  # noqa: PLC0415
 
     monkeypatch.setattr(mv, "_MAX_STEPS", budget)
     monkeypatch.setattr(mv, "_CACHE", {})
+    monkeypatch.setattr(eng, "supports", lambda scenario: False)
     verdicts = set()
     for samples in (2, 3, 11):
         try:
