@@ -239,6 +239,9 @@ SWEEP_OUTPUTS: dict[str, str | None] = {
     "theta_T": "maneuver.theta_T",
     "peak_mechanism_force": None,  # a maximum over time: not differentiable
     "peak_mechanism_torque": None,
+    "peak_port_force": None,
+    "peak_port_moment": None,
+    "peak_control_force": None,
     "latch_impulse": "latch.impulse",
     "latch_torque": "latch.torque",
     "latch_energy_loss": "latch.energy_loss",

@@ -51,6 +51,9 @@ ROUNDOFF = 1e-9
 SWEEP_COLUMNS: dict[str, str] = {
     "mechanism_force": "peak_mechanism_force",
     "mechanism_torque": "peak_mechanism_torque",
+    "port_force": "peak_port_force",
+    "port_moment": "peak_port_moment",
+    "control_force": "peak_control_force",
     "contact_impulse": "contact_impulse",
     "contact_torque": "contact_torque",
     "latch_impulse": "latch_impulse",
@@ -79,16 +82,25 @@ class LimitExceeded(Exception):
 # --------------------------------------------------------------------------
 
 
-def port_frame(scenario) -> tuple[np.ndarray, np.ndarray]:
+def port_frame(
+    scenario, main_points: Mapping[str, np.ndarray] | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """(r_p, C_p): the interface point [m, main axes] and port -> main DCM.
 
     Defaults: ``latch.main_point`` (``contact.main_point`` without a latch)
-    and the identity."""
+    and the identity.  ``main_points`` ({"latch.main_point": ...,
+    "contact.main_point": ...}) replaces the scenario's values of those keys:
+    a sweep passes its per-sample (n, 3) points, so a port point not given
+    follows a dispersed latch point (the port is a fixed point of M's
+    mechanism; ``port.point`` itself is not dispersible)."""
     port = getattr(scenario, "port", None)
     point = None if port is None else port.point
     if point is None:
         la = scenario.latch
-        point = la.main_point if la is not None else scenario.contact.main_point
+        key = "latch.main_point" if la is not None else "contact.main_point"
+        point = (main_points or {}).get(key)
+        if point is None:
+            point = la.main_point if la is not None else scenario.contact.main_point
     C_p = np.eye(3) if port is None else np.asarray(port.attitude, dtype=float)
     return np.asarray(point, dtype=float), C_p
 
@@ -109,7 +121,15 @@ def at_port(
     n = np.asarray(moment, dtype=float)
     arm = -np.asarray(r_p, dtype=float) if point is None else np.asarray(point) - r_p
     n_p = n + np.cross(np.broadcast_to(arm, f.shape), f)
-    return f @ C_p, n_p @ C_p  # rows: (C_pᵀ x)ᵀ = xᵀ C_p
+    return _rotate_back(C_p, f), _rotate_back(C_p, n_p)
+
+
+def _rotate_back(C_p: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """C_pᵀ x for rows x (..., 3), summed in a fixed order: the same bits for
+    any batch shape or memory layout (a matmul's BLAS kernel may not be), so a
+    sweep record equals simulate()'s to the bit."""
+    C = np.asarray(C_p, dtype=float)
+    return x[..., 0:1] * C[0] + x[..., 1:2] * C[1] + x[..., 2:3] * C[2]
 
 
 def port_loads(result) -> dict[str, dict[str, np.ndarray]]:
@@ -514,12 +534,14 @@ def sweep_roundoff(columns: Mapping[str, np.ndarray], scenario: Mapping | None =
         pts = [
             scenario.get("contact", {}).get("main_point"),
             scenario.get("latch", {}).get("main_point"),
+            (scenario.get("port") or {}).get("point"),
         ]
         L = max([float(np.linalg.norm(x)) for x in pts if x is not None] + [1e-300])
         T = float(scenario.get("maneuver", {}).get("duration", 1.0))
     imp = top("contact_impulse", "latch_impulse")
     tor = max(top("contact_torque", "latch_torque"), imp * L)
-    force = max(top("peak_mechanism_force"), imp / T)
+    force = max(top("peak_mechanism_force", "peak_port_force", "peak_control_force"), imp / T)
+    moment = max(top("peak_mechanism_torque", "peak_port_moment"), force * L)
     scale = {
         "contact_impulse": imp,
         "latch_impulse": imp,
@@ -528,7 +550,10 @@ def sweep_roundoff(columns: Mapping[str, np.ndarray], scenario: Mapping | None =
         "contact_energy_loss": top("contact_energy_loss", "latch_energy_loss"),
         "latch_energy_loss": top("contact_energy_loss", "latch_energy_loss"),
         "peak_mechanism_force": force,
-        "peak_mechanism_torque": max(top("peak_mechanism_torque"), force * L),
+        "peak_mechanism_torque": moment,
+        "peak_port_force": force,
+        "peak_port_moment": moment,
+        "peak_control_force": force,
         "theta_T": math.pi,
     }
     return [k for k, sc in scale.items() if k in columns and is_roundoff(columns[k], sc)]

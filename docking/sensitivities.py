@@ -124,7 +124,13 @@ _TIME_HISTORIES = (
     "mechanism_torque",
 )
 #: Maxima over time (the sweep's records): not differentiable.
-_MAXIMA = ("peak_mechanism_force", "peak_mechanism_torque")
+_MAXIMA = (
+    "peak_mechanism_force",
+    "peak_mechanism_torque",
+    "peak_port_force",
+    "peak_port_moment",
+    "peak_control_force",
+)
 
 
 def output_keys(scenario=None) -> tuple[str, ...]:

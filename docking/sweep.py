@@ -15,7 +15,8 @@ Per chunk:
    machine) called once per case through zero-copy buffers, so a case's
    result does not depend on its chunk-mates and equals, bit for bit,
    :func:`docking.simulate.simulate` of the same dispersed scenario;
-3. the records: norms and components of the loads, θ_T, peak mechanism loads.
+3. the records: norms and components of the loads, θ_T, peak mechanism,
+   port (:func:`docking.report.at_port`) and control loads.
 
 Chunks run in this process (``workers=1``), in a local pool of processes
 (``workers=K``), or on an existing Dask cluster (``scheduler="tcp://..."``).
@@ -38,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from docking import _paths, engine
+from docking import _paths, engine, report
 from docking import dispersions as ds
 from docking._validate import InputError, short
 from docking.profiles import axis_angle, relative_rotation
@@ -64,6 +65,9 @@ OUTPUTS: dict[str, str] = {
     "theta_T": "|theta(T)|, M's rotation during the maneuver [rad]",
     "peak_mechanism_force": "max over the maneuver of |mechanism force on M| [N]",
     "peak_mechanism_torque": "max over the maneuver of |mechanism torque on M| [N m]",
+    "peak_port_force": "max over the maneuver of |port_force|, mechanism force at [port] [N]",
+    "peak_port_moment": "max over the maneuver of |port_moment|, about the interface point [N m]",
+    "peak_control_force": "max over the maneuver and the forces of |control force on M| [N]",
     "latch_impulse": "|I_L|, latch impulse on M, Eq. (31) [N s]",
     "latch_torque": "|tau_L|, concentrated latch torque on M, Eq. (32) [N m s]",
     "latch_energy_loss": "kinetic energy dissipated at latching [J]",
@@ -220,6 +224,8 @@ def _wanted(st: engine.Structure) -> list[str]:
         wanted += _MANEUVER_OUTPUTS
         if st.model != "torque-free":  # ν(0+) is only needed for the torque-free check
             wanted.remove("maneuver_nu")
+        if st.n_forces == 0:  # an empty output: peak_control_force is 0
+            wanted.remove("maneuver_control_force")
     if st.latch:
         wanted += _LATCH_OUTPUTS
     return wanted
@@ -316,6 +322,7 @@ _MANEUVER_OUTPUTS = (
     "maneuver_rotation_vector",
     "maneuver_mechanism_force",
     "maneuver_mechanism_torque",
+    "maneuver_control_force",
     "maneuver_nu",
 )
 _LATCH_OUTPUTS = ("latch_impulse", "latch_torque", "latch_energy_loss", "latch_OmegaC_T")
@@ -363,7 +370,13 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
             )
     m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS if k in out}
     _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
-    _maneuver_columns(rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"])
+    cf = m.get("control_force", np.zeros((n, S, 0))).reshape(n, S, st.n_forces, 3)
+    # the port point follows a dispersed latch (or contact) point unless [port] gives it
+    points = {k: val[k] for k in ("latch.main_point", "contact.main_point") if k in val}
+    port = report.port_frame(eng.scenario, points)
+    _maneuver_columns(
+        rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"], cf, port
+    )
     if not st.latch:
         return rec
     lt = {k.split("_", 1)[1]: out[k] for k in _LATCH_OUTPUTS}
@@ -372,11 +385,23 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     return rec
 
 
-def _maneuver_columns(rec: dict, rotation_vector, mechanism_force, mechanism_torque) -> None:
-    """θ_T and the peak mechanism loads from (n, samples, 3) arrays."""
+def _maneuver_columns(
+    rec: dict, rotation_vector, mechanism_force, mechanism_torque, control_force, port
+) -> None:
+    """θ_T and the peak mechanism, port and control loads from (n, samples, 3)
+    arrays, control_force (n, samples, forces, 3) and port = (r_p, C_p), r_p
+    (3,) or per case (n, 3) (:func:`docking.report.port_frame`)."""
+    n = rotation_vector.shape[0]
     rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
     rec["peak_mechanism_force"] = np.linalg.norm(mechanism_force, axis=2).max(axis=1)
     rec["peak_mechanism_torque"] = np.linalg.norm(mechanism_torque, axis=2).max(axis=1)
+    r_p, C_p = port
+    r_p = np.broadcast_to(r_p, (n, 3))[:, None, :]
+    f_p, n_p = report.at_port(r_p, C_p, mechanism_force, mechanism_torque)
+    rec["peak_port_force"] = np.linalg.norm(f_p, axis=2).max(axis=1)
+    rec["peak_port_moment"] = np.linalg.norm(n_p, axis=2).max(axis=1)
+    cf = np.linalg.norm(control_force, axis=3).reshape(n, -1)
+    rec["peak_control_force"] = cf.max(axis=1) if cf.shape[1] else np.zeros(n)
 
 
 def _latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
@@ -398,7 +423,12 @@ def records(result) -> dict[str, np.ndarray]:
     if result.maneuver is not None:
         m = result.maneuver
         _maneuver_columns(
-            rec, m.rotation_vector[None], m.mechanism_force[None], m.mechanism_torque[None]
+            rec,
+            m.rotation_vector[None],
+            m.mechanism_force[None],
+            m.mechanism_torque[None],
+            _control_forces(m),
+            report.port_frame(result.scenario),
         )
     if result.latch is not None:
         la = result.latch
@@ -412,6 +442,12 @@ def records(result) -> dict[str, np.ndarray]:
             },
         )
     return rec
+
+
+def _control_forces(m) -> np.ndarray:
+    """A ManeuverResult's control forces as (1, samples, forces, 3)."""
+    cf = np.asarray(m.control_force, dtype=float)
+    return cf[None] if cf.ndim == 3 else np.zeros((1, len(m.t), 0, 3))
 
 
 def _vector_columns(rec: dict, name: str, a: np.ndarray) -> None:

@@ -179,6 +179,7 @@ def test_simulate_and_sweep_give_bit_identical_records(tmp_path):
     path.write_text(loaded_idss_text() + DISPERSIONS)
     spec = sw.load_spec(path, seed=5)
     rec = sw.run_chunk(spec, 10, 16)
+    spec_inputs = [k for k in rec if k.split(".")[0] in ("main", "rendezvous", "contact", "latch")]
     for j, k in enumerate(range(10, 16)):
         r = simulate(sw.dispersed_scenario(spec, k))
         m = r.maneuver
@@ -199,7 +200,19 @@ def test_simulate_and_sweep_give_bit_identical_records(tmp_path):
             want[name] = np.linalg.norm(vec)
             for a, x in zip("xyz", vec, strict=True):
                 want[f"{name}.{a}"] = x
+        # No [port]: the port point is this sample's (dispersed) latch.main_point.
+        r_p, nominal_p = r.scenario.latch.main_point, spec.scenario["latch"]["main_point"]
+        assert np.max(np.abs(r_p - nominal_p)) > 1e-4
+        for point, same in ((r_p, True), (nominal_p, False)):
+            moment = np.linalg.norm(m.mechanism_torque - np.cross(point, m.mechanism_force), axis=1)
+            assert (abs(rec["peak_port_moment"][j] / moment.max() - 1) < 1e-12) == same, k
+        assert rec["peak_port_force"][j] == rec["peak_mechanism_force"][j]  # identity attitude
+        assert rec["peak_control_force"][j] == 0.0  # free drift
+        want["peak_port_force"] = want["peak_mechanism_force"]
         mine = sw.records(r)  # the sweep's reductions, applied to simulate()'s arrays
+        assert set(sw.OUTPUTS) <= set(mine) == set(rec) - {"sample"} - set(spec_inputs)
+        for name in ("peak_port_moment", "peak_control_force"):
+            assert rec[name][j] == mine[name][0], (name, k)
         for name, x in want.items():
             assert rec[name][j] == mine[name][0], (name, k)
             if "." in name:  # components: simulate()'s own numbers

@@ -466,3 +466,58 @@ def test_error_text_has_plain_numbers_and_option_names(capsys):
     assert "np.float64" not in str(err.value) and "3.5" in str(err.value)
     assert main(["sweep", "idss-3d", "-n", "2", "--seed", "-1"]) == 2
     assert "--seed" in capsys.readouterr().err
+
+
+@pytest.mark.usefixtures("compiled_cache")
+def test_sweep_port_and_control_force_limits_count_the_records_of_simulate(tmp_path, capsys):
+    import tomllib
+
+    from docking import sweep as sw
+    from tests.conftest import loaded_idss_text
+    from tests.test_sweep import DISPERSIONS
+
+    d = tomllib.loads(loaded_idss_text())
+    d["maneuver"]["samples"] = 51
+    d["maneuver"]["force"] = [  # two attitude controllers (pitch and yaw)
+        {"lever_arm": [-8.0, 2.0, 0.0], "direction": [0.0, 0.0, 1.0], "axis": [0.0, 1.0, 0.0],
+         "k_attitude": 2.0e3, "k_rate": 8.0e4},
+        {"lever_arm": [-8.0, 0.0, 1.5], "direction": [0.0, 1.0, 0.0], "axis": [0.0, 0.0, 1.0],
+         "k_attitude": -1.5e3, "k_rate": -6.0e4},
+    ]  # fmt: skip
+    C_p = axis_angle_matrix([0.2, 0.9, -0.4], 0.6)
+    r_p = np.array([8.7, 0.9, -0.6])  # off M's mass centre and off the latch point
+    d["port"] = {"point": r_p.tolist(), "attitude": C_p.tolist()}
+    nominal = simulate(Scenario.from_dict(d)).to_dict()["peaks"]
+    names = ("port_force", "port_moment", "control_force")
+    d["limits"] = {k: nominal[k]["value"] for k in names}
+    d.update(tomllib.loads(DISPERSIONS))
+    path, out = _write(tmp_path, d, "ported"), tmp_path / "r.parquet"
+    argv = ["sweep", str(path), "-n", "200", "--seed", "4", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "not in the sweep records" not in printed
+    cols = sw.read_records(out)
+    for k in names:
+        col = report.SWEEP_COLUMNS[k]
+        count = int(np.count_nonzero(cols[col] > d["limits"][k]))
+        assert 0 < count < 200, k
+        line = re.search(rf"^\s+{k}\s+>\s+\S+\s+\S+( m)?\s+(\d+) / 200\s", printed, re.M)
+        assert line and int(line.group(2)) == count, (k, printed)
+        assert report.exceedance(cols, d["limits"])[k]["count"] == count
+    # Each record's peaks: the port transform of simulate()'s loads, same dispersed sample.
+    spec = sw.load_spec(path, seed=4)
+    for j in (0, 57, 199):
+        m = simulate(sw.dispersed_scenario(spec, j)).maneuver
+        f, n = m.mechanism_force, m.mechanism_torque
+        f_p = f @ C_p  # rows of C_pᵀ f
+        n_p = (n - np.cross(r_p, f)) @ C_p
+        want = {
+            "peak_port_force": np.linalg.norm(f_p, axis=1).max(),
+            "peak_port_moment": np.linalg.norm(n_p, axis=1).max(),
+            "peak_control_force": np.linalg.norm(m.control_force, axis=2).max(),
+        }
+        assert want["peak_control_force"] > 1.0  # the controllers do work
+        for col, x in want.items():
+            assert cols[col][j] == pytest.approx(x, rel=1e-12, abs=0), (col, j)
+    units = {k: report.column_unit(k) for k in want}
+    assert units == {"peak_port_force": "N", "peak_port_moment": "N m", "peak_control_force": "N"}
