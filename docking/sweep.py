@@ -67,7 +67,7 @@ OUTPUTS: dict[str, str] = {
     "peak_mechanism_torque": "max over the maneuver of |mechanism torque on M| [N m]",
     "peak_port_force": "max over the maneuver of |port_force|, mechanism force at [port] [N]",
     "peak_port_moment": "max over the maneuver of |port_moment|, about the interface point [N m]",
-    "peak_control_force": "max over the maneuver and the forces of |control force on M| [N]",
+    "peak_control_force": "max over the maneuver and the forces (if any) of |control force| [N]",
     "latch_impulse": "|I_L|, latch impulse on M, Eq. (31) [N s]",
     "latch_torque": "|tau_L|, concentrated latch torque on M, Eq. (32) [N m s]",
     "latch_energy_loss": "kinetic energy dissipated at latching [J]",
@@ -224,7 +224,7 @@ def _wanted(st: engine.Structure) -> list[str]:
         wanted += _MANEUVER_OUTPUTS
         if st.model != "torque-free":  # ν(0+) is only needed for the torque-free check
             wanted.remove("maneuver_nu")
-        if st.n_forces == 0:  # an empty output: peak_control_force is 0
+        if st.n_forces == 0:  # no control forces: no peak_control_force column
             wanted.remove("maneuver_control_force")
     if st.latch:
         wanted += _LATCH_OUTPUTS
@@ -370,7 +370,7 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
             )
     m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS if k in out}
     _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
-    cf = m.get("control_force", np.zeros((n, S, 0))).reshape(n, S, st.n_forces, 3)
+    cf = m["control_force"].reshape(n, S, st.n_forces, 3) if st.n_forces else None
     # the port point follows a dispersed latch (or contact) point unless [port] gives it
     points = {k: val[k] for k in ("latch.main_point", "contact.main_point") if k in val}
     port = report.port_frame(eng.scenario, points)
@@ -389,8 +389,9 @@ def _maneuver_columns(
     rec: dict, rotation_vector, mechanism_force, mechanism_torque, control_force, port
 ) -> None:
     """θ_T and the peak mechanism, port and control loads from (n, samples, 3)
-    arrays, control_force (n, samples, forces, 3) and port = (r_p, C_p), r_p
-    (3,) or per case (n, 3) (:func:`docking.report.port_frame`)."""
+    arrays, control_force (n, samples, forces, 3) or None (no control forces:
+    no column) and port = (r_p, C_p), r_p (3,) or per case (n, 3)
+    (:func:`docking.report.port_frame`)."""
     n = rotation_vector.shape[0]
     rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
     rec["peak_mechanism_force"] = np.linalg.norm(mechanism_force, axis=2).max(axis=1)
@@ -400,8 +401,8 @@ def _maneuver_columns(
     f_p, n_p = report.at_port(r_p, C_p, mechanism_force, mechanism_torque)
     rec["peak_port_force"] = np.linalg.norm(f_p, axis=2).max(axis=1)
     rec["peak_port_moment"] = np.linalg.norm(n_p, axis=2).max(axis=1)
-    cf = np.linalg.norm(control_force, axis=3).reshape(n, -1)
-    rec["peak_control_force"] = cf.max(axis=1) if cf.shape[1] else np.zeros(n)
+    if control_force is not None:
+        rec["peak_control_force"] = np.linalg.norm(control_force, axis=3).max(axis=(1, 2))
 
 
 def _latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
@@ -444,10 +445,10 @@ def records(result) -> dict[str, np.ndarray]:
     return rec
 
 
-def _control_forces(m) -> np.ndarray:
-    """A ManeuverResult's control forces as (1, samples, forces, 3)."""
+def _control_forces(m) -> np.ndarray | None:
+    """A ManeuverResult's control forces as (1, samples, forces, 3) (None without any)."""
     cf = np.asarray(m.control_force, dtype=float)
-    return cf[None] if cf.ndim == 3 else np.zeros((1, len(m.t), 0, 3))
+    return cf[None] if cf.ndim == 3 and cf.shape[1] else None
 
 
 def _vector_columns(rec: dict, name: str, a: np.ndarray) -> None:

@@ -207,11 +207,12 @@ def test_simulate_and_sweep_give_bit_identical_records(tmp_path):
             moment = np.linalg.norm(m.mechanism_torque - np.cross(point, m.mechanism_force), axis=1)
             assert (abs(rec["peak_port_moment"][j] / moment.max() - 1) < 1e-12) == same, k
         assert rec["peak_port_force"][j] == rec["peak_mechanism_force"][j]  # identity attitude
-        assert rec["peak_control_force"][j] == 0.0  # free drift
+        assert "peak_control_force" not in rec  # free drift: no control forces
         want["peak_port_force"] = want["peak_mechanism_force"]
         mine = sw.records(r)  # the sweep's reductions, applied to simulate()'s arrays
-        assert set(sw.OUTPUTS) <= set(mine) == set(rec) - {"sample"} - set(spec_inputs)
-        for name in ("peak_port_moment", "peak_control_force"):
+        assert set(mine) == set(rec) - {"sample"} - set(spec_inputs)
+        assert set(sw.OUTPUTS) - set(mine) == {"peak_control_force"}
+        for name in ("peak_port_moment",):
             assert rec[name][j] == mine[name][0], (name, k)
         for name, x in want.items():
             assert rec[name][j] == mine[name][0], (name, k)

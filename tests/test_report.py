@@ -64,8 +64,9 @@ def test_port_loads_are_the_transform_of_the_mechanism_loads_for_a_rotated_offse
     assert _rel(C_p @ out["latch"]["port_torque"], ang) < 1e-12
     # Peaks are the maxima of the magnitudes over the samples.
     pk = out["peaks"]
-    k = int(np.argmax(np.linalg.norm(n_p, axis=1)))
-    assert pk["port_moment"] == {"value": float(np.linalg.norm(n_p[k])), "t": float(m.t[k])}
+    mag = np.linalg.norm(n_p, axis=1)
+    k = int(np.argmax(mag))
+    assert pk["port_moment"] == {"value": float(mag[k]), "t": float(m.t[k])}
     assert pk["latch_impulse"]["t"] == m.t[-1] and pk["contact_impulse"]["t"] == 0.0
 
 
@@ -507,7 +508,8 @@ def test_sweep_port_and_control_force_limits_count_the_records_of_simulate(tmp_p
     # Each record's peaks: the port transform of simulate()'s loads, same dispersed sample.
     spec = sw.load_spec(path, seed=4)
     for j in (0, 57, 199):
-        m = simulate(sw.dispersed_scenario(spec, j)).maneuver
+        res = simulate(sw.dispersed_scenario(spec, j))
+        m, mine = res.maneuver, sw.records(res)
         f, n = m.mechanism_force, m.mechanism_torque
         f_p = f @ C_p  # rows of C_pᵀ f
         n_p = (n - np.cross(r_p, f)) @ C_p
@@ -519,5 +521,6 @@ def test_sweep_port_and_control_force_limits_count_the_records_of_simulate(tmp_p
         assert want["peak_control_force"] > 1.0  # the controllers do work
         for col, x in want.items():
             assert cols[col][j] == pytest.approx(x, rel=1e-12, abs=0), (col, j)
+            assert cols[col][j] == mine[col][0], (col, j)  # simulate() and sweep: same bits
     units = {k: report.column_unit(k) for k in want}
     assert units == {"peak_port_force": "N", "peak_port_moment": "N m", "peak_control_force": "N"}

@@ -207,7 +207,9 @@ def test_cli_percentiles_match_numpy_on_the_written_file(sweep_file, tmp_path, c
     text = capsys.readouterr().out
     cols = sw.read_records(out)
     assert np.array_equal(cols["sample"], np.arange(400))
-    for name in sw.OUTPUTS:
+    outputs = [k for k in sw.OUTPUTS if k in cols]
+    assert set(sw.OUTPUTS) - set(outputs) == {"peak_control_force"}  # free drift: no forces
+    for name in outputs:
         a = cols[name]
         want = [np.percentile(a, p) for p in sw.PERCENTILES] + [a.max()]
         line = re.search(rf"^{name}\s+(.*)$", text, re.M)
@@ -218,7 +220,7 @@ def test_cli_percentiles_match_numpy_on_the_written_file(sweep_file, tmp_path, c
         assert list(exact.values()) == [float(w) for w in want]
     if suffix == ".csv":
         names = {p.name for p in plots.iterdir()}
-        for name in sw.OUTPUTS:
+        for name in outputs:
             assert f"hist_{name}.png" in names
         assert "scatter_contact_impulse.png" in names
 
