@@ -436,6 +436,8 @@ def _present(scenario: str, names) -> list[str]:
     for n in names:
         key = lc.SWEEP_OUTPUTS.get(n)
         phase_ok = key in have if key else sc.maneuver is not None
+        if n == "peak_control_force":  # a record column only with control forces
+            phase_ok = phase_ok and bool(sc.maneuver.forces)
         if phase_ok:
             keep.append(n)
     return keep
