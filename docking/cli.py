@@ -10,6 +10,7 @@ outputs are written through a temporary file and a rename.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import sys
 import warnings
@@ -30,6 +31,22 @@ EXIT_CODES: list[tuple[type[BaseException], int, str]] = [
     (InputError, EXIT_USAGE, "error"),
     (LimitExceeded, EXIT_LIMIT, "error"),
 ]
+
+
+#: ``--format`` of every command that draws figures.
+_FORMAT = click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["png", "svg"]),
+    default="png",
+    show_default=True,
+    help="Figure format.",
+)
+
+
+def _plot_option(help_: str):
+    """``--plot DIR`` with the command's own help text."""
+    return click.option("--plot", type=click.Path(path_type=Path), metavar="DIR", help=help_)
 
 
 @click.group(
@@ -73,14 +90,7 @@ def _load(spec: str):
 @click.option(
     "--plot", type=click.Path(path_type=Path), metavar="DIR", help="Write the figures into DIR."
 )
-@click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(["png", "svg"]),
-    default="png",
-    show_default=True,
-    help="Figure format.",
-)
+@_FORMAT
 @click.option(
     "--csv",
     "csv_dir",
@@ -232,12 +242,7 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     metavar="FILE",
     help="Write the per-sample records (.parquet or .csv).",
 )
-@click.option(
-    "--plot",
-    type=click.Path(path_type=Path),
-    metavar="DIR",
-    help="Write histograms and scatter plots into DIR.",
-)
+@_plot_option("Write histograms and scatter plots into DIR.")
 @click.option(
     "--method",
     type=click.Choice(["mc", "lincov", "both"]),
@@ -336,20 +341,8 @@ def sweep(
     metavar="FILE",
     help="Write the optimised scenario (TOML, runnable with docking run).",
 )
-@click.option(
-    "--plot",
-    type=click.Path(path_type=Path),
-    metavar="DIR",
-    help="Write the baseline and optimised profiles and loads into DIR.",
-)
-@click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(["png", "svg"]),
-    default="png",
-    show_default=True,
-    help="Figure format.",
-)
+@_plot_option("Write the baseline and optimised profiles and loads into DIR.")
+@_FORMAT
 @click.option("--quiet", is_flag=True, help="Do not show the solver's iterations.")
 def optimize(
     scenario: str,
@@ -464,20 +457,8 @@ def _present(scenario: str, names) -> list[str]:
     metavar="PATH|-",
     help="Write the derivatives as JSON ('-' = stdout, table suppressed).",
 )
-@click.option(
-    "--plot",
-    type=click.Path(path_type=Path),
-    metavar="DIR",
-    help="Tornado charts of the variance contributions (needs [dispersions]).",
-)
-@click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(["png", "svg"]),
-    default="png",
-    show_default=True,
-    help="Figure format.",
-)
+@_plot_option("Tornado charts of the variance contributions (needs [dispersions]).")
+@_FORMAT
 def sensitivity(
     scenario: str,
     outputs: tuple[str, ...],
@@ -576,6 +557,13 @@ def main(argv: list[str] | None = None) -> int:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
     if argv is None:
+        if code == EXIT_INTERRUPTED:
+            # Interpreter exit joins the process pool's manager thread, which can
+            # wait forever on the workers just stopped: the outputs are already
+            # discarded, so leave now.
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
         sys.exit(code)
     return code
 

@@ -544,18 +544,20 @@ def output_names(st: Structure) -> tuple[str, ...]:
 
 
 @functools.cache
-def _sources_digest() -> str:
-    """The generated functions and the engine's sources: what the graph is made of."""
+def sources_digest(extra: tuple[str, ...] = ()) -> str:
+    """The generated functions and the engine's sources (plus the ``extra``
+    modules of :mod:`docking` that build on it): what a graph is made of, for
+    the keys of compiled libraries."""
     h = hashlib.sha256()
     h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
     here = Path(__file__).resolve().parent
-    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "compiled.py"):
+    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "compiled.py", *extra):
         h.update((here / name).read_bytes())
     return h.hexdigest()
 
 
 def _cache_key(st: Structure) -> list[str]:
-    return [repr(st), _sources_digest()]
+    return [repr(st), sources_digest()]
 
 
 Compiled = bool | Literal["cached"]

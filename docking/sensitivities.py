@@ -31,7 +31,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import hashlib
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -461,16 +460,6 @@ def as_scenario(scenario: Scenario | str | Path | Mapping) -> Scenario:
 # --------------------------------------------------------------------------
 
 
-def _digest() -> str:
-    """What the Jacobian's graph is made of: the generated functions and the sources."""
-    h = hashlib.sha256()
-    h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
-    here = Path(__file__).resolve().parent
-    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "sensitivities.py"):
-        h.update((here / name).read_bytes())
-    return h.hexdigest()
-
-
 @functools.lru_cache(maxsize=32)
 def _jacobian_function(st: engine.Structure, outputs: tuple[Output, ...], nz: int) -> ca.Function:
     """(z, p0, D) -> (y, dy/dz) of y = the outputs at p = p0 + D z (MX, VM)."""
@@ -496,7 +485,7 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
         return None
     fn, ok = cc.compile_keyed(
         "docking_sensitivity",
-        [repr(st), repr(outputs), str(nz), _digest()],
+        [repr(st), repr(outputs), str(nz), engine.sources_digest(("sensitivities.py",))],
         lambda: _jacobian_function(st, outputs, nz),
         flags=engine.FLAGS,
         build=build,

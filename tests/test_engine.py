@@ -276,22 +276,43 @@ def test_contact_names_a_huge_relative_velocity():
         contact(main, rdv, relative_velocity=rv, **kw)
 
 
-def test_torque_free_contact_names_a_vanishing_principal_moment():
+def test_torque_free_contact_with_a_vanishing_principal_moment_is_finite_and_its_limit():
+    """A rendezvous body of (almost) no inertia: the stable arrangement (issue 9)
+    gives the finite limit, where the old cofactor form overflowed.  The limit
+    is the same for 1e-320 and 1e-300, conserves linear momentum, and keeps the
+    appendix's zero contact torque."""
     main, _ = _vehicles()
-    tiny = Vehicle(mass=1000.0, inertia=np.diag([1e-320, 1e-320, 1e-320]), name="rendezvous")
-    with pytest.raises(InputError) as e:
-        contact(
+    res = {}
+    for moment in (1e-320, 1e-300):
+        tiny = Vehicle(
+            mass=1000.0,
+            inertia=np.diag([moment] * 3),
+            velocity=[0.1, 0.02, 0.0],
+            angular_velocity=[0.0, 0.0, 0.01],
+            name="rendezvous",
+        )
+        r = contact(
             main,
             tiny,
-            main_point=[-3, 0, 0],
-            rendezvous_point=[2, 0, 0],
+            main_point=[-3, 0.5, 0],
+            rendezvous_point=[2, 0.7, 0.2],
             relative_velocity=[0.0, 0.0, 0.0],
             model="torque-free",
         )
-    assert e.value.field == "rendezvous.inertia" and "principal moment 1e-320" in str(e.value)
+        for name in ("V0", "v0", "Omega0", "omega0", "impulse"):
+            assert np.all(np.isfinite(getattr(r, name))), name
+        assert np.all(r.torque == 0.0)
+        before = main.mass * main.velocity + tiny.mass * tiny.velocity
+        after = main.mass * r.V0 + tiny.mass * r.v0
+        np.testing.assert_allclose(after, before, rtol=1e-13, atol=1e-13)
+        res[moment] = r
+    for name in ("V0", "v0", "Omega0", "omega0", "impulse"):
+        np.testing.assert_allclose(
+            getattr(res[1e-320], name), getattr(res[1e-300], name), rtol=1e-12, atol=1e-15
+        )
 
 
-def test_latch_names_a_huge_angular_velocity():
+def test_latch_names_a_huge_relative_velocity():
     main, rdv = _vehicles()
     with pytest.raises(InputError) as e:
         latch(
@@ -299,13 +320,13 @@ def test_latch_names_a_huge_angular_velocity():
             rdv,
             relative_attitude=np.eye(3),
             q=[5.0, 0, 0],
-            qdot_rel=[0, 0, 0],
+            qdot_rel=[0, 1e200, 0],
             nu=[0, 0, 0],
-            Omega_T=[0, 0, 1e300],
+            Omega_T=[0, 0, 0.1],
             VC_T=[0, 0, 0],
             latch_point=[-3, 0, 0],
         )
-    assert e.value.field == "Omega_T"
+    assert e.value.field == "qdot_rel" and "1e+200" in str(e.value)
 
 
 def test_simulate_names_the_scenario_key_out_of_range():
