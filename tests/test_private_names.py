@@ -17,6 +17,11 @@ import docking
 ROOT = Path(docking.__file__).resolve().parent
 
 
+#: Standard-library names that are public API despite the underscore
+#: (``os._exit``: the documented exit without interpreter clean-up).
+DOCUMENTED = frozenset({"os._exit"})
+
+
 def _private(name: str) -> bool:
     return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
 
@@ -64,6 +69,7 @@ def violations(source: str, filename: str, elsewhere: frozenset[str] = frozenset
             and _private(node.attr)
             and isinstance(node.value, ast.Name)
             and node.value.id in modules
+            and f"{node.value.id}.{node.attr}" not in DOCUMENTED
         ):
             found.append(f"{filename}:{node.lineno}: {node.value.id}.{node.attr}")
         elif (
