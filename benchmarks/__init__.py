@@ -15,6 +15,8 @@ and OpenMP thread pools are limited to one thread before numpy is imported
 from __future__ import annotations
 
 import os
+import time
+from collections.abc import Callable
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
@@ -29,3 +31,29 @@ MODULES: tuple[str, ...] = (
     "benchmarks.cli",
     "benchmarks.sensitivity",
 )
+
+
+def best_time(fn: Callable[[], object], repeat: int) -> float:
+    """The fastest of ``repeat`` calls of ``fn`` [s] (the least disturbed by the machine)."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def figure(name, value, unit, target, better, baseline, baseline_value, **extra) -> dict:
+    """One figure of a results file: value, target, whether it is met, and its baseline."""
+    met = value >= target if better == "higher" else value <= target
+    return {
+        "name": name,
+        "value": value,
+        "unit": unit,
+        "target": target,
+        "better": better,
+        "met": bool(met),
+        "baseline": baseline,
+        "baseline_value": baseline_value,
+        **extra,
+    }

@@ -18,8 +18,8 @@ import dataclasses
 import casadi as ca
 import numpy as np
 
-from benchmarks.contact import MODELS, _buffered, best_time, random_cases
-from docking._batch import CHUNK, _unrolled
+from benchmarks.contact import MODELS, best_time, buffered, random_cases
+from docking._batch import CHUNK, unrolled
 from docking._loader import load
 
 NAME = "accuracy-cost"
@@ -42,8 +42,8 @@ def _timer(fn: ca.Function, d: dict[str, np.ndarray], n: int):
     names = [fn.name_in(k) for k in range(fn.n_in())]
     inputs = [np.ascontiguousarray(d[k].reshape(n, -1)) for k in names]
     outputs = [np.empty((n, fn.size1_out(k) * fn.size2_out(k))) for k in range(fn.n_out())]
-    mapped = _unrolled(fn).map(n // CHUNK, "serial")
-    keep = _buffered(mapped, inputs, outputs)
+    mapped = unrolled(fn).map(n // CHUNK, "serial")
+    keep = buffered(mapped, inputs, outputs)
     return keep, outputs
 
 

@@ -27,15 +27,15 @@ energy loss, H0c).  Times are the best of ``repeat`` runs, on one core.
 from __future__ import annotations
 
 import platform
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from benchmarks import best_time as best_of
 from docking import Vehicle, contact
-from docking._batch import CHUNK, _unrolled, evaluate
+from docking._batch import CHUNK, evaluate, unrolled
 from docking._loader import load
 
 NAME = "contact"
@@ -137,12 +137,7 @@ def numpy_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def best_time(fn: Callable[[], object], repeat: int) -> float:
     fn()  # warm up (maps, caches)
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+    return best_of(fn, repeat)
 
 
 @dataclass(frozen=True)
@@ -156,7 +151,7 @@ class Row:
         return self.cases / self.seconds
 
 
-def _buffered(fn: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]):
+def buffered(fn: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]):
     buf, trigger = fn.buffer()
     for k, a in enumerate(inputs):
         buf.set_arg(k, memoryview(a))
@@ -186,14 +181,13 @@ def run_model(model: str, d: dict[str, np.ndarray], repeat: int) -> dict:
     )
 
     plain = gen.function.map(n, "serial")
-    keep1 = _buffered(plain, inputs, outputs)
+    keep1 = buffered(plain, inputs, outputs)
     rows.append(Row("VM raw, 1 case per call (map N, buffers)", best_time(keep1[1], repeat), n))
     reference = [o.copy() for o in outputs]
 
-    unrolled = _unrolled(gen.function)
     whole = n - n % CHUNK
-    chunked = unrolled.map(whole // CHUNK, "serial")
-    keep2 = _buffered(chunked, [a[:whole] for a in inputs], [o[:whole] for o in outputs])
+    chunked = unrolled(gen.function).map(whole // CHUNK, "serial")
+    keep2 = buffered(chunked, [a[:whole] for a in inputs], [o[:whole] for o in outputs])
     rows.append(
         Row(f"VM raw, {CHUNK} cases per call (unrolled)", best_time(keep2[1], repeat), whole)
     )

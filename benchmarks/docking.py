@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from benchmarks import best_time
 from docking.scenario import Scenario, builtin_dict
 from docking.simulate import simulate
 from tests import independent as ind
@@ -57,20 +58,11 @@ def scenario_dict() -> dict:
     return d
 
 
-def _error(Omega, impulse, ref) -> float:
+def omega_impulse_error(Omega, impulse, ref) -> float:
     eO = np.max(np.abs(Omega - ref["Omega"])) / np.max(np.abs(ref["Omega"]))
     scale = max(np.max(np.abs(ref["latch"]["impulse"])), 1e-300)
     eI = np.max(np.abs(impulse - ref["latch"]["impulse"])) / scale
     return float(max(eO, eI))
-
-
-def _best_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
 
 
 def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
@@ -83,13 +75,13 @@ def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
     t0 = time.perf_counter()
     res = simulate(sc)
     first = time.perf_counter() - t0
-    err_rt = _error(res.maneuver.Omega, res.latch.impulse, ref)
-    t_rt = _best_time(lambda: simulate(sc), repeats)
+    err_rt = omega_impulse_error(res.maneuver.Omega, res.latch.impulse, ref)
+    t_rt = best_time(lambda: simulate(sc), repeats)
 
     chosen = None
     for rtol in SCIPY_LADDER:
         out = ind.simulate(params, samples=samples, rtol=rtol, atol=rtol * 1e-4)
-        err = _error(out["Omega"], out["latch"]["impulse"], ref)
+        err = omega_impulse_error(out["Omega"], out["latch"]["impulse"], ref)
         if err <= err_rt:
             chosen = (rtol, err)
             break
@@ -97,7 +89,7 @@ def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
         rtol = SCIPY_LADDER[-1]
         chosen = (rtol, err)
     rtol_sp, err_sp = chosen
-    t_sp = _best_time(
+    t_sp = best_time(
         lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
         scipy_repeats,
     )

@@ -31,6 +31,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from benchmarks import best_time, figure
 from benchmarks.docking import scenario_dict
 from benchmarks.targets import DISPERSIONS, table
 
@@ -51,30 +52,6 @@ WRT = [
 ]
 
 
-def _best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
-def _figure(name, value, unit, target, better, baseline, baseline_value, **extra) -> dict:
-    met = value >= target if better == "higher" else value <= target
-    return {
-        "name": name,
-        "value": value,
-        "unit": unit,
-        "target": target,
-        "better": better,
-        "met": bool(met),
-        "baseline": baseline,
-        "baseline_value": baseline_value,
-        **extra,
-    }
-
-
 def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     from docking import covariance as lc
     from docking import engine
@@ -88,17 +65,17 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     st = engine.structure(sc)
     engine.is_compiled(st, True)  # simulate() runs the compiled engine (built once, cached)
     simulate(sc)
-    t_sim = _best(lambda: simulate(sc), 4 * repeat)
-    t_vm = _best(lambda: engine.function(st)(engine.pack(sc, st)), 2 * repeat)
+    t_sim = best_time(lambda: simulate(sc), 4 * repeat)
+    t_vm = best_time(lambda: engine.function(st)(engine.pack(sc, st)), 2 * repeat)
     t0 = time.perf_counter()
     sens = sn.sensitivity(sc, OUTPUTS, WRT)
     first = time.perf_counter() - t0
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
     # compiled when its library is on disk (sensitivity(..., compiled=True) builds it once)
-    t_jac = _best(lambda: sn.sensitivity(sc, OUTPUTS, WRT), repeat)
-    t_jac_vm = _best(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
+    t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), repeat)
+    t_jac_vm = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
     figs = [
-        _figure(
+        figure(
             f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({columns} columns), "
             "3-D docking, 2 controllers, warm",
             t_jac / t_sim,
@@ -117,11 +94,11 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     ]
     dd = dict(d, dispersions=DISPERSIONS)
     lc.lincov(dd)
-    t_lc = _best(lambda: lc.lincov(dd), repeat)
+    t_lc = best_time(lambda: lc.lincov(dd), repeat)
     sw.sweep(dd, 256, workers=1)  # compile / load the libraries
-    t_mc = _best(lambda: sw.sweep(dd, samples, workers=1), max(1, repeat // 3))
+    t_mc = best_time(lambda: sw.sweep(dd, samples, workers=1), max(1, repeat // 3))
     figs.append(
-        _figure(
+        figure(
             f"lincov() of every output vs a {samples}-sample Monte Carlo, same scenario "
             "and dispersions",
             t_mc / t_lc,

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks import best_time
 from benchmarks.docking import scenario_dict
 from docking import compiled as cc
 from docking import engine
@@ -43,15 +44,6 @@ DISPERSIONS = {
     "main.mass": {"distribution": "uniform", "low": 58000.0, "high": 62000.0},
     "contact.main_point": {"distribution": "normal", "sigma": 0.02},
 }
-
-
-def _best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def numpy_contact(a: dict) -> np.ndarray:
@@ -92,8 +84,8 @@ def bench_contact(n: int, repeat: int) -> dict:
     out = engine.closed_form("contact_prescribed", a, n)  # compiles the block once
     z = numpy_contact(a)
     err = np.abs(out["impulse"] - z[:, 12:15]).max() / np.abs(z[:, 12:15]).max()
-    t_c = _best(lambda: engine.closed_form("contact_prescribed", a, n), repeat)
-    t_np = _best(lambda: numpy_contact(a), max(1, repeat // 2))
+    t_c = best_time(lambda: engine.closed_form("contact_prescribed", a, n), repeat)
+    t_np = best_time(lambda: numpy_contact(a), max(1, repeat // 2))
     return {
         "n": n,
         "compiled": bool(list(cc.cache_dir().glob("contact_prescribed_block*.so"))),
@@ -151,7 +143,7 @@ def bench_docking(n: int) -> dict:
     # the independent scipy formulation, same scenario and rtol, one core
     s = ind.from_scenario(scenario_dict())
     k = 3
-    ts = _best(lambda: ind.simulate(s, samples=201, rtol=1e-10, atol=1e-13), k)
+    ts = best_time(lambda: ind.simulate(s, samples=201, rtol=1e-10, atol=1e-13), k)
     two = n / wall
     return {
         "n": n,

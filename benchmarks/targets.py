@@ -37,11 +37,12 @@ import platform
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
+
+from benchmarks import best_time, figure
 
 NAME = "targets"
 RESULTS = Path(__file__).resolve().parent / "results.json"
@@ -54,15 +55,6 @@ DISPERSIONS = {
 }
 
 
-def _best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
-
-
 def _cpu_of(fn) -> float:
     """CPU time (user + system) of the child processes ``fn`` runs and waits for."""
     import resource
@@ -71,21 +63,6 @@ def _cpu_of(fn) -> float:
     fn()
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-
-
-def _figure(name, value, unit, target, better, baseline_name, baseline_value, **extra) -> dict:
-    met = value >= target if better == "higher" else value <= target
-    return {
-        "name": name,
-        "value": value,
-        "unit": unit,
-        "target": target,
-        "better": better,
-        "met": bool(met),
-        "baseline": baseline_name,
-        "baseline_value": baseline_value,
-        **extra,
-    }
 
 
 def bench_contact(n: int, repeat: int) -> list[dict]:
@@ -115,10 +92,10 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
         x = numpy_solve(A, b)
         got = np.concatenate([res.V0, res.v0, res.Omega0, res.omega0], axis=1)
         agree = float(np.max(np.abs(got - x) / np.max(np.abs(x), axis=1, keepdims=True)))
-        t_np = _best(lambda model=model: numpy_solve(*assemble(d, model)), max(2, repeat // 2))
-        t_api = _best(api, repeat)
+        t_np = best_time(lambda model=model: numpy_solve(*assemble(d, model)), max(2, repeat // 2))
+        t_api = best_time(api, repeat)
         out.append(
-            _figure(
+            figure(
                 f"contact() {model}, N = {n}, incl. Vehicle validation: x numpy",
                 t_np / t_api,
                 "x",
@@ -135,7 +112,7 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
 
 
 def bench_simulate(repeat: int) -> dict:
-    from benchmarks.docking import SCIPY_LADDER, _error, scenario_dict
+    from benchmarks.docking import SCIPY_LADDER, omega_impulse_error, scenario_dict
     from docking import engine
     from docking.scenario import Scenario
     from docking.simulate import simulate
@@ -149,23 +126,23 @@ def bench_simulate(repeat: int) -> dict:
     params = ind.from_scenario(d)
     samples = d["maneuver"]["samples"]
     ref = ind.simulate(params, samples=samples, rtol=1e-13, atol=1e-16)
-    err = _error(res.maneuver.Omega, res.latch.impulse, ref)
-    t = _best(lambda: simulate(sc), 40 * repeat)
+    err = omega_impulse_error(res.maneuver.Omega, res.latch.impulse, ref)
+    t = best_time(lambda: simulate(sc), 40 * repeat)
     chosen = None
     for rtol in SCIPY_LADDER:
         o = ind.simulate(params, samples=samples, rtol=rtol, atol=rtol * 1e-4)
-        e = _error(o["Omega"], o["latch"]["impulse"], ref)
+        e = omega_impulse_error(o["Omega"], o["latch"]["impulse"], ref)
         if e <= err:
             chosen = (rtol, e)
             break
     if chosen is None:
         chosen = (SCIPY_LADDER[-1], e)
     rtol_sp, err_sp = chosen
-    t_sp = _best(
+    t_sp = best_time(
         lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
         max(2, repeat // 2),
     )
-    return _figure(
+    return figure(
         "simulate() warm, 3-D docking, 2 attitude controllers, 201 samples, rtol 1e-10",
         t * 1e3,
         "ms per docking",
@@ -193,7 +170,7 @@ def bench_sweep(n: int) -> dict:
     sw.run_chunk(spec, 0, 4)
     sc = Scenario.from_dict(d)
     engine.is_compiled(engine.structure(sc), True)
-    t_loop = _best(lambda: simulate(sc), 200)  # best single docking, as for simulate()
+    t_loop = best_time(lambda: simulate(sc), 200)  # best single docking, as for simulate()
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "sweep.toml"
         p.write_text(tomli_w.dumps({**d, "dispersions": DISPERSIONS}))
@@ -203,9 +180,9 @@ def bench_sweep(n: int) -> dict:
         def run():
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
 
-        wall = _best(run, 2)
+        wall = best_time(run, 2)
         cpu = _cpu_of(run)
-    return _figure(
+    return figure(
         f"docking sweep idss-3d, {n} dockings, 3 dispersions, --workers 2, wall incl. start-up",
         n / wall,
         "dockings/s",
@@ -230,10 +207,10 @@ def bench_cold_start(repeat: int) -> dict:
     def run(args):
         subprocess.run([sys.executable, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
 
-    base = _best(lambda: run(["-c", "import numpy, casadi"]), repeat)
-    cold = _best(lambda: run(["-m", "docking", "run", "paper-example-1"]), repeat)
+    base = best_time(lambda: run(["-c", "import numpy, casadi"]), repeat)
+    cold = best_time(lambda: run(["-m", "docking", "run", "paper-example-1"]), repeat)
     cpu = min(_cpu_of(lambda: run(["-m", "docking", "run", "paper-example-1"])) for _ in range(3))
-    return _figure(
+    return figure(
         "cold start of docking run paper-example-1, compiled cache warm",
         cold,
         "s",

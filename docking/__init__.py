@@ -28,6 +28,7 @@ from docking.sensitivities import sensitivity  # exact derivatives (AD through t
 from docking.simulate import LatchResult, SimulationResult, simulate  # shadows the submodule name
 from docking.sweep import SweepResult, SweepSpec  # docking.sweep.sweep runs one
 from docking.vehicle import Vehicle, inertia_tensor
+from docking.version import VERSION
 
 __all__ = ["ContactResult", "InputError", "Vehicle", "contact", "inertia_tensor", "latex"]
 __all__ += ["latch"]
@@ -48,4 +49,4 @@ __all__ += [
 __all__ += ["SweepResult", "SweepSpec"]
 __all__ += ["OptimizationError", "OptimizationResult", "optimize"]
 __all__ += ["lincov", "sensitivity"]
-__version__ = "0.1.0"
+__version__ = VERSION

@@ -30,7 +30,7 @@ BLOCK = 256
 
 
 @functools.lru_cache(maxsize=64)
-def _unrolled(fn: ca.Function) -> ca.Function:
+def unrolled(fn: ca.Function) -> ca.Function:
     return fn.map(CHUNK, "unroll").expand()
 
 
@@ -46,14 +46,14 @@ def _pieces(fn: ca.Function, n: int) -> list[tuple[ca.Function, int]]:
     out: list[tuple[ca.Function, int]] = []
     chunks, tail = divmod(n, CHUNK)
     if chunks:
-        unrolled = _unrolled(fn)
+        flat = unrolled(fn)
         blocks, rest = divmod(chunks, BLOCK)
-        out += [(_mapped(unrolled, BLOCK), BLOCK * CHUNK)] * blocks
+        out += [(_mapped(flat, BLOCK), BLOCK * CHUNK)] * blocks
         bit = BLOCK
         while rest:
             bit //= 2
             if rest >= bit:
-                out.append((_mapped(unrolled, bit), bit * CHUNK))
+                out.append((_mapped(flat, bit), bit * CHUNK))
                 rest -= bit
     bit = CHUNK
     while tail:

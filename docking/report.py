@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from docking import _paths
+from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
 LOADS: dict[str, tuple[str, str, str]] = {
@@ -319,10 +320,8 @@ def parquet_metadata(spec, columns, samples: int | None) -> dict[bytes, bytes]:
     ``columns`` the record column names."""
     import json
 
-    from docking import __version__
-
     info = {
-        "version": __version__,
+        "version": VERSION,
         "samples": samples,
         "name": None if spec is None else spec.name,
         "seed": None if spec is None else spec.seed,
@@ -567,12 +566,10 @@ def sweep_roundoff(columns: Mapping[str, np.ndarray], scenario: Mapping | None =
 def meta(result) -> dict[str, Any]:
     """``version``, ``name``, ``scenario`` (the input as a schema dict, or None
     when it holds Python functions), ``units`` and the resolved ``port``."""
-    from docking import __version__
-
     sc = result.scenario
     r_p, C_p = port_frame(sc)
     return {
-        "version": __version__,
+        "version": VERSION,
         "name": sc.name,
         "scenario": sc.to_dict(),
         "units": "SI (m, kg, s, rad, N); vectors in main axes unless a key says port",
