@@ -800,7 +800,7 @@ def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str
             a = a.reshape(())
         out.setdefault(phase, {})[key] = a
     if st.maneuver:
-        L = {s.name: s for s in layout(st)}
+        L = _slots(st)
         T = p[L["T"].start]
         m = out["maneuver"]
         m["t"] = np.linspace(0.0, T, st.samples)
@@ -821,43 +821,20 @@ def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
     if not st.maneuver:
         return c, None, None
     m = d["maneuver"]
-    man = mv.ManeuverResult(**{k: m[k] for k in _MANEUVER_FIELDS})
+    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
     lat = None
     if st.latch:
         la = d["latch"]
-        lat = LatchResult(**{k: la[k] for k in _latch_fields()})
+        lat = LatchResult(**{k: la[k] for k in _field_names(LatchResult)})
     return c, man, lat
 
 
-_MANEUVER_FIELDS = (
-    "t",
-    "Omega",
-    "attitude",
-    "rotation_vector",
-    "control_force",
-    "mechanism_force",
-    "mechanism_torque",
-    "Omega_T",
-    "VC_T",
-    "VC",
-    "hc",
-    "Hc",
-    "port_position",
-    "q",
-    "qdot_rel",
-    "C",
-    "nu",
-    "lever_arm",
-)
-
-
 @functools.cache
-def _latch_fields() -> tuple[str, ...]:
+def _field_names(cls) -> tuple[str, ...]:
+    """A result dataclass's field names (the keys :func:`unpack` must provide)."""
     from dataclasses import fields
 
-    from docking.latch import LatchResult
-
-    return tuple(f.name for f in fields(LatchResult))
+    return tuple(f.name for f in fields(cls))
 
 
 def run(scenario, compiled: Compiled = "cached"):

@@ -66,7 +66,7 @@ import numpy as np
 
 from docking import engine
 from docking import profiles as pf
-from docking._validate import InputError
+from docking._validate import InputError, scalar, short
 from docking.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
 
 #: Objective name -> (formula, unit).
@@ -399,17 +399,15 @@ def _check_limits_arg(limits) -> dict[str, float]:
     if limits is None:
         return {}
     if not isinstance(limits, Mapping):
-        raise InputError("limits", f"expected a mapping name -> magnitude, got {limits!r}")
+        raise InputError("limits", f"expected a mapping name -> magnitude, got {short(limits)}")
     out = {}
     for k, val in limits.items():
         if k not in LIMITS:
             raise InputError(f"limits.{k}", f"unknown limit (known: {', '.join(LIMITS)})")
-        if isinstance(val, bool) or not isinstance(val, (int, float, np.floating, np.integer)):
-            raise InputError(f"limits.{k}", f"expected a number, got {val!r}")
-        x = float(val)
-        if not (math.isfinite(x) and x > 0):
-            raise InputError(f"limits.{k}", f"must be positive and finite, got {val!r}")
-        out[k] = x
+        x = scalar(val, f"limits.{k}", positive=True)  # the one coercion rule
+        if x.ndim:
+            raise InputError(f"limits.{k}", f"expected one number, got shape {x.shape}")
+        out[k] = float(x)
     return out
 
 
@@ -825,12 +823,12 @@ def dumps_toml(d: Mapping) -> str:
             for item in items:
                 section(full, item, f"[[{full}]]")
 
-    for k, v in d.items():
-        if not isinstance(v, Mapping):
-            lines.insert(0, f"{_toml_key(k)} = {_toml_value(v)}")
-    for k, v in d.items():
-        if isinstance(v, Mapping):
-            section(_toml_key(k), v, f"[{_toml_key(k)}]")
+    for k, val in d.items():
+        if not isinstance(val, Mapping):
+            lines.insert(0, f"{_toml_key(k)} = {_toml_value(val)}")
+    for k, val in d.items():
+        if isinstance(val, Mapping):
+            section(_toml_key(k), val, f"[{_toml_key(k)}]")
     return "\n".join(lines).rstrip("\n") + "\n"
 
 
