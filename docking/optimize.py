@@ -64,7 +64,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from docking import engine
+from docking import engine, report
 from docking import profiles as pf
 from docking._validate import InputError, scalar, short
 from docking.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
@@ -910,15 +910,20 @@ def comparison(result: OptimizationResult) -> str:
     sims = [simulate(result.baseline_scenario), simulate(result.scenario)]
 
     def peaks(r):
-        m, la = r.maneuver, r.latch
+        # round-off shown as 0, by the run summary's rule (report.clean, report.scales)
+        m, la, s = r.maneuver, r.latch, report.scales(r)
         vals = [
-            float(np.max(np.linalg.norm(m.mechanism_force, axis=1))),
-            float(np.max(np.linalg.norm(m.mechanism_torque, axis=1))),
-            float(np.linalg.norm(m.rotation_vector[-1])),
+            (m.mechanism_force, "force"),
+            (m.mechanism_torque, "moment"),
+            (m.rotation_vector[-1:], None),
         ]
         if la is not None:
-            vals += [float(np.linalg.norm(la.impulse)), float(np.linalg.norm(la.torque))]
-        return vals
+            vals += [(la.impulse[None], "impulse"), (la.torque[None], "angular_impulse")]
+        out = []
+        for x, kind in vals:
+            mag = np.linalg.norm(np.asarray(x, dtype=float), axis=-1)
+            out.append(float(np.max(report.clean(mag, s[kind]) if kind else mag)))
+        return out
 
     labels = [
         ("peak mechanism force |f_M|", "N"),

@@ -27,7 +27,7 @@ else:  # pragma: no cover
 from docking import Scenario, engine, simulate
 from docking import profiles as pf
 from docking.cli import main
-from docking.optimize import OptimizationError, dumps_toml, optimize
+from docking.optimize import OptimizationError, comparison, dumps_toml, optimize
 from docking.scenario import builtin, builtin_dict
 
 M, m, T, D = 5000.0, 1000.0, 30.0, 0.3
@@ -198,6 +198,18 @@ def test_idss_torque_with_limits():
     # 201 samples and degree 7, is in the README.
     limits = {"stroke": 0.32, "rate": 0.0025}
     r = optimize(_idss(21), "torque-l2", degree=4, limits=limits)
+    # The comparison table shows round-off as 0, by the run summary's rule: the
+    # baseline ends at rest relative to M, so its latch impulse (~1e-14 N s
+    # against a contact impulse of N s) is round-off of the momenta.
+    base = simulate(r.baseline_scenario)
+    raw = float(np.linalg.norm(base.latch.impulse))
+    assert 0 < raw < 1e-9 * float(np.linalg.norm(base.contact.impulse))
+    # columns: label (32), unit (10), baseline (13), optimised (13), change
+    rows = {ln[:32].strip(): (ln[44:57], ln[58:71], ln[71:]) for ln in comparison(r).splitlines()}
+    assert float(rows["latch impulse |I_L|"][0]) == 0.0
+    assert rows["latch impulse |I_L|"][2].strip() == ""  # no % change of round-off
+    torque = rows["peak mechanism torque |n_M|"]
+    assert float(torque[0]) > 0 and torque[2].strip().endswith("%")
     assert all(c["holds"] for c in r.limits.values()), r.limits
     assert r.objective < r.baseline
 
