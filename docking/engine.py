@@ -538,6 +538,60 @@ def _motion(st: Structure) -> pf.Motion:
     )
 
 
+@dataclass(frozen=True)
+class Split:
+    """The engine of a maneuver structure cut at its integrator (:func:`split`)."""
+
+    pre: ca.Function  #: p -> (x0, P): the integrator's initial state and parameters
+    post: ca.Function  #: (p, P, xs) -> the engine's outputs, xs the states on the grid
+    ode: ca.Function  #: (tau, x, P) -> ode: the right-hand side the integrator integrates
+    options: dict  #: the integrator's options (method ``Structure.method``)
+
+
+def _integrator_call(exprs: Sequence[ca.MX], integrator: ca.Function) -> ca.MX:
+    """The output node ``xf`` of the call to ``integrator`` in an MX graph."""
+    seen, stack = set(), list(exprs)
+    while stack:
+        e = stack.pop()
+        if hash(e) in seen:  # the node's identity
+            continue
+        seen.add(hash(e))
+        if e.is_output() and e.dep(0).is_call():
+            call = e.dep(0)
+            if call.which_function().name() == integrator.name() and e.which_output() == 0:
+                return e
+        stack.extend(e.dep(k) for k in range(e.n_dep()))
+    raise ValueError("engine: no call to the maneuver's integrator in the graph")
+
+
+@functools.cache
+def split(st: Structure) -> Split:
+    """The engine of ``st`` (a maneuver) cut at its integrator node, for
+    variational (sensitivity) equations built around it: ``post(p, P, xs)`` is
+    the engine's graph with the integrator's parameters P and its output xs
+    as inputs, so ``post(p, P, integrate(x0, P))`` with ``x0, P = pre(p)`` is
+    ``function(st)(p)``, the same operations.  (P is an input of ``post`` so
+    that what P holds without derivatives, V_s, stays out of its Jacobian.)"""
+    if not st.maneuver:
+        raise ValueError("engine.split: the structure has no maneuver")
+    fn = _build(st)
+    model = mv.model(_motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral)
+    p = fn.mx_in(0)
+    outs = fn.call([p], True, False)  # inlined: the integrator is one call node in it
+    xf = _integrator_call(outs, model.integrator)
+    call = xf.dep(0)
+    names = model.integrator.name_in()
+    x0, P = call.dep(names.index("x0")), call.dep(names.index("p"))
+    xs, Ps = ca.MX.sym("xs", xf.sparsity()), ca.MX.sym("P", P.sparsity())
+    cut = ca.graph_substitute(outs, [xf, P], [xs, Ps])
+    return Split(
+        ca.Function("docking_engine_pre", [p], [x0, P], ["p"], ["x0", "P"]),
+        ca.Function("docking_engine_post", [p, Ps, xs], cut, ["p", "P", "xs"], fn.name_out()),
+        mv.ode_function(_motion(st), st.n_forces, st.first_integral),
+        mv.integrator_options(st.method, st.rtol),
+    )
+
+
 def output_names(st: Structure) -> tuple[str, ...]:
     """Names of the engine function's outputs, in order."""
     return tuple(_build(st).name_out())
@@ -923,6 +977,8 @@ __all__ = [
     "results",
     "run",
     "size",
+    "split",
+    "Split",
     "structure",
     "supports",
 ]

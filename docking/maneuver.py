@@ -297,6 +297,16 @@ def model(
     return _model(motion, n_forces, samples, rtol, method, first_integral)
 
 
+def ode_function(motion: Motion, n_forces: int, first_integral: bool) -> ca.Function:
+    """The scaled right-hand side ``maneuver_ode(tau, x, P) -> ode`` (SX) that the
+    integrator of :func:`model` integrates: for variational equations built on it."""
+    tau = ca.SX.sym("tau")
+    x = ca.SX.sym("x", _n_state(motion, first_integral))
+    P = ca.SX.sym("P", _motion_slots(motion)[1] + fz.N_FORCE_PARAMS * n_forces)
+    rhs, _ = _dynamics(tau, x, P, motion, n_forces, first_integral)
+    return ca.Function("maneuver_ode", [tau, x, P], [rhs], ["tau", "x", "P"], ["ode"])
+
+
 def integrator_options(method: str, rtol: float) -> dict:
     """Options of the maneuver's ``casadi.integrator`` for ``method`` and ``rtol``."""
     return _opts(method, rtol)
@@ -618,6 +628,7 @@ __all__ = [
     "check_turns",
     "integration_failure",
     "model",
+    "ode_function",
     "parameter_vector",
     "state_size",
 ]

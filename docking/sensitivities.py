@@ -493,6 +493,156 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
     return fn if ok else None
 
 
+# The maneuver's derivatives by the variational equations.  The engine is cut
+# at its integrator (engine.split): x0, P = pre(p) and y = post(p, xs).  The
+# state sensitivity S = dx/dz (nx x nd) obeys S' = A S + B W, A = df/dx,
+# B = df/dP restricted to the parameters the inputs move, W = dP/dz, with
+# S(0) = dx0/dz; it is integrated with the state by the same integrator (the
+# same method, tolerances and step budget), the error control covering both.
+# A and B are one SX Jacobian of the right-hand side, evaluated once per stage
+# and multiplied by all directions: far fewer operations, and far smaller C,
+# than CasADi's generic forward derivative of the integrator, which repeats
+# the right-hand side's derivative for every direction.  Then, by the chain
+# rule, dy/dz = dy/dp D + dy/dxs dxs/dz.
+
+
+@functools.lru_cache(maxsize=64)
+def _pre_pattern(st: engine.Structure) -> np.ndarray:
+    """Structural non-zeros of d(x0, P)/dp (bool, (nx + nP) x n_p)."""
+    sp = engine.split(st)
+    p = ca.MX.sym("p", engine.size(st))
+    J = ca.jacobian(ca.vertcat(*sp.pre(p)), p)
+    return np.array(ca.DM(J.sparsity(), 1), dtype=float) != 0
+
+
+def _directions(st: engine.Structure, D: np.ndarray) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(P entries the inputs move, columns of D that reach the integrator), from
+    the structure and the slots D touches (not from its numbers, so that a
+    compiled function serves every scenario of the structure and inputs)."""
+    pattern = _pre_pattern(st)
+    touched = np.zeros(D.shape, dtype=bool)
+    for s in engine.layout(st):
+        touched[s.start : s.stop] = np.any(D[s.start : s.stop] != 0, axis=0)
+    reach = (pattern.astype(float) @ touched.astype(float)) != 0  # (nx + nP) x nz
+    nx = _state_size(st)
+    active = tuple(int(i) for i in np.flatnonzero(np.any(reach[nx:], axis=1)))
+    cols = tuple(int(j) for j in np.flatnonzero(np.any(reach, axis=0)))
+    return active, cols
+
+
+def _state_size(st: engine.Structure) -> int:
+    return engine.split(st).ode.size1_in(1)
+
+
+@functools.lru_cache(maxsize=32)
+def _variational_integrator(st: engine.Structure, active: tuple[int, ...], nd: int) -> ca.Function:
+    """The integrator of (x, S): x0, P -> x and S = dx/dz on the grid {0, 1}."""
+    sp = engine.split(st)
+    nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
+    tau, x, P = ca.SX.sym("tau"), ca.SX.sym("x", nx), ca.SX.sym("P", nP)
+    f = sp.ode(tau, x, P)
+    S, W = ca.SX.sym("S", nx, nd), ca.SX.sym("W", len(active), nd)
+    AB = ca.jacobian(f, ca.vertcat(x, P[list(active)]))
+    ode = ca.densify(ca.vertcat(f, ca.vec(ca.mtimes(AB, ca.vertcat(S, W)))))
+    none = ca.SX(0, 1)
+    dae = ca.Function(
+        "docking_variational_ode",
+        [tau, ca.vertcat(x, ca.vec(S)), none, ca.vertcat(P, ca.vec(W)), none],
+        [ode, none, none, none],
+        ca.dyn_in(),
+        ca.dyn_out(),
+        {"cse": True},
+    )
+    return ca.integrator("maneuver_variational", st.method, dae, 0.0, [0.0, 1.0], sp.options)
+
+
+@functools.lru_cache(maxsize=32)
+def _variational_function(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+) -> ca.Function:
+    """(p0, D) -> (y, dy/dz) at z = 0 of y = the outputs at p = p0 + D z, by the
+    variational equations (MX; ``st.samples`` must be 2)."""
+    sp = engine.split(st)
+    n_p, nx, nd = engine.size(st), _state_size(st), len(cols)
+    # The closed forms before and after the integrator and their Jacobians, in
+    # SX: one flat graph with common subexpressions shared (a small C file;
+    # CasADi's MX Jacobians of the generated functions made 3 MB of it).  The
+    # MX sparsity of d(x0, P)/dp masks the SX one: V_s is declared without
+    # derivatives (engine), which the expanded graph does not keep in every
+    # AD mode.
+    pre = sp.pre.expand()
+    pp = pre.sx_in(0)
+    v = ca.vertcat(*pre.call([pp]))
+    mask = ca.DM(_pre_pattern(st).astype(float))
+    Jpre_sx = ca.jacobian(v, pp) * mask
+    pre_fn = ca.Function("pre", [pp], [v, Jpre_sx], {"cse": True})
+    post = sp.post.expand()
+    pp, PP, xx = post.sx_in()
+    res = post.call({"p": pp, "P": PP, "xs": xx})
+    parts = []
+    for o in outputs:
+        e = res[o.engine_name]
+        parts.append(e[:, -1] if o.last_column else ca.vec(e))
+    yy = ca.vertcat(*parts)
+    post_fn = ca.Function(
+        "post",
+        [pp, PP, xx],
+        [yy, ca.jacobian(yy, pp), ca.jacobian(yy, PP), ca.jacobian(yy, xx)],
+        {"cse": True},
+    )
+
+    p0 = ca.MX.sym("p0", n_p)
+    D = ca.MX.sym("D", n_p, nz)
+    v, Jpre = pre_fn(p0)
+    x0, P = v[:nx], v[nx:]
+    W = ca.mtimes(Jpre, D)  # d(x0, P)/dz
+    Wd = W[:, list(cols)] if nd else ca.MX(nx + P.numel(), 0)
+    S0 = Wd[:nx, :]
+    Wa = Wd[[nx + i for i in active], :] if active else ca.MX(0, nd)
+    integ = _variational_integrator(st, active, nd)
+    xf = integ(x0=ca.vertcat(x0, ca.vec(S0)), p=ca.vertcat(P, ca.vec(Wa)))["xf"]
+    y, Jp, JP, JX = post_fn(p0, P, xf[:nx, :])
+    J = ca.mtimes(Jp, D) + ca.mtimes(JP, W[nx:, :]) + ca.mtimes(JX[:, :nx], W[:nx, :])
+    if nd:
+        ST = ca.reshape(xf[nx:, 1], nx, nd)
+        E = np.zeros((nd, nz))
+        E[np.arange(nd), list(cols)] = 1.0  # the integrator's directions -> columns of D
+        J = J + ca.mtimes(ca.mtimes(JX[:, nx:], ST), ca.DM(E))
+    return ca.Function("docking_sensitivity_variational", [p0, D], [y, J], ["p0", "D"], ["y", "J"])
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_variational(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+    build: bool,
+):
+    if st.method == "cvodes":
+        return None
+    fn, ok = cc.compile_keyed(
+        "docking_sensitivity_variational",
+        [
+            repr(st),
+            repr(outputs),
+            str(nz),
+            repr(active),
+            repr(cols),
+            engine.sources_digest(("sensitivities.py",)),
+        ],
+        lambda: _variational_function(st, outputs, nz, active, cols),
+        flags=engine.FLAGS,
+        build=build,
+    )
+    return fn if ok else None
+
+
 class Sensitivity(dict):
     """``sens[output][input]``: ∂output/∂input, an ndarray of shape
     (*output shape, *input shape), SI units, the output's frame.
@@ -565,12 +715,21 @@ def sensitivity(
         # enough (the adaptive steps do not depend on the grid, so the numbers
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
-    fn = None
-    if compiled:
-        fn = _compiled_jacobian(st, outs, nz, compiled is True)
-    if fn is None:
-        fn = _jacobian_function(st, outs, nz)
-    y, J = fn(np.zeros(nz), p0, D)
+    if st.maneuver:
+        active, cols = _directions(st, D)
+        fn = None
+        if compiled:
+            fn = _compiled_variational(st, outs, nz, active, cols, compiled is True)
+        if fn is None:
+            fn = _variational_function(st, outs, nz, active, cols)
+        y, J = fn(p0, D)
+    else:
+        fn = None
+        if compiled:
+            fn = _compiled_jacobian(st, outs, nz, compiled is True)
+        if fn is None:
+            fn = _jacobian_function(st, outs, nz)
+        y, J = fn(np.zeros(nz), p0, D)
     y = np.asarray(y, dtype=float).reshape(-1)
     J = np.asarray(J, dtype=float).reshape(y.size, nz)
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
