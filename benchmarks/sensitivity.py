@@ -6,18 +6,31 @@ profiles, two attitude controllers, 201 samples, rtol 1e-10, a loaded latch):
 
 1. a full Jacobian of 5 outputs (contact impulse and torque, latch impulse and
    torque, Ω_T) with respect to 9 inputs (both masses, m's velocity, rate and
-   attitude, both contact points, T, the latching point: 23 columns) by
-   :func:`docking.sensitivity`, warm (its function built), against
-   one warm ``simulate()`` of the same scenario: target <= 5x;
+   attitude, both contact points, T, the latching point: 21 columns, 15 rows)
+   by :func:`docking.sensitivity`, warm (its compiled function built and
+   loaded), against one warm ``simulate()`` of the same scenario object
+   (compiled engine, 201 samples): target <= 5x.  Both are whole public
+   calls: the Jacobian's time includes packing p, the input tangents (the
+   rotation's logarithm), the compiled variational function (closed forms
+   and their Jacobians, the integration of state and sensitivities) and the
+   unpacking into ``sens[output][input]``; simulate()'s includes packing, the
+   engine and the result objects.  The Jacobian's absolute time, the CPU-time
+   ratio, the VM (no C compiler) time, and the build and compile time and the
+   library size of its compiled function are recorded beside it;
 2. :func:`docking.lincov` of every differentiable output under the
    dispersions of :mod:`benchmarks.targets` (m's velocity normal, m's attitude
-   rotation, M's mass uniform), warm, against a 10^4-sample Monte Carlo of the
-   same scenario and dispersions (``docking.sweep.sweep``, compiled, one
-   process, warm): target >= 100x.
+   rotation, M's mass uniform: 7 columns), warm (its compiled function on
+   disk), one whole call from the scenario dict (parsing the scenario and the
+   dispersions, the Jacobian, the covariance), against a 10^4-sample Monte
+   Carlo of the same scenario and dispersions (``docking.sweep.sweep``,
+   compiled engine, one process, warm; sampling, the engine on every sample
+   and the summary): target >= 100x.
 
 Writes ``benchmarks/results-sensitivity.json`` in the format of
-``benchmarks/results.json`` (figure, baseline, target, met) and prints the
-table.  Times are best-of-k.
+``benchmarks/results.json`` (figure, baseline, target, met), and the README's
+performance table (:func:`benchmarks.targets.readme_with_table`, both result
+files), and prints the table.  Times are best-of-k wall times; CPU times
+(``time.process_time``) beside them.
 """
 
 from __future__ import annotations
@@ -26,17 +39,23 @@ import json
 import os
 import platform
 import time
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from benchmarks import best_time, figure
 from benchmarks.docking import scenario_dict
-from benchmarks.targets import DISPERSIONS, table
+from benchmarks.targets import (
+    DISPERSIONS,
+    README,
+    SENSITIVITY,
+    load_results,
+    readme_with_table,
+    table,
+)
 
 NAME = "sensitivity"
-RESULTS = Path(__file__).resolve().parent / "results-sensitivity.json"
+RESULTS = SENSITIVITY
 
 OUTPUTS = ["contact.impulse", "contact.torque", "latch.impulse", "latch.torque", "maneuver.Omega_T"]
 WRT = [
@@ -50,6 +69,22 @@ WRT = [
     "maneuver.duration",
     "latch.main_point",
 ]
+
+
+def _cpu_best(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return best
+
+
+def _library(name: str) -> tuple[str | None, int | None]:
+    from docking import compiled as cc
+
+    libs = sorted(cc.cache_dir().glob(f"{name}-*.so"), key=lambda f: f.stat().st_mtime)
+    return (libs[-1].name, libs[-1].stat().st_size) if libs else (None, None)
 
 
 def measure(repeat: int = 5, samples: int = 10_000) -> dict:
@@ -66,17 +101,23 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     engine.is_compiled(st, True)  # simulate() runs the compiled engine (built once, cached)
     simulate(sc)
     t_sim = best_time(lambda: simulate(sc), 4 * repeat)
-    t_vm = best_time(lambda: engine.function(st)(engine.pack(sc, st)), 2 * repeat)
+    cpu_sim = _cpu_best(lambda: simulate(sc), 4 * repeat)
+    # the VM Jacobian first: its graph, and what the compiled build reuses
     t0 = time.perf_counter()
-    sens = sn.sensitivity(sc, OUTPUTS, WRT)
-    first = time.perf_counter() - t0
-    columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
-    # compiled when its library is on disk (sensitivity(..., compiled=True) builds it once)
-    t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), repeat)
+    sens = sn.sensitivity(sc, OUTPUTS, WRT, compiled=False)
+    first_vm = time.perf_counter() - t0
     t_jac_vm = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
+    t0 = time.perf_counter()
+    sn.sensitivity(sc, OUTPUTS, WRT, compiled=True)  # C generated, compiled (once), loaded
+    build = time.perf_counter() - t0
+    lib, lib_size = _library("docking_sensitivity_variational")
+    columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
+    rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
+    t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
+    cpu_jac = _cpu_best(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
     figs = [
         figure(
-            f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({columns} columns), "
+            f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({rows} x {columns}), "
             "3-D docking, 2 controllers, warm",
             t_jac / t_sim,
             "x simulate()",
@@ -85,16 +126,22 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
             "simulate() warm, compiled engine, the same scenario [ms]",
             t_sim * 1e3,
             jacobian_ms=t_jac * 1e3,
-            jacobian_compiled=bool(t_jac < 0.5 * t_jac_vm),
-            first_call_s=first,
+            cpu_ratio=cpu_jac / cpu_sim,
+            jacobian_cpu_ms=cpu_jac * 1e3,
+            simulate_cpu_ms=cpu_sim * 1e3,
             jacobian_vm_ms=t_jac_vm * 1e3,
-            engine_vm_ms=t_vm * 1e3,
-            vm_ratio=t_jac_vm / t_vm,
+            first_call_vm_s=first_vm,
+            build_and_compile_s=build,
+            library=lib,
+            library_bytes=lib_size,
+            method="variational equations (state and dx/dz integrated together by the "
+            "scenario's erk, the right-hand side's Jacobian once per stage), closed forms "
+            "differentiated in SX; no finite differences",
         )
     ]
     dd = dict(d, dispersions=DISPERSIONS)
-    lc.lincov(dd)
-    t_lc = best_time(lambda: lc.lincov(dd), repeat)
+    lc.lincov(dd, compiled=True)  # its compiled function: built once, on disk
+    t_lc = best_time(lambda: lc.lincov(dd), 2 * repeat)
     sw.sweep(dd, 256, workers=1)  # compile / load the libraries
     t_mc = best_time(lambda: sw.sweep(dd, samples, workers=1), max(1, repeat // 3))
     figs.append(
@@ -129,11 +176,12 @@ _FIELDS = ("name", "value", "unit", "target", "better", "met", "baseline", "base
 def main(repeat: int | None = None) -> list[dict]:
     results = measure(repeat or 5)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    README.write_text(readme_with_table(README.read_text(), load_results()))
     print(table(results))
     for f in results["figures"]:
         extra = {k: v for k, v in f.items() if k not in _FIELDS}
         print(f"  {f['name']}: {extra}")
-    print(f"written {RESULTS.name}")
+    print(f"written {RESULTS.name} and the table of README.md")
     return results["figures"]
 
 

@@ -239,37 +239,61 @@ def measure(cases: int = 200_000, repeat: int = 5, sweep_cases: int = 20_000) ->
     }
 
 
-def table(results: dict) -> str:
-    """The README's performance table (Markdown) from a results dict."""
+def table(results: dict | list[dict]) -> str:
+    """The README's performance table (Markdown) from one or more results dicts
+    (``results.json``, ``results-sensitivity.json``): every figure, then the
+    machine of each result file."""
+    sets = [results] if isinstance(results, dict) else list(results)
     rows = [
         "| target | measured | baseline (same run) | met? |",
         "|---|---|---|---|",
     ]
-    for f in results["figures"]:
-        sign = ">=" if f["better"] == "higher" else "<="
-        base = f"{f['baseline']}: {f['baseline_value']:.4g}"
-        if "ratio_to_baseline" in f:
-            base += f" ({f['ratio_to_baseline']:.0f}x slower than the engine)"
-        rows.append(
-            f"| {f['name']} {sign} {f['target']:g} {f['unit']} | {f['value']:.4g} {f['unit']} "
-            f"| {base} | {'yes' if f['met'] else '**no**'} |"
-        )
-    m = results["machine"]
+    for res in sets:
+        for f in res["figures"]:
+            sign = ">=" if f["better"] == "higher" else "<="
+            base = f"{f['baseline']}: {f['baseline_value']:.4g}"
+            if "ratio_to_baseline" in f:
+                base += f" ({f['ratio_to_baseline']:.0f}x slower than the engine)"
+            if "jacobian_ms" in f:
+                base += f"; the Jacobian took {f['jacobian_ms']:.3g} ms"
+            rows.append(
+                f"| {f['name']} {sign} {f['target']:g} {f['unit']} | {f['value']:.4g} "
+                f"{f['unit']} | {base} | {'yes' if f['met'] else '**no**'} |"
+            )
     rows.append("")
-    rows.append(
-        f"Measured on {m['processor']} ({m['cpus']} cores, shared; load average "
-        f"{m['load_average_1min_at_end']:.1f} at the end), Python {m['python']}, casadi "
-        f"{m['casadi']}, numpy {m['numpy']}."
-    )
+    for res in sets:
+        m = res["machine"]
+        what = f"{res['source']}: m" if "source" in res else "M"
+        rows.append(
+            f"{what}easured on {m['processor']} ({m['cpus']} cores, shared; load average "
+            f"{m['load_average_1min_at_end']:.1f} at the end), Python {m['python']}, casadi "
+            f"{m['casadi']}, numpy {m['numpy']}."
+        )
     return "\n".join(rows) + "\n"
+
+
+#: The sensitivity benchmark's results (benchmarks.sensitivity), in the README table too.
+SENSITIVITY = Path(__file__).resolve().parent / "results-sensitivity.json"
+
+
+def load_results(results: dict | None = None) -> list[dict]:
+    """The result sets of the README table: ``results`` (default the file
+    ``results.json``) and ``results-sensitivity.json`` when it exists, each
+    with its ``source`` (file name)."""
+    res = json.loads(RESULTS.read_text()) if results is None else results
+    out = [dict(res, source=RESULTS.name)]
+    if SENSITIVITY.exists():
+        out.append(dict(json.loads(SENSITIVITY.read_text()), source=SENSITIVITY.name))
+    return out
 
 
 README = ROOT / "README.md"
 MARKERS = ("<!-- benchmarks/results.json: begin -->", "<!-- benchmarks/results.json: end -->")
 
 
-def readme_with_table(text: str, results: dict) -> str:
-    """The README text with the generated table between its markers."""
+def readme_with_table(text: str, results: dict | list[dict]) -> str:
+    """The README text with the generated table between its markers
+    (``results`` as for :func:`table`)."""
     begin, end = MARKERS
     head, sep, rest = text.partition(begin)
     _, sep2, tail = rest.partition(end)
@@ -281,7 +305,7 @@ def readme_with_table(text: str, results: dict) -> str:
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
     results = measure(cases or 200_000, repeat or 5)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    README.write_text(readme_with_table(README.read_text(), results))
+    README.write_text(readme_with_table(README.read_text(), load_results(results)))
     print(table(results))
     print(f"written {RESULTS.relative_to(ROOT)} and the table of README.md")
     return results["figures"]

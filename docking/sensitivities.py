@@ -32,7 +32,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -508,26 +508,32 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
 
 @functools.lru_cache(maxsize=64)
 def _pre_pattern(st: engine.Structure) -> np.ndarray:
-    """Structural non-zeros of d(x0, P)/dp (bool, (nx + nP) x n_p)."""
+    """Structural non-zeros of d(x0, P)/dp (ones, (nx + nP) x n_p)."""
     sp = engine.split(st)
     p = ca.MX.sym("p", engine.size(st))
     J = ca.jacobian(ca.vertcat(*sp.pre(p)), p)
-    return np.array(ca.DM(J.sparsity(), 1), dtype=float) != 0
+    return np.array(ca.DM(J.sparsity(), 1), dtype=float)
 
 
 def _directions(st: engine.Structure, D: np.ndarray) -> tuple[tuple[int, ...], tuple[int, ...]]:
     """(P entries the inputs move, columns of D that reach the integrator), from
     the structure and the slots D touches (not from its numbers, so that a
     compiled function serves every scenario of the structure and inputs)."""
-    pattern = _pre_pattern(st)
-    touched = np.zeros(D.shape, dtype=bool)
-    for s in engine.layout(st):
-        touched[s.start : s.stop] = np.any(D[s.start : s.stop] != 0, axis=0)
-    reach = (pattern.astype(float) @ touched.astype(float)) != 0  # (nx + nP) x nz
+    pattern, slot = _pre_pattern(st), _slot_index(st)
+    per_slot = np.zeros((int(slot[-1]) + 1, D.shape[1]))
+    np.add.at(per_slot, slot, D != 0)
+    touched = per_slot[slot] > 0  # every entry of a slot D touches
+    reach = (pattern @ touched) != 0  # (nx + nP) x nz
     nx = _state_size(st)
     active = tuple(int(i) for i in np.flatnonzero(np.any(reach[nx:], axis=1)))
     cols = tuple(int(j) for j in np.flatnonzero(np.any(reach, axis=0)))
     return active, cols
+
+
+@functools.lru_cache(maxsize=64)
+def _slot_index(st: engine.Structure) -> np.ndarray:
+    """The slot number of every entry of p."""
+    return np.concatenate([np.full(s.size, k) for k, s in enumerate(engine.layout(st))])
 
 
 def _state_size(st: engine.Structure) -> int:
@@ -577,7 +583,7 @@ def _variational_function(
     pre = sp.pre.expand()
     pp = pre.sx_in(0)
     v = ca.vertcat(*pre.call([pp]))
-    mask = ca.DM(_pre_pattern(st).astype(float))
+    mask = ca.DM(_pre_pattern(st))
     Jpre_sx = ca.jacobian(v, pp) * mask
     pre_fn = ca.Function("pre", [pp], [v, Jpre_sx], {"cse": True})
     post = sp.post.expand()
@@ -612,7 +618,31 @@ def _variational_function(
         E = np.zeros((nd, nz))
         E[np.arange(nd), list(cols)] = 1.0  # the integrator's directions -> columns of D
         J = J + ca.mtimes(ca.mtimes(JX[:, nx:], ST), ca.DM(E))
-    return ca.Function("docking_sensitivity_variational", [p0, D], [y, J], ["p0", "D"], ["y", "J"])
+    return ca.Function(
+        "docking_sensitivity_variational",
+        [p0, D],
+        [ca.densify(y), ca.densify(J)],
+        ["p0", "D"],
+        ["y", "J"],
+    )
+
+
+def _call(fn: ca.Function, p0: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(y, J) of the variational function through a zero-copy buffer
+    (column-major: J comes back transposed in row-major memory)."""
+    y = np.empty(fn.numel_out(0))
+    Jt = np.empty((fn.size2_out(1), fn.size1_out(1)))
+    p0 = np.ascontiguousarray(p0, dtype=float)
+    Dt = np.ascontiguousarray(np.asarray(D, dtype=float).T)
+    buf, trigger = fn.buffer()
+    buf.set_arg(0, memoryview(p0))
+    buf.set_arg(1, memoryview(Dt.reshape(-1)))
+    buf.set_res(0, memoryview(y))
+    buf.set_res(1, memoryview(Jt.reshape(-1)))
+    trigger()
+    if buf.ret() != 0:
+        raise RuntimeError("sensitivity: the integrator failed (step limit or step size underflow)")
+    return y, Jt.T
 
 
 @functools.lru_cache(maxsize=32)
@@ -699,8 +729,8 @@ def sensitivity(
     """
     sc = as_scenario(scenario)
     st = engine.structure(sc)
-    out_keys = _keys(outputs, output_keys(sc))
-    in_keys = _keys(wrt, input_keys(sc))
+    out_keys = _keys(outputs, lambda: output_keys(sc))
+    in_keys = _keys(wrt, lambda: input_keys(sc))
     outs = tuple(resolve_output(k, sc) for k in out_keys)
     ins = [_tangent(k, sc, st) for k in in_keys]
     if not outs:
@@ -722,7 +752,7 @@ def sensitivity(
             fn = _compiled_variational(st, outs, nz, active, cols, compiled is True)
         if fn is None:
             fn = _variational_function(st, outs, nz, active, cols)
-        y, J = fn(p0, D)
+        y, J = _call(fn, p0, D)
     else:
         fn = None
         if compiled:
@@ -754,9 +784,9 @@ def sensitivity(
     return sens
 
 
-def _keys(given, default: tuple[str, ...]) -> list[str]:
+def _keys(given, default: Callable[[], tuple[str, ...]]) -> list[str]:
     if given is None:
-        return list(default)
+        return list(default())
     if isinstance(given, str):
         given = [given]
     keys = list(dict.fromkeys(given))

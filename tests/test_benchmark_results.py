@@ -1,4 +1,5 @@
-"""benchmarks/results.json is well-formed and the README's table is generated from it."""
+"""benchmarks/results.json and results-sensitivity.json are well-formed and the
+README's table is generated from them."""
 
 from __future__ import annotations
 
@@ -25,8 +26,22 @@ def test_results_hold_each_figure_its_baseline_and_target():
         assert f["met"] == ok, f["name"]
 
 
+def test_sensitivity_results_hold_each_figure_its_baseline_and_target():
+    res = json.loads(targets.SENSITIVITY.read_text())
+    names = [f["name"] for f in res["figures"]]
+    assert any(n.startswith("sensitivity(): full Jacobian") for n in names)
+    assert any(n.startswith("lincov()") for n in names)
+    for f in res["figures"]:
+        assert f["baseline"] and f["baseline_value"] > 0 and f["value"] > 0
+        ok = f["value"] >= f["target"] if f["better"] == "higher" else f["value"] <= f["target"]
+        assert f["met"] == ok, f["name"]
+
+
 def test_readme_table_is_generated_from_results_json():
     text = (ROOT / "README.md").read_text()
-    assert targets.readme_with_table(text, _results()) == text, (
-        "README.md's performance table is stale: run python -m benchmarks targets"
+    assert targets.readme_with_table(text, targets.load_results()) == text, (
+        "README.md's performance table is stale: run python -m benchmarks targets (or sensitivity)"
     )
+    for res in targets.load_results():  # every result file is in the table
+        for f in res["figures"]:
+            assert f["name"] in text, f["name"]
