@@ -107,10 +107,12 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     sens = sn.sensitivity(sc, OUTPUTS, WRT, compiled=False)
     first_vm = time.perf_counter() - t0
     t_jac_vm = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
+    before = _library("docking_sensitivity_variational")[0]
     t0 = time.perf_counter()
     sn.sensitivity(sc, OUTPUTS, WRT, compiled=True)  # C generated, compiled (once), loaded
     build = time.perf_counter() - t0
     lib, lib_size = _library("docking_sensitivity_variational")
+    compiled_now = lib != before  # else build_and_compile_s is only loading the library
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
     rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
     t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
@@ -132,6 +134,7 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
             jacobian_vm_ms=t_jac_vm * 1e3,
             first_call_vm_s=first_vm,
             build_and_compile_s=build,
+            compiled_in_this_run=compiled_now,
             library=lib,
             library_bytes=lib_size,
             method="variational equations (state and dx/dz integrated together by the "

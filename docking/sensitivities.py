@@ -3,9 +3,14 @@
 :func:`sensitivity` differentiates the engine (:mod:`docking.engine`: the
 whole docking as one CasADi function of a flat parameter vector p) with
 CasADi's algorithmic differentiation: through the generated closed forms of
-contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver's
-integrator (Eqs. 11-22) by its forward or adjoint sensitivity equations.  No
-finite differences are involved.
+contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver
+(Eqs. 11-22) by its forward sensitivity (variational) equations, integrated
+with the state by the scenario's own integrator and tolerances.  No finite
+differences are involved.  With a maneuver, the engine is cut at its
+integrator (:func:`docking.engine.split`) and the Jacobian is assembled by the
+chain rule around it; ``compiled=True`` code-generates and compiles that
+function once (about 0.5 MB of C), keyed by the structure, the outputs and
+the inputs' slots, and keeps it on disk like the engine.
 
 Inputs are dotted scenario keys (:data:`INPUTS`), outputs dotted keys of
 ``simulate(...).to_dict()`` with a fixed shape (:data:`OUTPUTS`).  The map from
