@@ -750,7 +750,9 @@ def sensitivity(
         # enough (the adaptive steps do not depend on the grid, so the numbers
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
-    if st.maneuver:
+    if st.maneuver and st.method != "cvodes":
+        # (CVODES has its own staggered sensitivities, with Newton iterations on
+        # the state's Jacobian alone: its generic derivative is used as it stands.)
         active, cols = _directions(st, D)
         fn = None
         if compiled:

@@ -12,13 +12,15 @@ largest entry; ``DOCKING_SLOW_TESTS=1`` compares every column instead.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from docking import InputError
+from docking import InputError, engine
 from docking import sensitivities as sn
 from docking.scenario import Scenario, builtin_dict
 from tests import independent as ind
@@ -237,6 +239,50 @@ def test_contact_only_inputs_match_independent():
                     continue
                 fd = (np.asarray(a[name]) - np.asarray(b[name])) / (2 * hh)
                 _check_block(sens[o][key], v, fd, f"d {o} / d {key}")
+
+
+def _end_structure(sc: Scenario) -> engine.Structure:
+    return dataclasses.replace(engine.structure(sc), samples=2)
+
+
+def test_engine_cut_at_its_integrator_is_the_engine():
+    """engine.split: post(p, P, integrate(x0, P)) with (x0, P) = pre(p), integrated
+    from the split's own right-hand side and options, is the engine's output."""
+    sc = Scenario.from_dict(_random_dict(3, "minimum-jerk", "constant-rate"))
+    st = _end_structure(sc)
+    cut = engine.split(st)
+    p = engine.pack(sc, st)
+    x0, P = cut.pre(p)
+    tau, x, Ps = ca.SX.sym("tau"), ca.SX.sym("x", x0.numel()), ca.SX.sym("P", P.numel())
+    dae = {"t": tau, "x": x, "p": Ps, "ode": cut.ode(tau, x, Ps)}
+    integ = ca.integrator("check", st.method, dae, 0.0, [0.0, 1.0], cut.options)
+    got = cut.post(p, P, integ(x0=x0, p=P)["xf"])
+    want = engine.function(st)(p)
+    for name, a, b in zip(engine.output_names(st), got, want, strict=True):
+        a, b = np.asarray(a), np.asarray(b)
+        assert np.allclose(a, b, rtol=0, atol=1e-12 * max(np.max(np.abs(b)), 1e-300)), name
+
+
+def test_variational_jacobian_matches_casadi_generic_derivative():
+    """The variational equations (sensitivity()) against CasADi's own forward
+    derivative of the whole engine graph, integrator node included: two AD paths."""
+    sc = Scenario.from_dict(_random_dict(11, "constant-velocity", "constant-rate"))
+    st = _end_structure(sc)
+    outs = ["latch.torque", "maneuver.Omega_T", "maneuver.theta_T", "contact.impulse"]
+    wrt = ["main.mass", "rendezvous.attitude", "contact.main_point", "maneuver.force[0].k_rate"]
+    sens = sn.sensitivity(sc, outs, wrt, compiled=False)
+    p = ca.MX.sym("p", engine.size(st))
+    res = engine.function(st).call({"p": p})
+    for o in outs:
+        desc = sn.describe(o)
+        e = res[desc.engine_name]
+        e = e[:, -1] if desc.last_column else ca.vec(e)
+        J = np.asarray(ca.Function("J", [p], [ca.jacobian(e, p)])(engine.pack(sc, st)))
+        for k in wrt:
+            t = sn.tangent(sc, k)
+            want = (J @ t.D).reshape(desc.shape + t.shape)
+            got = sens[o][k]
+            assert np.max(np.abs(got - want)) <= 1e-8 * max(np.max(np.abs(want)), 1e-300), (o, k)
 
 
 def test_symmetric_inertia_gradient():
