@@ -3,9 +3,14 @@
 :func:`sensitivity` differentiates the engine (:mod:`docking.engine`: the
 whole docking as one CasADi function of a flat parameter vector p) with
 CasADi's algorithmic differentiation: through the generated closed forms of
-contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver's
-integrator (Eqs. 11-22) by its forward or adjoint sensitivity equations.  No
-finite differences are involved.
+contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver
+(Eqs. 11-22) by its forward sensitivity (variational) equations, integrated
+with the state by the scenario's own integrator and tolerances.  No finite
+differences are involved.  With a maneuver, the engine is cut at its
+integrator (:func:`docking.engine.split`) and the Jacobian is assembled by the
+chain rule around it; ``compiled=True`` code-generates and compiles that
+function once (about 0.5 MB of C), keyed by the structure, the outputs and
+the inputs' slots, and keeps it on disk like the engine.
 
 Inputs are dotted scenario keys (:data:`INPUTS`), outputs dotted keys of
 ``simulate(...).to_dict()`` with a fixed shape (:data:`OUTPUTS`).  The map from
@@ -32,7 +37,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -493,6 +498,186 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
     return fn if ok else None
 
 
+# The maneuver's derivatives by the variational equations.  The engine is cut
+# at its integrator (engine.split): x0, P = pre(p) and y = post(p, xs).  The
+# state sensitivity S = dx/dz (nx x nd) obeys S' = A S + B W, A = df/dx,
+# B = df/dP restricted to the parameters the inputs move, W = dP/dz, with
+# S(0) = dx0/dz; it is integrated with the state by the same integrator (the
+# same method, tolerances and step budget), the error control covering both.
+# A and B are one SX Jacobian of the right-hand side, evaluated once per stage
+# and multiplied by all directions: far fewer operations, and far smaller C,
+# than CasADi's generic forward derivative of the integrator, which repeats
+# the right-hand side's derivative for every direction.  Then, by the chain
+# rule, dy/dz = dy/dp D + dy/dxs dxs/dz.
+
+
+@functools.lru_cache(maxsize=64)
+def _pre_pattern(st: engine.Structure) -> np.ndarray:
+    """Structural non-zeros of d(x0, P)/dp (ones, (nx + nP) x n_p)."""
+    sp = engine.split(st)
+    p = ca.MX.sym("p", engine.size(st))
+    J = ca.jacobian(ca.vertcat(*sp.pre(p)), p)
+    return np.array(ca.DM(J.sparsity(), 1), dtype=float)
+
+
+def _directions(st: engine.Structure, D: np.ndarray) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(P entries the inputs move, columns of D that reach the integrator), from
+    the structure and the slots D touches (not from its numbers, so that a
+    compiled function serves every scenario of the structure and inputs)."""
+    pattern, slot = _pre_pattern(st), _slot_index(st)
+    per_slot = np.zeros((int(slot[-1]) + 1, D.shape[1]))
+    np.add.at(per_slot, slot, D != 0)
+    touched = per_slot[slot] > 0  # every entry of a slot D touches
+    reach = (pattern @ touched) != 0  # (nx + nP) x nz
+    nx = _state_size(st)
+    active = tuple(int(i) for i in np.flatnonzero(np.any(reach[nx:], axis=1)))
+    cols = tuple(int(j) for j in np.flatnonzero(np.any(reach, axis=0)))
+    return active, cols
+
+
+@functools.lru_cache(maxsize=64)
+def _slot_index(st: engine.Structure) -> np.ndarray:
+    """The slot number of every entry of p."""
+    return np.concatenate([np.full(s.size, k) for k, s in enumerate(engine.layout(st))])
+
+
+def _state_size(st: engine.Structure) -> int:
+    return engine.split(st).ode.size1_in(1)
+
+
+@functools.lru_cache(maxsize=32)
+def _variational_integrator(st: engine.Structure, active: tuple[int, ...], nd: int) -> ca.Function:
+    """The integrator of (x, S): x0, P -> x and S = dx/dz on the grid {0, 1}."""
+    sp = engine.split(st)
+    nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
+    tau, x, P = ca.SX.sym("tau"), ca.SX.sym("x", nx), ca.SX.sym("P", nP)
+    f = sp.ode(tau, x, P)
+    S, W = ca.SX.sym("S", nx, nd), ca.SX.sym("W", len(active), nd)
+    AB = ca.jacobian(f, ca.vertcat(x, P[list(active)]))
+    ode = ca.densify(ca.vertcat(f, ca.vec(ca.mtimes(AB, ca.vertcat(S, W)))))
+    none = ca.SX(0, 1)
+    dae = ca.Function(
+        "docking_variational_ode",
+        [tau, ca.vertcat(x, ca.vec(S)), none, ca.vertcat(P, ca.vec(W)), none],
+        [ode, none, none, none],
+        ca.dyn_in(),
+        ca.dyn_out(),
+        {"cse": True},
+    )
+    return ca.integrator("maneuver_variational", st.method, dae, 0.0, [0.0, 1.0], sp.options)
+
+
+@functools.lru_cache(maxsize=32)
+def _variational_function(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+) -> ca.Function:
+    """(p0, D) -> (y, dy/dz) at z = 0 of y = the outputs at p = p0 + D z, by the
+    variational equations (MX; ``st.samples`` must be 2)."""
+    sp = engine.split(st)
+    n_p, nx, nd = engine.size(st), _state_size(st), len(cols)
+    # The closed forms before and after the integrator and their Jacobians, in
+    # SX: one flat graph with common subexpressions shared (a small C file;
+    # CasADi's MX Jacobians of the generated functions made 3 MB of it).  The
+    # MX sparsity of d(x0, P)/dp masks the SX one: V_s is declared without
+    # derivatives (engine), which the expanded graph does not keep in every
+    # AD mode.
+    pre = sp.pre.expand()
+    pp = pre.sx_in(0)
+    v = ca.vertcat(*pre.call([pp]))
+    mask = ca.DM(_pre_pattern(st))
+    Jpre_sx = ca.jacobian(v, pp) * mask
+    pre_fn = ca.Function("pre", [pp], [v, Jpre_sx], {"cse": True})
+    post = sp.post.expand()
+    pp, PP, xx = post.sx_in()
+    res = post.call({"p": pp, "P": PP, "xs": xx})
+    parts = []
+    for o in outputs:
+        e = res[o.engine_name]
+        parts.append(e[:, -1] if o.last_column else ca.vec(e))
+    yy = ca.vertcat(*parts)
+    post_fn = ca.Function(
+        "post",
+        [pp, PP, xx],
+        [yy, ca.jacobian(yy, pp), ca.jacobian(yy, PP), ca.jacobian(yy, xx)],
+        {"cse": True},
+    )
+
+    p0 = ca.MX.sym("p0", n_p)
+    D = ca.MX.sym("D", n_p, nz)
+    v, Jpre = pre_fn(p0)
+    x0, P = v[:nx], v[nx:]
+    W = ca.mtimes(Jpre, D)  # d(x0, P)/dz
+    Wd = W[:, list(cols)] if nd else ca.MX(nx + P.numel(), 0)
+    S0 = Wd[:nx, :]
+    Wa = Wd[[nx + i for i in active], :] if active else ca.MX(0, nd)
+    integ = _variational_integrator(st, active, nd)
+    xf = integ(x0=ca.vertcat(x0, ca.vec(S0)), p=ca.vertcat(P, ca.vec(Wa)))["xf"]
+    y, Jp, JP, JX = post_fn(p0, P, xf[:nx, :])
+    J = ca.mtimes(Jp, D) + ca.mtimes(JP, W[nx:, :]) + ca.mtimes(JX[:, :nx], W[:nx, :])
+    if nd:
+        ST = ca.reshape(xf[nx:, 1], nx, nd)
+        E = np.zeros((nd, nz))
+        E[np.arange(nd), list(cols)] = 1.0  # the integrator's directions -> columns of D
+        J = J + ca.mtimes(ca.mtimes(JX[:, nx:], ST), ca.DM(E))
+    return ca.Function(
+        "docking_sensitivity_variational",
+        [p0, D],
+        [ca.densify(y), ca.densify(J)],
+        ["p0", "D"],
+        ["y", "J"],
+    )
+
+
+def _call(fn: ca.Function, p0: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(y, J) of the variational function through a zero-copy buffer
+    (column-major: J comes back transposed in row-major memory)."""
+    y = np.empty(fn.numel_out(0))
+    Jt = np.empty((fn.size2_out(1), fn.size1_out(1)))
+    p0 = np.ascontiguousarray(p0, dtype=float)
+    Dt = np.ascontiguousarray(np.asarray(D, dtype=float).T)
+    buf, trigger = fn.buffer()
+    buf.set_arg(0, memoryview(p0))
+    buf.set_arg(1, memoryview(Dt.reshape(-1)))
+    buf.set_res(0, memoryview(y))
+    buf.set_res(1, memoryview(Jt.reshape(-1)))
+    trigger()
+    if buf.ret() != 0:
+        raise RuntimeError("sensitivity: the integrator failed (step limit or step size underflow)")
+    return y, Jt.T
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_variational(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+    build: bool,
+):
+    if st.method == "cvodes":
+        return None
+    fn, ok = cc.compile_keyed(
+        "docking_sensitivity_variational",
+        [
+            repr(st),
+            repr(outputs),
+            str(nz),
+            repr(active),
+            repr(cols),
+            engine.sources_digest(("sensitivities.py",)),
+        ],
+        lambda: _variational_function(st, outputs, nz, active, cols),
+        flags=engine.FLAGS,
+        build=build,
+    )
+    return fn if ok else None
+
+
 class Sensitivity(dict):
     """``sens[output][input]``: ∂output/∂input, an ndarray of shape
     (*output shape, *input shape), SI units, the output's frame.
@@ -549,8 +734,8 @@ def sensitivity(
     """
     sc = as_scenario(scenario)
     st = engine.structure(sc)
-    out_keys = _keys(outputs, output_keys(sc))
-    in_keys = _keys(wrt, input_keys(sc))
+    out_keys = _keys(outputs, lambda: output_keys(sc))
+    in_keys = _keys(wrt, lambda: input_keys(sc))
     outs = tuple(resolve_output(k, sc) for k in out_keys)
     ins = [_tangent(k, sc, st) for k in in_keys]
     if not outs:
@@ -565,12 +750,23 @@ def sensitivity(
         # enough (the adaptive steps do not depend on the grid, so the numbers
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
-    fn = None
-    if compiled:
-        fn = _compiled_jacobian(st, outs, nz, compiled is True)
-    if fn is None:
-        fn = _jacobian_function(st, outs, nz)
-    y, J = fn(np.zeros(nz), p0, D)
+    if st.maneuver and st.method != "cvodes":
+        # (CVODES has its own staggered sensitivities, with Newton iterations on
+        # the state's Jacobian alone: its generic derivative is used as it stands.)
+        active, cols = _directions(st, D)
+        fn = None
+        if compiled:
+            fn = _compiled_variational(st, outs, nz, active, cols, compiled is True)
+        if fn is None:
+            fn = _variational_function(st, outs, nz, active, cols)
+        y, J = _call(fn, p0, D)
+    else:
+        fn = None
+        if compiled:
+            fn = _compiled_jacobian(st, outs, nz, compiled is True)
+        if fn is None:
+            fn = _jacobian_function(st, outs, nz)
+        y, J = fn(np.zeros(nz), p0, D)
     y = np.asarray(y, dtype=float).reshape(-1)
     J = np.asarray(J, dtype=float).reshape(y.size, nz)
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
@@ -595,9 +791,9 @@ def sensitivity(
     return sens
 
 
-def _keys(given, default: tuple[str, ...]) -> list[str]:
+def _keys(given, default: Callable[[], tuple[str, ...]]) -> list[str]:
     if given is None:
-        return list(default)
+        return list(default())
     if isinstance(given, str):
         given = [given]
     keys = list(dict.fromkeys(given))
