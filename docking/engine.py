@@ -44,6 +44,7 @@ import hashlib
 import math
 import os
 import re
+import threading
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -323,15 +324,18 @@ def size(st: Structure) -> int:
     return layout(st)[-1].stop
 
 
-def _motion_values(scenario) -> dict[str, np.ndarray]:
-    mo = scenario.motion()
-    out, k = {}, 0
-    mvs = scenario.maneuver
-    kinds = pf.profile_kind(mvs.translation), pf.profile_kind(mvs.rotation)
-    for name, size_, _, _ in pf.parameters(*kinds):
-        out[name] = np.asarray(mo.params[k : k + size_], dtype=float)
+def _motion_values(scenario, st: Structure) -> dict[str, np.ndarray]:
+    params = scenario.motion().params
+    return {name: params[a:b] for name, a, b in _motion_spans(st.translation, st.rotation)}
+
+
+@functools.lru_cache(maxsize=64)
+def _motion_spans(translation, rotation) -> tuple[tuple[str, int, int], ...]:
+    out, k = [], 0
+    for name, size_, _, _ in pf.parameters(translation, rotation):
+        out.append((name, k, k + size_))
         k += size_
-    return out
+    return tuple(out)
 
 
 @functools.lru_cache(maxsize=64)
@@ -357,7 +361,7 @@ def pack(scenario, st: Structure | None = None) -> np.ndarray:
         "rendezvous_point": sc.contact.rendezvous_point,
     }
     if st.maneuver:
-        vals.update(_motion_values(sc))
+        vals.update(_motion_values(sc, st))
         vals["g"] = sc.maneuver.gravity
         for k, f in enumerate(sc.maneuver.forces):
             for name, _, _, _ in fz.PARAMETERS:
@@ -375,15 +379,23 @@ def pack(scenario, st: Structure | None = None) -> np.ndarray:
 def pack_values(st: Structure, values: Mapping[str, Any], n: int | None = None) -> np.ndarray:
     """p from values keyed by slot name: shape (size,), or (n, size) for n cases
     (each value then (n, *shape) or one case broadcast)."""
-    L = layout(st)
+    spans = _spans(st)
     rows = 1 if n is None else n
-    p = np.empty((rows, L[-1].stop))
-    for s in L:
-        if s.name not in values:
-            raise KeyError(f"no value for engine parameter {s.name!r}")
-        a = np.asarray(values[s.name], dtype=float)
-        p[:, s.start : s.stop] = a.reshape(-1, s.size) if a.size != s.size else a.reshape(s.size)
+    p = np.empty((rows, spans[-1][2]))
+    for name, start, stop in spans:
+        if name not in values:
+            raise KeyError(f"no value for engine parameter {name!r}")
+        a = np.asarray(values[name], dtype=float)
+        size_ = stop - start
+        p[:, start:stop] = a.reshape(-1, size_) if a.size != size_ else a.reshape(size_)
     return p[0] if n is None else p
+
+
+@functools.lru_cache(maxsize=64)
+def _spans(st: Structure) -> tuple[tuple[str, int, int], ...]:
+    """(name, start, stop) of every slot: :func:`layout` without the per-slot
+    properties, for the per-call paths."""
+    return tuple((s.name, s.start, s.stop) for s in layout(st))
 
 
 def _norm(v):
@@ -841,54 +853,149 @@ def run(scenario, compiled: Compiled = "cached"):
     """One scenario through the engine: (ContactResult, ManeuverResult, LatchResult)."""
     st = structure(scenario)
     p = pack(scenario, st)
-    named = [
-        (s.key or s.name, p[s.start : s.stop].reshape(s.shape), len(s.shape)) for s in layout(st)
-    ]
     fn = function(st, compiled)  # named outputs: a warm start builds no graph
-    T = float(p[_slots(st)["T"].start]) if st.maneuver else 0.0
+    plan = _plan(st, fn)
     try:
-        out, flat = _call_one(fn, p)
+        flat = _call_flat(fn, plan, p)
     except RuntimeError as exc:
-        extreme = extreme_inputs(named, None)
+        extreme = extreme_inputs(_named_inputs(st, p), None)
         if extreme:
             raise InputError(
                 extreme[0].split(":", 1)[0],
                 f"drives the maneuver out of floating-point range ({exc}): " + "; ".join(extreme),
             ) from exc
         if st.maneuver:
-            raise mv.integration_failure(T) from exc
+            raise mv.integration_failure(float(p[plan.T])) from exc
         raise
-    if not np.all(np.isfinite(flat)):
-        check_finite("docking", out, named, None)
+    # a finite sum has finite terms; only a non-finite one needs the element test
+    if not math.isfinite(flat.sum()) and not np.all(np.isfinite(flat)):
+        check_finite("docking", _views(plan, flat), _named_inputs(st, p), None)
     if st.maneuver:
         # the step-budget verdict of maneuver.integrate, whatever the output samples
-        mv.check_turns(out["contact_Omega0"], T, st.rtol, st.method)
-    return results(st, out, p)
+        mv.check_turns(flat[plan.Omega0], float(p[plan.T]), st.rtol, st.method)
+    return _results_of(st, plan, flat, p)
+
+
+def _named_inputs(st: Structure, p: np.ndarray) -> list[tuple[str, np.ndarray, int]]:
+    """The slots of p as (field, value, ndim), for the error messages."""
+    return [
+        (s.key or s.name, p[s.start : s.stop].reshape(s.shape), len(s.shape)) for s in layout(st)
+    ]
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """Where each output of one engine function lies in its flat result, and
+    the shape :func:`unpack` gives it: computed once per function, so a call
+    only slices."""
+
+    names: tuple[str, ...]
+    sizes: tuple[int, ...]
+    total: int
+    #: (phase, key, start, stop, shape) per output
+    fields: tuple[tuple[str, str, int, int, tuple[int, ...]], ...]
+    T: int  #: index of T in p (-1 without a maneuver)
+    Omega0: slice  #: contact_Omega0 in the flat result
+    levers: tuple[int, ...]  #: start of each force's lever arm in p
+
+
+_PLANS: dict[tuple, _Plan] = {}
+
+
+def _plan(st: Structure, fn: ca.Function) -> _Plan:
+    key = (st, id(fn))
+    plan = _PLANS.get(key)
+    if plan is None:
+        names, sizes = _ports_out(fn)
+        fields, k0 = [], 0
+        for name, sz in zip(names, sizes, strict=True):
+            phase, key_ = name.split("_", 1)
+            if phase == "maneuver" and key_ in SAMPLED:
+                shape: tuple[int, ...] = (st.samples, sz // st.samples)
+                if key_ == "C":
+                    shape = (st.samples, 3, 3)
+                elif key_ == "control_force":
+                    shape = (st.samples, st.n_forces, 3)
+            else:
+                shape = () if sz == 1 else (sz,)
+            fields.append((phase, key_, k0, k0 + sz, shape))
+            k0 += sz
+        om = next((a, b) for ph, k_, a, b, _ in fields if (ph, k_) == ("contact", "Omega0"))
+        L = _slots(st)
+        plan = _Plan(
+            tuple(names),
+            tuple(sizes),
+            k0,
+            tuple(fields),
+            L["T"].start if st.maneuver else -1,
+            slice(*om),
+            tuple(L[f"force[{k}].lever_arm"].start for k in range(st.n_forces)),
+        )
+        _PLANS[key] = plan
+    return plan
+
+
+def _views(plan: _Plan, flat: np.ndarray) -> dict[str, np.ndarray]:
+    return {f"{phase}_{key}": flat[a:b] for phase, key, a, b, _ in plan.fields}
+
+
+_TLS = threading.local()
+
+
+def _call_flat(fn: ca.Function, plan: _Plan, p: np.ndarray) -> np.ndarray:
+    """One case: every output, column-major, in one new flat array.
+
+    The buffer of ``fn`` (its argument and result pointers set once) is kept
+    per thread, and the result copied out of it: a copy of the outputs costs
+    less than pointing the buffer at new arrays."""
+    bufs = getattr(_TLS, "buffers", None)
+    if bufs is None:
+        bufs = _TLS.buffers = {}
+    entry = bufs.get(id(fn))
+    if entry is None or entry[0] is not fn:
+        buf, trigger = fn.buffer()
+        arg = np.empty(fn.numel_in(0))
+        work = np.empty(plan.total)
+        buf.set_arg(0, memoryview(arg))
+        k0 = 0
+        for k, sz in enumerate(plan.sizes):
+            buf.set_res(k, memoryview(work[k0 : k0 + sz]))
+            k0 += sz
+        entry = bufs[id(fn)] = (fn, buf, trigger, arg, work)
+    _, buf, trigger, arg, work = entry
+    arg[:] = p
+    trigger()
+    if buf.ret() != 0:
+        raise RuntimeError("engine: the integrator failed (step limit or step size underflow)")
+    return work.copy()
+
+
+def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
+    """(ContactResult, ManeuverResult | None, LatchResult | None) from a flat
+    result (the arrays are views of it), as :func:`results` of :func:`unpack`."""
+    from docking.contact import ContactResult
+    from docking.latch import LatchResult
+
+    d: dict[str, dict] = {"contact": {}, "maneuver": {}, "latch": {}}
+    for phase, key, a, b, shape in plan.fields:
+        d[phase][key] = flat[a:b].reshape(shape)
+    c = ContactResult(**d["contact"])
+    if not st.maneuver:
+        return c, None, None
+    m = d["maneuver"]
+    m["t"] = np.linspace(0.0, p[plan.T], st.samples)
+    levers = np.empty((st.n_forces, 3))
+    for k, a in enumerate(plan.levers):
+        levers[k] = p[a : a + 3]
+    m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+    man = mv.ManeuverResult(**m)
+    lat = LatchResult(**d["latch"]) if st.latch else None
+    return c, man, lat
 
 
 @functools.lru_cache(maxsize=64)
 def _ports_out(fn: ca.Function) -> tuple[list[str], list[int]]:
     return fn.name_out(), [fn.numel_out(k) for k in range(fn.n_out())]
-
-
-def _call_one(fn: ca.Function, p: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """One case through a zero-copy buffer: every output a view (column-major)
-    of one flat array, which is returned too."""
-    names, sizes = _ports_out(fn)
-    flat = np.empty(sum(sizes))
-    buf, trigger = fn.buffer()
-    p = np.ascontiguousarray(p, dtype=float)
-    buf.set_arg(0, memoryview(p))
-    out, k0 = {}, 0
-    for k, (name, sz) in enumerate(zip(names, sizes, strict=True)):
-        view = flat[k0 : k0 + sz]
-        buf.set_res(k, memoryview(view))
-        out[name] = view
-        k0 += sz
-    trigger()
-    if buf.ret() != 0:
-        raise RuntimeError("engine: the integrator failed (step limit or step size underflow)")
-    return out, flat
 
 
 if __name__ == "__main__":  # python -m docking.engine docs/engine.md

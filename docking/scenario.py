@@ -666,6 +666,17 @@ class Scenario:
             )
         if mv is None or errors:
             return errors
+        # The maneuver checks evaluate the motion (and may solve the contact):
+        # done once per scenario (scenarios are immutable), as motion() is.
+        cached = self.__dict__.get("_maneuver_problems")
+        if cached is None:
+            cached = tuple(self._maneuver_problems())
+            object.__setattr__(self, "_maneuver_problems", cached)
+        return list(cached)
+
+    def _maneuver_problems(self) -> list[InputError]:
+        errors: list[InputError] = []
+        ct, mv, la = self.contact, self.maneuver, self.latch
         # Profile endpoints that 'none' cannot reach: report both at once.
         if la is not None and not self.relative_form:
             if mv.translation == "none" and la.port_position is not None:
