@@ -525,6 +525,8 @@ def _build(
             )
             for name in LATCH:
                 outs[f"latch_{name}"] = lat[name]
+    if outputs is None and tuple(outs) != output_names(st):
+        raise AssertionError(f"engine outputs {list(outs)} != output_names {output_names(st)}")
     if outputs is not None:
         unknown = sorted(set(outputs) - set(outs))
         if unknown:
@@ -550,9 +552,16 @@ def _motion(st: Structure) -> pf.Motion:
     )
 
 
+@functools.lru_cache(maxsize=64)
 def output_names(st: Structure) -> tuple[str, ...]:
-    """Names of the engine function's outputs, in order."""
-    return tuple(_build(st).name_out())
+    """Names of the engine function's outputs, in order (from the generated
+    ports, without building the graph; :func:`_build` checks it builds them so)."""
+    names = [f"contact_{n}" for n, _, _ in _loader.ports(CONTACT_FUNCTIONS[st.model]).outputs]
+    if st.maneuver:
+        names += [f"maneuver_{k}" for k in SAMPLED] + ["maneuver_Omega_T", "maneuver_VC_T"]
+        if st.latch:
+            names += [f"latch_{k}" for k in LATCH]
+    return tuple(names)
 
 
 @functools.cache
@@ -656,12 +665,17 @@ def prepare(
 ) -> bool:
     """Build (and with ``compiled=True`` compile, once per machine) the function
     :func:`evaluate` runs for these outputs; returns whether it is compiled."""
-    return _function(st, compiled, compiler, _names(st, outputs), True)[1] if compiled else False
+    return _function(st, compiled, compiler, _names(st, outputs))[1] if compiled else False
 
 
 # --------------------------------------------------------------------------
 # evaluation and results
 # --------------------------------------------------------------------------
+
+
+#: Cases per call of the engine mapped over a batch in :func:`evaluate`
+#: (``Function.map``, serial: the same compiled code per case, one call per block).
+BLOCK = 32
 
 
 def evaluate(
@@ -675,26 +689,48 @@ def evaluate(
 ) -> dict[str, np.ndarray]:
     """The engine on n cases: p (n, size) -> {output: (n, rows * columns)}.
 
-    Each case is one call through a zero-copy buffer (each maneuver is its own
-    adaptive integration, so a case's numbers do not depend on the batch).
+    The function is mapped (serially) over blocks of :data:`BLOCK` cases, one
+    call per block through zero-copy buffers; each maneuver is its own
+    adaptive integration, so a case's numbers do not depend on the batch.
     ``outputs`` restricts the function (:func:`function`); the outputs it
     shares with the full function have the same bits.  Column-major per
     case: a sampled output's row is its columns (samples) one after another.
     ``index`` names the cases in error messages (default 0 ... n-1).
     """
     names = _names(st, outputs)
-    fn = _function(st, compiled, compiler, names, True)[0]
-    names = output_names(st) if names is None else names
-    full = _build(st, names)
-    sizes = [full.numel_out(k) for k in range(full.n_out())]
+    fn = _function(st, compiled, compiler, names)[0]
+    names_, sizes = _ports_out(fn)
     p = np.ascontiguousarray(np.atleast_2d(p), dtype=float)
     n = p.shape[0]
-    packed = np.empty((n, sum(sizes)))
-    buf, trigger = fn.buffer()
+    res = [np.empty((n, sz)) for sz in sizes]
     index = np.arange(n) if index is None else index
-    for j in range(n):
+    for b0 in range(0, n, BLOCK):
+        b1 = min(n, b0 + BLOCK)
+        buf, trigger = _mapped(fn, b1 - b0).buffer()
+        buf.set_arg(0, memoryview(p[b0:b1]))
+        for k, r in enumerate(res):
+            buf.set_res(k, memoryview(r[b0:b1]))
+        try:
+            trigger()
+            failed = buf.ret() != 0
+        except RuntimeError:
+            failed = True
+        if failed:  # find the case, one at a time
+            _evaluate_one_by_one(st, fn, p, res, b0, b1, index)
+    return dict(zip(names_, res, strict=True))
+
+
+@functools.lru_cache(maxsize=64)
+def _mapped(fn: ca.Function, n: int) -> ca.Function:
+    return fn.map(n, "serial")
+
+
+def _evaluate_one_by_one(st, fn, p, res, b0, b1, index) -> None:
+    buf, trigger = fn.buffer()
+    for j in range(b0, b1):
         buf.set_arg(0, memoryview(p[j]))
-        buf.set_res(0, memoryview(packed[j]))
+        for k, r in enumerate(res):
+            buf.set_res(k, memoryview(r[j]))
         try:
             trigger()
             failed = buf.ret() != 0
@@ -705,11 +741,6 @@ def evaluate(
         if failed:
             T = float(p[j, _slots(st)["T"].start]) if st.maneuver else float("nan")
             raise mv.integration_failure(T, f"sample {int(index[j])}: ")
-    out, k = {}, 0
-    for name, sz in zip(names, sizes, strict=True):
-        out[name] = packed[:, k : k + sz]
-        k += sz
-    return out
 
 
 # --------------------------------------------------------------------------
@@ -1007,6 +1038,7 @@ if __name__ == "__main__":  # python -m docking.engine docs/engine.md
 
 
 __all__ = [
+    "BLOCK",
     "CLOSED_FORM_BLOCK",
     "CONTACT_FUNCTIONS",
     "closed_form",

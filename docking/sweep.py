@@ -328,6 +328,11 @@ _MANEUVER_OUTPUTS = (
 _LATCH_OUTPUTS = ("latch_impulse", "latch_torque", "latch_energy_loss", "latch_OmegaC_T")
 
 
+#: Cases evaluated and reduced to records together in :func:`run_chunk`: the
+#: engine's outputs of a block stay in the cache while they are reduced.
+REDUCE_BLOCK = 64
+
+
 def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     """Records of samples ``start`` ... ``stop - 1`` (a pure function of its arguments).
 
@@ -343,6 +348,29 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     rec: dict[str, np.ndarray] = {"sample": index}
     rec.update(s.columns)
     P = _parameters(eng, val, n)
+    port = None
+    if st.maneuver:
+        # the port point follows a dispersed latch (or contact) point unless [port] gives it
+        points = {k: val[k] for k in ("latch.main_point", "contact.main_point") if k in val}
+        port = report.port_frame(eng.scenario, points)
+    blocks = []
+    for b0 in range(0, n, REDUCE_BLOCK):
+        b1 = min(n, b0 + REDUCE_BLOCK)
+        block_port = None
+        if port is not None:
+            r_p = port[0]
+            block_port = (r_p[b0:b1] if r_p.ndim == 2 else r_p, port[1])
+        blocks.append(_block_records(eng, spec, P[b0:b1], index[b0:b1], block_port))
+    for k in blocks[0]:
+        rec[k] = blocks[0][k] if len(blocks) == 1 else np.concatenate([r[k] for r in blocks])
+    return rec
+
+
+def _block_records(eng: _Engine, spec: SweepSpec, P, index, port) -> dict[str, np.ndarray]:
+    """The output columns of one block of cases (p rows ``P``)."""
+    st = eng.structure
+    n = index.size
+    rec: dict[str, np.ndarray] = {}
     try:
         out = engine.evaluate(
             st, P, outputs=_wanted(st), compiled=eng.compiled, compiler=spec.compiler, index=index
@@ -371,9 +399,6 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS if k in out}
     _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
     cf = m["control_force"].reshape(n, S, st.n_forces, 3) if st.n_forces else None
-    # the port point follows a dispersed latch (or contact) point unless [port] gives it
-    points = {k: val[k] for k in ("latch.main_point", "contact.main_point") if k in val}
-    port = report.port_frame(eng.scenario, points)
     _maneuver_columns(
         rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"], cf, port
     )
@@ -391,18 +416,36 @@ def _maneuver_columns(
     """θ_T and the peak mechanism, port and control loads from (n, samples, 3)
     arrays, control_force (n, samples, forces, 3) or None (no control forces:
     no column) and port = (r_p, C_p), r_p (3,) or per case (n, 3)
-    (:func:`docking.report.port_frame`)."""
+    (:func:`docking.report.port_frame`).
+
+    Peaks are √(max |x|²): √ is monotonic and correctly rounded, so the same
+    bits as max √|x|² (``np.linalg.norm``'s sum) with one root per case."""
     n = rotation_vector.shape[0]
     rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
-    rec["peak_mechanism_force"] = np.linalg.norm(mechanism_force, axis=2).max(axis=1)
-    rec["peak_mechanism_torque"] = np.linalg.norm(mechanism_torque, axis=2).max(axis=1)
+    f, m = mechanism_force, mechanism_torque
+    rec["peak_mechanism_force"] = _peak(f, 2, 1)
+    rec["peak_mechanism_torque"] = _peak(m, 2, 1)
     r_p, C_p = port
     r_p = np.broadcast_to(r_p, (n, 3))[:, None, :]
-    f_p, n_p = report.at_port(r_p, C_p, mechanism_force, mechanism_torque)
-    rec["peak_port_force"] = np.linalg.norm(f_p, axis=2).max(axis=1)
-    rec["peak_port_moment"] = np.linalg.norm(n_p, axis=2).max(axis=1)
+    if np.array_equal(C_p, _IDENTITY):
+        # C_pᵀ x = x up to the sign of zeros, which the norms do not see
+        rec["peak_port_force"] = rec["peak_mechanism_force"]
+        n_p = m + np.cross(np.broadcast_to(-r_p, f.shape), f)  # as report.at_port
+        rec["peak_port_moment"] = _peak(n_p, 2, 1)
+    else:
+        f_p, n_p = report.at_port(r_p, C_p, f, m)
+        rec["peak_port_force"] = _peak(f_p, 2, 1)
+        rec["peak_port_moment"] = _peak(n_p, 2, 1)
     if control_force is not None:
-        rec["peak_control_force"] = np.linalg.norm(control_force, axis=3).max(axis=(1, 2))
+        rec["peak_control_force"] = _peak(control_force, 3, (1, 2))
+
+
+_IDENTITY = np.eye(3)
+
+
+def _peak(x: np.ndarray, axis: int, over) -> np.ndarray:
+    """max over ``over`` of |x| along ``axis`` (``np.linalg.norm``'s sum of squares)."""
+    return np.sqrt(np.add.reduce(x * x, axis=axis).max(axis=over))
 
 
 def _latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
@@ -459,6 +502,8 @@ def _vector_columns(rec: dict, name: str, a: np.ndarray) -> None:
 
 def _finite(d: dict, phase: str, index: np.ndarray) -> None:
     for key, a in d.items():
+        if math.isfinite(a.sum()):  # a finite sum has finite terms
+            continue
         ok = np.all(np.isfinite(a), axis=1)
         if not np.all(ok):
             raise InputError(
