@@ -364,21 +364,27 @@ def mc_sensitivity(columns: Mapping[str, np.ndarray], inputs, outputs) -> MCSens
     r: dict[str, dict[str, float]] = {}
     src: dict[str, dict[str, float]] = {}
     r2: dict[str, float] = {}
+    fitted: dict[str, np.ndarray] = {}
     for o in outputs:
         y = np.asarray(columns[o], dtype=float)
         r[o], src[o] = {}, {}
         if X is None or np.ptp(y) == 0 or y.size < 3:
             r2[o] = math.nan
             continue
+        fitted[o] = (y - y.mean()) / y.std()
+    if fitted:
+        # one standardisation of the inputs and one least-squares solve for every output
         Z = (X - X.mean(axis=0)) / X.std(axis=0)
-        yz = (y - y.mean()) / y.std()
-        for j, n in enumerate(names):
-            r[o][n] = float(np.mean(Z[:, j] * yz))
-        beta, *_ = np.linalg.lstsq(Z, yz, rcond=None)
-        resid = yz - Z @ beta
-        r2[o] = float(1.0 - resid @ resid / (yz @ yz))
-        for j, n in enumerate(names):
-            src[o][n] = float(beta[j])
+        Y = np.column_stack(list(fitted.values()))
+        B, *_ = np.linalg.lstsq(Z, Y, rcond=None)
+        R = Z.T @ Y / Y.shape[0]
+        resid = Y - Z @ B
+        for k, o in enumerate(fitted):
+            yz = Y[:, k]
+            r2[o] = float(1.0 - resid[:, k] @ resid[:, k] / (yz @ yz))
+            for j, n in enumerate(names):
+                r[o][n] = float(R[j, k])
+                src[o][n] = float(B[j, k])
     return MCSensitivity(tuple(names), r, src, r2)
 
 

@@ -847,6 +847,9 @@ def _worker_init() -> None:
     # The parent handles interrupts (and stops the workers): a Ctrl-C sent to
     # the whole process group must not print a traceback from every worker.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A forked worker inherits the parent's handlers (the CLI turns SIGTERM
+    # into KeyboardInterrupt): the parent's terminate() must end it.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _chunk_quietly(spec: SweepSpec, a: int, b: int) -> dict[str, np.ndarray]:
@@ -884,8 +887,10 @@ def _run_pool(spec, parts, workers, sink: _Sink) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    # spawn: workers start clean (no inherited casadi threads or locks)
-    ctx = mp.get_context("spawn")
+    # fork where there is one: a worker starts as a copy of this process, with
+    # docking imported and the compiled engine loaded (spawn would import and
+    # load both again in every worker: a third of a second each on 2 cores)
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
     # A bounded window of submitted chunks: memory (chunks done but waiting for
     # an earlier one to be written) stays bounded, and an interrupt has little
@@ -1026,11 +1031,12 @@ class _RecordWriter:
             from docking.report import parquet_metadata
 
             table = pa.table({k: np.asarray(rec[k]) for k in self.names})
-            # scenario, seed, version and units travel with the records
-            meta = parquet_metadata(self.spec, self.names, self.samples)
-            table = table.replace_schema_metadata(meta)
             if self.parquet is None:
-                self.parquet = pq.ParquetWriter(self.tmp, table.schema)
+                # scenario, seed, version and units travel with the records
+                meta = parquet_metadata(self.spec, self.names, self.samples)
+                self.schema = table.schema.with_metadata(meta)
+                self.parquet = pq.ParquetWriter(self.tmp, self.schema)
+            table = table.replace_schema_metadata(self.schema.metadata)
             self.parquet.write_table(table)
             return
         if self.fh is None:
