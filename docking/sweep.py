@@ -423,29 +423,42 @@ def _maneuver_columns(
     n = rotation_vector.shape[0]
     rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
     f, m = mechanism_force, mechanism_torque
-    rec["peak_mechanism_force"] = _peak(f, 2, 1)
-    rec["peak_mechanism_torque"] = _peak(m, 2, 1)
+    rec["peak_mechanism_force"] = _peak(f, 1)
+    rec["peak_mechanism_torque"] = _peak(m, 1)
     r_p, C_p = port
     r_p = np.broadcast_to(r_p, (n, 3))[:, None, :]
     if np.array_equal(C_p, _IDENTITY):
         # C_pᵀ x = x up to the sign of zeros, which the norms do not see
         rec["peak_port_force"] = rec["peak_mechanism_force"]
-        n_p = m + np.cross(np.broadcast_to(-r_p, f.shape), f)  # as report.at_port
-        rec["peak_port_moment"] = _peak(n_p, 2, 1)
+        # n + (-r_p) × f, term by term as report.at_port (np.cross) computes it
+        a0, a1, a2 = (-r_p[..., k] for k in range(3))
+        f0, f1, f2 = (f[..., k] for k in range(3))
+        n0 = m[..., 0] + (a1 * f2 - a2 * f1)
+        n1 = m[..., 1] + (a2 * f0 - a0 * f2)
+        n2 = m[..., 2] + (a0 * f1 - a1 * f0)
+        rec["peak_port_moment"] = _largest(n0, n1, n2, 1)
     else:
         f_p, n_p = report.at_port(r_p, C_p, f, m)
-        rec["peak_port_force"] = _peak(f_p, 2, 1)
-        rec["peak_port_moment"] = _peak(n_p, 2, 1)
+        rec["peak_port_force"] = _peak(f_p, 1)
+        rec["peak_port_moment"] = _peak(n_p, 1)
     if control_force is not None:
-        rec["peak_control_force"] = _peak(control_force, 3, (1, 2))
+        rec["peak_control_force"] = _peak(control_force, (1, 2))
 
 
 _IDENTITY = np.eye(3)
 
 
-def _peak(x: np.ndarray, axis: int, over) -> np.ndarray:
-    """max over ``over`` of |x| along ``axis`` (``np.linalg.norm``'s sum of squares)."""
-    return np.sqrt(np.add.reduce(x * x, axis=axis).max(axis=over))
+def _peak(x: np.ndarray, over) -> np.ndarray:
+    """max over the axes ``over`` of |x| (rows x (..., 3))."""
+    return _largest(x[..., 0], x[..., 1], x[..., 2], over)
+
+
+def _largest(x0, x1, x2, over) -> np.ndarray:
+    """max over the axes ``over`` of |(x0, x1, x2)|.
+
+    |x|² is summed left to right as ``np.linalg.norm`` sums three squares (its
+    reduction over an axis of length 3), term by term: the same bits, faster."""
+    return np.sqrt((x0 * x0 + x1 * x1 + x2 * x2).max(axis=over))
 
 
 def _latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
@@ -1035,7 +1048,8 @@ class _RecordWriter:
                 # scenario, seed, version and units travel with the records
                 meta = parquet_metadata(self.spec, self.names, self.samples)
                 self.schema = table.schema.with_metadata(meta)
-                self.parquet = pq.ParquetWriter(self.tmp, self.schema)
+                # float records do not repeat: dictionary pages cost time and space
+                self.parquet = pq.ParquetWriter(self.tmp, self.schema, use_dictionary=False)
             table = table.replace_schema_metadata(self.schema.metadata)
             self.parquet.write_table(table)
             return
