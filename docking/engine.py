@@ -289,6 +289,7 @@ _MANEUVER_DESCRIPTIONS = {
     "nu": "angular velocity of m relative to M, per sample [rad/s]",
     "Omega_T": "Omega at T, main axes at T [rad/s]",
     "VC_T": "V^c_T, CMC velocity, main axes at T [m/s]",
+    "rotation_vector_T": "theta(T), M's rotation during the maneuver (the last sample) [rad]",
 }
 
 #: The structure whose layout ``docs/engine.md`` prints: the benchmark docking
@@ -443,7 +444,7 @@ def _restricted(fn: ca.Function, names: Sequence[str], name: str) -> ca.Function
 
 
 #: What the latch and the end-of-maneuver outputs take from the state at T.
-_END = ("Omega", "attitude", "VC", "C", "q", "qdot_rel", "nu")
+_END = ("Omega", "attitude", "rotation_vector", "VC", "C", "q", "qdot_rel", "nu")
 
 
 @functools.cache
@@ -507,6 +508,9 @@ def _build(
         VC_T = R_T.T @ end["VC"]  # main axes at T
         outs["maneuver_Omega_T"] = Omega_T
         outs["maneuver_VC_T"] = VC_T
+        # θ(T) alone, for who needs no other sample (the sweep's θ_T): the
+        # same expression at the same state as the last sample of the map
+        outs["maneuver_rotation_vector_T"] = end["rotation_vector"]
         if st.latch:
             lat = _loader.load("latch").function.call(
                 {
@@ -558,7 +562,8 @@ def output_names(st: Structure) -> tuple[str, ...]:
     ports, without building the graph; :func:`_build` checks it builds them so)."""
     names = [f"contact_{n}" for n, _, _ in _loader.ports(CONTACT_FUNCTIONS[st.model]).outputs]
     if st.maneuver:
-        names += [f"maneuver_{k}" for k in SAMPLED] + ["maneuver_Omega_T", "maneuver_VC_T"]
+        names += [f"maneuver_{k}" for k in SAMPLED]
+        names += ["maneuver_Omega_T", "maneuver_VC_T", "maneuver_rotation_vector_T"]
         if st.latch:
             names += [f"latch_{k}" for k in LATCH]
     return tuple(names)
@@ -1019,7 +1024,7 @@ def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
     for k, a in enumerate(plan.levers):
         levers[k] = p[a : a + 3]
     m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
-    man = mv.ManeuverResult(**m)
+    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
     lat = LatchResult(**d["latch"]) if st.latch else None
     return c, man, lat
 

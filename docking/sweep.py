@@ -319,7 +319,7 @@ _RECORD_OUTPUTS = (
     "contact_omega0",
 )
 _MANEUVER_OUTPUTS = (
-    "maneuver_rotation_vector",
+    "maneuver_rotation_vector_T",
     "maneuver_mechanism_force",
     "maneuver_mechanism_torque",
     "maneuver_control_force",
@@ -396,12 +396,12 @@ def _block_records(eng: _Engine, spec: SweepSpec, P, index, port) -> dict[str, n
                 f"sample {int(index[bad[0]])}: with a torque-free "
                 "contact omega0 - Omega0 disagrees with the maneuver's nu(0+)",
             )
-    m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS if k in out}
-    _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
+    m = {k.split("_", 1)[1]: out[k] for k in _MANEUVER_OUTPUTS if k in out}
+    _finite(m, "maneuver", index)
+    m = {k: a.reshape(n, S, -1) for k, a in m.items() if k != "rotation_vector_T"}
     cf = m["control_force"].reshape(n, S, st.n_forces, 3) if st.n_forces else None
-    _maneuver_columns(
-        rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"], cf, port
-    )
+    theta_T = out["maneuver_rotation_vector_T"]
+    _maneuver_columns(rec, theta_T, m["mechanism_force"], m["mechanism_torque"], cf, port)
     if not st.latch:
         return rec
     lt = {k.split("_", 1)[1]: out[k] for k in _LATCH_OUTPUTS}
@@ -411,17 +411,17 @@ def _block_records(eng: _Engine, spec: SweepSpec, P, index, port) -> dict[str, n
 
 
 def _maneuver_columns(
-    rec: dict, rotation_vector, mechanism_force, mechanism_torque, control_force, port
+    rec: dict, rotation_vector_T, mechanism_force, mechanism_torque, control_force, port
 ) -> None:
-    """θ_T and the peak mechanism, port and control loads from (n, samples, 3)
-    arrays, control_force (n, samples, forces, 3) or None (no control forces:
-    no column) and port = (r_p, C_p), r_p (3,) or per case (n, 3)
-    (:func:`docking.report.port_frame`).
+    """θ_T from the rotation vectors at T (n, 3), and the peak mechanism, port
+    and control loads from (n, samples, 3) arrays, control_force (n, samples,
+    forces, 3) or None (no control forces: no column) and port = (r_p, C_p),
+    r_p (3,) or per case (n, 3) (:func:`docking.report.port_frame`).
 
     Peaks are √(max |x|²): √ is monotonic and correctly rounded, so the same
     bits as max √|x|² (``np.linalg.norm``'s sum) with one root per case."""
-    n = rotation_vector.shape[0]
-    rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
+    n = rotation_vector_T.shape[0]
+    rec["theta_T"] = np.linalg.norm(rotation_vector_T, axis=1)
     f, m = mechanism_force, mechanism_torque
     rec["peak_mechanism_force"] = _peak(f, 1)
     rec["peak_mechanism_torque"] = _peak(m, 1)
@@ -481,7 +481,7 @@ def records(result) -> dict[str, np.ndarray]:
         m = result.maneuver
         _maneuver_columns(
             rec,
-            m.rotation_vector[None],
+            m.rotation_vector[None, -1],
             m.mechanism_force[None],
             m.mechanism_torque[None],
             _control_forces(m),
