@@ -696,8 +696,10 @@ def sweep(
     sink = _Sink(parts, writer, keep, bar, workers if scheduler is None else None)
     try:
         if scheduler is not None:
+            bar.start()
             _run_dask(spec, parts, scheduler, sink)
         elif workers == 1:
+            bar.start()
             for a, b in parts:
                 with np.errstate(all="ignore"):  # non-finite results are checked per case
                     rec = run_chunk(spec, a, b)
@@ -810,7 +812,10 @@ def _duration(seconds: float) -> str:
 
 
 class _Progress:
-    """The progress bar (tqdm when installed, else a line now and then) and notes."""
+    """The progress bar (tqdm when installed, else a line now and then) and notes.
+
+    The bar (and the import of tqdm) starts with :meth:`start`, called once
+    the workers run: until then the parent has better use for the CPU."""
 
     def __init__(self, total: int, enabled: bool):
         self.enabled = enabled
@@ -818,17 +823,29 @@ class _Progress:
         self.done = 0
         self.last = 0.0
         self.bar = None
-        if enabled:
+        self.started = False
+
+    def start(self) -> None:
+        if self.started:
+            return
+        self.started = True
+        if self.enabled:
             try:
                 from tqdm import tqdm
             except ImportError:  # the [sweep] extra is not installed: plain lines
                 self.bar = None
             else:
                 self.bar = tqdm(
-                    total=total, unit="sim", file=sys.stderr, dynamic_ncols=True, mininterval=0.2
+                    total=self.total,
+                    initial=self.done,
+                    unit="sim",
+                    file=sys.stderr,
+                    dynamic_ncols=True,
+                    mininterval=0.2,
                 )
 
     def update(self, k: int) -> None:
+        self.start()
         self.done += k
         if self.bar is not None:
             self.bar.update(k)
@@ -839,6 +856,7 @@ class _Progress:
     def note(self, text: str) -> None:
         if not self.enabled:
             return
+        self.start()
         if self.bar is not None:
             self.bar.write(text, file=sys.stderr)
         else:
@@ -916,6 +934,7 @@ def _run_pool(spec, parts, workers, sink: _Sink) -> None:
             while todo and len(running) + sink.backlog < window:
                 a, b = todo.pop(0)
                 running[ex.submit(_chunk_quietly, spec, a, b)] = (a, b)
+            sink.bar.start()  # the workers run (forked at the first submit)
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for f in sorted(done, key=lambda f: running[f][0]):
                 a, b = running.pop(f)
@@ -1011,16 +1030,23 @@ def check_records_path(path: str | Path, option: str = "--out") -> Path:
     if p.suffix not in (".parquet", ".csv"):
         raise InputError(option, f"must end in .parquet or .csv, got {short(p.name)}")
     _paths.check_output_file(p, option)
-    if p.suffix == ".parquet":
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError as exc:
-            raise InputError(
-                option,
-                "writing Parquet needs pyarrow: pip install 'docking-dynamics[sweep]' "
-                "(or write .csv)",
-            ) from exc
+    if p.suffix == ".parquet" and not _installed("pyarrow"):
+        # found, not imported: the import waits for the first records, while
+        # the workers compute
+        raise InputError(
+            option,
+            "writing Parquet needs pyarrow: pip install 'docking-dynamics[sweep]' (or write .csv)",
+        )
     return p
+
+
+def _installed(module: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # a module set to None in sys.modules
+        return False
 
 
 class _RecordWriter:
