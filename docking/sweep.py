@@ -582,6 +582,18 @@ def _chunks(samples: int, chunk: int) -> list[tuple[int, int]]:
     return [(a, min(a + chunk, samples)) for a in range(0, samples, chunk)]
 
 
+def _guided_chunks(samples: int, workers: int) -> list[tuple[int, int]]:
+    """Tasks of a quarter of what is left per worker (128 ... 2,000 samples):
+    large while much is left (a task costs about a millisecond besides its
+    dockings), small at the end, so the workers finish nearly together."""
+    parts, a = [], 0
+    while a < samples:
+        size = max(128, min(2000, math.ceil((samples - a) / (4 * workers))))
+        parts.append((a, min(samples, a + size)))
+        a = parts[-1][1]
+    return parts
+
+
 def cores() -> int:
     """Cores this process may run on."""
     try:
@@ -649,8 +661,8 @@ def sweep(
     process; more than the cores warns, more than 4x is refused).
     ``scheduler``: address of an existing Dask cluster (``tcp://host:port``),
     which then replaces the local pool.  ``chunk``: samples per task (default:
-    about 8 tasks per worker, at most 2,000).  Records do not depend on
-    ``workers``, ``scheduler`` or ``chunk``.
+    a quarter of what is left per worker, 128 to 2,000, so tasks shrink towards
+    the end).  Records do not depend on ``workers``, ``scheduler`` or ``chunk``.
 
     ``out``: a ``.parquet`` or ``.csv`` file the records stream to, chunk by
     chunk in sample order, through a temporary file renamed at the end (an
@@ -687,10 +699,11 @@ def sweep(
         else load_spec(source, seed=seed, compiled=compiled, compiler=compiler)
     )
     if chunk is None:
-        chunk = max(64, min(2000, math.ceil(samples / (8 * workers))))
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        parts = _guided_chunks(int(samples), workers)
+    elif isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise InputError("chunk", f"must be an integer >= 1, got {short(chunk)}")
-    parts = _chunks(int(samples), chunk)
+    else:
+        parts = _chunks(int(samples), chunk)
     bar = _progress(int(samples), progress)
     writer = None if out_path is None else _RecordWriter(out_path, spec, int(samples))
     sink = _Sink(parts, writer, keep, bar, workers if scheduler is None else None)
