@@ -931,10 +931,11 @@ def _run_pool(spec, parts, workers, sink: _Sink) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    # fork where there is one: a worker starts as a copy of this process, with
-    # docking imported and the compiled engine loaded (spawn would import and
-    # load both again in every worker: a third of a second each on 2 cores)
-    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    # fork on Linux: a worker starts as a copy of this process, with docking
+    # imported and the compiled engine loaded (spawn imports and loads both
+    # again in every worker, a third of a second each on 2 cores); elsewhere
+    # (macOS frameworks are not fork-safe) spawn
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
     # A bounded window of submitted chunks: memory (chunks done but waiting for
     # an earlier one to be written) stays bounded, and an interrupt has little
