@@ -935,39 +935,40 @@ class _Plan:
     levers: tuple[int, ...]  #: start of each force's lever arm in p
 
 
-_PLANS: dict[tuple, _Plan] = {}
+_PLANS: dict[tuple, tuple[ca.Function, _Plan]] = {}
 
 
 def _plan(st: Structure, fn: ca.Function) -> _Plan:
     key = (st, id(fn))
-    plan = _PLANS.get(key)
-    if plan is None:
-        names, sizes = _ports_out(fn)
-        fields, k0 = [], 0
-        for name, sz in zip(names, sizes, strict=True):
-            phase, key_ = name.split("_", 1)
-            if phase == "maneuver" and key_ in SAMPLED:
-                shape: tuple[int, ...] = (st.samples, sz // st.samples)
-                if key_ == "C":
-                    shape = (st.samples, 3, 3)
-                elif key_ == "control_force":
-                    shape = (st.samples, st.n_forces, 3)
-            else:
-                shape = () if sz == 1 else (sz,)
-            fields.append((phase, key_, k0, k0 + sz, shape))
-            k0 += sz
-        om = next((a, b) for ph, k_, a, b, _ in fields if (ph, k_) == ("contact", "Omega0"))
-        L = _slots(st)
-        plan = _Plan(
-            tuple(names),
-            tuple(sizes),
-            k0,
-            tuple(fields),
-            L["T"].start if st.maneuver else -1,
-            slice(*om),
-            tuple(L[f"force[{k}].lever_arm"].start for k in range(st.n_forces)),
-        )
-        _PLANS[key] = plan
+    hit = _PLANS.get(key)
+    if hit is not None and hit[0] is fn:  # (an id is unique only while fn lives)
+        return hit[1]
+    names, sizes = _ports_out(fn)
+    fields, k0 = [], 0
+    for name, sz in zip(names, sizes, strict=True):
+        phase, key_ = name.split("_", 1)
+        if phase == "maneuver" and key_ in SAMPLED:
+            shape: tuple[int, ...] = (st.samples, sz // st.samples)
+            if key_ == "C":
+                shape = (st.samples, 3, 3)
+            elif key_ == "control_force":
+                shape = (st.samples, st.n_forces, 3)
+        else:
+            shape = () if sz == 1 else (sz,)
+        fields.append((phase, key_, k0, k0 + sz, shape))
+        k0 += sz
+    om = next((a, b) for ph, k_, a, b, _ in fields if (ph, k_) == ("contact", "Omega0"))
+    L = _slots(st)
+    plan = _Plan(
+        tuple(names),
+        tuple(sizes),
+        k0,
+        tuple(fields),
+        L["T"].start if st.maneuver else -1,
+        slice(*om),
+        tuple(L[f"force[{k}].lever_arm"].start for k in range(st.n_forces)),
+    )
+    _PLANS[key] = (fn, plan)
     return plan
 
 
