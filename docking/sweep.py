@@ -319,13 +319,18 @@ _RECORD_OUTPUTS = (
     "contact_omega0",
 )
 _MANEUVER_OUTPUTS = (
-    "maneuver_rotation_vector",
+    "maneuver_rotation_vector_T",
     "maneuver_mechanism_force",
     "maneuver_mechanism_torque",
     "maneuver_control_force",
     "maneuver_nu",
 )
 _LATCH_OUTPUTS = ("latch_impulse", "latch_torque", "latch_energy_loss", "latch_OmegaC_T")
+
+
+#: Cases evaluated and reduced to records together in :func:`run_chunk`: the
+#: engine's outputs of a block stay in the cache while they are reduced.
+REDUCE_BLOCK = 64
 
 
 def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
@@ -343,6 +348,29 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     rec: dict[str, np.ndarray] = {"sample": index}
     rec.update(s.columns)
     P = _parameters(eng, val, n)
+    port = None
+    if st.maneuver:
+        # the port point follows a dispersed latch (or contact) point unless [port] gives it
+        points = {k: val[k] for k in ("latch.main_point", "contact.main_point") if k in val}
+        port = report.port_frame(eng.scenario, points)
+    blocks = []
+    for b0 in range(0, n, REDUCE_BLOCK):
+        b1 = min(n, b0 + REDUCE_BLOCK)
+        block_port = None
+        if port is not None:
+            r_p = port[0]
+            block_port = (r_p[b0:b1] if r_p.ndim == 2 else r_p, port[1])
+        blocks.append(_block_records(eng, spec, P[b0:b1], index[b0:b1], block_port))
+    for k in blocks[0]:
+        rec[k] = blocks[0][k] if len(blocks) == 1 else np.concatenate([r[k] for r in blocks])
+    return rec
+
+
+def _block_records(eng: _Engine, spec: SweepSpec, P, index, port) -> dict[str, np.ndarray]:
+    """The output columns of one block of cases (p rows ``P``)."""
+    st = eng.structure
+    n = index.size
+    rec: dict[str, np.ndarray] = {}
     try:
         out = engine.evaluate(
             st, P, outputs=_wanted(st), compiled=eng.compiled, compiler=spec.compiler, index=index
@@ -368,15 +396,12 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
                 f"sample {int(index[bad[0]])}: with a torque-free "
                 "contact omega0 - Omega0 disagrees with the maneuver's nu(0+)",
             )
-    m = {k.split("_", 1)[1]: out[k].reshape(n, S, -1) for k in _MANEUVER_OUTPUTS if k in out}
-    _finite({k: a.reshape(n, -1) for k, a in m.items()}, "maneuver", index)
+    m = {k.split("_", 1)[1]: out[k] for k in _MANEUVER_OUTPUTS if k in out}
+    _finite(m, "maneuver", index)
+    m = {k: a.reshape(n, S, -1) for k, a in m.items() if k != "rotation_vector_T"}
     cf = m["control_force"].reshape(n, S, st.n_forces, 3) if st.n_forces else None
-    # the port point follows a dispersed latch (or contact) point unless [port] gives it
-    points = {k: val[k] for k in ("latch.main_point", "contact.main_point") if k in val}
-    port = report.port_frame(eng.scenario, points)
-    _maneuver_columns(
-        rec, m["rotation_vector"], m["mechanism_force"], m["mechanism_torque"], cf, port
-    )
+    theta_T = out["maneuver_rotation_vector_T"]
+    _maneuver_columns(rec, theta_T, m["mechanism_force"], m["mechanism_torque"], cf, port)
     if not st.latch:
         return rec
     lt = {k.split("_", 1)[1]: out[k] for k in _LATCH_OUTPUTS}
@@ -386,23 +411,54 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
 
 
 def _maneuver_columns(
-    rec: dict, rotation_vector, mechanism_force, mechanism_torque, control_force, port
+    rec: dict, rotation_vector_T, mechanism_force, mechanism_torque, control_force, port
 ) -> None:
-    """θ_T and the peak mechanism, port and control loads from (n, samples, 3)
-    arrays, control_force (n, samples, forces, 3) or None (no control forces:
-    no column) and port = (r_p, C_p), r_p (3,) or per case (n, 3)
-    (:func:`docking.report.port_frame`)."""
-    n = rotation_vector.shape[0]
-    rec["theta_T"] = np.linalg.norm(rotation_vector[:, -1], axis=1)
-    rec["peak_mechanism_force"] = np.linalg.norm(mechanism_force, axis=2).max(axis=1)
-    rec["peak_mechanism_torque"] = np.linalg.norm(mechanism_torque, axis=2).max(axis=1)
+    """θ_T from the rotation vectors at T (n, 3), and the peak mechanism, port
+    and control loads from (n, samples, 3) arrays, control_force (n, samples,
+    forces, 3) or None (no control forces: no column) and port = (r_p, C_p),
+    r_p (3,) or per case (n, 3) (:func:`docking.report.port_frame`).
+
+    Peaks are √(max |x|²): √ is monotonic and correctly rounded, so the same
+    bits as max √|x|² (``np.linalg.norm``'s sum) with one root per case."""
+    n = rotation_vector_T.shape[0]
+    rec["theta_T"] = np.linalg.norm(rotation_vector_T, axis=1)
+    f, m = mechanism_force, mechanism_torque
+    rec["peak_mechanism_force"] = _peak(f, 1)
+    rec["peak_mechanism_torque"] = _peak(m, 1)
     r_p, C_p = port
     r_p = np.broadcast_to(r_p, (n, 3))[:, None, :]
-    f_p, n_p = report.at_port(r_p, C_p, mechanism_force, mechanism_torque)
-    rec["peak_port_force"] = np.linalg.norm(f_p, axis=2).max(axis=1)
-    rec["peak_port_moment"] = np.linalg.norm(n_p, axis=2).max(axis=1)
+    if np.array_equal(C_p, _IDENTITY):
+        # C_pᵀ x = x up to the sign of zeros, which the norms do not see
+        rec["peak_port_force"] = rec["peak_mechanism_force"]
+        # n + (-r_p) × f, term by term as report.at_port (np.cross) computes it
+        a0, a1, a2 = (-r_p[..., k] for k in range(3))
+        f0, f1, f2 = (f[..., k] for k in range(3))
+        n0 = m[..., 0] + (a1 * f2 - a2 * f1)
+        n1 = m[..., 1] + (a2 * f0 - a0 * f2)
+        n2 = m[..., 2] + (a0 * f1 - a1 * f0)
+        rec["peak_port_moment"] = _largest(n0, n1, n2, 1)
+    else:
+        f_p, n_p = report.at_port(r_p, C_p, f, m)
+        rec["peak_port_force"] = _peak(f_p, 1)
+        rec["peak_port_moment"] = _peak(n_p, 1)
     if control_force is not None:
-        rec["peak_control_force"] = np.linalg.norm(control_force, axis=3).max(axis=(1, 2))
+        rec["peak_control_force"] = _peak(control_force, (1, 2))
+
+
+_IDENTITY = np.eye(3)
+
+
+def _peak(x: np.ndarray, over) -> np.ndarray:
+    """max over the axes ``over`` of |x| (rows x (..., 3))."""
+    return _largest(x[..., 0], x[..., 1], x[..., 2], over)
+
+
+def _largest(x0, x1, x2, over) -> np.ndarray:
+    """max over the axes ``over`` of |(x0, x1, x2)|.
+
+    |x|² is summed left to right as ``np.linalg.norm`` sums three squares (its
+    reduction over an axis of length 3), term by term: the same bits, faster."""
+    return np.sqrt((x0 * x0 + x1 * x1 + x2 * x2).max(axis=over))
 
 
 def _latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
@@ -425,7 +481,7 @@ def records(result) -> dict[str, np.ndarray]:
         m = result.maneuver
         _maneuver_columns(
             rec,
-            m.rotation_vector[None],
+            m.rotation_vector[None, -1],
             m.mechanism_force[None],
             m.mechanism_torque[None],
             _control_forces(m),
@@ -459,6 +515,8 @@ def _vector_columns(rec: dict, name: str, a: np.ndarray) -> None:
 
 def _finite(d: dict, phase: str, index: np.ndarray) -> None:
     for key, a in d.items():
+        if math.isfinite(a.sum()):  # a finite sum has finite terms
+            continue
         ok = np.all(np.isfinite(a), axis=1)
         if not np.all(ok):
             raise InputError(
@@ -522,6 +580,18 @@ class SweepResult:
 
 def _chunks(samples: int, chunk: int) -> list[tuple[int, int]]:
     return [(a, min(a + chunk, samples)) for a in range(0, samples, chunk)]
+
+
+def _guided_chunks(samples: int, workers: int) -> list[tuple[int, int]]:
+    """Tasks of a quarter of what is left per worker (128 ... 2,000 samples):
+    large while much is left (a task costs about a millisecond besides its
+    dockings), small at the end, so the workers finish nearly together."""
+    parts, a = [], 0
+    while a < samples:
+        size = max(128, min(2000, math.ceil((samples - a) / (4 * workers))))
+        parts.append((a, min(samples, a + size)))
+        a = parts[-1][1]
+    return parts
 
 
 def cores() -> int:
@@ -591,8 +661,8 @@ def sweep(
     process; more than the cores warns, more than 4x is refused).
     ``scheduler``: address of an existing Dask cluster (``tcp://host:port``),
     which then replaces the local pool.  ``chunk``: samples per task (default:
-    about 8 tasks per worker, at most 2,000).  Records do not depend on
-    ``workers``, ``scheduler`` or ``chunk``.
+    a quarter of what is left per worker, 128 to 2,000, so tasks shrink towards
+    the end).  Records do not depend on ``workers``, ``scheduler`` or ``chunk``.
 
     ``out``: a ``.parquet`` or ``.csv`` file the records stream to, chunk by
     chunk in sample order, through a temporary file renamed at the end (an
@@ -629,17 +699,20 @@ def sweep(
         else load_spec(source, seed=seed, compiled=compiled, compiler=compiler)
     )
     if chunk is None:
-        chunk = max(64, min(2000, math.ceil(samples / (8 * workers))))
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        parts = _guided_chunks(int(samples), workers)
+    elif isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise InputError("chunk", f"must be an integer >= 1, got {short(chunk)}")
-    parts = _chunks(int(samples), chunk)
+    else:
+        parts = _chunks(int(samples), chunk)
     bar = _progress(int(samples), progress)
     writer = None if out_path is None else _RecordWriter(out_path, spec, int(samples))
     sink = _Sink(parts, writer, keep, bar, workers if scheduler is None else None)
     try:
         if scheduler is not None:
+            bar.start()
             _run_dask(spec, parts, scheduler, sink)
         elif workers == 1:
+            bar.start()
             for a, b in parts:
                 with np.errstate(all="ignore"):  # non-finite results are checked per case
                     rec = run_chunk(spec, a, b)
@@ -752,7 +825,10 @@ def _duration(seconds: float) -> str:
 
 
 class _Progress:
-    """The progress bar (tqdm when installed, else a line now and then) and notes."""
+    """The progress bar (tqdm when installed, else a line now and then) and notes.
+
+    The bar (and the import of tqdm) starts with :meth:`start`, called once
+    the workers run: until then the parent has better use for the CPU."""
 
     def __init__(self, total: int, enabled: bool):
         self.enabled = enabled
@@ -760,17 +836,29 @@ class _Progress:
         self.done = 0
         self.last = 0.0
         self.bar = None
-        if enabled:
+        self.started = False
+
+    def start(self) -> None:
+        if self.started:
+            return
+        self.started = True
+        if self.enabled:
             try:
                 from tqdm import tqdm
             except ImportError:  # the [sweep] extra is not installed: plain lines
                 self.bar = None
             else:
                 self.bar = tqdm(
-                    total=total, unit="sim", file=sys.stderr, dynamic_ncols=True, mininterval=0.2
+                    total=self.total,
+                    initial=self.done,
+                    unit="sim",
+                    file=sys.stderr,
+                    dynamic_ncols=True,
+                    mininterval=0.2,
                 )
 
     def update(self, k: int) -> None:
+        self.start()
         self.done += k
         if self.bar is not None:
             self.bar.update(k)
@@ -781,6 +869,7 @@ class _Progress:
     def note(self, text: str) -> None:
         if not self.enabled:
             return
+        self.start()
         if self.bar is not None:
             self.bar.write(text, file=sys.stderr)
         else:
@@ -802,6 +891,9 @@ def _worker_init() -> None:
     # The parent handles interrupts (and stops the workers): a Ctrl-C sent to
     # the whole process group must not print a traceback from every worker.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A forked worker inherits the parent's handlers (the CLI turns SIGTERM
+    # into KeyboardInterrupt): the parent's terminate() must end it.
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _chunk_quietly(spec: SweepSpec, a: int, b: int) -> dict[str, np.ndarray]:
@@ -839,8 +931,11 @@ def _run_pool(spec, parts, workers, sink: _Sink) -> None:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
-    # spawn: workers start clean (no inherited casadi threads or locks)
-    ctx = mp.get_context("spawn")
+    # fork on Linux: a worker starts as a copy of this process, with docking
+    # imported and the compiled engine loaded (spawn imports and loads both
+    # again in every worker, a third of a second each on 2 cores); elsewhere
+    # (macOS frameworks are not fork-safe) spawn
+    ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
     ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
     # A bounded window of submitted chunks: memory (chunks done but waiting for
     # an earlier one to be written) stays bounded, and an interrupt has little
@@ -853,6 +948,7 @@ def _run_pool(spec, parts, workers, sink: _Sink) -> None:
             while todo and len(running) + sink.backlog < window:
                 a, b = todo.pop(0)
                 running[ex.submit(_chunk_quietly, spec, a, b)] = (a, b)
+            sink.bar.start()  # the workers run (forked at the first submit)
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for f in sorted(done, key=lambda f: running[f][0]):
                 a, b = running.pop(f)
@@ -948,16 +1044,23 @@ def check_records_path(path: str | Path, option: str = "--out") -> Path:
     if p.suffix not in (".parquet", ".csv"):
         raise InputError(option, f"must end in .parquet or .csv, got {short(p.name)}")
     _paths.check_output_file(p, option)
-    if p.suffix == ".parquet":
-        try:
-            import pyarrow  # noqa: F401
-        except ImportError as exc:
-            raise InputError(
-                option,
-                "writing Parquet needs pyarrow: pip install 'docking-dynamics[sweep]' "
-                "(or write .csv)",
-            ) from exc
+    if p.suffix == ".parquet" and not _installed("pyarrow"):
+        # found, not imported: the import waits for the first records, while
+        # the workers compute
+        raise InputError(
+            option,
+            "writing Parquet needs pyarrow: pip install 'docking-dynamics[sweep]' (or write .csv)",
+        )
     return p
+
+
+def _installed(module: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):  # a module set to None in sys.modules
+        return False
 
 
 class _RecordWriter:
@@ -981,11 +1084,13 @@ class _RecordWriter:
             from docking.report import parquet_metadata
 
             table = pa.table({k: np.asarray(rec[k]) for k in self.names})
-            # scenario, seed, version and units travel with the records
-            meta = parquet_metadata(self.spec, self.names, self.samples)
-            table = table.replace_schema_metadata(meta)
             if self.parquet is None:
-                self.parquet = pq.ParquetWriter(self.tmp, table.schema)
+                # scenario, seed, version and units travel with the records
+                meta = parquet_metadata(self.spec, self.names, self.samples)
+                self.schema = table.schema.with_metadata(meta)
+                # float records do not repeat: dictionary pages cost time and space
+                self.parquet = pq.ParquetWriter(self.tmp, self.schema, use_dictionary=False)
+            table = table.replace_schema_metadata(self.schema.metadata)
             self.parquet.write_table(table)
             return
         if self.fh is None:
