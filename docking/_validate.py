@@ -270,62 +270,55 @@ def _rotation_flags(c, o=_NumpyOps):
 
 
 #: Batches at least this long are checked by a compiled kernel first (the same
-#: formulas, one pass over each case in C); only a batch it flags goes through
-#: the numpy checks, which name the problem.
-KERNEL_BLOCK = 4096
+#: formulas, LANES cases at a time in C, one pass over the batch); only a batch
+#: it flags goes through the numpy checks, which name the problem and the case.
+KERNEL_BATCH = 4096
 
 
 @functools.cache
 def _kernel(kind: str):
+    """The compiled check of one case (nine components, row-major): its output
+    is 0 when the case passes and NaN when it does not (a lane kernel returns
+    the first case with a non-finite output); None without a compiler."""
     from docking import compiled as cc  # no docking imports there: no cycle
 
-    x = ca.SX.sym("x", 9)
-    c = [x[k] for k in range(9)]
-    if kind == "inertia":
-        flags = _inertia_flags(c, _CasadiOps)
-        ok = ca.logic_and(ca.logic_and(flags[0], flags[1]), flags[2])
-    else:
-        err, det = _rotation_flags(c, _CasadiOps)
-        ok = ca.logic_and(err <= ROTATION_TOL, det >= 0)
-    name = f"check_{kind}_block{KERNEL_BLOCK}"
-    fn = ca.Function(f"check_{kind}", [x], [ok], ["x"], ["ok"])
+    def make() -> ca.Function:
+        x = ca.SX.sym("x", 9)
+        c = [x[k] for k in range(9)]
+        if kind == "inertia":
+            flags = _inertia_flags(c, _CasadiOps)
+            ok = ca.logic_and(ca.logic_and(flags[0], flags[1]), flags[2])
+        else:
+            err, det = _rotation_flags(c, _CasadiOps)
+            ok = ca.logic_and(err <= ROTATION_TOL, det >= 0)
+        for ck in c:  # NaN and inf fail here too: the kernel replaces the finiteness test
+            ok = ca.logic_and(ok, ca.fabs(ck) < np.inf)
+        return ca.Function(
+            f"check_{kind}", [x], [ca.if_else(ok, 0.0, np.nan)], ["x"], ["nan_if_bad"]
+        )
+
     source = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-    lib, compiled = cc.compile_keyed(
-        name,
+    return cc.lane_kernel(
+        f"check_{kind}_lanes",
         [source, kind, repr((SYMMETRY_TOL, ROTATION_TOL, PD_TOL))],
-        lambda: fn.map(name, "serial", KERNEL_BLOCK, [], []),
-        flags=("-O2", "-ffp-contract=off"),
+        make,
+        flags=("-O3", "-ffp-contract=off"),
     )
-    return lib if compiled else None
 
 
-def _kernel_accepts(kind: str, a: np.ndarray) -> bool:
-    """True when the compiled kernel passes every case of a long batch."""
-    n = a.shape[0] if a.ndim == 3 else 0
-    if n < KERNEL_BLOCK:
-        return False
+def _kernel_accepts(kind: str, value) -> np.ndarray | None:
+    """``value`` as a float array when it is a long batch of 3x3 matrices the
+    compiled kernel passes (finite, and the ``kind`` check), else None."""
+    if not isinstance(value, np.ndarray) or value.ndim != 3 or value.shape[1:] != (3, 3):
+        return None
+    n = value.shape[0]
+    if n < KERNEL_BATCH or value.dtype.kind not in _REAL_KINDS:
+        return None
     fn = _kernel(kind)
     if fn is None:
-        return False
-    rows = np.ascontiguousarray(a.reshape(n, 9))
-    whole = n - n % KERNEL_BLOCK
-    ok = np.empty(whole)
-    buf, trigger = fn.buffer()
-    for b0 in range(0, whole, KERNEL_BLOCK):
-        buf.set_arg(0, memoryview(rows[b0 : b0 + KERNEL_BLOCK]))
-        buf.set_res(0, memoryview(ok[b0 : b0 + KERNEL_BLOCK]))
-        trigger()
-    if not np.all(ok == 1):
-        return False
-    if whole < n:  # the tail by the numpy formulas
-        c = _components(a[whole:])
-        if kind == "inertia":
-            with np.errstate(all="ignore"):
-                f = _inertia_flags(c)
-            return bool(np.all(f[0] & f[1] & f[2]))
-        err, det = _rotation_flags(c)
-        return bool(np.all(err <= ROTATION_TOL) and np.all(det >= 0))
-    return True
+        return None
+    a = np.ascontiguousarray(value, dtype=float)
+    return a if fn(n, [a], [np.empty(1)]) == -1 else None
 
 
 def inertia(value, field: str) -> np.ndarray:
@@ -341,9 +334,10 @@ def inertia(value, field: str) -> np.ndarray:
     criterion on the entries scaled by t, vectorised over the batch (long
     batches in a compiled kernel of the same formulas).
     """
+    fast = _kernel_accepts("inertia", value)
+    if fast is not None:
+        return fast
     a = matrix(value, field)
-    if _kernel_accepts("inertia", a):
-        return a
     with np.errstate(all="ignore"):  # a zero tensor gives 0/0, caught as not PD
         symmetric, pd, triangle = _inertia_flags(_components(a))
     if not np.all(symmetric):
@@ -366,9 +360,10 @@ def inertia(value, field: str) -> np.ndarray:
 
 def rotation(value, field: str) -> np.ndarray:
     """A proper rotation matrix: orthonormal and det +1 within 1e-9."""
+    fast = _kernel_accepts("rotation", value)
+    if fast is not None:
+        return fast
     a = matrix(value, field)
-    if _kernel_accepts("rotation", a):
-        return a
     err, det = _rotation_flags(_components(a))
     if np.any(err > ROTATION_TOL):
         raise InputError(field, f"not orthonormal (|C C^T - 1| = {np.max(err):.3g} > 1e-9)")

@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
+import string
 import subprocess
 import sys
 import tempfile
@@ -28,11 +30,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 DEFAULT_FLAGS: tuple[str, ...] = ("-O2",)
 
 _NOTIFIED: set[str] = set()
-_LOADED: dict[tuple, ca.Function] = {}
+_LOADED: dict[tuple, ca.Function | LaneKernel] = {}  # (and lane kernels, keyed 'lanes', ...)
 
 
 def cache_dir() -> Path:
@@ -179,11 +182,282 @@ def mapped(
     return compile_function(m, compiler=compiler, flags=flags)
 
 
+# --------------------------------------------------------------------------
+# Lane kernels: a per-case SX function evaluated on LANES cases at once
+# --------------------------------------------------------------------------
+
+#: Cases evaluated together by a lane kernel: every operation of the per-case
+#: code runs over LANES cases in a fixed-length loop, which the C compiler
+#: turns into SIMD instructions (the same IEEE operations in the same order
+#: per case, so the numbers are the virtual machine's).
+LANES = 4
+
+_LANE_STATEMENT = re.compile(r"^a(\d+)=(.*);$")
+_LANE_INPUT = re.compile(r"^a(\d+)=arg\[(\d+)\]\? arg\[\2\]\[(\d+)\] : 0;$")
+_LANE_OUTPUT = re.compile(r"^if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=a(\d+);$")
+_LANE_VAR = re.compile(r"\ba(\d+)\b")
+#: Names the per-case code may use (as the casadi code generator spells them).
+_LANE_WORDS = {
+    *("casadi_sq", "casadi_fabs", "casadi_fmax", "casadi_fmin"),
+    *("casadi_nan", "casadi_inf"),
+}
+_LANE_PREAMBLE = """#include <math.h>
+#include <string.h>
+#define W {lanes}
+#define casadi_nan NAN
+#define casadi_inf INFINITY
+static inline double casadi_sq(double x) {{ return x * x; }}
+static inline double casadi_fabs(double x) {{ return fabs(x); }}
+/* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
+static inline double casadi_fmax(double x, double y) {{ return (x >= y || y != y) ? x : y; }}
+static inline double casadi_fmin(double x, double y) {{ return (x <= y || y != y) ? x : y; }}
+"""
+
+
+class UnsupportedFunction(ValueError):
+    """The function's generated C is not plain per-case scalar code."""
+
+
+def lane_source(fn: ca.Function, name: str, lanes: int = LANES) -> str:
+    """C source of ``long long name(n, in, in_stride, out, out_stride)``.
+
+    ``in[k]`` points to ``n`` cases of input port k, case i at
+    ``in[k] + i * in_stride[k]`` (stride 0: one case for all); outputs alike.
+    The kernel evaluates ``fn`` on every case, LANES cases at a time (the
+    last block padded with copies of the last case) and returns the index of
+    the first case with a non-finite output, or -1.
+    """
+    src = _source(fn)
+    head = "static int casadi_f0("
+    if head not in src or "casadi_f1" in src:
+        raise UnsupportedFunction(f"{fn.name()}: not a single SX function")
+    body = src[src.index(head) :]
+    body = body[body.index("{") + 1 : body.index("\n  return 0;\n}")]
+    sizes_in = [fn.nnz_in(k) for k in range(fn.n_in())]
+    sizes_out = [fn.nnz_out(k) for k in range(fn.n_out())]
+    for k in range(fn.n_in()):
+        if not fn.sparsity_in(k).is_dense():
+            raise UnsupportedFunction(f"{fn.name()}: sparse input {k}")
+    for k in range(fn.n_out()):
+        if not fn.sparsity_out(k).is_dense():
+            raise UnsupportedFunction(f"{fn.name()}: sparse output {k}")
+    names: set[str] = set()
+    lines: list[str] = []
+    loop = "for (l = 0; l < W; l++) "
+    for raw in body.strip().splitlines():
+        line = raw.strip()
+        if line.startswith("casadi_real "):
+            names.update(x.strip() for x in line[len("casadi_real ") : -1].split(","))
+            continue
+        if m := _LANE_INPUT.match(line):
+            var, port, j = m.groups()
+            lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
+            continue
+        if m := _LANE_OUTPUT.match(line):
+            port, j, var = m.groups()
+            lines.append(f"{loop}{{ out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
+            lines.append(f"  z[l] += a{var}[l] * 0.; }}")
+            continue
+        m = _LANE_STATEMENT.match(line)
+        if m is None:
+            raise UnsupportedFunction(f"{fn.name()}: unexpected statement {line!r}")
+        words = set(re.findall(r"\b[A-Za-z_]\w*", m.group(2)))
+        if not all(_LANE_VAR.fullmatch(x) or x in _LANE_WORDS for x in words):
+            raise UnsupportedFunction(f"{fn.name()}: unsupported operation in {line!r}")
+        rhs = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", m.group(2))
+        lines.append(f"{loop}a{m.group(1)}[l] = {rhs};")
+    n_in, n_out = len(sizes_in), len(sizes_out)
+    return _LANE_TEMPLATE.substitute(
+        function=fn.name(),
+        preamble=_LANE_PREAMBLE.format(lanes=lanes),
+        n_in=n_in,
+        n_out=n_out,
+        size_in=", ".join(map(str, sizes_in)),
+        size_out=", ".join(map(str, sizes_out)),
+        off_in=", ".join(str(sum(sizes_in[:k])) for k in range(n_in)),
+        off_out=", ".join(str(sum(sizes_out[:k])) for k in range(n_out)),
+        total_in=max(sum(sizes_in), 1),
+        total_out=max(sum(sizes_out), 1),
+        decl=f"  double {', '.join(f'{v}[W]' for v in sorted(names))};" if names else "",
+        body="\n".join(f"  {x}" for x in lines),
+        name=name,
+    )
+
+
+_LANE_TEMPLATE = string.Template(
+    """/* lane kernel of ${function}: generated by docking.compiled, do not edit */
+${preamble}
+static const long long size_in[${n_in}] = {${size_in}};
+static const long long size_out[${n_out}] = {${size_out}};
+static const long long off_in[${n_in}] = {${off_in}};
+static const long long off_out[${n_out}] = {${off_out}};
+
+/* W cases from i0; returns the first case with a non-finite output, or -1 */
+static inline __attribute__((always_inline)) long long block(
+    const double* const* in, const long long* st,
+    double* const* out, const long long* ost, long long i0) {
+  int l;
+  double z[W] = {0};
+${decl}
+${body}
+  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  return -1;
+}
+
+/* SIMD variants chosen at load time where the toolchain supports it */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+long long ${name}(long long n, const double* const* in, const long long* st,
+    double* const* out, const long long* ost) {
+  long long i, bad = -1, whole = n - n % W;
+  for (i = 0; i < whole; i += W) {
+    long long b = block(in, st, out, ost, i);
+    if (b >= 0 && bad < 0) bad = b;
+  }
+  if (whole < n) {  /* the last cases, padded with copies of the last one */
+    double tin[${total_in} * W], tout[${total_out} * W];
+    const double* tp[${n_in}];
+    double* to[${n_out}];
+    long long ts[${n_in}], tos[${n_out}], k, l, m = n - whole;
+    for (k = 0; k < ${n_in}; k++) {
+      double* d = tin + off_in[k] * W;
+      ts[k] = st[k] ? size_in[k] : 0;
+      tp[k] = d;
+      for (l = 0; l < (st[k] ? W : 1); l++) {
+        long long c = whole + (l < m ? l : m - 1);
+        memcpy(d + l * size_in[k], in[k] + c * st[k], size_in[k] * sizeof(double));
+      }
+    }
+    for (k = 0; k < ${n_out}; k++) {
+      to[k] = tout + off_out[k] * W;
+      tos[k] = size_out[k];
+    }
+    i = block(tp, ts, to, tos, 0);
+    if (i >= 0 && i < m && bad < 0) bad = whole + i;
+    for (k = 0; k < ${n_out}; k++)
+      for (l = 0; l < m; l++)
+        memcpy(out[k] + (whole + l) * ost[k], to[k] + l * size_out[k],
+               size_out[k] * sizeof(double));
+  }
+  return bad;
+}
+"""
+)
+
+
+class LaneKernel:
+    """A compiled lane kernel (:func:`lane_source`), called with numpy arrays."""
+
+    def __init__(self, lib: Path, name: str, sizes_in: Sequence[int], sizes_out: Sequence[int]):
+        import ctypes
+
+        self._ct = ctypes
+        self.name = name
+        self.sizes_in = tuple(sizes_in)
+        self.sizes_out = tuple(sizes_out)
+        self._fn = getattr(ctypes.CDLL(str(lib)), name)
+        self._fn.restype = ctypes.c_longlong
+        self._fn.argtypes = [ctypes.c_longlong, *[ctypes.c_void_p] * 4]
+
+    def __call__(self, n: int, inputs: Sequence, outputs: Sequence) -> int:
+        """Evaluate ``n`` cases; returns the first case with a non-finite output, or -1.
+
+        ``inputs[k]`` is a C-contiguous float64 array holding either ``n``
+        cases of port k (``n * size`` numbers) or one case for all
+        (``size`` numbers); ``outputs[k]`` is a C-contiguous float64 array of
+        ``n * size`` numbers, or of ``size`` (every case writes there: a scratch).
+        """
+        ct = self._ct
+        ins = (ct.c_void_p * len(inputs))()
+        st = (ct.c_longlong * len(inputs))()
+        for k, (a, size) in enumerate(zip(inputs, self.sizes_in, strict=True)):
+            if a.dtype != np.float64 or not a.flags.c_contiguous:
+                raise ValueError(f"{self.name}: input {k} is not contiguous float64")
+            if a.size not in (size, n * size):
+                raise ValueError(f"{self.name}: input {k} has {a.size} numbers")
+            ins[k] = a.ctypes.data
+            st[k] = size if a.size == n * size and n > 1 else 0
+        outs = (ct.c_void_p * len(outputs))()
+        ost = (ct.c_longlong * len(outputs))()
+        for k, (a, size) in enumerate(zip(outputs, self.sizes_out, strict=True)):
+            if a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
+                raise ValueError(f"{self.name}: output {k} is not writable contiguous float64")
+            if a.size not in (size, n * size):
+                raise ValueError(f"{self.name}: output {k} has {a.size} numbers")
+            outs[k] = a.ctypes.data
+            ost[k] = size if a.size == n * size and n > 1 else 0
+        return int(self._fn(n, ins, st, outs, ost))
+
+
+def lane_kernel(
+    name: str,
+    key: Sequence[str],
+    make: Callable[[], ca.Function],
+    *,
+    compiler: str | None = None,
+    flags: Sequence[str] = DEFAULT_FLAGS,
+    build: bool = True,
+) -> LaneKernel | None:
+    """The lane kernel of ``make()`` (a per-case SX function), compiled once and
+    cached on disk by ``key`` (a description of what ``make()`` builds) like
+    :func:`compile_keyed`; None without a working compiler, when ``build`` is
+    False and the library is not on disk, or when the function is not plain
+    scalar code (the caller then uses the virtual machine)."""
+    cc = compiler_command(compiler)
+    h = hashlib.sha256()
+    this = Path(__file__).read_bytes()  # the translator is part of the key
+    for part in ("lanes", str(LANES), *key, ca.__version__, cc, "\0".join(flags), sys.platform):
+        h.update(part.encode() + b"\0")
+    h.update(this)
+    digest = h.hexdigest()[:24]
+    cached = _LOADED.get(("lanes", name, digest))
+    if cached is not None:
+        return cached
+    lib = cache_dir() / f"{name}-{digest}.so"
+    meta = lib.with_suffix(".ports")
+    if not (lib.exists() and meta.exists()):
+        if not build:
+            return None
+        exe = shutil.which(cc)
+        if exe is None:
+            _notice(cc, f"C compiler {cc!r} not found")
+            return None
+        fn = make()
+        try:
+            source = lane_source(fn, name)
+        except UnsupportedFunction:
+            return None
+        try:
+            _build(source, lib, exe, flags)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            detail = getattr(exc, "stderr", "") or str(exc)
+            first = (detail.strip().splitlines() or [""])[0][:200]
+            _notice(cc, f"compiling with {cc!r} failed ({first})")
+            return None
+        ports = [
+            [fn.nnz_in(k) for k in range(fn.n_in())],
+            [fn.nnz_out(k) for k in range(fn.n_out())],
+        ]
+        tmp = meta.with_name(f".{meta.name}.{os.getpid()}")
+        tmp.write_text(" ".join(map(str, ports[0])) + "\n" + " ".join(map(str, ports[1])) + "\n")
+        os.replace(tmp, meta)
+    sizes = [[int(x) for x in row.split()] for row in meta.read_text().splitlines()]
+    kernel = LaneKernel(lib, name, sizes[0], sizes[1])
+    _LOADED[("lanes", name, digest)] = kernel
+    return kernel
+
+
 __all__ = [
     "DEFAULT_FLAGS",
     "cache_dir",
     "compile_function",
     "compile_keyed",
     "compiler_command",
+    "LANES",
+    "LaneKernel",
+    "UnsupportedFunction",
+    "lane_kernel",
+    "lane_source",
     "mapped",
 ]

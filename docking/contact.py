@@ -144,8 +144,9 @@ def contact(
         )
     fields_ = [*main.batch_fields(), *rendezvous.batch_fields(), *extra]
     batch = v.batch_size(fields_)
-    out = engine.closed_form(_FUNCTIONS[model], args, batch)
-    v.check_finite("contact", out, fields_, batch)
+    out, finite = engine.closed_form_checked(_FUNCTIONS[model], args, batch)
+    if not finite:  # the compiled kernel checked every output as it wrote it
+        v.check_finite("contact", out, fields_, batch)
     if batch is None:  # one case: a plain float, not a 0-d array
         out["energy_loss"] = float(np.asarray(out["energy_loss"]).reshape(()))
     return ContactResult(**out)

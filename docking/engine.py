@@ -704,24 +704,22 @@ def evaluate(
 # the closed-form parts, batched (contact(), latch())
 # --------------------------------------------------------------------------
 
-#: Cases per compiled block of a closed form (a batch is cut into blocks, the
-#: last padded); below it, or without a compiled library, the VM path of
-#: :mod:`docking._batch` (16 cases per VM call).
+#: Batches at least this long run a closed form through its compiled lane
+#: kernel (:func:`docking.compiled.lane_kernel`: the generated per-case code,
+#: LANES cases per SIMD pass, the last block padded); shorter ones, or any
+#: batch without a C compiler, through the VM path of :mod:`docking._batch`.
 CLOSED_FORM_BLOCK = 4096
 
 
-def _closed_form_block(name: str, compiler: str | None, build: bool):
-    gen = _loader.load(name)
-    mapped_name = f"{name}_block{CLOSED_FORM_BLOCK}"
-    fn, ok = cc.compile_keyed(
-        mapped_name,
-        [repr(sorted(_loader.manifest()["files"].items())), name, str(CLOSED_FORM_BLOCK)],
-        lambda: gen.function.map(mapped_name, "serial", CLOSED_FORM_BLOCK, [], []),
+def _closed_form_kernel(name: str, compiler: str | None, build: bool):
+    return cc.lane_kernel(
+        f"{name}_lanes",
+        [repr(sorted(_loader.manifest()["files"].items())), name],
+        lambda: _loader.load(name).function,
         compiler=compiler,
         flags=FLAGS,
         build=build,
     )
-    return fn if ok else None
 
 
 def closed_form(
@@ -735,46 +733,32 @@ def closed_form(
     """A generated closed form (``contact_prescribed``, ``latch``, ...) on
     validated arrays, as :func:`docking._batch.evaluate` (same arguments and
     shapes): batches of at least :data:`CLOSED_FORM_BLOCK` cases run through
-    the compiled block (compiled once per machine when ``compiled`` is True),
-    the rest of the batch and small batches through the VM."""
+    the compiled lane kernel (compiled once per machine when ``compiled`` is
+    True), small batches through the VM.  The caller's arrays are read in
+    place (one case broadcast over the batch is read with stride 0)."""
+    return closed_form_checked(name, args, batch, compiled=compiled, compiler=compiler)[0]
+
+
+def closed_form_checked(
+    name: str,
+    args: Mapping[str, np.ndarray],
+    batch: int | None,
+    *,
+    compiled: Compiled = True,
+    compiler: str | None = None,
+) -> tuple[dict[str, np.ndarray], bool]:
+    """:func:`closed_form`, and whether every output is known to be finite
+    (the compiled kernel checks as it writes; False means not known)."""
     gen = _loader.load(name)
     n = 0 if batch is None else batch
-    block = None
+    kernel = None
     if compiled and n >= CLOSED_FORM_BLOCK:
-        block = _closed_form_block(name, compiler, compiled is True)
-    if block is None:
-        return _batch.evaluate(gen, args, batch)
-    whole = n - n % CLOSED_FORM_BLOCK
-    ins, tails = [], {}
-    for pname, shape, _ in gen.inputs:
-        size_ = shape[0] * shape[1]
-        a = np.asarray(args[pname], dtype=float)
-        if a.size == n * size_:
-            a = np.ascontiguousarray(a.reshape(n, size_))
-            tails[pname] = a[whole:].reshape((n - whole, *_shape(shape)))
-        else:  # one case broadcast over the batch
-            tails[pname] = a
-            a = np.ascontiguousarray(
-                np.broadcast_to(a.reshape(1, size_), (CLOSED_FORM_BLOCK, size_))
-            )
-        ins.append((a, a.shape[0] == n))
-    out = {pname: np.empty((n, shape[0] * shape[1])) for pname, shape, _ in gen.outputs}
-    outs = list(out.values())
-    buf, trigger = block.buffer()
-    B = CLOSED_FORM_BLOCK
-    for b0 in range(0, whole, B):
-        for k, (a, batched) in enumerate(ins):
-            buf.set_arg(k, memoryview(a[b0 : b0 + B] if batched else a))
-        for k, r in enumerate(outs):
-            buf.set_res(k, memoryview(r[b0 : b0 + B]))
-        trigger()
-    if whole < n:
-        rest = _batch.evaluate(gen, tails, n - whole)
-        for pname, _, _ in gen.outputs:
-            out[pname][whole:] = rest[pname].reshape(n - whole, -1)
-    for pname, shape, _ in gen.outputs:
-        out[pname] = out[pname].reshape((n, *_shape(shape)))
-    return out
+        kernel = _closed_form_kernel(name, compiler, compiled is True)
+    if kernel is None:
+        return _batch.evaluate(gen, args, batch), False
+    ins = [np.ascontiguousarray(args[pname], dtype=float) for pname, _, _ in gen.inputs]
+    out = {pname: np.empty((n, *_shape(shape))) for pname, shape, _ in gen.outputs}
+    return out, kernel(n, ins, list(out.values())) < 0
 
 
 def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str, dict]:
@@ -903,6 +887,7 @@ __all__ = [
     "CLOSED_FORM_BLOCK",
     "CONTACT_FUNCTIONS",
     "closed_form",
+    "closed_form_checked",
     "document_tables",
     "FLAGS",
     "SAMPLED",

@@ -29,10 +29,10 @@ def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
     gen = _loader.load(name)
     rng = np.random.default_rng(4)
     cc._LOADED.clear()  # load (or build) it from this session's cache directory
-    n = engine.CLOSED_FORM_BLOCK + 700  # one compiled block, the rest through the VM
+    n = engine.CLOSED_FORM_BLOCK + 701  # compiled lane kernel, the last block padded
     args = ind.random_contact_args(n, rng)
     a = engine.closed_form(name, args, n, compiled=True)
-    assert list(cc.cache_dir().glob(f"{name}_block*.so"))  # it was compiled
+    assert list(cc.cache_dir().glob(f"{name}_lanes-*.so"))  # it was compiled
     b = _batch.evaluate(gen, args, n)  # the VM, 16 cases per call
     for key in a:
         scale = np.maximum(1.0, np.abs(b[key]))

@@ -331,7 +331,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
     from docking import _validate as v
 
     rng = np.random.default_rng(5)
-    n = 2 * v.KERNEL_BLOCK
+    n = 2 * v.KERNEL_BATCH + 3  # a padded last block
     x, y = rng.uniform(0.1, 1.0, (2, n))
     offset = rng.choice([-1.0, 1.0], n) * 10 ** rng.uniform(-14, -6, n)
     z = np.where(rng.random(n) < 0.5, x + y + offset * (x + y), rng.uniform(0.1, 1.0, n))
@@ -349,16 +349,16 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
     ):
         fn = v._kernel(kind)
         assert fn is not None  # a compiler is there in the test environment
-        rows = np.ascontiguousarray(batch.reshape(n, 9))
-        got = np.concatenate(
-            [np.asarray(fn(rows[k : k + v.KERNEL_BLOCK].T)).ravel() for k in (0, v.KERNEL_BLOCK)]
-        )
+        got = np.empty((n, 1))
+        first = fn(n, [np.ascontiguousarray(batch.reshape(n, 9))], [got])
+        got = np.isfinite(got.ravel())  # 0 when the case passes, NaN when it fails
         flags = (v._inertia_flags if kind == "inertia" else v._rotation_flags)(v._components(batch))
         want = numpy_ok(flags)
-        np.testing.assert_array_equal(got == 1, want)
+        np.testing.assert_array_equal(got, want)
+        assert first == np.flatnonzero(~want)[0]
         assert 0.1 * n < want.sum() < 0.9 * n  # both sides
         good = batch[want]
-        good = np.concatenate([good] * (1 + v.KERNEL_BLOCK // len(good)))[: v.KERNEL_BLOCK + 10]
+        good = np.concatenate([good] * (1 + v.KERNEL_BATCH // len(good)))[: v.KERNEL_BATCH + 10]
         (v.inertia if kind == "inertia" else v.rotation)(good, "x")  # accepted
         bad = good.copy()
         bad[-3] = batch[~want][0]
