@@ -19,9 +19,9 @@ baseline and its target; ``met`` says whether the target holds):
    libraries cached): target >= 15,000 dockings/s; baseline: ``simulate()``
    of the nominal docking in this process (best single call).  The CPU time
    of the command and its workers is recorded beside the wall time.
-4. Cold start of ``docking run paper-example-1`` with the compiled cache warm
-   (process start to exit, best of 5): target <= 0.3 s; baseline
-   ``python -c "import numpy, casadi"``.
+4. Cold start of ``docking run paper-example-1`` with the compiled cache and
+   the bytecode cache warm, as installed (process start to exit, best of 5):
+   target <= 0.3 s; baseline ``python -c "import numpy, casadi"``.
 
 Timings are best-of-k (min) to reject interference from other jobs on the
 shared machine (under load a process is preempted every few milliseconds, so
@@ -204,9 +204,17 @@ def bench_cold_start(repeat: int) -> dict:
 
     engine.is_compiled(engine.structure(builtin("paper-example-1")), True)
 
-    def run(args):
-        subprocess.run([sys.executable, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT)
+    # As installed: the bytecode cache is written (a development shell's
+    # PYTHONDONTWRITEBYTECODE would make every start compile the package's
+    # sources, which an installed package never does); the warm-up writes it.
+    env = {k: val for k, val in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 
+    def run(args):
+        subprocess.run(
+            [sys.executable, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT, env=env
+        )
+
+    run(["-m", "docking", "run", "paper-example-1"])
     base = best_time(lambda: run(["-c", "import numpy, casadi"]), repeat)
     cold = best_time(lambda: run(["-m", "docking", "run", "paper-example-1"]), repeat)
     cpu = min(_cpu_of(lambda: run(["-m", "docking", "run", "paper-example-1"])) for _ in range(3))

@@ -14,9 +14,10 @@ import importlib
 import json
 import warnings
 from dataclasses import dataclass
-from importlib import resources
 
 import casadi as ca
+
+from docking._paths import package_file
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,7 @@ class Generated:
 
 @functools.cache
 def manifest() -> dict:
-    text = resources.files("docking._generated").joinpath("manifest.json").read_text()
+    text = package_file("docking._generated", "manifest.json").read_text()
     return json.loads(text)
 
 

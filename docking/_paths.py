@@ -9,11 +9,28 @@ renamed over the destination only when complete.
 from __future__ import annotations
 
 import contextlib
+import importlib
 import os
-import tempfile
+import sys
 from pathlib import Path
 
 from docking._validate import InputError, short
+
+
+def package_file(package: str, *parts: str):
+    """A data file shipped in ``package`` (a ``Path``, or a resources
+    ``Traversable`` when the package is not a directory on disk, e.g. zipped).
+
+    A package on disk is read directly: ``importlib.resources`` imports
+    zipfile and the compression modules, milliseconds of every cold start.
+    """
+    mod = sys.modules.get(package) or importlib.import_module(package)
+    init = getattr(mod, "__file__", None)
+    if init and os.path.isfile(init):
+        return Path(init).parent.joinpath(*parts)
+    from importlib import resources
+
+    return resources.files(package).joinpath(*parts)
 
 
 def _existing_ancestor(p: Path) -> Path:
@@ -28,6 +45,8 @@ def _writable_dir(d: Path, option: str, what: str) -> None:
         raise InputError(option, f"{short(str(d))} is not a directory ({what})")
     # os.access says yes to root on a read-only mount: really create a file
     try:
+        import tempfile  # not on a cold start's path
+
         fd, probe = tempfile.mkstemp(dir=d, prefix=".docking-probe-")
     except OSError as exc:
         reason = exc.strerror or "cannot create a file"
@@ -68,6 +87,8 @@ def check_output_dir(path: str | Path, option: str) -> Path:
 
 def temporary_beside(path: Path) -> Path:
     """A new empty temporary file in ``path``'s directory (same file system)."""
+    import tempfile
+
     fd, tmp = tempfile.mkstemp(dir=path.absolute().parent, prefix=f".{path.name}.", suffix=".part")
     os.close(fd)
     return Path(tmp)

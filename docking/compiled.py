@@ -21,11 +21,8 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
 import string
-import subprocess
 import sys
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -87,6 +84,9 @@ def compile_function(
         return _LOADED[key], True
     lib = cache_dir() / f"{fn.name()}-{digest}.so"
     if not lib.exists():
+        import shutil  # only when building: not on a cold start's path
+        import subprocess
+
         exe = shutil.which(cc)
         if exe is None:
             _notice(cc, f"C compiler {cc!r} not found")
@@ -128,6 +128,9 @@ def compile_keyed(
     if not lib.exists():
         if not build:
             return None, False
+        import shutil  # only when building: not on a cold start's path
+        import subprocess
+
         exe = shutil.which(cc)
         if exe is None:
             _notice(cc, f"C compiler {cc!r} not found")
@@ -148,6 +151,9 @@ def compile_keyed(
 
 
 def _build(source: str, lib: Path, exe: str, flags: Sequence[str]) -> None:
+    import subprocess
+    import tempfile
+
     lib.parent.mkdir(parents=True, exist_ok=True)
     # Build in a private temporary directory, then rename: concurrent workers
     # compiling the same function never see a half-written library.
@@ -419,6 +425,9 @@ def lane_kernel(
     if not (lib.exists() and meta.exists()):
         if not build:
             return None
+        import shutil  # only when building: not on a cold start's path
+        import subprocess
+
         exe = shutil.which(cc)
         if exe is None:
             _notice(cc, f"C compiler {cc!r} not found")

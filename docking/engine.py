@@ -44,6 +44,7 @@ import hashlib
 import math
 import os
 import re
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -757,8 +758,29 @@ def closed_form_checked(
     if kernel is None:
         return _batch.evaluate(gen, args, batch), False
     ins = [np.ascontiguousarray(args[pname], dtype=float) for pname, _, _ in gen.inputs]
-    out = {pname: np.empty((n, *_shape(shape))) for pname, shape, _ in gen.outputs}
+    sizes = [shape[0] * shape[1] for _, shape, _ in gen.outputs]
+    block = _output_block(name, n * sum(sizes))
+    out, start = {}, 0
+    for (pname, shape, _), size in zip(gen.outputs, sizes, strict=True):
+        out[pname] = block[start : start + n * size].reshape((n, *_shape(shape)))
+        start += n * size
     return out, kernel(n, ins, list(out.values())) < 0
+
+
+#: The last output block of each closed form, recycled by the next call of
+#: the same size once no result array of it is alive (the arrays are views of
+#: it, so its reference count says so): a fresh block of a large batch costs a
+#: page fault per 4 KiB, a quarter of the kernel's time.
+_BLOCKS: dict[str, np.ndarray] = {}
+
+
+def _output_block(name: str, size: int) -> np.ndarray:
+    block = _BLOCKS.get(name)
+    # references: the dict, ``block`` and getrefcount's argument; a view adds one
+    if block is None or block.size != size or sys.getrefcount(block) > 3:
+        block = np.empty(size)
+        _BLOCKS[name] = block
+    return block
 
 
 def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str, dict]:

@@ -90,13 +90,13 @@ import math
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from docking import _validate as v
+from docking._paths import package_file
 from docking.forces import ControlForce, ForceLaw
 from docking.maneuver import METHODS
 from docking.profiles import (
@@ -1325,7 +1325,7 @@ def _check_builtin(name: str) -> None:
 
 @functools.cache
 def _builtin_text(name: str) -> str:
-    return resources.files("docking").joinpath("scenarios", f"{name}.toml").read_text()
+    return package_file("docking", "scenarios", f"{name}.toml").read_text()
 
 
 def builtin_dict(name: str) -> dict:
@@ -1337,7 +1337,7 @@ def builtin_dict(name: str) -> dict:
 def builtin_path(name: str) -> Path:
     """Path of a built-in scenario's TOML file."""
     _check_builtin(name)
-    return Path(str(resources.files("docking").joinpath("scenarios", f"{name}.toml")))
+    return Path(str(package_file("docking", "scenarios", f"{name}.toml")))
 
 
 def builtin(name: str) -> Scenario:
