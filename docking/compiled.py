@@ -212,6 +212,17 @@ _LANE_PREAMBLE = """#include <math.h>
 #define W {lanes}
 #define casadi_nan NAN
 #define casadi_inf INFINITY
+/* 4 doubles, and their bit patterns, for the vector form */
+typedef double V __attribute__((vector_size(32)));
+typedef long long M __attribute__((vector_size(32)));
+static const V ZERO = {{0., 0., 0., 0.}};
+static const M ONE_BITS = {{0x3ff0000000000000LL, 0x3ff0000000000000LL,
+                           0x3ff0000000000000LL, 0x3ff0000000000000LL}};
+static const M ABS_BITS = {{0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
+                           0x7fffffffffffffffLL, 0x7fffffffffffffffLL}};
+/* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
+#define TRUTH(mask) ((V)((mask) & ONE_BITS))
+#define NONZERO(x) ((x) != ZERO)
 static inline double casadi_sq(double x) {{ return x * x; }}
 static inline double casadi_fabs(double x) {{ return fabs(x); }}
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -220,11 +231,55 @@ static inline double casadi_fmin(double x, double y) {{ return (x <= y || y != y
 """
 
 
+_V = r"a(\d+)"
+#: casadi's SX statements (right-hand sides) and their vector forms.
+_VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
+    (re.compile(rf"^\({_V}([-+*/])a(\d+)\)$"), lambda x, op, y: f"a{x} {op} a{y}"),
+    (re.compile(rf"^\({_V}(<|<=|==|!=)a(\d+)\)$"), lambda x, op, y: f"TRUTH(a{x} {op} a{y})"),
+    (
+        re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$"),
+        lambda x, op, y: f"TRUTH(NONZERO(a{x}) {op[0]} NONZERO(a{y}))",
+    ),
+    (re.compile(rf"^\(!{_V}\)$"), lambda x: f"TRUTH(a{x} == ZERO)"),
+    (re.compile(rf"^\(-{_V}\)$"), lambda x: f"-a{x}"),
+    (re.compile(rf"^{_V}$"), lambda x: f"a{x}"),
+    (re.compile(rf"^\({_V}\?a(\d+):0\)$"), lambda c, x: f"(V)(NONZERO(a{c}) & (M)a{x})"),
+    (re.compile(rf"^casadi_sq\({_V}\)$"), lambda x: f"a{x} * a{x}"),
+    (re.compile(rf"^casadi_fabs\({_V}\)$"), lambda x: f"(V)((M)a{x} & ABS_BITS)"),
+    (
+        re.compile(rf"^casadi_fmax\({_V},a(\d+)\)$"),
+        lambda x, y: (
+            f"(V)((((a{x} >= a{y}) | (a{y} != a{y})) & (M)a{x})"
+            f" | (~((a{x} >= a{y}) | (a{y} != a{y})) & (M)a{y}))"
+        ),
+    ),
+    (
+        re.compile(rf"^casadi_fmin\({_V},a(\d+)\)$"),
+        lambda x, y: (
+            f"(V)((((a{x} <= a{y}) | (a{y} != a{y})) & (M)a{x})"
+            f" | (~((a{x} <= a{y}) | (a{y} != a{y})) & (M)a{y}))"
+        ),
+    ),
+    (
+        re.compile(r"^(-?\d+\.\d*(?:e[-+]?\d+)?|casadi_nan|casadi_inf)$"),
+        lambda c: f"(V){{{c}, {c}, {c}, {c}}}",
+    ),
+]
+
+
+def _vector_rhs(rhs: str, what: str) -> str:
+    """One right-hand side of casadi's SX code in the vector form."""
+    for pattern, form in _VECTOR_FORMS:
+        if m := pattern.match(rhs):
+            return form(*m.groups())
+    raise UnsupportedFunction(f"{what}: no vector form for {rhs!r}")
+
+
 class UnsupportedFunction(ValueError):
     """The function's generated C is not plain per-case scalar code."""
 
 
-def lane_source(fn: ca.Function, name: str, lanes: int = LANES) -> str:
+def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = True) -> str:
     """C source of ``long long name(n, in, in_stride, out, out_stride)``.
 
     ``in[k]`` points to ``n`` cases of input port k, case i at
@@ -232,7 +287,21 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES) -> str:
     The kernel evaluates ``fn`` on every case, LANES cases at a time (the
     last block padded with copies of the last case) and returns the index of
     the first case with a non-finite output, or -1.
+
+    With ``vector`` (and LANES = 4) every operation is written on GCC vector
+    types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
+    a statement outside that small grammar falls back to per-lane loops, which
+    the compiler may or may not vectorise.
     """
+    if vector and lanes == 4:
+        try:
+            return _lane_source(fn, name, lanes, True)
+        except UnsupportedFunction:
+            pass
+    return _lane_source(fn, name, lanes, False)
+
+
+def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
     src = _source(fn)
     head = "static int casadi_f0("
     if head not in src or "casadi_f1" in src:
@@ -257,12 +326,16 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES) -> str:
             continue
         if m := _LANE_INPUT.match(line):
             var, port, j = m.groups()
-            lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
+            if vector:
+                lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
+                lines.append(f"a{var} = (V){{{lanes_}}};")
+            else:
+                lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
             continue
         if m := _LANE_OUTPUT.match(line):
             port, j, var = m.groups()
-            lines.append(f"{loop}{{ out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
-            lines.append(f"  z[l] += a{var}[l] * 0.; }}")
+            lines.append(f"{loop}out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
+            lines.append(f"z += a{var} * ZERO;" if vector else f"{loop}z[l] += a{var}[l] * 0.;")
             continue
         m = _LANE_STATEMENT.match(line)
         if m is None:
@@ -270,8 +343,11 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES) -> str:
         words = set(re.findall(r"\b[A-Za-z_]\w*", m.group(2)))
         if not all(_LANE_VAR.fullmatch(x) or x in _LANE_WORDS for x in words):
             raise UnsupportedFunction(f"{fn.name()}: unsupported operation in {line!r}")
-        rhs = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", m.group(2))
-        lines.append(f"{loop}a{m.group(1)}[l] = {rhs};")
+        if vector:
+            lines.append(f"a{m.group(1)} = {_vector_rhs(m.group(2), fn.name())};")
+        else:
+            rhs = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", m.group(2))
+            lines.append(f"{loop}a{m.group(1)}[l] = {rhs};")
     n_in, n_out = len(sizes_in), len(sizes_out)
     return _LANE_TEMPLATE.substitute(
         function=fn.name(),
@@ -284,7 +360,14 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES) -> str:
         off_out=", ".join(str(sum(sizes_out[:k])) for k in range(n_out)),
         total_in=max(sum(sizes_in), 1),
         total_out=max(sum(sizes_out), 1),
-        decl=f"  double {', '.join(f'{v}[W]' for v in sorted(names))};" if names else "",
+        decl=(
+            ""
+            if not names
+            else f"  V {', '.join(sorted(names))};"
+            if vector
+            else f"  double {', '.join(f'{v}[W]' for v in sorted(names))};"
+        ),
+        zdecl="V z = ZERO;" if vector else "double z[W] = {0};",
         body="\n".join(f"  {x}" for x in lines),
         name=name,
     )
@@ -303,7 +386,7 @@ static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
   int l;
-  double z[W] = {0};
+  ${zdecl}
 ${decl}
 ${body}
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
