@@ -487,6 +487,7 @@ def lane_kernel(
     compiler: str | None = None,
     flags: Sequence[str] = DEFAULT_FLAGS,
     build: bool = True,
+    vector: bool = True,
 ) -> LaneKernel | None:
     """The lane kernel of ``make()`` (a per-case SX function), compiled once and
     cached on disk by ``key`` (a description of what ``make()`` builds) like
@@ -496,7 +497,8 @@ def lane_kernel(
     cc = compiler_command(compiler)
     h = hashlib.sha256()
     this = Path(__file__).read_bytes()  # the translator is part of the key
-    for part in ("lanes", str(LANES), *key, ca.__version__, cc, "\0".join(flags), sys.platform):
+    parts = ("lanes", str(LANES), str(vector), *key, ca.__version__, cc, "\0".join(flags))
+    for part in (*parts, sys.platform):
         h.update(part.encode() + b"\0")
     h.update(this)
     digest = h.hexdigest()[:24]
@@ -517,7 +519,7 @@ def lane_kernel(
             return None
         fn = make()
         try:
-            source = lane_source(fn, name)
+            source = lane_source(fn, name, vector=vector)
         except UnsupportedFunction:
             return None
         try:

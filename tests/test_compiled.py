@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -116,3 +117,39 @@ def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
     # the compiler parameter overrides the environment as well
     f, ok = cc.compile_function(_loader.load("latch").function, compiler=str(tmp_path / "nope"))
     assert not ok
+
+
+@pytest.mark.parametrize("vector", [True, False])
+def test_lane_kernel_is_the_vm_bit_for_bit(vector):
+    """The lane kernel's C (vector form, or per-lane loops) gives the VM's
+    numbers exactly, on every operation the translator knows, NaN and signed
+    zeros included, with a broadcast input, a padded last block and the index
+    of the first non-finite case."""
+    x = ca.SX.sym("x", 3)
+    y = ca.SX.sym("y")
+    a, b, c = x[0], x[1], x[2]
+    outs = [
+        a / b - c * y,
+        ca.fmax(ca.fabs(a), b) + ca.fmin(c, y),
+        ca.if_else(a < b, c, y),
+        ca.logic_and(a <= c, b != y) + ca.logic_or(a == b, ca.logic_not(c < 0)),
+        -(a * a) + 1e-300 * b,
+        ca.if_else(y > 0, a, np.nan),
+    ]
+    fn = ca.Function("lane_probe", [x, y], [ca.vertcat(*outs[:3]), ca.vertcat(*outs[3:])])
+    source = cc.lane_source(fn, "probe", vector=vector)
+    assert ("for (l = 0; l < W; l++) a" in source) != vector  # no per-lane fallback
+    kernel = cc.lane_kernel(f"lane_probe_{vector}", ["test"], lambda: fn, vector=vector)
+    assert kernel is not None  # a compiler is there in the test environment
+    rng = np.random.default_rng(2)
+    n = 4 * 50 + 3
+    xs = rng.choice([-2.0, -1.0, -0.0, 0.0, 0.5, 1.0, np.nan, np.inf], (n, 3))
+    for y0 in (0.75, -1.0):
+        o1, o2 = np.empty((n, 3)), np.empty((n, 3))
+        first = kernel(n, [xs, np.array([y0])], [o1, o2])
+        want = [np.asarray(m) for m in fn.map(n)(xs.T, y0)]
+        np.testing.assert_array_equal(o1, want[0].T)
+        np.testing.assert_array_equal(o2, want[1].T)
+        assert np.array_equal(np.signbit(o1), np.signbit(want[0].T))
+        bad = ~np.isfinite(np.hstack([want[0].T, want[1].T])).all(axis=1)
+        assert first == (np.flatnonzero(bad)[0] if bad.any() else -1)
