@@ -193,9 +193,9 @@ def mapped(
 # --------------------------------------------------------------------------
 
 #: Cases evaluated together by a lane kernel: every operation of the per-case
-#: code runs over LANES cases in a fixed-length loop, which the C compiler
-#: turns into SIMD instructions (the same IEEE operations in the same order
-#: per case, so the numbers are the virtual machine's).
+#: code runs on LANES cases at once, as one operation on GCC vector types
+#: (SIMD; per-lane loops where a statement has no vector form), the same IEEE
+#: operations in the same order per case, so the numbers are the VM's.
 LANES = 4
 
 _LANE_STATEMENT = re.compile(r"^a(\d+)=(.*);$")

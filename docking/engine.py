@@ -774,10 +774,22 @@ def closed_form_checked(
 _BLOCKS: dict[str, np.ndarray] = {}
 
 
+def _free_references() -> int:
+    """What ``sys.getrefcount`` says of a block nothing else refers to, at the
+    program point of the check in :func:`_output_block` (the same code shape:
+    held by a dict, read into a local)."""
+    blocks = {"probe": np.empty(1)}
+    block = blocks.get("probe")
+    return sys.getrefcount(block)
+
+
+_FREE = _free_references()
+
+
 def _output_block(name: str, size: int) -> np.ndarray:
     block = _BLOCKS.get(name)
-    # references: the dict, ``block`` and getrefcount's argument; a view adds one
-    if block is None or block.size != size or sys.getrefcount(block) > 3:
+    # a result array alive (a view of the block) holds one more reference
+    if block is None or block.size != size or sys.getrefcount(block) > _FREE:
         block = np.empty(size)
         _BLOCKS[name] = block
     return block

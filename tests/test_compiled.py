@@ -153,3 +153,22 @@ def test_lane_kernel_is_the_vm_bit_for_bit(vector):
         assert np.array_equal(np.signbit(o1), np.signbit(want[0].T))
         bad = ~np.isfinite(np.hstack([want[0].T, want[1].T])).all(axis=1)
         assert first == (np.flatnonzero(bad)[0] if bad.any() else -1)
+
+
+def test_closed_form_never_overwrites_a_result_that_is_alive():
+    """Output blocks are recycled only when no array of an earlier result is
+    alive: a kept result (or one view of it) keeps its numbers."""
+    rng = np.random.default_rng(8)
+    n = engine.CLOSED_FORM_BLOCK + 5
+    first, second = ind.random_contact_args(n, rng), ind.random_contact_args(n, rng)
+    kept = engine.closed_form("contact_prescribed", first, n)
+    want = {k: a.copy() for k, a in kept.items()}
+    view = kept["H0c"][:, 1]
+    other = engine.closed_form("contact_prescribed", second, n)
+    assert not any(np.shares_memory(kept[k], other[k]) for k in kept)
+    del kept
+    again = engine.closed_form("contact_prescribed", second, n)  # only `view` is alive
+    np.testing.assert_array_equal(view, want["H0c"][:, 1])
+    assert not np.shares_memory(view, again["H0c"])
+    for key, a in again.items():
+        np.testing.assert_array_equal(a, other[key])
