@@ -242,7 +242,8 @@ def _inertia_flags(c, o=_NumpyOps):
     symmetric = asym <= SYMMETRY_TOL * o.max(scale, 1e-300)
     tr = c[0] + c[4] + c[8]
     d = o.where(tr > 0, tr, np.nan)
-    u = [ck / d for ck in c]  # scaled by the trace: no square over- or underflows
+    r = 1.0 / d  # one division: a multiply per entry is much cheaper than nine divides
+    u = [ck * r for ck in c]  # scaled by the trace: no square over- or underflows
     pd = o.both(tr > 0, _positive_definite(u, -PD_TOL, o))
     # (t/2)(1 + 1e-9) E - I, scaled by t
     triangle = _positive_definite([-x for x in u], 0.5 * (1 + 1e-9), o)
