@@ -155,9 +155,20 @@ def _array(value, field: str, shape: tuple[int, ...]) -> np.ndarray:
     if a.shape[a.ndim - nd :] != shape or a.ndim not in (nd, nd + 1):
         want = f"{shape} or (N, {', '.join(map(str, shape))})" if shape else "a number or (N,)"
         raise InputError(field, f"expected shape {want}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not _all_finite(a):
         raise InputError(field, "contains NaN or inf")
     return a
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    """No NaN or inf in ``a``.  A long array is summed first (no temporary: a
+    NaN or an inf makes the sum NaN or inf, so a finite sum settles it; only
+    a sum that overflows needs the elementwise test)."""
+    if a.size > 4096:
+        with np.errstate(all="ignore"):
+            if np.isfinite(np.add.reduce(a, axis=None)):
+                return True
+    return bool(np.all(np.isfinite(a)))
 
 
 def indexed(check, value, field: str, ndim: int, **kw) -> np.ndarray:
