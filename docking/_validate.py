@@ -253,8 +253,12 @@ def _inertia_flags(c, o=_NumpyOps):
     symmetric = asym <= SYMMETRY_TOL * o.max(scale, 1e-300)
     tr = c[0] + c[4] + c[8]
     d = o.where(tr > 0, tr, np.nan)
-    r = 1.0 / d  # one division: a multiply per entry is much cheaper than nine divides
-    u = [ck * r for ck in c]  # scaled by the trace: no square over- or underflows
+    # One division (a multiply per entry is much cheaper than nine divides); a
+    # tiny trace is first scaled by an exact power of two, so that its
+    # reciprocal does not overflow (a 1e-320 body is still a body).
+    s = o.where(d < 2.0**-900, 2.0**600, 1.0)
+    r = 1.0 / (d * s)
+    u = [(ck * s) * r for ck in c]  # scaled by the trace: no square over- or underflows
     pd = o.both(tr > 0, _positive_definite(u, -PD_TOL, o))
     # (t/2)(1 + 1e-9) E - I, scaled by t
     triangle = _positive_definite([-x for x in u], 0.5 * (1 + 1e-9), o)
