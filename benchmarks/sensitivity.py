@@ -7,16 +7,21 @@ profiles, two attitude controllers, 201 samples, rtol 1e-10, a loaded latch):
 1. a full Jacobian of 5 outputs (contact impulse and torque, latch impulse and
    torque, Ω_T) with respect to 9 inputs (both masses, m's velocity, rate and
    attitude, both contact points, T, the latching point: 21 columns, 15 rows)
-   by :func:`docking.sensitivity`, warm (its compiled function built and
-   loaded), against one warm ``simulate()`` of the same scenario object
-   (compiled engine, 201 samples): target <= 5x.  Both are whole public
-   calls: the Jacobian's time includes packing p, the input tangents (the
-   rotation's logarithm), the compiled variational function (closed forms
-   and their Jacobians, the integration of state and sensitivities) and the
-   unpacking into ``sens[output][input]``; simulate()'s includes packing, the
-   engine and the result objects.  The Jacobian's absolute time, the CPU-time
-   ratio, the VM (no C compiler) time, and the build and compile time and the
-   library size of its compiled function are recorded beside it;
+   by :func:`docking.sensitivity` at its default sensitivity tolerance
+   (``SENSITIVITY_RTOL``, 1e-7: the derivative columns; the values at the
+   scenario's rtol 1e-10), warm (its compiled function built and loaded),
+   against one warm ``simulate()`` of the same scenario object (compiled
+   engine, 201 samples, rtol 1e-10): target <= 5x.  Both are whole public
+   calls: the Jacobian's time includes validating the scenario, packing p,
+   the input tangents (the rotation's logarithm), the compiled variational
+   function (closed forms and their Jacobians, the nominal integration at
+   rtol 1e-10, the integration of state and sensitivities at the sensitivity
+   tolerance) and the unpacking into ``sens[output][input]``; simulate()'s
+   includes packing, the engine and the result objects.  The Jacobian's
+   absolute time, the CPU-time ratio, the VM (no C compiler) time, the build
+   and compile time and the library size of its compiled function, and the
+   CPU time of the same Jacobian with the sensitivities at the scenario's
+   own tolerance (``rtol=1e-10``) are recorded beside it;
 2. :func:`docking.lincov` of every differentiable output under the
    dispersions of :mod:`benchmarks.targets` (m's velocity normal, m's attitude
    rotation, M's mass uniform: 7 columns), warm (its compiled function on
@@ -117,6 +122,9 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
     t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
     cpu_jac = _cpu_best(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
+    tight = sc.maneuver.rtol
+    sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight, compiled=True)
+    cpu_tight = _cpu_best(lambda: sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight), repeat)
     figs = [
         figure(
             f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({rows} x {columns}), "
@@ -137,9 +145,13 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
             compiled_in_this_run=compiled_now,
             library=lib,
             library_bytes=lib_size,
+            sensitivity_rtol=sn.sensitivity_rtol(sc),
+            scenario_rtol=tight,
+            jacobian_cpu_ms_at_scenario_rtol=cpu_tight * 1e3,
             method="variational equations (state and dx/dz integrated together by the "
-            "scenario's erk, the right-hand side's Jacobian once per stage), closed forms "
-            "differentiated in SX; no finite differences",
+            "scenario's erk at the sensitivity tolerance, the right-hand side's Jacobian "
+            "once per stage; the values from the state at the scenario's rtol), closed "
+            "forms differentiated in SX; no finite differences",
         )
     ]
     dd = dict(d, dispersions=DISPERSIONS)

@@ -457,6 +457,14 @@ def _present(scenario: str, names) -> list[str]:
     metavar="PATH|-",
     help="Write the derivatives as JSON ('-' = stdout, table suppressed).",
 )
+@click.option(
+    "--rtol",
+    type=float,
+    default=None,
+    metavar="TOL",
+    help="Relative tolerance of the sensitivity equations, in [1e-15, 1e-3] "
+    "(default 1e-7, or maneuver.rtol when looser; the values stay at maneuver.rtol).",
+)
 @_plot_option("Tornado charts of the variance contributions (needs [dispersions]).")
 @_FORMAT
 def sensitivity(
@@ -464,6 +472,7 @@ def sensitivity(
     outputs: tuple[str, ...],
     wrt: tuple[str, ...],
     json_out: str | None,
+    rtol: float | None,
     plot: Path | None,
     fmt: str,
 ) -> None:
@@ -481,7 +490,13 @@ def sensitivity(
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     nominal, disp = lc.split(_source(scenario))
-    sens = sn.sensitivity(nominal, keys(outputs), keys(wrt))
+    try:
+        sn.sensitivity_rtol(nominal, rtol)
+    except InputError as exc:
+        if exc.field != "rtol":
+            raise
+        raise InputError("--rtol", exc.reason) from exc
+    sens = sn.sensitivity(nominal, keys(outputs), keys(wrt), rtol=rtol)
     if json_out == "-":
         sys.stdout.write(json.dumps(sn.to_dict(sens), allow_nan=False) + "\n")
     else:
@@ -492,7 +507,7 @@ def sensitivity(
     if plot is not None:
         if not disp:
             raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
-        result = lc.lincov(_source(scenario), list(sens))
+        result = lc.lincov(_source(scenario), list(sens), rtol=rtol)
         for note in result.notes:
             print(f"note: {note}", file=sys.stderr)
         for path in lc.write_tornado(result, plot, fmt):

@@ -175,18 +175,21 @@ def lincov(
     outputs: Sequence[str] | None = None,
     *,
     dispersions: Mapping | None = None,
+    rtol: float | None = None,
     compiled: sn.Compiled = "cached",
 ) -> LinCov:
     """Linear covariance of ``outputs`` (dotted keys, default every differentiable
     output) under the scenario's ``[dispersions]`` (or ``dispersions``, a table
-    of the same form).  See the module docstring."""
+    of the same form).  ``rtol``: the sensitivity tolerance of the Jacobian
+    (:func:`docking.sensitivities.sensitivity_rtol`; None, the default there).
+    See the module docstring."""
     sc, disp = split(scenario)
     if dispersions is not None:
         disp = ds.parse(dispersions, sc)
     if not disp:
         raise InputError("dispersions", "the scenario has no [dispersions] to propagate")
     keys = sorted({d.key for d in disp})
-    sens = sn.sensitivity(sc, outputs, keys, compiled=compiled)
+    sens = sn.sensitivity(sc, outputs, keys, rtol=rtol, compiled=compiled)
     outs = tuple(sens)
     var = [v for d in disp for v in variables(d)]
     sizes = [int(np.prod(np.shape(sens.values[o]), dtype=int)) for o in outs]

@@ -5,12 +5,28 @@ whole docking as one CasADi function of a flat parameter vector p) with
 CasADi's algorithmic differentiation: through the generated closed forms of
 contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver
 (Eqs. 11-22) by its forward sensitivity (variational) equations, integrated
-with the state by the scenario's own integrator and tolerances.  No finite
+with the state by the scenario's own integrator and step budget.  No finite
 differences are involved.  With a maneuver, the engine is cut at its
 integrator (:func:`docking.engine.split`) and the Jacobian is assembled by the
 chain rule around it; ``compiled=True`` code-generates and compiles that
-function once (about 0.5 MB of C), keyed by the structure, the outputs and
-the inputs' slots, and keeps it on disk like the engine.
+function once (about 0.5 MB of C), keyed by the structure, the outputs, the
+inputs' slots and the sensitivity tolerance, and keeps it on disk like the
+engine.
+
+Sensitivity tolerance.  As CVODES does with its separate sensitivity
+tolerances, the sensitivity equations have their own relative tolerance
+``rtol`` (default :data:`SENSITIVITY_RTOL`, or ``maneuver.rtol`` when that is
+looser; the absolute tolerance scales with it as the state's does).  The
+nominal outputs ``values`` are the engine's: the state is integrated at the
+scenario's ``maneuver.rtol`` as in :func:`docking.simulate`, and the closed
+forms after the integrator and their Jacobians are evaluated on it.  Only
+S = dx/dz, the state's sensitivity, comes from a second run of the state and
+S together at ``rtol``, S inside the error control (the run's steps scale
+about as rtol^(-1/5)).  The derivatives are the exact derivatives of the
+sensitivity equations, solved to that tolerance; README "Sensitivities and
+linear covariance" gives their measured accuracy.  With ``method = "cvodes"``
+the derivative is CVODES's own at the scenario's tolerances and ``rtol`` is
+only checked.
 
 Inputs are dotted scenario keys (:data:`INPUTS`), outputs dotted keys of
 ``simulate(...).to_dict()`` with a fixed shape (:data:`OUTPUTS`).  The map from
@@ -36,6 +52,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -46,6 +63,7 @@ import numpy as np
 
 from docking import _loader, engine
 from docking import compiled as cc
+from docking import maneuver as mv
 from docking import profiles as pf
 from docking._validate import InputError
 from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
@@ -68,7 +86,7 @@ class Output:
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape, dtype=int))
+        return math.prod(self.shape)
 
 
 _UNIT = re.compile(r"\s*\[([^\[\]]+)\]\s*$")
@@ -263,9 +281,10 @@ class Input:
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape, dtype=int))
+        return math.prod(self.shape)
 
 
+@functools.lru_cache(maxsize=64)
 def _slots(st: engine.Structure) -> dict[str, engine.Slot]:
     return {s.name: s for s in engine.layout(st)}
 
@@ -503,7 +522,10 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
 # state sensitivity S = dx/dz (nx x nd) obeys S' = A S + B W, A = df/dx,
 # B = df/dP restricted to the parameters the inputs move, W = dP/dz, with
 # S(0) = dx0/dz; it is integrated with the state by the same integrator (the
-# same method, tolerances and step budget), the error control covering both.
+# same method and step budget) at the sensitivity tolerance, the error control
+# covering both (keeping S in it costs few steps: 261 against 248 at 1e-10 on
+# the benchmark).  The state itself, for the values and the closed forms'
+# Jacobians, comes from the engine's integrator at the scenario's tolerance.
 # A and B are one SX Jacobian of the right-hand side, evaluated once per stage
 # and multiplied by all directions: far fewer operations, and far smaller C,
 # than CasADi's generic forward derivative of the integrator, which repeats
@@ -524,10 +546,15 @@ def _directions(st: engine.Structure, D: np.ndarray) -> tuple[tuple[int, ...], t
     """(P entries the inputs move, columns of D that reach the integrator), from
     the structure and the slots D touches (not from its numbers, so that a
     compiled function serves every scenario of the structure and inputs)."""
+    starts = np.array([sl.start for sl in engine.layout(st)])
+    per_slot = np.logical_or.reduceat(D != 0, starts, axis=0)  # slots x columns
+    return _reach(st, per_slot.tobytes(), per_slot.shape[1])
+
+
+@functools.lru_cache(maxsize=256)
+def _reach(st: engine.Structure, per_slot: bytes, nz: int):
     pattern, slot = _pre_pattern(st), _slot_index(st)
-    per_slot = np.zeros((int(slot[-1]) + 1, D.shape[1]))
-    np.add.at(per_slot, slot, D != 0)
-    touched = per_slot[slot] > 0  # every entry of a slot D touches
+    touched = np.frombuffer(per_slot, dtype=bool).reshape(-1, nz)[slot]
     reach = (pattern @ touched) != 0  # (nx + nP) x nz
     nx = _state_size(st)
     active = tuple(int(i) for i in np.flatnonzero(np.any(reach[nx:], axis=1)))
@@ -546,25 +573,63 @@ def _state_size(st: engine.Structure) -> int:
 
 
 @functools.lru_cache(maxsize=32)
-def _variational_integrator(st: engine.Structure, active: tuple[int, ...], nd: int) -> ca.Function:
-    """The integrator of (x, S): x0, P -> x and S = dx/dz on the grid {0, 1}."""
+def _variational_integrator(
+    st: engine.Structure, active: tuple[int, ...], nd: int, rtol: float, rows: tuple[int, ...]
+) -> ca.Function:
+    """The integrator of (x_R, S_R), the state's entries ``rows`` (closed under
+    the right-hand side's dependence) and their sensitivities: x_R(0), P ->
+    x_R and S_R = dx_R/dz on the grid {0, 1}, by the scenario's method and
+    step budget at the sensitivity tolerance ``rtol`` (the abstol of
+    :func:`docking.maneuver.integrator_options`)."""
     sp = engine.split(st)
     nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
-    tau, x, P = ca.SX.sym("tau"), ca.SX.sym("x", nx), ca.SX.sym("P", nP)
-    f = sp.ode(tau, x, P)
-    S, W = ca.SX.sym("S", nx, nd), ca.SX.sym("W", len(active), nd)
-    AB = ca.jacobian(f, ca.vertcat(x, P[list(active)]))
+    nr = len(rows)
+    tau, xr, P = ca.SX.sym("tau"), ca.SX.sym("x", nr), ca.SX.sym("P", nP)
+    x = ca.SX.zeros(nx)
+    for k, r in enumerate(rows):
+        x[r] = xr[k]  # the other entries do not reach these rows' right-hand side
+    f = sp.ode(tau, x, P)[list(rows)]
+    S, W = ca.SX.sym("S", nr, nd), ca.SX.sym("W", len(active), nd)
+    AB = ca.jacobian(f, ca.vertcat(xr, P[list(active)]))
     ode = ca.densify(ca.vertcat(f, ca.vec(ca.mtimes(AB, ca.vertcat(S, W)))))
     none = ca.SX(0, 1)
     dae = ca.Function(
         "docking_variational_ode",
-        [tau, ca.vertcat(x, ca.vec(S)), none, ca.vertcat(P, ca.vec(W)), none],
+        [tau, ca.vertcat(xr, ca.vec(S)), none, ca.vertcat(P, ca.vec(W)), none],
         [ode, none, none, none],
         ca.dyn_in(),
         ca.dyn_out(),
         {"cse": True},
     )
-    return ca.integrator("maneuver_variational", st.method, dae, 0.0, [0.0, 1.0], sp.options)
+    opts = mv.integrator_options(st.method, rtol)
+    return ca.integrator("maneuver_variational", st.method, dae, 0.0, [0.0, 1.0], opts)
+
+
+@functools.lru_cache(maxsize=64)
+def _state_rows(st: engine.Structure, needed: tuple[int, ...]) -> tuple[int, ...]:
+    """The state entries whose sensitivities the entries ``needed`` of x(T)
+    depend on: ``needed`` closed under the structural non-zeros of df/dx."""
+    sp = engine.split(st)
+    nx = sp.ode.size1_in(1)
+    tau, x, P = ca.SX.sym("tau"), ca.SX.sym("x", nx), ca.SX.sym("P", sp.ode.size1_in(2))
+    A = np.array(ca.DM(ca.jacobian(sp.ode(tau, x, P), x).sparsity(), 1)) != 0
+    rows = set(needed)
+    while True:
+        more = {int(j) for i in rows for j in np.flatnonzero(A[i])} - rows
+        if not more:
+            return tuple(sorted(rows))
+        rows |= more
+
+
+@functools.lru_cache(maxsize=32)
+def _nominal_integrator(st: engine.Structure) -> ca.Function:
+    """The engine's integrator (its right-hand side, method and options) on the
+    grid {0, 1}: the nominal state at T at the scenario's own tolerance."""
+    sp = engine.split(st)
+    nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
+    tau, x, P = ca.SX.sym("tau"), ca.SX.sym("x", nx), ca.SX.sym("P", nP)
+    dae = {"t": tau, "x": x, "p": P, "ode": sp.ode(tau, x, P)}
+    return ca.integrator("maneuver", st.method, dae, 0.0, [0.0, 1.0], sp.options)
 
 
 @functools.lru_cache(maxsize=32)
@@ -574,9 +639,14 @@ def _variational_function(
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
+    rtol: float,
 ) -> ca.Function:
     """(p0, D) -> (y, dy/dz) at z = 0 of y = the outputs at p = p0 + D z, by the
-    variational equations (MX; ``st.samples`` must be 2)."""
+    variational equations at the sensitivity tolerance ``rtol`` (MX;
+    ``st.samples`` must be 2).  y, and the closed forms' Jacobians after the
+    integrator, are evaluated at the nominal state integrated at the
+    scenario's tolerance ``st.rtol``, as the engine does; only S = dx/dz
+    comes from the run at ``rtol``."""
     sp = engine.split(st)
     n_p, nx, nd = engine.size(st), _state_size(st), len(cols)
     # The closed forms before and after the integrator and their Jacobians, in
@@ -612,17 +682,27 @@ def _variational_function(
     x0, P = v[:nx], v[nx:]
     W = ca.mtimes(Jpre, D)  # d(x0, P)/dz
     Wd = W[:, list(cols)] if nd else ca.MX(nx + P.numel(), 0)
-    S0 = Wd[:nx, :]
     Wa = Wd[[nx + i for i in active], :] if active else ca.MX(0, nd)
-    integ = _variational_integrator(st, active, nd)
-    xf = integ(x0=ca.vertcat(x0, ca.vec(S0)), p=ca.vertcat(P, ca.vec(Wa)))["xf"]
-    y, Jp, JP, JX = post_fn(p0, P, xf[:nx, :])
+    # Only the entries of x(T) that the outputs read, and those they depend
+    # on, need S (e.g. not the CMC velocity's for the loads and rates).
+    JX_T = np.array(ca.DM(post_fn.sparsity_out(3), 1))[:, nx:] != 0
+    rows = _state_rows(st, tuple(int(r) for r in np.flatnonzero(JX_T.any(axis=0))))
+    if nd and rows:
+        integ = _variational_integrator(st, active, nd, rtol, rows)
+        S0 = Wd[list(rows), :]
+        x0r = x0[list(rows)]
+        xf = integ(x0=ca.vertcat(x0r, ca.vec(S0)), p=ca.vertcat(P, ca.vec(Wa)))["xf"]
+    # the engine's state (S is out of its error control), even at rtol = st.rtol
+    xs = _nominal_integrator(st)(x0=x0, p=P)["xf"]
+    y, Jp, JP, JX = post_fn(p0, P, xs)
     J = ca.mtimes(Jp, D) + ca.mtimes(JP, W[nx:, :]) + ca.mtimes(JX[:, :nx], W[:nx, :])
-    if nd:
-        ST = ca.reshape(xf[nx:, 1], nx, nd)
+    if nd and rows:
+        nr = len(rows)
+        ST = ca.reshape(xf[nr:, 1], nr, nd)
         E = np.zeros((nd, nz))
         E[np.arange(nd), list(cols)] = 1.0  # the integrator's directions -> columns of D
-        J = J + ca.mtimes(ca.mtimes(JX[:, nx:], ST), ca.DM(E))
+        JXr = JX[:, [nx + r for r in rows]]
+        J = J + ca.mtimes(ca.mtimes(JXr, ST), ca.DM(E))
     return ca.Function(
         "docking_sensitivity_variational",
         [p0, D],
@@ -657,6 +737,7 @@ def _compiled_variational(
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
+    rtol: float,
     build: bool,
 ):
     if st.method == "cvodes":
@@ -669,9 +750,10 @@ def _compiled_variational(
             str(nz),
             repr(active),
             repr(cols),
+            repr(rtol),
             engine.sources_digest(("sensitivities.py",)),
         ],
-        lambda: _variational_function(st, outputs, nz, active, cols),
+        lambda: _variational_function(st, outputs, nz, active, cols, rtol),
         flags=engine.FLAGS,
         build=build,
     )
@@ -711,6 +793,33 @@ class Sensitivity(dict):
         return np.where(np.broadcast_to(ok, e.shape), e, np.nan)
 
 
+#: Default relative tolerance of the sensitivity equations (``rtol=None``):
+#: the state and S = dx/dz are integrated together at this tolerance, or at
+#: ``maneuver.rtol`` when that is looser (README: "Sensitivities").  The
+#: nominal outputs stay at ``maneuver.rtol``.
+SENSITIVITY_RTOL = 1e-7
+
+
+def sensitivity_rtol(scenario, rtol: float | None = None) -> float:
+    """The relative tolerance of the sensitivity equations for ``scenario``:
+    ``rtol`` checked (a number in [1e-15, 1e-3], like ``maneuver.rtol``;
+    else InputError naming ``rtol``), or by default the looser of
+    :data:`SENSITIVITY_RTOL` and the scenario's ``maneuver.rtol``."""
+    return _rtol(as_scenario(scenario), rtol)
+
+
+def _rtol(sc: Scenario, rtol) -> float:
+    if rtol is None:
+        base = sc.maneuver.rtol if sc.maneuver is not None else SENSITIVITY_RTOL
+        return float(max(SENSITIVITY_RTOL, base))
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating, np.integer)):
+        raise InputError("rtol", f"expected a number, got {rtol!r}")
+    tol = float(rtol)
+    if not (np.isfinite(tol) and 1e-15 <= tol <= 1e-3):
+        raise InputError("rtol", f"must lie in [1e-15, 1e-3], got {rtol!r}")
+    return tol
+
+
 Compiled = bool | str
 
 
@@ -719,6 +828,7 @@ def sensitivity(
     outputs: Sequence[str] | str | None = None,
     wrt: Sequence[str] | str | None = None,
     *,
+    rtol: float | None = None,
     compiled: Compiled = "cached",
 ) -> Sensitivity:
     """Exact derivatives of ``outputs`` with respect to ``wrt`` (module docstring).
@@ -734,6 +844,7 @@ def sensitivity(
     """
     sc = as_scenario(scenario)
     st = engine.structure(sc)
+    tol = _rtol(sc, rtol)
     out_keys = _keys(outputs, lambda: output_keys(sc))
     in_keys = _keys(wrt, lambda: input_keys(sc))
     outs = tuple(resolve_output(k, sc) for k in out_keys)
@@ -756,9 +867,9 @@ def sensitivity(
         active, cols = _directions(st, D)
         fn = None
         if compiled:
-            fn = _compiled_variational(st, outs, nz, active, cols, compiled is True)
+            fn = _compiled_variational(st, outs, nz, active, cols, tol, compiled is True)
         if fn is None:
-            fn = _variational_function(st, outs, nz, active, cols)
+            fn = _variational_function(st, outs, nz, active, cols, tol)
         y, J = _call(fn, p0, D)
     else:
         fn = None
@@ -910,6 +1021,7 @@ __all__ = [
     "FORCE_INPUTS",
     "INPUTS",
     "ROTATIONS",
+    "SENSITIVITY_RTOL",
     "STRUCTURAL",
     "Input",
     "Output",
@@ -920,6 +1032,7 @@ __all__ = [
     "output_keys",
     "resolve_output",
     "sensitivity",
+    "sensitivity_rtol",
     "table",
     "tangent",
     "to_dict",

@@ -92,3 +92,22 @@ def test_sweep_lincov_and_both(sweep_file):
     assert "MC p99.87" in p.stdout and "SRC" in p.stdout and "R^2" in p.stdout
     p = docking("sweep", str(sweep_file))
     assert p.returncode == 2 and "--samples" in p.stderr
+
+
+def test_sensitivity_tolerance_option():
+    args = (
+        "sensitivity", "idss-3d", "--output", "latch.torque", "--wrt", "main.mass", "--json", "-",
+    )  # fmt: skip
+    loose = json.loads(docking(*args).stdout)
+    full = docking(*args, "--rtol", "1e-10")
+    assert full.returncode == 0, full.stderr
+    full = json.loads(full.stdout)
+    a = np.array(loose["sensitivity"]["latch.torque"]["main.mass"]["value"])
+    b = np.array(full["sensitivity"]["latch.torque"]["main.mass"]["value"])
+    assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(b))
+    assert loose["outputs"]["latch.torque"]["value"] == full["outputs"]["latch.torque"]["value"]
+    # (the values are the engine's, at maneuver.rtol, whatever --rtol)
+    for bad in ("0", "1e-2", "nan"):
+        p = docking("sensitivity", "idss-3d", "--output", "latch.torque", "--rtol", bad)
+        assert p.returncode == 2 and "--rtol" in p.stderr, p.stderr
+        no_traceback(p)

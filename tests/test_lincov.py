@@ -135,3 +135,15 @@ def test_mc_sensitivity_recovers_a_linear_model():
     assert s.src["out"]["rendezvous.velocity.x"] == pytest.approx(-0.8, abs=0.02)
     assert s.r2["out"] == pytest.approx(1.0, abs=1e-12)
     assert "SRC" in lc.mc_sensitivity_table(s)
+
+
+def test_lincov_sensitivity_tolerance():
+    """lincov passes the sensitivity tolerance on: sigma at the default and at the
+    scenario's own tolerance agree to the derivatives' accuracy; a bad one is named."""
+    d = _scenario()
+    loose = lc.lincov(d, ["latch.torque"], compiled=False)
+    full = lc.lincov(d, ["latch.torque"], rtol=d["maneuver"].get("rtol", 1e-10), compiled=False)
+    s0, s1 = loose.sigma["latch.torque"], full.sigma["latch.torque"]
+    assert np.max(np.abs(s0 - s1)) <= 1e-6 * np.max(s1)
+    with pytest.raises(InputError, match="^rtol: "):
+        lc.lincov(d, ["latch.torque"], rtol=-1.0, compiled=False)

@@ -270,7 +270,8 @@ def test_variational_jacobian_matches_casadi_generic_derivative():
     st = _end_structure(sc)
     outs = ["latch.torque", "maneuver.Omega_T", "maneuver.theta_T", "contact.impulse"]
     wrt = ["main.mass", "rendezvous.attitude", "contact.main_point", "maneuver.force[0].k_rate"]
-    sens = sn.sensitivity(sc, outs, wrt, compiled=False)
+    # at the scenario's own tolerance: the same integration, two derivatives of it
+    sens = sn.sensitivity(sc, outs, wrt, rtol=sc.maneuver.rtol, compiled=False)
     p = ca.MX.sym("p", engine.size(st))
     res = engine.function(st).call({"p": p})
     for o in outs:
@@ -330,3 +331,41 @@ def test_missing_phase_raises():
     del d["latch"]
     with pytest.raises(InputError, match="no \\[latch\\]"):
         sn.sensitivity(d, ["latch.torque"], ["main.mass"], compiled=False)
+
+
+def test_sensitivity_tolerance_keeps_values_and_bounds_the_derivatives():
+    """At the default sensitivity tolerance (README: "Sensitivities"), the values
+    are the engine's at maneuver.rtol and every block is within 2 rtol of its
+    largest entry of the run at the scenario's own tolerance (measured: <= 0.7
+    rtol on random scenarios, 0.03 rtol on the benchmark)."""
+    sc = Scenario.from_dict(_random_dict(5, "constant-velocity", "constant-rate"))
+    tol = sn.sensitivity_rtol(sc)
+    assert tol == sn.SENSITIVITY_RTOL > sc.maneuver.rtol
+    wrt = sn.input_keys(sc)
+    loose = sn.sensitivity(sc, OUTPUTS, wrt, compiled=False)
+    full = sn.sensitivity(sc, OUTPUTS, wrt, rtol=sc.maneuver.rtol, compiled=False)
+    st = _end_structure(sc)
+    res = engine.function(st).call({"p": engine.pack(sc, st)})
+    for o in OUTPUTS:
+        desc = sn.describe(o)
+        e = np.asarray(res[desc.engine_name])
+        want = (e[:, -1] if desc.last_column else e.reshape(-1, order="F")).reshape(desc.shape)
+        scale = max(np.max(np.abs(want)), 1e-300)
+        assert np.max(np.abs(loose.values[o] - want)) <= 1e-12 * scale, o
+        for k in wrt:
+            J, ref = loose[o][k], full[o][k]
+            bound = 2 * tol * max(np.max(np.abs(ref)), 1e-300)
+            assert np.max(np.abs(J - ref)) <= bound, (o, k)
+    # ... and a tolerance looser still shows that it is the derivatives' tolerance
+    looser = sn.sensitivity(sc, ["latch.V_T"], ["rendezvous.mass"], rtol=1e-4, compiled=False)
+    a, b = looser["latch.V_T"]["rendezvous.mass"], full["latch.V_T"]["rendezvous.mass"]
+    assert not np.allclose(a, b, rtol=1e-9, atol=0)
+    assert np.allclose(looser.values["latch.V_T"], full.values["latch.V_T"], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize(
+    "bad", [0.0, -1e-8, 1e-2, 1e-16, float("nan"), float("inf"), "1e-8", True, [1e-8]]
+)
+def test_bad_sensitivity_tolerance_raises(bad):
+    with pytest.raises(InputError, match="^rtol: "):
+        sn.sensitivity("idss-3d", ["latch.torque"], ["main.mass"], rtol=bad, compiled=False)
