@@ -527,7 +527,9 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
 # the benchmark).  The state itself, for the values and the closed forms'
 # Jacobians, comes from the engine's integrator at the scenario's tolerance.
 # A and B are one SX Jacobian of the right-hand side, evaluated once per stage
-# and multiplied by all directions: far fewer operations, and far smaller C,
+# and multiplied by all directions (B by W's structural non-zeros only; and
+# only the state entries the outputs need, with those they depend on, carry
+# S): far fewer operations, and far smaller C,
 # than CasADi's generic forward derivative of the integrator, which repeats
 # the right-hand side's derivative for every direction.  Then, by the chain
 # rule, dy/dz = dy/dp D + dy/dxs dxs/dz.
@@ -542,10 +544,14 @@ def _pre_pattern(st: engine.Structure) -> np.ndarray:
     return np.array(ca.DM(J.sparsity(), 1), dtype=float)
 
 
-def _directions(st: engine.Structure, D: np.ndarray) -> tuple[tuple[int, ...], tuple[int, ...]]:
-    """(P entries the inputs move, columns of D that reach the integrator), from
-    the structure and the slots D touches (not from its numbers, so that a
-    compiled function serves every scenario of the structure and inputs)."""
+def _directions(
+    st: engine.Structure, D: np.ndarray
+) -> tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]]:
+    """(P entries the inputs move, columns of D that reach the integrator, the
+    structural non-zeros of W = dP_active/dz over those columns as column-major
+    indices), from the structure and the slots D touches (not from its numbers,
+    so that a compiled function serves every scenario of the structure and
+    inputs)."""
     starts = np.array([sl.start for sl in engine.layout(st)])
     per_slot = np.logical_or.reduceat(D != 0, starts, axis=0)  # slots x columns
     return _reach(st, per_slot.tobytes(), per_slot.shape[1])
@@ -559,7 +565,9 @@ def _reach(st: engine.Structure, per_slot: bytes, nz: int):
     nx = _state_size(st)
     active = tuple(int(i) for i in np.flatnonzero(np.any(reach[nx:], axis=1)))
     cols = tuple(int(j) for j in np.flatnonzero(np.any(reach, axis=0)))
-    return active, cols
+    W = reach[nx:][list(active)][:, list(cols)]
+    wnz = tuple(int(k) for k in np.flatnonzero(W.reshape(-1, order="F")))
+    return active, cols, wnz
 
 
 @functools.lru_cache(maxsize=64)
@@ -574,13 +582,20 @@ def _state_size(st: engine.Structure) -> int:
 
 @functools.lru_cache(maxsize=32)
 def _variational_integrator(
-    st: engine.Structure, active: tuple[int, ...], nd: int, rtol: float, rows: tuple[int, ...]
+    st: engine.Structure,
+    active: tuple[int, ...],
+    nd: int,
+    wnz: tuple[int, ...],
+    rtol: float,
+    rows: tuple[int, ...],
 ) -> ca.Function:
     """The integrator of (x_R, S_R), the state's entries ``rows`` (closed under
     the right-hand side's dependence) and their sensitivities: x_R(0), P ->
     x_R and S_R = dx_R/dz on the grid {0, 1}, by the scenario's method and
     step budget at the sensitivity tolerance ``rtol`` (the abstol of
-    :func:`docking.maneuver.integrator_options`)."""
+    :func:`docking.maneuver.integrator_options`).  Its parameters are P and the
+    entries ``wnz`` of W = dP_active/dz, the others being structural zeros:
+    the products with them are not formed."""
     sp = engine.split(st)
     nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
     nr = len(rows)
@@ -589,13 +604,16 @@ def _variational_integrator(
     for k, r in enumerate(rows):
         x[r] = xr[k]  # the other entries do not reach these rows' right-hand side
     f = sp.ode(tau, x, P)[list(rows)]
-    S, W = ca.SX.sym("S", nr, nd), ca.SX.sym("W", len(active), nd)
+    S, w = ca.SX.sym("S", nr, nd), ca.SX.sym("w", len(wnz))
+    na = len(active)
+    rc = [(k % na, k // na) for k in wnz]
+    W = ca.SX(ca.Sparsity.triplet(na, nd, [r for r, _ in rc], [c for _, c in rc]), w)
     AB = ca.jacobian(f, ca.vertcat(xr, P[list(active)]))
     ode = ca.densify(ca.vertcat(f, ca.vec(ca.mtimes(AB, ca.vertcat(S, W)))))
     none = ca.SX(0, 1)
     dae = ca.Function(
         "docking_variational_ode",
-        [tau, ca.vertcat(xr, ca.vec(S)), none, ca.vertcat(P, ca.vec(W)), none],
+        [tau, ca.vertcat(xr, ca.vec(S)), none, ca.vertcat(P, w), none],
         [ode, none, none, none],
         ca.dyn_in(),
         ca.dyn_out(),
@@ -639,6 +657,7 @@ def _variational_function(
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
+    wnz: tuple[int, ...],
     rtol: float,
 ) -> ca.Function:
     """(p0, D) -> (y, dy/dz) at z = 0 of y = the outputs at p = p0 + D z, by the
@@ -688,10 +707,11 @@ def _variational_function(
     JX_T = np.array(ca.DM(post_fn.sparsity_out(3), 1))[:, nx:] != 0
     rows = _state_rows(st, tuple(int(r) for r in np.flatnonzero(JX_T.any(axis=0))))
     if nd and rows:
-        integ = _variational_integrator(st, active, nd, rtol, rows)
+        integ = _variational_integrator(st, active, nd, wnz, rtol, rows)
         S0 = Wd[list(rows), :]
         x0r = x0[list(rows)]
-        xf = integ(x0=ca.vertcat(x0r, ca.vec(S0)), p=ca.vertcat(P, ca.vec(Wa)))["xf"]
+        w = ca.vec(Wa)[list(wnz)] if wnz else ca.MX(0, 1)
+        xf = integ(x0=ca.vertcat(x0r, ca.vec(S0)), p=ca.vertcat(P, w))["xf"]
     # the engine's state (S is out of its error control), even at rtol = st.rtol
     xs = _nominal_integrator(st)(x0=x0, p=P)["xf"]
     y, Jp, JP, JX = post_fn(p0, P, xs)
@@ -737,6 +757,7 @@ def _compiled_variational(
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
+    wnz: tuple[int, ...],
     rtol: float,
     build: bool,
 ):
@@ -750,10 +771,11 @@ def _compiled_variational(
             str(nz),
             repr(active),
             repr(cols),
+            repr(wnz),
             repr(rtol),
             engine.sources_digest(("sensitivities.py",)),
         ],
-        lambda: _variational_function(st, outputs, nz, active, cols, rtol),
+        lambda: _variational_function(st, outputs, nz, active, cols, wnz, rtol),
         flags=engine.FLAGS,
         build=build,
     )
@@ -864,12 +886,12 @@ def sensitivity(
     if st.maneuver and st.method != "cvodes":
         # (CVODES has its own staggered sensitivities, with Newton iterations on
         # the state's Jacobian alone: its generic derivative is used as it stands.)
-        active, cols = _directions(st, D)
+        active, cols, wnz = _directions(st, D)
         fn = None
         if compiled:
-            fn = _compiled_variational(st, outs, nz, active, cols, tol, compiled is True)
+            fn = _compiled_variational(st, outs, nz, active, cols, wnz, tol, compiled is True)
         if fn is None:
-            fn = _variational_function(st, outs, nz, active, cols, tol)
+            fn = _variational_function(st, outs, nz, active, cols, wnz, tol)
         y, J = _call(fn, p0, D)
     else:
         fn = None
