@@ -860,9 +860,12 @@ def sensitivity(
     (default: every one of :func:`input_keys`) are dotted keys.  Returns a
     :class:`Sensitivity`, ``sens[output][input]`` of shape (*output shape,
     *input shape).  A key with no derivative raises :class:`~docking.InputError`
-    naming it.  ``compiled``: ``"cached"`` uses the compiled Jacobian if it is
-    on disk, True compiles it once (C compiler; falls back to the VM), False
-    always runs the CasADi VM.
+    naming it.  ``rtol``: the relative tolerance of the sensitivity equations
+    (module docstring; None: :data:`SENSITIVITY_RTOL`, or ``maneuver.rtol`` when
+    looser; see :func:`sensitivity_rtol`); the values stay at ``maneuver.rtol``.
+    ``compiled``: ``"cached"`` uses the compiled Jacobian if it is on disk, True
+    compiles it once (C compiler; falls back to the VM), False always runs the
+    CasADi VM.
     """
     sc = as_scenario(scenario)
     st = engine.structure(sc)
