@@ -788,7 +788,8 @@ class Sensitivity(dict):
 
     Also: ``values[output]`` (nominal outputs), ``inputs[input]`` (nominal
     inputs; zeros for a rotation δθ), ``output_units``, ``input_units``,
-    ``scenario``.
+    ``scenario``, ``rtol`` (the sensitivity tolerance the derivatives were
+    integrated at).
     """
 
     values: dict[str, np.ndarray]
@@ -796,6 +797,7 @@ class Sensitivity(dict):
     output_units: dict[str, str]
     input_units: dict[str, str]
     scenario: Scenario
+    rtol: float
 
     def unit(self, output: str, input: str) -> str:
         """Unit of ``self[output][input]``, e.g. ``"N s per kg"``."""
@@ -908,7 +910,7 @@ def sensitivity(
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
         raise RuntimeError("sensitivity: the derivatives are not finite (degenerate scenario)")
     sens = Sensitivity()
-    sens.values, sens.inputs, sens.scenario = {}, {}, sc
+    sens.values, sens.inputs, sens.scenario, sens.rtol = {}, {}, sc, tol
     sens.output_units = {o.key: o.unit for o in outs}
     sens.input_units = {i.key: i.unit for i in ins}
     for i in ins:
@@ -1015,6 +1017,7 @@ def to_dict(sens: Sensitivity) -> dict:
 
     return {
         "scenario": sens.scenario.name,
+        "sensitivity_rtol": sens.rtol,
         "outputs": {
             o: {"unit": sens.output_units[o], "value": clean(sens.values[o])} for o in sens
         },

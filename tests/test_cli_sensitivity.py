@@ -105,6 +105,7 @@ def test_sensitivity_tolerance_option():
     a = np.array(loose["sensitivity"]["latch.torque"]["main.mass"]["value"])
     b = np.array(full["sensitivity"]["latch.torque"]["main.mass"]["value"])
     assert np.max(np.abs(a - b)) <= 1e-6 * np.max(np.abs(b))
+    assert loose["sensitivity_rtol"] == sn.SENSITIVITY_RTOL and full["sensitivity_rtol"] == 1e-10
     assert loose["outputs"]["latch.torque"]["value"] == full["outputs"]["latch.torque"]["value"]
     # (the values are the engine's, at maneuver.rtol, whatever --rtol)
     for bad in ("0", "1e-2", "nan"):
