@@ -36,6 +36,7 @@ from derive.emit.layout import (
     tex_width,
     tokens,
 )
+from derive.emit.parallel import Forked, forked_map, jobs
 from derive.emit.printer import (
     Bracket,
     DockingLatexPrinter,
@@ -832,10 +833,31 @@ def example_displays(
     return displays
 
 
-@functools.cache
-def examples_fragment() -> Fragment | None:
-    """The examples fragment, or None when derive.examples defines nothing
-    (cached: it depends on derive.examples only)."""
+def _section(index: int) -> tuple[str, list[Exported], dict[sp.Symbol, str]]:
+    """Text, rows and printed names of section ``index`` of :func:`example_results`.
+
+    A section depends on the earlier sections of its example only through the
+    example's named quantities (:class:`PaperContext`), which :func:`_prepare`
+    rebuilds from their results; so every section can be computed on its own
+    (in a worker, :func:`derive.emit.parallel.forked_map`) with a fresh writer,
+    and the text is the one a single writer would give.
+    """
+    sections = example_results()
+    fn_name, title, results = sections[index]
+    key = fn_name.split("_")[1]
+    ctx = PaperContext()
+    for earlier, _, earlier_results in sections[:index]:
+        if earlier.split("_")[1] == key:
+            _prepare(earlier, earlier_results, ctx)
+    ew = Writer({})
+    ew.text(f"\\subsection{{{escape_text(title)}}}")
+    for disp in example_displays(fn_name, results, ew.printer, ctx):
+        ew.display(disp)
+    rows = [Exported(r.tag, r.tex, r.lhs, r.rhs, r.symbol, key, r.domain) for r in ew.rows]
+    return "".join(ew.parts), rows, dict(ew.printer.used)
+
+
+def _examples_fragment() -> Fragment | None:
     sections = example_results()
     if not sections:
         return None
@@ -849,26 +871,44 @@ def examples_fragment() -> Fragment | None:
         "display is checked symbolically against the derived expression before it is written."
     )
     head = w.fragment()
-    # One writer per example: Omega_0 of Example 1 and of Example 2 are
-    # different symbols that print alike.
-    writers: dict[str, Writer] = {}
-    contexts: dict[str, PaperContext] = {}
+    # The later sections of an example recognise more named quantities and
+    # take longest: started first, they balance the workers best.
+    done = forked_map(_section, len(sections), order=range(len(sections) - 1, -1, -1))
     parts: list[str] = [head.text]
     rows: list[Exported] = []
-    for fn_name, title, results in sections:
+    # One context per example: Omega_0 of Example 1 and of Example 2 are
+    # different symbols that print alike.
+    used: dict[str, dict[sp.Symbol, str]] = {}
+    contexts: dict[str, PaperContext] = {}
+    for (fn_name, _, results), (text, section_rows, names) in zip(sections, done, strict=True):
         key = fn_name.split("_")[1]
-        ctx = contexts.setdefault(key, PaperContext())
-        ew = writers.setdefault(key, Writer({}))
-        start, first_row = len(ew.parts), len(ew.rows)
-        ew.text(f"\\subsection{{{escape_text(title)}}}")
-        for disp in example_displays(fn_name, results, ew.printer, ctx):
-            ew.display(disp)
-        parts.append("".join(ew.parts[start:]))
-        rows += [
-            Exported(r.tag, r.tex, r.lhs, r.rhs, r.symbol, key, r.domain)
-            for r in ew.rows[first_row:]
-        ]
+        _prepare(fn_name, results, contexts.setdefault(key, PaperContext()))
+        used.setdefault(key, {}).update(names)
+        parts.append(text)
+        rows += section_rows
     frag = Fragment("".join(parts), rows)
-    for key, ew in writers.items():
-        frag.contexts[key] = (dict(ew.printer.used), dict(contexts[key].values))
+    for key, names in used.items():
+        frag.contexts[key] = (names, dict(contexts[key].values))
     return frag
+
+
+#: The examples fragment being computed in a worker (:func:`prefetch_examples`).
+_PREFETCHED: list[Forked] = []
+
+
+def prefetch_examples() -> None:
+    """Start computing :func:`examples_fragment` in a forked worker, so that the
+    caller can derive the 3-D forms meanwhile (``make regenerate-equations``)."""
+    if not _PREFETCHED and examples_fragment.cache_info().currsize == 0 and jobs() > 1:
+        _PREFETCHED.append(Forked(_examples_fragment))
+
+
+@functools.cache
+def examples_fragment() -> Fragment | None:
+    """The examples fragment, or None when derive.examples defines nothing
+    (cached: it depends on derive.examples only).  Its sections are computed
+    side by side (:func:`derive.emit.parallel.forked_map`), or it comes from
+    :func:`prefetch_examples`."""
+    if _PREFETCHED:
+        return _PREFETCHED.pop().result()
+    return _examples_fragment()

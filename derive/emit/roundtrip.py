@@ -31,6 +31,7 @@ from pathlib import Path
 import sympy as sp
 
 from derive.emit.layout import Exported, Fragment
+from derive.emit.parallel import forked_map
 
 #: Largest relative difference between a display read back and its source.
 RTOL = 1e-12
@@ -388,11 +389,14 @@ def check_fragment(file: str, text: str, frag: Fragment, seed: int = 11) -> list
     rows = rows_in(text)
     if [r for _, r in rows] != [r.tex for r in frag.rows]:
         return [Mismatch(file, "", "the text's rows are not the fragment's rows", "", "")]
-    rng = random.Random(seed)
-    out: list[Mismatch] = []
-    for (_, tex), row in zip(rows, frag.rows, strict=True):
-        out += check_row(file, tex, row, frag, rng)
-    return out
+    def check(k: int) -> list[Mismatch]:
+        # A generator per row: the points do not depend on which worker
+        # checks the row, or on the rows before it.
+        return check_row(file, rows[k][1], frag.rows[k], frag, random.Random(seed * 100_003 + k))
+
+    # Longest rows first (the parse of a row costs about its length).
+    order = sorted(range(len(rows)), key=lambda k: (-len(rows[k][1]), k))
+    return [m for found in forked_map(check, len(rows), order) for m in found]
 
 
 def require_round_trip(file: str, text: str, frag: Fragment) -> None:
