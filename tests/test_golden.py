@@ -6,6 +6,7 @@ so the versions are compared as information, not as a failure.
 """
 
 import difflib
+import functools
 import json
 import warnings
 
@@ -24,8 +25,14 @@ def _without_versions(text: str) -> tuple[str, dict]:
     return json.dumps(d, indent=1, sort_keys=True), versions
 
 
+@functools.cache
+def _fresh() -> dict[str, str]:
+    """One regeneration, shared by the tests below (each is a full derivation)."""
+    return render(build_all())
+
+
 def test_generated_tree_matches_a_fresh_regeneration():
-    files = render(build_all())
+    files = _fresh()
     committed = {
         p.relative_to(GENERATED).as_posix(): p.read_text()
         for p in sorted(GENERATED.rglob("*"))
@@ -65,7 +72,8 @@ def test_generated_tree_matches_a_fresh_regeneration():
 
 
 def test_regeneration_is_deterministic():
-    assert render(build_all()) == render(build_all())
+    # A second regeneration, compared with the first (whichever test made it).
+    assert render(build_all()) == _fresh()
 
 
 def test_a_tool_version_difference_alone_is_not_a_difference():

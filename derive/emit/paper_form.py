@@ -357,7 +357,80 @@ def _maybe_equal(a: sp.Expr, b: sp.Expr) -> bool:
 
 
 def _complexity(expr) -> int:
+    try:
+        return _str_length(expr)
+    except TypeError:  # a mutable matrix
+        return len(str(expr))
+
+
+@functools.lru_cache(maxsize=4096)
+def _str_length(expr) -> int:
     return len(str(expr))
+
+
+@functools.lru_cache(maxsize=1024)
+def _num_is_add(q: sp.Expr) -> bool:
+    """The numerator of ``q``, brought to one fraction, is a sum."""
+    return sp.fraction(sp.together(q))[0].is_Add
+
+
+def _generators(expr: sp.Expr) -> list[sp.Expr] | None:
+    """What :func:`sympy.cancel` treats as independent variables of ``expr``
+    (its symbols and function values), or None if it has a radical or any
+    other power that is not an integer one."""
+    if any(not p.exp.is_Integer for p in expr.atoms(sp.Pow)):
+        return None
+    funcs = sorted(expr.atoms(sp.Function), key=sp.default_sort_key)
+    return [*funcs, *sorted(expr.free_symbols, key=str)]
+
+
+def _values(gens: Sequence[sp.Expr], salt: int = 0) -> dict[sp.Expr, sp.Rational]:
+    return {
+        g: sp.Rational(3 + (7 * n + salt) % 11, 5 + (3 * n + 2 * salt) % 7)
+        for n, g in enumerate(gens)
+    }
+
+
+def _not_a_polynomial(expr: sp.Expr, among: Sequence[sp.Symbol] = (), tries: int = 2) -> bool:
+    """True only if ``expr`` is certainly not a polynomial in its generators
+    (so that ``cancel(expr)`` has a denominator that is not a number).
+
+    A polynomial stays one when every generator but one is given a number:
+    if what remains is a rational function of that one with a denominator,
+    ``expr`` has one too.  Exact (rational arithmetic) and much cheaper than
+    cancelling ``expr``, which is what it spares; it tries the first ``tries``
+    symbols of ``among`` (the ones likely to be in a denominator), or of
+    ``expr``.
+    """
+    gens = _generators(expr)
+    if not gens:
+        return False
+    at = _values(gens)
+    candidates = [g for g in (among or gens) if g.is_Symbol and g in at][:tries]
+    for g in candidates:
+        x = sp.Dummy("x")
+        one = expr.xreplace({**{h: v for h, v in at.items() if h != g}, g: x})
+        if one.free_symbols != {x} or one.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.Function):
+            continue  # no rational function of x alone: nothing shown
+        if sp.fraction(sp.cancel(one))[1].has(x):
+            return True
+    return False
+
+
+def _depends_on(expr: sp.Expr, x: sp.Symbol) -> bool:
+    """True only if ``expr`` certainly changes with ``x`` (as a rational
+    function of its generators): two exact values at a point differ."""
+    gens = _generators(expr)
+    if not gens or x not in gens:
+        return False
+    at = _values(gens)
+    values = []
+    for salt in (1, 2):
+        v = expr.xreplace({**at, x: sp.Rational(2 + salt, 7)})
+        if not v.is_Rational:
+            return False
+        values.append(v)
+    return values[0] != values[1]
 
 
 #: Above this many characters (of sympy's str) an expression is not factored
@@ -415,11 +488,12 @@ def paper_form(f: sp.Expr, ctx: PaperContext, printer: DockingLatexPrinter, pool
     # A named quantity that divides f: the one that shortens it most.
     overs = []
     for sym, q in pool:
-        num, den = sp.fraction(sp.together(q))
-        if num.is_Add:  # an inertia-like sum divides (I_T^c); a rate multiplies
+        if _num_is_add(q):  # an inertia-like sum divides (I_T^c); a rate multiplies
             over = sp.cancel(f * q)
             if _complexity(over) < size:
                 overs.append((_complexity(over), str(sym), sym, over))
+        if _not_a_polynomial(f / q, sorted(sp.sympify(q).free_symbols, key=str)):
+            continue  # f/q would have a denominator: not a multiple of q
         times = sp.cancel(f / q)
         if sp.fraction(times)[1].is_number and _complexity(times) < size:
             for arr in _arrangements(times, ctx):
@@ -457,7 +531,10 @@ def _through_rate(f: sp.Expr, ctx: PaperContext, pool) -> list[sp.Expr]:
             dv = sp.diff(value, x)
             if dv == 0:
                 continue
-            coeff = sp.factor(sp.cancel(sp.diff(f, x) / dv))
+            ratio = sp.diff(f, x) / dv
+            if _depends_on(ratio, x) or _not_a_polynomial(ratio):
+                continue  # its factored form would have x in it, or a denominator
+            coeff = sp.factor(sp.cancel(ratio))
             if coeff == 0 or coeff.has(x) or not sp.fraction(coeff)[1].is_number:
                 continue
             rest = sp.factor(sp.cancel(f - coeff * value))

@@ -10,14 +10,15 @@ that unpickling rebuilds them unchanged.  Results come back in the order the
 work was given, whatever order the workers finish in, so the output does not
 depend on the scheduling.
 
-``DOCKING_JOBS=1`` (or a platform without ``fork``) runs everything in the
-calling process, in the same order.
+``DOCKING_JOBS=1`` (or a platform without ``fork``, or a caller with other
+threads running) runs everything in the calling process, in the same order.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 import traceback
 from collections.abc import Callable, Sequence
 from typing import Any, Generic, TypeVar
@@ -29,6 +30,10 @@ def jobs() -> int:
     """How many processes may work at once: ``$DOCKING_JOBS``, else the cores
     this process may run on; 1 where ``fork`` is not available."""
     if "fork" not in multiprocessing.get_all_start_methods():
+        return 1
+    if threading.active_count() > 1:
+        # A fork copies only the calling thread: a lock another thread holds
+        # (an import, logging) would stay held in the child for ever.
         return 1
     env = os.environ.get("DOCKING_JOBS", "").strip()
     if env:

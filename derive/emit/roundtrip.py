@@ -389,6 +389,7 @@ def check_fragment(file: str, text: str, frag: Fragment, seed: int = 11) -> list
     rows = rows_in(text)
     if [r for _, r in rows] != [r.tex for r in frag.rows]:
         return [Mismatch(file, "", "the text's rows are not the fragment's rows", "", "")]
+
     def check(k: int) -> list[Mismatch]:
         # A generator per row: the points do not depend on which worker
         # checks the row, or on the rows before it.
