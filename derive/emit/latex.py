@@ -24,7 +24,7 @@ blocks in declared order.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import sympy as sp
 
@@ -288,32 +288,38 @@ def phase_fragment(
 # Emitter
 
 
-def fragments(forms: dict[str, ClosedForm]) -> dict[str, Fragment]:
-    """Every phase fragment that has content, keyed by phase."""
+def iter_fragments(forms: dict[str, ClosedForm]) -> Iterator[tuple[str, Fragment]]:
+    """(phase, fragment) for every phase that has content, in :data:`PHASES`
+    order, each made only when asked for (the examples fragment last: it may
+    still be computing in a worker, :func:`derive.emit.paper_form.prefetch_examples`)."""
     by_phase: dict[str, list[ClosedForm]] = {}
     for name in sorted(forms):
         phase = phase_of(forms[name])
         if phase:
             by_phase.setdefault(phase, []).append(forms[name])
-    out: dict[str, Fragment] = {}
     for phase in PHASES:
         if phase == "examples":
             frag = examples_fragment()
             if frag is not None:
-                out[phase] = frag
+                yield phase, frag
         elif phase in by_phase:
-            out[phase] = phase_fragment(phase, by_phase[phase], vector=True)
-    return out
+            yield phase, phase_fragment(phase, by_phase[phase], vector=True)
+
+
+def fragments(forms: dict[str, ClosedForm]) -> dict[str, Fragment]:
+    """Every phase fragment that has content, keyed by phase."""
+    return dict(iter_fragments(forms))
 
 
 def emit_latex(forms: dict[str, ClosedForm]) -> dict[str, str]:
     """``latex/<phase>.tex`` for every phase with derivations (an EXTRA_EMITTER).
 
     Refuses (:class:`~derive.emit.roundtrip.RoundTripError`) to emit a fragment
-    with a display that does not read back as what it was printed from.
+    with a display that does not read back as what it was printed from; each
+    is checked as soon as it is made.
     """
     out = {}
-    for phase, frag in fragments(forms).items():
+    for phase, frag in iter_fragments(forms):
         path = f"latex/{phase}.tex"
         require_round_trip(path, frag.text, frag)
         out[path] = frag.text
