@@ -10,7 +10,7 @@ import functools
 import json
 import warnings
 
-from derive.emit import build_all, render
+from derive.emit import build_all, regenerate, render
 from tests.conftest import ROOT
 
 GENERATED = ROOT / "generated"
@@ -27,8 +27,9 @@ def _without_versions(text: str) -> tuple[str, dict]:
 
 @functools.cache
 def _fresh() -> dict[str, str]:
-    """One regeneration, shared by the tests below (each is a full derivation)."""
-    return render(build_all())
+    """One regeneration as `make regenerate-equations` does it, shared by the
+    tests below (each is a full derivation)."""
+    return regenerate()
 
 
 def test_generated_tree_matches_a_fresh_regeneration():

@@ -33,6 +33,7 @@ EXTRA_EMITTERS: list[Callable[[dict[str, ClosedForm]], dict[str, str]]] = []
 
 # After EXTRA_EMITTERS exists; latex.py does not import derive.emit (no cycle).
 from derive.emit.latex import emit_latex  # noqa: E402
+from derive.emit.paper_form import cancel_prefetch, prefetch_examples  # noqa: E402
 
 EXTRA_EMITTERS.append(emit_latex)
 
@@ -85,6 +86,17 @@ def render(forms: dict[str, ClosedForm]) -> dict[str, str]:
     }
     files["manifest.json"] = json.dumps(manifest, indent=2, sort_keys=True) + "\n"
     return dict(sorted(files.items()))
+
+
+def regenerate(only: list[str] | None = None) -> dict[str, str]:
+    """``render(build_all(only))``, the examples fragment computed by a worker
+    meanwhile (:func:`derive.emit.paper_form.prefetch_examples`): what
+    ``make regenerate-equations`` writes."""
+    prefetch_examples()
+    try:
+        return render(build_all(only))
+    finally:
+        cancel_prefetch()  # only if render did not need it
 
 
 def write_tree(outdir: Path, files: dict[str, str]) -> None:

@@ -980,6 +980,12 @@ def prefetch_examples() -> None:
         _PREFETCHED.append(Forked(_examples_fragment))
 
 
+def cancel_prefetch() -> None:
+    """Stop a :func:`prefetch_examples` worker whose result is not wanted."""
+    while _PREFETCHED:
+        _PREFETCHED.pop().cancel()
+
+
 @functools.cache
 def examples_fragment() -> Fragment | None:
     """The examples fragment, or None when derive.examples defines nothing

@@ -80,6 +80,14 @@ class Forked(Generic[T]):
             self._proc.start()
             child.close()
 
+    def cancel(self) -> None:
+        """Stop the child (its result is no longer wanted)."""
+        if self._proc is not None and self._done is None:
+            self._proc.terminate()
+            self._proc.join()
+            self._conn.close()
+            self._done = (False, (None, "cancelled"))
+
     def result(self) -> T:
         if self._done is None:
             if self._proc is None:
