@@ -50,6 +50,7 @@ from derive.emit.printer import (
     plain,
     sentence,
 )
+from derive.emit.roundtrip import cache_dir, require_round_trip
 
 # --------------------------------------------------------------------------
 # Examples (planar specialisations in the paper's form)
@@ -931,7 +932,15 @@ def _section(index: int) -> tuple[str, list[Exported], dict[sp.Symbol, str]]:
     for disp in example_displays(fn_name, results, ew.printer, ctx):
         ew.display(disp)
     rows = [Exported(r.tag, r.tex, r.lhs, r.rhs, r.symbol, key, r.domain) for r in ew.rows]
-    return "".join(ew.parts), rows, dict(ew.printer.used)
+    text, used = "".join(ew.parts), dict(ew.printer.used)
+    if cache_dir() is not None:
+        # Read back here, side by side with the other sections, so that the
+        # check of the whole fragment before it is written finds every parse
+        # in the cache; a section that does not round-trip fails early.
+        part = Fragment(text, rows)
+        part.contexts[key] = (used, dict(ctx.values))
+        require_round_trip(f"latex/examples.tex ({title})", text, part)
+    return text, rows, used
 
 
 def _examples_fragment() -> Fragment | None:

@@ -61,6 +61,10 @@ def _alias(n: int) -> str:
     return f"Z_{{{word}}}"
 
 
+def _alias_number(spelling: str) -> int:
+    return int(hashlib.sha256(spelling.encode()).hexdigest()[:12], 16) % 19**5
+
+
 def _group_end(text: str, start: int) -> int:
     """Index just past the brace group that opens at ``text[start]``."""
     depth = 0
@@ -220,15 +224,23 @@ def parse_back(tex: str, names: dict[sp.Symbol, str]) -> sp.Expr | sp.Equality:
     back: dict[sp.Symbol, sp.Symbol] = {}
     spellings = sorted(names.items(), key=lambda kv: (-len(kv[1]), kv[1]))
     seen: dict[str, sp.Symbol] = {}
-    for n, (sym, spelling) in enumerate(spellings):
+    taken: dict[int, str] = {}
+    for sym, spelling in spellings:
         if spelling in seen and seen[spelling] != sym:
             raise ValueError(f"two symbols print as {spelling!r}: {seen[spelling]}, {sym}")
         seen[spelling] = sym
+        # The alias depends on the spelling alone, not on which other names
+        # are in scope: a row reads the same text (and finds the same cached
+        # parse) in a fragment and in a section of it.
+        k = _alias_number(spelling)
+        while taken.get(k, spelling) != spelling:
+            k += 1
+        taken[k] = spelling
         # A letter-free marker first, so that later (shorter) spellings cannot
         # match inside an alias.
         pattern = r"(?<![A-Za-z\\])" + re.escape(spelling) + r"(?![A-Za-z0-9_'])"
-        text = re.sub(pattern, lambda _m, k=n: f" @{k}@ ", text)
-        back[sp.Symbol(_alias(n))] = sym
+        text = re.sub(pattern, lambda _m, k=k: f" @{k}@ ", text)
+        back[sp.Symbol(_alias(k))] = sym
     text = re.sub(r"@(\d+)@", lambda m: _alias(int(m.group(1))), text)
     text = _brace_functions(text)
     text = _JUXTAPOSED.sub(r" \\cdot ", text)
