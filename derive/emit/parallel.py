@@ -29,18 +29,19 @@ T = TypeVar("T")
 def jobs() -> int:
     """How many processes may work at once: ``$DOCKING_JOBS``, else the cores
     this process may run on; 1 where ``fork`` is not available."""
+    env = os.environ.get("DOCKING_JOBS", "").strip()
+    try:
+        wanted = max(1, int(env)) if env else None
+    except ValueError:
+        raise SystemExit(f"DOCKING_JOBS must be an integer >= 1, got {env!r}") from None
     if "fork" not in multiprocessing.get_all_start_methods():
         return 1
     if threading.active_count() > 1:
         # A fork copies only the calling thread: a lock another thread holds
         # (an import, logging) would stay held in the child for ever.
         return 1
-    env = os.environ.get("DOCKING_JOBS", "").strip()
-    if env:
-        try:
-            return max(1, int(env))
-        except ValueError:
-            raise SystemExit(f"DOCKING_JOBS must be an integer >= 1, got {env!r}") from None
+    if wanted is not None:
+        return wanted
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not on Linux
