@@ -36,6 +36,7 @@ from derive.emit.layout import (
     tex_width,
     tokens,
 )
+from derive.emit.parallel import Forked, forked_map, jobs
 from derive.emit.printer import (
     Bracket,
     DockingLatexPrinter,
@@ -49,6 +50,7 @@ from derive.emit.printer import (
     plain,
     sentence,
 )
+from derive.emit.roundtrip import cache_dir, require_round_trip
 
 # --------------------------------------------------------------------------
 # Examples (planar specialisations in the paper's form)
@@ -356,7 +358,80 @@ def _maybe_equal(a: sp.Expr, b: sp.Expr) -> bool:
 
 
 def _complexity(expr) -> int:
+    try:
+        return _str_length(expr)
+    except TypeError:  # a mutable matrix
+        return len(str(expr))
+
+
+@functools.lru_cache(maxsize=4096)
+def _str_length(expr) -> int:
     return len(str(expr))
+
+
+@functools.lru_cache(maxsize=1024)
+def _num_is_add(q: sp.Expr) -> bool:
+    """The numerator of ``q``, brought to one fraction, is a sum."""
+    return sp.fraction(sp.together(q))[0].is_Add
+
+
+def _generators(expr: sp.Expr) -> list[sp.Expr] | None:
+    """What :func:`sympy.cancel` treats as independent variables of ``expr``
+    (its symbols and function values), or None if it has a radical or any
+    other power that is not an integer one."""
+    if any(not p.exp.is_Integer for p in expr.atoms(sp.Pow)):
+        return None
+    funcs = sorted(expr.atoms(sp.Function), key=sp.default_sort_key)
+    return [*funcs, *sorted(expr.free_symbols, key=str)]
+
+
+def _values(gens: Sequence[sp.Expr], salt: int = 0) -> dict[sp.Expr, sp.Rational]:
+    return {
+        g: sp.Rational(3 + (7 * n + salt) % 11, 5 + (3 * n + 2 * salt) % 7)
+        for n, g in enumerate(gens)
+    }
+
+
+def _not_a_polynomial(expr: sp.Expr, among: Sequence[sp.Symbol] = (), tries: int = 2) -> bool:
+    """True only if ``expr`` is certainly not a polynomial in its generators
+    (so that ``cancel(expr)`` has a denominator that is not a number).
+
+    A polynomial stays one when every generator but one is given a number:
+    if what remains is a rational function of that one with a denominator,
+    ``expr`` has one too.  Exact (rational arithmetic) and much cheaper than
+    cancelling ``expr``, which is what it spares; it tries the first ``tries``
+    symbols of ``among`` (the ones likely to be in a denominator), or of
+    ``expr``.
+    """
+    gens = _generators(expr)
+    if not gens:
+        return False
+    at = _values(gens)
+    candidates = [g for g in (among or gens) if g.is_Symbol and g in at][:tries]
+    for g in candidates:
+        x = sp.Dummy("x")
+        one = expr.xreplace({**{h: v for h, v in at.items() if h != g}, g: x})
+        if one.free_symbols != {x} or one.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.Function):
+            continue  # no rational function of x alone: nothing shown
+        if sp.fraction(sp.cancel(one))[1].has(x):
+            return True
+    return False
+
+
+def _depends_on(expr: sp.Expr, x: sp.Symbol) -> bool:
+    """True only if ``expr`` certainly changes with ``x`` (as a rational
+    function of its generators): two exact values at a point differ."""
+    gens = _generators(expr)
+    if not gens or x not in gens:
+        return False
+    at = _values(gens)
+    values = []
+    for salt in (1, 2):
+        v = expr.xreplace({**at, x: sp.Rational(2 + salt, 7)})
+        if not v.is_Rational:
+            return False
+        values.append(v)
+    return values[0] != values[1]
 
 
 #: Above this many characters (of sympy's str) an expression is not factored
@@ -414,11 +489,12 @@ def paper_form(f: sp.Expr, ctx: PaperContext, printer: DockingLatexPrinter, pool
     # A named quantity that divides f: the one that shortens it most.
     overs = []
     for sym, q in pool:
-        num, den = sp.fraction(sp.together(q))
-        if num.is_Add:  # an inertia-like sum divides (I_T^c); a rate multiplies
+        if _num_is_add(q):  # an inertia-like sum divides (I_T^c); a rate multiplies
             over = sp.cancel(f * q)
             if _complexity(over) < size:
                 overs.append((_complexity(over), str(sym), sym, over))
+        if _not_a_polynomial(f / q, sorted(sp.sympify(q).free_symbols, key=str)):
+            continue  # f/q would have a denominator: not a multiple of q
         times = sp.cancel(f / q)
         if sp.fraction(times)[1].is_number and _complexity(times) < size:
             for arr in _arrangements(times, ctx):
@@ -456,7 +532,10 @@ def _through_rate(f: sp.Expr, ctx: PaperContext, pool) -> list[sp.Expr]:
             dv = sp.diff(value, x)
             if dv == 0:
                 continue
-            coeff = sp.factor(sp.cancel(sp.diff(f, x) / dv))
+            ratio = sp.diff(f, x) / dv
+            if _depends_on(ratio, x) or _not_a_polynomial(ratio):
+                continue  # its factored form would have x in it, or a denominator
+            coeff = sp.factor(sp.cancel(ratio))
             if coeff == 0 or coeff.has(x) or not sp.fraction(coeff)[1].is_number:
                 continue
             rest = sp.factor(sp.cancel(f - coeff * value))
@@ -832,10 +911,39 @@ def example_displays(
     return displays
 
 
-@functools.cache
-def examples_fragment() -> Fragment | None:
-    """The examples fragment, or None when derive.examples defines nothing
-    (cached: it depends on derive.examples only)."""
+def _section(index: int) -> tuple[str, list[Exported], dict[sp.Symbol, str]]:
+    """Text, rows and printed names of section ``index`` of :func:`example_results`.
+
+    A section depends on the earlier sections of its example only through the
+    example's named quantities (:class:`PaperContext`), which :func:`_prepare`
+    rebuilds from their results; so every section can be computed on its own
+    (in a worker, :func:`derive.emit.parallel.forked_map`) with a fresh writer,
+    and the text is the one a single writer would give.
+    """
+    sections = example_results()
+    fn_name, title, results = sections[index]
+    key = fn_name.split("_")[1]
+    ctx = PaperContext()
+    for earlier, _, earlier_results in sections[:index]:
+        if earlier.split("_")[1] == key:
+            _prepare(earlier, earlier_results, ctx)
+    ew = Writer({})
+    ew.text(f"\\subsection{{{escape_text(title)}}}")
+    for disp in example_displays(fn_name, results, ew.printer, ctx):
+        ew.display(disp)
+    rows = [Exported(r.tag, r.tex, r.lhs, r.rhs, r.symbol, key, r.domain) for r in ew.rows]
+    text, used = "".join(ew.parts), dict(ew.printer.used)
+    if cache_dir() is not None:
+        # Read back here, side by side with the other sections, so that the
+        # check of the whole fragment before it is written finds every parse
+        # in the cache; a section that does not round-trip fails early.
+        part = Fragment(text, rows)
+        part.contexts[key] = (used, dict(ctx.values))
+        require_round_trip(f"latex/examples.tex ({title})", text, part)
+    return text, rows, used
+
+
+def _examples_fragment() -> Fragment | None:
     sections = example_results()
     if not sections:
         return None
@@ -849,26 +957,50 @@ def examples_fragment() -> Fragment | None:
         "display is checked symbolically against the derived expression before it is written."
     )
     head = w.fragment()
-    # One writer per example: Omega_0 of Example 1 and of Example 2 are
-    # different symbols that print alike.
-    writers: dict[str, Writer] = {}
-    contexts: dict[str, PaperContext] = {}
+    # The later sections of an example recognise more named quantities and
+    # take longest: started first, they balance the workers best.
+    done = forked_map(_section, len(sections), order=range(len(sections) - 1, -1, -1))
     parts: list[str] = [head.text]
     rows: list[Exported] = []
-    for fn_name, title, results in sections:
+    # One context per example: Omega_0 of Example 1 and of Example 2 are
+    # different symbols that print alike.
+    used: dict[str, dict[sp.Symbol, str]] = {}
+    contexts: dict[str, PaperContext] = {}
+    for (fn_name, _, results), (text, section_rows, names) in zip(sections, done, strict=True):
         key = fn_name.split("_")[1]
-        ctx = contexts.setdefault(key, PaperContext())
-        ew = writers.setdefault(key, Writer({}))
-        start, first_row = len(ew.parts), len(ew.rows)
-        ew.text(f"\\subsection{{{escape_text(title)}}}")
-        for disp in example_displays(fn_name, results, ew.printer, ctx):
-            ew.display(disp)
-        parts.append("".join(ew.parts[start:]))
-        rows += [
-            Exported(r.tag, r.tex, r.lhs, r.rhs, r.symbol, key, r.domain)
-            for r in ew.rows[first_row:]
-        ]
+        _prepare(fn_name, results, contexts.setdefault(key, PaperContext()))
+        used.setdefault(key, {}).update(names)
+        parts.append(text)
+        rows += section_rows
     frag = Fragment("".join(parts), rows)
-    for key, ew in writers.items():
-        frag.contexts[key] = (dict(ew.printer.used), dict(contexts[key].values))
+    for key, names in used.items():
+        frag.contexts[key] = (names, dict(contexts[key].values))
     return frag
+
+
+#: The examples fragment being computed in a worker (:func:`prefetch_examples`).
+_PREFETCHED: list[Forked] = []
+
+
+def prefetch_examples() -> None:
+    """Start computing :func:`examples_fragment` in a forked worker, so that the
+    caller can derive the 3-D forms meanwhile (``make regenerate-equations``)."""
+    if not _PREFETCHED and examples_fragment.cache_info().currsize == 0 and jobs() > 1:
+        _PREFETCHED.append(Forked(_examples_fragment))
+
+
+def cancel_prefetch() -> None:
+    """Stop a :func:`prefetch_examples` worker whose result is not wanted."""
+    while _PREFETCHED:
+        _PREFETCHED.pop().cancel()
+
+
+@functools.cache
+def examples_fragment() -> Fragment | None:
+    """The examples fragment, or None when derive.examples defines nothing
+    (cached: it depends on derive.examples only).  Its sections are computed
+    side by side (:func:`derive.emit.parallel.forked_map`), or it comes from
+    :func:`prefetch_examples`."""
+    if _PREFETCHED:
+        return _PREFETCHED.pop().result()
+    return _examples_fragment()

@@ -31,6 +31,7 @@ from pathlib import Path
 import sympy as sp
 
 from derive.emit.layout import Exported, Fragment
+from derive.emit.parallel import forked_map
 
 #: Largest relative difference between a display read back and its source.
 RTOL = 1e-12
@@ -58,6 +59,10 @@ def _alias(n: int) -> str:
         n, r = divmod(n, len(letters))
         word = letters[r] + word
     return f"Z_{{{word}}}"
+
+
+def _alias_number(spelling: str) -> int:
+    return int(hashlib.sha256(spelling.encode()).hexdigest()[:12], 16) % 19**5
 
 
 def _group_end(text: str, start: int) -> int:
@@ -219,15 +224,23 @@ def parse_back(tex: str, names: dict[sp.Symbol, str]) -> sp.Expr | sp.Equality:
     back: dict[sp.Symbol, sp.Symbol] = {}
     spellings = sorted(names.items(), key=lambda kv: (-len(kv[1]), kv[1]))
     seen: dict[str, sp.Symbol] = {}
-    for n, (sym, spelling) in enumerate(spellings):
+    taken: dict[int, str] = {}
+    for sym, spelling in spellings:
         if spelling in seen and seen[spelling] != sym:
             raise ValueError(f"two symbols print as {spelling!r}: {seen[spelling]}, {sym}")
         seen[spelling] = sym
+        # The alias depends on the spelling alone, not on which other names
+        # are in scope: a row reads the same text (and finds the same cached
+        # parse) in a fragment and in a section of it.
+        k = _alias_number(spelling)
+        while taken.get(k, spelling) != spelling:
+            k += 1
+        taken[k] = spelling
         # A letter-free marker first, so that later (shorter) spellings cannot
         # match inside an alias.
         pattern = r"(?<![A-Za-z\\])" + re.escape(spelling) + r"(?![A-Za-z0-9_'])"
-        text = re.sub(pattern, lambda _m, k=n: f" @{k}@ ", text)
-        back[sp.Symbol(_alias(n))] = sym
+        text = re.sub(pattern, lambda _m, k=k: f" @{k}@ ", text)
+        back[sp.Symbol(_alias(k))] = sym
     text = re.sub(r"@(\d+)@", lambda m: _alias(int(m.group(1))), text)
     text = _brace_functions(text)
     text = _JUXTAPOSED.sub(r" \\cdot ", text)
@@ -388,11 +401,15 @@ def check_fragment(file: str, text: str, frag: Fragment, seed: int = 11) -> list
     rows = rows_in(text)
     if [r for _, r in rows] != [r.tex for r in frag.rows]:
         return [Mismatch(file, "", "the text's rows are not the fragment's rows", "", "")]
-    rng = random.Random(seed)
-    out: list[Mismatch] = []
-    for (_, tex), row in zip(rows, frag.rows, strict=True):
-        out += check_row(file, tex, row, frag, rng)
-    return out
+
+    def check(k: int) -> list[Mismatch]:
+        # A generator per row: the points do not depend on which worker
+        # checks the row, or on the rows before it.
+        return check_row(file, rows[k][1], frag.rows[k], frag, random.Random(seed * 100_003 + k))
+
+    # Longest rows first (the parse of a row costs about its length).
+    order = sorted(range(len(rows)), key=lambda k: (-len(rows[k][1]), k))
+    return [m for found in forked_map(check, len(rows), order) for m in found]
 
 
 def require_round_trip(file: str, text: str, frag: Fragment) -> None:
