@@ -6,19 +6,29 @@ stable one, and the paper's (``ClosedForm.blocks``: explicit cofactors,
 inverses of I and i') is emitted again here, at bench time, by the same
 CasADi printer (``derive`` needs sympy; deriving takes a few seconds and is
 not timed).  The two are evaluated the way the public API does (16 cases per
-VM call, unrolled, serial maps, zero-copy buffers) on the same seeded cases
-as ``benchmarks.contact``, alternately, best of ``repeat`` runs each, on one
-core.  Target: stable / paper <= 1.3.
+VM call, unrolled, serial maps of the same number of blocks, zero-copy
+buffers) on the same seeded cases as ``benchmarks.contact``, on one core.
+
+Why the timing is built so (a shared, loaded machine gave 0.90-1.28 with
+best-of-a-few wall-clock runs): each sample is the process CPU time
+(``time.process_time``: time the scheduler gives to other processes is not
+counted) of one pass over a batch small enough to stay short (8,192 cases,
+a few ms), the two arrangements alternate pass by pass in a randomised
+order (a slow spell hits both), and the figure is the ratio of the best of
+``repeat`` passes each (the least disturbed).  The median of the
+pass-by-pass ratios is printed next to it as a check.  Target:
+stable / paper <= 1.3.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import casadi as ca
 import numpy as np
 
-from benchmarks.contact import MODELS, best_time, buffered, random_cases
+from benchmarks.contact import MODELS, buffered, random_cases
 from docking._batch import CHUNK, unrolled
 from docking._loader import load
 
@@ -47,20 +57,40 @@ def _timer(fn: ca.Function, d: dict[str, np.ndarray], n: int):
     return keep, outputs
 
 
-def main(cases: int = 100_000, repeat: int = 15) -> dict[str, float]:
-    n = cases - cases % CHUNK
+def interleaved(a, b, repeat: int, seed: int = 0) -> tuple[float, float, float]:
+    """Best CPU time of ``a`` and of ``b`` over ``repeat`` passes each, run in
+    alternation (random order per pair), and the median ratio b/a per pair."""
+    rng = np.random.default_rng(seed)
+    a(), b()  # warm up (maps, caches)
+    best_a = best_b = float("inf")
+    ratios = []
+    for _ in range(repeat):
+        times = {}
+        for key in "ab" if rng.uniform() < 0.5 else "ba":
+            fn = a if key == "a" else b
+            t0 = time.process_time()
+            fn()
+            times[key] = time.process_time() - t0
+        best_a, best_b = min(best_a, times["a"]), min(best_b, times["b"])
+        if times["a"] > 0:
+            ratios.append(times["b"] / times["a"])
+    return best_a, best_b, float(np.median(ratios))
+
+
+def main(cases: int = 8192, repeat: int = 200) -> dict[str, float]:
+    n = max(CHUNK, cases - cases % CHUNK)
     d = random_cases(n, seed=0)
     ratios: dict[str, float] = {}
-    print(f"Stable vs paper arrangement, batched contact, {n} cases, 16 per VM call, one core")
+    print(
+        f"Stable vs paper arrangement, batched contact, {n} cases per pass, 16 per VM call, "
+        f"one core, best CPU time of {repeat} interleaved passes"
+    )
     print(f"{'model':<12} {'instr. paper':>12} {'instr. stable':>13} "
-          f"{'paper M/s':>10} {'stable M/s':>11} {'ratio':>6}")  # fmt: skip
+          f"{'paper M/s':>10} {'stable M/s':>11} {'ratio':>6} {'median':>7}")  # fmt: skip
     for model, name in MODELS.items():
         stable, paper = load(name).function, paper_arrangement(name)
         (ks, out_s), (kp, out_p) = _timer(stable, d, n), _timer(paper, d, n)
-        t_s, t_p = float("inf"), float("inf")
-        for _ in range(3):  # alternate, so that load changes hit both
-            t_p = min(t_p, best_time(kp[1], max(1, repeat // 3)))
-            t_s = min(t_s, best_time(ks[1], max(1, repeat // 3)))
+        t_p, t_s, median = interleaved(kp[1], ks[1], repeat)
         ratio = t_s / t_p
         ratios[model] = ratio
         agree = max(
@@ -69,7 +99,7 @@ def main(cases: int = 100_000, repeat: int = 15) -> dict[str, float]:
         )
         print(
             f"{model:<12} {paper.n_instructions():>12} {stable.n_instructions():>13} "
-            f"{n / t_p / 1e6:>10.2f} {n / t_s / 1e6:>11.2f} {ratio:>6.2f}"
+            f"{n / t_p / 1e6:>10.2f} {n / t_s / 1e6:>11.2f} {ratio:>6.2f} {median:>7.2f}"
             f"   (max rel. difference of outputs {agree:.1e})"
         )
     worst = max(ratios.values())

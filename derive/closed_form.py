@@ -12,7 +12,7 @@ matrix instead of an expanded nested determinant.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
@@ -351,22 +351,36 @@ def block_eliminate(
 
 
 def ldl_solve(
-    name: str, A: sp.Matrix, B: sp.Matrix, description: str, target: sp.Matrix | None = None
+    name: str,
+    A: sp.Matrix,
+    B: sp.Matrix,
+    description: str,
+    target: sp.Matrix | None = None,
+    refine: bool = True,
 ) -> tuple[list[Block], sp.Matrix]:
     """Blocks solving ``A X = B`` for a symmetric positive-definite ``A`` by a
-    closed-form LDL^T factorisation and substitution, and the symbols of X.
+    closed-form LDL^T factorisation and substitution, refined once, and the
+    symbols of X.
 
     Why: the adjugate/determinant (Cramer) solution loses digits in proportion
     to the square of A's condition number, and an explicit inverse times a
     matrix is not backward stable either; LDL^T without pivoting is backward
-    stable for SPD matrices (Higham, Accuracy and Stability, Thm. 10.3), so the
-    error of X is that of a LAPACK solve.  ``A`` is usually the symbols of a
-    named matrix (so the factorisation is a handful of scalar operations on
-    them); ``target`` gives X's symbols (default fresh ``name_jk``).
+    stable for SPD matrices (Higham, Accuracy and Stability, Thm. 10.3), but
+    only normwise: at principal-moment conditions 1e4-1e6 its error was up to
+    10x that of LAPACK's pivoted LU in a seeded sweep.  One step of
+    fixed-precision iterative refinement -- the residual ``B - A X0`` against
+    the un-factored A, solved with the same factors, added to X0 -- makes the
+    solve componentwise backward stable (Skeel 1980; Higham Thm. 12.3), which
+    bounds the error by LAPACK's.  ``A`` is usually the symbols of a named
+    matrix (so the factorisation is a handful of scalar operations on them);
+    ``target`` gives X's symbols (default fresh ``name_jk``).
 
     Proof (:func:`_prove_ldl`, each identity exact): L D Lᵀ = A, L Y = B and
-    D Lᵀ X = Y, hence A X = B; X is then ``A^-1 B`` for every invertible A,
-    i.e. equal to the paper's cofactor solution.
+    D Lᵀ X0 = Y, hence A X0 = B; X0 is then ``A^-1 B`` for every invertible A,
+    i.e. equal to the paper's cofactor solution.  The refinement is proven
+    the same way (L Y' = ρ, D Lᵀ ΔX = Y', so A ΔX = ρ) with ρ = B - A X0,
+    which is 0 because A X0 = B; so ΔX = 0 and X = X0 + ΔX = X0, exactly.
+    In floating point ρ is the rounding error of X0 and ΔX its correction.
     """
     n, k = A.rows, B.cols
     L: dict[tuple[int, int], sp.Expr] = {}  # multipliers, t * (1/d)
@@ -410,24 +424,42 @@ def ldl_solve(
                 f"LDL^T multipliers, column {j + 1}",
             )
             L.update({(r, j): s_ for r, s_ in zip(rows, syms, strict=True)})
-    # Forward substitution L Y = B, then X = L^-T D^-1 Y.
-    Y = sp.zeros(n, k)
-    for r in range(n):
-        for c in range(k):
-            Y[r, c] = B[r, c] - sum((L[r, j] * Y[j, c] for j in range(r)), sp.Integer(0))
-    ys = sp.Matrix(n, k, lambda r, c: sym(f"y{r + 1}{c + 1}") if k > 1 else sym(f"y{r + 1}"))
-    ys = sp.Matrix(n, k, lambda r, c: 0 if Y[r, c] == 0 else ys[r, c])
-    blocks.append(Block(f"ldl_{name}_y", ys, Y, f"forward substitution for {description}"))
-    X = sp.zeros(n, k)
-    for r in reversed(range(n)):
-        for c in range(k):
-            X[r, c] = ys[r, c] * inv[r] - sum(
-                (L[j, r] * X[j, c] for j in range(r + 1, n)), sp.Integer(0)
-            )
     if target is None:
         target = symbol_matrix(name, n, k)
-    blocks.append(Block(name, target, X, f"solution of {description} by LDL^T"))
-    _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name)
+    factors = (L, t, d, inv)
+
+    def substitute(rhs: sp.Matrix, tag: str, out: sp.Matrix, what: str) -> None:
+        """Forward substitution L Y = rhs, then out = L^-T D^-1 Y, proven."""
+        Y = sp.zeros(n, k)
+        for r in range(n):
+            for c in range(k):
+                Y[r, c] = rhs[r, c] - sum((L[r, j] * Y[j, c] for j in range(r)), sp.Integer(0))
+        ys = sp.Matrix(
+            n, k, lambda r, c: sym(f"{tag}{r + 1}{c + 1}") if k > 1 else sym(f"{tag}{r + 1}")
+        )
+        ys = sp.Matrix(n, k, lambda r, c: 0 if Y[r, c] == 0 else ys[r, c])
+        blocks.append(Block(f"ldl_{name}_{tag}", ys, Y, f"forward substitution for {what}"))
+        X = sp.zeros(n, k)
+        for r in reversed(range(n)):
+            for c in range(k):
+                X[r, c] = ys[r, c] * inv[r] - sum(
+                    (L[j, r] * X[j, c] for j in range(r + 1, n)), sp.Integer(0)
+                )
+        blocks.append(Block(f"{name}_{tag}x", out, X, f"solution of {what} by LDL^T"))
+        _prove_ldl(A, rhs, *factors, ys, Y, X, out, blocks, name)
+
+    if not refine:
+        substitute(B, "y", target, description)
+        blocks[-1] = replace(blocks[-1], name=name)
+        return blocks, target
+    x0 = sp.Matrix(n, k, lambda r, c: sym(f"x0_{r + 1}{c + 1}" if k > 1 else f"x0_{r + 1}"))
+    substitute(B, "y", x0, description)
+    # The residual against the un-factored system (A, not L D L^T).
+    rho = sp.Matrix(n, k, lambda r, c: sym(f"res{r + 1}{c + 1}" if k > 1 else f"res{r + 1}"))
+    blocks.append(Block(f"ldl_{name}_res", rho, B - A * x0, f"residual B - A X0 of {description}"))
+    dx = sp.Matrix(n, k, lambda r, c: sym(f"dx{r + 1}{c + 1}" if k > 1 else f"dx{r + 1}"))
+    substitute(rho, "z", dx, f"the refinement of {description}")
+    blocks.append(Block(name, target, x0 + dx, f"solution of {description} by LDL^T, refined once"))
     return blocks, target
 
 

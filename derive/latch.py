@@ -310,6 +310,17 @@ def _numeric(
     dΩ no term cancels.  Proof: I_T^c Ω_T + (the new right-hand side) = H_T^c
     identically (any symmetric i'); ldl_solve proves I_T^c dΩ = rhs; and every
     output re-expressed through dΩ equals the paper's with Ω_T^c = Ω_T + dΩ.
+
+    When m >> M the right-hand side's i'_T ν_T is the largest term by far and
+    dΩ ≈ ν_T is recovered from it through I_T^c's condition number (1.7x
+    LAPACK's error at m/M = 2e5 in a seeded sweep).  So dΩ = δ + θ ν_T and
+    I_T^c δ = (1 - θ) i'_T ν_T - θ A ν_T + μ_r q_T x q̇'_T, with
+    A = I + μ_r(|q_T|² 1 - q_T q_T^T), t_A = tr A, t_i = tr i'_T,
+    θ = t_i² / (t_A + t_i)², 1 - θ = t_A (t_A + 2 t_i) / (t_A + t_i)²: every
+    term is of size min(t_A, t_i)|ν_T|, for M >> m the shift is negligible,
+    and θ is smooth in the inputs (the same shift as the first integral's,
+    derive.maneuver).  Proof: I_T^c = A + i'_T and the two shares add to 1,
+    so I_T^c dΩ = c exactly for any θ.
     """
     Jc = next(b for b in blocks if b.name == "Jc").symbols
     light = [b for b in blocks if b.name != "iM"]
@@ -318,14 +329,37 @@ def _numeric(
         expand_blocks(Jc * s.Omega_T + rhs_value - HcT, light), sp.zeros(3, 1)
     ):  # pragma: no cover - a derivation error
         raise AssertionError("latch: I_T^c Omega_T + rhs != H_T^c")
-    chain = Chain([b for b in blocks if b.name in _BEFORE_SOLVE])
-    rhs = chain.add(
-        BlockSpec("c", "right-hand side of I_T^c dOmega = c: i'_T nu_T + mu_r q_T x qdot'_T"),
-        rhs_value,
+    chain = Chain([b for b in blocks if b.name in _BEFORE_SOLVE and b.name != "Jc"])
+    # The shift dOmega = delta + theta nu_T (see the docstring), with
+    # I_T^c = A + i'_T formed from its two parts.
+    q = s.q_T
+    A = chain.add(
+        BlockSpec("A", "inertia of M and of the relative mass about the CMC", symmetric=True),
+        s.main.inertia + mu_r * (q.dot(q) * sp.eye(3) - q * q.T),
     )
-    dOmega = rotation("dOmega")
-    new, _ = ldl_solve("dOmega", Jc, rhs, "I_T^c dOmega = c", dOmega)
+    paper_Jc = next(b for b in blocks if b.name == "Jc")
+    chain.blocks.append(replace(paper_Jc, value=A + iM))
+    if not same(expand_blocks(A + iM, chain.blocks[-2:-1]), paper_Jc.value):
+        raise AssertionError("latch: A + i' != I_T^c")  # pragma: no cover
+    w = chain.add(BlockSpec("w_tr", "1 / tr I_T^c"), sp.Matrix([1 / (A.trace() + iM.trace())]))
+    theta = chain.add(
+        BlockSpec("theta", "shift share theta and 1 - theta"),
+        sp.Matrix([(iM.trace() * w[0]) ** 2, A.trace() * (A.trace() + 2 * iM.trace()) * w[0] ** 2]),
+    )
+    rhs = chain.add(
+        BlockSpec("c", "right-hand side of I_T^c delta = c"),
+        theta[1] * (iM * s.nu_T) - theta[0] * (A * s.nu_T) + mu_r * s.q_T.cross(s.qdot_rel_T),
+    )
+    new_blocks = chain.blocks[-4:]
+    if not same(
+        expand_blocks(rhs + theta[0] * (Jc * s.nu_T), new_blocks), rhs_value
+    ):  # pragma: no cover - a derivation error
+        raise AssertionError("latch: c + theta I_T^c nu_T != i'_T nu_T + mu_r q_T x qdot'_T")
+    delta = rotation("delta")
+    new, _ = ldl_solve("delta", Jc, rhs, "I_T^c delta = c", delta)
     chain.blocks.extend(new)
+    dOmega = rotation("dOmega")
+    chain.keep("dOmega", dOmega, delta + theta[0] * s.nu_T, "change of angular velocity")
     chain.keep("OmegaC_T", s.OmegaC_T, s.Omega_T + dOmega, "angular velocity after latching")
     chain.blocks.extend(b for b in blocks if b.name == "U")
     impulse = mu_r * (s.qdot_rel_T - dOmega.cross(s.q_T))

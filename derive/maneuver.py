@@ -35,9 +35,12 @@ from derive.closed_form import (
     Port,
     Step,
     block_eliminate,
+    expand_blocks,
     ldl_replacement,
+    ldl_solve,
     make_block,
     recognise,
+    same,
 )
 from derive.kinematics import (
     dcm_rates,
@@ -486,10 +489,7 @@ def solve_first_integral(s: ManeuverSymbols) -> ClosedForm:
     )
     chain.blocks.extend(elim.blocks)
     # CasADi gets J Omega = b solved by LDL^T instead of cofactors (proven equal).
-    numeric = [
-        *(b for b in chain.blocks if b.name != "det_J"),
-        *ldl_replacement(chain.blocks, "J", _sym(chain.blocks, "b"), elim.solve(r.Omega), r.Omega),
-    ]
+    numeric = _numeric_first_integral(chain.blocks, r, hs, Hc_t, elim.solve(r.Omega))
     inputs = [
         *_common_inputs(s),
         *(p for p in _rate_inputs(s) if p.name in ("q", "qdot_rel", "C", "nu")),
@@ -520,6 +520,66 @@ def solve_first_integral(s: ManeuverSymbols) -> ClosedForm:
         numeric_blocks=numeric,
         numeric_outputs=[replace(outputs[0], value=r.Omega)],
     )
+
+
+def _numeric_first_integral(
+    blocks: list[Block], r: RelativeMotion, hs: SystemMomentum, Hc_t: sp.Matrix, paper: sp.Matrix
+) -> list[Block]:
+    """Eq. (17) as emitted for CasADi: J = A + i' with A = I + μ_r(|q|² 1 - q qᵀ),
+    Ω = δ - θ ν and J δ = c solved by LDL^T (refined), where, with
+    t_A = tr A, t_i = tr i', θ = t_i² / (t_A + t_i)² and
+    1 - θ = t_A (t_A + 2 t_i) / (t_A + t_i)² (formed so, without cancellation),
+
+        c = R(quat)ᵀ H^c - μ_r q x q̇' + θ A ν - (1 - θ) i' ν.
+
+    Why: when m >> M the paper's right-hand side holds i' ν, the largest
+    term by far, and J⁻¹ i' ν ≈ ν is recovered from it through J's condition
+    number (5x LAPACK's error at m/M = 3e8 in a seeded sweep).  Shifting Ω by
+    θ ν leaves in c only terms of size min(t_A, t_i)|ν|: for m >> M,
+    δ ≈ Ω + ν is the rendezvous body's own angular velocity; for M >> m,
+    θ ≈ (t_i/t_A)² is so small that the shift adds nothing that cancels
+    (a first-power share did: 1.4x LAPACK's error at m/M = 4e-7).  Any θ
+    gives the same Ω; this one is smooth in the inputs (differentiable).
+    Proof: J = A + i' and θ + (1 - θ) = 1 exactly, hence
+    J Ω = c - θ J ν = R(quat)ᵀ H^c - h_rel = b; ldl_solve proves J δ = c;
+    and ldl_replacement proves the paper's cofactor Ω solves J Ω = b.
+    """
+    iM, b = _sym(blocks, "iM"), _sym(blocks, "b")
+    mu_r = _sym(blocks, "mu_r")[0]
+    nu, q = r.nu, r.q
+    # The paper's cofactor solution solves J Omega = b (its blocks, checked).
+    ldl_replacement(blocks, "J", b, paper, r.Omega)
+    chain = Chain([blk for blk in blocks if blk.name in ("eps", "mu_r", "iM")])
+    A = chain.add(
+        BlockSpec("A", "inertia of M and of the relative mass about the CMC", symmetric=True),
+        r.main.inertia + mu_r * (q.dot(q) * sp.eye(3) - q * q.T),
+    )
+    J = chain.add(J_SPEC, A + iM)
+    w = chain.add(BlockSpec("w_tr", "1 / tr J"), sp.Matrix([1 / (A.trace() + iM.trace())]))[0]
+    theta = chain.add(
+        BlockSpec("theta", "shift share theta and 1 - theta"),
+        sp.Matrix([(iM.trace() * w) ** 2, A.trace() * (A.trace() + 2 * iM.trace()) * w**2]),
+    )
+    c = chain.add(
+        BlockSpec("c", "right-hand side of J delta = c"),
+        Hc_t - mu_r * q.cross(r.qdot_rel) + theta[0] * (A * nu) - theta[1] * (iM * nu),
+    )
+    # Checked with eps, mu_r and i' kept as symbols (any values).
+    light, new = [blk for blk in blocks if blk.name not in ("eps", "mu_r", "iM")], chain.blocks[3:]
+    paper_J = next(blk for blk in blocks if blk.name == "J")
+    if not same(expand_blocks(J, new), paper_J.value):  # pragma: no cover
+        raise AssertionError("first integral: A + i' != J")
+    if not same(
+        expand_blocks(c - theta[0] * (J * nu), new), expand_blocks(b, light)
+    ):  # pragma: no cover - a derivation error
+        raise AssertionError("first integral: c - theta J nu != b")
+    delta = rotation("delta")
+    solved, _ = ldl_solve("delta", J, c, "J delta = c", delta)
+    chain.blocks.extend(solved)
+    chain.add(BlockSpec("Omega_out", "angular velocity of M"), delta - theta[0] * nu)
+    out = chain.blocks[-1]
+    chain.blocks[-1] = Block(out.name, r.Omega, out.value, out.description)
+    return chain.blocks
 
 
 @register("maneuver_rates")
