@@ -936,7 +936,7 @@ def _numeric_torque_free(
     want = [sp.zeros(3, 1), rows[:3, 0], sp.zeros(3, 1), rows[3:, 0], sp.zeros(3, 1)]
     for k, (r, w) in enumerate(zip(res, want, strict=True)):
         _check(r.xreplace(sub), w, light, f"torque-free residual {k} through K6")
-    new, _ = ldl_solve("z", K6, rhs, "K6 z = c6", z)
+    new, _ = ldl_solve("z", K6, rhs, "K6 z = c6", z, refine=False)
     c.blocks.extend(new)
     c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
     c.own("Omega0", s.Omega0, s.Lambda0 + z[:3, 0], "Omega0 just after contact, Eq. (2')")

@@ -557,7 +557,9 @@ def sources_digest(extra: tuple[str, ...] = ()) -> str:
 
 
 def _cache_key(st: Structure) -> list[str]:
-    return [repr(st), sources_digest()]
+    # The integrator's options (tolerances, step budget) are baked into the library.
+    opts = mv.integrator_options(st.method, st.rtol) if st.maneuver else {}
+    return [repr(st), sources_digest(), repr(sorted(opts.items()))]
 
 
 Compiled = bool | Literal["cached"]

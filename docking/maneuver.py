@@ -52,11 +52,18 @@ METHODS: tuple[str, ...] = ("cvodes", "erk")
 
 _KAPPA = 1.0  # quaternion norm stabilisation gain, per unit τ
 _ABSTOL_FACTOR = 1e-3
-#: Step budget of one integration, in total and per output interval: erk's
-#: steps do not depend on the output times, so giving every interval the whole
-#: budget and checking the total afterwards (``_run``) makes success
-#: independent of ``samples`` (it used to be 100,000 per interval).
+#: Step budget of one integration, in total.  CasADi's ``max_num_steps``
+#: counts per output interval, and the integrator inside the engine's graph
+#: reports no step count, so the budget is a floor on the step instead:
+#: ``min_step_size = 1/_MAX_STEPS`` in normalised time τ (``_opts``).  No more
+#: than ``_MAX_STEPS`` steps then fit in [0, 1], and erk's steps do not depend
+#: on the output times, so the verdict is the same for every ``samples``, in
+#: ``integrate`` and in the engine (VM or compiled) alike; ``max_num_steps``
+#: per interval is set above what the floor allows, so it never decides.
 _MAX_STEPS = 500_000
+#: Per output interval, attempts (accepted and rejected steps) allowed: above
+#: the floor's bound on the accepted ones.
+_INTERVAL_ATTEMPTS_FACTOR = 4
 #: Adaptive RK45 steps per radian M turns, at rtol = 1e-10 (measured: 5.5 at
 #: 2.9e-10 on a fast-spinning case); they scale as rtol^(-1/5).
 _STEPS_PER_RAD = 7.0
@@ -221,8 +228,13 @@ def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
 def _opts(method: str, rtol: float) -> dict:
     # CVODES keeps its defaults beyond the tolerances: BDF with Newton iterations
     # on the AD Jacobian (finite differences through a force-law callback).
-    # max_num_steps is per output interval; the total is checked in _run.
-    return {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol, "max_num_steps": _MAX_STEPS}
+    # The step budget is global through the step floor (see _MAX_STEPS).
+    return {
+        "abstol": rtol * _ABSTOL_FACTOR,
+        "reltol": rtol,
+        "min_step_size": 1.0 / _MAX_STEPS,
+        "max_num_steps": _INTERVAL_ATTEMPTS_FACTOR * _MAX_STEPS,
+    }
 
 
 def check_turns(Omega0: np.ndarray, T: float, rtol: float, method: str) -> None:

@@ -279,11 +279,12 @@ def evaluate(name: str, d: dict) -> dict:
 
 
 def perturbed(d: dict, rng: np.random.Generator) -> dict:
-    """The inputs, each entry moved by a random relative unit roundoff (2^-53)."""
-    return {
-        k: np.asarray(v, dtype=float) * (1 + 2.0**-53 * rng.standard_normal(np.shape(v)))
-        for k, v in d.items()
-    }
+    """The inputs, each entry moved by one unit in the last place, up or down at random."""
+    out = {}
+    for k, v in d.items():
+        x = np.asarray(v, dtype=float)
+        out[k] = np.nextafter(x, np.where(rng.uniform(size=x.shape) < 0.5, -np.inf, np.inf))
+    return out
 
 
 #: Input perturbations behind LAPACK's typical error (see :func:`check`).
@@ -298,10 +299,10 @@ def check(d: dict, closed: dict, system, where: str) -> tuple[list[str], int]:
     the error of LAPACK at the given inputs plus 1e-13 of the output's size.
     LAPACK's error at one input is a sample of its rounding luck: on inputs
     whose float64 digits do not determine the output that well (an exact
-    solve of the inputs moved by one unit roundoff already errs by as much)
+    solve of the inputs moved by one ulp already errs by as much)
     it can be 100x below its own typical error.  So an output that misses the
     bar is held to 30x LAPACK's *typical* error instead -- the median over
-    ``PERTURBATIONS`` solves of the inputs moved by one unit roundoff, against
+    ``PERTURBATIONS`` solves of the inputs moved by one ulp, against
     the same reference -- which is what a backward-stable solve guarantees.
     """
     ref, lapack = system(d, True), system(d, False)

@@ -134,7 +134,7 @@ def test_random_valid_scenarios_succeed_or_name_the_cause():
 
 def _held(samples: int) -> dict:
     """The issue's case: M = 0.0025 kg, m = 1e6 kg with a near-rod inertia
-    (condition 1e8), held pose, 236 s (about 7,700 adaptive steps)."""
+    (condition 1e8), held pose, 236 s (about 4,500 adaptive steps)."""
     rng = np.random.default_rng(3)
     Q = random_rotation(rng)
     rod = Q @ np.diag([1e-8, 1.0, 1.0]) @ Q.T
@@ -163,30 +163,89 @@ def _held(samples: int) -> dict:
     }
 
 
-@pytest.mark.parametrize("budget", [3000, 20000])
-def test_verdict_does_not_depend_on_samples(monkeypatch, budget):
-    """With any step budget, the held case succeeds for every number of samples
-    or fails for every one with the same named error (the budget used to be per
-    output interval, so fewer samples meant fewer steps allowed).  It holds for
-    docking.maneuver.integrate (user functions, force laws, the (q, nu) form),
-    which this test forces; the engine's in-graph integrator (built-in profiles)
-    still has its budget per output interval, with no step count to check the
-    total against (issue 9 is open for that)."""
+@pytest.fixture
+def budget(monkeypatch):
+    """``budget(steps)`` sets the step budget for the test: the caches holding
+    built integrators (maneuver models, engine graphs, loaded libraries) are
+    emptied, so every graph of the test is built with it, and none survives."""
     import docking.engine as eng  # noqa: PLC0415
     import docking.maneuver as mv  # noqa: PLC0415
 
-    monkeypatch.setattr(mv, "_MAX_STEPS", budget)
-    monkeypatch.setattr(mv, "_CACHE", {})
-    monkeypatch.setattr(eng, "supports", lambda scenario: False)
-    verdicts = set()
-    for samples in (2, 3, 11):
-        try:
+    def set_budget(steps: int) -> None:
+        monkeypatch.setattr(mv, "_MAX_STEPS", steps)
+        monkeypatch.setattr(mv, "_CACHE", {})
+        monkeypatch.setattr(eng, "_LOADED", {})
+        eng._build.cache_clear()
+
+    yield set_budget
+    eng._build.cache_clear()
+
+
+def _verdict(samples: int, **run) -> str:
+    try:
+        if run:
+            from docking import engine  # noqa: PLC0415
+
+            engine.run(Scenario.from_dict(_held(samples)), **run)
+        else:
             simulate(Scenario.from_dict(_held(samples)))
-            verdicts.add("ok")
-        except InputError as exc:
-            verdicts.add(exc.field)
+    except InputError as exc:
+        return exc.field
+    return "ok"
+
+
+#: The held case takes about 4,500 adaptive steps (roughly even in time), so
+#: budgets around it put the step floor 1/budget near its smallest step.
+NEAR = (4300, 4450, 4550, 4650, 4800)
+
+
+@pytest.mark.parametrize("steps", [3000, *NEAR, 20000])
+def test_verdict_does_not_depend_on_samples(budget, monkeypatch, steps):
+    """With any step budget, the held case succeeds for every number of samples
+    or fails for every one with the same named error (the budget used to be per
+    output interval, so fewer samples meant fewer steps allowed), through
+    docking.maneuver.integrate (user functions, force laws, the (q, nu) form),
+    which this test forces."""
+    import docking.engine as eng  # noqa: PLC0415
+
+    budget(steps)
+    monkeypatch.setattr(eng, "supports", lambda scenario: False)
+    verdicts = {_verdict(samples) for samples in (2, 3, 11)}
     assert len(verdicts) == 1, verdicts
-    assert verdicts == ({"ok"} if budget > 10000 else {"maneuver.duration"})
+    if steps in (3000, 20000):
+        assert verdicts == ({"ok"} if steps > 10000 else {"maneuver.duration"})
+
+
+@pytest.mark.parametrize("steps", [3000, *NEAR, 20000])
+def test_engine_verdict_does_not_depend_on_samples(budget, steps):
+    """The same through docking.simulate on the engine path (built-in profiles:
+    the integrator is a node of the engine's graph, which reports no step
+    count; the budget is global there through the step floor, see
+    docking.maneuver._MAX_STEPS)."""
+    from docking import engine  # noqa: PLC0415
+
+    assert engine.supports(Scenario.from_dict(_held(3)))
+    budget(steps)
+    verdicts = {_verdict(samples) for samples in (2, 3, 11, 40)}
+    assert len(verdicts) == 1, verdicts
+    if steps in (3000, 20000):
+        assert verdicts == ({"ok"} if steps > 10000 else {"maneuver.duration"})
+
+
+@pytest.mark.parametrize("steps", [NEAR[0], NEAR[-1]])
+def test_compiled_engine_verdict_does_not_depend_on_samples(budget, monkeypatch, tmp_path, steps):
+    """The compiled engine (C code of the same graph) gives the VM's verdict,
+    for any samples, on both sides of the budget."""
+    from docking import engine  # noqa: PLC0415
+
+    monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))
+    budget(steps)
+    vm = {_verdict(samples, compiled=False) for samples in (3, 11)}
+    compiled = {_verdict(samples, compiled=True) for samples in (3, 11)}
+    if not engine.is_compiled(engine.structure(Scenario.from_dict(_held(3))), compiled="cached"):
+        pytest.skip("no working C compiler")
+    assert len(vm) == 1, vm
+    assert compiled == vm
 
 
 def test_success_does_not_depend_on_samples():
