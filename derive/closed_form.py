@@ -366,14 +366,16 @@ def ldl_solve(
     to the square of A's condition number, and an explicit inverse times a
     matrix is not backward stable either; LDL^T without pivoting is backward
     stable for SPD matrices (Higham, Accuracy and Stability, Thm. 10.3), but
-    only normwise: at principal-moment conditions 1e4-1e6 its error was up to
-    10x that of LAPACK's pivoted LU in a seeded sweep.  One step of
+    only normwise: at principal-moment conditions 1e4-1e6 some outputs of the
+    latch missed 30x the error of LAPACK's pivoted LU, by up to 3x, in a
+    seeded sweep (tests/test_accuracy.py's bar).  One step of
     fixed-precision iterative refinement -- the residual ``B - A X0`` against
     the un-factored A, solved with the same factors, added to X0 -- makes the
     solve componentwise backward stable (Skeel 1980; Higham Thm. 12.3), which
-    bounds the error by LAPACK's.  ``A`` is usually the symbols of a named
+    brings its error to LAPACK's level.  ``A`` is usually the symbols of a named
     matrix (so the factorisation is a handful of scalar operations on them);
-    ``target`` gives X's symbols (default fresh ``name_jk``).
+    ``target`` gives X's symbols (default fresh ``name_jk``); ``refine=False``
+    leaves the refinement out (where the unrefined solve meets the bar).
 
     Proof (:func:`_prove_ldl`, each identity exact): L D Lᵀ = A, L Y = B and
     D Lᵀ X0 = Y, hence A X0 = B; X0 is then ``A^-1 B`` for every invertible A,

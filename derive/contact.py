@@ -936,6 +936,9 @@ def _numeric_torque_free(
     want = [sp.zeros(3, 1), rows[:3, 0], sp.zeros(3, 1), rows[3:, 0], sp.zeros(3, 1)]
     for k, (r, w) in enumerate(zip(res, want, strict=True)):
         _check(r.xreplace(sub), w, light, f"torque-free residual {k} through K6")
+    # Not refined: this solve meets the accuracy bar without it (tests/test_accuracy.py,
+    # and 6,400 further seeded cases), and refining the 6x6 made the batched contact
+    # cost 1.4x the paper's arrangement (benchmarks/accuracy_cost.py; target 1.3x).
     new, _ = ldl_solve("z", K6, rhs, "K6 z = c6", z, refine=False)
     c.blocks.extend(new)
     c.own("Ic", s.Ic, Ic, "contact impulse on M, Eq. (9)")
