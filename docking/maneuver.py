@@ -469,7 +469,7 @@ def integration_failure(T: float, case: str = "") -> v.InputError:
     return v.InputError(
         "maneuver.duration",
         f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
-        "or smaller steps than the integrator can take (README: 'Numerical accuracy and "
+        f"(a step shorter than T/{_MAX_STEPS:,}) (README: 'Numerical accuracy and "
         "envelope'): shorten maneuver.duration, loosen maneuver.rtol, or for stiff control "
         "gains use maneuver.method = 'cvodes'",
     )
