@@ -60,6 +60,7 @@ _ABSTOL_FACTOR = 1e-3
 #: on the output times, so the verdict is the same for every ``samples``, in
 #: ``integrate`` and in the engine (VM or compiled) alike; ``max_num_steps``
 #: per interval is set above what the floor allows, so it never decides.
+#: (erk only: CVODES keeps ``max_num_steps`` per interval, see ``_opts``.)
 _MAX_STEPS = 500_000
 #: Per output interval, attempts (accepted and rejected steps) allowed: above
 #: the floor's bound on the accepted ones.
@@ -228,10 +229,15 @@ def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
 def _opts(method: str, rtol: float) -> dict:
     # CVODES keeps its defaults beyond the tolerances: BDF with Newton iterations
     # on the AD Jacobian (finite differences through a force-law callback).
-    # The step budget is global through the step floor (see _MAX_STEPS).
+    # erk: the step budget is global through the step floor (see _MAX_STEPS).
+    # CVODES: a floor on h breaks its start-up (its first steps are far shorter
+    # than T/_MAX_STEPS and fail the error test at h = hmin), so its budget stays
+    # per output interval, with the total checked in _run (maneuver.integrate).
+    tol = {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol}
+    if method != "erk":
+        return {**tol, "max_num_steps": _MAX_STEPS}
     return {
-        "abstol": rtol * _ABSTOL_FACTOR,
-        "reltol": rtol,
+        **tol,
         "min_step_size": 1.0 / _MAX_STEPS,
         "max_num_steps": _INTERVAL_ATTEMPTS_FACTOR * _MAX_STEPS,
     }
