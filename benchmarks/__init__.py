@@ -33,13 +33,16 @@ MODULES: tuple[str, ...] = (
 )
 
 
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    """The fastest of ``repeat`` calls of ``fn`` [s] (the least disturbed by the machine)."""
+def best_time(
+    fn: Callable[[], object], repeat: int, clock: Callable[[], float] = time.perf_counter
+) -> float:
+    """The fastest of ``repeat`` calls of ``fn`` [s] (the least disturbed by the
+    machine), by ``clock`` (wall time; ``time.process_time`` for CPU time)."""
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 

@@ -76,15 +76,6 @@ WRT = [
 ]
 
 
-def _cpu_best(fn, repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        best = min(best, time.process_time() - t0)
-    return best
-
-
 def _library(name: str) -> tuple[str | None, int | None]:
     from docking import compiled as cc
 
@@ -106,7 +97,7 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     engine.is_compiled(st, True)  # simulate() runs the compiled engine (built once, cached)
     simulate(sc)
     t_sim = best_time(lambda: simulate(sc), 4 * repeat)
-    cpu_sim = _cpu_best(lambda: simulate(sc), 4 * repeat)
+    cpu_sim = best_time(lambda: simulate(sc), 4 * repeat, time.process_time)
     # the VM Jacobian first: its graph, and what the compiled build reuses
     t0 = time.perf_counter()
     sens = sn.sensitivity(sc, OUTPUTS, WRT, compiled=False)
@@ -121,10 +112,12 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
     rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
     t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
-    cpu_jac = _cpu_best(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
+    cpu_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat, time.process_time)
     tight = sc.maneuver.rtol
     sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight, compiled=True)
-    cpu_tight = _cpu_best(lambda: sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight), repeat)
+    cpu_tight = best_time(
+        lambda: sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight), repeat, time.process_time
+    )
     figs = [
         figure(
             f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({rows} x {columns}), "
