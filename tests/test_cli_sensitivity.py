@@ -72,6 +72,30 @@ def test_table_and_errors():
         no_traceback(p)
 
 
+def test_table_shows_round_off_as_zero():
+    # idss-3d ends at rest relative to M: its latch torque is round-off of the
+    # momenta (~1e-14 N m s against a contact impulse of ~800 N s), so the
+    # table prints 0 and no elasticity of it, as the run summary does; the
+    # contact impulse keeps its numbers.
+    sens = sn.sensitivity("idss-3d", ["latch.torque", "contact.impulse"], ["rendezvous.mass"])
+    raw = sens.values["latch.torque"]
+    assert 0 < np.abs(raw).max() < 1e-9 * np.linalg.norm(sens.values["contact.impulse"])
+    assert np.isfinite(sens.elasticity("latch.torque", "rendezvous.mass")).any()
+    p = docking(
+        "sensitivity", "idss-3d", "--output", "latch.torque,contact.impulse",
+        "--wrt", "rendezvous.mass",
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    head = next(ln for ln in lines if ln.startswith("latch.torque"))
+    assert head.endswith("nominal [0, 0, 0]")
+    row = lines[lines.index(head) + 2]
+    assert row.split()[-6:] == ["[0,", "0,", "0]", "[-,", "-,", "-]"], row
+    imp = lines[next(k for k, ln in enumerate(lines) if ln.startswith("contact.impulse")) + 2]
+    elasticities = imp.rsplit("[", 1)[1].rstrip("]").split(", ")
+    assert all(np.isfinite(float(e)) for e in elasticities), imp
+
+
 def test_tornado_charts(sweep_file, tmp_path):
     p = docking(
         "sensitivity", str(sweep_file), "--output", "contact.impulse,maneuver.theta_T",
