@@ -766,6 +766,9 @@ def evaluate(
     n = p.shape[0]
     res = [np.empty((n, sz)) for sz in sizes]
     index = np.arange(n) if index is None else index
+    if st.maneuver and st.method == "cvodes":  # one case at a time, its steps counted
+        _evaluate_counted(st, p, dict(zip(names_, res, strict=True)), index)
+        return dict(zip(names_, res, strict=True))
     for b0 in range(0, n, BLOCK):
         b1 = min(n, b0 + BLOCK)
         buf, trigger = _mapped(fn, b1 - b0).buffer()
@@ -780,6 +783,22 @@ def evaluate(
         if failed:  # find the case, one at a time
             _evaluate_one_by_one(st, fn, p, res, b0, b1, index)
     return dict(zip(names_, res, strict=True))
+
+
+def _evaluate_counted(st, p, res: dict[str, np.ndarray], index) -> None:
+    """:func:`evaluate` of a CVODES structure: each case through
+    :func:`_call_counted` (the budget checked in total), the outputs asked for
+    taken from the full result."""
+    plan = _plan(st, function(st))
+    for j in range(p.shape[0]):
+        case = f"sample {int(index[j])}: "
+        try:
+            flat = _call_counted(st, plan, p[j], case)
+        except RuntimeError as exc:
+            raise mv.integration_failure(float(p[j, plan.T]), case) from exc
+        views = _views(plan, flat)
+        for name, r in res.items():
+            r[j] = views[name]
 
 
 @functools.lru_cache(maxsize=64)
@@ -966,7 +985,10 @@ def run(scenario, compiled: Compiled = "cached"):
     fn = function(st, compiled)  # named outputs: a warm start builds no graph
     plan = _plan(st, fn)
     try:
-        flat = _call_flat(fn, plan, p)
+        if st.maneuver and st.method == "cvodes":
+            flat = _call_counted(st, plan, p)
+        else:
+            flat = _call_flat(fn, plan, p)
     except RuntimeError as exc:
         extreme = extreme_inputs(_named_inputs(st, p), None)
         if extreme:
@@ -1079,6 +1101,24 @@ def _call_flat(fn: ca.Function, plan: _Plan, p: np.ndarray) -> np.ndarray:
     if buf.ret() != 0:
         raise RuntimeError("engine: the integrator failed (step limit or step size underflow)")
     return work.copy()
+
+
+def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> np.ndarray:
+    """One CVODES case: :func:`_call_flat`'s flat result, through the engine
+    cut at its integrator (:func:`split`: the same operations, so the same
+    numbers), so that the integrator's own step count can be checked against
+    the budget in total (:func:`docking.maneuver.check_steps`): CVODES's
+    ``max_num_steps`` counts per output interval, and the integrator inside
+    one graph reports no count.  A failed integration raises RuntimeError."""
+    sp = split(st)
+    integ = mv.model(
+        _motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral
+    ).integrator
+    x0, P = sp.pre(p)
+    xs = integ(x0=x0, p=P)["xf"]
+    mv.check_steps(integ, float(p[plan.T]), case)
+    out = sp.post(p=p, P=P, xs=xs)
+    return np.concatenate([np.asarray(out[k], dtype=float).ravel(order="F") for k in plan.names])
 
 
 def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):

@@ -60,7 +60,10 @@ _ABSTOL_FACTOR = 1e-3
 #: on the output times, so the verdict is the same for every ``samples``, in
 #: ``integrate`` and in the engine (VM or compiled) alike; ``max_num_steps``
 #: per interval is set above what the floor allows, so it never decides.
-#: (erk only: CVODES keeps ``max_num_steps`` per interval, see ``_opts``.)
+#: (erk only: CVODES keeps ``max_num_steps`` per interval, see ``_opts``, and
+#: its total is checked from the integrator's step count, :func:`check_steps`,
+#: in ``integrate`` and in the engine, which evaluates a CVODES structure cut
+#: at its integrator.)
 _MAX_STEPS = 500_000
 #: Per output interval, attempts (accepted and rejected steps) allowed: above
 #: the floor's bound on the accepted ones.
@@ -232,7 +235,8 @@ def _opts(method: str, rtol: float) -> dict:
     # erk: the step budget is global through the step floor (see _MAX_STEPS).
     # CVODES: a floor on h breaks its start-up (its first steps are far shorter
     # than T/_MAX_STEPS and fail the error test at h = hmin), so its budget stays
-    # per output interval, with the total checked in _run (maneuver.integrate).
+    # per output interval, with the total checked by check_steps (in _run, and
+    # in the engine, docking.engine.run / evaluate).
     tol = {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol}
     if method != "erk":
         return {**tol, "max_num_steps": _MAX_STEPS}
@@ -491,6 +495,22 @@ def integration_failure(T: float, case: str = "") -> v.InputError:
     )
 
 
+def step_count(integ: ca.Function) -> int:
+    """The steps the last call of a maneuver integrator took, over all its
+    output intervals (erk reports ``n_steps``, CVODES ``nsteps``)."""
+    stats = integ.stats()
+    return int(stats.get("n_steps", stats.get("nsteps", 0)))
+
+
+def check_steps(integ: ca.Function, T: float, case: str = "") -> None:
+    """Refuse an integration that took more steps in total than the budget:
+    CasADi's ``max_num_steps`` counts per output interval, so without this
+    check fewer ``samples`` would allow fewer steps (CVODES, whose budget
+    cannot be the step floor of erk, see ``_opts``)."""
+    if step_count(integ) > _MAX_STEPS:
+        raise integration_failure(T, case)
+
+
 def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
     """Integrate; a failure of the integrator on valid input is the scenario's
     (too long, too fast or too stiff for the method), reported as an
@@ -500,9 +520,7 @@ def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
         xf = integ(x0=x0, p=P)["xf"]
     except RuntimeError as exc:
         raise integration_failure(T) from exc
-    steps = integ.stats().get("n_steps", 0)
-    if steps > _MAX_STEPS:  # the same verdict for any number of output samples
-        raise integration_failure(T)
+    check_steps(integ, T)
     xs = np.asarray(xf, dtype=float)
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
@@ -643,10 +661,12 @@ __all__ = [
     "initial_state",
     "integrate",
     "integrator_options",
+    "check_steps",
     "check_turns",
     "integration_failure",
     "model",
     "ode_function",
     "parameter_vector",
     "state_size",
+    "step_count",
 ]

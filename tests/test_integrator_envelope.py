@@ -176,19 +176,23 @@ def budget(monkeypatch):
         monkeypatch.setattr(mv, "_CACHE", {})
         monkeypatch.setattr(eng, "_LOADED", {})
         eng._build.cache_clear()
+        eng.split.cache_clear()
 
     yield set_budget
     eng._build.cache_clear()
+    eng.split.cache_clear()
 
 
-def _verdict(samples: int, **run) -> str:
+def _verdict(samples: int, method: str = "erk", **run) -> str:
+    d = _held(samples)
+    d["maneuver"]["method"] = method
     try:
         if run:
             from docking import engine  # noqa: PLC0415
 
-            engine.run(Scenario.from_dict(_held(samples)), **run)
+            engine.run(Scenario.from_dict(d), **run)
         else:
-            simulate(Scenario.from_dict(_held(samples)))
+            simulate(Scenario.from_dict(d))
     except InputError as exc:
         return exc.field
     return "ok"
@@ -230,6 +234,59 @@ def test_engine_verdict_does_not_depend_on_samples(budget, steps):
     assert len(verdicts) == 1, verdicts
     if steps in (3000, 20000):
         assert verdicts == ({"ok"} if steps > 10000 else {"maneuver.duration"})
+
+
+#: CVODES takes 159, 188 and 275 steps on the held case at samples 2, 3 and 11
+#: (it stops at every output time, so its steps depend a little on the grid).
+CVODES_STEPS = {2: 159, 3: 188, 11: 275}
+
+
+@pytest.mark.parametrize("path", ["engine", "integrate"])
+@pytest.mark.parametrize("steps", [60, 120, 150, 400, 2000])
+def test_cvodes_verdict_does_not_depend_on_samples(budget, monkeypatch, steps, path):
+    """With ``method = "cvodes"`` (through docking.simulate, on the engine path
+    and on the one of docking.maneuver.integrate) the budget holds in total:
+    CVODES's ``max_num_steps`` counts per output interval, so at 120 or 150
+    steps samples = 2 used to fail (one interval of 159 steps) while samples =
+    3 and 11 succeeded (94 and about 28 steps per interval).  The engine now
+    cuts the graph at the integrator and checks the integrator's step count
+    (docking.maneuver.check_steps), as integrate does."""
+    import docking.engine as eng  # noqa: PLC0415
+
+    budget(steps)
+    if path == "integrate":
+        monkeypatch.setattr(eng, "supports", lambda scenario: False)
+    verdicts = {_verdict(samples, "cvodes") for samples in CVODES_STEPS}
+    assert len(verdicts) == 1, verdicts
+    assert verdicts == ({"ok"} if steps > max(CVODES_STEPS.values()) else {"maneuver.duration"})
+
+
+def test_cvodes_engine_counts_the_steps_of_every_interval(budget):
+    """The step count checked is the total over the output intervals: a budget
+    between samples = 2's total and samples = 11's refuses samples = 11 only
+    (it is not per interval, where each of its 10 intervals fits), and a case
+    inside the budget gives the numbers of the one-function engine bit for bit."""
+    from docking import engine  # noqa: PLC0415
+
+    budget(200)
+    assert _verdict(2, "cvodes") == "ok"
+    assert _verdict(11, "cvodes") == "maneuver.duration"
+    d = _held(11)
+    d["maneuver"]["method"] = "cvodes"
+    sc = Scenario.from_dict(d)
+    budget(2000)
+    st = engine.structure(sc)
+    got = simulate(sc)
+    p = engine.pack(sc, st)
+    ref = engine.results(st, engine.function(st)(p=p), p)
+    for got, want in zip((got.contact, got.maneuver, got.latch), ref, strict=True):
+        for key, val in vars(want).items():
+            np.testing.assert_array_equal(getattr(got, key), val, err_msg=key)
+    batch = engine.evaluate(st, np.stack([p, p]))
+    one = engine.function(st)(p=p)
+    for key, val in batch.items():
+        want = np.asarray(one[key], dtype=float).ravel(order="F")
+        np.testing.assert_array_equal(val, np.stack([want] * 2), err_msg=key)
 
 
 @pytest.mark.parametrize("steps", [NEAR[0], NEAR[-1]])
