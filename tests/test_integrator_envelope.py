@@ -276,10 +276,10 @@ def test_cvodes_engine_counts_the_steps_of_every_interval(budget):
     sc = Scenario.from_dict(d)
     budget(2000)
     st = engine.structure(sc)
-    got = simulate(sc)
+    sim = simulate(sc)
     p = engine.pack(sc, st)
     ref = engine.results(st, engine.function(st)(p=p), p)
-    for got, want in zip((got.contact, got.maneuver, got.latch), ref, strict=True):
+    for got, want in zip((sim.contact, sim.maneuver, sim.latch), ref, strict=True):
         for key, val in vars(want).items():
             np.testing.assert_array_equal(getattr(got, key), val, err_msg=key)
     batch = engine.evaluate(st, np.stack([p, p]))
