@@ -489,9 +489,9 @@ def integration_failure(T: float, case: str = "") -> v.InputError:
     return v.InputError(
         "maneuver.duration",
         f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
-        f"(a step shorter than T/{_MAX_STEPS:,}) (README: 'Numerical accuracy and "
-        "envelope'): shorten maneuver.duration, loosen maneuver.rtol, or for stiff control "
-        "gains use maneuver.method = 'cvodes'",
+        f"in total (with erk: a step shorter than T/{_MAX_STEPS:,}) (README: 'Numerical "
+        "accuracy and envelope'): shorten maneuver.duration or loosen maneuver.rtol; with "
+        "erk, stiff control gains may need maneuver.method = 'cvodes'",
     )
 
 
