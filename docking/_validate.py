@@ -149,13 +149,13 @@ def real_array(value, field: str) -> np.ndarray:
     return a.astype(float, copy=False)
 
 
-def _array(value, field: str, shape: tuple[int, ...]) -> np.ndarray:
+def _array(value, field: str, shape: tuple[int, ...], finite: bool = True) -> np.ndarray:
     a = real_array(value, field)
     nd = len(shape)
     if a.shape[a.ndim - nd :] != shape or a.ndim not in (nd, nd + 1):
         want = f"{shape} or (N, {', '.join(map(str, shape))})" if shape else "a number or (N,)"
         raise InputError(field, f"expected shape {want}, got {a.shape}")
-    if not _all_finite(a):
+    if finite and not _all_finite(a):
         raise InputError(field, "contains NaN or inf")
     return a
 
@@ -199,8 +199,10 @@ def scalar(value, field: str, positive: bool = False) -> np.ndarray:
     return a
 
 
-def vector(value, field: str, size: int = 3) -> np.ndarray:
-    return _array(value, field, (size,))
+def vector(value, field: str, size: int = 3, finite: bool = True) -> np.ndarray:
+    """A (size,) or (N, size) float array; ``finite=False`` leaves the NaN/inf
+    test to the caller (who must make it before trusting a result)."""
+    return _array(value, field, (size,), finite)
 
 
 def matrix(value, field: str) -> np.ndarray:
@@ -291,24 +293,64 @@ def _rotation_flags(c, o=_NumpyOps):
 KERNEL_BATCH = 4096
 
 
+def _kernel_ok(c, kind: str):
+    """The compiled check's decision on one case (nine casadi scalars): a case
+    it passes passes the numpy checks of :func:`inertia` / :func:`rotation`.
+
+    The same formulas, written for fewer operations per case: the rotation
+    test compares each entry of C C^T - 1 with the tolerance (the same
+    decision as their maximum); the inertia test is :func:`_inertia_flags`
+    with the symmetry bound taken from the trace (the largest entry of a
+    positive-definite tensor lies in [t/3, t], so ``asym <= tol * 0.33 t``
+    implies the numpy ``asym <= tol * max|entry|``: stricter, never looser;
+    a case it refuses goes through the numpy checks, which decide).  NaN and
+    inf fail through the lane kernel's own input test."""
+    o = _CasadiOps
+    if kind == "rotation":
+        c00, c01, c02, c10, c11, c12, c20, c21, c22 = c
+        ok = None
+        for gram in (
+            c00 * c00 + c01 * c01 + c02 * c02 - 1,
+            c10 * c10 + c11 * c11 + c12 * c12 - 1,
+            c20 * c20 + c21 * c21 + c22 * c22 - 1,
+            c00 * c10 + c01 * c11 + c02 * c12,
+            c00 * c20 + c01 * c21 + c02 * c22,
+            c10 * c20 + c11 * c21 + c12 * c22,
+        ):
+            one = o.abs(gram) <= ROTATION_TOL
+            ok = one if ok is None else o.both(ok, one)
+        det = (
+            c00 * (c11 * c22 - c12 * c21)
+            - c01 * (c10 * c22 - c12 * c20)
+            + c02 * (c10 * c21 - c11 * c20)
+        )
+        return o.both(ok, det >= 0)
+    tr = c[0] + c[4] + c[8]
+    d = o.where(tr > 0, tr, np.nan)
+    s = o.where(d < 2.0**-900, 2.0**600, 1.0)  # as in _inertia_flags
+    r = 1.0 / (d * s)
+    u = [(ck * s) * r for ck in c]
+    pd = o.both(tr > 0, _positive_definite(u, -PD_TOL, o))
+    triangle = _positive_definite([-x for x in u], 0.5 * (1 + 1e-9), o)
+    bound = SYMMETRY_TOL * 0.33  # relative to t: u is scaled by 1/t
+    symmetric = o.both(
+        o.both(o.abs(u[1] - u[3]) <= bound, o.abs(u[2] - u[6]) <= bound),
+        o.abs(u[5] - u[7]) <= bound,
+    )
+    return o.both(o.both(pd, triangle), symmetric)
+
+
 @functools.cache
 def _kernel(kind: str):
     """The compiled check of one case (nine components, row-major): its output
-    is 0 when the case passes and NaN when it does not (a lane kernel returns
-    the first case with a non-finite output); None without a compiler."""
+    is 0 when the case passes :func:`_kernel_ok` and NaN when it does not (a
+    lane kernel returns the first case with a non-finite input or output);
+    None without a compiler."""
     from docking import compiled as cc  # no docking imports there: no cycle
 
     def make() -> ca.Function:
         x = ca.SX.sym("x", 9)
-        c = [x[k] for k in range(9)]
-        if kind == "inertia":
-            flags = _inertia_flags(c, _CasadiOps)
-            ok = ca.logic_and(ca.logic_and(flags[0], flags[1]), flags[2])
-        else:
-            err, det = _rotation_flags(c, _CasadiOps)
-            ok = ca.logic_and(err <= ROTATION_TOL, det >= 0)
-        for ck in c:  # NaN and inf fail here too: the kernel replaces the finiteness test
-            ok = ca.logic_and(ok, ca.fabs(ck) < np.inf)
+        ok = _kernel_ok([x[k] for k in range(9)], kind)
         return ca.Function(
             f"check_{kind}", [x], [ca.if_else(ok, 0.0, np.nan)], ["x"], ["nan_if_bad"]
         )

@@ -286,7 +286,7 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = T
     ``in[k] + i * in_stride[k]`` (stride 0: one case for all); outputs alike.
     The kernel evaluates ``fn`` on every case, LANES cases at a time (the
     last block padded with copies of the last case) and returns the index of
-    the first case with a non-finite output, or -1.
+    the first case with a non-finite input or output, or -1.
 
     With ``vector`` (and LANES = 4) every operation is written on GCC vector
     types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
@@ -326,11 +326,15 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             continue
         if m := _LANE_INPUT.match(line):
             var, port, j = m.groups()
+            # a non-finite input flags its case as a non-finite output does (x * 0
+            # is NaN just for NaN and inf): a caller need not scan the inputs first
             if vector:
                 lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
                 lines.append(f"a{var} = (V){{{lanes_}}};")
+                lines.append(f"z += a{var} * ZERO;")
             else:
                 lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
+                lines.append(f"{loop}z[l] += a{var}[l] * 0.;")
             continue
         if m := _LANE_OUTPUT.match(line):
             port, j, var = m.groups()
@@ -381,7 +385,7 @@ static const long long size_out[${n_out}] = {${size_out}};
 static const long long off_in[${n_in}] = {${off_in}};
 static const long long off_out[${n_out}] = {${off_out}};
 
-/* W cases from i0; returns the first case with a non-finite output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -450,7 +454,8 @@ class LaneKernel:
         self._fn.argtypes = [ctypes.c_longlong, *[ctypes.c_void_p] * 4]
 
     def __call__(self, n: int, inputs: Sequence, outputs: Sequence) -> int:
-        """Evaluate ``n`` cases; returns the first case with a non-finite output, or -1.
+        """Evaluate ``n`` cases; returns the first case with a non-finite input or
+        output, or -1.
 
         ``inputs[k]`` is a C-contiguous float64 array holding either ``n``
         cases of port k (``n * size`` numbers) or one case for all
@@ -479,6 +484,9 @@ class LaneKernel:
         return int(self._fn(n, ins, st, outs, ost))
 
 
+_LANE_DIGESTS: dict[tuple[str, ...], str] = {}
+
+
 def lane_kernel(
     name: str,
     key: Sequence[str],
@@ -495,13 +503,14 @@ def lane_kernel(
     False and the library is not on disk, or when the function is not plain
     scalar code (the caller then uses the virtual machine)."""
     cc = compiler_command(compiler)
-    h = hashlib.sha256()
-    this = Path(__file__).read_bytes()  # the translator is part of the key
     parts = ("lanes", str(LANES), str(vector), *key, ca.__version__, cc, "\0".join(flags))
-    for part in (*parts, sys.platform):
-        h.update(part.encode() + b"\0")
-    h.update(this)
-    digest = h.hexdigest()[:24]
+    digest = _LANE_DIGESTS.get(parts)
+    if digest is None:  # once per key and process: not a file read per call
+        h = hashlib.sha256()
+        for part in (*parts, sys.platform):
+            h.update(part.encode() + b"\0")
+        h.update(Path(__file__).read_bytes())  # the translator is part of the key
+        digest = _LANE_DIGESTS[parts] = h.hexdigest()[:24]
     cached = _LOADED.get(("lanes", name, digest))
     if cached is not None:
         return cached

@@ -119,9 +119,10 @@ def contact(
         "C": rendezvous.attitude,
         "u0": rendezvous.velocity,
         "lambda0": rendezvous.angular_velocity,
-        "main_point": v.indexed(v.vector, main_point, "main_point", 1),
-        "rendezvous_point": v.indexed(v.vector, rendezvous_point, "rendezvous_point", 1),
-        "qdot_c": v.indexed(v.vector, relative_velocity, "relative_velocity", 1),
+        # shapes now; NaN and inf after the solve (see below), which reads them anyway
+        "main_point": v.vector(main_point, "main_point", finite=False),
+        "rendezvous_point": v.vector(rendezvous_point, "rendezvous_point", finite=False),
+        "qdot_c": v.vector(relative_velocity, "relative_velocity", finite=False),
     }
     extra = [
         ("main_point", args["main_point"], 1),
@@ -134,7 +135,7 @@ def contact(
                 "relative_angular_velocity",
                 "required by the prescribed model (pass [0, 0, 0] for no relative rotation)",
             )
-        args["nu0"] = v.indexed(v.vector, relative_angular_velocity, "relative_angular_velocity", 1)
+        args["nu0"] = v.vector(relative_angular_velocity, "relative_angular_velocity", finite=False)
         extra.append(("relative_angular_velocity", args["nu0"], 1))
     elif relative_angular_velocity is not None:
         raise v.InputError(
@@ -145,7 +146,13 @@ def contact(
     fields_ = [*main.batch_fields(), *rendezvous.batch_fields(), *extra]
     batch = v.batch_size(fields_)
     out, finite = engine.closed_form_checked(_FUNCTIONS[model], args, batch)
-    if not finite:  # the compiled kernel checked every output as it wrote it
+    if not finite:
+        # The compiled kernel tests every input and output of every case as it
+        # goes (one pass over memory); only when it flags one, or without it,
+        # are the arguments checked for NaN and inf here, naming the first bad
+        # case, before the results themselves.
+        for name, a, nd in extra:
+            v.indexed(v.vector, a, name, nd)
         v.check_finite("contact", out, fields_, batch)
     if batch is None:  # one case: a plain float, not a 0-d array
         out["energy_loss"] = float(np.asarray(out["energy_loss"]).reshape(()))
