@@ -364,3 +364,42 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
         bad[-3] = batch[~want][0]
         with pytest.raises(v.InputError, match="^x: "):
             (v.inertia if kind == "inertia" else v.rotation)(bad, "x")
+
+
+@pytest.mark.parametrize(
+    "arg", ["main_point", "rendezvous_point", "relative_velocity", "relative_angular_velocity"]
+)
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_long_batch_non_finite_vector_names_the_case(arg, bad):
+    """A long batch runs the compiled kernel before the contact vectors are
+    scanned for NaN/inf: a bad case still raises, naming the argument and case."""
+    from docking import engine
+
+    n = engine.CLOSED_FORM_BLOCK + 5
+    kw = {k: np.tile(np.asarray(x, dtype=float), (n, 1)) for k, x in contact_args().items()}
+    kw[arg][n - 2, 1] = bad
+    main = Vehicle(np.full(n, 1000.0), np.tile(I_GOOD, (n, 1, 1)), name="main")
+    rdv = Vehicle(
+        np.full(n, 200.0), np.tile(I_GOOD / 5, (n, 1, 1)), attitude=rot_z(0.3), name="rendezvous"
+    )
+    err = raises(arg, contact, main, rdv, **kw)
+    assert f"batch sample {n - 2}" in str(err) and "NaN or inf" in str(err)
+
+
+def test_compiled_inertia_check_is_never_looser_on_asymmetry():
+    """The compiled check bounds the asymmetry by the trace: every tensor it
+    passes is symmetric for the numpy check, and clear asymmetry fails both."""
+    from docking import _validate as v
+
+    rng = np.random.default_rng(11)
+    n = v.KERNEL_BATCH + 7
+    t = np.tile(I_GOOD, (n, 1, 1)) * 10 ** rng.uniform(-6, 6, n)[:, None, None]
+    eps = 10 ** rng.uniform(-13, -6, n) * np.abs(t[:, 0, 1])
+    t[:, 0, 1] += eps  # asymmetric, around the tolerance
+    fn = v._kernel("inertia")
+    got = np.empty((n, 1))
+    fn(n, [np.ascontiguousarray(t.reshape(n, 9))], [got])
+    kernel_ok = np.isfinite(got.ravel())
+    numpy_sym = v._inertia_flags(v._components(t))[0]
+    assert not np.any(kernel_ok & ~numpy_sym)
+    assert kernel_ok.sum() > n // 10 and (~numpy_sym).sum() > n // 10
