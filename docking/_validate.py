@@ -379,6 +379,74 @@ def _kernel_accepts(kind: str, value) -> np.ndarray | None:
     return a if fn(n, [a], [np.empty(1)]) == -1 else None
 
 
+@functools.cache
+def _vehicle_kernel(with_attitude: bool):
+    """The compiled check of one vehicle's case, every field in one pass: mass
+    (1), inertia (9), velocity (3), angular velocity (3) and, ``with_attitude``,
+    attitude (9); 0 when the case passes (mass > 0, :func:`_kernel_ok` of the
+    tensor and of the rotation, every number finite), else NaN."""
+    from docking import compiled as cc
+
+    def make() -> ca.Function:
+        ports = [
+            ca.SX.sym(name, size) for name, size in _VEHICLE_PORTS[: 5 if with_attitude else 4]
+        ]
+        ok = ca.logic_and(ports[0][0] > 0, _kernel_ok([ports[1][k] for k in range(9)], "inertia"))
+        if with_attitude:
+            ok = ca.logic_and(ok, _kernel_ok([ports[4][k] for k in range(9)], "rotation"))
+        for vec in ports[2:4]:  # read, so that the kernel's input test covers them
+            for k in range(3):
+                ok = ca.logic_and(ok, ca.fabs(vec[k]) < np.inf)
+        names = [name for name, _ in _VEHICLE_PORTS[: len(ports)]]
+        return ca.Function(
+            "check_vehicle", ports, [ca.if_else(ok, 0.0, np.nan)], names, ["nan_if_bad"]
+        )
+
+    source = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
+    return cc.lane_kernel(
+        f"check_vehicle{'_attitude' if with_attitude else ''}_lanes",
+        [source, "vehicle", str(with_attitude), repr((SYMMETRY_TOL, ROTATION_TOL, PD_TOL))],
+        make,
+        flags=("-O3", "-ffp-contract=off"),
+    )
+
+
+_VEHICLE_PORTS = (
+    ("mass", 1),
+    ("inertia", 9),
+    ("velocity", 3),
+    ("angular_velocity", 3),
+    ("attitude", 9),
+)
+_VEHICLE_SHAPES = ((), (3, 3), (3,), (3,), (3, 3))
+
+
+def vehicle_accepts(mass, inertia, velocity, angular_velocity, attitude) -> bool:
+    """Whether a vehicle's fields, as given, are a long batch that the compiled
+    check passes as a whole (one pass over every field's memory): each a
+    C-contiguous float64 array of one case or of the inertia's N cases, the
+    attitude possibly None.  False means "not decided here": the caller runs
+    the field-by-field checks, which name the field and the case."""
+    if not isinstance(inertia, np.ndarray) or inertia.ndim != 3:
+        return False
+    n = inertia.shape[0]
+    if n < KERNEL_BATCH:
+        return False
+    fields = [mass, inertia, velocity, angular_velocity]
+    if attitude is not None:
+        fields.append(attitude)
+    for a, shape in zip(fields, _VEHICLE_SHAPES, strict=False):
+        if not (
+            isinstance(a, np.ndarray)
+            and a.dtype == np.float64
+            and a.flags.c_contiguous
+            and a.shape in (shape, (n, *shape))
+        ):
+            return False
+    fn = _vehicle_kernel(attitude is not None)
+    return fn is not None and fn(n, fields, [np.empty(1)]) == -1
+
+
 def inertia(value, field: str) -> np.ndarray:
     """A symmetric positive-definite tensor obeying the triangle inequality.
 

@@ -40,6 +40,11 @@ class Vehicle:
     def __post_init__(self) -> None:
         n = self.name
         set_ = object.__setattr__
+        fields = (self.mass, self.inertia, self.velocity, self.angular_velocity, self.attitude)
+        if v.vehicle_accepts(*fields):  # a long valid batch: one compiled pass
+            if self.attitude is None:
+                set_(self, "attitude", np.eye(3))
+            return
         set_(self, "mass", v.indexed(v.scalar, self.mass, f"{n}.mass", 0, positive=True))
         set_(self, "inertia", v.indexed(v.inertia, self.inertia, f"{n}.inertia", 2))
         set_(self, "velocity", v.indexed(v.vector, self.velocity, f"{n}.velocity", 1))

@@ -403,3 +403,37 @@ def test_compiled_inertia_check_is_never_looser_on_asymmetry():
     numpy_sym = v._inertia_flags(v._components(t))[0]
     assert not np.any(kernel_ok & ~numpy_sym)
     assert kernel_ok.sum() > n // 10 and (~numpy_sym).sum() > n // 10
+
+
+@pytest.mark.parametrize(
+    ("field", "index", "bad"),
+    [
+        ("mass", (), -1.0),
+        ("mass", (), np.nan),
+        ("inertia", (0, 0), -3.0),  # not positive-definite
+        ("inertia", (2, 2), 50.0),  # triangle inequality
+        ("inertia", (0, 1), 1.0),  # not symmetric
+        ("velocity", (1,), np.inf),
+        ("angular_velocity", (2,), np.nan),
+        ("attitude", (0, 0), 0.5),
+    ],
+)
+def test_long_batch_vehicle_names_the_field_and_case(field, index, bad):
+    """A long batch is checked in one compiled pass over every field; one bad
+    case still raises, naming the field and the case."""
+    from docking import _validate as v
+
+    n = v.KERNEL_BATCH + 9
+    fields = {
+        "mass": np.full(n, 200.0),
+        "inertia": np.tile(I_GOOD, (n, 1, 1)),
+        "velocity": np.zeros((n, 3)),
+        "angular_velocity": np.full((n, 3), 0.01),
+        "attitude": np.tile(rot_z(0.3), (n, 1, 1)),
+    }
+    assert v.vehicle_accepts(*fields.values())
+    Vehicle(**fields, name="rendezvous")  # accepted
+    fields[field][(n - 4, *index)] = bad
+    assert not v.vehicle_accepts(*fields.values())
+    err = raises(f"rendezvous.{field}", Vehicle, **fields, name="rendezvous")
+    assert f"batch sample {n - 4}" in str(err)
