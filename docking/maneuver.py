@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import ClassVar, Literal
 
 import casadi as ca
 import numpy as np
@@ -123,7 +123,8 @@ class ManeuverResult:
     nu: np.ndarray = field(repr=False)  #: ν [rad/s]
     lever_arm: np.ndarray = field(repr=False)  #: (samples, K, 3) lever arms of the forces [m]
 
-    _KEYS = (
+    #: The keys of the scenario output, ``to_dict()``.
+    KEYS: ClassVar[tuple[str, ...]] = (
         "t",
         "Omega",
         "attitude",
@@ -137,7 +138,7 @@ class ManeuverResult:
 
     def to_dict(self) -> dict:
         """JSON-ready dict of the scenario output keys."""
-        return {k: np.asarray(getattr(self, k)).tolist() for k in self._KEYS}
+        return {k: np.asarray(getattr(self, k)).tolist() for k in self.KEYS}
 
 
 @dataclass(frozen=True)

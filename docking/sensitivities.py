@@ -67,6 +67,7 @@ from docking import maneuver as mv
 from docking import profiles as pf
 from docking._validate import InputError
 from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.simulate import LATCH_KEYS
 
 # --------------------------------------------------------------------------
 # outputs
@@ -97,10 +98,6 @@ def _split_unit(text: str) -> tuple[str, str]:
     return (text, "1") if m is None else (text[: m.start()], m.group(1))
 
 
-#: Keys of the latch part of ``to_dict()`` (docking.simulate.LATCH_KEYS).
-_LATCH_KEYS = ("OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss")
-
-
 @functools.cache
 def _outputs() -> dict[str, Output]:
     out: dict[str, Output] = {}
@@ -109,7 +106,7 @@ def _outputs() -> dict[str, Output]:
         sh = () if shape == (1, 1) else (shape[0],)
         out[f"contact.{name}"] = Output(f"contact.{name}", f"contact_{name}", sh, unit, desc)
     latch = {n: (s, t) for n, s, t in _loader.load("latch").outputs}
-    for name in _LATCH_KEYS:
+    for name in LATCH_KEYS:
         shape, text = latch[name]
         desc, unit = _split_unit(text)
         sh = () if shape == (1, 1) else (shape[0],)
@@ -135,16 +132,6 @@ def _outputs() -> dict[str, Output]:
     return out
 
 
-#: Sampled outputs of ``to_dict()["maneuver"]`` (no fixed shape).
-_TIME_HISTORIES = (
-    "t",
-    "Omega",
-    "attitude",
-    "rotation_vector",
-    "control_force",
-    "mechanism_force",
-    "mechanism_torque",
-)
 #: Maxima over time (the sweep's records): not differentiable.
 _MAXIMA = (
     "peak_mechanism_force",
@@ -183,7 +170,8 @@ def resolve_output(key: str, sc: Scenario) -> Output:
     section, _, name = key.partition(".")
     if name in _MAXIMA or key in _MAXIMA:
         raise InputError(key, "a maximum over time is not differentiable")
-    if section == "maneuver" and name in _TIME_HISTORIES:
+    # the maneuver's keys that are not outputs here are its sampled time histories
+    if section == "maneuver" and name in mv.ManeuverResult.KEYS:
         raise InputError(
             key,
             "a time history has no fixed shape; differentiable: maneuver.Omega_T, "
