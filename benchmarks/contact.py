@@ -127,6 +127,30 @@ def assemble(d: dict[str, np.ndarray], model: str) -> tuple[np.ndarray, np.ndarr
     return A, b
 
 
+def vehicles(d: dict) -> tuple[Vehicle, Vehicle]:
+    """Both Vehicles of the cases ``d`` (:func:`random_cases`), validated as a user's are."""
+    main = Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
+    rdv = Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
+    return main, rdv
+
+
+def public_contact(d: dict, model: str, main=None, rdv=None):
+    """``docking.contact`` of the cases ``d`` through the public API (the
+    Vehicles built, and so validated, here unless given)."""
+    if main is None:
+        main, rdv = vehicles(d)
+    extra = {"relative_angular_velocity": d["nu0"]} if model == "prescribed" else {}
+    return contact(
+        main,
+        rdv,
+        main_point=d["main_point"],
+        rendezvous_point=d["rendezvous_point"],
+        relative_velocity=d["qdot_c"],
+        model=model,
+        **extra,
+    )
+
+
 def numpy_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.linalg.solve(A, b[..., None])[..., 0]
 
@@ -204,35 +228,27 @@ def run_model(model: str, d: dict[str, np.ndarray], repeat: int) -> dict:
         )
     )
 
-    def vehicles():
-        main = Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
-        rdv = Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
-        return main, rdv
-
-    main, rdv = vehicles()
-    extra = {"relative_angular_velocity": d["nu0"]} if model == "prescribed" else {}
-
-    def api(main=main, rdv=rdv):
-        return contact(
-            main,
-            rdv,
-            main_point=d["main_point"],
-            rendezvous_point=d["rendezvous_point"],
-            relative_velocity=d["qdot_c"],
-            model=model,
-            **extra,
-        )
-
-    rows.append(Row("docking.contact (vehicles prebuilt)", best_time(api, repeat), n))
+    main, rdv = vehicles(d)
     rows.append(
         Row(
-            "docking.contact incl. building both Vehicles",
-            best_time(lambda: api(*vehicles()), repeat),
+            "docking.contact (vehicles prebuilt)",
+            best_time(lambda: public_contact(d, model, main, rdv), repeat),
             n,
         )
     )
     rows.append(
-        Row("  of which: building both Vehicles (validation)", best_time(vehicles, repeat), n)
+        Row(
+            "docking.contact incl. building both Vehicles",
+            best_time(lambda: public_contact(d, model), repeat),
+            n,
+        )
+    )
+    rows.append(
+        Row(
+            "  of which: building both Vehicles (validation)",
+            best_time(lambda: vehicles(d), repeat),
+            n,
+        )
     )
 
     x = numpy_solve(A, b)

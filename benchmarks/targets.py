@@ -67,26 +67,15 @@ def _cpu_of(fn) -> float:
 
 
 def bench_contact(n: int, repeat: int) -> list[dict]:
-    from benchmarks.contact import assemble, numpy_solve, random_cases
-    from docking import Vehicle, contact, engine
+    from benchmarks.contact import assemble, numpy_solve, public_contact, random_cases
+    from docking import engine
 
     d = random_cases(n)
     out = []
     for model in ("prescribed", "torque-free"):
-        extra = {"relative_angular_velocity": d["nu0"]} if model == "prescribed" else {}
 
-        def api(model=model, extra=extra):
-            main = Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
-            rdv = Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
-            return contact(
-                main,
-                rdv,
-                main_point=d["main_point"],
-                rendezvous_point=d["rendezvous_point"],
-                relative_velocity=d["qdot_c"],
-                model=model,
-                **extra,
-            )
+        def api(model=model):
+            return public_contact(d, model)
 
         res = api()  # compiles the closed-form block once (disk-cached), outside the timing
         A, b = assemble(d, model)
