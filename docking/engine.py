@@ -449,9 +449,7 @@ _END = ("Omega", "attitude", "rotation_vector", "VC", "C", "q", "qdot_rel", "nu"
 
 
 @functools.cache
-def _build(
-    st: Structure, outputs: tuple[str, ...] | None = None, packed: bool = False
-) -> ca.Function:
+def _build(st: Structure, outputs: tuple[str, ...] | None = None) -> ca.Function:
     L = layout(st)
     p = ca.MX.sym("p", L[-1].stop)
     x = {s.name: p[s.start : s.stop] for s in L}
@@ -539,9 +537,6 @@ def _build(
         outs = {k: v for k, v in outs.items() if k in outputs}
     # dense ports: an identically zero output (the torque-free torque) stays a port of zeros
     outs = {k: ca.densify(v) for k, v in outs.items()}
-    if packed:  # one output port: one buffer pointer per case in evaluate()
-        flat = ca.vertcat(*[ca.vec(v) for v in outs.values()])
-        return ca.Function("docking_engine", [p], [flat], ["p"], ["packed"])
     return ca.Function("docking_engine", [p], list(outs.values()), ["p"], list(outs))
 
 
@@ -690,28 +685,27 @@ def _function(
     compiled: Compiled,
     compiler: str | None,
     outputs: tuple[str, ...] | None,
-    packed: bool = False,
 ) -> tuple[ca.Function, bool]:
     # Loaded libraries are remembered per cache location and compiler; a failed
     # attempt is not, so a compiler or a library that appears later is used.
     if not compiled or st.method == "cvodes":
-        return _build(st, outputs, packed), False
+        return _build(st, outputs), False
     env = tuple(
         os.environ.get(k) for k in ("DOCKING_CACHE_DIR", "XDG_CACHE_HOME", "DOCKING_CC", "CC")
     )
-    memo = (st, compiler, outputs, packed, env)
+    memo = (st, compiler, outputs, env)
     if memo in _LOADED:
         return _LOADED[memo], True
     fn, ok = cc.compile_keyed(
         "docking_engine",
-        [*_cache_key(st), repr(outputs), repr(packed)],
-        lambda: _build(st, outputs, packed),
+        [*_cache_key(st), repr(outputs)],
+        lambda: _build(st, outputs),
         compiler=compiler,
         flags=FLAGS,
         build=compiled is True,
     )
     if not ok:
-        return _build(st, outputs, packed), False
+        return _build(st, outputs), False
     _LOADED[memo] = fn
     return fn, True
 
