@@ -976,45 +976,42 @@ _SCALE_KINDS = {
 }
 
 
-def _displayed(sens: Sensitivity, o: str, i: str, scales: Mapping[str, float] | None):
-    """(nominal, ∂y/∂x, elasticity) of one block for display, round-off shown as
-    0 by the run summary's rule (:func:`docking.report.clean`): the nominal
-    against its phase's scale; a derivative where even a 100 % change of the
-    input would move y by round-off; no elasticity of a round-off nominal."""
-    from docking import report
-
-    y, J, E = sens.values[o], sens[o][i], sens.elasticity(o, i)
+def _display_scale(sens: Sensitivity, o: str, scales: Mapping[str, float]) -> float | None:
+    """The natural scale (:func:`docking.report.scales`) of output ``o``, by its
+    unit; None where it has none (an angle), so nothing is shown as round-off."""
     kind = _SCALE_KINDS.get(sens.output_units[o])
-    if scales is None or kind is None:
-        return y, J, E
-    scale = scales[kind]
-    shown = report.clean(y, scale)
-    xs = float(np.linalg.norm(sens.inputs[i])) if i not in ROTATIONS else 1.0
-    if xs > 0:
-        J = np.where(np.abs(J) * xs < report.ROUNDOFF * scale, 0.0, J)
-    zero = (shown == 0).reshape(np.shape(y) + (1,) * (J.ndim - np.ndim(y)))
-    return shown, J, np.where(np.broadcast_to(zero, E.shape), np.nan, E)
+    return None if kind is None else scales[kind]
 
 
 def table(sens: Sensitivity, scales: Mapping[str, float] | None = None) -> str:
     """Text: per output, ∂y/∂x with units and the elasticities ∂ln y/∂ln x
-    ("-" where y or x is zero, or x is a rotation).  Round-off is shown as 0
-    (and has no elasticity), by the run summary's rule against ``scales``
-    (:func:`docking.report.scales` of the nominal run, by default)."""
+    ("-" where y or x is zero, or x is a rotation).  Round-off is shown as 0 by
+    the run summary's rule (:func:`docking.report.clean`, against ``scales``,
+    by default :func:`docking.report.scales` of the nominal run): the nominal
+    against its phase's scale, a derivative where even a 100 % change of the
+    input would move y by round-off, and a round-off nominal has no elasticity."""
+    from docking import report
+
     if scales is None:
-        from docking import report
         from docking.simulate import simulate
 
         scales = report.scales(simulate(sens.scenario))
     lines = []
     for o, block in sens.items():
-        desc = describe(o)
-        nominal = _displayed(sens, o, next(iter(block)), scales)[0] if block else sens.values[o]
-        lines.append(f"{o} [{desc.unit}]: {desc.description.strip()}; nominal {_vec(nominal)}")
+        desc, y = describe(o), sens.values[o]
+        scale = _display_scale(sens, o, scales)
+        shown = y if scale is None else report.clean(y, scale)
+        lines.append(f"{o} [{desc.unit}]: {desc.description.strip()}; nominal {_vec(shown)}")
         rows = []
-        for i in block:
-            _, J, E = _displayed(sens, o, i, scales)
-            nd = len(sens.values[o].shape)
+        for i, J in block.items():
+            E = sens.elasticity(o, i)
+            if scale is not None:
+                xs = 1.0 if i in ROTATIONS else float(np.linalg.norm(sens.inputs[i]))
+                if xs > 0:
+                    J = np.where(np.abs(J) * xs < report.ROUNDOFF * scale, 0.0, J)
+                zero = (shown == 0).reshape(np.shape(y) + (1,) * (J.ndim - np.ndim(y)))
+                E = np.where(np.broadcast_to(zero, E.shape), np.nan, E)
+            nd = len(y.shape)
             for label, idx in _components(i, sens.inputs[i].shape):
                 sel = (slice(None),) * nd + idx
                 rows.append([f"  {label}", sens.unit(o, i), _vec(J[sel]), _vec(E[sel])])
