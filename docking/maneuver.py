@@ -68,6 +68,8 @@ _MAX_STEPS = 500_000
 #: Per output interval, attempts (accepted and rejected steps) allowed: above
 #: the floor's bound on the accepted ones.
 _INTERVAL_ATTEMPTS_FACTOR = 4
+#: CVODES's first step in normalised time τ, per sqrt(rtol) (1e-6 at rtol = 1e-10).
+_CVODES_STEP0 = 0.1
 #: Adaptive RK45 steps per radian M turns, at rtol = 1e-10 (measured: 5.5 at
 #: 2.9e-10 on a fast-spinning case); they scale as rtol^(-1/5).
 _STEPS_PER_RAD = 7.0
@@ -238,9 +240,13 @@ def _opts(method: str, rtol: float) -> dict:
     # than T/_MAX_STEPS and fail the error test at h = hmin), so its budget stays
     # per output interval, with the total checked by check_steps (in _run, and
     # in the engine, docking.engine.run / evaluate).
+    # CVODES's own first step is estimated from the first output time, so its
+    # step sequence (and count) would change with ``samples``: a fixed first
+    # step makes both independent of the output grid (the outputs are
+    # interpolated between the same steps).
     tol = {"abstol": rtol * _ABSTOL_FACTOR, "reltol": rtol}
     if method != "erk":
-        return {**tol, "max_num_steps": _MAX_STEPS}
+        return {**tol, "max_num_steps": _MAX_STEPS, "step0": _CVODES_STEP0 * rtol**0.5}
     return {
         **tol,
         "min_step_size": 1.0 / _MAX_STEPS,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import sys
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -236,41 +237,70 @@ def test_engine_verdict_does_not_depend_on_samples(budget, steps):
         assert verdicts == ({"ok"} if steps > 10000 else {"maneuver.duration"})
 
 
-#: CVODES takes 159, 188 and 275 steps on the held case at samples 2, 3 and 11
-#: (it stops at every output time, so its steps depend a little on the grid).
-CVODES_STEPS = {2: 159, 3: 188, 11: 275}
+#: Output grids of the CVODES tests.
+CVODES_SAMPLES = (2, 3, 11, 41)
+
+
+def _cvodes_steps(samples: int) -> tuple[int, np.ndarray]:
+    """CVODES's own step count on the held case at ``samples``, and the end
+    state, through the engine cut at its integrator (``engine.split``)."""
+    import docking.maneuver as mv  # noqa: PLC0415
+    from docking import engine  # noqa: PLC0415
+
+    d = _held(samples)
+    d["maneuver"]["method"] = "cvodes"
+    sc = Scenario.from_dict(d)
+    st = engine.structure(sc)
+    sp = engine.split(st)
+    integ = ca.integrator("maneuver", "cvodes", _dae(sp.ode), 0.0, mv.grid(samples), sp.options)
+    x0, P = sp.pre(engine.pack(sc, st))
+    xs = np.asarray(integ(x0=x0, p=P)["xf"], dtype=float)
+    return mv.step_count(integ), xs[:, -1]
+
+
+def _dae(ode: ca.Function) -> dict:
+    tau, x, P = ode.sx_in()
+    return {"t": tau, "x": x, "p": P, "ode": ode(tau, x, P)}
+
+
+def test_cvodes_steps_do_not_depend_on_samples():
+    """CVODES's first step is fixed (it would otherwise be estimated from the
+    first output time): the same steps for every output grid, so the same
+    step count and the same end state, bit for bit (these used to be 159, 188,
+    275 and 230 steps at 2, 3, 11 and 41 samples)."""
+    runs = [_cvodes_steps(samples) for samples in CVODES_SAMPLES]
+    assert len({steps for steps, _ in runs}) == 1, [steps for steps, _ in runs]
+    for _, end in runs[1:]:
+        np.testing.assert_array_equal(end, runs[0][1])
 
 
 @pytest.mark.parametrize("path", ["engine", "integrate"])
-@pytest.mark.parametrize("steps", [60, 120, 150, 400, 2000])
-def test_cvodes_verdict_does_not_depend_on_samples(budget, monkeypatch, steps, path):
+@pytest.mark.parametrize("offset", [-1, 0])
+def test_cvodes_verdict_does_not_depend_on_samples(budget, monkeypatch, offset, path):
     """With ``method = "cvodes"`` (through docking.simulate, on the engine path
-    and on the one of docking.maneuver.integrate) the budget holds in total:
-    CVODES's ``max_num_steps`` counts per output interval, so at 120 or 150
-    steps samples = 2 used to fail (one interval of 159 steps) while samples =
-    3 and 11 succeeded (94 and about 28 steps per interval).  The engine now
-    cuts the graph at the integrator and checks the integrator's step count
-    (docking.maneuver.check_steps), as integrate does."""
+    and on the one of docking.maneuver.integrate) the budget holds in total
+    and gives one verdict for every output grid, on both sides of the case's
+    own step count: one step short of it is refused, exactly it succeeds.
+    The total is what is checked: at samples = 41 every one of the 40 output
+    intervals takes far fewer steps than the total less one.  (CasADi's
+    ``max_num_steps`` counts per output interval, so samples = 2 used to fail
+    at 120 steps while samples = 3 and 11 succeeded.)"""
     import docking.engine as eng  # noqa: PLC0415
 
-    budget(steps)
+    steps, _ = _cvodes_steps(2)
+    budget(steps + offset)
     if path == "integrate":
         monkeypatch.setattr(eng, "supports", lambda scenario: False)
-    verdicts = {_verdict(samples, "cvodes") for samples in CVODES_STEPS}
-    assert len(verdicts) == 1, verdicts
-    assert verdicts == ({"ok"} if steps > max(CVODES_STEPS.values()) else {"maneuver.duration"})
+    verdicts = {_verdict(samples, "cvodes") for samples in CVODES_SAMPLES}
+    assert verdicts == ({"ok"} if offset == 0 else {"maneuver.duration"})
 
 
-def test_cvodes_engine_counts_the_steps_of_every_interval(budget):
-    """The step count checked is the total over the output intervals: a budget
-    between samples = 2's total and samples = 11's refuses samples = 11 only
-    (it is not per interval, where each of its 10 intervals fits), and a case
-    inside the budget gives the numbers of the one-function engine bit for bit."""
+def test_cvodes_engine_gives_the_one_function_numbers(budget):
+    """A CVODES case inside the budget, evaluated cut at its integrator (to
+    count its steps), gives the numbers of the one-function engine bit for bit,
+    one case or a batch."""
     from docking import engine  # noqa: PLC0415
 
-    budget(200)
-    assert _verdict(2, "cvodes") == "ok"
-    assert _verdict(11, "cvodes") == "maneuver.duration"
     d = _held(11)
     d["maneuver"]["method"] = "cvodes"
     sc = Scenario.from_dict(d)
