@@ -78,11 +78,29 @@ def cross(a, b) -> np.ndarray:
     return skew(a) @ b
 
 
+#: Solve the float64 systems with their unknowns in reverse order (see :func:`_sweep`).
+_REVERSED = False
+
+
 def solve(A, b, exact: bool) -> np.ndarray:
     if exact:
         x = mp.lu_solve(mp.matrix(A.tolist()), mp.matrix(b.tolist()))
         return np.array([x[k] for k in range(A.shape[0])], dtype=object)
+    if _REVERSED:  # the same LAPACK solve, the columns (unknowns) listed last to first
+        x = np.empty(A.shape[0])
+        x[::-1] = np.linalg.solve(A.astype(float)[:, ::-1], b.astype(float))
+        return x
     return np.linalg.solve(A.astype(float), b.astype(float))
+
+
+def reversed_solve(system, d: dict) -> dict:
+    """``system(d, False)`` with LAPACK solving the unknowns in reverse order."""
+    global _REVERSED  # noqa: PLW0603
+    _REVERSED = True
+    try:
+        return system(d, False)
+    finally:
+        _REVERSED = False
 
 
 def norm(x) -> float:
@@ -291,9 +309,11 @@ def perturbed(d: dict, rng: np.random.Generator) -> dict:
 PERTURBATIONS = 5
 
 
-def check(d: dict, closed: dict, system, where: str) -> tuple[list[str], int]:
-    """The outputs that miss the bar, with their errors, and how many outputs
-    needed LAPACK's typical error (0 or more).
+def check(d: dict, closed: dict, system, where: str) -> tuple[list[str], int, int, int]:
+    """The outputs that miss the bar, with their errors; how many outputs
+    needed LAPACK's typical error (0 or more); and how many outputs of the
+    closed form, and of LAPACK solving the unknowns in reverse order, miss the
+    strict bar.
 
     ``system(d, exact)`` is the linear system of the phase.  The bar is 30x
     the error of LAPACK at the given inputs plus 1e-13 of the output's size.
@@ -304,15 +324,19 @@ def check(d: dict, closed: dict, system, where: str) -> tuple[list[str], int]:
     bar is held to 30x LAPACK's *typical* error instead -- the median over
     ``PERTURBATIONS`` solves of the inputs moved by one ulp, against
     the same reference -- which is what a backward-stable solve guarantees.
+    The same LAPACK solve with the unknowns in reverse order (equally
+    backward stable) shows how often luck alone misses the strict bar.
     """
-    ref, lapack = system(d, True), system(d, False)
-    bad, typical_used = [], 0
+    ref, lapack, rev = system(d, True), system(d, False), reversed_solve(system, d)
+    bad, typical_used, strict_closed, strict_rev = [], 0, 0, 0
     typical: list[dict] | None = None
     for key, x_ref in ref.items():
         e_c, e_l = err(closed[key], x_ref), err(lapack[key], x_ref)
         size = FLOOR * norm(x_ref)
+        strict_rev += not err(rev[key], x_ref) <= FACTOR * e_l + size
         if e_c <= FACTOR * e_l + size:
             continue
+        strict_closed += 1
         if typical is None:
             rng = np.random.default_rng(zlib.crc32(where.encode()))
             typical = [system(perturbed(d, rng), False) for _ in range(PERTURBATIONS)]
@@ -323,7 +347,7 @@ def check(d: dict, closed: dict, system, where: str) -> tuple[list[str], int]:
                 f"{where} {key}: closed form {e_c:.3g}, LAPACK {e_l:.3g} (typical {e_t:.3g}), "
                 f"|ref| {norm(x_ref):.3g}"
             )
-    return bad, typical_used
+    return bad, typical_used, strict_closed, strict_rev
 
 
 CASES = 100  # per condition number; x4 condition numbers, per phase
@@ -331,17 +355,26 @@ CASES = 100  # per condition number; x4 condition numbers, per phase
 
 def _sweep(seed: int, case, name: str, system) -> None:
     rng = np.random.default_rng(seed)
-    bad, typical = [], 0
+    bad, typical, strict_closed, strict_rev = [], 0, 0, 0
     for kappa in CONDITIONS:
         for n in range(CASES):
             d = case(rng, kappa)
-            miss, used = check(
+            miss, used, closed, rev = check(
                 d, evaluate(name, d), system, f"kappa={kappa:g} m/M={d['m'] / d['M']:.2g} case {n}"
             )
             bad += miss
             typical += used
-    print(f"{name}: {len(CONDITIONS) * CASES} cases, {typical} outputs on LAPACK's typical error")
+            strict_closed += closed
+            strict_rev += rev
+    print(
+        f"{name}: {len(CONDITIONS) * CASES} cases, {typical} outputs on LAPACK's typical error; "
+        f"strict bar missed by {strict_closed} outputs of the closed form, {strict_rev} of "
+        "LAPACK with the unknowns reversed"
+    )
     assert not bad, "\n".join(bad)
+    # The strict bar alone, at the given inputs: the closed form misses it no
+    # more often than the same backward-stable LAPACK solve, unknowns reordered.
+    assert strict_closed <= strict_rev, (strict_closed, strict_rev)
 
 
 @pytest.mark.parametrize("model", ["prescribed", "torque-free"])
@@ -366,7 +399,7 @@ def test_latch_extreme_mass_ratio():
     d["M"], d["m"] = 5e7, 0.1
     d["I"] = d["I"] / np.trace(d["I"]) * 5e7 * 30.0
     d["i"] = d["i"] / np.trace(d["i"]) * 0.1 * 0.01
-    bad, _ = check(d, evaluate("latch", d), latch_system, "M=5e7 m=0.1")
+    bad = check(d, evaluate("latch", d), latch_system, "M=5e7 m=0.1")[0]
     assert not bad, "\n".join(bad)
 
 
