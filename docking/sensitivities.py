@@ -64,7 +64,6 @@ import numpy as np
 from docking import _loader, engine
 from docking import compiled as cc
 from docking import maneuver as mv
-from docking import profiles as pf
 from docking._validate import InputError
 from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
 from docking.simulate import LATCH_KEYS
@@ -277,12 +276,17 @@ def _slots(st: engine.Structure) -> dict[str, engine.Slot]:
     return {s.name: s for s in engine.layout(st)}
 
 
+# The columns of a slot depend on the structure alone: built once (read-only,
+# shared by every call; sensitivity() is called in loops, e.g. by lincov).
+@functools.lru_cache(maxsize=1024)
 def _unit_columns(slot: engine.Slot, n_p: int) -> np.ndarray:
     D = np.zeros((n_p, slot.size))
     D[slot.start + np.arange(slot.size), np.arange(slot.size)] = 1.0
+    D.setflags(write=False)
     return D
 
 
+@functools.lru_cache(maxsize=256)
 def _symmetric_columns(slot: engine.Slot, n_p: int) -> np.ndarray:
     # column (j, k): dI = (E_jk + E_kj)/2, so J D is the symmetric gradient
     D = np.zeros((n_p, 9))
@@ -290,25 +294,44 @@ def _symmetric_columns(slot: engine.Slot, n_p: int) -> np.ndarray:
         for k in range(3):
             D[slot.start + 3 * j + k, 3 * j + k] += 0.5
             D[slot.start + 3 * k + j, 3 * j + k] += 0.5
+    D.setflags(write=False)
     return D
 
 
-@functools.cache
-def _log_map() -> ca.Function:
-    """d(axis, angle)/dδθ of R(δθ) = A exp([δθ]x) B at δθ = 0 (A B the nominal
-    rotation): the engine's axis-angle parameters of the maneuver's rotation."""
-    d = ca.SX.sym("dtheta", 3)
-    A = ca.SX.sym("A", 3, 3)
-    B = ca.SX.sym("B", 3, 3)
-    R = A @ (ca.SX.eye(3) + pf.skew(d)) @ B  # exp to first order: exact first derivatives
-    w = pf.vee(R)  # sin(angle) axis
-    s = ca.norm_2(w)
-    angle = ca.atan2(s, (ca.trace(R) - 1) / 2)
-    axis = w / s
-    y = ca.vertcat(axis, angle)
-    J = ca.substitute(ca.jacobian(y, d), d, ca.DM.zeros(3))
-    y0 = ca.substitute(y, d, ca.DM.zeros(3))
-    return ca.Function("rotation_log_jacobian", [A, B], [y0, J], ["A", "B"], ["axis_angle", "J"])
+#: [e_j]x, j = 0, 1, 2: the generators of rotations (the derivatives of exp([δθ]x)).
+_GENERATORS = np.array(
+    [
+        [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+        [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]],
+        [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
+    ]
+)
+
+
+def _log_jacobian(A: np.ndarray, B: np.ndarray) -> tuple[float, np.ndarray]:
+    """The angle of R0 = A B and d(axis, angle)/dδθ (4 x 3) of R(δθ) =
+    A exp([δθ]x) B at δθ = 0: the engine's axis-angle parameters of the
+    maneuver's rotation.  Exact first derivatives of axis = w/|w|, angle =
+    atan2(|w|, (tr R - 1)/2), w = vee(R), by the chain rule (dR_j = A [e_j]x B)."""
+    R = A @ B
+    w = _vee(R)
+    s, c = math.sqrt(float(w @ w)), (float(np.trace(R)) - 1.0) / 2.0
+    if s == 0.0:  # a null or half turn: no axis (the caller refuses it by its angle)
+        return math.atan2(s, c), np.full((4, 3), np.nan)
+    dR = A @ _GENERATORS @ B  # (j, 3, 3)
+    dw = _vee(dR)  # (3, j)
+    ds, dc = (w @ dw) / s, np.trace(dR, axis1=1, axis2=2) / 2.0
+    J = np.empty((4, 3))
+    J[0:3] = dw / s - np.outer(w, ds) / s**2
+    J[3] = (c * ds - s * dc) / (s**2 + c**2)
+    return math.atan2(s, c), J
+
+
+def _vee(W: np.ndarray) -> np.ndarray:
+    """:func:`docking.profiles.vee` on numpy, over the last two axes (the
+    components first): sin(angle) axis of a rotation."""
+    W = W.reshape(-1, 9)
+    return 0.5 * (W[:, [7, 2, 3]] - W[:, [5, 6, 1]]).T.squeeze()
 
 
 #: Below this angle (or this close to a half turn) the axis of C(T) C(0)^T is
@@ -325,9 +348,7 @@ def _rotation_columns(key: str, sc: Scenario, st: engine.Structure, L, n_p: int)
     explicit_CT = la is not None and la.relative_attitude is not None
     if key == "rendezvous.attitude":
         s = L["C"]
-        for j in range(3):
-            dC = pf_skew_np(np.eye(3)[j]) @ C0
-            D[s.start : s.stop, j] = dC.reshape(9)
+        D[s.start : s.stop, :] = (_GENERATORS @ C0).reshape(3, 9).T
     moving = st.maneuver and st.rotation != "none"
     if key == "rendezvous.attitude" and not (moving and explicit_CT):
         return D  # C(T) follows C(0) (or does not matter): the axis and angle stay
@@ -336,12 +357,10 @@ def _rotation_columns(key: str, sc: Scenario, st: engine.Structure, L, n_p: int)
     # B = I with δθ -> -δθ; latch.relative_attitude: R(δθ) = exp([δθ]x) CT C0^T.
     R0 = CT @ C0.T
     if key == "rendezvous.attitude":
-        y0, J = _log_map()(R0, np.eye(3))
-        J = -np.asarray(J)
+        angle, J = _log_jacobian(R0, np.eye(3))
+        J = -J
     else:
-        y0, J = _log_map()(np.eye(3), R0)
-        J = np.asarray(J)
-    angle = float(np.asarray(y0)[3, 0])
+        angle, J = _log_jacobian(np.eye(3), R0)
     if not _ANGLE_TOL < angle < np.pi - _ANGLE_TOL:
         raise InputError(
             key,
@@ -639,24 +658,16 @@ def _nominal_integrator(st: engine.Structure) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=32)
-def _variational_function(
-    st: engine.Structure,
-    outputs: tuple[Output, ...],
-    nz: int,
-    active: tuple[int, ...],
-    cols: tuple[int, ...],
-    wnz: tuple[int, ...],
-    rtol: float,
-) -> ca.Function:
-    """(p0, D) -> (y, dy/dz) at z = 0 of y = the outputs at p = p0 + D z, by the
-    variational equations at the sensitivity tolerance ``rtol`` (MX;
-    ``st.samples`` must be 2).  y, and the closed forms' Jacobians after the
-    integrator, are evaluated at the nominal state integrated at the
-    scenario's tolerance ``st.rtol``, as the engine does; only S = dx/dz
-    comes from the run at ``rtol``."""
+def _closed_forms(
+    st: engine.Structure, outputs: tuple[Output, ...]
+) -> tuple[ca.Function, ca.Function, tuple[int, ...], tuple[int, ...]]:
+    """The closed forms before and after the integrator with their Jacobians:
+    ``pre(p) -> (x0; P), d(x0; P)/dp`` and ``post(p, P, xs) -> y, dy/dp,
+    dy/dP, dy/dxs``; and the entries of x(T) the outputs read, with those
+    entries closed under the right-hand side's dependence (the state rows that
+    need sensitivities)."""
     sp = engine.split(st)
-    n_p, nx, nd = engine.size(st), _state_size(st), len(cols)
-    # The closed forms before and after the integrator and their Jacobians, in
+    nx = _state_size(st)
     # SX: one flat graph with common subexpressions shared (a small C file;
     # CasADi's MX Jacobians of the generated functions made 3 MB of it).  The
     # MX sparsity of d(x0, P)/dp masks the SX one: V_s is declared without
@@ -682,7 +693,31 @@ def _variational_function(
         [yy, ca.jacobian(yy, pp), ca.jacobian(yy, PP), ca.jacobian(yy, xx)],
         {"cse": True},
     )
+    # Only the entries of x(T) that the outputs read, and those they depend
+    # on, need sensitivities (e.g. not the CMC velocity's for the loads and rates).
+    JX_T = np.array(ca.DM(post_fn.sparsity_out(3), 1))[:, nx:] != 0
+    needed = tuple(int(r) for r in np.flatnonzero(JX_T.any(axis=0)))
+    return pre_fn, post_fn, needed, _state_rows(st, needed)
 
+
+@functools.lru_cache(maxsize=32)
+def _variational_function(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+    wnz: tuple[int, ...],
+    rtol: float,
+) -> ca.Function:
+    """(p0, D) -> (y, dy/dz) at z = 0 of y = the outputs at p = p0 + D z, by the
+    variational equations at the sensitivity tolerance ``rtol`` (MX;
+    ``st.samples`` must be 2).  y, and the closed forms' Jacobians after the
+    integrator, are evaluated at the nominal state integrated at the
+    scenario's tolerance ``st.rtol``, as the engine does; only S = dx/dz
+    comes from the run at ``rtol``."""
+    n_p, nx, nd = engine.size(st), _state_size(st), len(cols)
+    pre_fn, post_fn, _, rows = _closed_forms(st, outputs)
     p0 = ca.MX.sym("p0", n_p)
     D = ca.MX.sym("D", n_p, nz)
     v, Jpre = pre_fn(p0)
@@ -690,10 +725,6 @@ def _variational_function(
     W = ca.mtimes(Jpre, D)  # d(x0, P)/dz
     Wd = W[:, list(cols)] if nd else ca.MX(nx + P.numel(), 0)
     Wa = Wd[[nx + i for i in active], :] if active else ca.MX(0, nd)
-    # Only the entries of x(T) that the outputs read, and those they depend
-    # on, need S (e.g. not the CMC velocity's for the loads and rates).
-    JX_T = np.array(ca.DM(post_fn.sparsity_out(3), 1))[:, nx:] != 0
-    rows = _state_rows(st, tuple(int(r) for r in np.flatnonzero(JX_T.any(axis=0))))
     if nd and rows:
         integ = _variational_integrator(st, active, nd, wnz, rtol, rows)
         S0 = Wd[list(rows), :]
