@@ -13,10 +13,12 @@ profiles, two attitude controllers, 201 samples, rtol 1e-10, a loaded latch):
    against one warm ``simulate()`` of the same scenario object (compiled
    engine, 201 samples, rtol 1e-10): target <= 5x.  Both are whole public
    calls: the Jacobian's time includes validating the scenario, packing p,
-   the input tangents (the rotation's logarithm), the compiled variational
+   the input tangents (the rotation's logarithm), the compiled adjoint
    function (closed forms and their Jacobians, the nominal integration at
-   rtol 1e-10, the integration of state and sensitivities at the sensitivity
-   tolerance) and the unpacking into ``sens[output][input]``; simulate()'s
+   rtol 1e-10 with its dense output on the adjoint's grid, the right-hand
+   side's Jacobian on it, the adjoint equations backward with their error
+   estimate, checked against the sensitivity tolerance) and the unpacking
+   into ``sens[output][input]``; simulate()'s
    includes packing, the engine and the result objects.  The Jacobian's
    absolute time, the CPU-time ratio, the VM (no C compiler) time, the build
    and compile time and the library size of its compiled function, and the
@@ -63,6 +65,8 @@ NAME = "sensitivity"
 RESULTS = SENSITIVITY
 
 OUTPUTS = ["contact.impulse", "contact.torque", "latch.impulse", "latch.torque", "maneuver.Omega_T"]
+#: The compiled function the benchmark's Jacobian runs (its library is recorded).
+LIBRARY = "docking_sensitivity_adjoint"
 WRT = [
     "main.mass",
     "rendezvous.mass",
@@ -103,11 +107,11 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     sens = sn.sensitivity(sc, OUTPUTS, WRT, compiled=False)
     first_vm = time.perf_counter() - t0
     t_jac_vm = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
-    before = _library("docking_sensitivity_variational")[0]
+    before = _library(LIBRARY)[0]
     t0 = time.perf_counter()
     sn.sensitivity(sc, OUTPUTS, WRT, compiled=True)  # C generated, compiled (once), loaded
     build = time.perf_counter() - t0
-    lib, lib_size = _library("docking_sensitivity_variational")
+    lib, lib_size = _library(LIBRARY)
     compiled_now = lib != before  # else build_and_compile_s is only loading the library
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
     rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
@@ -141,10 +145,13 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
             sensitivity_rtol=sn.sensitivity_rtol(sc),
             scenario_rtol=tight,
             jacobian_cpu_ms_at_scenario_rtol=cpu_tight * 1e3,
-            method="variational equations (state and dx/dz integrated together by the "
-            "scenario's erk at the sensitivity tolerance, the right-hand side's Jacobian "
-            "once per stage; the values from the state at the scenario's rtol), closed "
-            "forms differentiated in SX; no finite differences",
+            method="adjoint equations (one direction per entry of x(T) the outputs read: "
+            "3) by the classical Runge-Kutta method backward on a fixed grid (96 "
+            "intervals at rtol 1e-7), the right-hand side's Jacobian on the nominal "
+            "state's dense output, Richardson error estimate checked against the "
+            "sensitivity tolerance (else the forward variational equations); the "
+            "values from the state at the scenario's rtol; closed forms differentiated "
+            "in SX; no finite differences",
         )
     ]
     dd = dict(d, dispersions=DISPERSIONS)

@@ -4,29 +4,42 @@
 whole docking as one CasADi function of a flat parameter vector p) with
 CasADi's algorithmic differentiation: through the generated closed forms of
 contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver
-(Eqs. 11-22) by its forward sensitivity (variational) equations, integrated
-with the state by the scenario's own integrator and step budget.  No finite
-differences are involved.  With a maneuver, the engine is cut at its
-integrator (:func:`docking.engine.split`) and the Jacobian is assembled by the
-chain rule around it; ``compiled=True`` code-generates and compiles that
-function once (about 0.5 MB of C), keyed by the structure, the outputs, the
-inputs' slots and the sensitivity tolerance, and keeps it on disk like the
-engine.
+(Eqs. 11-22) by its sensitivity equations, adjoint or forward (variational).
+No finite differences are involved.  With a maneuver, the engine is cut at
+its integrator (:func:`docking.engine.split`) and the Jacobian is assembled by
+the chain rule around it:
+
+- where the outputs read fewer entries of x(T) than there are input
+  directions (M's rate at T: 3 entries, against 18 directions on the
+  benchmark), by the adjoint equations L' = -A^T L, one column per entry read,
+  on a fixed grid: the right-hand side's AD Jacobian [A B] on the nominal
+  state at 2K + 1 points, the classical Runge-Kutta method backward on K
+  intervals, Richardson extrapolation against K/2 and K/4 intervals, whose
+  difference is the error estimate;
+- else, or where that estimate exceeds ``rtol`` in some column, by the
+  forward variational equations S' = A S + B W, integrated with the state by
+  the scenario's own integrator and step budget under error control.
+
+``compiled=True`` code-generates and compiles each of these functions once
+(libraries of about 0.5 MB), keyed by the structure, the outputs, the inputs' slots
+and the sensitivity tolerance, and keeps it on disk like the engine.
 
 Sensitivity tolerance.  As CVODES does with its separate sensitivity
 tolerances, the sensitivity equations have their own relative tolerance
 ``rtol`` (default :data:`SENSITIVITY_RTOL`, or ``maneuver.rtol`` when that is
-looser; the absolute tolerance scales with it as the state's does).  The
-nominal outputs ``values`` are the engine's: the state is integrated at the
-scenario's ``maneuver.rtol`` as in :func:`docking.simulate`, and the closed
-forms after the integrator and their Jacobians are evaluated on it.  Only
-S = dx/dz, the state's sensitivity, comes from a second run of the state and
-S together at ``rtol``, S inside the error control (the run's steps scale
-about as rtol^(-1/5)).  The derivatives are the exact derivatives of the
-sensitivity equations, solved to that tolerance; README "Sensitivities and
-linear covariance" gives their measured accuracy.  With ``method = "cvodes"``
-the derivative is CVODES's own at the scenario's tolerances and ``rtol`` is
-only checked.
+looser).  The nominal outputs ``values`` are the engine's: the state is
+integrated at the scenario's ``maneuver.rtol`` as in :func:`docking.simulate`,
+and the closed forms after the integrator and their Jacobians are evaluated on
+it.  Only the state's sensitivity comes from the sensitivity equations at
+``rtol``: the adjoint's grid has K = 96 (rtol/1e-7)^(-1/4) intervals (the
+method's order) and its error estimate must be within ``rtol`` of every
+column's largest entry; the forward run integrates the state and S together
+at ``rtol`` (absolute tolerance scaled as the state's), S inside the error
+control (its steps scale about as rtol^(-1/5)).  The derivatives are the exact
+derivatives of the sensitivity equations, solved to that tolerance; README
+"Sensitivities and linear covariance" gives their measured accuracy.  With
+``method = "cvodes"`` the derivative is CVODES's own at the scenario's
+tolerances and ``rtol`` is only checked.
 
 Inputs are dotted scenario keys (:data:`INPUTS`), outputs dotted keys of
 ``simulate(...).to_dict()`` with a fixed shape (:data:`OUTPUTS`).  The map from
@@ -647,14 +660,16 @@ def _state_rows(st: engine.Structure, needed: tuple[int, ...]) -> tuple[int, ...
 
 
 @functools.lru_cache(maxsize=32)
-def _nominal_integrator(st: engine.Structure) -> ca.Function:
+def _nominal_integrator(st: engine.Structure, intervals: int = 1) -> ca.Function:
     """The engine's integrator (its right-hand side, method and options) on the
-    grid {0, 1}: the nominal state at T at the scenario's own tolerance."""
+    grid j/intervals, j = 0..intervals: the nominal state at the scenario's own
+    tolerance (erk's steps do not depend on the grid: x(T) is the engine's)."""
     sp = engine.split(st)
     nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
     tau, x, P = ca.SX.sym("tau"), ca.SX.sym("x", nx), ca.SX.sym("P", nP)
     dae = {"t": tau, "x": x, "p": P, "ode": sp.ode(tau, x, P)}
-    return ca.integrator("maneuver", st.method, dae, 0.0, [0.0, 1.0], sp.options)
+    grid = np.linspace(0.0, 1.0, intervals + 1).tolist()
+    return ca.integrator("maneuver", st.method, dae, 0.0, grid, sp.options)
 
 
 @functools.lru_cache(maxsize=32)
@@ -751,22 +766,227 @@ def _variational_function(
     )
 
 
-def _call(fn: ca.Function, p0: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(y, J) of the variational function through a zero-copy buffer
-    (column-major: J comes back transposed in row-major memory)."""
-    y = np.empty(fn.numel_out(0))
-    Jt = np.empty((fn.size2_out(1), fn.size1_out(1)))
+# The adjoint on a fixed grid.  Where the outputs read fewer entries of x(T)
+# (k: 3 for M's rate, the benchmark's) than there are input directions (18),
+# the adjoint is cheaper: L' = -A^T L with L(T) = e_i, one column per entry
+# read, and dx_i(T)/dz = L(0)^T S(0) + (int_0^1 B^T L dtau)^T W.  The
+# right-hand side's Jacobian [A B] is evaluated on the nominal state at the
+# 2K + 1 points tau = j/(2K), from the dense output of the engine's integrator
+# (its steps do not depend on the grid), and the linear adjoint equations are
+# integrated backward by the classical Runge-Kutta method on the K intervals
+# (its middle stages share their point; the Jacobian depends on tau alone).
+# Richardson: the same on K/2 and K/4 intervals (every other point, every
+# fourth) gives the extrapolations R = (16 G_K - G_K/2)/15 and R' = (16 G_K/2 -
+# G_K/4)/15; the result is R, with the error estimate E = |R - R'|/31 (the
+# next term of the error, h^5), as an embedded Runge-Kutta pair propagates its
+# higher order.  sensitivity() takes it only where E <= rtol |G| column by
+# column, else it integrates the forward variational equations under error
+# control.  (On the benchmark: 193 evaluations of [A B], against 73 steps of 6
+# stages for the forward run, and 3 directions instead of 18.  Integrating the
+# state backward with L instead is unstable for a damped, controlled maneuver,
+# and CasADi's taped adjoint of erk, a vector-Jacobian product per stage, cost
+# as much as the forward run.)
+
+#: Adjoint intervals K at the default sensitivity tolerance; K grows as
+#: rtol^(-1/4), the order of the method.
+_ADJOINT_INTERVALS = 96
+
+
+@functools.lru_cache(maxsize=64)
+def _needed(st: engine.Structure, outputs: tuple[Output, ...]) -> tuple[int, ...]:
+    """The entries of x(T) the outputs read (the sparsity of the engine's
+    post-integrator graph: no derivative is built)."""
+    sp, nx = engine.split(st), _state_size(st)
+    xs = sp.post.index_in("xs")
+    read = np.zeros(2 * nx, dtype=bool)
+    for o in outputs:
+        pattern = np.array(ca.DM(sp.post.sparsity_jac(xs, sp.post.index_out(o.engine_name)), 1))
+        if o.last_column:
+            pattern = pattern[-o.size :]
+        read |= pattern.any(axis=0) != 0
+    return tuple(int(r) for r in np.flatnonzero(read[nx:]))
+
+
+def _adjoint_applies(st: engine.Structure, outputs: tuple[Output, ...], nd: int) -> bool:
+    """Whether the adjoint is the cheaper: fewer entries of x(T) read than directions."""
+    needed = _needed(st, outputs)
+    return bool(nd and needed and len(needed) < nd)
+
+
+def _adjoint_intervals(rtol: float) -> int:
+    k = math.ceil(_ADJOINT_INTERVALS * (SENSITIVITY_RTOL / rtol) ** 0.25)
+    return k + (-k) % 4
+
+
+@functools.lru_cache(maxsize=32)
+def _coefficients(
+    st: engine.Structure, active: tuple[int, ...], rows: tuple[int, ...]
+) -> ca.Function:
+    """(tau, x_R, P) -> [A B] = d f_R / d(x_R, P_active), the state's entries
+    ``rows`` (closed under the right-hand side's dependence): one SX Jacobian."""
+    sp = engine.split(st)
+    nx, nP = sp.ode.size1_in(1), sp.ode.size1_in(2)
+    tau, xr, P = ca.SX.sym("tau"), ca.SX.sym("x", len(rows)), ca.SX.sym("P", nP)
+    x = ca.SX.zeros(nx)
+    for k, r in enumerate(rows):
+        x[r] = xr[k]  # the other entries do not reach these rows' right-hand side
+    f = sp.ode(tau, x, P)[list(rows)]
+    AB = ca.jacobian(f, ca.vertcat(xr, P[list(active)]))
+    return ca.Function(
+        "docking_adjoint_coefficients",
+        [tau, xr, P],
+        [AB],
+        ["tau", "x", "P"],
+        ["AB"],
+        {"cse": True},
+    )
+
+
+def _adjoint_step(sparsity: ca.Sparsity, nr: int, k: int) -> ca.Function:
+    """One backward step of length h of the classical Runge-Kutta method for
+    dL/ds = A^T L, dQ/ds = B^T L (s = 1 - tau), from [A B] at the start, the
+    middle and the end of the step: (L, Q, M0, M1, M2, h) -> (L, Q)."""
+    na = sparsity.size2() - nr
+    L, Q, h = ca.SX.sym("L", nr, k), ca.SX.sym("Q", na, k), ca.SX.sym("h")
+    M = [ca.SX.sym(f"M{j}", sparsity) for j in range(3)]
+
+    def rate(Mj, Lj):
+        return ca.mtimes(Mj.T, Lj)  # (A^T L; B^T L)
+
+    k1 = rate(M[0], L)
+    k2 = rate(M[1], L + h / 2 * k1[:nr, :])
+    k3 = rate(M[1], L + h / 2 * k2[:nr, :])
+    k4 = rate(M[2], L + h * k3[:nr, :])
+    inc = h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function(
+        "adjoint_step", [L, Q, *M, h], [L + inc[:nr, :], Q + inc[nr:, :]], {"cse": True}
+    )
+
+
+@functools.lru_cache(maxsize=32)
+def _adjoint_function(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+    K: int,
+) -> ca.Function | None:
+    """(p0, D) -> (y, dy/dz, G, E) as :func:`_variational_function`, by the
+    adjoint on the fixed grid of K intervals (above): G = d x_needed(T)/dz
+    over the columns ``cols`` (extrapolated) and E its error estimate, both
+    k x nd.  None where the forward equations are not dearer (as many
+    directions as entries read)."""
+    n_p, nx, nd = engine.size(st), _state_size(st), len(cols)
+    if not _adjoint_applies(st, outputs, nd):
+        return None
+    pre_fn, post_fn, _, _ = _closed_forms(st, outputs)
+    needed = _needed(st, outputs)
+    rows = _state_rows(st, needed)
+    k, nr, na = len(needed), len(rows), len(active)
+    p0 = ca.MX.sym("p0", n_p)
+    D = ca.MX.sym("D", n_p, nz)
+    v, Jpre = pre_fn(p0)
+    x0, P = v[:nx], v[nx:]
+    W = ca.mtimes(Jpre, D)  # d(x0, P)/dz
+    Wd = W[:, list(cols)]
+    S0, Wa = Wd[list(rows), :], Wd[[nx + i for i in active], :]
+    xg = _nominal_integrator(st, 2 * K)(x0=x0, p=P)["xf"]  # the engine's state at j/(2K)
+    y, Jp, JP, JX = post_fn(p0, P, ca.horzcat(xg[:, 0], xg[:, 2 * K]))
+    J = ca.mtimes(Jp, D) + ca.mtimes(JP, W[nx:, :]) + ca.mtimes(JX[:, :nx], W[:nx, :])
+    coef = _coefficients(st, active, rows)
+    sp_ab = coef.sparsity_out(0)
+    # [A B] at tau = 1 - j/(2K), j = 0..2K (backward in time, so that the
+    # points of the steps are regular slices and the C code stays small)
+    back = list(range(2 * K, -1, -1))
+    taus = ca.DM(np.linspace(1.0, 0.0, 2 * K + 1)).T
+    AB = coef.map(2 * K + 1)(taus, xg[list(rows), back], ca.repmat(P, 1, 2 * K + 1))
+    w = sp_ab.size2()
+    ABv = ca.reshape(AB, nr * w, 2 * K + 1)  # one column per point
+
+    def blocks(start, step, n):  # [A B] at the points start + step m, m < n, side by side
+        return ca.reshape(ABv[:, ca.Slice(start, start + step * (n - 1) + 1, step)], nr, w * n)
+
+    L0 = np.zeros((nr, k))
+    L0[[rows.index(r) for r in needed], np.arange(k)] = 1.0
+    G = []
+    for step in (1, 2, 4):  # K intervals, K/2 (every other point), K/4
+        n = K // step
+        Ls, Qs = _adjoint_step(sp_ab, nr, k).mapaccum("adjoint_steps", n, 2)(
+            ca.DM(L0),
+            ca.DM.zeros(na, k),
+            blocks(0, 2 * step, n),
+            blocks(step, 2 * step, n),
+            blocks(2 * step, 2 * step, n),
+            ca.DM.ones(1, n) * (step / K),
+        )
+        L, Q = Ls[:, (n - 1) * k :], Qs[:, (n - 1) * k :]
+        G.append(ca.mtimes(L.T, S0) + ca.mtimes(Q.T, Wa))  # d x_needed(T)/dz, k x nd
+    R = [G[j] + (G[j] - G[j + 1]) / 15 for j in range(2)]
+    Gx, E = R[0], ca.fabs(R[0] - R[1]) / 31
+    cols_to_z = np.zeros((nd, nz))
+    cols_to_z[np.arange(nd), list(cols)] = 1.0
+    J = J + ca.mtimes(ca.mtimes(JX[:, [nx + r for r in needed]], Gx), ca.DM(cols_to_z))
+    return ca.Function(
+        "docking_sensitivity_adjoint",
+        [p0, D],
+        [ca.densify(y), ca.densify(J), ca.densify(Gx), ca.densify(E)],
+        ["p0", "D"],
+        ["y", "J", "G", "E"],
+    )
+
+
+def _adjoint_accurate(G: np.ndarray, E: np.ndarray, rtol: float) -> bool:
+    """Whether the adjoint's error estimate is within ``rtol`` of every column."""
+    return bool(np.all(E.max(axis=0) <= rtol * np.abs(G).max(axis=0)))
+
+
+@functools.lru_cache(maxsize=32)
+def _compiled_adjoint(
+    st: engine.Structure,
+    outputs: tuple[Output, ...],
+    nz: int,
+    active: tuple[int, ...],
+    cols: tuple[int, ...],
+    K: int,
+    build: bool,
+):
+    if st.method == "cvodes" or not _adjoint_applies(st, outputs, len(cols)):
+        return None
+    fn, ok = cc.compile_keyed(
+        "docking_sensitivity_adjoint",
+        [
+            repr(st),
+            repr(outputs),
+            str(nz),
+            repr(active),
+            repr(cols),
+            str(K),
+            engine.sources_digest(("sensitivities.py",)),
+        ],
+        lambda: _adjoint_function(st, outputs, nz, active, cols, K),
+        flags=engine.FLAGS,
+        build=build,
+    )
+    return fn if ok else None
+
+
+def _call(fn: ca.Function, p0: np.ndarray, D: np.ndarray) -> list[np.ndarray]:
+    """The outputs (y, J, ...) of a sensitivity function, as 2-D arrays,
+    through a zero-copy buffer (column-major: each comes back transposed in
+    row-major memory)."""
     p0 = np.ascontiguousarray(p0, dtype=float)
     Dt = np.ascontiguousarray(np.asarray(D, dtype=float).T)
+    res = [np.empty((fn.size2_out(j), fn.size1_out(j))) for j in range(fn.n_out())]
     buf, trigger = fn.buffer()
     buf.set_arg(0, memoryview(p0))
     buf.set_arg(1, memoryview(Dt.reshape(-1)))
-    buf.set_res(0, memoryview(y))
-    buf.set_res(1, memoryview(Jt.reshape(-1)))
+    for j, r in enumerate(res):
+        buf.set_res(j, memoryview(r.reshape(-1)))
     trigger()
     if buf.ret() != 0:
         raise RuntimeError("sensitivity: the integrator failed (step limit or step size underflow)")
-    return y, Jt.T
+    return [r.T for r in res]
 
 
 @functools.lru_cache(maxsize=32)
@@ -911,12 +1131,23 @@ def sensitivity(
         # (CVODES has its own staggered sensitivities, with Newton iterations on
         # the state's Jacobian alone: its generic derivative is used as it stands.)
         active, cols, wnz = _directions(st, D)
-        fn = None
+        y = J = fn = None
+        K = _adjoint_intervals(tol)
         if compiled:
-            fn = _compiled_variational(st, outs, nz, active, cols, wnz, tol, compiled is True)
+            fn = _compiled_adjoint(st, outs, nz, active, cols, K, compiled is True)
         if fn is None:
-            fn = _variational_function(st, outs, nz, active, cols, wnz, tol)
-        y, J = _call(fn, p0, D)
+            fn = _adjoint_function(st, outs, nz, active, cols, K)
+        if fn is not None:
+            y, J, G, E = _call(fn, p0, D)
+            if not _adjoint_accurate(G, E, tol):
+                y = J = None  # the grid is too coarse for this maneuver: error control
+        if J is None:
+            fn = None
+            if compiled:
+                fn = _compiled_variational(st, outs, nz, active, cols, wnz, tol, compiled is True)
+            if fn is None:
+                fn = _variational_function(st, outs, nz, active, cols, wnz, tol)
+            y, J = _call(fn, p0, D)
     else:
         fn = None
         if compiled:

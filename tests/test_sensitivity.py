@@ -264,8 +264,9 @@ def test_engine_cut_at_its_integrator_is_the_engine():
 
 
 def test_variational_jacobian_matches_casadi_generic_derivative():
-    """The variational equations (sensitivity()) against CasADi's own forward
-    derivative of the whole engine graph, integrator node included: two AD paths."""
+    """The sensitivity equations of sensitivity() (the adjoint here: 7 entries of
+    x(T) read, 8 input directions) against CasADi's own forward derivative of the
+    whole engine graph, integrator node included: two AD paths."""
     sc = Scenario.from_dict(_random_dict(11, "constant-velocity", "constant-rate"))
     st = _end_structure(sc)
     outs = ["latch.torque", "maneuver.Omega_T", "maneuver.theta_T", "contact.impulse"]
@@ -284,6 +285,26 @@ def test_variational_jacobian_matches_casadi_generic_derivative():
             want = (J @ t.D).reshape(desc.shape + t.shape)
             got = sens[o][k]
             assert np.max(np.abs(got - want)) <= 1e-8 * max(np.max(np.abs(want)), 1e-300), (o, k)
+
+
+def test_adjoint_grid_too_coarse_falls_back_to_forward_equations(monkeypatch):
+    """Two formulations of the maneuver's derivative: the adjoint on a fixed grid
+    (where fewer entries of x(T) are read than there are input directions) and
+    the forward variational equations under error control.  On a grid too
+    coarse (4 intervals instead of 96) the adjoint's Richardson estimate exceeds
+    the tolerance and the forward equations answer instead: both results agree
+    within 2 rtol of every block's largest entry."""
+    sc = Scenario.from_dict(_random_dict(2024, "constant-velocity", "constant-rate"))
+    outs = ["maneuver.Omega_T", "latch.torque", "contact.impulse"]
+    wrt = sn.input_keys(sc)
+    adjoint = sn.sensitivity(sc, outs, wrt, compiled=False)
+    monkeypatch.setattr(sn, "_ADJOINT_INTERVALS", 4)
+    forward = sn.sensitivity(sc, outs, wrt, compiled=False)
+    for o in outs:
+        for k in wrt:
+            a, b = adjoint[o][k], forward[o][k]
+            bound = 2 * adjoint.rtol * max(np.max(np.abs(b)), 1e-300)
+            assert np.max(np.abs(a - b)) <= bound, (o, k)
 
 
 def test_symmetric_inertia_gradient():
@@ -336,8 +357,8 @@ def test_missing_phase_raises():
 def test_sensitivity_tolerance_keeps_values_and_bounds_the_derivatives():
     """At the default sensitivity tolerance (README: "Sensitivities"), the values
     are the engine's at maneuver.rtol and every block is within 2 rtol of its
-    largest entry of the run at the scenario's own tolerance (measured: <= 0.7
-    rtol on random scenarios, 0.03 rtol on the benchmark)."""
+    largest entry of the run at the scenario's own tolerance (measured: <= 0.01
+    rtol on random scenarios, 0.32 rtol on the benchmark)."""
     sc = Scenario.from_dict(_random_dict(5, "constant-velocity", "constant-rate"))
     tol = sn.sensitivity_rtol(sc)
     assert tol == sn.SENSITIVITY_RTOL > sc.maneuver.rtol
