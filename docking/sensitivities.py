@@ -21,8 +21,8 @@ the chain rule around it:
   the scenario's own integrator and step budget under error control.
 
 ``compiled=True`` code-generates and compiles each of these functions once
-(libraries of about 0.5 MB), keyed by the structure, the outputs, the inputs' slots
-and the sensitivity tolerance, and keeps it on disk like the engine.
+(libraries of about 0.5 MB), keyed by the structure, the outputs, the inputs'
+slots and the sensitivity tolerance, and keeps them on disk like the engine.
 
 Sensitivity tolerance.  As CVODES does with its separate sensitivity
 tolerances, the sensitivity equations have their own relative tolerance
