@@ -328,7 +328,11 @@ def _kernel_ok(c, kind: str):
     tr = c[0] + c[4] + c[8]
     d = o.where(tr > 0, tr, np.nan)
     s = o.where(d < 2.0**-900, 2.0**600, 1.0)  # as in _inertia_flags
-    r = 1.0 / (d * s)
+    # 1 / (d s), spelled so that casadi keeps one division and nine multiplies
+    # (it rewrites x * (1 / y) as x / y): 2 (d s) is exact, so the quotient is
+    # the same number, and u is bit for bit the numpy check's (an overflow of
+    # 2 (d s) gives r = 0, which fails the test: the numpy check then decides)
+    r = 2.0 / ((d * s) * 2.0)
     u = [(ck * s) * r for ck in c]
     pd = o.both(tr > 0, _positive_definite(u, -PD_TOL, o))
     triangle = _positive_definite([-x for x in u], 0.5 * (1 + 1e-9), o)

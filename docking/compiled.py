@@ -198,6 +198,11 @@ def mapped(
 #: operations in the same order per case, so the numbers are the VM's.
 LANES = 4
 
+#: Independent sums of the finiteness test (x * 0 is NaN just for NaN and inf):
+#: one running sum would chain every input and output through the FP adder's
+#: latency; four break the chain, and a NaN anywhere still makes the total NaN.
+_LANE_SUMS = 4
+
 _LANE_STATEMENT = re.compile(r"^a(\d+)=(.*);$")
 _LANE_INPUT = re.compile(r"^a(\d+)=arg\[(\d+)\]\? arg\[\2\]\[(\d+)\] : 0;$")
 _LANE_OUTPUT = re.compile(r"^if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=a(\d+);$")
@@ -232,9 +237,19 @@ static inline double casadi_fmin(double x, double y) {{ return (x <= y || y != y
 
 
 _V = r"a(\d+)"
+#: A literal as casadi's code generator writes one inside an expression.
+_C = r"(-?\d+\.\d*(?:e[-+]?\d+)?)"
 #: casadi's SX statements (right-hand sides) and their vector forms.
 _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
     (re.compile(rf"^\({_V}([-+*/])a(\d+)\)$"), lambda x, op, y: f"a{x} {op} a{y}"),
+    (
+        re.compile(rf"^\({_C}([-+*/]){_V}\)$"),
+        lambda c, op, x: f"(V){{{c}, {c}, {c}, {c}}} {op} a{x}",
+    ),
+    (
+        re.compile(rf"^\({_V}([-+*/]){_C}\)$"),
+        lambda x, op, c: f"a{x} {op} (V){{{c}, {c}, {c}, {c}}}",
+    ),
     (re.compile(rf"^\({_V}(<|<=|==|!=)a(\d+)\)$"), lambda x, op, y: f"TRUTH(a{x} {op} a{y})"),
     (
         re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$"),
@@ -318,6 +333,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             raise UnsupportedFunction(f"{fn.name()}: sparse output {k}")
     names: set[str] = set()
     lines: list[str] = []
+    tested: list[str] = []  # the values summed into the finiteness test, in order
     loop = "for (l = 0; l < W; l++) "
     for raw in body.strip().splitlines():
         line = raw.strip()
@@ -328,18 +344,22 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             var, port, j = m.groups()
             # a non-finite input flags its case as a non-finite output does (x * 0
             # is NaN just for NaN and inf): a caller need not scan the inputs first
+            z = f"z{len(tested) % _LANE_SUMS}"
+            tested.append(var)
             if vector:
                 lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
                 lines.append(f"a{var} = (V){{{lanes_}}};")
-                lines.append(f"z += a{var} * ZERO;")
+                lines.append(f"{z} += a{var} * ZERO;")
             else:
                 lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
-                lines.append(f"{loop}z[l] += a{var}[l] * 0.;")
+                lines.append(f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         if m := _LANE_OUTPUT.match(line):
             port, j, var = m.groups()
             lines.append(f"{loop}out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
-            lines.append(f"z += a{var} * ZERO;" if vector else f"{loop}z[l] += a{var}[l] * 0.;")
+            z = f"z{len(tested) % _LANE_SUMS}"
+            tested.append(var)
+            lines.append(f"{z} += a{var} * ZERO;" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         m = _LANE_STATEMENT.match(line)
         if m is None:
@@ -371,7 +391,16 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             if vector
             else f"  double {', '.join(f'{v}[W]' for v in sorted(names))};"
         ),
-        zdecl="V z = ZERO;" if vector else "double z[W] = {0};",
+        zdecl=(
+            f"V {', '.join(f'z{k} = ZERO' for k in range(_LANE_SUMS))}, z;"
+            if vector
+            else f"double {', '.join(f'z{k}[W] = {{0}}' for k in range(_LANE_SUMS))}, z[W];"
+        ),
+        zsum=(
+            f"z = {' + '.join(f'z{k}' for k in range(_LANE_SUMS))};"
+            if vector
+            else f"{loop}z[l] = {' + '.join(f'z{k}[l]' for k in range(_LANE_SUMS))};"
+        ),
         body="\n".join(f"  {x}" for x in lines),
         name=name,
     )
@@ -393,6 +422,7 @@ static inline __attribute__((always_inline)) long long block(
   ${zdecl}
 ${decl}
 ${body}
+  ${zsum}
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
   return -1;
 }
@@ -404,10 +434,19 @@ __attribute__((target_clones("avx2", "default")))
 long long ${name}(long long n, const double* const* in, const long long* st,
     double* const* out, const long long* ost) {
   long long i, bad = -1, whole = n - n % W;
-  for (i = 0; i < whole; i += W) {
-    long long b = block(in, st, out, ost, i);
-    if (b >= 0 && bad < 0) bad = b;
-  }
+  int k0, dense = 1;
+  for (k0 = 0; k0 < ${n_in}; k0++) dense &= st[k0] == size_in[k0];
+  for (k0 = 0; k0 < ${n_out}; k0++) dense &= ost[k0] == size_out[k0];
+  if (dense)  /* every port n cases, packed: the strides are compile-time constants */
+    for (i = 0; i < whole; i += W) {
+      long long b = block(in, size_in, out, size_out, i);
+      if (b >= 0 && bad < 0) bad = b;
+    }
+  else
+    for (i = 0; i < whole; i += W) {
+      long long b = block(in, st, out, ost, i);
+      if (b >= 0 && bad < 0) bad = b;
+    }
   if (whole < n) {  /* the last cases, padded with copies of the last one */
     double tin[${total_in} * W], tout[${total_out} * W];
     const double* tp[${n_in}];

@@ -135,19 +135,23 @@ def test_lane_kernel_is_the_vm_bit_for_bit(vector):
         ca.logic_and(a <= c, b != y) + ca.logic_or(a == b, ca.logic_not(c < 0)),
         -(a * a) + 1e-300 * b,
         ca.if_else(y > 0, a, np.nan),
+        2.0 * a - c,  # casadi's "(2.*a)": a literal inside the expression
     ]
     fn = ca.Function("lane_probe", [x, y], [ca.vertcat(*outs[:3]), ca.vertcat(*outs[3:])])
     source = cc.lane_source(fn, "probe", vector=vector)
     assert ("for (l = 0; l < W; l++) a" in source) != vector  # no per-lane fallback
-    kernel = cc.lane_kernel(f"lane_probe_{vector}", ["test"], lambda: fn, vector=vector)
+    kernel = cc.lane_kernel(f"lane_probe_{vector}", [fn.serialize()], lambda: fn, vector=vector)
     assert kernel is not None  # a compiler is there in the test environment
     rng = np.random.default_rng(2)
     n = 4 * 50 + 3
     xs = rng.choice([-2.0, -1.0, -0.0, 0.0, 0.5, 1.0, np.nan, np.inf], (n, 3))
-    for y0 in (0.75, -1.0):
-        o1, o2 = np.empty((n, 3)), np.empty((n, 3))
-        first = kernel(n, [xs, np.array([y0])], [o1, o2])
-        want = [np.asarray(m) for m in fn.map(n)(xs.T, y0)]
+    ys = rng.choice([-1.0, 0.75, -0.0, np.nan], n)
+    # y broadcast (strides read at run time), or one per case (every port packed:
+    # the kernel's loop with compile-time strides)
+    for y0 in (np.array([0.75]), np.array([-1.0]), ys):
+        o1, o2 = np.empty((n, 3)), np.empty((n, 4))
+        first = kernel(n, [xs, y0], [o1, o2])
+        want = [np.asarray(m) for m in fn.map(n)(xs.T, y0 if y0.size == n else y0[0])]
         np.testing.assert_array_equal(o1, want[0].T)
         np.testing.assert_array_equal(o2, want[1].T)
         assert np.array_equal(np.signbit(o1), np.signbit(want[0].T))
