@@ -282,8 +282,24 @@ _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
 ]
 
 
-def _vector_rhs(rhs: str, what: str) -> str:
-    """One right-hand side of casadi's SX code in the vector form."""
+_LOGIC = re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$")
+_NOT = re.compile(rf"^\(!{_V}\)$")
+#: Right-hand sides whose value is 1.0 or 0.0 (a truth value) in every lane.
+_TRUTH_VALUED = re.compile(rf"^\((?:{_V}(?:<|<=|==|!=|&&|\|\|)a\d+|!a\d+)\)$")
+_SELECT = re.compile(rf"^\({_V}\?a(\d+):0\)$")
+
+
+def _vector_rhs(rhs: str, what: str, truths: set[str] | frozenset[str] = frozenset()) -> str:
+    """One right-hand side of casadi's SX code in the vector form.
+
+    ``truths`` are the variables that hold a truth value (1.0 or 0.0) at this
+    point: logic on them is done on the bits (1.0 & 1.0 is 1.0, 1.0 & 0.0 is
+    0.0), one operation instead of two tests and two masks."""
+    if (m := _LOGIC.match(rhs)) and m.group(1) in truths and m.group(3) in truths:
+        x, op, y = m.groups()
+        return f"(V)((M)a{x} {op[0]} (M)a{y})"
+    if (m := _NOT.match(rhs)) and m.group(1) in truths:
+        return f"(V)((M)a{m.group(1)} ^ ONE_BITS)"
     for pattern, form in _VECTOR_FORMS:
         if m := pattern.match(rhs):
             return form(*m.groups())
@@ -334,6 +350,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
     names: set[str] = set()
     lines: list[str] = []
     tested: list[str] = []  # the values summed into the finiteness test, in order
+    truths: set[str] = set()  # the variables holding a truth value (1.0 or 0.0) now
     loop = "for (l = 0; l < W; l++) "
     for raw in body.strip().splitlines():
         line = raw.strip()
@@ -346,6 +363,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             # is NaN just for NaN and inf): a caller need not scan the inputs first
             z = f"z{len(tested) % _LANE_SUMS}"
             tested.append(var)
+            truths.discard(var)
             if vector:
                 lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
                 lines.append(f"a{var} = (V){{{lanes_}}};")
@@ -367,11 +385,23 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
         words = set(re.findall(r"\b[A-Za-z_]\w*", m.group(2)))
         if not all(_LANE_VAR.fullmatch(x) or x in _LANE_WORDS for x in words):
             raise UnsupportedFunction(f"{fn.name()}: unsupported operation in {line!r}")
+        var, rhs = m.groups()
         if vector:
-            lines.append(f"a{m.group(1)} = {_vector_rhs(m.group(2), fn.name())};")
+            lines.append(f"a{var} = {_vector_rhs(rhs, fn.name(), truths)};")
         else:
-            rhs = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", m.group(2))
-            lines.append(f"{loop}a{m.group(1)}[l] = {rhs};")
+            rhs_ = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", rhs)
+            lines.append(f"{loop}a{var}[l] = {rhs_};")
+        # straight-line code: a variable holds what it was last given
+        sel = _SELECT.match(rhs)
+        if (
+            _TRUTH_VALUED.match(rhs)
+            or (sel is not None and sel.group(2) in truths)
+            or rhs in ("0.", "1.")
+            or (rhs.startswith("a") and rhs[1:] in truths)
+        ):
+            truths.add(var)
+        else:
+            truths.discard(var)
     n_in, n_out = len(sizes_in), len(sizes_out)
     return _LANE_TEMPLATE.substitute(
         function=fn.name(),
@@ -429,7 +459,11 @@ ${body}
 
 /* SIMD variants chosen at load time where the toolchain supports it */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#if __GNUC__ >= 11  /* x86-64-v4 (AVX-512): 32 vector registers, fewer spills */
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#else
 __attribute__((target_clones("avx2", "default")))
+#endif
 #endif
 long long ${name}(long long n, const double* const* in, const long long* st,
     double* const* out, const long long* ost) {
