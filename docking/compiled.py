@@ -459,11 +459,7 @@ ${body}
 
 /* SIMD variants chosen at load time where the toolchain supports it */
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
-#if __GNUC__ >= 11  /* x86-64-v4 (AVX-512): 32 vector registers, fewer spills */
-__attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
-#else
 __attribute__((target_clones("avx2", "default")))
-#endif
 #endif
 long long ${name}(long long n, const double* const* in, const long long* st,
     double* const* out, const long long* ost) {
