@@ -82,8 +82,11 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
         x = numpy_solve(A, b)
         got = np.concatenate([res.V0, res.v0, res.Omega0, res.omega0], axis=1)
         agree = float(np.max(np.abs(got - x) / np.max(np.abs(x), axis=1, keepdims=True)))
-        t_np = best_time(lambda model=model: numpy_solve(*assemble(d, model)), max(2, repeat // 2))
-        t_api = best_time(api, repeat)
+        # best of k on both sides: a 15 ms call under load is often disturbed, so
+        # it gets more tries; the 0.6 s baseline at least three (a disturbed
+        # baseline would flatter the ratio)
+        t_np = best_time(lambda model=model: numpy_solve(*assemble(d, model)), max(3, repeat // 2))
+        t_api = best_time(api, 4 * repeat)
         out.append(
             figure(
                 f"contact() {model}, N = {n}, incl. Vehicle validation: x numpy",
