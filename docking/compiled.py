@@ -322,7 +322,9 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = T
     With ``vector`` (and LANES = 4) every operation is written on GCC vector
     types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
     a statement outside that small grammar falls back to per-lane loops, which
-    the compiler may or may not vectorise.
+    the compiler may or may not vectorise.  When every port holds ``n`` packed
+    cases (the usual batch) the loop runs a copy of the block whose strides are
+    compile-time constants; any other layout, a copy that reads them.
     """
     if vector and lanes == 4:
         try:
@@ -397,7 +399,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             _TRUTH_VALUED.match(rhs)
             or (sel is not None and sel.group(2) in truths)
             or rhs in ("0.", "1.")
-            or (rhs.startswith("a") and rhs[1:] in truths)
+            or ((copy := _LANE_VAR.fullmatch(rhs)) is not None and copy.group(1) in truths)
         ):
             truths.add(var)
         else:
