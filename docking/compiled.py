@@ -322,9 +322,9 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = T
     With ``vector`` (and LANES = 4) every operation is written on GCC vector
     types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
     a statement outside that small grammar falls back to per-lane loops, which
-    the compiler may or may not vectorise.  When every port holds ``n`` packed
-    cases (the usual batch) the loop runs a copy of the block whose strides are
-    compile-time constants; any other layout, a copy that reads them.
+    the compiler may or may not vectorise.  When every input holds ``n`` packed
+    cases (the usual batch) the loop runs a copy of the block whose input
+    strides are compile-time constants; any other layout, a copy that reads them.
     """
     if vector and lanes == 4:
         try:
@@ -468,10 +468,9 @@ long long ${name}(long long n, const double* const* in, const long long* st,
   long long i, bad = -1, whole = n - n % W;
   int k0, dense = 1;
   for (k0 = 0; k0 < ${n_in}; k0++) dense &= st[k0] == size_in[k0];
-  for (k0 = 0; k0 < ${n_out}; k0++) dense &= ost[k0] == size_out[k0];
-  if (dense)  /* every port n cases, packed: the strides are compile-time constants */
+  if (dense)  /* every input n cases, packed: its strides are compile-time constants */
     for (i = 0; i < whole; i += W) {
-      long long b = block(in, size_in, out, size_out, i);
+      long long b = block(in, size_in, out, ost, i);
       if (b >= 0 && bad < 0) bad = b;
     }
   else
