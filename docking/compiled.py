@@ -198,6 +198,11 @@ def mapped(
 #: operations in the same order per case, so the numbers are the VM's.
 LANES = 4
 
+#: Independent sums of the finiteness test (x * 0 is NaN just for NaN and inf):
+#: one running sum would chain every input and output through the FP adder's
+#: latency; four break the chain, and a NaN anywhere still makes the total NaN.
+_LANE_SUMS = 4
+
 _LANE_STATEMENT = re.compile(r"^a(\d+)=(.*);$")
 _LANE_INPUT = re.compile(r"^a(\d+)=arg\[(\d+)\]\? arg\[\2\]\[(\d+)\] : 0;$")
 _LANE_OUTPUT = re.compile(r"^if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=a(\d+);$")
@@ -232,9 +237,19 @@ static inline double casadi_fmin(double x, double y) {{ return (x <= y || y != y
 
 
 _V = r"a(\d+)"
+#: A literal as casadi's code generator writes one inside an expression.
+_C = r"(-?\d+\.\d*(?:e[-+]?\d+)?)"
 #: casadi's SX statements (right-hand sides) and their vector forms.
 _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
     (re.compile(rf"^\({_V}([-+*/])a(\d+)\)$"), lambda x, op, y: f"a{x} {op} a{y}"),
+    (
+        re.compile(rf"^\({_C}([-+*/]){_V}\)$"),
+        lambda c, op, x: f"(V){{{c}, {c}, {c}, {c}}} {op} a{x}",
+    ),
+    (
+        re.compile(rf"^\({_V}([-+*/]){_C}\)$"),
+        lambda x, op, c: f"a{x} {op} (V){{{c}, {c}, {c}, {c}}}",
+    ),
     (re.compile(rf"^\({_V}(<|<=|==|!=)a(\d+)\)$"), lambda x, op, y: f"TRUTH(a{x} {op} a{y})"),
     (
         re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$"),
@@ -267,8 +282,24 @@ _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
 ]
 
 
-def _vector_rhs(rhs: str, what: str) -> str:
-    """One right-hand side of casadi's SX code in the vector form."""
+_LOGIC = re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$")
+_NOT = re.compile(rf"^\(!{_V}\)$")
+#: Right-hand sides whose value is 1.0 or 0.0 (a truth value) in every lane.
+_TRUTH_VALUED = re.compile(rf"^\((?:{_V}(?:<|<=|==|!=|&&|\|\|)a\d+|!a\d+)\)$")
+_SELECT = re.compile(rf"^\({_V}\?a(\d+):0\)$")
+
+
+def _vector_rhs(rhs: str, what: str, truths: set[str] | frozenset[str] = frozenset()) -> str:
+    """One right-hand side of casadi's SX code in the vector form.
+
+    ``truths`` are the variables that hold a truth value (1.0 or 0.0) at this
+    point: logic on them is done on the bits (1.0 & 1.0 is 1.0, 1.0 & 0.0 is
+    0.0), one operation instead of two tests and two masks."""
+    if (m := _LOGIC.match(rhs)) and m.group(1) in truths and m.group(3) in truths:
+        x, op, y = m.groups()
+        return f"(V)((M)a{x} {op[0]} (M)a{y})"
+    if (m := _NOT.match(rhs)) and m.group(1) in truths:
+        return f"(V)((M)a{m.group(1)} ^ ONE_BITS)"
     for pattern, form in _VECTOR_FORMS:
         if m := pattern.match(rhs):
             return form(*m.groups())
@@ -291,7 +322,9 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = T
     With ``vector`` (and LANES = 4) every operation is written on GCC vector
     types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
     a statement outside that small grammar falls back to per-lane loops, which
-    the compiler may or may not vectorise.
+    the compiler may or may not vectorise.  When every input holds ``n`` packed
+    cases (the usual batch) the loop runs a copy of the block whose input
+    strides are compile-time constants; any other layout, a copy that reads them.
     """
     if vector and lanes == 4:
         try:
@@ -318,6 +351,8 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             raise UnsupportedFunction(f"{fn.name()}: sparse output {k}")
     names: set[str] = set()
     lines: list[str] = []
+    tested: list[str] = []  # the values summed into the finiteness test, in order
+    truths: set[str] = set()  # the variables holding a truth value (1.0 or 0.0) now
     loop = "for (l = 0; l < W; l++) "
     for raw in body.strip().splitlines():
         line = raw.strip()
@@ -328,18 +363,23 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             var, port, j = m.groups()
             # a non-finite input flags its case as a non-finite output does (x * 0
             # is NaN just for NaN and inf): a caller need not scan the inputs first
+            z = f"z{len(tested) % _LANE_SUMS}"
+            tested.append(var)
+            truths.discard(var)
             if vector:
                 lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
                 lines.append(f"a{var} = (V){{{lanes_}}};")
-                lines.append(f"z += a{var} * ZERO;")
+                lines.append(f"{z} += a{var} * ZERO;")
             else:
                 lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
-                lines.append(f"{loop}z[l] += a{var}[l] * 0.;")
+                lines.append(f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         if m := _LANE_OUTPUT.match(line):
             port, j, var = m.groups()
             lines.append(f"{loop}out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
-            lines.append(f"z += a{var} * ZERO;" if vector else f"{loop}z[l] += a{var}[l] * 0.;")
+            z = f"z{len(tested) % _LANE_SUMS}"
+            tested.append(var)
+            lines.append(f"{z} += a{var} * ZERO;" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         m = _LANE_STATEMENT.match(line)
         if m is None:
@@ -347,11 +387,23 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
         words = set(re.findall(r"\b[A-Za-z_]\w*", m.group(2)))
         if not all(_LANE_VAR.fullmatch(x) or x in _LANE_WORDS for x in words):
             raise UnsupportedFunction(f"{fn.name()}: unsupported operation in {line!r}")
+        var, rhs = m.groups()
         if vector:
-            lines.append(f"a{m.group(1)} = {_vector_rhs(m.group(2), fn.name())};")
+            lines.append(f"a{var} = {_vector_rhs(rhs, fn.name(), truths)};")
         else:
-            rhs = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", m.group(2))
-            lines.append(f"{loop}a{m.group(1)}[l] = {rhs};")
+            rhs_ = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", rhs)
+            lines.append(f"{loop}a{var}[l] = {rhs_};")
+        # straight-line code: a variable holds what it was last given
+        sel = _SELECT.match(rhs)
+        if (
+            _TRUTH_VALUED.match(rhs)
+            or (sel is not None and sel.group(2) in truths)
+            or rhs in ("0.", "1.")
+            or ((copy := _LANE_VAR.fullmatch(rhs)) is not None and copy.group(1) in truths)
+        ):
+            truths.add(var)
+        else:
+            truths.discard(var)
     n_in, n_out = len(sizes_in), len(sizes_out)
     return _LANE_TEMPLATE.substitute(
         function=fn.name(),
@@ -371,7 +423,16 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             if vector
             else f"  double {', '.join(f'{v}[W]' for v in sorted(names))};"
         ),
-        zdecl="V z = ZERO;" if vector else "double z[W] = {0};",
+        zdecl=(
+            f"V {', '.join(f'z{k} = ZERO' for k in range(_LANE_SUMS))}, z;"
+            if vector
+            else f"double {', '.join(f'z{k}[W] = {{0}}' for k in range(_LANE_SUMS))}, z[W];"
+        ),
+        zsum=(
+            f"z = {' + '.join(f'z{k}' for k in range(_LANE_SUMS))};"
+            if vector
+            else f"{loop}z[l] = {' + '.join(f'z{k}[l]' for k in range(_LANE_SUMS))};"
+        ),
         body="\n".join(f"  {x}" for x in lines),
         name=name,
     )
@@ -393,6 +454,7 @@ static inline __attribute__((always_inline)) long long block(
   ${zdecl}
 ${decl}
 ${body}
+  ${zsum}
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
   return -1;
 }
@@ -404,10 +466,18 @@ __attribute__((target_clones("avx2", "default")))
 long long ${name}(long long n, const double* const* in, const long long* st,
     double* const* out, const long long* ost) {
   long long i, bad = -1, whole = n - n % W;
-  for (i = 0; i < whole; i += W) {
-    long long b = block(in, st, out, ost, i);
-    if (b >= 0 && bad < 0) bad = b;
-  }
+  int k0, dense = 1;
+  for (k0 = 0; k0 < ${n_in}; k0++) dense &= st[k0] == size_in[k0];
+  if (dense)  /* every input n cases, packed: its strides are compile-time constants */
+    for (i = 0; i < whole; i += W) {
+      long long b = block(in, size_in, out, ost, i);
+      if (b >= 0 && bad < 0) bad = b;
+    }
+  else
+    for (i = 0; i < whole; i += W) {
+      long long b = block(in, st, out, ost, i);
+      if (b >= 0 && bad < 0) bad = b;
+    }
   if (whole < n) {  /* the last cases, padded with copies of the last one */
     double tin[${total_in} * W], tout[${total_out} * W];
     const double* tp[${n_in}];
