@@ -16,6 +16,13 @@ import sys
 import warnings
 from pathlib import Path
 
+if "numpy" not in sys.modules:  # the command line is the process (not an embedding)
+    # One BLAS thread unless the environment says otherwise: the commands'
+    # linear algebra is 3x3 to 20,000 x 10, where OpenBLAS's thread pool only
+    # costs (it is started at numpy's import, 40 ms of a cold start, and its
+    # threads spin against a sweep's workers); the benchmarks run so too.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import click
 
 from docking import _paths

@@ -502,6 +502,28 @@ def _derived(t: ca.SX, s: ca.SX, C: ca.SX, rho: ca.SX) -> list[ca.SX]:
     return [s, sdot, row_major(C), q, qdot, qddot, nu, nudot]
 
 
+def _derived_fixed_axis(
+    t: ca.SX, s: ca.SX, C: ca.SX, rho: ca.SX, axis: ca.SX, phi: ca.SX
+) -> list[ca.SX]:
+    """:func:`_derived` of a rotation about a fixed unit axis k, C(t) = R(k, φ(t)) C(0):
+    Ċ = φ̇ [k]x C, so ν = φ̇ k and ν̇ = φ̈ k, and with p = C ρ (constant in
+    rendezvous axes) q = s - p, q̇' = ṡ - ν x p, q̈' = s̈ - ν̇ x p - ν x (ν x p).
+    The same quantities as the chain rule through the nine direction cosines
+    gives, at a fraction of its operations (only the scalar φ(t) and s(t) are
+    differentiated)."""
+    sdot = ca.jacobian(s, t)
+    sddot = ca.jacobian(sdot, t)
+    phidot = ca.jacobian(phi, t)
+    nu = phidot * axis
+    nudot = ca.jacobian(phidot, t) * axis
+    arm = C @ rho
+    w = ca.cross(nu, arm)
+    q = s - arm
+    qdot = sdot - w
+    qddot = sddot - ca.cross(nudot, arm) - ca.cross(nu, w)
+    return [s, sdot, row_major(C), q, qdot, qddot, nu, nudot]
+
+
 def _sx_vector(value, name: str, t: ca.SX) -> ca.SX:
     try:
         e = ca.SX(value)
@@ -716,6 +738,7 @@ def _motion_function(translation, rotation) -> ca.Function:
         s = _sx_vector(
             _call_user(translation, t, "maneuver.translation"), "maneuver.translation", t
         )
+    phi = None  # the angle about the fixed axis, when the rotation is one
     if nr is not None:
         inner = extra.get("rotation_points", ca.SX(0, 1))
         phis = [0] + [inner[j] for j in range(nr - 1)] + [p[_P_ANGLE]]
@@ -727,9 +750,14 @@ def _motion_function(translation, rotation) -> ca.Function:
             R1 = rodrigues(p[_P_AXIS], p[_P_ANGLE] * blend(rotation, tau))
             R2 = rodrigues(p[_P_NU0_AXIS], p[_P_NU0_RATE] * h)
             C = R1 @ R2 @ from_row_major(p[_P_C0])
+        else:
+            phi = p[_P_ANGLE] * blend(rotation, tau)
     else:
         C = _sx_matrix(_call_user(rotation, t, "maneuver.rotation"), "maneuver.rotation", t)
-    outs = _derived(t, s, C, p[_P_RHO])
+    if phi is None:
+        outs = _derived(t, s, C, p[_P_RHO])
+    else:
+        outs = _derived_fixed_axis(t, s, C, p[_P_RHO], p[_P_AXIS], phi)
     c = ca.SX.sym("c", 0)
     return ca.Function("motion", [t, p, c], outs, ["t", "p", "c"], [o[0] for o in OUTPUTS])
 

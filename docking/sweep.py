@@ -1008,7 +1008,9 @@ def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[st
     out = {}
     for name in outputs:
         a = np.asarray(columns[name], dtype=float)
-        row = {f"p{p:g}": float(np.percentile(a, p)) for p in PERCENTILES}
+        # one partition for every percentile (the same values as one call each)
+        values = np.percentile(a, PERCENTILES)
+        row = {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, values, strict=True)}
         row["max"] = float(np.max(a))
         out[name] = row
     return out
