@@ -449,7 +449,14 @@ _END = ("Omega", "attitude", "rotation_vector", "VC", "C", "q", "qdot_rel", "nu"
 
 
 @functools.cache
-def _build(st: Structure, outputs: tuple[str, ...] | None = None) -> ca.Function:
+def _build(
+    st: Structure, outputs: tuple[str, ...] | None = None, unrolled: bool = False
+) -> ca.Function:
+    """The engine's graph (only ``outputs``, if given).  ``unrolled``: the
+    sampled outputs as one call per sample instead of one mapped call (for C
+    code generation: a map copies P into a column per sample, a tenth of the
+    samples' cost; the VM and the derivatives keep the compact map).  The same
+    operations either way, so the same numbers."""
     L = layout(st)
     p = ca.MX.sym("p", L[-1].stop)
     x = {s.name: p[s.start : s.stop] for s in L}
@@ -496,7 +503,8 @@ def _build(st: Structure, outputs: tuple[str, ...] | None = None) -> ca.Function
         names = [k for k in SAMPLED if outputs is None or f"maneuver_{k}" in outputs]
         if names:
             sampled_fn = _restricted(model.per_sample, names, "maneuver_sampled")
-            sampled = sampled_fn.map(st.samples, "serial").call({"tau": grid, "x": xs, "P": P})
+            how = "unroll" if unrolled else "serial"
+            sampled = sampled_fn.map(st.samples, how).call({"tau": grid, "x": xs, "P": P})
             for name in names:
                 outs[f"maneuver_{name}"] = sampled[name]
         end = _restricted(model.per_sample, _END, "maneuver_end").call(
@@ -699,7 +707,7 @@ def _function(
     fn, ok = cc.compile_keyed(
         "docking_engine",
         [*_cache_key(st), repr(outputs)],
-        lambda: _build(st, outputs),
+        lambda: _build(st, outputs, True),
         compiler=compiler,
         flags=FLAGS,
         build=compiled is True,

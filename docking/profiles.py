@@ -13,7 +13,12 @@ M, both in main axes (NOTATION.md):
 Then q(t) = s(t) - C(t) ρ, and every other prescribed quantity follows exactly
 by CasADi's algorithmic differentiation with respect to the time symbol:
 q̇' = dq/dt and q̈' = d²q/dt² (rates as seen in main axes, Eqs. 21-22),
-[ν]x = Ċ Cᵀ and ν̇ = dν/dt.
+[ν]x = Ċ Cᵀ and ν̇ = dν/dt.  A rotation about a fixed unit axis k, C(t) =
+R(k, φ(t)) C(0) (the built-in and Bézier rotations), has Ċ = φ̇ [k]x C: there
+only φ(t) and s(t) are differentiated, ν = φ̇ k, ν̇ = φ̈ k, q̇' = ṡ - ν x Cρ and
+q̈' = s̈ - ν̇ x Cρ - ν x (ν x Cρ): the same quantities, in a fraction of the
+operations of the chain rule through the nine direction cosines (which the
+integrator's right-hand side and every output sample evaluate).
 
 Profiles (τ = t/T):
 

@@ -164,6 +164,36 @@ def test_user_functions_are_differentiated_exactly():
         assert np.abs(x["qddot_rel"] - qdd).max() < 1e-14
 
 
+@pytest.mark.parametrize("rotation", ["minimum-jerk", "constant-rate"])
+def test_fixed_axis_rates_equal_the_chain_rule_through_the_direction_cosines(rotation):
+    # A built-in rotation takes nu = phidot k, nudot = phiddot k and q', q'' from
+    # phi(t) and s(t) alone; the same C(t) and s(t) given as user functions go
+    # through AD of the nine direction cosines (Cdot C^T = [nu]x).  Both agree.
+    from docking.profiles import blend, rodrigues
+
+    rng = np.random.default_rng(11)
+    kw = _case(rng, "minimum-jerk", rotation)
+    T, s0, sT, C0 = kw["duration"], kw["main_point"], kw["port_position"], kw["attitude"]
+    axis, angle = axis_angle(kw["relative_attitude"] @ C0.T)
+
+    def path(t):
+        return ca.DM(s0) + ca.DM(sT - s0) * blend("minimum-jerk", t / T)
+
+    def attitude(t):
+        return rodrigues(ca.DM(axis), angle * blend(rotation, t / T)) @ ca.DM(C0)
+
+    closed = motion(**kw)
+    user = {**kw, "translation": path, "rotation": attitude}
+    del user["port_position"], user["relative_attitude"]
+    chain = motion(**user)
+    assert closed.key is not None and chain.key is None
+    for t in np.linspace(0, T, 9):
+        a, b = closed.at(t), chain.at(t)
+        for name in ("s", "sdot", "C", "q", "qdot_rel", "qddot_rel", "nu", "nudot"):
+            scale = max(1.0, np.abs(b[name]).max())
+            assert np.abs(a[name] - b[name]).max() < 1e-13 * scale, (name, t)
+
+
 def test_user_port_path_must_start_at_the_contact_point():
     s0 = np.array([1.0, -2.0, 0.0])
     with pytest.raises(InputError) as err:
