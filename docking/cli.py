@@ -579,14 +579,17 @@ def main(argv: list[str] | None = None) -> int:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
     if argv is None:
-        if code == EXIT_INTERRUPTED:
-            # Interpreter exit joins the process pool's manager thread, which can
-            # wait forever on the workers just stopped: the outputs are already
-            # discarded, so leave now.
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
-        sys.exit(code)
+        # The command is done: its files are written and closed (or discarded),
+        # its workers joined (or stopped).  Leave without the interpreter's
+        # teardown of numpy, casadi and pyarrow, 30-60 ms of a short command's
+        # wall time; and after an interrupt the teardown would join the process
+        # pool's manager thread, which can wait forever on the workers just stopped.
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe: nothing more to say
+                pass
+        os._exit(code)
     return code
 
 
