@@ -320,6 +320,18 @@ def blend(kind: str, tau):
     raise ValueError(f"unknown profile {kind!r}")
 
 
+def _blend_rates(kind: str, tau) -> tuple:
+    """f'(τ) and f''(τ) of :func:`blend` (derivatives in τ), differentiated by hand."""
+    if kind in ("constant-velocity", "constant-rate"):
+        return 1, 0
+    if kind == "minimum-jerk":
+        u = 1 - tau
+        return 30 * (tau * tau) * (u * u), 60 * tau * u * (1 - 2 * tau)
+    if kind == "none":
+        return 0, 0
+    raise ValueError(f"no closed-form rates for the profile {kind!r}")
+
+
 def skew(w) -> ca.SX:
     """[w]x, the cross-product matrix (SX)."""
     return ca.vertcat(
@@ -508,19 +520,32 @@ def _derived(t: ca.SX, s: ca.SX, C: ca.SX, rho: ca.SX) -> list[ca.SX]:
 
 
 def _derived_fixed_axis(
-    t: ca.SX, s: ca.SX, C: ca.SX, rho: ca.SX, axis: ca.SX, phi: ca.SX
+    t: ca.SX,
+    s: ca.SX,
+    C: ca.SX,
+    rho: ca.SX,
+    axis: ca.SX,
+    phi: ca.SX,
+    s_rates: tuple | None = None,
+    phi_rates: tuple | None = None,
 ) -> list[ca.SX]:
     """:func:`_derived` of a rotation about a fixed unit axis k, C(t) = R(k, φ(t)) C(0):
     Ċ = φ̇ [k]x C, so ν = φ̇ k and ν̇ = φ̈ k, and with p = C ρ (constant in
     rendezvous axes) q = s - p, q̇' = ṡ - ν x p, q̈' = s̈ - ν̇ x p - ν x (ν x p).
     The same quantities as the chain rule through the nine direction cosines
-    gives, at a fraction of its operations (only the scalar φ(t) and s(t) are
-    differentiated)."""
-    sdot = ca.jacobian(s, t)
-    sddot = ca.jacobian(sdot, t)
-    phidot = ca.jacobian(phi, t)
-    nu = phidot * axis
-    nudot = ca.jacobian(phidot, t) * axis
+    gives, at a fraction of its operations: only s(t) and the scalar φ(t) are
+    differentiated, by AD, or given by ``s_rates`` = (ṡ, s̈) and ``phi_rates`` =
+    (φ̇, φ̈) (the built-in blends, differentiated by hand: AD through τ = t/T
+    divides by T at every step)."""
+    if s_rates is None:
+        sdot = ca.jacobian(s, t)
+        s_rates = (sdot, ca.jacobian(sdot, t))
+    if phi_rates is None:
+        phidot = ca.jacobian(phi, t)
+        phi_rates = (phidot, ca.jacobian(phidot, t))
+    sdot, sddot = s_rates
+    nu = phi_rates[0] * axis
+    nudot = phi_rates[1] * axis
     arm = C @ rho
     w = ca.cross(nu, arm)
     q = s - arm
@@ -723,8 +748,11 @@ def _motion_function(translation, rotation) -> ca.Function:
     t = ca.SX.sym("t")
     p = ca.SX.sym("p", n_params(translation, rotation))
     tau = t / p[_P_T]
+    rate = 1 / p[_P_T]  # dτ/dt
+    closed = ("constant-velocity", "constant-rate", "minimum-jerk", "none")
     # Start-rate term of "from-contact": h(0) = h(T) = h'(T) = 0, h'(0) = 1.
     h = t * (1 - tau) ** 2
+    s_rates = phi_rates = None  # (first, second) time derivatives, when closed-form
     extra = {}
     k = N_PARAMS
     for name, size, _, _ in parameters(translation, rotation)[len(PARAMETERS) :]:
@@ -737,6 +765,10 @@ def _motion_function(translation, rotation) -> ca.Function:
         s = sum(b * P for b, P in zip(bernstein(nt, tau), pts, strict=True))
     elif isinstance(translation, str):
         s = p[_P_S0] + (p[_P_ST] - p[_P_S0]) * blend(translation, tau)
+        if translation in closed:
+            d1, d2 = _blend_rates(translation, tau)
+            span = p[_P_ST] - p[_P_S0]
+            s_rates = (span * (d1 * rate), span * (d2 * (rate * rate)))
         if translation == FROM_CONTACT:
             s = s + p[_P_SDOT0] * h
     else:
@@ -757,12 +789,14 @@ def _motion_function(translation, rotation) -> ca.Function:
             C = R1 @ R2 @ from_row_major(p[_P_C0])
         else:
             phi = p[_P_ANGLE] * blend(rotation, tau)
+            d1, d2 = _blend_rates(rotation, tau)
+            phi_rates = (p[_P_ANGLE] * (d1 * rate), p[_P_ANGLE] * (d2 * (rate * rate)))
     else:
         C = _sx_matrix(_call_user(rotation, t, "maneuver.rotation"), "maneuver.rotation", t)
     if phi is None:
         outs = _derived(t, s, C, p[_P_RHO])
     else:
-        outs = _derived_fixed_axis(t, s, C, p[_P_RHO], p[_P_AXIS], phi)
+        outs = _derived_fixed_axis(t, s, C, p[_P_RHO], p[_P_AXIS], phi, s_rates, phi_rates)
     c = ca.SX.sym("c", 0)
     return ca.Function("motion", [t, p, c], outs, ["t", "p", "c"], [o[0] for o in OUTPUTS])
 

@@ -73,16 +73,19 @@ def test_table_and_errors():
 
 
 def test_table_shows_round_off_as_zero():
-    # idss-3d ends at rest relative to M: its latch torque is round-off of the
-    # momenta (~1e-14 N m s against a contact impulse of ~800 N s), so the
-    # table prints 0 and no elasticity of it, as the run summary does; the
-    # contact impulse keeps its numbers.
-    sens = sn.sensitivity("idss-3d", ["latch.torque", "contact.impulse"], ["rendezvous.mass"])
+    # torque-free-capture ends at rest relative to M: its latch torque is
+    # round-off of the momenta (~1e-14 N m s against a contact impulse of
+    # ~800 N s), so the table prints 0 and no elasticity of it, as the run
+    # summary does; the contact impulse keeps its numbers.  (idss-3d ends at
+    # rest too, but its minimum-jerk rates are closed-form and exactly zero at
+    # T, so its latch torque is exactly 0, not round-off.)
+    scenario = "torque-free-capture"
+    sens = sn.sensitivity(scenario, ["latch.torque", "contact.impulse"], ["rendezvous.mass"])
     raw = sens.values["latch.torque"]
     assert 0 < np.abs(raw).max() < 1e-9 * np.linalg.norm(sens.values["contact.impulse"])
     assert np.isfinite(sens.elasticity("latch.torque", "rendezvous.mass")).any()
     p = docking(
-        "sensitivity", "idss-3d", "--output", "latch.torque,contact.impulse",
+        "sensitivity", scenario, "--output", "latch.torque,contact.impulse",
         "--wrt", "rendezvous.mass",
     )  # fmt: skip
     assert p.returncode == 0, p.stderr

@@ -198,15 +198,19 @@ def test_idss_torque_with_limits():
     # 201 samples and degree 7, is in the README.
     limits = {"stroke": 0.32, "rate": 0.0025}
     r = optimize(_idss(21), "torque-l2", degree=4, limits=limits)
-    # The comparison table shows round-off as 0, by the run summary's rule: the
-    # baseline ends at rest relative to M, so its latch impulse (~1e-14 N s
-    # against a contact impulse of N s) is round-off of the momenta.
-    base = simulate(r.baseline_scenario)
-    raw = float(np.linalg.norm(base.latch.impulse))
-    assert 0 < raw < 1e-9 * float(np.linalg.norm(base.contact.impulse))
+    # The comparison table shows round-off as 0, by the run summary's rule:
+    # both maneuvers end at rest relative to M, so their latch impulses are
+    # round-off of the momenta (the optimised one, ~1e-8 N s against a contact
+    # impulse of 800 N s; the baseline's minimum-jerk rates are closed-form and
+    # exactly zero at T, so its latch impulse is exactly 0).
+    base, opt = simulate(r.baseline_scenario), simulate(r.scenario)
+    scale = 1e-9 * float(np.linalg.norm(base.contact.impulse))
+    assert float(np.linalg.norm(base.latch.impulse)) < scale
+    assert 0 < float(np.linalg.norm(opt.latch.impulse)) < scale
     # columns: label (32), unit (10), baseline (13), optimised (13), change
     rows = {ln[:32].strip(): (ln[44:57], ln[58:71], ln[71:]) for ln in comparison(r).splitlines()}
     assert float(rows["latch impulse |I_L|"][0]) == 0.0
+    assert float(rows["latch impulse |I_L|"][1]) == 0.0
     assert rows["latch impulse |I_L|"][2].strip() == ""  # no % change of round-off
     torque = rows["peak mechanism torque |n_M|"]
     assert float(torque[0]) > 0 and torque[2].strip().endswith("%")

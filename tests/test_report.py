@@ -141,10 +141,13 @@ def test_json_round_trips_through_meta_scenario(name):
 
 # ------------------------------------------------------------------ round-off
 def test_roundoff_prints_as_zero_and_the_json_keeps_it(capsys):
-    res = simulate("idss-3d")  # the latch carries no load: I_L is round-off
+    # The latch carries no load: I_L is round-off (idss-3d's is exactly 0, its
+    # minimum-jerk rates being closed-form; torque-free-capture's from-contact
+    # profile is differentiated by AD, so round-off remains).
+    res = simulate("torque-free-capture")
     raw = np.asarray(res.to_dict()["latch"]["impulse"])
     assert 0 < np.linalg.norm(raw) < 1e-9 * np.linalg.norm(res.contact.impulse)
-    assert main(["run", "idss-3d"]) == 0
+    assert main(["run", "torque-free-capture"]) == 0
     text = capsys.readouterr().out
     assert re.search(r"latch impulse on M, I_L\s+N s\s+\[ 0,  0,  0\]", text)
     assert "e-1" not in text  # no 1e-14-sized numbers anywhere
@@ -385,18 +388,39 @@ def test_sweep_prints_roundoff_as_zero_and_does_not_plot_it(tmp_path, capsys):
     from docking import sweep as sw
     from tests.test_sweep import DISPERSIONS
 
-    path = tmp_path / "unloaded.toml"  # idss-3d: the latch carries no load
+    # idss-3d: the latch carries no load (exactly none: the minimum-jerk rates
+    # are closed-form and zero at T; nonzero round-off: the test below)
+    path = tmp_path / "unloaded.toml"
     path.write_text(builtin_path("idss-3d").read_text() + DISPERSIONS)
     out, plots = tmp_path / "r.csv", tmp_path / "plots"
     argv = ["sweep", str(path), "-n", "64", "--workers", "1", "--out", str(out)]
     assert main([*argv, "--plot", str(plots)]) == 0
     text = capsys.readouterr().out
     cols = sw.read_records(out)
-    assert 0 < np.max(cols["latch_impulse"]) < 1e-9 * np.min(cols["contact_impulse"])
+    assert np.max(cols["latch_impulse"]) < 1e-9 * np.min(cols["contact_impulse"])
     assert re.search(r"^latch_impulse(\s+0){5}$", text, re.M)
     names = {p.name for p in plots.iterdir()}
     assert "hist_latch_impulse.png" not in names and "hist_latch_torque.png" not in names
     assert "hist_contact_impulse.png" in names and "hist_theta_T.png" in names
+
+
+def test_sweep_roundoff_is_relative_to_the_family_scale():
+    # Round-off of the momenta (1e-14 of an 800 N s contact impulse) in every
+    # sample is flagged; a small but real load, and every other column, is not.
+    rng = np.random.default_rng(5)
+    n = 50
+    cols = {
+        "contact_impulse": rng.uniform(700, 900, n),
+        "contact_torque": rng.uniform(100, 200, n),
+        "latch_impulse": rng.uniform(1e-15, 5e-14, n),
+        "latch_torque": rng.uniform(1e-15, 5e-14, n),
+        "peak_mechanism_force": rng.uniform(10, 20, n),
+        "peak_mechanism_torque": rng.uniform(1e-3, 2e-3, n),
+    }
+    scenario = {"contact": {"main_point": [9.3, 0.46, -0.26]}, "maneuver": {"duration": 60.0}}
+    assert report.sweep_roundoff(cols, scenario) == ["latch_impulse", "latch_torque"]
+    cols["latch_impulse"][7] = 1e-3  # one sample with a real latch load
+    assert report.sweep_roundoff(cols, scenario) == ["latch_torque"]
 
 
 def test_dispersion_max_angle_deg_is_max_angle_in_degrees():
