@@ -444,6 +444,11 @@ def _restricted(fn: ca.Function, names: Sequence[str], name: str) -> ca.Function
     return ca.Function(name, args, [res[k] for k in names], fn.name_in(), list(names))
 
 
+#: Most samples whose compiled engine has one call per sample (:func:`_build`,
+#: ``unrolled``): the C code grows with the calls (201 samples: 1 s more to
+#: compile, once), so longer grids keep the map.
+UNROLL_SAMPLES = 1024
+
 #: What the latch and the end-of-maneuver outputs take from the state at T.
 _END = ("Omega", "attitude", "rotation_vector", "VC", "C", "q", "qdot_rel", "nu")
 
@@ -454,9 +459,10 @@ def _build(
 ) -> ca.Function:
     """The engine's graph (only ``outputs``, if given).  ``unrolled``: the
     sampled outputs as one call per sample instead of one mapped call (for C
-    code generation: a map copies P into a column per sample, a tenth of the
-    samples' cost; the VM and the derivatives keep the compact map).  The same
-    operations either way, so the same numbers."""
+    code generation, up to :data:`UNROLL_SAMPLES` samples: a map copies P into
+    a column per sample, a tenth of the samples' cost; the VM and the
+    derivatives keep the compact map).  The same operations either way, so the
+    same numbers."""
     L = layout(st)
     p = ca.MX.sym("p", L[-1].stop)
     x = {s.name: p[s.start : s.stop] for s in L}
@@ -503,7 +509,7 @@ def _build(
         names = [k for k in SAMPLED if outputs is None or f"maneuver_{k}" in outputs]
         if names:
             sampled_fn = _restricted(model.per_sample, names, "maneuver_sampled")
-            how = "unroll" if unrolled else "serial"
+            how = "unroll" if unrolled and st.samples <= UNROLL_SAMPLES else "serial"
             sampled = sampled_fn.map(st.samples, how).call({"tau": grid, "x": xs, "P": P})
             for name in names:
                 outs[f"maneuver_{name}"] = sampled[name]
