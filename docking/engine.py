@@ -445,9 +445,10 @@ def _restricted(fn: ca.Function, names: Sequence[str], name: str) -> ca.Function
 
 
 #: Most samples whose compiled engine has one call per sample (:func:`_build`,
-#: ``unrolled``): the C code grows with the calls (201 samples: 1 s more to
-#: compile, once), so longer grids keep the map.
-UNROLL_SAMPLES = 1024
+#: ``unrolled``): the compile time grows faster than the calls (every output,
+#: once per machine: 1.8 s with the map, 6.3 s unrolled at 201 samples, 49 s
+#: at 1024), so longer grids keep the map.
+UNROLL_SAMPLES = 256
 
 #: What the latch and the end-of-maneuver outputs take from the state at T.
 _END = ("Omega", "attitude", "rotation_vector", "VC", "C", "q", "qdot_rel", "nu")
