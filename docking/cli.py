@@ -16,6 +16,13 @@ import sys
 import warnings
 from pathlib import Path
 
+if "numpy" not in sys.modules:  # the command line is the process (not an embedding)
+    # One BLAS thread unless the environment says otherwise: the commands'
+    # linear algebra is 3x3 to 20,000 x 10, where OpenBLAS's thread pool only
+    # costs (it is started at numpy's import, 40 ms of a cold start, and its
+    # threads spin against a sweep's workers); the benchmarks run so too.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import click
 
 from docking import _paths
@@ -572,14 +579,17 @@ def main(argv: list[str] | None = None) -> int:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
     if argv is None:
-        if code == EXIT_INTERRUPTED:
-            # Interpreter exit joins the process pool's manager thread, which can
-            # wait forever on the workers just stopped: the outputs are already
-            # discarded, so leave now.
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(code)
-        sys.exit(code)
+        # The command is done: its files are written and closed (or discarded),
+        # its workers joined (or stopped).  Leave without the interpreter's
+        # teardown of numpy, casadi and pyarrow, 30-60 ms of a short command's
+        # wall time; and after an interrupt the teardown would join the process
+        # pool's manager thread, which can wait forever on the workers just stopped.
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):  # a closed pipe: nothing more to say
+                pass
+        os._exit(code)
     return code
 
 
