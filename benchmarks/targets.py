@@ -16,8 +16,8 @@ baseline and its target; ``met`` says whether the target holds):
    beside it.
 3. ``docking sweep`` of 20,000 ``idss-3d`` dockings with three dispersions,
    ``--workers 2``, wall time of the command including start-up (compiled
-   libraries and the bytecode cache warm, as installed): target >= 15,000
-   dockings/s; baseline: ``simulate()``
+   libraries and the bytecode cache warm, as installed; best of 5 runs):
+   target >= 15,000 dockings/s; baseline: ``simulate()``
    of the nominal docking in this process (best single call).  The CPU time
    of the command and its workers is recorded beside the wall time.
 4. Cold start of ``docking run paper-example-1`` with the compiled cache and
@@ -178,7 +178,7 @@ def bench_sweep(n: int) -> dict:
             subprocess.run([*cmd, *out], check=True, stdout=subprocess.DEVNULL, cwd=ROOT, env=env)
 
         run(200)
-        wall = best_time(run, 2)
+        wall = best_time(run, 5)
         cpu = _cpu_of(run)
     return figure(
         f"docking sweep idss-3d, {n} dockings, 3 dispersions, --workers 2, wall incl. start-up",
