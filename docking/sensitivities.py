@@ -386,11 +386,6 @@ def _rotation_columns(key: str, sc: Scenario, st: engine.Structure, L, n_p: int)
     return D
 
 
-def pf_skew_np(w: np.ndarray) -> np.ndarray:
-    """[w]x as a numpy array."""
-    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=float)
-
-
 def _nominal(key: str, sc: Scenario) -> np.ndarray:
     section, name = key.split(".", 1)
     if key in ROTATIONS:
