@@ -943,29 +943,87 @@ def _run_pool(spec, parts, workers, sink: _Sink) -> None:
     window = 2 * workers
     todo = list(parts)
     running: dict = {}
+    signals = _DeferredSignals()
     try:
-        while todo or running:
-            while todo and len(running) + sink.backlog < window:
-                a, b = todo.pop(0)
-                running[ex.submit(_chunk_quietly, spec, a, b)] = (a, b)
-            sink.bar.start()  # the workers run (forked at the first submit)
-            done, _ = wait(running, return_when=FIRST_COMPLETED)
-            for f in sorted(done, key=lambda f: running[f][0]):
-                a, b = running.pop(f)
-                try:
-                    rec = f.result()
-                except BrokenProcessPool as exc:
-                    raise RuntimeError(
-                        f"a sweep worker died while computing samples {a}-{b - 1} "
-                        "(killed, or out of memory)"
-                    ) from exc
-                except Exception as exc:  # noqa: BLE001 - re-raised with the samples
-                    _reraise(exc, a, b)
-                sink.add(a, b, rec)
+        with signals:
+            while todo or running:
+                while todo and len(running) + sink.backlog < window:
+                    a, b = todo.pop(0)
+                    running[ex.submit(_chunk_quietly, spec, a, b)] = (a, b)
+                sink.bar.start()  # the workers run (forked at the first submit)
+                done, _ = wait(running, timeout=_SIGNAL_POLL, return_when=FIRST_COMPLETED)
+                signals.deliver()
+                _take_done(done, running, sink, BrokenProcessPool)
     except BaseException:
         _stop_pool(ex)
         raise
     ex.shutdown(wait=True)
+
+
+#: How often (s) the parent of a pool looks for a deferred interrupt.
+_SIGNAL_POLL = 0.1
+
+
+class _DeferredSignals:
+    """SIGINT and SIGTERM held back while the pool loop runs, and delivered
+    (:meth:`deliver`) between its steps: an interrupt raised inside
+    ``ProcessPoolExecutor.submit`` or ``concurrent.futures.wait`` can leave
+    one of their locks held, and stopping the pool then waits on it forever.
+    Delivered means re-raised through the handler that was there before (the
+    CLI's, or Python's KeyboardInterrupt), so the caller sees what it would
+    have.  Outside the main thread (no handlers there) it does nothing."""
+
+    SIGNALS = ("SIGINT", "SIGTERM")
+
+    def __init__(self) -> None:
+        self.pending: list[int] = []
+        self.old: dict[int, object] = {}
+
+    def __enter__(self) -> _DeferredSignals:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for name in self.SIGNALS:
+                num = getattr(signal, name)
+                self.old[num] = signal.signal(num, self._hold)
+        return self
+
+    def _hold(self, signum, frame) -> None:
+        self.pending.append(signum)
+
+    def _restore(self) -> None:
+        import signal
+
+        for num, handler in self.old.items():
+            signal.signal(num, handler)
+        self.old = {}
+
+    def deliver(self) -> None:
+        if self.pending:
+            import signal
+
+            self._restore()
+            signal.raise_signal(self.pending[0])
+
+    def __exit__(self, *exc) -> None:
+        self._restore()
+
+
+def _take_done(done, running: dict, sink: _Sink, broken: type) -> None:
+    """Hand the finished chunks to the sink, in sample order."""
+    for f in sorted(done, key=lambda f: running[f][0]):
+        a, b = running.pop(f)
+        try:
+            rec = f.result()
+        except broken as exc:
+            raise RuntimeError(
+                f"a sweep worker died while computing samples {a}-{b - 1} "
+                "(killed, or out of memory)"
+            ) from exc
+        except Exception as exc:  # noqa: BLE001 - re-raised with the samples
+            _reraise(exc, a, b)
+        sink.add(a, b, rec)
 
 
 def _run_dask(spec, parts, address, sink: _Sink) -> None:
