@@ -404,3 +404,21 @@ def test_check_reports_scenario_and_dispersion_problems_together(capsys, tmp_pat
     for key in (r"main\.mass", r"dispersions\.main\.colour", r"dispersions\.rendezvous\.mass"):
         assert_clean(code, err, key)
     assert "4 problem(s)" in err
+
+
+def test_pool_loop_holds_interrupts_until_a_safe_point():
+    """An interrupt during the pool loop is held (it could otherwise land
+    inside a lock of concurrent.futures) and delivered between steps through
+    the handler that was there before: KeyboardInterrupt for SIGINT."""
+    from docking.sweep import _DeferredSignals  # noqa: PLC0415
+
+    before = signal.getsignal(signal.SIGINT)
+    held = _DeferredSignals()
+    with held:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)  # the handler has run: nothing was raised
+        assert held.pending == [signal.SIGINT]
+        with pytest.raises(KeyboardInterrupt):
+            held.deliver()
+            time.sleep(0.01)
+    assert signal.getsignal(signal.SIGINT) is before
