@@ -594,11 +594,19 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
+    stdout = sys.stdout
     try:
         rv = app.main(args=argv, prog_name="docking", standalone_mode=False)
         return rv if isinstance(rv, int) else EXIT_OK
     except click.exceptions.Exit as exc:
         return exc.exit_code
+    except SystemExit as exc:
+        # click handles a closed stdout pipe itself (`docking sweep ... | head`):
+        # it wraps sys.stdout and exits 1; for us, as a BrokenPipeError, that is
+        # the reader's choice, not our failure
+        if sys.stdout is not stdout:
+            return EXIT_OK
+        raise
     except (click.exceptions.Abort, KeyboardInterrupt):
         # click turns a KeyboardInterrupt into Abort; the sweep has already
         # stopped its workers and removed its temporary file
