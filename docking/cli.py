@@ -600,7 +600,7 @@ def _main(argv: list[str] | None) -> int:
         return rv if isinstance(rv, int) else EXIT_OK
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except SystemExit as exc:
+    except SystemExit:
         # click handles a closed stdout pipe itself (`docking sweep ... | head`):
         # it wraps sys.stdout and exits 1; for us, as a BrokenPipeError, that is
         # the reader's choice, not our failure

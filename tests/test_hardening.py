@@ -428,7 +428,9 @@ def test_pool_loop_holds_interrupts_until_a_safe_point():
 def test_a_closed_stdout_pipe_exits_0(command, sweep_file):
     """`docking ... | head -1`: the reader closing the pipe is not our failure
     (click exits 1 for it on its own; we say 0, as for a BrokenPipeError)."""
-    args = ["run", "paper-example-1"] if command == "run" else ["sweep", str(sweep_file), "-n", "40"]
+    args = ["run", "paper-example-1"]
+    if command == "sweep":
+        args = ["sweep", str(sweep_file), "-n", "40"]
     p = docking(*args)
     p.stdout.close()  # before the command writes anything: every write fails
     _, err = p.communicate(timeout=120)
