@@ -749,7 +749,6 @@ def _motion_function(translation, rotation) -> ca.Function:
     p = ca.SX.sym("p", n_params(translation, rotation))
     tau = t / p[_P_T]
     rate = 1 / p[_P_T]  # dτ/dt
-    closed = ("constant-velocity", "constant-rate", "minimum-jerk", "none")
     # Start-rate term of "from-contact": h(0) = h(T) = h'(T) = 0, h'(0) = 1.
     h = t * (1 - tau) ** 2
     s_rates = phi_rates = None  # (first, second) time derivatives, when closed-form
@@ -765,12 +764,12 @@ def _motion_function(translation, rotation) -> ca.Function:
         s = sum(b * P for b, P in zip(bernstein(nt, tau), pts, strict=True))
     elif isinstance(translation, str):
         s = p[_P_S0] + (p[_P_ST] - p[_P_S0]) * blend(translation, tau)
-        if translation in closed:
+        if translation == FROM_CONTACT:
+            s = s + p[_P_SDOT0] * h
+        else:
             d1, d2 = _blend_rates(translation, tau)
             span = p[_P_ST] - p[_P_S0]
             s_rates = (span * (d1 * rate), span * (d2 * (rate * rate)))
-        if translation == FROM_CONTACT:
-            s = s + p[_P_SDOT0] * h
     else:
         s = _sx_vector(
             _call_user(translation, t, "maneuver.translation"), "maneuver.translation", t
@@ -782,13 +781,14 @@ def _motion_function(translation, rotation) -> ca.Function:
         phi = sum(b * f for b, f in zip(bernstein(nr, tau), phis, strict=True))
         C = rodrigues(p[_P_AXIS], phi) @ from_row_major(p[_P_C0])
     elif isinstance(rotation, str):
-        C = rodrigues(p[_P_AXIS], p[_P_ANGLE] * blend(rotation, tau)) @ from_row_major(p[_P_C0])
+        angle = p[_P_ANGLE] * blend(rotation, tau)
+        R1 = rodrigues(p[_P_AXIS], angle)
         if rotation == FROM_CONTACT:
-            R1 = rodrigues(p[_P_AXIS], p[_P_ANGLE] * blend(rotation, tau))
             R2 = rodrigues(p[_P_NU0_AXIS], p[_P_NU0_RATE] * h)
             C = R1 @ R2 @ from_row_major(p[_P_C0])
         else:
-            phi = p[_P_ANGLE] * blend(rotation, tau)
+            C = R1 @ from_row_major(p[_P_C0])
+            phi = angle
             d1, d2 = _blend_rates(rotation, tau)
             phi_rates = (p[_P_ANGLE] * (d1 * rate), p[_P_ANGLE] * (d2 * (rate * rate)))
     else:
