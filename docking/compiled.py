@@ -239,6 +239,11 @@ static inline double casadi_fmin(double x, double y) {{ return (x <= y || y != y
 _V = r"a(\d+)"
 #: A literal as casadi's code generator writes one inside an expression.
 _C = r"(-?\d+\.\d*(?:e[-+]?\d+)?)"
+_LOGIC = re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$")
+_NOT = re.compile(rf"^\(!{_V}\)$")
+#: Right-hand sides whose value is 1.0 or 0.0 (a truth value) in every lane.
+_TRUTH_VALUED = re.compile(rf"^\((?:{_V}(?:<|<=|==|!=|&&|\|\|)a\d+|!a\d+)\)$")
+_SELECT = re.compile(rf"^\({_V}\?a(\d+):0\)$")
 #: casadi's SX statements (right-hand sides) and their vector forms.
 _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
     (re.compile(rf"^\({_V}([-+*/])a(\d+)\)$"), lambda x, op, y: f"a{x} {op} a{y}"),
@@ -251,14 +256,11 @@ _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
         lambda x, op, c: f"a{x} {op} (V){{{c}, {c}, {c}, {c}}}",
     ),
     (re.compile(rf"^\({_V}(<|<=|==|!=)a(\d+)\)$"), lambda x, op, y: f"TRUTH(a{x} {op} a{y})"),
-    (
-        re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$"),
-        lambda x, op, y: f"TRUTH(NONZERO(a{x}) {op[0]} NONZERO(a{y}))",
-    ),
-    (re.compile(rf"^\(!{_V}\)$"), lambda x: f"TRUTH(a{x} == ZERO)"),
+    (_LOGIC, lambda x, op, y: f"TRUTH(NONZERO(a{x}) {op[0]} NONZERO(a{y}))"),
+    (_NOT, lambda x: f"TRUTH(a{x} == ZERO)"),
     (re.compile(rf"^\(-{_V}\)$"), lambda x: f"-a{x}"),
     (re.compile(rf"^{_V}$"), lambda x: f"a{x}"),
-    (re.compile(rf"^\({_V}\?a(\d+):0\)$"), lambda c, x: f"(V)(NONZERO(a{c}) & (M)a{x})"),
+    (_SELECT, lambda c, x: f"(V)(NONZERO(a{c}) & (M)a{x})"),
     (re.compile(rf"^casadi_sq\({_V}\)$"), lambda x: f"a{x} * a{x}"),
     (re.compile(rf"^casadi_fabs\({_V}\)$"), lambda x: f"(V)((M)a{x} & ABS_BITS)"),
     (
@@ -280,13 +282,6 @@ _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
         lambda c: f"(V){{{c}, {c}, {c}, {c}}}",
     ),
 ]
-
-
-_LOGIC = re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$")
-_NOT = re.compile(rf"^\(!{_V}\)$")
-#: Right-hand sides whose value is 1.0 or 0.0 (a truth value) in every lane.
-_TRUTH_VALUED = re.compile(rf"^\((?:{_V}(?:<|<=|==|!=|&&|\|\|)a\d+|!a\d+)\)$")
-_SELECT = re.compile(rf"^\({_V}\?a(\d+):0\)$")
 
 
 def _vector_rhs(rhs: str, what: str, truths: set[str] | frozenset[str] = frozenset()) -> str:
@@ -351,7 +346,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             raise UnsupportedFunction(f"{fn.name()}: sparse output {k}")
     names: set[str] = set()
     lines: list[str] = []
-    tested: list[str] = []  # the values summed into the finiteness test, in order
+    tested = 0  # how many values the finiteness test has summed so far
     truths: set[str] = set()  # the variables holding a truth value (1.0 or 0.0) now
     loop = "for (l = 0; l < W; l++) "
     for raw in body.strip().splitlines():
@@ -363,8 +358,8 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             var, port, j = m.groups()
             # a non-finite input flags its case as a non-finite output does (x * 0
             # is NaN just for NaN and inf): a caller need not scan the inputs first
-            z = f"z{len(tested) % _LANE_SUMS}"
-            tested.append(var)
+            z = f"z{tested % _LANE_SUMS}"
+            tested += 1
             truths.discard(var)
             if vector:
                 lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
@@ -377,8 +372,8 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
         if m := _LANE_OUTPUT.match(line):
             port, j, var = m.groups()
             lines.append(f"{loop}out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
-            z = f"z{len(tested) % _LANE_SUMS}"
-            tested.append(var)
+            z = f"z{tested % _LANE_SUMS}"
+            tested += 1
             lines.append(f"{z} += a{var} * ZERO;" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         m = _LANE_STATEMENT.match(line)
