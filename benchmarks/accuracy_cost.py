@@ -29,8 +29,8 @@ import casadi as ca
 import numpy as np
 
 from benchmarks.contact import MODELS, buffered, random_cases
-from docking._batch import CHUNK, unrolled
-from docking._loader import load
+from docking.engine.batch import CHUNK, unrolled
+from docking.engine.loader import load
 
 NAME = "accuracy-cost"
 TARGET = 1.3

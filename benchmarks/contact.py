@@ -13,9 +13,9 @@ inertias, random attitudes, mass ratios 1e-3..1e3):
 ``VM raw, 16 cases per call``
     The same function unrolled 16 times (still an SX function run by the VM)
     and mapped over N/16 calls: what the public API evaluates.
-``docking._batch.evaluate``
+``docking.engine.batch.evaluate``
     The public evaluation path (slicing into pieces, buffers), no validation.
-``docking.contact``
+``docking.phases.contact``
     The public API with vehicles built beforehand (it validates the contact
     geometry), and including building the two vehicles (validation of masses,
     inertia tensors and attitudes).
@@ -35,8 +35,8 @@ import numpy as np
 
 from benchmarks import best_time as best_of
 from docking import Vehicle, contact
-from docking._batch import CHUNK, evaluate, unrolled
-from docking._loader import load
+from docking.engine.batch import CHUNK, evaluate, unrolled
+from docking.engine.loader import load
 
 NAME = "contact"
 MODELS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
@@ -135,7 +135,7 @@ def vehicles(d: dict) -> tuple[Vehicle, Vehicle]:
 
 
 def public_contact(d: dict, model: str, main=None, rdv=None):
-    """``docking.contact`` of the cases ``d`` through the public API (the
+    """``docking.phases.contact`` of the cases ``d`` through the public API (the
     Vehicles built, and so validated, here unless given)."""
     if main is None:
         main, rdv = vehicles(d)
@@ -222,7 +222,7 @@ def run_model(model: str, d: dict[str, np.ndarray], repeat: int) -> dict:
     args = {name: d[name] for name in names}
     rows.append(
         Row(
-            "docking._batch.evaluate (no validation)",
+            "docking.engine.batch.evaluate (no validation)",
             best_time(lambda: evaluate(gen, args, n), repeat),
             n,
         )
@@ -231,14 +231,14 @@ def run_model(model: str, d: dict[str, np.ndarray], repeat: int) -> dict:
     main, rdv = vehicles(d)
     rows.append(
         Row(
-            "docking.contact (vehicles prebuilt)",
+            "docking.phases.contact (vehicles prebuilt)",
             best_time(lambda: public_contact(d, model, main, rdv), repeat),
             n,
         )
     )
     rows.append(
         Row(
-            "docking.contact incl. building both Vehicles",
+            "docking.phases.contact incl. building both Vehicles",
             best_time(lambda: public_contact(d, model), repeat),
             n,
         )

@@ -1,4 +1,4 @@
-"""Full-docking benchmark: ``docking.simulate`` against the independent scipy formulation.
+"""Full-docking benchmark: ``docking.phases.simulate`` against the independent scipy formulation.
 
 The scenario is the built-in ``idss-3d`` case (non-principal inertias,
 misaligned axes) with constant-velocity/constant-rate profiles (so the latch
@@ -23,8 +23,8 @@ import time
 import numpy as np
 
 from benchmarks import best_time
-from docking.scenario import Scenario, builtin_dict
-from docking.simulate import simulate
+from docking.io.scenario import Scenario, builtin_dict
+from docking.phases.simulate import simulate
 from tests import independent as ind
 
 NAME = "docking"

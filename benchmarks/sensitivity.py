@@ -29,7 +29,7 @@ profiles, two attitude controllers, 201 samples, rtol 1e-10, a loaded latch):
    rotation, M's mass uniform: 7 columns), warm (its compiled function on
    disk), one whole call from the scenario dict (parsing the scenario and the
    dispersions, the Jacobian, the covariance), against a 10^4-sample Monte
-   Carlo of the same scenario and dispersions (``docking.sweep.sweep``,
+   Carlo of the same scenario and dispersions (``docking.studies.sweep.sweep``,
    compiled engine, one process, warm; sampling, the engine on every sample
    and the summary): target >= 100x.
 
@@ -81,19 +81,19 @@ WRT = [
 
 
 def _library(name: str) -> tuple[str | None, int | None]:
-    from docking import compiled as cc
+    from docking.engine import compiled as cc
 
     libs = sorted(cc.cache_dir().glob(f"{name}-*.so"), key=lambda f: f.stat().st_mtime)
     return (libs[-1].name, libs[-1].stat().st_size) if libs else (None, None)
 
 
 def measure(repeat: int = 5, samples: int = 10_000) -> dict:
-    from docking import covariance as lc
-    from docking import engine
-    from docking import sensitivities as sn
-    from docking import sweep as sw
-    from docking.scenario import Scenario
-    from docking.simulate import simulate
+    from docking.engine import core as engine
+    from docking.io.scenario import Scenario
+    from docking.phases.simulate import simulate
+    from docking.studies import covariance as lc
+    from docking.studies import sensitivities as sn
+    from docking.studies import sweep as sw
 
     d = scenario_dict()
     sc = Scenario.from_dict(d)

@@ -29,9 +29,9 @@ import numpy as np
 
 from benchmarks import best_time
 from benchmarks.docking import scenario_dict
-from docking import compiled as cc
-from docking import engine
-from docking import sweep as sw
+from docking.engine import compiled as cc
+from docking.engine import core as engine
+from docking.studies import sweep as sw
 from tests import independent as ind
 
 NAME = "sweep"

@@ -68,7 +68,7 @@ def _cpu_of(fn) -> float:
 
 def bench_contact(n: int, repeat: int) -> list[dict]:
     from benchmarks.contact import assemble, numpy_solve, public_contact, random_cases
-    from docking import engine
+    from docking.engine import core as engine
 
     d = random_cases(n)
     out = []
@@ -106,9 +106,9 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
 
 def bench_simulate(repeat: int) -> dict:
     from benchmarks.docking import SCIPY_LADDER, omega_impulse_error, scenario_dict
-    from docking import engine
-    from docking.scenario import Scenario
-    from docking.simulate import simulate
+    from docking.engine import core as engine
+    from docking.io.scenario import Scenario
+    from docking.phases.simulate import simulate
     from tests import independent as ind
 
     d = scenario_dict()
@@ -153,10 +153,10 @@ def bench_simulate(repeat: int) -> dict:
 def bench_sweep(n: int) -> dict:
     import tomli_w
 
-    from docking import engine
-    from docking import sweep as sw
-    from docking.scenario import Scenario, builtin_dict
-    from docking.simulate import simulate
+    from docking.engine import core as engine
+    from docking.io.scenario import Scenario, builtin_dict
+    from docking.phases.simulate import simulate
+    from docking.studies import sweep as sw
 
     d = builtin_dict("idss-3d")
     spec = sw.load_spec({**d, "dispersions": DISPERSIONS}, seed=1)  # compiles once, cached
@@ -197,8 +197,8 @@ def bench_sweep(n: int) -> dict:
 
 
 def bench_cold_start(repeat: int) -> dict:
-    from docking import engine
-    from docking.scenario import builtin
+    from docking.engine import core as engine
+    from docking.io.scenario import builtin
 
     engine.is_compiled(engine.structure(builtin("paper-example-1")), True)
 

@@ -248,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         ap.error(str(exc))
     if args.standalone:
-        from docking.latex import document
+        from docking.io.latex import document
 
         text = document(text)
     if args.output:

@@ -11,44 +11,38 @@ covariance or optimisation modules.
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 
 from docking.version import VERSION
 
 #: Public name -> the module defining it.
 _SOURCES = {
-    "InputError": "docking._validate",
-    "ContactResult": "docking.contact",
-    "contact": "docking.contact",
-    "lincov": "docking.covariance",  # linear covariance of a sweep scenario
-    "ControlForce": "docking.forces",
-    "ManeuverState": "docking.forces",
-    "latch": "docking.latch",
-    "latex": "docking.latex",
-    "ManeuverResult": "docking.maneuver",
-    "OptimizationError": "docking.optimize",
-    "OptimizationResult": "docking.optimize",
-    "optimize": "docking.optimize",
-    "ContactSpec": "docking.scenario",
-    "LatchSpec": "docking.scenario",
-    "ManeuverSpec": "docking.scenario",
-    "Scenario": "docking.scenario",
-    "ScenarioError": "docking.scenario",
-    "load_scenario": "docking.scenario",
-    "sensitivity": "docking.sensitivities",  # exact derivatives (AD through the engine)
-    "LatchResult": "docking.simulate",
-    "SimulationResult": "docking.simulate",
-    "simulate": "docking.simulate",
-    "SweepResult": "docking.sweep",  # docking.sweep.sweep runs one
-    "SweepSpec": "docking.sweep",
-    "Vehicle": "docking.vehicle",
-    "inertia_tensor": "docking.vehicle",
+    "InputError": "docking.model.validate",
+    "ContactResult": "docking.model.results",
+    "contact": "docking.phases.contact",
+    "lincov": "docking.studies.covariance",  # linear covariance of a sweep scenario
+    "ControlForce": "docking.phases.forces",
+    "ManeuverState": "docking.phases.forces",
+    "latch": "docking.phases.latch",
+    "latex": "docking.io.latex",
+    "ManeuverResult": "docking.phases.maneuver",
+    "OptimizationError": "docking.studies.optimize",
+    "OptimizationResult": "docking.studies.optimize",
+    "optimize": "docking.studies.optimize",
+    "ContactSpec": "docking.io.scenario",
+    "LatchSpec": "docking.io.scenario",
+    "ManeuverSpec": "docking.io.scenario",
+    "Scenario": "docking.io.scenario",
+    "ScenarioError": "docking.io.scenario",
+    "load_scenario": "docking.io.scenario",
+    "sensitivity": "docking.studies.sensitivities",  # exact derivatives (AD through the engine)
+    "LatchResult": "docking.model.results",
+    "SimulationResult": "docking.phases.simulate",
+    "simulate": "docking.phases.simulate",
+    "SweepResult": "docking.studies.sweep",  # docking.studies.sweep.sweep runs one
+    "SweepSpec": "docking.studies.sweep",
+    "Vehicle": "docking.model.vehicle",
+    "inertia_tensor": "docking.model.vehicle",
 }
-
-#: Submodules whose public function has their name: ``docking.latch`` is the
-#: function (``from docking.latch import X`` still imports the module).
-_SHADOWED = frozenset({"contact", "latch", "latex", "optimize", "simulate"})
 
 __all__ = ["ContactResult", "InputError", "Vehicle", "contact", "inertia_tensor", "latex"]
 __all__ += ["latch"]
@@ -83,19 +77,3 @@ def __getattr__(name: str):
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_SOURCES))
-
-
-class _Package(types.ModuleType):
-    """The package module: importing a shadowed submodule binds its function."""
-
-    def __setattr__(self, name: str, value) -> None:
-        if (
-            name in _SHADOWED
-            and isinstance(value, types.ModuleType)
-            and value.__name__ == f"{__name__}.{name}"
-        ):
-            value = getattr(value, name)
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

@@ -1,5 +1,5 @@
 """``python -m docking``: the same as the ``docking`` console script."""
 
-from docking.cli import main
+from docking.io.cli import main
 
 main()

@@ -1,6 +1,6 @@
 """Build docs/derivation.pdf and docs/example2-latch.png (``make docs``).
 
-- ``derivation.pdf``: the standalone document of :func:`docking.latex`
+- ``derivation.pdf``: the standalone document of :func:`docking.io.latex`
   (every shipped fragment), compiled twice with pdflatex.
 - ``example2-latch.png``: the Example 2 latch result as exported (the
   ``\\tag{60}`` display of ``generated/latex/examples.tex``, copied verbatim)
@@ -63,7 +63,7 @@ def exported_display(tag: str) -> str:
 
 MARKDOWN = """# The derivation as LaTeX
 
-`docking.latex()` returns the closed forms that `derive` emitted into
+`docking.io.latex()` returns the closed forms that `derive` emitted into
 `generated/latex/` (see the README, "LaTeX export"); `make docs` compiles the
 standalone document to [`derivation.pdf`](derivation.pdf), renders the figure
 below and rewrites this page (`docs/render.py`: pdflatex, then pdftoppm).

@@ -13,7 +13,7 @@ import pytest  # noqa: E402
 def loaded_idss_text() -> str:
     """idss-3d with constant-velocity/constant-rate profiles: relative motion
     remains at T, so the latch carries loads."""
-    from docking.scenario import builtin_path
+    from docking.io.scenario import builtin_path
 
     return (
         builtin_path("idss-3d")

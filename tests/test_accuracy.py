@@ -28,7 +28,7 @@ import mpmath
 import numpy as np
 import pytest
 
-from docking._loader import load
+from docking.engine.loader import load
 
 mp = mpmath.mp.clone() if hasattr(mpmath.mp, "clone") else mpmath.mp
 mp.dps = 40
@@ -454,9 +454,9 @@ def test_maneuver_conserves_hc_as_well_as_two_free_bodies(kappa, ratio):
     Its drift through the runtime -- first integral (default) and Eq. (16)
     integrated for Omega_dot ("rates") -- stays within 30x the drift of the
     independent two-body formulation at the same rtol (plus 1e-13)."""
-    from docking.maneuver import integrate  # noqa: PLC0415
-    from docking.scenario import Scenario  # noqa: PLC0415
-    from docking.simulate import simulate  # noqa: PLC0415
+    from docking.io.scenario import Scenario  # noqa: PLC0415
+    from docking.phases.maneuver import integrate  # noqa: PLC0415
+    from docking.phases.simulate import simulate  # noqa: PLC0415
     from tests import independent as ind  # noqa: PLC0415
 
     rtol = 1e-10

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from docking import InputError, Vehicle, contact
-from docking._batch import BLOCK, CHUNK, _pieces
-from docking._loader import load
+from docking.engine.batch import BLOCK, CHUNK, _pieces
+from docking.engine.loader import load
 from tests.test_contact_random import MODELS, call, random_cases
 
 N_BIG = 100_000

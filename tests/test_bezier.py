@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from docking import InputError, Scenario, simulate
-from docking import profiles as pf
-from docking.cli import main
-from docking.scenario import builtin, builtin_dict
+from docking.io.cli import main
+from docking.io.scenario import builtin, builtin_dict
+from docking.phases import profiles as pf
 from tests import independent as ind
 
 NAMES = ("s", "sdot", "C", "q", "qdot_rel", "qddot_rel", "nu", "nudot")
@@ -142,7 +142,7 @@ def test_simulate_bezier_scenario_equals_minimum_jerk():
 
 
 def test_scenario_files_take_bezier_profiles(tmp_path, capsys):
-    from docking.optimize import dumps_toml
+    from docking.studies.optimize import dumps_toml
 
     path = tmp_path / "bez.toml"
     path.write_text(dumps_toml(_idss_bezier()))

@@ -36,7 +36,7 @@ def test_run_example_1_json_latch_impulse_is_M_nu_over_2():
     d = json.loads(p.stdout)
     assert set(d) == {"contact", "maneuver", "latch", "peaks", "limits", "meta"}
     # The scenario's own values, read back through the CLI (not hard-coded).
-    from docking.scenario import builtin
+    from docking.io.scenario import builtin
 
     sc = builtin("paper-example-1")
     M = float(sc.main.mass)

@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from docking import sensitivities as sn
-from docking.scenario import builtin_dict
+from docking.io.scenario import builtin_dict
+from docking.studies import sensitivities as sn
 from tests.test_cli import docking, no_traceback
 
 DISPERSIONS = {

@@ -6,9 +6,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from docking import _batch, _loader, engine
-from docking import compiled as cc
-from docking import sweep as sw
+from docking.engine import batch as _batch
+from docking.engine import compiled as cc
+from docking.engine import core as engine
+from docking.engine import loader as _loader
+from docking.studies import sweep as sw
 from tests import independent as ind
 from tests.conftest import loaded_idss_text
 

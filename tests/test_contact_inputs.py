@@ -288,7 +288,7 @@ def test_fast_inertia_check_decides_like_lapack():
     on tensors placed on both sides of, and very close to, each boundary,
     except inside the documented tolerance bands (smallest/largest moment in
     [PD_TOL, 3 PD_TOL]; (I1 + I2 - I3)/I3 in [-2e-9, -1e-9])."""
-    from docking._validate import PD_TOL, InputError, inertia
+    from docking.model.validate import PD_TOL, InputError, inertia
 
     rng = np.random.default_rng(12)
     n = 4000
@@ -328,7 +328,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
     """Long batches are checked by a compiled kernel of the same formulas: on
     tensors and matrices near every threshold its per-case decisions equal the
     numpy ones, and a batch with one bad case still raises, naming the field."""
-    from docking import _validate as v
+    from docking.model import validate as v
 
     rng = np.random.default_rng(5)
     n = 2 * v.KERNEL_BATCH + 3  # a padded last block
@@ -373,7 +373,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
 def test_long_batch_non_finite_vector_names_the_case(arg, bad):
     """A long batch runs the compiled kernel before the contact vectors are
     scanned for NaN/inf: a bad case still raises, naming the argument and case."""
-    from docking import engine
+    from docking.engine import core as engine
 
     n = engine.CLOSED_FORM_BLOCK + 5
     kw = {k: np.tile(np.asarray(x, dtype=float), (n, 1)) for k, x in contact_args().items()}
@@ -389,7 +389,7 @@ def test_long_batch_non_finite_vector_names_the_case(arg, bad):
 def test_compiled_inertia_check_is_never_looser_on_asymmetry():
     """The compiled check bounds the asymmetry by the trace: every tensor it
     passes is symmetric for the numpy check, and clear asymmetry fails both."""
-    from docking import _validate as v
+    from docking.model import validate as v
 
     rng = np.random.default_rng(11)
     n = v.KERNEL_BATCH + 7
@@ -421,7 +421,7 @@ def test_compiled_inertia_check_is_never_looser_on_asymmetry():
 def test_long_batch_vehicle_names_the_field_and_case(field, index, bad):
     """A long batch is checked in one compiled pass over every field; one bad
     case still raises, naming the field and the case."""
-    from docking import _validate as v
+    from docking.model import validate as v
 
     n = v.KERNEL_BATCH + 9
     fields = {

@@ -65,7 +65,7 @@ def random_cases(n: int, seed: int) -> dict[str, np.ndarray]:
 
 
 def call(d: dict, model: str, index=None):
-    """docking.contact on all cases (``index`` None) or on one case."""
+    """docking.phases.contact on all cases (``index`` None) or on one case."""
     sel = (lambda a: a) if index is None else (lambda a: a[index])
     main = Vehicle(sel(d["M"]), sel(d["I"]), sel(d["U0"]), sel(d["Lambda0"]), name="main")
     rdv = Vehicle(

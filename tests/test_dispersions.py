@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from docking import dispersions as ds
-from docking._validate import InputError as IE
-from docking.scenario import Scenario, builtin_dict
+from docking.io.scenario import Scenario, builtin_dict
+from docking.model.validate import InputError as IE
+from docking.studies import dispersions as ds
 
 
 def scenario() -> Scenario:

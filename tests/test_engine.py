@@ -18,11 +18,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from docking import Vehicle, _loader, contact, engine, latch
-from docking import sweep as sw
-from docking._validate import InputError
-from docking.scenario import Scenario, builtin, builtin_dict
-from docking.simulate import simulate
+from docking import Vehicle, contact, latch
+from docking.engine import core as engine
+from docking.engine import loader as _loader
+from docking.io.scenario import Scenario, builtin, builtin_dict
+from docking.model.validate import InputError
+from docking.phases.simulate import simulate
+from docking.studies import sweep as sw
 from tests import independent as ind
 from tests.conftest import loaded_idss_text
 
@@ -51,7 +53,9 @@ def test_layout_comes_from_the_generated_ports_and_parameter_tables():
     ports = _loader.load("contact_prescribed").inputs
     want = [(n, s) for n, s, _ in ports if n not in ("qdot_c", "nu0")]
     got = [(s.name, s.shape) for s in slots[: len(want)]]
-    assert got == [(n, engine._shape(s)) for n, s in want]
+    assert got == [
+        (n, (() if s == (1, 1) else (s[0],) if s[1] == 1 else tuple(s))) for n, s in want
+    ]
     for s, (_, _, text) in zip(
         slots, [p for p in ports if p[0] not in ("qdot_c", "nu0")], strict=False
     ):
@@ -84,7 +88,7 @@ def test_pack_values_lays_out_every_slot():
 def test_docs_show_the_layout_and_outputs_of_the_code():
     text = DOC.read_text()
     assert engine.document_tables(text) == text, (
-        "docs/engine.md is stale: run python -m docking.engine docs/engine.md"
+        "docs/engine.md is stale: run python -m docking.engine.core docs/engine.md"
     )
     assert engine.layout_markdown(engine.REFERENCE) in text
     for name in engine.output_names(engine.REFERENCE):

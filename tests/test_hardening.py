@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 
 from docking import Vehicle, contact
-from docking import sweep as sw
-from docking._validate import InputError
-from docking.cli import main
-from docking.scenario import ContactSpec, Scenario, ScenarioError, builtin_dict, builtin_path
+from docking.io.cli import main
+from docking.io.scenario import ContactSpec, Scenario, ScenarioError, builtin_dict, builtin_path
+from docking.model.validate import InputError
+from docking.studies import sweep as sw
 from tests.conftest import ROOT
 
 if sys.version_info >= (3, 11):
@@ -410,7 +410,7 @@ def test_pool_loop_holds_interrupts_until_a_safe_point():
     """An interrupt during the pool loop is held (it could otherwise land
     inside a lock of concurrent.futures) and delivered between steps through
     the handler that was there before: KeyboardInterrupt for SIGINT."""
-    from docking.sweep import _DeferredSignals  # noqa: PLC0415
+    from docking.studies.sweep import _DeferredSignals  # noqa: PLC0415
 
     before = signal.getsignal(signal.SIGINT)
     held = _DeferredSignals()

@@ -15,10 +15,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from docking._validate import InputError
-from docking.cli import main as cli_main
-from docking.scenario import Scenario
-from docking.simulate import simulate
+from docking.io.cli import main as cli_main
+from docking.io.scenario import Scenario
+from docking.model.validate import InputError
+from docking.phases.simulate import simulate
 from tests.independent import random_rotation
 
 TRANSLATIONS = ("constant-velocity", "minimum-jerk", "none")
@@ -169,8 +169,8 @@ def budget(monkeypatch):
     """``budget(steps)`` sets the step budget for the test: the caches holding
     built integrators (maneuver models, engine graphs, loaded libraries) are
     emptied, so every graph of the test is built with it, and none survives."""
-    import docking.engine as eng  # noqa: PLC0415
-    import docking.maneuver as mv  # noqa: PLC0415
+    import docking.phases.maneuver as mv  # noqa: PLC0415
+    from docking.engine import core as eng  # noqa: PLC0415
 
     def set_budget(steps: int) -> None:
         monkeypatch.setattr(mv, "_MAX_STEPS", steps)
@@ -189,7 +189,7 @@ def _verdict(samples: int, method: str = "erk", **run) -> str:
     d["maneuver"]["method"] = method
     try:
         if run:
-            from docking import engine  # noqa: PLC0415
+            from docking.engine import core as engine
 
             engine.run(Scenario.from_dict(d), **run)
         else:
@@ -209,9 +209,9 @@ def test_verdict_does_not_depend_on_samples(budget, monkeypatch, steps):
     """With any step budget, the held case succeeds for every number of samples
     or fails for every one with the same named error (the budget used to be per
     output interval, so fewer samples meant fewer steps allowed), through
-    docking.maneuver.integrate (user functions, force laws, the (q, nu) form),
+    docking.phases.maneuver.integrate (user functions, force laws, the (q, nu) form),
     which this test forces."""
-    import docking.engine as eng  # noqa: PLC0415
+    from docking.engine import core as eng  # noqa: PLC0415
 
     budget(steps)
     monkeypatch.setattr(eng, "supports", lambda scenario: False)
@@ -226,8 +226,8 @@ def test_engine_verdict_does_not_depend_on_samples(budget, steps):
     """The same through docking.simulate on the engine path (built-in profiles:
     the integrator is a node of the engine's graph, which reports no step
     count; the budget is global there through the step floor, see
-    docking.maneuver._MAX_STEPS)."""
-    from docking import engine  # noqa: PLC0415
+    docking.phases.maneuver._MAX_STEPS)."""
+    from docking.engine import core as engine
 
     assert engine.supports(Scenario.from_dict(_held(3)))
     budget(steps)
@@ -244,8 +244,8 @@ CVODES_SAMPLES = (2, 3, 11, 41)
 def _cvodes_steps(samples: int) -> tuple[int, np.ndarray]:
     """CVODES's own step count on the held case at ``samples``, and the end
     state, through the engine cut at its integrator (``engine.split``)."""
-    import docking.maneuver as mv  # noqa: PLC0415
-    from docking import engine  # noqa: PLC0415
+    import docking.phases.maneuver as mv  # noqa: PLC0415
+    from docking.engine import core as engine
 
     d = _held(samples)
     d["maneuver"]["method"] = "cvodes"
@@ -278,14 +278,14 @@ def test_cvodes_steps_do_not_depend_on_samples():
 @pytest.mark.parametrize("offset", [-1, 0])
 def test_cvodes_verdict_does_not_depend_on_samples(budget, monkeypatch, offset, path):
     """With ``method = "cvodes"`` (through docking.simulate, on the engine path
-    and on the one of docking.maneuver.integrate) the budget holds in total
+    and on the one of docking.phases.maneuver.integrate) the budget holds in total
     and gives one verdict for every output grid, on both sides of the case's
     own step count: one step short of it is refused, exactly it succeeds.
     The total is what is checked: at samples = 41 every one of the 40 output
     intervals takes far fewer steps than the total less one.  (CasADi's
     ``max_num_steps`` counts per output interval, so samples = 2 used to fail
     at 120 steps while samples = 3 and 11 succeeded.)"""
-    import docking.engine as eng  # noqa: PLC0415
+    from docking.engine import core as eng  # noqa: PLC0415
 
     steps, _ = _cvodes_steps(2)
     budget(steps + offset)
@@ -299,7 +299,7 @@ def test_cvodes_engine_gives_the_one_function_numbers(budget):
     """A CVODES case inside the budget, evaluated cut at its integrator (to
     count its steps), gives the numbers of the one-function engine bit for bit,
     one case or a batch."""
-    from docking import engine  # noqa: PLC0415
+    from docking.engine import core as engine
 
     d = _held(11)
     d["maneuver"]["method"] = "cvodes"
@@ -323,7 +323,7 @@ def test_cvodes_engine_gives_the_one_function_numbers(budget):
 def test_compiled_engine_verdict_does_not_depend_on_samples(budget, monkeypatch, tmp_path, steps):
     """The compiled engine (C code of the same graph) gives the VM's verdict,
     for any samples, on both sides of the budget."""
-    from docking import engine  # noqa: PLC0415
+    from docking.engine import core as engine
 
     monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))
     budget(steps)

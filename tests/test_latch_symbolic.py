@@ -8,7 +8,7 @@ against an independent formulation.
 - Numeric, seeded random 3-D cases: the latch as a plain linear impulsive
   system (both bodies, unknown I_L and τ_L, rigid afterwards); linear and
   angular momentum conserved; zero relative rates give zero impulse; and the
-  public :func:`docking.latch` wrapper (validation, batching).
+  public :func:`docking.phases.latch` wrapper (validation, batching).
 """
 
 import numpy as np
@@ -17,9 +17,9 @@ import sympy as sp
 
 from derive.examples import EX1, EX2, example_1_latch, example_2_latch
 from docking import InputError, Vehicle
-from docking._batch import evaluate
-from docking._loader import load
-from docking.latch import latch
+from docking.engine.batch import evaluate
+from docking.engine.loader import load
+from docking.phases.latch import latch
 
 
 def _result(results, name):

@@ -669,7 +669,7 @@ def guarded(name, *a, **k):
     return real_import(name, *a, **k)
 builtins.__import__ = guarded
 import docking
-from docking.latex import PHASES, available
+from docking.io.latex import PHASES, available
 doc = docking.latex("all", standalone=True)
 assert doc.startswith("\\documentclass") and doc.rstrip().endswith("\\end{document}")
 for phase in available():

@@ -7,21 +7,19 @@ from tests.conftest import ROOT
 
 SCRIPT = r"""
 import sys
-from docking.cli import main
+from docking.io.cli import main
 import docking
 assert main(["run", "paper-example-1"]) == 0
-heavy = {"docking.sweep", "docking.covariance", "docking.dispersions", "docking.optimize",
-         "docking.sensitivities", "docking.plots", "matplotlib", "pandas", "pyarrow", "dask",
-         "tomli_w", "scipy", "sympy", "zipfile"}
+heavy = {"docking.studies", "docking.io.plots", "matplotlib", "pandas", "pyarrow",
+         "dask", "tomli_w", "scipy", "sympy", "zipfile"}
 loaded = sorted(heavy & set(sys.modules))
 assert not loaded, loaded
-# a shadowed submodule imported first: the package attribute is still the function
-from docking.contact import ContactResult
-from docking.latch import LatchResult
-import docking.latex, docking.optimize, docking.simulate
+# the modules behind a public function imported first: the name is still the function
+import docking.io.latex, docking.phases.contact, docking.phases.latch
+import docking.phases.simulate, docking.studies.optimize
 for name in ("contact", "latch", "latex", "optimize", "simulate"):
     value = getattr(docking, name)
-    assert callable(value) and value.__module__ == f"docking.{name}", (name, value)
+    assert callable(value) and value.__module__.endswith(f".{name}"), (name, value)
 for name in docking.__all__:
     assert getattr(docking, name) is getattr(sys.modules[getattr(docking, name).__module__], name)
 assert set(docking.__all__) <= set(dir(docking))

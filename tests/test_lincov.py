@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from docking import InputError
-from docking import covariance as lc
-from docking import sweep as sw
+from docking.studies import covariance as lc
+from docking.studies import sweep as sw
 from tests import independent as ind
 
 SLOW = os.environ.get("DOCKING_SLOW_TESTS") == "1"
@@ -83,7 +83,7 @@ def test_non_normal_dispersions_are_linearised_by_their_variance():
     M = d["main"]["mass"]
     d["dispersions"] = {"main.mass": {"distribution": "uniform", "low": M - 20, "high": M + 40}}
     res = lc.lincov(d, ["latch.energy_loss"])
-    from docking import sensitivities as sn
+    from docking.studies import sensitivities as sn
 
     g = float(
         sn.sensitivity(d, ["latch.energy_loss"], ["main.mass"])["latch.energy_loss"]["main.mass"]
@@ -101,7 +101,7 @@ def test_non_normal_dispersions_are_linearised_by_their_variance():
 
 def test_rotation_dispersion_covariance():
     """rotation: angle uniform in [0, a], axis uniform -> Cov(dtheta) = a^2/9 I."""
-    from docking import dispersions as ds
+    from docking.studies import dispersions as ds
 
     d = _scenario()
     sc, _ = lc.split(d)

@@ -27,8 +27,8 @@ from derive.examples import (
     example_1_maneuver,
     example_2_maneuver,
 )
-from docking._batch import evaluate
-from docking._loader import load
+from docking.engine.batch import evaluate
+from docking.engine.loader import load
 
 
 def _result(results, name):

@@ -15,7 +15,7 @@ def guarded(name, *a, **k):
 builtins.__import__ = guarded
 import numpy as np
 import docking
-from docking.cli import main
+from docking.io.cli import main
 res = [docking.simulate(name) for name in ("paper-example-1", "paper-example-2", "idss-3d")]
 assert all(np.all(np.isfinite(r.latch.impulse)) for r in res)
 assert main(["run", "paper-example-2", "--json", "-"]) == 0

@@ -1,4 +1,4 @@
-"""docking.optimize: a known optimum, the engine's reproduction of the design,
+"""docking.studies.optimize: a known optimum, the engine's reproduction of the design,
 limits checked after the fact, the idss-3d reductions (on a reduced grid and
 degree here; the full case is run by ``docking optimize idss-3d``), errors and
 the command line.
@@ -24,11 +24,12 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from docking import Scenario, engine, simulate
-from docking import profiles as pf
-from docking.cli import main
-from docking.optimize import OptimizationError, comparison, dumps_toml, optimize
-from docking.scenario import builtin, builtin_dict
+from docking import Scenario, simulate
+from docking.engine import core as engine
+from docking.io.cli import main
+from docking.io.scenario import builtin, builtin_dict
+from docking.phases import profiles as pf
+from docking.studies.optimize import OptimizationError, comparison, dumps_toml, optimize
 
 M, m, T, D = 5000.0, 1000.0, 30.0, 0.3
 MU = M * m / (M + m)

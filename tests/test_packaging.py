@@ -47,7 +47,7 @@ def test_wheel_contains_generated_functions_and_scenarios(wheel):
         assert f"docking/_generated/{fn['file']}" in names
     for path in manifest["files"]:
         assert f"docking/_generated/{path}" in names, path
-    from docking.scenario import builtin_names
+    from docking.io.scenario import builtin_names
 
     for name in builtin_names():
         assert f"docking/scenarios/{name}.toml" in names

@@ -1,7 +1,7 @@
 """No runtime module uses another module's underscore names.
 
 Walks the AST of every module of ``docking/``.  Package-private *modules*
-(``docking._validate``, ``docking._loader``, ``docking._batch``,
+(``docking.model.validate``, ``docking.engine.loader``, ``docking.engine.batch``,
 ``docking._generated``) may be imported by their siblings; what is forbidden
 is an underscore-prefixed *attribute* of another module: ``from m import _x``,
 or ``alias._x`` where ``alias`` names an imported module.
@@ -93,16 +93,16 @@ def _is_module(dotted: str) -> bool:
 
 
 def _is_private_module(dotted: str) -> bool:
-    """``docking._validate`` and the like: a module, imported whole."""
+    """``docking.model.validate`` and the like: a module, imported whole."""
     return dotted.startswith("docking.") and _is_module(dotted)
 
 
 def test_the_checker_sees_each_kind_of_violation():
     src = (
-        "from docking import maneuver as mv\n"
-        "import docking.profiles\n"
-        "from docking.maneuver import _opts\n"
-        "from docking import _validate as v\n"
+        "from docking.phases import maneuver as mv\n"
+        "import docking.phases.profiles\n"
+        "from docking.phases.maneuver import _opts\n"
+        "from docking.model import validate as v\n"
         "x = mv._dynamics\n"
         "y = v.InputError\n"
         "z = v._array\n"
@@ -111,7 +111,7 @@ def test_the_checker_sees_each_kind_of_violation():
     )
     got = violations(src, "t.py", frozenset({"_batched", "_own"}))
     assert got == [
-        "t.py:3: from docking.maneuver import _opts",
+        "t.py:3: from docking.phases.maneuver import _opts",
         "t.py:5: mv._dynamics",
         "t.py:7: v._array",
         "t.py:8: ._batched (defined in another module)",

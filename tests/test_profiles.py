@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from docking import InputError
-from docking.forces import rotation_vector, rotation_vector_np
-from docking.profiles import (
+from docking.phases.forces import rotation_vector, rotation_vector_np
+from docking.phases.profiles import (
     ROTATIONS,
     TRANSLATIONS,
     axis_angle,
@@ -138,7 +138,7 @@ def test_user_functions_are_differentiated_exactly():
         return ca.vertcat(s0[0] + 0.1 * ca.sin(w * t), s0[1] + 0.02 * t**2, s0[2] - 0.05 * t)
 
     def attitude(t):
-        from docking.profiles import rodrigues
+        from docking.phases.profiles import rodrigues
 
         return rodrigues(ca.DM(k), 0.01 * t**2) @ ca.DM(C0)
 
@@ -169,7 +169,7 @@ def test_fixed_axis_rates_equal_the_chain_rule_through_the_direction_cosines(rot
     # A built-in rotation takes nu = phidot k, nudot = phiddot k and q', q'' from
     # phi(t) and s(t) alone; the same C(t) and s(t) given as user functions go
     # through AD of the nine direction cosines (Cdot C^T = [nu]x).  Both agree.
-    from docking.profiles import blend, rodrigues
+    from docking.phases.profiles import blend, rodrigues
 
     rng = np.random.default_rng(11)
     kw = _case(rng, "minimum-jerk", rotation)

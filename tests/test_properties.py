@@ -17,8 +17,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from docking import Vehicle, contact, latch
-from docking._validate import InputError
-from docking.scenario import Scenario, ScenarioError, builtin_dict
+from docking.io.scenario import Scenario, ScenarioError, builtin_dict
+from docking.model.validate import InputError
 from tests.test_contact_random import check_physics
 
 #: Seeded and bounded: the same examples every run, within the test budget.

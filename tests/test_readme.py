@@ -16,7 +16,7 @@ def test_readme_api_example_runs_and_its_comment_holds():
     res, out = ns["res"], ns["out"]
     # Eq. (9): the impulse on M is M (V0 - U0); the comment claims Eq. (48) for the latch.
     assert np.allclose(res.impulse, 5000.0 * (res.V0 - np.array([0.2, 0, 0])))
-    from docking.scenario import builtin
+    from docking.io.scenario import builtin
 
     sc = builtin("paper-example-1")
     nu = sc.contact.relative_velocity[1]

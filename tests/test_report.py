@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 
 import docking
-from docking import report
-from docking.cli import main
-from docking.profiles import axis_angle_matrix
-from docking.scenario import Scenario, builtin, builtin_dict, builtin_path
-from docking.simulate import simulate
+from docking.io import report
+from docking.io.cli import main
+from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_path
+from docking.phases.profiles import axis_angle_matrix
+from docking.phases.simulate import simulate
 from tests import independent as ind
 
 
@@ -214,7 +214,7 @@ class _FromContact(ind.Prescribed):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_from_contact_profiles_match_their_closed_form(seed):
-    from docking.profiles import motion
+    from docking.phases.profiles import motion
 
     rng = np.random.default_rng(seed)
     C0 = ind.random_rotation(rng)
@@ -346,7 +346,7 @@ import re  # noqa: E402
 # ------------------------------------------------------------------ sweeps
 @pytest.mark.usefixtures("compiled_cache")
 def test_sweep_exceedance_fraction_agrees_with_counting_the_records(tmp_path, capsys):
-    from docking import sweep as sw
+    from docking.studies import sweep as sw
     from tests.conftest import loaded_idss_text
     from tests.test_sweep import DISPERSIONS
 
@@ -385,7 +385,7 @@ def test_sweep_exceedance_fraction_agrees_with_counting_the_records(tmp_path, ca
 
 @pytest.mark.usefixtures("compiled_cache")
 def test_sweep_prints_roundoff_as_zero_and_does_not_plot_it(tmp_path, capsys):
-    from docking import sweep as sw
+    from docking.studies import sweep as sw
     from tests.test_sweep import DISPERSIONS
 
     # idss-3d: the latch carries no load (exactly none: the minimum-jerk rates
@@ -424,7 +424,7 @@ def test_sweep_roundoff_is_relative_to_the_family_scale():
 
 
 def test_dispersion_max_angle_deg_is_max_angle_in_degrees():
-    from docking import dispersions as ds
+    from docking.studies import dispersions as ds
 
     sc = builtin("idss-3d")
     a = ds.parse({"rendezvous.attitude": {"distribution": "rotation", "max_angle_deg": 2.0}}, sc)
@@ -433,7 +433,7 @@ def test_dispersion_max_angle_deg_is_max_angle_in_degrees():
 
 
 def test_run_plots_skip_control_forces_without_any_and_draw_port_loads(tmp_path):
-    from docking.plots import write_plots
+    from docking.io.plots import write_plots
     from tests.conftest import ROOT
 
     res = simulate("paper-example-1")
@@ -484,7 +484,7 @@ def test_energy_loss_is_a_float_and_batch_errors_name_the_sample():
 
 
 def test_error_text_has_plain_numbers_and_option_names(capsys):
-    from docking.scenario import ManeuverSpec
+    from docking.io.scenario import ManeuverSpec
 
     with pytest.raises(docking.InputError) as err:
         ManeuverSpec(duration=1.0, samples=np.float64(3.5))
@@ -497,7 +497,7 @@ def test_error_text_has_plain_numbers_and_option_names(capsys):
 def test_sweep_port_and_control_force_limits_count_the_records_of_simulate(tmp_path, capsys):
     import tomllib
 
-    from docking import sweep as sw
+    from docking.studies import sweep as sw
     from tests.conftest import loaded_idss_text
     from tests.test_sweep import DISPERSIONS
 

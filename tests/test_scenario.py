@@ -12,7 +12,7 @@ import pytest
 
 import docking
 from docking import InputError
-from docking.scenario import (
+from docking.io.scenario import (
     BUILTINS,
     ManeuverSpec,
     Scenario,
@@ -23,7 +23,7 @@ from docking.scenario import (
     builtin_names,
     load_scenario,
 )
-from docking.simulate import simulate
+from docking.phases.simulate import simulate
 
 
 def _fields(d) -> list[str]:

@@ -20,9 +20,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from docking import InputError, engine
-from docking import sensitivities as sn
-from docking.scenario import Scenario, builtin_dict
+from docking import InputError
+from docking.engine import core as engine
+from docking.io.scenario import Scenario, builtin_dict
+from docking.studies import sensitivities as sn
 from tests import independent as ind
 
 SLOW = os.environ.get("DOCKING_SLOW_TESTS") == "1"

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from docking.scenario import Scenario, builtin_dict
-from docking.simulate import simulate
+from docking.io.scenario import Scenario, builtin_dict
+from docking.phases.simulate import simulate
 
 REL = 1e-9
 

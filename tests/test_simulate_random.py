@@ -14,9 +14,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from docking.maneuver import integrate
-from docking.scenario import Scenario, builtin, builtin_dict
-from docking.simulate import simulate
+from docking.io.scenario import Scenario, builtin, builtin_dict
+from docking.phases.maneuver import integrate
+from docking.phases.simulate import simulate
 from tests import independent as ind
 
 TOL = 1e-8

@@ -9,10 +9,10 @@ import sys
 import numpy as np
 import pytest
 
-from docking import sweep as sw
-from docking.cli import main
-from docking.scenario import builtin_dict, builtin_path
-from docking.simulate import simulate
+from docking.io.cli import main
+from docking.io.scenario import builtin_dict, builtin_path
+from docking.phases.simulate import simulate
+from docking.studies import sweep as sw
 from tests import independent as ind
 from tests.conftest import loaded_idss_text
 
@@ -99,7 +99,7 @@ def test_dispersed_full_docking_matches_independent_formulation(sweep_file):
 
 
 def ds_values(spec, k):
-    from docking import dispersions as ds
+    from docking.studies import dispersions as ds
 
     s = ds.sample(sw._engine(spec).dispersions, spec.seed, np.array([k]))
     return {key: np.asarray(v[0]).tolist() for key, v in s.values.items()}
@@ -171,7 +171,9 @@ def test_records_identical_for_any_workers_chunking_and_scheduler(sweep_file):
         )
         with Client(cluster) as client:
             # workers did the work, and never imported sympy
-            info = client.run(lambda: ("docking.sweep" in sys.modules, "sympy" in sys.modules))
+            info = client.run(
+                lambda: ("docking.studies.sweep" in sys.modules, "sympy" in sys.modules)
+            )
             assert len(info) == 2
             assert all(d for d, _ in info.values())
             assert not any(s for _, s in info.values())

@@ -350,7 +350,7 @@ def _kernel(kind: str):
     is 0 when the case passes :func:`_kernel_ok` and NaN when it does not (a
     lane kernel returns the first case with a non-finite input or output);
     None without a compiler."""
-    from docking import compiled as cc  # no docking imports there: no cycle
+    from docking.engine import compiled as cc
 
     def make() -> ca.Function:
         x = ca.SX.sym("x", 9)
@@ -389,7 +389,7 @@ def _vehicle_kernel(with_attitude: bool):
     (1), inertia (9), velocity (3), angular velocity (3) and, ``with_attitude``,
     attitude (9); 0 when the case passes (mass > 0, :func:`_kernel_ok` of the
     tensor and of the rotation, every number finite), else NaN."""
-    from docking import compiled as cc
+    from docking.engine import compiled as cc
 
     def make() -> ca.Function:
         ports = [

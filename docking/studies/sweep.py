@@ -1,7 +1,7 @@
 """Monte Carlo dispersion sweeps (``docking sweep``).
 
 A sweep runs one scenario many times with the inputs dispersed as its
-``[dispersions]`` table says (:mod:`docking.dispersions`).  Samples are
+``[dispersions]`` table says (:mod:`docking.studies.dispersions`).  Samples are
 processed in chunks; every chunk is a pure function of (scenario, seed, sample
 indices), so the records are identical, bit for bit, whatever the chunking,
 the worker count or the scheduler.
@@ -9,14 +9,14 @@ the worker count or the scheduler.
 Per chunk:
 
 1. the dispersed inputs (counter-based random numbers, vectorised), laid out
-   as the docking engine's parameter vector p (:func:`docking.engine.layout`);
-2. the engine (:mod:`docking.engine`: contact, Eq. 12, the maneuver's
+   as the docking engine's parameter vector p (:func:`docking.engine.core.layout`);
+2. the engine (:mod:`docking.engine.core`: contact, Eq. 12, the maneuver's
    integrator and the latch in one CasADi function, compiled to C once per
    machine) called once per case through zero-copy buffers, so a case's
    result does not depend on its chunk-mates and equals, bit for bit,
-   :func:`docking.simulate.simulate` of the same dispersed scenario;
+   :func:`docking.phases.simulate.simulate` of the same dispersed scenario;
 3. the records: norms and components of the loads, θ_T, peak mechanism,
-   port (:func:`docking.report.at_port`) and control loads.
+   port (:func:`docking.io.report.at_port`) and control loads.
 
 Chunks run in this process (``workers=1``), in a local pool of processes
 (``workers=K``), or on an existing Dask cluster (``scheduler="tcp://..."``).
@@ -39,17 +39,19 @@ from typing import Any
 
 import numpy as np
 
-from docking import _paths, engine, report
-from docking import dispersions as ds
-from docking._validate import InputError, short
-from docking.profiles import axis_angle, relative_rotation
-from docking.scenario import (
+from docking.engine import core as engine
+from docking.io import paths as _paths
+from docking.io import report
+from docking.io.scenario import (
     CONSISTENCY_TOL,
     Scenario,
     builtin_dict,
     builtin_names,
     read_toml,
 )
+from docking.model.validate import InputError, short
+from docking.phases.profiles import axis_angle, relative_rotation
+from docking.studies import dispersions as ds
 
 #: Deepest nesting of a scenario dict given to :func:`load_spec`.
 MAX_SPEC_DEPTH = 32
@@ -158,7 +160,7 @@ def _plain(x: Any, key: str, depth: int) -> Any:
 
 def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
     """Sample ``index`` as an ordinary :class:`~docking.Scenario` (for
-    :func:`docking.simulate.simulate`): the reference the batch path must match."""
+    :func:`docking.phases.simulate.simulate`): the reference the batch path must match."""
     eng = _engine(spec)
     s = ds.sample(eng.dispersions, spec.seed, np.array([index]))
     d = json.loads(json.dumps(spec.scenario))
@@ -336,8 +338,8 @@ REDUCE_BLOCK = 64
 def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     """Records of samples ``start`` ... ``stop - 1`` (a pure function of its arguments).
 
-    Each sample is one evaluation of the docking engine (:mod:`docking.engine`),
-    the same function :func:`docking.simulate.simulate` evaluates.
+    Each sample is one evaluation of the docking engine (:mod:`docking.engine.core`),
+    the same function :func:`docking.phases.simulate.simulate` evaluates.
     """
     eng = _engine(spec)
     st = eng.structure
@@ -416,7 +418,7 @@ def _maneuver_columns(
     """θ_T from the rotation vectors at T (n, 3), and the peak mechanism, port
     and control loads from (n, samples, 3) arrays, control_force (n, samples,
     forces, 3) or None (no control forces: no column) and port = (r_p, C_p),
-    r_p (3,) or per case (n, 3) (:func:`docking.report.port_frame`).
+    r_p (3,) or per case (n, 3) (:func:`docking.io.report.port_frame`).
 
     Peaks are √(max |x|²): √ is monotonic and correctly rounded, so the same
     bits as max √|x|² (``np.linalg.norm``'s sum) with one root per case."""
@@ -1141,7 +1143,7 @@ class _RecordWriter:
             import pyarrow as pa
             import pyarrow.parquet as pq
 
-            from docking.report import parquet_metadata
+            from docking.io.report import parquet_metadata
 
             table = pa.table({k: np.asarray(rec[k]) for k in self.names})
             if self.parquet is None:
@@ -1212,26 +1214,10 @@ def read_records(path: str | Path) -> dict[str, np.ndarray]:
     return {k: data[:, j] for j, k in enumerate(names)}
 
 
-def most_correlated(columns: Mapping[str, np.ndarray], output: str, inputs) -> str | None:
-    """The input with the largest |Pearson correlation| with ``output`` (None if none varies)."""
-    y = np.asarray(columns[output], dtype=float)
-    if np.ptp(y) == 0:
-        return None
-    best, best_r = None, -1.0
-    for name in inputs:
-        x = np.asarray(columns[name], dtype=float)
-        if np.ptp(x) == 0:
-            continue
-        r = abs(float(np.corrcoef(x, y)[0, 1]))
-        if np.isfinite(r) and r > best_r:
-            best, best_r = name, r
-    return best
-
-
 def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
     """One histogram per key output and one scatter against its most correlated input
-    (:func:`docking.sweep_plots.write_plots`)."""
-    from docking.sweep_plots import write_plots as _write
+    (:func:`docking.io.sweep_plots.write_plots`)."""
+    from docking.io.sweep_plots import write_plots as _write
 
     return _write(result, outdir, fmt)
 

@@ -15,15 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from docking import _validate as v
-from docking import engine, report
-from docking._batch import evaluate
-from docking._loader import load
-from docking.contact import ContactResult
-from docking.latch import LatchResult, latch
-from docking.maneuver import ManeuverResult, integrate
-from docking.profiles import CONSISTENCY_TOL
-from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.engine import core as engine
+from docking.engine.batch import evaluate
+from docking.engine.loader import load
+from docking.io import report
+from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.model import validate as v
+from docking.phases.contact import ContactResult
+from docking.phases.latch import LatchResult, latch
+from docking.phases.maneuver import ManeuverResult, integrate
+from docking.phases.profiles import CONSISTENCY_TOL
 
 #: Keys of the ``latch`` part of :meth:`SimulationResult.to_dict` (the scenario output).
 LATCH_KEYS = ("OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss")
@@ -41,7 +42,7 @@ class SimulationResult:
 
     def to_dict(self) -> dict:
         """JSON-ready: ``contact`` and, when present, ``maneuver`` and ``latch``;
-        then ``peaks``, ``limits`` and ``meta`` (:mod:`docking.report`).
+        then ``peaks``, ``limits`` and ``meta`` (:mod:`docking.io.report`).
 
         Units and frames: ``docs/json-output.md``."""
         out: dict[str, Any] = {"contact": self.contact.to_dict()}
@@ -89,7 +90,7 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
         [N s] and torque τ_L [N m s] on M, energy_loss [J]; main axes at T),
         each None when the scenario has no such phase.  ``to_dict()`` adds the
         loads in port axes about the interface point, ``peaks``, ``limits`` and
-        ``meta`` (:mod:`docking.report`; key by key in ``docs/json-output.md``).
+        ``meta`` (:mod:`docking.io.report`; key by key in ``docs/json-output.md``).
         Loads act **on M**; on m they are the negatives.
 
     Raises

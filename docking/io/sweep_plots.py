@@ -1,19 +1,20 @@
-"""Figures of a Monte Carlo sweep (moved from :mod:`docking.sweep`).
+"""Figures of a Monte Carlo sweep (moved from :mod:`docking.studies.sweep`).
 
 One histogram per key output, with its symbol and unit on the axis and the
 p50 and p99 lines, and one scatter against its most correlated input.  θ_T is
 given in degrees beside radians.  An output that is round-off in every sample
-(:func:`docking.report.sweep_roundoff`, e.g. the latch impulse of a latch that
+(:func:`docking.io.report.sweep_roundoff`, e.g. the latch impulse of a latch that
 carries no load) is not drawn as a distribution.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from docking import report
+from docking.io import report
 
 #: Axis labels: output -> (symbol in mathtext, unit).
 LABELS: dict[str, tuple[str, str]] = {
@@ -43,14 +44,28 @@ def _input_label(name: str) -> str:
     return f"{name} [{unit}]"
 
 
+def most_correlated(columns: Mapping[str, np.ndarray], output: str, inputs) -> str | None:
+    """The input with the largest |Pearson correlation| with ``output`` (None if none varies)."""
+    y = np.asarray(columns[output], dtype=float)
+    if np.ptp(y) == 0:
+        return None
+    best, best_r = None, -1.0
+    for name in inputs:
+        x = np.asarray(columns[name], dtype=float)
+        if np.ptp(x) == 0:
+            continue
+        r = abs(float(np.corrcoef(x, y)[0, 1]))
+        if np.isfinite(r) and r > best_r:
+            best, best_r = name, r
+    return best
+
+
 def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     """Write the sweep's figures into ``outdir``; returns the paths."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from docking.sweep import most_correlated
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)

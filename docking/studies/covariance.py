@@ -1,7 +1,7 @@
 """Linear covariance analysis (LinCov) of a sweep scenario, and the Monte Carlo
 sensitivity summary.
 
-:func:`lincov` propagates a ``[dispersions]`` table (:mod:`docking.dispersions`)
+:func:`lincov` propagates a ``[dispersions]`` table (:mod:`docking.studies.dispersions`)
 to the outputs through one exact Jacobian (:func:`docking.sensitivity`):
 mean ≈ y(nominal) + J (E[x] - x_nominal) and covariance J Σ Jᵀ, the dispersions
 being independent.  Each dispersion is written as a linear map of a few random
@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from docking import dispersions as ds
-from docking import sensitivities as sn
-from docking._validate import InputError
-from docking.scenario import Scenario, builtin_dict, builtin_names, read_toml
+from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
+from docking.model.validate import InputError
+from docking.studies import dispersions as ds
+from docking.studies import sensitivities as sn
 
 _AXES = "xyz"
 
@@ -181,7 +181,7 @@ def lincov(
     """Linear covariance of ``outputs`` (dotted keys, default every differentiable
     output) under the scenario's ``[dispersions]`` (or ``dispersions``, a table
     of the same form).  ``rtol``: the sensitivity tolerance of the Jacobian
-    (:func:`docking.sensitivities.sensitivity_rtol`; None, the default there).
+    (:func:`docking.studies.sensitivities.sensitivity_rtol`; None, the default there).
     See the module docstring."""
     sc, disp = split(scenario)
     if dispersions is not None:
@@ -234,7 +234,7 @@ def lincov(
 # the sweep's outputs: norms of the vectors
 # --------------------------------------------------------------------------
 
-#: Sweep output (docking.sweep.OUTPUTS) -> differentiable output whose norm it is.
+#: Sweep output (docking.studies.sweep.OUTPUTS) -> differentiable output whose norm it is.
 SWEEP_OUTPUTS: dict[str, str | None] = {
     "contact_impulse": "contact.impulse",
     "contact_torque": "contact.torque",

@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking import _validate as v
+from docking.model import validate as v
 
 
 @dataclass(frozen=True, eq=False)

@@ -7,44 +7,18 @@ axes at the instant of contact.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking import _validate as v
-from docking import engine
-from docking.vehicle import Vehicle
+from docking.engine import core as engine
+from docking.model import validate as v
+from docking.model.results import ContactResult
+from docking.model.vehicle import Vehicle
 
 Model = Literal["prescribed", "torque-free"]
 _FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
-
-
-@dataclass(frozen=True)
-class ContactResult:
-    """State just after contact, and the loads on M.  Arrays carry a leading
-    batch axis when the inputs did."""
-
-    V0: np.ndarray  #: velocity of M after contact [m/s]
-    v0: np.ndarray  #: velocity of m after contact [m/s]
-    Omega0: np.ndarray  #: angular velocity of M after contact [rad/s]
-    omega0: np.ndarray  #: angular velocity of m after contact [rad/s]
-    impulse: np.ndarray  #: contact impulse I_c on M, Eq. (9) [N s]
-    torque: np.ndarray  #: concentrated contact torque tau_c on M, Eq. (10) [N m s]
-    energy_loss: float | np.ndarray  #: kinetic energy before minus after [J]; (N,) for a batch
-
-    def __post_init__(self) -> None:
-        # one case: a plain float, not a 0-d array (whichever path built the result)
-        e = np.asarray(self.energy_loss)
-        if e.ndim == 0:
-            object.__setattr__(self, "energy_loss", float(e))
-
-    H0c: np.ndarray  #: system angular momentum about the CMC [kg m^2/s]
-
-    def to_dict(self) -> dict:
-        """Plain JSON-ready dict with exactly the result's fields."""
-        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in fields(self)}
 
 
 def contact(

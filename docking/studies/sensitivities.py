@@ -1,12 +1,12 @@
 """Exact sensitivities of the docking's loads and final state (automatic differentiation).
 
-:func:`sensitivity` differentiates the engine (:mod:`docking.engine`: the
+:func:`sensitivity` differentiates the engine (:mod:`docking.engine.core`: the
 whole docking as one CasADi function of a flat parameter vector p) with
 CasADi's algorithmic differentiation: through the generated closed forms of
 contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver
 (Eqs. 11-22) by its sensitivity equations, adjoint or forward (variational).
 No finite differences are involved.  With a maneuver, the engine is cut at
-its integrator (:func:`docking.engine.split`) and the Jacobian is assembled by
+its integrator (:func:`docking.engine.core.split`) and the Jacobian is assembled by
 the chain rule around it:
 
 - where the outputs read fewer entries of x(T) than there are input
@@ -28,7 +28,7 @@ Sensitivity tolerance.  As CVODES does with its separate sensitivity
 tolerances, the sensitivity equations have their own relative tolerance
 ``rtol`` (default :data:`SENSITIVITY_RTOL`, or ``maneuver.rtol`` when that is
 looser).  The nominal outputs ``values`` are the engine's: the state is
-integrated at the scenario's ``maneuver.rtol`` as in :func:`docking.simulate`,
+integrated at the scenario's ``maneuver.rtol`` as in :func:`docking.phases.simulate`,
 and the closed forms after the integrator and their Jacobians are evaluated on
 it.  Only the state's sensitivity comes from the sensitivity equations at
 ``rtol``: the adjoint's grid has K = 96 (rtol/1e-7)^(-1/4) intervals (the
@@ -49,7 +49,7 @@ handled here, all to first order exactly:
 - ``rendezvous.attitude`` and ``latch.relative_attitude`` are perturbed by a
   small rotation δθ (main axes), C = exp([δθ]x) C0: three columns.  The
   engine describes the maneuver's rotation C(T) C(0)^T by an axis and an angle
-  (``docking.profiles``), so their derivatives come from the rotation's
+  (``docking.phases.profiles``), so their derivatives come from the rotation's
   logarithm, differentiated here;
 - inertia tensors stay symmetric: ``sens[y]["main.inertia"][..., j, k]`` is
   the symmetric gradient G with dy = Σ_jk G_jk dI_jk for every symmetric dI;
@@ -74,12 +74,13 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from docking import _loader, engine
-from docking import compiled as cc
-from docking import maneuver as mv
-from docking._validate import InputError
-from docking.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
-from docking.simulate import LATCH_KEYS
+from docking.engine import compiled as cc
+from docking.engine import core as engine
+from docking.engine import loader as _loader
+from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.model.validate import InputError
+from docking.phases import maneuver as mv
+from docking.phases.simulate import LATCH_KEYS
 
 # --------------------------------------------------------------------------
 # outputs
@@ -341,7 +342,7 @@ def _log_jacobian(A: np.ndarray, B: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 def _vee(W: np.ndarray) -> np.ndarray:
-    """:func:`docking.profiles.vee` on numpy, over the last two axes (the
+    """:func:`docking.phases.profiles.vee` on numpy, over the last two axes (the
     components first): sin(angle) axis of a rotation."""
     W = W.reshape(-1, 9)
     return 0.5 * (W[:, [7, 2, 3]] - W[:, [5, 6, 1]]).T.squeeze()
@@ -524,7 +525,7 @@ def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: in
         return None
     fn, ok = cc.compile_keyed(
         "docking_sensitivity",
-        [repr(st), repr(outputs), str(nz), engine.sources_digest(("sensitivities.py",))],
+        [repr(st), repr(outputs), str(nz), engine.sources_digest((__name__,))],
         lambda: _jacobian_function(st, outputs, nz),
         flags=engine.FLAGS,
         build=build,
@@ -608,7 +609,7 @@ def _variational_integrator(
     the right-hand side's dependence) and their sensitivities: x_R(0), P ->
     x_R and S_R = dx_R/dz on the grid {0, 1}, by the scenario's method and
     step budget at the sensitivity tolerance ``rtol`` (the abstol of
-    :func:`docking.maneuver.integrator_options`).  Its parameters are P and the
+    :func:`docking.phases.maneuver.integrator_options`).  Its parameters are P and the
     entries ``wnz`` of W = dP_active/dz, the others being structural zeros:
     the products with them are not formed."""
     sp = engine.split(st)
@@ -957,7 +958,7 @@ def _compiled_adjoint(
             repr(active),
             repr(cols),
             str(K),
-            engine.sources_digest(("sensitivities.py",)),
+            engine.sources_digest((__name__,)),
         ],
         lambda: _adjoint_function(st, outputs, nz, active, cols, K),
         flags=engine.FLAGS,
@@ -1007,7 +1008,7 @@ def _compiled_variational(
             repr(cols),
             repr(wnz),
             repr(rtol),
-            engine.sources_digest(("sensitivities.py",)),
+            engine.sources_digest((__name__,)),
         ],
         lambda: _variational_function(st, outputs, nz, active, cols, wnz, rtol),
         flags=engine.FLAGS,
@@ -1223,7 +1224,7 @@ def _vec(a: np.ndarray) -> str:
     return cells[0] if len(cells) == 1 else "[" + ", ".join(cells) + "]"
 
 
-#: Natural-scale kind (:func:`docking.report.scales`) of an output, by its unit.
+#: Natural-scale kind (:func:`docking.io.report.scales`) of an output, by its unit.
 _SCALE_KINDS = {
     "N s": "impulse",
     "N m s": "angular_impulse",
@@ -1234,7 +1235,7 @@ _SCALE_KINDS = {
 
 
 def _display_scale(sens: Sensitivity, o: str, scales: Mapping[str, float]) -> float | None:
-    """The natural scale (:func:`docking.report.scales`) of output ``o``, by its
+    """The natural scale (:func:`docking.io.report.scales`) of output ``o``, by its
     unit; None where it has none (an angle), so nothing is shown as round-off."""
     kind = _SCALE_KINDS.get(sens.output_units[o])
     return None if kind is None else scales[kind]
@@ -1243,14 +1244,14 @@ def _display_scale(sens: Sensitivity, o: str, scales: Mapping[str, float]) -> fl
 def table(sens: Sensitivity, scales: Mapping[str, float] | None = None) -> str:
     """Text: per output, ∂y/∂x with units and the elasticities ∂ln y/∂ln x
     ("-" where y or x is zero, or x is a rotation).  Round-off is shown as 0 by
-    the run summary's rule (:func:`docking.report.clean`, against ``scales``,
-    by default :func:`docking.report.scales` of the nominal run): the nominal
+    the run summary's rule (:func:`docking.io.report.clean`, against ``scales``,
+    by default :func:`docking.io.report.scales` of the nominal run): the nominal
     against its phase's scale, a derivative where even a 100 % change of the
     input would move y by round-off, and a round-off nominal has no elasticity."""
-    from docking import report
+    from docking.io import report
 
     if scales is None:
-        from docking.simulate import simulate
+        from docking.phases.simulate import simulate
 
         scales = report.scales(simulate(sens.scenario))
     lines = []

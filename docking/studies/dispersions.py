@@ -1,6 +1,6 @@
 """Monte Carlo dispersions: the ``[dispersions]`` table of a sweep scenario.
 
-A sweep scenario is an ordinary scenario (:mod:`docking.scenario`) plus a
+A sweep scenario is an ordinary scenario (:mod:`docking.io.scenario`) plus a
 ``[dispersions]`` table keyed by dotted scenario keys::
 
     [dispersions]
@@ -58,8 +58,8 @@ from typing import Any
 
 import numpy as np
 
-from docking._validate import InputError, clip, real_array, short
-from docking.scenario import Scenario
+from docking.io.scenario import Scenario
+from docking.model.validate import InputError, clip, real_array, short
 
 #: Dispersible keys -> kind of value.
 KEYS: dict[str, str] = {
@@ -224,11 +224,11 @@ def parse(table: Any, scenario: Scenario | None) -> tuple[Dispersion, ...]:
     fields, and bad parameters are :class:`~docking.InputError` naming the
     dotted key (``dispersions.rendezvous.velocity.sigma``); every problem is
     found, and several are raised together as a
-    :class:`~docking.scenario.ScenarioError`.  With ``scenario=None`` (the
+    :class:`~docking.io.scenario.ScenarioError`.  With ``scenario=None`` (the
     nominal scenario is itself invalid) only what does not need the nominal
     values is checked, and nothing is returned.
     """
-    from docking.scenario import ScenarioError
+    from docking.io.scenario import ScenarioError
 
     if table is None:
         return ()
@@ -490,6 +490,6 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
 
 def check_physical(value: np.ndarray, key: str) -> None:
     """Raise unless every tensor of ``value`` (n, 3, 3) is SPD and triangle-valid."""
-    from docking import _validate as v
+    from docking.model import validate as v
 
     v.inertia(value, f"dispersions.{key}")

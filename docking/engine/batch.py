@@ -16,7 +16,7 @@ from collections.abc import Mapping
 import casadi as ca
 import numpy as np
 
-from docking._loader import Generated
+from docking.engine.loader import Generated
 
 #: Cases per virtual-machine call: the generated function is unrolled this many
 #: times (``Function.map(CHUNK, "unroll").expand()``, still an SX function run by

@@ -138,7 +138,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
 
     # 3. Mechanism loads on M (main axes) and at the port (port axes), each with
     # its magnitude and the impulsive loads marked at t = 0 and T.
-    from docking import report
+    from docking.io import report
 
     ports = report.port_loads(result)
     c, la = result.contact, result.latch

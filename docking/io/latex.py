@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from importlib import resources
 
-from docking._validate import InputError
+from docking.model.validate import InputError
 
 #: Phases in the paper's order; ``examples`` holds the planar Examples 1 and 2.
 PHASES: tuple[str, ...] = ("contact", "maneuver", "latch", "examples")

@@ -1,10 +1,10 @@
 """Optimal maneuver design: shape the prescribed relative motion to minimise a load.
 
 :func:`optimize` replaces a scenario's translation and rotation profiles by
-Bézier profiles of a chosen degree (:class:`docking.profiles.Bezier`: the
+Bézier profiles of a chosen degree (:class:`docking.phases.profiles.Bezier`: the
 port path s(t) per axis, and the rotation angle about the fixed axis of
 C(T) C(0)^T) and chooses their control points with IPOPT (``casadi.nlpsol``)
-on the docking engine's differentiable function (:mod:`docking.engine`): the
+on the docking engine's differentiable function (:mod:`docking.engine.core`): the
 decision variables are slots of the engine's parameter vector p, and the
 gradients go through the integrator's sensitivities.  Nothing of the docking
 is rebuilt here.
@@ -64,10 +64,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from docking import engine, report
-from docking import profiles as pf
-from docking._validate import InputError, scalar, short
-from docking.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
+from docking.engine import core as engine
+from docking.io import report
+from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
+from docking.model.validate import InputError, scalar, short
+from docking.phases import profiles as pf
 
 #: Objective name -> (formula, unit).
 OBJECTIVES: dict[str, tuple[str, str]] = {
@@ -483,7 +484,7 @@ def optimize(
         raise InputError("objective", f"{objective!r} needs a [latch]")
     problems = sc.problems()
     if problems:
-        from docking.scenario import ScenarioError
+        from docking.io.scenario import ScenarioError
 
         raise ScenarioError(problems)
 
@@ -720,7 +721,7 @@ def check_limits(scenario: Scenario, limits: Mapping[str, float]) -> dict[str, d
                     "holds": bool(a[j] <= lim[k]),
                 }
     if "force" in lim or "torque" in lim:
-        from docking.simulate import simulate
+        from docking.phases.simulate import simulate
 
         n = max(mv.samples | 1, LOAD_LIMIT_SAMPLES)
         fine = _with_profiles(scenario, mv.translation, mv.rotation, CHECK_FACTOR * (n - 1) + 1)
@@ -841,7 +842,7 @@ def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png"
     """Two figures into ``outdir``: the baseline and optimised profiles (port
     displacement s(t) - s(0) per axis, rotation angle of C(t) C(0)^T) and their
     mechanism loads |f_M|, |n_M|, each pair on shared axes."""
-    from docking.simulate import simulate
+    from docking.phases.simulate import simulate
 
     if fmt not in ("png", "svg"):
         raise InputError("--format", f"must be png or svg, got {fmt!r}")
@@ -904,7 +905,7 @@ def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png"
 
 def comparison(result: OptimizationResult) -> str:
     """A text table: the objective and the main loads, baseline against optimised."""
-    from docking.simulate import simulate
+    from docking.phases.simulate import simulate
 
     rows = [(result.name, result.unit, result.baseline, result.objective)]
     sims = [simulate(result.baseline_scenario), simulate(result.scenario)]

@@ -2,8 +2,8 @@
 
 The right-hand side is the generated ``maneuver_rates`` function (Eq. 16 solved
 for Ω̇ with Eqs. 18-22, the attitude quaternion's kinematics and Eq. 11), fed
-with the prescribed relative motion (:mod:`docking.profiles`) and the control
-forces (:mod:`docking.forces`), and integrated with ``casadi.integrator``.
+with the prescribed relative motion (:mod:`docking.phases.profiles`) and the control
+forces (:mod:`docking.phases.forces`), and integrated with ``casadi.integrator``.
 
 Numerical set-up (why, not what):
 
@@ -41,11 +41,11 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking import _loader
-from docking import _validate as v
-from docking import forces as fz
-from docking.profiles import N_PARAMS as N_MOTION_PARAMS
-from docking.profiles import Motion, quaternion_matrix, quaternion_matrix_np
+from docking.engine import loader as _loader
+from docking.model import validate as v
+from docking.phases import forces as fz
+from docking.phases.profiles import N_PARAMS as N_MOTION_PARAMS
+from docking.phases.profiles import Motion, quaternion_matrix, quaternion_matrix_np
 
 Method = Literal["cvodes", "erk"]
 METHODS: tuple[str, ...] = ("cvodes", "erk")
@@ -239,7 +239,7 @@ def _opts(method: str, rtol: float) -> dict:
     # CVODES: a floor on h breaks its start-up (its first steps are far shorter
     # than T/_MAX_STEPS and fail the error test at h = hmin), so its budget stays
     # per output interval, with the total checked by check_steps (in _run, and
-    # in the engine, docking.engine.run / evaluate).
+    # in the engine, docking.engine.core.run / evaluate).
     # CVODES's own first step is estimated from the first output time, so its
     # step sequence (and count) would change with ``samples``: a fixed first
     # step makes both independent of the output grid (the outputs are
@@ -407,8 +407,8 @@ def integrate(
     VC0 : CMC velocity, main axes at contact, Eq. (12) [m/s].
     H0c : system angular momentum about the CMC after contact, main axes at
         contact [kg m^2/s] (the constant of Eq. 17).
-    motion : the prescribed relative motion (:mod:`docking.profiles`).
-    forces : control forces (:class:`~docking.forces.ControlForce`), or a force
+    motion : the prescribed relative motion (:mod:`docking.phases.profiles`).
+    forces : control forces (:class:`~docking.phases.forces.ControlForce`), or a force
         law ``law(t, state)`` (integrated through a Python callback: slower).
     gravity : uniform g, main axes at contact [m/s^2] (acts at the CMC, Eq. 11).
     samples : number of output times, evenly spaced over [0, T], >= 2.

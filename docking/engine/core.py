@@ -9,7 +9,7 @@ engine builds one ``casadi.Function`` ``docking_engine(p) -> outputs``:
    prescribed motion when there is a maneuver;
 2. V^c_0 by Eq. (12) (generated ``cmc_velocity``), then the maneuver,
    Eqs. (11)-(22): a ``casadi.integrator`` node inside the same graph
-   (:mod:`docking.maneuver`), its states mapped to the sampled outputs;
+   (:mod:`docking.phases.maneuver`), its states mapped to the sampled outputs;
 3. latch, Eqs. (23)-(33) (generated ``latch``), from the prescribed motion
    and the integrated Ω_T, V^c_T at T.
 
@@ -17,14 +17,14 @@ The function is differentiable end to end (``jacobian``, ``forward`` and
 ``reverse`` go through the integrator's sensitivities).  Its input p is one
 flat vector laid out by :func:`layout`, which is built from the generated
 functions' ports (names, shapes, descriptions and units as derive emits them)
-and the parameter tables of :mod:`docking.profiles` and :mod:`docking.forces`;
+and the parameter tables of :mod:`docking.phases.profiles` and :mod:`docking.phases.forces`;
 nothing is numbered by hand.  Outputs are named ``contact_*``, ``maneuver_*``
 and ``latch_*`` (:func:`output_names`); sampled maneuver outputs have one
 column per sample.
 
 The function is built once per structure and cached in the process.  With
 ``compiled=True`` it is code-generated to C, compiled once and kept on disk
-(:mod:`docking.compiled`), keyed by the structure, the casadi version, the
+(:mod:`docking.engine.compiled`), keyed by the structure, the casadi version, the
 compiler, its flags and a hash of the generated functions and of the engine's
 sources; ``compiled="cached"`` uses such a library only if it is already
 there.  Without a C compiler the CasADi virtual machine runs the same graph.
@@ -54,12 +54,14 @@ from typing import Any, Literal
 import casadi as ca
 import numpy as np
 
-from docking import _batch, _loader
-from docking import compiled as cc
-from docking import forces as fz
-from docking import maneuver as mv
-from docking import profiles as pf
-from docking._validate import InputError, check_finite, extreme_inputs
+from docking.engine import batch as _batch
+from docking.engine import compiled as cc
+from docking.engine import loader as _loader
+from docking.model.results import ContactResult, LatchResult
+from docking.model.validate import InputError, check_finite, extreme_inputs
+from docking.phases import forces as fz
+from docking.phases import maneuver as mv
+from docking.phases import profiles as pf
 
 #: Contact model -> generated function.
 CONTACT_FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
@@ -158,9 +160,9 @@ def _shape(port_shape: tuple[int, int]) -> tuple[int, ...]:
 
 def supports(scenario) -> bool:
     """Whether a :class:`~docking.Scenario` runs through the engine: a maneuver
-    given by built-in or Bezier profiles and :class:`~docking.forces.ControlForce` lists
+    given by built-in or Bezier profiles and :class:`~docking.phases.forces.ControlForce` lists
     (user functions of time, force laws and the (q, ν) form use
-    :func:`docking.maneuver.integrate`)."""
+    :func:`docking.phases.maneuver.integrate`)."""
     mvs = scenario.maneuver
     if mvs is None:
         return True
@@ -202,9 +204,9 @@ def layout(st: Structure) -> tuple[Slot, ...]:
 
     The contact ports of the generated closed form come first (without q̇_c
     and ν0 when a maneuver prescribes them), then g (a port of
-    ``maneuver_rates``), the motion parameters of :func:`docking.profiles.parameters`
-    (:data:`~docking.profiles.PARAMETERS`, then a Bezier profile's interior control
-    points) not already present, each force's :data:`docking.forces.PARAMETERS`, and
+    ``maneuver_rates``), the motion parameters of :func:`docking.phases.profiles.parameters`
+    (:data:`~docking.phases.profiles.PARAMETERS`, then a Bezier profile's interior control
+    points) not already present, each force's :data:`docking.phases.forces.PARAMETERS`, and
     the latching point (a port of ``latch``).
     """
     slots: list[Slot] = []
@@ -310,7 +312,7 @@ _MARKERS = {
 def document_tables(text: str) -> str:
     """``text`` (``docs/engine.md``) with its generated tables rewritten:
     between the markers, :func:`layout_markdown` and :func:`outputs_markdown`
-    of :data:`REFERENCE` (``python -m docking.engine docs/engine.md``)."""
+    of :data:`REFERENCE` (``python -m docking.engine.core docs/engine.md``)."""
     for what, (begin, end) in _MARKERS.items():
         table = layout_markdown(REFERENCE) if what == "layout" else outputs_markdown(REFERENCE)
         head, sep, rest = text.partition(begin)
@@ -408,7 +410,7 @@ def _norm(v):
 
 
 def _velocity_scale(q0, sdot0, g, T, VC0):
-    """Symbolic twin of :func:`docking.maneuver`'s velocity scale V_s (it only
+    """Symbolic twin of :func:`docking.phases.maneuver`'s velocity scale V_s (it only
     scales the integrator's state, so its value does not change the solution)."""
     span = _norm(q0) + _norm(sdot0) * T
     vs = ca.fmax(ca.fmax(_norm(g) * T, span / T), _norm(VC0) * 1e-6)
@@ -637,14 +639,23 @@ def output_names(st: Structure) -> tuple[str, ...]:
 @functools.cache
 def sources_digest(extra: tuple[str, ...] = ()) -> str:
     """The generated functions and the engine's sources (plus the ``extra``
-    modules of :mod:`docking` that build on it): what a graph is made of, for
+    modules, dotted names, that build on it): what a graph is made of, for
     the keys of compiled libraries."""
     h = hashlib.sha256()
     h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
-    here = Path(__file__).resolve().parent
-    for name in ("engine.py", "maneuver.py", "profiles.py", "forces.py", "compiled.py", *extra):
-        h.update((here / name).read_bytes())
+    for name in (*ENGINE_SOURCES, *extra):
+        h.update(Path(sys.modules[name].__file__).read_bytes())
     return h.hexdigest()
+
+
+#: The modules a compiled engine library is built from (its cache key hashes them).
+ENGINE_SOURCES = (
+    __name__,
+    mv.__name__,
+    pf.__name__,
+    fz.__name__,
+    cc.__name__,
+)
 
 
 def _cache_key(st: Structure) -> list[str]:
@@ -838,9 +849,9 @@ def _evaluate_one_by_one(st, fn, p, res, b0, b1, index) -> None:
 # --------------------------------------------------------------------------
 
 #: Batches at least this long run a closed form through its compiled lane
-#: kernel (:func:`docking.compiled.lane_kernel`: the generated per-case code,
+#: kernel (:func:`docking.engine.compiled.lane_kernel`: the generated per-case code,
 #: LANES cases per SIMD pass, the last block padded); shorter ones, or any
-#: batch without a C compiler, through the VM path of :mod:`docking._batch`.
+#: batch without a C compiler, through the VM path of :mod:`docking.engine.batch`.
 CLOSED_FORM_BLOCK = 4096
 
 
@@ -864,7 +875,7 @@ def closed_form(
     compiler: str | None = None,
 ) -> dict[str, np.ndarray]:
     """A generated closed form (``contact_prescribed``, ``latch``, ...) on
-    validated arrays, as :func:`docking._batch.evaluate` (same arguments and
+    validated arrays, as :func:`docking.engine.batch.evaluate` (same arguments and
     shapes): batches of at least :data:`CLOSED_FORM_BLOCK` cases run through
     the compiled lane kernel (compiled once per machine when ``compiled`` is
     True), small batches through the VM.  The caller's arrays are read in
@@ -963,8 +974,6 @@ def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str
 
 def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
     """(ContactResult, ManeuverResult | None, LatchResult | None) of one case."""
-    from docking.contact import ContactResult
-    from docking.latch import LatchResult
 
     d = unpack(st, outputs, p)
     c = ContactResult(**d["contact"])
@@ -1116,7 +1125,7 @@ def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> 
     """One CVODES case: :func:`_call_flat`'s flat result, through the engine
     cut at its integrator (:func:`split`: the same operations, so the same
     numbers), so that the integrator's own step count can be checked against
-    the budget in total (:func:`docking.maneuver.check_steps`): CVODES's
+    the budget in total (:func:`docking.phases.maneuver.check_steps`): CVODES's
     ``max_num_steps`` counts per output interval, and the integrator inside
     one graph reports no count.  A failed integration raises RuntimeError."""
     sp = split(st)
@@ -1133,8 +1142,6 @@ def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> 
 def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
     """(ContactResult, ManeuverResult | None, LatchResult | None) from a flat
     result (the arrays are views of it), as :func:`results` of :func:`unpack`."""
-    from docking.contact import ContactResult
-    from docking.latch import LatchResult
 
     d: dict[str, dict] = {"contact": {}, "maneuver": {}, "latch": {}}
     for phase, key, a, b, shape in plan.fields:
@@ -1158,7 +1165,7 @@ def _ports_out(fn: ca.Function) -> tuple[list[str], list[int]]:
     return fn.name_out(), [fn.numel_out(k) for k in range(fn.n_out())]
 
 
-if __name__ == "__main__":  # python -m docking.engine docs/engine.md
+if __name__ == "__main__":  # python -m docking.engine.core docs/engine.md
     import sys
 
     for _path in sys.argv[1:]:

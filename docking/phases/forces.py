@@ -25,11 +25,11 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking import _validate as v
+from docking.model import validate as v
 
 #: The parameters of one force in the integrator's parameter vector, in order:
 #: (name, size, unit, description).  :meth:`ControlForce.params` and
-#: :func:`expressions` follow it; :mod:`docking.engine` lays out p from it.
+#: :func:`expressions` follow it; :mod:`docking.engine.core` lays out p from it.
 PARAMETERS: tuple[tuple[str, int, str, str], ...] = (
     ("lever_arm", 3, "m", "L, point of application from M's mass centre, main axes"),
     ("direction", 3, "1", "d, unit line of action fixed in M"),

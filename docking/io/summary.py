@@ -1,7 +1,7 @@
 """The human-readable summary table printed by ``docking run``.
 
 Round-off is shown as round-off: a number below ``report.ROUNDOFF`` (1e-9) of
-its phase's natural scale (:func:`docking.report.scales`: the contact impulse
+its phase's natural scale (:func:`docking.io.report.scales`: the contact impulse
 for impulses, and so on) prints as 0.  The JSON keeps the raw numbers.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from docking import report
+from docking.io import report
 
 
 def _vec(a) -> str:

@@ -14,7 +14,7 @@ import os
 import sys
 from pathlib import Path
 
-from docking._validate import InputError, short
+from docking.model.validate import InputError, short
 
 
 def package_file(package: str, *parts: str):

@@ -59,7 +59,7 @@ Schema (SI units; vectors in main axes at contact unless noted)::
     [limits]               # optional rated magnitudes, SI, named as the peaks
     port_force = 500.0     # N; also port_moment, mechanism_force, mechanism_torque,
                            # control_force, contact_impulse, contact_torque,
-                           # latch_impulse, latch_torque (docking.report.LOADS)
+                           # latch_impulse, latch_torque (docking.io.report.LOADS)
 
 Attitudes (``rendezvous.attitude``, ``latch.relative_attitude``,
 ``port.attitude``) are a DCM, ``{axis = [..], angle = rad}`` or ``{axis,
@@ -95,11 +95,13 @@ from typing import Any
 
 import numpy as np
 
-from docking import _validate as v
-from docking._paths import package_file
-from docking.forces import ControlForce, ForceLaw
-from docking.maneuver import METHODS
-from docking.profiles import (
+from docking.io.paths import package_file
+from docking.io.report import LOADS
+from docking.model import validate as v
+from docking.model.vehicle import Vehicle, inertia_tensor
+from docking.phases.forces import ControlForce, ForceLaw
+from docking.phases.maneuver import METHODS
+from docking.phases.profiles import (
     BEZIER,
     CONSISTENCY_TOL,
     FROM_CONTACT,
@@ -112,8 +114,6 @@ from docking.profiles import (
     motion,
     relative_motion,
 )
-from docking.report import LOADS
-from docking.vehicle import Vehicle, inertia_tensor
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -226,9 +226,9 @@ class ManeuverSpec:
     ``relative_angular_velocity`` may give q(t) and ν(t) instead (then
     ``translation`` and ``rotation`` stay "none" and [latch]'s port_position and
     relative_attitude are not used).  ``forces`` may be a force law
-    ``law(t, state)`` (:data:`docking.forces.ForceLaw`).  ``method`` selects the
+    ``law(t, state)`` (:data:`docking.phases.forces.ForceLaw`).  ``method`` selects the
     integrator (``"erk"``, the default, or ``"cvodes"``; see
-    :func:`docking.maneuver.integrate`).
+    :func:`docking.phases.maneuver.integrate`).
     """
 
     duration: float
@@ -451,7 +451,7 @@ class Scenario:
                 )
             )
         if self.maneuver is not None and not self.problems():
-            from docking.report import stability_warning
+            from docking.io.report import stability_warning
 
             text = stability_warning(self)
             if text is not None:
@@ -609,7 +609,7 @@ class Scenario:
             return None
         if ct.model == "prescribed":
             return ct.relative_angular_velocity
-        from docking.contact import contact  # local: contact imports nothing of ours
+        from docking.phases.contact import contact  # local: contact imports nothing of ours
 
         la = self.latch
         # s(t) does not depend on the rotation: q̇_c from the translation alone.
@@ -750,11 +750,11 @@ class Scenario:
         """The contact phase of this scenario (a ContactResult), solved once.
 
         The prescriptions are :meth:`contact_prescriptions`; both the
-        torque-free consistency check and :func:`docking.simulate` use it.
+        torque-free consistency check and :func:`docking.phases.simulate` use it.
         """
         cached = self.__dict__.get("_contact")
         if cached is None:
-            from docking.contact import contact  # local: contact imports nothing of ours
+            from docking.phases.contact import contact  # local: contact imports nothing of ours
 
             ct = self.contact
             qdot_c, nu0 = self.contact_prescriptions()
@@ -784,7 +784,7 @@ def _dispersion_errors(d: Any, scenario: Scenario | None) -> list[InputError]:
     scenario is valid, otherwise the checks that need none (so all show at once)."""
     if not isinstance(d, Mapping) or "dispersions" not in d:
         return []
-    from docking.dispersions import parse
+    from docking.studies.dispersions import parse
 
     try:
         parse(d["dispersions"], scenario)

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from docking import _paths
+from docking.io import paths as _paths
 from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
@@ -48,7 +48,7 @@ LOADS: dict[str, tuple[str, str, str]] = {
 #: Below this fraction of its phase's natural scale a number is round-off.
 ROUNDOFF = 1e-9
 
-#: Sweep record columns of the loads (``docking.sweep.OUTPUTS``).
+#: Sweep record columns of the loads (``docking.studies.sweep.OUTPUTS``).
 SWEEP_COLUMNS: dict[str, str] = {
     "mechanism_force": "peak_mechanism_force",
     "mechanism_torque": "peak_mechanism_torque",
@@ -300,7 +300,7 @@ KEY_UNITS: dict[str, str] = {
 
 def column_unit(name: str) -> str:
     """The unit of a sweep record column (``"-"`` for the sample index)."""
-    from docking.sweep import OUTPUTS
+    from docking.studies.sweep import OUTPUTS
 
     parts = name.split(".")
     if parts[0] in OUTPUTS:  # "latch_impulse" and its components "latch_impulse.x"
@@ -316,7 +316,7 @@ def parquet_metadata(spec, columns, samples: int | None) -> dict[bytes, bytes]:
     package version, the scenario name, the nominal scenario and its dispersions,
     the seed and the sample count) and ``units`` (JSON: column -> unit).
 
-    ``spec`` is the sweep's :class:`~docking.sweep.SweepSpec` (or None) and
+    ``spec`` is the sweep's :class:`~docking.studies.sweep.SweepSpec` (or None) and
     ``columns`` the record column names."""
     import json
 

@@ -25,9 +25,9 @@ if "numpy" not in sys.modules:  # the command line is the process (not an embedd
 
 import click
 
-from docking import _paths
-from docking._validate import InputError, clip
-from docking.report import LimitExceeded
+from docking.io import paths as _paths
+from docking.io.report import LimitExceeded
+from docking.model.validate import InputError, clip
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 EXIT_LIMIT = 3
@@ -72,7 +72,7 @@ def app() -> None:
 
 def _load(spec: str):
     """A built-in scenario name or a TOML path."""
-    from docking.scenario import builtin, builtin_names, load_scenario
+    from docking.io.scenario import builtin, builtin_names, load_scenario
 
     if spec in builtin_names():
         return builtin(spec)
@@ -111,9 +111,9 @@ def run(
     """Run SCENARIO (a TOML file or a built-in name): contact, maneuver and
     latch; print a summary table with the peak loads and, with [limits], each
     limit and margin (exit code 3 when a limit is exceeded)."""
-    from docking import report
-    from docking.simulate import simulate
-    from docking.summary import summary
+    from docking.io import report
+    from docking.io.summary import summary
+    from docking.phases.simulate import simulate
 
     if json_out is not None and json_out != "-":
         _paths.check_output_file(json_out, "--json")
@@ -135,7 +135,7 @@ def run(
             _paths.write_text_atomic(json_out, json.dumps(d, indent=1, allow_nan=False) + "\n")
             print(f"wrote {json_out}", file=sys.stderr)
     if plot is not None:
-        from docking.plots import write_plots
+        from docking.io.plots import write_plots
 
         for path in write_plots(res, plot, fmt):
             print(f"wrote {path}", file=sys.stderr)
@@ -153,7 +153,7 @@ def _warn(sc) -> None:
 @app.command()
 def examples() -> None:
     """List the built-in scenarios."""
-    from docking.scenario import builtin_description, builtin_names
+    from docking.io.scenario import builtin_description, builtin_names
 
     names = builtin_names()
     width = max(map(len, names))
@@ -166,10 +166,10 @@ def examples() -> None:
 def show(name: str) -> None:
     """Print built-in scenario NAME as TOML, to start a new one from (a TOML
     file NAME is validated and printed as the toolkit writes scenarios)."""
-    from docking.scenario import Scenario, ScenarioError, builtin_names, builtin_path, read_toml
+    from docking.io.scenario import Scenario, ScenarioError, builtin_names, builtin_path, read_toml
 
     if name not in builtin_names() and Path(name).is_file():
-        from docking.optimize import dumps_toml
+        from docking.studies.optimize import dumps_toml
 
         d = read_toml(name)
         errors = Scenario.validate(d)
@@ -184,7 +184,7 @@ def show(name: str) -> None:
 @click.argument("scenario")
 def check(scenario: str) -> None:
     """Validate SCENARIO and report every problem found, one per line."""
-    from docking.scenario import Scenario, builtin_dict, builtin_names, read_toml
+    from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 
     d = builtin_dict(scenario) if scenario in builtin_names() else read_toml(scenario)
     errors = Scenario.validate(d)
@@ -211,7 +211,7 @@ def check(scenario: str) -> None:
 @click.option("-o", "--output", type=click.Path(path_type=Path), help="Write to FILE.")
 def latex(phase: str, standalone: bool, output: Path | None) -> None:
     """Print the derivation as LaTeX (the fragments emitted into generated/latex)."""
-    from docking.latex import latex as render
+    from docking.io.latex import latex as render
 
     if output is not None:
         _paths.check_output_file(output, "--output")
@@ -273,7 +273,7 @@ def sweep(
     With --method lincov|both also (or only) the linear covariance of the
     outputs; the Monte Carlo run adds each output's correlations and
     standardised regression coefficients on the dispersed inputs."""
-    from docking import sweep as sw
+    from docking.studies import sweep as sw
 
     # every option is checked before the (long) computation starts
     if out is not None:
@@ -299,7 +299,7 @@ def sweep(
     )
     import numpy as np
 
-    from docking import report
+    from docking.io import report
 
     # Round-off prints as 0 (the records keep the raw numbers).
     noise = report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None)
@@ -365,7 +365,7 @@ def optimize(
     """Design the maneuver of SCENARIO (a TOML file or a built-in name) that
     minimises an objective: Bezier profiles chosen by IPOPT on the docking
     engine.  Prints baseline against optimised; exit 2 if the solver fails."""
-    from docking.optimize import comparison, optimize, write_plots
+    from docking.studies.optimize import comparison, optimize, write_plots
 
     parsed: dict[str, float] = {}
     for item in limits:
@@ -401,13 +401,13 @@ def optimize(
 
 
 def _builtin_names() -> tuple[str, ...]:
-    from docking.scenario import builtin_names
+    from docking.io.scenario import builtin_names
 
     return builtin_names()
 
 
 def _mc_sensitivity_report(res) -> None:
-    from docking import covariance as lc
+    from docking.studies import covariance as lc
 
     # the inputs are kept only in the preview records (the first samples, i.i.d.)
     cols = res.for_plots().columns
@@ -416,7 +416,7 @@ def _mc_sensitivity_report(res) -> None:
 
 
 def _lincov_report(scenario: str, outputs, columns) -> None:
-    from docking import covariance as lc
+    from docking.studies import covariance as lc
 
     names = [n for n in outputs if columns is None or n in columns]
     result, rows = lc.sweep_lincov(scenario, _present(scenario, names))
@@ -427,8 +427,8 @@ def _lincov_report(scenario: str, outputs, columns) -> None:
 
 def _present(scenario: str, names) -> list[str]:
     """The sweep outputs the scenario's phases produce."""
-    from docking import covariance as lc
-    from docking import sensitivities as sn
+    from docking.studies import covariance as lc
+    from docking.studies import sensitivities as sn
 
     sc, _ = lc.split(scenario)
     have = set(sn.output_keys(sc))
@@ -485,8 +485,8 @@ def sensitivity(
 ) -> None:
     """Exact derivatives (automatic differentiation) of SCENARIO's outputs with
     respect to its inputs: a table per output with units and elasticities."""
-    from docking import covariance as lc
-    from docking import sensitivities as sn
+    from docking.studies import covariance as lc
+    from docking.studies import sensitivities as sn
 
     def keys(given):
         flat = [k.strip() for g in given for k in g.split(",") if k.strip()]
@@ -523,7 +523,7 @@ def sensitivity(
 
 def _source(spec: str):
     """A built-in name as it stands, else a path that must exist."""
-    from docking.scenario import builtin_names
+    from docking.io.scenario import builtin_names
 
     if spec in builtin_names():
         return spec

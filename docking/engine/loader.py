@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
-from docking._paths import package_file
+from docking.io.paths import package_file
 
 
 @dataclass(frozen=True)

@@ -74,8 +74,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking import _loader
-from docking import _validate as v
+from docking.engine import loader as _loader
+from docking.model import validate as v
 
 TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none", "from-contact")
 ROTATIONS: tuple[str, ...] = ("constant-rate", "minimum-jerk", "none", "from-contact")
@@ -97,7 +97,7 @@ TimeFunction = Callable[[ca.SX], object]
 
 #: The numeric parameters of every profile motion, in order: (name, size, unit,
 #: description).  One layout for all profiles, so a compiled integrator serves
-#: every scenario with the same profiles; :mod:`docking.engine` lays its
+#: every scenario with the same profiles; :mod:`docking.engine.core` lays its
 #: parameter vector out from this table (names shared with the contact ports
 #: are the same quantity).
 PARAMETERS: tuple[tuple[str, int, str, str], ...] = (
