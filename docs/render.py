@@ -63,8 +63,8 @@ def exported_display(tag: str) -> str:
 
 MARKDOWN = """# The derivation as LaTeX
 
-`docking.io.latex()` returns the closed forms that `derive` emitted into
-`generated/latex/` (see the README, "LaTeX export"); `make docs` compiles the
+`docking.latex()` returns the closed forms that `derive` emitted into
+`generated/latex/` (see [latex.md](latex.md)); `make docs` compiles the
 standalone document to [`derivation.pdf`](derivation.pdf), renders the figure
 below and rewrites this page (`docs/render.py`: pdflatex, then pdftoppm).
 
