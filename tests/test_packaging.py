@@ -53,7 +53,7 @@ def test_wheel_contains_generated_functions_and_scenarios(wheel):
         assert f"docking/scenarios/{name}.toml" in names
     assert any(n.endswith("entry_points.txt") for n in names)
     assert (
-        "docking = docking.cli:main"
+        "docking = docking.io.cli:main"
         in wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
     )
 
