@@ -57,6 +57,7 @@ import numpy as np
 from docking.engine import batch as _batch
 from docking.engine import compiled as cc
 from docking.engine import loader as _loader
+from docking.io import schema
 from docking.model.results import ContactResult, LatchResult
 from docking.model.validate import InputError, check_finite, extreme_inputs
 from docking.phases import forces as fz
@@ -72,25 +73,7 @@ CONTACT_FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact
 FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
 
 #: Scenario key of each parameter that is a scenario value as it stands.
-SCENARIO_KEYS: dict[str, str] = {
-    "M": "main.mass",
-    "I": "main.inertia",
-    "U0": "main.velocity",
-    "Lambda0": "main.angular_velocity",
-    "m": "rendezvous.mass",
-    "i": "rendezvous.inertia",
-    "C": "rendezvous.attitude",
-    "u0": "rendezvous.velocity",
-    "lambda0": "rendezvous.angular_velocity",
-    "main_point": "contact.main_point",
-    "rendezvous_point": "contact.rendezvous_point",
-    "qdot_c": "contact.relative_velocity",
-    "nu0": "contact.relative_angular_velocity",
-    "g": "maneuver.gravity",
-    "T": "maneuver.duration",
-    "port_position": "latch.port_position",
-    "latch_point": "latch.main_point",
-}
+SCENARIO_KEYS: dict[str, str] = schema.SCENARIO_KEYS
 
 
 @dataclass(frozen=True)

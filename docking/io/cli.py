@@ -26,6 +26,7 @@ if "numpy" not in sys.modules:  # the command line is the process (not an embedd
 import click
 
 from docking.io import paths as _paths
+from docking.io import schema
 from docking.io.report import LimitExceeded
 from docking.model.validate import InputError, clip
 
@@ -70,9 +71,27 @@ def app() -> None:
     """
 
 
+def _problems(d) -> list[InputError]:
+    """Every problem of a scenario file's dict, those of a sweep file's
+    ``[dispersions]`` table included (checked against the nominal scenario
+    when that is valid, else as far as they can be without it)."""
+    from docking.io.scenario import Scenario
+
+    errors = Scenario.validate(d)
+    if isinstance(d, dict) and "dispersions" in d:
+        from docking.studies import dispersions as ds
+
+        nominal = None if errors else Scenario.from_dict(d)
+        try:
+            ds.parse(d["dispersions"], nominal)
+        except InputError as exc:
+            errors = [*errors, *getattr(exc, "errors", [exc])]
+    return errors
+
+
 def _load(spec: str):
     """A built-in scenario name or a TOML path."""
-    from docking.io.scenario import builtin, builtin_names, load_scenario
+    from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, read_toml
 
     if spec in builtin_names():
         return builtin(spec)
@@ -83,7 +102,11 @@ def _load(spec: str):
             f"{spec!r} is neither a file nor a built-in scenario "
             f"(built-ins: {', '.join(builtin_names())})",
         )
-    return load_scenario(path)
+    d = read_toml(path)
+    errors = _problems(d)
+    if errors:
+        raise ScenarioError(errors)
+    return Scenario.from_dict(d, name=path.stem)
 
 
 @app.command()
@@ -166,13 +189,13 @@ def examples() -> None:
 def show(name: str) -> None:
     """Print built-in scenario NAME as TOML, to start a new one from (a TOML
     file NAME is validated and printed as the toolkit writes scenarios)."""
-    from docking.io.scenario import Scenario, ScenarioError, builtin_names, builtin_path, read_toml
+    from docking.io.scenario import ScenarioError, builtin_names, builtin_path, read_toml
 
     if name not in builtin_names() and Path(name).is_file():
         from docking.studies.optimize import dumps_toml
 
         d = read_toml(name)
-        errors = Scenario.validate(d)
+        errors = _problems(d)
         if errors:
             raise ScenarioError(errors)
         sys.stdout.write(dumps_toml(d))
@@ -183,11 +206,12 @@ def show(name: str) -> None:
 @app.command()
 @click.argument("scenario")
 def check(scenario: str) -> None:
-    """Validate SCENARIO and report every problem found, one per line."""
+    """Validate SCENARIO and report every problem found, one per line (the keys,
+    ranges and units: docs/scenario.md, or python -m docking.io.schema)."""
     from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 
     d = builtin_dict(scenario) if scenario in builtin_names() else read_toml(scenario)
-    errors = Scenario.validate(d)
+    errors = _problems(d)
     if errors:
         for e in errors:
             print(f"{e.field}: {e.reason}", file=sys.stderr)
@@ -469,7 +493,7 @@ def _present(scenario: str, names) -> list[str]:
     type=float,
     default=None,
     metavar="TOL",
-    help="Relative tolerance of the sensitivity equations, in [1e-15, 1e-3] "
+    help=f"Relative tolerance of the sensitivity equations, in {schema.RTOL_RANGE.text} "
     "(default 1e-7, or maneuver.rtol when looser; the values stay at maneuver.rtol).",
 )
 @_plot_option("Tornado charts of the variance contributions (needs [dispersions]).")

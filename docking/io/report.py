@@ -30,20 +30,11 @@ from typing import Any
 import numpy as np
 
 from docking.io import paths as _paths
+from docking.io import schema
 from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
-LOADS: dict[str, tuple[str, str, str]] = {
-    "port_force": ("N", "mechanism force on M at the port", "maneuver"),
-    "port_moment": ("N m", "mechanism moment on M about the interface point", "maneuver"),
-    "mechanism_force": ("N", "mechanism force on M", "maneuver"),
-    "mechanism_torque": ("N m", "mechanism torque on M about its mass centre", "maneuver"),
-    "control_force": ("N", "largest single control force on M", "maneuver"),
-    "contact_impulse": ("N s", "contact impulse I_c on M", "contact"),
-    "contact_torque": ("N m s", "concentrated contact torque tau_c on M", "contact"),
-    "latch_impulse": ("N s", "latch impulse I_L on M", "latch"),
-    "latch_torque": ("N m s", "concentrated latch torque tau_L on M", "latch"),
-}
+LOADS: dict[str, tuple[str, str, str]] = schema.LOADS
 
 #: Below this fraction of its phase's natural scale a number is round-off.
 ROUNDOFF = 1e-9
@@ -280,35 +271,19 @@ def exceedance_table(ex: Mapping[str, Mapping[str, Any]], lim: Mapping[str, floa
     return "\n".join(lines)
 
 
-#: Units of the scenario keys a sweep disperses (record columns "section.key[.x]").
-KEY_UNITS: dict[str, str] = {
-    "mass": "kg",
-    "inertia": "kg m^2",
-    "velocity": "m/s",
-    "angular_velocity": "rad/s",
-    "attitude": "rad",
-    "relative_attitude": "rad",
-    "main_point": "m",
-    "rendezvous_point": "m",
-    "port_position": "m",
-    "relative_velocity": "m/s",
-    "relative_angular_velocity": "rad/s",
-    "duration": "s",
-    "gravity": "m/s^2",
-}
+#: Unit of each scenario key (``docking.io.schema``); the columns of a
+#: dispersed key are "section.key[.x]".
+KEY_UNITS: dict[str, str] = schema.UNITS
 
 
 def column_unit(name: str) -> str:
     """The unit of a sweep record column (``"-"`` for the sample index)."""
-    from docking.studies.sweep import OUTPUTS
-
     parts = name.split(".")
-    if parts[0] in OUTPUTS:  # "latch_impulse" and its components "latch_impulse.x"
-        text = OUTPUTS[parts[0]]
-        return text[text.rindex("[") + 1 : -1] if text.endswith("]") else "-"
+    if parts[0] in schema.OUTPUTS:  # "latch_impulse" and its components "latch_impulse.x"
+        return schema.OUTPUTS[parts[0]][0]
     if "rotation" in parts[2:]:  # a dispersed rotation (its vector or angle)
         return "rad"
-    return KEY_UNITS.get(parts[1], "-") if len(parts) > 1 else "-"
+    return KEY_UNITS.get(".".join(parts[:2]), "-")
 
 
 def parquet_metadata(spec, columns, samples: int | None) -> dict[bytes, bytes]:

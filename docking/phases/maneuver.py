@@ -42,13 +42,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking.engine import loader as _loader
+from docking.io import schema
 from docking.model import validate as v
 from docking.phases import forces as fz
 from docking.phases.profiles import N_PARAMS as N_MOTION_PARAMS
 from docking.phases.profiles import Motion, quaternion_matrix, quaternion_matrix_np
 
 Method = Literal["cvodes", "erk"]
-METHODS: tuple[str, ...] = ("cvodes", "erk")
+METHODS: tuple[str, ...] = schema.METHODS
 
 _KAPPA = 1.0  # quaternion norm stabilisation gain, per unit τ
 _ABSTOL_FACTOR = 1e-3
@@ -437,8 +438,8 @@ def integrate(
         raise v.InputError("maneuver.samples", f"must be an integer >= 2, got {samples!r}")
     samples = int(samples)
     rtol = float(v.scalar(rtol, "maneuver.rtol", positive=True))
-    if not 1e-15 <= rtol <= 1e-3:
-        raise v.InputError("maneuver.rtol", f"must lie in [1e-15, 1e-3], got {rtol}")
+    if rtol not in schema.RTOL_RANGE:
+        raise v.InputError("maneuver.rtol", schema.RTOL_RANGE.reason(rtol))
     g = v.vector(gravity, "maneuver.gravity")
     Om0, VC0, H0c = (v.vector(a, n) for a, n in ((Omega0, "Omega0"), (VC0, "VC0"), (H0c, "H0c")))
     law = callable(forces)

@@ -77,6 +77,7 @@ import numpy as np
 from docking.engine import compiled as cc
 from docking.engine import core as engine
 from docking.engine import loader as _loader
+from docking.io import schema
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
 from docking.model.validate import InputError
 from docking.phases import maneuver as mv
@@ -199,29 +200,10 @@ def resolve_output(key: str, sc: Scenario) -> Output:
 
 #: Differentiable scenario keys -> unit.  ``maneuver.force[k].<name>`` for
 #: every force k as well (:data:`FORCE_INPUTS`).
-INPUTS: dict[str, str] = {
-    "main.mass": "kg",
-    "main.inertia": "kg m^2",
-    "main.velocity": "m/s",
-    "main.angular_velocity": "rad/s",
-    "rendezvous.mass": "kg",
-    "rendezvous.inertia": "kg m^2",
-    "rendezvous.attitude": "rad",
-    "rendezvous.velocity": "m/s",
-    "rendezvous.angular_velocity": "rad/s",
-    "contact.main_point": "m",
-    "contact.rendezvous_point": "m",
-    "contact.relative_velocity": "m/s",
-    "contact.relative_angular_velocity": "rad/s",
-    "maneuver.duration": "s",
-    "maneuver.gravity": "m/s^2",
-    "latch.main_point": "m",
-    "latch.port_position": "m",
-    "latch.relative_attitude": "rad",
-}
+INPUTS: dict[str, str] = schema.INPUTS
 #: Inputs perturbed by a small rotation δθ, C = exp([δθ]x) C0 (three columns).
 ROTATIONS = ("rendezvous.attitude", "latch.relative_attitude")
-FORCE_INPUTS: dict[str, str] = {"k_attitude": "N/rad", "k_rate": "N s/rad", "lever_arm": "m"}
+FORCE_INPUTS: dict[str, str] = schema.FORCE_INPUTS
 
 #: Scenario keys that fix the engine's structure: no derivative.
 STRUCTURAL = (
@@ -233,24 +215,7 @@ STRUCTURAL = (
     "maneuver.method",
 )
 
-_SLOT = {  # scenario key -> engine slot, where the key is the slot as it stands
-    "main.mass": "M",
-    "main.inertia": "I",
-    "main.velocity": "U0",
-    "main.angular_velocity": "Lambda0",
-    "rendezvous.mass": "m",
-    "rendezvous.inertia": "i",
-    "rendezvous.velocity": "u0",
-    "rendezvous.angular_velocity": "lambda0",
-    "contact.main_point": "main_point",
-    "contact.rendezvous_point": "rendezvous_point",
-    "contact.relative_velocity": "qdot_c",
-    "contact.relative_angular_velocity": "nu0",
-    "maneuver.duration": "T",
-    "maneuver.gravity": "g",
-    "latch.main_point": "latch_point",
-    "latch.port_position": "port_position",
-}
+_SLOT = schema.SLOTS  # scenario key -> engine slot, where the key is the slot as it stands
 _FORCE_KEY = re.compile(r"^maneuver\.force\[(\d+)\]\.(\w+)$")
 
 
@@ -1061,7 +1026,7 @@ SENSITIVITY_RTOL = 1e-7
 
 def sensitivity_rtol(scenario, rtol: float | None = None) -> float:
     """The relative tolerance of the sensitivity equations for ``scenario``:
-    ``rtol`` checked (a number in [1e-15, 1e-3], like ``maneuver.rtol``;
+    ``rtol`` checked (a number in the range of ``maneuver.rtol``;
     else InputError naming ``rtol``), or by default the looser of
     :data:`SENSITIVITY_RTOL` and the scenario's ``maneuver.rtol``."""
     return _rtol(as_scenario(scenario), rtol)
@@ -1074,8 +1039,8 @@ def _rtol(sc: Scenario, rtol) -> float:
     if isinstance(rtol, bool) or not isinstance(rtol, (int, float, np.floating, np.integer)):
         raise InputError("rtol", f"expected a number, got {rtol!r}")
     tol = float(rtol)
-    if not (np.isfinite(tol) and 1e-15 <= tol <= 1e-3):
-        raise InputError("rtol", f"must lie in [1e-15, 1e-3], got {rtol!r}")
+    if not (np.isfinite(tol) and tol in schema.RTOL_RANGE):
+        raise InputError("rtol", schema.RTOL_RANGE.reason(rtol))
     return tol
 
 

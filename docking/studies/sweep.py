@@ -41,7 +41,7 @@ import numpy as np
 
 from docking.engine import core as engine
 from docking.io import paths as _paths
-from docking.io import report
+from docking.io import report, schema
 from docking.io.scenario import (
     CONSISTENCY_TOL,
     Scenario,
@@ -59,22 +59,8 @@ MAX_SPEC_DEPTH = 32
 #: Percentiles of the summary table.
 PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
 
-#: Key outputs (scalars): name -> description.
-OUTPUTS: dict[str, str] = {
-    "contact_impulse": "|I_c|, contact impulse on M, Eq. (9) [N s]",
-    "contact_torque": "|tau_c|, concentrated contact torque on M, Eq. (10) [N m s]",
-    "contact_energy_loss": "kinetic energy dissipated at contact [J]",
-    "theta_T": "|theta(T)|, M's rotation during the maneuver [rad]",
-    "peak_mechanism_force": "max over the maneuver of |mechanism force on M| [N]",
-    "peak_mechanism_torque": "max over the maneuver of |mechanism torque on M| [N m]",
-    "peak_port_force": "max over the maneuver of |port_force|, mechanism force at [port] [N]",
-    "peak_port_moment": "max over the maneuver of |port_moment|, about the interface point [N m]",
-    "peak_control_force": "max over the maneuver and the forces (if any) of |control force| [N]",
-    "latch_impulse": "|I_L|, latch impulse on M, Eq. (31) [N s]",
-    "latch_torque": "|tau_L|, concentrated latch torque on M, Eq. (32) [N m s]",
-    "latch_energy_loss": "kinetic energy dissipated at latching [J]",
-    "final_rate": "|Omega_T^c|, angular rate of the latched vehicles, Eq. (29) [rad/s]",
-}
+#: Key outputs (scalars): name -> description [unit] (``docking.io.schema.OUTPUTS``).
+OUTPUTS: dict[str, str] = {k: f"{text} [{unit}]" for k, (unit, text) in schema.OUTPUTS.items()}
 _CONTACT_ONLY = ("contact_impulse", "contact_torque", "contact_energy_loss")
 _AXES = "xyz"
 

@@ -1,0 +1,514 @@
+"""The scenario schema: one row per key of a scenario file.
+
+:data:`FIELDS` is the one table of the file format.  Each :class:`Field` gives
+a dotted key (``main.mass``, ``maneuver.rtol``; ``maneuver.force[].k_rate``
+for a key of every ``[[maneuver.force]]``), its kind and shape, its range,
+its default, its unit and frame, the engine slot it fills as it stands, and a
+description.  Everything else reads this table:
+
+- :mod:`docking.io.scenario` checks every field by :meth:`Field.check`, both
+  in the Spec classes (Python) and in the error-collecting dict parser (files);
+- the engine's key-to-slot map (:data:`SCENARIO_KEYS`), the differentiable
+  inputs of :mod:`docking.studies.sensitivities` (:data:`INPUTS`,
+  :data:`FORCE_INPUTS`, :data:`SLOTS`) and the units of reports and sweep
+  columns (:data:`UNITS`, :data:`OUTPUTS`);
+- the CLI help, and ``docs/scenario.md``, printed by
+  ``python -m docking.io.schema docs/scenario.md``.
+
+Adding a scenario key is adding its row here and its physics where it acts.
+The symbols are those of the paper: U0, Λ0, u0, λ0 (Eqs. 1-10), q̇_c and ν0
+(Eqs. 3, 4, 21), the control forces of Eq. (44), the latching point P_L
+(Eqs. 23-33).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from docking.model import validate as v
+from docking.phases.profiles import ROTATIONS, TRANSLATIONS, Bezier
+
+#: Contact models: "prescribed" (Eqs. 1-10) or "torque-free" (the appendix).
+MODELS: tuple[str, ...] = ("prescribed", "torque-free")
+#: Integrators of the maneuver (docking.phases.maneuver.integrate).
+METHODS: tuple[str, ...] = ("cvodes", "erk")
+#: Most output times of a maneuver.
+MAX_SAMPLES = 100_000
+
+#: Marks a key that must be given.
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Range:
+    """A closed interval [low, high]; ``open_low`` excludes ``low`` (x > low)."""
+
+    low: float = -math.inf
+    high: float = math.inf
+    open_low: bool = False
+
+    def __contains__(self, x: float) -> bool:
+        above = x > self.low if self.open_low else x >= self.low
+        return bool(above and x <= self.high)
+
+    @property
+    def text(self) -> str:
+        if self.open_low and self.high == math.inf:
+            return f"> {_num(self.low)}"
+        left = "(" if self.open_low else "["
+        return f"{left}{_num(self.low)}, {_num(self.high)}]"
+
+    def reason(self, x: Any) -> str:
+        """The error text for a value outside the range."""
+        if self.open_low and self.low == 0 and self.high == math.inf:
+            return f"must be positive, got {v.short(x)}"
+        return f"must lie in {self.text}, got {v.short(x)}"
+
+
+POSITIVE = Range(0.0, math.inf, open_low=True)
+
+
+def _num(x: float) -> str:
+    """A bound as written: 2, 100000, 1e-15, 1e-3."""
+    if x == int(x) and abs(x) < 1e7:
+        return str(int(x))
+    exp = round(math.log10(abs(x)))
+    return f"1e{exp}" if x == 10.0**exp else f"{x:g}"
+
+
+#: kind -> (shape, what a value of it is, for the error messages).
+KINDS: dict[str, tuple[tuple[int, ...] | None, str]] = {
+    "number": ((), "a number"),
+    "integer": ((), "an integer"),
+    "vector": ((3,), "a list of 3 numbers"),
+    "inertia": ((3, 3), "a 3x3 list of lists of numbers"),
+    "rotation": ((3, 3), "a 3x3 list of lists of numbers"),
+    "choice": ((), "a name"),
+    "profile": (None, "a profile name or a Bezier table"),
+}
+
+
+@dataclass(frozen=True)
+class Field:
+    """One scenario key: see the module docstring."""
+
+    key: str
+    kind: str
+    unit: str
+    description: str
+    default: Any = None  # REQUIRED, None (optional, no value) or the default value
+    frame: str = ""
+    range: Range | None = None
+    choices: tuple[str, ...] = ()
+    slot: str | None = None
+    differentiable: bool = False
+
+    @property
+    def section(self) -> str:
+        return self.key.rsplit(".", 1)[0]
+
+    @property
+    def name(self) -> str:
+        return self.key.rsplit(".", 1)[1]
+
+    @property
+    def shape(self) -> tuple[int, ...] | None:
+        return KINDS[self.kind][0]
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+    def default_value(self) -> Any:
+        """A fresh copy of the default (None when there is none)."""
+        if self.default is REQUIRED or self.default is None:
+            return None
+        return np.array(self.default, dtype=float) if self.shape else self.default
+
+    def check(self, x: Any, key: str | None = None) -> Any:
+        """``x`` as this field's value, or :class:`InputError` naming ``key``
+        (by default this row's key; a force's key names its index)."""
+        key = key or self.key
+        kind = self.kind
+        if kind == "choice":
+            if not isinstance(x, str) or x not in self.choices:
+                opts = ", ".join(repr(o) for o in self.choices)
+                raise v.InputError(key, f"must be one of {opts}, got {v.short(x)}")
+            return x
+        if kind == "profile":
+            return self._profile(x, key)
+        if kind == "integer":
+            integer = isinstance(x, (int, np.integer)) and not isinstance(x, (bool, np.bool_))
+            if not integer or x not in self.range:
+                raise v.InputError(
+                    key, f"must be an integer in {self.range.text}, got {v.short(x)}"
+                )
+            return int(x)
+        a = real(x, key, self.shape, KINDS[kind][1])
+        if kind == "number":
+            if self.range is not None and float(a) not in self.range:
+                raise v.InputError(key, self.range.reason(x))
+            return float(a)
+        if kind == "inertia":
+            return v.inertia(a, key)
+        if kind == "rotation":
+            return v.rotation(a, key)
+        return a
+
+    def _profile(self, x: Any, key: str) -> Any:
+        if isinstance(x, str):
+            if x not in self.choices:
+                opts = ", ".join(repr(o) for o in self.choices)
+                raise v.InputError(
+                    key,
+                    f"must be one of {opts} or a table {{kind = 'bezier', points = [...]}}, "
+                    f"got {v.short(x)}",
+                )
+            return x
+        if isinstance(x, Bezier):
+            translation = self.name == "translation"
+            if x.points.ndim != (2 if translation else 1):
+                shape = "(n+1, 3) points [m]" if translation else "n+1 angles [rad]"
+                raise v.InputError(
+                    f"{key}.points",
+                    f"a Bezier {self.name} takes {shape}, got shape {x.points.shape}",
+                )
+            return x
+        if not callable(x):
+            raise v.InputError(
+                key, f"expected a profile name, a Bezier or a function of time, got {v.short(x)}"
+            )
+        return x
+
+
+def real(x: Any, key: str, shape: tuple[int, ...], want: str) -> np.ndarray:
+    """``x`` as a finite float array of ``shape``, by the one coercion rule
+    (:func:`docking.model.validate.real_array`); InputError naming ``key``."""
+    if isinstance(x, Mapping):
+        raise v.InputError(key, f"expected {want}, got a table {v.short(x)}")
+    try:
+        a = v.real_array(x, key)
+    except v.InputError as exc:
+        reason = exc.reason if not shape else f"expected {want}: {exc.reason}"
+        raise v.InputError(key, reason) from exc
+    if a.shape != shape:
+        if a.ndim == len(shape) + 1 and a.shape[1:] == shape:
+            raise v.InputError(key, "a scenario is one case, not a batch")
+        raise v.InputError(key, f"expected {want}, got {v.short(x)}")
+    if not np.all(np.isfinite(a)):
+        raise v.InputError(
+            key, "contains NaN or inf" if shape else f"must be finite, got {v.short(x)}"
+        )
+    return a
+
+
+#: Rated loads (``[limits]`` keys, named as the peaks): name -> (unit,
+#: description, the phase that loads it).
+LOADS: dict[str, tuple[str, str, str]] = {
+    "port_force": ("N", "mechanism force on M at the port", "maneuver"),
+    "port_moment": ("N m", "mechanism moment on M about the interface point", "maneuver"),
+    "mechanism_force": ("N", "mechanism force on M", "maneuver"),
+    "mechanism_torque": ("N m", "mechanism torque on M about its mass centre", "maneuver"),
+    "control_force": ("N", "largest single control force on M", "maneuver"),
+    "contact_impulse": ("N s", "contact impulse I_c on M", "contact"),
+    "contact_torque": ("N m s", "concentrated contact torque tau_c on M", "contact"),
+    "latch_impulse": ("N s", "latch impulse I_L on M", "latch"),
+    "latch_torque": ("N m s", "concentrated latch torque tau_L on M", "latch"),
+}
+
+_ZERO = (0.0, 0.0, 0.0)
+_EYE = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+_MAIN, _RDV, _TURN = "main axes", "rendezvous axes", "rendezvous -> main axes"
+
+
+def _vehicle(sec: str, sym: tuple[str, str, str, str], who: str) -> tuple[Field, ...]:
+    """The rows of a vehicle table; [rendezvous] also has its attitude C(0)."""
+    axes = _MAIN if sec == "main" else _RDV
+    attitude = (
+        (
+            Field(
+                f"{sec}.attitude",
+                "rotation",
+                "rad",
+                "C(0), DCM rendezvous -> main axes (or an "
+                "attitude table); derivatives and dispersions by a small rotation [rad]",
+                _EYE,
+                _TURN,
+                slot="C",
+                differentiable=True,
+            ),
+        )
+        if sec == "rendezvous"
+        else ()
+    )
+    return (
+        Field(
+            f"{sec}.mass",
+            "number",
+            "kg",
+            f"mass {sym[0]} of {who}",
+            REQUIRED,
+            range=POSITIVE,
+            slot=sym[0],
+            differentiable=True,
+        ),
+        Field(
+            f"{sec}.inertia",
+            "inertia",
+            "kg m^2",
+            f"inertia tensor {sym[1]} of {who} about "
+            "its mass centre (or a table {moments, products, convention})",
+            REQUIRED,
+            axes,
+            slot=sym[1],
+            differentiable=True,
+        ),
+        *attitude,
+        Field(
+            f"{sec}.velocity",
+            "vector",
+            "m/s",
+            f"velocity {sym[2]} of {who}'s mass centre",
+            _ZERO,
+            _MAIN,
+            slot=sym[2],
+            differentiable=True,
+        ),
+        Field(
+            f"{sec}.angular_velocity",
+            "vector",
+            "rad/s",
+            f"angular velocity {sym[3]} of {who}",
+            _ZERO,
+            _MAIN,
+            slot=sym[3],
+            differentiable=True,
+        ),
+    )
+
+
+# A table reads best one row to a line or two: the formatter leaves it alone.
+# fmt: off
+FIELDS_LIST: tuple[Field, ...] = (
+    *_vehicle("main", ("M", "I", "U0", "Lambda0"), "M"),
+    *_vehicle("rendezvous", ("m", "i", "u0", "lambda0"), "m"),
+    Field("contact.main_point", "vector", "m", "contact point C_M from M's mass centre "
+          "(P = -main_point)", REQUIRED, _MAIN, slot="main_point", differentiable=True),
+    Field("contact.rendezvous_point", "vector", "m", "rho: contact point C_m (m's docking "
+          "port) from m's mass centre", REQUIRED, _RDV, slot="rendezvous_point",
+          differentiable=True),
+    Field("contact.model", "choice", "-", "contact model: prescribed (Eqs. 1-10) or "
+          "torque-free (the appendix)", "prescribed", choices=MODELS),
+    Field("contact.relative_velocity", "vector", "m/s", "qdot_c, relative velocity of the "
+          "contact points; required only without [maneuver]", None, _MAIN, slot="qdot_c",
+          differentiable=True),
+    Field("contact.relative_angular_velocity", "vector", "rad/s", "nu0, relative angular "
+          "velocity; required only without [maneuver] (prescribed model)", None, _MAIN,
+          slot="nu0", differentiable=True),
+    Field("maneuver.duration", "number", "s", "T, duration of the maneuver", REQUIRED,
+          range=POSITIVE, slot="T", differentiable=True),
+    Field("maneuver.translation", "profile", "m", "port path s(t): a profile name or "
+          "{kind = 'bezier', points = [[x, y, z], ...]} (first point = contact.main_point, "
+          "last = s(T))", "none", _MAIN, choices=TRANSLATIONS),
+    Field("maneuver.rotation", "profile", "rad", "rotation C(t) C(0)^T: a profile name or "
+          "{kind = 'bezier', points = [0, ..., phi_n], axis = [..]} (axis default: that of "
+          "C(T) C(0)^T)", "none", _MAIN, choices=ROTATIONS),
+    Field("maneuver.gravity", "vector", "m/s^2", "uniform gravity g", _ZERO, _MAIN, slot="g",
+          differentiable=True),
+    Field("maneuver.samples", "integer", "-", "output times over [0, T]", 201,
+          range=Range(2, MAX_SAMPLES)),
+    Field("maneuver.rtol", "number", "-", "relative tolerance of the integrator", 1e-10,
+          range=Range(1e-15, 1e-3)),
+    Field("maneuver.method", "choice", "-", "integrator: erk or cvodes", "erk", choices=METHODS),
+    Field("maneuver.force[].k_attitude", "number", "N/rad", "attitude gain, Eq. (44)", 0.0,
+          differentiable=True),
+    Field("maneuver.force[].k_rate", "number", "N s/rad", "rate gain, Eq. (44)", 0.0,
+          differentiable=True),
+    Field("maneuver.force[].lever_arm", "vector", "m", "point of application from M's mass "
+          "centre", REQUIRED, _MAIN, differentiable=True),
+    Field("maneuver.force[].direction", "vector", "-", "line of action, fixed in M "
+          "(normalised)", REQUIRED, _MAIN),
+    Field("maneuver.force[].axis", "vector", "-", "feedback axis a (normalised)", REQUIRED,
+          _MAIN),
+    Field("latch.main_point", "vector", "m", "latching point on M from M's mass centre "
+          "(P_L = -main_point)", REQUIRED, _MAIN, slot="latch_point", differentiable=True),
+    Field("latch.port_position", "vector", "m", "s(T), where m's port ends (default: "
+          "contact.main_point)", None, _MAIN, slot="port_position", differentiable=True),
+    Field("latch.relative_attitude", "rotation", "rad", "C(T), DCM or an attitude table "
+          "(default: C(0)); derivatives and dispersions by a small rotation [rad]", None, _TURN,
+          differentiable=True),
+    Field("port.point", "vector", "m", "M's docking interface point from M's mass centre "
+          "(default: latch.main_point, or contact.main_point without a latch)", None, _MAIN),
+    Field("port.attitude", "rotation", "-", "C_p, DCM port axes -> main axes", _EYE,
+          "port -> main axes"),
+    *(Field(f"limits.{k}", "number", unit, f"rated peak of the {text} ([{phase}])", None,
+            range=POSITIVE) for k, (unit, text, phase) in LOADS.items()),
+)
+# fmt: on
+
+FIELDS: dict[str, Field] = {f.key: f for f in FIELDS_LIST}
+
+#: Top-level tables: name -> (required, description).
+SECTIONS: dict[str, tuple[bool, str]] = {
+    "main": (True, "the main vehicle M"),
+    "rendezvous": (True, "the rendezvous vehicle m"),
+    "contact": (True, "the contact phase (Eqs. 1-10, or the appendix)"),
+    "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
+    "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
+    "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
+    "port": (False, "M's docking port: loads in port axes (docking.io.report)"),
+    "limits": (False, "rated magnitudes of the loads, SI"),
+    "dispersions": (False, "sweep files only: docking.studies.dispersions (a scenario ignores it)"),
+}
+
+
+def section(name: str) -> tuple[Field, ...]:
+    """The rows of one table (``"maneuver.force"``: those of every force)."""
+    prefix = "maneuver.force[]" if name == "maneuver.force" else name
+    return tuple(f for f in FIELDS_LIST if f.section == prefix)
+
+
+def default(key: str) -> Any:
+    """The default value of ``key`` (a fresh copy)."""
+    return FIELDS[key].default_value()
+
+
+#: The integrator's tolerance range (``maneuver.rtol``), read wherever an rtol is checked.
+RTOL_RANGE: Range = FIELDS["maneuver.rtol"].range
+
+#: Engine slot -> scenario key, for the slots that are scenario values as they stand.
+SCENARIO_KEYS: dict[str, str] = {f.slot: f.key for f in FIELDS_LIST if f.slot}
+#: Scenario key -> engine slot (the inverse of :data:`SCENARIO_KEYS`).
+SLOTS: dict[str, str] = {f.key: f.slot for f in FIELDS_LIST if f.slot}
+#: Differentiable scenario keys -> unit (a force's are :data:`FORCE_INPUTS`).
+INPUTS: dict[str, str] = {
+    f.key: f.unit for f in FIELDS_LIST if f.differentiable and f.section != "maneuver.force[]"
+}
+#: Differentiable keys of every ``[[maneuver.force]]`` -> unit.
+FORCE_INPUTS: dict[str, str] = {
+    f.name: f.unit for f in section("maneuver.force") if f.differentiable
+}
+#: Scenario key -> unit.
+UNITS: dict[str, str] = {f.key: f.unit for f in FIELDS_LIST}
+
+#: Key outputs of a sweep (scalars): name -> (unit, description).
+OUTPUTS: dict[str, tuple[str, str]] = {
+    "contact_impulse": ("N s", "|I_c|, contact impulse on M, Eq. (9)"),
+    "contact_torque": ("N m s", "|tau_c|, concentrated contact torque on M, Eq. (10)"),
+    "contact_energy_loss": ("J", "kinetic energy dissipated at contact"),
+    "theta_T": ("rad", "|theta(T)|, M's rotation during the maneuver"),
+    "peak_mechanism_force": ("N", "max over the maneuver of |mechanism force on M|"),
+    "peak_mechanism_torque": ("N m", "max over the maneuver of |mechanism torque on M|"),
+    "peak_port_force": ("N", "max over the maneuver of |port_force|, mechanism force at [port]"),
+    "peak_port_moment": (
+        "N m",
+        "max over the maneuver of |port_moment|, about the interface point",
+    ),
+    "peak_control_force": (
+        "N",
+        "max over the maneuver and the forces (if any) of |control force|",
+    ),
+    "latch_impulse": ("N s", "|I_L|, latch impulse on M, Eq. (31)"),
+    "latch_torque": ("N m s", "|tau_L|, concentrated latch torque on M, Eq. (32)"),
+    "latch_energy_loss": ("J", "kinetic energy dissipated at latching"),
+    "final_rate": ("rad/s", "|Omega_T^c|, angular rate of the latched vehicles, Eq. (29)"),
+}
+
+
+# --------------------------------------------------------------------------
+# docs/scenario.md
+# --------------------------------------------------------------------------
+
+
+def _default_text(f: Field) -> str:
+    if f.required:
+        return "required"
+    if f.default is None:
+        return "-"
+    if f.default == _EYE:
+        return "identity"
+    if f.default == _ZERO:
+        return "[0, 0, 0]"
+    return f"`{f.default!r}`" if isinstance(f.default, str) else _num(f.default)
+
+
+def _range_text(f: Field) -> str:
+    if f.choices:
+        return " \\| ".join(f"`{c}`" for c in f.choices)
+    return f.range.text if f.range is not None else "-"
+
+
+def markdown() -> str:
+    """``docs/scenario.md``: the table, printed from :data:`FIELDS`."""
+    lines = [
+        "# Scenario keys",
+        "",
+        "<!-- Generated by `python -m docking.io.schema docs/scenario.md` from",
+        "docking/io/schema.py; tests/test_schema.py keeps it in step. -->",
+        "",
+        "A scenario file is TOML (SI units).  Each key below is one row of",
+        "`docking.io.schema.FIELDS`; `maneuver.force[]` keys belong to every",
+        "`[[maneuver.force]]` table.  Attitudes are a DCM or a table `{axis, angle}`,",
+        "`{axis, angle_deg}` or `{mated, misalignment}`; an inertia may be a table",
+        "`{moments, products, convention}` (docking/io/scenario.py).",
+        "",
+        "## Tables",
+        "",
+        "| table | required | what |",
+        "|---|---|---|",
+    ]
+    for name, (req, text) in SECTIONS.items():
+        lines.append(f"| `[{name}]` | {'yes' if req else 'no'} | {text} |")
+    lines += [
+        "",
+        "## Keys",
+        "",
+        "| key | type | shape | range | default | unit | frame | engine slot | description |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for f in FIELDS_LIST:
+        shape = "-" if f.shape is None else "x".join(map(str, f.shape)) or "scalar"
+        cells = (
+            f"`{f.key}`",
+            f.kind,
+            shape,
+            _range_text(f),
+            _default_text(f),
+            f.unit,
+            f.frame or "-",
+            f"`{f.slot}`" if f.slot else "-",
+            f.description.replace("|", "\\|"),
+        )
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## Sweep outputs",
+        "",
+        "| column | unit | description |",
+        "|---|---|---|",
+    ]
+    for name, (unit, text) in OUTPUTS.items():
+        lines.append(f"| `{name}` | {unit} | {text.replace('|', chr(92) + '|')} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m docking.io.schema [PATH]``: write docs/scenario.md (stdout without PATH)."""
+    args = sys.argv[1:] if argv is None else argv
+    text = markdown()
+    if args:
+        Path(args[0]).write_text(text)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
