@@ -288,6 +288,11 @@ def test_cli_help_prints_the_schema_range(capsys):
     assert main(["sensitivity", "--help"]) == 0
     out = " ".join(capsys.readouterr().out.split())
     assert f"in {schema.RTOL_RANGE.text}" in out
+    assert main(["check", "--help"]) == 0
+    lines = {ln.split()[0]: ln.split()[1:] for ln in capsys.readouterr().out.splitlines()[1:] if ln}
+    for key, f in schema.FIELDS.items():
+        assert lines[key][0] == f.unit.split()[0], key
+    assert " ".join(lines["maneuver.rtol"][2:]) == "[1e-15, 1e-3]"
 
 
 def test_public_names_unchanged():

@@ -203,11 +203,10 @@ def show(name: str) -> None:
     sys.stdout.write(builtin_path(name).read_text())
 
 
-@app.command()
+@app.command(epilog=schema.summary())
 @click.argument("scenario")
 def check(scenario: str) -> None:
-    """Validate SCENARIO and report every problem found, one per line (the keys,
-    ranges and units: docs/scenario.md, or python -m docking.io.schema)."""
+    """Validate SCENARIO and report every problem found, one per line."""
     from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 
     d = builtin_dict(scenario) if scenario in builtin_names() else read_toml(scenario)

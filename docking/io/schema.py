@@ -427,7 +427,7 @@ OUTPUTS: dict[str, tuple[str, str]] = {
 # --------------------------------------------------------------------------
 
 
-def _default_text(f: Field) -> str:
+def _default_text(f: Field, code: bool = True) -> str:
     if f.required:
         return "required"
     if f.default is None:
@@ -436,7 +436,9 @@ def _default_text(f: Field) -> str:
         return "identity"
     if f.default == _ZERO:
         return "[0, 0, 0]"
-    return f"`{f.default!r}`" if isinstance(f.default, str) else _num(f.default)
+    if isinstance(f.default, str):
+        return f"`{f.default}`" if code else f.default
+    return _num(f.default)
 
 
 def _range_text(f: Field) -> str:
@@ -497,6 +499,17 @@ def markdown() -> str:
     for name, (unit, text) in OUTPUTS.items():
         lines.append(f"| `{name}` | {unit} | {text.replace('|', chr(92) + '|')} |")
     return "\n".join(lines) + "\n"
+
+
+def summary() -> str:
+    """One line per key (key, unit, default, range or choices): the CLI help
+    of ``docking check``.  The leading ``\\b`` keeps click from rewrapping it."""
+    lines = ["\b", "Scenario keys (unit, default, range or choices; docs/scenario.md):"]
+    for f in FIELDS_LIST:
+        allowed = " | ".join(f.choices) if f.choices else (f.range.text if f.range else "")
+        default = _default_text(f, code=False)
+        lines.append(f"  {f.key:<34} {f.unit:<7} {default:<10} {allowed}".rstrip())
+    return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
