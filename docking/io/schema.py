@@ -76,7 +76,7 @@ POSITIVE = Range(0.0, math.inf, open_low=True)
 
 
 def _num(x: float) -> str:
-    """A bound as written: 2, 100000, 1e-15, 1e-3."""
+    """A bound as written: 2, 100000, 1e-9 (a power of ten), 0.5."""
     if x == int(x) and abs(x) < 1e7:
         return str(int(x))
     exp = round(math.log10(abs(x)))
@@ -163,15 +163,15 @@ class Field:
         return a
 
     def _profile(self, x: Any, key: str) -> Any:
-        if isinstance(x, str):
-            if x not in self.choices:
-                opts = ", ".join(repr(o) for o in self.choices)
-                raise v.InputError(
-                    key,
-                    f"must be one of {opts} or a table {{kind = 'bezier', points = [...]}}, "
-                    f"got {v.short(x)}",
-                )
-            return x
+        """A profile name, a Bezier, or (from Python) a function of the time symbol."""
+        named = isinstance(x, str) and x in self.choices
+        if not (named or isinstance(x, Bezier) or (callable(x) and not isinstance(x, str))):
+            opts = ", ".join(repr(o) for o in self.choices)
+            raise v.InputError(
+                key,
+                f"must be one of {opts} or a table {{kind = 'bezier', points = [...]}}, "
+                f"got {v.short(x)}",
+            )
         if isinstance(x, Bezier):
             translation = self.name == "translation"
             if x.points.ndim != (2 if translation else 1):
@@ -180,11 +180,6 @@ class Field:
                     f"{key}.points",
                     f"a Bezier {self.name} takes {shape}, got shape {x.points.shape}",
                 )
-            return x
-        if not callable(x):
-            raise v.InputError(
-                key, f"expected a profile name, a Bezier or a function of time, got {v.short(x)}"
-            )
         return x
 
 
