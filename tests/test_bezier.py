@@ -14,6 +14,8 @@ import pytest
 from docking import InputError, Scenario, simulate
 from docking.io.cli import main
 from docking.io.scenario import builtin, builtin_dict
+from docking.model import rotations as rot
+from docking.phases import bezier as bz
 from docking.phases import profiles as pf
 from tests import independent as ind
 
@@ -29,7 +31,7 @@ def _assert_same(a: pf.Motion, b: pf.Motion, T: float, tol: float = 1e-12) -> No
 
 
 def _rodrigues_np(axis, angle):
-    return pf.axis_angle_matrix(axis, angle)
+    return rot.axis_angle_matrix(axis, angle)
 
 
 def test_degree_3_is_the_cubic_hermite():
@@ -57,7 +59,7 @@ def test_degree_3_is_the_cubic_hermite():
 
     def C_user(t):
         phi = hermite(t / T, 0.0, Phi, T * w0, T * w1)
-        return pf.rodrigues(ca.SX(axis), phi) @ ca.SX(C0)
+        return rot.axis_angle_matrix(ca.SX(axis), phi) @ ca.SX(C0)
 
     kw = dict(duration=T, rendezvous_point=rho, main_point=s0, attitude=C0)
     user = pf.motion(**kw, translation=s_user, rotation=C_user)
@@ -93,7 +95,7 @@ def test_degree_5_is_minimum_jerk(seed):
     )
     # 10τ³ - 15τ⁴ + 6τ⁵ = B_3^5 + B_4^5 + B_5^5 (expand the Bernstein basis).
     f = np.array([0, 0, 0, 1, 1, 1.0])
-    axis, angle = pf.axis_angle(CT @ C0.T)
+    axis, angle = rot.axis_angle(CT @ C0.T)
     mj = pf.motion(**kw, translation="minimum-jerk", rotation="minimum-jerk")
     bez = pf.motion(
         **kw, translation=pf.Bezier(s0 + np.outer(f, sT - s0)), rotation=pf.Bezier(angle * f)
@@ -104,15 +106,15 @@ def test_degree_5_is_minimum_jerk(seed):
 def test_degree_elevation_keeps_the_curve():
     rng = np.random.default_rng(3)
     P = rng.normal(size=(4, 3))
-    Q = pf.elevate(P, 9)
+    Q = bz.elevate(P, 9)
     tau = np.linspace(0, 1, 33)
-    a = sum(b[:, None] * p for b, p in zip(pf.bernstein(3, tau), P, strict=True))
-    b = sum(c[:, None] * q for c, q in zip(pf.bernstein(9, tau), Q, strict=True))
+    a = sum(b[:, None] * p for b, p in zip(bz.bernstein(3, tau), P, strict=True))
+    b = sum(c[:, None] * q for c, q in zip(bz.bernstein(9, tau), Q, strict=True))
     assert np.abs(a - b).max() < 1e-13
     # A built-in blend's coefficients are the blend itself in the Bernstein basis.
     for kind in ("constant-velocity", "minimum-jerk"):
-        c = pf.bezier_blend_points(kind, 8)
-        val = sum(bb * cc for bb, cc in zip(pf.bernstein(8, tau), c, strict=True))
+        c = bz.bezier_blend_points(kind, 8)
+        val = sum(bb * cc for bb, cc in zip(bz.bernstein(8, tau), c, strict=True))
         assert np.abs(val - pf.blend(kind, tau)).max() < 1e-13
 
 
@@ -121,8 +123,8 @@ def _idss_bezier(degree: int = 5) -> dict:
     sc = builtin("idss-3d")
     s0 = np.array(d["contact"]["main_point"])
     sT = np.array(d["latch"]["port_position"])
-    f = pf.elevate(np.array([0, 0, 0, 1, 1, 1.0]), degree)
-    _, angle = pf.axis_angle(sc.latch.relative_attitude @ sc.rendezvous.attitude.T)
+    f = bz.elevate(np.array([0, 0, 0, 1, 1, 1.0]), degree)
+    _, angle = rot.axis_angle(sc.latch.relative_attitude @ sc.rendezvous.attitude.T)
     d["maneuver"]["translation"] = {
         "kind": "bezier",
         "points": (s0 + np.outer(f, sT - s0)).tolist(),
@@ -142,7 +144,7 @@ def test_simulate_bezier_scenario_equals_minimum_jerk():
 
 
 def test_scenario_files_take_bezier_profiles(tmp_path, capsys):
-    from docking.studies.optimize import dumps_toml
+    from docking.io.toml_writer import dumps_toml
 
     path = tmp_path / "bez.toml"
     path.write_text(dumps_toml(_idss_bezier()))

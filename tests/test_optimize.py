@@ -28,8 +28,10 @@ from docking import Scenario, simulate
 from docking.engine import core as engine
 from docking.io.cli import main
 from docking.io.scenario import builtin, builtin_dict
-from docking.phases import profiles as pf
-from docking.studies.optimize import OptimizationError, comparison, dumps_toml, optimize
+from docking.io.toml_writer import dumps_toml
+from docking.phases import bezier as bz
+from docking.studies.optimization_result import comparison
+from docking.studies.optimize import OptimizationError, optimize
 
 M, m, T, D = 5000.0, 1000.0, 30.0, 0.3
 MU = M * m / (M + m)
@@ -72,7 +74,7 @@ def test_known_optimum_force_l2(line_result):
     # cubic's (P0 = P1 = s(0), P2..P5 on the cubic's polygon, P6 = P7 = s(T)),
     # up to the Simpson sum's discretisation of the integral (201 samples).
     s0 = np.array([2.0, 0, 0])
-    cubic = s0 + np.outer(pf.elevate(np.array([0, 0, 1, 1.0]), 7), [-D, 0, 0])
+    cubic = s0 + np.outer(bz.elevate(np.array([0, 0, 1, 1.0]), 7), [-D, 0, 0])
     assert np.abs(r.scenario.maneuver.translation.points - cubic).max() < 1e-5 * D
 
 

@@ -16,13 +16,16 @@ import numpy as np
 import pytest
 
 from docking import InputError
-from docking.phases.forces import rotation_vector, rotation_vector_np
-from docking.phases.profiles import (
-    ROTATIONS,
-    TRANSLATIONS,
+from docking.model.rotations import (
     axis_angle,
     axis_angle_matrix,
     matrix_to_quaternion,
+    rotation_vector,
+    rotation_vector_np,
+)
+from docking.phases.profiles import (
+    ROTATIONS,
+    TRANSLATIONS,
     motion,
     relative_motion,
 )
@@ -138,9 +141,8 @@ def test_user_functions_are_differentiated_exactly():
         return ca.vertcat(s0[0] + 0.1 * ca.sin(w * t), s0[1] + 0.02 * t**2, s0[2] - 0.05 * t)
 
     def attitude(t):
-        from docking.phases.profiles import rodrigues
 
-        return rodrigues(ca.DM(k), 0.01 * t**2) @ ca.DM(C0)
+        return axis_angle_matrix(ca.DM(k), 0.01 * t**2) @ ca.DM(C0)
 
     mo = motion(
         duration=10.0,
@@ -169,7 +171,7 @@ def test_fixed_axis_rates_equal_the_chain_rule_through_the_direction_cosines(rot
     # A built-in rotation takes nu = phidot k, nudot = phiddot k and q', q'' from
     # phi(t) and s(t) alone; the same C(t) and s(t) given as user functions go
     # through AD of the nine direction cosines (Cdot C^T = [nu]x).  Both agree.
-    from docking.phases.profiles import blend, rodrigues
+    from docking.phases.profiles import blend
 
     rng = np.random.default_rng(11)
     kw = _case(rng, "minimum-jerk", rotation)
@@ -180,7 +182,7 @@ def test_fixed_axis_rates_equal_the_chain_rule_through_the_direction_cosines(rot
         return ca.DM(s0) + ca.DM(sT - s0) * blend("minimum-jerk", t / T)
 
     def attitude(t):
-        return rodrigues(ca.DM(axis), angle * blend(rotation, t / T)) @ ca.DM(C0)
+        return axis_angle_matrix(ca.DM(axis), angle * blend(rotation, t / T)) @ ca.DM(C0)
 
     closed = motion(**kw)
     user = {**kw, "translation": path, "rotation": attitude}

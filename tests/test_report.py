@@ -14,7 +14,7 @@ import docking
 from docking.io import report
 from docking.io.cli import main
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_path
-from docking.phases.profiles import axis_angle_matrix
+from docking.model.rotations import axis_angle_matrix
 from docking.phases.simulate import simulate
 from tests import independent as ind
 

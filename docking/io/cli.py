@@ -169,7 +169,7 @@ def show(name: str) -> None:
     from docking.io.scenario import Scenario, ScenarioError, builtin_names, builtin_path, read_toml
 
     if name not in builtin_names() and Path(name).is_file():
-        from docking.studies.optimize import dumps_toml
+        from docking.io.toml_writer import dumps_toml
 
         d = read_toml(name)
         errors = Scenario.validate(d)
@@ -365,7 +365,8 @@ def optimize(
     """Design the maneuver of SCENARIO (a TOML file or a built-in name) that
     minimises an objective: Bezier profiles chosen by IPOPT on the docking
     engine.  Prints baseline against optimised; exit 2 if the solver fails."""
-    from docking.studies.optimize import comparison, optimize, write_plots
+    from docking.studies.optimization_result import comparison, write_plots
+    from docking.studies.optimize import optimize
 
     parsed: dict[str, float] = {}
     for item in limits:

@@ -98,19 +98,18 @@ import numpy as np
 from docking.io.paths import package_file
 from docking.io.report import LOADS
 from docking.model import validate as v
+from docking.model.rotations import axis_angle_matrix
 from docking.model.vehicle import Vehicle, inertia_tensor
+from docking.phases.bezier import BEZIER, Bezier
 from docking.phases.forces import ControlForce, ForceLaw
 from docking.phases.maneuver import METHODS
 from docking.phases.profiles import (
-    BEZIER,
     CONSISTENCY_TOL,
     FROM_CONTACT,
     ROTATIONS,
     TRANSLATIONS,
-    Bezier,
     Motion,
     TimeFunction,
-    axis_angle_matrix,
     motion,
     relative_motion,
 )

@@ -7,7 +7,8 @@ the paper's Eq. (44) generalised to 3-D:
     F = -(k_attitude θ·a + k_rate Ω·a) d
 
 where θ is M's rotation vector since contact (the axis-angle vector of the
-attitude quaternion), Ω M's angular velocity and a a feedback axis fixed in M.
+attitude quaternion, :func:`docking.model.rotations.rotation_vector`), Ω M's
+angular velocity and a a feedback axis fixed in M.
 ``direction`` and ``axis`` are normalised.  Everything is in main axes at t.
 
 A Python callable ``law(t, state) -> [(lever_arm, force), ...]`` may be given
@@ -26,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from docking.model import validate as v
+from docking.model.rotations import rotation_vector
 
 #: The parameters of one force in the integrator's parameter vector, in order:
 #: (name, size, unit, description).  :meth:`ControlForce.params` and
@@ -39,10 +41,6 @@ PARAMETERS: tuple[tuple[str, int, str, str], ...] = (
 )
 #: Parameters per force in the integrator's parameter vector.
 N_FORCE_PARAMS = sum(size for _, size, _, _ in PARAMETERS)
-
-# Below this squared sine of half the rotation angle, θ uses its series: the
-# closed form's derivative is 0/0 at θ = 0, where the integration starts.
-_SERIES_S2 = 1e-10
 
 
 class ManeuverState(NamedTuple):
@@ -112,33 +110,6 @@ def _unit(value, field: str) -> np.ndarray:
     if not n > 0:
         raise v.InputError(field, "must be a non-zero vector")
     return a / n
-
-
-def rotation_vector(quat) -> ca.SX:
-    """θ = 2 atan2(|v|, w) v/|v| for quat = (w, v), differentiable at θ = 0.
-
-    Invariant to the quaternion's scale.  The angle runs continuously in
-    [0, 2π) as w changes sign (the trajectory starts at the identity).
-    """
-    w, vec = quat[0], quat[1:4]
-    s2 = ca.dot(vec, vec)
-    small = ca.logic_and(s2 < _SERIES_S2 * (w * w), w > 0)
-    # atan(x)/x = 1 - x²/3 + x⁴/5 - ..., x = |v|/w: the series never divides by |v|.
-    x2 = s2 / (w * w + (1 - small))  # guarded denominator in the unused branch
-    series = 2 / (w + (1 - small)) * (1 - x2 / 3 + x2 * x2 / 5)
-    s_safe = ca.sqrt(ca.if_else(small, 1, s2))
-    exact = 2 * ca.atan2(s_safe, w) / s_safe
-    return ca.if_else(small, series, exact) * vec
-
-
-def rotation_vector_np(quat: np.ndarray) -> np.ndarray:
-    """Numeric :func:`rotation_vector` for arrays of shape (..., 4)."""
-    q = np.asarray(quat, dtype=float)
-    w, vec = q[..., 0], q[..., 1:]
-    s = np.linalg.norm(vec, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        f = np.where(s > 1e-300, 2 * np.arctan2(s, w) / np.where(s > 1e-300, s, 1.0), 2 / w)
-    return f[..., None] * vec
 
 
 def params(forces: Sequence[ControlForce]) -> np.ndarray:

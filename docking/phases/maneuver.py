@@ -43,9 +43,15 @@ from numpy.typing import ArrayLike
 
 from docking.engine import loader as _loader
 from docking.model import validate as v
+from docking.model.rotations import (
+    quaternion_matrix,
+    quaternion_matrix_np,
+    rotation_vector,
+    rotation_vector_np,
+)
 from docking.phases import forces as fz
 from docking.phases.profiles import N_PARAMS as N_MOTION_PARAMS
-from docking.phases.profiles import Motion, quaternion_matrix, quaternion_matrix_np
+from docking.phases.profiles import Motion
 
 Method = Literal["cvodes", "erk"]
 METHODS: tuple[str, ...] = ("cvodes", "erk")
@@ -217,7 +223,7 @@ def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
     return {
         "Omega": Omega,
         "attitude": qn,
-        "rotation_vector": fz.rotation_vector(qn),
+        "rotation_vector": rotation_vector(qn),
         "control_force": ca.vertcat(*each) if each else ca.SX.zeros(0),
         "mechanism_force": r["mechanism_force"],
         "mechanism_torque": r["mechanism_torque"],
@@ -604,7 +610,7 @@ class _LawCallback(ca.Callback):
 
 def _state(x: np.ndarray, T: float, vs: float, VC0: np.ndarray) -> fz.ManeuverState:
     q = x[0:4] / np.linalg.norm(x[0:4])
-    return fz.ManeuverState(q, x[4:7] / T, VC0 + x[7:10] * vs, fz.rotation_vector_np(q))
+    return fz.ManeuverState(q, x[4:7] / T, VC0 + x[7:10] * vs, rotation_vector_np(q))
 
 
 def _apply_law(law, t: float, state: fz.ManeuverState):

@@ -42,20 +42,7 @@ rest relative to M (as ``minimum-jerk``):
   ν(0+) = ν0: for a torque-free contact the relative rate the contact left,
   ω0 - Ω0 (appendix), for the prescribed model ``relative_angular_velocity``.
 
-With them a torque-free contact (appendix) can be followed by a maneuver,
-whose ν(0+) must equal ω0 - Ω0.
-
-Bézier (Bernstein) profiles of degree n (:class:`Bezier`, scenario syntax
-``translation = { kind = "bezier", points = [[x, y, z], ...] }`` and
-``rotation = { kind = "bezier", points = [phi0, ..., phin], axis = [..] }``):
-the port path is s(t) = Σ_k B_k^n(τ) P_k with B_k^n(τ) = C(n, k) τ^k (1-τ)^(n-k)
-and control points P_k in main axes (P_0 = s(0), P_n = s(T)); the attitude is
-C(t) = R(a, φ(τ)) C(0), φ(τ) = Σ_k B_k^n(τ) φ_k, a rotation by the Bézier
-angle φ about a fixed axis a (φ_0 = 0).  Only the interior points travel in the
-parameter vector (:func:`parameters`): the end points are s(0), s(T) and the
-angle of C(T) C(0)^T, so a Bézier motion meets the contact and latch by
-construction.  Degree 5 with blend points (0, 0, 0, 1, 1, 1) is minimum jerk,
-degree 1 is constant velocity (:func:`bezier_blend_points`).
+Bézier profiles (:mod:`docking.phases.bezier`) give s(t) and φ(t) by control points.
 
 Python users may give their own s(t) and C(t) (or q(t) and ν(t)) as functions
 of a CasADi time symbol; see :func:`motion`.  The contact phase's prescriptions
@@ -66,7 +53,6 @@ q̇'(0+) - ν0 x p (Eqs. 3, 4, 21).
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -74,8 +60,19 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking.engine import loader as _loader
 from docking.model import validate as v
+from docking.model.rotations import (
+    axis_angle,
+    axis_angle_matrix,
+    from_row_major,
+    matrix_to_quaternion,
+    quaternion_matrix,
+    quaternion_product,
+    relative_rotation,
+    row_major,
+    vee,
+)
+from docking.phases.bezier import Bezier, bernstein, bezier_degree
 
 TRANSLATIONS: tuple[str, ...] = ("constant-velocity", "minimum-jerk", "none", "from-contact")
 ROTATIONS: tuple[str, ...] = ("constant-rate", "minimum-jerk", "none", "from-contact")
@@ -83,11 +80,6 @@ ROTATIONS: tuple[str, ...] = ("constant-rate", "minimum-jerk", "none", "from-con
 #: Profiles that start from the contact's rates (they need start_velocity /
 #: start_angular_velocity in :func:`motion`).
 FROM_CONTACT = "from-contact"
-
-#: Scenario ``kind`` of a Bézier profile table; its structure key is ``bezier-<degree>``.
-BEZIER = "bezier"
-#: Highest Bézier degree accepted (the Bernstein basis is evaluated directly).
-MAX_BEZIER_DEGREE = 20
 
 #: Tolerance for "the path starts at the contact point" and similar identities.
 CONSISTENCY_TOL = 1e-9
@@ -129,88 +121,6 @@ _SLICES = _slices()
     _SLICES[name] for name, _, _, _ in PARAMETERS
 )
 N_PARAMS = sum(size for _, size, _, _ in PARAMETERS)
-
-# --------------------------------------------------------------------------
-# Bézier profiles
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True, eq=False)
-class Bezier:
-    """A Bézier (Bernstein polynomial) profile of degree n = ``len(points) - 1``.
-
-    As a translation: ``points`` (n+1, 3) are the control points P_k of the
-    port path s(t) = Σ B_k^n(t/T) P_k [m], main axes; P_0 must be the contact
-    point (``contact.main_point``) and P_n the port position at latch.
-
-    As a rotation: ``points`` (n+1,) are the control angles φ_k [rad] of m's
-    rotation about the fixed unit ``axis`` (main axes): C(t) = R(axis, φ(t)) C(0),
-    φ(t) = Σ B_k^n(t/T) φ_k; φ_0 must be 0.  Without ``axis`` it is the axis
-    of C(T) C(0)^T (``latch.relative_attitude``), φ_n then its angle in [0, π].
-    """
-
-    points: np.ndarray
-    axis: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        try:
-            a = np.array(self.points, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise v.InputError("points", f"expected an array of numbers: {exc}") from exc
-        if a.ndim not in (1, 2) or (a.ndim == 2 and a.shape[1] != 3):
-            raise v.InputError(
-                "points", f"expected (n+1,) angles or (n+1, 3) points, got shape {a.shape}"
-            )
-        if not 2 <= a.shape[0] <= MAX_BEZIER_DEGREE + 1:
-            raise v.InputError(
-                "points",
-                f"a Bezier profile of degree 1 to {MAX_BEZIER_DEGREE} needs 2 to "
-                f"{MAX_BEZIER_DEGREE + 1} points, got {a.shape[0]}",
-            )
-        if not np.all(np.isfinite(a)):
-            raise v.InputError("points", "contains NaN or inf")
-        a.setflags(write=False)
-        object.__setattr__(self, "points", a)
-        if self.axis is not None:
-            k = v.vector(self.axis, "axis")
-            n = float(np.linalg.norm(k))
-            if k.ndim != 1 or not n > 0:
-                raise v.InputError("axis", "must be one non-zero 3-vector")
-            k = k / n
-            k.setflags(write=False)
-            object.__setattr__(self, "axis", k)
-
-    @property
-    def degree(self) -> int:
-        return int(self.points.shape[0]) - 1
-
-    @property
-    def kind(self) -> str:
-        """The structure key, ``bezier-<degree>``."""
-        return bezier_kind(self.degree)
-
-    def to_dict(self) -> dict:
-        """The scenario-file form, ``{kind = "bezier", points = [...], axis = [...]}``."""
-        d: dict = {"kind": BEZIER, "points": self.points.tolist()}
-        if self.axis is not None:
-            d["axis"] = self.axis.tolist()
-        return d
-
-
-def bezier_kind(degree: int) -> str:
-    """The profile key of a Bézier profile of ``degree``."""
-    return f"{BEZIER}-{int(degree)}"
-
-
-def bezier_degree(kind) -> int | None:
-    """The degree of a Bézier profile key (``"bezier-7"`` -> 7), else None."""
-    if isinstance(kind, Bezier):
-        return kind.degree
-    if isinstance(kind, str) and kind.startswith(BEZIER + "-"):
-        tail = kind[len(BEZIER) + 1 :]
-        if tail.isdigit() and 1 <= int(tail) <= MAX_BEZIER_DEGREE:
-            return int(tail)
-    return None
 
 
 def profile_kind(profile) -> object:
@@ -254,43 +164,6 @@ def n_params(translation, rotation) -> int:
     return sum(size for _, size, _, _ in parameters(translation, rotation))
 
 
-def bernstein(n: int, tau) -> list:
-    """The Bernstein basis B_k^n(τ), k = 0..n (floats, numpy arrays or SX)."""
-    return [math.comb(n, k) * tau**k * (1 - tau) ** (n - k) for k in range(n + 1)]
-
-
-def elevate(points: ArrayLike, degree: int) -> np.ndarray:
-    """Control points of the same Bézier curve at a higher ``degree`` (exact)."""
-    P = np.asarray(points, dtype=float)
-    n = P.shape[0] - 1
-    if degree < n:
-        raise ValueError(f"cannot lower a degree-{n} Bezier curve to degree {degree}")
-    for m in range(n + 1, degree + 1):
-        w = (np.arange(m + 1) / m).reshape((-1,) + (1,) * (P.ndim - 1))
-        Pm = np.concatenate([P[:1], P])  # P_{i-1}, with P_{-1} unused (w_0 = 0)
-        Pp = np.concatenate([P, P[-1:]])  # P_i, with P_{m} unused (1 - w_m = 0)
-        P = w * Pm + (1 - w) * Pp
-    return P
-
-
-#: Each built-in blend f(τ) as Bernstein coefficients of its own (lowest) degree.
-_BLEND_POINTS = {
-    "constant-velocity": (0.0, 1.0),
-    "constant-rate": (0.0, 1.0),
-    "minimum-jerk": (0.0, 0.0, 0.0, 1.0, 1.0, 1.0),
-    "none": (0.0, 0.0),
-}
-
-
-def bezier_blend_points(kind: str, degree: int) -> np.ndarray:
-    """The Bernstein coefficients of the blend f(τ) of built-in profile ``kind``
-    at ``degree`` (exact: f is a polynomial of degree 1 or 5, raised by degree
-    elevation).  Raises ValueError if ``degree`` is below the blend's own."""
-    if kind not in _BLEND_POINTS:
-        raise ValueError(f"no Bezier form of profile {kind!r}")
-    return elevate(np.array(_BLEND_POINTS[kind]), degree)
-
-
 #: Outputs of :attr:`Motion.function`, in order (matrices flattened row-major).
 OUTPUTS: tuple[tuple[str, int, str], ...] = (
     ("s", 3, "port position of m from M's mass centre, main axes [m]"),
@@ -302,11 +175,6 @@ OUTPUTS: tuple[tuple[str, int, str], ...] = (
     ("nu", 3, "angular velocity of m relative to M, main axes [rad/s]"),
     ("nudot", 3, "rate of nu as seen in main axes [rad/s^2]"),
 )
-
-
-# --------------------------------------------------------------------------
-# small numeric and symbolic helpers
-# --------------------------------------------------------------------------
 
 
 def blend(kind: str, tau):
@@ -330,127 +198,6 @@ def _blend_rates(kind: str, tau) -> tuple:
     if kind == "none":
         return 0, 0
     raise ValueError(f"no closed-form rates for the profile {kind!r}")
-
-
-def skew(w) -> ca.SX:
-    """[w]x, the cross-product matrix (SX)."""
-    return ca.vertcat(
-        ca.horzcat(0, -w[2], w[1]),
-        ca.horzcat(w[2], 0, -w[0]),
-        ca.horzcat(-w[1], w[0], 0),
-    )
-
-
-def vee(W) -> ca.SX:
-    """The vector of the skew part of W (inverse of :func:`skew`)."""
-    return 0.5 * ca.vertcat(W[2, 1] - W[1, 2], W[0, 2] - W[2, 0], W[1, 0] - W[0, 1])
-
-
-def rodrigues(axis, angle) -> ca.SX:
-    """Rotation by ``angle`` about the unit ``axis`` (SX); smooth in the angle."""
-    K = skew(axis)
-    return ca.SX.eye(3) + ca.sin(angle) * K + (1 - ca.cos(angle)) * (K @ K)
-
-
-def axis_angle_matrix(axis: ArrayLike, angle: float) -> np.ndarray:
-    """Rotation matrix of ``angle`` [rad] about ``axis`` (normalised here)."""
-    k = np.asarray(axis, dtype=float)
-    k = k / np.linalg.norm(k)
-    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
-
-
-def matrix_to_quaternion(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion (scalar first, w >= 0) of a rotation matrix (Shepperd);
-    R of shape (3, 3) or (N, 3, 3), vectorised."""
-    R = np.asarray(R, dtype=float)
-    one = R.ndim == 2
-    R = R.reshape(-1, 3, 3)
-    n = R.shape[0]
-    tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
-    cands = np.stack([tr, R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    best = np.argmax(cands, axis=1)
-    q = np.empty((n, 4))
-    with np.errstate(all="ignore"):  # each case uses only its own branch
-        w = np.sqrt(np.maximum(1.0 + tr, 0.0)) / 2
-        b0 = best == 0
-        q[b0, 0] = w[b0]
-        q[b0, 1] = (R[b0, 2, 1] - R[b0, 1, 2]) / (4 * w[b0])
-        q[b0, 2] = (R[b0, 0, 2] - R[b0, 2, 0]) / (4 * w[b0])
-        q[b0, 3] = (R[b0, 1, 0] - R[b0, 0, 1]) / (4 * w[b0])
-        for i in range(3):
-            sel = best == i + 1
-            if not np.any(sel):
-                continue
-            j, l = (i + 1) % 3, (i + 2) % 3
-            Rs = R[sel]
-            x = np.sqrt(np.maximum(1.0 + 2 * Rs[:, i, i] - tr[sel], 0.0)) / 2
-            q[sel, 0] = (Rs[:, l, j] - Rs[:, j, l]) / (4 * x)
-            q[sel, 1 + i] = x
-            q[sel, 1 + j] = (Rs[:, j, i] + Rs[:, i, j]) / (4 * x)
-            q[sel, 1 + l] = (Rs[:, l, i] + Rs[:, i, l]) / (4 * x)
-    norm = np.sqrt(q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
-    q /= norm[:, None]
-    q[q[:, 0] < 0] *= -1
-    return q[0] if one else q
-
-
-def relative_rotation(CT: np.ndarray, C0: np.ndarray) -> np.ndarray:
-    """C(T) C(0)^T for (3, 3) or (N, 3, 3) stacks, elementwise in a fixed order
-    (so one case and a batch give the same bits; BLAS may use FMA)."""
-    CT, C0 = np.asarray(CT, dtype=float), np.asarray(C0, dtype=float)
-    return (
-        CT[..., :, 0, None] * C0[..., None, :, 0]
-        + CT[..., :, 1, None] * C0[..., None, :, 1]
-        + CT[..., :, 2, None] * C0[..., None, :, 2]
-    )
-
-
-def axis_angle(R: np.ndarray) -> tuple[np.ndarray, float]:
-    """Axis (unit) and angle in [0, π] of a rotation matrix; R (3, 3) or
-    (N, 3, 3) (then arrays (N, 3) and (N,)), vectorised.
-
-    A null rotation returns the axis E3 (any axis would do).
-    """
-    R = np.asarray(R, dtype=float)
-    q = np.atleast_2d(matrix_to_quaternion(R))
-    s = np.sqrt(q[:, 1] * q[:, 1] + q[:, 2] * q[:, 2] + q[:, 3] * q[:, 3])
-    null = s < 1e-300
-    with np.errstate(all="ignore"):
-        axis = np.where(null[:, None], [0.0, 0.0, 1.0], q[:, 1:] / s[:, None])
-    angle = np.where(null, 0.0, 2.0 * np.arctan2(s, q[:, 0]))
-    if R.ndim == 2:
-        return axis[0], float(angle[0])
-    return axis, angle
-
-
-def quaternion_matrix(quat) -> ca.SX:
-    """Rotation matrix of a unit quaternion (scalar first), SX: the generated
-    ``quaternion_dcm`` (the one quaternion -> DCM conversion)."""
-    return from_row_major(_loader.load("quaternion_dcm").function(quat))
-
-
-def quaternion_matrix_np(quat: ArrayLike) -> np.ndarray:
-    """Numeric :func:`quaternion_matrix`: (..., 4) -> (..., 3, 3)."""
-    q = np.asarray(quat, dtype=float)
-    fn = _loader.load("quaternion_dcm").function
-    flat = q.reshape(-1, 4)
-    R = np.asarray(fn.map(flat.shape[0])(flat.T), dtype=float).T
-    return R.reshape(q.shape[:-1] + (3, 3))
-
-
-def quaternion_product(a, b) -> ca.SX:
-    aw, av, bw, bv = a[0], a[1:4], b[0], b[1:4]
-    return ca.vertcat(aw * bw - ca.dot(av, bv), aw * bv + bw * av + ca.cross(av, bv))
-
-
-def row_major(A) -> ca.SX:
-    """A 3x3 SX matrix as the 9x1 row-major port of the generated functions."""
-    return ca.reshape(A.T, 9, 1)
-
-
-def from_row_major(a) -> ca.SX:
-    return ca.reshape(a, 3, 3).T
 
 
 # --------------------------------------------------------------------------
@@ -779,12 +526,12 @@ def _motion_function(translation, rotation) -> ca.Function:
         inner = extra.get("rotation_points", ca.SX(0, 1))
         phis = [0] + [inner[j] for j in range(nr - 1)] + [p[_P_ANGLE]]
         phi = sum(b * f for b, f in zip(bernstein(nr, tau), phis, strict=True))
-        C = rodrigues(p[_P_AXIS], phi) @ from_row_major(p[_P_C0])
+        C = axis_angle_matrix(p[_P_AXIS], phi) @ from_row_major(p[_P_C0])
     elif isinstance(rotation, str):
         angle = p[_P_ANGLE] * blend(rotation, tau)
-        R1 = rodrigues(p[_P_AXIS], angle)
+        R1 = axis_angle_matrix(p[_P_AXIS], angle)
         if rotation == FROM_CONTACT:
-            R2 = rodrigues(p[_P_NU0_AXIS], p[_P_NU0_RATE] * h)
+            R2 = axis_angle_matrix(p[_P_NU0_AXIS], p[_P_NU0_RATE] * h)
             C = R1 @ R2 @ from_row_major(p[_P_C0])
         else:
             C = R1 @ from_row_major(p[_P_C0])

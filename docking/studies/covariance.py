@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
+from docking.model.rotations import skew
 from docking.model.validate import InputError
 from docking.studies import dispersions as ds
 from docking.studies import sensitivities as sn
@@ -69,10 +70,6 @@ def _vector_variables(d: ds.Dispersion) -> list[Variable]:
     return out
 
 
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=float)
-
-
 def variables(d: ds.Dispersion) -> list[Variable]:
     """The random variables of one dispersion (module docstring)."""
     if d.kind in ("positive", "vector"):
@@ -97,7 +94,7 @@ def variables(d: ds.Dispersion) -> list[Variable]:
             out.append(Variable(f"{d.key}.moment{j + 1}", d.key, col, mean, var))
     if d.distribution == "rotation" or d.max_angle > 0:
         for j in range(3):
-            K = _skew(np.eye(3)[j])
+            K = skew(np.eye(3)[j])
             col = K @ d.nominal - d.nominal @ K
             out.append(Variable(f"{d.key}.axes.{_AXES[j]}", d.key, col, 0.0, rot_var))
     return out

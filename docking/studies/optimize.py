@@ -1,7 +1,7 @@
 """Optimal maneuver design: shape the prescribed relative motion to minimise a load.
 
 :func:`optimize` replaces a scenario's translation and rotation profiles by
-Bézier profiles of a chosen degree (:class:`docking.phases.profiles.Bezier`: the
+Bézier profiles of a chosen degree (:class:`docking.phases.bezier.Bezier`: the
 port path s(t) per axis, and the rotation angle about the fixed axis of
 C(T) C(0)^T) and chooses their control points with IPOPT (``casadi.nlpsol``)
 on the docking engine's differentiable function (:mod:`docking.engine.core`): the
@@ -52,9 +52,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import math
-import re
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -65,32 +63,17 @@ import casadi as ca
 import numpy as np
 
 from docking.engine import core as engine
-from docking.io import report
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
 from docking.model.validate import InputError, scalar, short
+from docking.phases import bezier as bz
 from docking.phases import profiles as pf
+from docking.studies.optimization_result import (
+    LIMITS,
+    OBJECTIVES,
+    OptimizationError,
+    OptimizationResult,
+)
 
-#: Objective name -> (formula, unit).
-OBJECTIVES: dict[str, tuple[str, str]] = {
-    "force-l2": ("integral over [0, T] of |f_M|^2 dt (mechanism force on M)", "N^2 s"),
-    "torque-l2": ("integral over [0, T] of |n_M|^2 dt (mechanism torque on M)", "N^2 m^2 s"),
-    "peak-force": ("max over t of |f_M(t)| (epigraph over the samples)", "N"),
-    "peak-torque": ("max over t of |n_M(t)| (epigraph over the samples)", "N m"),
-    "attitude": ("|theta_T|, M's rotation at T", "rad"),
-    "latch-impulse": ("|I_L|, latch impulse on M, Eq. (31)", "N s"),
-    "latch-torque": ("|tau_L|, concentrated latch torque on M, Eq. (32)", "N m s"),
-}
-
-#: Limit name -> (quantity, unit).
-LIMITS: dict[str, tuple[str, str]] = {
-    "stroke": ("|s(t) - s(0)|, port travel from the contact point", "m"),
-    "speed": ("|sdot(t)|, port speed relative to M", "m/s"),
-    "rate": ("|nu(t)|, angular rate of m relative to M", "rad/s"),
-    "acceleration": ("|sddot(t)|, port acceleration relative to M", "m/s^2"),
-    "angular-acceleration": ("|nudot(t)|, relative angular acceleration", "rad/s^2"),
-    "force": ("|f_M(t)|, mechanism force on M", "N"),
-    "torque": ("|n_M(t)|, mechanism torque on M", "N m"),
-}
 _LOAD_OBJECTIVES = ("force-l2", "torque-l2", "peak-force", "peak-torque")
 _KINEMATIC = ("stroke", "speed", "rate", "acceleration", "angular-acceleration")
 
@@ -119,94 +102,6 @@ _REASONS = {
     "Error_In_Step_Computation": "the solver could not compute a step",
     "Maximum_CpuTime_Exceeded": "the solver reached its time limit",
 }
-
-
-class OptimizationError(InputError):
-    """The solver did not find an optimum; ``status`` holds its return."""
-
-    def __init__(self, field_: str, reason: str, status: Mapping[str, Any] | None = None):
-        super().__init__(field_, reason)
-        self.status = dict(status or {})
-
-
-@dataclass(frozen=True)
-class OptimizationResult:
-    """The optimised maneuver.
-
-    ``objective`` and ``baseline`` are the objective (unit :attr:`unit`) of the
-    optimised profile and of the scenario's own profile; ``scenario`` is the
-    scenario with the optimised Bézier profiles (``simulate`` runs it);
-    ``status`` is the solver's return (``return_status``, ``success``,
-    ``iterations``, ``time`` [s], ``solver``); ``limits`` maps each given limit
-    to ``{limit, peak, t, holds}`` checked on a fine grid after the solve.
-    """
-
-    name: str
-    unit: str
-    objective: float
-    baseline: float
-    scenario: Scenario
-    baseline_scenario: Scenario
-    status: dict
-    limits: dict
-    degree: int
-    keep_ends: bool
-    source: dict | None = dataclasses.field(default=None, repr=False, compare=False)
-
-    @property
-    def reduction(self) -> float:
-        """1 - objective / baseline (0 when the baseline is 0)."""
-        return 1.0 - self.objective / self.baseline if self.baseline > 0 else 0.0
-
-    def to_dict(self) -> dict:
-        """JSON-ready."""
-        mv = self.scenario.maneuver
-        profile = {}
-        for key in ("translation", "rotation"):
-            val = getattr(mv, key)
-            profile[key] = val.to_dict() if isinstance(val, pf.Bezier) else val
-        return {
-            "objective": {
-                "name": self.name,
-                "formula": OBJECTIVES[self.name][0],
-                "unit": self.unit,
-                "value": self.objective,
-                "baseline": self.baseline,
-                "reduction": self.reduction,
-            },
-            "degree": self.degree,
-            "keep_ends": self.keep_ends,
-            "status": dict(self.status),
-            "limits": {k: dict(v) for k, v in self.limits.items()},
-            "profile": profile,
-        }
-
-    def to_toml(self) -> str:
-        """:attr:`scenario` as a TOML scenario file (the input file's tables and
-        keys, with the optimised profiles), headed by a comment on the design."""
-        d = _scenario_dict(self.scenario, self.source)
-        if not self.keep_ends:
-            for k in ("relative_velocity", "relative_angular_velocity"):
-                d["contact"].pop(k, None)  # implied by the new start rates
-        head = [
-            f"# Written by docking optimize: objective {self.name} "
-            f"({OBJECTIVES[self.name][0]}) [{self.unit}]",
-            f"# baseline {self.baseline:.6g}, optimised {self.objective:.6g} "
-            f"({-100 * self.reduction:+.1f} %); Bezier degree {self.degree}, "
-            f"keep_ends = {str(self.keep_ends).lower()}",
-        ]
-        for k, c in self.limits.items():
-            head.append(
-                f"# limit {k} {c['limit']:g} {LIMITS[k][1]}: peak {c['peak']:.6g} "
-                f"at t = {c['t']:.4g} s"
-            )
-        return "\n".join(head) + "\n\n" + dumps_toml(d)
-
-    def write(self, path: str | Path) -> Path:
-        """Write :meth:`to_toml` to ``path``."""
-        path = Path(path)
-        path.write_text(self.to_toml())
-        return path
 
 
 # --------------------------------------------------------------------------
@@ -241,7 +136,7 @@ def _blend_fit(kind: str, degree: int) -> np.ndarray:
     degree allows it, else the end values and slopes kept and the interior
     fitted by least squares."""
     try:
-        return pf.bezier_blend_points(kind, degree)
+        return bz.bezier_blend_points(kind, degree)
     except ValueError:
         pass
     n = degree
@@ -254,7 +149,7 @@ def _blend_fit(kind: str, degree: int) -> np.ndarray:
     c[0], c[-1] = pf.blend(kind, 0.0), pf.blend(kind, 1.0)
     if n >= 3:
         c[1], c[-2] = c[0] + d0 / n, c[-1] - d1 / n
-    B = np.array(pf.bernstein(n, tau)).T
+    B = np.array(bz.bernstein(n, tau)).T
     fixed = [0, n] if n < 3 else [0, 1, n - 1, n]
     free = [k for k in range(n + 1) if k not in fixed]
     if free:
@@ -274,18 +169,18 @@ def _bezier_profiles(sc: Scenario, degree: int) -> tuple[object, object]:
         if isinstance(val, str) and val == "none":
             out.append("none")
             continue
-        if isinstance(val, pf.Bezier):
+        if isinstance(val, bz.Bezier):
             if val.degree > degree:
                 raise InputError(
                     "degree",
                     f"the scenario's {key} is a degree-{val.degree} Bezier: "
                     f"give --degree {val.degree} or more",
                 )
-            pts = pf.elevate(val.points, degree)
+            pts = bz.elevate(val.points, degree)
         else:
             f = _blend_fit(val, degree)
             pts = s0 + np.outer(f, sT - s0) if key == "translation" else angle * f
-        out.append(pf.Bezier(pts) if key == "translation" else pf.Bezier(pts, axis))
+        out.append(bz.Bezier(pts) if key == "translation" else bz.Bezier(pts, axis))
     return out[0], out[1]
 
 
@@ -374,7 +269,7 @@ def _problem(sc_b: Scenario, keep_ends: bool) -> _Problem:
     length = max(float(np.linalg.norm(sT - s0)), 1e-3 * max(float(np.linalg.norm(s0)), 1.0))
     for key, slot_name in (("translation", "translation_points"), ("rotation", "rotation_points")):
         b = getattr(mv, key)
-        if not isinstance(b, pf.Bezier) or slot_name not in slots:
+        if not isinstance(b, bz.Bezier) or slot_name not in slots:
             continue
         n = b.degree
         first = 2 if (keep_ends or (key == "rotation" and st.model == "torque-free")) else 1
@@ -467,8 +362,8 @@ def optimize(
         raise InputError("degree", f"expected an integer, got {degree!r}")
     degree = int(degree)
     low = 3 if keep_ends else 2
-    if not low <= degree <= pf.MAX_BEZIER_DEGREE:
-        raise InputError("degree", f"must lie in [{low}, {pf.MAX_BEZIER_DEGREE}], got {degree}")
+    if not low <= degree <= bz.MAX_BEZIER_DEGREE:
+        raise InputError("degree", f"must lie in [{low}, {bz.MAX_BEZIER_DEGREE}], got {degree}")
     lim = _check_limits_arg(limits)
     if hessian not in ("auto", "exact", "limited-memory"):
         raise InputError("hessian", f"must be 'auto', 'exact' or 'limited-memory', got {hessian!r}")
@@ -683,16 +578,16 @@ def _scenario_from_p(sc: Scenario, start: Scenario, prob: _Problem, p: np.ndarra
     slots = {s.name: s for s in engine.layout(prob.st)}
     mv = start.maneuver
     tr, ro = mv.translation, mv.rotation
-    if isinstance(tr, pf.Bezier) and "translation_points" in slots:
+    if isinstance(tr, bz.Bezier) and "translation_points" in slots:
         sl = slots["translation_points"]
         pts = tr.points.copy()
         pts[1:-1] = p[sl.start : sl.stop].reshape(-1, 3)
-        tr = pf.Bezier(pts)
-    if isinstance(ro, pf.Bezier) and "rotation_points" in slots:
+        tr = bz.Bezier(pts)
+    if isinstance(ro, bz.Bezier) and "rotation_points" in slots:
         sl = slots["rotation_points"]
         phi = ro.points.copy()
         phi[1:-1] = p[sl.start : sl.stop]
-        ro = pf.Bezier(phi, ro.axis)
+        ro = bz.Bezier(phi, ro.axis)
     return _with_profiles(sc, tr, ro)
 
 
@@ -739,215 +634,15 @@ def check_limits(scenario: Scenario, limits: Mapping[str, float]) -> dict[str, d
     return out
 
 
-# --------------------------------------------------------------------------
-# scenario files
-# --------------------------------------------------------------------------
-
-
-def _scenario_dict(sc: Scenario, source: Mapping | None = None) -> dict:
-    """The scenario-file dict of ``sc``: ``source`` (the file it was read
-    from) with its maneuver profiles replaced, else built from the fields."""
-    mv = sc.maneuver
-
-    def profile(val):
-        return val.to_dict() if isinstance(val, pf.Bezier) else val
-
-    if source is not None:
-        d = json.loads(json.dumps(source))  # a deep copy of plain data
-        d["maneuver"]["translation"] = profile(mv.translation)
-        d["maneuver"]["rotation"] = profile(mv.rotation)
-        return d
-
-    d = sc.to_dict()
-    if d is None:
-        raise InputError("scenario", "holds Python functions: it cannot be written to a file")
-    return d
-
-
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_key(k: str) -> str:
-    return k if _BARE_KEY.match(k) else json.dumps(k)
-
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        x = float(v)
-        if not math.isfinite(x):
-            raise ValueError(f"cannot write a non-finite number {x!r} to a scenario file")
-        return repr(x)
-    if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
-    if isinstance(v, np.ndarray):
-        v = v.tolist()
-    if isinstance(v, (list, tuple)):
-        if v and all(isinstance(x, (list, tuple, np.ndarray)) for x in v):
-            rows = ",\n".join("    " + _toml_value(x) for x in v)
-            return "[\n" + rows + ",\n]"
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, Mapping):
-        return "{ " + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(f"cannot write {type(v).__name__} to a scenario file")
-
-
-def _is_tables(v) -> bool:
-    return isinstance(v, list) and bool(v) and all(isinstance(x, Mapping) for x in v)
-
-
-def dumps_toml(d: Mapping) -> str:
-    """A scenario dict as TOML (top-level tables as sections; a table value
-    holding multi-line arrays as a sub-section; lists of tables as ``[[...]]``).
-    ``tomllib.loads`` of the text gives ``d`` back."""
-    lines: list[str] = []
-
-    def section(name: str, sec: Mapping, header: str) -> None:
-        lines.append(header)
-        subs, arrays = [], []
-        for k, v in sec.items():
-            if _is_tables(v):
-                arrays.append((k, v))
-            elif isinstance(v, Mapping) and "\n" in _toml_value(v):
-                subs.append((k, v))
-            else:
-                lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
-        lines.append("")
-        for k, v in subs:
-            full = f"{name}.{_toml_key(k)}"
-            section(full, v, f"[{full}]")
-        for k, items in arrays:
-            full = f"{name}.{_toml_key(k)}"
-            for item in items:
-                section(full, item, f"[[{full}]]")
-
-    for k, val in d.items():
-        if not isinstance(val, Mapping):
-            lines.insert(0, f"{_toml_key(k)} = {_toml_value(val)}")
-    for k, val in d.items():
-        if isinstance(val, Mapping):
-            section(_toml_key(k), val, f"[{_toml_key(k)}]")
-    return "\n".join(lines).rstrip("\n") + "\n"
-
-
-# --------------------------------------------------------------------------
-# figures
-# --------------------------------------------------------------------------
-
-
-def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
-    """Two figures into ``outdir``: the baseline and optimised profiles (port
-    displacement s(t) - s(0) per axis, rotation angle of C(t) C(0)^T) and their
-    mechanism loads |f_M|, |n_M|, each pair on shared axes."""
-    from docking.phases.simulate import simulate
-
-    if fmt not in ("png", "svg"):
-        raise InputError("--format", f"must be png or svg, got {fmt!r}")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(outdir)
-    out.mkdir(parents=True, exist_ok=True)
-    runs = (
-        ("baseline", simulate(result.baseline_scenario).maneuver, "--"),
-        ("optimised", simulate(result.scenario).maneuver, "-"),
-    )
-    name = result.baseline_scenario.name or "scenario"
-    colors = ("tab:blue", "tab:orange", "tab:green")
-    written = []
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    for label, m, style in runs:
-        ds = m.port_position - m.port_position[0]
-        for k in range(3):
-            axes[0].plot(m.t, ds[:, k], style, color=colors[k], label=f"{label}, axis {k + 1}")
-        C0 = m.C[0]
-        angle = np.degrees([pf.axis_angle(C @ C0.T)[1] for C in m.C])
-        axes[1].plot(m.t, angle, style, color="k", label=label)
-    axes[0].set_ylabel("port travel s(t) - s(0) [m]")
-    axes[1].set_ylabel("angle of C(t) C(0)$^T$ [deg]")
-    axes[1].set_xlabel("t [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="x-small", ncol=2)
-    axes[0].set_title(f"{name}: baseline and optimised ({result.name}) profiles")
-    fig.tight_layout()
-    path = out / f"{name}-optimized-profiles.{fmt}"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    written.append(path)
-
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    for label, m, style in runs:
-        axes[0].plot(m.t, np.linalg.norm(m.mechanism_force, axis=1), style, label=label)
-        axes[1].plot(m.t, np.linalg.norm(m.mechanism_torque, axis=1), style, label=label)
-    axes[0].set_ylabel("|f_M|, mechanism force on M [N]")
-    axes[1].set_ylabel("|n_M|, mechanism torque on M [N m]")
-    axes[1].set_xlabel("t [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
-    axes[0].set_title(
-        f"{name}: {result.name} {result.baseline:.4g} -> {result.objective:.4g} {result.unit}"
-    )
-    fig.tight_layout()
-    path = out / f"{name}-optimized-loads.{fmt}"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    written.append(path)
-    return written
-
-
-def comparison(result: OptimizationResult) -> str:
-    """A text table: the objective and the main loads, baseline against optimised."""
-    from docking.phases.simulate import simulate
-
-    rows = [(result.name, result.unit, result.baseline, result.objective)]
-    sims = [simulate(result.baseline_scenario), simulate(result.scenario)]
-
-    def peaks(r):
-        # round-off shown as 0, by the run summary's rule (report.clean, report.scales)
-        m, la, s = r.maneuver, r.latch, report.scales(r)
-        vals = [
-            (m.mechanism_force, "force"),
-            (m.mechanism_torque, "moment"),
-            (m.rotation_vector[-1:], None),
-        ]
-        if la is not None:
-            vals += [(la.impulse[None], "impulse"), (la.torque[None], "angular_impulse")]
-        out = []
-        for x, kind in vals:
-            mag = np.linalg.norm(np.asarray(x, dtype=float), axis=-1)
-            out.append(float(np.max(report.clean(mag, s[kind]) if kind else mag)))
-        return out
-
-    labels = [
-        ("peak mechanism force |f_M|", "N"),
-        ("peak mechanism torque |n_M|", "N m"),
-        ("M rotation at T, |theta_T|", "rad"),
-        ("latch impulse |I_L|", "N s"),
-        ("latch torque |tau_L|", "N m s"),
-    ]
-    for (lab, unit), b, o in zip(labels, peaks(sims[0]), peaks(sims[1]), strict=False):
-        rows.append((lab, unit, b, o))
-    out = [f"{'':32s} {'unit':10s} {'baseline':>13s} {'optimised':>13s} {'change':>9s}"]
-    for lab, unit, b, o in rows:
-        change = f"{100 * (o / b - 1):+8.1f}%" if abs(b) > 1e-12 else f"{'':9s}"
-        out.append(f"{lab:32s} {unit:10s} {b:13.6g} {o:13.6g} {change}")
-    st = result.status
-    out.append(
-        f"solver: IPOPT {st['return_status']}, {st['iterations']} iterations, "
-        f"{st['time']:.2f} s; Bezier degree {result.degree}"
-    )
-    for k, c in result.limits.items():
-        verdict = "holds" if c["holds"] else "EXCEEDED"
-        out.append(
-            f"limit {k} {c['limit']:g} {LIMITS[k][1]}: peak {c['peak']:.6g} at t = "
-            f"{c['t']:.4g} s ({verdict}, checked on a fine grid)"
-        )
-    return "\n".join(out)
+__all__ = [
+    "CHECK_FACTOR",
+    "KINEMATIC_POINTS",
+    "LIMITS",
+    "LIMIT_MARGIN",
+    "LOAD_LIMIT_SAMPLES",
+    "OBJECTIVES",
+    "OptimizationError",
+    "OptimizationResult",
+    "check_limits",
+    "optimize",
+]

@@ -78,6 +78,7 @@ from docking.engine import compiled as cc
 from docking.engine import core as engine
 from docking.engine import loader as _loader
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.model.rotations import skew, vee
 from docking.model.validate import InputError
 from docking.phases import maneuver as mv
 from docking.phases.simulate import LATCH_KEYS
@@ -313,13 +314,7 @@ def _symmetric_columns(slot: engine.Slot, n_p: int) -> np.ndarray:
 
 
 #: [e_j]x, j = 0, 1, 2: the generators of rotations (the derivatives of exp([δθ]x)).
-_GENERATORS = np.array(
-    [
-        [[0.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
-        [[0.0, 0.0, 1.0], [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0]],
-        [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]],
-    ]
-)
+_GENERATORS = skew(np.eye(3))
 
 
 def _log_jacobian(A: np.ndarray, B: np.ndarray) -> tuple[float, np.ndarray]:
@@ -328,24 +323,17 @@ def _log_jacobian(A: np.ndarray, B: np.ndarray) -> tuple[float, np.ndarray]:
     maneuver's rotation.  Exact first derivatives of axis = w/|w|, angle =
     atan2(|w|, (tr R - 1)/2), w = vee(R), by the chain rule (dR_j = A [e_j]x B)."""
     R = A @ B
-    w = _vee(R)
+    w = vee(R)
     s, c = math.sqrt(float(w @ w)), (float(np.trace(R)) - 1.0) / 2.0
     if s == 0.0:  # a null or half turn: no axis (the caller refuses it by its angle)
         return math.atan2(s, c), np.full((4, 3), np.nan)
     dR = A @ _GENERATORS @ B  # (j, 3, 3)
-    dw = _vee(dR)  # (3, j)
+    dw = vee(dR).T  # (3, j)
     ds, dc = (w @ dw) / s, np.trace(dR, axis1=1, axis2=2) / 2.0
     J = np.empty((4, 3))
     J[0:3] = dw / s - np.outer(w, ds) / s**2
     J[3] = (c * ds - s * dc) / (s**2 + c**2)
     return math.atan2(s, c), J
-
-
-def _vee(W: np.ndarray) -> np.ndarray:
-    """:func:`docking.phases.profiles.vee` on numpy, over the last two axes (the
-    components first): sin(angle) axis of a rotation."""
-    W = W.reshape(-1, 9)
-    return 0.5 * (W[:, [7, 2, 3]] - W[:, [5, 6, 1]]).T.squeeze()
 
 
 #: Below this angle (or this close to a half turn) the axis of C(T) C(0)^T is

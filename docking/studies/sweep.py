@@ -49,8 +49,8 @@ from docking.io.scenario import (
     builtin_names,
     read_toml,
 )
+from docking.model.rotations import axis_angle, relative_rotation
 from docking.model.validate import InputError, short
-from docking.phases.profiles import axis_angle, relative_rotation
 from docking.studies import dispersions as ds
 
 #: Deepest nesting of a scenario dict given to :func:`load_spec`.
