@@ -410,10 +410,10 @@ def test_pool_loop_holds_interrupts_until_a_safe_point():
     """An interrupt during the pool loop is held (it could otherwise land
     inside a lock of concurrent.futures) and delivered between steps through
     the handler that was there before: KeyboardInterrupt for SIGINT."""
-    from docking.studies.sweep import _DeferredSignals  # noqa: PLC0415
+    from docking.studies.pool import DeferredSignals  # noqa: PLC0415
 
     before = signal.getsignal(signal.SIGINT)
-    held = _DeferredSignals()
+    held = DeferredSignals()
     with held:
         os.kill(os.getpid(), signal.SIGINT)
         time.sleep(0.01)  # the handler has run: nothing was raised
