@@ -333,6 +333,61 @@ def test_check_warns_of_an_unstable_control_law_with_its_eigenvalue(tmp_path, ca
     assert angles[1] > 3 * angles[0]
 
 
+def _loop_by_hand(sc, Omega0):
+    """The attitude loop written out independently: both vehicles one rigid body
+    with the inertia about the CMC, I_c = I + C i Cᵀ + μ(|q|² E - q qᵀ), each
+    force's moment about the CMC (lever arm L - m q/(M + m)), Euler's equations
+    I_c Ω̇ = -Ω × I_c Ω + Σ (L_k - r_c) × F_k linearised by hand at θ = 0, Ω0."""
+    M, mm = float(sc.main.mass), float(sc.rendezvous.mass)
+    C = np.asarray(sc.rendezvous.attitude, dtype=float)
+    q = sc.contact.main_point - C @ sc.contact.rendezvous_point
+    mu = M * mm / (M + mm)
+    Ic = sc.main.inertia + C @ sc.rendezvous.inertia @ C.T
+    Ic = Ic + mu * (q @ q * np.eye(3) - np.outer(q, q))
+    r_c = mm / (M + mm) * q
+    Ka, Kr = np.zeros((3, 3)), np.zeros((3, 3))
+    for f in sc.maneuver.forces:
+        b = np.cross(f.lever_arm - r_c, f.direction)
+        Ka += f.k_attitude * np.outer(b, f.axis)
+        Kr += f.k_rate * np.outer(b, f.axis)
+
+    def cross(w):
+        return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+
+    gyro = cross(Omega0) @ Ic - cross(Ic @ Omega0)
+    Iinv = np.linalg.inv(Ic)
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Iinv @ Ka, -Iinv @ (gyro + Kr)]])
+    return np.linalg.eigvals(A)
+
+
+def test_closed_loop_eigenvalues_match_euler_equations_linearised_by_hand():
+    """The stability check differentiates the maneuver's right-hand side: its
+    eigenvalues are those of the hand linearisation (random 3-D cases, two
+    forces, spinning and at rest)."""
+    rng = np.random.default_rng(20)
+    d = builtin_dict("idss-3d")
+    for case in range(4):
+        d["maneuver"]["force"] = [
+            {
+                "lever_arm": rng.uniform(-9, 9, 3).tolist(),
+                "direction": rng.normal(size=3).tolist(),
+                "axis": rng.normal(size=3).tolist(),
+                "k_attitude": float(rng.uniform(-3e3, 3e3)),
+                "k_rate": float(rng.uniform(-1e5, 1e5)),
+            }
+            for _ in range(2)
+        ]
+        sc = Scenario.from_dict(d)
+        for Omega0 in (np.zeros(3), rng.uniform(-0.02, 0.02, 3)):
+            got = report.closed_loop_eigenvalues(sc, Omega0)
+            ref = _loop_by_hand(sc, Omega0)
+            scale = float(np.max(np.abs(ref)))
+            # the characteristic polynomials (well conditioned where a repeated
+            # eigenvalue of an uncontrolled axis is not), in units of the largest
+            p_got, p_ref = np.poly(got / scale), np.poly(ref / scale)
+            assert np.max(np.abs(p_got - p_ref)) < 1e-12, (case, Omega0, got, ref)
+
+
 def test_energy_loss_label_says_what_a_negative_value_means(capsys):
     assert main(["run", "paper-example-1"]) == 0
     text = capsys.readouterr().out

@@ -75,6 +75,35 @@ def test_batch_path_matches_simulate_of_each_dispersed_scenario(sweep_file):
     assert np.all(rec["latch_impulse"] > 1.0)  # the latch really carries loads here
 
 
+@pytest.mark.parametrize("port", [None, "rotated"])
+def test_port_records_are_the_port_transform_of_the_mechanism_loads(tmp_path, port):
+    """peak_port_force and peak_port_moment: max over the samples of |C_pᵀ f_M| and
+    |C_pᵀ (n_M - r_p × f_M)| (the moment about the interface point r_p), written
+    out here from simulate()'s mechanism loads of each dispersed scenario, with
+    the port point following the dispersed latch point unless [port] gives it."""
+    text = LOADED + DISPERSIONS
+    if port:
+        text += "\n[port]\npoint = [9.5, 0.3, -0.1]\n"
+        text += "attitude = { axis = [0.2, 0.9, 0.1], angle = 0.4 }\n"
+    path = tmp_path / "port.toml"
+    path.write_text(text)
+    spec = sw.load_spec(path, seed=11, compiled=False)
+    rec = sw.run_chunk(spec, 0, 3)
+    for k in range(3):
+        sc = sw.dispersed_scenario(spec, k)
+        r = simulate(sc)
+        if port:
+            r_p = np.array([9.5, 0.3, -0.1])
+            C_p = np.asarray(sc.port.attitude, dtype=float)
+        else:
+            r_p, C_p = np.asarray(sc.latch.main_point, dtype=float), np.eye(3)
+        f, n = r.maneuver.mechanism_force, r.maneuver.mechanism_torque
+        f_p = f @ C_p  # rows: C_pᵀ f
+        n_p = (n - np.cross(r_p, f)) @ C_p
+        assert _rel(rec["peak_port_force"][k], np.linalg.norm(f_p, axis=1).max()) < 1e-13
+        assert _rel(rec["peak_port_moment"][k], np.linalg.norm(n_p, axis=1).max()) < 1e-13
+
+
 def test_dispersed_full_docking_matches_independent_formulation(sweep_file):
     """Two dispersed samples against the scipy two-body formulation (tests/independent.py)."""
     spec = sw.load_spec(sweep_file, seed=3)

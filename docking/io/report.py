@@ -22,6 +22,7 @@ P = -r), hence C_pᵀ (τ + (r - r_p) × I) about the interface point.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -408,40 +409,76 @@ def is_roundoff(values, scale: float, rel: float = ROUNDOFF) -> bool:
 # --------------------------------------------------------------------------
 
 
-def _skew(w) -> np.ndarray:
-    return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]], dtype=float)
+@functools.cache
+def _loop_jacobian(n_forces: int):
+    """(Ω0, p) -> the state matrix A of :func:`closed_loop_eigenvalues`: the
+    Jacobian of the maneuver's right-hand side (:func:`docking.phases.maneuver.ode_function`,
+    the generated ``maneuver_rates`` with the Eq. (44) forces) in (θ, Ω) at θ = 0,
+    for m held at its contact configuration (profiles ``none``) and T = 1."""
+    import casadi as ca
+
+    from docking.model.rotations import rotation_vector
+    from docking.phases import maneuver, profiles
+
+    held = profiles.motion(
+        duration=1.0, rendezvous_point=np.zeros(3), main_point=np.zeros(3), attitude=np.eye(3)
+    )
+    ode = maneuver.ode_function(held, n_forces, first_integral=False)
+    theta, Omega = ca.SX.sym("theta", 3), ca.SX.sym("Omega", 3)
+    quat = ca.vertcat(1, theta / 2)  # rotation vector θ + O(θ³): exact to first order
+    quat = quat / ca.norm_2(quat)
+    P = ca.SX.sym("P", ode.size1_in(2))
+    rates = ode(0.0, ca.vertcat(quat, Omega, ca.SX.zeros(3)), P)
+    q = ca.SX.sym("q", 4)
+    dtheta_dq = ca.Function("dtheta_dq", [q], [ca.jacobian(rotation_vector(q), q)])(quat)
+    z = ca.vertcat(theta, Omega)
+    J = ca.jacobian(ca.vertcat(dtheta_dq @ rates[0:4], rates[4:7]), z)
+    # θ's own drift at the operating point (θ̇ = Ω0, not an equilibrium) is not
+    # a mode of the control loop: the attitude block keeps only θ̇ = Ω.
+    A = ca.vertcat(ca.horzcat(ca.SX.zeros(3, 3), J[0:3, 3:6]), J[3:6, :])
+    at = ca.substitute(A, theta, ca.SX.zeros(3))
+    return ca.Function("closed_loop", [Omega, P], [at], ["Omega0", "P"], ["A"])
 
 
 def closed_loop_eigenvalues(scenario, Omega0=None) -> np.ndarray:
     """Eigenvalues [1/s] of M's attitude loop under the scenario's control
     forces (Eq. 44 in 3-D), linearised about the initial state.
 
-    Model: both vehicles as one rigid body with the inertia I about the CMC at
-    contact (I + C i Cᵀ + μ_r(|q|² E - q qᵀ), q = main_point - C ρ), state
-    (θ, Ω) with θ̇ = Ω and I Ω̇ = -Ω × I Ω + Σ L_k × F_k, F_k = -(k_att θ·a_k
-    + k_rate Ω·a_k) d_k, linearised at θ = 0, Ω = Ω0 (``Omega0``, default the
-    contact's).  A positive real part means the law drives M away: usually a
-    sign error in ``k_attitude``/``k_rate``.  Empty without control forces."""
+    Model: m held at its contact configuration (both vehicles one rigid body
+    about the CMC), state (θ, Ω) with θ̇ = Ω and Ω̇ from Eq. (16) with the
+    Eq. (44) forces: the Jacobian of the maneuver's own right-hand side
+    (:func:`docking.phases.maneuver.ode_function`), taken at θ = 0, Ω = Ω0
+    (``Omega0``, default the contact's).  A positive real part means the law
+    drives M away: usually a sign error in ``k_attitude``/``k_rate``.  Empty
+    without control forces."""
+    from docking.phases import forces, maneuver, profiles
+
     mv = scenario.maneuver
     if mv is None or callable(mv.forces) or not mv.forces:
         return np.zeros(0, dtype=complex)
     if Omega0 is None:
         Omega0 = np.asarray(scenario.solve_contact().Omega0, dtype=float)
-    M, mm = float(scenario.main.mass), float(scenario.rendezvous.mass)
-    C = np.asarray(scenario.rendezvous.attitude, dtype=float)
-    q = scenario.contact.main_point - C @ scenario.contact.rendezvous_point
-    mu = M * mm / (M + mm)
-    Ic = scenario.main.inertia + C @ scenario.rendezvous.inertia @ C.T
-    Ic = Ic + mu * (q @ q * np.eye(3) - np.outer(q, q))
-    Ka, Kr = np.zeros((3, 3)), np.zeros((3, 3))
-    for f in mv.forces:
-        b = np.cross(f.lever_arm, f.direction)
-        Ka += f.k_attitude * np.outer(b, f.axis)
-        Kr += f.k_rate * np.outer(b, f.axis)
-    Iinv = np.linalg.inv(Ic)
-    gyro = _skew(Omega0) @ Ic - _skew(Ic @ Omega0)
-    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-Iinv @ Ka, -Iinv @ (gyro + Kr)]])
-    return np.linalg.eigvals(A)
+    held = profiles.motion(
+        duration=1.0,
+        rendezvous_point=scenario.contact.rendezvous_point,
+        main_point=scenario.contact.main_point,
+        attitude=scenario.rendezvous.attitude,
+    )
+    P = maneuver.parameter_vector(
+        M=float(scenario.main.mass),
+        I=np.ravel(scenario.main.inertia),
+        m=float(scenario.rendezvous.mass),
+        i=np.ravel(scenario.rendezvous.inertia),
+        g=np.zeros(3),
+        T=1.0,
+        vs=1.0,
+        VC0=np.zeros(3),
+        H0c=np.zeros(3),
+        motion=held.params,
+        forces=forces.params(mv.forces),
+    )
+    A = _loop_jacobian(len(mv.forces))(np.asarray(Omega0, dtype=float), P)
+    return np.linalg.eigvals(np.asarray(A, dtype=float))
 
 
 def stability_warning(scenario) -> str | None:
