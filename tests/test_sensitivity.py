@@ -23,6 +23,7 @@ from scipy.spatial.transform import Rotation
 from docking import InputError
 from docking.engine import core as engine
 from docking.io.scenario import Scenario, builtin_dict
+from docking.studies import derivatives as dv
 from docking.studies import sensitivities as sn
 from tests import independent as ind
 
@@ -299,7 +300,7 @@ def test_adjoint_grid_too_coarse_falls_back_to_forward_equations(monkeypatch):
     outs = ["maneuver.Omega_T", "latch.torque", "contact.impulse"]
     wrt = sn.input_keys(sc)
     adjoint = sn.sensitivity(sc, outs, wrt, compiled=False)
-    monkeypatch.setattr(sn, "_ADJOINT_INTERVALS", 4)
+    monkeypatch.setattr(dv, "_ADJOINT_INTERVALS", 4)
     forward = sn.sensitivity(sc, outs, wrt, compiled=False)
     for o in outs:
         for k in wrt:
