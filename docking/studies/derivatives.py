@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -20,37 +19,13 @@ from docking.engine import compiled as cc
 from docking.engine import core as engine
 from docking.phases import maneuver as mv
 
-
-@dataclass(frozen=True)
-class Output:
-    """A differentiable output: ``key`` of ``simulate().to_dict()``."""
-
-    key: str
-    engine_name: str  #: output of the engine function
-    shape: tuple[int, ...]
-    unit: str
-    description: str
-    last_column: bool = False  #: a sampled engine output taken at t = T
-
-    @property
-    def size(self) -> int:
-        return math.prod(self.shape)
-
-
-#: Default relative tolerance of the sensitivity equations (``rtol=None``):
-#: the state and S = dx/dz are integrated together at this tolerance, or at
-#: ``maneuver.rtol`` when that is looser (README: "Sensitivities").  The
-#: nominal outputs stay at ``maneuver.rtol``.
-SENSITIVITY_RTOL = 1e-7
-
-
 # --------------------------------------------------------------------------
 # the Jacobian
 # --------------------------------------------------------------------------
 
 
 @functools.lru_cache(maxsize=32)
-def _jacobian_function(st: engine.Structure, outputs: tuple[Output, ...], nz: int) -> ca.Function:
+def _jacobian_function(st: engine.Structure, outputs: tuple, nz: int) -> ca.Function:
     """(z, p0, D) -> (y, dy/dz) of y = the outputs at p = p0 + D z (MX, VM)."""
     fn = engine.function(st)
     n_p = engine.size(st)
@@ -69,7 +44,7 @@ def _jacobian_function(st: engine.Structure, outputs: tuple[Output, ...], nz: in
 
 
 @functools.lru_cache(maxsize=32)
-def _compiled_jacobian(st: engine.Structure, outputs: tuple[Output, ...], nz: int, build: bool):
+def _compiled_jacobian(st: engine.Structure, outputs: tuple, nz: int, build: bool):
     if st.method == "cvodes":
         return None
     fn, ok = cc.compile_keyed(
@@ -219,7 +194,7 @@ def _nominal_integrator(st: engine.Structure, intervals: int = 1) -> ca.Function
 
 @functools.lru_cache(maxsize=32)
 def _closed_forms(
-    st: engine.Structure, outputs: tuple[Output, ...]
+    st: engine.Structure, outputs: tuple
 ) -> tuple[ca.Function, ca.Function, tuple[int, ...], tuple[int, ...]]:
     """The closed forms before and after the integrator with their Jacobians:
     ``pre(p) -> (x0; P), d(x0; P)/dp`` and ``post(p, P, xs) -> y, dy/dp,
@@ -263,7 +238,7 @@ def _closed_forms(
 @functools.lru_cache(maxsize=32)
 def _variational_function(
     st: engine.Structure,
-    outputs: tuple[Output, ...],
+    outputs: tuple,
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
@@ -332,13 +307,14 @@ def _variational_function(
 # and CasADi's taped adjoint of erk, a vector-Jacobian product per stage, cost
 # as much as the forward run.)
 
-#: Adjoint intervals K at the default sensitivity tolerance; K grows as
+#: Adjoint intervals K at the default sensitivity tolerance (``default_tol`` of
+#: :func:`evaluate`); K grows as
 #: rtol^(-1/4), the order of the method.
 _ADJOINT_INTERVALS = 96
 
 
 @functools.lru_cache(maxsize=64)
-def _needed(st: engine.Structure, outputs: tuple[Output, ...]) -> tuple[int, ...]:
+def _needed(st: engine.Structure, outputs: tuple) -> tuple[int, ...]:
     """The entries of x(T) the outputs read (the sparsity of the engine's
     post-integrator graph: no derivative is built)."""
     sp, nx = engine.split(st), _state_size(st)
@@ -352,14 +328,14 @@ def _needed(st: engine.Structure, outputs: tuple[Output, ...]) -> tuple[int, ...
     return tuple(int(r) for r in np.flatnonzero(read[nx:]))
 
 
-def _adjoint_applies(st: engine.Structure, outputs: tuple[Output, ...], nd: int) -> bool:
+def _adjoint_applies(st: engine.Structure, outputs: tuple, nd: int) -> bool:
     """Whether the adjoint is the cheaper: fewer entries of x(T) read than directions."""
     needed = _needed(st, outputs)
     return bool(nd and needed and len(needed) < nd)
 
 
-def _adjoint_intervals(rtol: float) -> int:
-    k = math.ceil(_ADJOINT_INTERVALS * (SENSITIVITY_RTOL / rtol) ** 0.25)
+def _adjoint_intervals(rtol: float, default_rtol: float) -> int:
+    k = math.ceil(_ADJOINT_INTERVALS * (default_rtol / rtol) ** 0.25)
     return k + (-k) % 4
 
 
@@ -411,7 +387,7 @@ def _adjoint_step(sparsity: ca.Sparsity, nr: int, k: int) -> ca.Function:
 @functools.lru_cache(maxsize=32)
 def _adjoint_function(
     st: engine.Structure,
-    outputs: tuple[Output, ...],
+    outputs: tuple,
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
@@ -489,7 +465,7 @@ def _adjoint_accurate(G: np.ndarray, E: np.ndarray, rtol: float) -> bool:
 @functools.lru_cache(maxsize=32)
 def _compiled_adjoint(
     st: engine.Structure,
-    outputs: tuple[Output, ...],
+    outputs: tuple,
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
@@ -537,7 +513,7 @@ def _call(fn: ca.Function, p0: np.ndarray, D: np.ndarray) -> list[np.ndarray]:
 @functools.lru_cache(maxsize=32)
 def _compiled_variational(
     st: engine.Structure,
-    outputs: tuple[Output, ...],
+    outputs: tuple,
     nz: int,
     active: tuple[int, ...],
     cols: tuple[int, ...],
@@ -566,10 +542,12 @@ def _compiled_variational(
     return fn if ok else None
 
 
-def evaluate(st: engine.Structure, outs: tuple[Output, ...], p0, D, tol: float, compiled):
-    """(y, dy/dz) of the outputs ``outs`` at p = p0 + D z, z = 0: the variational
-    or adjoint equations of the maneuver at ``tol`` (the engine's Jacobian
-    without a maneuver, or with CVODES).  ``compiled``: ``"cached"`` uses a
+def evaluate(st: engine.Structure, outs: tuple, p0, D, tol: float, compiled, default_tol: float):
+    """(y, dy/dz) of the outputs ``outs`` (:class:`docking.studies.sensitivities.Output`
+    records) at p = p0 + D z, z = 0: the variational or adjoint equations of
+    the maneuver at ``tol`` (the engine's Jacobian without a maneuver, or with
+    CVODES); the adjoint grid has :data:`_ADJOINT_INTERVALS` intervals at
+    ``default_tol``, more at a tighter ``tol``.  ``compiled``: ``"cached"`` uses a
     compiled function if it is on disk, True compiles it once (C compiler;
     falls back to the VM), False runs the CasADi VM."""
     nz = D.shape[1]
@@ -578,7 +556,7 @@ def evaluate(st: engine.Structure, outs: tuple[Output, ...], p0, D, tol: float, 
         # the state's Jacobian alone: its generic derivative is used as it stands.)
         active, cols, wnz = _directions(st, D)
         y = J = fn = None
-        K = _adjoint_intervals(tol)
+        K = _adjoint_intervals(tol, default_tol)
         if compiled:
             fn = _compiled_adjoint(st, outs, nz, active, cols, K, compiled is True)
         if fn is None:
@@ -604,4 +582,4 @@ def evaluate(st: engine.Structure, outs: tuple[Output, ...], p0, D, tol: float, 
     return y, J
 
 
-__all__ = ["SENSITIVITY_RTOL", "Output", "evaluate"]
+__all__ = ["evaluate"]

@@ -165,6 +165,7 @@ class Sink:
 
 
 def duration(seconds: float) -> str:
+    """A duration for people: seconds, minutes or hours."""
     if seconds < 120:
         return f"{seconds:.0f} s"
     if seconds < 7200:
@@ -230,6 +231,7 @@ class Progress:
 
 
 def progress(total: int, enabled: bool) -> Progress:
+    """The progress bar of a sweep of ``total`` samples (silent unless ``enabled``)."""
     return Progress(total, enabled)
 
 

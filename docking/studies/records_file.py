@@ -109,7 +109,8 @@ def write_records(result, path: str | Path) -> Path:
 
 
 def read_records(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a records file written by :func:`write_records` or :func:`sweep`."""
+    """Read a records file written by :func:`write_records` or
+    :func:`docking.studies.sweep.sweep`."""
     p = Path(path)
     try:
         if p.suffix == ".parquet":

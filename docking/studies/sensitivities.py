@@ -81,12 +81,27 @@ from docking.model.validate import InputError
 from docking.phases import maneuver as mv
 from docking.phases.simulate import LATCH_KEYS
 from docking.studies import derivatives as dv
-from docking.studies.derivatives import SENSITIVITY_RTOL, Output
-from docking.studies.sensitivity_result import ROTATIONS, Sensitivity, table, to_dict
+from docking.studies.sensitivity_result import Sensitivity, table, to_dict
 
 # --------------------------------------------------------------------------
 # outputs
 # --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Output:
+    """A differentiable output: ``key`` of ``simulate().to_dict()``."""
+
+    key: str
+    engine_name: str  #: output of the engine function
+    shape: tuple[int, ...]
+    unit: str
+    description: str
+    last_column: bool = False  #: a sampled engine output taken at t = T
+
+    @property
+    def size(self) -> int:
+        return math.prod(self.shape)
 
 
 _UNIT = re.compile(r"\s*\[([^\[\]]+)\]\s*$")
@@ -205,6 +220,8 @@ INPUTS: dict[str, str] = {
     "latch.port_position": "m",
     "latch.relative_attitude": "rad",
 }
+#: Inputs perturbed by a small rotation δθ, C = exp([δθ]x) C0 (three columns).
+ROTATIONS = ("rendezvous.attitude", "latch.relative_attitude")
 FORCE_INPUTS: dict[str, str] = {"k_attitude": "N/rad", "k_rate": "N s/rad", "lever_arm": "m"}
 
 #: Scenario keys that fix the engine's structure: no derivative.
@@ -466,6 +483,13 @@ def as_scenario(scenario: Scenario | str | Path | Mapping) -> Scenario:
     return sc
 
 
+#: Default relative tolerance of the sensitivity equations (``rtol=None``):
+#: the state and S = dx/dz are integrated together at this tolerance, or at
+#: ``maneuver.rtol`` when that is looser (README: "Sensitivities").  The
+#: nominal outputs stay at ``maneuver.rtol``.
+SENSITIVITY_RTOL = 1e-7
+
+
 def sensitivity_rtol(scenario, rtol: float | None = None) -> float:
     """The relative tolerance of the sensitivity equations for ``scenario``:
     ``rtol`` checked (a number in [1e-15, 1e-3], like ``maneuver.rtol``;
@@ -530,7 +554,7 @@ def sensitivity(
         # enough (the adaptive steps do not depend on the grid, so the numbers
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
-    y, J = dv.evaluate(st, outs, p0, D, tol, compiled)
+    y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
     y = np.asarray(y, dtype=float).reshape(-1)
     J = np.asarray(J, dtype=float).reshape(y.size, nz)
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
@@ -540,6 +564,7 @@ def sensitivity(
     sens.output_units = {o.key: o.unit for o in outs}
     sens.descriptions = {o.key: o.description for o in outs}
     sens.input_units = {i.key: i.unit for i in ins}
+    sens.rotations = frozenset(i.key for i in ins if i.key in ROTATIONS)
     for i in ins:
         sens.inputs[i.key] = i.nominal
     r = 0

@@ -10,9 +10,6 @@ import numpy as np
 
 from docking.io.scenario import Scenario
 
-#: Inputs perturbed by a small rotation δθ, C = exp([δθ]x) C0 (three columns).
-ROTATIONS = ("rendezvous.attitude", "latch.relative_attitude")
-
 
 class Sensitivity(dict):
     """``sens[output][input]``: ∂output/∂input, an ndarray of shape
@@ -20,7 +17,8 @@ class Sensitivity(dict):
 
     Also: ``values[output]`` (nominal outputs), ``inputs[input]`` (nominal
     inputs; zeros for a rotation δθ), ``output_units``, ``input_units``,
-    ``descriptions[output]``,
+    ``descriptions[output]``, ``rotations`` (the inputs that are a small
+    rotation δθ, C = exp([δθ]x) C0),
     ``scenario``, ``rtol`` (the sensitivity tolerance the derivatives were
     integrated at).
     """
@@ -30,6 +28,7 @@ class Sensitivity(dict):
     output_units: dict[str, str]
     descriptions: dict[str, str]
     input_units: dict[str, str]
+    rotations: frozenset[str]
     scenario: Scenario
     rtol: float
 
@@ -46,7 +45,7 @@ class Sensitivity(dict):
         with np.errstate(divide="ignore", invalid="ignore"):
             e = J * x / yy
         ok = (yy != 0) & (x != 0)
-        if input in ROTATIONS:
+        if input in self.rotations:
             ok = np.zeros_like(ok)
         return np.where(np.broadcast_to(ok, e.shape), e, np.nan)
 
@@ -58,12 +57,14 @@ class Sensitivity(dict):
 _AXES = "xyz"
 
 
-def _components(key: str, shape: tuple[int, ...]) -> list[tuple[str, tuple[int, ...]]]:
+def _components(
+    key: str, shape: tuple[int, ...], rotation: bool
+) -> list[tuple[str, tuple[int, ...]]]:
     """Labels and indices of an input's components (symmetric tensors: j <= k)."""
     if shape == ():
         return [(key, ())]
     if len(shape) == 1:
-        part = "rotation." if key in ROTATIONS else ""
+        part = "rotation." if rotation else ""
         return [(f"{key}.{part}{_AXES[j]}", (j,)) for j in range(shape[0])]
     return [(f"{key}.{j + 1}{k + 1}", (j, k)) for j in range(3) for k in range(j, 3)]
 
@@ -116,13 +117,13 @@ def table(sens: Sensitivity, scales: Mapping[str, float] | None = None) -> str:
         for i, J in block.items():
             E = sens.elasticity(o, i)
             if scale is not None:
-                xs = 1.0 if i in ROTATIONS else float(np.linalg.norm(sens.inputs[i]))
+                xs = 1.0 if i in sens.rotations else float(np.linalg.norm(sens.inputs[i]))
                 if xs > 0:
                     J = np.where(np.abs(J) * xs < report.ROUNDOFF * scale, 0.0, J)
                 zero = (shown == 0).reshape(np.shape(y) + (1,) * (J.ndim - np.ndim(y)))
                 E = np.where(np.broadcast_to(zero, E.shape), np.nan, E)
             nd = len(y.shape)
-            for label, idx in _components(i, sens.inputs[i].shape):
+            for label, idx in _components(i, sens.inputs[i].shape, i in sens.rotations):
                 sel = (slice(None),) * nd + idx
                 rows.append([f"  {label}", sens.unit(o, i), _vec(J[sel]), _vec(E[sel])])
         heads = ["  input", "unit", "d output / d input", "elasticity"]
@@ -157,7 +158,7 @@ def to_dict(sens: Sensitivity) -> dict:
                 "unit": sens.input_units[i],
                 "value": clean(sens.inputs[i]),
                 "note": "a small rotation dtheta, C = exp([dtheta]x) C0"
-                if i in ROTATIONS
+                if i in sens.rotations
                 else None,
             }
             for i in sens.inputs
@@ -176,4 +177,4 @@ def to_dict(sens: Sensitivity) -> dict:
     }
 
 
-__all__ = ["ROTATIONS", "Sensitivity", "table", "to_dict"]
+__all__ = ["Sensitivity", "table", "to_dict"]
