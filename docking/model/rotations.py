@@ -201,8 +201,11 @@ def _rotation_vector_function() -> ca.Function:
 def rotation_vector_np(quat: ArrayLike) -> np.ndarray:
     """:func:`rotation_vector` evaluated on numbers, for arrays of shape (..., 4)."""
     q = np.asarray(quat, dtype=float)
+    fn = _rotation_vector_function()
+    if q.shape == (4,):  # a force law's state, at every step: no mapped function
+        return np.asarray(fn(q), dtype=float).reshape(3)
     flat = q.reshape(-1, 4)
-    theta = np.asarray(_rotation_vector_function().map(flat.shape[0])(flat.T), dtype=float).T
+    theta = np.asarray(fn.map(flat.shape[0])(flat.T), dtype=float).T
     return theta.reshape(q.shape[:-1] + (3,))
 
 
