@@ -15,11 +15,14 @@ Per chunk:
    machine) called once per case through zero-copy buffers, so a case's
    result does not depend on its chunk-mates and equals, bit for bit,
    :func:`docking.phases.simulate.simulate` of the same dispersed scenario;
-3. the records: norms and components of the loads, θ_T, peak mechanism,
-   port (:func:`docking.io.report.at_port`) and control loads.
+3. the records (:mod:`docking.studies.sweep_records`): norms and components of
+   the loads, θ_T, peak mechanism, port (:func:`docking.io.report.at_port`) and
+   control loads.
 
-Chunks run in this process (``workers=1``), in a local pool of processes
-(``workers=K``), or on an existing Dask cluster (``scheduler="tcp://..."``).
+Records stream to Parquet or CSV (:mod:`docking.studies.records_file`).
+Chunks run (:mod:`docking.studies.pool`) in this process (``workers=1``), in a
+local pool of processes (``workers=K``), or on an existing Dask cluster
+(``scheduler="tcp://..."``).
 Workers import only ``docking`` (never sympy).
 """
 
