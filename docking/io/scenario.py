@@ -71,10 +71,10 @@ from docking.io.specs import (
 )
 from docking.model import validate as v
 from docking.model.vehicle import Vehicle
+from docking.phases.bezier import Bezier
 from docking.phases.profiles import (
     CONSISTENCY_TOL,
     FROM_CONTACT,
-    Bezier,
     Motion,
     motion,
     relative_motion,

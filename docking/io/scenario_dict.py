@@ -26,9 +26,10 @@ from docking.io.specs import (
     errors_of,
 )
 from docking.model import validate as v
+from docking.model.rotations import axis_angle_matrix
 from docking.model.vehicle import Vehicle, inertia_tensor
+from docking.phases.bezier import BEZIER, Bezier
 from docking.phases.forces import ControlForce
-from docking.phases.profiles import BEZIER, Bezier, axis_angle_matrix
 
 InputError = v.InputError
 

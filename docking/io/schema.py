@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from docking.model import validate as v
-from docking.phases.profiles import ROTATIONS, TRANSLATIONS, Bezier
+from docking.phases.bezier import Bezier
+from docking.phases.profiles import ROTATIONS, TRANSLATIONS
 
 #: Contact models: "prescribed" (Eqs. 1-10) or "torque-free" (the appendix).
 MODELS: tuple[str, ...] = ("prescribed", "torque-free")

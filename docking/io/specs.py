@@ -16,8 +16,9 @@ import numpy as np
 
 from docking.io import schema
 from docking.model import validate as v
+from docking.phases.bezier import Bezier
 from docking.phases.forces import ControlForce, ForceLaw
-from docking.phases.profiles import Bezier, TimeFunction
+from docking.phases.profiles import TimeFunction
 
 InputError = v.InputError
 
