@@ -22,10 +22,10 @@ import time
 
 import numpy as np
 
+import independent as ind
 from benchmarks import best_time
 from docking.io.scenario import Scenario, builtin_dict
 from docking.phases.simulate import simulate
-from tests import independent as ind
 
 NAME = "docking"
 SCIPY_LADDER = (1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)

@@ -27,12 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+import independent as ind
 from benchmarks import best_time
 from benchmarks.docking import scenario_dict
 from docking.engine import compiled as cc
 from docking.engine import core as engine
 from docking.studies import sweep as sw
-from tests import independent as ind
 
 NAME = "sweep"
 

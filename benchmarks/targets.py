@@ -105,11 +105,11 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
 
 
 def bench_simulate(repeat: int) -> dict:
+    import independent as ind
     from benchmarks.docking import SCIPY_LADDER, omega_impulse_error, scenario_dict
     from docking.engine import core as engine
     from docking.io.scenario import Scenario
     from docking.phases.simulate import simulate
-    from tests import independent as ind
 
     d = scenario_dict()
     sc = Scenario.from_dict(d)

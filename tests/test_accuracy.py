@@ -413,7 +413,7 @@ def _independent_hc_drift(d: dict, rtol: float) -> float:
     (tests/independent.py, scipy DOP853) at ``rtol``."""
     from scipy.integrate import solve_ivp  # noqa: PLC0415
 
-    from tests import independent as ind  # noqa: PLC0415
+    import independent as ind  # noqa: PLC0415
 
     s = ind.from_scenario(d)
     mo = ind.Prescribed(
@@ -454,10 +454,10 @@ def test_maneuver_conserves_hc_as_well_as_two_free_bodies(kappa, ratio):
     Its drift through the runtime -- first integral (default) and Eq. (16)
     integrated for Omega_dot ("rates") -- stays within 30x the drift of the
     independent two-body formulation at the same rtol (plus 1e-13)."""
+    import independent as ind  # noqa: PLC0415
     from docking.io.scenario import Scenario  # noqa: PLC0415
     from docking.phases.maneuver import integrate  # noqa: PLC0415
     from docking.phases.simulate import simulate  # noqa: PLC0415
-    from tests import independent as ind  # noqa: PLC0415
 
     rtol = 1e-10
     rng = np.random.default_rng(int(np.log10(kappa)) * 10 + 3)

@@ -11,11 +11,11 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import independent as ind
 from docking import InputError, Scenario, simulate
 from docking.io.cli import main
 from docking.io.scenario import builtin, builtin_dict
 from docking.phases import profiles as pf
-from tests import independent as ind
 
 NAMES = ("s", "sdot", "C", "q", "qdot_rel", "qddot_rel", "nu", "nudot")
 

@@ -6,12 +6,12 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import independent as ind
 from docking.engine import batch as _batch
 from docking.engine import compiled as cc
 from docking.engine import core as engine
 from docking.engine import loader as _loader
 from docking.studies import sweep as sw
-from tests import independent as ind
 from tests.conftest import loaded_idss_text
 
 DISPERSIONS = """

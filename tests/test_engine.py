@@ -18,6 +18,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import independent as ind
 from docking import Vehicle, contact, latch
 from docking.engine import core as engine
 from docking.engine import loader as _loader
@@ -25,7 +26,6 @@ from docking.io.scenario import Scenario, builtin, builtin_dict
 from docking.model.validate import InputError
 from docking.phases.simulate import simulate
 from docking.studies import sweep as sw
-from tests import independent as ind
 from tests.conftest import loaded_idss_text
 
 TOL = 1e-8

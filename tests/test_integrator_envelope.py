@@ -19,7 +19,7 @@ from docking.io.cli import main as cli_main
 from docking.io.scenario import Scenario
 from docking.model.validate import InputError
 from docking.phases.simulate import simulate
-from tests.independent import random_rotation
+from independent import random_rotation
 
 TRANSLATIONS = ("constant-velocity", "minimum-jerk", "none")
 ROTATIONS = ("constant-rate", "minimum-jerk", "none")

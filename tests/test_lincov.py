@@ -17,10 +17,10 @@ import os
 import numpy as np
 import pytest
 
+import independent as ind
 from docking import InputError
 from docking.studies import covariance as lc
 from docking.studies import sweep as sw
-from tests import independent as ind
 
 SLOW = os.environ.get("DOCKING_SLOW_TESTS") == "1"
 N = 20_000 if SLOW else 2_000

@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import independent as ind
 from docking import InputError
 from docking.phases.forces import rotation_vector, rotation_vector_np
 from docking.phases.profiles import (
@@ -26,7 +27,6 @@ from docking.phases.profiles import (
     motion,
     relative_motion,
 )
-from tests import independent as ind
 
 # "from-contact" needs the contact's start rates: tests/test_report.py covers it.
 PAIRS = [

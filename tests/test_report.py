@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 
 import docking
+import independent as ind
 from docking.io import report
 from docking.io.cli import main
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_path
 from docking.phases.profiles import axis_angle_matrix
 from docking.phases.simulate import simulate
-from tests import independent as ind
 
 
 def _rel(a, b, scale=None):

@@ -20,11 +20,11 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import independent as ind
 from docking import InputError
 from docking.engine import core as engine
 from docking.io.scenario import Scenario, builtin_dict
 from docking.studies import sensitivities as sn
-from tests import independent as ind
 
 SLOW = os.environ.get("DOCKING_SLOW_TESTS") == "1"
 TOL = 1e-6

@@ -14,10 +14,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import independent as ind
 from docking.io.scenario import Scenario, builtin, builtin_dict
 from docking.phases.maneuver import integrate
 from docking.phases.simulate import simulate
-from tests import independent as ind
 
 TOL = 1e-8
 SAMPLES = 41

@@ -9,11 +9,11 @@ import sys
 import numpy as np
 import pytest
 
+import independent as ind
 from docking.io.cli import main
 from docking.io.scenario import builtin_dict, builtin_path
 from docking.phases.simulate import simulate
 from docking.studies import sweep as sw
-from tests import independent as ind
 from tests.conftest import loaded_idss_text
 
 DISPERSIONS = """

@@ -1,5 +1,8 @@
-"""An independent formulation of the whole docking, for the tests and the benchmark.
+"""An independent formulation of the whole docking, for the tests and the benchmarks.
 
+A top-level package of the repository (``import independent``), so that
+``tests/`` and ``benchmarks/`` both use it without importing each other; it is
+not part of the wheel (``pyproject.toml`` lists the runtime packages only).
 It shares nothing with ``derive`` or the runtime beyond the scenario's numbers:
 
 - the prescribed motion is written in closed form (profiles differentiated by
