@@ -14,7 +14,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmarks", description=__doc__)
     ap.add_argument("names", nargs="*", help="benchmarks to run (default: all in MODULES)")
     ap.add_argument("--cases", type=int, default=None, help="batch size (where applicable)")
-    ap.add_argument("--repeat", type=int, default=None, help="timed repetitions (best is kept)")
+    ap.add_argument(
+        "--repeat", type=int, default=None, help="runs per side (interleaved; the median is judged)"
+    )
     args = ap.parse_args(argv)
     mods = [importlib.import_module(m) for m in MODULES]
     by_name = {getattr(m, "NAME", m.__name__.rsplit(".", 1)[-1]): m for m in mods}
@@ -33,7 +35,7 @@ def main(argv: list[str] | None = None) -> int:
             missed += [f["name"] for f in out if isinstance(f, dict) and not f.get("met", True)]
         print()
     for name in missed:
-        print(f"target missed: {name}", file=sys.stderr)
+        print(f"target missed on the median: {name}", file=sys.stderr)
     return 1 if missed else 0
 
 

@@ -9,25 +9,26 @@ not timed).  The two are evaluated the way the public API does (16 cases per
 VM call, unrolled, serial maps of the same number of blocks, zero-copy
 buffers) on the same seeded cases as ``benchmarks.contact``, on one core.
 
-Why the timing is built so (a shared, loaded machine gave 0.90-1.28 with
-best-of-a-few wall-clock runs): each sample is the process CPU time
+Why the timing is built so: on a shared, loaded machine wall-clock times vary
+more than the difference measured.  Each sample is the process CPU time
 (``time.process_time``: time the scheduler gives to other processes is not
-counted) of one pass over a batch small enough to stay short (8,192 cases,
-a few ms), the two arrangements alternate pass by pass in a randomised
-order (a slow spell hits both), and the figure is the ratio of the best of
-``repeat`` passes each (the least disturbed).  The median of the
-pass-by-pass ratios is printed next to it as a check.  Target:
-stable / paper <= 1.3.
+counted) of one pass over a batch small enough to stay short (8,192 cases, a
+few ms); the two arrangements alternate pass by pass (a slow spell hits both),
+both get ``repeat`` passes (:func:`benchmarks.interleaved`), and the figure is
+the ratio of the median pass times; the range of the pass-by-pass ratios is
+printed next to it.  Target: stable / paper <= 1.3, on the median.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import statistics
 import time
 
 import casadi as ca
 import numpy as np
 
+from benchmarks import interleaved
 from benchmarks.contact import MODELS, buffered, random_cases
 from docking.engine.batch import CHUNK, unrolled
 from docking.engine.loader import load
@@ -57,41 +58,22 @@ def _timer(fn: ca.Function, d: dict[str, np.ndarray], n: int):
     return keep, outputs
 
 
-def interleaved(a, b, repeat: int, seed: int = 0) -> tuple[float, float, float]:
-    """Best CPU time of ``a`` and of ``b`` over ``repeat`` passes each, run in
-    alternation (random order per pair), and the median ratio b/a per pair."""
-    rng = np.random.default_rng(seed)
-    a(), b()  # warm up (maps, caches)
-    best_a = best_b = float("inf")
-    ratios = []
-    for _ in range(repeat):
-        times = {}
-        for key in "ab" if rng.uniform() < 0.5 else "ba":
-            fn = a if key == "a" else b
-            t0 = time.process_time()
-            fn()
-            times[key] = time.process_time() - t0
-        best_a, best_b = min(best_a, times["a"]), min(best_b, times["b"])
-        if times["a"] > 0:
-            ratios.append(times["b"] / times["a"])
-    return best_a, best_b, float(np.median(ratios))
-
-
 def main(cases: int = 8192, repeat: int = 200) -> dict[str, float]:
     n = max(CHUNK, cases - cases % CHUNK)
     d = random_cases(n, seed=0)
     ratios: dict[str, float] = {}
     print(
         f"Stable vs paper arrangement, batched contact, {n} cases per pass, 16 per VM call, "
-        f"one core, best CPU time of {repeat} interleaved passes"
+        f"one core, median CPU time of {repeat} interleaved passes each"
     )
     print(f"{'model':<12} {'instr. paper':>12} {'instr. stable':>13} "
-          f"{'paper M/s':>10} {'stable M/s':>11} {'ratio':>6} {'median':>7}")  # fmt: skip
+          f"{'paper M/s':>10} {'stable M/s':>11} {'ratio':>6} {'min-max':>10}")  # fmt: skip
     for model, name in MODELS.items():
         stable, paper = load(name).function, paper_arrangement(name)
         (ks, out_s), (kp, out_p) = _timer(stable, d, n), _timer(paper, d, n)
-        t_p, t_s, median = interleaved(kp[1], ks[1], repeat)
-        ratio = t_s / t_p
+        t_p, t_s = interleaved([kp[1], ks[1]], repeat, time.process_time)
+        ratio = statistics.median(t_s) / statistics.median(t_p)
+        pairs = [s / p for s, p in zip(t_s, t_p, strict=True) if p > 0]
         ratios[model] = ratio
         agree = max(
             float(np.max(np.abs(a - b) / (1 + np.abs(b))))
@@ -99,7 +81,8 @@ def main(cases: int = 8192, repeat: int = 200) -> dict[str, float]:
         )
         print(
             f"{model:<12} {paper.n_instructions():>12} {stable.n_instructions():>13} "
-            f"{n / t_p / 1e6:>10.2f} {n / t_s / 1e6:>11.2f} {ratio:>6.2f} {median:>7.2f}"
+            f"{n / statistics.median(t_p) / 1e6:>10.2f} {n / statistics.median(t_s) / 1e6:>11.2f} "
+            f"{ratio:>6.2f} {f'{min(pairs):.2f}-{max(pairs):.2f}':>10s}"
             f"   (max rel. difference of outputs {agree:.1e})"
         )
     worst = max(ratios.values())

@@ -21,19 +21,20 @@ inertias, random attitudes, mass ratios 1e-3..1e3):
     inertia tensors and attitudes).
 
 The VM paths compute all 22 outputs (V0, v0, Omega0, omega0, impulse, torque,
-energy loss, H0c).  Times are the best of ``repeat`` runs, on one core.
+energy loss, H0c).  Every path runs ``repeat`` times, the paths interleaved
+round by round (:func:`benchmarks.interleaved`), on one core; rates are at the
+median time, with the range of the ns/case beside them.
 """
 
 from __future__ import annotations
 
 import platform
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
-from benchmarks import best_time as best_of
+from benchmarks import Side, sides
 from docking import Vehicle, contact
 from docking.engine.batch import CHUNK, evaluate, unrolled
 from docking.engine.loader import load
@@ -159,20 +160,19 @@ def numpy_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 # Timing
 
 
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    fn()  # warm up (maps, caches)
-    return best_of(fn, repeat)
-
-
 @dataclass(frozen=True)
 class Row:
-    label: str
-    seconds: float
+    side: Side
     cases: int
 
     @property
+    def label(self) -> str:
+        return self.side.label
+
+    @property
     def rate(self) -> float:
-        return self.cases / self.seconds
+        """Cases per second at the median time."""
+        return self.cases / self.side.median
 
 
 def buffered(fn: ca.Function, inputs: list[np.ndarray], outputs: list[np.ndarray]):
@@ -190,66 +190,43 @@ def run_model(model: str, d: dict[str, np.ndarray], repeat: int) -> dict:
     names = [name for name, _, _ in gen.inputs]
     inputs = [np.ascontiguousarray(d[name].reshape(n, -1)) for name in names]
     outputs = [np.empty((n, s[0] * s[1])) for _, s, _ in gen.outputs]
-    rows: list[Row] = []
 
     A, b = assemble(d, model)
-    rows.append(
-        Row(
-            "numpy: assemble + batched np.linalg.solve",
-            best_time(lambda: numpy_solve(*assemble(d, model)), repeat),
-            n,
-        )
-    )
-    rows.append(
-        Row("numpy: batched np.linalg.solve only", best_time(lambda: numpy_solve(A, b), repeat), n)
-    )
-
     plain = gen.function.map(n, "serial")
     keep1 = buffered(plain, inputs, outputs)
-    rows.append(Row("VM raw, 1 case per call (map N, buffers)", best_time(keep1[1], repeat), n))
+    keep1[1]()
     reference = [o.copy() for o in outputs]
 
     whole = n - n % CHUNK
     chunked = unrolled(gen.function).map(whole // CHUNK, "serial")
     keep2 = buffered(chunked, [a[:whole] for a in inputs], [o[:whole] for o in outputs])
-    rows.append(
-        Row(f"VM raw, {CHUNK} cases per call (unrolled)", best_time(keep2[1], repeat), whole)
-    )
+    keep2[1]()
     same = all(
         np.array_equal(o[:whole], r[:whole]) for o, r in zip(outputs, reference, strict=True)
     )
 
     args = {name: d[name] for name in names}
-    rows.append(
-        Row(
-            "docking.engine.batch.evaluate (no validation)",
-            best_time(lambda: evaluate(gen, args, n), repeat),
-            n,
-        )
-    )
-
     main, rdv = vehicles(d)
-    rows.append(
-        Row(
+    paths = [
+        ("numpy: assemble + batched np.linalg.solve", lambda: numpy_solve(*assemble(d, model)), n),
+        ("numpy: batched np.linalg.solve only", lambda: numpy_solve(A, b), n),
+        ("VM raw, 1 case per call (map N, buffers)", keep1[1], n),
+        (f"VM raw, {CHUNK} cases per call (unrolled)", keep2[1], whole),
+        ("docking.engine.batch.evaluate (no validation)", lambda: evaluate(gen, args, n), n),
+        (
             "docking.phases.contact (vehicles prebuilt)",
-            best_time(lambda: public_contact(d, model, main, rdv), repeat),
+            lambda: public_contact(d, model, main, rdv),
             n,
-        )
-    )
-    rows.append(
-        Row(
+        ),
+        (
             "docking.phases.contact incl. building both Vehicles",
-            best_time(lambda: public_contact(d, model), repeat),
+            lambda: public_contact(d, model),
             n,
-        )
-    )
-    rows.append(
-        Row(
-            "  of which: building both Vehicles (validation)",
-            best_time(lambda: vehicles(d), repeat),
-            n,
-        )
-    )
+        ),
+        ("  of which: building both Vehicles (validation)", lambda: vehicles(d), n),
+    ]
+    timed = sides([(label, fn) for label, fn, _ in paths], repeat)
+    rows = [Row(side, cases) for side, (_, _, cases) in zip(timed, paths, strict=True)]
 
     x = numpy_solve(A, b)
     vm = np.concatenate([reference[k] for k in range(4)], axis=1)  # V0, v0, Omega0, omega0
@@ -265,7 +242,7 @@ def run_model(model: str, d: dict[str, np.ndarray], repeat: int) -> dict:
 
 def report(results: list[dict], n: int) -> str:
     lines = [
-        f"contact throughput, {n} cases, one core "
+        f"contact throughput, {n} cases, one core, median of interleaved runs "
         f"({platform.processor() or platform.machine()}; casadi {ca.__version__}, "
         f"numpy {np.__version__})",
     ]
@@ -277,14 +254,20 @@ def report(results: list[dict], n: int) -> str:
             f"agree to {r['agree']:.1e} (relative); unrolled == per-case: "
             f"{r['chunked_identical']}"
         )
-        lines.append(f"  {'path':52s} {'cases/s':>12s} {'ns/case':>9s} {'x numpy':>8s}")
+        lines.append(
+            f"  {'path':52s} {'cases/s':>12s} {'ns/case':>9s} {'min-max':>15s} {'x numpy':>8s}"
+        )
         for row in rows:
+            lo, hi = (1e9 * t / row.cases for t in (min(row.side.times), max(row.side.times)))
             lines.append(
-                f"  {row.label:52s} {row.rate:12.4g} {1e9 / row.rate:9.1f} {row.rate / base:8.2f}"
+                f"  {row.label:52s} {row.rate:12.4g} {1e9 / row.rate:9.1f} "
+                f"{f'{lo:.1f}-{hi:.1f}':>15s} {row.rate / base:8.2f}"
             )
         vm = max(row.rate for row in rows if row.label.startswith("VM raw"))
         verdict = "meets" if vm >= TARGET else "misses"
-        lines.append(f"  best VM path {vm / 1e6:.2f} M cases/s: {verdict} the 1 M cases/s target")
+        lines.append(
+            f"  faster VM path {vm / 1e6:.2f} M cases/s (median): {verdict} the 1 M cases/s target"
+        )
     return "\n".join(lines)
 
 

@@ -1,4 +1,5 @@
-"""Full-docking benchmark: ``docking.phases.simulate`` against the independent scipy formulation.
+"""Full-docking benchmark: ``docking.phases.simulate`` against the scipy formulation of
+:mod:`independent`.
 
 The scenario is the built-in ``idss-3d`` case (non-principal inertias,
 misaligned axes) with constant-velocity/constant-rate profiles (so the latch
@@ -9,9 +10,9 @@ compute contact, maneuver and latch.
 Equal accuracy: a reference solution is computed with the independent
 formulation at rtol 1e-13; the runtime's error against it is measured, and the
 scipy formulation is timed at the loosest tolerance (from a ladder) whose error
-is no larger.  Times are the best of ``repeat`` runs in the same process, on
-one core; the runtime's first call, which builds its integrator, is reported
-separately.
+is no larger.  Both run the same number of times in the same process,
+interleaved, on one core, and the speed-up is median over median; the
+runtime's first call, which builds its integrator, is reported separately.
 
 Run: ``python -m benchmarks.docking`` (or through ``make bench``).
 """
@@ -23,7 +24,7 @@ import time
 import numpy as np
 
 import independent as ind
-from benchmarks import best_time
+from benchmarks import sides
 from docking.io.scenario import Scenario, builtin_dict
 from docking.phases.simulate import simulate
 
@@ -65,7 +66,7 @@ def omega_impulse_error(Omega, impulse, ref) -> float:
     return float(max(eO, eI))
 
 
-def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
+def run(runs: int = 5) -> dict:
     d = scenario_dict()
     params = ind.from_scenario(d)
     samples = d["maneuver"]["samples"]
@@ -76,7 +77,6 @@ def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
     res = simulate(sc)
     first = time.perf_counter() - t0
     err_rt = omega_impulse_error(res.maneuver.Omega, res.latch.impulse, ref)
-    t_rt = best_time(lambda: simulate(sc), repeats)
 
     chosen = None
     for rtol in SCIPY_LADDER:
@@ -89,10 +89,17 @@ def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
         rtol = SCIPY_LADDER[-1]
         chosen = (rtol, err)
     rtol_sp, err_sp = chosen
-    t_sp = best_time(
-        lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
-        scipy_repeats,
+    rt, sp = sides(
+        [
+            ("docking.simulate", lambda: simulate(sc)),
+            (
+                "scipy two-body",
+                lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
+            ),
+        ],
+        runs,
     )
+    t_rt, t_sp = rt.median, sp.median
     return {
         "scenario": "idss-3d, constant-rate profiles, 2 control forces, 201 samples",
         "runtime_rtol": d["maneuver"]["rtol"],
@@ -103,13 +110,16 @@ def run(repeats: int = 20, scipy_repeats: int = 3) -> dict:
         "scipy_error": err_sp,
         "scipy_s": t_sp,
         "speedup": t_sp / t_rt,
+        "runs": runs,
+        "runtime": rt.record(),
+        "scipy": sp.record(),
     }
 
 
 def report(r: dict) -> str:
     return "\n".join(
         [
-            f"full docking ({r['scenario']})",
+            f"full docking ({r['scenario']}), median of {r['runs']} interleaved runs each",
             f"  docking.simulate  rtol {r['runtime_rtol']:.0e}: {r['runtime_s'] * 1e3:8.2f} ms/sim"
             f"  (first call {r['runtime_first_call_s'] * 1e3:.0f} ms),"
             f" error {r['runtime_error']:.1e}",
@@ -121,8 +131,7 @@ def report(r: dict) -> str:
 
 
 def main(repeat: int | None = None) -> None:
-    r = 5 if repeat is None else max(1, repeat)
-    print(report(run(repeats=4 * r, scipy_repeats=r)))
+    print(report(run(5 if repeat is None else max(1, repeat))))
 
 
 if __name__ == "__main__":

@@ -34,29 +34,28 @@ profiles, two attitude controllers, 201 samples, rtol 1e-10, a loaded latch):
    and the summary): target >= 100x.
 
 Writes ``benchmarks/results-sensitivity.json`` in the format of
-``benchmarks/results.json`` (figure, baseline, target, met), and the README's
+``benchmarks/results.json`` (figure, both sides, target, met), and the README's
 performance table (:func:`benchmarks.targets.readme_with_table`, both result
-files), and prints the table.  Times are best-of-k wall times; CPU times
-(``time.process_time``) beside them.
+files), and prints the table.  Both sides of a figure get the same number of
+runs, interleaved, and the figure is the ratio of their medians (wall time;
+the CPU-time ratio, ``time.process_time``, beside it).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import platform
 import time
 
-import casadi as ca
 import numpy as np
 
-from benchmarks import best_time, figure
+from benchmarks import figure, sides
 from benchmarks.docking import scenario_dict
 from benchmarks.targets import (
     DISPERSIONS,
     README,
     SENSITIVITY,
     load_results,
+    machine,
     readme_with_table,
     table,
 )
@@ -87,7 +86,7 @@ def _library(name: str) -> tuple[str | None, int | None]:
     return (libs[-1].name, libs[-1].stat().st_size) if libs else (None, None)
 
 
-def measure(repeat: int = 5, samples: int = 10_000) -> dict:
+def measure(runs: int = 21, samples: int = 10_000, mc_runs: int = 5) -> dict:
     from docking.engine import core as engine
     from docking.io.scenario import Scenario
     from docking.phases.simulate import simulate
@@ -100,13 +99,14 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     st = engine.structure(sc)
     engine.is_compiled(st, True)  # simulate() runs the compiled engine (built once, cached)
     simulate(sc)
-    t_sim = best_time(lambda: simulate(sc), 4 * repeat)
-    cpu_sim = best_time(lambda: simulate(sc), 4 * repeat, time.process_time)
     # the VM Jacobian first: its graph, and what the compiled build reuses
     t0 = time.perf_counter()
     sens = sn.sensitivity(sc, OUTPUTS, WRT, compiled=False)
     first_vm = time.perf_counter() - t0
-    t_jac_vm = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False), repeat)
+    (vm,) = sides(
+        [("sensitivity(), VM", lambda: sn.sensitivity(sc, OUTPUTS, WRT, compiled=False))],
+        max(3, runs // 4),
+    )
     before = _library(LIBRARY)[0]
     t0 = time.perf_counter()
     sn.sensitivity(sc, OUTPUTS, WRT, compiled=True)  # C generated, compiled (once), loaded
@@ -115,28 +115,38 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     compiled_now = lib != before  # else build_and_compile_s is only loading the library
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
     rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
-    t_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat)
-    cpu_jac = best_time(lambda: sn.sensitivity(sc, OUTPUTS, WRT), 2 * repeat, time.process_time)
+    pair = [
+        ("sensitivity(), compiled", lambda: sn.sensitivity(sc, OUTPUTS, WRT)),
+        ("simulate() warm, compiled engine, the same scenario", lambda: simulate(sc)),
+    ]
+    jac, sim = sides(pair, runs)
+    jac_cpu, sim_cpu = sides(pair, runs, time.process_time)
     tight = sc.maneuver.rtol
     sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight, compiled=True)
-    cpu_tight = best_time(
-        lambda: sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight), repeat, time.process_time
+    (at_tight,) = sides(
+        [
+            (
+                "sensitivity() at the scenario's rtol, CPU",
+                lambda: sn.sensitivity(sc, OUTPUTS, WRT, rtol=tight),
+            )
+        ],
+        max(3, runs // 4),
+        time.process_time,
     )
     figs = [
         figure(
             f"sensitivity(): full Jacobian, 5 outputs x 9 inputs ({rows} x {columns}), "
             "3-D docking, 2 controllers, warm",
-            t_jac / t_sim,
             "x simulate()",
             5.0,
             "lower",
-            "simulate() warm, compiled engine, the same scenario [ms]",
-            t_sim * 1e3,
-            jacobian_ms=t_jac * 1e3,
-            cpu_ratio=cpu_jac / cpu_sim,
-            jacobian_cpu_ms=cpu_jac * 1e3,
-            simulate_cpu_ms=cpu_sim * 1e3,
-            jacobian_vm_ms=t_jac_vm * 1e3,
+            "measured / baseline",
+            jac,
+            sim,
+            jacobian_ms=jac.median * 1e3,
+            cpu_ratio=jac_cpu.median / sim_cpu.median,
+            cpu={"measured": jac_cpu.record(), "baseline": sim_cpu.record()},
+            jacobian_vm=vm.record(),
             first_call_vm_s=first_vm,
             build_and_compile_s=build,
             compiled_in_this_run=compiled_now,
@@ -144,7 +154,7 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
             library_bytes=lib_size,
             sensitivity_rtol=sn.sensitivity_rtol(sc),
             scenario_rtol=tight,
-            jacobian_cpu_ms_at_scenario_rtol=cpu_tight * 1e3,
+            jacobian_cpu_at_scenario_rtol=at_tight.record(),
             method="adjoint equations (one direction per entry of x(T) the outputs read: "
             "3) by the classical Runge-Kutta method backward on a fixed grid (96 "
             "intervals at rtol 1e-7), the right-hand side's Jacobian on the nominal "
@@ -156,40 +166,39 @@ def measure(repeat: int = 5, samples: int = 10_000) -> dict:
     ]
     dd = dict(d, dispersions=DISPERSIONS)
     lc.lincov(dd, compiled=True)  # its compiled function: built once, on disk
-    t_lc = best_time(lambda: lc.lincov(dd), 2 * repeat)
     sw.sweep(dd, 256, workers=1)  # compile / load the libraries
-    t_mc = best_time(lambda: sw.sweep(dd, samples, workers=1), max(1, repeat // 3))
+    lin, mc = sides(
+        [
+            ("lincov() from the scenario dict", lambda: lc.lincov(dd)),
+            (
+                f"docking sweep of {samples} samples, compiled, 1 process",
+                lambda: sw.sweep(dd, samples, workers=1),
+            ),
+        ],
+        mc_runs,
+        warmup=False,  # both are warm: the calls above built and loaded what they run
+    )
     figs.append(
         figure(
             f"lincov() of every output vs a {samples}-sample Monte Carlo, same scenario "
             "and dispersions",
-            t_mc / t_lc,
             "x",
             100.0,
             "higher",
-            f"docking sweep of {samples} samples, compiled, 1 process [s]",
-            t_mc,
-            lincov_ms=t_lc * 1e3,
+            "baseline / measured",
+            lin,
+            mc,
+            lincov_ms=lin.median * 1e3,
         )
     )
-    return {
-        "machine": {
-            "processor": platform.machine(),
-            "cpus": os.cpu_count(),
-            "load_average_1min_at_end": os.getloadavg()[0],
-            "python": platform.python_version(),
-            "casadi": ca.__version__,
-            "numpy": np.__version__,
-        },
-        "figures": figs,
-    }
+    return {"machine": machine(), "figures": figs}
 
 
-_FIELDS = ("name", "value", "unit", "target", "better", "met", "baseline", "baseline_value")
+_FIELDS = ("name", "value", "unit", "target", "better", "met", "measured", "baseline", "method")
 
 
 def main(repeat: int | None = None) -> list[dict]:
-    results = measure(repeat or 5)
+    results = measure(repeat or 21, mc_runs=min(repeat or 5, 5))
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
     README.write_text(readme_with_table(README.read_text(), load_results()))
     print(table(results))

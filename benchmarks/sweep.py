@@ -3,15 +3,18 @@
 1. Batched contact, Eqs. (1)-(10): the compiled ``contact_prescribed`` mapped
    over blocks of cases through zero-copy buffers, one core, against a numpy
    baseline that stacks the 18x18 linear systems of the momentum balances
-   (tests/independent.py's formulation) and calls batched ``numpy.linalg.solve``.
+   (the formulation of :mod:`independent`) and calls batched ``numpy.linalg.solve``.
 2. Full docking (contact, maneuver with 201 samples at rtol 1e-10, latch) of
    the dispersed ``benchmarks.docking`` scenario (control forces, loaded
    latch): a sweep on a local pool of 2 processes (pool start-up included;
    also shown without it, as it is paid once per sweep) and in this process,
-   against the independent scipy formulation (tests/independent.py, DOP853 at
+   against the independent scipy formulation (:mod:`independent`, DOP853 at
    the same rtol) on one core.
 3. ``docking sweep`` of 10^5 full dockings through the command line (wall
    time, progress bar on stderr), only with ``--cases 100000`` or more.
+
+Every side runs the same number of times, interleaved, and the rates are at
+the median time.
 
 Run: ``python -m benchmarks sweep [--cases N]``.
 """
@@ -28,9 +31,8 @@ from pathlib import Path
 import numpy as np
 
 import independent as ind
-from benchmarks import best_time
+from benchmarks import loaded_library, sides
 from benchmarks.docking import scenario_dict
-from docking.engine import compiled as cc
 from docking.engine import core as engine
 from docking.studies import sweep as sw
 
@@ -84,14 +86,24 @@ def bench_contact(n: int, repeat: int) -> dict:
     out = engine.closed_form("contact_prescribed", a, n)  # compiles the block once
     z = numpy_contact(a)
     err = np.abs(out["impulse"] - z[:, 12:15]).max() / np.abs(z[:, 12:15]).max()
-    t_c = best_time(lambda: engine.closed_form("contact_prescribed", a, n), repeat)
-    t_np = best_time(lambda: numpy_contact(a), max(1, repeat // 2))
+    c, np_ = sides(
+        [
+            (
+                "closed_form contact_prescribed",
+                lambda: engine.closed_form("contact_prescribed", a, n),
+            ),
+            ("numpy batched 18x18 solve", lambda: numpy_contact(a)),
+        ],
+        repeat,
+    )
     return {
         "n": n,
-        "compiled": bool(list(cc.cache_dir().glob("contact_prescribed_block*.so"))),
-        "casadi": n / t_c,
-        "numpy": n / t_np,
-        "ratio": t_np / t_c,
+        "runs": repeat,
+        # what ran in this process (the lane kernel's library loaded), not what lies on disk
+        "compiled": bool(loaded_library("contact_prescribed")),
+        "casadi": n / c.median,
+        "numpy": n / np_.median,
+        "ratio": np_.median / c.median,
         "err": err,
     }
 
@@ -103,7 +115,7 @@ def _cold_setup() -> float:
         "import time; t = time.perf_counter()\n"
         "from benchmarks.docking import scenario_dict\n"
         "from benchmarks.sweep import DISPERSIONS\n"
-        "from docking import sweep as sw\n"
+        "from docking.studies import sweep as sw\n"
         "d = scenario_dict(); d['dispersions'] = DISPERSIONS\n"
         "sw.run_chunk(sw.load_spec(d, seed=1), 0, 4)\n"
         "print(time.perf_counter() - t)\n"
@@ -121,7 +133,7 @@ def _cold_setup() -> float:
     return float(out.stdout.split()[-1])
 
 
-def bench_docking(n: int) -> dict:
+def bench_docking(n: int, runs: int = 3) -> dict:
     d = scenario_dict()
     d["dispersions"] = DISPERSIONS
     spec = sw.load_spec(d, seed=1)
@@ -130,32 +142,32 @@ def bench_docking(n: int) -> dict:
     sw.run_chunk(spec, 0, 4)
     setup = time.perf_counter() - t
     cold = _cold_setup()
-    t1 = time.perf_counter()
-    sw.sweep(spec, n, workers=1)
-    one = n / (time.perf_counter() - t1)
-    # pool start-up alone (spawn, imports, engine build from the disk cache): paid once per sweep
-    t = time.perf_counter()
-    sw.sweep(spec, 2, workers=2, chunk=1)
-    startup = time.perf_counter() - t
-    t = time.perf_counter()
-    sw.sweep(spec, n, workers=2)
-    wall = time.perf_counter() - t
-    # the independent scipy formulation, same scenario and rtol, one core
     s = ind.from_scenario(scenario_dict())
-    k = 3
-    ts = best_time(lambda: ind.simulate(s, samples=201, rtol=1e-10, atol=1e-13), k)
-    two = n / wall
+    one, startup, two, scipy = sides(
+        [
+            ("sweep, 1 process", lambda: sw.sweep(spec, n, workers=1)),
+            # pool start-up alone (spawn, imports, engine build from the disk cache)
+            ("pool start-up", lambda: sw.sweep(spec, 2, workers=2, chunk=1)),
+            ("sweep, 2 processes", lambda: sw.sweep(spec, n, workers=2)),
+            # the independent scipy formulation, same scenario and rtol, one core
+            ("scipy", lambda: ind.simulate(s, samples=201, rtol=1e-10, atol=1e-13)),
+        ],
+        runs,
+        warmup=False,  # run_chunk above built and loaded what the sweeps run
+    )
+    rate = 1.0 / scipy.median
     return {
         "n": n,
+        "runs": runs,
         "setup": setup,
         "cold": cold,
-        "startup": startup,
-        "one_core": one,
-        "two_cores": two,
-        "two_cores_steady": n / max(wall - startup, 1e-9),
-        "scipy": 1.0 / ts,
-        "ratio": two / (1.0 / ts),
-        "ratio_per_core": one / (1.0 / ts),
+        "startup": startup.median,
+        "one_core": n / one.median,
+        "two_cores": n / two.median,
+        "two_cores_steady": n / max(two.median - startup.median, 1e-9),
+        "scipy": rate,
+        "ratio": n / two.median / rate,
+        "ratio_per_core": n / one.median / rate,
     }
 
 
@@ -194,7 +206,8 @@ def main(cases: int | None = None, repeat: int | None = None) -> None:
     c = bench_contact(1_000_000, r)
     print(
         "sweep: batched contact, Eqs. (1)-(10), one core, "
-        f"{c['n']} cases ({'compiled C' if c['compiled'] else 'CasADi VM'})"
+        f"{c['n']} cases ({'compiled C' if c['compiled'] else 'CasADi VM'}), "
+        f"median of {c['runs']} interleaved runs"
     )
     print(f"  docking (mapped, buffers)   {c['casadi'] / 1e6:8.2f} M cases/s   (target >= 5)")
     print(f"  numpy batched linalg.solve  {c['numpy'] / 1e6:8.2f} M cases/s")

@@ -1,8 +1,10 @@
 """The four performance targets of the docking engine, each beside its baseline.
 
 ``python -m benchmarks targets`` (part of ``make bench``) measures, in one run
-on this machine, and writes ``benchmarks/results.json`` (each figure, its
-baseline and its target; ``met`` says whether the target holds):
+on this machine, and writes ``benchmarks/results.json`` (each figure, both of
+its sides and its target; ``met`` says whether the target holds) and the
+README's table; ``python -m benchmarks.targets --readme`` writes the table
+from the results files on disk without measuring.
 
 1. ``contact()`` through the public API, both ``Vehicle``s built (validated)
    in the timing, N = 200,000 random 3-D cases, against the numpy batched
@@ -10,24 +12,25 @@ baseline and its target; ``met`` says whether the target holds):
    every ratio), both models: target >= 30x.
 2. ``simulate()`` warm, the 3-D docking of ``benchmarks.docking`` (two attitude
    controllers, 201 samples, rtol 1e-10), compiled engine: target <= 0.6 ms
-   per docking; the ratio to the scipy two-body formulation of
-   ``tests/independent.py`` at equal accuracy (the loosest scipy tolerance
-   whose error against a tight reference is at most the engine's) is reported
-   beside it.
+   per docking; the scipy two-body formulation of :mod:`independent` at equal
+   accuracy (the loosest scipy tolerance whose error against a tight
+   reference is at most the engine's) is run beside it, and its ratio
+   recorded.
 3. ``docking sweep`` of 20,000 ``idss-3d`` dockings with three dispersions,
    ``--workers 2``, wall time of the command including start-up (compiled
-   libraries and the bytecode cache warm, as installed; best of 5 runs):
-   target >= 15,000 dockings/s; baseline: ``simulate()``
-   of the nominal docking in this process (best single call).  The CPU time
-   of the command and its workers is recorded beside the wall time.
+   libraries and the bytecode cache warm, as installed): target >= 15,000
+   dockings/s; baseline: one ``simulate()`` of the nominal docking in this
+   process.  The CPU time of the command and its workers is recorded beside
+   the wall time.
 4. Cold start of ``docking run paper-example-1`` with the compiled cache and
-   the bytecode cache warm, as installed (process start to exit, best of 5):
-   target <= 0.3 s; baseline ``python -c "import numpy, casadi"``.
+   the bytecode cache warm, as installed (process start to exit): target
+   <= 0.3 s; baseline ``python -c "import numpy, casadi"``.
 
-Timings are best-of-k (min) to reject interference from other jobs on the
-shared machine (under load a process is preempted every few milliseconds, so
-means are several times the best).  A missed target is recorded as such; ``main`` returns the
-figures and ``python -m benchmarks`` exits 1 when any target is missed.
+Both sides of a figure get the same number of runs, interleaved
+(:func:`benchmarks.interleaved`), and every figure is judged on the median;
+the minimum and maximum are recorded beside it.  A target missed on the
+median is recorded as missed (``met: false``); ``main`` returns the figures
+and ``python -m benchmarks`` exits 1 when any target is missed.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -43,7 +47,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from benchmarks import best_time, figure
+from benchmarks import figure, loaded_library, sides
 
 NAME = "targets"
 RESULTS = Path(__file__).resolve().parent / "results.json"
@@ -66,7 +70,7 @@ def _cpu_of(fn) -> float:
     return (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
 
 
-def bench_contact(n: int, repeat: int) -> list[dict]:
+def bench_contact(n: int, runs: int) -> list[dict]:
     from benchmarks.contact import assemble, numpy_solve, public_contact, random_cases
     from docking.engine import core as engine
 
@@ -82,29 +86,37 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
         x = numpy_solve(A, b)
         got = np.concatenate([res.V0, res.v0, res.Omega0, res.omega0], axis=1)
         agree = float(np.max(np.abs(got - x) / np.max(np.abs(x), axis=1, keepdims=True)))
-        # best of k on both sides: a 15 ms call under load is often disturbed, so
-        # it gets more tries; the 0.6 s baseline at least three (a disturbed
-        # baseline would flatter the ratio)
-        t_np = best_time(lambda model=model: numpy_solve(*assemble(d, model)), max(3, repeat // 2))
-        t_api = best_time(api, 4 * repeat)
+        measured, baseline = sides(
+            [
+                (f"contact() {model}, both Vehicles built, {n} cases", api),
+                (
+                    f"numpy batched 12x12 assemble + np.linalg.solve, {n} cases",
+                    lambda model=model: numpy_solve(*assemble(d, model)),
+                ),
+            ],
+            runs,
+        )
         out.append(
             figure(
                 f"contact() {model}, N = {n}, incl. Vehicle validation: x numpy",
-                t_np / t_api,
                 "x",
                 30.0,
                 "higher",
-                "numpy batched 12x12 assemble + np.linalg.solve [cases/s]",
-                n / t_np,
-                rate=n / t_api,
+                "baseline / measured",
+                measured,
+                baseline,
+                rate=n / measured.median,
+                baseline_rate=n / baseline.median,
                 agreement=agree,
                 compiled_block=engine.CLOSED_FORM_BLOCK,
+                # the lane kernel's library loaded in this process: the compiled path ran
+                compiled=loaded_library(f"contact_{model.replace('-', '_')}"),
             )
         )
     return out
 
 
-def bench_simulate(repeat: int) -> dict:
+def bench_simulate(runs: int) -> dict:
     import independent as ind
     from benchmarks.docking import SCIPY_LADDER, omega_impulse_error, scenario_dict
     from docking.engine import core as engine
@@ -120,7 +132,6 @@ def bench_simulate(repeat: int) -> dict:
     samples = d["maneuver"]["samples"]
     ref = ind.simulate(params, samples=samples, rtol=1e-13, atol=1e-16)
     err = omega_impulse_error(res.maneuver.Omega, res.latch.impulse, ref)
-    t = best_time(lambda: simulate(sc), 40 * repeat)
     chosen = None
     for rtol in SCIPY_LADDER:
         o = ind.simulate(params, samples=samples, rtol=rtol, atol=rtol * 1e-4)
@@ -131,26 +142,33 @@ def bench_simulate(repeat: int) -> dict:
     if chosen is None:
         chosen = (SCIPY_LADDER[-1], e)
     rtol_sp, err_sp = chosen
-    t_sp = best_time(
-        lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
-        max(2, repeat // 2),
+    measured, baseline = sides(
+        [
+            ("simulate(), compiled engine", lambda: simulate(sc)),
+            (
+                f"scipy two-body formulation at equal accuracy (rtol {rtol_sp:.0e})",
+                lambda: ind.simulate(params, samples=samples, rtol=rtol_sp, atol=rtol_sp * 1e-4),
+            ),
+        ],
+        runs,
     )
     return figure(
         "simulate() warm, 3-D docking, 2 attitude controllers, 201 samples, rtol 1e-10",
-        t * 1e3,
         "ms per docking",
         0.6,
         "lower",
-        f"scipy two-body formulation at equal accuracy (rtol {rtol_sp:.0e}) [ms per docking]",
-        t_sp * 1e3,
-        ratio_to_baseline=t_sp / t,
+        "scale * measured",
+        measured,
+        baseline,
+        scale=1e3,
+        ratio_to_baseline=baseline.median / measured.median,
         error=err,
         baseline_error=err_sp,
         compiled=compiled,
     )
 
 
-def bench_sweep(n: int) -> dict:
+def bench_sweep(n: int, runs: int) -> dict:
     import tomli_w
 
     from docking.engine import core as engine
@@ -163,7 +181,6 @@ def bench_sweep(n: int) -> dict:
     sw.run_chunk(spec, 0, 4)
     sc = Scenario.from_dict(d)
     engine.is_compiled(engine.structure(sc), True)
-    t_loop = best_time(lambda: simulate(sc), 200)  # best single docking, as for simulate()
     with tempfile.TemporaryDirectory() as tmp:
         p = Path(tmp) / "sweep.toml"
         p.write_text(tomli_w.dumps({**d, "dispersions": DISPERSIONS}))
@@ -178,25 +195,35 @@ def bench_sweep(n: int) -> dict:
             subprocess.run([*cmd, *out], check=True, stdout=subprocess.DEVNULL, cwd=ROOT, env=env)
 
         run(200)
-        wall = best_time(run, 5)
+        measured, baseline = sides(
+            [
+                (f"docking sweep --samples {n} --workers 2, wall", run),
+                (
+                    "simulate() of the nominal docking in this process, one call",
+                    lambda: simulate(sc),
+                ),
+            ],
+            runs,
+        )
         cpu = _cpu_of(run)
     return figure(
         f"docking sweep idss-3d, {n} dockings, 3 dispersions, --workers 2, wall incl. start-up",
-        n / wall,
         "dockings/s",
         15000.0,
         "higher",
-        "serial simulate() in one process, best single docking [dockings/s]",
-        1.0 / t_loop,
-        wall_s=wall,
+        "scale / measured",
+        measured,
+        baseline,
+        scale=float(n),
+        baseline_rate=1.0 / baseline.median,
         cpu_s=cpu,
         dockings_per_cpu_s=n / cpu,
         note="on a loaded machine the wall time includes waiting for the CPU; cpu_s is the "
-        "CPU time of the command and its workers",
+        "CPU time of one more run of the command and its workers",
     )
 
 
-def bench_cold_start(repeat: int) -> dict:
+def bench_cold_start(runs: int) -> dict:
     from docking.engine import core as engine
     from docking.io.scenario import builtin
 
@@ -212,37 +239,73 @@ def bench_cold_start(repeat: int) -> dict:
             [sys.executable, *args], check=True, stdout=subprocess.DEVNULL, cwd=ROOT, env=env
         )
 
-    run(["-m", "docking", "run", "paper-example-1"])
-    base = best_time(lambda: run(["-c", "import numpy, casadi"]), repeat)
-    cold = best_time(lambda: run(["-m", "docking", "run", "paper-example-1"]), repeat)
-    cpu = min(_cpu_of(lambda: run(["-m", "docking", "run", "paper-example-1"])) for _ in range(3))
+    command = ["-m", "docking", "run", "paper-example-1"]
+    measured, baseline = sides(
+        [
+            ("docking run paper-example-1, process start to exit", lambda: run(command)),
+            ('python -c "import numpy, casadi"', lambda: run(["-c", "import numpy, casadi"])),
+        ],
+        runs,
+    )
+    cpu = statistics.median(_cpu_of(lambda: run(command)) for _ in range(3))
     return figure(
         "cold start of docking run paper-example-1, compiled cache warm",
-        cold,
         "s",
         0.3,
         "lower",
-        'python -c "import numpy, casadi" [s]',
-        base,
-        cpu_s=cpu,
+        "scale * measured",
+        measured,
+        baseline,
+        cpu_s_median_of_3=cpu,
     )
 
 
-def measure(cases: int = 200_000, repeat: int = 5, sweep_cases: int = 20_000) -> dict:
-    figures = [*bench_contact(cases, repeat), bench_simulate(repeat), bench_sweep(sweep_cases)]
-    figures.append(bench_cold_start(repeat))
+def measure(
+    cases: int = 200_000, runs: int = 9, sweep_cases: int = 20_000, sweep_runs: int = 5
+) -> dict:
+    figures = [
+        *bench_contact(cases, runs),
+        bench_simulate(runs),
+        bench_sweep(sweep_cases, sweep_runs),
+        bench_cold_start(runs),
+    ]
+    return {"machine": machine(), "figures": figures}
+
+
+def machine() -> dict:
+    """The machine and the load it was under, as a results file records it."""
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
     return {
-        "machine": {
-            "processor": platform.processor() or platform.machine(),
-            "cpus": os.cpu_count(),
-            "load_average_1min_at_end": load,
-            "python": platform.python_version(),
-            "casadi": ca.__version__,
-            "numpy": np.__version__,
-        },
-        "figures": figures,
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "load_average_1min_at_end": load,
+        "python": platform.python_version(),
+        "casadi": ca.__version__,
+        "numpy": np.__version__,
     }
+
+
+def _seconds(t: float) -> str:
+    return f"{t * 1e3:.3g} ms" if t < 1 else f"{t:.3g} s"
+
+
+def row(f: dict) -> str:
+    """The table row of figure ``f``: figure | target | median | min-max |
+    baseline median | met."""
+    sign = ">=" if f["better"] == "higher" else "<="
+    runs = f["measured"]["runs"]
+    if f["baseline"] is None:
+        base = f"none ({runs} runs)"
+    else:
+        base = f"{f['baseline']['label']}: {_seconds(f['baseline']['median'])} ({runs} runs each)"
+    if "ratio_to_baseline" in f:
+        base += f", {f['ratio_to_baseline']:.0f}x slower than the engine"
+    if "jacobian_ms" in f:
+        base += f"; the Jacobian took {f['jacobian_ms']:.3g} ms"
+    return (
+        f"| {f['name']} | {sign} {f['target']:g} {f['unit']} | {f['value']:.4g} {f['unit']} "
+        f"| {f['min']:.4g}-{f['max']:.4g} | {base} | {'yes' if f['met'] else '**no**'} |"
+    )
 
 
 def table(results: dict | list[dict]) -> str:
@@ -251,21 +314,17 @@ def table(results: dict | list[dict]) -> str:
     machine of each result file."""
     sets = [results] if isinstance(results, dict) else list(results)
     rows = [
-        "| target | measured | baseline (same run) | met? |",
-        "|---|---|---|---|",
+        "| figure | target | median | min-max | baseline median | met |",
+        "|---|---|---|---|---|---|",
     ]
     for res in sets:
-        for f in res["figures"]:
-            sign = ">=" if f["better"] == "higher" else "<="
-            base = f"{f['baseline']}: {f['baseline_value']:.4g}"
-            if "ratio_to_baseline" in f:
-                base += f" ({f['ratio_to_baseline']:.0f}x slower than the engine)"
-            if "jacobian_ms" in f:
-                base += f"; the Jacobian took {f['jacobian_ms']:.3g} ms"
-            rows.append(
-                f"| {f['name']} {sign} {f['target']:g} {f['unit']} | {f['value']:.4g} "
-                f"{f['unit']} | {base} | {'yes' if f['met'] else '**no**'} |"
-            )
+        rows += [row(f) for f in res["figures"]]
+    rows.append("")
+    rows.append(
+        "Both sides of every figure are run the same number of times, interleaved; the "
+        "figure is the median (a ratio is median over median) and is what is judged. "
+        "min-max is the range over the run pairs (ratios) or the runs (absolute figures)."
+    )
     rows.append("")
     for res in sets:
         m = res["machine"]
@@ -308,15 +367,27 @@ def readme_with_table(text: str, results: dict | list[dict]) -> str:
     return f"{head}{begin}\n{table(results)}{end}{tail}"
 
 
+def write_readme() -> None:
+    """README.md's table from the results files on disk (no measuring)."""
+    README.write_text(readme_with_table(README.read_text(), load_results()))
+
+
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
-    results = measure(cases or 200_000, repeat or 5)
+    runs = repeat or 9
+    results = measure(cases or 200_000, runs, sweep_runs=min(runs, 5))
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    README.write_text(readme_with_table(README.read_text(), load_results(results)))
+    write_readme()
     print(table(results))
     print(f"written {RESULTS.relative_to(ROOT)} and the table of README.md")
+    for f in results["figures"]:
+        if not f["met"]:
+            print(f"target missed on the median: {f['name']}")
     return results["figures"]
 
 
 if __name__ == "__main__":
+    if sys.argv[1:] == ["--readme"]:
+        write_readme()
+        sys.exit(0)
     figs = main()
     sys.exit(0 if all(f["met"] for f in figs) else 1)
