@@ -379,9 +379,6 @@ def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
     write_readme()
     print(table(results))
     print(f"written {RESULTS.relative_to(ROOT)} and the table of README.md")
-    for f in results["figures"]:
-        if not f["met"]:
-            print(f"target missed on the median: {f['name']}")
     return results["figures"]
 
 
@@ -390,4 +387,7 @@ if __name__ == "__main__":
         write_readme()
         sys.exit(0)
     figs = main()
+    for f in figs:
+        if not f["met"]:
+            print(f"target missed on the median: {f['name']}", file=sys.stderr)
     sys.exit(0 if all(f["met"] for f in figs) else 1)
