@@ -199,7 +199,7 @@ def bench_cli(n: int) -> float:
 
 
 def main(cases: int | None = None, repeat: int | None = None) -> None:
-    r = repeat or 5
+    r = repeat or 3
     if cases is not None and cases < 0:  # -1: contact only (quick check)
         print(bench_contact(1_000_000, r))
         return
@@ -213,7 +213,7 @@ def main(cases: int | None = None, repeat: int | None = None) -> None:
     print(f"  numpy batched linalg.solve  {c['numpy'] / 1e6:8.2f} M cases/s")
     print(f"  ratio {c['ratio']:.1f}x (target >= 10x); max rel. difference {c['err']:.1e}")
     n = 4000 if cases is None else min(cases, 20000)
-    f = bench_docking(n)
+    f = bench_docking(n, r)
     print(
         "sweep: full docking (contact, maneuver 201 samples rtol 1e-10, latch), "
         f"{f['n']} dispersed cases"
