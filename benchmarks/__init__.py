@@ -167,20 +167,18 @@ def figure(
 
 
 def loaded_library(prefix: str) -> bool | None:
-    """Whether this process has loaded a compiled library of the docking cache
-    whose name starts with ``prefix`` (``contact_prescribed`` for its lane
-    kernel): what ran, not what lies on disk.  None where the process's memory
-    map cannot be read (not Linux)."""
-    from docking.engine import compiled as cc
-
+    """Whether this process has loaded a compiled library whose file name starts
+    with ``prefix`` (``contact_prescribed`` for its lane kernel): what ran, not
+    what lies on disk (a library is found in whichever cache directory it was
+    loaded from).  None where the process's memory map cannot be read (not
+    Linux)."""
     try:
         maps = Path("/proc/self/maps").read_text()
     except OSError:
         return None
-    cache = str(cc.cache_dir().resolve())
     for line in maps.splitlines():
         parts = line.split(maxsplit=5)
-        path = parts[5] if len(parts) == 6 else ""
-        if path.startswith(cache) and Path(path).name.startswith(prefix) and ".so" in path:
+        name = Path(parts[5]).name if len(parts) == 6 else ""
+        if name.startswith(prefix) and name.endswith(".so"):
             return True
     return False

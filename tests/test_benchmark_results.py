@@ -152,12 +152,13 @@ def test_a_missed_target_is_reported(monkeypatch, capsys):
 def test_the_compiled_field_says_what_ran(compiled_cache):
     """benchmarks.sweep's ``compiled`` reads the libraries this process loaded: True
     after the compiled lane kernel ran, False in a process that ran the VM only."""
-    if shutil.which("cc") is None and shutil.which("gcc") is None:
+    from docking.engine import compiled as cc
+
+    if shutil.which(cc.compiler_command(None)) is None:
         pytest.skip("no C compiler: the lane kernel cannot be compiled")
     import numpy as np
 
     import independent as ind
-    from docking.engine import compiled as cc
     from docking.engine import core as engine
 
     code = (
@@ -177,6 +178,4 @@ def test_the_compiled_field_says_what_ran(compiled_cache):
     n = engine.CLOSED_FORM_BLOCK
     a = ind.random_contact_args(n, np.random.default_rng(0), distinct=8)
     engine.closed_form("contact_prescribed", a, n, compiled=True)
-    if not list(cc.cache_dir().glob("contact_prescribed*.so")):
-        pytest.skip("the lane kernel was not compiled here")
     assert loaded_library("contact_prescribed") is True
