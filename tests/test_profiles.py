@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+import independent as ind
 from docking import InputError
 from docking.model.rotations import (
     axis_angle,
@@ -29,7 +30,6 @@ from docking.phases.profiles import (
     motion,
     relative_motion,
 )
-from tests import independent as ind
 
 # "from-contact" needs the contact's start rates: tests/test_report.py covers it.
 PAIRS = [
