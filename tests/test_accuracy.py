@@ -410,7 +410,7 @@ def test_first_integral_solve_as_accurate_as_lapack():
 # ---------------------------------------------------------------- maneuver: H^c conserved
 def _independent_hc_drift(d: dict, rtol: float) -> float:
     """Relative drift of H^c over the maneuver of the two-free-body formulation
-    (tests/independent.py, scipy DOP853) at ``rtol``."""
+    (independent/__init__.py, scipy DOP853) at ``rtol``."""
     from scipy.integrate import solve_ivp  # noqa: PLC0415
 
     import independent as ind  # noqa: PLC0415

@@ -1,7 +1,7 @@
 """Prescribed relative motion: kinematic identities of the profiles and user paths.
 
 Every derived quantity (q, q̇', q̈', ν, ν̇) is compared with closed forms
-differentiated by hand in ``tests/independent.py``; the profiles' defining
+differentiated by hand in ``independent/__init__.py``; the profiles' defining
 properties (end points, fixed rotation axis, zero end rates of minimum-jerk)
 are checked directly.
 """

@@ -489,20 +489,24 @@ def test_dispersion_max_angle_deg_is_max_angle_in_degrees():
 
 def test_run_plots_skip_control_forces_without_any_and_draw_port_loads(tmp_path):
     from docking.io.plots import write_plots
-    from tests.conftest import ROOT
+    from docking.io.scenario import builtin_dict
 
     res = simulate("paper-example-1")
     names = [p.name for p in write_plots(res, tmp_path / "a")]
     assert "paper-example-1-control-forces.png" not in names
     assert "paper-example-1-port-loads.png" in names
-    sys_path = str(ROOT)
-    import sys
-
-    if sys_path not in sys.path:
-        sys.path.insert(0, sys_path)
-    from benchmarks.docking import scenario_dict
-
-    forced = simulate(Scenario.from_dict(scenario_dict(), name="forced"))
+    d = builtin_dict("idss-3d")
+    # one thruster pair on M holding attitude about E2 (Eq. 44 in 3-D)
+    d["maneuver"]["force"] = [
+        {
+            "lever_arm": [-8.0, 2.0, 0.0],
+            "direction": [0.0, 0.0, 1.0],
+            "axis": [0.0, 1.0, 0.0],
+            "k_attitude": 2.0e3,
+            "k_rate": 8.0e4,
+        }
+    ]
+    forced = simulate(Scenario.from_dict(d, name="forced"))
     names = [p.name for p in write_plots(forced, tmp_path / "b")]
     assert "forced-control-forces.png" in names
 

@@ -1,5 +1,5 @@
 """Exact sensitivities (docking.sensitivity) against central finite differences of
-the independent two-body formulation (tests/independent.py).
+the independent two-body formulation (independent/__init__.py).
 
 The AD derivatives go through the engine (generated closed forms, the integrator's
 sensitivity equations); the reference differentiates a formulation that shares

@@ -1,4 +1,4 @@
-"""Random 3-D dockings against an independent formulation (tests/independent.py).
+"""Random 3-D dockings against an independent formulation (independent/__init__.py).
 
 The runtime (generated closed forms of Eqs. 1-33, prescribed motion by AD,
 CasADi integration) is compared with two free rigid bodies held by an unknown

@@ -105,7 +105,7 @@ def test_port_records_are_the_port_transform_of_the_mechanism_loads(tmp_path, po
 
 
 def test_dispersed_full_docking_matches_independent_formulation(sweep_file):
-    """Two dispersed samples against the scipy two-body formulation (tests/independent.py)."""
+    """Two dispersed samples against the scipy two-body formulation (independent/__init__.py)."""
     spec = sw.load_spec(sweep_file, seed=3)
     rec = sw.run_chunk(spec, 0, 2)
     import json
