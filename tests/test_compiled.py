@@ -6,6 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from derive.emit import lanes
 from docking.engine import batch as _batch
 from docking.engine import compiled as cc
 from docking.engine import core as engine
@@ -140,10 +141,10 @@ def test_lane_kernel_is_the_vm_bit_for_bit(vector):
         2.0 * a - c,  # casadi's "(2.*a)": a literal inside the expression
     ]
     fn = ca.Function("lane_probe", [x, y], [ca.vertcat(*outs[:3]), ca.vertcat(*outs[3:])])
-    source = cc.lane_source(fn, "probe", vector=vector)
+    source = lanes.lane_source(fn, f"probe_{vector}", vector=vector)
     assert ("for (l = 0; l < W; l++) a" in source) != vector  # no per-lane fallback
-    kernel = cc.lane_kernel(f"lane_probe_{vector}", [fn.serialize()], lambda: fn, vector=vector)
-    assert kernel is not None  # a compiler is there in the test environment
+    kernel = cc.compile_lanes(f"probe_{vector}", source)
+    assert kernel is not None  # the compiler the marker found
     rng = np.random.default_rng(2)
     n = 4 * 50 + 3
     xs = rng.choice([-2.0, -1.0, -0.0, 0.0, 0.5, 1.0, np.nan, np.inf], (n, 3))

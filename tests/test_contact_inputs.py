@@ -347,7 +347,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
         ("inertia", tensors, lambda f: f[0] & f[1] & f[2]),
         ("rotation", rots, lambda f: (f[0] <= v.ROTATION_TOL) & (f[1] >= 0)),
     ):
-        fn = v._kernel(kind)
+        fn = v._kernel(f"check_{kind}_lanes")
         assert fn is not None  # a compiler is there in the test environment
         got = np.empty((n, 1))
         first = fn(n, [np.ascontiguousarray(batch.reshape(n, 9))], [got])
@@ -396,7 +396,7 @@ def test_compiled_inertia_check_is_never_looser_on_asymmetry():
     t = np.tile(I_GOOD, (n, 1, 1)) * 10 ** rng.uniform(-6, 6, n)[:, None, None]
     eps = 10 ** rng.uniform(-13, -6, n) * np.abs(t[:, 0, 1])
     t[:, 0, 1] += eps  # asymmetric, around the tolerance
-    fn = v._kernel("inertia")
+    fn = v._kernel("check_inertia_lanes")
     got = np.empty((n, 1))
     fn(n, [np.ascontiguousarray(t.reshape(n, 9))], [got])
     kernel_ok = np.isfinite(got.ravel())

@@ -47,13 +47,16 @@ def test_wheel_contains_generated_functions_and_scenarios(wheel):
         assert f"docking/_generated/{fn['file']}" in names
     for path in manifest["files"]:
         assert f"docking/_generated/{path}" in names, path
+    # the lane kernels' C, which the runtime compiles on the user's machine
+    kernels = [p for p in manifest["files"] if p.startswith("c/") and p.endswith(".c")]
+    assert "c/contact_prescribed_lanes.c" in kernels and "c/check_vehicle_lanes.c" in kernels
     from docking.io.scenario import builtin_names
 
     for name in builtin_names():
         assert f"docking/scenarios/{name}.toml" in names
     assert any(n.endswith("entry_points.txt") for n in names)
     assert (
-        "docking = docking.cli:main"
+        "docking = docking.io.cli:main"
         in wheel.read(next(n for n in names if n.endswith("entry_points.txt"))).decode()
     )
 

@@ -5,6 +5,7 @@ OUTDIR (default ``generated/``) so that it holds exactly the emitted files:
 
 - ``casadi/<name>.py``: one module per derivation that builds a casadi.SX Function;
 - ``latex/*.tex``: LaTeX fragments of the derivations (see :mod:`derive.emit.latex`);
+- ``c/*.c``: the lane kernels the runtime compiles (see :mod:`derive.emit.lanes`);
 - ``manifest.json``: sympy and casadi versions, a hash of the inputs (the
   ``derive`` sources) and a hash of every emitted file.
 """
@@ -32,10 +33,12 @@ PACKAGE_HEADER = (
 EXTRA_EMITTERS: list[Callable[[dict[str, ClosedForm]], dict[str, str]]] = []
 
 # After EXTRA_EMITTERS exists; latex.py does not import derive.emit (no cycle).
+from derive.emit.lanes import emit_lanes  # noqa: E402
 from derive.emit.latex import emit_latex  # noqa: E402
 from derive.emit.paper_form import cancel_prefetch, prefetch_examples  # noqa: E402
 
 EXTRA_EMITTERS.append(emit_latex)
+EXTRA_EMITTERS.append(emit_lanes)
 
 
 def inputs_hash() -> str:

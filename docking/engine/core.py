@@ -856,14 +856,7 @@ CLOSED_FORM_BLOCK = 4096
 
 
 def _closed_form_kernel(name: str, compiler: str | None, build: bool):
-    return cc.lane_kernel(
-        f"{name}_lanes",
-        [repr(sorted(_loader.manifest()["files"].items())), name],
-        lambda: _loader.load(name).function,
-        compiler=compiler,
-        flags=FLAGS,
-        build=build,
-    )
+    return cc.lane_kernel(f"{name}_lanes", compiler=compiler, flags=FLAGS, build=build)
 
 
 def closed_form(

@@ -8,11 +8,9 @@ leading batch axis; :func:`batch_size` reconciles them.
 from __future__ import annotations
 
 import functools
-import hashlib
 import re
 import reprlib
 from collections.abc import Iterable
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -267,23 +265,33 @@ def _inertia_flags(c, o=_NumpyOps):
     return symmetric, pd, triangle
 
 
-def _rotation_flags(c, o=_NumpyOps):
-    """(max |C C^T - 1| entry, det) per case, from the nine components."""
+def _gram_and_det(c):
+    """The six independent entries of C C^T - 1 and det C, from the nine
+    components of C (row-major): the orthonormality and handedness test of a
+    rotation, one formula for the numpy check and for the compiled kernel."""
     c00, c01, c02, c10, c11, c12, c20, c21, c22 = c
-    err = o.abs(c00 * c00 + c01 * c01 + c02 * c02 - 1)
-    for gram in (
+    gram = (
+        c00 * c00 + c01 * c01 + c02 * c02 - 1,
         c10 * c10 + c11 * c11 + c12 * c12 - 1,
         c20 * c20 + c21 * c21 + c22 * c22 - 1,
         c00 * c10 + c01 * c11 + c02 * c12,
         c00 * c20 + c01 * c21 + c02 * c22,
         c10 * c20 + c11 * c21 + c12 * c22,
-    ):
-        err = o.max(err, o.abs(gram))
+    )
     det = (
         c00 * (c11 * c22 - c12 * c21)
         - c01 * (c10 * c22 - c12 * c20)
         + c02 * (c10 * c21 - c11 * c20)
     )
+    return gram, det
+
+
+def _rotation_flags(c, o=_NumpyOps):
+    """(max |C C^T - 1| entry, det) per case, from the nine components."""
+    gram, det = _gram_and_det(c)
+    err = o.abs(gram[0])
+    for g in gram[1:]:
+        err = o.max(err, o.abs(g))
     return err, det
 
 
@@ -307,23 +315,10 @@ def _kernel_ok(c, kind: str):
     inf fail through the lane kernel's own input test."""
     o = _CasadiOps
     if kind == "rotation":
-        c00, c01, c02, c10, c11, c12, c20, c21, c22 = c
-        ok = None
-        for gram in (
-            c00 * c00 + c01 * c01 + c02 * c02 - 1,
-            c10 * c10 + c11 * c11 + c12 * c12 - 1,
-            c20 * c20 + c21 * c21 + c22 * c22 - 1,
-            c00 * c10 + c01 * c11 + c02 * c12,
-            c00 * c20 + c01 * c21 + c02 * c22,
-            c10 * c20 + c11 * c21 + c12 * c22,
-        ):
-            one = o.abs(gram) <= ROTATION_TOL
-            ok = one if ok is None else o.both(ok, one)
-        det = (
-            c00 * (c11 * c22 - c12 * c21)
-            - c01 * (c10 * c22 - c12 * c20)
-            + c02 * (c10 * c21 - c11 * c20)
-        )
+        gram, det = _gram_and_det(c)
+        ok = o.abs(gram[0]) <= ROTATION_TOL
+        for g in gram[1:]:
+            ok = o.both(ok, o.abs(g) <= ROTATION_TOL)
         return o.both(ok, det >= 0)
     tr = c[0] + c[4] + c[8]
     d = o.where(tr > 0, tr, np.nan)
@@ -344,28 +339,54 @@ def _kernel_ok(c, kind: str):
     return o.both(o.both(pd, triangle), symmetric)
 
 
+def check_function(kind: str) -> ca.Function:
+    """The compiled check of one case as an SX function (nine components,
+    row-major): its output is 0 when the case passes :func:`_kernel_ok` and NaN
+    when it does not (a lane kernel returns the first case with a non-finite
+    input or output).  derive emits its lane kernel into ``generated/c/``."""
+    x = ca.SX.sym("x", 9)
+    ok = _kernel_ok([x[k] for k in range(9)], kind)
+    return ca.Function(f"check_{kind}", [x], [ca.if_else(ok, 0.0, np.nan)], ["x"], ["nan_if_bad"])
+
+
+def vehicle_check_function(with_attitude: bool) -> ca.Function:
+    """The compiled check of one vehicle's case, every field in one pass: mass
+    (1), inertia (9), velocity (3), angular velocity (3) and, ``with_attitude``,
+    attitude (9); 0 when the case passes (mass > 0, :func:`_kernel_ok` of the
+    tensor and of the rotation, every number finite), else NaN."""
+    ports = [ca.SX.sym(name, size) for name, size in _VEHICLE_PORTS[: 5 if with_attitude else 4]]
+    ok = ca.logic_and(ports[0][0] > 0, _kernel_ok([ports[1][k] for k in range(9)], "inertia"))
+    if with_attitude:
+        ok = ca.logic_and(ok, _kernel_ok([ports[4][k] for k in range(9)], "rotation"))
+    for vec in ports[2:4]:  # read, so that the kernel's input test covers them
+        for k in range(3):
+            ok = ca.logic_and(ok, ca.fabs(vec[k]) < np.inf)
+    names = [name for name, _ in _VEHICLE_PORTS[: len(ports)]]
+    return ca.Function("check_vehicle", ports, [ca.if_else(ok, 0.0, np.nan)], names, ["nan_if_bad"])
+
+
+def kernel_functions() -> dict[str, ca.Function]:
+    """Every compiled check, by the name of its lane kernel in ``generated/c/``."""
+    return {
+        "check_inertia_lanes": check_function("inertia"),
+        "check_rotation_lanes": check_function("rotation"),
+        "check_vehicle_lanes": vehicle_check_function(False),
+        "check_vehicle_attitude_lanes": vehicle_check_function(True),
+    }
+
+
+#: C compiler flags of the check kernels: no FMA contraction, so that the
+#: compiled decisions are the VM's IEEE arithmetic.
+KERNEL_FLAGS = ("-O3", "-ffp-contract=off")
+
+
 @functools.cache
-def _kernel(kind: str):
-    """The compiled check of one case (nine components, row-major): its output
-    is 0 when the case passes :func:`_kernel_ok` and NaN when it does not (a
-    lane kernel returns the first case with a non-finite input or output);
-    None without a compiler."""
+def _kernel(name: str):
+    """The compiled lane kernel ``name`` of :func:`kernel_functions`; None
+    without a compiler."""
     from docking.engine import compiled as cc
 
-    def make() -> ca.Function:
-        x = ca.SX.sym("x", 9)
-        ok = _kernel_ok([x[k] for k in range(9)], kind)
-        return ca.Function(
-            f"check_{kind}", [x], [ca.if_else(ok, 0.0, np.nan)], ["x"], ["nan_if_bad"]
-        )
-
-    source = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-    return cc.lane_kernel(
-        f"check_{kind}_lanes",
-        [source, kind, repr((SYMMETRY_TOL, ROTATION_TOL, PD_TOL))],
-        make,
-        flags=("-O3", "-ffp-contract=off"),
-    )
+    return cc.lane_kernel(name, flags=KERNEL_FLAGS)
 
 
 def _kernel_accepts(kind: str, value) -> np.ndarray | None:
@@ -376,43 +397,11 @@ def _kernel_accepts(kind: str, value) -> np.ndarray | None:
     n = value.shape[0]
     if n < KERNEL_BATCH or value.dtype.kind not in _REAL_KINDS:
         return None
-    fn = _kernel(kind)
+    fn = _kernel(f"check_{kind}_lanes")
     if fn is None:
         return None
     a = np.ascontiguousarray(value, dtype=float)
     return a if fn(n, [a], [np.empty(1)]) == -1 else None
-
-
-@functools.cache
-def _vehicle_kernel(with_attitude: bool):
-    """The compiled check of one vehicle's case, every field in one pass: mass
-    (1), inertia (9), velocity (3), angular velocity (3) and, ``with_attitude``,
-    attitude (9); 0 when the case passes (mass > 0, :func:`_kernel_ok` of the
-    tensor and of the rotation, every number finite), else NaN."""
-    from docking.engine import compiled as cc
-
-    def make() -> ca.Function:
-        ports = [
-            ca.SX.sym(name, size) for name, size in _VEHICLE_PORTS[: 5 if with_attitude else 4]
-        ]
-        ok = ca.logic_and(ports[0][0] > 0, _kernel_ok([ports[1][k] for k in range(9)], "inertia"))
-        if with_attitude:
-            ok = ca.logic_and(ok, _kernel_ok([ports[4][k] for k in range(9)], "rotation"))
-        for vec in ports[2:4]:  # read, so that the kernel's input test covers them
-            for k in range(3):
-                ok = ca.logic_and(ok, ca.fabs(vec[k]) < np.inf)
-        names = [name for name, _ in _VEHICLE_PORTS[: len(ports)]]
-        return ca.Function(
-            "check_vehicle", ports, [ca.if_else(ok, 0.0, np.nan)], names, ["nan_if_bad"]
-        )
-
-    source = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()
-    return cc.lane_kernel(
-        f"check_vehicle{'_attitude' if with_attitude else ''}_lanes",
-        [source, "vehicle", str(with_attitude), repr((SYMMETRY_TOL, ROTATION_TOL, PD_TOL))],
-        make,
-        flags=("-O3", "-ffp-contract=off"),
-    )
 
 
 _VEHICLE_PORTS = (
@@ -447,7 +436,7 @@ def vehicle_accepts(mass, inertia, velocity, angular_velocity, attitude) -> bool
             and a.shape in (shape, (n, *shape))
         ):
             return False
-    fn = _vehicle_kernel(attitude is not None)
+    fn = _kernel("check_vehicle_attitude_lanes" if attitude is not None else "check_vehicle_lanes")
     return fn is not None and fn(n, fields, [np.empty(1)]) == -1
 
 

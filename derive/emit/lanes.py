@@ -1,0 +1,377 @@
+"""Lane kernels: the C source of per-case SX functions evaluated on LANES cases at once.
+
+:func:`lane_source` translates the C that CasADi's code generator writes for a
+plain scalar SX function into a kernel that evaluates a whole batch, LANES
+cases per pass, with a finiteness test of every input and output.  It runs
+here, at emission (``make regenerate-equations``): :func:`emit_lanes` writes
+the kernels of the closed forms the runtime batches (``contact()``,
+``latch()``) and of the compiled input checks of :mod:`docking.model.validate`
+into ``generated/c/``, and the runtime (:mod:`docking.engine.compiled`) only
+compiles and loads that committed C.  The kernel of a function performs the
+same IEEE operations in the same order per case as the CasADi virtual machine,
+so the numbers are the VM's, bit for bit.
+
+Each kernel exports ``long long NAME(n, in, in_stride, out, out_stride)`` and
+``const long long NAME_ports[]`` (the number of input and output ports, then
+each port's size), from which the runtime learns the ports.
+"""
+
+from __future__ import annotations
+
+import re
+import string
+from collections.abc import Callable
+
+import casadi as ca
+
+#: Cases evaluated together by a lane kernel: every operation of the per-case
+#: code runs on LANES cases at once, as one operation on GCC vector types
+#: (SIMD; per-lane loops where a statement has no vector form), the same IEEE
+#: operations in the same order per case, so the numbers are the VM's.
+LANES = 4
+
+#: Independent sums of the finiteness test (x * 0 is NaN just for NaN and inf):
+#: one running sum would chain every input and output through the FP adder's
+#: latency; four break the chain, and a NaN anywhere still makes the total NaN.
+_LANE_SUMS = 4
+
+_LANE_STATEMENT = re.compile(r"^a(\d+)=(.*);$")
+_LANE_INPUT = re.compile(r"^a(\d+)=arg\[(\d+)\]\? arg\[\2\]\[(\d+)\] : 0;$")
+_LANE_OUTPUT = re.compile(r"^if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=a(\d+);$")
+_LANE_VAR = re.compile(r"\ba(\d+)\b")
+#: Names the per-case code may use (as the casadi code generator spells them).
+_LANE_WORDS = {
+    *("casadi_sq", "casadi_fabs", "casadi_fmax", "casadi_fmin"),
+    *("casadi_nan", "casadi_inf"),
+}
+_LANE_PREAMBLE = """#include <math.h>
+#include <string.h>
+#define W {lanes}
+#define casadi_nan NAN
+#define casadi_inf INFINITY
+/* 4 doubles, and their bit patterns, for the vector form */
+typedef double V __attribute__((vector_size(32)));
+typedef long long M __attribute__((vector_size(32)));
+static const V ZERO = {{0., 0., 0., 0.}};
+static const M ONE_BITS = {{0x3ff0000000000000LL, 0x3ff0000000000000LL,
+                           0x3ff0000000000000LL, 0x3ff0000000000000LL}};
+static const M ABS_BITS = {{0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
+                           0x7fffffffffffffffLL, 0x7fffffffffffffffLL}};
+/* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
+#define TRUTH(mask) ((V)((mask) & ONE_BITS))
+#define NONZERO(x) ((x) != ZERO)
+static inline double casadi_sq(double x) {{ return x * x; }}
+static inline double casadi_fabs(double x) {{ return fabs(x); }}
+/* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
+static inline double casadi_fmax(double x, double y) {{ return (x >= y || y != y) ? x : y; }}
+static inline double casadi_fmin(double x, double y) {{ return (x <= y || y != y) ? x : y; }}
+"""
+
+
+_V = r"a(\d+)"
+#: A literal as casadi's code generator writes one inside an expression.
+_C = r"(-?\d+\.\d*(?:e[-+]?\d+)?)"
+_LOGIC = re.compile(rf"^\({_V}(&&|\|\|)a(\d+)\)$")
+_NOT = re.compile(rf"^\(!{_V}\)$")
+#: Right-hand sides whose value is 1.0 or 0.0 (a truth value) in every lane.
+_TRUTH_VALUED = re.compile(rf"^\((?:{_V}(?:<|<=|==|!=|&&|\|\|)a\d+|!a\d+)\)$")
+_SELECT = re.compile(rf"^\({_V}\?a(\d+):0\)$")
+#: casadi's SX statements (right-hand sides) and their vector forms.
+_VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
+    (re.compile(rf"^\({_V}([-+*/])a(\d+)\)$"), lambda x, op, y: f"a{x} {op} a{y}"),
+    (
+        re.compile(rf"^\({_C}([-+*/]){_V}\)$"),
+        lambda c, op, x: f"(V){{{c}, {c}, {c}, {c}}} {op} a{x}",
+    ),
+    (
+        re.compile(rf"^\({_V}([-+*/]){_C}\)$"),
+        lambda x, op, c: f"a{x} {op} (V){{{c}, {c}, {c}, {c}}}",
+    ),
+    (re.compile(rf"^\({_V}(<|<=|==|!=)a(\d+)\)$"), lambda x, op, y: f"TRUTH(a{x} {op} a{y})"),
+    (_LOGIC, lambda x, op, y: f"TRUTH(NONZERO(a{x}) {op[0]} NONZERO(a{y}))"),
+    (_NOT, lambda x: f"TRUTH(a{x} == ZERO)"),
+    (re.compile(rf"^\(-{_V}\)$"), lambda x: f"-a{x}"),
+    (re.compile(rf"^{_V}$"), lambda x: f"a{x}"),
+    (_SELECT, lambda c, x: f"(V)(NONZERO(a{c}) & (M)a{x})"),
+    (re.compile(rf"^casadi_sq\({_V}\)$"), lambda x: f"a{x} * a{x}"),
+    (re.compile(rf"^casadi_fabs\({_V}\)$"), lambda x: f"(V)((M)a{x} & ABS_BITS)"),
+    (
+        re.compile(rf"^casadi_fmax\({_V},a(\d+)\)$"),
+        lambda x, y: (
+            f"(V)((((a{x} >= a{y}) | (a{y} != a{y})) & (M)a{x})"
+            f" | (~((a{x} >= a{y}) | (a{y} != a{y})) & (M)a{y}))"
+        ),
+    ),
+    (
+        re.compile(rf"^casadi_fmin\({_V},a(\d+)\)$"),
+        lambda x, y: (
+            f"(V)((((a{x} <= a{y}) | (a{y} != a{y})) & (M)a{x})"
+            f" | (~((a{x} <= a{y}) | (a{y} != a{y})) & (M)a{y}))"
+        ),
+    ),
+    (
+        re.compile(r"^(-?\d+\.\d*(?:e[-+]?\d+)?|casadi_nan|casadi_inf)$"),
+        lambda c: f"(V){{{c}, {c}, {c}, {c}}}",
+    ),
+]
+
+
+def _vector_rhs(rhs: str, what: str, truths: set[str] | frozenset[str] = frozenset()) -> str:
+    """One right-hand side of casadi's SX code in the vector form.
+
+    ``truths`` are the variables that hold a truth value (1.0 or 0.0) at this
+    point: logic on them is done on the bits (1.0 & 1.0 is 1.0, 1.0 & 0.0 is
+    0.0), one operation instead of two tests and two masks."""
+    if (m := _LOGIC.match(rhs)) and m.group(1) in truths and m.group(3) in truths:
+        x, op, y = m.groups()
+        return f"(V)((M)a{x} {op[0]} (M)a{y})"
+    if (m := _NOT.match(rhs)) and m.group(1) in truths:
+        return f"(V)((M)a{m.group(1)} ^ ONE_BITS)"
+    for pattern, form in _VECTOR_FORMS:
+        if m := pattern.match(rhs):
+            return form(*m.groups())
+    raise UnsupportedFunction(f"{what}: no vector form for {rhs!r}")
+
+
+class UnsupportedFunction(ValueError):
+    """The function's generated C is not plain per-case scalar code."""
+
+
+def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = True) -> str:
+    """C source of ``long long name(n, in, in_stride, out, out_stride)``.
+
+    ``in[k]`` points to ``n`` cases of input port k, case i at
+    ``in[k] + i * in_stride[k]`` (stride 0: one case for all); outputs alike.
+    The kernel evaluates ``fn`` on every case, LANES cases at a time (the
+    last block padded with copies of the last case) and returns the index of
+    the first case with a non-finite input or output, or -1.
+
+    With ``vector`` (and LANES = 4) every operation is written on GCC vector
+    types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
+    a statement outside that small grammar falls back to per-lane loops, which
+    the compiler may or may not vectorise.  When every input holds ``n`` packed
+    cases (the usual batch) the loop runs a copy of the block whose input
+    strides are compile-time constants; any other layout, a copy that reads them.
+    """
+    if vector and lanes == 4:
+        try:
+            return _lane_source(fn, name, lanes, True)
+        except UnsupportedFunction:
+            pass
+    return _lane_source(fn, name, lanes, False)
+
+
+def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
+    src = _source(fn)
+    head = "static int casadi_f0("
+    if head not in src or "casadi_f1" in src:
+        raise UnsupportedFunction(f"{fn.name()}: not a single SX function")
+    body = src[src.index(head) :]
+    body = body[body.index("{") + 1 : body.index("\n  return 0;\n}")]
+    sizes_in = [fn.nnz_in(k) for k in range(fn.n_in())]
+    sizes_out = [fn.nnz_out(k) for k in range(fn.n_out())]
+    for k in range(fn.n_in()):
+        if not fn.sparsity_in(k).is_dense():
+            raise UnsupportedFunction(f"{fn.name()}: sparse input {k}")
+    for k in range(fn.n_out()):
+        if not fn.sparsity_out(k).is_dense():
+            raise UnsupportedFunction(f"{fn.name()}: sparse output {k}")
+    names: set[str] = set()
+    lines: list[str] = []
+    tested = 0  # how many values the finiteness test has summed so far
+    truths: set[str] = set()  # the variables holding a truth value (1.0 or 0.0) now
+    loop = "for (l = 0; l < W; l++) "
+    for raw in body.strip().splitlines():
+        line = raw.strip()
+        if line.startswith("casadi_real "):
+            names.update(x.strip() for x in line[len("casadi_real ") : -1].split(","))
+            continue
+        if m := _LANE_INPUT.match(line):
+            var, port, j = m.groups()
+            # a non-finite input flags its case as a non-finite output does (x * 0
+            # is NaN just for NaN and inf): a caller need not scan the inputs first
+            z = f"z{tested % _LANE_SUMS}"
+            tested += 1
+            truths.discard(var)
+            if vector:
+                lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
+                lines.append(f"a{var} = (V){{{lanes_}}};")
+                lines.append(f"{z} += a{var} * ZERO;")
+            else:
+                lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
+                lines.append(f"{loop}{z}[l] += a{var}[l] * 0.;")
+            continue
+        if m := _LANE_OUTPUT.match(line):
+            port, j, var = m.groups()
+            lines.append(f"{loop}out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
+            z = f"z{tested % _LANE_SUMS}"
+            tested += 1
+            lines.append(f"{z} += a{var} * ZERO;" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
+            continue
+        m = _LANE_STATEMENT.match(line)
+        if m is None:
+            raise UnsupportedFunction(f"{fn.name()}: unexpected statement {line!r}")
+        words = set(re.findall(r"\b[A-Za-z_]\w*", m.group(2)))
+        if not all(_LANE_VAR.fullmatch(x) or x in _LANE_WORDS for x in words):
+            raise UnsupportedFunction(f"{fn.name()}: unsupported operation in {line!r}")
+        var, rhs = m.groups()
+        if vector:
+            lines.append(f"a{var} = {_vector_rhs(rhs, fn.name(), truths)};")
+        else:
+            rhs_ = _LANE_VAR.sub(lambda v: f"a{v.group(1)}[l]", rhs)
+            lines.append(f"{loop}a{var}[l] = {rhs_};")
+        # straight-line code: a variable holds what it was last given
+        sel = _SELECT.match(rhs)
+        if (
+            _TRUTH_VALUED.match(rhs)
+            or (sel is not None and sel.group(2) in truths)
+            or rhs in ("0.", "1.")
+            or ((copy := _LANE_VAR.fullmatch(rhs)) is not None and copy.group(1) in truths)
+        ):
+            truths.add(var)
+        else:
+            truths.discard(var)
+    n_in, n_out = len(sizes_in), len(sizes_out)
+    return _LANE_TEMPLATE.substitute(
+        function=fn.name(),
+        preamble=_LANE_PREAMBLE.format(lanes=lanes),
+        n_in=n_in,
+        n_out=n_out,
+        size_in=", ".join(map(str, sizes_in)),
+        size_out=", ".join(map(str, sizes_out)),
+        off_in=", ".join(str(sum(sizes_in[:k])) for k in range(n_in)),
+        off_out=", ".join(str(sum(sizes_out[:k])) for k in range(n_out)),
+        total_in=max(sum(sizes_in), 1),
+        total_out=max(sum(sizes_out), 1),
+        decl=(
+            ""
+            if not names
+            else f"  V {', '.join(sorted(names))};"
+            if vector
+            else f"  double {', '.join(f'{v}[W]' for v in sorted(names))};"
+        ),
+        zdecl=(
+            f"V {', '.join(f'z{k} = ZERO' for k in range(_LANE_SUMS))}, z;"
+            if vector
+            else f"double {', '.join(f'z{k}[W] = {{0}}' for k in range(_LANE_SUMS))}, z[W];"
+        ),
+        zsum=(
+            f"z = {' + '.join(f'z{k}' for k in range(_LANE_SUMS))};"
+            if vector
+            else f"{loop}z[l] = {' + '.join(f'z{k}[l]' for k in range(_LANE_SUMS))};"
+        ),
+        body="\n".join(f"  {x}" for x in lines),
+        name=name,
+        n_ports=2 + n_in + n_out,
+    )
+
+
+_LANE_TEMPLATE = string.Template(
+    """/* lane kernel of ${function}: generated by derive.emit.lanes -- do not edit.
+   Regenerate with `make regenerate-equations`. */
+${preamble}
+static const long long size_in[${n_in}] = {${size_in}};
+static const long long size_out[${n_out}] = {${size_out}};
+static const long long off_in[${n_in}] = {${off_in}};
+static const long long off_out[${n_out}] = {${off_out}};
+
+/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+static inline __attribute__((always_inline)) long long block(
+    const double* const* in, const long long* st,
+    double* const* out, const long long* ost, long long i0) {
+  int l;
+  ${zdecl}
+${decl}
+${body}
+  ${zsum}
+  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  return -1;
+}
+
+/* SIMD variants chosen at load time where the toolchain supports it */
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+long long ${name}(long long n, const double* const* in, const long long* st,
+    double* const* out, const long long* ost) {
+  long long i, bad = -1, whole = n - n % W;
+  int k0, dense = 1;
+  for (k0 = 0; k0 < ${n_in}; k0++) dense &= st[k0] == size_in[k0];
+  if (dense)  /* every input n cases, packed: its strides are compile-time constants */
+    for (i = 0; i < whole; i += W) {
+      long long b = block(in, size_in, out, ost, i);
+      if (b >= 0 && bad < 0) bad = b;
+    }
+  else
+    for (i = 0; i < whole; i += W) {
+      long long b = block(in, st, out, ost, i);
+      if (b >= 0 && bad < 0) bad = b;
+    }
+  if (whole < n) {  /* the last cases, padded with copies of the last one */
+    double tin[${total_in} * W], tout[${total_out} * W];
+    const double* tp[${n_in}];
+    double* to[${n_out}];
+    long long ts[${n_in}], tos[${n_out}], k, l, m = n - whole;
+    for (k = 0; k < ${n_in}; k++) {
+      double* d = tin + off_in[k] * W;
+      ts[k] = st[k] ? size_in[k] : 0;
+      tp[k] = d;
+      for (l = 0; l < (st[k] ? W : 1); l++) {
+        long long c = whole + (l < m ? l : m - 1);
+        memcpy(d + l * size_in[k], in[k] + c * st[k], size_in[k] * sizeof(double));
+      }
+    }
+    for (k = 0; k < ${n_out}; k++) {
+      to[k] = tout + off_out[k] * W;
+      tos[k] = size_out[k];
+    }
+    i = block(tp, ts, to, tos, 0);
+    if (i >= 0 && i < m && bad < 0) bad = whole + i;
+    for (k = 0; k < ${n_out}; k++)
+      for (l = 0; l < m; l++)
+        memcpy(out[k] + (whole + l) * ost[k], to[k] + l * size_out[k],
+               size_out[k] * sizeof(double));
+  }
+  return bad;
+}
+
+/* n_in, n_out, then the size of every input and output port */
+const long long ${name}_ports[${n_ports}] = {${n_in}, ${n_out}, ${size_in}, ${size_out}};
+"""
+)
+
+
+def _source(fn: ca.Function) -> str:
+    cg = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+    cg.add(fn)
+    return cg.dump()
+
+
+#: The closed forms the runtime evaluates in large batches (``contact()`` and
+#: ``latch()`` through :func:`docking.engine.evaluate.closed_form`).
+LANE_FUNCTIONS = ("contact_prescribed", "contact_torque_free", "latch")
+
+
+def _generated_function(cf) -> ca.Function:
+    """The casadi Function of a derivation as its emitted module builds it (the
+    module's own text executed: the same graph as ``docking.engine.loader``)."""
+    from derive.emit.casadi_printer import emit_function_source
+
+    namespace: dict = {}
+    exec(compile(emit_function_source(cf), f"<generated {cf.name}>", "exec"), namespace)  # noqa: S102
+    return namespace["build"]()
+
+
+def emit_lanes(forms: dict) -> dict[str, str]:
+    """``c/<name>.c`` of every lane kernel the runtime compiles: the closed
+    forms of :data:`LANE_FUNCTIONS` (``<function>_lanes``) and the input checks
+    of :func:`docking.model.validate.kernel_functions`."""
+    from docking.model.validate import kernel_functions
+
+    files: dict[str, str] = {}
+    for name in LANE_FUNCTIONS:
+        if name in forms:
+            files[f"c/{name}_lanes.c"] = lane_source(_generated_function(forms[name]), f"{name}_lanes")
+    for name, fn in kernel_functions().items():
+        files[f"c/{name}.c"] = lane_source(fn, name)
+    return files
