@@ -34,3 +34,24 @@ def compiled_cache(tmp_path_factory):
         os.environ.pop("DOCKING_CACHE_DIR", None)
     else:
         os.environ["DOCKING_CACHE_DIR"] = old
+
+
+def c_compiler() -> str | None:
+    """The C compiler the runtime would use ($DOCKING_CC, $CC, else cc), if on
+    PATH: the one condition of every compiled-only test."""
+    import shutil
+
+    from docking.engine.compiled import compiler_command
+
+    return shutil.which(compiler_command())
+
+
+#: Whether a C compiler is there (the compiled paths can be tested).
+HAVE_CC = c_compiler() is not None
+
+#: Marks a test of the compiled path only: skipped, with the reason, without a
+#: C compiler (everything else runs on the CasADi virtual machine).
+needs_cc = pytest.mark.skipif(
+    not HAVE_CC,
+    reason="no C compiler ($DOCKING_CC, $CC or cc on PATH): the compiled path is not tested",
+)

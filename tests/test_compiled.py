@@ -13,7 +13,7 @@ from docking.engine import core as engine
 from docking.engine import loader as _loader
 from docking.studies import sweep as sw
 from tests import independent as ind
-from tests.conftest import loaded_idss_text
+from tests.conftest import loaded_idss_text, needs_cc
 
 DISPERSIONS = """
 [dispersions]
@@ -28,6 +28,7 @@ LOADED = loaded_idss_text()
 pytestmark = pytest.mark.usefixtures("compiled_cache")
 
 
+@needs_cc
 @pytest.mark.parametrize("name", ["contact_prescribed", "contact_torque_free"])
 def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
     gen = _loader.load(name)
@@ -67,6 +68,7 @@ def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
             assert rel < 1e-9
 
 
+@needs_cc
 def test_compiled_and_vm_sweeps_agree(tmp_path):
     p = tmp_path / "s.toml"
     p.write_text(LOADED + DISPERSIONS)
@@ -79,6 +81,7 @@ def test_compiled_and_vm_sweeps_agree(tmp_path):
         assert np.max(np.abs(a.columns[k] - col)) <= 1e-12 * scale, k
 
 
+@needs_cc
 def test_cache_key_and_reuse(tmp_path, monkeypatch):
     monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))
     fn = _loader.load("latch").function.map(3, "serial")
@@ -95,7 +98,8 @@ def test_cache_key_and_reuse(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("*.so"))) == 2
 
 
-def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
+def _fallback_sweep(tmp_path, monkeypatch, capfd):
+    """A sweep with a compiler that does not exist: one notice, then the VM."""
     monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))  # empty: nothing cached
     monkeypatch.setenv("DOCKING_CC", str(tmp_path / "no-such-cc"))
     cc._NOTIFIED.clear()
@@ -111,17 +115,28 @@ def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
     res = sw.sweep(p, 40, seed=1)
     assert not res.compiled
     assert "virtual machine" not in capfd.readouterr().err  # notice once per compiler
+    # the compiler parameter overrides the environment as well
+    f, ok = cc.compile_function(_loader.load("latch").function, compiler=str(tmp_path / "nope"))
+    assert not ok
+    return p, res
+
+
+def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
+    _fallback_sweep(tmp_path, monkeypatch, capfd)
+
+
+@needs_cc
+def test_the_fallback_gives_the_compiled_numbers(tmp_path, monkeypatch, capfd):
+    p, res = _fallback_sweep(tmp_path, monkeypatch, capfd)
     monkeypatch.delenv("DOCKING_CC")
     sw._engine_cached.cache_clear()
     ref = sw.sweep(p, 40, seed=1)
     assert ref.compiled
     for k, col in ref.columns.items():
         assert np.max(np.abs(res.columns[k] - col)) <= 1e-12 * max(1.0, np.max(np.abs(col))), k
-    # the compiler parameter overrides the environment as well
-    f, ok = cc.compile_function(_loader.load("latch").function, compiler=str(tmp_path / "nope"))
-    assert not ok
 
 
+@needs_cc
 @pytest.mark.parametrize("vector", [True, False])
 def test_lane_kernel_is_the_vm_bit_for_bit(vector):
     """The lane kernel's C (vector form, or per-lane loops) gives the VM's

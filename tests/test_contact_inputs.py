@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from docking import InputError, Vehicle, contact, inertia_tensor
+from tests.conftest import HAVE_CC, needs_cc
 
 I_GOOD = np.array([[3.0, -0.2, 0.1], [-0.2, 4.0, 0.3], [0.1, 0.3, 5.0]])
 NU = [0.0, 0.0, 0.01]
@@ -324,6 +325,7 @@ def test_fast_inertia_check_decides_like_lapack():
     assert slow_ok.sum() > n // 4 and (~slow_ok & slow_pd).sum() > n // 20
 
 
+@needs_cc
 def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
     """Long batches are checked by a compiled kernel of the same formulas: on
     tensors and matrices near every threshold its per-case decisions equal the
@@ -386,6 +388,7 @@ def test_long_batch_non_finite_vector_names_the_case(arg, bad):
     assert f"batch sample {n - 2}" in str(err) and "NaN or inf" in str(err)
 
 
+@needs_cc
 def test_compiled_inertia_check_is_never_looser_on_asymmetry():
     """The compiled check bounds the asymmetry by the trace: every tensor it
     passes is symmetric for the numpy check, and clear asymmetry fails both."""
@@ -431,7 +434,8 @@ def test_long_batch_vehicle_names_the_field_and_case(field, index, bad):
         "angular_velocity": np.full((n, 3), 0.01),
         "attitude": np.tile(rot_z(0.3), (n, 1, 1)),
     }
-    assert v.vehicle_accepts(*fields.values())
+    # the compiled pass decides a good batch; without a compiler, the field checks
+    assert v.vehicle_accepts(*fields.values()) == HAVE_CC
     Vehicle(**fields, name="rendezvous")  # accepted
     fields[field][(n - 4, *index)] = bad
     assert not v.vehicle_accepts(*fields.values())
