@@ -88,7 +88,7 @@ def _library(name: str) -> tuple[str | None, int | None]:
 
 
 def measure(repeat: int = 5, samples: int = 10_000) -> dict:
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import Scenario
     from docking.phases.simulate import simulate
     from docking.studies import covariance as lc

@@ -29,8 +29,8 @@ import numpy as np
 
 from benchmarks import best_time
 from benchmarks.docking import scenario_dict
+from docking.engine import api as engine
 from docking.engine import compiled as cc
-from docking.engine import core as engine
 from docking.studies import sweep as sw
 from tests import independent as ind
 

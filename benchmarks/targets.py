@@ -68,7 +68,7 @@ def _cpu_of(fn) -> float:
 
 def bench_contact(n: int, repeat: int) -> list[dict]:
     from benchmarks.contact import assemble, numpy_solve, public_contact, random_cases
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     d = random_cases(n)
     out = []
@@ -106,7 +106,7 @@ def bench_contact(n: int, repeat: int) -> list[dict]:
 
 def bench_simulate(repeat: int) -> dict:
     from benchmarks.docking import SCIPY_LADDER, omega_impulse_error, scenario_dict
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import Scenario
     from docking.phases.simulate import simulate
     from tests import independent as ind
@@ -153,7 +153,7 @@ def bench_simulate(repeat: int) -> dict:
 def bench_sweep(n: int) -> dict:
     import tomli_w
 
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import Scenario, builtin_dict
     from docking.phases.simulate import simulate
     from docking.studies import sweep as sw
@@ -197,7 +197,7 @@ def bench_sweep(n: int) -> dict:
 
 
 def bench_cold_start(repeat: int) -> dict:
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import builtin
 
     engine.is_compiled(engine.structure(builtin("paper-example-1")), True)

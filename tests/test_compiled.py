@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from derive.emit import lanes
+from docking.engine import api as engine
 from docking.engine import batch as _batch
 from docking.engine import compiled as cc
-from docking.engine import core as engine
 from docking.engine import loader as _loader
 from docking.studies import sweep as sw
 from tests import independent as ind
@@ -194,3 +194,28 @@ def test_closed_form_never_overwrites_a_result_that_is_alive():
     assert not np.shares_memory(view, again["H0c"])
     for key, a in again.items():
         np.testing.assert_array_equal(a, other[key])
+
+
+def test_the_runtime_compiles_the_committed_c_and_parses_none():
+    """The lane kernels are C committed in generated/c/ (hashed by the
+    manifest); the runtime reads them as they are: no regex module, no
+    translation of CasADi's C text."""
+    import ast
+    import hashlib
+
+    from tests.conftest import ROOT
+
+    files = _loader.manifest()["files"]
+    kernels = sorted(p for p in files if p.startswith("c/"))
+    assert {"c/contact_prescribed_lanes.c", "c/latch_lanes.c", "c/check_rotation_lanes.c"} <= set(
+        kernels
+    )
+    for rel in kernels:
+        text = (ROOT / "generated" / rel).read_text()
+        assert hashlib.sha256(text.encode()).hexdigest() == files[rel], rel
+        assert cc.lane_source(rel[2:-2]) == text
+    assert cc.lane_source("no_such_kernel") is None
+    tree = ast.parse((ROOT / "docking" / "engine" / "compiled.py").read_text())
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert "re" not in imported and "string" not in imported

@@ -375,7 +375,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
 def test_long_batch_non_finite_vector_names_the_case(arg, bad):
     """A long batch runs the compiled kernel before the contact vectors are
     scanned for NaN/inf: a bad case still raises, naming the argument and case."""
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     n = engine.CLOSED_FORM_BLOCK + 5
     kw = {k: np.tile(np.asarray(x, dtype=float), (n, 1)) for k, x in contact_args().items()}

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from docking import Vehicle, contact, latch
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.engine import loader as _loader
 from docking.io.scenario import Scenario, builtin, builtin_dict
 from docking.model.validate import InputError
@@ -56,10 +56,11 @@ def test_layout_comes_from_the_generated_ports_and_parameter_tables():
     assert got == [
         (n, (() if s == (1, 1) else (s[0],) if s[1] == 1 else tuple(s))) for n, s in want
     ]
-    for s, (_, _, text) in zip(
-        slots, [p for p in ports if p[0] not in ("qdot_c", "nu0")], strict=False
+    records = _loader.load("contact_prescribed").in_ports
+    for s, port in zip(
+        slots, [p for p in records if p.name not in ("qdot_c", "nu0")], strict=False
     ):
-        assert text.startswith(s.description) and text.endswith(f"[{s.unit}]") or s.unit == "1"
+        assert (s.description, s.unit) == (port.description, port.unit)
     names = [s.name for s in slots]
     assert names.count("force[1].k_rate") == 1 and names[-1] == "latch_point"
     assert all(s.unit for s in slots)
@@ -88,7 +89,7 @@ def test_pack_values_lays_out_every_slot():
 def test_docs_show_the_layout_and_outputs_of_the_code():
     text = DOC.read_text()
     assert engine.document_tables(text) == text, (
-        "docs/engine.md is stale: run python -m docking.engine.core docs/engine.md"
+        "docs/engine.md is stale: run python -m docking.engine.api docs/engine.md"
     )
     assert engine.layout_markdown(engine.REFERENCE) in text
     for name in engine.output_names(engine.REFERENCE):
@@ -344,3 +345,29 @@ def test_simulate_names_the_scenario_key_out_of_range():
 def test_builtins_run_through_the_engine():
     for name in ("paper-example-1", "paper-example-2", "idss-3d"):
         assert engine.supports(builtin(name))
+
+
+def test_generated_ports_carry_their_unit_and_frame_as_data():
+    """Every port of every generated function states its SI unit and its axes
+    as fields (no "[unit]" left in the prose), and the engine's slots take
+    their units from them."""
+    from docking.engine import loader
+
+    for name in loader.manifest()["functions"]:
+        gen = loader.ports(name)
+        for port in (*gen.in_ports, *gen.out_ports):
+            assert port.unit and "[" not in port.unit and "," not in port.unit, (name, port)
+            assert not port.description.rstrip().endswith(f"[{port.unit}]"), (name, port)
+            if port.shape == (1, 1):
+                assert port.frame == "", (name, port)  # a scalar has no axes
+    contact = loader.ports("contact_prescribed")
+    # units by dimensional analysis: an impulse is N s, a torque impulse N m s
+    assert (contact.port("impulse").unit, contact.port("torque").unit) == ("N s", "N m s")
+    assert contact.port("impulse").frame == "main axes at contact"
+    assert contact.port("i").frame == "rendezvous axes"
+    assert contact.port("C").frame == "rendezvous axes -> main axes"
+    assert loader.ports("latch").port("impulse").frame == "main axes at T"
+    assert loader.ports("maneuver_rates").port("Omega").frame == "main axes at t"
+    slots = {s.name: s for s in engine.layout(engine.REFERENCE)}
+    assert (slots["M"].unit, slots["I"].unit, slots["g"].unit) == ("kg", "kg m^2", "m/s^2")
+    assert slots["latch_point"].unit == "m"

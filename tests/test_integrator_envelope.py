@@ -170,17 +170,17 @@ def budget(monkeypatch):
     built integrators (maneuver models, engine graphs, loaded libraries) are
     emptied, so every graph of the test is built with it, and none survives."""
     import docking.phases.maneuver as mv  # noqa: PLC0415
-    from docking.engine import core as eng  # noqa: PLC0415
+    from docking.engine import api as eng  # noqa: PLC0415
 
     def set_budget(steps: int) -> None:
         monkeypatch.setattr(mv, "_MAX_STEPS", steps)
         monkeypatch.setattr(mv, "_CACHE", {})
         monkeypatch.setattr(eng, "_LOADED", {})
-        eng._build.cache_clear()
+        eng.graph.cache_clear()
         eng.split.cache_clear()
 
     yield set_budget
-    eng._build.cache_clear()
+    eng.graph.cache_clear()
     eng.split.cache_clear()
 
 
@@ -189,7 +189,7 @@ def _verdict(samples: int, method: str = "erk", **run) -> str:
     d["maneuver"]["method"] = method
     try:
         if run:
-            from docking.engine import core as engine
+            from docking.engine import api as engine
 
             engine.run(Scenario.from_dict(d), **run)
         else:
@@ -211,7 +211,7 @@ def test_verdict_does_not_depend_on_samples(budget, monkeypatch, steps):
     output interval, so fewer samples meant fewer steps allowed), through
     docking.phases.maneuver.integrate (user functions, force laws, the (q, nu) form),
     which this test forces."""
-    from docking.engine import core as eng  # noqa: PLC0415
+    from docking.engine import api as eng  # noqa: PLC0415
 
     budget(steps)
     monkeypatch.setattr(eng, "supports", lambda scenario: False)
@@ -227,7 +227,7 @@ def test_engine_verdict_does_not_depend_on_samples(budget, steps):
     the integrator is a node of the engine's graph, which reports no step
     count; the budget is global there through the step floor, see
     docking.phases.maneuver._MAX_STEPS)."""
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     assert engine.supports(Scenario.from_dict(_held(3)))
     budget(steps)
@@ -245,7 +245,7 @@ def _cvodes_steps(samples: int) -> tuple[int, np.ndarray]:
     """CVODES's own step count on the held case at ``samples``, and the end
     state, through the engine cut at its integrator (``engine.split``)."""
     import docking.phases.maneuver as mv  # noqa: PLC0415
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     d = _held(samples)
     d["maneuver"]["method"] = "cvodes"
@@ -285,7 +285,7 @@ def test_cvodes_verdict_does_not_depend_on_samples(budget, monkeypatch, offset, 
     intervals takes far fewer steps than the total less one.  (CasADi's
     ``max_num_steps`` counts per output interval, so samples = 2 used to fail
     at 120 steps while samples = 3 and 11 succeeded.)"""
-    from docking.engine import core as eng  # noqa: PLC0415
+    from docking.engine import api as eng  # noqa: PLC0415
 
     steps, _ = _cvodes_steps(2)
     budget(steps + offset)
@@ -299,7 +299,7 @@ def test_cvodes_engine_gives_the_one_function_numbers(budget):
     """A CVODES case inside the budget, evaluated cut at its integrator (to
     count its steps), gives the numbers of the one-function engine bit for bit,
     one case or a batch."""
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     d = _held(11)
     d["maneuver"]["method"] = "cvodes"
@@ -323,7 +323,7 @@ def test_cvodes_engine_gives_the_one_function_numbers(budget):
 def test_compiled_engine_verdict_does_not_depend_on_samples(budget, monkeypatch, tmp_path, steps):
     """The compiled engine (C code of the same graph) gives the VM's verdict,
     for any samples, on both sides of the budget."""
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))
     budget(steps)

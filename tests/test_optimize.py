@@ -25,7 +25,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from docking import Scenario, simulate
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io.cli import main
 from docking.io.scenario import builtin, builtin_dict
 from docking.phases import profiles as pf

@@ -21,7 +21,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from docking import InputError
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin_dict
 from docking.studies import sensitivities as sn
 from tests import independent as ind

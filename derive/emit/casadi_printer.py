@@ -12,6 +12,7 @@ import sympy as sp
 from sympy.printing.str import StrPrinter
 
 from derive.closed_form import ClosedForm, Port
+from derive.emit.ports import port_row
 
 _FUNCTIONS = {
     "sin": "ca.sin",
@@ -94,8 +95,8 @@ def _element(expr: sp.Expr) -> str:
     return f"ca.SX({text})" if expr.is_number else text
 
 
-def _port_tuple(p: Port) -> str:
-    return f"    ({p.name!r}, {p.shape!r}, {p.description!r}),"
+def _port_tuple(function: str, p: Port) -> str:
+    return f"    {port_row(function, p)!r},"
 
 
 def emit_function_source(cf: ClosedForm) -> str:
@@ -155,17 +156,18 @@ def emit_function_source(cf: ClosedForm) -> str:
         "# Regenerate with `make regenerate-equations`.",
         f'"""{cf.summary}.',
         "",
-        "Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.",
+        "Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,",
+        "description, SI unit, frame); see derive.emit.ports.",
         '"""',
         "",
         "import casadi as ca",
         "",
         f"NAME = {cf.name!r}",
         "INPUTS = (",
-        *[_port_tuple(p) for p in cf.inputs],
+        *[_port_tuple(cf.name, p) for p in cf.inputs],
         ")",
         "OUTPUTS = (",
-        *[_port_tuple(p) for p in cf.outputs],
+        *[_port_tuple(cf.name, p) for p in cf.outputs],
         ")",
         "",
         "",

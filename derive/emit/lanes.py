@@ -371,7 +371,9 @@ def emit_lanes(forms: dict) -> dict[str, str]:
     files: dict[str, str] = {}
     for name in LANE_FUNCTIONS:
         if name in forms:
-            files[f"c/{name}_lanes.c"] = lane_source(_generated_function(forms[name]), f"{name}_lanes")
+            files[f"c/{name}_lanes.c"] = lane_source(
+                _generated_function(forms[name]), f"{name}_lanes"
+            )
     for name, fn in kernel_functions().items():
         files[f"c/{name}.c"] = lane_source(fn, name)
     return files

@@ -21,16 +21,52 @@ from docking.io.paths import package_file
 
 
 @dataclass(frozen=True)
+class Port:
+    """One port of a generated function, as derive emits it."""
+
+    name: str
+    shape: tuple[int, int]  #: logical shape (matrices are flattened row-major)
+    description: str
+    unit: str  #: SI unit, "1" when dimensionless
+    frame: str  #: the axes it is expressed in ("" for a scalar)
+
+
+@dataclass(frozen=True)
 class Generated:
-    """A generated function with its port metadata (logical shapes)."""
+    """A generated function with its port metadata (:class:`Port` records in
+    ``in_ports``/``out_ports``; ``inputs``/``outputs`` are their
+    ``(name, shape, description)``)."""
 
     function: ca.Function
-    inputs: tuple[tuple[str, tuple[int, int], str], ...]
-    outputs: tuple[tuple[str, tuple[int, int], str], ...]
+    in_ports: tuple[Port, ...]
+    out_ports: tuple[Port, ...]
 
     @property
     def name(self) -> str:
         return self.function.name()
+
+    @property
+    def inputs(self) -> tuple[tuple[str, tuple[int, int], str], ...]:
+        return tuple((p.name, p.shape, p.description) for p in self.in_ports)
+
+    @property
+    def outputs(self) -> tuple[tuple[str, tuple[int, int], str], ...]:
+        return tuple((p.name, p.shape, p.description) for p in self.out_ports)
+
+    def port(self, name: str) -> Port:
+        """The input or output port ``name`` (inputs first)."""
+        for p in (*self.in_ports, *self.out_ports):
+            if p.name == name:
+                return p
+        raise KeyError(f"{self.function_name}: no port {name!r}")
+
+    @property
+    def function_name(self) -> str:
+        return self.function.name() if self.function is not None else "generated function"
+
+
+def _ports(rows) -> tuple[Port, ...]:
+    return tuple(Port(*row) for row in rows)
 
 
 @functools.cache
@@ -63,7 +99,7 @@ def ports(name: str) -> Generated:
     if name not in known:
         raise KeyError(f"no generated function {name!r}; known: {', '.join(sorted(known))}")
     mod = importlib.import_module(f"docking._generated.casadi.{name}")
-    return Generated(None, tuple(mod.INPUTS), tuple(mod.OUTPUTS))
+    return Generated(None, _ports(mod.INPUTS), _ports(mod.OUTPUTS))
 
 
 @functools.cache
@@ -74,4 +110,4 @@ def load(name: str) -> Generated:
         raise KeyError(f"no generated function {name!r}; known: {', '.join(sorted(known))}")
     check_casadi_version()
     mod = importlib.import_module(f"docking._generated.casadi.{name}")
-    return Generated(mod.build(), tuple(mod.INPUTS), tuple(mod.OUTPUTS))
+    return Generated(mod.build(), _ports(mod.INPUTS), _ports(mod.OUTPUTS))

@@ -12,7 +12,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.model import validate as v
 from docking.model.results import ContactResult
 from docking.model.vehicle import Vehicle

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from numpy.typing import ArrayLike
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.model import validate as v
 from docking.model.results import LatchResult
 from docking.model.vehicle import Vehicle

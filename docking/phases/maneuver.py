@@ -369,12 +369,28 @@ def initial_state(Omega0, T, first_integral: bool, aux0=()):
     return ca.vertcat(*parts)
 
 
+class _Numbers:
+    """The operations of :func:`velocity_scale` on numbers."""
+
+    norm = staticmethod(lambda x: float(np.linalg.norm(x)))
+    max = staticmethod(max)
+    where = staticmethod(lambda c, a, b: a if c else b)
+
+
+def velocity_scale(q0, sdot0, g, T, VC0, ops=_Numbers):
+    """V_s, the scale of the integrator's velocity state, from the port's
+    offset q0 and rate sdot0 at t = 0, gravity g, the duration T and V^c_0
+    (Eq. 12): one formula for numbers and, with casadi ``ops``
+    (``norm``, ``max``, ``where``), for the engine's graph.  It only scales a
+    state, so its value does not change the solution."""
+    span = ops.norm(q0) + ops.norm(sdot0) * T
+    vs = ops.max(ops.max(ops.norm(g) * T, span / T), ops.norm(VC0) * 1e-6)
+    return ops.where(vs > 0, vs, 1.0)
+
+
 def _velocity_scale(motion: Motion, gravity: np.ndarray, VC0: np.ndarray) -> float:
     start = motion.at_start()
-    T = motion.duration
-    span = float(np.linalg.norm(start["q"])) + float(np.linalg.norm(start["sdot"])) * T
-    vs = max(float(np.linalg.norm(gravity)) * T, span / T, float(np.linalg.norm(VC0)) * 1e-6)
-    return vs if vs > 0 else 1.0
+    return velocity_scale(start["q"], start["sdot"], gravity, motion.duration, VC0)
 
 
 Formulation = Literal["auto", "rates", "first-integral"]

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.engine.batch import evaluate
 from docking.engine.loader import load
 from docking.io import report

@@ -64,7 +64,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io import report
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
 from docking.model.validate import InputError, scalar, short

@@ -74,8 +74,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from docking.engine import api as engine
 from docking.engine import compiled as cc
-from docking.engine import core as engine
 from docking.engine import loader as _loader
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
 from docking.model.validate import InputError
@@ -103,27 +103,21 @@ class Output:
         return math.prod(self.shape)
 
 
-_UNIT = re.compile(r"\s*\[([^\[\]]+)\]\s*$")
-
-
-def _split_unit(text: str) -> tuple[str, str]:
-    m = _UNIT.search(text)
-    return (text, "1") if m is None else (text[: m.start()], m.group(1))
-
-
 @functools.cache
 def _outputs() -> dict[str, Output]:
     out: dict[str, Output] = {}
-    for name, shape, text in _loader.load("contact_prescribed").outputs:
-        desc, unit = _split_unit(text)
-        sh = () if shape == (1, 1) else (shape[0],)
-        out[f"contact.{name}"] = Output(f"contact.{name}", f"contact_{name}", sh, unit, desc)
-    latch = {n: (s, t) for n, s, t in _loader.load("latch").outputs}
+    for port in _loader.ports("contact_prescribed").out_ports:
+        name, sh = port.name, () if port.shape == (1, 1) else (port.shape[0],)
+        out[f"contact.{name}"] = Output(
+            f"contact.{name}", f"contact_{name}", sh, port.unit, port.description
+        )
+    latch = _loader.ports("latch")
     for name in LATCH_KEYS:
-        shape, text = latch[name]
-        desc, unit = _split_unit(text)
-        sh = () if shape == (1, 1) else (shape[0],)
-        out[f"latch.{name}"] = Output(f"latch.{name}", f"latch_{name}", sh, unit, desc)
+        port = latch.port(name)
+        sh = () if port.shape == (1, 1) else (port.shape[0],)
+        out[f"latch.{name}"] = Output(
+            f"latch.{name}", f"latch_{name}", sh, port.unit, port.description
+        )
     out["maneuver.Omega_T"] = Output(
         "maneuver.Omega_T",
         "maneuver_Omega_T",

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io import paths as _paths
 from docking.io import report
 from docking.io.scenario import (

@@ -2,20 +2,21 @@
 # Regenerate with `make regenerate-equations`.
 """Velocity of the combined mass centre from both vehicles' velocities, Eq. (12).
 
-Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.
+Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,
+description, SI unit, frame); see derive.emit.ports.
 """
 
 import casadi as ca
 
 NAME = 'cmc_velocity'
 INPUTS = (
-    ('M', (1, 1), 'mass of M [kg]'),
-    ('V', (3, 1), "velocity of M's mass centre, main axes [m/s]"),
-    ('m', (1, 1), 'mass of m [kg]'),
-    ('v', (3, 1), "velocity of m's mass centre, main axes [m/s]"),
+    ('M', (1, 1), 'mass of M', 'kg', ''),
+    ('V', (3, 1), "velocity of M's mass centre, main axes", 'm/s', 'main axes'),
+    ('m', (1, 1), 'mass of m', 'kg', ''),
+    ('v', (3, 1), "velocity of m's mass centre, main axes", 'm/s', 'main axes'),
 )
 OUTPUTS = (
-    ('VC', (3, 1), 'velocity of the CMC, Eq. (12) [m/s]'),
+    ('VC', (3, 1), 'velocity of the CMC, Eq. (12)', 'm/s', 'main axes'),
 )
 
 

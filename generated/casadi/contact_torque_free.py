@@ -2,35 +2,36 @@
 # Regenerate with `make regenerate-equations`.
 """Initial contact with zero contact torque (appendix), Eqs. (1), (3), (9), (10).
 
-Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.
+Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,
+description, SI unit, frame); see derive.emit.ports.
 """
 
 import casadi as ca
 
 NAME = 'contact_torque_free'
 INPUTS = (
-    ('M', (1, 1), 'mass of M [kg]'),
-    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes [kg m^2]'),
-    ('U0', (3, 1), 'velocity of M before contact [m/s]'),
-    ('Lambda0', (3, 1), 'angular velocity of M before contact [rad/s]'),
-    ('m', (1, 1), 'mass of m [kg]'),
-    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes [kg m^2]'),
-    ('C', (3, 3), 'DCM from rendezvous axes to main axes'),
-    ('u0', (3, 1), 'velocity of m before contact [m/s]'),
-    ('lambda0', (3, 1), 'angular velocity of m before contact [rad/s]'),
-    ('main_point', (3, 1), "contact point C_M from M's mass centre, main axes [m]"),
-    ('rendezvous_point', (3, 1), "contact point C_m from m's mass centre, rendezvous axes [m]"),
-    ('qdot_c', (3, 1), 'velocity of C_m relative to C_M just after contact [m/s]'),
+    ('M', (1, 1), 'mass of M', 'kg', ''),
+    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes', 'kg m^2', 'main axes at contact'),
+    ('U0', (3, 1), 'velocity of M before contact', 'm/s', 'main axes at contact'),
+    ('Lambda0', (3, 1), 'angular velocity of M before contact', 'rad/s', 'main axes at contact'),
+    ('m', (1, 1), 'mass of m', 'kg', ''),
+    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes', 'kg m^2', 'rendezvous axes'),
+    ('C', (3, 3), 'DCM from rendezvous axes to main axes', '1', 'rendezvous axes -> main axes'),
+    ('u0', (3, 1), 'velocity of m before contact', 'm/s', 'main axes at contact'),
+    ('lambda0', (3, 1), 'angular velocity of m before contact', 'rad/s', 'main axes at contact'),
+    ('main_point', (3, 1), "contact point C_M from M's mass centre, main axes", 'm', 'main axes at contact'),
+    ('rendezvous_point', (3, 1), "contact point C_m from m's mass centre, rendezvous axes", 'm', 'rendezvous axes'),
+    ('qdot_c', (3, 1), 'velocity of C_m relative to C_M just after contact', 'm/s', 'main axes at contact'),
 )
 OUTPUTS = (
-    ('V0', (3, 1), 'velocity of M after contact [m/s]'),
-    ('v0', (3, 1), 'velocity of m after contact [m/s]'),
-    ('Omega0', (3, 1), 'angular velocity of M after contact [rad/s]'),
-    ('omega0', (3, 1), 'angular velocity of m after contact [rad/s]'),
-    ('impulse', (3, 1), 'contact impulse I_c on M, Eq. (9) [N s]'),
-    ('torque', (3, 1), 'concentrated contact torque tau_c on M, Eq. (10) [N m s]'),
-    ('energy_loss', (1, 1), 'kinetic energy before minus after, the work of the contact impulses [J]'),
-    ('H0c', (3, 1), 'system angular momentum about the CMC [kg m^2/s]'),
+    ('V0', (3, 1), 'velocity of M after contact', 'm/s', 'main axes at contact'),
+    ('v0', (3, 1), 'velocity of m after contact', 'm/s', 'main axes at contact'),
+    ('Omega0', (3, 1), 'angular velocity of M after contact', 'rad/s', 'main axes at contact'),
+    ('omega0', (3, 1), 'angular velocity of m after contact', 'rad/s', 'main axes at contact'),
+    ('impulse', (3, 1), 'contact impulse I_c on M, Eq. (9)', 'N s', 'main axes at contact'),
+    ('torque', (3, 1), 'concentrated contact torque tau_c on M, Eq. (10)', 'N m s', 'main axes at contact'),
+    ('energy_loss', (1, 1), 'kinetic energy before minus after, the work of the contact impulses', 'J', ''),
+    ('H0c', (3, 1), 'system angular momentum about the CMC', 'kg m^2/s', 'main axes at contact'),
 )
 
 

@@ -2,35 +2,36 @@
 # Regenerate with `make regenerate-equations`.
 """Latching: angular velocity of the latched vehicle, latch impulse and torque on M, Eqs. (23)-(33).
 
-Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.
+Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,
+description, SI unit, frame); see derive.emit.ports.
 """
 
 import casadi as ca
 
 NAME = 'latch'
 INPUTS = (
-    ('M', (1, 1), 'mass of M [kg]'),
-    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes [kg m^2]'),
-    ('m', (1, 1), 'mass of m [kg]'),
-    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes [kg m^2]'),
-    ('C_T', (3, 3), 'DCM from rendezvous axes to main axes at T'),
-    ('q_T', (3, 1), "m's mass centre relative to M's at T, main axes [m]"),
-    ('qdot_rel_T', (3, 1), "velocity of m's mass centre relative to M's as seen in main axes at T- [m/s]"),
-    ('nu_T', (3, 1), 'angular velocity of m relative to M at T-, main axes [rad/s]'),
-    ('Omega_T', (3, 1), 'angular velocity of M before latching, main axes [rad/s]'),
-    ('VC_T', (3, 1), 'velocity of the CMC at T, main axes at T [m/s]'),
-    ('latch_point', (3, 1), "latching point on M from M's mass centre, main axes (P_L = -latch_point) [m]"),
+    ('M', (1, 1), 'mass of M', 'kg', ''),
+    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes', 'kg m^2', 'main axes at T'),
+    ('m', (1, 1), 'mass of m', 'kg', ''),
+    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes', 'kg m^2', 'rendezvous axes'),
+    ('C_T', (3, 3), 'DCM from rendezvous axes to main axes at T', '1', 'rendezvous axes -> main axes at T'),
+    ('q_T', (3, 1), "m's mass centre relative to M's at T, main axes", 'm', 'main axes at T'),
+    ('qdot_rel_T', (3, 1), "velocity of m's mass centre relative to M's as seen in main axes at T-", 'm/s', 'main axes at T'),
+    ('nu_T', (3, 1), 'angular velocity of m relative to M at T-, main axes', 'rad/s', 'main axes at T'),
+    ('Omega_T', (3, 1), 'angular velocity of M before latching, main axes', 'rad/s', 'main axes at T'),
+    ('VC_T', (3, 1), 'velocity of the CMC at T, main axes at T', 'm/s', 'main axes at T'),
+    ('latch_point', (3, 1), "latching point on M from M's mass centre, main axes (P_L = -latch_point)", 'm', 'main axes at T'),
 )
 OUTPUTS = (
-    ('OmegaC_T', (3, 1), 'angular velocity of the latched vehicle, Eq. (29) [rad/s]'),
-    ('V_T', (3, 1), 'velocity of M before latching, Eq. (24) [m/s]'),
-    ('U_T', (3, 1), 'velocity of M after latching, Eq. (30) [m/s]'),
-    ('R_T', (3, 1), "CMC to M's mass centre at T, Eq. (15) [m]"),
-    ('qdot_T', (3, 1), 'inertial velocity of m relative to M at T-, Eq. (25) [m/s]'),
-    ('impulse', (3, 1), 'latch impulse I_L on M, Eq. (31) [N s]'),
-    ('torque', (3, 1), 'concentrated latch torque tau_L on M, Eq. (32) [N m s]'),
-    ('energy_loss', (1, 1), 'kinetic energy before minus after latching [J]'),
-    ('HcT', (3, 1), 'angular momentum about the CMC before latching, Eq. (27) [kg m^2/s]'),
+    ('OmegaC_T', (3, 1), 'angular velocity of the latched vehicle, Eq. (29)', 'rad/s', 'main axes at T'),
+    ('V_T', (3, 1), 'velocity of M before latching, Eq. (24)', 'm/s', 'main axes at T'),
+    ('U_T', (3, 1), 'velocity of M after latching, Eq. (30)', 'm/s', 'main axes at T'),
+    ('R_T', (3, 1), "CMC to M's mass centre at T, Eq. (15)", 'm', 'main axes at T'),
+    ('qdot_T', (3, 1), 'inertial velocity of m relative to M at T-, Eq. (25)', 'm/s', 'main axes at T'),
+    ('impulse', (3, 1), 'latch impulse I_L on M, Eq. (31)', 'N s', 'main axes at T'),
+    ('torque', (3, 1), 'concentrated latch torque tau_L on M, Eq. (32)', 'N m s', 'main axes at T'),
+    ('energy_loss', (1, 1), 'kinetic energy before minus after latching', 'J', ''),
+    ('HcT', (3, 1), 'angular momentum about the CMC before latching, Eq. (27)', 'kg m^2/s', 'main axes at T'),
 )
 
 

@@ -2,26 +2,27 @@
 # Regenerate with `make regenerate-equations`.
 """Continuous maneuver without external forces: angular velocity of M from the first integral, Eq. (17).
 
-Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.
+Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,
+description, SI unit, frame); see derive.emit.ports.
 """
 
 import casadi as ca
 
 NAME = 'maneuver_angular_velocity'
 INPUTS = (
-    ('M', (1, 1), 'mass of M [kg]'),
-    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes [kg m^2]'),
-    ('m', (1, 1), 'mass of m [kg]'),
-    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes [kg m^2]'),
-    ('quat', (4, 1), 'attitude of M, unit quaternion (scalar first), main axes at t -> at contact'),
-    ('q', (3, 1), "m's mass centre relative to M's, main axes at t [m]"),
-    ('qdot_rel', (3, 1), "velocity of m's mass centre relative to M's as seen in main axes, q' [m/s]"),
-    ('C', (3, 3), 'DCM from rendezvous axes to main axes at t'),
-    ('nu', (3, 1), 'angular velocity of m relative to M, main axes at t [rad/s]'),
-    ('Hc', (3, 1), 'system angular momentum about the CMC, main axes at contact (inertial) [kg m^2/s]'),
+    ('M', (1, 1), 'mass of M', 'kg', ''),
+    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes', 'kg m^2', 'main axes at t'),
+    ('m', (1, 1), 'mass of m', 'kg', ''),
+    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes', 'kg m^2', 'rendezvous axes'),
+    ('quat', (4, 1), 'attitude of M, unit quaternion (scalar first), main axes at t -> at contact', '1', 'main axes at t -> main axes at contact'),
+    ('q', (3, 1), "m's mass centre relative to M's, main axes at t", 'm', 'main axes at t'),
+    ('qdot_rel', (3, 1), "velocity of m's mass centre relative to M's as seen in main axes, q'", 'm/s', 'main axes at t'),
+    ('C', (3, 3), 'DCM from rendezvous axes to main axes at t', '1', 'rendezvous axes -> main axes at t'),
+    ('nu', (3, 1), 'angular velocity of m relative to M, main axes at t', 'rad/s', 'main axes at t'),
+    ('Hc', (3, 1), 'system angular momentum about the CMC, main axes at contact (inertial)', 'kg m^2/s', 'main axes at contact'),
 )
 OUTPUTS = (
-    ('Omega', (3, 1), 'angular velocity of M, main axes at t [rad/s]'),
+    ('Omega', (3, 1), 'angular velocity of M, main axes at t', 'rad/s', 'main axes at t'),
 )
 
 

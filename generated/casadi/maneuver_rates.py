@@ -2,36 +2,37 @@
 # Regenerate with `make regenerate-equations`.
 """Continuous maneuver: attitude and angular-velocity rates of M, CMC acceleration and mechanism wrench, Eqs. (11), (16), (18)-(22).
 
-Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.
+Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,
+description, SI unit, frame); see derive.emit.ports.
 """
 
 import casadi as ca
 
 NAME = 'maneuver_rates'
 INPUTS = (
-    ('M', (1, 1), 'mass of M [kg]'),
-    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes [kg m^2]'),
-    ('m', (1, 1), 'mass of m [kg]'),
-    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes [kg m^2]'),
-    ('quat', (4, 1), 'attitude of M, unit quaternion (scalar first), main axes at t -> at contact'),
-    ('Omega', (3, 1), 'angular velocity of M, main axes at t [rad/s]'),
-    ('q', (3, 1), "m's mass centre relative to M's, main axes at t [m]"),
-    ('qdot_rel', (3, 1), "velocity of m's mass centre relative to M's as seen in main axes, q' [m/s]"),
-    ('qddot_rel', (3, 1), "acceleration of m's mass centre relative to M's as seen in main axes, q'' [m/s^2]"),
-    ('C', (3, 3), 'DCM from rendezvous axes to main axes at t'),
-    ('nu', (3, 1), 'angular velocity of m relative to M, main axes at t [rad/s]'),
-    ('nudot', (3, 1), 'angular acceleration of m relative to M, rate of nu as seen in main axes [rad/s^2]'),
-    ('F', (3, 1), 'resultant control force on M, main axes at t [N]'),
-    ('N', (3, 1), "control torque about M's mass centre, sum of L_k x F_k, main axes at t [N m]"),
-    ('g', (3, 1), 'uniform gravitational acceleration, main axes at contact [m/s^2]'),
+    ('M', (1, 1), 'mass of M', 'kg', ''),
+    ('I', (3, 3), 'inertia tensor of M about its mass centre, main axes', 'kg m^2', 'main axes at t'),
+    ('m', (1, 1), 'mass of m', 'kg', ''),
+    ('i', (3, 3), 'inertia tensor of m about its mass centre, rendezvous axes', 'kg m^2', 'rendezvous axes'),
+    ('quat', (4, 1), 'attitude of M, unit quaternion (scalar first), main axes at t -> at contact', '1', 'main axes at t -> main axes at contact'),
+    ('Omega', (3, 1), 'angular velocity of M, main axes at t', 'rad/s', 'main axes at t'),
+    ('q', (3, 1), "m's mass centre relative to M's, main axes at t", 'm', 'main axes at t'),
+    ('qdot_rel', (3, 1), "velocity of m's mass centre relative to M's as seen in main axes, q'", 'm/s', 'main axes at t'),
+    ('qddot_rel', (3, 1), "acceleration of m's mass centre relative to M's as seen in main axes, q''", 'm/s^2', 'main axes at t'),
+    ('C', (3, 3), 'DCM from rendezvous axes to main axes at t', '1', 'rendezvous axes -> main axes at t'),
+    ('nu', (3, 1), 'angular velocity of m relative to M, main axes at t', 'rad/s', 'main axes at t'),
+    ('nudot', (3, 1), 'angular acceleration of m relative to M, rate of nu as seen in main axes', 'rad/s^2', 'main axes at t'),
+    ('F', (3, 1), 'resultant control force on M, main axes at t', 'N', 'main axes at t'),
+    ('N', (3, 1), "control torque about M's mass centre, sum of L_k x F_k, main axes at t", 'N m', 'main axes at t'),
+    ('g', (3, 1), 'uniform gravitational acceleration, main axes at contact', 'm/s^2', 'main axes at contact'),
 )
 OUTPUTS = (
-    ('quat_dot', (4, 1), 'attitude rate, 1/2 quat x [0, Omega]'),
-    ('Omega_dot', (3, 1), 'angular acceleration of M, main axes at t [rad/s^2]'),
-    ('VC_dot', (3, 1), 'acceleration of the CMC, Eq. (11), inertial axes [m/s^2]'),
-    ('mechanism_force', (3, 1), 'force of the docking mechanism on M, main axes at t [N]'),
-    ('mechanism_torque', (3, 1), 'torque of the docking mechanism on M about its mass centre, main axes at t [N m]'),
-    ('hc', (3, 1), 'system angular momentum about the CMC, main axes at t [kg m^2/s]'),
+    ('quat_dot', (4, 1), 'attitude rate, 1/2 quat x [0, Omega]', '1/s', 'main axes at t'),
+    ('Omega_dot', (3, 1), 'angular acceleration of M, main axes at t', 'rad/s^2', 'main axes at t'),
+    ('VC_dot', (3, 1), 'acceleration of the CMC, Eq. (11), inertial axes', 'm/s^2', 'inertial'),
+    ('mechanism_force', (3, 1), 'force of the docking mechanism on M, main axes at t', 'N', 'main axes at t'),
+    ('mechanism_torque', (3, 1), 'torque of the docking mechanism on M about its mass centre, main axes at t', 'N m', 'main axes at t'),
+    ('hc', (3, 1), 'system angular momentum about the CMC, main axes at t', 'kg m^2/s', 'main axes at t'),
 )
 
 

@@ -2,17 +2,18 @@
 # Regenerate with `make regenerate-equations`.
 """Direction-cosine matrix of a unit attitude quaternion (scalar first).
 
-Matrix ports are flattened row-major; INPUTS/OUTPUTS give the logical shapes.
+Matrix ports are flattened row-major.  INPUTS/OUTPUTS rows are (name, logical shape,
+description, SI unit, frame); see derive.emit.ports.
 """
 
 import casadi as ca
 
 NAME = 'quaternion_dcm'
 INPUTS = (
-    ('quat', (4, 1), 'unit quaternion, scalar first'),
+    ('quat', (4, 1), 'unit quaternion, scalar first', '1', ''),
 )
 OUTPUTS = (
-    ('R', (3, 3), 'DCM, main axes at t -> main axes at contact (row-major)'),
+    ('R', (3, 3), 'DCM, main axes at t -> main axes at contact (row-major)', '1', 'main axes at t -> main axes at contact'),
 )
 
 
