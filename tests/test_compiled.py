@@ -219,3 +219,39 @@ def test_the_runtime_compiles_the_committed_c_and_parses_none():
     imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
     imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
     assert "re" not in imported and "string" not in imported
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["contact_prescribed", "contact_torque_free", "latch"])
+def test_emitted_lane_kernel_is_the_vm_bit_for_bit(name):
+    """The committed kernel of a closed form (generated/c/<name>_lanes.c)
+    gives the virtual machine's numbers exactly, case by case, on a batch
+    with a padded last block and one input broadcast over it."""
+    gen = _loader.load(name)
+    rng = np.random.default_rng(12)
+    n = 4 * 60 + 3
+    args = ind.random_contact_args(n, rng)
+    if name == "latch":
+        args.update(
+            C_T=args["C"],
+            q_T=rng.uniform(-5, 5, (n, 3)),
+            qdot_rel_T=rng.uniform(-0.1, 0.1, (n, 3)),
+            nu_T=rng.uniform(-0.02, 0.02, (n, 3)),
+            Omega_T=args["Lambda0"],
+            VC_T=args["U0"],
+            latch_point=args["main_point"],
+        )
+    args["M"] = np.array(args["M"][0])  # one case for all: read with stride 0
+    kernel = cc.lane_kernel(f"{name}_lanes", flags=engine.FLAGS)
+    assert kernel is not None
+    ins = [np.ascontiguousarray(args[p], dtype=float) for p, _, _ in gen.inputs]
+    outs = [np.empty((n, s[0] * s[1])) for _, s, _ in gen.outputs]
+    assert kernel(n, ins, outs) == -1  # every case finite
+    sizes = [s[0] * s[1] for _, s, _ in gen.inputs]
+    cols = [
+        a.reshape(n, k).T if a.size == n * k else a.reshape(k, 1)
+        for a, k in zip(ins, sizes, strict=True)
+    ]
+    vm = gen.function.map(n)(*cols)  # the VM: a broadcast column serves every case
+    for (pname, _, _), got, want in zip(gen.outputs, outs, vm, strict=True):
+        np.testing.assert_array_equal(got, np.asarray(want).T, err_msg=pname)
