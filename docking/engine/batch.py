@@ -16,7 +16,7 @@ from collections.abc import Mapping
 import casadi as ca
 import numpy as np
 
-from docking.engine.loader import Generated
+from docking.engine.loader import Generated, logical_shape
 
 #: Cases per virtual-machine call: the generated function is unrolled this many
 #: times (``Function.map(CHUNK, "unroll").expand()``, still an SX function run by
@@ -82,7 +82,7 @@ def evaluate(
     for name, shape, _ in gen.inputs:
         size = shape[0] * shape[1]
         a = np.asarray(args[name], dtype=float)
-        if batch is not None and a.ndim == len(_logical(shape)) + 1:
+        if batch is not None and a.ndim == len(logical_shape(shape)) + 1:
             ins.append((np.ascontiguousarray(a.reshape(n, size)), True))  # no-op if C-ordered
         else:
             ins.append(
@@ -105,17 +105,8 @@ def evaluate(
         trigger()
         start = stop
     for name, shape, _ in gen.outputs:
-        logical = _logical(shape)
+        logical = logical_shape(shape)
         out[name] = (
             out[name].reshape((n, *logical)) if batch is not None else out[name].reshape(logical)
         )
     return out
-
-
-def _logical(shape: tuple[int, int]) -> tuple[int, ...]:
-    """(1, 1) -> (), (3, 1) -> (3,), (3, 3) -> (3, 3)."""
-    if shape == (1, 1):
-        return ()
-    if shape[1] == 1:
-        return (shape[0],)
-    return shape

@@ -188,7 +188,8 @@ def graph(
 
 
 def profile_motion(st: Structure) -> pf.Motion:
-    # A profile motion is fixed by its key; the numbers travel in p.
+    """The maneuver's motion of a structure, without numbers: a profile
+    motion is fixed by its key, and its parameters travel in p."""
     return pf.Motion(
         pf.profile_function(st.translation, st.rotation),
         None,
@@ -319,6 +320,7 @@ def function(
 
 
 def output_subset(st: Structure, outputs: Sequence[str] | None) -> tuple[str, ...] | None:
+    """``outputs`` checked and in the order of :func:`output_names` (None: all)."""
     if outputs is None:
         return None
     want = set(outputs)

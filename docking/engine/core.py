@@ -104,14 +104,6 @@ class Slot:
         return self.start + self.size
 
 
-def logical_shape(port_shape: tuple[int, int]) -> tuple[int, ...]:
-    if port_shape == (1, 1):
-        return ()
-    if port_shape[1] == 1:
-        return (port_shape[0],)
-    return tuple(port_shape)
-
-
 def supports(scenario) -> bool:
     """Whether a :class:`~docking.Scenario` runs through the engine: a maneuver
     given by built-in or Bezier profiles and :class:`~docking.phases.forces.ControlForce` lists
@@ -172,7 +164,7 @@ def layout(st: Structure) -> tuple[Slot, ...]:
     def add_port(port: _loader.Port) -> None:
         add(
             port.name,
-            logical_shape(port.shape),
+            _loader.logical_shape(port.shape),
             port.unit,
             port.description,
             SCENARIO_KEYS.get(port.name),
@@ -218,6 +210,7 @@ def _motion_spans(translation, rotation) -> tuple[tuple[str, int, int], ...]:
 
 @functools.lru_cache(maxsize=64)
 def slot_map(st: Structure) -> dict[str, Slot]:
+    """The slots of p by name."""
     return {s.name: s for s in layout(st)}
 
 

@@ -31,7 +31,7 @@ from docking.engine.build import (
     profile_motion,
     split,
 )
-from docking.engine.core import FLAGS, Structure, layout, logical_shape, pack, slot_map, structure
+from docking.engine.core import FLAGS, Structure, layout, pack, slot_map, structure
 from docking.model.results import ContactResult, LatchResult
 from docking.model.validate import InputError, check_finite, extreme_inputs
 from docking.phases import maneuver as mv
@@ -184,7 +184,7 @@ def closed_form_checked(
     block = _output_block(name, n * sum(sizes))
     out, start = {}, 0
     for (pname, shape, _), size in zip(gen.outputs, sizes, strict=True):
-        out[pname] = block[start : start + n * size].reshape((n, *logical_shape(shape)))
+        out[pname] = block[start : start + n * size].reshape((n, *_loader.logical_shape(shape)))
         start += n * size
     return out, kernel(n, ins, list(out.values())) < 0
 

@@ -65,6 +65,15 @@ class Generated:
         return self.function.name() if self.function is not None else "generated function"
 
 
+def logical_shape(port_shape: tuple[int, int]) -> tuple[int, ...]:
+    """A port's shape as numpy gives it: (1, 1) -> (), (3, 1) -> (3,), (3, 3) -> (3, 3)."""
+    if port_shape == (1, 1):
+        return ()
+    if port_shape[1] == 1:
+        return (port_shape[0],)
+    return tuple(port_shape)
+
+
 def _ports(rows) -> tuple[Port, ...]:
     return tuple(Port(*row) for row in rows)
 
