@@ -296,8 +296,10 @@ def _rotation_flags(c, o=_NumpyOps):
 
 
 #: Batches at least this long are checked by a compiled kernel first (the same
-#: formulas, LANES cases at a time in C, one pass over the batch); only a batch
-#: it flags goes through the numpy checks, which name the problem and the case.
+#: formulas, four cases at a time in C, one pass over the batch: the lane
+#: kernels of :func:`kernel_functions` that derive emits into ``generated/c/``);
+#: only a batch it flags, or any batch without a C compiler, goes through the
+#: numpy checks, which name the problem and the case.
 KERNEL_BATCH = 4096
 
 
