@@ -135,8 +135,8 @@ def _evaluate_one_by_one(st, fn, p, res, b0, b1, index) -> None:
 # --------------------------------------------------------------------------
 
 #: Batches at least this long run a closed form through its compiled lane
-#: kernel (:func:`docking.engine.compiled.lane_kernel`: the generated per-case code,
-#: LANES cases per SIMD pass, the last block padded); shorter ones, or any
+#: kernel (:func:`docking.engine.compiled.lane_kernel`: ``generated/c/<name>_lanes.c``,
+#: four cases per SIMD pass, the last block padded); shorter ones, or any
 #: batch without a C compiler, through the VM path of :mod:`docking.engine.batch`.
 CLOSED_FORM_BLOCK = 4096
 
