@@ -170,7 +170,7 @@ def budget(monkeypatch):
     built integrators (maneuver models, engine graphs, loaded libraries) are
     emptied, so every graph of the test is built with it, and none survives."""
     import docking.phases.maneuver as mv  # noqa: PLC0415
-    from docking.engine import api as eng  # noqa: PLC0415
+    from docking.engine import build as eng  # noqa: PLC0415
 
     def set_budget(steps: int) -> None:
         monkeypatch.setattr(mv, "_MAX_STEPS", steps)
