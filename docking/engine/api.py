@@ -16,7 +16,7 @@ engine builds one ``casadi.Function`` ``docking_engine(p) -> outputs``:
 The function is differentiable end to end (``jacobian``, ``forward`` and
 ``reverse`` go through the integrator's sensitivities).  Its input p is one
 flat vector laid out by :func:`layout`, which is built from the generated
-functions' ports (names, shapes, descriptions and units as derive emits them)
+functions' ports (names, shapes, descriptions, units and frames as derive emits them)
 and the parameter tables of :mod:`docking.phases.profiles` and :mod:`docking.phases.forces`;
 nothing is numbered by hand.  Outputs are named ``contact_*``, ``maneuver_*``
 and ``latch_*`` (:func:`output_names`); sampled maneuver outputs have one
@@ -28,6 +28,12 @@ The function is built once per structure and cached in the process.  With
 compiler, its flags and a hash of the generated functions and of the engine's
 sources; ``compiled="cached"`` uses such a library only if it is already
 there.  Without a C compiler the CasADi virtual machine runs the same graph.
+
+This module puts the engine's public names in one namespace
+(``from docking.engine import api as engine``): the structure and layout of
+p from :mod:`docking.engine.core`, the graph from :mod:`docking.engine.build`,
+the evaluation from :mod:`docking.engine.evaluate`; it also writes the tables
+of ``docs/engine.md`` (``python -m docking.engine.api docs/engine.md``).
 
 Typical use::
 
