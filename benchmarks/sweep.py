@@ -33,7 +33,7 @@ import numpy as np
 import independent as ind
 from benchmarks import loaded_library, sides
 from benchmarks.docking import scenario_dict
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.studies import sweep as sw
 
 NAME = "sweep"

@@ -72,7 +72,7 @@ def _cpu_of(fn) -> float:
 
 def bench_contact(n: int, runs: int) -> list[dict]:
     from benchmarks.contact import assemble, numpy_solve, public_contact, random_cases
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     d = random_cases(n)
     out = []
@@ -119,7 +119,7 @@ def bench_contact(n: int, runs: int) -> list[dict]:
 def bench_simulate(runs: int) -> dict:
     import independent as ind
     from benchmarks.docking import SCIPY_LADDER, omega_impulse_error, scenario_dict
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import Scenario
     from docking.phases.simulate import simulate
 
@@ -171,7 +171,7 @@ def bench_simulate(runs: int) -> dict:
 def bench_sweep(n: int, runs: int) -> dict:
     import tomli_w
 
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import Scenario, builtin_dict
     from docking.phases.simulate import simulate
     from docking.studies import sweep as sw
@@ -224,7 +224,7 @@ def bench_sweep(n: int, runs: int) -> dict:
 
 
 def bench_cold_start(runs: int) -> dict:
-    from docking.engine import core as engine
+    from docking.engine import api as engine
     from docking.io.scenario import builtin
 
     engine.is_compiled(engine.structure(builtin("paper-example-1")), True)

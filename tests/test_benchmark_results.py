@@ -159,12 +159,12 @@ def test_the_compiled_field_says_what_ran(compiled_cache):
     import numpy as np
 
     import independent as ind
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     code = (
         "import numpy as np, independent as ind\n"
         "from benchmarks import loaded_library\n"
-        "from docking.engine import core as engine\n"
+        "from docking.engine import api as engine\n"
         "n = engine.CLOSED_FORM_BLOCK\n"
         "a = ind.random_contact_args(n, np.random.default_rng(0), distinct=8)\n"
         "engine.closed_form('contact_prescribed', a, n, compiled=False)\n"

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import independent as ind
+from derive.emit import lanes
+from docking.engine import api as engine
 from docking.engine import batch as _batch
 from docking.engine import compiled as cc
-from docking.engine import core as engine
 from docking.engine import loader as _loader
 from docking.studies import sweep as sw
-from tests.conftest import loaded_idss_text
+from tests.conftest import loaded_idss_text, needs_cc
 
 DISPERSIONS = """
 [dispersions]
@@ -27,6 +28,7 @@ LOADED = loaded_idss_text()
 pytestmark = pytest.mark.usefixtures("compiled_cache")
 
 
+@needs_cc
 @pytest.mark.parametrize("name", ["contact_prescribed", "contact_torque_free"])
 def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
     gen = _loader.load(name)
@@ -66,6 +68,7 @@ def test_compiled_contact_agrees_with_vm_and_with_linear_solve(name):
             assert rel < 1e-9
 
 
+@needs_cc
 def test_compiled_and_vm_sweeps_agree(tmp_path):
     p = tmp_path / "s.toml"
     p.write_text(LOADED + DISPERSIONS)
@@ -78,6 +81,7 @@ def test_compiled_and_vm_sweeps_agree(tmp_path):
         assert np.max(np.abs(a.columns[k] - col)) <= 1e-12 * scale, k
 
 
+@needs_cc
 def test_cache_key_and_reuse(tmp_path, monkeypatch):
     monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))
     fn = _loader.load("latch").function.map(3, "serial")
@@ -94,7 +98,8 @@ def test_cache_key_and_reuse(tmp_path, monkeypatch):
     assert len(list(tmp_path.glob("*.so"))) == 2
 
 
-def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
+def _fallback_sweep(tmp_path, monkeypatch, capfd):
+    """A sweep with a compiler that does not exist: one notice, then the VM."""
     monkeypatch.setenv("DOCKING_CACHE_DIR", str(tmp_path))  # empty: nothing cached
     monkeypatch.setenv("DOCKING_CC", str(tmp_path / "no-such-cc"))
     cc._NOTIFIED.clear()
@@ -110,17 +115,28 @@ def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
     res = sw.sweep(p, 40, seed=1)
     assert not res.compiled
     assert "virtual machine" not in capfd.readouterr().err  # notice once per compiler
+    # the compiler parameter overrides the environment as well
+    f, ok = cc.compile_function(_loader.load("latch").function, compiler=str(tmp_path / "nope"))
+    assert not ok
+    return p, res
+
+
+def test_missing_compiler_falls_back_to_the_vm(tmp_path, monkeypatch, capfd):
+    _fallback_sweep(tmp_path, monkeypatch, capfd)
+
+
+@needs_cc
+def test_the_fallback_gives_the_compiled_numbers(tmp_path, monkeypatch, capfd):
+    p, res = _fallback_sweep(tmp_path, monkeypatch, capfd)
     monkeypatch.delenv("DOCKING_CC")
     sw._engine_cached.cache_clear()
     ref = sw.sweep(p, 40, seed=1)
     assert ref.compiled
     for k, col in ref.columns.items():
         assert np.max(np.abs(res.columns[k] - col)) <= 1e-12 * max(1.0, np.max(np.abs(col))), k
-    # the compiler parameter overrides the environment as well
-    f, ok = cc.compile_function(_loader.load("latch").function, compiler=str(tmp_path / "nope"))
-    assert not ok
 
 
+@needs_cc
 @pytest.mark.parametrize("vector", [True, False])
 def test_lane_kernel_is_the_vm_bit_for_bit(vector):
     """The lane kernel's C (vector form, or per-lane loops) gives the VM's
@@ -140,10 +156,10 @@ def test_lane_kernel_is_the_vm_bit_for_bit(vector):
         2.0 * a - c,  # casadi's "(2.*a)": a literal inside the expression
     ]
     fn = ca.Function("lane_probe", [x, y], [ca.vertcat(*outs[:3]), ca.vertcat(*outs[3:])])
-    source = cc.lane_source(fn, "probe", vector=vector)
+    source = lanes.lane_source(fn, f"probe_{vector}", vector=vector)
     assert ("for (l = 0; l < W; l++) a" in source) != vector  # no per-lane fallback
-    kernel = cc.lane_kernel(f"lane_probe_{vector}", [fn.serialize()], lambda: fn, vector=vector)
-    assert kernel is not None  # a compiler is there in the test environment
+    kernel = cc.compile_lanes(f"probe_{vector}", source)
+    assert kernel is not None  # the compiler the marker found
     rng = np.random.default_rng(2)
     n = 4 * 50 + 3
     xs = rng.choice([-2.0, -1.0, -0.0, 0.0, 0.5, 1.0, np.nan, np.inf], (n, 3))
@@ -178,3 +194,64 @@ def test_closed_form_never_overwrites_a_result_that_is_alive():
     assert not np.shares_memory(view, again["H0c"])
     for key, a in again.items():
         np.testing.assert_array_equal(a, other[key])
+
+
+def test_the_runtime_compiles_the_committed_c_and_parses_none():
+    """The lane kernels are C committed in generated/c/ (hashed by the
+    manifest); the runtime reads them as they are: no regex module, no
+    translation of CasADi's C text."""
+    import ast
+    import hashlib
+
+    from tests.conftest import ROOT
+
+    files = _loader.manifest()["files"]
+    kernels = sorted(p for p in files if p.startswith("c/"))
+    assert {"c/contact_prescribed_lanes.c", "c/latch_lanes.c", "c/check_rotation_lanes.c"} <= set(
+        kernels
+    )
+    for rel in kernels:
+        text = (ROOT / "generated" / rel).read_text()
+        assert hashlib.sha256(text.encode()).hexdigest() == files[rel], rel
+        assert cc.lane_source(rel[2:-2]) == text
+    assert cc.lane_source("no_such_kernel") is None
+    tree = ast.parse((ROOT / "docking" / "engine" / "compiled.py").read_text())
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    imported |= {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    assert "re" not in imported and "string" not in imported
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["contact_prescribed", "contact_torque_free", "latch"])
+def test_emitted_lane_kernel_is_the_vm_bit_for_bit(name):
+    """The committed kernel of a closed form (generated/c/<name>_lanes.c)
+    gives the virtual machine's numbers exactly, case by case, on a batch
+    with a padded last block and one input broadcast over it."""
+    gen = _loader.load(name)
+    rng = np.random.default_rng(12)
+    n = 4 * 60 + 3
+    args = ind.random_contact_args(n, rng)
+    if name == "latch":
+        args.update(
+            C_T=args["C"],
+            q_T=rng.uniform(-5, 5, (n, 3)),
+            qdot_rel_T=rng.uniform(-0.1, 0.1, (n, 3)),
+            nu_T=rng.uniform(-0.02, 0.02, (n, 3)),
+            Omega_T=args["Lambda0"],
+            VC_T=args["U0"],
+            latch_point=args["main_point"],
+        )
+    args["M"] = np.array(args["M"][0])  # one case for all: read with stride 0
+    kernel = cc.lane_kernel(f"{name}_lanes", flags=engine.FLAGS)
+    assert kernel is not None
+    ins = [np.ascontiguousarray(args[p], dtype=float) for p, _, _ in gen.inputs]
+    outs = [np.empty((n, s[0] * s[1])) for _, s, _ in gen.outputs]
+    assert kernel(n, ins, outs) == -1  # every case finite
+    sizes = [s[0] * s[1] for _, s, _ in gen.inputs]
+    cols = [
+        a.reshape(n, k).T if a.size == n * k else a.reshape(k, 1)
+        for a, k in zip(ins, sizes, strict=True)
+    ]
+    vm = gen.function.map(n)(*cols)  # the VM: a broadcast column serves every case
+    for (pname, _, _), got, want in zip(gen.outputs, outs, vm, strict=True):
+        np.testing.assert_array_equal(got, np.asarray(want).T, err_msg=pname)

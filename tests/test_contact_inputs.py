@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from docking import InputError, Vehicle, contact, inertia_tensor
+from tests.conftest import HAVE_CC, needs_cc
 
 I_GOOD = np.array([[3.0, -0.2, 0.1], [-0.2, 4.0, 0.3], [0.1, 0.3, 5.0]])
 NU = [0.0, 0.0, 0.01]
@@ -324,6 +325,7 @@ def test_fast_inertia_check_decides_like_lapack():
     assert slow_ok.sum() > n // 4 and (~slow_ok & slow_pd).sum() > n // 20
 
 
+@needs_cc
 def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
     """Long batches are checked by a compiled kernel of the same formulas: on
     tensors and matrices near every threshold its per-case decisions equal the
@@ -347,7 +349,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
         ("inertia", tensors, lambda f: f[0] & f[1] & f[2]),
         ("rotation", rots, lambda f: (f[0] <= v.ROTATION_TOL) & (f[1] >= 0)),
     ):
-        fn = v._kernel(kind)
+        fn = v._kernel(f"check_{kind}_lanes")
         assert fn is not None  # a compiler is there in the test environment
         got = np.empty((n, 1))
         first = fn(n, [np.ascontiguousarray(batch.reshape(n, 9))], [got])
@@ -373,7 +375,7 @@ def test_compiled_validation_kernel_decides_like_the_numpy_formulas():
 def test_long_batch_non_finite_vector_names_the_case(arg, bad):
     """A long batch runs the compiled kernel before the contact vectors are
     scanned for NaN/inf: a bad case still raises, naming the argument and case."""
-    from docking.engine import core as engine
+    from docking.engine import api as engine
 
     n = engine.CLOSED_FORM_BLOCK + 5
     kw = {k: np.tile(np.asarray(x, dtype=float), (n, 1)) for k, x in contact_args().items()}
@@ -386,6 +388,7 @@ def test_long_batch_non_finite_vector_names_the_case(arg, bad):
     assert f"batch sample {n - 2}" in str(err) and "NaN or inf" in str(err)
 
 
+@needs_cc
 def test_compiled_inertia_check_is_never_looser_on_asymmetry():
     """The compiled check bounds the asymmetry by the trace: every tensor it
     passes is symmetric for the numpy check, and clear asymmetry fails both."""
@@ -396,7 +399,7 @@ def test_compiled_inertia_check_is_never_looser_on_asymmetry():
     t = np.tile(I_GOOD, (n, 1, 1)) * 10 ** rng.uniform(-6, 6, n)[:, None, None]
     eps = 10 ** rng.uniform(-13, -6, n) * np.abs(t[:, 0, 1])
     t[:, 0, 1] += eps  # asymmetric, around the tolerance
-    fn = v._kernel("inertia")
+    fn = v._kernel("check_inertia_lanes")
     got = np.empty((n, 1))
     fn(n, [np.ascontiguousarray(t.reshape(n, 9))], [got])
     kernel_ok = np.isfinite(got.ravel())
@@ -431,7 +434,8 @@ def test_long_batch_vehicle_names_the_field_and_case(field, index, bad):
         "angular_velocity": np.full((n, 3), 0.01),
         "attitude": np.tile(rot_z(0.3), (n, 1, 1)),
     }
-    assert v.vehicle_accepts(*fields.values())
+    # the compiled pass decides a good batch; without a compiler, the field checks
+    assert v.vehicle_accepts(*fields.values()) == HAVE_CC
     Vehicle(**fields, name="rendezvous")  # accepted
     fields[field][(n - 4, *index)] = bad
     assert not v.vehicle_accepts(*fields.values())

@@ -14,7 +14,7 @@ import pytest
 
 import docking
 from docking import InputError
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io import report, schema
 from docking.io.scenario import (
     ContactSpec,

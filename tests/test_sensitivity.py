@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 import independent as ind
 from docking import InputError
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin_dict
 from docking.studies import derivatives as dv
 from docking.studies import sensitivities as sn

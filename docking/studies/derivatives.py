@@ -15,8 +15,8 @@ import math
 import casadi as ca
 import numpy as np
 
+from docking.engine import api as engine
 from docking.engine import compiled as cc
-from docking.engine import core as engine
 from docking.phases import maneuver as mv
 
 # --------------------------------------------------------------------------

@@ -62,7 +62,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
 from docking.model.validate import InputError, scalar, short
 from docking.phases import bezier as bz

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from docking.engine import core as engine
+from docking.engine import api as engine
 from docking.io import report, schema
 from docking.io.scenario import (
     CONSISTENCY_TOL,
