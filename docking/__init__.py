@@ -24,7 +24,7 @@ _SOURCES = {
     "ManeuverState": "docking.phases.forces",
     "latch": "docking.phases.latch",
     "latex": "docking.io.latex",
-    "ManeuverResult": "docking.phases.maneuver",
+    "ManeuverResult": "docking.model.results",
     "OptimizationError": "docking.studies.optimize",
     "OptimizationResult": "docking.studies.optimize",
     "optimize": "docking.studies.optimize",

@@ -1,10 +1,11 @@
-"""The results of the impulsive phases (contact, Eqs. (1)-(10); latch,
-Eqs. (23)-(33)): plain frozen records, shared by the public functions and the
-engine that fills them."""
+"""The results of the three phases (contact, Eqs. (1)-(10); the maneuver,
+Eqs. (11)-(22); latch, Eqs. (23)-(33)): plain frozen records, shared by the
+public functions and the engine that fills them."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from typing import ClassVar
 
 import numpy as np
 
@@ -60,3 +61,49 @@ class LatchResult:
     def to_dict(self) -> dict:
         """Plain JSON-ready dict with exactly the result's fields."""
         return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in fields(self)}
+
+
+@dataclass(frozen=True)
+class ManeuverResult:
+    """M's motion during the maneuver, sampled on the output grid.
+
+    Vectors are in main axes at the sample's instant unless noted.  Arrays have
+    the sample index first.  ``to_dict()`` returns the keys of the scenario
+    output (``t`` ... ``VC_T``); the other fields are for analysis.
+    """
+
+    t: np.ndarray  #: sample times [s], 0 ... T
+    Omega: np.ndarray  #: angular velocity of M [rad/s]
+    attitude: np.ndarray  #: quaternion, scalar-first, main axes at t -> at contact
+    rotation_vector: np.ndarray  #: θ, M's rotation since contact [rad]
+    control_force: np.ndarray  #: (samples, K, 3) each control force on M [N]
+    mechanism_force: np.ndarray  #: force of the docking mechanism on M [N]
+    mechanism_torque: np.ndarray  #: mechanism torque on M about its mass centre [N m]
+    Omega_T: np.ndarray  #: Ω at T, main axes at T [rad/s]
+    VC_T: np.ndarray  #: CMC velocity at T, main axes at T [m/s]
+    VC: np.ndarray = field(repr=False)  #: CMC velocity, main axes at contact [m/s]
+    hc: np.ndarray = field(repr=False)  #: system angular momentum about the CMC [kg m^2/s]
+    Hc: np.ndarray = field(repr=False)  #: hc in main axes at contact [kg m^2/s]
+    port_position: np.ndarray = field(repr=False)  #: s(t) [m]
+    q: np.ndarray = field(repr=False)  #: m's mass centre from M's [m]
+    qdot_rel: np.ndarray = field(repr=False)  #: q̇' [m/s]
+    C: np.ndarray = field(repr=False)  #: (samples, 3, 3) m's attitude relative to M
+    nu: np.ndarray = field(repr=False)  #: ν [rad/s]
+    lever_arm: np.ndarray = field(repr=False)  #: (samples, K, 3) lever arms of the forces [m]
+
+    #: The keys of the scenario output, ``to_dict()``.
+    KEYS: ClassVar[tuple[str, ...]] = (
+        "t",
+        "Omega",
+        "attitude",
+        "rotation_vector",
+        "control_force",
+        "mechanism_force",
+        "mechanism_torque",
+        "Omega_T",
+        "VC_T",
+    )
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict of the scenario output keys."""
+        return {k: np.asarray(getattr(self, k)).tolist() for k in self.KEYS}
