@@ -156,7 +156,7 @@ _MARKERS = {
 def document_tables(text: str) -> str:
     """``text`` (``docs/engine.md``) with its generated tables rewritten:
     between the markers, :func:`layout_markdown` and :func:`outputs_markdown`
-    of :data:`REFERENCE` (``python -m docking.engine.core docs/engine.md``)."""
+    of :data:`REFERENCE` (``python -m docking.engine.api docs/engine.md``)."""
     for what, (begin, end) in _MARKERS.items():
         table = layout_markdown(REFERENCE) if what == "layout" else outputs_markdown(REFERENCE)
         head, sep, rest = text.partition(begin)

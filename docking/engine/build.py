@@ -287,6 +287,8 @@ ENGINE_SOURCES = (
     __name__,
     mv.__name__,
     pf.__name__,
+    "docking.phases.bezier",
+    "docking.model.rotations",
     fz.__name__,
     cc.__name__,
 )

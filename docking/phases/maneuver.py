@@ -201,7 +201,7 @@ def _opts(method: str, rtol: float) -> dict:
     # CVODES: a floor on h breaks its start-up (its first steps are far shorter
     # than T/_MAX_STEPS and fail the error test at h = hmin), so its budget stays
     # per output interval, with the total checked by check_steps (in _run, and
-    # in the engine, docking.engine.core.run / evaluate).
+    # in the engine, docking.engine.evaluate.run / evaluate).
     # CVODES's own first step is estimated from the first output time, so its
     # step sequence (and count) would change with ``samples``: a fixed first
     # step makes both independent of the output grid (the outputs are

@@ -4,7 +4,7 @@ equations or, when fewer outputs than inputs, the adjoint equations on a grid
 of intervals, each as a CasADi function (VM, or compiled to C once).
 
 Everything here is exact algorithmic differentiation of the one engine
-function (:mod:`docking.engine.core`): nothing of the physics is written again.
+function (:mod:`docking.engine.build`): nothing of the physics is written again.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ CasADi's algorithmic differentiation: through the generated closed forms of
 contact (Eqs. 1-10) and latch (Eqs. 23-33), and through the maneuver
 (Eqs. 11-22) by its sensitivity equations, adjoint or forward (variational).
 No finite differences are involved.  With a maneuver, the engine is cut at
-its integrator (:func:`docking.engine.core.split`) and the Jacobian is assembled by
+its integrator (:func:`docking.engine.build.split`) and the Jacobian is assembled by
 the chain rule around it:
 
 - where the outputs read fewer entries of x(T) than there are input
