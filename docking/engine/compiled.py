@@ -87,19 +87,7 @@ def compile_function(
         return _LOADED[key], True
     lib = cache_dir() / f"{fn.name()}-{digest}.so"
     if not lib.exists():
-        import shutil  # only when building: not on a cold start's path
-        import subprocess
-
-        exe = shutil.which(cc)
-        if exe is None:
-            _notice(cc, f"C compiler {cc!r} not found")
-            return fn, False
-        try:
-            _build(source, lib, exe, flags)
-        except (OSError, subprocess.CalledProcessError) as exc:
-            detail = getattr(exc, "stderr", "") or str(exc)
-            first = (detail.strip().splitlines() or [""])[0][:200]
-            _notice(cc, f"compiling with {cc!r} failed ({first})")
+        if not _built(source, lib, cc, flags):
             return fn, False
     loaded = ca.external(fn.name(), str(lib))
     _LOADED[key] = loaded
@@ -151,6 +139,26 @@ def compile_keyed(
     loaded = ca.external(name, str(lib))
     _LOADED[(name, digest)] = loaded
     return loaded, True
+
+
+def _built(source: str, lib: Path, cc: str, flags: Sequence[str]) -> bool:
+    """Compile ``source`` into ``lib`` with ``cc``; False (after a one-line
+    notice) when there is no such compiler or it fails."""
+    import shutil  # only when building: not on a cold start's path
+    import subprocess
+
+    exe = shutil.which(cc)
+    if exe is None:
+        _notice(cc, f"C compiler {cc!r} not found")
+        return False
+    try:
+        _build(source, lib, exe, flags)
+    except (OSError, subprocess.CalledProcessError) as exc:
+        detail = getattr(exc, "stderr", "") or str(exc)
+        first = (detail.strip().splitlines() or [""])[0][:200]
+        _notice(cc, f"compiling with {cc!r} failed ({first})")
+        return False
+    return True
 
 
 def _build(source: str, lib: Path, exe: str, flags: Sequence[str]) -> None:
@@ -312,19 +320,7 @@ def compile_lanes(
     if not lib.exists():
         if not build:
             return None
-        import shutil  # only when building: not on a cold start's path
-        import subprocess
-
-        exe = shutil.which(cc)
-        if exe is None:
-            _notice(cc, f"C compiler {cc!r} not found")
-            return None
-        try:
-            _build(source, lib, exe, flags)
-        except (OSError, subprocess.CalledProcessError) as exc:
-            detail = getattr(exc, "stderr", "") or str(exc)
-            first = (detail.strip().splitlines() or [""])[0][:200]
-            _notice(cc, f"compiling with {cc!r} failed ({first})")
+        if not _built(source, lib, cc, flags):
             return None
     kernel = LaneKernel(lib, name)
     _LOADED[("lanes", name, digest)] = kernel

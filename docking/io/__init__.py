@@ -1,2 +1,12 @@
-"""What the user reads and writes: the scenario schema and files, reports,
-summaries, plots, the LaTeX export, paths and the command line."""
+"""What the user reads and writes.
+
+- the scenario: :mod:`~docking.io.schema` (one row per key),
+  :mod:`~docking.io.specs`, :mod:`~docking.io.scenario_dict` (the parser),
+  :mod:`~docking.io.scenario_files` (built-ins, TOML) and
+  :mod:`~docking.io.scenario` (``Scenario``, ``load_scenario``);
+- what a run reports: :mod:`~docking.io.report` (port loads, peaks, limits),
+  :mod:`~docking.io.summary`, :mod:`~docking.io.plots`,
+  :mod:`~docking.io.sweep_plots`, :mod:`~docking.io.latex`;
+- :mod:`~docking.io.toml_writer`, :mod:`~docking.io.paths` (output paths,
+  atomic writes) and :mod:`~docking.io.cli` (the ``docking`` command).
+"""

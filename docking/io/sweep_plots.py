@@ -1,4 +1,4 @@
-"""Figures of a Monte Carlo sweep (moved from :mod:`docking.studies.sweep`).
+"""Figures of a Monte Carlo sweep (:mod:`docking.studies.sweep`).
 
 One histogram per key output, with its symbol and unit on the axis and the
 p50 and p99 lines, and one scatter against its most correlated input.  θ_T is

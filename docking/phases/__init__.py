@@ -1,8 +1,9 @@
 """The three phases of the paper and the pipeline that chains them.
 
 - :mod:`~docking.phases.contact`: initial contact, Eqs. (1)-(10) and the appendix;
-- :mod:`~docking.phases.profiles`, :mod:`~docking.phases.forces`,
-  :mod:`~docking.phases.maneuver`: the continuous maneuver, Eqs. (11)-(22);
+- :mod:`~docking.phases.profiles` (with :mod:`~docking.phases.bezier`),
+  :mod:`~docking.phases.forces`, :mod:`~docking.phases.maneuver`: the
+  continuous maneuver, Eqs. (11)-(22);
 - :mod:`~docking.phases.latch`: latching, Eqs. (23)-(33);
 - :mod:`~docking.phases.simulate`: one scenario through all three.
 """
