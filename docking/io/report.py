@@ -100,7 +100,7 @@ def port_frame(
 
 def at_port(
     r_p: np.ndarray,
-    C_p: np.ndarray,
+    C_p: np.ndarray | None,
     force: np.ndarray,
     moment: np.ndarray,
     point: np.ndarray | None = None,
@@ -108,7 +108,10 @@ def at_port(
     """A force (or impulse) and its moment moved to the port, in port axes.
 
     ``moment`` is about ``point`` (default M's mass centre); arrays (..., 3).
-    Returns (C_pᵀ f, C_pᵀ (n + (point - r_p) × f)).
+    Returns (C_pᵀ f, C_pᵀ (n + (point - r_p) × f)).  ``C_p = None`` says the
+    port axes are the main axes: the vectors are returned unrotated, which
+    differs from C_p = 1 only in the sign of zeros (what a norm never sees:
+    the sweep's peaks take this path).
     """
     f = np.asarray(force, dtype=float)
     n = np.asarray(moment, dtype=float)
@@ -117,10 +120,12 @@ def at_port(
     return _rotate_back(C_p, f), _rotate_back(C_p, n_p)
 
 
-def _rotate_back(C_p: np.ndarray, x: np.ndarray) -> np.ndarray:
+def _rotate_back(C_p: np.ndarray | None, x: np.ndarray) -> np.ndarray:
     """C_pᵀ x for rows x (..., 3), summed in a fixed order: the same bits for
     any batch shape or memory layout (a matmul's BLAS kernel may not be), so a
     sweep record equals simulate()'s to the bit."""
+    if C_p is None:
+        return x
     C = np.asarray(C_p, dtype=float)
     return x[..., 0:1] * C[0] + x[..., 1:2] * C[1] + x[..., 2:3] * C[2]
 

@@ -38,11 +38,16 @@ def maneuver_columns(
     rec["peak_mechanism_force"] = peak(f, 1)
     rec["peak_mechanism_torque"] = peak(m, 1)
     r_p, C_p = port
-    f_p, n_p = report.at_port(np.broadcast_to(r_p, (n, 3))[:, None, :], C_p, f, m)
+    # The peaks are norms: main port axes need no rotation (report.at_port's None).
+    axes = None if np.array_equal(C_p, _IDENTITY) else C_p
+    f_p, n_p = report.at_port(np.broadcast_to(r_p, (n, 3))[:, None, :], axes, f, m)
     rec["peak_port_force"] = peak(f_p, 1)
     rec["peak_port_moment"] = peak(n_p, 1)
     if control_force is not None:
         rec["peak_control_force"] = peak(control_force, (1, 2))
+
+
+_IDENTITY = np.eye(3)
 
 
 def peak(x: np.ndarray, over) -> np.ndarray:
