@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -15,6 +16,16 @@ from tests.conftest import ROOT
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
     out = tmp_path_factory.mktemp("wheel")
+    # pip builds a local tree in place (build/, *.egg-info): build a copy, so
+    # the checkout is left as it was.
+    src = tmp_path_factory.mktemp("source") / "docking-dynamics"
+    shutil.copytree(
+        ROOT,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv", "build", "*.egg-info", "demo-output", "__pycache__", ".*_cache"
+        ),
+    )
     p = subprocess.run(
         [
             sys.executable,
@@ -26,7 +37,7 @@ def wheel(tmp_path_factory):
             "-v",  # the build backend's own output, to look for its warnings
             "-w",
             str(out),
-            str(ROOT),
+            str(src),
         ],
         capture_output=True,
         text=True,
