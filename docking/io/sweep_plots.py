@@ -16,26 +16,26 @@ import numpy as np
 
 from docking.io import report
 
-#: Axis labels: output -> (symbol in mathtext, unit).
-LABELS: dict[str, tuple[str, str]] = {
-    "contact_impulse": (r"contact impulse $|I_c|$", "N s"),
-    "contact_torque": (r"contact torque $|\tau_c|$", "N m s"),
-    "contact_energy_loss": (r"kinetic energy lost at contact $\Delta E_c$", "J"),
-    "theta_T": (r"rotation of M during the maneuver $|\theta_T|$", "rad"),
-    "peak_mechanism_force": (r"peak mechanism force $\max_t |f_M|$", "N"),
-    "peak_mechanism_torque": (r"peak mechanism torque $\max_t |n_M|$", "N m"),
-    "peak_port_force": (r"peak port force $\max_t |C_p^T f_M|$", "N"),
-    "peak_port_moment": (r"peak port moment $\max_t |C_p^T (n_M - r_p \times f_M)|$", "N m"),
-    "peak_control_force": (r"peak control force $\max_{t,k} |F_k|$", "N"),
-    "latch_impulse": (r"latch impulse $|I_L|$", "N s"),
-    "latch_torque": (r"latch torque $|\tau_L|$", "N m s"),
-    "latch_energy_loss": (r"kinetic energy lost at latch $\Delta E_L$", "J"),
-    "final_rate": (r"final rate $|\Omega_T^c|$", "rad/s"),
+#: Axis labels: output -> symbol in mathtext (units: the schema's, report.column_unit).
+LABELS: dict[str, str] = {
+    "contact_impulse": r"contact impulse $|I_c|$",
+    "contact_torque": r"contact torque $|\tau_c|$",
+    "contact_energy_loss": r"kinetic energy lost at contact $\Delta E_c$",
+    "theta_T": r"rotation of M during the maneuver $|\theta_T|$",
+    "peak_mechanism_force": r"peak mechanism force $\max_t |f_M|$",
+    "peak_mechanism_torque": r"peak mechanism torque $\max_t |n_M|$",
+    "peak_port_force": r"peak port force $\max_t |C_p^T f_M|$",
+    "peak_port_moment": r"peak port moment $\max_t |C_p^T (n_M - r_p \times f_M)|$",
+    "peak_control_force": r"peak control force $\max_{t,k} |F_k|$",
+    "latch_impulse": r"latch impulse $|I_L|$",
+    "latch_torque": r"latch torque $|\tau_L|$",
+    "latch_energy_loss": r"kinetic energy lost at latch $\Delta E_L$",
+    "final_rate": r"final rate $|\Omega_T^c|$",
 }
 
 
 def _label(name: str) -> str:
-    sym, unit = LABELS.get(name, (name, report.column_unit(name)))
+    sym, unit = LABELS.get(name, name), report.column_unit(name)
     return f"{sym} [{unit}]"
 
 
