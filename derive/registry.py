@@ -12,7 +12,13 @@ from collections.abc import Callable
 from derive.closed_form import ClosedForm
 
 #: Modules whose import registers derivations, in emission order.
-MODULES: tuple[str, ...] = ("derive.contact", "derive.maneuver", "derive.latch", "derive.frames")
+MODULES: tuple[str, ...] = (
+    "derive.contact",
+    "derive.impact",
+    "derive.maneuver",
+    "derive.latch",
+    "derive.frames",
+)
 
 _REGISTRY: dict[str, Callable[[], ClosedForm]] = {}
 

@@ -255,10 +255,17 @@ def closed_form_section(
                 )
 
 
+#: Derivation modules whose phase their name does not say: the impact is a contact model.
+MODULE_PHASES = {"impact": "contact"}
+
+
 def phase_of(cf: ClosedForm) -> str:
     """The paper phase a derivation belongs to, from its module or name."""
+    module = cf.module.rsplit(".", 1)[-1]
+    if module in MODULE_PHASES:
+        return MODULE_PHASES[module]
     for phase in PHASES:
-        if cf.module.rsplit(".", 1)[-1] == phase or cf.name.startswith(phase):
+        if module == phase or cf.name.startswith(phase):
             return phase
     return ""
 

@@ -35,6 +35,10 @@ _AXES = (
 _DEFAULT = {
     "contact_prescribed": "main axes at contact",
     "contact_torque_free": "main axes at contact",
+    "impact_collision": "main axes at contact",
+    "impact_response": "main axes at contact",
+    "contact_impact_frictionless": "main axes at contact",
+    "contact_impact_sticking": "main axes at contact",
     "latch": "main axes at T",
     "maneuver_rates": "main axes at t",
     "maneuver_angular_velocity": "main axes at t",
