@@ -164,23 +164,24 @@ def _integrate(rates, y0, events, span, rtol, atol):
     raise RuntimeError("impulse-space integration: the impact did not end")
 
 
-def _modes(p, y, crossings, threshold) -> tuple[str, ...]:
-    """slip / stick / reversal from where |u_t| enters and leaves the stick band."""
+def _modes(p, y, crossings, threshold) -> tuple[tuple[str, ...], tuple[float, ...]]:
+    """slip / stick / reversal from where |u_t| enters and leaves the stick band,
+    and the (scaled) normal impulse where each starts."""
     moving = math.hypot(y[0, 0], y[1, 0]) > threshold  # at the start
-    seq = ["slip" if moving else "stick"]
-    for _, kind in sorted(crossings):
+    seq, starts = ["slip" if moving else "stick"], [0.0]
+    for q, kind in sorted(crossings):
         if kind == 1 and moving:  # |u_t| falls into the band
             moving = False
             seq.append("stick")
+            starts.append(q)
         elif kind == 2 and not moving:  # |u_t| leaves it: slip resumes, reversed
             moving = True
             seq[-1] = "reversal"
     # a stick of no length at the very end of the impact is the slip just reaching 0
-    if len(seq) > 1 and seq[-1] == "stick":
-        entered = max(q for q, kind in crossings if kind == 1)
-        if p[-1] - entered <= 1e-9 * p[-1]:
-            seq.pop()
-    return tuple(seq)
+    if len(seq) > 1 and seq[-1] == "stick" and p[-1] - starts[-1] <= 1e-9 * p[-1]:
+        seq.pop()
+        starts.pop()
+    return tuple(seq), tuple(starts)
 
 
 def impact(
@@ -269,7 +270,8 @@ def impact(
     q_plus = q_minus + np.linalg.solve(mass, J.T @ Pi)
     u_plus = J @ q_plus
     V0, Omega0, v0, omega0 = q_plus[0:3], q_plus[3:6], q_plus[6:9], q_plus[9:12]
-    P_n = float(Pi @ n)
+    P_n = float(y_f[5]) * P0
+    friction_impulse = -(Q[:, 0:2] @ y_f[3:5]) * P0  # on M, from the tangential states
     # ΔT = (q⁺ - q⁻)ᵀ 𝕄 (q⁺ + q⁻) / 2 = Π·(u⁺ + u⁻) / 2 (no cancellation of large T)
     loss = -0.5 * float(Pi @ (u_plus + u_minus))
     # H about the combined mass centre, after impact (conserved)
@@ -283,6 +285,7 @@ def impact(
         + mf * np.cross(x_m - x_c, v0)
     )
     scale_W = us * P0
+    modes, starts = _modes(ps, ys, cross, thr)
     return {
         "V0": V0,
         "v0": v0,
@@ -293,7 +296,7 @@ def impact(
         "energy_loss": loss,
         "H0c": H0c,
         "normal_impulse": P_n,
-        "friction_impulse": -(Pi - P_n * n),
+        "friction_impulse": friction_impulse,
         "separation_velocity": u_plus,
         "relative_velocity": u_plus,
         "relative_angular_velocity": omega0 - Omega0,
@@ -302,7 +305,9 @@ def impact(
         "energy_loss_work": (float(y_f[7]) - float(y_f[6])) * scale_W,
         "compression_work": W_c * scale_W,
         "integrated_velocity": Q @ y_f[0:3] * us,
-        "modes": _modes(ps, ys, cross, thr),
+        "modes": modes,
+        "mode_impulses": tuple(q * P0 for q in starts),  # P_n where each mode starts
+        "cone_ratio": cone_ratio(K, n, mu),
         "separating": bool(u_plus @ n > 0),
         "K": K,
         "u_minus": u_minus,
