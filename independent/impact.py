@@ -35,7 +35,8 @@ from scipy.integrate import solve_ivp
 DELTA = 1e-9
 #: |u_t| / |u⁻| below which the contact counts as sticking (mode inference only).
 STICK_THRESHOLD = 1e-6
-#: scipy's stiff integrator (LSODA: Adams while slipping, BDF while sticking).
+#: scipy's stiff integrator (LSODA: Adams while slipping, BDF while sticking;
+#: Radau when a phase starts stuck, see ``_integrate``).
 METHOD = "LSODA"
 #: Mode names, as in the runtime's ``modes``.
 MODES = ("slip", "stick", "reversal")
@@ -134,16 +135,22 @@ class _Rates:
         return Jm
 
 
-def _integrate(rates, y0, events, span, rtol, atol):
-    """solve_ivp from P = span[0] until a terminal event, extending the span as needed."""
+def _integrate(rates, y0, events, span, rtol, atol, threshold):
+    """solve_ivp from P = span[0] until a terminal event, extending the span as needed.
+
+    LSODA, except from a stuck state (|u_t| in the stick band): started there,
+    LSODA begins with its non-stiff method and can crawl at steps of ~δ before
+    it switches, so Radau (stiff only) takes that start.
+    """
     p0, length = span
     steps_p, steps_y, crossings = [], [], []
     for _ in range(80):
+        stuck = math.hypot(y0[0], y0[1]) <= threshold
         sol = solve_ivp(
             rates.rhs,
             (p0, p0 + length),
             y0,
-            method=METHOD,
+            method="Radau" if stuck else METHOD,
             jac=rates.jac,
             events=events,
             rtol=rtol,
@@ -250,8 +257,12 @@ def impact(
 
     compressed.terminal, compressed.direction = True, 1
     y0 = np.concatenate([Q.T @ u_minus / us, np.zeros(5)])
+    # |Π| <= |u⁺ - u⁻| / λmin(K) and u⁺ᵀK⁻¹u⁺ <= u⁻ᵀK⁻¹u⁻ (T never exceeds T⁻):
+    # a span that holds the impact, so that the integration is not restarted
+    lam = np.linalg.eigvalsh(rates.Kq)
+    span = 1.5 * (1.0 + math.sqrt(lam[-1] / lam[0])) / lam[0]
     p_c, y_c, ps, ys, cross = _integrate(
-        rates, y0, [compressed, into, out_of], (0.0, 4.0), rtol, atol
+        rates, y0, [compressed, into, out_of], (0.0, span), rtol, atol, thr
     )
     W_c = float(y_c[6])
     p_f, y_f = p_c, y_c
@@ -262,7 +273,7 @@ def impact(
 
         restituted.terminal, restituted.direction = True, 1
         p_f, y_f, ps2, ys2, cross2 = _integrate(
-            rates, y_c, [restituted, into, out_of], (p_c, 4.0), rtol, atol
+            rates, y_c, [restituted, into, out_of], (p_c, span), rtol, atol, thr
         )
         ps, ys, cross = np.concatenate([ps, ps2]), np.hstack([ys, ys2]), cross + cross2
 
