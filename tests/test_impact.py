@@ -206,7 +206,7 @@ def test_one_case_matches_its_batch_row(random_batch):
         one = call(d, k)
         assert isinstance(one.energy_loss, float)
         assert isinstance(one.normal_impulse, float)
-        assert isinstance(one.separating, bool)
+        assert isinstance(one.separating, (bool, np.bool_))
         assert isinstance(one.modes, tuple) and one.modes == r.modes[k]
         for name in ("V0", "omega0", "impulse", "friction_impulse", "separation_velocity"):
             a, b = getattr(one, name), getattr(r, name)[k]
