@@ -10,8 +10,9 @@ the runtime beyond the numbers:
   is u = J q.  An impulse Π on m at the contact point (-Π on M) changes q by
   Δq = 𝕄⁻¹ Jᵀ Π, hence u by K Π with K = J 𝕄⁻¹ Jᵀ, formed numerically (no
   closed form of K);
-- the impact is integrated in normal-impulse space P_n with scipy's Radau
-  (stiff) method: du/dP_n = K (n - μ ĝ), dΠ/dP_n = n - μ ĝ, with the
+- the impact is integrated in normal-impulse space P_n with scipy's stiff
+  integrators (LSODA; Radau for a phase that starts stuck), rtol 1e-12, in the
+  contact basis [t1, t2, n]: du/dP_n = K (n - μ ĝ), dΠ/dP_n = n - μ ĝ, with the
   *regularised* Coulomb law ĝ = u_t / √(|u_t|² + δ²), so stick, slip and slip
   reversal need no switching logic; the states carry the work of the normal
   impulse W = ∫ u_n dP_n and the friction dissipation μ ∫ u_t·ĝ dP_n;
