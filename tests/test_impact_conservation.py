@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from docking import Vehicle, contact
+from docking import InputError, Vehicle, contact
 from independent import impact as ii
 from tests.conftest import needs_cc
 
@@ -152,9 +152,17 @@ def test_conservation_batched():
 
 @pytest.mark.parametrize("friction", [0.0, np.inf])
 def test_conservation_closed_forms_1e5(friction):
-    """The closed-form paths (frictionless, sticking) are fast on any machine: 1e5 cases."""
-    d = ii.random_impacts(np.random.default_rng(SEED + 1), 100_000)
-    d["friction"] = np.full(100_000, friction)
+    """The closed-form paths (frictionless, sticking) are fast on any machine: 1e5 cases.
+
+    μ = ∞ removes the tangential velocity at once, leaving u_n1 = nᵀK⁻¹u⁻/nᵀK⁻¹n
+    along n; the sticking impact exists where that still approaches (u_n1 < 0),
+    and the other cases are refused naming ``friction`` (tested below)."""
+    n_cases = 100_000
+    d = ii.random_impacts(np.random.default_rng(SEED + 1), n_cases)
+    d["friction"] = np.full(n_cases, friction)
+    if friction == np.inf:
+        keep = rough_approaching(d)
+        d = {k: v[keep] for k, v in d.items()}
     main = Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
     rdv = Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
     r = contact(
@@ -169,3 +177,40 @@ def test_conservation_closed_forms_1e5(friction):
     )
     # μ = ∞ has an unbounded cone: the cone check is vacuous, the rest holds
     check_conservation(d, r)
+
+
+def rough_approaching(d: dict) -> np.ndarray:
+    """Whether u_n1 < 0 in each case (K from the independent 12x12 formulation)."""
+    n = d["normal"] / norm(d["normal"])[:, None]
+    u = ii.batch_pre_contact_velocity(d)
+    out = np.empty(len(n), dtype=bool)
+    for k in range(len(n)):
+        c = ii.case(d, k)
+        K = ii.collision_matrix(
+            c["M"], c["I"], c["m"], c["i"], c["C"], c["main_point"], c["rendezvous_point"]
+        )
+        w = np.linalg.solve(K, n[k])
+        out[k] = w @ u[k] / (w @ n[k]) < 0
+    return out
+
+
+def test_rough_contact_that_separates_at_once_is_refused():
+    d = ii.random_impacts(np.random.default_rng(SEED + 2), 400)
+    bad = ~rough_approaching(d)
+    assert bad.any()
+    k = int(np.flatnonzero(bad)[0])
+    c = ii.case(d, k)
+    main = Vehicle(c["M"], c["I"], c["U0"], c["Lambda0"])
+    rdv = Vehicle(c["m"], c["i"], c["u0"], c["lambda0"], c["C"])
+    with pytest.raises(InputError) as exc:
+        contact(
+            main,
+            rdv,
+            main_point=c["main_point"],
+            rendezvous_point=c["rendezvous_point"],
+            model="impact",
+            normal=c["normal"],
+            restitution=c["restitution"],
+            friction=np.inf,
+        )
+    assert exc.value.field == "friction" and "finite friction" in str(exc.value)

@@ -30,10 +30,29 @@ class ContactResult:
             object.__setattr__(self, "energy_loss", float(e))
 
     H0c: np.ndarray  #: system angular momentum about the CMC [kg m^2/s]
+    # The point impact (model "impact") only; None for the other models.
+    normal_impulse: float | np.ndarray | None = None  #: P_n = Pi.n >= 0 [N s]
+    friction_impulse: np.ndarray | None = None  #: tangential part of the impulse on M [N s]
+    separation_velocity: np.ndarray | None = None  #: u+, contact points after impact [m/s]
+    relative_velocity: np.ndarray | None = None  #: qdot_c after impact (= u+) [m/s]
+    relative_angular_velocity: np.ndarray | None = None  #: nu0 = omega0 - Omega0 [rad/s]
+    energy_loss_friction: float | np.ndarray | None = None  #: dissipated by friction [J]
+    modes: tuple[str, ...] | list[tuple[str, ...]] | None = None  #: "slip", "stick", "reversal"
+    separating: bool | np.ndarray | None = None  #: u+.n > 0
 
     def to_dict(self) -> dict:
-        """Plain JSON-ready dict with exactly the result's fields."""
-        return {f.name: np.asarray(getattr(self, f.name)).tolist() for f in fields(self)}
+        """Plain JSON-ready dict with the result's fields (the impact's only
+        for an impact): ``modes`` as lists of strings, ``separating`` as bools."""
+        out = {}
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if val is None:
+                continue
+            if f.name == "modes":
+                out[f.name] = list(val) if isinstance(val, tuple) else [list(m) for m in val]
+            else:
+                out[f.name] = np.asarray(val).tolist()
+        return out
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,10 @@
 """Initial contact (impulsive): the public ``contact`` function.
 
-Evaluates the generated closed forms of Eqs. (1)-(10) (``prescribed``) or of
-the appendix (``torque-free``, zero contact torque).  All vectors are in main
-axes at the instant of contact.
+Evaluates the generated closed forms of Eqs. (1)-(10) (``prescribed``), of
+the appendix (``torque-free``, zero contact torque), or the physical point
+impact (``impact``: Stronge's energetic restitution with Coulomb friction,
+:mod:`docking.phases.impact`).  All vectors are in main axes at the instant
+of contact.
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ from docking.engine import api as engine
 from docking.model import validate as v
 from docking.model.results import ContactResult
 from docking.model.vehicle import Vehicle
+from docking.phases import impact as _impact
 
-Model = Literal["prescribed", "torque-free"]
+Model = Literal["prescribed", "torque-free", "impact"]
 _FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
+_MODELS = (*_FUNCTIONS, "impact")
 
 
 def contact(
@@ -27,9 +31,12 @@ def contact(
     *,
     main_point: ArrayLike,
     rendezvous_point: ArrayLike,
-    relative_velocity: ArrayLike,
+    relative_velocity: ArrayLike | None = None,
     relative_angular_velocity: ArrayLike | None = None,
     model: Model = "prescribed",
+    normal: ArrayLike | None = None,
+    restitution: ArrayLike | None = None,
+    friction: ArrayLike | None = None,
 ) -> ContactResult:
     """Solve the initial-contact phase.
 
@@ -41,11 +48,19 @@ def contact(
     rendezvous_point : contact point C_m from m's mass centre, rendezvous axes
         [m] (so p = -C rendezvous_point).
     relative_velocity : q̇_c, velocity of C_m relative to C_M just after
-        contact, main axes [m/s], Eq. (3).
+        contact, main axes [m/s], Eq. (3).  Required for ``prescribed`` and
+        ``torque-free``; not allowed for ``impact`` (an output there).
     relative_angular_velocity : ν0 = ω0 - Ω0, main axes [rad/s], Eq. (4).
-        Required for ``prescribed``; not allowed for ``torque-free``, where it
-        is an output (``omega0 - Omega0``).
-    model : ``"prescribed"`` (Eqs. 1-10) or ``"torque-free"`` (appendix).
+        Required for ``prescribed``; not allowed for ``torque-free`` or
+        ``impact``, where it is an output (``omega0 - Omega0``).
+    model : ``"prescribed"`` (Eqs. 1-10), ``"torque-free"`` (appendix) or
+        ``"impact"`` (restitution and friction decide the outcome).
+    normal : ``impact`` only: the contact normal n in main axes, pointing from
+        M into m (normalised here; zero is refused).
+    restitution : ``impact`` only: Stronge's energetic coefficient e in
+        [0, 1], e² = -(work of the normal impulse in restitution)/(in compression).
+    friction : ``impact`` only: the Coulomb coefficient mu >= 0; ``inf`` for
+        a rough contact that never slips.
 
     Every argument may carry one leading batch axis N.
 
@@ -64,13 +79,33 @@ def contact(
           the mechanism adds energy); a float, or (N,) for a batch;
         - ``H0c`` [kg m²/s]: system angular momentum about the CMC.
 
+        ``impact`` adds ``normal_impulse`` P_n = Pi.n [N s], ``friction_impulse``
+        (the tangential part of the impulse on M) [N s],
+        ``separation_velocity`` u⁺ and ``relative_velocity`` q̇_c (the same
+        vector: the contact points' relative velocity after impact) [m/s],
+        ``relative_angular_velocity`` ν0 [rad/s], ``energy_loss_friction``
+        [J], ``modes`` (the mode sequence: "slip", "stick", "reversal") and
+        ``separating`` (u⁺.n > 0).  ``torque`` is zero: a point impact.
+
     Raises
     ------
     InputError
         Naming the argument (and, in a batch, the first failing sample).
     """
-    if not isinstance(model, str) or model not in _FUNCTIONS:
-        raise v.InputError("model", f"must be 'prescribed' or 'torque-free', got {v.short(model)}")
+    if not isinstance(model, str) or model not in _MODELS:
+        raise v.InputError(
+            "model", f"must be 'prescribed', 'torque-free' or 'impact', got {v.short(model)}"
+        )
+    if model != "impact":
+        for name, value in (
+            ("normal", normal),
+            ("restitution", restitution),
+            ("friction", friction),
+        ):
+            if value is not None:
+                raise v.InputError(name, f"only the 'impact' model takes it (model={model!r})")
+        if relative_velocity is None:
+            raise v.InputError("relative_velocity", f"required by the {model} model")
     if not isinstance(main, Vehicle):
         raise v.InputError("main", f"expected a Vehicle, got {type(main).__name__}")
     if not isinstance(rendezvous, Vehicle):
@@ -82,6 +117,18 @@ def contact(
             "main.attitude",
             f"{where}main axes are the reference frame; the main vehicle's attitude "
             "must be the identity (give the rendezvous vehicle's attitude relative to M)",
+        )
+    if model == "impact":
+        return _impact_contact(
+            main,
+            rendezvous,
+            main_point,
+            rendezvous_point,
+            relative_velocity,
+            relative_angular_velocity,
+            normal,
+            restitution,
+            friction,
         )
     args = {
         "M": main.mass,
@@ -131,3 +178,162 @@ def contact(
     if batch is None:  # one case: a plain float, not a 0-d array
         out["energy_loss"] = float(np.asarray(out["energy_loss"]).reshape(()))
     return ContactResult(**out)
+
+
+def _impact_contact(
+    main, rendezvous, main_point, rendezvous_point, qdot_c, nu0, normal, e, mu
+) -> ContactResult:
+    """``contact(model="impact")``: the checks, then the closed form when every
+    case is frictionless (mu = 0) or rough (mu = inf), else the integration in
+    normal-impulse space; a mixed batch goes through each path for its cases."""
+    for name, value in (("relative_velocity", qdot_c), ("relative_angular_velocity", nu0)):
+        if value is not None:
+            raise v.InputError(
+                name, "not allowed with model='impact': it is an output of the impact"
+            )
+    for name, value in (("normal", normal), ("restitution", e), ("friction", mu)):
+        if value is None:
+            raise v.InputError(name, "required by the impact model")
+    args = _args(main, rendezvous)
+    args["main_point"] = v.vector(main_point, "main_point")
+    args["rendezvous_point"] = v.vector(rendezvous_point, "rendezvous_point")
+    n = v.indexed(v.vector, normal, "normal", 1)
+    size = np.linalg.norm(n, axis=-1)
+    if np.any(size == 0):
+        where = f"batch sample {int(np.argmin(size))}: " if n.ndim == 2 else ""
+        raise v.InputError("normal", f"{where}must not be zero (it is the contact normal)")
+    n = n / size[..., None]
+    e = v.real_array(e, "restitution")
+    mu = v.real_array(mu, "friction")
+    for name, a, lo, hi in (("restitution", e, 0.0, 1.0), ("friction", mu, 0.0, np.inf)):
+        if a.ndim > 1:
+            raise v.InputError(name, f"expected a number or one per case, got shape {a.shape}")
+        bad = np.isnan(a) | (a < lo) | (a > hi) | ((a == np.inf) & (hi < np.inf))
+        if name == "restitution":
+            bad |= ~np.isfinite(a)
+        if np.any(bad):
+            k = int(np.flatnonzero(np.atleast_1d(bad))[0])
+            where = f"batch sample {k}: " if a.ndim == 1 else ""
+            span = "[0, 1]" if name == "restitution" else ">= 0 (inf: no slip)"
+            raise v.InputError(name, f"{where}must be in {span}, got {np.atleast_1d(a)[k]}")
+    fields_ = [
+        *main.batch_fields(),
+        *rendezvous.batch_fields(),
+        ("main_point", args["main_point"], 1),
+        ("rendezvous_point", args["rendezvous_point"], 1),
+        ("normal", n, 1),
+        ("restitution", e, 0),
+        ("friction", mu, 0),
+    ]
+    batch = v.batch_size(fields_)
+    col = engine.closed_form("impact_collision", args, batch)
+    approach = np.einsum("...k,...k->...", col["u_minus"], n)
+    if np.any(approach >= 0):
+        k = int(np.flatnonzero(np.atleast_1d(approach >= 0))[0])
+        where = f"batch sample {k}: " if batch is not None else ""
+        raise v.InputError(
+            "normal",
+            f"{where}the contact points separate (u.n = {np.atleast_1d(approach)[k]:.6g} m/s "
+            ">= 0): an impact needs them to approach along the normal",
+        )
+    if np.any(mu == np.inf):
+        _check_rough(col["K"], col["u_minus"], n, mu, batch)
+    args["normal"], args["restitution"] = n, e
+    rows = 1 if batch is None else batch
+    mu_all = np.broadcast_to(mu, (rows,))
+    groups = {
+        "frictionless": mu_all == 0,
+        "sticking": mu_all == np.inf,
+    }
+    general = ~(groups["frictionless"] | groups["sticking"])
+    out: dict[str, np.ndarray] = {}
+    codes = np.zeros((rows, 3))
+    for path, mask in (*groups.items(), ("general", general)):
+        if not mask.any():
+            continue
+        sub = args if mask.all() else _take(args, mask, batch)
+        sub_batch = batch if mask.all() else int(mask.sum())
+        if path == "general":
+            sub = {**sub, "friction": mu_all[mask] if batch is not None else mu_all[0]}
+            res = _impact.general(sub, sub_batch)
+            codes[mask] = np.asarray(res.pop("mode_codes")).reshape(-1, 3)
+        else:
+            res = engine.closed_form(_impact.CLOSED_FORMS[path], sub, sub_batch)
+            codes[mask, 0] = 1.0 if path == "frictionless" else 2.0
+        for name in _impact.OUTPUTS:
+            val = np.asarray(res[name], dtype=float)
+            if mask.all():
+                out[name] = val
+                continue
+            if name not in out:
+                out[name] = np.empty((rows, *val.shape[1:]))
+            out[name][mask] = val
+    stuck = ~np.isfinite(out["normal_impulse"])
+    if np.any(stuck):
+        k = int(np.flatnonzero(np.atleast_1d(stuck))[0])
+        where = f"batch sample {k}: " if batch is not None else ""
+        raise v.InputError(
+            "friction",
+            f"{where}the impact does not end: the normal velocity does not return to zero "
+            "(the contact jams under this friction)",
+        )
+    v.check_finite("contact", out, fields_, batch)
+    separating = np.einsum("...k,...k->...", out["separation_velocity"], n) > 0
+    if batch is None:
+        for name in ("energy_loss", "normal_impulse", "energy_loss_friction"):
+            out[name] = float(np.asarray(out[name]).reshape(()))
+        return ContactResult(**out, modes=_impact.mode_names(codes[0]), separating=bool(separating))
+    return ContactResult(**out, modes=[_impact.mode_names(c) for c in codes], separating=separating)
+
+
+def _check_rough(K, u_minus, n, mu, batch) -> None:
+    """friction = inf: the tangential velocity is removed at once, with no
+    normal work, leaving u_n1 = n.K^-1 u^- / n.K^-1 n along n; the sticking
+    closed form needs the points still approaching then (u_n1 < 0)."""
+    K = np.asarray(K).reshape(-1, 3, 3)
+    Kinv_n = np.linalg.solve(K, np.broadcast_to(n, (K.shape[0], 3))[..., None])[..., 0]
+    u1 = np.einsum("...k,...k->...", Kinv_n, u_minus.reshape(-1, 3)) / np.einsum(
+        "...k,...k->...", Kinv_n, np.broadcast_to(n, Kinv_n.shape)
+    )
+    bad = (u1 >= 0) & (np.broadcast_to(mu, u1.shape) == np.inf)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        where = f"batch sample {k}: " if batch is not None else ""
+        raise v.InputError(
+            "friction",
+            f"{where}with friction = inf the slip is stopped at once, and that already "
+            f"separates the contact points (u.n = {u1[k]:.6g} m/s after it): there is no "
+            "sticking impact; give a finite friction coefficient",
+        )
+
+
+def _args(main: Vehicle, rendezvous: Vehicle) -> dict[str, np.ndarray]:
+    return {
+        "M": main.mass,
+        "I": main.inertia,
+        "U0": main.velocity,
+        "Lambda0": main.angular_velocity,
+        "m": rendezvous.mass,
+        "i": rendezvous.inertia,
+        "C": rendezvous.attitude,
+        "u0": rendezvous.velocity,
+        "lambda0": rendezvous.angular_velocity,
+    }
+
+
+def _take(args: dict[str, np.ndarray], mask: np.ndarray, batch: int | None) -> dict:
+    """The cases ``mask`` of a batch's arguments (a broadcast argument as it is)."""
+    out = {}
+    for name, a in args.items():
+        a = np.asarray(a)
+        batched = (
+            batch is not None
+            and a.ndim >= 1
+            and a.shape[0] == batch
+            and (a.ndim == _PER_CASE_NDIM.get(name, 1) + 1)
+        )
+        out[name] = a[mask] if batched else a
+    return out
+
+
+_PER_CASE_NDIM = {"M": 0, "m": 0, "I": 2, "i": 2, "C": 2, "restitution": 0, "friction": 0}

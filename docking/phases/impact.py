@@ -1,0 +1,188 @@
+"""The physical first contact (``model="impact"``): Stronge's energetic
+restitution with Coulomb friction, for arbitrary 3-D bodies.
+
+The pieces, each derived or integrated once:
+
+- ``impact_collision`` (generated, derive/impact.py): the collision matrix K
+  and the approach velocity u^- of the contact points, from the bodies;
+- :func:`docking.phases.impact_integration.impulse_function`: the impulse Pi
+  on m by integration in normal-impulse space (slip, stick, renewed slip);
+- ``impact_response`` (generated): both vehicles' states, the loads on M and
+  the energy after an impulse Pi;
+- the closed forms ``contact_impact_frictionless`` (mu = 0) and
+  ``contact_impact_sticking`` (mu = inf, or a contact that sticks from the
+  start), generated.
+
+:func:`contact_function` composes the first three into one CasADi function,
+``contact_impact``, with the ports of the other contact models' closed forms
+plus ``normal``, ``restitution`` and ``friction``; the engine calls it in its
+graph, so the impact is differentiable and batched like the other models.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from docking.engine import compiled as _compiled
+from docking.engine import loader as _loader
+from docking.engine.core import FLAGS
+from docking.phases import impact_integration as ii
+
+#: The inputs the impact shares with the generated impact functions, in order.
+COMMON = (
+    "M",
+    "I",
+    "U0",
+    "Lambda0",
+    "m",
+    "i",
+    "C",
+    "u0",
+    "lambda0",
+    "main_point",
+    "rendezvous_point",
+)
+#: The outputs of every impact path, in order (``contact_impact`` adds ``mode_codes``).
+OUTPUTS = (
+    "V0",
+    "v0",
+    "Omega0",
+    "omega0",
+    "impulse",
+    "torque",
+    "energy_loss",
+    "H0c",
+    "normal_impulse",
+    "friction_impulse",
+    "separation_velocity",
+    "relative_velocity",
+    "relative_angular_velocity",
+    "energy_loss_friction",
+)
+CLOSED_FORMS = {
+    "frictionless": "contact_impact_frictionless",
+    "sticking": "contact_impact_sticking",
+}
+
+
+def mode_names(codes) -> tuple[str, ...]:
+    """The mode sequence of one case from its ``mode_codes`` (zeros dropped)."""
+    return tuple(
+        ii.MODE_NAMES[int(c)] for c in np.asarray(codes).ravel() if int(c) in ii.MODE_NAMES
+    )
+
+
+@functools.cache
+def contact_function() -> ca.Function:
+    """``contact_impact``: the common inputs, ``normal`` (3, normalised here),
+    ``restitution`` e and ``friction`` mu (finite, >= 0) -> :data:`OUTPUTS`
+    and ``mode_codes`` (3; 1 slip, 2 stick, 3 slip in a new direction, 0 none;
+    not differentiable).  Matrices are row-major 9-vectors, as in the
+    generated functions."""
+    collision = _loader.load("impact_collision").function
+    response = _loader.load("impact_response").function
+    args = {
+        name: ca.MX.sym(name, collision.sparsity_in(k))
+        for k, name in enumerate(collision.name_in())
+    }
+    normal = ca.MX.sym("normal", 3)
+    e = ca.MX.sym("restitution")
+    mu = ca.MX.sym("friction")
+    col = collision.call(args)
+    n = normal / ca.norm_2(normal)
+    K = _loader_matrix(col["K"])
+    imp = ii.impulse_function().call({"K": K, "u_minus": col["u_minus"], "n": n, "e": e, "mu": mu})
+    Pi = imp["Pi"]
+    res = response.call({**args, "Pi": Pi})
+    Pn = ca.dot(Pi, n)
+    outs = {name: res[name] for name in OUTPUTS if name in res}
+    # an impact that does not end (a jam) has no impulse: NaN, refused by the callers
+    outs["normal_impulse"] = ca.if_else(imp["stuck"] > 0, float("nan"), Pn)
+    outs["friction_impulse"] = -(Pi - Pn * n)
+    # The loss less the normal impulse's share (1 - e^2)|W_c|: the two parts then
+    # add up to the loss exactly (the integrated friction work, imp["Ef"], agrees
+    # to the integration's tolerance).
+    outs["energy_loss_friction"] = res["energy_loss"] + (1 - e * e) * imp["Wc"]
+    outs["mode_codes"] = imp["modes"]
+    names = [*OUTPUTS, "mode_codes"]
+    inputs = [*args.values(), normal, e, mu]
+    return ca.Function(
+        "contact_impact",
+        inputs,
+        [outs[k] for k in names],
+        [*args, "normal", "restitution", "friction"],
+        names,
+    )
+
+
+def _loader_matrix(flat: ca.MX) -> ca.MX:
+    """A generated 3x3 output (a row-major 9-vector, or already 3x3) as 3x3."""
+    if flat.shape == (3, 3):
+        return flat
+    return ca.reshape(flat, 3, 3).T
+
+
+@functools.cache
+def _key() -> str:
+    """What the compiled ``contact_impact`` is built from: the generated
+    functions and this module and the integration's sources."""
+    h = hashlib.sha256(repr(sorted(_loader.manifest()["files"].items())).encode())
+    for path in (__file__, ii.__file__):
+        h.update(Path(path).read_bytes())
+    return h.hexdigest()
+
+
+def runner(compiled: bool = True) -> ca.Function:
+    """``contact_impact`` as it runs: compiled to C once per machine when a
+    compiler works (the frictional integration is a few hundred steps per
+    case: about 100x faster compiled), else the CasADi virtual machine."""
+    if compiled:
+        fn, ok = _compiled.compile_keyed(
+            "contact_impact", [_key()], contact_function, flags=FLAGS, build=False
+        )
+        if not ok:
+            print(
+                "docking: compiling the frictional impact to C (once per machine, about 10 s)...",
+                file=sys.stderr,
+                flush=True,
+            )
+            fn, ok = _compiled.compile_keyed(
+                "contact_impact", [_key()], contact_function, flags=FLAGS
+            )
+        if ok:
+            return fn
+    return contact_function()
+
+
+@functools.lru_cache(maxsize=32)
+def _mapped(fn: ca.Function, n: int) -> ca.Function:
+    return fn.map(n, "serial")
+
+
+def general(
+    args: dict[str, np.ndarray], batch: int | None, compiled: bool = True
+) -> dict[str, np.ndarray]:
+    """:func:`contact_function` on validated arrays (``args`` by port name,
+    each ``(batch, *shape)`` or one case): the frictional path of
+    :func:`docking.phases.contact.contact`."""
+    fn = runner(compiled)
+    n = 1 if batch is None else batch
+    cols = []
+    for k, name in enumerate(fn.name_in()):
+        size = fn.sparsity_in(k).numel()
+        a = np.asarray(args[name], dtype=float).reshape(-1, size)
+        cols.append(np.broadcast_to(a, (n, size)).T)
+    res = _mapped(fn, n).call([ca.DM(c) for c in cols])
+    out = {}
+    for k, name in enumerate(fn.name_out()):
+        arr = np.asarray(res[k]).T  # (n, size)
+        shape = fn.sparsity_out(k).shape
+        logical = () if shape == (1, 1) else (shape[0],)
+        out[name] = arr.reshape((n, *logical)) if batch is not None else arr.reshape(logical)
+    return out
