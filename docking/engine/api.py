@@ -6,7 +6,10 @@ engine builds one ``casadi.Function`` ``docking_engine(p) -> outputs``:
 
 1. contact, Eqs. (1)-(10) (generated ``contact_prescribed`` or
    ``contact_torque_free``), with q̇_c = ṡ(0+) and ν0 = ν(0+) from the
-   prescribed motion when there is a maneuver;
+   prescribed motion when there is a maneuver; or an ``impact`` (the runtime
+   ``contact_impact`` of :mod:`docking.phases.impact`: restitution and
+   friction), computed first, whose q̇_c and ν0 start the ``from-contact``
+   profiles of a maneuver after it;
 2. V^c_0 by Eq. (12) (generated ``cmc_velocity``), then the maneuver,
    Eqs. (11)-(22): a ``casadi.integrator`` node inside the same graph
    (:mod:`docking.phases.maneuver`), its states mapped to the sampled outputs;
@@ -66,9 +69,18 @@ from docking.engine.build import (
 from docking.engine.core import (
     CONTACT_FUNCTIONS,
     FLAGS,
+    IMPACT_INPUTS,
+    IMPACT_OUTPUTS,
+    IMPACT_STARTS,
+    MODE_NAMES,
+    NOT_DIFFERENTIABLE,
+    RUNTIME_CONTACTS,
     SCENARIO_KEYS,
     Slot,
     Structure,
+    check_chain,
+    contact_generated,
+    contact_ports,
     layout,
     pack,
     pack_values,
@@ -114,7 +126,8 @@ def _describe_output(st: Structure, name: str) -> tuple[str, str]:
     phase, key = name.split("_", 1)
     if phase == "maneuver":
         return _MANEUVER_DESCRIPTIONS[key]
-    port = _loader.ports(CONTACT_FUNCTIONS[st.model] if phase == "contact" else "latch").port(key)
+    gen = contact_ports(st.model) if phase == "contact" else _loader.ports("latch")
+    port = gen.port(key)
     return port.description, port.unit
 
 
@@ -186,6 +199,15 @@ __all__ = [
     "unpack",
     "CLOSED_FORM_BLOCK",
     "CONTACT_FUNCTIONS",
+    "IMPACT_INPUTS",
+    "IMPACT_OUTPUTS",
+    "IMPACT_STARTS",
+    "MODE_NAMES",
+    "NOT_DIFFERENTIABLE",
+    "RUNTIME_CONTACTS",
+    "check_chain",
+    "contact_generated",
+    "contact_ports",
     "closed_form",
     "closed_form_checked",
     "document_tables",

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib
 import os
 import sys
 from collections.abc import Sequence
@@ -25,7 +26,14 @@ import numpy as np
 
 from docking.engine import compiled as cc
 from docking.engine import loader as _loader
-from docking.engine.core import CONTACT_FUNCTIONS, FLAGS, Structure, layout
+from docking.engine.core import (
+    FLAGS,
+    IMPACT_STARTS,
+    Structure,
+    contact_generated,
+    contact_ports,
+    layout,
+)
 from docking.phases import forces as fz
 from docking.phases import maneuver as mv
 from docking.phases import profiles as pf
@@ -98,15 +106,23 @@ def graph(
     L = layout(st)
     p = ca.MX.sym("p", L[-1].stop)
     x = {s.name: p[s.start : s.stop] for s in L}
-    cgen = _loader.load(CONTACT_FUNCTIONS[st.model])
+    cgen = contact_generated(st.model)
     outs: dict[str, ca.MX] = {}
+    impact = st.model == "impact"
+    if impact:
+        # the impact depends on the states before it alone; a maneuver after it
+        # starts from its state (from-contact profiles: core.check_chain)
+        c = cgen.function.call({name: x[name] for name, _, _ in cgen.inputs})
+        if st.maneuver:
+            x.update(zip(IMPACT_STARTS, _start_parameters(c), strict=True))
     if st.maneuver:
         motion_fn = pf.profile_function(st.translation, st.rotation)
         pm = ca.vertcat(*[x[name] for name, *_ in pf.parameters(st.translation, st.rotation)])
         mo0 = motion_fn.call({"t": 0.0, "p": pm, "c": ca.MX(0, 1)})
         x["qdot_c"] = mo0["sdot"]
         x["nu0"] = mo0["nu"]
-    c = cgen.function.call({name: x[name] for name, _, _ in cgen.inputs})
+    if not impact:
+        c = cgen.function.call({name: x[name] for name, _, _ in cgen.inputs})
     for name, _, _ in cgen.outputs:
         outs[f"contact_{name}"] = c[name]
     if st.maneuver:
@@ -187,6 +203,17 @@ def graph(
     return ca.Function("docking_engine", [p], list(outs.values()), ["p"], list(outs))
 
 
+def _start_parameters(c: dict[str, ca.MX]) -> tuple[ca.MX, ca.MX, ca.MX]:
+    """(start_velocity, start_axis, start_rate) of the from-contact profiles
+    from an impact's outputs: q̇_c = ``relative_velocity`` and ν0 =
+    ``relative_angular_velocity`` as :func:`docking.phases.profiles.motion`
+    takes them (axis ν0/|ν0|, or e_z at rest)."""
+    nu0 = c["relative_angular_velocity"]
+    rate = _norm(nu0)
+    axis = ca.if_else(rate > 0, nu0 / ca.if_else(rate > 0, rate, 1), ca.DM([0.0, 0.0, 1.0]))
+    return c["relative_velocity"], axis, rate
+
+
 def profile_motion(st: Structure) -> pf.Motion:
     """The maneuver's motion of a structure, without numbers: a profile
     motion is fixed by its key, and its parameters travel in p."""
@@ -260,7 +287,7 @@ def split(st: Structure) -> Split:
 def output_names(st: Structure) -> tuple[str, ...]:
     """Names of the engine function's outputs, in order (from the generated
     ports, without building the graph; :func:`graph` checks it builds them so)."""
-    names = [f"contact_{n}" for n, _, _ in _loader.ports(CONTACT_FUNCTIONS[st.model]).outputs]
+    names = [f"contact_{n}" for n, _, _ in contact_ports(st.model).outputs]
     if st.maneuver:
         names += [f"maneuver_{k}" for k in SAMPLED]
         names += ["maneuver_Omega_T", "maneuver_VC_T", "maneuver_rotation_vector_T"]
@@ -277,7 +304,12 @@ def sources_digest(extra: tuple[str, ...] = ()) -> str:
     h = hashlib.sha256()
     h.update(repr(sorted(_loader.manifest()["files"].items())).encode())
     for name in (*ENGINE_SOURCES, *extra):
-        h.update(Path(sys.modules[name].__file__).read_bytes())
+        mod = sys.modules.get(name) or importlib.import_module(name)
+        h.update(Path(mod.__file__).read_bytes())
+    # the runtime impact contact and the modules it is built from (impact*.py)
+    for path in sorted(Path(pf.__file__).parent.glob("impact*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 

@@ -28,8 +28,62 @@ from docking.model.validate import InputError
 from docking.phases import forces as fz
 from docking.phases import profiles as pf
 
-#: Contact model -> generated function.
-CONTACT_FUNCTIONS = {"prescribed": "contact_prescribed", "torque-free": "contact_torque_free"}
+#: Contact model -> its contact function: a generated closed form
+#: (``generated/casadi``), or for ``impact`` the runtime function
+#: :func:`docking.phases.impact.contact_function` (``contact_impact``), given
+#: the same interface by :func:`contact_ports` and :func:`contact_generated`.
+CONTACT_FUNCTIONS = {
+    "prescribed": "contact_prescribed",
+    "torque-free": "contact_torque_free",
+    "impact": "contact_impact",
+}
+
+#: Contact models whose function is built at run time, not generated.
+RUNTIME_CONTACTS = frozenset({"impact"})
+
+# fmt: off
+#: The impact model's own input ports, after the common ones (those of
+#: ``contact_torque_free`` without q̇_c): (name, shape, description, unit, frame).
+IMPACT_INPUTS: tuple[tuple[str, tuple[int, int], str, str, str], ...] = (
+    ("normal", (3, 1), "contact normal n from M into m (normalised: the radial part of a "
+     "perturbation has no effect)", "1", "main axes at contact"),
+    ("restitution", (1, 1), "Stronge's energetic coefficient of restitution e, in [0, 1]",
+     "1", ""),
+    ("friction", (1, 1), "Coulomb friction coefficient mu >= 0 (finite)", "1", ""),
+)
+
+_MAIN = "main axes at contact"
+#: The impact model's output ports, in the order of ``contact_impact``.
+IMPACT_OUTPUTS: tuple[tuple[str, tuple[int, int], str, str, str], ...] = (
+    ("V0", (3, 1), "velocity of M after the impact", "m/s", _MAIN),
+    ("v0", (3, 1), "velocity of m after the impact", "m/s", _MAIN),
+    ("Omega0", (3, 1), "angular velocity of M after the impact", "rad/s", _MAIN),
+    ("omega0", (3, 1), "angular velocity of m after the impact", "rad/s", _MAIN),
+    ("impulse", (3, 1), "impact impulse on M (-Pi)", "N s", _MAIN),
+    ("torque", (3, 1), "concentrated torque impulse on M (zero: a point impact)", "N m s", _MAIN),
+    ("energy_loss", (1, 1), "kinetic energy before minus after the impact", "J", ""),
+    ("H0c", (3, 1), "system angular momentum about the CMC", "kg m^2/s", _MAIN),
+    ("normal_impulse", (1, 1), "P_n = Pi . n >= 0, the normal impulse", "N s", ""),
+    ("friction_impulse", (3, 1), "tangential part of the impulse on M, -(Pi - P_n n)", "N s",
+     _MAIN),
+    ("separation_velocity", (3, 1), "u+, velocity of C_m relative to C_M after the impact",
+     "m/s", _MAIN),
+    ("relative_velocity", (3, 1), "qdot_c after the impact (= u+): a from-contact "
+     "translation's start", "m/s", _MAIN),
+    ("relative_angular_velocity", (3, 1), "nu0 = omega0 - Omega0 after the impact: a "
+     "from-contact rotation's start", "rad/s", _MAIN),
+    ("energy_loss_friction", (1, 1), "work lost to friction, mu int |u_t| dP_n", "J", ""),
+    ("mode_codes", (3, 1), "the mode sequence: 0 none, 1 slip, 2 stick, 3 reversal (not "
+     "differentiable)", "1", ""),
+)
+# fmt: on
+
+#: Impact outputs that are codes, not numbers: no derivative.
+NOT_DIFFERENTIABLE = frozenset({"mode_codes"})
+#: mode code -> the name in ``ContactResult.modes``.
+MODE_NAMES = {1: "slip", 2: "stick", 3: "reversal"}
+#: Motion parameters that an impact sets (the from-contact start), so not in p.
+IMPACT_STARTS = ("start_velocity", "start_axis", "start_rate")
 
 #: C compiler flags of the compiled engine (part of its cache key): no fast-math
 #: and no FMA contraction, so the compiled numbers are the VM's IEEE numbers;
@@ -48,7 +102,7 @@ class Structure:
     ``samples``, ``rtol`` and ``method`` then do not matter (0, 0.0, "").
     """
 
-    model: Literal["prescribed", "torque-free"]
+    model: Literal["prescribed", "torque-free", "impact"]
     translation: str | None = None
     rotation: str | None = None
     n_forces: int = 0
@@ -87,11 +141,75 @@ class Slot:
         return self.start + self.size
 
 
+def _impact_common_ports() -> tuple[_loader.Port, ...]:
+    # the common inputs are those of the torque-free closed form, without q̇_c
+    return tuple(p for p in _loader.ports("contact_torque_free").in_ports if p.name != "qdot_c")
+
+
+@functools.cache
+def contact_ports(model: str) -> _loader.Generated:
+    """The port metadata of a contact model's function (``function`` None),
+    as :func:`docking.engine.loader.ports` gives a generated one's."""
+    if model not in RUNTIME_CONTACTS:
+        return _loader.ports(CONTACT_FUNCTIONS[model])
+    ins = (*_impact_common_ports(), *(_loader.Port(*row) for row in IMPACT_INPUTS))
+    return _loader.Generated(None, ins, tuple(_loader.Port(*row) for row in IMPACT_OUTPUTS))
+
+
+@functools.cache
+def contact_generated(model: str) -> _loader.Generated:
+    """A contact model's function with its ports, as
+    :func:`docking.engine.loader.load` gives a generated one: for ``impact`` the
+    runtime :func:`docking.phases.impact.contact_function`, checked against
+    :data:`IMPACT_INPUTS`/:data:`IMPACT_OUTPUTS` (names and sizes)."""
+    if model not in RUNTIME_CONTACTS:
+        return _loader.load(CONTACT_FUNCTIONS[model])
+    from docking.phases import impact  # local: it may build on the engine's modules
+
+    fn = impact.contact_function()
+    ports = contact_ports(model)
+    for kind, names, have, size in (
+        ("inputs", [q.name for q in ports.in_ports], fn.name_in(), fn.numel_in),
+        ("outputs", [q.name for q in ports.out_ports], fn.name_out(), fn.numel_out),
+    ):
+        if list(have) != names:
+            raise AssertionError(f"{fn.name()}: {kind} {list(have)} != the engine's {names}")
+        rows = ports.in_ports if kind == "inputs" else ports.out_ports
+        for k, q in enumerate(rows):
+            if size(k) != q.shape[0] * q.shape[1]:
+                raise AssertionError(f"{fn.name()}: {q.name} has {size(k)} entries, not {q.shape}")
+    return _loader.Generated(fn, ports.in_ports, ports.out_ports)
+
+
+def check_chain(model: str, translation, rotation) -> None:
+    """After an ``impact`` the maneuver must start from the impact's state:
+    only ``from-contact`` profiles take q̇_c and ν0 from it (InputError naming
+    the profile otherwise)."""
+    if model != "impact" or translation is None:
+        return
+    for key, kind in (("maneuver.translation", translation), ("maneuver.rotation", rotation)):
+        if not (isinstance(kind, str) and kind == pf.FROM_CONTACT):
+            raise InputError(
+                key,
+                f"after an impact contact the maneuver starts from the impact's state: only "
+                f"'{pf.FROM_CONTACT}' starts from its qdot_c and nu0, got {kind!r}",
+            )
+
+
+def _finite_friction(scenario) -> bool:
+    mu = getattr(scenario.contact, "friction", 0.0)
+    return mu is not None and math.isfinite(float(mu))
+
+
 def supports(scenario) -> bool:
     """Whether a :class:`~docking.Scenario` runs through the engine: a maneuver
     given by built-in or Bezier profiles and :class:`~docking.phases.forces.ControlForce` lists
     (user functions of time, force laws and the (q, ν) form use
-    :func:`docking.phases.maneuver.integrate`)."""
+    :func:`docking.phases.maneuver.integrate`).  An ``impact`` contact needs a
+    finite friction coefficient (μ = inf, a rough contact, is solved by
+    :func:`docking.contact` outside the engine)."""
+    if scenario.contact.model == "impact" and not _finite_friction(scenario):
+        return False  # mu = inf (rough): the sticking closed form, outside the engine
     mvs = scenario.maneuver
     if mvs is None:
         return True
@@ -112,13 +230,21 @@ def structure(scenario) -> Structure:
             "(not user functions of time, a force law or q(t), nu(t))",
         )
     model = scenario.contact.model
+    if model == "impact" and not _finite_friction(scenario):
+        raise InputError(
+            "contact.friction",
+            "the engine needs a finite friction coefficient (mu = inf, a rough contact, is "
+            "the sticking closed form of docking.contact)",
+        )
     mvs = scenario.maneuver
     if mvs is None:
         return Structure(model)
+    translation, rotation = pf.profile_kind(mvs.translation), pf.profile_kind(mvs.rotation)
+    check_chain(model, translation, rotation)
     return Structure(
         model,
-        pf.profile_kind(mvs.translation),
-        pf.profile_kind(mvs.rotation),
+        translation,
+        rotation,
         len(mvs.forces),
         int(mvs.samples),
         float(mvs.rtol),
@@ -132,7 +258,8 @@ def layout(st: Structure) -> tuple[Slot, ...]:
     """Every slot of p, in order, with its unit (see ``docs/engine.md``).
 
     The contact ports of the generated closed form come first (without q̇_c
-    and ν0 when a maneuver prescribes them), then g (a port of
+    and ν0 when a maneuver prescribes them; for ``impact`` the common ports and
+    normal, restitution, friction, never q̇_c or ν0), then g (a port of
     ``maneuver_rates``), the motion parameters of :func:`docking.phases.profiles.parameters`
     (:data:`~docking.phases.profiles.PARAMETERS`, then a Bezier profile's interior control
     points) not already present, each force's :data:`docking.phases.forces.PARAMETERS`, and
@@ -153,13 +280,15 @@ def layout(st: Structure) -> tuple[Slot, ...]:
             SCENARIO_KEYS.get(port.name),
         )
 
+    check_chain(st.model, st.translation, st.rotation)
     implied = {"qdot_c", "nu0"} if st.maneuver else set()
-    for port in _loader.ports(CONTACT_FUNCTIONS[st.model]).in_ports:
+    for port in contact_ports(st.model).in_ports:
         if port.name not in implied:
             add_port(port)
     if st.maneuver:
         add_port(_loader.ports("maneuver_rates").port("g"))
-        have = {s.name for s in slots}
+        # an impact sets the from-contact start (q̇_c, ν0): not parameters
+        have = {s.name for s in slots} | (set(IMPACT_STARTS) if st.model == "impact" else set())
         for name, size, unit, desc in pf.parameters(st.translation, st.rotation):
             if name not in have:
                 add(name, () if size == 1 else (size,), unit, desc, SCENARIO_KEYS.get(name))
@@ -180,6 +309,26 @@ def size(st: Structure) -> int:
 def _motion_values(scenario, st: Structure) -> dict[str, np.ndarray]:
     params = scenario.motion().params
     return {name: params[a:b] for name, a, b in _motion_spans(st.translation, st.rotation)}
+
+
+def _impact_motion_values(scenario, st: Structure) -> dict[str, np.ndarray]:
+    """The motion parameters after an impact: the profiles' geometry (the
+    from-contact start, :data:`IMPACT_STARTS`, is the impact's, computed in
+    the graph; placeholders here, not in p)."""
+    sc, mvs, la = scenario, scenario.maneuver, scenario.latch
+    mo = pf.motion(
+        duration=mvs.duration,
+        rendezvous_point=sc.contact.rendezvous_point,
+        main_point=sc.contact.main_point,
+        attitude=sc.rendezvous.attitude,
+        translation=mvs.translation,
+        rotation=mvs.rotation,
+        port_position=None if la is None else la.port_position,
+        relative_attitude=None if la is None else la.relative_attitude,
+        start_velocity=np.zeros(3),
+        start_angular_velocity=np.zeros(3),
+    )
+    return {name: mo.params[a:b] for name, a, b in _motion_spans(st.translation, st.rotation)}
 
 
 @functools.lru_cache(maxsize=64)
@@ -214,15 +363,20 @@ def pack(scenario, st: Structure | None = None) -> np.ndarray:
         "main_point": sc.contact.main_point,
         "rendezvous_point": sc.contact.rendezvous_point,
     }
+    impact = st.model == "impact"
+    if impact:
+        ct = sc.contact
+        for name in ("normal", "restitution", "friction"):
+            vals[name] = getattr(ct, name)
     if st.maneuver:
-        vals.update(_motion_values(sc, st))
+        vals.update(_impact_motion_values(sc, st) if impact else _motion_values(sc, st))
         vals["g"] = sc.maneuver.gravity
         for k, f in enumerate(sc.maneuver.forces):
             for name, _, _, _ in fz.PARAMETERS:
                 vals[f"force[{k}].{name}"] = getattr(f, name)
         if st.latch:
             vals["latch_point"] = sc.latch.main_point
-    else:
+    elif not impact:
         vals["qdot_c"] = sc.contact.relative_velocity
         if st.model == "prescribed":
             nu0 = sc.contact.relative_angular_velocity

@@ -31,7 +31,15 @@ from docking.engine.build import (
     profile_motion,
     split,
 )
-from docking.engine.core import FLAGS, Structure, layout, pack, slot_map, structure
+from docking.engine.core import (
+    FLAGS,
+    MODE_NAMES,
+    Structure,
+    layout,
+    pack,
+    slot_map,
+    structure,
+)
 from docking.model.results import ContactResult, LatchResult
 from docking.model.validate import InputError, check_finite, extreme_inputs
 from docking.phases import maneuver as mv
@@ -255,7 +263,7 @@ def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
     """(ContactResult, ManeuverResult | None, LatchResult | None) of one case."""
 
     d = unpack(st, outputs, p)
-    c = ContactResult(**d["contact"])
+    c = contact_result(st, d["contact"], p)
     if not st.maneuver:
         return c, None, None
     m = d["maneuver"]
@@ -265,6 +273,23 @@ def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
         la = d["latch"]
         lat = LatchResult(**{k: la[k] for k in _field_names(LatchResult)})
     return c, man, lat
+
+
+def contact_result(st: Structure, values: Mapping[str, np.ndarray], p: np.ndarray):
+    """The :class:`ContactResult` of one case's contact outputs (names without
+    ``contact_``).  An impact's ``mode_codes`` become ``modes`` (the names of
+    :data:`~docking.engine.core.MODE_NAMES`, in order) and ``separating`` is
+    u+ . n > 0 (n the normalised ``normal`` of p); fields ContactResult does
+    not have are left out."""
+    d = dict(values)
+    if st.model == "impact":
+        codes = np.asarray(d.pop("mode_codes")).reshape(-1)
+        d["modes"] = tuple(MODE_NAMES[int(k)] for k in codes if int(k) in MODE_NAMES)
+        sl = slot_map(st)["normal"]
+        n = np.asarray(p, dtype=float).reshape(-1)[sl.start : sl.stop]
+        d["separating"] = bool(float(np.asarray(d["separation_velocity"]) @ n) > 0.0)
+    names = _field_names(ContactResult)
+    return ContactResult(**{k: val for k, val in d.items() if k in names})
 
 
 @functools.cache
@@ -425,7 +450,7 @@ def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
     d: dict[str, dict] = {"contact": {}, "maneuver": {}, "latch": {}}
     for phase, key, a, b, shape in plan.fields:
         d[phase][key] = flat[a:b].reshape(shape)
-    c = ContactResult(**d["contact"])
+    c = contact_result(st, d["contact"], p)
     if not st.maneuver:
         return c, None, None
     m = d["maneuver"]

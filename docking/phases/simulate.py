@@ -1,7 +1,10 @@
 """The whole docking: contact -> maneuver -> latch (:func:`simulate`).
 
 1. Contact (impulsive, Eqs. 1-10), with the prescriptions implied by the
-   maneuver at t = 0+ (q̇_c = ṡ(0+), ν0 = ν(0+)).
+   maneuver at t = 0+ (q̇_c = ṡ(0+), ν0 = ν(0+)); or an ``impact`` (restitution
+   and friction), decided by the states before it, whose q̇_c and ν0 start the
+   ``from-contact`` profiles of the maneuver (the only profiles allowed after
+   it).  Without [maneuver] the impact is reported alone.
 2. Maneuver (Eqs. 11-22), integrated from Ω0 and V^c_0 (Eq. 12).
 3. Latch (impulsive, Eqs. 23-33) at T, from the prescribed q_T, q̇'_T, ν_T,
    C_T and the integrated Ω_T, V^c_T, all in main axes at T.
@@ -88,7 +91,12 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
         rotation_vector θ [rad] relative to the main axes at contact) and
         ``latch`` (a LatchResult: OmegaC_T [rad/s], V_T, U_T [m/s], impulse I_L
         [N s] and torque τ_L [N m s] on M, energy_loss [J]; main axes at T),
-        each None when the scenario has no such phase.  ``to_dict()`` adds the
+        each None when the scenario has no such phase.  For an ``impact``
+        contact, ``contact`` also has normal_impulse [N s], friction_impulse
+        [N s] (on M), separation_velocity u+, relative_velocity q̇_c [m/s],
+        relative_angular_velocity ν0 [rad/s], energy_loss_friction [J], modes
+        and separating; a maneuver after it starts from q̇_c and ν0, and
+        without [maneuver] the impact is the whole result.  ``to_dict()`` adds the
         loads in port axes about the interface point, ``peaks``, ``limits`` and
         ``meta`` (:mod:`docking.io.report`; key by key in ``docs/json-output.md``).
         Loads act **on M**; on m they are the negatives.

@@ -59,6 +59,30 @@ handled here, all to first order exactly:
 
 Units are SI, frames those of the output (contact results in main axes at
 contact, latch results and M's final state in main axes at T).
+
+The ``impact`` contact (:mod:`docking.phases.impact`, in the engine as the
+runtime ``contact_impact``) adds the inputs ``contact.normal``,
+``contact.restitution`` and ``contact.friction``, and the outputs
+``contact.normal_impulse``, ``contact.friction_impulse``,
+``contact.separation_velocity``, ``contact.relative_velocity``,
+``contact.relative_angular_velocity`` and ``contact.energy_loss_friction``
+(:data:`IMPACT_OUTPUTS`) to the usual contact outputs; with a maneuver the
+from-contact profiles start from the impact's q̇_c and ν0, so every later
+output depends on e, μ and n too.  There ``contact.relative_velocity`` and
+``contact.relative_angular_velocity`` are outputs, not inputs.  The normal is
+normalised by the model: its derivative is with respect to the vector as
+given, and the radial direction (dn parallel to n) has none.
+
+A change of mode is a kink.  The impact's outputs are continuous in the
+inputs, but the sequence of slip, stick and reversal (``modes``, and
+``separating``: no derivative) is piecewise constant, and the derivative jumps
+where it changes (a slip that stops just as the impact ends, |B⁻¹a| crossing
+μ between stick and reversal, ...).  The derivative returned is that of the
+mode sequence that holds at the point: the exact derivative of the smooth
+branch the nominal impact lies on.  At a switch it is the one-sided
+derivative of that branch, and a finite difference across the switch mixes
+the two; so is it at the ends of the ranges (μ = 0, e = 0 or 1).  A
+linearisation (LinCov) holds as long as the dispersion stays on one branch.
 """
 
 from __future__ import annotations
@@ -113,6 +137,12 @@ def _outputs() -> dict[str, Output]:
         out[f"contact.{name}"] = Output(
             f"contact.{name}", f"contact_{name}", sh, port.unit, port.description
         )
+    for port in engine.contact_ports("impact").out_ports:
+        key = f"contact.{port.name}"
+        if key in out or port.name in engine.NOT_DIFFERENTIABLE:
+            continue
+        sh = () if port.shape == (1, 1) else (port.shape[0],)
+        out[key] = Output(key, f"contact_{port.name}", sh, port.unit, port.description)
     latch = _loader.ports("latch")
     for name in LATCH_KEYS:
         port = latch.port(name)
@@ -151,8 +181,19 @@ _MAXIMA = (
 )
 
 
+#: Contact outputs of the ``impact`` model alone (not of the other models).
+IMPACT_OUTPUTS: tuple[str, ...] = tuple(
+    f"contact.{port.name}"
+    for port in engine.contact_ports("impact").out_ports
+    if port.name not in engine.NOT_DIFFERENTIABLE
+    and port.name not in {q.name for q in _loader.ports("contact_prescribed").out_ports}
+)
+#: Inputs of the ``impact`` model alone.
+IMPACT_INPUTS: tuple[str, ...] = ("contact.normal", "contact.restitution", "contact.friction")
+
+
 def output_keys(scenario=None) -> tuple[str, ...]:
-    """The differentiable outputs (of ``scenario``'s phases when given)."""
+    """The differentiable outputs (of ``scenario``'s phases and contact model when given)."""
     keys = tuple(_outputs())
     if scenario is None:
         return keys
@@ -162,7 +203,10 @@ def output_keys(scenario=None) -> tuple[str, ...]:
         phases.add("maneuver")
         if sc.latch is not None:
             phases.add("latch")
-    return tuple(k for k in keys if k.split(".")[0] in phases)
+    impact = sc.contact.model == "impact"
+    return tuple(
+        k for k in keys if k.split(".")[0] in phases and (impact or k not in IMPACT_OUTPUTS)
+    )
 
 
 def resolve_output(key: str, sc: Scenario) -> Output:
@@ -175,7 +219,11 @@ def resolve_output(key: str, sc: Scenario) -> Output:
             raise InputError(key, "the scenario has no [maneuver]")
         if phase == "latch" and sc.latch is None:
             raise InputError(key, "the scenario has no [latch]")
+        if key in IMPACT_OUTPUTS and sc.contact.model != "impact":
+            raise InputError(key, "an output of contact.model = 'impact' only")
         return o
+    if key == "contact.mode_codes" or key == "contact.modes" or key == "contact.separating":
+        raise InputError(key, "the impact's mode sequence is not differentiable (a kink)")
     section, _, name = key.partition(".")
     if name in _MAXIMA or key in _MAXIMA:
         raise InputError(key, "a maximum over time is not differentiable")
@@ -383,6 +431,15 @@ def _tangent(key: str, sc: Scenario, st: engine.Structure) -> Input:
         raise InputError(key, "the scenario has no [maneuver]")
     if section == "latch" and sc.latch is None:
         raise InputError(key, "the scenario has no [latch]")
+    impact = st.model == "impact"
+    if key in IMPACT_INPUTS and not impact:
+        raise InputError(key, "an input of contact.model = 'impact' only")
+    if impact and key in ("contact.relative_velocity", "contact.relative_angular_velocity"):
+        raise InputError(
+            key,
+            "an output of the impact model, not an input; differentiate with respect to the "
+            "velocities, the geometry, contact.normal, contact.restitution or contact.friction",
+        )
     if key in ("contact.relative_velocity", "contact.relative_angular_velocity"):
         if sc.maneuver is not None:
             raise InputError(
@@ -433,6 +490,8 @@ def as_scenario(scenario: Scenario | str | Path | Mapping) -> Scenario:
     problems = sc.problems()
     if problems:
         raise ScenarioError(problems)
+    if sc.contact.model == "impact":
+        engine.structure(sc)  # a finite friction and from-contact profiles (InputError)
     if not engine.supports(sc):
         raise InputError(
             "maneuver",
