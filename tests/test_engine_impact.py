@@ -340,3 +340,44 @@ def test_input_keys_of_an_impact():
     keys = sn.input_keys(_scenario(True))
     assert set(WRT) <= set(keys)
     assert "contact.relative_velocity" not in keys
+
+
+# ------------------------------------------------------------------ LinCov and the sweep
+@pytest.mark.parametrize("maneuver", [False, True])
+def test_impact_dispersions_lincov_and_sweep(maneuver):
+    from docking.studies import covariance as cv
+    from docking.studies import sweep as sw
+
+    d = _dict(maneuver)
+    d["dispersions"] = {
+        "contact.restitution": {"distribution": "uniform", "low": 0.3, "high": 0.5},
+        "contact.normal": {"distribution": "normal", "sigma": 0.02},
+        "contact.friction": {"distribution": "uniform", "low": 0.25, "high": 0.35},
+    }
+    lc = cv.lincov(d, ["contact.normal_impulse", "contact.energy_loss"], compiled=False)
+    assert lc.sigma["contact.normal_impulse"] > 0
+    labels = set(lc.contributions["contact.energy_loss"])
+    assert {"contact.restitution", "contact.friction", "contact.normal.y"} <= labels
+    res = sw.sweep(d, samples=8, seed=1, workers=1, compiled=False)
+    c = res.columns
+    assert np.all((c["contact.restitution"] >= 0.3) & (c["contact.restitution"] <= 0.5))
+    assert np.all(np.isfinite(c["contact_energy_loss"]))
+    # each case is the engine at its own dispersed inputs
+    st = engine.structure(Scenario.from_dict(_dict(maneuver)))
+    assert st.model == "impact"
+
+
+def test_dispersed_restitution_must_stay_in_range():
+    from docking.studies import dispersions as ds
+
+    sc = _scenario(False)
+    disp = ds.parse({"contact.restitution": {"distribution": "normal", "sigma": 5.0}}, sc)
+    with pytest.raises(InputError, match="contact.restitution"):
+        ds.sample(disp, 0, np.arange(100))
+    d = copy.deepcopy(builtin_dict("paper-example-1"))
+    d.pop("dispersions", None)
+    with pytest.raises(InputError, match="impact"):
+        ds.parse(
+            {"contact.restitution": {"distribution": "normal", "sigma": 0.1}},
+            Scenario.from_dict(d),
+        )

@@ -7,7 +7,11 @@ mean ≈ y(nominal) + J (E[x] - x_nominal) and covariance J Σ Jᵀ, the dispers
 being independent.  Each dispersion is written as a linear map of a few random
 variables with known mean and variance:
 
-- ``normal`` (vectors, scalars): the components, σ²; exact for the linearised model;
+- ``normal`` (vectors, scalars: also an impact's ``contact.normal``,
+  ``contact.restitution`` and ``contact.friction``): the components, σ²; exact
+  for the linearised model (an impact's mode sequence is a kink: the
+  linearisation holds while the dispersion keeps it, see
+  :mod:`docking.studies.sensitivities`);
 - ``uniform``: the components, mean (low + high)/2, variance (high - low)²/12;
 - ``rotation`` of an attitude, C = R C_nominal with R a rotation by an angle
   uniform in [0, max_angle] about a uniform axis: the rotation vector δθ,
@@ -72,7 +76,7 @@ def _vector_variables(d: ds.Dispersion) -> list[Variable]:
 
 def variables(d: ds.Dispersion) -> list[Variable]:
     """The random variables of one dispersion (module docstring)."""
-    if d.kind in ("positive", "vector"):
+    if d.kind in ds.SCALARS or d.kind == "vector":
         return _vector_variables(d)
     rot_var = d.max_angle**2 / 9.0
     if d.kind == "attitude":

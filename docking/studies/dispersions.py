@@ -76,6 +76,9 @@ KEYS: dict[str, str] = {
     "contact.rendezvous_point": "vector",
     "contact.relative_velocity": "vector",
     "contact.relative_angular_velocity": "vector",
+    "contact.normal": "vector",
+    "contact.restitution": "fraction",
+    "contact.friction": "nonnegative",
     "maneuver.duration": "positive",
     "maneuver.gravity": "vector",
     "latch.main_point": "vector",
@@ -83,8 +86,17 @@ KEYS: dict[str, str] = {
     "latch.relative_attitude": "attitude",
 }
 
+#: Kinds of scalar value, and the range every sample must stay in (as the scenario's).
+SCALARS: dict[str, tuple[float, float, str]] = {
+    "positive": (0.0, math.inf, "> 0"),
+    "fraction": (0.0, 1.0, "in [0, 1]"),
+    "nonnegative": (0.0, math.inf, ">= 0"),
+}
+
 _DISTRIBUTIONS = {
     "positive": ("normal", "uniform"),
+    "fraction": ("normal", "uniform"),
+    "nonnegative": ("normal", "uniform"),
     "vector": ("normal", "uniform"),
     "inertia": ("normal", "uniform", "rotation"),
     "attitude": ("rotation",),
@@ -115,7 +127,7 @@ class Dispersion:
 
     def draws(self) -> tuple[int, int]:
         """(normals, uniforms) per sample."""
-        n_comp = 1 if self.kind == "positive" else 3
+        n_comp = 1 if self.kind in SCALARS else 3
         normals, uniforms = 0, 0
         if self.distribution == "normal":
             normals += n_comp
@@ -196,6 +208,12 @@ def _nominal(sc: Scenario, key: str) -> np.ndarray:
             if val is None:
                 raise InputError(field_, f"contact.{name} is not in the scenario")
             return np.array(val, dtype=float)
+        impact = ("normal", "restitution", "friction")
+        if (name in impact) != (ct.model == "impact"):
+            which = "only with" if name in impact else "not with"
+            raise InputError(field_, f"{which} contact.model = 'impact'")
+        if ct.model == "impact" and name == "friction" and not np.isfinite(ct.friction):
+            raise InputError(field_, "a rough contact (friction = inf) cannot be dispersed")
         return np.array(getattr(ct, name), dtype=float)
     if section == "maneuver":
         if mv is None:
@@ -278,7 +296,7 @@ def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | N
     for k in _FIELDS[dist]:
         if k not in spec:
             raise InputError(f"{field_}.{k}", f"missing (required by '{dist}')")
-    n = 1 if kind == "positive" else 3
+    n = 1 if kind in SCALARS else 3
     sigma = low = high = None
     if dist == "normal":
         sigma = _components(spec["sigma"], f"{field_}.sigma", n, nonneg=True)
@@ -425,7 +443,7 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
     field_ = f"dispersions.{d.key}"
     n = index.size
     cols: dict[str, np.ndarray] = {}
-    if d.kind in ("positive", "vector"):
+    if d.kind in SCALARS or d.kind == "vector":
         nom = np.broadcast_to(d.nominal.reshape(-1), (n, d.nominal.size))
         if d.distribution == "normal":
             val = nom + d.sigma * z
@@ -439,6 +457,17 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
                     field_,
                     f"sample {int(index[bad[0]])} gives {float(val[bad[0]])!r} <= 0 (it must "
                     "stay positive): reduce the dispersion",
+                )
+            cols[d.key] = val
+        elif d.kind in SCALARS:
+            low, high, text = SCALARS[d.kind]
+            val = val[:, 0]
+            bad = np.flatnonzero(~((val >= low) & (val <= high)))
+            if bad.size:
+                raise InputError(
+                    field_,
+                    f"sample {int(index[bad[0]])} gives {float(val[bad[0]])!r} (it must stay "
+                    f"{text}): reduce the dispersion",
                 )
             cols[d.key] = val
         else:

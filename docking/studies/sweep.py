@@ -238,7 +238,13 @@ def _values(eng: _Engine, s: ds.Samples, n: int) -> dict[str, np.ndarray]:
             nominal[f"{veh}.{k}"] = getattr(V, k)
     nominal["contact.main_point"] = ct.main_point
     nominal["contact.rendezvous_point"] = ct.rendezvous_point
-    if mvs is None:
+    if ct.model == "impact":  # the impact's own inputs; q̇_c and ν0 are its outputs
+        for k in ("normal", "restitution", "friction"):
+            nominal[f"contact.{k}"] = getattr(ct, k)
+        if mvs is not None:
+            nominal["maneuver.duration"] = mvs.duration
+            nominal["maneuver.gravity"] = mvs.gravity
+    elif mvs is None:
         nominal["contact.relative_velocity"] = ct.relative_velocity
         nominal["contact.relative_angular_velocity"] = (
             ct.relative_angular_velocity
@@ -278,7 +284,10 @@ def _parameters(eng: _Engine, val: dict, n: int) -> np.ndarray:
     """The engine's p for every case of the chunk, (n, size), by slot name."""
     st, sc = eng.structure, eng.scenario
     mvs = sc.maneuver
-    if mvs is not None and eng.dispersions and "from-contact" in (mvs.translation, mvs.rotation):
+    # (after an impact the from-contact start is computed from each case's impact
+    # in the engine: nothing to refuse)
+    from_contact = "from-contact" in (mvs.translation, mvs.rotation) if mvs is not None else False
+    if st.model != "impact" and eng.dispersions and from_contact:
         # The start rates depend on the (dispersed) contact: not in the batch path yet.
         raise InputError(
             "maneuver.rotation" if mvs.rotation == "from-contact" else "maneuver.translation",
