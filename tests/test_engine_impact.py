@@ -362,9 +362,21 @@ def test_impact_dispersions_lincov_and_sweep(maneuver):
     c = res.columns
     assert np.all((c["contact.restitution"] >= 0.3) & (c["contact.restitution"] <= 0.5))
     assert np.all(np.isfinite(c["contact_energy_loss"]))
+    assert set(np.unique(c["contact_separating"])) <= {0.0, 1.0}
+    assert np.all(c["contact_normal_impulse"] > 0)
+    assert np.all(c["contact_friction_impulse"] >= 0)
+    assert "separating:" in sw.summary_table(c, res.outputs)
     # each case is the engine at its own dispersed inputs
     st = engine.structure(Scenario.from_dict(_dict(maneuver)))
     assert st.model == "impact"
+
+
+def test_wilson_interval():
+    from docking.studies import sweep as sw
+
+    lo, hi = sw.wilson(8, 10)
+    assert abs(lo - 0.4901625) < 1e-6 and abs(hi - 0.9433178) < 1e-6
+    assert sw.wilson(0, 20)[0] == 0.0 and sw.wilson(20, 20)[1] == 1.0
 
 
 def test_dispersed_restitution_must_stay_in_range():

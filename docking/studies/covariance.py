@@ -240,6 +240,10 @@ SWEEP_OUTPUTS: dict[str, str | None] = {
     "contact_impulse": "contact.impulse",
     "contact_torque": "contact.torque",
     "contact_energy_loss": "contact.energy_loss",
+    "contact_normal_impulse": "contact.normal_impulse",
+    "contact_friction_impulse": "contact.friction_impulse",
+    "contact_energy_loss_friction": "contact.energy_loss_friction",
+    "contact_separating": None,  # a yes/no: not differentiable
     "theta_T": "maneuver.theta_T",
     "peak_mechanism_force": None,  # a maximum over time: not differentiable
     "peak_mechanism_torque": None,

@@ -219,6 +219,8 @@ def _wanted(st: engine.Structure) -> list[str]:
             wanted.remove("maneuver_control_force")
     if st.latch:
         wanted += _LATCH_OUTPUTS
+    if st.model == "impact":
+        wanted += _IMPACT_OUTPUTS
     return wanted
 
 
@@ -326,6 +328,41 @@ _MANEUVER_OUTPUTS = (
     "maneuver_nu",
 )
 _LATCH_OUTPUTS = ("latch_impulse", "latch_torque", "latch_energy_loss", "latch_OmegaC_T")
+#: Engine outputs of an impact's record columns (:func:`impact_columns`).
+_IMPACT_OUTPUTS = (
+    "contact_normal_impulse",
+    "contact_friction_impulse",
+    "contact_separation_velocity",
+    "contact_energy_loss_friction",
+)
+
+
+def impact_columns(rec: dict, out: Mapping[str, np.ndarray], normal: np.ndarray) -> None:
+    """An impact's record columns: ``contact_normal_impulse`` [N s],
+    ``contact_friction_impulse`` (|.| and components) [N s],
+    ``contact_energy_loss_friction`` [J] and ``contact_separating`` (1.0 where
+    u+ . n > 0, else 0.0), from the engine's outputs and each case's normal
+    (n, 3)."""
+    n = normal.shape[0]
+    rec["contact_normal_impulse"] = out["contact_normal_impulse"].reshape(n)
+    rc.vector_columns(rec, "contact_friction_impulse", out["contact_friction_impulse"])
+    rec["contact_energy_loss_friction"] = out["contact_energy_loss_friction"].reshape(n)
+    sep = np.einsum("ij,ij->i", out["contact_separation_velocity"], normal) > 0
+    rec["contact_separating"] = sep.astype(float)
+
+
+#: z of a two-sided 95 % interval.
+_Z95 = 1.959963984540054
+
+
+def wilson(k: int, n: int, z: float = _Z95) -> tuple[float, float]:
+    """The Wilson score interval of a fraction k/n (95 % by default)."""
+    if n == 0:
+        return (0.0, 1.0)
+    p, z2 = k / n, z * z
+    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
+    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
+    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
 
 
 #: Cases evaluated and reduced to records together in :func:`run_chunk`: the
@@ -382,6 +419,9 @@ def _block_records(eng: _Engine, spec: SweepSpec, P, index, port) -> dict[str, n
     rc.vector_columns(rec, "contact_impulse", c["impulse"])
     rc.vector_columns(rec, "contact_torque", c["torque"])
     rec["contact_energy_loss"] = c["energy_loss"].reshape(n)
+    if st.model == "impact":
+        sl = {s.name: s for s in engine.layout(st)}["normal"]
+        impact_columns(rec, out, P[:, sl.start : sl.stop])
     if not st.maneuver:
         return rec
     S = st.samples
@@ -586,7 +626,10 @@ def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[st
 
 
 def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
-    """Text table: output, p50, p90, p99, p99.87, max."""
+    """Text table: output, p50, p90, p99, p99.87, max; for an impact, the
+    fraction of cases separating with its Wilson 95 % interval."""
+    sep = columns.get("contact_separating")
+    outputs = [o for o in outputs if o != "contact_separating"]
     stats = percentiles(columns, outputs)
     heads = ["output", *(f"p{p:g}" for p in PERCENTILES), "max"]
     rows = [[name, *(f"{v:.6g}" for v in stats[name].values())] for name in outputs]
@@ -605,6 +648,13 @@ def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
                 c.ljust(w) if j == 0 else c.rjust(w)
                 for j, (c, w) in enumerate(zip(r, widths, strict=True))
             )
+        )
+    if sep is not None:
+        k, m = int(np.count_nonzero(np.asarray(sep) > 0)), len(sep)
+        lo, hi = wilson(k, m)
+        lines.append(
+            f"separating: {k}/{m} = {100 * k / m:.4g} % (Wilson 95 %: {100 * lo:.4g}-"
+            f"{100 * hi:.4g} %)"
         )
     return "\n".join(lines)
 
