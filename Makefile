@@ -25,13 +25,16 @@ venv: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest -q
 
-# The built-in scenarios: summaries on stdout, figures in demo-output/.
+# The built-in scenarios: summaries on stdout, figures in demo-output/
+# (impact-bounce is an impact alone: no maneuver, no time histories to draw).
 demo: $(STAMP)
 	@for s in paper-example-1 paper-example-2 idss-3d torque-free-capture; do \
 	  echo "== docking run $$s --plot demo-output"; \
 	  $(VENV)/bin/docking run $$s --plot demo-output || exit $$?; \
 	  echo; \
 	done
+	@echo "== docking run impact-bounce"
+	@$(VENV)/bin/docking run impact-bounce
 
 regenerate-equations: $(STAMP)
 	$(PY) -m derive.emit generated

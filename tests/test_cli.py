@@ -13,7 +13,10 @@ import pytest
 
 from tests.conftest import ROOT
 
-BUILTINS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
+#: The built-ins with a maneuver and a latch (figures, latch loads).
+DOCKINGS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
+#: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone).
+BUILTINS = (*DOCKINGS, "impact-bounce")
 
 
 def docking(*args: str, cwd=None) -> subprocess.CompletedProcess:
@@ -48,13 +51,13 @@ def test_run_example_1_json_latch_impulse_is_M_nu_over_2():
 @pytest.fixture(scope="module")
 def plotted(tmp_path_factory):
     out = {}
-    for name in BUILTINS:
+    for name in DOCKINGS:
         d = tmp_path_factory.mktemp(name)
         out[name] = (docking("run", name, "--plot", str(d)), d)
     return out
 
 
-@pytest.mark.parametrize("name", BUILTINS)
+@pytest.mark.parametrize("name", DOCKINGS)
 def test_run_each_builtin_exits_0_and_writes_readable_figures(plotted, name):
     p, d = plotted[name]
     assert p.returncode == 0, p.stderr
@@ -208,10 +211,15 @@ def _documented_keys() -> dict[str, list[str]]:
     return sections
 
 
+#: The section of docs/json-output.md with the keys only an impact contact adds.
+IMPACT_SECTION = "contact (impact)"
+
+
 def test_json_schema_document_matches_the_output():
     p = docking("run", "paper-example-2", "--json", "-")
     d = json.loads(p.stdout)
     doc = _documented_keys()
+    assert doc.pop(IMPACT_SECTION)
     assert list(doc) == list(d)
     for section, keys in doc.items():
         assert keys == list(d[section]), section

@@ -22,6 +22,7 @@ import independent as ind
 from docking import Vehicle, contact, latch
 from docking.engine import api as engine
 from docking.engine import loader as _loader
+from docking.io import schema
 from docking.io.scenario import Scenario, builtin, builtin_dict
 from docking.model.validate import InputError
 from docking.phases.simulate import simulate
@@ -216,7 +217,7 @@ def test_simulate_and_sweep_give_bit_identical_records(tmp_path):
         want["peak_port_force"] = want["peak_mechanism_force"]
         mine = sw.records(r)  # the sweep's reductions, applied to simulate()'s arrays
         assert set(mine) == set(rec) - {"sample"} - set(spec_inputs)
-        assert set(sw.OUTPUTS) - set(mine) == {"peak_control_force"}
+        assert set(sw.OUTPUTS) - set(mine) == {"peak_control_force", *schema.IMPACT_COLUMNS}
         for name in ("peak_port_moment",):
             assert rec[name][j] == mine[name][0], (name, k)
         for name, x in want.items():

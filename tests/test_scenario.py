@@ -49,6 +49,7 @@ def test_builtins_are_valid_and_described():
         "paper-example-2",
         "idss-3d",
         "torque-free-capture",
+        "impact-bounce",
     }
     for name in builtin_names():
         assert Scenario.validate(builtin_dict(name)) == []

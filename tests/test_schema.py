@@ -78,10 +78,24 @@ def maximal() -> dict:
     return d
 
 
+def maximal_impact() -> dict:
+    """A valid impact scenario (the built-in impact-bounce): it gives the keys
+    only ``model = "impact"`` takes, which no other model allows."""
+    d = builtin_dict("impact-bounce")
+    assert set(schema.IMPACT_KEYS) <= leaf_keys(d)
+    return d
+
+
+def maximal_for(key: str) -> dict:
+    """The maximal scenario that gives ``key``."""
+    return maximal_impact() if key in schema.IMPACT_KEYS else maximal()
+
+
 def test_maximal_scenario_is_valid_and_gives_every_row_once():
-    d = maximal()
-    assert Scenario.validate(d) == []
-    assert leaf_keys(d) == set(schema.FIELDS)
+    d, di = maximal(), maximal_impact()
+    assert Scenario.validate(d) == [] and Scenario.validate(di) == []
+    assert leaf_keys(d) == set(schema.FIELDS) - set(schema.IMPACT_KEYS)
+    assert leaf_keys(d) | leaf_keys(di) == set(schema.FIELDS)
     assert len(schema.FIELDS) == len(schema.FIELDS_LIST)  # no key twice
 
 
@@ -94,7 +108,7 @@ def test_every_key_of_the_builtins_has_a_row():
 def test_a_key_without_a_row_is_unknown(key):
     """The parser accepts exactly the rows: a name next to a row's is refused,
     and the message lists the row's name among the allowed keys."""
-    d = maximal()
+    d = maximal_for(key)
     section, name = key.rsplit(".", 1)
     table = d["maneuver"]["force"][0] if section == FORCE else d[section]
     table[name + "_x"] = table[name]
@@ -106,7 +120,7 @@ def test_a_key_without_a_row_is_unknown(key):
 
 @pytest.mark.parametrize("key", sorted(k for k, f in schema.FIELDS.items() if f.required))
 def test_a_required_row_is_required(key):
-    d = maximal()
+    d = maximal_for(key)
     section, name = key.rsplit(".", 1)
     table = d["maneuver"]["force"][0] if section == FORCE else d[section]
     del table[name]
@@ -121,7 +135,8 @@ def _outside(f: schema.Field) -> list:
     r = f.range
     out = []
     if r.low > -math.inf:
-        out += [r.low] if r.open_low else [r.low - 1 if f.kind == "integer" else r.low / 10]
+        below = r.low / 10 if r.low > 0 else r.low - 1e-9  # [0, ...]: just below zero
+        out += [r.low] if r.open_low else [r.low - 1 if f.kind == "integer" else below]
         out += [-1 if f.kind == "integer" else -1.0]
     if r.high < math.inf:
         out += [r.high + 1 if f.kind == "integer" else r.high * 2]
@@ -137,7 +152,7 @@ def test_every_range_is_enforced_naming_the_key(key):
     values = _outside(f)
     assert values
     for bad in values:
-        d = maximal()
+        d = maximal_for(key)
         section, name = key.rsplit(".", 1)
         table = d["maneuver"]["force"][0] if section == FORCE else d[section]
         table[name] = bad

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import independent as ind
+from docking.io import schema
 from docking.io.cli import main
 from docking.io.scenario import builtin_dict, builtin_path
 from docking.phases.simulate import simulate
@@ -239,7 +240,8 @@ def test_cli_percentiles_match_numpy_on_the_written_file(sweep_file, tmp_path, c
     cols = sw.read_records(out)
     assert np.array_equal(cols["sample"], np.arange(400))
     outputs = [k for k in sw.OUTPUTS if k in cols]
-    assert set(sw.OUTPUTS) - set(outputs) == {"peak_control_force"}  # free drift: no forces
+    # free drift: no forces; a prescribed contact: none of an impact's outputs
+    assert set(sw.OUTPUTS) - set(outputs) == {"peak_control_force", *schema.IMPACT_COLUMNS}
     for name in outputs:
         a = cols[name]
         want = [np.percentile(a, p) for p in sw.PERCENTILES] + [a.max()]

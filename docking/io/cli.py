@@ -147,6 +147,8 @@ def run(
     sc = _load(scenario)
     if csv_dir is not None and sc.maneuver is None:
         raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
+    if plot is not None and sc.maneuver is None:
+        raise InputError("--plot", "the scenario has no [maneuver]: no time histories to draw")
     _warn(sc)
     res = simulate(sc)
     d = res.to_dict()
@@ -327,7 +329,12 @@ def sweep(
     # Round-off prints as 0 (the records keep the raw numbers).
     noise = report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None)
     shown = {**res.columns, **{k: np.zeros_like(res.columns[k]) for k in noise}}
-    sys.stdout.write(sw.summary_table(shown, res.outputs) + "\n")
+    # a 0/1 column has no percentiles worth printing: its fraction, with an interval
+    spread = [k for k in res.outputs if k != "separating"]
+    sys.stdout.write(sw.summary_table(shown, spread) + "\n")
+    sep = report.separation(res.columns)
+    if sep is not None:
+        sys.stdout.write(report.separation_table(sep) + "\n")
     for name in noise:
         print(f"{name}: round-off in every sample (below 1e-9 of its scale): 0", file=sys.stderr)
     limits = (res.spec.scenario.get("limits") if res.spec is not None else None) or {}
@@ -459,7 +466,10 @@ def _present(scenario: str, names) -> list[str]:
     keep = []
     for n in names:
         key = lc.SWEEP_OUTPUTS.get(n)
-        phase_ok = key in have if key else sc.maneuver is not None
+        if n in schema.IMPACT_COLUMNS:  # an impact's own outputs
+            phase_ok = sc.contact.model == "impact" and (key is None or key in have)
+        else:
+            phase_ok = key in have if key else sc.maneuver is not None
         if n == "peak_control_force":  # a record column only with control forces
             phase_ok = phase_ok and bool(sc.maneuver.forces)
         if phase_ok:

@@ -33,6 +33,14 @@ With a maneuver, the contact prescriptions are implied by the maneuver at
 t = 0+ (ν0 = ν(0+), q̇_c = ṡ(0+)); if ``relative_velocity`` or
 ``relative_angular_velocity`` are also given they must agree within 1e-9.
 
+With ``model = "impact"`` the contact is a point impact decided by the bodies
+and the interface: ``normal`` n (from M into m), ``restitution`` e and
+``friction`` mu are required, and q̇_c and ν0 are its outputs, not inputs
+(``relative_velocity`` and ``relative_angular_velocity`` are refused).  The
+contact points must approach, u·n < 0 (:func:`approach_velocity`).  A
+maneuver then starts from the impact's state: ``from-contact`` profiles take
+its q̇_c and ν0, and any other profile must agree with them.
+
 Every problem is reported as an :class:`~docking.InputError` naming the dotted
 key; :meth:`Scenario.validate` collects all of them in one pass, and
 :meth:`Scenario.from_dict` raises them together as a :class:`ScenarioError`.
@@ -68,6 +76,7 @@ from docking.io.specs import (
     PortSpec,
     ScenarioError,
     check_limits,
+    model_problems,
 )
 from docking.model import validate as v
 from docking.model.vehicle import Vehicle
@@ -241,9 +250,14 @@ class Scenario:
             "rendezvous_point": lst(ct.rendezvous_point),
             "model": ct.model,
         }
-        for k in ("relative_velocity", "relative_angular_velocity"):
+        for k in ("relative_velocity", "relative_angular_velocity", "normal"):
             if getattr(ct, k) is not None:
                 c[k] = lst(getattr(ct, k))
+        if ct.restitution is not None:
+            c["restitution"] = float(ct.restitution)
+        if ct.friction is not None:  # JSON has no infinity: a rough contact is "inf"
+            mu = float(ct.friction)
+            c["friction"] = schema.INF_TEXT if mu == np.inf else mu
         out["contact"] = c
         if mv is not None:
             out["maneuver"] = {
@@ -329,9 +343,19 @@ class Scenario:
             rotation=mv.rotation,
             port_position=None if la is None else la.port_position,
             relative_attitude=None if la is None else la.relative_attitude,
-            start_velocity=ct.relative_velocity,
+            start_velocity=self._start_velocity(),
             start_angular_velocity=self._start_rate(),
         )
+
+    def _start_velocity(self) -> np.ndarray | None:
+        """q̇_c for a ``from-contact`` translation: ``contact.relative_velocity``,
+        or after an impact the relative velocity it leaves (q̇_c = u⁺)."""
+        mv, ct = self.maneuver, self.contact
+        if ct.model != "impact":
+            return ct.relative_velocity
+        if not (isinstance(mv.translation, str) and mv.translation == FROM_CONTACT):
+            return None
+        return np.asarray(self.solve_contact().relative_velocity, dtype=float)
 
     def _start_rate(self) -> np.ndarray | None:
         """ν0 for a ``from-contact`` rotation: the prescribed model's
@@ -342,6 +366,8 @@ class Scenario:
             return None
         if ct.model == "prescribed":
             return ct.relative_angular_velocity
+        if ct.model == "impact":  # the impact leaves nu0 (it needs no maneuver)
+            return np.asarray(self.solve_contact().relative_angular_velocity, dtype=float)
         from docking.phases.contact import contact  # local: contact imports nothing of ours
 
         la = self.latch
@@ -380,7 +406,8 @@ class Scenario:
                 errors.append(
                     InputError(f"limits.{k}", f"the scenario has no [{phase}] to load it")
                 )
-        if mv is None:
+        errors += model_problems(ct)
+        if mv is None and ct.model != "impact":
             if ct.relative_velocity is None:
                 errors.append(
                     InputError("contact.relative_velocity", "required without [maneuver]")
@@ -389,6 +416,10 @@ class Scenario:
                 errors.append(
                     InputError("contact.relative_angular_velocity", "required without [maneuver]")
                 )
+        if ct.model == "impact" and not errors:
+            un = float(approach_velocity(self) @ _unit(ct.normal))
+            if not un < 0:
+                errors.append(InputError("contact.normal", _separating(un)))
         if ct.model == "torque-free" and ct.relative_angular_velocity is not None:
             errors.append(
                 InputError(
@@ -457,6 +488,8 @@ class Scenario:
                     f"relative angular velocity at t = 0+, nu(0+) = {nu0.tolist()}",
                 )
             )
+        if not errors and ct.model == "impact":
+            errors += self._impact_start(qdot_c, nu0)
         if not errors and ct.model == "torque-free":
             res = self.solve_contact()
             after = np.asarray(res.omega0) - np.asarray(res.Omega0)
@@ -467,6 +500,27 @@ class Scenario:
                         f"with a torque-free contact the relative angular velocity just after "
                         f"contact is omega0 - Omega0 = {after.tolist()}, but the maneuver starts "
                         f"with nu(0+) = {nu0.tolist()} (appendix: they must agree)",
+                    )
+                )
+        return errors
+
+    def _impact_start(self, qdot_c: np.ndarray, nu0: np.ndarray) -> list[InputError]:
+        """The maneuver after an impact starts from the impact's state: its
+        ṡ(0+) and ν(0+) are the q̇_c and ν0 the impact leaves."""
+        res = self.solve_contact()
+        errors = []
+        for key, what, got, want in (
+            ("maneuver.translation", "s'(0+)", qdot_c, res.relative_velocity),
+            ("maneuver.rotation", "nu(0+)", nu0, res.relative_angular_velocity),
+        ):
+            want = np.asarray(want, dtype=float)
+            if not _close(got, want):
+                errors.append(
+                    InputError(
+                        key,
+                        f"after an impact the maneuver starts from the impact's state, "
+                        f"{want.tolist()}, but {what} = {np.asarray(got).tolist()} "
+                        "(use 'from-contact')",
                     )
                 )
         return errors
@@ -490,26 +544,72 @@ class Scenario:
             from docking.phases.contact import contact  # local: contact imports nothing of ours
 
             ct = self.contact
-            qdot_c, nu0 = self.contact_prescriptions()
-            cached = contact(
-                self.main,
-                self.rendezvous,
-                main_point=ct.main_point,
-                rendezvous_point=ct.rendezvous_point,
-                relative_velocity=qdot_c,
-                relative_angular_velocity=nu0,
-                model=ct.model,
-            )
+            if ct.model == "impact":
+                # the impact needs no prescription (q̇_c and ν0 are its outputs)
+                kwargs = {
+                    "normal": ct.normal,
+                    "restitution": ct.restitution,
+                    "friction": ct.friction,
+                }
+            else:
+                qdot_c, nu0 = self.contact_prescriptions()
+                kwargs = {"relative_velocity": qdot_c, "relative_angular_velocity": nu0}
+            try:
+                cached = contact(
+                    self.main,
+                    self.rendezvous,
+                    main_point=ct.main_point,
+                    rendezvous_point=ct.rendezvous_point,
+                    model=ct.model,
+                    **kwargs,
+                )
+            except InputError as exc:
+                raise InputError(contact_key(exc.field), exc.reason) from exc
             object.__setattr__(self, "_contact", cached)
         return cached
 
-    def contact_prescriptions(self) -> tuple[np.ndarray, np.ndarray | None]:
-        """(q̇_c, ν0) for the contact phase: from the maneuver at 0+ when there is one."""
+    def contact_prescriptions(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(q̇_c, ν0) for the contact phase: from the maneuver at 0+ when there is
+        one; (None, None) for an impact, whose outputs they are."""
         ct = self.contact
+        if ct.model == "impact":
+            return None, None
         if self.maneuver is None:
             return ct.relative_velocity, ct.relative_angular_velocity
         start = self.motion().at_start()
         return start["sdot"], (start["nu"] if ct.model == "prescribed" else None)
+
+
+def contact_key(name: str) -> str:
+    """The scenario key of an argument of :func:`docking.contact` (``normal`` ->
+    ``contact.normal``; a vehicle's ``main.mass`` and other keys as they are)."""
+    if name in {f.name for f in schema.section("contact")}:
+        return f"contact.{name}"
+    return schema.SCENARIO_KEYS.get(name, name)
+
+
+def _unit(n) -> np.ndarray:
+    n = np.asarray(n, dtype=float)
+    return n / np.linalg.norm(n)
+
+
+def approach_velocity(scenario: Scenario) -> np.ndarray:
+    """u⁻ = (v + ω × r_m) − (V + Ω × r_M): the velocity of m's contact point
+    relative to M's before contact, main axes [m/s] (r_M = ``contact.main_point``,
+    r_m = C ``contact.rendezvous_point``).  An impact needs u⁻·n < 0."""
+    M, m, ct = scenario.main, scenario.rendezvous, scenario.contact
+    r_M = np.asarray(ct.main_point, dtype=float)
+    r_m = np.asarray(m.attitude, dtype=float) @ np.asarray(ct.rendezvous_point, dtype=float)
+    u_m = np.asarray(m.velocity, dtype=float) + np.cross(m.angular_velocity, r_m)
+    return u_m - (np.asarray(M.velocity, dtype=float) + np.cross(M.angular_velocity, r_M))
+
+
+def _separating(un: float) -> str:
+    return (
+        f"the contact points separate (u.n = {un:.6g} m/s >= 0): an impact needs them to "
+        "approach along the normal, u.n < 0, with u = (v + omega x r_m) - (V + Omega x r_M) "
+        "and n from M into m"
+    )
 
 
 def _close(a, b) -> bool:
@@ -544,11 +644,13 @@ __all__ = [
     "PortSpec",
     "Scenario",
     "ScenarioError",
+    "approach_velocity",
     "builtin",
     "builtin_description",
     "builtin_dict",
     "builtin_names",
     "builtin_path",
+    "contact_key",
     "load_scenario",
     "parse_toml",
     "read_toml",

@@ -42,6 +42,10 @@ BUILTINS: dict[str, str] = {
         "Torque-free contact (appendix) then a maneuver from the contact's rates: the "
         "idss-3d vehicles, a pivoting capture ring, from-contact profiles, port loads and limits"
     ),
+    "impact-bounce": (
+        "A point impact (restitution 0.4, friction 0.3): the idss-3d vehicles meet on a "
+        "tilted petal, slip, stick and bounce apart; no maneuver"
+    ),
 }
 
 

@@ -36,8 +36,13 @@ from docking.model import validate as v
 from docking.phases.bezier import Bezier
 from docking.phases.profiles import ROTATIONS, TRANSLATIONS
 
-#: Contact models: "prescribed" (Eqs. 1-10) or "torque-free" (the appendix).
-MODELS: tuple[str, ...] = ("prescribed", "torque-free")
+#: Contact models: "prescribed" (Eqs. 1-10), "torque-free" (the appendix) or
+#: "impact" (a point impact: Stronge's energetic restitution, Coulomb friction).
+MODELS: tuple[str, ...] = ("prescribed", "torque-free", "impact")
+#: The keys of [contact] that only the impact model takes (required by it).
+IMPACT_KEYS: tuple[str, ...] = ("contact.normal", "contact.restitution", "contact.friction")
+#: The keys of [contact] that are outputs, not inputs, of the impact model.
+IMPACT_OUTPUTS: tuple[str, ...] = ("contact.relative_velocity", "contact.relative_angular_velocity")
 #: Integrators of the maneuver (docking.phases.maneuver.integrate).
 METHODS: tuple[str, ...] = ("cvodes", "erk")
 #: Most output times of a maneuver.
@@ -61,8 +66,8 @@ class Range:
 
     @property
     def text(self) -> str:
-        if self.open_low and self.high == math.inf:
-            return f"> {_num(self.low)}"
+        if self.high == math.inf:
+            return f"{'>' if self.open_low else '>='} {_num(self.low)}"
         left = "(" if self.open_low else "["
         return f"{left}{_num(self.low)}, {_num(self.high)}]"
 
@@ -70,10 +75,13 @@ class Range:
         """The error text for a value outside the range."""
         if self.open_low and self.low == 0 and self.high == math.inf:
             return f"must be positive, got {v.short(x)}"
+        if self.high == math.inf:
+            return f"must be {self.text}, got {v.short(x)}"
         return f"must lie in {self.text}, got {v.short(x)}"
 
 
 POSITIVE = Range(0.0, math.inf, open_low=True)
+NONNEGATIVE = Range(0.0, math.inf)
 
 
 def _num(x: float) -> str:
@@ -110,6 +118,10 @@ class Field:
     choices: tuple[str, ...] = ()
     slot: str | None = None
     differentiable: bool = False
+    #: a number that may be +inf (``contact.friction``: rough, never slips); NaN never
+    infinite: bool = False
+    #: a vector that must not be zero (it is a direction, normalised where it acts)
+    nonzero: bool = False
 
     @property
     def section(self) -> str:
@@ -152,7 +164,11 @@ class Field:
                     key, f"must be an integer in {self.range.text}, got {v.short(x)}"
                 )
             return int(x)
+        if self.infinite and _is_inf(x):
+            return math.inf
         a = real(x, key, self.shape, KINDS[kind][1])
+        if self.nonzero and not np.any(a):
+            raise v.InputError(key, "must be a non-zero vector (it is normalised)")
         if kind == "number":
             if self.range is not None and float(a) not in self.range:
                 raise v.InputError(key, self.range.reason(x))
@@ -182,6 +198,15 @@ class Field:
                     f"a Bezier {self.name} takes {shape}, got shape {x.points.shape}",
                 )
         return x
+
+
+#: How an infinite value is written where JSON has no infinity (``Scenario.to_dict``).
+INF_TEXT = "inf"
+
+
+def _is_inf(x: Any) -> bool:
+    """``x`` is +inf: a float (TOML's ``inf``) or the string ``"inf"`` (JSON has none)."""
+    return (isinstance(x, (float, np.floating)) and x == math.inf) or x == INF_TEXT
 
 
 def real(x: Any, key: str, shape: tuple[int, ...], want: str) -> np.ndarray:
@@ -300,14 +325,24 @@ FIELDS_LIST: tuple[Field, ...] = (
     Field("contact.rendezvous_point", "vector", "m", "rho: contact point C_m (m's docking "
           "port) from m's mass centre", REQUIRED, _RDV, slot="rendezvous_point",
           differentiable=True),
-    Field("contact.model", "choice", "-", "contact model: prescribed (Eqs. 1-10) or "
-          "torque-free (the appendix)", "prescribed", choices=MODELS),
+    Field("contact.model", "choice", "-", "contact model: prescribed (Eqs. 1-10), "
+          "torque-free (the appendix) or impact (restitution and friction)", "prescribed",
+          choices=MODELS),
     Field("contact.relative_velocity", "vector", "m/s", "qdot_c, relative velocity of the "
-          "contact points; required only without [maneuver]", None, _MAIN, slot="qdot_c",
-          differentiable=True),
+          "contact points; required only without [maneuver]; not with impact (an output)",
+          None, _MAIN, slot="qdot_c", differentiable=True),
     Field("contact.relative_angular_velocity", "vector", "rad/s", "nu0, relative angular "
-          "velocity; required only without [maneuver] (prescribed model)", None, _MAIN,
-          slot="nu0", differentiable=True),
+          "velocity; required only without [maneuver] (prescribed model); not with impact",
+          None, _MAIN, slot="nu0", differentiable=True),
+    Field("contact.normal", "vector", "-", "n, contact normal from M into m (normalised, "
+          "non-zero); impact model only, required there", None, _MAIN, slot="normal",
+          nonzero=True),
+    Field("contact.restitution", "number", "-", "e, Stronge's energetic coefficient of "
+          "restitution; impact model only, required there", None, range=Range(0.0, 1.0),
+          slot="restitution"),
+    Field("contact.friction", "number", "-", "mu, Coulomb friction coefficient (inf or 'inf': "
+          "rough, never slips); impact model only, required there", None, range=NONNEGATIVE,
+          slot="friction", infinite=True),
     Field("maneuver.duration", "number", "s", "T, duration of the maneuver", REQUIRED,
           range=POSITIVE, slot="T", differentiable=True),
     Field("maneuver.translation", "profile", "m", "port path s(t): a profile name or "
@@ -355,7 +390,7 @@ FIELDS: dict[str, Field] = {f.key: f for f in FIELDS_LIST}
 SECTIONS: dict[str, tuple[bool, str]] = {
     "main": (True, "the main vehicle M"),
     "rendezvous": (True, "the rendezvous vehicle m"),
-    "contact": (True, "the contact phase (Eqs. 1-10, or the appendix)"),
+    "contact": (True, "the contact phase (Eqs. 1-10, the appendix, or a point impact)"),
     "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
     "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
     "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
@@ -394,11 +429,23 @@ FORCE_INPUTS: dict[str, str] = {
 #: Scenario key -> unit.
 UNITS: dict[str, str] = {f.key: f.unit for f in FIELDS_LIST}
 
+#: The sweep outputs of an impact contact only (``contact.model = "impact"``).
+IMPACT_COLUMNS: tuple[str, ...] = (
+    "normal_impulse",
+    "friction_impulse",
+    "energy_loss_friction",
+    "separating",
+)
+
 #: Key outputs of a sweep (scalars): name -> (unit, description).
 OUTPUTS: dict[str, tuple[str, str]] = {
     "contact_impulse": ("N s", "|I_c|, contact impulse on M, Eq. (9)"),
     "contact_torque": ("N m s", "|tau_c|, concentrated contact torque on M, Eq. (10)"),
     "contact_energy_loss": ("J", "kinetic energy dissipated at contact"),
+    "normal_impulse": ("N s", "P_n = Pi.n, normal impulse of an impact on m (model impact)"),
+    "friction_impulse": ("N s", "|tangential impulse of an impact on M| (model impact)"),
+    "energy_loss_friction": ("J", "kinetic energy dissipated by friction at an impact"),
+    "separating": ("-", "1 when the points separate after an impact (u+.n > 0), else 0"),
     "theta_T": ("rad", "|theta(T)|, M's rotation during the maneuver"),
     "peak_mechanism_force": ("N", "max over the maneuver of |mechanism force on M|"),
     "peak_mechanism_torque": ("N m", "max over the maneuver of |mechanism torque on M|"),

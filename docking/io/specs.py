@@ -77,13 +77,22 @@ def _default(key: str):
 
 @dataclass(frozen=True, eq=False)
 class ContactSpec:
-    """[contact]: the contact points and prescriptions (``docs/scenario.md``)."""
+    """[contact]: the contact points and prescriptions (``docs/scenario.md``).
+
+    ``normal``, ``restitution`` and ``friction`` belong to ``model="impact"``
+    (n from M into m, main axes, normalised where it acts; Stronge's e in
+    [0, 1]; Coulomb's mu >= 0, ``inf`` for a rough contact).  Which keys each
+    model takes is checked by :meth:`docking.io.scenario.Scenario.problems`.
+    """
 
     main_point: np.ndarray
     rendezvous_point: np.ndarray
     model: str = schema.default("contact.model")
     relative_velocity: np.ndarray | None = None
     relative_angular_velocity: np.ndarray | None = None
+    normal: np.ndarray | None = None
+    restitution: float | None = None
+    friction: float | None = None
 
     def __post_init__(self) -> None:
         names = (
@@ -92,8 +101,42 @@ class ContactSpec:
             "model",
             "relative_velocity",
             "relative_angular_velocity",
+            "normal",
+            "restitution",
+            "friction",
         )
         raise_all(check_fields(self, "contact", names))
+
+
+def model_problems(ct: ContactSpec) -> list[InputError]:
+    """The [contact] keys a model takes: the impact's own keys with it (and
+    not q̇_c, ν0, which it leaves), none of them with the other models."""
+    errors = []
+    given = {k for k in (*schema.IMPACT_KEYS, *schema.IMPACT_OUTPUTS) if _get(ct, k) is not None}
+    if ct.model == "impact":
+        for key in schema.IMPACT_OUTPUTS:
+            if key in given:
+                errors.append(
+                    InputError(
+                        key,
+                        "not allowed with model 'impact': it is an output of the impact "
+                        f"(ContactResult.{key.split('.')[1]})",
+                    )
+                )
+        for key in schema.IMPACT_KEYS:
+            if key not in given:
+                errors.append(InputError(key, "required with model 'impact'"))
+    else:
+        for key in schema.IMPACT_KEYS:
+            if key in given:
+                errors.append(
+                    InputError(key, f"only with model 'impact' (the model is {ct.model!r})")
+                )
+    return errors
+
+
+def _get(ct: ContactSpec, key: str):
+    return getattr(ct, key.split(".")[1])
 
 
 @dataclass(frozen=True, eq=False)

@@ -44,6 +44,8 @@ def summary(result) -> str:
     ]
     if float(c.energy_loss) < -report.ROUNDOFF * s["energy"]:
         lines.append("    (negative: the mechanism adds energy)")
+    if getattr(c, "normal_impulse", None) is not None:
+        lines += _impact_rows(sc.contact, c, r)
     m = result.maneuver
     if m is not None:
         theta_T = m.rotation_vector[-1]
@@ -72,6 +74,25 @@ def summary(result) -> str:
             lines.append("    (negative: the mechanism adds energy)")
     lines += _loads_table(result, s)
     return "\n".join(lines)
+
+
+def _impact_rows(ct, c, r) -> list[str]:
+    """The point impact's own figures (``model = "impact"``)."""
+    modes = " -> ".join(c.modes) if len(c.modes) else "none"
+    un = float(np.dot(c.separation_velocity, ct.normal) / np.linalg.norm(ct.normal))
+    return [
+        f"  point impact: restitution e = {ct.restitution:g}, friction mu = {ct.friction:g}, "
+        f"normal n = {_vec(np.asarray(ct.normal) / np.linalg.norm(ct.normal))}",
+        r("normal impulse on m, P_n", "N s", c.normal_impulse, "impulse"),
+        r("friction impulse on M", "N s", c.friction_impulse, "impulse"),
+        r("separation velocity, u+", "m/s", c.separation_velocity, "velocity"),
+        r("relative velocity after, qdot_c", "m/s", c.relative_velocity, "velocity"),
+        r("relative angular velocity after, nu0", "rad/s", c.relative_angular_velocity, "rate"),
+        r("energy lost to friction", "J", c.energy_loss_friction, "energy"),
+        f"  {'friction modes':<38s} {'-':<10s} {modes}",
+        f"  {'separating (u+.n > 0)':<38s} {'-':<10s} "
+        f"{'yes' if c.separating else 'no'} (u+.n = {un:.6g} m/s)",
+    ]
 
 
 _KIND = {
