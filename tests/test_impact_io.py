@@ -71,6 +71,7 @@ def test_schema_rows_of_the_impact_keys():
     assert schema.SCENARIO_KEYS["friction"] == "contact.friction"
     for f in (n, e, mu):
         assert f.default is None and not f.required  # required by the impact model only
+        assert f.differentiable  # sensitivities with respect to e, mu and n
 
 
 @pytest.mark.parametrize("value", [math.inf, np.inf, "inf"])
@@ -111,8 +112,9 @@ def test_docs_list_the_impact_keys_and_outputs():
         assert f"| `{key}` |" in text
     for name in schema.IMPACT_COLUMNS:
         assert f"| `{name}` |" in text and name in schema.OUTPUTS
-    assert report.column_unit("friction_impulse") == "N s"
-    assert report.column_unit("energy_loss_friction") == "J"
+    assert report.column_unit("contact_friction_impulse") == "N s"
+    assert report.column_unit("contact_friction_impulse.x") == "N s"
+    assert report.column_unit("contact_energy_loss_friction") == "J"
 
 
 # --------------------------------------------------- which keys each model takes
@@ -334,7 +336,7 @@ def test_summary_of_the_other_models_is_unchanged():
     assert "normal impulse" not in text and "separating" not in text
 
 
-# -------------------------------------------------------------- sweep summary
+# ------------------------------------------------- sweep summary: Wilson's interval
 
 
 def test_wilson_interval_by_hand_and_by_scipy():
@@ -349,26 +351,6 @@ def test_wilson_interval_by_hand_and_by_scipy():
     for k, n in ((0, 10), (1, 10), (7, 40), (500, 1000), (999, 1000), (1000, 1000)):
         ci = binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
         assert report.wilson(k, n) == pytest.approx((ci.low, ci.high), rel=1e-9, abs=1e-15)
-
-
-@pytest.mark.parametrize("col", [np.array([1, 0, 1, 1] * 10, dtype=float), None])
-def test_separation_fraction_and_its_line(col):
-    cols = {"sample": np.arange(40)}
-    if col is None:
-        assert report.separation(cols) is None
-        return
-    cols["separating"] = col
-    sep = report.separation(cols)
-    assert (sep["count"], sep["samples"], sep["fraction"]) == (30, 40, 0.75)
-    assert sep["ci95"] == list(report.wilson(30, 40))
-    line = report.separation_table(sep)
-    assert re.fullmatch(
-        r"separating after the impact \(u\+\.n > 0\): 30 / 40 = 0\.75  "
-        r"\[0\.\d+, 0\.\d+\] \(Wilson 95 % interval\)",
-        line,
-    )
-    # a boolean column gives the same
-    assert report.separation({"separating": col.astype(bool)}) == sep
 
 
 def test_lincov_outputs_of_an_impact_are_only_for_impacts():
@@ -483,11 +465,11 @@ def test_sweep_records_and_the_separating_fraction(tmp_path):
         capture_output=True, text=True, cwd=ROOT, timeout=600,
     )  # fmt: skip
     assert p.returncode == 0, p.stderr
-    m = re.search(r"separating after the impact \(u\+\.n > 0\): (\d+) / 64", p.stdout)
+    m = re.search(r"^separating: (\d+)/64 = .* \(Wilson 95 %: ", p.stdout, re.M)
     assert m, p.stdout
     from docking.studies import sweep as sw
 
     cols = sw.read_records(out)
     for name in schema.IMPACT_COLUMNS:
         assert name in cols, name
-    assert int(m.group(1)) == int(np.count_nonzero(np.asarray(cols["separating"], dtype=bool)))
+    assert int(m.group(1)) == int(np.count_nonzero(np.asarray(cols["contact_separating"]) > 0))

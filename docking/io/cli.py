@@ -329,12 +329,7 @@ def sweep(
     # Round-off prints as 0 (the records keep the raw numbers).
     noise = report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None)
     shown = {**res.columns, **{k: np.zeros_like(res.columns[k]) for k in noise}}
-    # a 0/1 column has no percentiles worth printing: its fraction, with an interval
-    spread = [k for k in res.outputs if k != "separating"]
-    sys.stdout.write(sw.summary_table(shown, spread) + "\n")
-    sep = report.separation(res.columns)
-    if sep is not None:
-        sys.stdout.write(report.separation_table(sep) + "\n")
+    sys.stdout.write(sw.summary_table(shown, res.outputs) + "\n")
     for name in noise:
         print(f"{name}: round-off in every sample (below 1e-9 of its scale): 0", file=sys.stderr)
     limits = (res.spec.scenario.get("limits") if res.spec is not None else None) or {}

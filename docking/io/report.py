@@ -277,27 +277,6 @@ def exceedance_table(ex: Mapping[str, Mapping[str, Any]], lim: Mapping[str, floa
     return "\n".join(lines)
 
 
-def separation(columns: Mapping[str, np.ndarray]) -> dict[str, Any] | None:
-    """The fraction of an impact sweep's samples that separate (record column
-    ``separating``): {"count", "samples", "fraction", "ci95": [low, high]}, the
-    interval Wilson's; None without the column (not an impact)."""
-    if "separating" not in columns:
-        return None
-    y = np.asarray(columns["separating"]).astype(bool)
-    count = int(np.count_nonzero(y))
-    lo, hi = wilson(count, y.size)
-    return {"count": count, "samples": int(y.size), "fraction": count / y.size, "ci95": [lo, hi]}
-
-
-def separation_table(sep: Mapping[str, Any]) -> str:
-    """One line of :func:`separation`."""
-    lo, hi = sep["ci95"]
-    return (
-        f"separating after the impact (u+.n > 0): {sep['count']} / {sep['samples']} = "
-        f"{sep['fraction']:.4g}  [{lo:.4g}, {hi:.4g}] (Wilson 95 % interval)"
-    )
-
-
 #: Unit of each scenario key (``docking.io.schema``); the columns of a
 #: dispersed key are "section.key[.x]".
 KEY_UNITS: dict[str, str] = schema.UNITS
@@ -586,9 +565,9 @@ def sweep_roundoff(columns: Mapping[str, np.ndarray], scenario: Mapping | None =
         "latch_torque": tor,
         "contact_energy_loss": top("contact_energy_loss", "latch_energy_loss"),
         "latch_energy_loss": top("contact_energy_loss", "latch_energy_loss"),
-        "normal_impulse": imp,
-        "friction_impulse": imp,
-        "energy_loss_friction": top("contact_energy_loss", "latch_energy_loss"),
+        "contact_normal_impulse": imp,
+        "contact_friction_impulse": imp,
+        "contact_energy_loss_friction": top("contact_energy_loss", "latch_energy_loss"),
         "peak_mechanism_force": force,
         "peak_mechanism_torque": moment,
         "peak_port_force": force,
@@ -653,8 +632,6 @@ __all__ = [
     "port_frame",
     "port_loads",
     "scales",
-    "separation",
-    "separation_table",
     "stability_warning",
     "sweep_roundoff",
     "wilson",

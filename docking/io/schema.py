@@ -336,13 +336,13 @@ FIELDS_LIST: tuple[Field, ...] = (
           None, _MAIN, slot="nu0", differentiable=True),
     Field("contact.normal", "vector", "-", "n, contact normal from M into m (normalised, "
           "non-zero); impact model only, required there", None, _MAIN, slot="normal",
-          nonzero=True),
+          differentiable=True, nonzero=True),
     Field("contact.restitution", "number", "-", "e, Stronge's energetic coefficient of "
           "restitution; impact model only, required there", None, range=Range(0.0, 1.0),
-          slot="restitution"),
+          slot="restitution", differentiable=True),
     Field("contact.friction", "number", "-", "mu, Coulomb friction coefficient (inf or 'inf': "
           "rough, never slips); impact model only, required there", None, range=NONNEGATIVE,
-          slot="friction", infinite=True),
+          slot="friction", differentiable=True, infinite=True),
     Field("maneuver.duration", "number", "s", "T, duration of the maneuver", REQUIRED,
           range=POSITIVE, slot="T", differentiable=True),
     Field("maneuver.translation", "profile", "m", "port path s(t): a profile name or "
@@ -431,10 +431,10 @@ UNITS: dict[str, str] = {f.key: f.unit for f in FIELDS_LIST}
 
 #: The sweep outputs of an impact contact only (``contact.model = "impact"``).
 IMPACT_COLUMNS: tuple[str, ...] = (
-    "normal_impulse",
-    "friction_impulse",
-    "energy_loss_friction",
-    "separating",
+    "contact_normal_impulse",
+    "contact_friction_impulse",
+    "contact_energy_loss_friction",
+    "contact_separating",
 )
 
 #: Key outputs of a sweep (scalars): name -> (unit, description).
@@ -442,10 +442,10 @@ OUTPUTS: dict[str, tuple[str, str]] = {
     "contact_impulse": ("N s", "|I_c|, contact impulse on M, Eq. (9)"),
     "contact_torque": ("N m s", "|tau_c|, concentrated contact torque on M, Eq. (10)"),
     "contact_energy_loss": ("J", "kinetic energy dissipated at contact"),
-    "normal_impulse": ("N s", "P_n = Pi.n, normal impulse of an impact on m (model impact)"),
-    "friction_impulse": ("N s", "|tangential impulse of an impact on M| (model impact)"),
-    "energy_loss_friction": ("J", "kinetic energy dissipated by friction at an impact"),
-    "separating": ("-", "1 when the points separate after an impact (u+.n > 0), else 0"),
+    "contact_normal_impulse": ("N s", "P_n = Pi.n, normal impulse of an impact on m"),
+    "contact_friction_impulse": ("N s", "|tangential impulse of an impact on M|"),
+    "contact_energy_loss_friction": ("J", "kinetic energy dissipated by friction at an impact"),
+    "contact_separating": ("-", "1 when the points separate after an impact (u+.n > 0), else 0"),
     "theta_T": ("rad", "|theta(T)|, M's rotation during the maneuver"),
     "peak_mechanism_force": ("N", "max over the maneuver of |mechanism force on M|"),
     "peak_mechanism_torque": ("N m", "max over the maneuver of |mechanism torque on M|"),
