@@ -147,6 +147,8 @@ def run(
     sc = _load(scenario)
     if csv_dir is not None and sc.maneuver is None:
         raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
+    if plot is not None and sc.maneuver is None:
+        raise InputError("--plot", "the scenario has no [maneuver]: no time histories to draw")
     _warn(sc)
     res = simulate(sc)
     d = res.to_dict()
@@ -459,7 +461,10 @@ def _present(scenario: str, names) -> list[str]:
     keep = []
     for n in names:
         key = lc.SWEEP_OUTPUTS.get(n)
-        phase_ok = key in have if key else sc.maneuver is not None
+        if n in schema.IMPACT_COLUMNS:  # an impact's own outputs
+            phase_ok = sc.contact.model == "impact" and (key is None or key in have)
+        else:
+            phase_ok = key in have if key else sc.maneuver is not None
         if n == "peak_control_force":  # a record column only with control forces
             phase_ok = phase_ok and bool(sc.maneuver.forces)
         if phase_ok:
