@@ -80,6 +80,12 @@ def _norm(v):
     return ca.if_else(s2 > 0, ca.sqrt(ca.if_else(s2 > 0, s2, 1)), 0)
 
 
+def _sqrt(x):
+    """sqrt(max(x, 0)) with a finite derivative where x <= 0 (an unused branch's
+    infinite derivative would turn the whole sensitivity into NaN)."""
+    return ca.if_else(x > 0, ca.sqrt(ca.if_else(x > 0, x, 1)), 0)
+
+
 def tangent_basis(n):
     """Two unit tangents t1, t2 with (t1, t2, n) right-handed: t1 from the axis
     least aligned with n (the outputs do not depend on the choice)."""
@@ -168,7 +174,7 @@ def _segment(st, seg, target_fn):
     W0 = W + un * xc + g * xc * xc / 2
     target = target_fn(Wc)
     dw = ca.fmax(target - W0, 0)
-    disc = ca.sqrt(ca.fmax(un0 * un0 + 2 * g * dw, 0))
+    disc = _sqrt(un0 * un0 + 2 * g * dw)
     den = un0 + disc
     y = ca.if_else(den > 0, 2 * dw / ca.if_else(den > 0, den, 1), 0)
     x_end = xc + y
@@ -200,7 +206,7 @@ def _renewed_slip(a, B, mu):
     Newton from a lower bound converges monotonically)."""
     tr = B[0, 0] + B[1, 1]
     det = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
-    bmax = tr / 2 + ca.sqrt(ca.fmax(tr * tr / 4 - det, 0))
+    bmax = tr / 2 + _sqrt(tr * tr / 4 - det)
     na = _norm(a)
     lam = ca.fmax(na - mu * bmax, 1e-3 * na)
 
@@ -283,7 +289,7 @@ def _locate_function(end: bool) -> ca.Function:
 
     def g(z):
         if end:
-            return ca.sqrt(ca.fmax(z[4] - Wc, 0)) - ca.sqrt(ca.fmax(target - Wc, 0))
+            return _sqrt(z[4] - Wc) - _sqrt(target - Wc)
         return z[2]
 
     low, high = lo, 1.0
@@ -295,7 +301,8 @@ def _locate_function(end: bool) -> ca.Function:
     theta = (low + high) / 2
     th = ca.SX.sym("th")
     gt = g(at(th))
-    newton = th - gt / ca.jacobian(gt, th)
+    slope = ca.jacobian(gt, th)
+    newton = th - gt / ca.if_else(slope != 0, slope, 1)
     for _ in range(2):
         step = ca.substitute(newton, th, theta)
         theta = ca.if_else(ca.fabs(step - theta) < 0.5, step, theta)
@@ -459,13 +466,13 @@ def impulse_function() -> ca.Function:
         y_A, found_c, ca.if_else(found_c, Wc, 0), found_f, c, e
     )
     Pi = T @ Pit + n * P
-    s0 = ca.norm_2(x0[0:2])
+    s0 = _norm(x0[0:2])
     # u_t reaches zero in the steps (where the slip then resumes by itself, or
     # stays at roundoff) or at the end of the straight slip after them
-    speeds = ca.sqrt(Y[0, :] ** 2 + Y[1, :] ** 2)
+    speeds2 = Y[0, :] ** 2 + Y[1, :] ** 2
     before_end = 1 - ca.horzcat(0, ca.cumsum(first_f))  # the states up to the end's step
-    speeds = ca.if_else(before_end, speeds, ca.inf)
-    reached = ca.logic_or(reached, ca.mmin(speeds) <= STICK_TOL * s0)
+    speeds2 = ca.if_else(before_end, speeds2, ca.inf)
+    reached = ca.logic_or(reached, ca.mmin(speeds2) <= (STICK_TOL * s0) ** 2)
     first = ca.if_else(s0 > 0, SLIP, ca.if_else(cone, STICK, SLIP))
     second = ca.if_else((s0 > 0) * reached, ca.if_else(cone, STICK, REVERSAL), NONE)
     modes = ca.vertcat(first, second, NONE)
