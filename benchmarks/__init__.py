@@ -37,6 +37,7 @@ MODULES: tuple[str, ...] = (
     "benchmarks.sweep",
     "benchmarks.cli",
     "benchmarks.sensitivity",
+    "benchmarks.impact",
 )
 
 

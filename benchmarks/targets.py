@@ -310,8 +310,8 @@ def row(f: dict) -> str:
 
 def table(results: dict | list[dict]) -> str:
     """The README's performance table (Markdown) from one or more results dicts
-    (``results.json``, ``results-sensitivity.json``): every figure, then the
-    machine of each result file."""
+    (``results.json``, ``results-sensitivity.json``, ``results-impact.json``):
+    every figure, then the machine of each result file."""
     sets = [results] if isinstance(results, dict) else list(results)
     rows = [
         "| figure | target | median | min-max | baseline median | met |",
@@ -339,16 +339,22 @@ def table(results: dict | list[dict]) -> str:
 
 #: The sensitivity benchmark's results (benchmarks.sensitivity), in the README table too.
 SENSITIVITY = Path(__file__).resolve().parent / "results-sensitivity.json"
+#: The impact benchmark's results (benchmarks.impact), in the README table too.
+IMPACT = Path(__file__).resolve().parent / "results-impact.json"
+#: The other modules' result files, in the order of the README table.
+OTHER_RESULTS = (SENSITIVITY, IMPACT)
 
 
 def load_results(results: dict | None = None) -> list[dict]:
     """The result sets of the README table: ``results`` (default the file
-    ``results.json``) and ``results-sensitivity.json`` when it exists, each
+    ``results.json``), then ``results-sensitivity.json`` and
+    ``results-impact.json`` (:data:`OTHER_RESULTS`) where they exist, each
     with its ``source`` (file name)."""
     res = json.loads(RESULTS.read_text()) if results is None else results
     out = [dict(res, source=RESULTS.name)]
-    if SENSITIVITY.exists():
-        out.append(dict(json.loads(SENSITIVITY.read_text()), source=SENSITIVITY.name))
+    for path in OTHER_RESULTS:
+        if path.exists():
+            out.append(dict(json.loads(path.read_text()), source=path.name))
     return out
 
 
