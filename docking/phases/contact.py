@@ -226,7 +226,7 @@ def _impact_contact(
         ("friction", mu, 0),
     ]
     batch = v.batch_size(fields_)
-    col = engine.closed_form("impact_collision", args, batch)
+    col, _ = engine.closed_form_checked("impact_collision", args, batch)
     approach = np.einsum("...k,...k->...", col["u_minus"], n)
     if np.any(approach >= 0):
         k = int(np.flatnonzero(np.atleast_1d(approach >= 0))[0])
@@ -258,7 +258,7 @@ def _impact_contact(
             res = _impact.general(sub, sub_batch)
             codes[mask] = np.asarray(res.pop("mode_codes")).reshape(-1, 3)
         else:
-            res = engine.closed_form(_impact.CLOSED_FORMS[path], sub, sub_batch)
+            res, _ = engine.closed_form_checked(_impact.CLOSED_FORMS[path], sub, sub_batch)
             codes[mask, 0] = 1.0 if path == "frictionless" else 2.0
         for name in _impact.OUTPUTS:
             val = np.asarray(res[name], dtype=float)
@@ -283,7 +283,11 @@ def _impact_contact(
         for name in ("energy_loss", "normal_impulse", "energy_loss_friction"):
             out[name] = float(np.asarray(out[name]).reshape(()))
         return ContactResult(**out, modes=_impact.mode_names(codes[0]), separating=bool(separating))
-    return ContactResult(**out, modes=[_impact.mode_names(c) for c in codes], separating=separating)
+    # one tuple per case, built once per distinct mode sequence
+    keys = codes.astype(np.int64) @ np.array([16, 4, 1])
+    distinct, where = np.unique(keys, return_inverse=True)
+    names = [_impact.mode_names(((k >> 4) & 3, (k >> 2) & 3, k & 3)) for k in distinct]
+    return ContactResult(**out, modes=[names[j] for j in where], separating=separating)
 
 
 def _check_rough(K, u_minus, n, mu, batch) -> None:

@@ -208,14 +208,18 @@ def _closed_forms(
     # MX sparsity of d(x0, P)/dp masks the SX one: V_s is declared without
     # derivatives (engine), which the expanded graph does not keep in every
     # AD mode.
-    pre = sp.pre.expand()
-    pp = pre.sx_in(0)
+    # The point impact's integration (hundreds of steps, a mapaccum) stays MX:
+    # expanded, its SX Jacobian with respect to every slot of p is hundreds of
+    # times the size of the MX one.
+    flat = st.model != "impact"
+    pre = sp.pre.expand() if flat else sp.pre
+    pp = pre.sx_in(0) if flat else pre.mx_in(0)
     v = ca.vertcat(*pre.call([pp]))
     mask = ca.DM(_pre_pattern(st))
     Jpre_sx = ca.jacobian(v, pp) * mask
-    pre_fn = ca.Function("pre", [pp], [v, Jpre_sx], {"cse": True})
-    post = sp.post.expand()
-    pp, PP, xx = post.sx_in()
+    pre_fn = ca.Function("pre", [pp], [v, Jpre_sx], {"cse": True} if flat else {})
+    post = sp.post.expand() if flat else sp.post
+    pp, PP, xx = post.sx_in() if flat else post.mx_in()
     res = post.call({"p": pp, "P": PP, "xs": xx})
     parts = []
     for o in outputs:
@@ -226,7 +230,7 @@ def _closed_forms(
         "post",
         [pp, PP, xx],
         [yy, ca.jacobian(yy, pp), ca.jacobian(yy, PP), ca.jacobian(yy, xx)],
-        {"cse": True},
+        {"cse": True} if flat else {},
     )
     # Only the entries of x(T) that the outputs read, and those they depend
     # on, need sensitivities (e.g. not the CMC velocity's for the loads and rates).
