@@ -224,12 +224,59 @@ def _latch(cf: ClosedForm, n: _Names) -> VectorForms:
     return f
 
 
+def _impact(cf: ClosedForm, n: _Names) -> VectorForms:
+    """The point impact (derive.impact): the momentum balances of each body,
+    the definitions shared with the contact, W_M, W_m and K."""
+    f = VectorForms()
+    M, m, mu_r = n.sym("M"), n.sym("m"), n.sym("mu_r")
+
+    def unknown(name: str, latex: str) -> Vec:
+        if any(b.name == name for b in cf.blocks):
+            return n.unknown(name, latex)
+        syms = sp.Matrix([sp.Symbol(f"{name}_{k}", real=True) for k in (1, 2, 3)])
+        n.unknowns |= set(syms)
+        return named(latex, syms)
+
+    V0, v0 = unknown("V0", r"\mathbf{V}_0"), unknown("v0", r"\mathbf{v}_0")
+    Om = unknown("Omega0", r"\boldsymbol{\Omega}_0")
+    om = unknown("omega0", r"\boldsymbol{\omega}_0")
+    up = unknown("u_p", r"\mathbf{u}^+")
+    Pi = named(r"\boldsymbol{\Pi}", sp.Matrix([sp.Symbol(f"Pi_{k}", real=True) for k in (1, 2, 3)]))
+    U0, u0, P, p, I, iM = n.U0, n.u0, n.P, n.p, n.I, n.iM
+    eq = f.equations
+    eq["I.1"] = VecEquation("I.1", M * U0 - Pi, M * V0, "")
+    eq["I.2"] = VecEquation("I.2", n.Sigma0 + P.cross(Pi), I.dot(Om), "")
+    eq["I.3"] = VecEquation("I.3", m * u0 + Pi, m * v0, "")
+    eq["I.4"] = VecEquation("I.4", n.sigma0 + Pi.cross(p), iM.dot(om), "")
+    eq["I.5"] = VecEquation("I.5", v0 + p.cross(om) - V0 - P.cross(Om), up, "")
+    b = f.blocks
+    b["P"] = -n.main_point
+    b["rho_M"] = n.C.times(n.rendezvous_point)
+    b["p"] = -n.rho_M
+    b["q"] = p - P
+    b["iM"] = n.C.times(n.i).times(n.C.T)
+    b["Sigma0"] = I.dot(n.Lambda0)
+    b["sigma0"] = iM.dot(n.lambda0)
+    b["mr"] = mu_r * n.q
+    b["du0"] = u0 - U0
+    b["H0c"] = n.Sigma0 + n.sigma0 + n.mr.cross(n.du0)
+    b["qdot_m"] = n.du0 + n.Lambda0.cross(P) - n.lambda0.cross(p)
+    b["W_M"] = n.I_inv.times(skew(P).T)
+    b["W_m"] = n.iM_inv.times(skew(p))
+    b["K"] = (1 / mu_r) * EYE + skew(P).times(n.W_M) + skew(p).T.times(n.W_m)
+    return f
+
+
 BUILDERS: dict[str, Callable[[ClosedForm, _Names], VectorForms]] = {
     "contact_prescribed": _contact,
     "contact_torque_free": _contact,
     "maneuver_angular_velocity": _maneuver,
     "maneuver_rates": _maneuver,
     "latch": _latch,
+    "impact_collision": _impact,
+    "impact_response": _impact,
+    "contact_impact_frictionless": _impact,
+    "contact_impact_sticking": _impact,
 }
 
 

@@ -37,12 +37,9 @@ from derive.closed_form import (
     ClosedForm,
     Equation,
     Port,
-    expand_blocks,
     ldl_solve,
     linear_parts,
-    make_block,
     same,
-    symbol_matrix,
 )
 from derive.contact import (
     ContactSymbols,
@@ -50,6 +47,17 @@ from derive.contact import (
     contact_symbols,
     definitions,
     inverse_blocks,
+)
+from derive.impact_parts import (
+    Chain,
+    block_symbols,
+    check,
+    inverse_blocks_of,
+    light,
+    numeric_sticking,
+    opaque,
+    prove_numeric,
+    solves_like,
 )
 from derive.impact_planar import energetic_end, planar_modes  # noqa: F401 (re-exported)
 from derive.registry import register
@@ -63,41 +71,6 @@ IMPACT_FUNCTIONS = (
 )
 
 HALF = sp.Rational(1, 2)
-
-
-class _Chain:
-    """Blocks appended in emission order."""
-
-    def __init__(self, blocks: Sequence[Block] = ()):
-        self.blocks = list(blocks)
-
-    def add(self, spec: BlockSpec, value) -> Block:
-        blk = make_block(spec, sp.Matrix(value) if not isinstance(value, sp.Matrix) else value)
-        self.blocks.append(blk)
-        return blk
-
-    def own(self, name: str, symbols: sp.Matrix, value, description: str, latex: str = "") -> Block:
-        blk = Block(name, symbols, sp.Matrix(value), description, latex)
-        self.blocks.append(blk)
-        return blk
-
-    def sym(self, name: str) -> sp.Matrix:
-        return next(b for b in self.blocks if b.name == name).symbols
-
-
-def _m(x) -> sp.Matrix:
-    return x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])
-
-
-def _check(lhs, rhs, blocks: Sequence[Block], what: str) -> None:
-    """Raise unless ``lhs == rhs`` identically once ``blocks`` are expanded."""
-    if not same(_m(expand_blocks(lhs, blocks)), _m(expand_blocks(rhs, blocks))):
-        raise AssertionError(f"impact: {what} does not hold")
-
-
-def _light(blocks: Sequence[Block]) -> list[Block]:
-    """Without C i C^T: the identities hold for any symmetric i'."""
-    return [b for b in blocks if b.name != "iM"]
 
 
 # --------------------------------------------------------------------------
@@ -142,18 +115,14 @@ def common_inputs(s: ContactSymbols) -> list[Port]:
     ]  # fmt: skip
 
 
-def _sym(blocks: Sequence[Block], name: str) -> sp.Matrix:
-    return next(b for b in blocks if b.name == name).symbols
-
-
 def balances(z: ImpactSymbols, defs: Sequence[Block]) -> list[Equation]:
     """Momentum of each body about its own mass centre, "before + impulse = after",
     and the relative velocity of the contact points after the impulse."""
     s = z.s
     M, m = s.main.mass, s.rdv.mass
-    P, p = _sym(defs, "P"), _sym(defs, "p")
-    Sigma0, sigma0 = _sym(defs, "Sigma0"), _sym(defs, "sigma0")
-    rdv_main = RigidBody("m", m, _sym(defs, "iM"), s.rdv.structure)
+    P, p = block_symbols(defs, "P"), block_symbols(defs, "p")
+    Sigma0, sigma0 = block_symbols(defs, "Sigma0"), block_symbols(defs, "sigma0")
+    rdv_main = RigidBody("m", m, block_symbols(defs, "iM"), s.rdv.structure)
     r_M, r_m = -P, -p  # the contact points from each mass centre (C_M = main_point)
     Pi = z.Pi
     return [
@@ -182,17 +151,17 @@ def _residuals(eqs: Sequence[Equation]) -> list[sp.Matrix]:
 # The collision matrix
 
 
-def collision(z: ImpactSymbols, defs: list[Block], eqs: Sequence[Equation]) -> tuple[_Chain, dict]:
+def collision(z: ImpactSymbols, defs: list[Block], eqs: Sequence[Equation]) -> tuple[Chain, dict]:
     """Solve the balances for the velocities in terms of Pi; read off K and u^-.
 
     Returns the chain (I^-1, i'^-1, W_M, W_m, K) and the velocities after the
     impulse ({V0, v0, Omega0, omega0, u_plus} in terms of Pi and the blocks)."""
     s = z.s
     M, m = s.main.mass, s.rdv.mass
-    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
-    mu_r = _sym(defs, "mu_r")[0]
+    P, p, iM = block_symbols(defs, "P"), block_symbols(defs, "p"), block_symbols(defs, "iM")
+    mu_r = block_symbols(defs, "mu_r")[0]
     res = _residuals(eqs)
-    c = _Chain()
+    c = Chain()
     I_inv = inverse_blocks(
         c, "I", s.main.inertia, [0, 1, 2], "inverse of M's inertia tensor", r"\mathbf{I}"
     )
@@ -207,13 +176,15 @@ def collision(z: ImpactSymbols, defs: list[Block], eqs: Sequence[Equation]) -> t
     ).symbols
     W_m = c.add(
         BlockSpec(
-            "W_m", "change of m's angular velocity per unit impulse, i'^-1 [p]x", r"\mathbf{W}_m"
+            "W_m",
+            "change of m's angular velocity per unit impulse, i'^-1 [p]x",
+            r"\mathbf{W}_m",
         ),
         i_inv * skew(p),
     ).symbols
     # Each balance is linear in its unknown, with the body's mass or inertia as matrix.
     sol: dict[str, sp.Matrix] = {}
-    known = _light([*defs, *c.blocks])
+    known = light([*defs, *c.blocks])
     for k, (unknown, name, matrix, inverse, mine) in enumerate(
         (
             (s.V0, "V0", M * sp.eye(3), sp.eye(3) / M, s.U0 - z.Pi / M),
@@ -225,7 +196,7 @@ def collision(z: ImpactSymbols, defs: list[Block], eqs: Sequence[Equation]) -> t
         A, b = linear_parts(res[k], unknown)
         if not same(A, matrix):
             raise AssertionError(f"impact: balance {k + 1} is not {name}'s mass or inertia")
-        _check(inverse * b, mine, known, f"{name} from balance {k + 1}")
+        check(inverse * b, mine, known, f"{name} from balance {k + 1}")
         sol[name] = mine
     sub = {
         sym: v for name, unknown in (("V0", s.V0), ("v0", s.v0), ("Omega0", s.Omega0),
@@ -238,15 +209,15 @@ def collision(z: ImpactSymbols, defs: list[Block], eqs: Sequence[Equation]) -> t
         raise AssertionError("impact: the kinematic relation is not explicit in u_plus")
     K_raw = u.jacobian(z.Pi)
     u_minus = u.xreplace(dict.fromkeys(z.Pi, 0))
-    _check(u_minus, _sym(defs, "qdot_m"), _light(defs), "u^- is the torque-free qdot_c^-")
-    _check(u, u_minus + K_raw * z.Pi, [], "u is affine in Pi")
+    check(u_minus, block_symbols(defs, "qdot_m"), light(defs), "u^- is the torque-free qdot_c^-")
+    check(u, u_minus + K_raw * z.Pi, [], "u is affine in Pi")
     K_form = sp.eye(3) / mu_r + skew(P) * W_M - skew(p) * W_m  # contact's cheap K0
-    _check(K_raw, K_form, _light(defs), "K through W_M, W_m")
+    check(K_raw, K_form, light(defs), "K through W_M, W_m")
     r_M, r_m = -P, -p
     contract = (1 / M + 1 / m) * sp.eye(3) - skew(r_m) * i_inv * skew(r_m)
     contract -= skew(r_M) * I_inv * skew(r_M)
-    _check(K_form, contract, known, "K = (1/M + 1/m) 1 - [r_m]x i'^-1 [r_m]x - [r_M]x I^-1 [r_M]x")
-    _check(K_form, K_form.T, known, "K symmetric")
+    check(K_form, contract, known, "K = (1/M + 1/m) 1 - [r_m]x i'^-1 [r_m]x - [r_M]x I^-1 [r_M]x")
+    check(K_form, K_form.T, known, "K symmetric")
     K = c.add(
         BlockSpec(
             "K",
@@ -256,7 +227,7 @@ def collision(z: ImpactSymbols, defs: list[Block], eqs: Sequence[Equation]) -> t
         ),
         K_form,
     ).symbols
-    sol["u_plus"] = _sym(defs, "qdot_m") + K * z.Pi
+    sol["u_plus"] = block_symbols(defs, "qdot_m") + K * z.Pi
     return c, sol
 
 
@@ -266,7 +237,7 @@ def energy_work_identity(z: ImpactSymbols, defs: Sequence[Block], eqs: Sequence[
     its body's velocities)."""
     s = z.s
     m = s.rdv.mass
-    iM = _sym(defs, "iM")
+    iM = block_symbols(defs, "iM")
     rdv_main = RigidBody("m", m, iM, s.rdv.structure)
     dT = (
         s.main.kinetic_energy(s.V0, s.Omega0)
@@ -275,7 +246,7 @@ def energy_work_identity(z: ImpactSymbols, defs: Sequence[Block], eqs: Sequence[
         - rdv_main.kinetic_energy(s.u0, s.lambda0)
     )
     r = _residuals(eqs)
-    work = HALF * z.Pi.dot(_sym(defs, "qdot_m") + z.u_plus)
+    work = HALF * z.Pi.dot(block_symbols(defs, "qdot_m") + z.u_plus)
     certificate = HALF * (
         r[0].dot(s.V0 + s.U0)
         + r[1].dot(s.Omega0 + s.Lambda0)
@@ -283,7 +254,7 @@ def energy_work_identity(z: ImpactSymbols, defs: Sequence[Block], eqs: Sequence[
         + r[3].dot(s.omega0 + s.lambda0)
         - z.Pi.dot(r[4])
     )
-    _check(dT, work + certificate, _light(defs), "T^+ - T^- = 1/2 Pi.(u^- + u^+)")
+    check(dT, work + certificate, light(defs), "T^+ - T^- = 1/2 Pi.(u^- + u^+)")
 
 
 # --------------------------------------------------------------------------
@@ -306,7 +277,7 @@ def _velocity_outputs(s: ContactSymbols) -> list[Port]:
 
 
 def _after(
-    z: ImpactSymbols, c: _Chain, Pi: sp.Matrix, defs: Sequence[Block], u_plus: sp.Matrix
+    z: ImpactSymbols, c: Chain, Pi: sp.Matrix, defs: Sequence[Block], u_plus: sp.Matrix
 ) -> None:
     """Blocks of the velocities after an impulse Pi (the paper's chain)."""
     s = z.s
@@ -345,7 +316,7 @@ def _response_outputs(
             "kinetic energy before minus after, minus the work of the impulse [J]", r"\Delta T",
         ),
         Port(
-            "H0c", _sym(defs, "H0c"), "system angular momentum about the CMC [kg m^2/s]",
+            "H0c", block_symbols(defs, "H0c"), "system angular momentum about the CMC [kg m^2/s]",
             r"\mathbf{H}_0^{\mathrm{c}}",
         ),
         *middle,
@@ -401,62 +372,11 @@ def _contact_ports(Pn, friction_impulse, energy_loss_friction) -> tuple[list[Por
     return middle, last  # fmt: skip
 
 
-def _unit_normal(z: ImpactSymbols, c: _Chain) -> sp.Matrix:
+def _unit_normal(z: ImpactSymbols, c: Chain) -> sp.Matrix:
     norm = sp.sqrt(sum((x**2 for x in z.normal), sp.Integer(0)))
     return c.add(
         BlockSpec("n", "unit contact normal, normal/|normal|", r"\mathbf{n}"), z.normal / norm
     ).symbols
-
-
-def _prove_numeric(
-    numeric: Sequence[Block],
-    paper: Sequence[Block],
-    solved: dict[sp.Symbol, sp.Expr],
-    shared: Sequence[Block],
-    what: str,
-) -> None:
-    """Every symbol the numeric chain defines that the paper's chain defines too
-    has the same value, given the numeric solves' targets equal ``solved``
-    (each proven: ldl_solve proves the solve, and the paper's value is checked
-    to satisfy the same system, whose solution is unique).  ``shared`` blocks
-    (the definitions) are left unexpanded on both sides."""
-    skip = {b.name for b in shared}
-    paper_def = {s_: v for b in paper if b.name not in skip for s_, v in b.pairs()}
-    paper_blocks = [b for b in paper if b.name not in skip]
-    numeric_value: dict[sp.Symbol, sp.Expr] = {}
-    for blk in numeric:
-        if blk.name in skip:
-            continue
-        for s_, v in blk.pairs():
-            numeric_value[s_] = v
-    targets = set(solved)
-    for s_, v in numeric_value.items():
-        if s_ in targets or s_ not in paper_def:
-            continue
-        # the numeric value in terms of the solve targets and shared/paper symbols
-        lhs = v
-        for _ in range(len(numeric)):
-            free = lhs.free_symbols & (set(numeric_value) - set(paper_def) - targets)
-            if not free:
-                break
-            lhs = lhs.xreplace({f: numeric_value[f] for f in free})
-        lhs = lhs.xreplace(solved)
-        a = expand_blocks(lhs, paper_blocks)
-        b = expand_blocks(paper_def[s_], paper_blocks)
-        d = sp.expand(a - b)
-        if d != 0:
-            # K's symmetric block takes its lower triangle from the upper one:
-            # equal once W_M, W_m are written through the (symmetric) inverses.
-            d = sp.expand(expand_blocks(d, [b for b in shared if b.name in ("W_M", "W_m")]))
-        if d != 0 and sp.cancel(d) != 0:
-            raise AssertionError(f"impact: {what}: {s_} differs from the paper's arrangement")
-
-
-def _solves_like(A: sp.Matrix, rhs: sp.Matrix, solution, blocks: Sequence[Block], what: str):
-    """Check that the paper's ``solution`` (cofactor blocks expanded) solves A x = rhs."""
-    gap = A * expand_blocks(solution, blocks) - rhs
-    if any(sp.cancel(sp.together(sp.expand(g))) != 0 for g in gap):
-        raise AssertionError(f"impact: the paper's {what} does not solve its system")
 
 
 # --------------------------------------------------------------------------
@@ -464,7 +384,7 @@ def _solves_like(A: sp.Matrix, rhs: sp.Matrix, solution, blocks: Sequence[Block]
 
 
 @functools.cache
-def _base() -> tuple[ImpactSymbols, list[Block], list[Equation], _Chain, dict]:
+def _base() -> tuple[ImpactSymbols, list[Block], list[Equation], Chain, dict]:
     z = ImpactSymbols()
     defs = definitions(z.s)
     eqs = balances(z, defs)
@@ -473,30 +393,18 @@ def _base() -> tuple[ImpactSymbols, list[Block], list[Equation], _Chain, dict]:
     return z, defs, eqs, chain, sol
 
 
-def _opaque(defs: Sequence[Block], c: _Chain) -> list[Block]:
-    """The blocks a proof of a numeric arrangement leaves unexpanded: the
-    definitions, the inverses, W_M, W_m and the unit normal (each solve is
-    mapped to them, see :func:`_prove_numeric`)."""
-    keep = ("det_I", "I_inv", "det_iM", "iM_inv", "W_M", "W_m", "n")
-    return [*defs, *[b for b in c.blocks if b.name in keep]]
-
-
-def _inverse_blocks(chain: _Chain) -> list[Block]:
-    return [b for b in chain.blocks if b.name in ("det_I", "I_inv", "det_iM", "iM_inv")]
-
-
-def _numeric_W(z: ImpactSymbols, defs: list[Block], chain: _Chain) -> list[Block]:
+def _numeric_W(z: ImpactSymbols, defs: list[Block], chain: Chain) -> list[Block]:
     """W_M and W_m by LDL^T solves of I W_M = [P]x^T and i' W_m = [p]x (proven)."""
     s = z.s
-    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
-    inv = _inverse_blocks(chain)
+    P, p, iM = block_symbols(defs, "P"), block_symbols(defs, "p"), block_symbols(defs, "iM")
+    inv = inverse_blocks_of(chain)
     out: list[Block] = []
     for name, A, rhs, what in (
         ("W_M", s.main.inertia, skew(P).T, "I W_M = [P]x^T"),
         ("W_m", iM, skew(p), "i' W_m = [p]x"),
     ):
         blk = next(b for b in chain.blocks if b.name == name)
-        _solves_like(A, rhs, blk.value, inv, name)
+        solves_like(A, rhs, blk.value, inv, name)
         new, _ = ldl_solve(name, A, rhs, what, blk.symbols, refine=False)
         out += new
     return out
@@ -522,7 +430,7 @@ CONTACT_OUTPUTS = (
 def impact_collision() -> ClosedForm:
     """The collision matrix K and the approach velocity u^- of the contact points."""
     z, defs, eqs, chain, _ = _base()
-    u_minus = _sym(defs, "qdot_m")
+    u_minus = block_symbols(defs, "qdot_m")
     outputs = [
         Port(
             "K", chain.sym("K"), "collision matrix, u = u^- + K Pi, main axes [1/kg]",
@@ -552,22 +460,22 @@ def impact_response() -> ClosedForm:
     """The state after a given impulse Pi on m (-Pi on M) at the contact point."""
     z, defs, eqs, chain, sol = _base()
     s = z.s
-    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
-    mu_r = _sym(defs, "mu_r")[0]
-    u_minus = _sym(defs, "qdot_m")
-    c = _Chain(chain.blocks)
+    P, p, iM = block_symbols(defs, "P"), block_symbols(defs, "p"), block_symbols(defs, "iM")
+    mu_r = block_symbols(defs, "mu_r")[0]
+    u_minus = block_symbols(defs, "qdot_m")
+    c = Chain(chain.blocks)
     _after(z, c, z.Pi, defs, sol["u_plus"])
     energy_loss = -HALF * z.Pi.dot(u_minus + z.u_plus)
     outputs = _response_outputs(z, defs, z.Pi, energy_loss)
     _common_outputs_check(outputs, RESPONSE_OUTPUTS)
     # Numeric: one LDL^T solve per body for the change of its angular velocity.
-    inv = _inverse_blocks(chain)
+    inv = inverse_blocks_of(chain)
     dOm, dom = rotation("dOmega0"), rotation("domega0")
-    n = _Chain()
+    n = Chain()
     paper_dOm = -next(b for b in chain.blocks if b.name == "W_M").value * z.Pi
     paper_dom = -next(b for b in chain.blocks if b.name == "W_m").value * z.Pi
-    _solves_like(s.main.inertia, P.cross(z.Pi), paper_dOm, inv, "change of Omega0")
-    _solves_like(iM, z.Pi.cross(p), paper_dom, inv, "change of omega0")
+    solves_like(s.main.inertia, P.cross(z.Pi), paper_dOm, inv, "change of Omega0")
+    solves_like(iM, z.Pi.cross(p), paper_dom, inv, "change of omega0")
     n.blocks += ldl_solve("dOmega0", s.main.inertia, P.cross(z.Pi), "I dOmega0 = P x Pi", dOm,
                           refine=False)[0]  # fmt: skip
     n.blocks += ldl_solve("domega0", iM, z.Pi.cross(p), "i' domega0 = Pi x p", dom,
@@ -582,7 +490,7 @@ def impact_response() -> ClosedForm:
     )  # fmt: skip
     W_M, W_m = chain.sym("W_M"), chain.sym("W_m")
     solved = dict(zip(dOm, -W_M * z.Pi, strict=True)) | dict(zip(dom, -W_m * z.Pi, strict=True))
-    _prove_numeric(n.blocks, c.blocks, solved, _opaque(defs, c), "impact_response")
+    prove_numeric(n.blocks, c.blocks, solved, opaque(defs, c), "impact_response")
     return ClosedForm(
         name="impact_response",
         module=__name__,
@@ -608,10 +516,10 @@ def contact_impact_frictionless() -> ClosedForm:
     """Frictionless impact with Stronge's energetic restitution, in closed form."""
     z, defs, eqs, chain, _ = _base()
     s = z.s
-    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
-    mu_r = _sym(defs, "mu_r")[0]
-    u_minus = _sym(defs, "qdot_m")
-    c = _Chain(chain.blocks)
+    P, p, iM = block_symbols(defs, "P"), block_symbols(defs, "p"), block_symbols(defs, "iM")
+    mu_r = block_symbols(defs, "mu_r")[0]
+    u_minus = block_symbols(defs, "qdot_m")
+    c = Chain(chain.blocks)
     nvec = _unit_normal(z, c)
     K = c.sym("K")
     un = c.add(BlockSpec("un", "normal approach velocity, u^- . n", r"u_n^-"), [u_minus.dot(nvec)])
@@ -621,7 +529,7 @@ def contact_impact_frictionless() -> ClosedForm:
     Pn_sym = sp.Symbol("Pn", real=True)
     Pi_of = Pn_sym * nvec
     u_of = u_minus + K * Pi_of
-    _check(u_of.dot(nvec), un + kn * Pn_sym, c.blocks[-2:], "u_n(P_n) = u_n^- + k_n P_n")
+    check(u_of.dot(nvec), un + kn * Pn_sym, c.blocks[-2:], "u_n(P_n) = u_n^- + k_n P_n")
     point = {un: -1, kn: sp.Rational(3, 2), z.e: sp.Rational(1, 2)}
     _, Wc, Pf = energetic_end(un, kn, z.e, point)
     Pn = c.add(BlockSpec("Pn", "normal impulse at the end of the impact", "P_n"), [Pf]).symbols[0]
@@ -630,7 +538,7 @@ def contact_impact_frictionless() -> ClosedForm:
     # The work of the impulse, reduced to the normal velocity and compliance.
     work_loss = -HALF * Pi.dot(u_minus + z.u_plus)
     reduced = sp.factor((-HALF * Pn_sym * (2 * un + kn * Pn_sym)).xreplace({Pn_sym: Pf}))
-    _check(
+    check(
         work_loss.xreplace(dict(c.blocks[-1].pairs())).xreplace(
             dict(zip(Pi, Pn * nvec, strict=True))
         ),
@@ -638,29 +546,29 @@ def contact_impact_frictionless() -> ClosedForm:
         [b for b in c.blocks if b.name in ("un", "kn", "Pn")],
         "frictionless energy loss as the work of the impulse",
     )
-    _check(reduced, -(1 - z.e**2) * Wc, [], "frictionless loss = (1 - e^2)|W_c|")
+    check(reduced, -(1 - z.e**2) * Wc, [], "frictionless loss = (1 - e^2)|W_c|")
     # Defining conditions: u^+ . n = -e u^- . n; no tangential impulse.
-    _check(
+    check(
         (u_minus + K * Pi).dot(nvec).xreplace(dict(zip(Pi, Pn * nvec, strict=True))),
         -z.e * un,
         [b for b in c.blocks if b.name in ("Pn", "un", "kn")],
         "frictionless restitution u^+.n = -e u^-.n",
     )
     friction = -(Pi - Pn * nvec)
-    _check(
+    check(
         friction.xreplace(dict(zip(Pi, Pn * nvec, strict=True))), sp.zeros(3, 1), [], "no friction"
     )
     middle, last = _contact_ports(Pn, sp.zeros(3, 1), sp.Integer(0))
     outputs = _response_outputs(z, defs, Pi, reduced, middle, last)
     _common_outputs_check(outputs, CONTACT_OUTPUTS)
     # Numeric: K n = n/mu_r - P x x_M + p x x_m with I x_M = P x n, i' x_m = n x p.
-    inv = _inverse_blocks(chain)
+    inv = inverse_blocks_of(chain)
     W_M = next(b for b in chain.blocks if b.name == "W_M").value
     W_m = next(b for b in chain.blocks if b.name == "W_m").value
     xM, xm = translation("xM"), translation("xm")
-    num = _Chain([b for b in c.blocks if b.name in ("n", "un")])
-    _solves_like(s.main.inertia, P.cross(nvec), -W_M * nvec, inv, "x_M")
-    _solves_like(iM, nvec.cross(p), -W_m * nvec, inv, "x_m")
+    num = Chain([b for b in c.blocks if b.name in ("n", "un")])
+    solves_like(s.main.inertia, P.cross(nvec), -W_M * nvec, inv, "x_M")
+    solves_like(iM, nvec.cross(p), -W_m * nvec, inv, "x_m")
     num.blocks += ldl_solve("xM", s.main.inertia, P.cross(nvec), "I x_M = P x n", xM,
                             refine=False)[0]  # fmt: skip
     num.blocks += ldl_solve("xm", iM, nvec.cross(p), "i' x_m = n x p", xm, refine=False)[0]
@@ -674,7 +582,7 @@ def contact_impact_frictionless() -> ClosedForm:
     num.own("u_p", z.u_plus, u_minus + Pn * Kn, "velocity of C_m relative to C_M after impact")
     W_M, W_m = chain.sym("W_M"), chain.sym("W_m")
     solved = dict(zip(xM, -W_M * nvec, strict=True)) | dict(zip(xm, -W_m * nvec, strict=True))
-    _prove_numeric(num.blocks, c.blocks, solved, _opaque(defs, c), "contact_impact_frictionless")
+    prove_numeric(num.blocks, c.blocks, solved, opaque(defs, c), "contact_impact_frictionless")
     return ClosedForm(
         name="contact_impact_frictionless",
         module=__name__,
@@ -692,8 +600,8 @@ def contact_impact_sticking() -> ClosedForm:
     """Sticking impact (mu = inf): u_t held at 0, energetic restitution, in closed form."""
     z, defs, eqs, chain, _ = _base()
     s = z.s
-    u_minus = _sym(defs, "qdot_m")
-    c = _Chain(chain.blocks)
+    u_minus = block_symbols(defs, "qdot_m")
+    c = Chain(chain.blocks)
     nvec = _unit_normal(z, c)
     K = c.sym("K")
     adj = c.add(
@@ -708,7 +616,7 @@ def contact_impact_sticking() -> ClosedForm:
     g = c.add(BlockSpec("g", "K^-1 u^-", r"\mathbf{g}"), adj * u_minus / det).symbols
     h = c.add(BlockSpec("h", "K^-1 n", r"\mathbf{h}"), adj * nvec / det).symbols
     inv_K = [b for b in c.blocks if b.name in ("adj_K", "det_K")]
-    _check(K * adj, det * sp.eye(3), inv_K[:1] + inv_K[1:], "K adj K = det K 1")
+    check(K * adj, det * sp.eye(3), inv_K[:1] + inv_K[1:], "K adj K = det K 1")
     # 1. A tangential impulse stops the slip at once (mu = inf): Pi_1 . n = 0 and
     #    u_1 = u_n1 n, so Pi_1 = K^-1 (u_1 - u^-) = u_n1 h - g.
     un1_s = sp.Symbol("u_n1", real=True)
@@ -719,9 +627,7 @@ def contact_impact_sticking() -> ClosedForm:
         BlockSpec("un1", "normal velocity once the slip is stopped", r"u_{n1}"),
         [sp.factor(un1_value.xreplace({nvec.dot(h): ks}))],
     ).symbols[0]
-    _check(
-        nvec.dot(un1 * h - g), sp.Integer(0), c.blocks[-2:], "the stopping impulse is tangential"
-    )
+    check(nvec.dot(un1 * h - g), sp.Integer(0), c.blocks[-2:], "the stopping impulse is tangential")
     # 2. Sticking: du = K dPi with u_t = 0, so dPi = h du_n and dP_n = k_s du_n.
     point = {un1: -1, ks: sp.Rational(2, 3), z.e: sp.Rational(1, 2)}
     _, Wc, Pf = energetic_end(un1, 1 / ks, z.e, point)
@@ -735,27 +641,27 @@ def contact_impact_sticking() -> ClosedForm:
     stick = [b for b in c.blocks if b.name in ("g", "h", "ks", "un1", "Pi")]
     KA = det * sp.eye(3)  # K adj K, proven above
     K_Pi = sp.expand(u_end) * KA * nvec / det - KA * u_minus / det  # K (u_end h - g)
-    _check(u_minus + K_Pi, u_plus, stick, "u^+ = u^- + K Pi")
+    check(u_minus + K_Pi, u_plus, stick, "u^+ = u^- + K Pi")
     unit = [b for b in c.blocks if b.name == "n"]
-    _check(u_plus - u_plus.dot(nvec) * nvec, sp.zeros(3, 1), unit, "sticking: u_t^+ = 0")
-    _check(u_plus.dot(nvec), -z.e * un1, unit, "sticking: u^+ . n = -e u_n1")
-    _check(Pf, Pi.dot(nvec), stick, "P_f = Pi . n")
+    check(u_plus - u_plus.dot(nvec) * nvec, sp.zeros(3, 1), unit, "sticking: u_t^+ = 0")
+    check(u_plus.dot(nvec), -z.e * un1, unit, "sticking: u^+ . n = -e u_n1")
+    check(Pf, Pi.dot(nvec), stick, "P_f = Pi . n")
     # Energy: (1 - e^2)|W_c| by the normal impulse, and the work of the stopping impulse.
     w = u_minus - un1 * nvec
     friction_loss = HALF * w.dot(g - un1 * h)
-    _check(
+    check(
         -HALF * (un1 * h - g).dot(u_minus + un1 * nvec), friction_loss, stick,
         "friction loss as the work of the stopping impulse",
     )  # fmt: skip
     normal_loss = sp.factor(-(1 - z.e**2) * Wc)
-    _check(
+    check(
         -HALF * Pi.dot(u_minus + u_plus), normal_loss + friction_loss, stick,
         "sticking energy loss = (1 - e^2)|W_c| + friction loss",
     )  # fmt: skip
     middle, last = _contact_ports(Pn, -(Pi - Pn * nvec), friction_loss)
     outputs = _response_outputs(z, defs, Pi, normal_loss + friction_loss, middle, last)
     _common_outputs_check(outputs, CONTACT_OUTPUTS)
-    numeric = _numeric_sticking(z, defs, chain, c, nvec, g, h, un1)
+    numeric = numeric_sticking(z, defs, chain, c, nvec, g, h, un1)
     return ClosedForm(
         name="contact_impact_sticking",
         module=__name__,
@@ -766,61 +672,3 @@ def contact_impact_sticking() -> ClosedForm:
         equations=eqs,
         numeric_blocks=numeric,
     )
-
-
-def _numeric_sticking(z, defs, chain, c, nvec, g, h, un1) -> list[Block]:
-    """g = K^-1 u^- and h = K^-1 n without K^-1, through the 6x6 generalised
-    inertia of the two rotations (as the torque-free contact):
-
-        K6 Z = -mu_r B^T [u^-, n],  [g, h] = mu_r ([u^-, n] + B Z),
-        K6 = diag(I, i') + mu_r B^T B,  B = [-[P]x, [p]x],
-
-    and the changes of the angular velocities Z_M c, Z_m c for the impulse
-    Pi = [g, h] c.  Proof: (a) D Z + B^T Y = K6 Z - rhs identically, so on the
-    solution (ldl_solve) D Z = -B^T Y, which W Y satisfies too (W = D^-1 B'
-    expanded), hence Z = W Y; (b) with Z = W Y, K Y - b = (Y - mu_r (b + B Z))/mu_r
-    identically, so K Y = b: Y = [g, h] of the paper; (c) the outputs then equal
-    the paper's (:func:`_prove_numeric`)."""
-    s = z.s
-    P, p, iM = _sym(defs, "P"), _sym(defs, "p"), _sym(defs, "iM")
-    mu_r = _sym(defs, "mu_r")[0]
-    u_minus = _sym(defs, "qdot_m")
-    n = _Chain([b for b in c.blocks if b.name == "n"])
-    B = sp.Matrix.hstack(-skew(P), skew(p))
-    D = sp.diag(s.main.inertia, iM)
-    b = sp.Matrix.hstack(u_minus, nvec)
-    K6 = n.add(
-        BlockSpec(
-            "K6", "generalised inertia of the two rotations at contact, diag(I, i') + mu_r B^T B",
-            symmetric=True,
-        ),
-        D + mu_r * B.T * B,
-    )  # fmt: skip
-    rhs = n.add(BlockSpec("c6s", "right-hand sides -mu_r B^T [u^-, n]"), -mu_r * B.T * b)
-    Z = symbol_matrix("zs", 6, 2)
-    Y = mu_r * (b + B * Z)
-    # (a)
-    ident = D * Z + B.T * Y - (K6.value * Z - rhs.value)
-    if any(sp.expand(e) != 0 for e in ident):
-        raise AssertionError("impact: D Z + B^T Y != K6 Z - rhs")
-    W = sp.Matrix.vstack(chain.sym("W_M"), chain.sym("W_m"))
-    Ysym = sp.Matrix.hstack(g, h)
-    W_blocks = [bl for bl in chain.blocks if bl.name in ("W_M", "W_m")]
-    _check(D * W * Ysym, -B.T * Ysym, [*_light(defs), *_inverse_blocks(chain), *W_blocks],
-           "D W Y = -B^T Y")  # fmt: skip
-    # (b)
-    K_form = next(bl for bl in chain.blocks if bl.name == "K").value
-    _check(K_form * Ysym - b, (Ysym - mu_r * (b + B * W * Ysym)) / mu_r, [], "K Y - b identity")
-    n.blocks += ldl_solve("zs", K6.symbols, rhs.symbols, "K6 Z = c6s", Z, refine=False)[0]
-    n.own("g", g, Y[:, 0], "K^-1 u^- through the 6x6 generalised inertia")
-    n.own("h", h, Y[:, 1], "K^-1 n through the 6x6 generalised inertia")
-    n.blocks += [bl for bl in c.blocks if bl.name in ("ks", "un1", "Pi", "Pn", "V0", "v0")]
-    dOm = Z[:3, 0] + z.e * un1 * Z[:3, 1]
-    dom = Z[3:, 0] + z.e * un1 * Z[3:, 1]
-    n.own("Omega0", s.Omega0, s.Lambda0 + dOm, "Omega0 after the impact")
-    n.own("omega0", s.omega0, s.lambda0 + dom, "omega0 after the impact")
-    n.blocks += [bl for bl in c.blocks if bl.name == "u_p"]
-    solved = dict(zip(Z, W * Ysym, strict=True)) | {x: x for x in (*g, *h)}
-    opaque = [*_opaque(defs, c), *[bl for bl in c.blocks if bl.name in ("g", "h")]]
-    _prove_numeric(n.blocks, c.blocks, solved, opaque, "contact_impact_sticking")
-    return [*defs, *n.blocks]

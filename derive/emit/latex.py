@@ -29,6 +29,7 @@ from collections.abc import Iterator, Sequence
 import sympy as sp
 
 from derive.closed_form import ClosedForm
+from derive.emit.impact_tex import impact_section
 from derive.emit.layout import (
     HEADER,
     PHASE_EQUATIONS,
@@ -52,6 +53,7 @@ from derive.emit.printer import (
 )
 from derive.emit.roundtrip import require_round_trip
 from derive.governing import VectorForms, vector_forms
+from derive.impact import IMPACT_FUNCTIONS
 
 
 def _equation_tag(description: str) -> str:
@@ -286,8 +288,13 @@ def phase_fragment(
         "tensor two ($I_{jk}$ of $\\mathbf{I}$); $\\mathbf{I}$ and $\\mathbf{i}$ are the "
         "ordinary positive-definite inertia tensors."
     )
+    impact = [cf for cf in forms if cf.name in IMPACT_FUNCTIONS]
     for cf in forms:
-        closed_form_section(cf, w, vector=vector)
+        if cf not in impact:
+            closed_form_section(cf, w, vector=vector)
+    if impact:
+        impact.sort(key=lambda cf: IMPACT_FUNCTIONS.index(cf.name))
+        impact_section(w, impact, closed_form_section, vector=vector)
     return w.fragment()
 
 
