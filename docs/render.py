@@ -108,6 +108,27 @@ $\\delta(T) = 0$:
 @DEFINITION@
 ```
 
+## The point impact: frictionless, sticking and the planar modes
+
+`contact.tex` ends with the point impact (`derive/impact.py`, issue 21): the
+momentum balances of each body with an impulse $\\boldsymbol{\\Pi}$ on m and
+$-\\boldsymbol{\\Pi}$ on M at the contact point, the collision matrix
+$\\mathbf{K}$ read off them (checked equal to the torque-free $\\mathbf{K}_0$),
+and the frictionless and sticking closed forms under Stronge's energetic
+restitution. The frictionless normal impulse, as exported:
+
+```latex
+@FRICTIONLESS@
+```
+
+The planar closed forms of every mode (`derive/impact_planar.py`) follow, each
+integrated in normal-impulse space by sympy; slip, then stick reached during
+compression, as exported:
+
+```latex
+@PLANAR@
+```
+
 Every display in `generated/latex/` is printed from the symbolic derivation and,
 in `examples.tex`, checked equal to the derived expression before it is written.
 Every display of every fragment is also read back from the text (sympy's LaTeX
@@ -143,6 +164,16 @@ def write_markdown(pages: int) -> None:
     paper = PAPER_60.removeprefix("\\begin{align*}\n").removesuffix("\n\\end{align*}")
     md = MARKDOWN.replace("@EXPORTED@", env60).replace("@PAPER@", paper)
     md = md.replace("@DEFINITION@", defs).replace("@PAGES@", str(pages))
+    contact = docking.latex("contact")
+    (frictionless,) = [
+        line for line in contact.splitlines() if line.startswith("P_n &= - \\frac{u_n^-")
+    ]
+    mode = contact.split("\\paragraph{Slip, then stick, reached during compression.}")[1]
+    planar = (
+        "\\paragraph{Slip, then stick, reached during compression.}"
+        + mode.split("\\paragraph{", 1)[0].rstrip()
+    )
+    md = md.replace("@FRICTIONLESS@", frictionless).replace("@PLANAR@", planar)
     (DOCS / "derivation.md").write_text(md, encoding="utf-8")
     print("wrote docs/derivation.md")
 

@@ -271,3 +271,18 @@ def test_sphere_on_an_infinitely_massive_wall():
     np.testing.assert_allclose(o["separation_velocity"], -e * (v @ n) * n, atol=1e-12)
     f = _call("contact_impact_frictionless", **_args(c), normal=n, restitution=e)
     np.testing.assert_allclose(f["v0"], vt - e * (v @ n) * n, atol=1e-12)
+
+
+def test_planar_slide_gives_the_sphere_on_a_wall(modes):
+    """Sliding throughout, for a solid sphere on an infinitely massive wall
+    (beta = 7/(2m), alpha = 0, kappa = 1/m): the centre's tangential velocity
+    changes by mu (1 + e) |v_n^-|, and v_n^+ = -e v_n^-."""
+    m, e, mu, vt, vn = sp.Rational(2), sp.Rational(2, 5), sp.Rational(1, 10), 3, -2
+    pm = modes
+    point = {pm.beta: sp.Rational(7, 2) / m, pm.alpha: 0, pm.kappa: 1 / m}
+    point |= {pm.ut: vt, pm.un: vn, pm.e: e, pm.mu: mu, pm.sigma: 1}
+    assert pm.holds("slide", point)
+    got = pm.evaluate("slide", point)
+    # the tangential impulse on the sphere, divided by its mass
+    assert abs(-got["P_t"] / float(m) - float(mu * (1 + e) * abs(vn))) < 1e-12
+    assert abs(got["u_n"] - float(-e * vn)) < 1e-12

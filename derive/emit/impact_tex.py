@@ -102,4 +102,7 @@ def planar_section(w: Writer) -> None:
             ("u_n^+", mo.u_n),
             (r"\Delta T_f", mo.friction_loss),
         )
-        w.display(Display(tuple(Row(lhs, sp.sympify(v)) for lhs, v in results)))
+        named = {sym for sym, _ in mo.definitions}
+        # P_f is defined above when it is an intermediate of the mode
+        rows = [Row(lhs, sp.sympify(v)) for lhs, v in results if v not in named]
+        w.display(Display(tuple(rows)))
