@@ -41,7 +41,7 @@ _LANE_OUTPUT = re.compile(r"^if \(res\[(\d+)\]!=0\) res\[\1\]\[(\d+)\]=a(\d+);$"
 _LANE_VAR = re.compile(r"\ba(\d+)\b")
 #: Names the per-case code may use (as the casadi code generator spells them).
 _LANE_WORDS = {
-    *("casadi_sq", "casadi_fabs", "casadi_fmax", "casadi_fmin"),
+    *("casadi_sq", "casadi_fabs", "casadi_fmax", "casadi_fmin", "sqrt"),
     *("casadi_nan", "casadi_inf"),
 }
 _LANE_PREAMBLE = """#include <math.h>
@@ -95,6 +95,11 @@ _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
     (_SELECT, lambda c, x: f"(V)(NONZERO(a{c}) & (M)a{x})"),
     (re.compile(rf"^casadi_sq\({_V}\)$"), lambda x: f"a{x} * a{x}"),
     (re.compile(rf"^casadi_fabs\({_V}\)$"), lambda x: f"(V)((M)a{x} & ABS_BITS)"),
+    # sqrt is correctly rounded (IEEE): lane by lane it is the VM's, bit for bit
+    (
+        re.compile(rf"^sqrt\({_V}\)$"),
+        lambda x: f"(V){{sqrt(a{x}[0]), sqrt(a{x}[1]), sqrt(a{x}[2]), sqrt(a{x}[3])}}",
+    ),
     (
         re.compile(rf"^casadi_fmax\({_V},a(\d+)\)$"),
         lambda x, y: (
@@ -348,8 +353,16 @@ def _source(fn: ca.Function) -> str:
 
 
 #: The closed forms the runtime evaluates in large batches (``contact()`` and
-#: ``latch()`` through :func:`docking.engine.evaluate.closed_form`).
-LANE_FUNCTIONS = ("contact_prescribed", "contact_torque_free", "latch")
+#: ``latch()`` through :func:`docking.engine.evaluate.closed_form`; the impact's
+#: collision matrix for its checks, and its frictionless and sticking paths).
+LANE_FUNCTIONS = (
+    "contact_prescribed",
+    "contact_torque_free",
+    "latch",
+    "impact_collision",
+    "contact_impact_frictionless",
+    "contact_impact_sticking",
+)
 
 
 def _generated_function(cf) -> ca.Function:

@@ -226,21 +226,18 @@ def _impact_contact(
         ("friction", mu, 0),
     ]
     batch = v.batch_size(fields_)
-    col, _ = engine.closed_form_checked("impact_collision", args, batch)
-    approach = np.einsum("...k,...k->...", col["u_minus"], n)
-    if np.any(approach >= 0):
-        k = int(np.flatnonzero(np.atleast_1d(approach >= 0))[0])
-        where = f"batch sample {k}: " if batch is not None else ""
-        raise v.InputError(
-            "normal",
-            f"{where}the contact points separate (u.n = {np.atleast_1d(approach)[k]:.6g} m/s "
-            ">= 0): an impact needs them to approach along the normal",
-        )
-    if np.any(mu == np.inf):
-        _check_rough(col["K"], col["u_minus"], n, mu, batch)
-    args["normal"], args["restitution"] = n, e
     rows = 1 if batch is None else batch
     mu_all = np.broadcast_to(mu, (rows,))
+    frictionless = bool(np.all(mu_all == 0))
+    if not frictionless:
+        # the approach velocity (and K, for a rough contact) for the checks; the
+        # frictionless closed form says whether the points approach itself:
+        # P_n = -(1 + e) u.n / n.K n > 0 exactly when u.n < 0
+        col, _ = engine.closed_form_checked("impact_collision", args, batch)
+        _check_approach(col["u_minus"], n, batch)
+        if np.any(mu == np.inf):
+            _check_rough(col["K"], col["u_minus"], n, mu, batch)
+    args["normal"], args["restitution"] = n, e
     groups = {
         "frictionless": mu_all == 0,
         "sticking": mu_all == np.inf,
@@ -248,6 +245,7 @@ def _impact_contact(
     general = ~(groups["frictionless"] | groups["sticking"])
     out: dict[str, np.ndarray] = {}
     codes = np.zeros((rows, 3))
+    certified = True  # every output known finite (the compiled kernels test as they go)
     for path, mask in (*groups.items(), ("general", general)):
         if not mask.any():
             continue
@@ -256,9 +254,11 @@ def _impact_contact(
         if path == "general":
             sub = {**sub, "friction": mu_all[mask] if batch is not None else mu_all[0]}
             res = _impact.general(sub, sub_batch)
+            certified = False
             codes[mask] = np.asarray(res.pop("mode_codes")).reshape(-1, 3)
         else:
-            res, _ = engine.closed_form_checked(_impact.CLOSED_FORMS[path], sub, sub_batch)
+            res, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], sub, sub_batch)
+            certified = certified and finite
             codes[mask, 0] = 1.0 if path == "frictionless" else 2.0
         for name in _impact.OUTPUTS:
             val = np.asarray(res[name], dtype=float)
@@ -277,7 +277,12 @@ def _impact_contact(
             f"{where}the impact does not end: the normal velocity does not return to zero "
             "(the contact jams under this friction)",
         )
-    v.check_finite("contact", out, fields_, batch)
+    if frictionless and not np.all(out["normal_impulse"] > 0):
+        # u.n >= 0 somewhere (or a NaN): the approach velocity says which
+        col, _ = engine.closed_form_checked("impact_collision", args, batch)
+        _check_approach(col["u_minus"], n, batch)
+    if not certified:
+        v.check_finite("contact", out, fields_, batch)
     separating = np.einsum("...k,...k->...", out["separation_velocity"], n) > 0
     if batch is None:
         for name in ("energy_loss", "normal_impulse", "energy_loss_friction"):
@@ -287,7 +292,22 @@ def _impact_contact(
     keys = codes.astype(np.int64) @ np.array([16, 4, 1])
     distinct, where = np.unique(keys, return_inverse=True)
     names = [_impact.mode_names(((k >> 4) & 3, (k >> 2) & 3, k & 3)) for k in distinct]
-    return ContactResult(**out, modes=[names[j] for j in where], separating=separating)
+    modes = [names[0]] * rows if len(names) == 1 else list(map(names.__getitem__, where.tolist()))
+    return ContactResult(**out, modes=modes, separating=separating)
+
+
+def _check_approach(u_minus, n, batch) -> None:
+    """An impact needs the contact points to approach along n: u.n < 0."""
+    approach = np.einsum("...k,...k->...", u_minus, n)
+    if np.all(approach < 0):
+        return
+    k = int(np.flatnonzero(~(np.atleast_1d(approach) < 0))[0])
+    where = f"batch sample {k}: " if batch is not None else ""
+    raise v.InputError(
+        "normal",
+        f"{where}the contact points separate (u.n = {np.atleast_1d(approach)[k]:.6g} m/s "
+        ">= 0): an impact needs them to approach along the normal",
+    )
 
 
 def _check_rough(K, u_minus, n, mu, batch) -> None:
