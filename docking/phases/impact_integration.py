@@ -65,7 +65,7 @@ STICK_TOL = 1e-9
 #: A tangential velocity below this fraction of |u^-| is roundoff.
 ROUNDOFF = 64 * 2.0**-52
 #: Bisection steps locating an event in a step (then two Newton steps).
-BISECTIONS = 40
+BISECTIONS = 30
 #: Newton steps on the secular equation of the direction of renewed slip.
 SECULAR_STEPS = 40
 
