@@ -198,11 +198,11 @@ def _impact_contact(
     args["main_point"] = v.vector(main_point, "main_point")
     args["rendezvous_point"] = v.vector(rendezvous_point, "rendezvous_point")
     n = v.indexed(v.vector, normal, "normal", 1)
-    size = np.linalg.norm(n, axis=-1)
-    if np.any(size == 0):
-        where = f"batch sample {int(np.argmin(size))}: " if n.ndim == 2 else ""
+    size2 = np.einsum("...k,...k->...", n, n)
+    if not np.all(size2 > 0):
+        where = f"batch sample {int(np.argmin(size2))}: " if n.ndim == 2 else ""
         raise v.InputError("normal", f"{where}must not be zero (it is the contact normal)")
-    n = n / size[..., None]
+    # (the generated functions normalise n themselves; the checks here need only its direction)
     e = v.real_array(e, "restitution")
     mu = v.real_array(mu, "friction")
     for name, a, lo, hi in (("restitution", e, 0.0, 1.0), ("friction", mu, 0.0, np.inf)):
@@ -288,6 +288,16 @@ def _impact_contact(
         for name in ("energy_loss", "normal_impulse", "energy_loss_friction"):
             out[name] = float(np.asarray(out[name]).reshape(()))
         return ContactResult(**out, modes=_impact.mode_names(codes[0]), separating=bool(separating))
+    if not general.any():  # a closed form: one mode sequence for every case
+        first = (
+            "slip"
+            if groups["frictionless"].all()
+            else "stick"
+            if groups["sticking"].all()
+            else None
+        )
+        if first is not None:
+            return ContactResult(**out, modes=[(first,)] * rows, separating=separating)
     # one tuple per case, built once per distinct mode sequence
     keys = codes.astype(np.int64) @ np.array([16, 4, 1])
     distinct, where = np.unique(keys, return_inverse=True)
@@ -298,7 +308,7 @@ def _impact_contact(
 
 def _check_approach(u_minus, n, batch) -> None:
     """An impact needs the contact points to approach along n: u.n < 0."""
-    approach = np.einsum("...k,...k->...", u_minus, n)
+    approach = np.einsum("...k,...k->...", u_minus, n) / np.sqrt(np.einsum("...k,...k->...", n, n))
     if np.all(approach < 0):
         return
     k = int(np.flatnonzero(~(np.atleast_1d(approach) < 0))[0])
@@ -315,6 +325,7 @@ def _check_rough(K, u_minus, n, mu, batch) -> None:
     normal work, leaving u_n1 = n.K^-1 u^- / n.K^-1 n along n; the sticking
     closed form needs the points still approaching then (u_n1 < 0)."""
     K = np.asarray(K).reshape(-1, 3, 3)
+    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
     Kinv_n = np.linalg.solve(K, np.broadcast_to(n, (K.shape[0], 3))[..., None])[..., 0]
     u1 = np.einsum("...k,...k->...", Kinv_n, u_minus.reshape(-1, 3)) / np.einsum(
         "...k,...k->...", Kinv_n, np.broadcast_to(n, Kinv_n.shape)
