@@ -131,15 +131,7 @@ def contact(
             friction,
         )
     args = {
-        "M": main.mass,
-        "I": main.inertia,
-        "U0": main.velocity,
-        "Lambda0": main.angular_velocity,
-        "m": rendezvous.mass,
-        "i": rendezvous.inertia,
-        "C": rendezvous.attitude,
-        "u0": rendezvous.velocity,
-        "lambda0": rendezvous.angular_velocity,
+        **_args(main, rendezvous),
         # shapes now; NaN and inf after the solve (see below), which reads them anyway
         "main_point": v.vector(main_point, "main_point", finite=False),
         "rendezvous_point": v.vector(rendezvous_point, "rendezvous_point", finite=False),
@@ -343,6 +335,7 @@ def _check_rough(K, u_minus, n, mu, batch) -> None:
 
 
 def _args(main: Vehicle, rendezvous: Vehicle) -> dict[str, np.ndarray]:
+    """The vehicles' ports of the generated contact functions."""
     return {
         "M": main.mass,
         "I": main.inertia,
