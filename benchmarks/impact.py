@@ -218,11 +218,12 @@ def bench_closed(n: int, runs: int) -> list[dict]:
             runs,
         )  # fmt: skip
         kind = path.split()[0]
-        # the lane kernels loaded in this process (the collision matrix's and the
-        # closed form's): the compiled path ran; else the CasADi VM did
+        # the lane kernels the path runs, loaded in this process: the compiled
+        # path ran; else the CasADi VM did (the frictionless path needs no
+        # collision matrix: its P_n says whether the points approach)
+        used = ("impact_collision",) if kind == "sticking" else ()
         compiled = {
-            name: loaded_library(f"{name}_lanes")
-            for name in ("impact_collision", f"contact_impact_{kind}")
+            name: loaded_library(f"{name}_lanes") for name in (*used, f"contact_impact_{kind}")
         }
         ran = all(compiled.values())
         what = "compiled lane kernels" if ran else "CasADi VM"
