@@ -33,6 +33,11 @@ import casadi as ca
 import numpy as np
 
 DEFAULT_FLAGS: tuple[str, ...] = ("-O2",)
+#: C compiler flags of the compiled engine and the impact's integration (part
+#: of their cache keys): no fast-math and no FMA contraction, so the compiled
+#: numbers are the VM's IEEE numbers; ``-fno-semantic-interposition`` lets
+#: CasADi's small helpers be inlined.
+ENGINE_FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
 
 _NOTIFIED: set[str] = set()
 _LOADED: dict[tuple, ca.Function | LaneKernel] = {}  # lane kernels keyed ('lanes', ...)

@@ -22,6 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from docking.engine import compiled as _compiled
 from docking.engine import loader as _loader
 from docking.io import schema
 from docking.model.validate import InputError
@@ -85,10 +86,8 @@ MODE_NAMES = {1: "slip", 2: "stick", 3: "reversal"}
 #: Motion parameters that an impact sets (the from-contact start), so not in p.
 IMPACT_STARTS = ("start_velocity", "start_axis", "start_rate")
 
-#: C compiler flags of the compiled engine (part of its cache key): no fast-math
-#: and no FMA contraction, so the compiled numbers are the VM's IEEE numbers;
-#: ``-fno-semantic-interposition`` lets CasADi's small helpers be inlined.
-FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
+#: C compiler flags of the compiled engine (:data:`docking.engine.compiled.ENGINE_FLAGS`).
+FLAGS: tuple[str, ...] = _compiled.ENGINE_FLAGS
 
 #: Scenario key of each parameter that is a scenario value as it stands.
 SCENARIO_KEYS: dict[str, str] = schema.SCENARIO_KEYS

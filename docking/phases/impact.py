@@ -31,7 +31,6 @@ import numpy as np
 
 from docking.engine import compiled as _compiled
 from docking.engine import loader as _loader
-from docking.engine.core import FLAGS
 from docking.phases import impact_integration as ii
 
 #: The inputs the impact shares with the generated impact functions, in order.
@@ -144,7 +143,7 @@ def runner(compiled: bool = True) -> ca.Function:
     case: about 100x faster compiled), else the CasADi virtual machine."""
     if compiled:
         fn, ok = _compiled.compile_keyed(
-            "contact_impact", [_key()], contact_function, flags=FLAGS, build=False
+            "contact_impact", [_key()], contact_function, flags=_compiled.ENGINE_FLAGS, build=False
         )
         if not ok:
             print(
@@ -153,7 +152,7 @@ def runner(compiled: bool = True) -> ca.Function:
                 flush=True,
             )
             fn, ok = _compiled.compile_keyed(
-                "contact_impact", [_key()], contact_function, flags=FLAGS
+                "contact_impact", [_key()], contact_function, flags=_compiled.ENGINE_FLAGS
             )
         if ok:
             return fn
