@@ -194,6 +194,9 @@ def test_batch_equals_per_case(cases):
         for j, c in enumerate(cases):
             one = _contact(c, model)
             for k in one.__dataclass_fields__:
+                if getattr(one, k) is None:  # the impact's fields, for another model
+                    assert getattr(batch, k) is None, (model, k)
+                    continue
                 a, b = np.asarray(getattr(batch, k))[j], np.asarray(getattr(one, k))
                 scale = max(1.0, float(np.max(np.abs(b))))
                 assert np.max(np.abs(a - b)) <= 1e-13 * scale, (model, k)
