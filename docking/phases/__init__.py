@@ -1,6 +1,8 @@
 """The three phases of the paper and the pipeline that chains them.
 
 - :mod:`~docking.phases.contact`: initial contact, Eqs. (1)-(10) and the appendix;
+  :mod:`~docking.phases.impact` (with :mod:`~docking.phases.impact_integration`):
+  the physical point impact, Stronge's restitution with Coulomb friction;
 - :mod:`~docking.phases.profiles` (with :mod:`~docking.phases.bezier`),
   :mod:`~docking.phases.forces`, :mod:`~docking.phases.maneuver`: the
   continuous maneuver, Eqs. (11)-(22);

@@ -18,18 +18,21 @@ u_n = 0 (W = W_c) and the impact where W = (1 - e^2) W_c.
 **Initial slip.**  With the time-like variable lambda, dP/dlambda = |u_t|,
 the slip equations become du_t/dlambda = |u_t| a - mu B u_t: Lipschitz, with
 stick (u_t = 0) approached exponentially instead of through the 1/|u_t|
-singularity.  They are integrated by N_STEPS classical Runge-Kutta steps of
-fixed length in tau = rho lambda (rho the rate scale |a| + mu tr B, so a step
-is a fixed fraction of the fastest rate whatever the units), together with P,
-W, Pi_t and the friction work.  Once the slip direction no longer turns (the
-tangential rate parallel to the slip, to FROZEN_TOL of rho) the rest of the
-slip is a straight line in impulse space and the steps stop (the state is
-held), so a slip that starts on such a direction (every planar impact) is
-solved exactly, in closed form.
+singularity.  They are integrated, together with P, W, Pi_t and the friction
+work, by N_STEPS adaptive Dormand-Prince 5(4) steps (a ``mapaccum``: a
+rejected step holds the state and shrinks the step), with the error allowed
+per step TOL of the impact's scales (|u^-|, and |u_n^-|/k for impulses).  As
+the slip slows, the steps lengthen by themselves (the equations are
+homogeneous in u_t), so the approach to stick costs a few dozen steps.  Once
+the slip direction no longer turns (the tangential rate parallel to the
+slip, to FROZEN_TOL of the rate scale rho = |a| + mu tr B) the rest of the
+slip is a straight line in impulse space and the steps stop, so a slip that
+starts on such a direction (every planar impact) is solved exactly, in
+closed form.
 
 **Events.**  Compression end (u_n = 0) and the end of the impact
 (W = (1 - e^2) W_c) are located in the step where they occur by bisection on
-the step fraction, then two Newton steps on the same Runge-Kutta step (exact
+the step fraction, then two Newton steps on the same Dormand-Prince step (exact
 derivatives), so that the located point depends smoothly on the inputs and
 its derivative is the implicit-function one.
 
@@ -41,7 +44,7 @@ direction u* where a - mu B u* = l u*, l > 0 (found by Newton on the secular
 equation |(mu B + l E)^-1 a| = 1).  Each of these phases is linear in P, so
 compression end and impact end in them are quadratics, solved in closed form.
 
-Everything is a CasADi SX expression: :func:`impulse_function` is
+:func:`impulse_function` is one CasADi function (MX around SX steps),
 differentiable (a mode change is a kink: the derivative there is that of the
 mode sequence on one side) and batches with ``Function.map``.
 """
