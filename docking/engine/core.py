@@ -27,6 +27,7 @@ from docking.engine import loader as _loader
 from docking.io import schema
 from docking.model.validate import InputError
 from docking.phases import forces as fz
+from docking.phases import impact_integration as _impact_modes
 from docking.phases import profiles as pf
 
 #: Contact model -> its contact function: a generated closed form
@@ -42,47 +43,31 @@ CONTACT_FUNCTIONS = {
 #: Contact models whose function is built at run time, not generated.
 RUNTIME_CONTACTS = frozenset({"impact"})
 
-# fmt: off
+
+def _rows(ports) -> tuple[tuple[str, tuple[int, int], str, str, str], ...]:
+    return tuple((q.name, q.shape, q.description, q.unit, q.frame) for q in ports)
+
+
+#: The generated impact closed form whose ports ``contact_impact`` shares (it
+#: adds ``friction`` and ``mode_codes``): one description of each port.
+_IMPACT_CLOSED_FORM = _loader.ports("contact_impact_frictionless")
 #: The impact model's own input ports, after the common ones (those of
 #: ``contact_torque_free`` without q̇_c): (name, shape, description, unit, frame).
 IMPACT_INPUTS: tuple[tuple[str, tuple[int, int], str, str, str], ...] = (
-    ("normal", (3, 1), "contact normal n from M into m (normalised: the radial part of a "
-     "perturbation has no effect)", "1", "main axes at contact"),
-    ("restitution", (1, 1), "Stronge's energetic coefficient of restitution e, in [0, 1]",
-     "1", ""),
+    *_rows(q for q in _IMPACT_CLOSED_FORM.in_ports if q.name in ("normal", "restitution")),
     ("friction", (1, 1), "Coulomb friction coefficient mu >= 0 (finite)", "1", ""),
 )
-
-_MAIN = "main axes at contact"
 #: The impact model's output ports, in the order of ``contact_impact``.
 IMPACT_OUTPUTS: tuple[tuple[str, tuple[int, int], str, str, str], ...] = (
-    ("V0", (3, 1), "velocity of M after the impact", "m/s", _MAIN),
-    ("v0", (3, 1), "velocity of m after the impact", "m/s", _MAIN),
-    ("Omega0", (3, 1), "angular velocity of M after the impact", "rad/s", _MAIN),
-    ("omega0", (3, 1), "angular velocity of m after the impact", "rad/s", _MAIN),
-    ("impulse", (3, 1), "impact impulse on M (-Pi)", "N s", _MAIN),
-    ("torque", (3, 1), "concentrated torque impulse on M (zero: a point impact)", "N m s", _MAIN),
-    ("energy_loss", (1, 1), "kinetic energy before minus after the impact", "J", ""),
-    ("H0c", (3, 1), "system angular momentum about the CMC", "kg m^2/s", _MAIN),
-    ("normal_impulse", (1, 1), "P_n = Pi . n >= 0, the normal impulse", "N s", ""),
-    ("friction_impulse", (3, 1), "tangential part of the impulse on M, -(Pi - P_n n)", "N s",
-     _MAIN),
-    ("separation_velocity", (3, 1), "u+, velocity of C_m relative to C_M after the impact",
-     "m/s", _MAIN),
-    ("relative_velocity", (3, 1), "qdot_c after the impact (= u+): a from-contact "
-     "translation's start", "m/s", _MAIN),
-    ("relative_angular_velocity", (3, 1), "nu0 = omega0 - Omega0 after the impact: a "
-     "from-contact rotation's start", "rad/s", _MAIN),
-    ("energy_loss_friction", (1, 1), "work lost to friction, mu int |u_t| dP_n", "J", ""),
+    *_rows(_IMPACT_CLOSED_FORM.out_ports),
     ("mode_codes", (3, 1), "the mode sequence: 0 none, 1 slip, 2 stick, 3 reversal (not "
      "differentiable)", "1", ""),
-)
-# fmt: on
+)  # fmt: skip
 
 #: Impact outputs that are codes, not numbers: no derivative.
 NOT_DIFFERENTIABLE = frozenset({"mode_codes"})
 #: mode code -> the name in ``ContactResult.modes``.
-MODE_NAMES = {1: "slip", 2: "stick", 3: "reversal"}
+MODE_NAMES = _impact_modes.MODE_NAMES
 #: Motion parameters that an impact sets (the from-contact start), so not in p.
 IMPACT_STARTS = ("start_velocity", "start_axis", "start_rate")
 
