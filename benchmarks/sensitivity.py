@@ -114,7 +114,7 @@ def measure(runs: int = 21, samples: int = 10_000, mc_runs: int = 5) -> dict:
     lib, lib_size = _library(LIBRARY)
     compiled_now = lib != before  # else build_and_compile_s is only loading the library
     columns = sum(int(np.prod(np.shape(sens.inputs[k]))) for k in WRT)
-    rows = sum(int(np.prod(np.shape(sens.values[k]))) for k in OUTPUTS)
+    rows = sum(int(np.prod(np.shape(sens.nominal[k]))) for k in OUTPUTS)
     pair = [
         ("sensitivity(), compiled", lambda: sn.sensitivity(sc, OUTPUTS, WRT)),
         ("simulate() warm, compiled engine, the same scenario", lambda: simulate(sc)),

@@ -91,7 +91,7 @@ def prove_numeric(
     for s_, v in numeric_value.items():
         if s_ in targets or s_ not in paper_def:
             continue
-        # the numeric value in terms of the solve targets and shared/paper symbols
+        # the numeric value in terms of the solve targets and the paper's symbols
         lhs = v
         for _ in range(len(numeric)):
             free = lhs.free_symbols & (set(numeric_value) - set(paper_def) - targets)

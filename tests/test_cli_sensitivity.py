@@ -81,8 +81,8 @@ def test_table_shows_round_off_as_zero():
     # T, so its latch torque is exactly 0, not round-off.)
     scenario = "torque-free-capture"
     sens = sn.sensitivity(scenario, ["latch.torque", "contact.impulse"], ["rendezvous.mass"])
-    raw = sens.values["latch.torque"]
-    assert 0 < np.abs(raw).max() < 1e-9 * np.linalg.norm(sens.values["contact.impulse"])
+    raw = sens.nominal["latch.torque"]
+    assert 0 < np.abs(raw).max() < 1e-9 * np.linalg.norm(sens.nominal["contact.impulse"])
     assert np.isfinite(sens.elasticity("latch.torque", "rendezvous.mass")).any()
     p = docking(
         "sensitivity", scenario, "--output", "latch.torque,contact.impulse",

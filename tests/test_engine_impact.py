@@ -283,7 +283,7 @@ def _check(J, fd, what, tol=1e-6, noise=0.0):
 
 def _noise(sens, o, h_rel):
     """The rounding of a central difference of output ``o`` at step h_rel."""
-    return 1e3 * np.finfo(float).eps * max(np.max(np.abs(sens.values[o])), 1e-300) / h_rel
+    return 1e3 * np.finfo(float).eps * max(np.max(np.abs(sens.nominal[o])), 1e-300) / h_rel
 
 
 WRT = ["contact.restitution", "contact.normal", "contact.friction"]

@@ -122,7 +122,7 @@ def test_sensitivities_match_independent_central_differences(name):
             # a block that is zero (friction's loss does not depend on e when the
             # contact sticks before compression ends) is zero to the differences'
             # rounding: the output's size times 1e-8 per unit of the input
-            floor = 1e-8 * max(np.abs(np.asarray(sens.values[out_key])).max(), 1e-300)
+            floor = 1e-8 * max(np.abs(np.asarray(sens.nominal[out_key])).max(), 1e-300)
             if scale <= floor:
                 continue
             err = np.abs(J - fd).max() / scale

@@ -313,6 +313,13 @@ def test_check_warns_of_an_unstable_control_law_with_its_eigenvalue(tmp_path, ca
     assert report.stability_warning(Scenario.from_dict(d)) is None
     eig = report.closed_loop_eigenvalues(Scenario.from_dict(d))
     assert np.max(eig.real) < 1e-12
+    # A weaker, correctly signed rate gain: a slow drift (~1e-5 e-folds), no warning;
+    # the rule is growth over the maneuver beyond UNSTABLE_EFOLDS.
+    d["maneuver"]["force"][0]["k_rate"] = 2.0e4
+    sc = Scenario.from_dict(d)
+    growth = float(np.max(report.closed_loop_eigenvalues(sc).real)) * sc.maneuver.duration
+    assert growth < report.UNSTABLE_EFOLDS and report.stability_warning(sc) is None
+    d["maneuver"]["force"][0]["k_rate"] = 8.0e4
     # The wrong sign: the torque L x F then pushes θ2 further (Eq. 44).
     d["maneuver"]["force"][0]["k_attitude"] = -2.0e3
     sc = Scenario.from_dict(d)

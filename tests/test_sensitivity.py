@@ -178,7 +178,7 @@ def test_every_block_matches_independent_fd(seed, translation, rotation):
     # the nominal values agree too (the derivatives are of the same function)
     for o in OUTPUTS:
         scale = max(np.max(np.abs(base[o])), 1e-300)
-        assert np.max(np.abs(sens.values[o] - base[o])) <= 1e-7 * scale, o
+        assert np.max(np.abs(sens.nominal[o] - base[o])) <= 1e-7 * scale, o
     # a latch that carries loads, gravity and forces: the derivatives are not trivial
     assert np.linalg.norm(base["latch.impulse"]) > 1e-3
     rng = np.random.default_rng(seed + 1)
@@ -374,7 +374,7 @@ def test_sensitivity_tolerance_keeps_values_and_bounds_the_derivatives():
         e = np.asarray(res[desc.engine_name])
         want = (e[:, -1] if desc.last_column else e.reshape(-1, order="F")).reshape(desc.shape)
         scale = max(np.max(np.abs(want)), 1e-300)
-        assert np.max(np.abs(loose.values[o] - want)) <= 1e-12 * scale, o
+        assert np.max(np.abs(loose.nominal[o] - want)) <= 1e-12 * scale, o
         for k in wrt:
             J, ref = loose[o][k], full[o][k]
             bound = 2 * tol * max(np.max(np.abs(ref)), 1e-300)
@@ -383,7 +383,7 @@ def test_sensitivity_tolerance_keeps_values_and_bounds_the_derivatives():
     looser = sn.sensitivity(sc, ["latch.V_T"], ["rendezvous.mass"], rtol=1e-4, compiled=False)
     a, b = looser["latch.V_T"]["rendezvous.mass"], full["latch.V_T"]["rendezvous.mass"]
     assert not np.allclose(a, b, rtol=1e-9, atol=0)
-    assert np.allclose(looser.values["latch.V_T"], full.values["latch.V_T"], rtol=1e-12, atol=0)
+    assert np.allclose(looser.nominal["latch.V_T"], full.nominal["latch.V_T"], rtol=1e-12, atol=0)
 
 
 @pytest.mark.parametrize(

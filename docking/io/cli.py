@@ -29,6 +29,7 @@ from docking.io import paths as _paths
 from docking.io import schema
 from docking.io.report import LimitExceeded
 from docking.model.validate import InputError, clip
+from docking.version import VERSION
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 EXIT_LIMIT = 3
@@ -61,13 +62,14 @@ def _plot_option(help_: str):
     name="docking",
     context_settings={"help_option_names": ["-h", "--help"]},
 )
+@click.version_option(VERSION, "--version", prog_name="docking", message="%(prog)s %(version)s")
 def app() -> None:
     """Rigid-body spacecraft docking dynamics (Grubin): initial contact,
     continuous maneuver and latching, from a TOML scenario.
 
     SI units; every vector is in main axes at the instant concerned.
     Exit codes: 0 success, 2 usage or scenario error, 1 internal failure,
-    3 a load limit ([limits]) exceeded.
+    3 a load limit ([limits]) exceeded, 130 interrupted (SIGINT or SIGTERM).
     """
 
 

@@ -461,15 +461,22 @@ def closed_loop_eigenvalues(scenario, Omega0=None) -> np.ndarray:
     return np.linalg.eigvals(np.asarray(A, dtype=float))
 
 
+#: Growth, in e-folds over the maneuver (max Re(lambda) T), above which the loop is
+#: called unstable.  A correctly signed law has eigenvalues near zero whose real
+#: part is round-off or a slow drift (1e-5 e-folds): not a growth that matters.
+UNSTABLE_EFOLDS = 0.1
+
+
 def stability_warning(scenario) -> str | None:
-    """A one-line warning when :func:`closed_loop_eigenvalues` has one with a
-    positive real part (above 1e-9 per maneuver duration), else None."""
+    """A one-line warning when :func:`closed_loop_eigenvalues` has one whose
+    growth over the maneuver, Re(lambda) T, exceeds :data:`UNSTABLE_EFOLDS`
+    (0.1 e-fold, a 10.5 % growth), else None."""
     eig = closed_loop_eigenvalues(scenario)
     if eig.size == 0:
         return None
     k = int(np.argmax(eig.real))
     lam = eig[k]
-    if lam.real <= 1e-9 / scenario.maneuver.duration:
+    if lam.real * scenario.maneuver.duration <= UNSTABLE_EFOLDS:
         return None
     text = f"{lam.real:.4g}" + (
         f" {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4g}j" if abs(lam.imag) > 1e-12 else ""

@@ -126,3 +126,11 @@ class ManeuverResult:
     def to_dict(self) -> dict:
         """JSON-ready dict of the scenario output keys."""
         return {k: np.asarray(getattr(self, k)).tolist() for k in self.KEYS}
+
+    def __repr__(self) -> str:
+        # The time histories are thousands of numbers: show their extent, not them.
+        t = np.asarray(self.t)
+        n = np.asarray(self.Omega).shape
+        end = f"t = 0 ... {float(t[-1]):g} s" if t.size else "no samples"
+        omega = np.array2string(np.asarray(self.Omega_T), precision=6)
+        return f"ManeuverResult({n[0] if n else 0} samples, {end}, Omega_T = {omega} rad/s)"

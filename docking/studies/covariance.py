@@ -143,6 +143,11 @@ class LinCov:
     units: dict[str, str]
     notes: list[str] = field(default_factory=list)
 
+    def __repr__(self) -> str:
+        n = self.covariance.shape[0]
+        k = len(self.outputs)
+        return f"<LinCov of {k} outputs ({n} components); .mean, .sigma, .covariance>"
+
     def norm(self, output: str) -> tuple[float, float, float]:
         """(nominal, mean, σ) of |y|, linearised about the nominal y (u = y/|y|)."""
         y = np.asarray(self.nominal[output], dtype=float).reshape(-1)
@@ -156,8 +161,13 @@ class LinCov:
         return float(r), mean, float(math.sqrt(max(u @ cov @ u, 0.0)))
 
 
-def split(source: str | Path | Mapping) -> tuple[Scenario, tuple[ds.Dispersion, ...]]:
-    """(nominal scenario, dispersions) of a sweep source: TOML path, built-in name or dict."""
+def split(
+    source: Scenario | str | Path | Mapping,
+) -> tuple[Scenario, tuple[ds.Dispersion, ...]]:
+    """(nominal scenario, dispersions) of a sweep source: a :class:`Scenario` (no
+    dispersions of its own), TOML path, built-in name or dict."""
+    if isinstance(source, Scenario):
+        return source, ()
     if isinstance(source, Mapping):
         d = dict(source)
         name = ""
@@ -172,7 +182,7 @@ def split(source: str | Path | Mapping) -> tuple[Scenario, tuple[ds.Dispersion, 
 
 
 def lincov(
-    scenario: str | Path | Mapping,
+    scenario: Scenario | str | Path | Mapping,
     outputs: Sequence[str] | None = None,
     *,
     dispersions: Mapping | None = None,
@@ -188,12 +198,16 @@ def lincov(
     if dispersions is not None:
         disp = ds.parse(dispersions, sc)
     if not disp:
-        raise InputError("dispersions", "the scenario has no [dispersions] to propagate")
+        raise InputError(
+            "dispersions",
+            "the scenario has no [dispersions] to propagate (a Scenario object carries none:"
+            " pass dispersions={...})",
+        )
     keys = sorted({d.key for d in disp})
     sens = sn.sensitivity(sc, outputs, keys, rtol=rtol, compiled=compiled)
     outs = tuple(sens)
     var = [v for d in disp for v in variables(d)]
-    sizes = [int(np.prod(np.shape(sens.values[o]), dtype=int)) for o in outs]
+    sizes = [int(np.prod(np.shape(sens.nominal[o]), dtype=int)) for o in outs]
     index, k = {}, 0
     for o, s in zip(outs, sizes, strict=True):
         index[o] = slice(k, k + s)
@@ -208,19 +222,19 @@ def lincov(
     variances = np.array([v.variance for v in var])
     means = np.array([v.mean for v in var])
     cov = (A * variances) @ A.T
-    y0 = np.concatenate([np.asarray(sens.values[o], dtype=float).reshape(-1) for o in outs])
+    y0 = np.concatenate([np.asarray(sens.nominal[o], dtype=float).reshape(-1) for o in outs])
     mean = y0 + A @ means
     contrib = {
         o: {
-            v.label: (A[index[o], j] ** 2 * v.variance).reshape(np.shape(sens.values[o]))
+            v.label: (A[index[o], j] ** 2 * v.variance).reshape(np.shape(sens.nominal[o]))
             for j, v in enumerate(var)
         }
         for o in outs
     }
-    shape = {o: np.shape(sens.values[o]) for o in outs}
+    shape = {o: np.shape(sens.nominal[o]) for o in outs}
     return LinCov(
         outputs=outs,
-        nominal={o: np.asarray(sens.values[o]) for o in outs},
+        nominal={o: np.asarray(sens.nominal[o]) for o in outs},
         mean={o: mean[index[o]].reshape(shape[o]) for o in outs},
         sigma={o: np.sqrt(np.maximum(np.diag(cov)[index[o]], 0.0)).reshape(shape[o]) for o in outs},
         covariance=cov,

@@ -578,7 +578,7 @@ def sensitivity(
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
         raise RuntimeError("sensitivity: the derivatives are not finite (degenerate scenario)")
     sens = Sensitivity()
-    sens.values, sens.inputs, sens.scenario, sens.rtol = {}, {}, sc, tol
+    sens.nominal, sens.inputs, sens.scenario, sens.rtol = {}, {}, sc, tol
     sens.output_units = {o.key: o.unit for o in outs}
     sens.descriptions = {o.key: o.description for o in outs}
     sens.input_units = {i.key: i.unit for i in ins}
@@ -588,7 +588,7 @@ def sensitivity(
     r = 0
     for o in outs:
         rows = slice(r, r + o.size)
-        sens.values[o.key] = y[rows].reshape(o.shape)
+        sens.nominal[o.key] = y[rows].reshape(o.shape)
         block = {}
         c = 0
         for i in ins:

@@ -15,15 +15,16 @@ class Sensitivity(dict):
     """``sens[output][input]``: ∂output/∂input, an ndarray of shape
     (*output shape, *input shape), SI units, the output's frame.
 
-    Also: ``values[output]`` (nominal outputs), ``inputs[input]`` (nominal
-    inputs; zeros for a rotation δθ), ``output_units``, ``input_units``,
+    Also: ``nominal[output]`` (nominal outputs; ``values()`` stays the dict
+    method), ``inputs[input]`` (nominal inputs; zeros for a rotation δθ),
+    ``output_units``, ``input_units``,
     ``descriptions[output]``, ``rotations`` (the inputs that are a small
     rotation δθ, C = exp([δθ]x) C0),
     ``scenario``, ``rtol`` (the sensitivity tolerance the derivatives were
     integrated at).
     """
 
-    values: dict[str, np.ndarray]
+    nominal: dict[str, np.ndarray]
     inputs: dict[str, np.ndarray]
     output_units: dict[str, str]
     descriptions: dict[str, str]
@@ -32,6 +33,10 @@ class Sensitivity(dict):
     scenario: Scenario
     rtol: float
 
+    def __repr__(self) -> str:
+        n_in = len(next(iter(self.values()), {}))
+        return f"<Sensitivity of {len(self)} outputs to {n_in} inputs; sens[output][input]>"
+
     def unit(self, output: str, input: str) -> str:
         """Unit of ``self[output][input]``, e.g. ``"N s per kg"``."""
         return f"{self.output_units[output]} per {self.input_units[input]}"
@@ -39,7 +44,7 @@ class Sensitivity(dict):
     def elasticity(self, output: str, input: str) -> np.ndarray:
         """∂ln y/∂ln x, elementwise (NaN where y or x is zero, or x is a rotation)."""
         J = self[output][input]
-        y = np.asarray(self.values[output], dtype=float)
+        y = np.asarray(self.nominal[output], dtype=float)
         x = np.asarray(self.inputs[input], dtype=float)
         yy = y.reshape(y.shape + (1,) * x.ndim)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -107,7 +112,7 @@ def table(sens: Sensitivity, scales: Mapping[str, float] | None = None) -> str:
         scales = report.scales(simulate(sens.scenario))
     lines = []
     for o, block in sens.items():
-        y = sens.values[o]
+        y = sens.nominal[o]
         scale = _display_scale(sens, o, scales)
         shown = y if scale is None else report.clean(y, scale)
         lines.append(
@@ -151,7 +156,7 @@ def to_dict(sens: Sensitivity) -> dict:
         "scenario": sens.scenario.name,
         "sensitivity_rtol": sens.rtol,
         "outputs": {
-            o: {"unit": sens.output_units[o], "value": clean(sens.values[o])} for o in sens
+            o: {"unit": sens.output_units[o], "value": clean(sens.nominal[o])} for o in sens
         },
         "inputs": {
             i: {
