@@ -5,7 +5,7 @@ an inertia tensor about its own mass centre in its own axes, and an optional
 structure that restricts which components may be non-zero.  Every equation in
 ``derive`` is assembled from these objects; no final formula is typed in.
 
-Sign convention (NOTATION.md): the inertia tensor is the ordinary
+Sign convention (docs/notation.md): the inertia tensor is the ordinary
 positive-definite one, off-diagonal entries equal to minus the products of
 inertia, so that the angular momentum is ``H = E_j I_jk Omega_k`` (Eqs. 5-8).
 
@@ -121,7 +121,7 @@ class RigidBody:
         )
 
     def inertia_in_main_axes(self, attitude: sp.Matrix | None = None) -> sp.Matrix:
-        """``C i C^T``: the tensor in main-axes components (NOTATION.md)."""
+        """``C i C^T``: the tensor in main-axes components (docs/notation.md)."""
         if attitude is None:
             return self.inertia
         return attitude * self.inertia * attitude.T
@@ -147,7 +147,7 @@ _INERTIA_PORT = {"M": ("I", "main axes"), "m": ("i", "rendezvous axes")}
 
 def mass_ports(body: RigidBody):
     """The emitted inputs of a vehicle's mass properties: its mass and its
-    inertia tensor (named as in NOTATION.md: M, I for the main vehicle; m, i
+    inertia tensor (named as in docs/notation.md: M, I for the main vehicle; m, i
     for the rendezvous vehicle)."""
     from derive.closed_form import Port  # closed_form does not depend on bodies
 

@@ -8,7 +8,7 @@ tests compare the results with the formulas the paper prints
 (``tests/test_contact_symbolic.py``); the LaTeX export prints them in the
 paper's form.
 
-Paper data (NOTATION.md; P = -main_point, p = -C rendezvous_point):
+Paper data (docs/notation.md; P = -main_point, p = -C rendezvous_point):
 
 Example 1, Eqs. (35a,b)
     U0 = u0 = [U_0, 0], Lambda0 = [0], lambda0 = [lambda_0], P = [-a, b],
@@ -399,7 +399,7 @@ def example_2_contact() -> list[PaperResult]:
 # touches (the in-plane moments I_11, I_12, I_22 and i_jk alike) stay symbols
 # and must cancel: a result that still holds one is an error.
 #
-# Prescribed motion and data (NOTATION.md):
+# Prescribed motion and data (docs/notation.md):
 # Example 1, Eq. (38): q(t) = [0, -(2b - nu t)], nu(t) = [0], C = 1, M = m,
 #     I = i; the docking time T has nu T = 2b - D (Eq. 42); H0c from the
 #     contact phase.  Eq. (44)-(46): the two control forces are taken as a

@@ -26,7 +26,7 @@ sys.path.insert(0, str(ROOT))
 import docking  # noqa: E402
 
 #: The paper's Eq. (60) as printed (the OCR's ``\mathbf{I}_{L}`` line and
-#: braces restored; NOTATION.md).
+#: braces restored; docs/notation.md).
 PAPER_60 = r"""\begin{align*}
 \mathbf{I}_L &= \left[0,\; m(1+\epsilon)^{-1}(\mu_0/I_T^{\mathrm{c}})(bI - ai)\right] \\
 \boldsymbol{\tau}_L &= \left[-(\mu_0/I_T^{\mathrm{c}})

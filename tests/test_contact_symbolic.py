@@ -2,7 +2,7 @@
 
 The planar specialisations come from ``derive.examples`` (the same machinery
 as the emitted 3-D functions, with the examples' data substituted); the
-printed formulas are typed in here from the paper, with NOTATION.md's reading
+printed formulas are typed in here from the paper, with docs/notation.md's reading
 notes (nu0 for the OCR's u0/y0, I_c and I the same impulse).
 """
 

@@ -206,7 +206,7 @@ def test_fragments_structure_through_named_intermediates(forms, frags):
     inputs = {s for p in forms["contact_prescribed"].inputs for s in p.value.free_symbols}
     assert "det_J0_1" in {str(s) for s in omega.rhs.free_symbols}
     assert not omega.rhs.free_symbols & inputs
-    # Vectors bold as a whole, the CMC superscript upright (NOTATION.md).
+    # Vectors bold as a whole, the CMC superscript upright (docs/notation.md).
     assert r"$\mathbf{H}_0^{\mathrm{c}}$" in text and r"$\mathbf{P}$" in text
     assert r"$\boldsymbol{\Omega}_0$" in text and r"$\boldsymbol{\nu}_0$" in text
 

@@ -3,7 +3,7 @@ and against an independent Newton-Euler formulation.
 
 - Symbolic: the general 3-D derivation specialised to Example 1 (Eqs. 40,
   45, 46) and Example 2 (Eq. 53), compared with the formulas the paper prints
-  (typed in here, with NOTATION.md's reading notes).
+  (typed in here, with docs/notation.md's reading notes).
 - Numeric, seeded random 3-D cases, evaluating the generated functions:
   two free rigid bodies held by an unknown mechanism wrench that enforces the
   prescribed relative motion (Newton-Euler for each, solved as one linear

@@ -3,7 +3,7 @@
 The parameter values are read from the built-in scenario files (after checking
 that the files encode the paper's geometry), and every result is compared with
 the paper's printed closed form: Eqs. (40), (43), (46), (47), (48) for
-Example 1 and (53), (56), (57), (59), (60) for Example 2 (NOTATION.md lists
+Example 1 and (53), (56), (57), (59), (60) for Example 2 (docs/notation.md lists
 them as confirmed by an independent solver).
 """
 

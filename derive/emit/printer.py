@@ -1,4 +1,4 @@
-"""The project's LaTeX printer: symbol names (NOTATION.md) and arranged expressions.
+"""The project's LaTeX printer: symbol names (docs/notation.md) and arranged expressions.
 
 - :func:`symbol_names` maps derive's symbols to their printed spelling: a
   vector or tensor is bold as a whole (the ``latex`` of its Port or Block) and
@@ -226,7 +226,7 @@ def inline_math(tex: str) -> str:
     return f"${tex}$" if tex else ""
 
 
-#: Formulas that derive's descriptions write in ASCII, as math (NOTATION.md).
+#: Formulas that derive's descriptions write in ASCII, as math (docs/notation.md).
 ASCII_MATH = {
     "C i C^T nu + mu_r q x qdot'": r"\mathbf{C} \, \mathbf{i} \, \mathbf{C}^{T} \boldsymbol{\nu}"
     r" + \mu_r \mathbf{q} \times \dot{\mathbf{q}}'",

@@ -1,6 +1,6 @@
 """Rotations: every conversion and helper, written once, for numpy and CasADi.
 
-Conventions (NOTATION.md): a DCM C maps components in one frame to another
+Conventions (docs/notation.md): a DCM C maps components in one frame to another
 (rendezvous axes -> main axes for m's attitude C); quaternions are scalar
 first, (w, v); [w]x is the cross-product matrix, [w]x u = w x u, and vee is its
 inverse on the skew part.  A rotation by the angle φ about the unit axis k is

@@ -20,7 +20,7 @@ class Vehicle:
     mass : kg, positive.  Shape () or (N,).
     inertia : kg m^2, 3x3 tensor about the vehicle's mass centre in its own
         axes, with off-diagonal entries equal to **minus** the products of
-        inertia (the paper's convention, NOTATION.md): the ordinary
+        inertia (the paper's convention, docs/notation.md): the ordinary
         positive-definite tensor.  Use :func:`inertia_tensor` to build one from
         moments and products.  Shape (3, 3) or (N, 3, 3).
     velocity : m/s, mass-centre velocity in main axes at contact (U0 or u0).

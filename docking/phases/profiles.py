@@ -2,7 +2,7 @@
 
 The paper prescribes the maneuver by q(t) and ν(t) (Eqs. 16-22, Fig. 2).  Here
 it is described by the path of m's docking port and by m's attitude relative to
-M, both in main axes (NOTATION.md):
+M, both in main axes (docs/notation.md):
 
 - the port, the point ρ (``rendezvous_point``, rendezvous axes) of m, is at
   s(t) from M's mass centre, from s(0) = ``main_point`` (the contact point) to
