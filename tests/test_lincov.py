@@ -64,6 +64,12 @@ def test_lincov_sigma_matches_monte_carlo():
     # the table shows sigma and the 3-sigma bound beside the MC percentiles
     text = lc.lincov_table(rows, mc.columns)
     assert "mean+3sigma" in text and "MC p99.87" in text
+    # both ends of the interval, with the unit, and no negative zero
+    assert "mean-3sigma" in text and "unit" in text.splitlines()[1]
+    for col, r in rows.items():
+        line = next(ln for ln in text.splitlines() if ln.split()[:1] == [col])
+        assert r["unit"] in line and f"{r['mean'] - 3 * r['sigma'] + 0.0:.6g}" in line
+    assert " -0 " not in text + " "
 
 
 def test_contributions_add_up_and_covariance_is_symmetric():

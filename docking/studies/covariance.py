@@ -273,7 +273,7 @@ SWEEP_OUTPUTS: dict[str, str | None] = {
 
 def sweep_lincov(source: str | Path | Mapping, names: Sequence[str]) -> tuple[LinCov, dict]:
     """LinCov of the sweep outputs ``names``: (result, {name: row}) where a row
-    holds nominal, mean, sigma and mean + 3 sigma of the norm (or the scalar),
+    holds the unit, nominal, mean, sigma and mean -/+ 3 sigma of the norm (or the scalar),
     and of each component ``name.x`` ... (NaN where not differentiable)."""
     wanted = [SWEEP_OUTPUTS[n] for n in names if SWEEP_OUTPUTS.get(n)]
     lc = lincov(source, list(dict.fromkeys(wanted)))
@@ -281,28 +281,32 @@ def sweep_lincov(source: str | Path | Mapping, names: Sequence[str]) -> tuple[Li
     for n in names:
         key = SWEEP_OUTPUTS.get(n)
         if key is None:
-            rows[n] = {"nominal": math.nan, "mean": math.nan, "sigma": math.nan}
+            rows[n] = {"nominal": math.nan, "mean": math.nan, "sigma": math.nan, "unit": ""}
             continue
         y = np.asarray(lc.nominal[key], dtype=float)
         if y.ndim == 0:
             nom, mean, sig = float(y), float(lc.mean[key]), float(lc.sigma[key])
         else:
             nom, mean, sig = lc.norm(key)
-        rows[n] = {"nominal": nom, "mean": mean, "sigma": sig}
+        rows[n] = {"nominal": nom, "mean": mean, "sigma": sig, "unit": lc.units[key]}
         if y.ndim:
             for j in range(3):
                 rows[f"{n}.{_AXES[j]}"] = {
                     "nominal": float(y[j]),
                     "mean": float(lc.mean[key][j]),
                     "sigma": float(lc.sigma[key][j]),
+                    "unit": lc.units[key],
                 }
+    # Both ends: for a component that can be negative, mean + 3 sigma alone is no bound.
     for r in rows.values():
+        r["mean-3sigma"] = r["mean"] - 3 * r["sigma"]
         r["mean+3sigma"] = r["mean"] + 3 * r["sigma"]
     return lc, rows
 
 
 def _fmt(x: float) -> str:
-    return "n/a" if not np.isfinite(x) else f"{x:.6g}"
+    # + 0.0 turns a -0 (a zero component's round-off sign) into 0
+    return "n/a" if not np.isfinite(x) else f"{x + 0.0:.6g}"
 
 
 def _table(heads: list[str], rows: list[list[str]]) -> list[str]:
@@ -320,12 +324,13 @@ def _table(heads: list[str], rows: list[list[str]]) -> list[str]:
 def lincov_table(rows: Mapping[str, Mapping[str, float]], mc: Mapping | None = None) -> str:
     """Text table of :func:`sweep_lincov` rows; with ``mc`` (sweep columns) the
     Monte Carlo mean, σ, p99.87 and max beside them."""
-    heads = ["output", "nominal", "LinCov mean", "sigma", "mean+3sigma"]
+    heads = ["output", "unit", "nominal", "LinCov mean", "sigma", "mean-3sigma", "mean+3sigma"]
     if mc is not None:
         heads += ["MC mean", "MC sigma", "MC p99.87", "MC max"]
     body = []
     for name, r in rows.items():
-        cells = [name, *(_fmt(r[k]) for k in ("nominal", "mean", "sigma", "mean+3sigma"))]
+        keys = ("nominal", "mean", "sigma", "mean-3sigma", "mean+3sigma")
+        cells = [name, r.get("unit", ""), *(_fmt(r[k]) for k in keys)]
         if mc is not None:
             if name in mc:
                 a = np.asarray(mc[name], dtype=float)
@@ -338,7 +343,7 @@ def lincov_table(rows: Mapping[str, Mapping[str, float]], mc: Mapping | None = N
             else:
                 cells += ["n/a"] * 4
         body.append(cells)
-    lines = ["LinCov (linear covariance, one exact Jacobian): sigma and the 3-sigma bound"]
+    lines = ["LinCov (linear covariance, one exact Jacobian): sigma and the 3-sigma interval"]
     lines += _table(heads, body)
     lines.append("  n/a: a maximum over time, or the norm of a zero vector, has no derivative")
     return "\n".join(lines)
