@@ -530,7 +530,7 @@ def write_csv(result, outdir: str | Path) -> Path:
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{result.scenario.name or 'scenario'}-maneuver.csv"
-    data = np.column_stack(list(cols.values()))
+    data = np.column_stack(list(cols.values())) + 0.0  # no "-0" rows
     # through a temporary file and a rename: an interrupted run leaves no partial CSV
     tmp = _paths.temporary_beside(path)
     try:

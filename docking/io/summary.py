@@ -14,11 +14,11 @@ from docking.io import report
 
 def _vec(a) -> str:
     a = np.atleast_1d(np.asarray(a, dtype=float))
-    return "[" + ", ".join(f"{x: .6g}" for x in a) + "]"
+    return "[" + ", ".join(f"{x + 0.0: .6g}" for x in a) + "]"
 
 
 def _row(label: str, unit: str, value) -> str:
-    return f"  {label:<38s} {unit:<10s} {_vec(value) if np.ndim(value) else f'{float(value): .6g}'}"
+    return f"  {label:<38s} {unit:<10s} {_vec(value) if np.ndim(value) else f'{float(value) + 0.0: .6g}'}"
 
 
 def summary(result) -> str:
@@ -124,8 +124,9 @@ def _loads_table(result, s) -> list[str]:
         value = float(report.clean(p["value"], s[_KIND[k]]))
         row = f"  {k:<18s} {report.LOADS[k][0]:<6s} {value:>12.6g} {p['t']:>9.4g}"
         if k in lim:
-            mg = None if value == 0 else lim[k]["margin"]  # a round-off peak: unbounded
-            row += f" {lim[k]['limit']:>12.6g} {'inf' if mg is None else f'{mg:.3g}':>9s}"
+            # a zero (round-off) peak has no finite margin: say so rather than "inf"
+            mg = "(no load)" if value == 0 else f"{lim[k]['margin']:.3g}"
+            row += f" {lim[k]['limit']:>12.6g} {mg:>9s}"
             if lim[k]["peak"] > lim[k]["limit"]:
                 row += "  EXCEEDED"
         lines.append(row)

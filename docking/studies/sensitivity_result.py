@@ -76,7 +76,8 @@ def _components(
 
 def _vec(a: np.ndarray) -> str:
     a = np.atleast_1d(a)
-    cells = ["-" if not np.isfinite(x) else f"{x:.4g}" for x in a]
+    # + 0.0: a zero derivative's sign is round-off, not information ("-0")
+    cells = ["-" if not np.isfinite(x) else f"{x + 0.0:.4g}" for x in a]
     return cells[0] if len(cells) == 1 else "[" + ", ".join(cells) + "]"
 
 
