@@ -18,7 +18,8 @@ def _vec(a) -> str:
 
 
 def _row(label: str, unit: str, value) -> str:
-    return f"  {label:<38s} {unit:<10s} {_vec(value) if np.ndim(value) else f'{float(value) + 0.0: .6g}'}"
+    shown = _vec(value) if np.ndim(value) else f"{float(value) + 0.0: .6g}"
+    return f"  {label:<38s} {unit:<10s} {shown}"
 
 
 def summary(result) -> str:
