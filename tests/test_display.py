@@ -42,3 +42,24 @@ def test_elasticities_of_zero_derivatives_show_no_negative_zero():
     from docking.studies.sensitivity_result import table
 
     assert "-0" not in _cells(table(sens))
+
+
+def test_plain_progress_ends_with_the_final_count(monkeypatch, capsys):
+    import builtins
+
+    from docking.studies import pool
+
+    real = builtins.__import__
+
+    def no_tqdm(name, *args, **kwargs):
+        if name == "tqdm":
+            raise ImportError("tqdm is not installed")
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_tqdm)
+    bar = pool.progress(300, enabled=True)
+    for _ in range(3):
+        bar.update(100)
+    bar.close()
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "100/300 samples" and lines[-1] == "300/300 samples"

@@ -184,6 +184,7 @@ class Progress:
         self.total = total
         self.done = 0
         self.last = 0.0
+        self.shown = -1  # the count of the last plain line
         self.bar = None
         self.started = False
 
@@ -212,8 +213,12 @@ class Progress:
         if self.bar is not None:
             self.bar.update(k)
         elif self.enabled and time.perf_counter() - self.last > 5:
-            self.last = time.perf_counter()
-            print(f"{self.done}/{self.total} samples", file=sys.stderr)
+            self._line()
+
+    def _line(self) -> None:
+        self.last = time.perf_counter()
+        self.shown = self.done
+        print(f"{self.done}/{self.total} samples", file=sys.stderr)
 
     def note(self, text: str) -> None:
         if not self.enabled:
@@ -228,6 +233,8 @@ class Progress:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+        elif self.enabled and self.started and self.shown != self.done:
+            self._line()  # plain lines end with the final count, as the bar does
 
 
 def progress(total: int, enabled: bool) -> Progress:
