@@ -12,6 +12,7 @@ Needs pdflatex; pdftoppm (poppler-utils) and Pillow only for the PNG.
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -34,12 +35,18 @@ PAPER_60 = r"""\begin{align*}
 \end{align*}"""
 
 
+#: A fixed date for the PDFs (pdfTeX's /CreationDate, /ModDate, /ID and \\today):
+#: rebuilding an unchanged document gives the same bytes.
+REPRODUCIBLE = {"SOURCE_DATE_EPOCH": "1704067200", "FORCE_SOURCE_DATE": "1"}
+
+
 def pdflatex(tex: str, workdir: Path, name: str, runs: int = 1) -> Path:
     (workdir / f"{name}.tex").write_text(tex, encoding="utf-8")
+    env = {**os.environ, **REPRODUCIBLE}
     for _ in range(runs):
         out = subprocess.run(
             ["pdflatex", "-interaction=nonstopmode", "-halt-on-error", f"{name}.tex"],
-            cwd=workdir, capture_output=True, text=True,
+            cwd=workdir, capture_output=True, text=True, env=env,
         )  # fmt: skip
         if out.returncode != 0:
             log = (workdir / f"{name}.log").read_text(errors="replace")
