@@ -63,3 +63,16 @@ def test_plain_progress_ends_with_the_final_count(monkeypatch, capsys):
     bar.close()
     lines = capsys.readouterr().err.splitlines()
     assert lines[0] == "100/300 samples" and lines[-1] == "300/300 samples"
+
+
+def test_the_latex_writes_no_ascii_formulas_in_text():
+    # "->" in text mode typesets as "-¿"; "q''" and "rate of nu" are formulas
+    import re
+    from pathlib import Path
+
+    import generated
+
+    for tex in sorted(Path(generated.__file__).parent.joinpath("latex").glob("*.tex")):
+        text = re.sub(r"\$[^$]*\$", "", tex.read_text(encoding="utf-8"))
+        for ascii_formula in ("->", "q''", "rate of nu", " x F_k"):
+            assert ascii_formula not in text, (tex.name, ascii_formula)

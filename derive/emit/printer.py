@@ -252,6 +252,10 @@ ASCII_MATH = {
     "J Omega_dot = b": r"\mathbf{J} \cdot \dot{\boldsymbol{\Omega}} = \mathbf{b}",
     "J Omega = b": r"\mathbf{J} \cdot \boldsymbol{\Omega} = \mathbf{b}",
     "kg m^2/s": r"kg m$^{2}$/s",
+    "L_k x F_k": r"\mathbf{L}_k \times \mathbf{F}_k",
+    "rate of nu": r"\dot{\boldsymbol{\nu}}",
+    "q''": r"\ddot{\mathbf{q}}'",
+    "->": r"\to",
 }
 _ASCII_MATH = re.compile("|".join(re.escape(k) for k in sorted(ASCII_MATH, key=len, reverse=True)))
 
