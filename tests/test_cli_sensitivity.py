@@ -70,6 +70,9 @@ def test_table_and_errors():
         assert p.returncode == 2, p.stderr
         assert key in p.stderr
         no_traceback(p)
+    # --plot without [dispersions] is refused before the table is computed and printed
+    p = docking("sensitivity", "idss-3d", "--plot", "out")
+    assert p.stdout == "" and "[dispersions]" in p.stderr
 
 
 def test_table_shows_round_off_as_zero():
@@ -119,6 +122,22 @@ def test_sweep_lincov_and_both(sweep_file):
     assert "MC p99.87" in p.stdout and "SRC" in p.stdout and "R^2" in p.stdout
     p = docking("sweep", str(sweep_file))
     assert p.returncode == 2 and "--samples" in p.stderr
+
+
+def test_sweep_lincov_refuses_the_monte_carlo_options_and_honours_plot(sweep_file, tmp_path):
+    for extra, option in (
+        (("-n", "100"), "--samples"),
+        (("--out", str(tmp_path / "r.csv")), "--out"),
+        (("--workers", "1"), "--workers"),
+    ):
+        p = docking("sweep", str(sweep_file), "--method", "lincov", *extra)
+        assert p.returncode == 2 and option in p.stderr and p.stdout == "", p.stderr
+        no_traceback(p)
+    p = docking("sweep", str(sweep_file), "--method", "lincov", "--plot", str(tmp_path / "fig"))
+    assert p.returncode == 0, p.stderr
+    charts = sorted((tmp_path / "fig").glob("tornado_*.png"))
+    assert charts and all(c.stat().st_size > 1000 for c in charts)
+    assert all(f"wrote {c}" in p.stderr for c in charts)
 
 
 def test_sensitivity_tolerance_option():

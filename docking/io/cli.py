@@ -298,7 +298,8 @@ def sweep(
     progress and the estimated duration on stderr, percentile table on stdout.
     Records stream to --out (written whole or not at all); Ctrl-C stops it.
     With --method lincov|both also (or only) the linear covariance of the
-    outputs; the Monte Carlo run adds each output's correlations and
+    outputs (lincov alone: --plot draws its tornado charts, and the sampling
+    options are refused); the Monte Carlo run adds each output's correlations and
     standardised regression coefficients on the dispersed inputs."""
     from docking.studies import sweep as sw
 
@@ -310,7 +311,20 @@ def sweep(
     if seed < 0:
         raise InputError("--seed", f"must be an integer >= 0, got {seed}")
     if method == "lincov":
-        _lincov_report(scenario, sw.OUTPUTS, None)
+        # One Jacobian, no samples: the Monte Carlo options have nothing to act on.
+        given = {"--samples": samples, "--out": out, "--workers": workers}
+        given["--scheduler"] = scheduler
+        for option, value in given.items():
+            if value is not None:
+                raise InputError(
+                    option, "not used by --method lincov (no samples); use --method mc or both"
+                )
+        result = _lincov_report(scenario, sw.OUTPUTS, None)
+        if plot is not None:  # the variance contributions, as `docking sensitivity --plot`
+            from docking.studies import covariance as lc
+
+            for path in lc.write_tornado(result, plot):
+                print(f"wrote {path}", file=sys.stderr)
         return
     if samples is None:
         raise InputError("--samples", "required with --method mc or both")
@@ -443,7 +457,8 @@ def _mc_sensitivity_report(res) -> None:
     sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + "\n")
 
 
-def _lincov_report(scenario: str, outputs, columns) -> None:
+def _lincov_report(scenario: str, outputs, columns):
+    """Print the LinCov table of the sweep outputs; returns the LinCov."""
     from docking.studies import covariance as lc
 
     names = [n for n in outputs if columns is None or n in columns]
@@ -451,6 +466,7 @@ def _lincov_report(scenario: str, outputs, columns) -> None:
     sys.stdout.write("\n" + lc.lincov_table(rows, columns) + "\n")
     for note in result.notes:
         print(f"note: {note}", file=sys.stderr)
+    return result
 
 
 def _present(scenario: str, names) -> list[str]:
@@ -528,6 +544,8 @@ def sensitivity(
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     nominal, disp = lc.split(_source(scenario))
+    if plot is not None and not disp:  # before the (long) table, not after it
+        raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
     try:
         sn.sensitivity_rtol(nominal, rtol)
     except InputError as exc:
@@ -543,8 +561,6 @@ def sensitivity(
             _paths.write_text_atomic(json_out, json.dumps(sn.to_dict(sens), indent=1) + "\n")
             print(f"wrote {json_out}", file=sys.stderr)
     if plot is not None:
-        if not disp:
-            raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
         result = lc.lincov(_source(scenario), list(sens), rtol=rtol)
         for note in result.notes:
             print(f"note: {note}", file=sys.stderr)
