@@ -341,8 +341,9 @@ def table(results: dict | list[dict]) -> str:
 SENSITIVITY = Path(__file__).resolve().parent / "results-sensitivity.json"
 #: The impact benchmark's results (benchmarks.impact), in the README table too.
 IMPACT = Path(__file__).resolve().parent / "results-impact.json"
+MANY = Path(__file__).resolve().parent / "results-many.json"
 #: The other modules' result files, in the order of the README table.
-OTHER_RESULTS = (SENSITIVITY, IMPACT)
+OTHER_RESULTS = (SENSITIVITY, IMPACT, MANY)
 
 
 def load_results(results: dict | None = None) -> list[dict]:

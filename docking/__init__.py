@@ -38,6 +38,7 @@ _SOURCES = {
     "LatchResult": "docking.model.results",
     "SimulationResult": "docking.phases.simulate",
     "simulate": "docking.phases.simulate",
+    "simulate_many": "docking.phases.many",
     "SweepResult": "docking.studies.sweep",  # docking.studies.sweep.sweep runs one
     "SweepSpec": "docking.studies.sweep",
     "Vehicle": "docking.model.vehicle",
@@ -59,6 +60,7 @@ __all__ += [
     "SimulationResult",
     "load_scenario",
     "simulate",
+    "simulate_many",
 ]
 __all__ += ["SweepResult", "SweepSpec"]
 __all__ += ["OptimizationError", "OptimizationResult", "optimize"]

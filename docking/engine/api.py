@@ -96,6 +96,7 @@ from docking.engine.evaluate import (
     evaluate,
     results,
     run,
+    run_many,
     unpack,
 )
 
@@ -229,6 +230,7 @@ __all__ = [
     "prepare",
     "results",
     "run",
+    "run_many",
     "size",
     "split",
     "Split",

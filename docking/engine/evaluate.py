@@ -304,7 +304,9 @@ def run(scenario, compiled: Compiled = "cached"):
     """One scenario through the engine: (ContactResult, ManeuverResult, LatchResult)."""
     st = structure(scenario)
     p = pack(scenario, st)
-    fn = function(st, compiled)  # named outputs: a warm start builds no graph
+    fn, is_compiled = engine_function(st, compiled, None, None)  # a warm start builds no graph
+    if not is_compiled:
+        _count_vm_run(st)
     plan = _plan(st, fn)
     try:
         if st.maneuver and st.method == "cvodes":
@@ -328,6 +330,48 @@ def run(scenario, compiled: Compiled = "cached"):
         # the step-budget verdict of maneuver.integrate, whatever the output samples
         mv.check_turns(flat[plan.Omega0], float(p[plan.T]), st.rtol, st.method)
     return _results_of(st, plan, flat, p)
+
+
+def run_many(scenarios: Sequence, compiled: Compiled = True) -> list[tuple]:
+    """Scenarios of ONE structure through the engine mapped over the batch
+    (:func:`evaluate`): one (ContactResult, ManeuverResult, LatchResult) each,
+    the same numbers as :func:`run` of each.  ``compiled=True`` compiles the
+    engine once per machine (announced on stderr)."""
+    st = structure(scenarios[0])
+    P = np.stack([pack(sc, st) for sc in scenarios])
+    fn, _ = engine_function(st, compiled, None, None)
+    plan = _plan(st, fn)
+    out = evaluate(st, P, compiled=compiled)
+    flat = np.concatenate([out[name] for name in _ports_out(fn)[0]], axis=1)
+    results = []
+    for j in range(P.shape[0]):
+        row = flat[j]
+        if not math.isfinite(row.sum()) and not np.all(np.isfinite(row)):
+            check_finite("docking", _views(plan, row), _named_inputs(st, P[j]), None)
+        if st.maneuver:
+            mv.check_turns(row[plan.Omega0], float(P[j, plan.T]), st.rtol, st.method)
+        results.append(_results_of(st, plan, row, P[j]))
+    return results
+
+
+#: VM runs of one structure by :func:`run` after which it suggests the compiled engine.
+VM_HINT_AFTER = 20
+_VM_RUNS: dict[Structure, int] = {}
+
+
+def _count_vm_run(st: Structure) -> None:
+    """The N-th VM run of one structure in a process says, once, how to get the
+    compiled engine (a loop over ``simulate()`` never compiles by itself: a
+    silent multi-second compile inside a user's loop would be a surprise)."""
+    n = _VM_RUNS[st] = _VM_RUNS.get(st, 0) + 1
+    if n == VM_HINT_AFTER:
+        print(
+            f"docking: simulate() has run this scenario structure {n} times on the CasADi "
+            "virtual machine; docking.simulate_many(scenarios) runs many at once on the "
+            "compiled engine, and `docking compile SCENARIO` builds it ahead of time "
+            "(once per machine)",
+            file=sys.stderr,
+        )
 
 
 def _named_inputs(st: Structure, p: np.ndarray) -> list[tuple[str, np.ndarray, int]]:

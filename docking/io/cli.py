@@ -226,6 +226,47 @@ def check(scenario: str) -> None:
     print(f"{scenario}: OK")
 
 
+@app.command(name="compile")
+@click.argument("scenario")
+def compile_(scenario: str) -> None:
+    """Compile the docking engine of SCENARIO's structure to C ahead of time
+    (once per machine, kept in the compiled cache): later runs, sweeps and
+    docking.simulate_many of any scenario of that structure start compiled."""
+    import time
+
+    from docking.engine import api as engine
+    from docking.io.scenario import ScenarioError, builtin_dict, builtin_names, read_toml
+    from docking.studies import covariance as lc
+    from docking.studies import sweep as sw
+
+    d = builtin_dict(scenario) if scenario in builtin_names() else read_toml(Path(scenario))
+    errors = _problems(d)
+    if errors:
+        raise ScenarioError(errors)
+    sc, disp = lc.split(d)
+    if not engine.supports(sc):
+        raise InputError("SCENARIO", "this scenario does not run on the docking engine")
+    st = engine.structure(sc)
+    wanted = [("docking run, simulate, simulate_many", None)]
+    if disp:
+        wanted.append(("docking sweep", sw.engine_outputs(st)))
+    for what, outputs in wanted:
+        if engine.prepare(st, outputs, "cached"):
+            print(f"already compiled for {what}", file=sys.stderr)
+            continue
+        print(
+            f"compiling the docking engine for {what}, once per machine (~5-60 s)...",
+            file=sys.stderr,
+            flush=True,
+        )
+        t0 = time.perf_counter()
+        if not engine.prepare(st, outputs, True):
+            raise InputError(
+                "CC", "no working C compiler (set CC or DOCKING_CC): runs use the CasADi VM"
+            )
+        print(f"compiled for {what} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+
+
 @app.command()
 @click.option(
     "--phase",

@@ -208,6 +208,12 @@ def _build_engine(spec: SweepSpec) -> _Engine:
     return _Engine(spec, sc, disp, st, ok)
 
 
+def engine_outputs(st: engine.Structure) -> list[str]:
+    """The engine outputs a sweep of this structure evaluates (its compiled
+    function is keyed by them: ``docking compile`` builds it ahead of time)."""
+    return _wanted(st)
+
+
 def _wanted(st: engine.Structure) -> list[str]:
     """The engine outputs a record of this structure is made of."""
     wanted = list(_RECORD_OUTPUTS)
