@@ -367,6 +367,8 @@ def sweep(
             for path in lc.write_tornado(result, plot):
                 print(f"wrote {path}", file=sys.stderr)
         return
+    if samples is None and sw.grid_size(scenario) > 1:
+        samples = sw.grid_size(scenario)  # the full factorial, one replicate per point
     if samples is None:
         raise InputError("--samples", "required with --method mc or both")
     res = sw.sweep(

@@ -122,4 +122,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
         ax.set_title(f"most correlated input: r = {r:.3f}", fontsize="medium")
         save(fig, out / f"scatter_{name}.{fmt}")
+    from docking.io.grid_plots import write_heatmaps  # a two-input grid: heat-maps
+
+    written += write_heatmaps(result, out, fmt, LABELS, skip)
     return written

@@ -203,6 +203,13 @@ def lincov(
             "the scenario has no [dispersions] to propagate (a Scenario object carries none:"
             " pass dispersions={...})",
         )
+    grids = ds.grid_keys(disp)
+    if grids:
+        raise InputError(
+            f"dispersions.{grids[0]}.distribution",
+            "a grid is not random: LinCov propagates random dispersions only (the Monte "
+            "Carlo sweep runs the grid)",
+        )
     keys = sorted({d.key for d in disp})
     sens = sn.sensitivity(sc, outputs, keys, rtol=rtol, compiled=compiled)
     outs = tuple(sens)

@@ -26,6 +26,16 @@ Distributions
     [deg]): C = R C_nominal (the
     perturbation is expressed in main axes).
 
+``grid`` (scalars and vectors)
+    not random: the points ``values = [...]`` (numbers for a scalar key, 3-vectors
+    for a vector key), or ``count`` points evenly from ``low`` to ``high``
+    (inclusive; for a vector, along the segment between the two vectors).
+    A sweep with grids runs their full factorial: G = the product of the grids'
+    point counts, sample k at grid point ``k mod G`` (the first key in sorted
+    order varies slowest), and ``samples`` must be a multiple of G: the random
+    dispersions ride along as ``samples / G`` replicates per grid point.  The
+    records carry ``grid_point`` (0 ... G - 1) and the grid inputs' values.
+
 Inertia tensors (``main.inertia``, ``rendezvous.inertia``) stay physical: the
 ``normal`` or ``uniform`` distribution applies to the nominal *principal
 moments* (ascending, as ``numpy.linalg.eigh`` orders them; ``low``/``high``
@@ -94,14 +104,18 @@ SCALARS: dict[str, tuple[float, float, str]] = {
 }
 
 _DISTRIBUTIONS = {
-    "positive": ("normal", "uniform"),
-    "fraction": ("normal", "uniform"),
-    "nonnegative": ("normal", "uniform"),
-    "vector": ("normal", "uniform"),
+    "positive": ("normal", "uniform", "grid"),
+    "fraction": ("normal", "uniform", "grid"),
+    "nonnegative": ("normal", "uniform", "grid"),
+    "vector": ("normal", "uniform", "grid"),
     "inertia": ("normal", "uniform", "rotation"),
     "attitude": ("rotation",),
 }
 _FIELDS = {"normal": ("sigma",), "uniform": ("low", "high"), "rotation": ("max_angle",)}
+#: A grid's fields: ``values``, or ``low``, ``high`` and ``count`` (checked in _grid_points).
+GRID_FIELDS = ("values", "low", "high", "count")
+#: Most points of one grid (a full factorial multiplies them; the sweep bounds the total).
+MAX_GRID_POINTS = 10_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,6 +129,8 @@ class Dispersion:
     low: np.ndarray | None = None
     high: np.ndarray | None = None
     max_angle: float = 0.0
+    #: a grid's points, (count, components)
+    points: np.ndarray | None = None
 
     @property
     def kind(self) -> str:
@@ -129,6 +145,8 @@ class Dispersion:
         """(normals, uniforms) per sample."""
         n_comp = 1 if self.kind in SCALARS else 3
         normals, uniforms = 0, 0
+        if self.distribution == "grid":  # not random
+            return 0, 0
         if self.distribution == "normal":
             normals += n_comp
         elif self.distribution == "uniform":
@@ -287,6 +305,17 @@ def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | N
         deg = _components(spec["max_angle_deg"], f"{field_}.max_angle_deg", 1, nonneg=True)[0]
         spec = {k: val for k, val in spec.items() if k != "max_angle_deg"}
         spec["max_angle"] = math.radians(float(deg))
+    n = 1 if kind in SCALARS else 3
+    if dist == "grid":
+        for k in spec:
+            if k != "distribution" and k not in GRID_FIELDS:
+                raise InputError(
+                    f"{field_}.{k}", f"unknown field (allowed: {', '.join(GRID_FIELDS)})"
+                )
+        points = _grid_points(spec, field_, n, kind)
+        if scenario is None:
+            return None
+        return Dispersion(key, dist, _nominal(scenario, key), points=points)
     fields_ = set(_FIELDS[dist]) | ({"max_angle"} if kind == "inertia" else set())
     for k in spec:
         if k != "distribution" and k not in fields_:
@@ -296,7 +325,6 @@ def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | N
     for k in _FIELDS[dist]:
         if k not in spec:
             raise InputError(f"{field_}.{k}", f"missing (required by '{dist}')")
-    n = 1 if kind in SCALARS else 3
     sigma = low = high = None
     if dist == "normal":
         sigma = _components(spec["sigma"], f"{field_}.sigma", n, nonneg=True)
@@ -314,6 +342,90 @@ def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | N
         return None
     nominal = _nominal(scenario, key)
     return Dispersion(key, dist, nominal, sigma, low, high, max_angle)
+
+
+def _grid_points(spec: Mapping, field_: str, n: int, kind: str) -> np.ndarray:
+    """A grid's points (count, n), from ``values`` or ``low``/``high``/``count``."""
+    if "values" in spec:
+        extra = sorted(k for k in ("low", "high", "count") if k in spec)
+        if extra:
+            raise InputError(f"{field_}.{extra[0]}", "give values, or low/high/count, not both")
+        raw = spec["values"]
+        if isinstance(raw, (str, bytes, Mapping)) or not isinstance(raw, (list, tuple)):
+            raise InputError(f"{field_}.values", f"expected a list of points, got {short(raw)}")
+        if not 1 <= len(raw) <= MAX_GRID_POINTS:
+            raise InputError(
+                f"{field_}.values", f"expected 1 to {MAX_GRID_POINTS:,} points, got {len(raw)}"
+            )
+        what = "a number" if n == 1 else "a list of 3 numbers"
+        pts = []
+        for j, x in enumerate(raw):
+            f = f"{field_}.values[{j}]"
+            try:
+                a = real_array(x, f)
+            except InputError as exc:
+                raise InputError(f, f"expected {what}: {exc.reason}") from exc
+            if a.shape != (() if n == 1 else (3,)):
+                raise InputError(f, f"expected {what}, got {short(x)}")
+            pts.append(a.reshape(n))
+        points = np.array(pts, dtype=float)
+    else:
+        for k in ("low", "high", "count"):
+            if k not in spec:
+                raise InputError(
+                    f"{field_}.{k}", "missing (a grid needs values, or low, high and count)"
+                )
+        count = spec["count"]
+        if (
+            isinstance(count, bool)
+            or not isinstance(count, (int, np.integer))
+            or not 1 <= count <= MAX_GRID_POINTS
+        ):
+            raise InputError(
+                f"{field_}.count",
+                f"must be an integer in [1, {MAX_GRID_POINTS:,}], got {short(count)}",
+            )
+        low = _components(spec["low"], f"{field_}.low", n)
+        high = _components(spec["high"], f"{field_}.high", n)
+        if count == 1 and not np.array_equal(low, high):
+            raise InputError(f"{field_}.count", "one point needs low == high")
+        points = low + (high - low) * np.linspace(0.0, 1.0, int(count))[:, None]
+    bad = np.flatnonzero(~np.all(np.isfinite(points), axis=1))
+    if bad.size:
+        raise InputError(f"{field_}.values[{int(bad[0])}]", "contains NaN or inf")
+    if kind in SCALARS:
+        low_, high_, text = SCALARS[kind]
+        v = points[:, 0]
+        ok = (v > low_) if kind == "positive" else (v >= low_) & (v <= high_)
+        bad = np.flatnonzero(~ok)
+        if bad.size:
+            raise InputError(
+                f"{field_}.values[{int(bad[0])}]" if "values" in spec else f"{field_}.low",
+                f"the grid point {float(v[bad[0]])!r} is not {text}",
+            )
+    return points
+
+
+def grid_size(dispersions: tuple[Dispersion, ...]) -> int:
+    """G, the number of points of the full factorial of the grid dispersions (1: none)."""
+    return math.prod(len(d.points) for d in dispersions if d.distribution == "grid")
+
+
+def grid_keys(dispersions: tuple[Dispersion, ...]) -> tuple[str, ...]:
+    """The keys of the grid dispersions, slowest-varying first."""
+    return tuple(d.key for d in dispersions if d.distribution == "grid")
+
+
+def _grid_index(dispersions: tuple[Dispersion, ...], index: np.ndarray) -> dict[str, np.ndarray]:
+    """Per grid key, the point of each sample: sample k is at grid point k mod G,
+    the first grid (in sorted key order) varying slowest."""
+    grids = [d for d in dispersions if d.distribution == "grid"]
+    g = index % grid_size(dispersions)
+    out, stride = {}, 1
+    for d in reversed(grids):
+        out[d.key] = (g // stride) % len(d.points)
+        stride *= len(d.points)
+    return out
 
 
 # --------------------------------------------------------------------------
@@ -429,7 +541,20 @@ def sample(dispersions: tuple[Dispersion, ...], seed: int, index: np.ndarray) ->
     key = seed_key(seed)
     values: dict[str, np.ndarray] = {}
     columns: dict[str, np.ndarray] = {}
+    at = _grid_index(dispersions, index)
+    if at:
+        columns["grid_point"] = index % grid_size(dispersions)
     for d in dispersions:
+        if d.distribution == "grid":
+            val = d.points[at[d.key]]
+            if d.kind in SCALARS:
+                val = val[:, 0]
+                columns[d.key] = val
+            else:
+                for j in range(3):
+                    columns[f"{d.key}.{_AXES[j]}"] = val[:, j]
+            values[d.key] = val
+            continue
         nz, nu = d.draws()
         u = uniforms(key, index, d.stream, 2 * ((nz + 1) // 2) + nu)
         z = _normals(u, nz) if nz else np.zeros((index.size, 0))

@@ -562,6 +562,13 @@ def sweep(
         if isinstance(source, SweepSpec)
         else load_spec(source, seed=seed, compiled=compiled, compiler=compiler)
     )
+    grid = grid_size(spec)
+    if samples % grid:
+        raise InputError(
+            "--samples",
+            f"must be a multiple of the {grid} points of the grid dispersions (the full "
+            f"factorial, times replicates per point), got {samples}",
+        )
     if chunk is None:
         parts = pool.guided_chunks(int(samples), workers)
     elif isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
@@ -597,6 +604,14 @@ def sweep(
     return result
 
 
+def grid_size(spec: SweepSpec | str | Path | Mapping) -> int:
+    """G, the points of the full factorial of the sweep's grid dispersions (1: none)."""
+    if not isinstance(spec, SweepSpec):
+        spec = load_spec(spec)
+    sc = Scenario.from_dict(spec.scenario, name=spec.name)
+    return ds.grid_size(ds.parse(spec.dispersions, sc))
+
+
 def _is_output(name: str) -> bool:
     return name.split(".")[0] in OUTPUTS
 
@@ -605,7 +620,7 @@ def _result(sink: pool.Sink, compiled: bool, spec: SweepSpec | None = None) -> S
     sink.finished()
     names = sink.names or []
     outputs = tuple(k for k in OUTPUTS if k in names)
-    inputs = tuple(k for k in names if k != "sample" and not _is_output(k))
+    inputs = tuple(k for k in names if k not in ("sample", "grid_point") and not _is_output(k))
     return SweepResult(sink.columns, inputs, outputs, compiled, sink.preview, spec)
 
 
@@ -679,6 +694,7 @@ __all__ = [
     "SweepResult",
     "SweepSpec",
     "dispersed_scenario",
+    "grid_size",
     "load_spec",
     "percentiles",
     "read_records",
