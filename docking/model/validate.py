@@ -102,9 +102,29 @@ def _contains_bool(value) -> bool:
         x = stack.pop()
         if isinstance(x, (bool, np.bool_)):
             return True
+        if isinstance(x, np.ndarray) and x.dtype.kind == "b":  # np.array(True) in a list
+            return True
+        if isinstance(x, (bytes, bytearray, memoryview)):  # numpy reads a buffer as numbers
+            return True
         if isinstance(x, (list, tuple)):
             stack.extend(x)
     return False
+
+
+def choice(value, field: str, options) -> str:
+    """``value`` if it is one of the strings ``options``, else an InputError
+    naming ``field`` (a numpy array or a list is refused, not compared)."""
+    if not isinstance(value, str) or value not in options:
+        allowed = ", ".join(repr(o) for o in options)
+        raise InputError(field, f"must be one of {allowed}, got {short(value)}")
+    return value
+
+
+def compiled_flag(value, field: str = "compiled"):
+    """A ``compiled`` argument: True, False or "cached" (nothing else)."""
+    if value is True or value is False or (isinstance(value, str) and value == "cached"):
+        return value
+    raise InputError(field, f"must be True, False or 'cached', got {short(value)}")
 
 
 def real_array(value, field: str) -> np.ndarray:
@@ -112,11 +132,13 @@ def real_array(value, field: str) -> np.ndarray:
 
     Accepted: real numbers (int, float, numpy integer and floating scalars)
     and (nested) sequences or numpy arrays of them.  Refused with
-    :class:`InputError`: bools, strings, bytes, complex numbers, datetimes,
+    :class:`InputError`: bools (also numpy bool arrays inside a list), strings,
+    bytes and other buffers (bytearray, memoryview), complex numbers, datetimes,
     ragged nestings, other objects, and integers beyond the float range.
     NaN and inf pass here (the shape checks refuse them).
     """
-    if isinstance(value, (str, bytes, bool, np.bool_)):
+    # buffers (bytearray, memoryview) are bytes to numpy: b"abc" is not [97, 98, 99]
+    if isinstance(value, (str, bytes, bytearray, memoryview, bool, np.bool_)):
         raise InputError(
             field, f"expected a number, got {_kind_name(np.asarray(value), value)} {short(value)}"
         )
@@ -143,7 +165,7 @@ def real_array(value, field: str) -> np.ndarray:
             field, f"expected real numbers, got {_kind_name(a, value)}{how}{short(value)}"
         )
     if isinstance(value, (list, tuple)) and _contains_bool(value):
-        raise InputError(field, f"expected numbers, got a boolean in {short(value)}")
+        raise InputError(field, f"expected numbers, got a boolean or a buffer in {short(value)}")
     return a.astype(float, copy=False)
 
 

@@ -93,8 +93,7 @@ def inertia_tensor(
 
     The result is validated (symmetric, positive-definite, triangle inequality).
     """
-    if convention not in ("integral", "tensor"):
-        raise v.InputError("convention", f"must be 'integral' or 'tensor', got {convention!r}")
+    v.choice(convention, "convention", ("integral", "tensor"))
     d = v.vector(moments, "moments")
     p = v.vector(products, "products")
     s = -1.0 if convention == "integral" else 1.0

@@ -40,7 +40,7 @@ import numpy as np
 
 from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 from docking.model.rotations import skew
-from docking.model.validate import InputError
+from docking.model.validate import InputError, compiled_flag
 from docking.studies import dispersions as ds
 from docking.studies import sensitivities as sn
 
@@ -194,6 +194,7 @@ def lincov(
     of the same form).  ``rtol``: the sensitivity tolerance of the Jacobian
     (:func:`docking.studies.sensitivities.sensitivity_rtol`; None, the default there).
     See the module docstring."""
+    compiled_flag(compiled)
     sc, disp = split(scenario)
     if dispersions is not None:
         disp = ds.parse(dispersions, sc)

@@ -64,7 +64,7 @@ import numpy as np
 
 from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
-from docking.model.validate import InputError, scalar, short
+from docking.model.validate import InputError, choice, scalar, short
 from docking.phases import bezier as bz
 from docking.phases import profiles as pf
 from docking.studies.optimization_result import (
@@ -356,8 +356,18 @@ def optimize(
     solver fails, naming the reason.
     """
     sc, source = _as_scenario(scenario)
-    if objective not in OBJECTIVES:
-        raise InputError("objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    choice(objective, "objective", OBJECTIVES)
+    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
+        raise InputError("max_iter", f"must be an integer >= 1, got {short(max_iter)}")
+    if (
+        isinstance(tol, bool)
+        or not isinstance(tol, (int, float, np.integer, np.floating))
+        or not (0 < tol < 1)
+    ):
+        raise InputError("tol", f"must be a number in (0, 1), got {short(tol)}")
+    if not isinstance(verbose, bool) or not isinstance(keep_ends, bool):
+        name = "verbose" if not isinstance(verbose, bool) else "keep_ends"
+        raise InputError(name, f"must be True or False, got {short(locals()[name])}")
     if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
         raise InputError("degree", f"expected an integer, got {degree!r}")
     degree = int(degree)
@@ -365,8 +375,7 @@ def optimize(
     if not low <= degree <= bz.MAX_BEZIER_DEGREE:
         raise InputError("degree", f"must lie in [{low}, {bz.MAX_BEZIER_DEGREE}], got {degree}")
     lim = _check_limits_arg(limits)
-    if hessian not in ("auto", "exact", "limited-memory"):
-        raise InputError("hessian", f"must be 'auto', 'exact' or 'limited-memory', got {hessian!r}")
+    choice(hessian, "hessian", ("auto", "exact", "limited-memory"))
     if hessian == "auto":
         hessian = "exact" if objective in _LOAD_OBJECTIVES else "limited-memory"
     if sc.maneuver is None:

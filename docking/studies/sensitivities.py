@@ -102,7 +102,7 @@ from docking.engine import loader as _loader
 from docking.io import schema
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
 from docking.model.rotations import skew, vee
-from docking.model.validate import InputError
+from docking.model.validate import InputError, compiled_flag
 from docking.phases import maneuver as mv
 from docking.phases.simulate import LATCH_KEYS
 from docking.studies import derivatives as dv
@@ -553,6 +553,7 @@ def sensitivity(
     compiles it once (C compiler; falls back to the VM), False always runs the
     CasADi VM.
     """
+    compiled_flag(compiled)
     sc = as_scenario(scenario)
     st = engine.structure(sc)
     tol = _rtol(sc, rtol)
