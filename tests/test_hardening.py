@@ -86,7 +86,7 @@ def test_check_dev_zero_is_refused_quickly():
     t0 = time.monotonic()
     p = docking("check", "/dev/zero")
     _, err = p.communicate(timeout=60)
-    assert p.returncode == 2 and "/dev/zero: larger than 16 MB" in err, err
+    assert p.returncode == 2 and "/dev/zero: is a device, not a scenario file" in err, err
     assert time.monotonic() - t0 < 30
 
 

@@ -8,6 +8,7 @@ naming the file.  The scenario itself is built by :mod:`docking.io.scenario`.
 from __future__ import annotations
 
 import functools
+import stat
 import sys
 from collections.abc import Mapping
 from pathlib import Path
@@ -56,6 +57,12 @@ MAX_FILE_BYTES = 16 * 2**20
 #: Deepest nesting of tables and arrays in a scenario (the schema needs 4).
 MAX_DEPTH = 32
 
+#: Most array elements in one scenario file, counted by their separators before
+#: the file is parsed (TOML parsing takes ~7 s a million elements): the largest
+#: scenario key is a 10,000-point grid of 3-vectors; a bigger file is refused in
+#: well under a second instead of after a minute.
+MAX_ARRAY = 100_000
+
 
 def _depth_problem(d: Any) -> str | None:
     """The dotted key of the first value nested deeper than MAX_DEPTH, else None."""
@@ -90,14 +97,29 @@ def parse_toml(text: str, source: str) -> dict:
 def read_toml(path: str | Path) -> dict:
     """The raw dict of a TOML scenario file.
 
-    Bounded: at most :data:`MAX_FILE_BYTES` are read and nesting is limited to
-    :data:`MAX_DEPTH`; every problem (missing, a directory, unreadable, not
-    UTF-8, too large, too deep, bad syntax) is an :class:`InputError` naming
-    the file.
+    Bounded: only a regular file is opened (a FIFO or a device is refused), at
+    most :data:`MAX_FILE_BYTES` are read, at most :data:`MAX_ARRAY` array
+    elements are parsed and nesting is limited to :data:`MAX_DEPTH`; a UTF-8
+    byte-order mark is skipped.  Every problem (missing, a directory, not a
+    regular file, unreadable, not UTF-8, too large, too deep, bad syntax) is an
+    :class:`InputError` naming the file.
     """
     p = Path(path)
     src = str(p)
     try:
+        # only a regular file: opening a FIFO would block for ever, a device read without end
+        mode = p.stat().st_mode
+        if not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+            what = (
+                "a FIFO"
+                if stat.S_ISFIFO(mode)
+                else "a device"
+                if (stat.S_ISCHR(mode) or stat.S_ISBLK(mode))
+                else "a socket"
+                if stat.S_ISSOCK(mode)
+                else "not a regular file"
+            )
+            raise InputError(src, f"is {what}, not a scenario file (only regular files are read)")
         with p.open("rb") as fh:
             data = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError as exc:
@@ -112,6 +134,15 @@ def read_toml(path: str | Path) -> dict:
         raise InputError(
             src, f"larger than {MAX_FILE_BYTES // 2**20} MB: not a scenario file (the limit)"
         )
+    separators = data.count(b",")
+    if separators >= MAX_ARRAY:
+        raise InputError(
+            src,
+            f"holds {separators:,} list separators: more than the {MAX_ARRAY:,} array "
+            "elements a scenario file may have (MAX_ARRAY)",
+        )
+    if data.startswith(b"\xef\xbb\xbf"):  # a UTF-8 byte-order mark (some Windows editors)
+        data = data[3:]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:
