@@ -94,6 +94,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -531,6 +532,14 @@ def _rtol(sc: Scenario, rtol) -> float:
 Compiled = bool | str
 
 
+def _named_failure(sc: Scenario, what: str) -> NoReturn:
+    """Raise the InputError simulate() raises for ``sc`` (the same contract for
+    the same scenario: the key that drives it out of range, or the step budget);
+    if simulate() succeeds, an InputError naming the scenario with ``what``."""
+    engine.run(sc, compiled="cached")  # raises the named InputError when there is one
+    raise InputError("scenario", f"sensitivity: {what}")
+
+
 def sensitivity(
     scenario: Scenario | str | Path | Mapping,
     outputs: Sequence[str] | str | None = None,
@@ -573,11 +582,14 @@ def sensitivity(
         # enough (the adaptive steps do not depend on the grid, so the numbers
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
-    y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
+    try:
+        y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
+    except RuntimeError as exc:
+        _named_failure(sc, f"the sensitivity equations could not be integrated ({exc})")
     y = np.asarray(y, dtype=float).reshape(-1)
     J = np.asarray(J, dtype=float).reshape(y.size, nz)
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
-        raise RuntimeError("sensitivity: the derivatives are not finite (degenerate scenario)")
+        _named_failure(sc, "the derivatives are not finite (a degenerate scenario)")
     sens = Sensitivity()
     sens.nominal, sens.inputs, sens.scenario, sens.rtol = {}, {}, sc, tol
     sens.output_units = {o.key: o.unit for o in outs}
