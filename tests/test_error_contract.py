@@ -29,3 +29,23 @@ def test_the_same_named_error_from_every_entry_point(section, key, value):
     with pytest.raises(docking.InputError) as got:
         docking.lincov(sc, ["latch.V_T"], dispersions=DISP)
     assert got.value.field == want.value.field
+
+
+@pytest.mark.parametrize(
+    ("name", "section", "key"),
+    [("paper-example-1", "latch", "main_point"), ("idss-3d", "port", "point")],
+)
+def test_a_non_finite_peak_is_an_error_naming_the_input(name, section, key, tmp_path, capsys):
+    import tomli_w
+
+    from docking.io.cli import main
+
+    d = builtin_dict(name)
+    d.setdefault(section, {})[key] = [1e300, 0.0, 0.0]
+    path = tmp_path / "huge.toml"
+    path.write_bytes(tomli_w.dumps(d).encode())
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{section}.{key}" in err and "floating-point range" in err
+    assert len(err.strip().splitlines()) == 1 and "Warning" not in err
+    assert main(["run", str(path), "--json", "-"]) == 2

@@ -26,12 +26,13 @@ import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
 from docking.io import paths as _paths
 from docking.io import schema
+from docking.model.validate import InputError
 from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
@@ -167,6 +168,11 @@ def _peak(t: np.ndarray, x: np.ndarray) -> dict[str, float]:
 def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
     """name -> {"value": largest magnitude, "t": its time [s]} for each load of
     :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite peak is named below
+        return _peaks(result, ports)
+
+
+def _peaks(result, ports: Mapping | None) -> dict[str, dict[str, float]]:
     ports = port_loads(result) if ports is None else ports
     c, m, la = result.contact, result.maneuver, result.latch
     out: dict[str, dict[str, float]] = {}
@@ -183,11 +189,53 @@ def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
         T = float(m.t[-1])
         out["latch_impulse"] = {"value": _norm(la.impulse), "t": T}
         out["latch_torque"] = {"value": _norm(la.torque), "t": T}
+    bad = [k for k, r in out.items() if not math.isfinite(r["value"])]
+    if bad:
+        _out_of_range(result.scenario, f"the peak {bad[0]}")
     return {k: out[k] for k in LOADS if k in out}
 
 
 def _norm(x) -> float:
-    return float(np.linalg.norm(np.asarray(x, dtype=float)))
+    # scaled by the largest component: |(5e301, 0, 0)| is 5e301, not an overflow to inf
+    a = np.abs(np.asarray(x, dtype=float))
+    big = float(a.max()) if a.size else 0.0
+    if not 0.0 < big < math.inf:
+        return big
+    return big * float(np.linalg.norm(a / big))
+
+
+#: The scenario's vector and scalar inputs that can carry a magnitude (for messages).
+_MAGNITUDE_INPUTS = (
+    ("main", ("mass", "inertia", "velocity", "angular_velocity")),
+    ("rendezvous", ("mass", "inertia", "velocity", "angular_velocity")),
+    ("contact", ("main_point", "rendezvous_point", "relative_velocity")),
+    ("latch", ("main_point", "port_position")),
+    ("port", ("point",)),
+    ("maneuver", ("duration", "gravity")),
+)
+
+
+def _out_of_range(sc, what: str) -> NoReturn:
+    """Raise the InputError of a non-finite output: the inputs whose magnitude
+    is out of floating-point range, named (else the scenario)."""
+    from docking.model.validate import extreme_inputs
+
+    inputs = []
+    for section, names in _MAGNITUDE_INPUTS:
+        part = getattr(sc, section, None)
+        for name in names:
+            val = getattr(part, name, None) if part is not None else None
+            if val is None or isinstance(val, str):
+                continue
+            try:
+                a = np.asarray(val, dtype=float)
+            except (TypeError, ValueError):
+                continue
+            inputs.append((f"{section}.{name}", a, a.ndim))
+    extreme = extreme_inputs(inputs, None)
+    field = extreme[0].split(":", 1)[0] if extreme else "scenario"
+    why = "; ".join(extreme) if extreme else "a numerically degenerate scenario"
+    raise InputError(field, f"drives {what} out of floating-point range ({why})")
 
 
 def margin(limit: float, peak: float) -> float | None:
