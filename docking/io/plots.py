@@ -2,7 +2,10 @@
 
 Each figure's title names the scenario; axes carry units.  Angular velocity
 is drawn with its impulsive jumps: Λ0 -> Ω0 at contact (t = 0) and
-Ω_T -> Ω_T^c at latching (t = T).
+Ω_T -> Ω_T^c at latching (t = T).  The load figures mark the contact and
+latch impulses (at the port on the port-loads figure) and draw the scenario's
+``[limits]`` of the loads they show as labelled horizontal lines.  Layout and
+number formatting: :mod:`docking.io.figstyle`.
 """
 
 from __future__ import annotations
@@ -11,17 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from docking.io import figstyle, report
+
 _AXES = ("x1", "x2", "x3")
 _COLORS = ("tab:blue", "tab:orange", "tab:green")
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _components(ax, t, y, label: str, unit: str) -> None:
@@ -32,24 +28,29 @@ def _components(ax, t, y, label: str, unit: str) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
 
 
-def _loads(ax, t, y, label: str, unit: str, marks) -> None:
-    """Components, magnitude, and the impulsive loads as labelled markers.
+def _loads(ax, t, y, label: str, unit: str, marks, limit) -> None:
+    """Components, magnitude, the impulsive loads as labelled markers, and the
+    rated limit of the magnitude (``limit`` = (value, name) or None).
 
     The legend sits outside the axes (right), so it never covers the curves or
     the impulse annotations."""
     for k in range(3):
         ax.plot(t, y[:, k], color=_COLORS[k], lw=1.1, label=f"${{{label}}}_{k + 1}$")
     ax.plot(t, np.linalg.norm(y, axis=1), color="k", lw=1.8, label=f"$|{label}|$")
+    if limit is not None:
+        value, key = limit
+        figstyle.limit_line(ax, value, f"limit {key}\n= {value:.4g} {unit}")
     ax.set_ylabel(f"${label}$ [{unit}]")
     ax.grid(True, alpha=0.3)
     T = float(t[-1])
     ax.set_xlim(-0.05 * T, 1.05 * T)  # margins for the impulse labels, outside the curves
-    for when, what, imp, iunit in marks:
+    for when, what, imp, iunit, lim in marks:
         mag = float(np.linalg.norm(imp))
         ax.axvline(when, color="tab:purple", lw=1.0, ls="--")
         sym = "I" if iunit == "N s" else "τ"
+        rated = "" if lim is None else f" (limit {lim:.4g} {iunit})"
         ax.annotate(
-            f"{what}: |{sym}| = {mag:.4g} {iunit}",
+            f"{what}: |{sym}| = {mag:.4g} {iunit}{rated}",
             xy=(when, 0.5),
             xycoords=("data", "axes fraction"),
             xytext=(-3 if when == 0 else 3, 0),
@@ -63,6 +64,32 @@ def _loads(ax, t, y, label: str, unit: str, marks) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
 
 
+def _marks(result, ports, T: float, at_port: bool):
+    """(t, phase, vector, unit, limit) of the contact and latch impulses (forces
+    figure) and torques (torques figure), on M about its mass centre or, with
+    ``at_port``, at the port in port axes (:func:`docking.io.report.port_loads`).
+    The limit is the scenario's [limits] of that impulse or torque: an impulse's
+    magnitude is the same at the port, a concentrated torque's is not (the port
+    moment adds the impulse's moment arm), so the torque limits sit only beside
+    the mechanism figure's markers."""
+    s = report.scales(result)
+    lim = getattr(result.scenario, "limits", None) or {}
+    phases = [("contact", result.contact, 0.0)]
+    if result.latch is not None:
+        phases.append(("latch", result.latch, T))
+    f_marks, n_marks = [], []
+    for phase, r, when in phases:
+        if at_port:
+            imp, tor = ports[phase]["port_impulse"], ports[phase]["port_torque"]
+        else:
+            imp, tor = r.impulse, r.torque
+        li = lim.get(f"{phase}_impulse")
+        lt = None if at_port else lim.get(f"{phase}_torque")
+        f_marks.append((when, phase, report.clean(imp, s["impulse"]), "N s", li))
+        n_marks.append((when, phase, report.clean(tor, s["angular_impulse"]), "N m s", lt))
+    return f_marks, n_marks
+
+
 def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     """Write the figures of ``result`` (a SimulationResult) into ``outdir``."""
     if fmt not in ("png", "svg"):
@@ -70,22 +97,24 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     m = result.maneuver
     if m is None:
         raise ValueError("the scenario has no maneuver: nothing to plot")
-    plt = _pyplot()
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     name = result.scenario.name or "scenario"
     t, T = m.t, float(m.t[-1])
     written: list[Path] = []
 
+    lim = getattr(result.scenario, "limits", None) or {}
+
+    def limit(key: str):
+        return (float(lim[key]), key) if key in lim else None
+
     def save(fig, stem: str) -> None:
-        fig.tight_layout()
         path = out / f"{name}-{stem}.{fmt}"
-        fig.savefig(path, dpi=120, bbox_inches="tight")
-        plt.close(fig)
+        figstyle.save(fig, path, dpi=120)
         written.append(path)
 
     # 1. Angular velocity with the two impulsive jumps.
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    fig, ax = figstyle.subplots(figsize=(8, 4.5))
     lam0 = np.asarray(result.scenario.main.angular_velocity, dtype=float)
     pad = 0.06 * T
     for k in range(3):
@@ -127,7 +156,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
 
     # 2. Attitude: rotation angle and rotation-vector components.
     theta = np.asarray(m.rotation_vector)
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig, (a1, a2) = figstyle.subplots(2, 1, figsize=(8, 6), sharex=True)
     a1.plot(t, np.degrees(np.linalg.norm(theta, axis=1)), color="k")
     a1.set_ylabel("rotation angle |θ| [deg]")
     a1.grid(True, alpha=0.3)
@@ -138,36 +167,32 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
 
     # 3. Mechanism loads on M (main axes) and at the port (port axes), each with
     # its magnitude and the impulsive loads marked at t = 0 and T.
-    from docking.io import report
-
     ports = report.port_loads(result)
-    c, la = result.contact, result.latch
-    s = report.scales(result)
-    marks_f = [(0.0, "contact", report.clean(c.impulse, s["impulse"]), "N s")]
-    if la is not None:
-        marks_f.append((T, "latch", report.clean(la.impulse, s["impulse"]), "N s"))
-    marks_n = [(0.0, "contact", report.clean(c.torque, s["angular_impulse"]), "N m s")]
-    if la is not None:
-        marks_n.append((T, "latch", report.clean(la.torque, s["angular_impulse"]), "N m s"))
-    for stem, what, f, n, (lf, ln) in (
+    marks = {False: _marks(result, ports, T, False), True: _marks(result, ports, T, True)}
+    for stem, what, f, n, (lf, ln), (kf, kn), at_port in (
         (
             "mechanism-loads",
-            "docking-mechanism force and torque on M (main axes, about M's mass centre)",
+            "docking-mechanism force and torque on M\n(main axes, about M's mass centre)",
             m.mechanism_force,
             m.mechanism_torque,
             ("f", "n"),
+            ("mechanism_force", "mechanism_torque"),
+            False,
         ),
         (
             "port-loads",
-            "mechanism loads on M at the port (port axes, about the interface point)",
+            "mechanism loads on M at the port\n(port axes, about the interface point)",
             ports["maneuver"]["port_force"],
             ports["maneuver"]["port_moment"],
             ("f_{p}", "n_{p}"),
+            ("port_force", "port_moment"),
+            True,
         ),
     ):
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 6.5), sharex=True)
-        _loads(a1, t, np.asarray(f), lf, "N", marks_f if stem == "mechanism-loads" else ())
-        _loads(a2, t, np.asarray(n), ln, "N m", marks_n if stem == "mechanism-loads" else ())
+        fig, (a1, a2) = figstyle.subplots(2, 1, figsize=(8.5, 6.5), sharex=True)
+        mf, mn = marks[at_port]
+        _loads(a1, t, np.asarray(f), lf, "N", mf, limit(kf))
+        _loads(a2, t, np.asarray(n), ln, "N m", mn, limit(kn))
         a2.set_xlabel("time since contact t [s]")
         a1.set_title(f"{name}: {what}", fontsize="medium")
         save(fig, stem)
@@ -176,7 +201,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     cf = np.asarray(m.control_force)
     if cf.size == 0 or not np.any(cf):
         return written
-    fig, ax = plt.subplots(figsize=(8.5, 4.5))
+    fig, ax = figstyle.subplots(figsize=(8.5, 4.5))
     for j in range(cf.shape[1]):
         for k in range(3):
             ax.plot(
@@ -194,6 +219,9 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
             lw=1.6,
             label=f"$|F_{j + 1}|$",
         )
+    if limit("control_force") is not None:
+        value = limit("control_force")[0]
+        figstyle.limit_line(ax, value, f"limit control_force\n= {value:.4g} N")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     ax.set_xlabel("time since contact t [s]")
     ax.set_ylabel("control force on M, main axes [N]")
