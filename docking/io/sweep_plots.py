@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from docking.io import report
+from docking.io import figstyle, report
 
 #: Axis labels: output -> symbol in mathtext (units: the schema's, report.column_unit).
 LABELS: dict[str, str] = {
@@ -79,7 +79,8 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         limits = {col: lim[k] for k, col in report.SWEEP_COLUMNS.items() if k in lim}
 
     def save(fig, path):
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        figstyle.fold_offsets(fig)
+        fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
 
@@ -88,18 +89,20 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
             continue
         y = np.asarray(cols[name], dtype=float)
         p50, p99 = np.percentile(y, 50), np.percentile(y, 99)
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
         ax.hist(y, bins=60, color="tab:blue", alpha=0.8)
         ax.axvline(p50, color="k", ls="--", lw=1, label=f"p50 = {p50:.4g}")
         ax.axvline(p99, color="tab:red", ls="-", lw=1.2, label=f"p99 = {p99:.4g}")
         if name in limits:
             frac = float(np.mean(y > limits[name]))
+            # the exceedance is a share of the samples, not an amount of the load
             ax.axvline(
                 limits[name],
                 color="tab:purple",
                 ls="-.",
                 lw=1.4,
-                label=f"limit = {limits[name]:.4g} (exceeded by {frac:.3g})",
+                label=f"limit {limits[name]:.4g} {report.column_unit(name)};\n"
+                f"{100 * frac:.3g} % of samples exceed it",
             )
         ax.set_xlabel(_label(name))
         ax.set_ylabel("samples")
@@ -114,7 +117,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
             continue
         x = np.asarray(cols[xname], dtype=float)
         r = float(np.corrcoef(x, y)[0, 1])
-        fig, ax = plt.subplots(figsize=(6.4, 4.2))
+        fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
         ax.scatter(x, y, s=2, alpha=0.4)
         ax.axhline(p99, color="tab:red", lw=1, label=f"p99 = {p99:.4g}")
         ax.set_xlabel(_input_label(xname))

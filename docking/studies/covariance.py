@@ -448,11 +448,9 @@ def mc_sensitivity_table(s: MCSensitivity) -> str:
 def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 10) -> list[Path]:
     """One tornado chart per output: the ±1σ swing due to each random variable
     (largest contributions to the variance first), labelled with its share."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
+
+    from docking.io import figstyle
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -460,7 +458,7 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
     for o in lc.outputs:
         y = np.asarray(lc.nominal[o], dtype=float)
         comps = [()] if y.ndim == 0 else [(j,) for j in range(y.size)]
-        fig, axes = plt.subplots(1, len(comps), figsize=(5.6 * len(comps), 4.5), squeeze=False)
+        fig, axes = figstyle.subplots(1, len(comps), figsize=(5.6 * len(comps), 4.6), squeeze=False)
         for ax, c in zip(axes[0], comps, strict=True):
             contrib = {k: float(np.asarray(v)[c]) for k, v in lc.contributions[o].items()}
             total = sum(contrib.values())
@@ -472,14 +470,19 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
             ax.xaxis.set_major_locator(MaxNLocator(4))
             ax.set_yticks(range(len(order)))
             share = [100 * contrib[k] / total if total > 0 else 0.0 for k in order]
-            ax.set_yticklabels([f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)])
+            ax.set_yticklabels(
+                [f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)],
+                fontsize="small",
+            )
             comp = "" if not c else f".{_AXES[c[0]]}"
-            ax.set_title(f"{o}{comp}: sigma {math.sqrt(max(total, 0)):.3g} {lc.units[o]}")
-            ax.set_xlabel(f"[{lc.units[o]}]: nominal +/- 1 sigma of each input")
-        fig.tight_layout()
+            # two lines: the output's dotted name is as long as the axes are wide
+            ax.set_title(
+                f"{o}{comp}\nσ = {math.sqrt(max(total, 0)):.3g} {lc.units[o]}",
+                fontsize="medium",
+            )
+            ax.set_xlabel(f"nominal ± 1σ of each input [{lc.units[o]}]")
         path = out / f"tornado_{o.replace('.', '_')}.{fmt}"
-        fig.savefig(path)
-        plt.close(fig)
+        figstyle.save(fig, path, dpi=100)
         written.append(path)
     return written
 

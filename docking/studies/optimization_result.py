@@ -165,15 +165,13 @@ def scenario_dict(sc: Scenario, source: Mapping | None = None) -> dict:
 def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
     """Two figures into ``outdir``: the baseline and optimised profiles (port
     displacement s(t) - s(0) per axis, rotation angle of C(t) C(0)^T) and their
-    mechanism loads |f_M|, |n_M|, each pair on shared axes."""
+    mechanism loads |f_M|, |n_M| with the force and torque limits of the solve,
+    each pair on shared axes."""
     from docking.phases.simulate import simulate
 
     if fmt not in ("png", "svg"):
         raise InputError("--format", f"must be png or svg, got {fmt!r}")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from docking.io import figstyle
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -185,7 +183,7 @@ def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png"
     colors = ("tab:blue", "tab:orange", "tab:green")
     written = []
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig, axes = figstyle.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for label, m, style in runs:
         ds = m.port_position - m.port_position[0]
         for k in range(3):
@@ -200,29 +198,31 @@ def write_plots(result: OptimizationResult, outdir: str | Path, fmt: str = "png"
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="x-small", ncol=2)
     axes[0].set_title(f"{name}: baseline and optimised ({result.name}) profiles")
-    fig.tight_layout()
     path = out / f"{name}-optimized-profiles.{fmt}"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    figstyle.save(fig, path, dpi=120)
     written.append(path)
 
-    fig, axes = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    fig, axes = figstyle.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for label, m, style in runs:
         axes[0].plot(m.t, np.linalg.norm(m.mechanism_force, axis=1), style, label=label)
         axes[1].plot(m.t, np.linalg.norm(m.mechanism_torque, axis=1), style, label=label)
-    axes[0].set_ylabel("|f_M|, mechanism force on M [N]")
-    axes[1].set_ylabel("|n_M|, mechanism torque on M [N m]")
+    # the limits the design was solved under (--limit force=..., torque=...)
+    for ax, key, unit in ((axes[0], "force", "N"), (axes[1], "torque", "N m")):
+        if key in result.limits:
+            value = float(result.limits[key]["limit"])
+            figstyle.limit_line(ax, value, f"limit {key} = {value:.4g} {unit}")
+    axes[0].set_ylabel("$|f_M|$, mechanism force on M [N]")
+    axes[1].set_ylabel("$|n_M|$, mechanism torque on M [N m]")
     axes[1].set_xlabel("t [s]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
+        # outside the axes: an optimum rides its limit, where "best" would put the legend
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     axes[0].set_title(
         f"{name}: {result.name} {result.baseline:.4g} -> {result.objective:.4g} {result.unit}"
     )
-    fig.tight_layout()
     path = out / f"{name}-optimized-loads.{fmt}"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    figstyle.save(fig, path, dpi=120)
     written.append(path)
     return written
 
