@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 #: Colour and style of a rated limit (``[limits]``, ``--limit``).
@@ -44,21 +45,29 @@ def with_scale(label: str, power: int) -> str:
     return f"{label} [$\\times 10^{{{power}}}$]"
 
 
+def _power(offset_text: str) -> int:
+    """The power of ten of a ScalarFormatter's plain offset text ("1e-5", "1e−5")."""
+    m = re.fullmatch(r"1e([-\u2212+]?\d+)", offset_text.strip())
+    return 0 if m is None else int(m.group(1).replace("\u2212", "-"))
+
+
 def _folding_formatter(axis):
     from matplotlib.ticker import ScalarFormatter
 
     class Folding(ScalarFormatter):
         """A ScalarFormatter that shows no offset text: it writes its power of ten
         into the axis label (set_locs runs before the label is laid out or drawn,
-        in constrained layout's pass as in the draw)."""
+        in constrained layout's pass as in the draw).  With useOffset off, the
+        parent's offset text is the bare power, "1e-5"."""
 
         def __init__(self) -> None:
-            super().__init__(useOffset=False, useMathText=True)
+            super().__init__(useOffset=False, useMathText=False)
             self.base_label = axis.label.get_text()
 
         def set_locs(self, locs):
             super().set_locs(locs)
-            axis.label.set_text(with_scale(self.base_label, self.orderOfMagnitude))
+            power = _power(ScalarFormatter.get_offset(self))
+            axis.label.set_text(with_scale(self.base_label, power))
 
         def get_offset(self) -> str:
             return ""
