@@ -60,6 +60,8 @@ def _loads(ax, t, y, label: str, unit: str, marks, limit) -> None:
             va="center",
             fontsize="x-small",
             color="tab:purple",
+            # a limit line runs the full width, through the label
+            bbox={"fc": "white", "ec": "none", "alpha": 0.85, "pad": 0.5},
         )
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
 
