@@ -152,7 +152,7 @@ def _run_control(tmp: Path) -> list[Path]:
 
 def _sweep(tmp: Path) -> list[Path]:
     """A few samples of a dispersed idss-3d whose latch carries a load, with limits;
-    the figures of four outputs: two with a limit, θ_T (a second axis in degrees)
+    the figures of three outputs: one with a limit, θ_T (a second axis in degrees)
     and the final rate (a few 1e-3 rad/s)."""
     import dataclasses
 
@@ -166,9 +166,34 @@ def _sweep(tmp: Path) -> list[Path]:
     d["limits"] = {"latch_impulse": 55.0, "contact_impulse": 1000.0}
     d["dispersions"] = DISPERSIONS
     res = sw.sweep(d, 24, seed=3, compiled=False)
-    some = ("latch_impulse", "contact_impulse", "theta_T", "final_rate")
+    some = ("latch_impulse", "theta_T", "final_rate")
     assert set(some) <= set(res.outputs)
     return write_plots(dataclasses.replace(res, outputs=some), tmp)
+
+
+def _sweep_grid(tmp: Path) -> list[Path]:
+    """A two-input grid with a replicate (the heat-maps beside the histograms)."""
+    import dataclasses
+
+    from docking.io.sweep_plots import write_plots
+    from docking.studies import sweep as sw
+
+    d = builtin_dict("paper-example-1")
+    d["dispersions"] = {
+        "rendezvous.mass": {"distribution": "grid", "values": [9000.0, 10000.0, 11000.0]},
+        "rendezvous.velocity": {
+            "distribution": "grid",
+            "low": [-0.05, 0.0, 0.0],
+            "high": [-0.15, 0.0, 0.0],
+            "count": 2,
+        },
+        "main.mass": {"distribution": "normal", "sigma": 10.0},
+    }
+    res = sw.sweep(d, 12, seed=1, compiled=False)
+    some = ("contact_impulse",)
+    written = write_plots(dataclasses.replace(res, outputs=some), tmp)
+    assert {f"grid_{n}.png" for n in some} <= {p.name for p in written}
+    return written
 
 
 def _tornado(tmp: Path) -> list[Path]:
@@ -222,6 +247,7 @@ WRITERS: dict[str, Callable[[Path], list[Path]]] = {
     "run-limits": _run_limits,
     "run-control-forces": _run_control,
     "sweep": _sweep,
+    "sweep-grid": _sweep_grid,
     "tornado": _tornado,
     "optimize": _optimize,
 }
