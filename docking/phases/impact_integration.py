@@ -234,8 +234,20 @@ def _renewed_slip(a, B, mu):
 
 
 #: Layout of the constants vector c of the step functions.
-_C = {"a": slice(0, 2), "B": slice(2, 6), "k": 6, "mu": 7, "rho": 8, "scale": slice(9, 17)}
-_NC = 17
+_C = {
+    "a": slice(0, 2),
+    "B": slice(2, 6),
+    "k": 6,
+    "mu": 7,
+    "rho": 8,
+    "scale": slice(9, 17),
+    "e": 17,
+}
+_NC = 18
+#: Size of the step state x: y (8), h, frozen, comp, W_up.
+_NX = 12
+#: The slip steps stop this far (times W's scale) past the end of the impact.
+END_MARGIN = 1e-7
 
 
 def _unpack(c):
@@ -245,12 +257,15 @@ def _unpack(c):
 
 @functools.cache
 def _step_function() -> ca.Function:
-    """x = (y (8), h, frozen) -> the next x and the accepted step (0 if none):
-    one adaptive Dormand-Prince step (a rejected step holds y and shrinks h)."""
-    x = ca.SX.sym("x", 10)
+    """x = (y (8), h, frozen, comp, W_up) -> the next x and the accepted step
+    (0 if none): one adaptive Dormand-Prince step (a rejected step holds y and
+    shrinks h).  ``comp`` turns 1 at the first step across u_n = 0 and
+    ``W_up`` is W at that step's end (>= the located W_c, to the step's
+    error: W decreases up to the compression end), for :func:`_slip_steps`."""
+    x = ca.SX.sym("x", _NX)
     c = ca.SX.sym("c", _NC)
     a, B, k, mu, rho, scale = _unpack(c)
-    y, h, frozen = x[0:8], x[8], x[9]
+    y, h, frozen, comp, w_up = x[0:8], x[8], x[9], x[10], x[11]
 
     def f(z):
         return _rhs(z, a, B, k, mu)
@@ -261,13 +276,63 @@ def _step_function() -> ca.Function:
     y_next = ca.if_else(accept, y5, y)
     grow = ca.fmin(5, ca.fmax(0.2, 0.9 * ca.if_else(ratio > 0, ratio, 1e-30) ** (-0.2)))
     frozen_next = ca.logic_or(frozen, _turn_rate(y_next[0:2], a, B, mu) <= FROZEN_TOL * rho)
+    crossing = (1 - comp) * (y[2] < 0) * (y_next[2] >= 0)
     return ca.Function(
         "impact_slip_step",
         [x, c],
-        [ca.vertcat(y_next, h * grow, frozen_next), ca.if_else(accept, h, 0)],
+        [
+            ca.vertcat(
+                y_next,
+                h * grow,
+                frozen_next,
+                ca.fmax(comp, crossing),
+                ca.if_else(crossing, y_next[4], w_up),
+            ),
+            ca.if_else(accept, h, 0),
+        ],
         ["x", "c"],
         ["x_next", "h_accepted"],
     )
+
+
+@functools.cache
+def _hold_function() -> ca.Function:
+    """The step of a finished slip: x held, no step accepted."""
+    x = ca.SX.sym("x", _NX)
+    c = ca.SX.sym("c", _NC)
+    return ca.Function(
+        "impact_slip_hold", [x, c], [x, ca.SX(0)], ["x", "c"], ["x_next", "h_accepted"]
+    )
+
+
+@functools.cache
+def _slip_steps() -> ca.Function:
+    """N_STEPS steps of :func:`_step_function` (a ``mapaccum``), each one a real
+    step only while the slip is unfinished, else a held state at no cost (a
+    ``Switch``: branches in the compiled C, not both evaluated as in SX).
+
+    Finished means frozen (no step is accepted any more, as in the step
+    itself), or past the end of the impact: after the first compression
+    crossing, W >= (1 - e^2) W_up + END_MARGIN * (the scale of W).  W_up is
+    an upper bound of the located W_c to the step error, far below the
+    margin, so the end's step (the first with W >= (1 - e^2) W_c after the
+    crossing) is among the real steps; the steps after it, which the
+    outputs never read, are the ones skipped.  The outputs are those of
+    N_STEPS real steps, number for number."""
+    x = ca.MX.sym("x", _NX)
+    c = ca.MX.sym("c", _NC)
+    e = c[_C["e"]]
+    w_scale = c[_C["scale"]][4]
+    ended = x[10] * (x[4] >= (1 - e * e) * x[11] + END_MARGIN * w_scale)
+    finished = ca.logic_or(x[9], ended)
+    switch = ca.Function.conditional(
+        "impact_slip_step_or_hold", [_step_function()], _hold_function()
+    )
+    x_next, h_acc = switch(finished, x, c)
+    body = ca.Function(
+        "impact_slip_body", [x, c], [x_next, h_acc], ["x", "c"], ["x_next", "h_accepted"]
+    )
+    return body.mapaccum("impact_slip_steps", N_STEPS)
 
 
 @functools.cache
@@ -320,12 +385,13 @@ def _locate_function(end: bool) -> ca.Function:
 
 @functools.cache
 def _setup_function() -> ca.Function:
-    """(K, u_minus, n, mu) -> the tangent basis T, the constants c, and the
+    """(K, u_minus, n, mu, e) -> the tangent basis T, the constants c, and the
     initial state x0 of the slip steps."""
     K = ca.SX.sym("K", 3, 3)
     um = ca.SX.sym("u_minus", 3)
     n = ca.SX.sym("n", 3)
     mu = ca.SX.sym("mu")
+    e = ca.SX.sym("e")
     Ks = (K + K.T) / 2
     t1, t2 = tangent_basis(n)
     T = ca.horzcat(t1, t2)
@@ -342,12 +408,16 @@ def _setup_function() -> ca.Function:
     s0 = _norm(ut0)
     Psc = ca.fabs(un0) / k
     scale = ca.vertcat(U, U, U, Psc, U * Psc, Psc, Psc, U * Psc)
-    c = ca.vertcat(a, ca.reshape(B, 4, 1), k, mu, rho, scale)
+    c = ca.vertcat(a, ca.reshape(B, 4, 1), k, mu, rho, scale, e)
     h0 = FIRST_STEP / (rho + k * s0 / ca.fabs(un0))
     frozen = ca.logic_or(s0 == 0, _turn_rate(ut0, a, B, mu) <= FROZEN_TOL * rho)
-    x0 = ca.vertcat(ut0, un0, 0, 0, 0, 0, 0, h0, frozen)
+    x0 = ca.vertcat(ut0, un0, 0, 0, 0, 0, 0, h0, frozen, 0, 0)
     return ca.Function(
-        "impact_setup", [K, um, n, mu], [T, c, x0], ["K", "u_minus", "n", "mu"], ["T", "c", "x0"]
+        "impact_setup",
+        [K, um, n, mu, e],
+        [T, c, x0],
+        ["K", "u_minus", "n", "mu", "e"],
+        ["T", "c", "x0"],
     )
 
 
@@ -446,9 +516,8 @@ def impulse_function() -> ca.Function:
     n = ca.MX.sym("n", 3)
     e = ca.MX.sym("e")
     mu = ca.MX.sym("mu")
-    T, c, x0 = _setup_function()(K, um, n, mu)
-    steps = _step_function().mapaccum("impact_slip_steps", N_STEPS)
-    xs, hs = steps(x0, ca.repmat(c, 1, N_STEPS))
+    T, c, x0 = _setup_function()(K, um, n, mu, e)
+    xs, hs = _slip_steps()(x0, ca.repmat(c, 1, N_STEPS))
     Y = ca.horzcat(x0[0:8], xs[0:8, :])
     before, after = Y[:, 0:N_STEPS], Y[:, 1 : N_STEPS + 1]
     # the first compression end in the steps, then the first end after it
