@@ -659,8 +659,17 @@ def contact_impact_sticking() -> ClosedForm:
         "sticking energy loss = (1 - e^2)|W_c| + friction loss",
     )  # fmt: skip
     middle, last = _contact_ports(Pn, -(Pi - Pn * nvec), friction_loss)
+    # u^- . n as well: an impact needs it < 0, and a sticking impact's P_n > 0
+    # says u_n1 < 0 only (a slip stopped at once can turn separating points
+    # inwards); the batched contact() checks it from this output, one pass
+    last.append(
+        Port(
+            "approach_velocity", sp.Matrix([u_minus.dot(nvec)]),
+            "normal velocity of C_m relative to C_M before impact, u^- . n [m/s]", r"u_n^-",
+        )
+    )  # fmt: skip
     outputs = _response_outputs(z, defs, Pi, normal_loss + friction_loss, middle, last)
-    _common_outputs_check(outputs, CONTACT_OUTPUTS)
+    _common_outputs_check(outputs, (*CONTACT_OUTPUTS, "approach_velocity"))
     numeric = numeric_sticking(z, defs, chain, c, nvec, g, h, un1)
     return ClosedForm(
         name="contact_impact_sticking",

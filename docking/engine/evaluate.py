@@ -189,12 +189,32 @@ def closed_form_checked(
         return _batch.evaluate(gen, args, batch), False
     ins = [np.ascontiguousarray(args[pname], dtype=float) for pname, _, _ in gen.inputs]
     sizes = [shape[0] * shape[1] for _, shape, _ in gen.outputs]
-    block = _output_block(name, n * sum(sizes))
-    out, start = {}, 0
-    for (pname, shape, _), size in zip(gen.outputs, sizes, strict=True):
-        out[pname] = block[start : start + n * size].reshape((n, *_loader.logical_shape(shape)))
+    zero = _zero_outputs(name)
+    block = _output_block(name, n * sum(s for s, z in zip(sizes, zero, strict=True) if not z))
+    out, into, start = {}, [], 0
+    for (pname, shape, _), size, z in zip(gen.outputs, sizes, zero, strict=True):
+        logical = (n, *_loader.logical_shape(shape))
+        if z:
+            # an output that is zero by construction (the point impact's
+            # torque): the kernel writes it to a scratch of one case, and the
+            # result is a fresh zero array, not n cases written to memory
+            into.append(np.empty(size))
+            out[pname] = np.zeros(logical)
+            continue
+        out[pname] = block[start : start + n * size].reshape(logical)
+        into.append(out[pname])
         start += n * size
-    return out, kernel(n, ins, list(out.values())) < 0
+    return out, kernel(n, ins, into) < 0
+
+
+@functools.cache
+def _zero_outputs(name: str) -> tuple[bool, ...]:
+    """Which outputs of the generated function ``name`` are zero in every entry
+    by construction (its expressions, not a value at some point)."""
+    fn = _loader.load(name).function
+    if not fn.is_a("SXFunction"):
+        return (False,) * fn.n_out()
+    return tuple(all(x[i].is_zero() for i in range(x.numel())) for x in fn.call(fn.sx_in()))
 
 
 #: The last output block of each closed form, recycled by the next call of

@@ -177,7 +177,14 @@ def _impact_contact(
 ) -> ContactResult:
     """``contact(model="impact")``: the checks, then the closed form when every
     case is frictionless (mu = 0) or rough (mu = inf), else the integration in
-    normal-impulse space; a mixed batch goes through each path for its cases."""
+    normal-impulse space; a mixed batch goes through each path for its cases.
+
+    A long batch on one closed form reads its inputs once more than the
+    kernel itself does: the compiled kernel tests every input and output for
+    NaN and inf as it goes, a zero normal gives NaN there (n/|n|), and its
+    normal impulse is positive exactly when the points approach (mu = 0) or
+    still approach once the slip is stopped (mu = inf, u_n1 < 0); the checks
+    that name the field and the case run only when one of these fails."""
     for name, value in (("relative_velocity", qdot_c), ("relative_angular_velocity", nu0)):
         if value is not None:
             raise v.InputError(
@@ -187,27 +194,15 @@ def _impact_contact(
         if value is None:
             raise v.InputError(name, "required by the impact model")
     args = _args(main, rendezvous)
-    args["main_point"] = v.vector(main_point, "main_point")
-    args["rendezvous_point"] = v.vector(rendezvous_point, "rendezvous_point")
-    n = v.indexed(v.vector, normal, "normal", 1)
-    size2 = np.einsum("...k,...k->...", n, n)
-    if not np.all(size2 > 0):
-        where = f"batch sample {int(np.argmin(size2))}: " if n.ndim == 2 else ""
-        raise v.InputError("normal", f"{where}must not be zero (it is the contact normal)")
-    # (the generated functions normalise n themselves; the checks here need only its direction)
+    # shapes now; NaN and inf by the kernel or after (see _impact_inputs_finite)
+    args["main_point"] = v.vector(main_point, "main_point", finite=False)
+    args["rendezvous_point"] = v.vector(rendezvous_point, "rendezvous_point", finite=False)
+    n = v.vector(normal, "normal", finite=False)
     e = v.real_array(e, "restitution")
     mu = v.real_array(mu, "friction")
-    for name, a, lo, hi in (("restitution", e, 0.0, 1.0), ("friction", mu, 0.0, np.inf)):
+    for name, a in (("restitution", e), ("friction", mu)):
         if a.ndim > 1:
             raise v.InputError(name, f"expected a number or one per case, got shape {a.shape}")
-        bad = np.isnan(a) | (a < lo) | (a > hi) | ((a == np.inf) & (hi < np.inf))
-        if name == "restitution":
-            bad |= ~np.isfinite(a)
-        if np.any(bad):
-            k = int(np.flatnonzero(np.atleast_1d(bad))[0])
-            where = f"batch sample {k}: " if a.ndim == 1 else ""
-            span = "[0, 1]" if name == "restitution" else ">= 0 (inf: no slip)"
-            raise v.InputError(name, f"{where}must be in {span}, got {np.atleast_1d(a)[k]}")
     fields_ = [
         *main.batch_fields(),
         *rendezvous.batch_fields(),
@@ -219,8 +214,21 @@ def _impact_contact(
     ]
     batch = v.batch_size(fields_)
     rows = 1 if batch is None else batch
+    # (NaN fails both comparisons: the detailed checks then name it)
+    if not (e.size and mu.size and e.min() >= 0 and e.max() <= 1 and mu.min() >= 0):
+        _inputs_finite(args)
+        _check_normal(n)
+        _check_coefficients(e, mu)
+    frictionless = not mu.any()
+    rough = not frictionless and bool(np.all(mu == np.inf))
+    closed = "frictionless" if frictionless else "sticking" if rough else None
+    if closed is not None and batch is not None and batch >= engine.CLOSED_FORM_BLOCK:
+        fast = _closed_batch(closed, args, n, e, batch)
+        if fast is not None:
+            return fast
+    _inputs_finite(args)
+    _check_normal(n)
     mu_all = np.broadcast_to(mu, (rows,))
-    frictionless = bool(np.all(mu_all == 0))
     if not frictionless:
         # the approach velocity (and K, for a rough contact) for the checks; the
         # frictionless closed form says whether the points approach itself:
@@ -275,7 +283,7 @@ def _impact_contact(
         _check_approach(col["u_minus"], n, batch)
     if not certified:
         v.check_finite("contact", out, fields_, batch)
-    separating = np.einsum("...k,...k->...", out["separation_velocity"], n) > 0
+    separating = _dot(out["separation_velocity"], n) > 0
     if batch is None:
         for name in ("energy_loss", "normal_impulse", "energy_loss_friction"):
             out[name] = float(np.asarray(out[name]).reshape(()))
@@ -296,6 +304,65 @@ def _impact_contact(
     names = [_impact.mode_names(((k >> 4) & 3, (k >> 2) & 3, k & 3)) for k in distinct]
     modes = [names[0]] * rows if len(names) == 1 else list(map(names.__getitem__, where.tolist()))
     return ContactResult(**out, modes=modes, separating=separating)
+
+
+def _closed_batch(path, args, n, e, batch) -> ContactResult | None:
+    """A long batch wholly on one closed form, through its compiled kernel; None
+    when that is not certain (no kernel, a non-finite value, a case that does
+    not approach): the caller then takes the general route, whose checks name
+    the field and the case."""
+    kernel_args = {**args, "normal": n, "restitution": e}
+    out, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], kernel_args, batch)
+    # finite: every input and output finite, so n != 0 (n/|n| would be NaN);
+    # P_n > 0: the points approach (mu = 0: P_n = -(1 + e) u.n / n.K n) or
+    # still do once the slip is stopped (mu = inf: P_n = -(1 + e) u_n1 k_s)
+    if not finite or not np.all(out["normal_impulse"] > 0):
+        return None
+    # u.n < 0 itself: a sticking impact's P_n does not say it (u_n1 < 0 may
+    # follow from a slip, stopped at once, that turns separating points inwards)
+    if path == "sticking" and not np.all(out["approach_velocity"] < 0):
+        return None
+    separating = _dot(out["separation_velocity"], n) > 0
+    first = "slip" if path == "frictionless" else "stick"
+    return ContactResult(
+        **{name: out[name] for name in _impact.OUTPUTS},
+        modes=[(first,)] * batch,
+        separating=separating,
+    )
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products of (..., 3) arrays (a broadcast one case included),
+    in one pass and without temporaries."""
+    return np.einsum("...k,...k->...", a, b)
+
+
+def _check_normal(n) -> None:
+    """The normal: finite (named, with the first bad case) and not zero."""
+    n = v.indexed(v.vector, n, "normal", 1)
+    size2 = _dot(n, n)
+    if not np.all(size2 > 0):
+        where = f"batch sample {int(np.argmin(size2))}: " if n.ndim == 2 else ""
+        raise v.InputError("normal", f"{where}must not be zero (it is the contact normal)")
+
+
+def _inputs_finite(args) -> None:
+    """The contact points finite, named with the first bad case."""
+    for name in ("main_point", "rendezvous_point"):
+        v.indexed(v.vector, args[name], name, 1)
+
+
+def _check_coefficients(e, mu) -> None:
+    """e in [0, 1] and mu >= 0 (inf: a rough contact), naming the first bad case."""
+    for name, a, lo, hi in (("restitution", e, 0.0, 1.0), ("friction", mu, 0.0, np.inf)):
+        bad = np.isnan(a) | (a < lo) | (a > hi) | ((a == np.inf) & (hi < np.inf))
+        if name == "restitution":
+            bad |= ~np.isfinite(a)
+        if np.any(bad):
+            k = int(np.flatnonzero(np.atleast_1d(bad))[0])
+            where = f"batch sample {k}: " if a.ndim == 1 else ""
+            span = "[0, 1]" if name == "restitution" else ">= 0 (inf: no slip)"
+            raise v.InputError(name, f"{where}must be in {span}, got {np.atleast_1d(a)[k]}")
 
 
 def _check_approach(u_minus, n, batch) -> None:

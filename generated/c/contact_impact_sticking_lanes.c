@@ -23,9 +23,9 @@ static inline double casadi_fmax(double x, double y) { return (x >= y || y != y)
 static inline double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
 
 static const long long size_in[13] = {1, 9, 3, 3, 1, 9, 9, 3, 3, 3, 3, 3, 1};
-static const long long size_out[14] = {3, 3, 3, 3, 3, 3, 1, 3, 1, 3, 3, 3, 3, 1};
+static const long long size_out[15] = {3, 3, 3, 3, 3, 3, 1, 3, 1, 3, 3, 3, 3, 1, 1};
 static const long long off_in[13] = {0, 1, 10, 13, 16, 17, 26, 35, 38, 41, 44, 47, 50};
-static const long long off_out[14] = {0, 3, 6, 9, 12, 15, 18, 19, 22, 23, 26, 29, 32, 35};
+static const long long off_out[15] = {0, 3, 6, 9, 12, 15, 18, 19, 22, 23, 26, 29, 32, 35, 36};
 
 /* W cases from i0; returns the first case with a non-finite input or output, or -1 */
 static inline __attribute__((always_inline)) long long block(
@@ -706,26 +706,26 @@ static inline __attribute__((always_inline)) long long block(
   a51 = a51 * a25;
   a59 = a59 - a51;
   a51 = a50 * a25;
-  a16 = a16 - a51;
-  a59 = a59 * a16;
-  a16 = a25 * a25;
-  a43 = a43 * a16;
-  a16 = a01 - a05;
-  a43 = a43 * a16;
+  a51 = a16 - a51;
+  a59 = a59 * a51;
+  a51 = a25 * a25;
+  a43 = a43 * a51;
+  a51 = a01 - a05;
+  a43 = a43 * a51;
   a01 = a01 + a05;
   a43 = a43 * a01;
   a43 = a59 - a43;
   a54 = a54 * a25;
   a22 = a22 - a54;
   a54 = a55 * a25;
-  a31 = a31 - a54;
-  a22 = a22 * a31;
+  a54 = a31 - a54;
+  a22 = a22 * a54;
   a43 = a43 + a22;
   a62 = a62 * a25;
   a88 = a88 - a62;
   a62 = a44 * a25;
-  a38 = a38 - a62;
-  a88 = a88 * a38;
+  a62 = a38 - a62;
+  a88 = a88 * a62;
   a43 = a43 + a88;
   a43 = a27 * a43;
   for (l = 0; l < W; l++) out[6][(i0 + l) * ost[6] + 0] = a43[l];
@@ -809,19 +809,19 @@ static inline __attribute__((always_inline)) long long block(
   z2 += a34 * ZERO;
   a01 = a25 * a01;
   a25 = a25 - a01;
-  a50 = a25 * a50;
-  for (l = 0; l < W; l++) out[10][(i0 + l) * ost[10] + 0] = a50[l];
-  z3 += a50 * ZERO;
-  a55 = a25 * a55;
-  for (l = 0; l < W; l++) out[10][(i0 + l) * ost[10] + 1] = a55[l];
-  z0 += a55 * ZERO;
+  a01 = a25 * a50;
+  for (l = 0; l < W; l++) out[10][(i0 + l) * ost[10] + 0] = a01[l];
+  z3 += a01 * ZERO;
+  a34 = a25 * a55;
+  for (l = 0; l < W; l++) out[10][(i0 + l) * ost[10] + 1] = a34[l];
+  z0 += a34 * ZERO;
   a25 = a25 * a44;
   for (l = 0; l < W; l++) out[10][(i0 + l) * ost[10] + 2] = a25[l];
   z1 += a25 * ZERO;
-  for (l = 0; l < W; l++) out[11][(i0 + l) * ost[11] + 0] = a50[l];
-  z2 += a50 * ZERO;
-  for (l = 0; l < W; l++) out[11][(i0 + l) * ost[11] + 1] = a55[l];
-  z3 += a55 * ZERO;
+  for (l = 0; l < W; l++) out[11][(i0 + l) * ost[11] + 0] = a01[l];
+  z2 += a01 * ZERO;
+  for (l = 0; l < W; l++) out[11][(i0 + l) * ost[11] + 1] = a34[l];
+  z3 += a34 * ZERO;
   for (l = 0; l < W; l++) out[11][(i0 + l) * ost[11] + 2] = a25[l];
   z0 += a25 * ZERO;
   a37 = a37 - a13;
@@ -838,6 +838,13 @@ static inline __attribute__((always_inline)) long long block(
   a27 = a27 * a59;
   for (l = 0; l < W; l++) out[13][(i0 + l) * ost[13] + 0] = a27[l];
   z0 += a27 * ZERO;
+  a50 = a50 * a16;
+  a55 = a55 * a31;
+  a50 = a50 + a55;
+  a44 = a44 * a38;
+  a50 = a50 + a44;
+  for (l = 0; l < W; l++) out[14][(i0 + l) * ost[14] + 0] = a50[l];
+  z1 += a50 * ZERO;
   z = z0 + z1 + z2 + z3;
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
   return -1;
@@ -863,10 +870,10 @@ long long contact_impact_sticking_lanes(long long n, const double* const* in, co
       if (b >= 0 && bad < 0) bad = b;
     }
   if (whole < n) {  /* the last cases, padded with copies of the last one */
-    double tin[51 * W], tout[36 * W];
+    double tin[51 * W], tout[37 * W];
     const double* tp[13];
-    double* to[14];
-    long long ts[13], tos[14], k, l, m = n - whole;
+    double* to[15];
+    long long ts[13], tos[15], k, l, m = n - whole;
     for (k = 0; k < 13; k++) {
       double* d = tin + off_in[k] * W;
       ts[k] = st[k] ? size_in[k] : 0;
@@ -876,13 +883,13 @@ long long contact_impact_sticking_lanes(long long n, const double* const* in, co
         memcpy(d + l * size_in[k], in[k] + c * st[k], size_in[k] * sizeof(double));
       }
     }
-    for (k = 0; k < 14; k++) {
+    for (k = 0; k < 15; k++) {
       to[k] = tout + off_out[k] * W;
       tos[k] = size_out[k];
     }
     i = block(tp, ts, to, tos, 0);
     if (i >= 0 && i < m && bad < 0) bad = whole + i;
-    for (k = 0; k < 14; k++)
+    for (k = 0; k < 15; k++)
       for (l = 0; l < m; l++)
         memcpy(out[k] + (whole + l) * ost[k], to[k] + l * size_out[k],
                size_out[k] * sizeof(double));
@@ -891,4 +898,4 @@ long long contact_impact_sticking_lanes(long long n, const double* const* in, co
 }
 
 /* n_in, n_out, then the size of every input and output port */
-const long long contact_impact_sticking_lanes_ports[29] = {13, 14, 1, 9, 3, 3, 1, 9, 9, 3, 3, 3, 3, 3, 1, 3, 3, 3, 3, 3, 3, 1, 3, 1, 3, 3, 3, 3, 1};
+const long long contact_impact_sticking_lanes_ports[30] = {13, 15, 1, 9, 3, 3, 1, 9, 9, 3, 3, 3, 3, 3, 1, 3, 3, 3, 3, 3, 3, 1, 3, 1, 3, 3, 3, 3, 1, 1};

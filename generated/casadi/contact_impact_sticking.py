@@ -39,6 +39,7 @@ OUTPUTS = (
     ('relative_velocity', (3, 1), 'velocity of C_m relative to C_M just after impact, qdot_c', 'm/s', 'main axes at contact'),
     ('relative_angular_velocity', (3, 1), 'angular velocity of m relative to M just after impact, nu0', 'rad/s', 'main axes at contact'),
     ('energy_loss_friction', (1, 1), 'kinetic energy lost to friction', 'J', ''),
+    ('approach_velocity', (1, 1), 'normal velocity of C_m relative to C_M before impact, u^- . n', 'm/s', ''),
 )
 
 
@@ -402,10 +403,12 @@ def build() -> ca.Function:
     _relative_angular_velocity = ca.vertcat(_relative_angular_velocity_0, _relative_angular_velocity_1, _relative_angular_velocity_2)
     _energy_loss_friction_0 = 0.5*((g_1 - h_1*un1_1)*(-n_1*un1_1 + qdot_m_1) + (g_2 - h_2*un1_1)*(-n_2*un1_1 + qdot_m_2) + (g_3 - h_3*un1_1)*(-n_3*un1_1 + qdot_m_3))
     _energy_loss_friction = ca.vertcat(_energy_loss_friction_0)
+    _approach_velocity_0 = n_1*qdot_m_1 + n_2*qdot_m_2 + n_3*qdot_m_3
+    _approach_velocity = ca.vertcat(_approach_velocity_0)
     return ca.Function(
         NAME,
         [M, I, U0, Lambda0, m, i, C, u0, lambda0, main_point, rendezvous_point, normal, restitution],
-        [_V0, _v0, _Omega0, _omega0, _impulse, _torque, _energy_loss, _H0c, _normal_impulse, _friction_impulse, _separation_velocity, _relative_velocity, _relative_angular_velocity, _energy_loss_friction],
+        [_V0, _v0, _Omega0, _omega0, _impulse, _torque, _energy_loss, _H0c, _normal_impulse, _friction_impulse, _separation_velocity, _relative_velocity, _relative_angular_velocity, _energy_loss_friction, _approach_velocity],
         [p[0] for p in INPUTS],
         [p[0] for p in OUTPUTS],
         {"cse": True},
