@@ -21,7 +21,7 @@ grazing, e in [0, 1]):
      K = J 𝕄⁻¹ Jᵀ (three right-hand sides), u⁺ = -e u_n1 n, Π = K⁻¹(u⁺ - u⁻).
 
    Target >= 30x each.  Whether the closed forms ran as compiled lane kernels
-   (``impact_collision_lanes`` and the closed form's, loaded in this process)
+   (the closed form's ``contact_impact_*_lanes``, loaded in this process)
    or on the CasADi VM is recorded (``compiled``, ``path``) and named in the
    figure.
 2. The general frictional path (0 < μ < inf, the cases' own μ) of
@@ -45,6 +45,7 @@ relative to the largest of them per case) is recorded with each figure.
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 
@@ -218,13 +219,11 @@ def bench_closed(n: int, runs: int) -> list[dict]:
             runs,
         )  # fmt: skip
         kind = path.split()[0]
-        # the lane kernels the path runs, loaded in this process: the compiled
-        # path ran; else the CasADi VM did (the frictionless path needs no
-        # collision matrix: its P_n says whether the points approach)
-        used = ("impact_collision",) if kind == "sticking" else ()
-        compiled = {
-            name: loaded_library(f"{name}_lanes") for name in (*used, f"contact_impact_{kind}")
-        }
+        # the lane kernel the path runs, loaded in this process: the compiled
+        # path ran; else the CasADi VM did (a long batch needs no collision
+        # matrix: the closed form's P_n, and for sticking its u^-.n, say
+        # whether the points approach)
+        compiled = {name: loaded_library(f"{name}_lanes") for name in (f"contact_impact_{kind}",)}
         ran = all(compiled.values())
         what = "compiled lane kernels" if ran else "CasADi VM"
         out.append(
@@ -297,8 +296,13 @@ def bench_general(n: int, runs: int) -> dict:
 
 
 def measure(cases: int = 200_000, runs: int = 9, general_cases: int = 40) -> dict:
+    # the machine is shared: its load (1, 5, 15 min) before and after, with the figures
+    before = os.getloadavg() if hasattr(os, "getloadavg") else None
     figures = [*bench_closed(cases, runs), bench_general(general_cases, runs)]
-    return {"machine": machine(), "figures": figures}
+    info = machine()
+    info["load_average_at_start"] = before
+    info["load_average_at_end"] = os.getloadavg() if hasattr(os, "getloadavg") else None
+    return {"machine": info, "figures": figures}
 
 
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:

@@ -164,24 +164,43 @@ def _mapped(fn: ca.Function, n: int) -> ca.Function:
     return fn.map(n, "serial")
 
 
+@functools.lru_cache(maxsize=8)
+def _ports(fn: ca.Function) -> tuple[tuple, tuple]:
+    """((name, size) of every input, (name, size, shape) of every output) of ``fn``."""
+    ins = tuple((fn.name_in(k), fn.sparsity_in(k).numel()) for k in range(fn.n_in()))
+    outs = []
+    for k in range(fn.n_out()):
+        shape = fn.sparsity_out(k).shape
+        outs.append((fn.name_out(k), shape[0] * shape[1], () if shape == (1, 1) else (shape[0],)))
+    return ins, tuple(outs)
+
+
 def general(
     args: dict[str, np.ndarray], batch: int | None, compiled: bool = True
 ) -> dict[str, np.ndarray]:
     """:func:`contact_function` on validated arrays (``args`` by port name,
     each ``(batch, *shape)`` or one case): the frictional path of
-    :func:`docking.phases.contact.contact`."""
+    :func:`docking.phases.contact.contact`.
+
+    The mapped function reads and writes numpy arrays in place through its
+    buffer: case k of a port of size s is numbers k s .. (k + 1) s - 1 of a
+    C-ordered (n, s) array, which is the column-major (s, n) matrix of the map."""
     fn = runner(compiled)
     n = 1 if batch is None else batch
-    cols = []
-    for k, name in enumerate(fn.name_in()):
-        size = fn.sparsity_in(k).numel()
+    ins, outs = _ports(fn)
+    buf, trigger = _mapped(fn, n).buffer()
+    keep = []
+    for k, (name, size) in enumerate(ins):
         a = np.asarray(args[name], dtype=float).reshape(-1, size)
-        cols.append(np.broadcast_to(a, (n, size)).T)
-    res = _mapped(fn, n).call([ca.DM(c) for c in cols])
+        a = np.ascontiguousarray(np.broadcast_to(a, (n, size)))
+        keep.append(a)
+        buf.set_arg(k, memoryview(a.reshape(-1)))
     out = {}
-    for k, name in enumerate(fn.name_out()):
-        arr = np.asarray(res[k]).T  # (n, size)
-        shape = fn.sparsity_out(k).shape
-        logical = () if shape == (1, 1) else (shape[0],)
-        out[name] = arr.reshape((n, *logical)) if batch is not None else arr.reshape(logical)
+    for k, (name, size, logical) in enumerate(outs):
+        res = np.empty((n, size))
+        buf.set_res(k, memoryview(res.reshape(-1)))
+        out[name] = res.reshape((n, *logical)) if batch is not None else res.reshape(logical)
+    trigger()
+    if buf.ret() != 0:
+        raise RuntimeError("contact_impact: the evaluation failed")
     return out

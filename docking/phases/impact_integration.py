@@ -242,12 +242,17 @@ _C = {
     "rho": 8,
     "scale": slice(9, 17),
     "e": 17,
+    "stop": 18,
+    "cone": 19,
 }
-_NC = 18
+_NC = 20
 #: Size of the step state x: y (8), h, frozen, comp, W_up.
 _NX = 12
 #: The slip steps stop this far (times W's scale) past the end of the impact.
 END_MARGIN = 1e-7
+#: ... or once the contact sticks: |u_t| below this fraction of its start (the
+#: threshold at which the modes count a stick reached) and the cone holding.
+STOP_TOL = 1e-9
 
 
 def _unpack(c):
@@ -324,7 +329,15 @@ def _slip_steps() -> ca.Function:
     e = c[_C["e"]]
     w_scale = c[_C["scale"]][4]
     ended = x[10] * (x[4] >= (1 - e * e) * x[11] + END_MARGIN * w_scale)
-    finished = ca.logic_or(x[9], ended)
+    # stopped: u_t has reached zero (|u_t| <= STOP_TOL |u_t^-|), still shrinking,
+    # and the friction cone holds, so the contact sticks next; the steps after
+    # would only integrate roundoff
+    a, B, _, mu, _, _ = _unpack(c)
+    ut = x[0:2]
+    s2 = ut[0] * ut[0] + ut[1] * ut[1]
+    shrinking = ca.dot(ut, _norm(ut) * a - mu * (B @ ut)) < 0
+    stopped = c[_C["cone"]] * (s2 <= c[_C["stop"]]) * shrinking
+    finished = ca.logic_or(ca.logic_or(x[9], ended), stopped)
     switch = ca.Function.conditional(
         "impact_slip_step_or_hold", [_step_function()], _hold_function()
     )
@@ -408,7 +421,10 @@ def _setup_function() -> ca.Function:
     s0 = _norm(ut0)
     Psc = ca.fabs(un0) / k
     scale = ca.vertcat(U, U, U, Psc, U * Psc, Psc, Psc, U * Psc)
-    c = ca.vertcat(a, ca.reshape(B, 4, 1), k, mu, rho, scale, e)
+    detB = B[0, 0] * B[1, 1] - B[0, 1] * B[1, 0]
+    Binv = ca.vertcat(ca.horzcat(B[1, 1], -B[0, 1]), ca.horzcat(-B[1, 0], B[0, 0])) / detB
+    cone = _norm(Binv @ a) <= mu
+    c = ca.vertcat(a, ca.reshape(B, 4, 1), k, mu, rho, scale, e, (STOP_TOL * s0) ** 2, cone)
     h0 = FIRST_STEP / (rho + k * s0 / ca.fabs(un0))
     frozen = ca.logic_or(s0 == 0, _turn_rate(ut0, a, B, mu) <= FROZEN_TOL * rho)
     x0 = ca.vertcat(ut0, un0, 0, 0, 0, 0, 0, h0, frozen, 0, 0)
