@@ -19,9 +19,15 @@ u_n = 0 (W = W_c) and the impact where W = (1 - e^2) W_c.
 the slip equations become du_t/dlambda = |u_t| a - mu B u_t: Lipschitz, with
 stick (u_t = 0) approached exponentially instead of through the 1/|u_t|
 singularity.  They are integrated, together with P, W, Pi_t and the friction
-work, by N_STEPS adaptive Dormand-Prince 5(4) steps (a ``mapaccum``: a
+work, by up to N_STEPS adaptive Dormand-Prince 5(4) steps (a ``mapaccum``: a
 rejected step holds the state and shrinks the step), with the error allowed
-per step TOL of the impact's scales (|u^-|, and |u_n^-|/k for impulses).  As
+per step TOL of the impact's scales (|u^-|, and |u_n^-|/k for impulses).
+Each of the N_STEPS is a real step only while it can matter: once the slip
+direction is frozen (below), the impact has ended in the steps, or the
+contact sticks (u_t at STOP_TOL of its start inside the friction cone), the
+rest hold the state at no cost (a ``Switch``, :func:`_slip_steps`), so a case
+costs the steps it needs (about 125 on average on random impacts), not
+N_STEPS.  As
 the slip slows, the steps lengthen by themselves (the equations are
 homogeneous in u_t), so the approach to stick costs a few dozen steps.  Once
 the slip direction no longer turns (the tangential rate parallel to the
