@@ -223,9 +223,11 @@ def _impact_contact(
     rough = not frictionless and bool(np.all(mu == np.inf))
     closed = "frictionless" if frictionless else "sticking" if rough else None
     if closed is not None and batch is not None and batch >= engine.CLOSED_FORM_BLOCK:
-        fast = _closed_batch(closed, args, n, e, batch)
+        fast, done = _closed_batch(closed, args, n, e, batch)
         if fast is not None:
             return fast
+    else:
+        done = None
     _inputs_finite(args)
     _check_normal(n)
     mu_all = np.broadcast_to(mu, (rows,))
@@ -257,7 +259,10 @@ def _impact_contact(
             certified = False
             codes[mask] = np.asarray(res.pop("mode_codes")).reshape(-1, 3)
         else:
-            res, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], sub, sub_batch)
+            if done is not None and mask.all():  # evaluated already (not certified there)
+                res, finite = done, False
+            else:
+                res, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], sub, sub_batch)
             certified = certified and finite
             codes[mask, 0] = 1.0 if path == "frictionless" else 2.0
         for name in _impact.OUTPUTS:
@@ -306,29 +311,31 @@ def _impact_contact(
     return ContactResult(**out, modes=modes, separating=separating)
 
 
-def _closed_batch(path, args, n, e, batch) -> ContactResult | None:
-    """A long batch wholly on one closed form, through its compiled kernel; None
-    when that is not certain (no kernel, a non-finite value, a case that does
-    not approach): the caller then takes the general route, whose checks name
-    the field and the case."""
+def _closed_batch(path, args, n, e, batch) -> tuple[ContactResult | None, dict]:
+    """A long batch wholly on one closed form, through its compiled kernel:
+    the result, and the closed form's outputs.  The result is None when it is
+    not certain (no kernel, a non-finite value, a case that does not
+    approach): the caller then takes the general route, whose checks name the
+    field and the case, with these outputs (the same evaluation)."""
     kernel_args = {**args, "normal": n, "restitution": e}
     out, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], kernel_args, batch)
     # finite: every input and output finite, so n != 0 (n/|n| would be NaN);
     # P_n > 0: the points approach (mu = 0: P_n = -(1 + e) u.n / n.K n) or
     # still do once the slip is stopped (mu = inf: P_n = -(1 + e) u_n1 k_s)
     if not finite or not np.all(out["normal_impulse"] > 0):
-        return None
+        return None, out
     # u.n < 0 itself: a sticking impact's P_n does not say it (u_n1 < 0 may
     # follow from a slip, stopped at once, that turns separating points inwards)
     if path == "sticking" and not np.all(out["approach_velocity"] < 0):
-        return None
+        return None, out
     separating = _dot(out["separation_velocity"], n) > 0
     first = "slip" if path == "frictionless" else "stick"
-    return ContactResult(
+    result = ContactResult(
         **{name: out[name] for name in _impact.OUTPUTS},
         modes=[(first,)] * batch,
         separating=separating,
     )
+    return result, out
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
