@@ -38,7 +38,7 @@ closed form.
 
 **Events.**  Compression end (u_n = 0) and the end of the impact
 (W = (1 - e^2) W_c) are located in the step where they occur by bisection on
-the step fraction, then two Newton steps on the same Dormand-Prince step (exact
+the step fraction, then NEWTON_STEPS Newton steps on the same Dormand-Prince step (exact
 derivatives), so that the located point depends smoothly on the inputs and
 its derivative is the implicit-function one.
 
@@ -73,8 +73,10 @@ FROZEN_TOL = 1e-12
 STICK_TOL = 1e-9
 #: A tangential velocity below this fraction of |u^-| is roundoff.
 ROUNDOFF = 64 * 2.0**-52
-#: Bisection steps locating an event in a step (then two Newton steps).
-BISECTIONS = 30
+#: Bisection steps locating an event in a step (to 2^-15 of the step), then
+#: Newton steps (quadratic from there: the third one is at roundoff).
+BISECTIONS = 15
+NEWTON_STEPS = 3
 #: Newton steps on the secular equation of the direction of renewed slip.
 SECULAR_STEPS = 40
 
@@ -358,7 +360,7 @@ def _slip_steps() -> ca.Function:
 def _locate_function(end: bool) -> ca.Function:
     """(y0, h, c, lo, Wc, target) -> (theta, y): the fraction theta in [lo, 1]
     of the step of length h from y0 where the event function crosses zero
-    upwards, by bisection and then two Newton steps (exact derivatives, so the
+    upwards, by bisection and then NEWTON_STEPS Newton steps (exact derivatives, so the
     located point has the implicit-function derivative), and the state there.
     The event: compression end, u_n = 0; or (``end``) the end of the impact,
     W = target, as sqrt(W - Wc) = sqrt(target - Wc) (nearly linear in theta
@@ -390,7 +392,7 @@ def _locate_function(end: bool) -> ca.Function:
     gt = g(at(th))
     slope = ca.jacobian(gt, th)
     newton = th - gt / ca.if_else(slope != 0, slope, 1)
-    for _ in range(2):
+    for _ in range(NEWTON_STEPS):
         step = ca.substitute(newton, th, theta)
         theta = ca.if_else(ca.fabs(step - theta) < 0.5, step, theta)
     return ca.Function(
