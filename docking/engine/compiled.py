@@ -7,7 +7,12 @@ the system C compiler, and loads it back with ``casadi.external``.  The library
 is cached under the user's cache directory (``$DOCKING_CACHE_DIR``, else
 ``$XDG_CACHE_HOME/docking``, else ``~/.cache/docking``), keyed by a hash of the
 generated C source, the casadi version, the compiler and its flags; a second
-process (or a Dask worker) finds it there and only loads it.
+process (or a Dask worker) finds it there and only loads it.  Beside every
+library, ``<lib>.ports`` records its size, SHA-256, symbol and port
+signature; a library is loaded only when it matches its record (checked
+before dlopen: a damaged library can crash the dynamic loader), else it is
+rebuilt once, with a one-line notice, or the VM answers.  Build directories
+of compiles that were killed are removed on the next start.
 
 The compiler is ``compiler=`` if given, else ``$DOCKING_CC``, else ``$CC``,
 else ``cc``; flags default to ``-O2`` (never ``-ffast-math``: results must stay
@@ -91,10 +96,11 @@ def compile_function(
     if key in _LOADED:
         return _LOADED[key], True
     lib = cache_dir() / f"{fn.name()}-{digest}.so"
-    if not lib.exists():
-        if not _built(source, lib, cc, flags):
-            return fn, False
-    loaded = ca.external(fn.name(), str(lib))
+    loaded = _cached_or_built(
+        fn.name(), lib, lambda: fn, cc, flags, build=True, signature=_signature(fn)
+    )
+    if loaded is None:
+        return fn, False
     _LOADED[key] = loaded
     return loaded, True
 
@@ -118,72 +124,283 @@ def compile_keyed(
     for part in (*key, ca.__version__, cc, "\0".join(flags), sys.platform):
         h.update(part.encode() + b"\0")
     digest = h.hexdigest()[:24]
-    lib = cache_dir() / f"{name}-{digest}.so"
     if (name, digest) in _LOADED:
         return _LOADED[(name, digest)], True
-    if not lib.exists():
-        if not build:
-            return None, False
-        import shutil  # only when building: not on a cold start's path
-        import subprocess
-
-        exe = shutil.which(cc)
-        if exe is None:
-            _notice(cc, f"C compiler {cc!r} not found")
-            return None, False
-        fn = make()
-        if fn.name() != name:
-            raise ValueError(f"function {fn.name()!r} built for the library {name!r}")
-        try:
-            _build(_source(fn), lib, exe, flags)
-        except (OSError, subprocess.CalledProcessError) as exc:
-            detail = getattr(exc, "stderr", "") or str(exc)
-            first = (detail.strip().splitlines() or [""])[0][:200]
-            _notice(cc, f"compiling with {cc!r} failed ({first})")
-            return None, False
-    loaded = ca.external(name, str(lib))
+    lib = cache_dir() / f"{name}-{digest}.so"
+    loaded = _cached_or_built(name, lib, make, cc, flags, build=build)
+    if loaded is None:
+        return None, False
     _LOADED[(name, digest)] = loaded
     return loaded, True
 
 
-def _built(source: str, lib: Path, cc: str, flags: Sequence[str]) -> bool:
-    """Compile ``source`` into ``lib`` with ``cc``; False (after a one-line
-    notice) when there is no such compiler or it fails."""
+# --------------------------------------------------------------------------
+# The cache's integrity: every library is checked before it is loaded
+# --------------------------------------------------------------------------
+#
+# A library in the cache is only trusted with its record ``<lib>.ports``
+# (JSON, written after the library by the process that compiled it): the
+# file name, the exported symbol, the size and SHA-256 of the library, and
+# the port signature of its function.  The hash is checked BEFORE dlopen:
+# a truncated library can raise SIGBUS inside the dynamic loader, and a
+# bit-flipped one SIGILL in the first call, and neither can be caught once
+# the library is mapped.  A library that fails is rebuilt once (with a
+# one-line notice); if the rebuilt one fails too, the VM answers.
+
+#: Version of the record's layout (a record of another version is stale).
+RECORD_FORMAT = 1
+
+#: A ``.build-*`` directory without a lock file is a dead build's after this long (s).
+STALE_AFTER = 60.0
+
+_CLEANED: set[Path] = set()
+
+
+def record_path(lib: Path) -> Path:
+    """The integrity record of the library ``lib`` (``<stem>.ports`` beside it)."""
+    return lib.with_suffix(".ports")
+
+
+def _signature(fn: ca.Function) -> dict:
+    """A CasADi function's port signature, as JSON gives it back."""
+
+    def ports(n, name, sp):
+        return [[name(k), sp(k).size1(), sp(k).size2(), sp(k).nnz()] for k in range(n)]
+
+    return {
+        "name": fn.name(),
+        "in": ports(fn.n_in(), fn.name_in, fn.sparsity_in),
+        "out": ports(fn.n_out(), fn.name_out, fn.sparsity_out),
+    }
+
+
+def _file_digest(path: Path) -> tuple[int, str]:
+    data = path.read_bytes()
+    return len(data), hashlib.sha256(data).hexdigest()
+
+
+def _record_problem(lib: Path, symbol: str, signature) -> str | None:
+    """Why ``lib`` may not be loaded (None: its record vouches for it)."""
+    import json
+
+    rec_path = record_path(lib)
+    try:
+        rec = json.loads(rec_path.read_text())
+    except FileNotFoundError:
+        return "no integrity record"
+    except (OSError, UnicodeError, ValueError) as exc:
+        return f"unreadable integrity record ({type(exc).__name__})"
+    if not isinstance(rec, dict) or rec.get("format") != RECORD_FORMAT:
+        return "integrity record of another format"
+    if rec.get("file") != lib.name or rec.get("symbol") != symbol:
+        return "integrity record of another library"
+    if signature is not None and rec.get("signature") != signature:
+        return "port signature differs"
+    try:
+        size, digest = _file_digest(lib)
+    except FileNotFoundError:
+        return "library missing"
+    except OSError as exc:
+        return f"library unreadable ({exc.strerror or exc})"
+    if size != rec.get("size") or digest != rec.get("sha256"):
+        return f"content hash differs: {size} bytes, {rec.get('size')} recorded"
+    return None
+
+
+def _load(kind: str, lib: Path, symbol: str, signature):
+    """Load a library its record vouches for; (object, None) or (None, why).
+    Only ever called after :func:`_record_problem` found nothing."""
+    if kind == "lanes":
+        try:
+            kernel = LaneKernel(lib, symbol)
+        except (OSError, ValueError, AttributeError) as exc:
+            return None, f"cannot load ({type(exc).__name__})"
+        sizes = (*kernel.sizes_in, *kernel.sizes_out)
+        if not (kernel.sizes_in and kernel.sizes_out and all(0 < n < 1 << 20 for n in sizes)):
+            return None, "port table out of range"
+        return kernel, None
+    try:
+        loaded = ca.external(symbol, str(lib))
+    except RuntimeError as exc:
+        first = (str(exc).strip().splitlines() or [""])[0][:120]
+        return None, f"cannot load ({first})"
+    if signature is not None and _signature(loaded) != signature:
+        return None, "port signature differs"
+    return loaded, None
+
+
+def _loaded_verified(kind: str, lib: Path, symbol: str, signature):
+    problem = _record_problem(lib, symbol, signature)
+    if problem is not None:
+        return None, problem
+    return _load(kind, lib, symbol, signature)
+
+
+def _bad_library(lib: Path, why: str, then: str) -> None:
+    print(f"docking: compiled library {lib.name} failed its check ({why}); {then}", file=sys.stderr)
+
+
+def _cached_or_built(
+    name: str,
+    lib: Path,
+    make: Callable[[], ca.Function | str],
+    cc: str,
+    flags: Sequence[str],
+    *,
+    build: bool,
+    signature=None,
+    kind: str = "casadi",
+):
+    """The library ``lib`` loaded after its check, else (``build``) compiled
+    from ``make()`` (a Function, or the C source of a lane kernel) and loaded;
+    None when that is impossible (the caller uses the VM)."""
+    clean_stale(lib.parent)
+    why = None
+    if lib.exists() or record_path(lib).exists():
+        loaded, why = _loaded_verified(kind, lib, name, signature)
+        if loaded is not None:
+            return loaded
+    if not build:  # (the VM answers; the notice comes with a rebuild)
+        return None
+    if why is not None:
+        _bad_library(lib, why, "rebuilding it once")
     import shutil  # only when building: not on a cold start's path
     import subprocess
 
     exe = shutil.which(cc)
     if exe is None:
         _notice(cc, f"C compiler {cc!r} not found")
-        return False
+        return None
+    made = make()
+    if kind == "lanes":  # (its record has no signature: the hash and the symbol vouch)
+        source = made
+    else:
+        if made.name() != name:
+            raise ValueError(f"function {made.name()!r} built for the library {name!r}")
+        source, signature = _source(made), _signature(made)
     try:
-        _build(source, lib, exe, flags)
+        _build(source, lib, exe, flags, name, signature)
     except (OSError, subprocess.CalledProcessError) as exc:
         detail = getattr(exc, "stderr", "") or str(exc)
         first = (detail.strip().splitlines() or [""])[0][:200]
         _notice(cc, f"compiling with {cc!r} failed ({first})")
-        return False
-    return True
+        return None
+    loaded, why = _loaded_verified(kind, lib, name, signature)
+    if loaded is None:
+        _bad_library(lib, why, "using the CasADi virtual machine (slower)")
+    return loaded
 
 
-def _build(source: str, lib: Path, exe: str, flags: Sequence[str]) -> None:
+def _build(source: str, lib: Path, exe: str, flags: Sequence[str], symbol: str, signature) -> None:
+    import json
     import subprocess
     import tempfile
 
     lib.parent.mkdir(parents=True, exist_ok=True)
     # Build in a private temporary directory, then rename: concurrent workers
-    # compiling the same function never see a half-written library.
+    # compiling the same function never see a half-written library.  The
+    # directory's lock, held while it lives, tells clean_stale() it is in use.
     with tempfile.TemporaryDirectory(dir=lib.parent, prefix=".build-") as tmp:
-        c_file = Path(tmp) / (lib.stem + ".c")
-        c_file.write_text(source)
-        out = Path(tmp) / lib.name
-        subprocess.run(
-            [exe, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"],
-            check=True,
-            capture_output=True,
-            text=True,
-        )
-        os.replace(out, lib)
+        with _held_lock(Path(tmp) / ".lock"):
+            c_file = Path(tmp) / (lib.stem + ".c")
+            c_file.write_text(source)
+            out = Path(tmp) / lib.name
+            subprocess.run(
+                [exe, *flags, "-fPIC", "-shared", str(c_file), "-o", str(out), "-lm"],
+                check=True,
+                capture_output=True,
+                text=True,
+            )
+            size, digest = _file_digest(out)
+            rec = Path(tmp) / record_path(lib).name
+            record = {
+                "format": RECORD_FORMAT,
+                "file": lib.name,
+                "symbol": symbol,
+                "size": size,
+                "sha256": digest,
+                "signature": signature,
+            }
+            rec.write_text(json.dumps(record) + "\n")
+            # the library first, its record last: a record vouches for a
+            # library that is complete (a reader between the two renames sees
+            # the old record, a mismatch, and rebuilds)
+            os.replace(out, lib)
+            os.replace(rec, record_path(lib))
+
+
+class _held_lock:
+    """An exclusive ``flock`` on ``path`` (created), held inside the ``with``;
+    nothing where there is no ``fcntl`` (the age rule of clean_stale applies)."""
+
+    def __init__(self, path: Path):
+        self.path, self.fd = path, None
+
+    def __enter__(self):
+        try:
+            import fcntl
+        except ImportError:
+            return self
+        self.fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o600)
+        fcntl.flock(self.fd, fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc):
+        if self.fd is not None:
+            os.close(self.fd)
+        return False
+
+
+def _lock_free(lock: Path) -> bool | None:
+    """Whether nobody holds ``lock`` (True), someone does (False), or it is not
+    there / cannot be tested (None)."""
+    try:
+        import fcntl
+    except ImportError:
+        return None
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return False
+    finally:
+        os.close(fd)  # (closing releases the probe's lock)
+    return True
+
+
+def clean_stale(directory: Path) -> None:
+    """Remove what dead processes left in the cache ``directory``: build
+    directories whose lock nobody holds (or, without a lock file, older than
+    :data:`STALE_AFTER` s).  Once per directory per process; never fails."""
+    import time
+
+    directory = Path(directory)
+    if directory in _CLEANED:
+        return
+    _CLEANED.add(directory)
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return
+    now = time.time()
+    for e in entries:
+        try:
+            if e.name.startswith(".build-") and e.is_dir(follow_symlinks=False):
+                lock = Path(e.path) / ".lock"
+                free = _lock_free(lock)
+                old = now - e.stat(follow_symlinks=False).st_mtime > STALE_AFTER
+                # a lock file not yet locked by its new owner is a few
+                # microseconds old: a free lock counts only once it is older
+                young = free and now - lock.stat().st_mtime < 5.0
+                if (free and not young) or (free is None and old):
+                    import shutil
+
+                    shutil.rmtree(e.path, ignore_errors=True)
+        except OSError:
+            continue
 
 
 def mapped(
@@ -322,12 +539,17 @@ def compile_lanes(
     if cached is not None:
         return cached
     lib = cache_dir() / f"{name}-{digest}.so"
-    if not lib.exists():
-        if not build:
-            return None
-        if not _built(source, lib, cc, flags):
-            return None
-    kernel = LaneKernel(lib, name)
+    kernel = _cached_or_built(
+        name,
+        lib,
+        lambda: source,
+        cc,
+        flags,
+        build=build,
+        kind="lanes",
+    )
+    if kernel is None:
+        return None
     _LOADED[("lanes", name, digest)] = kernel
     return kernel
 
@@ -335,6 +557,8 @@ def compile_lanes(
 __all__ = [
     "DEFAULT_FLAGS",
     "cache_dir",
+    "clean_stale",
+    "record_path",
     "compile_function",
     "compile_keyed",
     "compiler_command",

@@ -1,0 +1,222 @@
+"""Faults that used to crash or destroy (issue 25): a damaged compiled cache,
+writes over what is there, interrupts outside the sweep.
+
+Every case runs the product in a child process (``subprocess``), so a fault
+that would take a process down (SIGBUS in dlopen, SIGILL in a call) fails the
+test instead of the test session.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from tests.conftest import ROOT, needs_cc
+
+#: Compiles the generated ``latch`` and ``contact_prescribed`` functions (and,
+#: with LANES=1, the latch lane kernel) through the cache, and checks every
+#: compiled output against the CasADi VM's on the same random inputs.
+CHILD = textwrap.dedent(
+    """
+    import os, sys
+    import numpy as np
+    from docking.engine import compiled as cc, loader
+
+    rng = np.random.default_rng(3)
+    for name in ("latch", "contact_prescribed"):
+        fn = loader.load(name).function
+        args = [rng.uniform(0.5, 1.5, fn.sparsity_in(k).shape) for k in range(fn.n_in())]
+        f, ok = cc.compile_function(fn)
+        assert ok, name
+        for a, b in zip(f(*args), fn(*args)):
+            a, b = np.asarray(a), np.asarray(b)
+            assert np.isfinite(b).all(), name
+            assert np.array_equal(a, b) or np.allclose(a, b, rtol=1e-12, atol=1e-12), name
+    if os.environ.get("LANES"):
+        kernel = cc.lane_kernel("latch_lanes")
+        assert kernel is not None
+        assert kernel.sizes_in[0] == 1 and len(kernel.sizes_in) == 11
+    print("ok")
+    """
+)
+
+
+def _env(cache: Path, **extra: str) -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "DOCKING_CACHE_DIR"}
+    env.update(DOCKING_CACHE_DIR=str(cache), PYTHONPATH=str(ROOT), **extra)
+    return env
+
+
+def _child(cache: Path, **extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-c", CHILD],
+        env=_env(cache, **extra),
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=ROOT,
+    )
+
+
+def _libs(cache: Path, name: str) -> Path:
+    (lib,) = cache.glob(f"{name}-*.so")
+    return lib
+
+
+@pytest.fixture(scope="module")
+def pristine(tmp_path_factory) -> Path:
+    """A cache with the two libraries and the lane kernel, built once."""
+    cache = tmp_path_factory.mktemp("pristine-cache")
+    r = _child(cache, LANES="1")
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+    return cache
+
+
+def _truncate(lib: Path) -> None:
+    os.truncate(lib, lib.stat().st_size // 2)
+
+
+def _flip(lib: Path) -> None:
+    data = bytearray(lib.read_bytes())
+    for k in range(200):  # 200 bytes through the code and the data
+        data[(k * 7919 + 4096) % len(data)] ^= 0xFF
+    lib.write_bytes(bytes(data))
+
+
+def _swap(a: Path, b: Path) -> None:
+    tmp = a.with_name("swap.tmp")
+    a.rename(tmp)
+    b.rename(a)
+    tmp.rename(b)
+
+
+def _swap_libraries(cache: Path) -> None:
+    _swap(_libs(cache, "latch"), _libs(cache, "contact_prescribed"))
+
+
+def _swap_with_records(cache: Path) -> None:
+    a, b = _libs(cache, "latch"), _libs(cache, "contact_prescribed")
+    _swap(a, b)
+    _swap(a.with_suffix(".ports"), b.with_suffix(".ports"))
+
+
+#: corruption -> (what it does to the cache, libraries it damages)
+MATRIX = {
+    "truncated": (lambda c: _truncate(_libs(c, "latch")), 1),
+    "bit-flipped": (lambda c: _flip(_libs(c, "contact_prescribed")), 1),
+    "empty": (lambda c: os.truncate(_libs(c, "latch"), 0), 1),
+    "text": (lambda c: _libs(c, "latch").write_text("not a library\n"), 1),
+    "swapped": (_swap_libraries, 2),
+    "swapped with records": (_swap_with_records, 2),
+    "garbage .ports": (lambda c: _libs(c, "latch").with_suffix(".ports").write_text("12x\0"), 1),
+    "missing .ports": (lambda c: _libs(c, "latch").with_suffix(".ports").unlink(), 1),
+}
+
+
+@needs_cc
+@pytest.mark.parametrize("case", list(MATRIX))
+def test_damaged_library_is_rebuilt_once_and_answers_right(pristine, tmp_path, case):
+    cache = tmp_path / "cache"
+    shutil.copytree(pristine, cache)
+    damage, n_bad = MATRIX[case]
+    damage(cache)
+    r = _child(cache)
+    assert r.returncode == 0, (r.returncode, r.stderr)
+    assert r.stdout.strip() == "ok"
+    notices = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(notices) == n_bad, r.stderr
+    assert all("failed its check" in ln and "rebuilding it once" in ln for ln in notices)
+    if case in ("truncated", "swapped with records"):
+        again = _child(cache)  # the rebuilt libraries pass their check: silence
+        assert again.returncode == 0 and again.stderr == "", again.stderr
+
+
+@needs_cc
+def test_damaged_lane_kernel_is_rebuilt(pristine, tmp_path):
+    cache = tmp_path / "cache"
+    shutil.copytree(pristine, cache)
+    _truncate(_libs(cache, "latch_lanes"))
+    r = _child(cache, LANES="1")
+    assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
+    assert "latch_lanes-" in r.stderr and "failed its check" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@needs_cc
+def test_stale_build_directories_are_cleaned_but_live_ones_kept(pristine, tmp_path):
+    cache = tmp_path / "cache"
+    shutil.copytree(pristine, cache)
+    dead = cache / ".build-dead"  # a killed compile: its lock file, held by nobody
+    dead.mkdir()
+    (dead / ".lock").touch()
+    (dead / "docking_engine-x.c").write_text("int x;\n")
+    old = cache / ".build-old"  # no lock file (an older version's build), an hour old
+    old.mkdir()
+    os.utime(old, (os.path.getmtime(old) - 3600,) * 2)
+    os.utime(dead / ".lock", (os.path.getmtime(dead) - 3600,) * 2)
+    live = cache / ".build-live"  # a compile in progress: its lock is held
+    live.mkdir()
+    fd = os.open(live / ".lock", os.O_CREAT | os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        r = _child(cache)
+        assert r.returncode == 0, r.stderr
+        assert not dead.exists() and not old.exists()
+        assert live.is_dir()
+    finally:
+        os.close(fd)
+
+
+@needs_cc
+def test_concurrent_compiles_of_one_library_both_succeed(tmp_path):
+    cache = tmp_path / "cache"
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", CHILD],
+            env=_env(cache),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+        )
+        for _ in range(2)
+    ]
+    for p in procs:
+        out, err = p.communicate(timeout=120)
+        assert p.returncode == 0 and out.strip() == "ok", err
+    assert not list(cache.glob(".build-*"))
+    assert len(list(cache.glob("*.so"))) == len(list(cache.glob("*.ports"))) == 2
+
+
+SWEEP = """
+[dispersions]
+"main.mass" = { distribution = "uniform", low = 58000, high = 62000 }
+"""
+
+
+@needs_cc
+def test_cli_sweep_after_truncating_the_engine_library(tmp_path):
+    """The issue's reproducer: every library truncated to half, then the same sweep."""
+    from docking.io.scenario import builtin_path
+
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(builtin_path("paper-example-1").read_text() + SWEEP)
+    cache = tmp_path / "cache"
+    cmd = [sys.executable, "-m", "docking", "sweep", str(spec), "-n", "20", "--workers", "1"]
+    first = subprocess.run(cmd, env=_env(cache), capture_output=True, text=True, cwd=ROOT)
+    assert first.returncode == 0, first.stderr
+    libs = list(cache.glob("*.so"))
+    assert libs
+    for lib in libs:
+        _truncate(lib)
+    second = subprocess.run(cmd, env=_env(cache), capture_output=True, text=True, cwd=ROOT)
+    assert second.returncode == 0, (second.returncode, second.stderr)
+    assert second.stdout == first.stdout  # the same table: the same numbers
+    assert "failed its check" in second.stderr
