@@ -220,3 +220,150 @@ def test_cli_sweep_after_truncating_the_engine_library(tmp_path):
     assert second.returncode == 0, (second.returncode, second.stderr)
     assert second.stdout == first.stdout  # the same table: the same numbers
     assert "failed its check" in second.stderr
+
+
+# --------------------------------------------------------------------------
+# Writes that respect what is there
+# --------------------------------------------------------------------------
+
+
+def _docking(*args: str, cwd: Path, stdout=subprocess.PIPE, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "docking", *args],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        cwd=cwd,
+        stdout=stdout,
+        stderr=subprocess.PIPE,
+        text=True,
+        timeout=120,
+        **kw,
+    )
+
+
+@pytest.fixture
+def scenario(tmp_path) -> Path:
+    from docking.io.scenario import builtin_path
+
+    p = tmp_path / "s.toml"
+    p.write_text(builtin_path("paper-example-1").read_text())
+    return p
+
+
+def test_json_over_the_scenario_is_refused_before_computing(scenario, tmp_path):
+    text = scenario.read_text()
+    (tmp_path / "alias.toml").symlink_to(scenario.name)
+    (tmp_path / "runs.csv").symlink_to(scenario.name)
+    for args in (
+        ["run", "s.toml", "--json", "s.toml"],
+        ["run", "s.toml", "--json", "alias.toml"],  # the same file by another name
+        ["sensitivity", "s.toml", "--json", "./s.toml"],
+        ["optimize", "s.toml", "--objective", "peak-torque", "--out", "s.toml"],
+        ["sweep", "s.toml", "-n", "10", "--out", "runs.csv"],
+    ):
+        r = _docking(*args, cwd=tmp_path)
+        assert r.returncode == 2, (args, r.stderr)
+        (line,) = r.stderr.strip().splitlines()
+        assert "is the input file" in line and "s.toml" in line, line
+        assert scenario.read_text() == text
+
+
+def test_symlink_fifo_and_stdout_are_written_through(scenario, tmp_path):
+    (tmp_path / "real.json").write_text("old\n")
+    (tmp_path / "link.json").symlink_to("real.json")
+    r = _docking("run", "s.toml", "--json", "link.json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "link.json").is_symlink()  # the link stays, its file is new
+    import json
+
+    d = json.loads((tmp_path / "real.json").read_text())
+    assert d["contact"]["V0"][0] == pytest.approx(0.49666666666666665, rel=1e-12)
+    # '-' and /dev/stdout are the same
+    a = _docking("run", "s.toml", "--json", "-", cwd=tmp_path)
+    b = _docking("run", "s.toml", "--json", "/dev/stdout", cwd=tmp_path)
+    assert a.returncode == b.returncode == 0
+    assert json.loads(a.stdout) == json.loads(b.stdout) == json.loads(json.dumps(d))
+    # a FIFO is written through (to its reader), not replaced by a regular file
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen(["cat", str(fifo)], stdout=subprocess.PIPE, text=True)
+    r = _docking("run", "s.toml", "--json", "pipe.json", cwd=tmp_path)
+    got, _ = reader.communicate(timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(got) == json.loads(a.stdout)
+    assert fifo.is_fifo()
+    assert not [p.name for p in tmp_path.iterdir() if p.name.endswith(".part")]
+
+
+def test_device_node_is_written_through_not_replaced(scenario, tmp_path):
+    import stat
+
+    dev = tmp_path / "null"
+    try:
+        os.mknod(dev, stat.S_IFCHR | 0o666, os.makedev(1, 3))
+    except PermissionError:
+        pytest.skip("mknod needs privileges (CAP_MKNOD): tested with a FIFO instead")
+    r = _docking("run", "s.toml", "--json", "null", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert stat.S_ISCHR(dev.lstat().st_mode)  # still /dev/null's device, not a 133 kB file
+    assert not list(tmp_path.glob(".*part"))
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full on this system")
+def test_full_device_on_stdout_or_json_is_exit_2_naming_it(scenario, tmp_path):
+    with open("/dev/full", "w") as full:
+        r = _docking("run", "s.toml", cwd=tmp_path, stdout=full)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == "error: 'standard output': cannot write: No space left on device"
+    r = _docking("run", "s.toml", "--json", "/dev/full", cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines()[-1] == (
+        "error: '/dev/full': cannot write: No space left on device"
+    )
+
+
+def test_full_disk_while_plotting_leaves_no_figure_and_no_directory(
+    scenario, tmp_path, monkeypatch, capsys
+):
+    """ENOSPC at the second figure: exit 2 naming the directory, nothing left."""
+    import errno
+
+    import matplotlib.figure
+
+    from docking.io import cli
+
+    real = matplotlib.figure.Figure.savefig
+    calls = []
+
+    def savefig(self, path, *a, **kw):
+        calls.append(path)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(self, path, *a, **kw)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    plots = tmp_path / "figs"
+    code = cli.main(["run", str(scenario), "--plot", str(plots)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"error: '{plots}': cannot write: No space left on device" in err
+    assert not plots.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+    # into an existing directory: its earlier content stays, nothing is added
+    plots.mkdir()
+    (plots / "mine.txt").write_text("keep\n")
+    calls.clear()
+    assert cli.main(["run", str(scenario), "--plot", str(plots)]) == 2
+    assert sorted(p.name for p in plots.iterdir()) == ["mine.txt"]
+
+
+def test_dead_writers_partial_file_is_removed_on_the_next_write(scenario, tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    part = tmp_path / f".out.json.{dead.pid}-abc123.part"
+    part.write_text("half")
+    live = tmp_path / f".out.json.{os.getpid()}-def456.part"  # a live writer's: kept
+    live.write_text("half")
+    r = _docking("run", "s.toml", "--json", "out.json", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert not part.exists() and live.exists()
+    assert (tmp_path / "out.json").stat().st_size > 1000

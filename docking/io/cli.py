@@ -140,8 +140,7 @@ def run(
     from docking.io.summary import summary
     from docking.phases.simulate import simulate
 
-    if json_out is not None and json_out != "-":
-        _paths.check_output_file(json_out, "--json")
+    json_out = _json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     if csv_dir is not None:
@@ -164,11 +163,21 @@ def run(
     if plot is not None:
         from docking.io.plots import write_plots
 
-        for path in write_plots(res, plot, fmt):
+        for path in _paths.write_dir(plot, lambda d: write_plots(res, d, fmt)):
             print(f"wrote {path}", file=sys.stderr)
     if csv_dir is not None:
-        print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)
+        (path,) = _paths.write_dir(csv_dir, lambda d: [report.write_csv(res, d)])
+        print(f"wrote {path}", file=sys.stderr)
     report.check_limits(res)
+
+
+def _json_target(json_out: str | None, scenario: str) -> str | None:
+    """``--json``'s path checked before computing ('-' for the standard output
+    by any of its names; never the scenario file itself)."""
+    if json_out is None or _paths.is_stdout(json_out):
+        return None if json_out is None else "-"
+    _paths.check_output_file(json_out, "--json", inputs=[scenario])
+    return json_out
 
 
 def _warn(sc) -> None:
@@ -281,6 +290,8 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     """Print the derivation as LaTeX (the fragments emitted into generated/latex)."""
     from docking.io.latex import latex as render
 
+    if output is not None and _paths.is_stdout(output):
+        output = None
     if output is not None:
         _paths.check_output_file(output, "--output")
     try:
@@ -346,6 +357,7 @@ def sweep(
 
     # every option is checked before the (long) computation starts
     if out is not None:
+        _paths.check_not_input(out, [scenario], "--out")
         sw.check_records_path(out, "--out")
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
@@ -371,16 +383,21 @@ def sweep(
         samples = sw.grid_size(scenario)  # the full factorial, one replicate per point
     if samples is None:
         raise InputError("--samples", "required with --method mc or both")
-    res = sw.sweep(
-        scenario,
-        samples,
-        seed=seed,
-        workers=workers,
-        scheduler=scheduler,
-        progress=True,
-        out=out,
-        keep="outputs",
-    )
+    try:
+        res = sw.sweep(
+            scenario,
+            samples,
+            seed=seed,
+            workers=workers,
+            scheduler=scheduler,
+            progress=True,
+            out=out,
+            keep="outputs",
+        )
+    except OSError as exc:  # the records' stream (the sweep has removed its partial file)
+        if out is None or exc.errno not in _paths.IO_ERRNOS:
+            raise
+        raise _paths.io_error(out, exc) from exc
     import numpy as np
 
     from docking.io import report
@@ -401,7 +418,7 @@ def sweep(
     if out is not None:
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
-        for path in sw.write_plots(res.for_plots(), plot):
+        for path in _paths.write_dir(plot, lambda d: sw.write_plots(res.for_plots(), d)):
             print(f"wrote {path}", file=sys.stderr)
 
 
@@ -462,7 +479,7 @@ def optimize(
         if not eq:
             raise InputError("--limit", f"expected NAME=VALUE (e.g. stroke=0.5), got {item!r}")
     if out is not None:
-        _paths.check_output_file(out, "--out")
+        _paths.check_output_file(out, "--out", inputs=[scenario])
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     if not (scenario in _builtin_names() or Path(scenario).exists()):
@@ -481,7 +498,7 @@ def optimize(
         _paths.write_text_atomic(out, res.to_toml())
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
-        for path in write_plots(res, plot, fmt):
+        for path in _paths.write_dir(plot, lambda d: write_plots(res, d, fmt)):
             print(f"wrote {path}", file=sys.stderr)
 
 
@@ -582,8 +599,7 @@ def sensitivity(
         flat = [k.strip() for g in given for k in g.split(",") if k.strip()]
         return flat or None
 
-    if json_out is not None and json_out != "-":
-        _paths.check_output_file(json_out, "--json")
+    json_out = _json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     nominal, disp = lc.split(_source(scenario))
@@ -607,7 +623,7 @@ def sensitivity(
         result = lc.lincov(_source(scenario), list(sens), rtol=rtol)
         for note in result.notes:
             print(f"note: {note}", file=sys.stderr)
-        for path in lc.write_tornado(result, plot, fmt):
+        for path in _paths.write_dir(plot, lambda d: lc.write_tornado(result, d, fmt)):
             print(f"wrote {path}", file=sys.stderr)
 
 
@@ -640,12 +656,23 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _exit_code(exc: BaseException) -> int:
+    if isinstance(exc, OSError) and exc.errno in _paths.IO_ERRNOS:
+        # the system refused a write (full disk, I/O error, closed pipe): the
+        # path and its reason, as for any input the user can change
+        exc = _paths.io_error(_paths.user_path(exc.filename) or _failed_stream(), exc)
     for cls, code, prefix in EXIT_CODES:
         if isinstance(exc, cls):
             print(f"{prefix}: {_one_line(exc)}", file=sys.stderr)
             return code
     print(f"internal error ({type(exc).__name__}): {_one_line(exc)}", file=sys.stderr)
     return EXIT_INTERNAL
+
+
+def _failed_stream() -> str:
+    """What a write that names no file went to: every file output is written
+    through docking.io.paths, which names its path, or (sweep --out) named
+    by its command; what is left is the standard output."""
+    return "standard output"
 
 
 def _one_line(exc: BaseException) -> str:
@@ -687,6 +714,7 @@ def _main(argv: list[str] | None) -> int:
     stdout = sys.stdout
     try:
         rv = app.main(args=argv, prog_name="docking", standalone_mode=False)
+        sys.stdout.flush()  # a full disk behind stdout is an error, not a success
         return rv if isinstance(rv, int) else EXIT_OK
     except click.exceptions.Exit as exc:
         return exc.exit_code
