@@ -367,3 +367,150 @@ def test_dead_writers_partial_file_is_removed_on_the_next_write(scenario, tmp_pa
     assert r.returncode == 0, r.stderr
     assert not part.exists() and live.exists()
     assert (tmp_path / "out.json").stat().st_size > 1000
+
+
+# --------------------------------------------------------------------------
+# Interrupts are interrupts everywhere
+# --------------------------------------------------------------------------
+
+needs_proc = pytest.mark.skipif(
+    not Path("/proc/self/stat").exists(), reason="needs /proc (Linux) to see a child's CPU time"
+)
+
+
+def _cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _signal_when(proc: subprocess.Popen, cpu: float, sig: int) -> None:
+    """Send ``sig`` once ``proc`` has used ``cpu`` seconds (whatever the load)."""
+    import time
+
+    while proc.poll() is None and _cpu_seconds(proc.pid) < cpu:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the child finished before the signal"
+    proc.send_signal(sig)
+
+
+def _long_cvodes(tmp_path: Path, duration: str) -> Path:
+    """idss-3d with CVODES: T = 1e7 s runs for tens of seconds into its step
+    limit (an InputError without an interrupt), T = 60 s in a moment."""
+    from docking.io.scenario import builtin_path
+
+    text = builtin_path("idss-3d").read_text()
+    text = text.replace("duration = 60.0", f"duration = {duration}")
+    text = text.replace("samples = 201", 'samples = 201\nmethod = "cvodes"')
+    p = tmp_path / f"cvodes-{duration}.toml"
+    p.write_text(text)
+    return p
+
+
+#: Warms the engine up on the short scenario (its graph is the long one's),
+#: says "ready", then runs the long one: the interrupt lands inside CVODES.
+API_CHILD = textwrap.dedent(
+    """
+    import sys
+    import docking
+    fn = {"simulate": docking.simulate, "sensitivity": docking.sensitivity}[sys.argv[1]]
+    def call(path):
+        if sys.argv[1] == "sensitivity":
+            return fn(path, ["maneuver.Omega_T"], ["rendezvous.velocity"])
+        return fn(path)
+    call(sys.argv[2])
+    print("ready", flush=True)
+    try:
+        call(sys.argv[3])
+    except KeyboardInterrupt:
+        print("KeyboardInterrupt", flush=True)
+    except BaseException as exc:
+        print(type(exc).__name__, exc, flush=True)
+    else:
+        print("finished", flush=True)
+    """
+)
+
+
+@needs_proc
+@pytest.mark.parametrize("function", ["simulate", "sensitivity"])
+def test_ctrl_c_inside_cvodes_raises_keyboard_interrupt_from_python(tmp_path, function):
+    import signal
+    import time
+
+    short, long = _long_cvodes(tmp_path, "60.0"), _long_cvodes(tmp_path, "1.0e7")
+    proc = subprocess.Popen(
+        [sys.executable, "-c", API_CHILD, function, str(short), str(long)],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    try:
+        assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
+        start = _cpu_seconds(proc.pid)
+        _signal_when(proc, start + 1.0, signal.SIGINT)  # a second into the integration
+        t0 = time.monotonic()
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert out.strip() == "KeyboardInterrupt", (out, err)
+    assert time.monotonic() - t0 < 15  # CasADi stopped at the interrupt
+
+
+@needs_proc
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+def test_cli_run_interrupted_exits_130_and_writes_nothing(tmp_path, sig):
+    import signal
+
+    long = _long_cvodes(tmp_path, "1.0e7")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "docking", "run", long.name, "--json", "out.json"],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    try:
+        _signal_when(proc, 4.0, getattr(signal, sig))  # the graph is built by then
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "interrupted"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [long.name]
+
+
+@needs_cc
+@needs_proc
+def test_cli_sweep_interrupted_during_its_first_compile(tmp_path):
+    """SIGINT while the C compiler runs: exit 130, no library, no build directory."""
+    import signal
+    import time
+
+    from docking.io.scenario import builtin_path
+
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(builtin_path("paper-example-1").read_text() + SWEEP)
+    cache = tmp_path / "cache"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "docking", "sweep", "sweep.toml", "-n", "20", "--workers", "1"],
+        env=_env(cache),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not list(cache.glob(".build-*/*.c")) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stderr.read()
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "interrupted"
+    assert not list(cache.iterdir())  # no library, no record, no build directory

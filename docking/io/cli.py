@@ -28,6 +28,7 @@ import click
 from docking.io import paths as _paths
 from docking.io import schema
 from docking.io.report import LimitExceeded
+from docking.model.interrupts import keeps_interrupts
 from docking.model.validate import InputError, clip
 from docking.version import VERSION
 
@@ -713,7 +714,9 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     stdout = sys.stdout
     try:
-        rv = app.main(args=argv, prog_name="docking", standalone_mode=False)
+        # an interrupt that CasADi made a failure is still an interrupt
+        command = keeps_interrupts(app.main)
+        rv = command(args=argv, prog_name="docking", standalone_mode=False)
         sys.stdout.flush()  # a full disk behind stdout is an error, not a success
         return rv if isinstance(rv, int) else EXIT_OK
     except click.exceptions.Exit as exc:

@@ -24,6 +24,7 @@ from docking.engine.loader import load
 from docking.io import report
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
 from docking.model import validate as v
+from docking.model.interrupts import keeps_interrupts
 from docking.phases.contact import ContactResult
 from docking.phases.latch import LatchResult, latch
 from docking.phases.maneuver import ManeuverResult, integrate
@@ -73,6 +74,7 @@ def _latch(scenario: Scenario, maneuver: ManeuverResult) -> LatchResult:
     )
 
 
+@keeps_interrupts
 def simulate(scenario: Scenario | str | Path) -> SimulationResult:
     """Run a scenario: contact, then (if present) the maneuver and the latch.
 

@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
+from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import skew
 from docking.model.validate import InputError, compiled_flag
 from docking.studies import dispersions as ds
@@ -181,6 +182,7 @@ def split(
     return sc, ds.parse(table, sc)
 
 
+@keeps_interrupts
 def lincov(
     scenario: Scenario | str | Path | Mapping,
     outputs: Sequence[str] | None = None,

@@ -64,6 +64,7 @@ import numpy as np
 
 from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
+from docking.model.interrupts import keeps_interrupts
 from docking.model.validate import InputError, choice, scalar, short
 from docking.phases import bezier as bz
 from docking.phases import profiles as pf
@@ -326,6 +327,7 @@ def _kinematic_values(kin: ca.Function, pm, T, points: int) -> dict[str, Any]:
 # --------------------------------------------------------------------------
 
 
+@keeps_interrupts
 def optimize(
     scenario: Scenario | str | Path,
     objective: str,

@@ -102,6 +102,7 @@ from docking.engine import api as engine
 from docking.engine import loader as _loader
 from docking.io import schema
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import skew, vee
 from docking.model.validate import InputError, compiled_flag
 from docking.phases import maneuver as mv
@@ -540,6 +541,7 @@ def _named_failure(sc: Scenario, what: str) -> NoReturn:
     raise InputError("scenario", f"sensitivity: {what}")
 
 
+@keeps_interrupts
 def sensitivity(
     scenario: Scenario | str | Path | Mapping,
     outputs: Sequence[str] | str | None = None,

@@ -47,6 +47,7 @@ from docking.io.scenario import (
     builtin_names,
     read_toml,
 )
+from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import axis_angle, relative_rotation
 from docking.model.validate import InputError, short
 from docking.studies import dispersions as ds
@@ -505,6 +506,7 @@ class SweepResult:
         return SweepResult(self.preview, self.inputs, self.outputs, self.compiled, None, self.spec)
 
 
+@keeps_interrupts
 def sweep(
     source: str | Path | Mapping | SweepSpec,
     samples: int,
