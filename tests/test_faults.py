@@ -514,3 +514,76 @@ def test_cli_sweep_interrupted_during_its_first_compile(tmp_path):
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "interrupted"
     assert not list(cache.iterdir())  # no library, no record, no build directory
+
+
+# --------------------------------------------------------------------------
+# SIGKILL: the workers die with their parent, its debris is removed later
+# --------------------------------------------------------------------------
+
+
+def _children(pid: int) -> list[int]:
+    kids = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        with open(task / "children") as f:
+            kids += [int(x) for x in f.read().split()]
+    return kids
+
+
+@needs_proc
+@pytest.mark.skipif(
+    not Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").exists(),
+    reason="needs /proc/PID/task/TID/children",
+)
+def test_sweep_workers_die_with_a_killed_parent_and_its_part_file_goes(tmp_path):
+    import signal
+    import time
+
+    from docking.io.scenario import builtin_path
+
+    spec = tmp_path / "sweep.toml"
+    spec.write_text(builtin_path("paper-example-1").read_text() + SWEEP)
+    cmd = [sys.executable, "-m", "docking", "sweep", "sweep.toml", "-n", "2000000"]
+    cmd += ["--workers", "2", "--out", "runs.csv"]
+    workers: list[int] = []
+    proc = subprocess.Popen(
+        cmd,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        cwd=tmp_path,
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers) < 2 and time.monotonic() < deadline:
+            assert proc.poll() is None
+            workers = [k for k in _children(proc.pid) if _cpu_seconds(k) > 0.2]
+            time.sleep(0.05)
+        assert len(workers) >= 2, "the workers did not start"
+        assert list(tmp_path.glob(".runs.csv.*.part"))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 10
+        while any(Path(f"/proc/{k}").exists() for k in workers) and time.monotonic() < deadline:
+            for k in workers:  # reap what init would: the test process is not their parent
+                try:
+                    os.waitpid(k, os.WNOHANG)
+                except ChildProcessError:
+                    pass
+            time.sleep(0.1)
+        alive = [k for k in workers if Path(f"/proc/{k}").exists()]
+        states = [Path(f"/proc/{k}/stat").read_text().rsplit(")", 1)[1].split()[0] for k in alive]
+        assert all(s == "Z" for s in states), f"orphaned workers still running: {alive}"
+    finally:
+        proc.kill()
+        for k in workers:  # a failing run must not leave orphans computing
+            try:
+                os.kill(k, signal.SIGKILL)
+            except OSError:
+                pass
+    # the next run's write of the same records removes the dead sweep's .part
+    r = _docking(
+        "sweep", "sweep.toml", "-n", "10", "--workers", "1", "--out", "runs.csv", cwd=tmp_path
+    )
+    assert r.returncode == 0, r.stderr
+    assert not list(tmp_path.glob(".runs.csv.*.part"))
+    assert (tmp_path / "runs.csv").read_text().count("\n") == 11

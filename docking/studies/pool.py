@@ -242,7 +242,7 @@ def progress(total: int, enabled: bool) -> Progress:
     return Progress(total, enabled)
 
 
-def _worker_init() -> None:
+def _worker_init(parent: int | None = None) -> None:
     import signal
 
     # The parent handles interrupts (and stops the workers): a Ctrl-C sent to
@@ -251,6 +251,38 @@ def _worker_init() -> None:
     # A forked worker inherits the parent's handlers (the CLI turns SIGTERM
     # into KeyboardInterrupt): the parent's terminate() must end it.
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if parent is not None:
+        die_with(parent)
+
+
+def die_with(parent: int) -> None:
+    """End this process when ``parent`` dies, even by SIGKILL (which no
+    handler sees): ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` on Linux, else a
+    thread that watches the parent id.  A worker orphaned by a killed sweep
+    would otherwise compute on, holding its memory, for the rest of its queue."""
+    import signal
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            PR_SET_PDEATHSIG = 1
+            if libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0:
+                if os.getppid() != parent:  # it died before the prctl
+                    os._exit(1)
+                return
+        except (OSError, AttributeError):
+            pass
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="docking-parent-watch", daemon=True).start()
 
 
 def _reraise(exc: BaseException, a: int, b: int):
@@ -288,7 +320,9 @@ def run_pool(task, spec, parts, workers, sink: Sink) -> None:
     # again in every worker, a third of a second each on 2 cores); elsewhere
     # (macOS frameworks are not fork-safe) spawn
     ctx = mp.get_context("fork" if sys.platform.startswith("linux") else "spawn")
-    ex = ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init)
+    ex = ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+    )
     # A bounded window of submitted chunks: memory (chunks done but waiting for
     # an earlier one to be written) stays bounded, and an interrupt has little
     # queued work to cancel.
