@@ -587,3 +587,43 @@ def test_sweep_workers_die_with_a_killed_parent_and_its_part_file_goes(tmp_path)
     assert r.returncode == 0, r.stderr
     assert not list(tmp_path.glob(".runs.csv.*.part"))
     assert (tmp_path / "runs.csv").read_text().count("\n") == 11
+
+
+# --------------------------------------------------------------------------
+# Values a sweep's spec cannot carry: a named error, not a TypeError
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "value", ["date", "decimal", "complex"], ids=["TOML date", "Decimal", "complex"]
+)
+def test_sweep_refuses_non_number_values_naming_the_key(value):
+    import datetime
+    import decimal
+
+    from docking import InputError
+    from docking.io.scenario import builtin_dict
+    from docking.studies import sweep as sw
+
+    d = builtin_dict("paper-example-1")
+    d["dispersions"] = {"main.mass": {"distribution": "uniform", "low": 900, "high": 1100}}
+    d["main"]["mass"] = {
+        "date": datetime.date(1979, 5, 27),
+        "decimal": decimal.Decimal("1000"),
+        "complex": 1000 + 0j,
+    }[value]
+    with pytest.raises(InputError, match=r"main\.mass: .* is a (date|Decimal|complex)"):
+        sw.sweep(d, 10, workers=1)
+
+
+def test_cli_sweep_with_a_toml_date_is_exit_2(tmp_path):
+    from docking.io.scenario import builtin_path
+
+    text = builtin_path("paper-example-1").read_text() + SWEEP
+    (tmp_path / "s.toml").write_text(text.replace("[latch]", "[latch]\nwhen = 1979-05-27", 1))
+    r = _docking("sweep", "s.toml", "-n", "10", "--workers", "1", cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip() == (
+        "error: latch.when: datetime.date(1979, 5, 27) is a date: expected a number, "
+        "a string, a boolean, an array or a table"
+    )

@@ -113,7 +113,7 @@ def load_spec(
         d, name = builtin_dict(source), source
     elif isinstance(source, (str, Path)):
         p = Path(source)
-        d, name = read_toml(p), p.stem
+        d, name = _plain(read_toml(p), "", 0), p.stem
     else:
         raise InputError(
             "scenario", f"expected a TOML path, a built-in name or a dict, got {short(source)}"
@@ -138,14 +138,24 @@ def _plain(x: Any, key: str, depth: int) -> Any:
     if depth > MAX_SPEC_DEPTH:
         raise InputError(key, f"nested deeper than {MAX_SPEC_DEPTH} levels")
     if isinstance(x, Mapping):
-        return {str(k): _plain(val, f"{key}.{k}", depth + 1) for k, val in x.items()}
+        return {
+            str(k): _plain(val, f"{key}.{k}" if key else str(k), depth + 1) for k, val in x.items()
+        }
     if isinstance(x, (list, tuple)):
         return [_plain(val, f"{key}[{j}]", depth + 1) for j, val in enumerate(x)]
     if isinstance(x, (np.ndarray, np.generic)):
         if x.dtype.kind not in "iuf":  # bools, strings, ...: refused by the scenario checks
             return x.tolist()
         return np.asarray(x, dtype=float).tolist()
-    return x
+    if x is None or isinstance(x, (str, int, float)):
+        return x
+    # a TOML date or time, a Decimal, a complex, ...: not a scenario value, and
+    # not something the spec's hash and the workers' copy can carry
+    raise InputError(
+        key or "scenario",
+        f"{short(x)} is a {type(x).__name__}: expected a number, a string, a boolean, "
+        "an array or a table",
+    )
 
 
 def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
