@@ -627,3 +627,38 @@ def test_cli_sweep_with_a_toml_date_is_exit_2(tmp_path):
         "error: latch.when: datetime.date(1979, 5, 27) is a date: expected a number, "
         "a string, a boolean, an array or a table"
     )
+
+
+def test_an_interrupt_made_a_failure_inside_is_a_keyboard_interrupt():
+    """What CasADi does with Ctrl-C (the handler's KeyboardInterrupt caught and
+    a RuntimeError or a failed status returned) comes out as KeyboardInterrupt,
+    and every public function that runs CasADi is guarded so."""
+    import signal
+
+    import docking
+    from docking import InputError
+    from docking.model.interrupts import keeps_interrupts
+
+    def casadi_like(then):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # handled at the next bytecode
+            for _ in range(10_000):
+                pass
+        except KeyboardInterrupt:
+            if then == "error":
+                raise RuntimeError("Error in Function::call: KeyboardInterrupt") from None
+            if then == "input":
+                raise InputError("maneuver.duration", "needs more than 500,000 steps") from None
+            return "a result made anyway"
+        raise AssertionError("no interrupt")
+
+    for then in ("error", "input", "result"):
+        with pytest.raises(KeyboardInterrupt):
+            keeps_interrupts(casadi_like)(then)
+    with pytest.raises(InputError):  # without an interrupt, errors stay what they are
+        keeps_interrupts(lambda: (_ for _ in ()).throw(InputError("x", "bad")))()
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    from docking.studies import sweep as sw
+
+    for fn in (docking.simulate, docking.sensitivity, docking.lincov, docking.optimize, sw.sweep):
+        assert getattr(fn, "__wrapped__", None) is not None, fn.__name__
