@@ -202,13 +202,16 @@ SWEEP = """
 
 
 @needs_cc
-def test_cli_sweep_after_truncating_the_engine_library(tmp_path):
-    """The issue's reproducer: every library truncated to half, then the same sweep."""
+def test_cli_sweep_after_truncating_the_engine_library(tmp_path, compiled_cache):
+    """The issue's reproducer: every library truncated to half, then the same
+    sweep (from a copy of the session's cache: the first run may only load)."""
     from docking.io.scenario import builtin_path
 
     spec = tmp_path / "sweep.toml"
     spec.write_text(builtin_path("paper-example-1").read_text() + SWEEP)
     cache = tmp_path / "cache"
+    if compiled_cache.is_dir():
+        shutil.copytree(compiled_cache, cache, ignore=shutil.ignore_patterns(".build-*"))
     cmd = [sys.executable, "-m", "docking", "sweep", str(spec), "-n", "20", "--workers", "1"]
     first = subprocess.run(cmd, env=_env(cache), capture_output=True, text=True, cwd=ROOT)
     assert first.returncode == 0, first.stderr
@@ -473,7 +476,7 @@ def test_cli_run_interrupted_exits_130_and_writes_nothing(tmp_path, sig):
         cwd=tmp_path,
     )
     try:
-        _signal_when(proc, 4.0, getattr(signal, sig))  # the graph is built by then
+        _signal_when(proc, 2.5, getattr(signal, sig))  # building the graph, or integrating
         out, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
