@@ -665,3 +665,28 @@ def test_an_interrupt_made_a_failure_inside_is_a_keyboard_interrupt():
 
     for fn in (docking.simulate, docking.sensitivity, docking.lincov, docking.optimize, sw.sweep):
         assert getattr(fn, "__wrapped__", None) is not None, fn.__name__
+
+
+def test_cache_location_is_absolute_whatever_home_and_xdg_say(monkeypatch, tmp_path):
+    import pwd
+
+    from docking.engine import compiled as cc
+
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("DOCKING_CACHE_DIR", raising=False)
+    home = Path(pwd.getpwuid(os.getuid()).pw_dir)
+    want = home / ".cache" / "docking" if str(home) != "/" else None
+    for env in ({"HOME": ""}, {"HOME": "/"}, {"HOME": "relative/home"}):
+        monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+        monkeypatch.setenv("HOME", env["HOME"])
+        got = cc.cache_dir()
+        assert got.is_absolute() and got != Path("/.cache/docking"), (env, got)
+        if want is not None:
+            assert got == want, env
+    monkeypatch.setenv("HOME", str(tmp_path / "h"))
+    monkeypatch.setenv("XDG_CACHE_HOME", "rel-cache")  # relative: ignored (XDG rule)
+    assert cc.cache_dir() == tmp_path / "h" / ".cache" / "docking"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert cc.cache_dir() == tmp_path / "x" / "docking"
+    monkeypatch.setenv("DOCKING_CACHE_DIR", "mine")  # explicit: kept, made absolute
+    assert cc.cache_dir() == tmp_path / "mine"

@@ -5,7 +5,8 @@
 right-hand side) into a shared library with CasADi's C code generator and
 the system C compiler, and loads it back with ``casadi.external``.  The library
 is cached under the user's cache directory (``$DOCKING_CACHE_DIR``, else
-``$XDG_CACHE_HOME/docking``, else ``~/.cache/docking``), keyed by a hash of the
+``$XDG_CACHE_HOME/docking`` when absolute, else ``~/.cache/docking``: see
+:func:`cache_dir`), keyed by a hash of the
 generated C source, the casadi version, the compiler and its flags; a second
 process (or a Dask worker) finds it there and only loads it.  Beside every
 library, ``<lib>.ports`` records its size, SHA-256, symbol and port
@@ -49,13 +50,46 @@ _LOADED: dict[tuple, ca.Function | LaneKernel] = {}  # lane kernels keyed ('lane
 
 
 def cache_dir() -> Path:
-    """Where compiled libraries are kept (created on demand)."""
+    """Where compiled libraries are kept (created on demand):
+    ``$DOCKING_CACHE_DIR`` (made absolute), else ``$XDG_CACHE_HOME/docking``
+    when that is absolute (the XDG rule: a relative one is ignored), else
+    ``~/.cache/docking`` of the user's home directory (from the password
+    database when ``$HOME`` is empty or relative), else the system's
+    temporary directory."""
     env = os.environ.get("DOCKING_CACHE_DIR")
     if env:
-        return Path(env)
+        return Path(env).absolute()
     xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg) if xdg else Path.home() / ".cache"
-    return base / "docking"
+    if xdg and os.path.isabs(xdg):
+        return Path(xdg) / "docking"
+    return _home_cache() / "docking"
+
+
+def _home_cache() -> Path:
+    home = os.environ.get("HOME", "")
+    if not os.path.isabs(home) or home == "/":
+        try:
+            import pwd
+
+            home = pwd.getpwuid(os.getuid()).pw_dir
+        except (ImportError, KeyError, AttributeError):
+            home = ""
+    if home and os.path.isabs(home) and home != "/":
+        return Path(home) / ".cache"
+    import tempfile
+
+    # no home: a private directory in the shared temporary one (another
+    # user's directory of that name, or a writable one, is not trusted)
+    uid = getattr(os, "getuid", lambda: -1)()
+    d = Path(tempfile.gettempdir()) / f"docking-cache-{uid}"
+    try:
+        d.mkdir(mode=0o700, exist_ok=True)
+        st = d.lstat()
+        if uid >= 0 and (st.st_uid != uid or st.st_mode & 0o022 or d.is_symlink()):
+            return Path(tempfile.mkdtemp(prefix="docking-cache-"))
+    except OSError:
+        return Path(tempfile.mkdtemp(prefix="docking-cache-"))
+    return d
 
 
 def compiler_command(compiler: str | None = None) -> str:
