@@ -690,3 +690,14 @@ def test_cache_location_is_absolute_whatever_home_and_xdg_say(monkeypatch, tmp_p
     assert cc.cache_dir() == tmp_path / "x" / "docking"
     monkeypatch.setenv("DOCKING_CACHE_DIR", "mine")  # explicit: kept, made absolute
     assert cc.cache_dir() == tmp_path / "mine"
+
+
+def test_a_fifo_whose_reader_leaves_is_exit_2_naming_it(scenario, tmp_path):
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    reader = subprocess.Popen(["head", "-c", "1", str(fifo)], stdout=subprocess.DEVNULL)
+    r = _docking("run", "s.toml", "--json", "pipe.json", cwd=tmp_path)
+    reader.wait(timeout=60)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines()[-1] == "error: 'pipe.json': cannot write: Broken pipe"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.json", "s.toml"]

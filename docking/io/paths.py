@@ -251,6 +251,8 @@ def commit(tmp: Path, path: Path) -> None:
         os.replace(tmp, _target(Path(path)))
     except OSError as exc:
         discard(tmp)
+        if isinstance(exc, BrokenPipeError) and is_stdout(path):
+            raise  # the reader's choice (`| head`): not a failure
         raise io_error(path, exc) from exc
 
 
