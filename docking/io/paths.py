@@ -199,8 +199,8 @@ def _alive(pid: int) -> bool:
 
 
 def clean_stale_parts(directory: Path, name: str) -> None:
-    """Remove ``.<name>.<pid>-*.part`` files in ``directory`` whose process is
-    gone (a writer killed by SIGKILL); never fails."""
+    """Remove ``.<name>.<pid>-*.part`` files (and staged directories) in
+    ``directory`` whose process is gone (a writer killed by SIGKILL); never fails."""
     prefix = f".{name}."
     try:
         entries = list(os.scandir(directory))
@@ -215,6 +215,10 @@ def clean_stale_parts(directory: Path, name: str) -> None:
         with contextlib.suppress(OSError):
             if e.is_file(follow_symlinks=False):
                 os.unlink(e.path)
+            elif e.is_dir(follow_symlinks=False):  # a staged directory (write_dir)
+                import shutil
+
+                shutil.rmtree(e.path, ignore_errors=True)
 
 
 def user_path(filename: str | os.PathLike | None) -> str | None:
@@ -313,6 +317,10 @@ def write_dir(outdir: str | Path, write: Callable[[Path], Sequence[Path]]) -> li
 
     out = Path(outdir)
     existed = out.is_dir()
+    if existed:
+        clean_stale_parts(out, "stage")
+    else:
+        clean_stale_parts(out.absolute().parent, out.name)
     try:
         if existed:
             stage = Path(tempfile.mkdtemp(dir=out, prefix=f".stage.{os.getpid()}-", suffix=".part"))
