@@ -426,6 +426,9 @@ API_CHILD = textwrap.dedent(
         call(sys.argv[3])
     except KeyboardInterrupt:
         print("KeyboardInterrupt", flush=True)
+        import resource
+        ru = resource.getrusage(resource.RUSAGE_SELF)
+        print(ru.ru_utime + ru.ru_stime, file=sys.stderr, flush=True)
     except BaseException as exc:
         print(type(exc).__name__, exc, flush=True)
     else:
@@ -438,7 +441,6 @@ API_CHILD = textwrap.dedent(
 @pytest.mark.parametrize("function", ["simulate", "sensitivity"])
 def test_ctrl_c_inside_cvodes_raises_keyboard_interrupt_from_python(tmp_path, function):
     import signal
-    import time
 
     short, long = _long_cvodes(tmp_path, "60.0"), _long_cvodes(tmp_path, "1.0e7")
     proc = subprocess.Popen(
@@ -453,12 +455,15 @@ def test_ctrl_c_inside_cvodes_raises_keyboard_interrupt_from_python(tmp_path, fu
         assert proc.stdout.readline().strip() == "ready", proc.stderr.read()
         start = _cpu_seconds(proc.pid)
         _signal_when(proc, start + 1.0, signal.SIGINT)  # a second into the integration
-        t0 = time.monotonic()
+        t0 = _cpu_seconds(proc.pid)
         out, err = proc.communicate(timeout=120)
     finally:
         proc.kill()
     assert out.strip() == "KeyboardInterrupt", (out, err)
-    assert time.monotonic() - t0 < 15  # CasADi stopped at the interrupt
+    # CasADi stopped at the interrupt, and nothing re-ran the integration
+    # (to name a failure) afterwards: no more than a second of CPU (the
+    # uninterrupted run takes tens of seconds)
+    assert float(err.strip().splitlines()[-1]) - t0 < 5.0, err
 
 
 @needs_proc

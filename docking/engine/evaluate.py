@@ -40,6 +40,7 @@ from docking.engine.core import (
     slot_map,
     structure,
 )
+from docking.model.interrupts import raise_if_interrupted
 from docking.model.results import ContactResult, LatchResult
 from docking.model.validate import InputError, check_finite, extreme_inputs
 from docking.phases import maneuver as mv
@@ -94,7 +95,8 @@ def evaluate(
             failed = buf.ret() != 0
         except RuntimeError:
             failed = True
-        if failed:  # find the case, one at a time
+        if failed:  # find the case, one at a time (unless it was an interrupt)
+            raise_if_interrupted()
             _evaluate_one_by_one(st, fn, p, res, b0, b1, index)
     return dict(zip(names_, res, strict=True))
 
@@ -314,6 +316,7 @@ def run(scenario, compiled: Compiled = "cached"):
         else:
             flat = _call_flat(fn, plan, p)
     except RuntimeError as exc:
+        raise_if_interrupted()
         extreme = extreme_inputs(_named_inputs(st, p), None)
         if extreme:
             raise InputError(

@@ -141,7 +141,7 @@ def run(
     from docking.io.summary import summary
     from docking.phases.simulate import simulate
 
-    json_out = _json_target(json_out, scenario)
+    json_out = _paths.check_json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     if csv_dir is not None:
@@ -170,15 +170,6 @@ def run(
         (path,) = _paths.write_dir(csv_dir, lambda d: [report.write_csv(res, d)])
         print(f"wrote {path}", file=sys.stderr)
     report.check_limits(res)
-
-
-def _json_target(json_out: str | None, scenario: str) -> str | None:
-    """``--json``'s path checked before computing ('-' for the standard output
-    by any of its names; never the scenario file itself)."""
-    if json_out is None or _paths.is_stdout(json_out):
-        return None if json_out is None else "-"
-    _paths.check_output_file(json_out, "--json", inputs=[scenario])
-    return json_out
 
 
 def _warn(sc) -> None:
@@ -291,8 +282,7 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     """Print the derivation as LaTeX (the fragments emitted into generated/latex)."""
     from docking.io.latex import latex as render
 
-    if output is not None and _paths.is_stdout(output):
-        output = None
+    output = None if output is None or _paths.is_stdout(output) else output
     if output is not None:
         _paths.check_output_file(output, "--output")
     try:
@@ -384,7 +374,7 @@ def sweep(
         samples = sw.grid_size(scenario)  # the full factorial, one replicate per point
     if samples is None:
         raise InputError("--samples", "required with --method mc or both")
-    try:
+    with _paths.naming_failures(out):  # of the records' stream, by its path
         res = sw.sweep(
             scenario,
             samples,
@@ -395,10 +385,6 @@ def sweep(
             out=out,
             keep="outputs",
         )
-    except OSError as exc:  # the records' stream (the sweep has removed its partial file)
-        if out is None or exc.errno not in _paths.IO_ERRNOS:
-            raise
-        raise _paths.io_error(out, exc) from exc
     import numpy as np
 
     from docking.io import report
@@ -600,7 +586,7 @@ def sensitivity(
         flat = [k.strip() for g in given for k in g.split(",") if k.strip()]
         return flat or None
 
-    json_out = _json_target(json_out, scenario)
+    json_out = _paths.check_json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     nominal, disp = lc.split(_source(scenario))
@@ -657,23 +643,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _exit_code(exc: BaseException) -> int:
-    if isinstance(exc, OSError) and exc.errno in _paths.IO_ERRNOS:
-        # the system refused a write (full disk, I/O error, closed pipe): the
-        # path and its reason, as for any input the user can change
-        exc = _paths.io_error(_paths.user_path(exc.filename) or _failed_stream(), exc)
+    exc = _paths.as_input_error(exc)  # a refused write: its path and the reason (exit 2)
     for cls, code, prefix in EXIT_CODES:
         if isinstance(exc, cls):
             print(f"{prefix}: {_one_line(exc)}", file=sys.stderr)
             return code
     print(f"internal error ({type(exc).__name__}): {_one_line(exc)}", file=sys.stderr)
     return EXIT_INTERNAL
-
-
-def _failed_stream() -> str:
-    """What a write that names no file went to: every file output is written
-    through docking.io.paths, which names its path, or (sweep --out) named
-    by its command; what is left is the standard output."""
-    return "standard output"
 
 
 def _one_line(exc: BaseException) -> str:
@@ -714,9 +690,8 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     stdout = sys.stdout
     try:
-        # an interrupt that CasADi made a failure is still an interrupt
-        command = keeps_interrupts(app.main)
-        rv = command(args=argv, prog_name="docking", standalone_mode=False)
+        # (an interrupt that CasADi made a failure is still an interrupt)
+        rv = keeps_interrupts(app.main)(args=argv, prog_name="docking", standalone_mode=False)
         sys.stdout.flush()  # a full disk behind stdout is an error, not a success
         return rv if isinstance(rv, int) else EXIT_OK
     except click.exceptions.Exit as exc:

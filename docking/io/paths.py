@@ -22,7 +22,7 @@ import importlib
 import os
 import stat
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from docking.model.validate import InputError, short
@@ -122,6 +122,15 @@ def check_output_file(path: str | Path, option: str, inputs: Sequence = ()) -> P
     if p.exists() and not os.access(p, os.W_OK):
         raise InputError(option, f"{short(str(p))} exists and is not writable")
     return p
+
+
+def check_json_target(json_out: str | None, scenario: str) -> str | None:
+    """``--json``'s path checked before computing: ``"-"`` for the standard
+    output by any of its names, never the scenario file itself."""
+    if json_out is None or is_stdout(json_out):
+        return None if json_out is None else "-"
+    check_output_file(json_out, "--json", inputs=[scenario])
+    return json_out
 
 
 def check_not_input(path: str | Path, inputs: Sequence, option: str) -> None:
@@ -237,6 +246,27 @@ def io_error(path: str | Path, exc: OSError) -> InputError:
     """The one-line error of a failed write of ``path`` (exit 2)."""
     reason = exc.strerror or str(exc) or type(exc).__name__
     return InputError(short(str(path)), f"cannot write: {reason}")
+
+
+def as_input_error(exc: BaseException) -> BaseException:
+    """An OSError of a refused write (full disk, I/O error, closed pipe) as
+    the InputError naming its path (a temporary file's output; with no file
+    named, the standard output: every file output is named where it is
+    written); any other exception as it is."""
+    if not isinstance(exc, OSError) or exc.errno not in IO_ERRNOS:
+        return exc
+    return io_error(user_path(exc.filename) or "standard output", exc)
+
+
+@contextlib.contextmanager
+def naming_failures(path: str | Path | None) -> Iterator[None]:
+    """A refused write inside the block is the InputError naming ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        if path is None or exc.errno not in IO_ERRNOS:
+            raise
+        raise io_error(path, exc) from exc
 
 
 def commit(tmp: Path, path: Path) -> None:

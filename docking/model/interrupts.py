@@ -27,12 +27,14 @@ class _Watch:
 
     depth = 0
     seen = 0
+    base = 0  #: ``seen`` when the outermost watch began
     old: dict[int, object] = {}
 
     @classmethod
     def enter(cls) -> int:
         if threading.current_thread() is threading.main_thread():
             if cls.depth == 0:
+                cls.base = cls.seen
                 cls._install()
             cls.depth += 1
         return cls.seen
@@ -95,4 +97,12 @@ def keeps_interrupts(fn: Callable[P, R]) -> Callable[P, R]:
     return wrapper
 
 
-__all__ = ["keeps_interrupts"]
+def raise_if_interrupted() -> None:
+    """Raise ``KeyboardInterrupt`` if an interrupt arrived during the current
+    guarded call: for the places that turn a CasADi failure into an error, so
+    that they do not first retry or re-run what was interrupted."""
+    if _Watch.depth and _Watch.seen != _Watch.base:
+        raise KeyboardInterrupt()
+
+
+__all__ = ["keeps_interrupts", "raise_if_interrupted"]

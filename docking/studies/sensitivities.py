@@ -102,7 +102,7 @@ from docking.engine import api as engine
 from docking.engine import loader as _loader
 from docking.io import schema
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
-from docking.model.interrupts import keeps_interrupts
+from docking.model.interrupts import keeps_interrupts, raise_if_interrupted
 from docking.model.rotations import skew, vee
 from docking.model.validate import InputError, compiled_flag
 from docking.phases import maneuver as mv
@@ -537,6 +537,7 @@ def _named_failure(sc: Scenario, what: str) -> NoReturn:
     """Raise the InputError simulate() raises for ``sc`` (the same contract for
     the same scenario: the key that drives it out of range, or the step budget);
     if simulate() succeeds, an InputError naming the scenario with ``what``."""
+    raise_if_interrupted()  # (not a failure: not worth the re-run)
     engine.run(sc, compiled="cached")  # raises the named InputError when there is one
     raise InputError("scenario", f"sensitivity: {what}")
 

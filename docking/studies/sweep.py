@@ -138,9 +138,7 @@ def _plain(x: Any, key: str, depth: int) -> Any:
     if depth > MAX_SPEC_DEPTH:
         raise InputError(key, f"nested deeper than {MAX_SPEC_DEPTH} levels")
     if isinstance(x, Mapping):
-        return {
-            str(k): _plain(val, f"{key}.{k}" if key else str(k), depth + 1) for k, val in x.items()
-        }
+        return {str(k): _plain(val, f"{key}.{k}".lstrip("."), depth + 1) for k, val in x.items()}
     if isinstance(x, (list, tuple)):
         return [_plain(val, f"{key}[{j}]", depth + 1) for j, val in enumerate(x)]
     if isinstance(x, (np.ndarray, np.generic)):
@@ -149,13 +147,8 @@ def _plain(x: Any, key: str, depth: int) -> Any:
         return np.asarray(x, dtype=float).tolist()
     if x is None or isinstance(x, (str, int, float)):
         return x
-    # a TOML date or time, a Decimal, a complex, ...: not a scenario value, and
-    # not something the spec's hash and the workers' copy can carry
-    raise InputError(
-        key or "scenario",
-        f"{short(x)} is a {type(x).__name__}: expected a number, a string, a boolean, "
-        "an array or a table",
-    )
+    what = "expected a number, a string, a boolean, an array or a table"  # not a date, Decimal...
+    raise InputError(key or "scenario", f"{short(x)} is a {type(x).__name__}: {what}")
 
 
 def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
