@@ -47,6 +47,7 @@ from docking.io.scenario import (
     builtin_names,
     read_toml,
 )
+from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import axis_angle, relative_rotation
 from docking.model.validate import InputError, short
 from docking.studies import dispersions as ds
@@ -112,7 +113,7 @@ def load_spec(
         d, name = builtin_dict(source), source
     elif isinstance(source, (str, Path)):
         p = Path(source)
-        d, name = read_toml(p), p.stem
+        d, name = _plain(read_toml(p), "", 0), p.stem
     else:
         raise InputError(
             "scenario", f"expected a TOML path, a built-in name or a dict, got {short(source)}"
@@ -137,14 +138,17 @@ def _plain(x: Any, key: str, depth: int) -> Any:
     if depth > MAX_SPEC_DEPTH:
         raise InputError(key, f"nested deeper than {MAX_SPEC_DEPTH} levels")
     if isinstance(x, Mapping):
-        return {str(k): _plain(val, f"{key}.{k}", depth + 1) for k, val in x.items()}
+        return {str(k): _plain(val, f"{key}.{k}".lstrip("."), depth + 1) for k, val in x.items()}
     if isinstance(x, (list, tuple)):
         return [_plain(val, f"{key}[{j}]", depth + 1) for j, val in enumerate(x)]
     if isinstance(x, (np.ndarray, np.generic)):
         if x.dtype.kind not in "iuf":  # bools, strings, ...: refused by the scenario checks
             return x.tolist()
         return np.asarray(x, dtype=float).tolist()
-    return x
+    if x is None or isinstance(x, (str, int, float)):
+        return x
+    what = "expected a number, a string, a boolean, an array or a table"  # not a date, Decimal...
+    raise InputError(key or "scenario", f"{short(x)} is a {type(x).__name__}: {what}")
 
 
 def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
@@ -505,6 +509,7 @@ class SweepResult:
         return SweepResult(self.preview, self.inputs, self.outputs, self.compiled, None, self.spec)
 
 
+@keeps_interrupts
 def sweep(
     source: str | Path | Mapping | SweepSpec,
     samples: int,
