@@ -15,8 +15,9 @@ from tests.conftest import ROOT
 
 #: The built-ins with a maneuver and a latch (figures, latch loads).
 DOCKINGS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
-#: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone).
-BUILTINS = (*DOCKINGS, "impact-bounce")
+#: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone;
+#: probe-drogue: compliant contact until capture, tests/test_compliant_io.py).
+BUILTINS = (*DOCKINGS, "impact-bounce", "probe-drogue")
 
 
 def docking(*args: str, cwd=None) -> subprocess.CompletedProcess:

@@ -50,6 +50,7 @@ def test_builtins_are_valid_and_described():
         "idss-3d",
         "torque-free-capture",
         "impact-bounce",
+        "probe-drogue",
     }
     for name in builtin_names():
         assert Scenario.validate(builtin_dict(name)) == []

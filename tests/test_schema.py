@@ -31,10 +31,18 @@ from docking.studies import sweep as sw
 from tests.conftest import ROOT
 
 FORCE = "maneuver.force[]"
+#: The arrays of tables and the sub-tables of a section: (section, key) -> row prefix.
+NESTED = {
+    ("maneuver", "force"): FORCE,
+    ("contact", "probe"): "contact.probe[]",
+    ("contact", "guide"): "contact.guide[]",
+    ("contact", "capture"): "contact.capture",
+}
 
 
 def leaf_keys(d: dict) -> set[str]:
-    """The dotted keys of a scenario dict, a force's as ``maneuver.force[].<name>``.
+    """The dotted keys of a scenario dict, a force's as ``maneuver.force[].<name>``
+    (a probe's, a guide's alike; the capture's ``contact.capture.<name>``).
 
     A key ends where its value is no longer a table of keys: an inertia, an
     attitude or a profile given as a table is one key."""
@@ -43,11 +51,24 @@ def leaf_keys(d: dict) -> set[str]:
         if sec == "dispersions":
             continue
         for k, val in table.items():
-            if sec == "maneuver" and k == "force":
-                out |= {f"{FORCE}.{name}" for f in val for name in f}
-            else:
+            prefix = NESTED.get((sec, k))
+            if prefix is None:
                 out.add(f"{sec}.{k}")
+            elif prefix.endswith("[]"):
+                out |= {f"{prefix}.{name}" for f in val for name in f}
+            else:
+                out |= {f"{prefix}.{name}" for name in val}
     return out
+
+
+def table_of(d: dict, section: str) -> dict:
+    """The table of a scenario dict that holds the rows of ``section`` (an
+    array's first table)."""
+    for (sec, k), prefix in NESTED.items():
+        if prefix == section:
+            val = d[sec][k]
+            return val[0] if prefix.endswith("[]") else val
+    return d[section]
 
 
 def maximal() -> dict:
@@ -74,7 +95,7 @@ def maximal() -> dict:
         }
     ]
     d["port"] = {"point": d["latch"]["main_point"], "attitude": np.eye(3).tolist()}
-    d["limits"] = {k: 1e9 for k in report.LOADS}
+    d["limits"] = {k: 1e9 for k, row in report.LOADS.items() if row[2] != "capture"}
     return d
 
 
@@ -86,16 +107,39 @@ def maximal_impact() -> dict:
     return d
 
 
+def maximal_compliant() -> dict:
+    """A valid compliant scenario (the built-in probe-drogue, its damping given
+    as c and friction_velocity set): the keys only ``model = "compliant"`` takes."""
+    d = builtin_dict("probe-drogue")
+    del d["contact"]["restitution"]
+    d["contact"].update(damping=2.0e3, friction_velocity=1e-3)
+    return d
+
+
+#: The rows that only a compliant scenario gives.
+COMPLIANT_ROWS = {
+    k
+    for k in schema.FIELDS
+    if k.startswith(("contact.probe", "contact.guide", "contact.capture", "limits.contact_force"))
+    or k in schema.COMPLIANT_KEYS
+    or k == "rendezvous.position"
+}
+
+
 def maximal_for(key: str) -> dict:
     """The maximal scenario that gives ``key``."""
+    if key in COMPLIANT_ROWS:
+        return maximal_compliant()
     return maximal_impact() if key in schema.IMPACT_KEYS else maximal()
 
 
 def test_maximal_scenario_is_valid_and_gives_every_row_once():
-    d, di = maximal(), maximal_impact()
+    d, di, dc = maximal(), maximal_impact(), maximal_compliant()
     assert Scenario.validate(d) == [] and Scenario.validate(di) == []
-    assert leaf_keys(d) == set(schema.FIELDS) - set(schema.IMPACT_KEYS)
-    assert leaf_keys(d) | leaf_keys(di) == set(schema.FIELDS)
+    assert Scenario.validate(dc) == []
+    assert leaf_keys(d) == set(schema.FIELDS) - set(schema.IMPACT_KEYS) - COMPLIANT_ROWS
+    assert COMPLIANT_ROWS <= leaf_keys(dc)
+    assert leaf_keys(d) | leaf_keys(di) | leaf_keys(dc) == set(schema.FIELDS)
     assert len(schema.FIELDS) == len(schema.FIELDS_LIST)  # no key twice
 
 
@@ -110,9 +154,9 @@ def test_a_key_without_a_row_is_unknown(key):
     and the message lists the row's name among the allowed keys."""
     d = maximal_for(key)
     section, name = key.rsplit(".", 1)
-    table = d["maneuver"]["force"][0] if section == FORCE else d[section]
+    table = table_of(d, section)
     table[name + "_x"] = table[name]
-    where = "maneuver.force[0]" if section == FORCE else section
+    where = section.replace("[]", "[0]")
     errors = [e for e in Scenario.validate(d) if e.field == f"{where}.{name}_x"]
     assert len(errors) == 1 and "unknown key" in errors[0].reason
     assert re.search(rf"\b{name}\b", errors[0].reason)
@@ -122,7 +166,7 @@ def test_a_key_without_a_row_is_unknown(key):
 def test_a_required_row_is_required(key):
     d = maximal_for(key)
     section, name = key.rsplit(".", 1)
-    table = d["maneuver"]["force"][0] if section == FORCE else d[section]
+    table = table_of(d, section)
     del table[name]
     where = key.replace("[]", "[0]")
     assert where in [e.field for e in Scenario.validate(d)]
@@ -140,6 +184,7 @@ def _outside(f: schema.Field) -> list:
         out += [-1 if f.kind == "integer" else -1.0]
     if r.high < math.inf:
         out += [r.high + 1 if f.kind == "integer" else r.high * 2]
+        out += [r.high] if r.open_high else []
     return out
 
 
@@ -154,7 +199,7 @@ def test_every_range_is_enforced_naming_the_key(key):
     for bad in values:
         d = maximal_for(key)
         section, name = key.rsplit(".", 1)
-        table = d["maneuver"]["force"][0] if section == FORCE else d[section]
+        table = table_of(d, section)
         table[name] = bad
         fields = [e.field for e in Scenario.validate(d)]
         assert key.replace("[]", "[0]") in fields, (bad, fields)
@@ -167,7 +212,7 @@ def test_the_range_bounds_that_belong_to_it_are_accepted(key):
         inside = list(f.choices)
     else:
         r = f.range
-        inside = [r.high] if r.high < math.inf else []
+        inside = [r.high] if r.high < math.inf and not r.open_high else []
         if not r.open_low:
             inside.append(r.low)
     for good in inside:
@@ -178,7 +223,7 @@ SPECS = {"contact": ContactSpec, "maneuver": ManeuverSpec, "latch": LatchSpec, "
 
 
 @pytest.mark.parametrize(
-    "key", [k for k in RANGED if k.split(".")[0] in SPECS and not k.startswith(FORCE)]
+    "key", [k for k in RANGED if k.split(".")[0] in SPECS and k.count(".") == 1]
 )
 def test_the_specs_enforce_the_same_ranges(key):
     """From Python (no dict parser) the Spec classes give the same error."""

@@ -33,6 +33,9 @@ With a maneuver, the contact prescriptions are implied by the maneuver at
 t = 0+ (ν0 = ν(0+), q̇_c = ṡ(0+)); if ``relative_velocity`` or
 ``relative_angular_velocity`` are also given they must agree within 1e-9.
 
+With ``model = "compliant"`` (issue 22) the vehicles start apart and fly
+freely until a probe is captured or escapes: :mod:`docking.io.scenario_compliant`.
+
 With ``model = "impact"`` the contact is a point impact decided by the bodies
 and the interface: ``normal`` n (from M into m), ``restitution`` e and
 ``friction`` mu are required, and q̇_c and ν0 are its outputs, not inputs
@@ -55,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from docking.io import schema
+from docking.io import scenario_compliant, schema
 from docking.io.scenario_dict import ANGLE_WARN, parse
 from docking.io.scenario_files import (
     BUILTINS,
@@ -70,10 +73,13 @@ from docking.io.scenario_files import (
 )
 from docking.io.schema import MAX_SAMPLES, MODELS
 from docking.io.specs import (
+    CaptureSpec,
     ContactSpec,
+    GuideSpec,
     LatchSpec,
     ManeuverSpec,
     PortSpec,
+    ProbeSpec,
     ScenarioError,
     check_limits,
     model_problems,
@@ -110,8 +116,15 @@ class Scenario:
     name: str = ""
     port: PortSpec | None = None
     limits: Mapping[str, float] | None = None
+    #: r(0), m's mass centre from M's at t = 0, main axes [m] (``rendezvous.position``):
+    #: the compliant model's start, where the vehicles are apart.
+    rendezvous_position: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if (r0 := self.rendezvous_position) is not None:
+            object.__setattr__(
+                self, "rendezvous_position", schema.FIELDS["rendezvous.position"].check(r0)
+            )
         if self.port is not None and not isinstance(self.port, PortSpec):
             raise InputError("port", f"expected a PortSpec, got {type(self.port).__name__}")
         if self.limits is not None:
@@ -245,11 +258,12 @@ class Scenario:
             "main": vehicle(self.main, False),
             "rendezvous": vehicle(self.rendezvous, True),
         }
-        c = {
-            "main_point": lst(ct.main_point),
-            "rendezvous_point": lst(ct.rendezvous_point),
-            "model": ct.model,
-        }
+        c: dict[str, Any] = {"model": ct.model}
+        if not ct.socket_implied:
+            c["main_point"] = lst(ct.main_point)
+            c["rendezvous_point"] = lst(ct.rendezvous_point)
+        if self.rendezvous_position is not None:
+            out["rendezvous"]["position"] = lst(self.rendezvous_position)
         for k in ("relative_velocity", "relative_angular_velocity", "normal"):
             if getattr(ct, k) is not None:
                 c[k] = lst(getattr(ct, k))
@@ -258,6 +272,7 @@ class Scenario:
         if ct.friction is not None:  # JSON has no infinity: a rough contact is "inf"
             mu = float(ct.friction)
             c["friction"] = schema.INF_TEXT if mu == np.inf else mu
+        c.update(scenario_compliant.file_entries(ct))
         out["contact"] = c
         if mv is not None:
             out["maneuver"] = {
@@ -407,6 +422,9 @@ class Scenario:
                     InputError(f"limits.{k}", f"the scenario has no [{phase}] to load it")
                 )
         errors += model_problems(ct)
+        errors += scenario_compliant.problems(self, errors)
+        if ct.model == "compliant":
+            return errors
         if mv is None and ct.model != "impact":
             if ct.relative_velocity is None:
                 errors.append(
@@ -437,6 +455,12 @@ class Scenario:
             cached = tuple(self._maneuver_problems())
             object.__setattr__(self, "_maneuver_problems", cached)
         return list(cached)
+
+    def capture_arguments(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`docking.capture` for this compliant
+        scenario (all but the two vehicles): ``docking.capture(sc.main,
+        sc.rendezvous, **sc.capture_arguments())``."""
+        return scenario_compliant.capture_arguments(self)
 
     def _maneuver_problems(self) -> list[InputError]:
         errors: list[InputError] = []
@@ -540,6 +564,12 @@ class Scenario:
         torque-free consistency check and :func:`docking.phases.simulate` use it.
         """
         cached = self.__dict__.get("_contact")
+        if cached is None and self.contact.model == "compliant":
+            raise InputError(
+                "contact.model",
+                "a compliant contact is a simulation (docking.capture(..., "
+                "**scenario.capture_arguments())), not an impulsive contact phase",
+            )
         if cached is None:
             from docking.phases.contact import contact  # local: contact imports nothing of ours
 
@@ -637,11 +667,14 @@ __all__ = [
     "MAX_FILE_BYTES",
     "MAX_SAMPLES",
     "MODELS",
+    "CaptureSpec",
     "ContactSpec",
+    "GuideSpec",
     "InputError",
     "LatchSpec",
     "ManeuverSpec",
     "PortSpec",
+    "ProbeSpec",
     "Scenario",
     "ScenarioError",
     "approach_velocity",

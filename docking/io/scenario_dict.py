@@ -89,21 +89,28 @@ def _keys(sec: Mapping, prefix: str, allowed: Sequence[str], required: Sequence[
 
 
 def _values(
-    sec: Mapping, name: str, e: _Errors, prefix: str | None = None, tables: Sequence[str] = ()
+    sec: Mapping,
+    name: str,
+    e: _Errors,
+    prefix: str | None = None,
+    tables: Sequence[str] = (),
+    optional: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Every row of table ``name`` read from ``sec``: its value, its default,
     or _BAD (missing or wrong, the error recorded).  ``prefix``: the dotted
     key of this table (a force's is ``maneuver.force[k]``); ``tables``: the
-    keys of its sub-tables, read by the caller."""
+    keys of its sub-tables, read by the caller; ``optional``: required rows
+    that this table may leave out (the compliant model's socket)."""
     prefix = prefix or name
     rows = schema.section(name)
     allowed = [f.name for f in rows] + list(tables)
-    _keys(sec, prefix, allowed, [f.name for f in rows if f.required], e)
+    required = [f.name for f in rows if f.required and f.name not in optional]
+    _keys(sec, prefix, allowed, required, e)
     out = {}
     for f in rows:
         key = f"{prefix}.{f.name}"
         if f.name not in sec:
-            out[f.name] = _BAD if f.required else f.default_value()
+            out[f.name] = _BAD if f.name in required else f.default_value()
             continue
         x = sec[f.name]
         if isinstance(x, Mapping) and f.kind == "inertia":
@@ -242,9 +249,13 @@ def _profile(x: Mapping, key: str, e: _Errors) -> Any:
     return e.run(build)
 
 
-def _vehicle(sec: Mapping, name: str, e: _Errors) -> Any:
+def _vehicle(sec: Mapping, name: str, e: _Errors, position: dict | None = None) -> Any:
     val = _values(sec, name, e)
     att = val.get("attitude", np.eye(3))
+    if "position" in val:  # the compliant model's r(0): a Scenario field, not the Vehicle's
+        pos = val.pop("position")
+        if position is not None and pos is not None:
+            position["rendezvous_position"] = pos
     if _bad(*val.values()):
         return _BAD
     return e.run(
@@ -257,6 +268,40 @@ def _vehicle(sec: Mapping, name: str, e: _Errors) -> Any:
 def _spec(sec: Mapping, name: str, cls, e: _Errors) -> Any:
     val = _values(sec, name, e)
     return _BAD if _bad(*val.values()) else e.run(lambda: cls(**val))
+
+
+def _rows(raw, name: str, e: _Errors) -> Any:
+    """The tables of an array ``[[name]]`` (``contact.probe``), each read by
+    its rows and keyed ``name[k]``: a list of dicts, or _BAD."""
+    if not isinstance(raw, list):
+        return e.add(name, f"expected an array of tables ([[{name}]]), got {v.short(raw)}")
+    out: list = []
+    for k, t in enumerate(raw):
+        key = f"{name}[{k}]"
+        t = _table(t, key, e)
+        out.append(_BAD if t is _BAD else _values(t, name, e, key))
+    if any(x is _BAD or _bad(*x.values()) for x in out):
+        return _BAD
+    return [{k: x for k, x in t.items() if x is not None} for t in out]
+
+
+def _contact(ct: Mapping, e: _Errors) -> Any:
+    """[contact], with the compliant model's sub-tables (probe, guide, capture)."""
+    # The compliant model's socket is its capture: no main_point, rendezvous_point.
+    socket = ("main_point", "rendezvous_point") if ct.get("model") == "compliant" else ()
+    val = _values(ct, "contact", e, tables=("probe", "guide", "capture"), optional=socket)
+    extra: dict[str, Any] = {}
+    for name, attr in (("probe", "probes"), ("guide", "guides")):
+        if name in ct:
+            extra[attr] = _rows(ct[name], f"contact.{name}", e)
+    if "capture" in ct:
+        cap = _table(ct["capture"], "contact.capture", e)
+        extra["capture"] = _BAD if cap is _BAD else _values(cap, "contact.capture", e)
+        if extra["capture"] is not _BAD and _bad(*extra["capture"].values()):
+            extra["capture"] = _BAD
+    if _bad(*val.values(), *extra.values()):
+        return _BAD
+    return e.run(lambda: ContactSpec(**val, **extra))
 
 
 def _maneuver(mv: Mapping, e: _Errors) -> Any:
@@ -307,11 +352,13 @@ def parse(d: Mapping[str, Any]) -> tuple[dict[str, Any] | None, list[InputError]
         return _table(d[key], key, e) if key in d else _BAD
 
     main, rdv, ct = section("main"), section("rendezvous"), section("contact")
+    position: dict[str, Any] = {}
     parts = {
         "main": _BAD if main is _BAD else _vehicle(main, "main", e),
-        "rendezvous": _BAD if rdv is _BAD else _vehicle(rdv, "rendezvous", e),
-        "contact": _BAD if ct is _BAD else _spec(ct, "contact", ContactSpec, e),
+        "rendezvous": _BAD if rdv is _BAD else _vehicle(rdv, "rendezvous", e, position),
+        "contact": _BAD if ct is _BAD else _contact(ct, e),
     }
+    parts.update(position)
     if "maneuver" in d:
         mv = section("maneuver")
         parts["maneuver"] = _BAD if mv is _BAD else _maneuver(mv, e)

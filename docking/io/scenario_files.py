@@ -46,6 +46,10 @@ BUILTINS: dict[str, str] = {
         "A point impact (restitution 0.4, friction 0.3): the idss-3d vehicles meet on a "
         "tilted petal, slip, stick and bounce apart; no maneuver"
     ),
+    "probe-drogue": (
+        "Compliant contact (issue 22): a 7 t vehicle's probe bumps in a 20 t station's 30 deg "
+        "drogue (k = 2e5 N/m, e = 0.5, mu = 0.1) until captured, then retracts and latches"
+    ),
 }
 
 

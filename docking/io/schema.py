@@ -36,13 +36,39 @@ from docking.model import validate as v
 from docking.phases.bezier import Bezier
 from docking.phases.profiles import ROTATIONS, TRANSLATIONS
 
-#: Contact models: "prescribed" (Eqs. 1-10), "torque-free" (the appendix) or
-#: "impact" (a point impact: Stronge's energetic restitution, Coulomb friction).
-MODELS: tuple[str, ...] = ("prescribed", "torque-free", "impact")
+#: Contact models: "prescribed" (Eqs. 1-10), "torque-free" (the appendix),
+#: "impact" (a point impact: Stronge's energetic restitution, Coulomb friction)
+#: or "compliant" (free flight and Kelvin-Voigt contact of probes and guides
+#: until capture or escape, issue 22).
+MODELS: tuple[str, ...] = ("prescribed", "torque-free", "impact", "compliant")
 #: The keys of [contact] that only the impact model takes (required by it).
 IMPACT_KEYS: tuple[str, ...] = ("contact.normal", "contact.restitution", "contact.friction")
 #: The keys of [contact] that are outputs, not inputs, of the impact model.
 IMPACT_OUTPUTS: tuple[str, ...] = ("contact.relative_velocity", "contact.relative_angular_velocity")
+#: The keys of [contact] that only the compliant model takes (sub-tables included).
+COMPLIANT_KEYS: tuple[str, ...] = (
+    "contact.stiffness",
+    "contact.damping",
+    "contact.friction_velocity",
+    "contact.duration",
+    "contact.probe",
+    "contact.guide",
+    "contact.capture",
+)
+#: The keys the compliant model requires (damping or restitution: exactly one).
+COMPLIANT_REQUIRED: tuple[str, ...] = (
+    "contact.stiffness",
+    "contact.duration",
+    "contact.probe",
+    "contact.guide",
+    "contact.capture",
+)
+#: ``contact.friction_velocity`` when not given: v_s [m/s] of the regularised Coulomb law.
+FRICTION_VELOCITY = 1e-3
+#: Guide shapes of the compliant model.
+GUIDE_SHAPES: tuple[str, ...] = ("plane", "cone")
+#: Arrays of tables: ``[[name]]``; their rows are keyed ``name[].key``.
+ARRAYS: tuple[str, ...] = ("maneuver.force", "contact.probe", "contact.guide")
 #: Integrators of the maneuver (docking.phases.maneuver.integrate).
 METHODS: tuple[str, ...] = ("cvodes", "erk")
 #: Most output times of a maneuver.
@@ -59,17 +85,20 @@ class Range:
     low: float = -math.inf
     high: float = math.inf
     open_low: bool = False
+    open_high: bool = False
 
     def __contains__(self, x: float) -> bool:
         above = x > self.low if self.open_low else x >= self.low
-        return bool(above and x <= self.high)
+        below = x < self.high if self.open_high else x <= self.high
+        return bool(above and below)
 
     @property
     def text(self) -> str:
         if self.high == math.inf:
             return f"{'>' if self.open_low else '>='} {_num(self.low)}"
         left = "(" if self.open_low else "["
-        return f"{left}{_num(self.low)}, {_num(self.high)}]"
+        right = ")" if self.open_high else "]"
+        return f"{left}{_num(self.low)}, {_num(self.high)}{right}"
 
     def reason(self, x: Any) -> str:
         """The error text for a value outside the range."""
@@ -242,11 +271,17 @@ LOADS: dict[str, tuple[str, str, str]] = {
     "contact_torque": ("N m s", "concentrated contact torque tau_c on M", "contact"),
     "latch_impulse": ("N s", "latch impulse I_L on M", "latch"),
     "latch_torque": ("N m s", "concentrated latch torque tau_L on M", "latch"),
+    "contact_force": (
+        "N",
+        "compliant contact force on M (largest |total| before capture)",
+        "capture",
+    ),
 }
 
 _ZERO = (0.0, 0.0, 0.0)
 _EYE = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _MAIN, _RDV, _TURN = "main axes", "rendezvous axes", "rendezvous -> main axes"
+_COMPLIANT = "model compliant only"
 
 
 def _vehicle(sec: str, sym: tuple[str, str, str, str], who: str) -> tuple[Field, ...]:
@@ -264,6 +299,21 @@ def _vehicle(sec: str, sym: tuple[str, str, str, str], who: str) -> tuple[Field,
                 _TURN,
                 slot="C",
                 differentiable=True,
+            ),
+        )
+        if sec == "rendezvous"
+        else ()
+    )
+    position = (
+        (
+            Field(
+                f"{sec}.position",
+                "vector",
+                "m",
+                "r(0), m's mass centre from M's at t = 0; required with model compliant "
+                "(the vehicles start apart), refused otherwise",
+                None,
+                _MAIN,
             ),
         )
         if sec == "rendezvous"
@@ -292,6 +342,7 @@ def _vehicle(sec: str, sym: tuple[str, str, str, str], who: str) -> tuple[Field,
             differentiable=True,
         ),
         *attitude,
+        *position,
         Field(
             f"{sec}.velocity",
             "vector",
@@ -321,10 +372,11 @@ FIELDS_LIST: tuple[Field, ...] = (
     *_vehicle("main", ("M", "I", "U0", "Lambda0"), "M"),
     *_vehicle("rendezvous", ("m", "i", "u0", "lambda0"), "m"),
     Field("contact.main_point", "vector", "m", "contact point C_M from M's mass centre "
-          "(P = -main_point)", REQUIRED, _MAIN, slot="main_point", differentiable=True),
+          "(P = -main_point); required, except with compliant (the capture point)", REQUIRED,
+          _MAIN, slot="main_point", differentiable=True),
     Field("contact.rendezvous_point", "vector", "m", "rho: contact point C_m (m's docking "
-          "port) from m's mass centre", REQUIRED, _RDV, slot="rendezvous_point",
-          differentiable=True),
+          "port) from m's mass centre; required, except with compliant (the capturing probe's "
+          "centre)", REQUIRED, _RDV, slot="rendezvous_point", differentiable=True),
     Field("contact.model", "choice", "-", "contact model: prescribed (Eqs. 1-10), "
           "torque-free (the appendix) or impact (restitution and friction)", "prescribed",
           choices=MODELS),
@@ -338,11 +390,43 @@ FIELDS_LIST: tuple[Field, ...] = (
           "non-zero); impact model only, required there", None, _MAIN, slot="normal",
           differentiable=True, nonzero=True),
     Field("contact.restitution", "number", "-", "e, Stronge's energetic coefficient of "
-          "restitution; impact model only, required there", None, range=Range(0.0, 1.0),
+          "restitution; impact model (required) or compliant: the apparent e(zeta) of the "
+          "clipped Kelvin-Voigt law, in (0, 1], c = 2 zeta(e) sqrt(k m_eff) at each episode's "
+          "onset (give damping or restitution)", None, range=Range(0.0, 1.0),
           slot="restitution", differentiable=True),
     Field("contact.friction", "number", "-", "mu, Coulomb friction coefficient (inf or 'inf': "
-          "rough, never slips); impact model only, required there", None, range=NONNEGATIVE,
-          slot="friction", differentiable=True, infinite=True),
+          "rough, never slips; finite with compliant); required with impact, default 0 with "
+          "compliant", None, range=NONNEGATIVE, slot="friction", differentiable=True,
+          infinite=True),
+    Field("contact.stiffness", "number", "N/m", "k, normal stiffness of each probe-guide "
+          "contact; " + _COMPLIANT + ", required there", None, range=POSITIVE),
+    Field("contact.damping", "number", "N s/m", "c, normal damping of each contact, "
+          "F_n = max(0, k delta + c delta_dot); " + _COMPLIANT + " (or restitution)", None,
+          range=NONNEGATIVE),
+    Field("contact.friction_velocity", "number", "m/s", "v_s, Coulomb friction regularised "
+          f"below it (default {FRICTION_VELOCITY:g} m/s); " + _COMPLIANT, None, range=POSITIVE),
+    Field("contact.duration", "number", "s", "horizon: not captured by then is an escape; "
+          + _COMPLIANT + ", required there", None, range=POSITIVE),
+    Field("contact.probe[].center", "vector", "m", "probe sphere's centre rho_j from m's mass "
+          "centre", REQUIRED, _RDV),
+    Field("contact.probe[].radius", "number", "m", "probe sphere's radius r_j", REQUIRED,
+          range=POSITIVE),
+    Field("contact.guide[].shape", "choice", "-", "plane, or cone (the inside of a funnel "
+          "opening along +axis)", REQUIRED, choices=GUIDE_SHAPES),
+    Field("contact.guide[].point", "vector", "m", "plane: a point on it; cone: its apex; from "
+          "M's mass centre", REQUIRED, _MAIN),
+    Field("contact.guide[].axis", "vector", "-", "plane: outward normal; cone: axis, the "
+          "funnel opening along it (normalised, non-zero)", REQUIRED, _MAIN, nonzero=True),
+    Field("contact.guide[].half_angle_deg", "number", "deg", "alpha, the cone's half angle; "
+          "cone only, required there", None, range=Range(0.0, 90.0, True, True)),
+    Field("contact.guide[].length", "number", "m", "L, the cone's slant length from the apex; "
+          "cone only, required there", None, range=POSITIVE),
+    Field("contact.capture.point", "vector", "m", "the socket, M-fixed: captured when a probe "
+          "centre is within radius of it", REQUIRED, _MAIN),
+    Field("contact.capture.radius", "number", "m", "capture sphere's radius", REQUIRED,
+          range=POSITIVE),
+    Field("contact.capture.max_speed", "number", "m/s", "largest speed of the probe centre "
+          "relative to M (in M's frame) that is captured", REQUIRED, range=POSITIVE),
     Field("maneuver.duration", "number", "s", "T, duration of the maneuver", REQUIRED,
           range=POSITIVE, slot="T", differentiable=True),
     Field("maneuver.translation", "profile", "m", "port path s(t): a profile name or "
@@ -390,7 +474,20 @@ FIELDS: dict[str, Field] = {f.key: f for f in FIELDS_LIST}
 SECTIONS: dict[str, tuple[bool, str]] = {
     "main": (True, "the main vehicle M"),
     "rendezvous": (True, "the rendezvous vehicle m"),
-    "contact": (True, "the contact phase (Eqs. 1-10, the appendix, or a point impact)"),
+    "contact": (
+        True,
+        "the contact phase (Eqs. 1-10, the appendix, a point impact, or "
+        "compliant contact until capture)",
+    ),
+    "contact.probe": (
+        False,
+        "[[contact.probe]]: spheres fixed in m (model compliant: one or more)",
+    ),
+    "contact.guide": (
+        False,
+        "[[contact.guide]]: planes and cones fixed in M (model compliant: one or more)",
+    ),
+    "contact.capture": (False, "the capture condition (model compliant: required)"),
     "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
     "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
     "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
@@ -402,7 +499,7 @@ SECTIONS: dict[str, tuple[bool, str]] = {
 
 def section(name: str) -> tuple[Field, ...]:
     """The rows of one table (``"maneuver.force"``: those of every force)."""
-    prefix = "maneuver.force[]" if name == "maneuver.force" else name
+    prefix = f"{name}[]" if name in ARRAYS else name
     return tuple(f for f in FIELDS_LIST if f.section == prefix)
 
 
@@ -422,6 +519,8 @@ SLOTS: dict[str, str] = {f.key: f.slot for f in FIELDS_LIST if f.slot}
 INPUTS: dict[str, str] = {
     f.key: f.unit for f in FIELDS_LIST if f.differentiable and f.section != "maneuver.force[]"
 }
+#: Sweep outputs of a compliant contact only (``contact.model = "compliant"``).
+CAPTURE_COLUMNS: tuple[str, ...] = ("captured", "t_capture", "bumps", "peak_contact_force")
 #: Differentiable keys of every ``[[maneuver.force]]`` -> unit.
 FORCE_INPUTS: dict[str, str] = {
     f.name: f.unit for f in section("maneuver.force") if f.differentiable
@@ -446,6 +545,10 @@ OUTPUTS: dict[str, tuple[str, str]] = {
     "contact_friction_impulse": ("N s", "|tangential impulse of an impact on M|"),
     "contact_energy_loss_friction": ("J", "kinetic energy dissipated by friction at an impact"),
     "contact_separating": ("-", "1 when the points separate after an impact (u+.n > 0), else 0"),
+    "captured": ("-", "1 when a compliant contact is captured before its horizon, else 0"),
+    "t_capture": ("s", "capture time of a compliant contact (NaN when it escapes)"),
+    "bumps": ("-", "contact episodes of a compliant contact before capture or escape"),
+    "peak_contact_force": ("N", "max over the compliant contact of |total contact force on M|"),
     "theta_T": ("rad", "|theta(T)|, M's rotation during the maneuver"),
     "peak_mechanism_force": ("N", "max over the maneuver of |mechanism force on M|"),
     "peak_mechanism_torque": ("N m", "max over the maneuver of |mechanism torque on M|"),
