@@ -147,7 +147,7 @@ def run(
     sc = _load(scenario)
     if csv_dir is not None and sc.maneuver is None:
         raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
-    if plot is not None and sc.maneuver is None:
+    if plot is not None and sc.maneuver is None and sc.contact.model != "compliant":
         raise InputError("--plot", "the scenario has no [maneuver]: no time histories to draw")
     _warn(sc)
     res = simulate(sc)
@@ -162,7 +162,14 @@ def run(
     if plot is not None:
         from docking.io.plots import write_plots
 
-        for path in write_plots(res, plot, fmt):
+        paths = []
+        if getattr(res, "capture", None) is not None:  # compliant: first touch to capture
+            from docking.io.capture_plots import write_capture_plots
+
+            paths += write_capture_plots(res, plot, fmt)
+        if res.maneuver is not None:
+            paths += write_plots(res, plot, fmt)
+        for path in paths:
             print(f"wrote {path}", file=sys.stderr)
     if csv_dir is not None:
         print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)

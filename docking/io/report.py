@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
+from docking.io import capture_report, schema
 from docking.io import paths as _paths
-from docking.io import schema
 from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
@@ -137,8 +137,9 @@ def port_loads(result) -> dict[str, dict[str, np.ndarray]]:
     r_p, C_p = port_frame(sc)
     out: dict[str, dict[str, np.ndarray]] = {}
     c = result.contact
-    imp, tor = at_port(r_p, C_p, c.impulse, c.torque, sc.contact.main_point)
-    out["contact"] = {"port_impulse": imp, "port_torque": tor}
+    if c is not None:  # None: a compliant contact that escaped (no socket impulse)
+        imp, tor = at_port(r_p, C_p, c.impulse, c.torque, sc.contact.main_point)
+        out["contact"] = {"port_impulse": imp, "port_torque": tor}
     m = result.maneuver
     if m is not None:
         f, n = at_port(r_p, C_p, m.mechanism_force, m.mechanism_torque)
@@ -166,7 +167,8 @@ def _peak(t: np.ndarray, x: np.ndarray) -> dict[str, float]:
 
 def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
     """name -> {"value": largest magnitude, "t": its time [s]} for each load of
-    :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T)."""
+    :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T; a
+    compliant contact's ``contact_force`` at its time from the start of the run)."""
     ports = port_loads(result) if ports is None else ports
     c, m, la = result.contact, result.maneuver, result.latch
     out: dict[str, dict[str, float]] = {}
@@ -177,8 +179,12 @@ def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
         out["mechanism_force"] = _peak(t, m.mechanism_force)
         out["mechanism_torque"] = _peak(t, m.mechanism_torque)
         out["control_force"] = _peak(t, m.control_force)
-    out["contact_impulse"] = {"value": _norm(c.impulse), "t": 0.0}
-    out["contact_torque"] = {"value": _norm(c.torque), "t": 0.0}
+    if c is not None:
+        out["contact_impulse"] = {"value": _norm(c.impulse), "t": 0.0}
+        out["contact_torque"] = {"value": _norm(c.torque), "t": 0.0}
+    capture = getattr(result, "capture", None)
+    if capture is not None:  # compliant: its time is the run's, from the vehicles apart
+        out["contact_force"] = capture_report.force_peak(capture)
     if la is not None:
         T = float(m.t[-1])
         out["latch_impulse"] = {"value": _norm(la.impulse), "t": T}
@@ -201,7 +207,7 @@ def limits(result, pk: Mapping | None = None) -> dict[str, dict[str, Any]]:
     lim = getattr(result.scenario, "limits", None) or {}
     out = {}
     for k in LOADS:
-        if k in lim:
+        if k in lim and k in pk:  # no peak: a phase the run did not reach (an escape)
             peak = pk[k]["value"]
             out[k] = {"limit": float(lim[k]), "peak": peak, "margin": margin(lim[k], peak)}
     return out
@@ -334,10 +340,15 @@ def scales(result) -> dict[str, float]:
     if sc.latch is not None:
         arms.append(sc.latch.main_point)
     L = max(max(_norm(a) for a in arms), 1e-300)
-    imp = max(_norm(c.impulse), _norm(la.impulse) if la is not None else 0.0)
-    ang = max(_norm(c.torque), _norm(la.torque) if la is not None else 0.0, L * imp)
-    rates = [sc.main.angular_velocity, sc.rendezvous.angular_velocity, c.Omega0, c.omega0]
-    vels = [sc.main.velocity, sc.rendezvous.velocity, c.V0, c.v0]
+    zero = np.zeros(3)
+    c_imp, c_tor = (zero, zero) if c is None else (c.impulse, c.torque)
+    imp = max(_norm(c_imp), _norm(la.impulse) if la is not None else 0.0)
+    ang = max(_norm(c_tor), _norm(la.torque) if la is not None else 0.0, L * imp)
+    rates = [sc.main.angular_velocity, sc.rendezvous.angular_velocity]
+    vels = [sc.main.velocity, sc.rendezvous.velocity]
+    if c is not None:
+        rates += [c.Omega0, c.omega0]
+        vels += [c.V0, c.v0]
     force, moment, T = 0.0, 0.0, 1.0
     if m is not None:
         T = float(m.t[-1])
@@ -354,7 +365,11 @@ def scales(result) -> dict[str, float]:
     ke += 0.5 * float(sc.main.angular_velocity @ sc.main.inertia @ sc.main.angular_velocity)
     lam, C = sc.rendezvous.angular_velocity, sc.rendezvous.attitude
     ke += 0.5 * float(lam @ C @ sc.rendezvous.inertia @ C.T @ lam)
-    energy = max(ke, abs(float(c.energy_loss)), abs(float(la.energy_loss)) if la else 0.0)
+    lost = 0.0 if c is None else abs(float(c.energy_loss))
+    energy = max(ke, lost, abs(float(la.energy_loss)) if la else 0.0)
+    capture = getattr(result, "capture", None)
+    if capture is not None:
+        force = max(force, float(capture.peak_contact_force))
     return {
         "impulse": imp,
         "angular_impulse": ang,
@@ -598,12 +613,16 @@ def meta(result) -> dict[str, Any]:
 
 
 def extend(out: dict[str, Any], result) -> dict[str, Any]:
-    """Add the port loads, ``peaks``, ``limits`` and ``meta`` to a
-    :meth:`SimulationResult.to_dict` dict (in place; also returned)."""
+    """Add the port loads, the compliant contact's ``capture`` section,
+    ``peaks``, ``limits`` and ``meta`` to a :meth:`SimulationResult.to_dict`
+    dict (in place; also returned)."""
     ports = port_loads(result)
     for phase, loads in ports.items():
         if phase in out:
             out[phase].update({k: np.asarray(val).tolist() for k, val in loads.items()})
+    capture = getattr(result, "capture", None)
+    if capture is not None:
+        out["capture"] = capture_report.to_json(capture)
     pk = peaks(result, ports)
     out["peaks"] = pk
     out["limits"] = limits(result, pk)

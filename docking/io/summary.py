@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from docking.io import report
+from docking.io import capture_report, report
 
 
 def _vec(a) -> str:
@@ -32,20 +32,11 @@ def summary(result) -> str:
         return _row(label, unit, report.clean(value, s[kind]))
 
     lines = [f"Scenario: {sc.name or '(unnamed)'}"]
-    lines += [
-        f"Initial contact (impulsive, model {sc.contact.model}), main axes at contact",
-        r("contact impulse on M, I_c", "N s", c.impulse, "impulse"),
-        r("contact torque on M, tau_c", "N m s", c.torque, "angular_impulse"),
-        r("M angular velocity after, Omega0", "rad/s", c.Omega0, "rate"),
-        r("m angular velocity after, omega0", "rad/s", c.omega0, "rate"),
-        r("M velocity after, V0", "m/s", c.V0, "velocity"),
-        r("m velocity after, v0", "m/s", c.v0, "velocity"),
-        r("kinetic energy lost at contact", "J", c.energy_loss, "energy"),
-    ]
-    if float(c.energy_loss) < -report.ROUNDOFF * s["energy"]:
-        lines.append("    (negative: the mechanism adds energy)")
-    if getattr(c, "normal_impulse", None) is not None:
-        lines += _impact_rows(sc.contact, c, r)
+    capture = getattr(result, "capture", None)
+    if capture is not None:
+        lines += capture_report.summary_rows(sc, capture)
+    if c is not None:  # None: a compliant contact that escaped
+        lines += _contact_rows(result, r, s)
     m = result.maneuver
     if m is not None:
         theta_T = m.rotation_vector[-1]
@@ -74,6 +65,31 @@ def summary(result) -> str:
             lines.append("    (negative: the mechanism adds energy)")
     lines += _loads_table(result, s)
     return "\n".join(lines)
+
+
+def _contact_rows(result, r, s) -> list[str]:
+    """The impulsive contact: the paper's, an impact, or the compliant
+    model's capture at the socket (the torque-free contact there)."""
+    sc, c = result.scenario, result.contact
+    if sc.contact.model == "compliant":
+        title = "Capture at the socket (torque-free impulsive contact), main axes at capture"
+    else:
+        title = f"Initial contact (impulsive, model {sc.contact.model}), main axes at contact"
+    lines = [
+        title,
+        r("contact impulse on M, I_c", "N s", c.impulse, "impulse"),
+        r("contact torque on M, tau_c", "N m s", c.torque, "angular_impulse"),
+        r("M angular velocity after, Omega0", "rad/s", c.Omega0, "rate"),
+        r("m angular velocity after, omega0", "rad/s", c.omega0, "rate"),
+        r("M velocity after, V0", "m/s", c.V0, "velocity"),
+        r("m velocity after, v0", "m/s", c.v0, "velocity"),
+        r("kinetic energy lost at contact", "J", c.energy_loss, "energy"),
+    ]
+    if float(c.energy_loss) < -report.ROUNDOFF * s["energy"]:
+        lines.append("    (negative: the mechanism adds energy)")
+    if getattr(c, "normal_impulse", None) is not None:
+        lines += _impact_rows(sc.contact, c, r)
+    return lines
 
 
 def _impact_rows(ct, c, r) -> list[str]:
@@ -105,6 +121,7 @@ _KIND = {
     "contact_torque": "angular_impulse",
     "latch_impulse": "impulse",
     "latch_torque": "angular_impulse",
+    "contact_force": "force",
 }
 
 
