@@ -214,13 +214,15 @@ def _documented_keys() -> dict[str, list[str]]:
 
 #: The section of docs/json-output.md with the keys only an impact contact adds.
 IMPACT_SECTION = "contact (impact)"
+#: The section only a compliant contact has (tests/test_compliant_io.py checks it).
+CAPTURE_SECTION = "capture (compliant)"
 
 
 def test_json_schema_document_matches_the_output():
     p = docking("run", "paper-example-2", "--json", "-")
     d = json.loads(p.stdout)
     doc = _documented_keys()
-    assert doc.pop(IMPACT_SECTION)
+    assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION)
     assert list(doc) == list(d)
     for section, keys in doc.items():
         assert keys == list(d[section]), section
