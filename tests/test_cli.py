@@ -223,6 +223,7 @@ def test_json_schema_document_matches_the_output():
     d = json.loads(p.stdout)
     doc = _documented_keys()
     assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION)
+    assert doc["peaks"].pop() == "contact_force"  # a compliant contact's only
     assert list(doc) == list(d)
     for section, keys in doc.items():
         assert keys == list(d[section]), section
