@@ -5,13 +5,16 @@ ContactSpec, every bad value refused naming its key, the round trip through
 from __future__ import annotations
 
 import copy
+import json
 import math
+import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from docking import InputError
-from docking.io import schema
+from docking.io import capture_plots, report, schema, sweep_plots
 from docking.io.scenario import (
     CaptureSpec,
     ContactSpec,
@@ -21,6 +24,8 @@ from docking.io.scenario import (
     builtin,
     builtin_dict,
 )
+from docking.io.summary import summary
+from docking.studies import sweep as sw
 
 
 @pytest.fixture
@@ -182,3 +187,216 @@ def test_the_specs_check_from_python():
     ]
     with pytest.raises(InputError, match=r"contact\.main_point: missing"):
         ContactSpec(model="prescribed")
+
+
+# ---------------------------------------------------------------- outputs
+
+
+def _episode(probe, guide, start, end, peak, impulse):
+    return SimpleNamespace(
+        probe=probe,
+        guide=guide,
+        start=start,
+        end=end,
+        peak_normal_force=peak,
+        impulse_on_main=np.asarray(impulse, dtype=float),
+    )
+
+
+class _Capture(SimpleNamespace):
+    """A CaptureResult's fields (CONTRACT: docking.capture), for the rendering alone."""
+
+    def to_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in ("captured", "t_capture", "t_end", "bumps")}
+        d["peak_contact_force"] = self.peak_contact_force
+        d["episodes"] = [
+            {
+                "probe": e.probe,
+                "guide": e.guide,
+                "start": e.start,
+                "end": e.end,
+                "peak_normal_force": e.peak_normal_force,
+                "impulse_on_main": e.impulse_on_main.tolist(),
+            }
+            for e in self.episodes
+        ]
+        for k in ("time", "probe_centers", "contact_force", "contact_moment"):
+            d[k] = np.asarray(getattr(self, k)).tolist()
+        d["main_angular_velocity"] = np.asarray(self.main_angular_velocity).tolist()
+        d["final"] = {}
+        return d
+
+
+def _fake_capture(captured: bool, n: int = 50) -> _Capture:
+    t = np.linspace(0.0, 8.0, n)
+    f = np.zeros((n, 3))
+    f[20:25, 0] = -np.array([100.0, 400.0, 900.0, 400.0, 100.0])
+    f[40:, 1] = 250.0
+    eps = (
+        _episode(0, 0, t[20], t[24], 900.0, [-1.0, 0, 0]),
+        _episode(0, 0, t[40], math.nan, 250.0, [0, 2.0, 0]),
+    )
+    pc = np.zeros((n, 1, 3))
+    pc[:, 0, 0] = np.linspace(10.1, 9.45, n)
+    return _Capture(
+        captured=captured,
+        t_capture=8.0 if captured else math.nan,
+        t_end=8.0,
+        episodes=eps,
+        bumps=2,
+        peak_contact_force=900.0,
+        time=t,
+        probe_centers=pc,
+        contact_force=f,
+        contact_moment=np.zeros((n, 3)),
+        main_angular_velocity=np.zeros((n, 3)),
+    )
+
+
+def _escape_result(captured=False):
+    return SimpleNamespace(
+        scenario=builtin("probe-drogue"),
+        capture=_fake_capture(captured),
+        contact=None,
+        maneuver=None,
+        latch=None,
+    )
+
+
+def test_the_json_capture_section_writes_nan_as_null():
+    res = _escape_result()
+    out = report.extend({}, res)
+    cap = out["capture"]
+    assert cap["t_capture"] is None and cap["episodes"][1]["end"] is None
+    assert cap["episodes"][0]["end"] == pytest.approx(8.0 * 24 / 49)
+    json.dumps(out, allow_nan=False)  # JSON-ready: no NaN anywhere
+    # the contact_force peak: its value and the time of the largest sample
+    assert out["peaks"]["contact_force"] == {"value": 900.0, "t": pytest.approx(8.0 * 22 / 49)}
+    assert "contact_impulse" not in out["peaks"]  # an escape has no socket contact
+    lim = out["limits"]["contact_force"]
+    assert lim["limit"] == 2.0e4 and lim["margin"] == pytest.approx(2.0e4 / 900.0 - 1)
+
+
+def test_the_contact_force_limit_is_checked():
+    res = _escape_result()
+    sc = Scenario.from_dict({**builtin_dict("probe-drogue"), "limits": {"contact_force": 800.0}})
+    res.scenario = sc
+    with pytest.raises(report.LimitExceeded, match="contact_force peak 900 N > limit 800 N"):
+        report.check_limits(res)
+
+
+def test_the_summary_has_a_capture_section():
+    text = summary(_escape_result())
+    assert "Compliant contact until capture (k = 200000 N/m, e = 0.5, mu = 0.1)" in text
+    assert "no: escaped (not captured by t = 8 s)" in text
+    assert re.search(r"bumps \(contact episodes\)\s+-\s+2", text)
+    assert re.search(r"contact_force\s+N\s+900\s", text)  # the peaks table
+    assert "(in contact)" in text  # the last episode has not ended
+    assert "Initial contact" not in text  # no impulsive contact after an escape
+    assert "yes, at t = 8 s" in summary(_escape_result(captured=True))
+
+
+def test_the_capture_figures_are_written(tmp_path):
+    paths = capture_plots.write_capture_plots(_escape_result(), tmp_path)
+    assert [p.name for p in paths] == [
+        "probe-drogue-capture-path.png",
+        "probe-drogue-contact-force.png",
+        "probe-drogue-capture-rate.png",
+    ]
+    assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def test_the_guide_frame_is_orthonormal_with_the_axis_first():
+    g = GuideSpec("cone", [9.3, 0, 0], [0.0, 0.0, 2.0], 30.0, 0.6)
+    pts = np.array([[9.3, 0.1, 0.0], [9.3, -0.2, 0.01], [9.3, 0.3, 0.0]])
+    F = capture_plots.guide_frame(g, pts)
+    assert np.allclose(F @ F.T, np.eye(3), atol=1e-12)
+    assert np.allclose(F[0], [0, 0, 1]) and abs(F[1] @ [0, 1, 0]) > 0.99
+
+
+# ---------------------------------------------------------------- sweeps
+
+
+def _wilson(k: int, n: int) -> tuple[float, float]:
+    """Written out (Wilson 1927): (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)."""
+    z = 1.959963984540054
+    p = k / n
+    mid, half = p + z * z / (2 * n), z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (mid - half) / (1 + z * z / n), (mid + half) / (1 + z * z / n)
+
+
+SWEEP = {
+    "rendezvous.position": {
+        "distribution": "uniform",
+        "low": [12.7, -0.3, -0.3],
+        "high": [12.7, 0.3, 0.3],
+    },
+    "rendezvous.velocity": {"distribution": "normal", "sigma": [0.02, 0.01, 0.01]},
+    "contact.friction": {"distribution": "uniform", "low": 0.05, "high": 0.2},
+}
+
+
+def test_a_compliant_sweep_records_the_capture(monkeypatch, tmp_path):
+    """The sweep's plumbing, each case's outcome a known function of its inputs
+    (captured iff the lateral start offset |y| < 0.15 m): the records, the
+    capture probability with Wilson's interval, and the capture map's inputs."""
+    import docking.phases.simulate as simulate_module
+
+    def fake(sc):
+        y = float(sc.rendezvous_position[1])
+        cap = _fake_capture(abs(y) < 0.15)
+        cap.bumps = 1 + int(10 * abs(y))
+        cap.peak_contact_force = 1000.0 * (1 + abs(y))
+        if cap.captured:
+            cap.t_capture = 5.0 + abs(y)
+        return SimpleNamespace(scenario=sc, capture=cap, contact=None, maneuver=None, latch=None)
+
+    monkeypatch.setattr(simulate_module, "simulate", fake)
+    d = {**builtin_dict("probe-drogue"), "dispersions": copy.deepcopy(SWEEP)}
+    res = sw.sweep(d, 120, workers=1, seed=3)
+    cols = res.columns
+    y = cols["rendezvous.position.y"]
+    assert np.array_equal(cols["captured"], (np.abs(y) < 0.15).astype(float))
+    assert np.array_equal(np.isnan(cols["t_capture"]), np.abs(y) >= 0.15)
+    assert np.allclose(cols["bumps"], 1 + np.floor(10 * np.abs(y)))
+    assert np.allclose(cols["peak_contact_force"], 1000.0 * (1 + np.abs(y)))
+    assert np.all(np.isnan(cols["latch_impulse"]))  # the fake has no latch
+    k = int(np.count_nonzero(np.abs(y) < 0.15))
+    lo, hi = _wilson(k, 120)
+    text = sw.summary_table(cols, res.outputs)
+    assert (
+        f"capture probability: {k}/120 = {100 * k / 120:.4g} % (Wilson 95 %: "
+        f"{100 * lo:.4g}-{100 * hi:.4g} %)" in text
+    )
+    # t_capture's percentiles are those of the captured cases
+    assert sw.percentiles(cols, ["t_capture"])["t_capture"]["max"] == pytest.approx(
+        5.0 + np.max(np.abs(y[np.abs(y) < 0.15]))
+    )
+    a, b = sweep_plots.map_inputs(cols, res.inputs)
+    assert a == "rendezvous.position.y"
+    paths = sw.write_plots(res, tmp_path, map_keys=("rendezvous.position.y", "contact.friction"))
+    assert tmp_path / "capture_map.png" in paths
+    with pytest.raises(InputError, match=r"--map.*not a dispersed input"):
+        sweep_plots.check_map("rendezvous.position.y,main.mass", res.inputs)
+    with pytest.raises(InputError, match=r"--map: expected two"):
+        sweep_plots.check_map("rendezvous.position.y")
+
+
+def test_compliant_dispersions_name_their_key():
+    d = {
+        **builtin_dict("probe-drogue"),
+        "dispersions": {
+            "contact.damping": {"distribution": "uniform", "low": 1.0, "high": 2.0},
+            "contact.main_point": {"distribution": "normal", "sigma": 0.01},
+        },
+    }
+    with pytest.raises(InputError) as err:
+        sw.sweep(d, 4, workers=1)
+    got = [e.field for e in getattr(err.value, "errors", [err.value])]
+    assert got == ["dispersions.contact.damping", "dispersions.contact.main_point"]
+    d = {
+        **builtin_dict("idss-3d"),
+        "dispersions": {"rendezvous.position": {"distribution": "normal", "sigma": 0.01}},
+    }
+    with pytest.raises(InputError, match="dispersions.rendezvous.position: only with"):
+        sw.sweep(d, 4, workers=1)

@@ -283,6 +283,13 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
 )
 @_plot_option("Write histograms and scatter plots into DIR.")
 @click.option(
+    "--map",
+    "map_keys",
+    metavar="KEY,KEY",
+    help="Compliant contact: the two dispersed input columns of the capture map "
+    "(default: the two that most change the outcome).",
+)
+@click.option(
     "--method",
     type=click.Choice(["mc", "lincov", "both"]),
     default="mc",
@@ -297,6 +304,7 @@ def sweep(
     scheduler: str | None,
     out: Path | None,
     plot: Path | None,
+    map_keys: str | None = None,
     method: str = "mc",
 ) -> None:
     """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table);
@@ -314,6 +322,12 @@ def sweep(
         _paths.check_output_dir(plot, "--plot")
     if seed < 0:
         raise InputError("--seed", f"must be an integer >= 0, got {seed}")
+    if map_keys is not None:
+        from docking.io.sweep_plots import check_map
+
+        if plot is None:
+            raise InputError("--map", "draws the capture map: give --plot DIR too")
+        check_map(map_keys)
     if method == "lincov":
         _lincov_report(scenario, sw.OUTPUTS, None)
         return
@@ -349,7 +363,10 @@ def sweep(
     if out is not None:
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
-        for path in sw.write_plots(res.for_plots(), plot):
+        from docking.io.sweep_plots import check_map
+
+        keys = check_map(map_keys, res.inputs)
+        for path in sw.write_plots(res.for_plots(), plot, map_keys=keys):
             print(f"wrote {path}", file=sys.stderr)
 
 

@@ -31,6 +31,9 @@ LABELS: dict[str, str] = {
     "latch_torque": r"latch torque $|\tau_L|$",
     "latch_energy_loss": r"kinetic energy lost at latch $\Delta E_L$",
     "final_rate": r"final rate $|\Omega_T^c|$",
+    "t_capture": r"capture time $t_{capture}$",
+    "bumps": r"contact episodes before capture or escape",
+    "peak_contact_force": r"peak contact force $\max_t |F_c|$",
 }
 
 
@@ -60,8 +63,81 @@ def most_correlated(columns: Mapping[str, np.ndarray], output: str, inputs) -> s
     return best
 
 
-def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
-    """Write the sweep's figures into ``outdir``; returns the paths."""
+def map_inputs(columns: Mapping[str, np.ndarray], inputs) -> tuple[str, str] | None:
+    """The two dispersed inputs that most change a compliant contact's outcome:
+    the largest |correlation| with ``captured`` (with ``peak_contact_force``
+    when every case has the same outcome); None with fewer than two that vary."""
+    y = "captured" if np.ptp(np.asarray(columns["captured"], dtype=float)) else "peak_contact_force"
+    ranked = []
+    target = np.asarray(columns[y], dtype=float)
+    for name in inputs:
+        x = np.asarray(columns[name], dtype=float)
+        if np.ptp(x) == 0 or np.ptp(target) == 0:
+            continue
+        r = abs(float(np.corrcoef(x, target)[0, 1]))
+        ranked.append((-r if np.isfinite(r) else 0.0, name))
+    ranked.sort()
+    return (ranked[0][1], ranked[1][1]) if len(ranked) >= 2 else None
+
+
+def check_map(keys: str | None, inputs=None) -> tuple[str, str] | None:
+    """``--map KEY,KEY``: two dispersed input columns (InputError naming --map);
+    ``inputs=None`` checks the form only (before the sweep runs)."""
+    if keys is None:
+        return None
+    from docking.model.validate import InputError
+
+    parts = [k.strip() for k in keys.split(",")]
+    if len(parts) != 2 or parts[0] == parts[1]:
+        raise InputError("--map", f"expected two different input columns KEY,KEY, got {keys!r}")
+    for k in parts:
+        if inputs is not None and k not in inputs:
+            raise InputError(
+                "--map", f"{k!r} is not a dispersed input (inputs: {', '.join(inputs)})"
+            )
+    return parts[0], parts[1]
+
+
+def capture_map(result, outdir: Path, fmt: str, keys: tuple[str, str] | None) -> Path | None:
+    """Captured and escaped samples over two dispersed inputs (``keys``, or
+    :func:`map_inputs`); the title gives the capture probability and its
+    Wilson 95 % interval."""
+    import matplotlib.pyplot as plt
+
+    from docking.studies.sweep import wilson
+
+    cols = result.columns
+    keys = keys or map_inputs(cols, result.inputs)
+    if keys is None:
+        return None
+    ok = np.asarray(cols["captured"], dtype=float) > 0
+    x, y = (np.asarray(cols[k], dtype=float) for k in keys)
+    k, n = int(ok.sum()), int(ok.size)
+    lo, hi = wilson(k, n)
+    fig, ax = plt.subplots(figsize=(7.0, 5.0))
+    ax.scatter(x[ok], y[ok], s=10, marker="o", color="tab:green", alpha=0.6, label="captured")
+    ax.scatter(x[~ok], y[~ok], s=14, marker="x", color="tab:red", alpha=0.8, label="escaped")
+    ax.set_xlabel(_input_label(keys[0]))
+    ax.set_ylabel(_input_label(keys[1]))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    ax.set_title(
+        f"capture map: {k}/{n} captured = {100 * k / n:.3g} % "
+        f"(Wilson 95 %: {100 * lo:.3g}-{100 * hi:.3g} %)",
+        fontsize="medium",
+    )
+    path = outdir / f"capture_map.{fmt}"
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def write_plots(
+    result, outdir: str | Path, fmt: str = "png", map_keys: tuple[str, str] | None = None
+) -> list[Path]:
+    """Write the sweep's figures into ``outdir``; returns the paths.  A
+    compliant contact's sweep adds the capture map (over ``map_keys``, or the
+    two inputs that most change the outcome)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -83,10 +159,21 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         plt.close(fig)
         written.append(path)
 
+    if "captured" in cols:
+        path = capture_map(result, out, fmt, map_keys)
+        if path is not None:
+            written.append(path)
     for name in result.outputs:
-        if name in skip:
+        if name in skip or name == "captured":
             continue
+        cols = result.columns
         y = np.asarray(cols[name], dtype=float)
+        if np.isnan(y.sum()):  # a column an escape leaves NaN: the cases that have it
+            keep = ~np.isnan(y)
+            if not keep.any():
+                continue
+            cols = {k: np.asarray(a)[keep] for k, a in cols.items()}
+            y = y[keep]
         p50, p99 = np.percentile(y, 50), np.percentile(y, 99)
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
         ax.hist(y, bins=60, color="tab:blue", alpha=0.8)

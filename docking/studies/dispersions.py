@@ -72,6 +72,7 @@ KEYS: dict[str, str] = {
     "rendezvous.attitude": "attitude",
     "rendezvous.velocity": "vector",
     "rendezvous.angular_velocity": "vector",
+    "rendezvous.position": "vector",
     "contact.main_point": "vector",
     "contact.rendezvous_point": "vector",
     "contact.relative_velocity": "vector",
@@ -79,6 +80,8 @@ KEYS: dict[str, str] = {
     "contact.normal": "vector",
     "contact.restitution": "fraction",
     "contact.friction": "nonnegative",
+    "contact.stiffness": "positive",
+    "contact.damping": "nonnegative",
     "maneuver.duration": "positive",
     "maneuver.gravity": "vector",
     "latch.main_point": "vector",
@@ -189,11 +192,34 @@ def _components(x, field_: str, n: int, *, nonneg: bool = False) -> np.ndarray:
     return a
 
 
+def _compliant_nominal(sc: Scenario, key: str) -> np.ndarray:
+    """The nominal value of a compliant contact's dispersible key: the start
+    position, k, and the damping, restitution or friction the scenario gives
+    (friction 0 when not given); the socket (main_point, rendezvous_point) is
+    the capture's, not dispersible."""
+    ct, field_ = sc.contact, f"dispersions.{key}"
+    if key == "rendezvous.position":
+        if sc.rendezvous_position is None:
+            raise InputError(field_, "only with contact.model = 'compliant'")
+        return np.array(sc.rendezvous_position, dtype=float)
+    name = key.split(".", 1)[1]
+    if name not in ("stiffness", "damping", "restitution", "friction"):
+        raise InputError(field_, "not with contact.model = 'compliant'")
+    val = getattr(ct, name)
+    if val is None and name == "friction":
+        val = 0.0
+    if val is None:
+        raise InputError(field_, f"contact.{name} is not in the scenario (give it to disperse it)")
+    return np.array(val, dtype=float)
+
+
 def _nominal(sc: Scenario, key: str) -> np.ndarray:
     """The nominal value of ``key`` in ``sc`` (raises when it cannot be dispersed)."""
     section, name = key.split(".", 1)
     mv, la, ct = sc.maneuver, sc.latch, sc.contact
     field_ = f"dispersions.{key}"
+    if key == "rendezvous.position" or (section == "contact" and ct.model == "compliant"):
+        return _compliant_nominal(sc, key)
     if section in ("main", "rendezvous"):
         return np.array(getattr(getattr(sc, section), name), dtype=float)
     if section == "contact":
@@ -209,6 +235,8 @@ def _nominal(sc: Scenario, key: str) -> np.ndarray:
                 raise InputError(field_, f"contact.{name} is not in the scenario")
             return np.array(val, dtype=float)
         impact = ("normal", "restitution", "friction")
+        if name in ("stiffness", "damping"):
+            raise InputError(field_, "only with contact.model = 'compliant'")
         if (name in impact) != (ct.model == "impact"):
             which = "only with" if name in impact else "not with"
             raise InputError(field_, f"{which} contact.model = 'impact'")

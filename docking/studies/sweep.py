@@ -172,7 +172,7 @@ class _Engine:
     spec: SweepSpec
     scenario: Scenario
     dispersions: tuple
-    structure: engine.Structure
+    structure: engine.Structure | None  # None: a compliant contact (no batch engine)
     compiled: bool = False
 
 
@@ -200,6 +200,8 @@ def _engine(spec: SweepSpec) -> _Engine:
 def _build_engine(spec: SweepSpec) -> _Engine:
     sc = Scenario.from_dict(spec.scenario, name=spec.name)
     disp = ds.parse(spec.dispersions, sc)
+    if sc.contact.model == "compliant":  # no batch engine: one simulate() a case
+        return _Engine(spec, sc, disp, None)
     if not engine.supports(sc):
         raise InputError("maneuver", "a sweep needs a maneuver given by profiles and ControlForces")
     st = engine.structure(sc)
@@ -381,9 +383,11 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     index = np.arange(start, stop, dtype=np.int64)
     n = index.size
     s = ds.sample(eng.dispersions, spec.seed, index)
-    val = _values(eng, s, n)
     rec: dict[str, np.ndarray] = {"sample": index}
     rec.update(s.columns)
+    if st is None:  # compliant
+        return {**rec, **rc.capture_chunk(spec.scenario, spec.name, s.values, index)}
+    val = _values(eng, s, n)
     P = _parameters(eng, val, n)
     port = None
     if st.maneuver:
@@ -617,6 +621,8 @@ def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[st
     out = {}
     for name in outputs:
         a = np.asarray(columns[name], dtype=float)
+        a = a[~np.isnan(a)] if np.isnan(a.sum()) else a  # NaN: a phase an escape never reached
+        a = a if a.size else np.array([np.nan])
         # one partition for every percentile (the same values as one call each)
         values = np.percentile(a, PERCENTILES)
         row = {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, values, strict=True)}
@@ -626,10 +632,11 @@ def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[st
 
 
 def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
-    """Text table: output, p50, p90, p99, p99.87, max; for an impact, the
-    fraction of cases separating with its Wilson 95 % interval."""
-    sep = columns.get("contact_separating")
-    outputs = [o for o in outputs if o != "contact_separating"]
+    """Text table: output, p50, p90, p99, p99.87, max (of the cases that have
+    it); for an impact, the fraction of cases separating, for a compliant
+    contact the capture probability, each with its Wilson 95 % interval."""
+    sep, cap = columns.get("contact_separating"), columns.get("captured")
+    outputs = [o for o in outputs if o not in ("contact_separating", "captured")]
     stats = percentiles(columns, outputs)
     heads = ["output", *(f"p{p:g}" for p in PERCENTILES), "max"]
     rows = [[name, *(f"{v:.6g}" for v in stats[name].values())] for name in outputs]
@@ -649,22 +656,25 @@ def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
                 for j, (c, w) in enumerate(zip(r, widths, strict=True))
             )
         )
-    if sep is not None:
-        k, m = int(np.count_nonzero(np.asarray(sep) > 0)), len(sep)
+    for what, col in (("separating", sep), ("capture probability", cap)):
+        if col is None:
+            continue
+        k, m = int(np.count_nonzero(np.asarray(col) > 0)), len(col)
         lo, hi = wilson(k, m)
         lines.append(
-            f"separating: {k}/{m} = {100 * k / m:.4g} % (Wilson 95 %: {100 * lo:.4g}-"
-            f"{100 * hi:.4g} %)"
+            f"{what}: {k}/{m} = {100 * k / m:.4g} % (Wilson 95 %: {100 * lo:.4g}-{100 * hi:.4g} %)"
         )
     return "\n".join(lines)
 
 
-def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
-    """One histogram per key output and one scatter against its most correlated input
-    (:func:`docking.io.sweep_plots.write_plots`)."""
+def write_plots(
+    result: SweepResult, outdir: str | Path, fmt: str = "png", map_keys=None
+) -> list[Path]:
+    """One histogram per key output and one scatter against its most correlated input,
+    and a compliant contact's capture map (:func:`docking.io.sweep_plots.write_plots`)."""
     from docking.io.sweep_plots import write_plots as _write
 
-    return _write(result, outdir, fmt)
+    return _write(result, outdir, fmt, map_keys)
 
 
 __all__ = [

@@ -74,9 +74,16 @@ def latch_columns(rec: dict, lt: Mapping[str, np.ndarray]) -> None:
 def records(result) -> dict[str, np.ndarray]:
     """The record columns (one row) of a :class:`~docking.phases.simulate.SimulationResult`,
     by the same reductions :func:`docking.studies.sweep.run_chunk` applies to the
-    engine's outputs."""
+    engine's outputs.  A compliant contact adds :func:`capture_columns`, and an
+    escape (no socket contact, maneuver or latch) leaves those phases' columns out
+    (:func:`capture_records` fills them with NaN)."""
     rec: dict[str, np.ndarray] = {}
+    capture = getattr(result, "capture", None)
+    if capture is not None:
+        capture_columns(rec, capture)
     c = result.contact
+    if c is None:
+        return rec
     vector_columns(rec, "contact_impulse", np.asarray(c.impulse)[None, :])
     vector_columns(rec, "contact_torque", np.asarray(c.torque)[None, :])
     rec["contact_energy_loss"] = np.asarray(c.energy_loss).reshape(1)
@@ -102,6 +109,78 @@ def records(result) -> dict[str, np.ndarray]:
             },
         )
     return rec
+
+
+def capture_columns(rec: dict, capture) -> None:
+    """A compliant contact's record columns (one row): ``captured`` (1.0 or 0.0),
+    ``t_capture`` [s] (NaN for an escape), ``bumps`` (episodes) and
+    ``peak_contact_force`` [N]."""
+    rec["captured"] = np.array([1.0 if capture.captured else 0.0])
+    rec["t_capture"] = np.array([float(capture.t_capture) if capture.captured else math.nan])
+    rec["bumps"] = np.array([float(capture.bumps)])
+    rec["peak_contact_force"] = np.array([float(capture.peak_contact_force)])
+
+
+def record_names(scenario) -> list[str]:
+    """The record columns of a compliant scenario's run that captures, in
+    :func:`records`'s order (an escape has only the first four)."""
+    names = ["captured", "t_capture", "bumps", "peak_contact_force"]
+    xyz = [f".{a}" for a in _AXES]
+    names += [f"contact_impulse{a}" for a in ("", *xyz)]
+    names += [f"contact_torque{a}" for a in ("", *xyz)]
+    names.append("contact_energy_loss")
+    mv = scenario.maneuver
+    if mv is not None:
+        names += [
+            "theta_T",
+            "peak_mechanism_force",
+            "peak_mechanism_torque",
+            "peak_port_force",
+            "peak_port_moment",
+        ]
+        if not callable(mv.forces) and len(mv.forces):
+            names.append("peak_control_force")
+    if scenario.latch is not None:
+        names += [f"latch_impulse{a}" for a in ("", *xyz)]
+        names += [f"latch_torque{a}" for a in ("", *xyz)]
+        names.append("latch_energy_loss")
+        names += [f"final_rate{a}" for a in ("", *xyz)]
+    return names
+
+
+def capture_records(scenarios, names: list[str]) -> dict[str, np.ndarray]:
+    """The output columns of compliant cases, one :func:`docking.simulate` each
+    (the compliant contact has no batch engine): ``names`` (:func:`record_names`),
+    NaN where a case escaped and so has no later phase."""
+    from docking.phases.simulate import simulate  # local: simulate imports the io layer
+
+    rows = [records(simulate(sc)) for sc in scenarios]
+    return {
+        k: np.array([float(r[k][0]) if k in r else math.nan for r in rows], dtype=float)
+        for k in names
+    }
+
+
+def capture_chunk(scenario: dict, name: str, values: Mapping, index: np.ndarray) -> dict:
+    """The output columns of the compliant cases ``index`` of a sweep: the nominal
+    scenario dict with each case's dispersed ``values`` ({key: (n, ...)}), run
+    one by one (:func:`capture_records`)."""
+    import json
+
+    from docking.io.scenario import Scenario  # local: the io layer imports the studies' names
+
+    base = json.dumps(scenario)
+    cases = []
+    for j, k in enumerate(index):
+        d = json.loads(base)
+        for key, val in values.items():
+            section, field_ = key.split(".", 1)
+            d.setdefault(section, {})[field_] = np.asarray(val[j]).tolist()
+        try:
+            cases.append(Scenario.from_dict(d, name=f"{name}#{int(k)}"))
+        except InputError as exc:
+            raise InputError("dispersions", f"sample {int(k)}: {exc}") from exc
+    return capture_records(cases, record_names(cases[0]) if cases else [])
 
 
 def control_forces(m) -> np.ndarray | None:
@@ -130,12 +209,16 @@ def finite(d: dict, phase: str, index: np.ndarray) -> None:
 
 
 __all__ = [
+    "capture_chunk",
+    "capture_columns",
+    "capture_records",
     "control_forces",
     "finite",
     "largest",
     "latch_columns",
     "maneuver_columns",
     "peak",
+    "record_names",
     "records",
     "vector_columns",
 ]
