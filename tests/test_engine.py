@@ -217,7 +217,11 @@ def test_simulate_and_sweep_give_bit_identical_records(tmp_path):
         want["peak_port_force"] = want["peak_mechanism_force"]
         mine = sw.records(r)  # the sweep's reductions, applied to simulate()'s arrays
         assert set(mine) == set(rec) - {"sample"} - set(spec_inputs)
-        assert set(sw.OUTPUTS) - set(mine) == {"peak_control_force", *schema.IMPACT_COLUMNS}
+        assert set(sw.OUTPUTS) - set(mine) == {
+            "peak_control_force",
+            *schema.IMPACT_COLUMNS,
+            *schema.CAPTURE_COLUMNS,
+        }
         for name in ("peak_port_moment",):
             assert rec[name][j] == mine[name][0], (name, k)
         for name, x in want.items():

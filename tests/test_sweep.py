@@ -241,7 +241,11 @@ def test_cli_percentiles_match_numpy_on_the_written_file(sweep_file, tmp_path, c
     assert np.array_equal(cols["sample"], np.arange(400))
     outputs = [k for k in sw.OUTPUTS if k in cols]
     # free drift: no forces; a prescribed contact: none of an impact's outputs
-    assert set(sw.OUTPUTS) - set(outputs) == {"peak_control_force", *schema.IMPACT_COLUMNS}
+    assert set(sw.OUTPUTS) - set(outputs) == {
+        "peak_control_force",
+        *schema.IMPACT_COLUMNS,
+        *schema.CAPTURE_COLUMNS,
+    }
     for name in outputs:
         a = cols[name]
         want = [np.percentile(a, p) for p in sw.PERCENTILES] + [a.max()]

@@ -104,8 +104,6 @@ def capture_map(result, outdir: Path, fmt: str, keys: tuple[str, str] | None) ->
     Wilson 95 % interval."""
     import matplotlib.pyplot as plt
 
-    from docking.studies.sweep import wilson
-
     cols = result.columns
     keys = keys or map_inputs(cols, result.inputs)
     if keys is None:
@@ -113,7 +111,7 @@ def capture_map(result, outdir: Path, fmt: str, keys: tuple[str, str] | None) ->
     ok = np.asarray(cols["captured"], dtype=float) > 0
     x, y = (np.asarray(cols[k], dtype=float) for k in keys)
     k, n = int(ok.sum()), int(ok.size)
-    lo, hi = wilson(k, n)
+    lo, hi = report.wilson(k, n)
     fig, ax = plt.subplots(figsize=(7.0, 5.0))
     ax.scatter(x[ok], y[ok], s=10, marker="o", color="tab:green", alpha=0.6, label="captured")
     ax.scatter(x[~ok], y[~ok], s=14, marker="x", color="tab:red", alpha=0.8, label="escaped")
