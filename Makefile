@@ -26,9 +26,10 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 # The built-in scenarios: summaries on stdout, figures in demo-output/
-# (impact-bounce is an impact alone: no maneuver, no time histories to draw).
+# (impact-bounce is an impact alone: no maneuver, no time histories to draw;
+# probe-drogue: from first touch through the bumps to capture, retraction and latch).
 demo: $(STAMP)
-	@for s in paper-example-1 paper-example-2 idss-3d torque-free-capture; do \
+	@for s in paper-example-1 paper-example-2 idss-3d torque-free-capture probe-drogue; do \
 	  echo "== docking run $$s --plot demo-output"; \
 	  $(VENV)/bin/docking run $$s --plot demo-output || exit $$?; \
 	  echo; \
