@@ -51,6 +51,7 @@ SWEEP_COLUMNS: dict[str, str] = {
     "contact_torque": "contact_torque",
     "latch_impulse": "latch_impulse",
     "latch_torque": "latch_torque",
+    "contact_force": "peak_contact_force",
 }
 
 
