@@ -72,6 +72,8 @@ def summary_rows(scenario, capture) -> list[str]:
     law += f", mu = {0.0 if ct.friction is None else ct.friction:g}"
     if capture.captured:
         outcome = f"yes, at t = {_fmt(capture.t_capture)} s"
+        if getattr(capture, "capture_probe", -1) >= 0:
+            outcome += f" (probe {int(capture.capture_probe)})"
     else:
         outcome = f"no: escaped (not captured by t = {_fmt(capture.t_end)} s)"
     lines = [
