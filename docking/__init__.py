@@ -42,6 +42,9 @@ _SOURCES = {
     "SweepSpec": "docking.studies.sweep",
     "Vehicle": "docking.model.vehicle",
     "inertia_tensor": "docking.model.vehicle",
+    "capture": "docking.phases.compliant",  # compliant contact until capture or escape
+    "CaptureResult": "docking.model.compliant_result",
+    "CaptureEpisode": "docking.model.compliant_result",
 }
 
 __all__ = ["ContactResult", "InputError", "Vehicle", "contact", "inertia_tensor", "latex"]
@@ -63,6 +66,7 @@ __all__ += [
 __all__ += ["SweepResult", "SweepSpec"]
 __all__ += ["OptimizationError", "OptimizationResult", "optimize"]
 __all__ += ["lincov", "sensitivity"]
+__all__ += ["CaptureEpisode", "CaptureResult", "capture"]
 __version__ = VERSION
 
 

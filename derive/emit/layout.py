@@ -22,15 +22,17 @@ import sympy as sp
 from derive.emit.printer import DockingLatexPrinter, component_latex, plain
 from derive.vector import Vec, chunks, named_spellings
 
-PHASES: tuple[str, ...] = ("contact", "maneuver", "latch", "examples")
+PHASES: tuple[str, ...] = ("contact", "compliant", "maneuver", "latch", "examples")
 PHASE_TITLES = {
     "contact": "Initial contact",
+    "compliant": "Compliant contact and capture",
     "maneuver": "Continuous maneuver",
     "latch": "Latching",
     "examples": "The paper's examples, planar",
 }
 PHASE_EQUATIONS = {
     "contact": "Eqs. (1)--(10) and the appendix",
+    "compliant": "Eq. (C.1), issue 22 (beyond the paper)",
     "maneuver": "Eqs. (11)--(22)",
     "latch": "Eqs. (23)--(33)",
     "examples": "Eqs. (34)--(60)",
