@@ -296,3 +296,33 @@ def test_bad_input_names_the_key(change, field):
     with pytest.raises(docking.InputError) as info:
         docking.capture(main, rdv, **kw)
     assert info.value.field == field
+
+
+def test_chain_after_capture_is_the_torque_free_socket_contact():
+    from docking.io.scenario import Scenario, builtin
+    from docking.phases.simulate import after_capture, simulate
+
+    main, rdv, kw = case(1)
+    kw["capture"] = dict(point=[9.4, 0.0, 0.0], radius=0.03, max_speed=0.08)
+    cap = docking.capture(main, rdv, **kw)
+    assert cap.captured and cap.bumps >= 2
+    base = builtin("torque-free-capture")
+    sc = Scenario(main=main, rendezvous=rdv, contact=base.contact, maneuver=base.maneuver,
+                  latch=base.latch)  # fmt: skip
+    inner = after_capture(sc, cap, kw)
+    res = simulate(inner)
+    c = res.contact
+    M, m = float(main.mass), float(rdv.mass)
+    mm, rr = inner.main, inner.rendezvous
+    # momentum of the pair across the capture impulse, in main axes at capture
+    assert np.allclose(M * c.V0 + m * c.v0, M * mm.velocity + m * rr.velocity, atol=1e-9)
+    # the socket points move together after it (a ball joint)
+    rho = np.asarray(rr.attitude) @ np.asarray(kw["probes"][cap.capture_probe]["center"])
+    p_main = np.asarray(kw["capture"]["point"])
+    rel = c.v0 + np.cross(c.omega0, rho) - c.V0 - np.cross(c.Omega0, p_main)
+    # (rho: from m's mass centre; the contact's rendezvous_point is the probe centre)
+    assert np.linalg.norm(rel) <= 1e-9
+    assert res.maneuver is not None and res.latch is not None
+    # the state handed over is the capture's, in M's main axes at capture
+    CM = cap.final["main_attitude"]
+    assert np.allclose(mm.velocity, CM.T @ cap.final["main_velocity"], atol=1e-14)

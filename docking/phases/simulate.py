@@ -8,6 +8,15 @@
 2. Maneuver (Eqs. 11-22), integrated from Ω0 and V^c_0 (Eq. 12).
 3. Latch (impulsive, Eqs. 23-33) at T, from the prescribed q_T, q̇'_T, ν_T,
    C_T and the integrated Ω_T, V^c_T, all in main axes at T.
+
+A ``compliant`` contact (issue 22) puts the capture ahead of the three:
+free flight and bumps until capture (:func:`docking.phases.compliant.capture`).
+The probe in its socket is then a ball joint, so the capture is the
+appendix's torque-free impulsive contact at the socket (main_point =
+capture.point, rendezvous_point = the capturing probe's centre, no relative
+velocity of the points after it), in main axes at the capture instant; the
+``from-contact`` profiles, the maneuver and the latch then run as for any
+contact (:func:`after_capture`).  An escape ends the run at the horizon.
 """
 
 from __future__ import annotations
@@ -24,6 +33,8 @@ from docking.engine.loader import load
 from docking.io import report
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
 from docking.model import validate as v
+from docking.model.compliant_result import CaptureResult
+from docking.model.vehicle import Vehicle
 from docking.phases.contact import ContactResult
 from docking.phases.latch import LatchResult, latch
 from docking.phases.maneuver import ManeuverResult, integrate
@@ -39,21 +50,31 @@ class SimulationResult:
     scenario has no such phase."""
 
     scenario: Scenario
-    contact: ContactResult
+    contact: ContactResult | None
     maneuver: ManeuverResult | None
     latch: LatchResult | None
+    #: The compliant contact before capture (``model = "compliant"``), else None;
+    #: ``contact`` is then the impulsive capture at the socket (None on escape).
+    capture: CaptureResult | None = None
 
     def to_dict(self) -> dict:
-        """JSON-ready: ``contact`` and, when present, ``maneuver`` and ``latch``;
-        then ``peaks``, ``limits`` and ``meta`` (:mod:`docking.io.report`).
+        """JSON-ready: ``capture`` (compliant contact), ``contact`` and, when
+        present, ``maneuver`` and ``latch``; then ``peaks``, ``limits`` and
+        ``meta`` (:mod:`docking.io.report`).
 
         Units and frames: ``docs/json-output.md``."""
-        out: dict[str, Any] = {"contact": self.contact.to_dict()}
+        out: dict[str, Any] = {}
+        if self.capture is not None:
+            out["capture"] = self.capture.to_dict()
+        if self.contact is not None:
+            out["contact"] = self.contact.to_dict()
         if self.maneuver is not None:
             out["maneuver"] = self.maneuver.to_dict()
         if self.latch is not None:
             d = self.latch.to_dict()
             out["latch"] = {k: d[k] for k in LATCH_KEYS}
+        if self.contact is None:  # an escape: no capture, no loads after it
+            return out
         return report.extend(out, self)
 
 
@@ -111,6 +132,8 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
     problems = sc.problems()
     if problems:
         raise ScenarioError(problems)
+    if sc.contact.model == "compliant":
+        return _simulate_compliant(sc)
     if engine.supports(sc):
         # The engine at N = 1: one function from p to every output (compiled
         # when its library is already in the disk cache).
@@ -198,3 +221,107 @@ def _finite(phase: str, d: dict) -> None:
                 f"the {phase} phase produced non-finite values in {key!r}: the "
                 "scenario is numerically degenerate",
             )
+
+
+# --------------------------------------------------------------------------
+# The compliant contact ahead of the three phases (issue 22)
+
+
+def capture_arguments(sc: Scenario) -> dict[str, Any]:
+    """The keyword arguments of :func:`docking.capture` from a compliant
+    scenario's [contact] (the keys of the issue's TOML: ``stiffness``,
+    ``damping`` | ``restitution``, ``friction``, ``friction_velocity``,
+    ``duration``, [[contact.probe]], [[contact.guide]], [contact.capture]) and
+    ``rendezvous.position``."""
+    ct = sc.contact
+
+    def table(x):
+        if x is None or isinstance(x, dict):
+            return x
+        if hasattr(x, "to_dict"):
+            return x.to_dict()
+        return {k: getattr(x, k) for k in vars(x) if not k.startswith("_")}
+
+    position = getattr(sc, "rendezvous_position", None)
+    if position is None:
+        position = getattr(ct, "position", None)
+    friction = getattr(ct, "friction", None)
+    fv = getattr(ct, "friction_velocity", None)
+    return {
+        "position": position,
+        "probes": [table(p) for p in (getattr(ct, "probe", None) or getattr(ct, "probes", ()))],
+        "guides": [table(g) for g in (getattr(ct, "guide", None) or getattr(ct, "guides", ()))],
+        "capture": table(getattr(ct, "capture", None)),
+        "stiffness": getattr(ct, "stiffness", None),
+        "damping": getattr(ct, "damping", None),
+        "restitution": getattr(ct, "restitution", None),
+        "friction": 0.0 if friction is None else friction,
+        "friction_velocity": 1e-3 if fv is None else fv,
+        "duration": getattr(ct, "duration", None),
+    }
+
+
+def _simulate_compliant(sc: Scenario) -> SimulationResult:
+    from docking.phases.compliant import capture  # local: only compliant scenarios need it
+
+    kw = capture_arguments(sc)
+    samples = sc.maneuver.samples if sc.maneuver is not None else 401
+    cap = capture(sc.main, sc.rendezvous, **kw, samples=samples)
+    if not cap.captured:
+        return SimulationResult(sc, None, None, None, cap)
+    inner = after_capture(sc, cap, kw)
+    res = simulate(inner)
+    return SimulationResult(inner, res.contact, res.maneuver, res.latch, cap)
+
+
+def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scenario:
+    """The scenario that starts at the capture instant: both vehicles' states
+    in M's main axes at capture, the torque-free impulsive contact at the
+    socket (main_point = capture.point, rendezvous_point = the capturing
+    probe's centre, relative velocity of the points zero after it), then
+    ``sc``'s maneuver and latch."""
+    from docking.io.specs import ContactSpec  # local: the io layer's spec class
+
+    f = cap.final
+    CM = np.asarray(f["main_attitude"], dtype=float)
+    Cm = np.asarray(f["rendezvous_attitude"], dtype=float)
+    C = CM.T @ Cm  # rendezvous axes -> main axes at capture
+    main = Vehicle(
+        float(sc.main.mass),
+        sc.main.inertia,
+        velocity=CM.T @ f["main_velocity"],
+        angular_velocity=np.asarray(f["main_angular_velocity"], dtype=float),
+        name="main",
+    )
+    rendezvous = Vehicle(
+        float(sc.rendezvous.mass),
+        sc.rendezvous.inertia,
+        velocity=CM.T @ f["rendezvous_velocity"],
+        angular_velocity=C @ f["rendezvous_angular_velocity"],
+        attitude=_orthonormal(C),
+        name="rendezvous",
+    )
+    probe = kw["probes"][cap.capture_probe]
+    contact = ContactSpec(
+        main_point=np.asarray(kw["capture"]["point"], dtype=float),
+        rendezvous_point=np.asarray(probe["center"], dtype=float),
+        model="torque-free",
+        relative_velocity=np.zeros(3),
+    )
+    return Scenario(
+        main=main,
+        rendezvous=rendezvous,
+        contact=contact,
+        maneuver=sc.maneuver,
+        latch=sc.latch,
+        name=sc.name,
+        port=sc.port,
+        limits=sc.limits,
+    )
+
+
+def _orthonormal(C: np.ndarray) -> np.ndarray:
+    """The nearest rotation (the product of two integrated attitudes drifts by
+    roundoff only; the SVD removes it)."""
+    u, _, vt = np.linalg.svd(C)
+    return u @ vt
