@@ -53,7 +53,7 @@ def test_probe_drogue_parses_into_the_contact_spec():
     assert ct.socket_implied
     assert np.array_equal(ct.main_point, ct.capture.point)
     assert np.array_equal(ct.rendezvous_point, probe.center)
-    assert np.array_equal(sc.rendezvous_position, [12.7, 0.12, 0.0])
+    assert np.array_equal(sc.rendezvous_position, [12.7, 0.12, 0.05])
 
 
 def test_capture_arguments_are_the_contracts_keywords():
@@ -90,7 +90,7 @@ def test_capture_arguments_are_the_contracts_keywords():
 def test_round_trip_through_to_dict(pd):
     sc = Scenario.from_dict(pd)
     d = sc.to_dict()
-    assert "main_point" not in d["contact"] and d["rendezvous"]["position"] == [12.7, 0.12, 0.0]
+    assert "main_point" not in d["contact"] and d["rendezvous"]["position"] == [12.7, 0.12, 0.05]
     again = Scenario.from_dict(copy.deepcopy(d))
     assert again.to_dict() == d
     assert again.capture_arguments().keys() == sc.capture_arguments().keys()

@@ -73,8 +73,6 @@ class SimulationResult:
         if self.latch is not None:
             d = self.latch.to_dict()
             out["latch"] = {k: d[k] for k in LATCH_KEYS}
-        if self.contact is None:  # an escape: no capture, no loads after it
-            return out
         return report.extend(out, self)
 
 
@@ -271,7 +269,7 @@ def _simulate_compliant(sc: Scenario) -> SimulationResult:
         return SimulationResult(sc, None, None, None, cap)
     inner = after_capture(sc, cap, kw)
     res = simulate(inner)
-    return SimulationResult(inner, res.contact, res.maneuver, res.latch, cap)
+    return SimulationResult(sc, res.contact, res.maneuver, res.latch, cap)
 
 
 def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scenario:
@@ -316,7 +314,6 @@ def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scena
         latch=sc.latch,
         name=sc.name,
         port=sc.port,
-        limits=sc.limits,
     )
 
 

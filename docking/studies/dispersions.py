@@ -298,7 +298,13 @@ def parse(table: Any, scenario: Scenario | None) -> tuple[Dispersion, ...]:
 def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | None:
     field_ = f"dispersions.{key}"
     if key not in KEYS:
-        raise InputError(field_, f"unknown key (dispersible: {', '.join(KEYS)})")
+        # the keys of the same table: the whole list is too long for one line
+        section = key.split(".", 1)[0]
+        near = [k for k in KEYS if k.split(".", 1)[0] == section] or list(KEYS)
+        raise InputError(
+            field_,
+            f"unknown key (dispersible: {', '.join(near)}; all: docking.studies.dispersions.KEYS)",
+        )
     if not isinstance(spec, Mapping):
         raise InputError(field_, f"expected a table with 'distribution', got {short(spec)}")
     kind = KEYS[key]
