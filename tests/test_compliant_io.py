@@ -8,13 +8,14 @@ import copy
 import json
 import math
 import re
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from docking import InputError
-from docking.io import capture_plots, report, schema, sweep_plots
+from docking.io import capture_plots, report, schema, sweep_plots, toml_writer
 from docking.io.scenario import (
     CaptureSpec,
     ContactSpec,
@@ -400,3 +401,74 @@ def test_compliant_dispersions_name_their_key():
     }
     with pytest.raises(InputError, match="dispersions.rendezvous.position: only with"):
         sw.sweep(d, 4, workers=1)
+
+
+# ---------------------------------------------------------------- end to end
+
+
+@pytest.fixture(scope="module")
+def probe_drogue():
+    from docking import simulate
+
+    return simulate("probe-drogue")
+
+
+def test_probe_drogue_is_captured_after_two_bumps_then_latches(probe_drogue):
+    res = probe_drogue
+    cap, ct = res.capture, res.scenario.contact
+    assert cap.captured and res.maneuver is not None and res.latch is not None
+    ended = [e for e in cap.episodes if np.isfinite(e.end)]
+    assert len(ended) >= 2 and cap.bumps == len(cap.episodes)
+    # the capture condition, checked on the last sample: within the sphere of the socket
+    centre = np.asarray(cap.probe_centers)[-1, cap.capture_probe]
+    assert np.linalg.norm(centre - ct.capture.point) <= ct.capture.radius + 1e-9
+    # the peak is at least every sampled force, and the JSON's peak is it
+    f = np.linalg.norm(np.asarray(cap.contact_force), axis=1)
+    assert f.max() <= cap.peak_contact_force * (1 + 1e-12)
+    d = res.to_dict()
+    assert d["peaks"]["contact_force"]["value"] == cap.peak_contact_force
+    assert (
+        d["capture"]["t_capture"] == cap.t_capture
+        and d["meta"]["scenario"]["contact"]["model"] == "compliant"
+    )
+    json.dumps(d, allow_nan=False)
+
+
+def test_the_documented_capture_keys_are_the_output(probe_drogue):
+    text = (Path(__file__).parent.parent / "docs" / "json-output.md").read_text()
+    section = text.split("### capture (compliant)")[1].split("###")[0]
+    keys = re.findall(r"^\| `([a-z_]+)` \|", section, re.M)
+    assert keys == list(probe_drogue.to_dict()["capture"])
+
+
+def test_run_probe_drogue_writes_the_figures_and_checks_the_force_limit(tmp_path, capsys):
+    from docking.io.cli import main
+
+    out = tmp_path / "pd.json"
+    assert main(["run", "probe-drogue", "--json", str(out), "--plot", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert "Compliant contact until capture" in text and "Capture at the socket" in text
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert {"probe-drogue-capture-path.png", "probe-drogue-contact-force.png"} <= names
+    assert "probe-drogue-port-loads.png" in names  # the maneuver after the capture
+    d = builtin_dict("probe-drogue")
+    d["limits"]["contact_force"] = 1000.0
+    path = tmp_path / "tight.toml"
+    path.write_text(toml_writer.dumps_toml(d))
+    assert main(["run", str(path)]) == 3
+    assert "contact_force peak" in capsys.readouterr().err
+
+
+def test_an_escape_reports_no_capture(tmp_path, capsys):
+    from docking.io.cli import main
+
+    d = builtin_dict("probe-drogue")
+    d["contact"]["duration"] = 2.0  # over before the first touch (at about 3.4 s)
+    path = tmp_path / "short.toml"
+    path.write_text(toml_writer.dumps_toml(d))
+    assert main(["run", str(path), "--json", "-"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["capture"]["captured"] is False and out["capture"]["t_capture"] is None
+    assert out["capture"]["bumps"] == 0 and "maneuver" not in out and "contact" not in out
+    assert main(["run", str(path)]) == 0
+    assert "no: escaped (not captured by t = 2 s)" in capsys.readouterr().out

@@ -63,6 +63,11 @@ def _loads(ax, t, y, label: str, unit: str, marks) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
 
 
+def capture_of(result):
+    """The compliant contact's CaptureResult of ``result`` (None for the other models)."""
+    return getattr(result, "capture", None)
+
+
 def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     """Write the figures of ``result`` (a SimulationResult) into ``outdir``."""
     if fmt not in ("png", "svg"):
@@ -76,6 +81,8 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     name = result.scenario.name or "scenario"
     t, T = m.t, float(m.t[-1])
     written: list[Path] = []
+    # a compliant contact's maneuver starts at the capture (the socket's contact)
+    since = "time since capture t [s]" if capture_of(result) else "time since contact t [s]"
 
     def save(fig, stem: str) -> None:
         fig.tight_layout()
@@ -87,6 +94,9 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     # 1. Angular velocity with the two impulsive jumps.
     fig, ax = plt.subplots(figsize=(8, 4.5))
     lam0 = np.asarray(result.scenario.main.angular_velocity, dtype=float)
+    capture = capture_of(result)
+    if capture is not None:  # compliant: M's rate just before the socket's impulse
+        lam0 = np.asarray(capture.main_angular_velocity, dtype=float)[-1]
     pad = 0.06 * T
     for k in range(3):
         c = _COLORS[k]
@@ -114,7 +124,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
             va="bottom",
             fontsize="small",
         )
-    ax.set_xlabel("time since contact t [s]")
+    ax.set_xlabel(since)
     ax.set_ylabel("angular velocity of M, main axes [rad/s]")
     ax.set_title(
         f"{name}: angular velocity of M (dotted: before contact; dashed: after latch)",
@@ -132,7 +142,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
     a1.set_ylabel("rotation angle |θ| [deg]")
     a1.grid(True, alpha=0.3)
     _components(a2, t, np.degrees(theta), "θ", "deg")
-    a2.set_xlabel("time since contact t [s]")
+    a2.set_xlabel(since)
     a1.set_title(f"{name}: attitude of M relative to its attitude at contact")
     save(fig, "attitude")
 
@@ -168,7 +178,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(8.5, 6.5), sharex=True)
         _loads(a1, t, np.asarray(f), lf, "N", marks_f if stem == "mechanism-loads" else ())
         _loads(a2, t, np.asarray(n), ln, "N m", marks_n if stem == "mechanism-loads" else ())
-        a2.set_xlabel("time since contact t [s]")
+        a2.set_xlabel(since)
         a1.set_title(f"{name}: {what}", fontsize="medium")
         save(fig, stem)
 
@@ -195,7 +205,7 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
             label=f"$|F_{j + 1}|$",
         )
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
-    ax.set_xlabel("time since contact t [s]")
+    ax.set_xlabel(since)
     ax.set_ylabel("control force on M, main axes [N]")
     ax.set_title(f"{name}: control forces (Eq. 44)", fontsize="medium")
     ax.grid(True, alpha=0.3)

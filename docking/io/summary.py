@@ -146,4 +146,6 @@ def _loads_table(result, s) -> list[str]:
             if lim[k]["peak"] > lim[k]["limit"]:
                 row += "  EXCEEDED"
         lines.append(row)
+    if "contact_force" in pk and result.maneuver is not None:
+        lines.append("  (t: contact_force from the start of the run, the others from the capture)")
     return lines
