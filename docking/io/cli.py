@@ -461,8 +461,20 @@ def _mc_sensitivity_report(res) -> None:
 
     # the inputs are kept only in the preview records (the first samples, i.i.d.)
     cols = res.for_plots().columns
-    s = lc.mc_sensitivity(cols, res.inputs, res.outputs)
-    sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + "\n")
+    outputs = [o for o in res.outputs if o != "captured"]  # the capture map's business
+    import numpy as np
+
+    # an escape leaves the later phases' columns NaN: the fit is over the samples that have them
+    ok = np.all([np.isfinite(np.asarray(cols[o], dtype=float)) for o in outputs], axis=0)
+    note = ""
+    if not ok.all():
+        cols = {k: np.asarray(a)[ok] for k, a in cols.items()}
+        note = f" (over the {int(ok.sum())} captured samples)"
+    if int(ok.sum()) < 3:
+        sys.stdout.write(f"\nMonte Carlo sensitivity: too few samples{note}\n")
+        return
+    s = lc.mc_sensitivity(cols, res.inputs, outputs)
+    sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + note + "\n")
 
 
 def _lincov_report(scenario: str, outputs, columns) -> None:
