@@ -53,8 +53,8 @@ from docking.phases import compliant_tableau as tab
 N_BODY = 26
 #: Step-size control: relative and absolute tolerance per step (positions in m,
 #: velocities in m/s, quaternions, rates in rad/s).
-RTOL = 1e-12
-ATOL = 1e-13
+RTOL = 1e-11
+ATOL = 1e-12
 #: Events are located to this bracket [s].
 EVENT_TOL = 1e-12
 #: Floor of the cone's radial distance (the normal on the axis) [m].
@@ -364,40 +364,114 @@ def _dop853(st, t, y, h, p, mode, f):
     return y8, ca.if_else(den == 0, 0, err)
 
 
+def _bits(st: Structure, ev, mu):
+    """(contact, push, slip, predicates) of the event functions ``ev``: the
+    mode they imply, and the sign predicate of each mode-changing function
+    (gap < 0, s >= 0, L cos(alpha) - s >= 0, k delta + c delta_dot > 0,
+    |u_t| > v_s per pair; capture >= 0 per probe)."""
+    ne = len(PAIR_EVENTS)
+    contact, push, slip, preds = [], [], [], []
+    for k in range(st.pairs):
+        g, lo, hi, fn, sl = (ev[ne * k + i] for i in range(ne))
+        pr = [g < 0, lo >= 0, hi >= 0, fn > 0, sl > 0]
+        c = ca.logic_and(ca.logic_and(pr[0], pr[1]), pr[2])
+        pu = ca.logic_and(c, pr[3])
+        contact.append(c)
+        push.append(pu)
+        slip.append(ca.logic_and(ca.logic_and(pu, mu > 0), pr[4]))
+        preds += pr
+    preds += [ev[ne * st.pairs + j] >= 0 for j in range(st.probes)]
+    return contact, push, slip, preds
+
+
+def _mode_vector(push, slip):
+    return ca.vertcat(*[x for pair in zip(push, slip, strict=True) for x in pair])
+
+
 def step_function(st: Structure) -> ca.Function:
-    """``compliant_step_<tag>``: (t, y, h, p, mode) -> the DOP853 step's end
-    state, its scaled error, and the event functions and loads at the end."""
+    """``compliant_step_<tag>``: (t, y, h, p, mode, ev0) -> the DOP853 step's
+    end state and scaled error; the event functions, normal forces and |F| at
+    its end; the mode they imply; which mode-changing event functions changed
+    sign over the step (``changed``, counted in ``n_changed``) and which force
+    maxima lie in it (``peaks``, per pair and for |F|, counted in ``n_peaks``).
+    ``ev0``: the event functions at the step's start under ``mode``."""
     y = ca.SX.sym("y", st.n_state)
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
+    ev0 = ca.SX.sym("ev0", st.n_events)
     t = ca.SX.sym("t")
     h = ca.SX.sym("h")
     ys = ca.SX.sym("ys", st.n_state)
-    f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)])
+    f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], {"cse": True})
     y1, err = _dop853(st, t, y, h, p, mode, lambda z: f(z, p, mode))
     at_end = outputs_function(st)(y=y1, p=p, mode=mode)
+    ev1 = at_end["events"]
+    mu = _unpack(st, p)["mu"]
+    c0, _, _, pr0 = _bits(st, ev0, mu)
+    c1, u1, s1, pr1 = _bits(st, ev1, mu)
+    ne = len(PAIR_EVENTS)
+    changed = []
+    for k in range(st.pairs):
+        push0 = mode[2 * k] > 0.5
+        relevant = [
+            1,
+            1,
+            1,
+            ca.logic_or(c0[k], c1[k]),
+            ca.logic_and(ca.logic_or(push0, u1[k]), mu > 0),
+        ]
+        changed += [
+            ca.logic_and(pr0[ne * k + i] != pr1[ne * k + i], relevant[i]) for i in range(ne)
+        ]
+    changed += [pr0[ne * st.pairs + j] != pr1[ne * st.pairs + j] for j in range(st.probes)]
+    rate = ne * st.pairs + st.probes
+    peaks = [
+        ca.logic_and(ca.logic_and(mode[2 * k] > 0.5, ev0[rate + k] > 0), ev1[rate + k] <= 0)
+        for k in range(st.pairs)
+    ]
+    any_push = ca.sum1(mode[0::2]) > 0.5
+    j = st.n_events - 1
+    peaks.append(ca.logic_and(ca.logic_and(any_push, ev0[j] > 0), ev1[j] <= 0))
+    changed_v, peaks_v = ca.vertcat(*changed), ca.vertcat(*peaks)
+    outs = {
+        "y1": y1,
+        "err": err,
+        "events": ev1,
+        "normal_force": at_end["normal_force"],
+        "force_norm": ca.norm_2(at_end["force"]),
+        "contact": ca.vertcat(*c1),
+        "mode1": _mode_vector(u1, s1),
+        "changed": changed_v,
+        "n_changed": ca.sum1(changed_v),
+        "peaks": peaks_v,
+        "n_peaks": ca.sum1(peaks_v),
+    }
     return ca.Function(
         f"compliant_step_{st.tag}",
-        [t, y, h, p, mode],
-        [y1, err, *(at_end[k] for k in ("events", "normal_force", "force", "moment", "centers"))],
-        ["t", "y", "h", "p", "mode"],
-        ["y1", "err", "events", "normal_force", "force", "moment", "centers"],
+        [t, y, h, p, mode, ev0],
+        list(outs.values()),
+        ["t", "y", "h", "p", "mode", "ev0"],
+        list(outs),
+        {"cse": True},  # the generated functions repeat the DCMs per pair
     )
 
 
 def outputs_function(st: Structure) -> ca.Function:
-    """(y, p, mode) -> events, loads and dy/dt at a state (not stepped)."""
+    """(y, p, mode) -> events, loads, dy/dt at a state (not stepped), and the
+    contact and mode the events imply."""
     y = ca.SX.sym("y", st.n_state)
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
     ev, loads = events(st, y, p, mode)
+    c, u, sl, _ = _bits(st, ev, _unpack(st, p)["mu"])
     return ca.Function(
         f"compliant_outputs_{st.tag}",
         [y, p, mode],
         [ev, loads["normal_force"], loads["force"], loads["moment"], loads["centers"],
-         rhs(st, y, p, mode)],
+         rhs(st, y, p, mode), ca.vertcat(*c), _mode_vector(u, sl)],
         ["y", "p", "mode"],
-        ["events", "normal_force", "force", "moment", "centers", "ydot"],
+        ["events", "normal_force", "force", "moment", "centers", "ydot", "contact", "mode_implied"],
+        {"cse": True},
     )  # fmt: skip
 
 
@@ -440,6 +514,40 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
     return step_function(st), outputs_function(st)
 
 
+def history_function(st: Structure) -> ca.Function:
+    """(y, p, mode) -> the probe centres, the contact force and moment on M
+    (main axes) and dy/dt: what the time histories need at a sample."""
+    y = ca.SX.sym("y", st.n_state)
+    p = ca.SX.sym("p", st.n_param)
+    mode = ca.SX.sym("mode", 2 * st.pairs)
+    terms, _, F_M, T_M, _ = wrench(st, y, p, mode)
+    CM = terms[0]["CM"]
+    centers = ca.vertcat(*[terms[j * len(st.shapes)]["center"] for j in range(st.probes)])
+    return ca.Function(
+        f"compliant_history_{st.tag}",
+        [y, p, mode],
+        [centers, CM.T @ F_M, CM.T @ T_M, rhs(st, y, p, mode)],
+        ["y", "p", "mode"],
+        ["centers", "force", "moment", "ydot"],
+        {"cse": True},
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def history(st: Structure, n: int, compiled: bool = True) -> ca.Function:
+    """:func:`history_function` over n columns (compiled with the step function)."""
+    fn = None
+    if compiled:
+        fn, ok = _compiled.compile_keyed(
+            f"compliant_history_{st.tag}",
+            [_key(), repr(st)],
+            lambda: history_function(st),
+            flags=_compiled.ENGINE_FLAGS,
+        )
+        fn = fn if ok else None
+    return (fn or history_function(st)).map(n, "serial")
+
+
 @functools.cache
 def geometry_function(st: Structure) -> ca.Function:
     """(y, p) -> per pair the unit normal and the contact point (main axes), and
@@ -457,4 +565,5 @@ def geometry_function(st: Structure) -> ca.Function:
          CM, Cm],
         ["y", "p"],
         ["normals", "points", "CM", "Cm"],
+        {"cse": True},
     )  # fmt: skip

@@ -26,6 +26,7 @@ from docking.phases.compliant_equations import (
     PAIR_EVENTS,
     Structure,
     functions,
+    history,
 )
 
 
@@ -51,21 +52,6 @@ class EventIndex:
         push = contact & (e[:, 3] > 0)
         slip = push & (mu > 0) & (e[:, 4] > 0)
         return contact, np.column_stack([push, slip]).astype(float).ravel()
-
-    def predicates(self, ev: np.ndarray) -> np.ndarray:
-        """The sign predicate of each mode-changing event function (as in :meth:`bits`)."""
-        P = self.st.pairs
-        e = ev[: len(PAIR_EVENTS) * P].reshape(P, len(PAIR_EVENTS))
-        pr = np.column_stack([e[:, 0] < 0, e[:, 1] >= 0, e[:, 2] >= 0, e[:, 3] > 0, e[:, 4] > 0])
-        return np.concatenate([pr.ravel(), ev[self.capture] >= 0])
-
-    def relevant(self, contact0, contact1, push0, push1, mu) -> np.ndarray:
-        P = self.st.pairs
-        r = np.zeros((P, len(PAIR_EVENTS)), dtype=bool)
-        r[:, 0:3] = True
-        r[:, 3] = contact0 | contact1
-        r[:, 4] = (push0 | push1) & (mu > 0)
-        return np.concatenate([r.ravel(), np.ones(self.st.probes, dtype=bool)])
 
 
 def _illinois(value, f0: float, f1: float, h: float, pred) -> tuple[float, float]:
@@ -97,11 +83,38 @@ def _illinois(value, f0: float, f1: float, h: float, pred) -> tuple[float, float
     return a, b
 
 
-def _trial(step, t, y, p, mode, out: int, j: int):
+class Fast:
+    """A CasADi function called through its buffer: preallocated numpy inputs
+    and outputs, so that a call costs the evaluation and a few copies, not the
+    conversion of every argument (the integration makes hundreds of calls)."""
+
+    def __init__(self, fn, *fixed: tuple[int, np.ndarray]):
+        self.fn = fn
+        self.ins = [np.zeros(fn.sparsity_in(i).numel()) for i in range(fn.n_in())]
+        self.outs = [np.zeros(fn.sparsity_out(i).numel()) for i in range(fn.n_out())]
+        for i, arr in fixed:  # arrays the caller keeps and changes in place
+            self.ins[i] = arr
+        self.buf, self.run = fn.buffer()
+        for i, a in enumerate(self.ins):
+            self.buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self.outs):
+            self.buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args) -> list[np.ndarray]:
+        """The outputs (views, overwritten by the next call), for ``args`` in
+        port order (None: keep the array given at construction)."""
+        for dst, a in zip(self.ins, args, strict=True):
+            if a is not None:
+                dst[...] = a
+        self.run()
+        return self.outs
+
+
+def _trial(step, t, y, mode, ev, out: int, j: int):
     """x -> entry j of output ``out`` of the step of length x from (t, y)."""
 
     def value(x: float) -> float:
-        return float(_flat(step(t, y, x, p, mode)[out])[j])
+        return float(step(t, y, x, None, mode, ev)[out][j])
 
     return value
 
@@ -144,52 +157,59 @@ def integrate(
     at the onset of each of its episodes (``restitution = e``); ``params``
     then carries it in place.
     """
-    step, outputs = functions(st, compiled)
+    step_fn, outputs_fn = functions(st, compiled)
     E = EventIndex(st)
     p = np.array(params, dtype=float)
+    step = Fast(step_fn, (3, p))
+    outputs = Fast(outputs_fn, (1, p))
     P = st.pairs
-    c_at = N_BODY + 0  # impulse quadratures start after the bodies
+    ne = len(PAIR_EVENTS)
     c_slot = 20 + 4 * st.probes + 8 * len(st.shapes) + 1  # p index of c[0]
+    kind_of = [i % ne if i < ne * P else -1 for i in range(ne * P + st.probes)]
+    index_of = [*range(ne * P), *range(E.capture.start, E.capture.stop)]
 
     def at(y, mode):
-        res = outputs(y, p, mode)
-        return _flat(res[0]), _flat(res[1]), _flat(res[2])
+        """(events, normal forces, |F|, contact, mode) at a state under ``mode``."""
+        r = outputs(y, None, mode)
+        return r[0].copy(), r[1].copy(), float(np.linalg.norm(r[2])), r[6] > 0.5, r[7].copy()
 
     y = np.array(y0, dtype=float)
     t = 0.0
-    ev, _, _ = at(y, np.zeros(2 * P))
-    contact, mode = E.bits(ev, mu)
+    zero = np.zeros(2 * P)
+    ev, _, _, contact, mode = at(y, zero)
     episodes: list[dict] = []
     open_ep: dict[int, dict] = {}
+    peak_pair = np.zeros(P)  # the open episodes' peak normal forces
 
     def onset(k: int, y: np.ndarray) -> None:
         if damping_at_onset is not None:
             p[c_slot + k] = damping_at_onset(k, y)
+        peak_pair[k] = 0.0
         open_ep[k] = {
             "probe": k // len(st.shapes),
             "guide": k % len(st.shapes),
             "start": t,
             "end": float("nan"),
-            "peak_normal_force": 0.0,
-            "_impulse0": y[c_at + 3 * k : c_at + 3 * k + 3].copy(),
+            "_impulse0": y[N_BODY + 3 * k : N_BODY + 3 * k + 3].copy(),
         }
         episodes.append(open_ep[k])
 
+    def close(k: int, y: np.ndarray, end: float) -> None:
+        ep = open_ep.pop(k)
+        ep["end"] = end
+        ep["peak_normal_force"] = float(peak_pair[k])
+        ep["impulse_on_main"] = y[N_BODY + 3 * k : N_BODY + 3 * k + 3] - ep.pop("_impulse0")
+
     for k in np.flatnonzero(contact):
         onset(int(k), y)
-    if damping_at_onset is not None and contact.any():
-        ev, _, _ = at(y, np.zeros(2 * P))
-        contact, mode = E.bits(ev, mu)
-    ev, fn, F = at(y, mode)
-    peak = float(np.linalg.norm(F))
+    ev, fn, Fn, contact, mode = at(y, zero)  # (the onsets may have set c)
+    ev, fn, Fn, _, _ = at(y, mode)
 
     def track(fn, mode) -> None:
-        push = mode[0::2] > 0.5
-        for k in np.flatnonzero(push):
-            if k in open_ep:
-                open_ep[k]["peak_normal_force"] = max(open_ep[k]["peak_normal_force"], fn[k])
+        np.maximum(peak_pair, np.where(mode[0::2] > 0.5, fn, 0.0), out=peak_pair)
 
     track(fn, mode)
+    peak = Fn
     times, states, modes = [t], [y.copy()], []
     captured = bool((ev[E.capture] >= 0).any())
     cap_probe = int(np.argmax(ev[E.capture] >= 0)) if captured else -1
@@ -199,85 +219,62 @@ def integrate(
         if steps + rejected > MAX_STEPS:
             raise RuntimeError(f"compliant contact: more than {MAX_STEPS} steps")
         h = min(h, duration - t)
-        res = step(t, y, h, p, mode)
-        err = float(res[1])
-        if not np.isfinite(err) or err > 1.0:
+        res = step(t, y, h, None, mode, ev)
+        err = float(res[1][0])
+        if not err <= 1.0:  # NaN too
             rejected += 1
             h *= 0.2 if not np.isfinite(err) else max(0.2, 0.9 * err ** (-1 / 8))
             continue
         steps += 1
-        y1, ev1 = _flat(res[0]), _flat(res[2])
-        push0 = mode[0::2] > 0.5
-        contact1, mode1 = E.bits(ev1, mu)
-        pr0, pr1 = E.predicates(ev), E.predicates(ev1)
-        changed = (pr0 != pr1) & E.relevant(contact, contact1, push0, mode1[0::2] > 0.5, mu)
         h_used = h
-        cut = False
-        if changed.any():
-            idx_map = np.concatenate(
-                [np.arange(len(PAIR_EVENTS) * P), np.arange(st.probes) + E.capture.start]
-            )
-            best = None
-            for c in np.flatnonzero(changed):
-                j = int(idx_map[c])
-                kind = c % len(PAIR_EVENTS) if c < len(PAIR_EVENTS) * P else -1
-
-                def pred(v, kind=kind):
-                    return v < 0 if kind == 0 else (v > 0 if kind in (3, 4) else v >= 0)
-
-                value = _trial(step, t, y, p, mode, 2, j)
-                a, b = _illinois(value, ev[j], ev1[j], h, pred)
-                if best is None or b < best:
-                    best = b
+        cut = res[8][0] > 0
+        if cut:
+            best = h
+            for c in np.flatnonzero(res[7] > 0.5):
+                j, kind = index_of[c], kind_of[c]
+                value = _trial(step, t, y, mode, ev, 2, j)
+                _, b = _illinois(value, ev[j], float(res[2][j]), h, _PREDICATES[kind])
+                best = min(best, b)
             h_used = best
-            cut = True
-            res = step(t, y, h_used, p, mode)
-            y1, ev1 = _flat(res[0]), _flat(res[2])
-        # maxima of the forces inside the step (not cut there)
-        fn1, F1 = _flat(res[3]), _flat(res[4])
-        track(fn1, mode)
-        peak = max(peak, float(np.linalg.norm(F1)))
-        rate0, rate1 = ev[E.rate], ev1[E.rate]
-        for k in np.flatnonzero(push0 & (rate0 > 0) & (rate1 <= 0)):
-            value = _trial(step, t, y, p, mode, 2, E.rate.start + k)
-            x = _illinois(value, rate0[k], rate1[k], h_used, _rising_down)[1]
-            track(_flat(step(t, y, x, p, mode)[3]), mode)
-        j = E.total_rate
-        if push0.any() and ev[j] > 0 and ev1[j] <= 0:
-            value = _trial(step, t, y, p, mode, 2, j)
-            x = _illinois(value, ev[j], ev1[j], h_used, _rising_down)[1]
-            peak = max(peak, float(np.linalg.norm(_flat(step(t, y, x, p, mode)[4]))))
-        modes.append(mode.copy())
+            res = step(t, y, h_used, None, mode, ev)
+        y1, ev1 = res[0].copy(), res[2].copy()
+        if mode[0::2].any():
+            track(res[3], mode)
+            peak = max(peak, float(res[4][0]))
+            if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
+                for k in np.flatnonzero(res[9] > 0.5):
+                    j = E.rate.start + k if k < P else E.total_rate
+                    value = _trial(step, t, y, mode, ev, 2, j)
+                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down)[1]
+                    r = step(t, y, x, None, mode, ev)
+                    track(r[3], mode)
+                    peak = max(peak, float(r[4][0]))
+        modes.append(mode)
         t += h_used
         y = y1
         times.append(t)
-        states.append(y.copy())
+        states.append(y)
         ev = ev1
         if cut:
-            contact1, mode1 = E.bits(ev, mu)
+            _, _, _, contact1, mode1 = at(y, mode)
             for k in np.flatnonzero(contact & ~contact1):
-                ep = open_ep.pop(int(k))
-                ep["end"] = t
-                ep["impulse_on_main"] = y[c_at + 3 * k : c_at + 3 * k + 3] - ep.pop("_impulse0")
+                close(int(k), y, t)
             for k in np.flatnonzero(~contact & contact1):
                 onset(int(k), y)
-            contact, mode = contact1, mode1
-            if damping_at_onset is not None:
-                ev, _, _ = at(y, mode)
-                contact, mode = E.bits(ev, mu)
-            ev, fn, F = at(y, mode)
+            # the events under the new mode (their rates depend on it; an onset may set c)
+            ev, fn, Fn, contact, mode = at(y, mode1)
+            ev, fn, Fn, _, _ = at(y, mode)
             track(fn, mode)
-            peak = max(peak, float(np.linalg.norm(F)))
+            peak = max(peak, Fn)
             cap = ev[E.capture] >= 0
             if cap.any():
                 captured = True
                 cap_probe = int(np.argmax(cap))
         else:
-            err = max(err, 1e-30)
-            h = h * min(10.0, max(0.2, 0.9 * err ** (-1 / 8)))
-    modes.append(mode.copy())
-    for k, ep in open_ep.items():
-        ep["impulse_on_main"] = y[c_at + 3 * k : c_at + 3 * k + 3] - ep.pop("_impulse0")
+            h = h * min(10.0, max(0.2, 0.9 * max(err, 1e-30) ** (-1 / 8)))
+    modes.append(mode)
+    for k in list(open_ep):
+        close(k, y, float("nan"))  # still in contact at the end
     return Run(
         st,
         np.array(times),
@@ -294,41 +291,50 @@ def integrate(
     )
 
 
+#: The sign predicate of each kind of mode-changing event function (by its
+#: index in PAIR_EVENTS; -1 the capture), as the step function computes them.
+_PREDICATES = {
+    0: lambda v: v < 0,
+    1: lambda v: v >= 0,
+    2: lambda v: v >= 0,
+    3: lambda v: v > 0,
+    4: lambda v: v > 0,
+    -1: lambda v: v >= 0,
+}
+
+
 def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
     """The run at ``n`` equally spaced times on [0, t_end]: cubic Hermite
-    interpolation of the state between accepted points (the mode of each
-    step), then the loads there."""
+    interpolation of the state between accepted points (dy/dt under the mode
+    of each step at both ends), then the loads there."""
     st = run.structure
-    _, outputs = functions(st, compiled)
     T, Y, Mo = run.times, run.states, run.modes
     ts = np.linspace(0.0, run.t_end, n)
     seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, max(len(T) - 2, 0))
-    out_y = np.empty((n, st.n_state))
+    pa = run.params[:, None]
     if len(T) == 1:
-        out_y[:] = Y[0]
+        out_y = np.repeat(Y[:1], n, axis=0)
         seg[:] = 0
     else:
-        mp = outputs.map(2 * (len(T) - 1), "serial")
-        ya = np.concatenate([Y[:-1], Y[1:]]).T
-        ma = np.concatenate([Mo[:-1], Mo[:-1]]).T
-        pa = np.repeat(run.params[:, None], ya.shape[1], axis=1)
-        yd = np.asarray(mp(ya, pa, ma)[5]).T
-        d0, d1 = yd[: len(T) - 1], yd[len(T) - 1 :]
-        for i, (tk, s) in enumerate(zip(ts, seg, strict=True)):
-            h = T[s + 1] - T[s]
-            x = (tk - T[s]) / h if h > 0 else 0.0
-            h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
-            h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
-            out_y[i] = h00 * Y[s] + h10 * h * d0[s] + h01 * Y[s + 1] + h11 * h * d1[s]
+        used = np.unique(seg)
+        m = len(used)
+        ya = np.concatenate([Y[used], Y[used + 1]]).T
+        ma = np.concatenate([Mo[used], Mo[used]]).T
+        yd = np.asarray(history(st, 2 * m, compiled)(ya, np.repeat(pa, 2 * m, 1), ma)[3]).T
+        where = np.searchsorted(used, seg)
+        d0, d1 = yd[:m][where], yd[m:][where]
+        h = (T[seg + 1] - T[seg])[:, None]
+        x = np.where(h > 0, (ts[:, None] - T[seg][:, None]) / np.where(h > 0, h, 1), 0.0)
+        h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
+        h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
+        out_y = h00 * Y[seg] + h10 * h * d0 + h01 * Y[seg + 1] + h11 * h * d1
     for sl in (slice(6, 10), slice(19, 23)):
         out_y[:, sl] /= np.linalg.norm(out_y[:, sl], axis=1, keepdims=True)
-    mp = outputs.map(n, "serial")
-    ms = Mo[seg].T
-    res = mp(out_y.T, np.repeat(run.params[:, None], n, axis=1), ms)
+    res = history(st, n, compiled)(out_y.T, np.repeat(pa, n, 1), Mo[seg].T)
     return {
         "time": ts,
         "states": out_y,
-        "centers": np.asarray(res[4]).T.reshape(n, st.probes, 3),
-        "force": np.asarray(res[2]).T,
-        "moment": np.asarray(res[3]).T,
+        "centers": np.asarray(res[0]).T.reshape(n, st.probes, 3),
+        "force": np.asarray(res[1]).T,
+        "moment": np.asarray(res[2]).T,
     }
