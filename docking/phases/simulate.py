@@ -73,8 +73,7 @@ class SimulationResult:
         if self.latch is not None:
             d = self.latch.to_dict()
             out["latch"] = {k: d[k] for k in LATCH_KEYS}
-        if self.contact is None:  # an escape: no capture, no loads after it
-            return out
+        # (an escape has contact None: report.extend reads only what there is)
         return report.extend(out, self)
 
 
@@ -233,6 +232,8 @@ def capture_arguments(sc: Scenario) -> dict[str, Any]:
     ``damping`` | ``restitution``, ``friction``, ``friction_velocity``,
     ``duration``, [[contact.probe]], [[contact.guide]], [contact.capture]) and
     ``rendezvous.position``."""
+    if hasattr(sc, "capture_arguments"):  # the io layer's reading of the keys
+        return sc.capture_arguments()
     ct = sc.contact
 
     def table(x):
