@@ -515,20 +515,28 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
 
 
 def history_function(st: Structure) -> ca.Function:
-    """(y, p, mode) -> the probe centres, the contact force and moment on M
-    (main axes) and dy/dt: what the time histories need at a sample."""
+    """(y, h, p, mode) -> a DOP853 step of length h from y (no error control:
+    h lies inside an accepted step), then the probe centres and the contact
+    force and moment on M (main axes) there: the time histories at a sample."""
     y = ca.SX.sym("y", st.n_state)
+    h = ca.SX.sym("h")
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
-    terms, _, F_M, T_M, _ = wrench(st, y, p, mode)
+    ys = ca.SX.sym("ys", st.n_state)
+    f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], {"cse": True})
+    y1, _ = _dop853(st, 0, y, h, p, mode, lambda z: f(z, p, mode))
+    yo = ca.SX.sym("yo", st.n_state)
+    terms, _, F_M, T_M, _ = wrench(st, yo, p, mode)
     CM = terms[0]["CM"]
     centers = ca.vertcat(*[terms[j * len(st.shapes)]["center"] for j in range(st.probes)])
+    loads = ca.Function("loads", [yo, p, mode], [centers, CM.T @ F_M, CM.T @ T_M])
+    c, F, T = loads(y1, p, mode)
     return ca.Function(
         f"compliant_history_{st.tag}",
-        [y, p, mode],
-        [centers, CM.T @ F_M, CM.T @ T_M, rhs(st, y, p, mode)],
-        ["y", "p", "mode"],
-        ["centers", "force", "moment", "ydot"],
+        [y, h, p, mode],
+        [y1, c, F, T],
+        ["y", "h", "p", "mode"],
+        ["y1", "centers", "force", "moment"],
         {"cse": True},
     )
 

@@ -304,37 +304,22 @@ _PREDICATES = {
 
 
 def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
-    """The run at ``n`` equally spaced times on [0, t_end]: cubic Hermite
-    interpolation of the state between accepted points (dy/dt under the mode
-    of each step at both ends), then the loads there."""
+    """The run at ``n`` equally spaced times on [0, t_end]: from the accepted
+    point before each, one DOP853 step to it under that step's mode (exact to
+    the integration's tolerance; the step is no longer than an accepted one),
+    then the loads there."""
     st = run.structure
     T, Y, Mo = run.times, run.states, run.modes
     ts = np.linspace(0.0, run.t_end, n)
-    seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, max(len(T) - 2, 0))
-    pa = run.params[:, None]
-    if len(T) == 1:
-        out_y = np.repeat(Y[:1], n, axis=0)
-        seg[:] = 0
-    else:
-        used = np.unique(seg)
-        m = len(used)
-        ya = np.concatenate([Y[used], Y[used + 1]]).T
-        ma = np.concatenate([Mo[used], Mo[used]]).T
-        yd = np.asarray(history(st, 2 * m, compiled)(ya, np.repeat(pa, 2 * m, 1), ma)[3]).T
-        where = np.searchsorted(used, seg)
-        d0, d1 = yd[:m][where], yd[m:][where]
-        h = (T[seg + 1] - T[seg])[:, None]
-        x = np.where(h > 0, (ts[:, None] - T[seg][:, None]) / np.where(h > 0, h, 1), 0.0)
-        h00, h10 = 2 * x**3 - 3 * x**2 + 1, x**3 - 2 * x**2 + x
-        h01, h11 = -2 * x**3 + 3 * x**2, x**3 - x**2
-        out_y = h00 * Y[seg] + h10 * h * d0 + h01 * Y[seg + 1] + h11 * h * d1
-    for sl in (slice(6, 10), slice(19, 23)):
-        out_y[:, sl] /= np.linalg.norm(out_y[:, sl], axis=1, keepdims=True)
-    res = history(st, n, compiled)(out_y.T, np.repeat(pa, n, 1), Mo[seg].T)
+    ts[-1] = run.t_end
+    seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 1)
+    h = ts - T[seg]
+    res = history(st, n, compiled)(Y[seg].T, h[None, :], np.repeat(run.params[:, None], n, 1),
+                                   Mo[seg].T)  # fmt: skip
     return {
         "time": ts,
-        "states": out_y,
-        "centers": np.asarray(res[0]).T.reshape(n, st.probes, 3),
-        "force": np.asarray(res[1]).T,
-        "moment": np.asarray(res[2]).T,
+        "states": np.asarray(res[0]).T,
+        "centers": np.asarray(res[1]).T.reshape(n, st.probes, 3),
+        "force": np.asarray(res[2]).T,
+        "moment": np.asarray(res[3]).T,
     }
