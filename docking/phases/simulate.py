@@ -73,6 +73,7 @@ class SimulationResult:
         if self.latch is not None:
             d = self.latch.to_dict()
             out["latch"] = {k: d[k] for k in LATCH_KEYS}
+        # (an escape has contact None: report.extend reads only what there is)
         return report.extend(out, self)
 
 
@@ -231,6 +232,8 @@ def capture_arguments(sc: Scenario) -> dict[str, Any]:
     ``damping`` | ``restitution``, ``friction``, ``friction_velocity``,
     ``duration``, [[contact.probe]], [[contact.guide]], [contact.capture]) and
     ``rendezvous.position``."""
+    if hasattr(sc, "capture_arguments"):  # the io layer's reading of the keys
+        return sc.capture_arguments()
     ct = sc.contact
 
     def table(x):
@@ -269,7 +272,7 @@ def _simulate_compliant(sc: Scenario) -> SimulationResult:
         return SimulationResult(sc, None, None, None, cap)
     inner = after_capture(sc, cap, kw)
     res = simulate(inner)
-    return SimulationResult(sc, res.contact, res.maneuver, res.latch, cap)
+    return SimulationResult(inner, res.contact, res.maneuver, res.latch, cap)
 
 
 def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scenario:
@@ -314,6 +317,7 @@ def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scena
         latch=sc.latch,
         name=sc.name,
         port=sc.port,
+        limits=sc.limits,
     )
 
 
