@@ -472,3 +472,18 @@ def test_an_escape_reports_no_capture(tmp_path, capsys):
     assert out["capture"]["bumps"] == 0 and "maneuver" not in out and "contact" not in out
     assert main(["run", str(path)]) == 0
     assert "no: escaped (not captured by t = 2 s)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sensitivity", "probe-drogue"],
+        ["optimize", "probe-drogue", "--objective", "peak-force"],
+        ["sweep", "probe-drogue", "--method", "lincov"],
+    ],
+)
+def test_the_derivative_studies_refuse_a_compliant_contact(argv, capsys):
+    from docking.io.cli import main
+
+    assert main(argv) == 2
+    assert "contact.model: " in capsys.readouterr().err

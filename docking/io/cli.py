@@ -109,6 +109,16 @@ def _load(spec: str):
     return Scenario.from_dict(d, name=path.stem)
 
 
+def _not_compliant(spec: str, what: str) -> None:
+    """Refuse a compliant contact where the study needs the differentiable engine."""
+    if _load(spec).contact.model == "compliant":
+        raise InputError(
+            "contact.model",
+            f"{what} of a compliant contact are not implemented (the engine's derivatives "
+            "cover the impulsive contact models); use docking sweep (Monte Carlo) instead",
+        )
+
+
 @app.command()
 @click.argument("scenario")
 @click.option(
@@ -328,6 +338,8 @@ def sweep(
         if plot is None:
             raise InputError("--map", "draws the capture map: give --plot DIR too")
         check_map(map_keys)
+    if method != "mc":
+        _not_compliant(scenario, "linear covariances")
     if method == "lincov":
         _lincov_report(scenario, sw.OUTPUTS, None)
         return
@@ -432,6 +444,7 @@ def optimize(
         _paths.check_output_dir(plot, "--plot")
     if not (scenario in _builtin_names() or Path(scenario).exists()):
         _load(scenario)  # the one-line message for a missing file
+    _not_compliant(scenario, "optimised profiles")
     res = optimize(
         scenario,
         objective,
@@ -480,6 +493,7 @@ def _mc_sensitivity_report(res) -> None:
 def _lincov_report(scenario: str, outputs, columns) -> None:
     from docking.studies import covariance as lc
 
+    _not_compliant(scenario, "linear covariances")
     names = [n for n in outputs if columns is None or n in columns]
     result, rows = lc.sweep_lincov(scenario, _present(scenario, names))
     sys.stdout.write("\n" + lc.lincov_table(rows, columns) + "\n")
@@ -561,6 +575,7 @@ def sensitivity(
         _paths.check_output_file(json_out, "--json")
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
+    _not_compliant(scenario, "sensitivities")
     nominal, disp = lc.split(_source(scenario))
     try:
         sn.sensitivity_rtol(nominal, rtol)
