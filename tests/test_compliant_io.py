@@ -487,3 +487,29 @@ def test_the_derivative_studies_refuse_a_compliant_contact(argv, capsys):
 
     assert main(argv) == 2
     assert "contact.model: " in capsys.readouterr().err
+
+
+def test_the_start_check_gap_agrees_with_the_derived_geometry():
+    """The io layer's closed-form gap (the start check) against the derived
+    one the integration uses (generated compliant_gap_cone / _plane), seeded
+    random 3-D cases."""
+    from docking.engine.loader import load
+
+    cone_fn = load("compliant_gap_cone").function
+    plane_fn = load("compliant_gap_plane").function
+    rng = np.random.default_rng(22)
+    checked = 0
+    for _ in range(200):
+        apex, axis = rng.normal(size=3), rng.normal(size=3)
+        alpha, length, r = rng.uniform(5.0, 80.0), rng.uniform(0.2, 2.0), rng.uniform(0.01, 0.2)
+        centre = apex + rng.normal(size=3) * 0.7
+        g = GuideSpec("cone", apex, axis, alpha, length).gap(centre, r)
+        if g is None:
+            continue
+        out = cone_fn(centre, np.zeros(3), r, apex, axis, math.radians(alpha), length, 1e-12)
+        assert g == pytest.approx(float(out[0]), abs=1e-12)
+        checked += 1
+        p = GuideSpec("plane", apex, axis).gap(centre, r)
+        out = plane_fn(centre, np.zeros(3), r, apex, axis)
+        assert p == pytest.approx(float(out[0]), abs=1e-12)
+    assert checked > 20

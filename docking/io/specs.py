@@ -158,9 +158,9 @@ class GuideSpec:
         """g of a sphere (centre in main axes [m], radius [m]) against this guide:
         the signed distance of the centre to the surface on its free side, minus
         the radius; None where a cone has no contact (axial projection of the
-        centre outside 0..L cos alpha).  ``CONTRACT``: the core's own geometry
-        (derive/compliant.py) is the one integrated; this is for the input
-        checks only."""
+        centre outside 0..L cos alpha).  The integrated geometry is the derived
+        one (derive/compliant.py); this closed form serves the start check
+        (a probe may not start inside a guide)."""
         d = np.asarray(center, dtype=float) - np.asarray(self.point, dtype=float)
         n = self.unit_axis
         if self.shape == "plane":
