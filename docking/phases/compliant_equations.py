@@ -514,46 +514,88 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
     return step_function(st), outputs_function(st)
 
 
-def history_function(st: Structure) -> ca.Function:
-    """(y, h, p, mode) -> a DOP853 step of length h from y (no error control:
-    h lies inside an accepted step), then the probe centres and the contact
-    force and moment on M (main axes) there: the time histories at a sample."""
+def dense_function(st: Structure) -> ca.Function:
+    """(y, h, p, mode) -> the DOP853 dense output of the step of length h from
+    y: F (7 x n_state, row-major), y(t0 + x h) = y + the nested polynomial of
+    :func:`docking.phases.compliant_integration.sample` (Hairer's 7th-order
+    interpolant; three more stages and f at the step's end)."""
     y = ca.SX.sym("y", st.n_state)
     h = ca.SX.sym("h")
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
     ys = ca.SX.sym("ys", st.n_state)
     f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], {"cse": True})
-    y1, _ = _dop853(st, 0, y, h, p, mode, lambda z: f(z, p, mode))
-    yo = ca.SX.sym("yo", st.n_state)
-    terms, _, F_M, T_M, _ = wrench(st, yo, p, mode)
-    CM = terms[0]["CM"]
-    centers = ca.vertcat(*[terms[j * len(st.shapes)]["center"] for j in range(st.probes)])
-    loads = ca.Function("loads", [yo, p, mode], [centers, CM.T @ F_M, CM.T @ T_M])
-    c, F, T = loads(y1, p, mode)
+    ks = [f(y, p, mode)]
+    for row in tab.A:
+        if not row:
+            continue
+        yi = y
+        for a_, kj in zip(row, ks, strict=False):
+            if a_:
+                yi = yi + h * a_ * kj
+        ks.append(f(yi, p, mode))
+    y1 = y
+    for b_, kj in zip(tab.B, ks, strict=True):
+        if b_:
+            y1 = y1 + h * b_ * kj
+    ks.append(f(y1, p, mode))
+    for row in tab.A_EXTRA:
+        yi = y
+        for a_, kj in zip(row, ks, strict=False):
+            if a_:
+                yi = yi + h * a_ * kj
+        ks.append(f(yi, p, mode))
+    dy = y1 - y
+    F = [dy, h * ks[0] - dy, 2 * dy - h * (ks[12] + ks[0])]
+    for drow in tab.D:
+        acc = ca.SX.zeros(st.n_state)
+        for d_, kj in zip(drow, ks, strict=True):
+            if d_:
+                acc = acc + d_ * kj
+        F.append(h * acc)
     return ca.Function(
-        f"compliant_history_{st.tag}",
+        f"compliant_dense_{st.tag}",
         [y, h, p, mode],
-        [y1, c, F, T],
+        [ca.vertcat(*F)],
         ["y", "h", "p", "mode"],
-        ["y1", "centers", "force", "moment"],
+        ["F"],
         {"cse": True},
     )
 
 
-@functools.lru_cache(maxsize=64)
-def history(st: Structure, n: int, compiled: bool = True) -> ca.Function:
-    """:func:`history_function` over n columns (compiled with the step function)."""
+def loads_function(st: Structure) -> ca.Function:
+    """(y, p, mode) -> the probe centres and the contact force and moment on M
+    (main axes): the time histories at a sample."""
+    y = ca.SX.sym("y", st.n_state)
+    p = ca.SX.sym("p", st.n_param)
+    mode = ca.SX.sym("mode", 2 * st.pairs)
+    terms, _, F_M, T_M, _ = wrench(st, y, p, mode)
+    CM = terms[0]["CM"]
+    centers = ca.vertcat(*[terms[j * len(st.shapes)]["center"] for j in range(st.probes)])
+    return ca.Function(
+        f"compliant_loads_{st.tag}",
+        [y, p, mode],
+        [centers, CM.T @ F_M, CM.T @ T_M],
+        ["y", "p", "mode"],
+        ["centers", "force", "moment"],
+        {"cse": True},
+    )
+
+
+@functools.lru_cache(maxsize=128)
+def mapped(kind: str, st: Structure, n: int, compiled: bool = True) -> ca.Function:
+    """``dense`` or ``loads`` over n columns (compiled like the step function)."""
+    make = {"dense": dense_function, "loads": loads_function}[kind]
     fn = None
     if compiled:
         fn, ok = _compiled.compile_keyed(
-            f"compliant_history_{st.tag}",
+            f"compliant_{kind}_{st.tag}",
             [_key(), repr(st)],
-            lambda: history_function(st),
+            lambda: make(st),
             flags=_compiled.ENGINE_FLAGS,
         )
         fn = fn if ok else None
-    return (fn or history_function(st)).map(n, "serial")
+    return (fn or make(st)).map(n, "serial")
 
 
 @functools.cache

@@ -15,6 +15,7 @@ cutting the step.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +27,7 @@ from docking.phases.compliant_equations import (
     PAIR_EVENTS,
     Structure,
     functions,
-    history,
+    mapped,
 )
 
 
@@ -105,7 +106,7 @@ class Fast:
         port order (None: keep the array given at construction)."""
         for dst, a in zip(self.ins, args, strict=True):
             if a is not None:
-                dst[...] = a
+                dst[...] = np.reshape(a, dst.shape)
         self.run()
         return self.outs
 
@@ -303,23 +304,45 @@ _PREDICATES = {
 }
 
 
+@functools.lru_cache(maxsize=128)
+def _fast(kind: str, st: Structure, n: int, compiled: bool) -> Fast:
+    """A mapped function through its buffers: column j of a port is row j of a
+    C-ordered (n, size) array (CasADi's column-major (size, n))."""
+    return Fast(mapped(kind, st, n, compiled))
+
+
 def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
-    """The run at ``n`` equally spaced times on [0, t_end]: from the accepted
-    point before each, one DOP853 step to it under that step's mode (exact to
-    the integration's tolerance; the step is no longer than an accepted one),
-    then the loads there."""
+    """The run at ``n`` equally spaced times on [0, t_end]: the DOP853 dense
+    output of each accepted step (its 7th-order interpolant, under the step's
+    mode), then the loads there."""
     st = run.structure
     T, Y, Mo = run.times, run.states, run.modes
     ts = np.linspace(0.0, run.t_end, n)
     ts[-1] = run.t_end
-    seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 1)
-    h = ts - T[seg]
-    res = history(st, n, compiled)(Y[seg].T, h[None, :], np.repeat(run.params[:, None], n, 1),
-                                   Mo[seg].T)  # fmt: skip
+    pa = run.params[:, None]
+    if len(T) == 1:
+        ys = np.repeat(Y[:1], n, axis=0)
+        seg = np.zeros(n, dtype=int)
+    else:
+        seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 2)
+        used = np.unique(seg)
+        m = len(used)
+        hs = T[used + 1] - T[used]
+        dense = _fast("dense", st, m, compiled)
+        F = dense(Y[used], hs, np.repeat(pa.T, m, 0), Mo[used])[0].reshape(m, 7, st.n_state)
+        where = np.searchsorted(used, seg)
+        x = ((ts - T[seg]) / hs[where])[:, None]
+        Fs = F[where]
+        ys = np.zeros((n, st.n_state))
+        for i in range(6, -1, -1):  # Hairer's nested form (scipy's Dop853DenseOutput)
+            ys += Fs[:, i]
+            ys *= x if (6 - i) % 2 == 0 else 1 - x
+        ys += Y[seg]
+    res = _fast("loads", st, n, compiled)(ys, np.repeat(pa.T, n, 0), Mo[seg])
     return {
         "time": ts,
-        "states": np.asarray(res[0]).T,
-        "centers": np.asarray(res[1]).T.reshape(n, st.probes, 3),
-        "force": np.asarray(res[2]).T,
-        "moment": np.asarray(res[3]).T,
+        "states": ys,
+        "centers": res[0].reshape(n, st.probes, 3).copy(),
+        "force": res[1].reshape(n, 3).copy(),
+        "moment": res[2].reshape(n, 3).copy(),
     }
