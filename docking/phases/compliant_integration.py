@@ -57,19 +57,24 @@ class EventIndex:
 
 def _illinois(value, f0: float, f1: float, h: float, pred) -> tuple[float, float]:
     """Bracket [a, b] (b - a <= EVENT_TOL) of the first change of ``pred(value(x))``
-    on (0, h], given the values at 0 and h; ``pred(f1) != pred(f0)``."""
+    on (0, h], given the values at 0 and h; ``pred(f1) != pred(f0)``.
+
+    Illinois steps (regula falsi, the retained end's value halved); once an
+    estimate moves less than EVENT_TOL, the next trial is EVENT_TOL inside the
+    end that moved, which closes the bracket when the root lies between."""
     a, fa, b, fb = 0.0, f0, h, f1
     side = 0
     p0 = pred(f0)
-    for it in range(200):
+    last = None
+    for _ in range(200):
         if b - a <= EVENT_TOL:
             break
-        if it % 4 == 3 or fb == fa:
+        x = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not a < x < b:
             x = 0.5 * (a + b)
-        else:
-            x = (a * fb - b * fa) / (fb - fa)
-            if not a < x < b:
-                x = 0.5 * (a + b)
+        if last is not None and abs(x - last) < EVENT_TOL:
+            x = b - 0.5 * EVENT_TOL if side == -1 else a + 0.5 * EVENT_TOL
+        last = x
         fx = value(x)
         if pred(fx) == p0:
             a, fa = x, fx
@@ -106,7 +111,7 @@ class Fast:
         port order (None: keep the array given at construction)."""
         for dst, a in zip(self.ins, args, strict=True):
             if a is not None:
-                dst[...] = np.reshape(a, dst.shape)
+                dst[:] = a  # a scalar, or as many entries (mapped: C-ordered, raveled)
         self.run()
         return self.outs
 
@@ -329,7 +334,8 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
         m = len(used)
         hs = T[used + 1] - T[used]
         dense = _fast("dense", st, m, compiled)
-        F = dense(Y[used], hs, np.repeat(pa.T, m, 0), Mo[used])[0].reshape(m, 7, st.n_state)
+        args = (Y[used], hs, np.repeat(pa.T, m, 0), Mo[used])
+        F = dense(*(x.ravel() for x in args))[0].reshape(m, 7, st.n_state)
         where = np.searchsorted(used, seg)
         x = ((ts - T[seg]) / hs[where])[:, None]
         Fs = F[where]
@@ -338,7 +344,8 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
             ys += Fs[:, i]
             ys *= x if (6 - i) % 2 == 0 else 1 - x
         ys += Y[seg]
-    res = _fast("loads", st, n, compiled)(ys, np.repeat(pa.T, n, 0), Mo[seg])
+    args = (ys, np.repeat(pa.T, n, 0), Mo[seg])
+    res = _fast("loads", st, n, compiled)(*(x.ravel() for x in args))
     return {
         "time": ts,
         "states": ys,
