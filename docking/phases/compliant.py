@@ -186,11 +186,12 @@ def initial_state(main: Vehicle, rendezvous: Vehicle, position: np.ndarray, pair
     return y
 
 
-def effective_mass(main: Vehicle, rendezvous: Vehicle, y, normal, point) -> float:
+def effective_mass(main: Vehicle, rendezvous: Vehicle, y, normal, point, CM=None, Cm=None) -> float:
     """1/(n^T K n) at a contact point (main axes), K the two bodies' collision
-    matrix (Stronge; as in the impulsive impact) at the current attitudes."""
-    CM = quaternion_matrix_np(y[6:10])
-    Cm = quaternion_matrix_np(y[19:23])
+    matrix (Stronge; as in the impulsive impact) at the current attitudes
+    (``CM``, ``Cm``: the DCMs of y's quaternions, if known)."""
+    CM = quaternion_matrix_np(y[6:10]) if CM is None else CM
+    Cm = quaternion_matrix_np(y[19:23]) if Cm is None else Cm
     x = CM @ point + y[0:3]
     n = CM @ normal
     rM, rm = x - y[0:3], x - y[13:16]
@@ -270,14 +271,16 @@ def capture(
     )  # fmt: skip
     hist = ci.sample(run, int(samples), compiled)
     y = run.states[-1]
+    geo = ce.geometry_function(st)(y, run.params)
+    CM, Cm = (np.asarray(g, dtype=float).reshape(3, 3) for g in geo[2:4])
     final = {
         "main_position": y[0:3].copy(),
         "main_velocity": y[3:6].copy(),
-        "main_attitude": quaternion_matrix_np(y[6:10]),
+        "main_attitude": CM,
         "main_angular_velocity": y[10:13].copy(),
         "rendezvous_position": y[13:16].copy(),
         "rendezvous_velocity": y[16:19].copy(),
-        "rendezvous_attitude": quaternion_matrix_np(y[19:23]),
+        "rendezvous_attitude": Cm,
         "rendezvous_angular_velocity": y[23:26].copy(),
     }
     episodes = tuple(
@@ -313,7 +316,8 @@ def _restitution_damping(st, main, rendezvous, params, z):
         res = geometry(y, params)
         normal = np.asarray(res[0])[:, k]
         point = np.asarray(res[1])[:, k]
-        m_eff = effective_mass(main, rendezvous, y, normal, point)
+        CM, Cm = np.asarray(res[2], dtype=float), np.asarray(res[3], dtype=float)
+        m_eff = effective_mass(main, rendezvous, y, normal, point, CM, Cm)
         return 2.0 * zeta * math.sqrt(z["k"] * m_eff)
 
     return at_onset

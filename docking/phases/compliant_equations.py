@@ -56,7 +56,10 @@ N_BODY = 26
 RTOL = 1e-11
 ATOL = 1e-12
 #: Events are located to this bracket [s].
-EVENT_TOL = 1e-12
+EVENT_TOL = 1e-10
+#: Maxima of the forces are located to this bracket [s]: a force is flat at its
+#: maximum, so the error in its value is of order (omega PEAK_TOL)^2.
+PEAK_TOL = 1e-7
 #: Floor of the cone's radial distance (the normal on the axis) [m].
 RHO_FLOOR = 1e-150
 #: Steps per run before giving up (a guard; runs take hundreds).

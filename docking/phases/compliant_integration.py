@@ -25,6 +25,7 @@ from docking.phases.compliant_equations import (
     MAX_STEPS,
     N_BODY,
     PAIR_EVENTS,
+    PEAK_TOL,
     Structure,
     functions,
     mapped,
@@ -55,25 +56,27 @@ class EventIndex:
         return contact, np.column_stack([push, slip]).astype(float).ravel()
 
 
-def _illinois(value, f0: float, f1: float, h: float, pred) -> tuple[float, float]:
-    """Bracket [a, b] (b - a <= EVENT_TOL) of the first change of ``pred(value(x))``
+def _illinois(
+    value, f0: float, f1: float, h: float, pred, tol: float = EVENT_TOL
+) -> tuple[float, float]:
+    """Bracket [a, b] (b - a <= tol) of the first change of ``pred(value(x))``
     on (0, h], given the values at 0 and h; ``pred(f1) != pred(f0)``.
 
     Illinois steps (regula falsi, the retained end's value halved); once an
-    estimate moves less than EVENT_TOL, the next trial is EVENT_TOL inside the
-    end that moved, which closes the bracket when the root lies between."""
+    estimate moves less than tol, the next trial is tol/2 inside the end that
+    moved, which closes the bracket when the root lies between."""
     a, fa, b, fb = 0.0, f0, h, f1
     side = 0
     p0 = pred(f0)
     last = None
     for _ in range(200):
-        if b - a <= EVENT_TOL:
+        if b - a <= tol:
             break
         x = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
         if not a < x < b:
             x = 0.5 * (a + b)
-        if last is not None and abs(x - last) < EVENT_TOL:
-            x = b - 0.5 * EVENT_TOL if side == -1 else a + 0.5 * EVENT_TOL
+        if last is not None and abs(x - last) < tol:
+            x = b - 0.5 * tol if side == -1 else a + 0.5 * tol
         last = x
         fx = value(x)
         if pred(fx) == p0:
@@ -251,7 +254,7 @@ def integrate(
                 for k in np.flatnonzero(res[9] > 0.5):
                     j = E.rate.start + k if k < P else E.total_rate
                     value = _trial(step, t, y, mode, ev, 2, j)
-                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down)[1]
+                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down, PEAK_TOL)[1]
                     r = step(t, y, x, None, mode, ev)
                     track(r[3], mode)
                     peak = max(peak, float(r[4][0]))
