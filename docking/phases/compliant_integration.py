@@ -15,6 +15,7 @@ cutting the step.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,9 +25,10 @@ from docking.phases.compliant_equations import (
     MAX_STEPS,
     N_BODY,
     PAIR_EVENTS,
+    PEAK_TOL,
     Structure,
     functions,
-    history,
+    mapped,
 )
 
 
@@ -54,21 +56,28 @@ class EventIndex:
         return contact, np.column_stack([push, slip]).astype(float).ravel()
 
 
-def _illinois(value, f0: float, f1: float, h: float, pred) -> tuple[float, float]:
-    """Bracket [a, b] (b - a <= EVENT_TOL) of the first change of ``pred(value(x))``
-    on (0, h], given the values at 0 and h; ``pred(f1) != pred(f0)``."""
+def _illinois(
+    value, f0: float, f1: float, h: float, pred, tol: float = EVENT_TOL
+) -> tuple[float, float]:
+    """Bracket [a, b] (b - a <= tol) of the first change of ``pred(value(x))``
+    on (0, h], given the values at 0 and h; ``pred(f1) != pred(f0)``.
+
+    Illinois steps (regula falsi, the retained end's value halved); once an
+    estimate moves less than tol, the next trial is tol/2 inside the end that
+    moved, which closes the bracket when the root lies between."""
     a, fa, b, fb = 0.0, f0, h, f1
     side = 0
     p0 = pred(f0)
-    for it in range(200):
-        if b - a <= EVENT_TOL:
+    last = None
+    for _ in range(200):
+        if b - a <= tol:
             break
-        if it % 4 == 3 or fb == fa:
+        x = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+        if not a < x < b:
             x = 0.5 * (a + b)
-        else:
-            x = (a * fb - b * fa) / (fb - fa)
-            if not a < x < b:
-                x = 0.5 * (a + b)
+        if last is not None and abs(x - last) < tol:
+            x = b - 0.5 * tol if side == -1 else a + 0.5 * tol
+        last = x
         fx = value(x)
         if pred(fx) == p0:
             a, fa = x, fx
@@ -105,7 +114,7 @@ class Fast:
         port order (None: keep the array given at construction)."""
         for dst, a in zip(self.ins, args, strict=True):
             if a is not None:
-                dst[...] = a
+                dst[:] = a  # a scalar, or as many entries (mapped: C-ordered, raveled)
         self.run()
         return self.outs
 
@@ -245,7 +254,7 @@ def integrate(
                 for k in np.flatnonzero(res[9] > 0.5):
                     j = E.rate.start + k if k < P else E.total_rate
                     value = _trial(step, t, y, mode, ev, 2, j)
-                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down)[1]
+                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down, PEAK_TOL)[1]
                     r = step(t, y, x, None, mode, ev)
                     track(r[3], mode)
                     peak = max(peak, float(r[4][0]))
@@ -303,23 +312,47 @@ _PREDICATES = {
 }
 
 
+@functools.lru_cache(maxsize=128)
+def _fast(kind: str, st: Structure, n: int, compiled: bool) -> Fast:
+    """A mapped function through its buffers: column j of a port is row j of a
+    C-ordered (n, size) array (CasADi's column-major (size, n))."""
+    return Fast(mapped(kind, st, n, compiled))
+
+
 def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
-    """The run at ``n`` equally spaced times on [0, t_end]: from the accepted
-    point before each, one DOP853 step to it under that step's mode (exact to
-    the integration's tolerance; the step is no longer than an accepted one),
-    then the loads there."""
+    """The run at ``n`` equally spaced times on [0, t_end]: the DOP853 dense
+    output of each accepted step (its 7th-order interpolant, under the step's
+    mode), then the loads there."""
     st = run.structure
     T, Y, Mo = run.times, run.states, run.modes
     ts = np.linspace(0.0, run.t_end, n)
     ts[-1] = run.t_end
-    seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 1)
-    h = ts - T[seg]
-    res = history(st, n, compiled)(Y[seg].T, h[None, :], np.repeat(run.params[:, None], n, 1),
-                                   Mo[seg].T)  # fmt: skip
+    pa = run.params[:, None]
+    if len(T) == 1:
+        ys = np.repeat(Y[:1], n, axis=0)
+        seg = np.zeros(n, dtype=int)
+    else:
+        seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 2)
+        used = np.unique(seg)
+        m = len(used)
+        hs = T[used + 1] - T[used]
+        dense = _fast("dense", st, m, compiled)
+        args = (Y[used], hs, np.repeat(pa.T, m, 0), Mo[used])
+        F = dense(*(x.ravel() for x in args))[0].reshape(m, 7, st.n_state)
+        where = np.searchsorted(used, seg)
+        x = ((ts - T[seg]) / hs[where])[:, None]
+        Fs = F[where]
+        ys = np.zeros((n, st.n_state))
+        for i in range(6, -1, -1):  # Hairer's nested form (scipy's Dop853DenseOutput)
+            ys += Fs[:, i]
+            ys *= x if (6 - i) % 2 == 0 else 1 - x
+        ys += Y[seg]
+    args = (ys, np.repeat(pa.T, n, 0), Mo[seg])
+    res = _fast("loads", st, n, compiled)(*(x.ravel() for x in args))
     return {
         "time": ts,
-        "states": np.asarray(res[0]).T,
-        "centers": np.asarray(res[1]).T.reshape(n, st.probes, 3),
-        "force": np.asarray(res[2]).T,
-        "moment": np.asarray(res[3]).T,
+        "states": ys,
+        "centers": res[0].reshape(n, st.probes, 3).copy(),
+        "force": res[1].reshape(n, 3).copy(),
+        "moment": res[2].reshape(n, 3).copy(),
     }
