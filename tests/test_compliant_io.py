@@ -470,8 +470,12 @@ def test_an_escape_reports_no_capture(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     assert out["capture"]["captured"] is False and out["capture"]["t_capture"] is None
     assert out["capture"]["bumps"] == 0 and "maneuver" not in out and "contact" not in out
-    assert main(["run", str(path)]) == 0
-    assert "no: escaped (not captured by t = 2 s)" in capsys.readouterr().out
+    assert main(["run", str(path), "--plot", str(tmp_path), "--csv", str(tmp_path)]) == 0
+    std = capsys.readouterr()
+    assert "no: escaped (not captured by t = 2 s)" in std.out
+    assert "no time series written" in std.err
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert names == {"short-capture-path.png", "short-contact-force.png", "short-capture-rate.png"}
 
 
 @pytest.mark.parametrize(

@@ -181,7 +181,9 @@ def run(
             paths += write_plots(res, plot, fmt)
         for path in paths:
             print(f"wrote {path}", file=sys.stderr)
-    if csv_dir is not None:
+    if csv_dir is not None and res.maneuver is None:  # a compliant contact that escaped
+        print("no maneuver: the compliant contact escaped; no time series written", file=sys.stderr)
+    elif csv_dir is not None:
         print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)
     report.check_limits(res)
 
