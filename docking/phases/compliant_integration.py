@@ -128,6 +128,24 @@ def _trial(step, t, y, mode, ev, out: int, j: int):
     return value
 
 
+def _dense_at(F: np.ndarray, y0: np.ndarray, x: float) -> np.ndarray:
+    """The DOP853 interpolant at the step fraction x (Hairer's nested form)."""
+    y = np.zeros_like(y0)
+    for i in range(6, -1, -1):
+        y += F[i]
+        y *= x if (6 - i) % 2 == 0 else 1 - x
+    return y + y0
+
+
+def _on_dense(outputs, F, y0, h, mode, out: int, j: int):
+    """x -> entry j of output ``out`` of the outputs at the interpolant at t0 + x."""
+
+    def value(x: float) -> float:
+        return float(outputs(_dense_at(F, y0, x / h), None, mode)[out][j])
+
+    return value
+
+
 def _rising_down(v: float) -> bool:
     """The predicate of a rate's maximum: still rising."""
     return v > 0
@@ -171,6 +189,7 @@ def integrate(
     p = np.array(params, dtype=float)
     step = Fast(step_fn, (3, p))
     outputs = Fast(outputs_fn, (1, p))
+    dense = Fast(mapped("dense", st, 1, compiled), (2, p))
     P = st.pairs
     ne = len(PAIR_EVENTS)
     c_slot = 20 + 4 * st.probes + 8 * len(st.shapes) + 1  # p index of c[0]
@@ -237,15 +256,31 @@ def integrate(
         steps += 1
         h_used = h
         cut = res[8][0] > 0
+        if cut or (res[10][0] > 0 and mode[0::2].any()):
+            # the step's dense output: trials on its interpolant cost an
+            # evaluation of the event functions, not a step
+            F = dense(y, h, None, mode)[0].reshape(7, -1).copy()
+            y_start = y
         if cut:
+            changed = np.flatnonzero(res[7] > 0.5)
+            ev_end = res[2].copy()  # (the step's outputs are overwritten by the trials)
             best = h
-            for c in np.flatnonzero(res[7] > 0.5):
+            for c in changed:
                 j, kind = index_of[c], kind_of[c]
-                value = _trial(step, t, y, mode, ev, 2, j)
-                _, b = _illinois(value, ev[j], float(res[2][j]), h, _PREDICATES[kind])
+                value = _on_dense(outputs, F, y_start, h, mode, 0, j)
+                _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
                 best = min(best, b)
+            trial = step(t, y, best, None, mode, ev)
+            if trial[8][0] == 0:  # the interpolant's root is not the step's: exact trials
+                best = h
+                for c in changed:
+                    j, kind = index_of[c], kind_of[c]
+                    value = _trial(step, t, y, mode, ev, 2, j)
+                    _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
+                    best = min(best, b)
+                trial = step(t, y, best, None, mode, ev)
             h_used = best
-            res = step(t, y, h_used, None, mode, ev)
+            res = trial
         y1, ev1 = res[0].copy(), res[2].copy()
         if mode[0::2].any():
             track(res[3], mode)
@@ -253,11 +288,11 @@ def integrate(
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
                 for k in np.flatnonzero(res[9] > 0.5):
                     j = E.rate.start + k if k < P else E.total_rate
-                    value = _trial(step, t, y, mode, ev, 2, j)
+                    value = _on_dense(outputs, F, y_start, h, mode, 0, j)
                     x = _illinois(value, ev[j], ev1[j], h_used, _rising_down, PEAK_TOL)[1]
-                    r = step(t, y, x, None, mode, ev)
-                    track(r[3], mode)
-                    peak = max(peak, float(r[4][0]))
+                    r = outputs(_dense_at(F, y_start, x / h), None, mode)
+                    track(r[1], mode)
+                    peak = max(peak, float(np.linalg.norm(r[2])))
         modes.append(mode)
         t += h_used
         y = y1
