@@ -27,6 +27,7 @@ The equations: :mod:`docking.phases.compliant_equations`; their integration:
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping, Sequence
 
@@ -306,17 +307,22 @@ def capture(
     )
 
 
-def _restitution_damping(st, main, rendezvous, params, z):
+@functools.lru_cache(maxsize=256)
+def _damping_ratio(e: float) -> float:
     from docking.phases.compliant_restitution import damping_ratio_from_restitution
 
-    zeta = float(damping_ratio_from_restitution(z["e"]))
-    geometry = ce.geometry_function(st)
+    return float(damping_ratio_from_restitution(e))
+
+
+def _restitution_damping(st, main, rendezvous, params, z):
+    zeta = _damping_ratio(float(z["e"]))
+    geometry = ci.Fast(ce.mapped("geometry", st, 1), (1, params))
 
     def at_onset(k: int, y: np.ndarray) -> float:
-        res = geometry(y, params)
-        normal = np.asarray(res[0])[:, k]
-        point = np.asarray(res[1])[:, k]
-        CM, Cm = np.asarray(res[2], dtype=float), np.asarray(res[3], dtype=float)
+        res = geometry(y, None)
+        normal = res[0].reshape(-1, 3)[k]  # (3, pairs) column-major: pair k's 3 entries
+        point = res[1].reshape(-1, 3)[k]
+        CM, Cm = res[2].reshape(3, 3).T, res[3].reshape(3, 3).T
         m_eff = effective_mass(main, rendezvous, y, normal, point, CM, Cm)
         return 2.0 * zeta * math.sqrt(z["k"] * m_eff)
 

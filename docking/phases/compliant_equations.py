@@ -566,6 +566,31 @@ def dense_function(st: Structure) -> ca.Function:
     )
 
 
+def interpolant_function(st: Structure) -> ca.Function:
+    """(F, y0, x, p, mode) -> the outputs (:func:`outputs_function`) at the
+    DOP853 interpolant of a step at the fraction x (Hairer's nested form, as
+    scipy's Dop853DenseOutput): the event trials inside a step."""
+    Fs = ca.SX.sym("F", 7 * st.n_state)
+    y0 = ca.SX.sym("y0", st.n_state)
+    x = ca.SX.sym("x")
+    p = ca.SX.sym("p", st.n_param)
+    mode = ca.SX.sym("mode", 2 * st.pairs)
+    y = ca.SX.zeros(st.n_state)
+    for i in range(6, -1, -1):
+        y = y + Fs[i * st.n_state : (i + 1) * st.n_state]
+        y = y * (x if (6 - i) % 2 == 0 else 1 - x)
+    out = outputs_function(st)(y=y + y0, p=p, mode=mode)
+    names = ["events", "normal_force", "force"]
+    return ca.Function(
+        f"compliant_interpolant_{st.tag}",
+        [Fs, y0, x, p, mode],
+        [out[k] for k in names],
+        ["F", "y0", "x", "p", "mode"],
+        names,
+        {"cse": True},
+    )
+
+
 def loads_function(st: Structure) -> ca.Function:
     """(y, p, mode) -> the probe centres and the contact force and moment on M
     (main axes): the time histories at a sample."""
@@ -587,8 +612,14 @@ def loads_function(st: Structure) -> ca.Function:
 
 @functools.lru_cache(maxsize=128)
 def mapped(kind: str, st: Structure, n: int, compiled: bool = True) -> ca.Function:
-    """``dense`` or ``loads`` over n columns (compiled like the step function)."""
-    make = {"dense": dense_function, "loads": loads_function}[kind]
+    """``dense``, ``loads``, ``interpolant`` or ``geometry`` over n columns
+    (compiled like the step function)."""
+    make = {
+        "dense": dense_function,
+        "loads": loads_function,
+        "interpolant": interpolant_function,
+        "geometry": geometry_function,
+    }[kind]
     fn = None
     if compiled:
         fn, ok = _compiled.compile_keyed(

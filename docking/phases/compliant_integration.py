@@ -128,20 +128,11 @@ def _trial(step, t, y, mode, ev, out: int, j: int):
     return value
 
 
-def _dense_at(F: np.ndarray, y0: np.ndarray, x: float) -> np.ndarray:
-    """The DOP853 interpolant at the step fraction x (Hairer's nested form)."""
-    y = np.zeros_like(y0)
-    for i in range(6, -1, -1):
-        y += F[i]
-        y *= x if (6 - i) % 2 == 0 else 1 - x
-    return y + y0
-
-
-def _on_dense(outputs, F, y0, h, mode, out: int, j: int):
+def _on_dense(interp, F, y0, h, mode, out: int, j: int):
     """x -> entry j of output ``out`` of the outputs at the interpolant at t0 + x."""
 
     def value(x: float) -> float:
-        return float(outputs(_dense_at(F, y0, x / h), None, mode)[out][j])
+        return float(interp(F, y0, x / h, None, mode)[out][j])
 
     return value
 
@@ -190,6 +181,7 @@ def integrate(
     step = Fast(step_fn, (3, p))
     outputs = Fast(outputs_fn, (1, p))
     dense = Fast(mapped("dense", st, 1, compiled), (2, p))
+    interp = Fast(mapped("interpolant", st, 1, compiled), (3, p))
     P = st.pairs
     ne = len(PAIR_EVENTS)
     c_slot = 20 + 4 * st.probes + 8 * len(st.shapes) + 1  # p index of c[0]
@@ -259,7 +251,7 @@ def integrate(
         if cut or (res[10][0] > 0 and mode[0::2].any()):
             # the step's dense output: trials on its interpolant cost an
             # evaluation of the event functions, not a step
-            F = dense(y, h, None, mode)[0].reshape(7, -1).copy()
+            F = dense(y, h, None, mode)[0].copy()
             y_start = y
         if cut:
             changed = np.flatnonzero(res[7] > 0.5)
@@ -267,7 +259,7 @@ def integrate(
             best = h
             for c in changed:
                 j, kind = index_of[c], kind_of[c]
-                value = _on_dense(outputs, F, y_start, h, mode, 0, j)
+                value = _on_dense(interp, F, y_start, h, mode, 0, j)
                 _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
                 best = min(best, b)
             trial = step(t, y, best, None, mode, ev)
@@ -288,9 +280,9 @@ def integrate(
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
                 for k in np.flatnonzero(res[9] > 0.5):
                     j = E.rate.start + k if k < P else E.total_rate
-                    value = _on_dense(outputs, F, y_start, h, mode, 0, j)
+                    value = _on_dense(interp, F, y_start, h, mode, 0, j)
                     x = _illinois(value, ev[j], ev1[j], h_used, _rising_down, PEAK_TOL)[1]
-                    r = outputs(_dense_at(F, y_start, x / h), None, mode)
+                    r = interp(F, y_start, x / h, None, mode)
                     track(r[1], mode)
                     peak = max(peak, float(np.linalg.norm(r[2])))
         modes.append(mode)
