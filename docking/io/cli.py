@@ -112,6 +112,16 @@ def _load(spec: str):
     return Scenario.from_dict(d, name=path.stem)
 
 
+def _not_compliant(spec: str, what: str) -> None:
+    """Refuse a compliant contact where the study needs the differentiable engine."""
+    if _load(spec).contact.model == "compliant":
+        raise InputError(
+            "contact.model",
+            f"{what} of a compliant contact are not implemented (the engine's derivatives "
+            "cover the impulsive contact models); use docking sweep (Monte Carlo) instead",
+        )
+
+
 @app.command()
 @click.argument("scenario")
 @click.option(
@@ -149,7 +159,7 @@ def run(
     sc = _load(scenario)
     if csv_dir is not None and sc.maneuver is None:
         raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
-    if plot is not None and sc.maneuver is None:
+    if plot is not None and sc.maneuver is None and sc.contact.model != "compliant":
         raise InputError("--plot", "the scenario has no [maneuver]: no time histories to draw")
     _warn(sc)
     res = simulate(sc)
@@ -164,9 +174,21 @@ def run(
     if plot is not None:
         from docking.io.plots import write_plots
 
-        for path in _paths.write_dir(plot, lambda d: write_plots(res, d, fmt)):
+        def draw(d):
+            paths = []
+            if getattr(res, "capture", None) is not None:  # compliant: first touch to capture
+                from docking.io.capture_plots import write_capture_plots
+
+                paths += write_capture_plots(res, d, fmt)
+            if res.maneuver is not None:
+                paths += write_plots(res, d, fmt)
+            return paths
+
+        for path in _paths.write_dir(plot, draw):
             print(f"wrote {path}", file=sys.stderr)
-    if csv_dir is not None:
+    if csv_dir is not None and res.maneuver is None:  # a compliant contact that escaped
+        print("no maneuver: the compliant contact escaped; no time series written", file=sys.stderr)
+    elif csv_dir is not None:
         (path,) = _paths.write_dir(csv_dir, lambda d: [report.write_csv(res, d)])
         print(f"wrote {path}", file=sys.stderr)
     report.check_limits(res)
@@ -321,6 +343,13 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
 )
 @_plot_option("Write histograms and scatter plots into DIR.")
 @click.option(
+    "--map",
+    "map_keys",
+    metavar="KEY,KEY",
+    help="Compliant contact: the two dispersed input columns of the capture map "
+    "(default: the two that most change the outcome).",
+)
+@click.option(
     "--method",
     type=click.Choice(["mc", "lincov", "both"]),
     default="mc",
@@ -335,6 +364,7 @@ def sweep(
     scheduler: str | None,
     out: Path | None,
     plot: Path | None,
+    map_keys: str | None = None,
     method: str = "mc",
 ) -> None:
     """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table);
@@ -354,6 +384,14 @@ def sweep(
         _paths.check_output_dir(plot, "--plot")
     if seed < 0:
         raise InputError("--seed", f"must be an integer >= 0, got {seed}")
+    if map_keys is not None:
+        from docking.io.sweep_plots import check_map
+
+        if plot is None:
+            raise InputError("--map", "draws the capture map: give --plot DIR too")
+        check_map(map_keys)
+    if method != "mc":
+        _not_compliant(scenario, "linear covariances")
     if method == "lincov":
         # One Jacobian, no samples: the Monte Carlo options have nothing to act on.
         given = {"--samples": samples, "--out": out, "--workers": workers}
@@ -405,7 +443,14 @@ def sweep(
     if out is not None:
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
-        for path in _paths.write_dir(plot, lambda d: sw.write_plots(res.for_plots(), d)):
+        from docking.io.sweep_plots import check_map
+
+        keys = check_map(map_keys, res.inputs)
+
+        def draw(d):
+            return sw.write_plots(res.for_plots(), d, map_keys=keys)
+
+        for path in _paths.write_dir(plot, draw):
             print(f"wrote {path}", file=sys.stderr)
 
 
@@ -471,6 +516,7 @@ def optimize(
         _paths.check_output_dir(plot, "--plot")
     if not (scenario in _builtin_names() or Path(scenario).exists()):
         _load(scenario)  # the one-line message for a missing file
+    _not_compliant(scenario, "optimised profiles")
     res = optimize(
         scenario,
         objective,
@@ -500,14 +546,27 @@ def _mc_sensitivity_report(res) -> None:
 
     # the inputs are kept only in the preview records (the first samples, i.i.d.)
     cols = res.for_plots().columns
-    s = lc.mc_sensitivity(cols, res.inputs, res.outputs)
-    sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + "\n")
+    outputs = [o for o in res.outputs if o != "captured"]  # the capture map's business
+    import numpy as np
+
+    # an escape leaves the later phases' columns NaN: the fit is over the samples that have them
+    ok = np.all([np.isfinite(np.asarray(cols[o], dtype=float)) for o in outputs], axis=0)
+    note = ""
+    if not ok.all():
+        cols = {k: np.asarray(a)[ok] for k, a in cols.items()}
+        note = f" (over the {int(ok.sum())} captured samples)"
+    if int(ok.sum()) < 3:
+        sys.stdout.write(f"\nMonte Carlo sensitivity: too few samples{note}\n")
+        return
+    s = lc.mc_sensitivity(cols, res.inputs, outputs)
+    sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + note + "\n")
 
 
 def _lincov_report(scenario: str, outputs, columns):
     """Print the LinCov table of the sweep outputs; returns the LinCov."""
     from docking.studies import covariance as lc
 
+    _not_compliant(scenario, "linear covariances")
     names = [n for n in outputs if columns is None or n in columns]
     result, rows = lc.sweep_lincov(scenario, _present(scenario, names))
     sys.stdout.write("\n" + lc.lincov_table(rows, columns) + "\n")
@@ -589,6 +648,7 @@ def sensitivity(
     json_out = _paths.check_json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
+    _not_compliant(scenario, "sensitivities")
     nominal, disp = lc.split(_source(scenario))
     if plot is not None and not disp:  # before the (long) table, not after it
         raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
