@@ -18,6 +18,7 @@ MODULES: tuple[str, ...] = (
     "derive.maneuver",
     "derive.latch",
     "derive.frames",
+    "derive.compliant_restitution",
 )
 
 _REGISTRY: dict[str, Callable[[], ClosedForm]] = {}

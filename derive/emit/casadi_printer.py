@@ -26,6 +26,7 @@ _FUNCTIONS = {
     "log": "ca.log",
     "Abs": "ca.fabs",
     "sign": "ca.sign",
+    "log1p": "ca.log1p",
 }
 
 
@@ -75,6 +76,17 @@ class CasadiPrinter(StrPrinter):
 
     def _print_Pi(self, expr: sp.Expr) -> str:
         return "ca.pi"
+
+    def _print_Piecewise(self, expr: sp.Piecewise) -> str:
+        # if_else selects values (the branch not taken may be NaN there, as
+        # arccos beyond 1): a Piecewise with a final True branch, nested.
+        *pieces, (last, cond) = expr.args
+        if cond != sp.true:
+            raise NotImplementedError("a Piecewise needs a final True branch")
+        text = self._print(last)
+        for value, cond in reversed(pieces):
+            text = f"ca.if_else({self._print(cond)}, {self._print(value)}, {text})"
+        return text
 
 
 def _is_copy(expr: sp.Expr) -> bool:
