@@ -142,7 +142,6 @@ def _under_damped() -> tuple[Regime, sp.Expr, sp.Expr]:
     z, s = sp.cos(beta), sp.sin(beta)
     wd = omega_n * s
     roots = [omega_n * (-z + sp.I * s), omega_n * (-z - sp.I * s)]
-    lam = sp.Symbol("lambda")
     for r in roots:  # they solve the characteristic equation at zeta = cos(beta)
         _check(_zero(sp.expand(r**2 + 2 * z * omega_n * r + omega_n**2)), "under-damped roots")
     # exp(l t) with Euler's formula, e^{-zeta omega_n t} (cos + i sin)(omega_d t)
@@ -163,12 +162,10 @@ def _under_damped() -> tuple[Regime, sp.Expr, sp.Expr]:
     shape = sp.expand(force_per_mass(delta, z) * s / (v0 * omega_n * decay)).xreplace(
         {t: theta / wd}
     )
-    _check(
-        _zero(sp.expand(sp.expand_trig(shape - sp.sin(2 * beta - theta)))), "under-damped force"
-    )
+    _check(_zero(sp.expand(sp.expand_trig(shape - sp.sin(2 * beta - theta)))), "under-damped force")
     ts = 2 * beta / wd
     e = sp.simplify(-delta.diff(t).xreplace({t: ts}) / v0)
-    _check(_zero(sp.expand_trig(e - sp.exp(-z * omega_n * ts))), "under-damped e = exp(-zeta w t_s)")
+    _check(_zero(sp.expand_trig(e - sp.exp(-z * omega_n * ts))), "under-damped e")
     _check(sp.sin(2 * beta).xreplace({beta: sp.pi / 5}) > 0, "delta > 0 at separation")
     # In zeta: beta = arccos(zeta), sin(beta) = sqrt(1 - zeta^2).
     G = sp.acos(zeta) / sp.sqrt(1 - zeta**2)
@@ -205,7 +202,8 @@ def _over_damped() -> tuple[Regime, sp.Expr, sp.Expr, sp.Expr]:
     F = sp.expand(force_per_mass(delta, z).rewrite(sp.exp))
     _check(_zero(F + delta.diff(t, 2)), "F = -m_eff delta''")
     log_ratio = 2 * sp.log(b / a) - omega_n * (b - a) * t
-    _check(_zero(sp.expand(F - v0 * omega_n * (b**2 * sp.exp(-omega_n * b * t) - a**2 * sp.exp(-omega_n * a * t)) / (b - a))), "over-damped force")  # fmt: skip
+    pair = b**2 * sp.exp(-omega_n * b * t) - a**2 * sp.exp(-omega_n * a * t)
+    _check(_zero(sp.expand(F - v0 * omega_n * pair / (b - a))), "over-damped force")
     (ts,) = sp.solve(log_ratio, t)
     ts = sp.simplify(ts.rewrite(sp.sinh))
     _check(_zero(ts - 2 * u / (omega_n * q)), "over-damped separation")
@@ -216,13 +214,16 @@ def _over_damped() -> tuple[Regime, sp.Expr, sp.Expr, sp.Expr]:
     e = -rate.xreplace({Eb: (a / b) ** 2 * Ea}) / v0
     _check(_zero(e - a / b * Ea), "over-damped e")
     _check(_zero((sp.log(b**2 / a**2) - omega_n * (b - a) * ts).rewrite(sp.exp)), "F(t_s) = 0")
-    _check(_zero((-2 * u - omega_n * a * ts + z * omega_n * ts).rewrite(sp.exp)), "e = exp(-zeta w t_s)")  # fmt: skip
+    gap = -2 * u - omega_n * a * ts + z * omega_n * ts
+    _check(_zero(gap.rewrite(sp.exp)), "over-damped e = exp(-zeta omega_n t_s)")
     G = sp.acosh(zeta) / sp.sqrt(zeta**2 - 1)
     _check(_zero((ts * omega_n / 2 - G.xreplace({zeta: z})).xreplace({u: sp.Rational(3, 2)})), "G")
     # delta in zeta: a, b = zeta -+ sqrt(zeta^2 - 1)
     Q = sp.Symbol("Q", positive=True)
-    delta_q = v0 * (sp.exp(-omega_n * (zeta - Q) * t) - sp.exp(-omega_n * (zeta + Q) * t)) / (
-        2 * omega_n * Q
+    delta_q = (
+        v0
+        * (sp.exp(-omega_n * (zeta - Q) * t) - sp.exp(-omega_n * (zeta + Q) * t))
+        / (2 * omega_n * Q)
     )
     _check(_zero(delta_q.xreplace({Q: q, zeta: z}).rewrite(sp.exp) - delta), "delta in zeta")
     qz = sp.sqrt(zeta**2 - 1)
@@ -341,7 +342,8 @@ def _stable_G() -> tuple[sp.Expr, sp.Expr]:
         stable = (below if point < 1 else above).xreplace({zeta: point})
         _check(abs(sp.N(stable.rewrite(sp.log) - exact, 40)) < 1e-35, "stable G")
     _check(_zero(sp.expand(log1p(x).rewrite(sp.log) - sp.log(1 + x))), "log1p")
-    _check(_zero(sp.acosh(zeta).rewrite(sp.log) - sp.log(zeta + sp.sqrt(zeta - 1) * sp.sqrt(zeta + 1))), "acosh")  # fmt: skip
+    as_log = sp.log(zeta + sp.sqrt(zeta - 1) * sp.sqrt(zeta + 1))
+    _check(_zero(sp.acosh(zeta).rewrite(sp.log) - as_log), "acosh")
     near = sp.Abs(x) < SERIES_RADIUS
     G = sp.Piecewise((poly, near), (below, zeta < 1), (above, True))
     return G, sp.Piecewise((-dpoly, near), ((1 - zeta * _G) / ((1 - zeta) * (1 + zeta)), True))
@@ -399,11 +401,18 @@ def compliant_contact_duration() -> ClosedForm:
     return ClosedForm(
         name="compliant_contact_duration",
         module=__name__,
-        summary="Duration of the clipped Kelvin-Voigt contact, first touch to force-zero separation",
+        summary=(
+            "Duration of the clipped Kelvin-Voigt contact, first touch to force-zero separation"
+        ),
         inputs=[
             _ZETA,
-            Port("omega_n", sp.Matrix([omega_n]), "natural frequency sqrt(k/m_eff) [1/s]", r"\omega_{n}"),
-        ],  # fmt: skip
+            Port(
+                "omega_n",
+                sp.Matrix([omega_n]),
+                "natural frequency sqrt(k/m_eff) [1/s]",
+                r"\omega_{n}",
+            ),
+        ],
         outputs=[Port("t_s", sp.Matrix([2 * _G / omega_n]), "contact duration [s]", "t_{s}")],
         blocks=_blocks(paper=True)[:1],
         numeric_blocks=_blocks(paper=False)[:1],

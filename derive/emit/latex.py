@@ -51,6 +51,7 @@ from derive.emit.printer import (
     sentence,
     symbol_names,
 )
+from derive.emit.restitution_tex import RESTITUTION_FUNCTIONS, restitution_section
 from derive.emit.roundtrip import require_round_trip
 from derive.governing import VectorForms, vector_forms
 from derive.impact import IMPACT_FUNCTIONS
@@ -258,7 +259,7 @@ def closed_form_section(
 
 
 #: Derivation modules whose phase their name does not say: the impact is a contact model.
-MODULE_PHASES = {"impact": "contact"}
+MODULE_PHASES = {"impact": "contact", "compliant_restitution": "contact"}
 
 
 def phase_of(cf: ClosedForm) -> str:
@@ -289,12 +290,15 @@ def phase_fragment(
         "ordinary positive-definite inertia tensors."
     )
     impact = [cf for cf in forms if cf.name in IMPACT_FUNCTIONS]
+    restitution = [cf for cf in forms if cf.name in RESTITUTION_FUNCTIONS]
     for cf in forms:
-        if cf not in impact:
+        if cf not in impact and cf not in restitution:
             closed_form_section(cf, w, vector=vector)
     if impact:
         impact.sort(key=lambda cf: IMPACT_FUNCTIONS.index(cf.name))
         impact_section(w, impact, closed_form_section, vector=vector)
+    if restitution:
+        restitution_section(w, restitution)
     return w.fragment()
 
 
