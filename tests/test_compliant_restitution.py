@@ -238,3 +238,13 @@ def test_a_bad_damping_ratio_is_refused(value):
     assert info.value.field == "contact.damping_ratio"
     with pytest.raises(InputError):
         contact_duration(0.5, 0.0)
+
+
+def test_docs_quote_the_exported_restitution():
+    from tests.conftest import ROOT  # noqa: PLC0415
+
+    md = (ROOT / "docs" / "derivation.md").read_text()
+    section = md.split("## The compliant contact's apparent restitution", 1)[1]
+    quoted = section.split("```latex\n", 1)[1].split("\n```", 1)[0]
+    assert quoted in (ROOT / "generated" / "latex" / "contact.tex").read_text()
+    assert f"e = 0.5$ is $\\zeta \\approx {damping_ratio_from_restitution(0.5):.4f}$" in section
