@@ -166,7 +166,10 @@ def _under_damped() -> tuple[Regime, sp.Expr, sp.Expr]:
     ts = 2 * beta / wd
     e = sp.simplify(-delta.diff(t).xreplace({t: ts}) / v0)
     _check(_zero(sp.expand_trig(e - sp.exp(-z * omega_n * ts))), "under-damped e")
-    _check(sp.sin(2 * beta).xreplace({beta: sp.pi / 5}) > 0, "delta > 0 at separation")
+    # delta(t_s) = 2 v0 cos(beta) e^{-zeta omega_n t_s}/omega_n: positive for zeta > 0
+    # (zero undamped, where the separation is at delta = 0, t_s = pi/omega_n)
+    depth = 2 * v0 * z * sp.exp(-z * omega_n * ts) / omega_n
+    _check(_zero(sp.expand_trig(delta.xreplace({t: ts}) - depth)), "delta at separation")
     # In zeta: beta = arccos(zeta), sin(beta) = sqrt(1 - zeta^2).
     G = sp.acos(zeta) / sp.sqrt(1 - zeta**2)
     _check(_zero((ts * omega_n / 2 - G.xreplace({zeta: z})).xreplace({beta: sp.pi / 7})), "G")

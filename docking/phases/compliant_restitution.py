@@ -151,7 +151,7 @@ def damping_ratio_from_restitution(
     under = target <= 2.0
     # Iterate in x = zeta (under) or x = log(zeta) (over), both brackets valid:
     # g(0) = 0 and g(1.5) > 2 (under); g(1) = 2 and g(exp(L/2)) > L (over).
-    lo = np.where(under, 0.0, 0.0)
+    lo = np.zeros_like(target)
     hi = np.where(under, 1.5, np.maximum(target / 2.0, 1e-300))
     x = np.where(under, target / np.pi, np.maximum(target / 2.0 - np.log(2.0), 0.0))
     x = np.clip(x, lo, hi)
