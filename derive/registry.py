@@ -19,6 +19,7 @@ MODULES: tuple[str, ...] = (
     "derive.latch",
     "derive.frames",
     "derive.compliant",
+    "derive.compliant_restitution",
 )
 
 _REGISTRY: dict[str, Callable[[], ClosedForm]] = {}
