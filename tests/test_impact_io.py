@@ -354,7 +354,7 @@ def test_wilson_interval_by_hand_and_by_scipy():
 
 
 def test_lincov_outputs_of_an_impact_are_only_for_impacts():
-    from docking.io.cli import _present
+    from docking.io.cli_studies import present_outputs as _present
 
     names = list(schema.OUTPUTS)
     assert not set(schema.IMPACT_COLUMNS) & set(_present("paper-example-1", names))
