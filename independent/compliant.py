@@ -1,0 +1,761 @@
+"""An independent compliant contact: two free rigid bodies, sphere probes, plane and cone guides.
+
+Written for the tests and the benchmarks of ``docking.capture`` from Newton's
+and Euler's equations alone, sharing nothing with ``derive`` or the runtime
+beyond the numbers (the contract's conventions):
+
+- the state is M's and m's mass-centre positions and velocities (inertial),
+  their attitudes as unit quaternions (body -> inertial, scalar first) and
+  their rates in body axes (Euler's equations), plus the impulse on M of
+  every probe-guide pair (inertial), integrated with scipy's DOP853 at
+  rtol 1e-12;
+- the gap of a probe (sphere, centre c in main axes, radius r) is written
+  here from elementary geometry: plane g = (c - p).a - r; cone (apex A, axis
+  a, half angle alpha) g = x sin(alpha) - rho cos(alpha) - r with x the axial
+  and rho the radial distance of c from the apex, valid while 0 <= x <= L
+  cos(alpha); the normal is the gradient of g (so g_dot = n . c_dot, c_dot the
+  probe centre's velocity relative to M as seen in M);
+- the force on m is the clipped Kelvin-Voigt normal force max(0, k delta + c
+  delta_dot) n (delta = -g) and the regularised Coulomb friction -mu F_n v_t /
+  max(|v_t|, v_s) at the contact point c - r n, the opposite on M at the same
+  point;
+- every switch of the right-hand side is an event of its own (a gap crossing
+  0, the clipped force reaching or leaving 0, |v_t| crossing v_s, a probe
+  entering or leaving a cone's extent, and the two halves of the capture
+  condition), and the integration stops at each and restarts in the new mode
+  with the switched law written without max(), so that no step straddles a
+  kink or a jump;
+- a peak is found from the dense output (the step points, then a bounded
+  Brent search around the largest).
+
+``restitution = e`` gives the damping c = 2 zeta(e) sqrt(k m_eff) of each
+episode at its onset, m_eff = 1 / n^T K n the effective mass of the collision
+matrix at the contact point, zeta(e) the inverse of :func:`restitution`,
+which is written here in closed form from the linear oscillator.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq, minimize_scalar
+
+#: Layout of the state vector.
+R_, V_, QM_, W_ = slice(0, 3), slice(3, 6), slice(6, 10), slice(10, 13)
+r_, v_, qm_, w_ = slice(13, 16), slice(16, 19), slice(19, 23), slice(23, 26)
+NBODY = 26
+
+
+# ---------------------------------------------------------------- e(zeta) of the clipped contact
+def restitution(zeta: float) -> float:
+    """Apparent restitution of the clipped Kelvin-Voigt contact, closed form.
+
+    In time units of 1/omega_n (omega_n = sqrt(k / m)), delta'' + 2 zeta delta' +
+    delta = 0 from delta = 0, delta' = 1; contact force ~ -delta'', and the
+    contact separates where it returns to 0 (delta'' = 0 again); e =
+    -delta'(t_s).
+    """
+    z = float(zeta)
+    if not z >= 0 or not math.isfinite(z):
+        raise ValueError(f"zeta must be finite and >= 0, got {zeta}")
+    if z == 0:
+        return 1.0
+    if z < 1:
+        wd = math.sqrt(1 - z * z)
+        # delta'' = e^{-zt} (-2z cos wd t + (2z^2 - 1)/wd sin wd t) = 0, first t > 0
+        ts = math.atan2(2 * z * wd, 2 * z * z - 1) / wd
+        return -math.exp(-z * ts) * (math.cos(wd * ts) - z / wd * math.sin(wd * ts))
+    if z == 1:
+        return math.exp(-2.0)
+    q = math.sqrt(z * z - 1)
+    s1, s2 = -z + q, -z - q  # |s1| < |s2|
+    # delta = (e^{s1 t} - e^{s2 t}) / (s1 - s2); delta'' = 0 at e^{(s1 - s2) t} = s2^2 / s1^2
+    ts = 2 * math.log(s2 / s1) / (s1 - s2)
+    return math.exp(s1 * ts) * s1 / s2
+
+
+def damping_ratio(e: float) -> float:
+    """zeta with :func:`restitution` (zeta) = e, e in (0, 1] (monotone; brentq)."""
+    e = float(e)
+    if not 0 < e <= 1:
+        raise ValueError(f"restitution must be in (0, 1], got {e}")
+    if e == 1:
+        return 0.0
+    hi = 1.0
+    while restitution(hi) > e:
+        hi *= 2
+    return brentq(lambda z: restitution(z) - e, 0.0, hi, xtol=1e-15, rtol=4e-16, maxiter=200)
+
+
+# ---------------------------------------------------------------- small algebra
+def qmat(q: np.ndarray) -> np.ndarray:
+    """DCM of a quaternion (scalar first), normalised here."""
+    w, x, y, z = q / math.sqrt(q @ q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def quat(C: np.ndarray) -> np.ndarray:
+    """Quaternion (scalar first, w >= 0) of a proper rotation matrix (Shepperd)."""
+    C = np.asarray(C, dtype=float)
+    tr = np.trace(C)
+    cands = [tr, C[0, 0], C[1, 1], C[2, 2]]
+    k = int(np.argmax(cands))
+    if k == 0:
+        w = 0.5 * math.sqrt(1 + tr)
+        q = [
+            w,
+            (C[2, 1] - C[1, 2]) / (4 * w),
+            (C[0, 2] - C[2, 0]) / (4 * w),
+            (C[1, 0] - C[0, 1]) / (4 * w),
+        ]
+    elif k == 1:
+        x = 0.5 * math.sqrt(1 + 2 * C[0, 0] - tr)
+        q = [
+            (C[2, 1] - C[1, 2]) / (4 * x),
+            x,
+            (C[0, 1] + C[1, 0]) / (4 * x),
+            (C[0, 2] + C[2, 0]) / (4 * x),
+        ]
+    elif k == 2:
+        y = 0.5 * math.sqrt(1 + 2 * C[1, 1] - tr)
+        q = [
+            (C[0, 2] - C[2, 0]) / (4 * y),
+            (C[0, 1] + C[1, 0]) / (4 * y),
+            y,
+            (C[1, 2] + C[2, 1]) / (4 * y),
+        ]
+    else:
+        z = 0.5 * math.sqrt(1 + 2 * C[2, 2] - tr)
+        q = [
+            (C[1, 0] - C[0, 1]) / (4 * z),
+            (C[0, 2] + C[2, 0]) / (4 * z),
+            (C[1, 2] + C[2, 1]) / (4 * z),
+            z,
+        ]
+    q = np.array(q)
+    return q if q[0] >= 0 else -q
+
+
+def qdot(q: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """q' = q (x) (0, w) / 2, w in body axes."""
+    a, b = q[0], q[1:]
+    return 0.5 * np.concatenate([[-b @ w], a * w + cross(b, w)])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~10x more on one pair)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def _unit(a) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    n = np.linalg.norm(a)
+    if not n > 0:
+        raise ValueError("zero axis")
+    return a / n
+
+
+# ---------------------------------------------------------------- the problem
+@dataclass
+class Guide:
+    shape: str  # "plane" or "cone"
+    point: np.ndarray  # plane: a point; cone: apex (main axes, from M's mass centre)
+    axis: np.ndarray  # unit: plane outward normal; cone axis (opening along +axis)
+    half_angle: float = 0.0  # rad (cone)
+    length: float = 0.0  # slant length (cone)
+
+    @property
+    def extent(self) -> float:
+        """Axial extent of a cone, L cos(alpha)."""
+        return self.length * math.cos(self.half_angle)
+
+
+@dataclass
+class Pair:
+    """The mode of one probe-guide pair (switched by the events)."""
+
+    probe: int
+    guide: int
+    inside: bool = True  # the probe centre within the guide's extent (always for a plane)
+    contact: bool = False  # g < 0 (and inside)
+    active: bool = False  # k delta + c delta_dot > 0 (else the clipped force is 0)
+    slip: bool = False  # |v_t| > v_s
+    damping: float = 0.0  # c of the current episode
+    episode: dict | None = None
+
+
+@dataclass
+class Problem:
+    M: float
+    I: np.ndarray
+    m: float
+    i: np.ndarray
+    probes: list  # [(center (3,), radius)]
+    guides: list  # [Guide]
+    capture_point: np.ndarray
+    capture_radius: float
+    capture_speed: float
+    k: float
+    c: float | None  # None: from the restitution per episode
+    e: float | None
+    mu: float
+    vs: float
+    Iinv: np.ndarray = field(init=False)
+    iinv: np.ndarray = field(init=False)
+    zeta: float = field(init=False, default=0.0)
+
+    def __post_init__(self):
+        self.Iinv, self.iinv = np.linalg.inv(self.I), np.linalg.inv(self.i)
+        if self.e is not None:
+            self.zeta = damping_ratio(self.e)
+
+
+class Kinematics:
+    """Everything the right-hand side and the events need at one (t, y)."""
+
+    __slots__ = ("CM", "Cm", "WI", "wI", "c", "cdot", "pI", "pdotI", "pairs")
+
+    def __init__(self, P: Problem, y: np.ndarray):
+        R, V, Om = y[R_], y[V_], y[W_]
+        r, v, om = y[r_], y[v_], y[w_]
+        CM, Cm = qmat(y[QM_]), qmat(y[qm_])
+        WI, wI = CM @ Om, Cm @ om
+        self.CM, self.Cm, self.WI, self.wI = CM, Cm, WI, wI
+        self.c, self.cdot, self.pI, self.pdotI = [], [], [], []
+        for rho, _ in P.probes:
+            arm = Cm @ rho
+            p = r + arm
+            pd = v + cross(wI, arm)
+            self.pI.append(p)
+            self.pdotI.append(pd)
+            self.c.append(CM.T @ (p - R))
+            # velocity relative to M's coincident point, in M's axes
+            self.cdot.append(CM.T @ (pd - V - cross(WI, p - R)))
+        self.pairs = {}
+
+    def pair(self, P: Problem, j: int, gi: int) -> dict:
+        """Gap, its rate, normal (main axes), axial coordinate of probe j on guide gi."""
+        key = (j, gi)
+        if key in self.pairs:
+            return self.pairs[key]
+        G = P.guides[gi]
+        c, cd = self.c[j], self.cdot[j]
+        rad = P.probes[j][1]
+        w = c - G.point
+        x = float(w @ G.axis)
+        if G.shape == "plane":
+            n = G.axis
+            g = x - rad
+        else:
+            radial = w - x * G.axis
+            rho = math.sqrt(radial @ radial)
+            sa, ca = math.sin(G.half_angle), math.cos(G.half_angle)
+            g = x * sa - rho * ca - rad
+            n = sa * G.axis - ca * radial / rho if rho > 0 else G.axis
+        gd = float(n @ cd)
+        out = {"g": g, "gd": gd, "n": n, "x": x}
+        self.pairs[key] = out
+        return out
+
+    def contact(self, P: Problem, y: np.ndarray, j: int, gi: int, damping: float):
+        """Normal force value k delta + c delta_dot, the inertial normal, the contact
+        point X and the relative velocity there (inertial)."""
+        d = self.pair(P, j, gi)
+        nI = self.CM @ d["n"]
+        X = self.pI[j] - P.probes[j][1] * nI
+        u = (y[v_] + cross(self.wI, X - y[r_])) - (y[V_] + cross(self.WI, X - y[R_]))
+        ut = u - (u @ nI) * nI
+        fn = P.k * (-d["g"]) + damping * (-d["gd"])
+        return fn, nI, X, ut
+
+
+class Model:
+    def __init__(self, P: Problem):
+        self.P = P
+        self.pairs = [Pair(j, g) for j in range(len(P.probes)) for g in range(len(P.guides))]
+        self.nstate = NBODY + 3 * len(self.pairs)
+        self._cache_key = None
+        self._cache = None
+        self.nfev = 0
+
+    def kin(self, y) -> Kinematics:
+        key = y.tobytes()
+        if key != self._cache_key:
+            self._cache_key, self._cache = key, Kinematics(self.P, y)
+        return self._cache
+
+    def forces(self, y, K: Kinematics | None = None):
+        """Per active pair: (index, F_n, force on m (inertial), X)."""
+        P = self.P
+        K = K or self.kin(y)
+        out = []
+        for idx, pr in enumerate(self.pairs):
+            if not (pr.contact and pr.active):
+                continue
+            fn, nI, X, ut = K.contact(P, y, pr.probe, pr.guide, pr.damping)
+            F = fn * nI
+            if P.mu > 0:
+                if pr.slip:
+                    F = F - P.mu * fn * ut / math.sqrt(ut @ ut)
+                else:
+                    F = F - P.mu * fn * ut / P.vs
+            out.append((idx, fn, F, X))
+        return out
+
+    def rhs(self, _t, y):
+        self.nfev += 1
+        P = self.P
+        K = self.kin(y)
+        FM, Fm = np.zeros(3), np.zeros(3)
+        TM, Tm = np.zeros(3), np.zeros(3)
+        dy = np.zeros(self.nstate)
+        for idx, _fn, F, X in self.forces(y, K):
+            Fm += F
+            Tm += cross(X - y[r_], F)
+            FM -= F
+            TM -= cross(X - y[R_], F)
+            dy[NBODY + 3 * idx : NBODY + 3 * idx + 3] = -F
+        Om, om = y[W_], y[w_]
+        dy[R_] = y[V_]
+        dy[V_] = FM / P.M
+        dy[QM_] = qdot(y[QM_], Om)
+        dy[W_] = P.Iinv @ (K.CM.T @ TM - cross(Om, P.I @ Om))
+        dy[r_] = y[v_]
+        dy[v_] = Fm / P.m
+        dy[qm_] = qdot(y[qm_], om)
+        dy[w_] = P.iinv @ (K.Cm.T @ Tm - cross(om, P.i @ om))
+        return dy
+
+    # ------------------------------------------------------------ events
+    def events(self):
+        """The switching functions of the current mode: (function, tag)."""
+        P = self.P
+        evs = []
+        for idx, pr in enumerate(self.pairs):
+            G = P.guides[pr.guide]
+            j, gi = pr.probe, pr.guide
+            if G.shape == "cone":
+                xhi = (lambda j, gi, L: lambda t, y: self.kin(y).pair(P, j, gi)["x"] - L)(
+                    j, gi, G.extent
+                )
+                xlo = (lambda j, gi: lambda t, y: self.kin(y).pair(P, j, gi)["x"])(j, gi)
+                xhi.direction = 1 if pr.inside else -1
+                xlo.direction = -1 if pr.inside else 1
+                evs += [(xhi, ("extent", idx)), (xlo, ("extent", idx))]
+            if not pr.inside:
+                continue
+            gap = (lambda j, gi: lambda t, y: self.kin(y).pair(P, j, gi)["g"])(j, gi)
+            gap.direction = 1 if pr.contact else -1
+            evs.append((gap, ("gap", idx)))
+            if not pr.contact:
+                continue
+            if pr.damping > 0:
+                clip = (lambda j, gi, c: lambda t, y: self.kin(y).contact(P, y, j, gi, c)[0])(
+                    j, gi, pr.damping
+                )
+                clip.direction = -1 if pr.active else 1
+                evs.append((clip, ("clip", idx)))
+            if pr.active and P.mu > 0:
+
+                def slip(t, y, j=j, gi=gi, c=pr.damping):
+                    ut = self.kin(y).contact(P, y, j, gi, c)[3]
+                    return (ut @ ut) / P.vs**2 - 1.0
+
+                slip.direction = -1 if pr.slip else 1
+                evs.append((slip, ("slip", idx)))
+        for j in range(len(P.probes)):
+            inside, slow = self.cap[j]
+
+            def dist(t, y, j=j):
+                d = self.kin(y).c[j] - P.capture_point
+                return (d @ d) / P.capture_radius**2 - 1.0
+
+            def speed(t, y, j=j):
+                s = self.kin(y).cdot[j]
+                return (s @ s) / P.capture_speed**2 - 1.0
+
+            dist.direction = 1 if inside else -1
+            speed.direction = 1 if slow else -1
+            evs += [(dist, ("dist", j)), (speed, ("speed", j))]
+        for fn, _ in evs:
+            fn.terminal = True
+        return evs
+
+    def capture_flags(self, j, y) -> tuple[bool, bool]:
+        K = self.kin(y)
+        d = K.c[j] - self.P.capture_point
+        s = K.cdot[j]
+        return bool(d @ d <= self.P.capture_radius**2), bool(s @ s <= self.P.capture_speed**2)
+
+    # ------------------------------------------------------------ episode bookkeeping
+    def effective_mass(self, y, pr: Pair) -> float:
+        """1 / n^T K n at the contact point (K the collision matrix)."""
+        P = self.P
+        K = self.kin(y)
+        _, nI, X, _ = K.contact(P, y, pr.probe, pr.guide, 0.0)
+        aM = cross(X - y[R_], nI)
+        am = cross(X - y[r_], nI)
+        IiI = K.CM @ P.Iinv @ K.CM.T
+        iiI = K.Cm @ P.iinv @ K.Cm.T
+        return 1.0 / (1 / P.M + 1 / P.m + aM @ IiI @ aM + am @ iiI @ am)
+
+    def start_contact(self, t, y, idx, edge=False):
+        P = self.P
+        pr = self.pairs[idx]
+        pr.contact = True
+        if P.c is not None:
+            pr.damping = P.c
+        else:
+            pr.damping = 2 * P.zeta * math.sqrt(P.k * self.effective_mass(y, pr))
+        self.set_active(t, y, pr, onset=not edge)
+        pr.episode = {
+            "probe": pr.probe,
+            "guide": pr.guide,
+            "start": t,
+            "end": math.nan,
+            "peak_normal_force": 0.0,
+            "impulse0": y[NBODY + 3 * idx : NBODY + 3 * idx + 3].copy(),
+            "edge": edge,
+            "damping": pr.damping,
+        }
+        self.episodes.append(pr.episode)
+
+    def set_active(self, t, y, pr: Pair, onset=False):
+        K = self.kin(y)
+        fn, _, _, ut = K.contact(self.P, y, pr.probe, pr.guide, pr.damping)
+        # at a gap crossing delta = 0 and delta_dot > 0: the force grows from there
+        pr.active = True if onset else fn > 0
+        pr.slip = bool(ut @ ut > self.P.vs**2)
+
+    def end_contact(self, t, y, idx):
+        pr = self.pairs[idx]
+        pr.contact = pr.active = False
+        ep = pr.episode
+        ep["end"] = t
+        ep["impulse_on_main"] = y[NBODY + 3 * idx : NBODY + 3 * idx + 3] - ep["impulse0"]
+        pr.episode = None
+
+    # ------------------------------------------------------------ the run
+    def run(self, y0: np.ndarray, duration: float, rtol=1e-12, atol=None, max_events=10000):
+        P = self.P
+        self.episodes = []
+        self._y = y0
+        scale = np.ones(self.nstate)
+        L = max(1.0, float(np.max(np.abs(y0[r_]))))
+        vel = max(1e-3, float(np.max(np.abs(y0[V_]))), float(np.max(np.abs(y0[v_]))))
+        scale[R_] = scale[r_] = L
+        scale[V_] = scale[v_] = vel
+        scale[W_] = scale[w_] = vel / L
+        scale[NBODY:] = max(P.M, P.m) * vel
+        atol = 1e-14 * scale if atol is None else atol
+        # the modes at t = 0
+        K = self.kin(y0)
+        for idx, pr in enumerate(self.pairs):
+            G = P.guides[pr.guide]
+            d = K.pair(P, pr.probe, pr.guide)
+            pr.inside = G.shape == "plane" or 0 <= d["x"] <= G.extent
+            if pr.inside and d["g"] <= 0:
+                raise ValueError(
+                    f"probe {pr.probe} starts inside guide {pr.guide} (g = {d['g']:g})"
+                )
+        self.pieces = []  # (t0, t1, OdeSolution, mode snapshot)
+        t, y = 0.0, y0.copy()
+        captured, t_capture = False, math.nan
+        self.cap = [list(self.capture_flags(j, y)) for j in range(len(P.probes))]
+        if any(a and b for a, b in self.cap):
+            captured, t_capture = True, 0.0
+        n_events = 0
+        self.log = []
+        while not captured and t < duration:
+            self._y = y
+            evs = self.events()
+            fns = [f for f, _ in evs]
+            sol = solve_ivp(
+                self.rhs,
+                (t, duration),
+                y,
+                method="DOP853",
+                rtol=rtol,
+                atol=atol,
+                events=fns,
+                dense_output=True,
+            )
+            if sol.status < 0:
+                raise RuntimeError(sol.message)
+            snapshot = [(p.contact, p.active, p.slip) for p in self.pairs]
+            t1 = float(sol.t[-1])
+            self.pieces.append((t, t1, sol, snapshot))
+            self._peaks(sol, t, t1)
+            if sol.status == 0:
+                t, y = t1, sol.y[:, -1]
+                break
+            # the terminal event: the earliest root
+            hits = [(float(te[0]), k) for k, te in enumerate(sol.t_events) if len(te)]
+            te, k = min(hits)
+            ye = sol.y_events[k][0]
+            t, y = te, ye
+            kind, idx = evs[k][1]
+            self.log.append((te, kind, idx))
+            n_events += 1
+            if n_events > max_events:
+                raise RuntimeError("too many events")
+            if kind in ("dist", "speed"):
+                # the crossing switches one flag (its function is ~0 here: not re-read)
+                self.cap[idx][0 if kind == "dist" else 1] = evs[k][0].direction < 0
+                if all(self.cap[idx]):
+                    captured, t_capture = True, te
+                continue
+            pr = self.pairs[idx]
+            if kind == "extent":
+                pr.inside = not pr.inside
+                if pr.inside:
+                    if self.kin(y).pair(P, pr.probe, pr.guide)["g"] < 0:
+                        self.start_contact(te, y, idx, edge=True)
+                elif pr.contact:
+                    self.end_contact(te, y, idx)
+                    self.episodes[-1]["edge"] = True
+            elif kind == "gap":
+                if pr.contact:
+                    self.end_contact(te, y, idx)
+                else:
+                    self.start_contact(te, y, idx)
+            elif kind == "clip":
+                pr.active = not pr.active
+                if pr.active:
+                    self.set_active(te, y, pr)
+                    pr.active = True
+            elif kind == "slip":
+                pr.slip = not pr.slip
+        # open episodes at the end
+        for idx, pr in enumerate(self.pairs):
+            if pr.contact:
+                ep = pr.episode
+                ep["impulse_on_main"] = y[NBODY + 3 * idx : NBODY + 3 * idx + 3] - ep["impulse0"]
+        self.t_end = t
+        self.y_end = y
+        return captured, t_capture
+
+    def _peaks(self, sol, t0, t1):
+        """Peak normal force of each active pair and peak |total force| over the piece."""
+        if t1 <= t0:
+            return
+        actives = [i for i, p in enumerate(self.pairs) if p.contact and p.active]
+        if not actives:
+            return
+
+        def fn_of(t, idx):
+            y = sol.sol(t)
+            pr = self.pairs[idx]
+            return self.kin(y).contact(self.P, y, pr.probe, pr.guide, pr.damping)[0]
+
+        def total(t):
+            y = sol.sol(t)
+            F = np.zeros(3)
+            for _, _, Fk, _ in self.forces(y):
+                F += Fk
+            return math.sqrt(F @ F)
+
+        ts = sol.t
+        for idx in actives:
+            val = _peak(lambda t, idx=idx: fn_of(t, idx), ts)
+            ep = self.pairs[idx].episode
+            ep["peak_normal_force"] = max(ep["peak_normal_force"], val)
+        self.peak_force = max(self.peak_force, _peak(total, ts))
+
+    peak_force = 0.0
+
+
+def _peak(f, ts) -> float:
+    """max of f over [ts[0], ts[-1]]: the step points, then Brent around the best."""
+    vals = np.array([f(t) for t in ts])
+    k = int(np.argmax(vals))
+    best = float(vals[k])
+    lo, hi = ts[max(k - 1, 0)], ts[min(k + 1, len(ts) - 1)]
+    if hi > lo:
+        res = minimize_scalar(
+            lambda t: -f(t), bounds=(lo, hi), method="bounded", options={"xatol": 1e-14 * (1 + hi)}
+        )
+        best = max(best, -float(res.fun))
+    return best
+
+
+# ---------------------------------------------------------------- public entry
+def capture(
+    M: float,
+    I,
+    U0,
+    Lambda0,
+    m: float,
+    i,
+    C0,
+    u0,
+    lambda0,
+    position,
+    probes,
+    guides,
+    capture,
+    *,
+    stiffness: float,
+    damping: float | None = None,
+    restitution: float | None = None,
+    friction: float = 0.0,
+    friction_velocity: float = 1e-3,
+    duration: float,
+    samples: int = 401,
+    times=None,
+    rtol: float = 1e-12,
+) -> dict:
+    """The compliant capture phase, one case, from plain numbers (the contract's conventions).
+
+    ``U0``, ``Lambda0`` (M's velocity and rate) and ``u0``, ``lambda0`` (m's)
+    are in main axes at t = 0 (``lambda0`` too: m's body rate is C0^T lambda0);
+    ``C0`` takes rendezvous axes to main axes; ``position`` is m's mass centre
+    from M's.  ``probes`` are dicts (center, radius), ``guides`` dicts (shape,
+    point, axis, half_angle_deg, length), ``capture`` a dict (point, radius,
+    max_speed), as ``docking.capture`` takes them.  Exactly one of ``damping``
+    and ``restitution``.
+
+    Returns the fields of the runtime's ``CaptureResult`` (episodes as dicts),
+    the histories at ``times`` (default ``samples`` points over [0, t_end]), and
+    ``log`` (every event: time, kind, index), ``nfev``.
+    """
+    if (damping is None) == (restitution is None):
+        raise ValueError("give exactly one of damping and restitution")
+    gl = []
+    for g in guides:
+        gl.append(
+            Guide(
+                g["shape"],
+                np.asarray(g["point"], float),
+                _unit(g["axis"]),
+                math.radians(float(g.get("half_angle_deg", 0.0))),
+                float(g.get("length", 0.0)),
+            )
+        )
+    P = Problem(
+        float(M),
+        np.asarray(I, float),
+        float(m),
+        np.asarray(i, float),
+        [(np.asarray(p["center"], float), float(p["radius"])) for p in probes],
+        gl,
+        np.asarray(capture["point"], float),
+        float(capture["radius"]),
+        float(capture["max_speed"]),
+        float(stiffness),
+        None if damping is None else float(damping),
+        None if restitution is None else float(restitution),
+        float(friction),
+        float(friction_velocity),
+    )
+    C0 = np.asarray(C0, float)
+    y0 = np.zeros(NBODY + 3 * len(P.probes) * len(P.guides))
+    y0[V_] = U0
+    y0[QM_] = [1, 0, 0, 0]
+    y0[W_] = Lambda0
+    y0[r_] = position
+    y0[v_] = u0
+    y0[qm_] = quat(C0)
+    y0[w_] = C0.T @ np.asarray(lambda0, float)
+    model = Model(P)
+    model.peak_force = 0.0
+    captured, t_capture = model.run(y0, float(duration), rtol=rtol)
+    y = model.y_end
+    episodes = []
+    for ep in model.episodes:
+        episodes.append(
+            {
+                "probe": ep["probe"],
+                "guide": ep["guide"],
+                "start": ep["start"],
+                "end": ep["end"],
+                "peak_normal_force": ep["peak_normal_force"],
+                "impulse_on_main": ep["impulse_on_main"],
+                "edge": ep["edge"],
+                "damping": ep["damping"],
+            }
+        )
+    CM, Cm = qmat(y[QM_]), qmat(y[qm_])
+    final = {
+        "main_position": y[R_].copy(),
+        "main_velocity": y[V_].copy(),
+        "main_attitude": CM,
+        "main_angular_velocity": y[W_].copy(),
+        "rendezvous_position": y[r_].copy(),
+        "rendezvous_velocity": y[v_].copy(),
+        "rendezvous_attitude": Cm,
+        "rendezvous_angular_velocity": y[w_].copy(),
+    }
+    out = {
+        "captured": captured,
+        "t_capture": t_capture,
+        "t_end": model.t_end,
+        "episodes": episodes,
+        "bumps": len(episodes),
+        "peak_contact_force": model.peak_force,
+        "final": final,
+        "log": model.log,
+        "nfev": model.nfev,
+        "model": model,
+    }
+    out.update(histories(model, np.linspace(0, model.t_end, samples) if times is None else times))
+    return out
+
+
+def histories(model: Model, times) -> dict:
+    """probe_centers, contact_force and contact_moment on M (main axes at t), M's rate."""
+    times = np.asarray(times, float)
+    P = model.P
+    nP = len(P.probes)
+    pc = np.zeros((len(times), nP, 3))
+    F = np.zeros((len(times), 3))
+    T = np.zeros((len(times), 3))
+    W = np.zeros((len(times), 3))
+    saved = [(p.contact, p.active, p.slip, p.damping) for p in model.pairs]
+    damping = {}  # per pair and piece: the episode's c, from the episodes in order
+    for ep in model.episodes:
+        damping.setdefault((ep["probe"], ep["guide"]), []).append((ep["start"], ep["damping"]))
+    for n, t in enumerate(times):
+        for t0, t1, sol, snap in model.pieces:
+            if t0 <= t <= t1:
+                break
+        y = sol.sol(t)
+        for pr, (con, act, sl) in zip(model.pairs, snap, strict=True):
+            pr.contact, pr.active, pr.slip = con, act, sl
+            cs = [c for s, c in damping.get((pr.probe, pr.guide), []) if s <= t0]
+            pr.damping = cs[-1] if cs else 0.0
+        K = model.kin(y)
+        for j in range(nP):
+            pc[n, j] = K.c[j]
+        for _, _, Fk, X in model.forces(y, K):
+            F[n] -= K.CM.T @ Fk
+            T[n] -= K.CM.T @ cross(X - y[R_], Fk)
+        W[n] = y[W_]
+    for pr, (con, act, sl, c) in zip(model.pairs, saved, strict=True):
+        pr.contact, pr.active, pr.slip, pr.damping = con, act, sl, c
+    return {
+        "time": times,
+        "probe_centers": pc,
+        "contact_force": F,
+        "contact_moment": T,
+        "main_angular_velocity": W,
+    }
+
+
+def state_at(model: Model, t: float) -> np.ndarray:
+    """The state vector at time t (dense output of the piece holding t)."""
+    for t0, t1, sol, _ in model.pieces:
+        if t0 <= t <= t1:
+            return sol.sol(t)
+    raise ValueError(f"t = {t} outside the run")
