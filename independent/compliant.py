@@ -87,7 +87,7 @@ def damping_ratio(e: float) -> float:
     hi = 1.0
     while restitution(hi) > e:
         hi *= 2
-    return brentq(lambda z: restitution(z) - e, 0.0, hi, xtol=1e-15, rtol=4e-16, maxiter=200)
+    return brentq(lambda z: restitution(z) - e, 0.0, hi, xtol=1e-15, rtol=1e-15, maxiter=200)
 
 
 # ---------------------------------------------------------------- small algebra
@@ -280,6 +280,22 @@ class Kinematics:
         return fn, nI, X, ut
 
 
+class _Event:
+    """One terminal switching function for solve_ivp."""
+
+    terminal = True
+
+    def __init__(self, model, kind, index, j, gi, damping, direction):
+        self.model, self.kind, self.index = model, kind, index
+        self.args = (kind, j, gi, damping)
+        self.direction = direction
+
+    def __call__(self, _t, y):
+        m = self.model
+        m._kin_now, m._y_now = m.kin(y), y
+        return m.switch(*self.args)
+
+
 class Model:
     def __init__(self, P: Problem):
         self.P = P
@@ -338,58 +354,49 @@ class Model:
         return dy
 
     # ------------------------------------------------------------ events
-    def events(self):
-        """The switching functions of the current mode: (function, tag)."""
+    def switch(self, kind: str, j: int, gi: int = 0, damping: float = 0.0) -> float:
+        """The switching function ``kind`` of probe j (and guide gi) at the cached state."""
+        P, K, y = self.P, self._kin_now, self._y_now
+        if kind == "xhi":
+            return K.pair(P, j, gi)["x"] - P.guides[gi].extent
+        if kind == "xlo":
+            return K.pair(P, j, gi)["x"]
+        if kind == "gap":
+            return K.pair(P, j, gi)["g"]
+        if kind == "clip":
+            return K.contact(P, y, j, gi, damping)[0]
+        if kind == "slip":
+            ut = K.contact(P, y, j, gi, damping)[3]
+            return (ut @ ut) / P.vs**2 - 1.0
+        if kind == "dist":
+            d = K.c[j] - P.capture_point
+            return (d @ d) / P.capture_radius**2 - 1.0
+        s = K.cdot[j]  # "speed"
+        return (s @ s) / P.capture_speed**2 - 1.0
+
+    def events(self) -> list:
+        """The switching functions of the current mode, each watched in the one
+        direction that leaves the mode (so a restart at a root does not re-fire)."""
         P = self.P
         evs = []
         for idx, pr in enumerate(self.pairs):
-            G = P.guides[pr.guide]
-            j, gi = pr.probe, pr.guide
-            if G.shape == "cone":
-                xhi = (lambda j, gi, L: lambda t, y: self.kin(y).pair(P, j, gi)["x"] - L)(
-                    j, gi, G.extent
-                )
-                xlo = (lambda j, gi: lambda t, y: self.kin(y).pair(P, j, gi)["x"])(j, gi)
-                xhi.direction = 1 if pr.inside else -1
-                xlo.direction = -1 if pr.inside else 1
-                evs += [(xhi, ("extent", idx)), (xlo, ("extent", idx))]
+            j, gi, c = pr.probe, pr.guide, pr.damping
+            if P.guides[gi].shape == "cone":
+                evs.append(_Event(self, "xhi", idx, j, gi, c, 1 if pr.inside else -1))
+                evs.append(_Event(self, "xlo", idx, j, gi, c, -1 if pr.inside else 1))
             if not pr.inside:
                 continue
-            gap = (lambda j, gi: lambda t, y: self.kin(y).pair(P, j, gi)["g"])(j, gi)
-            gap.direction = 1 if pr.contact else -1
-            evs.append((gap, ("gap", idx)))
+            evs.append(_Event(self, "gap", idx, j, gi, c, 1 if pr.contact else -1))
             if not pr.contact:
                 continue
-            if pr.damping > 0:
-                clip = (lambda j, gi, c: lambda t, y: self.kin(y).contact(P, y, j, gi, c)[0])(
-                    j, gi, pr.damping
-                )
-                clip.direction = -1 if pr.active else 1
-                evs.append((clip, ("clip", idx)))
+            if c > 0:  # with c = 0 the force k delta reaches 0 only with the gap
+                evs.append(_Event(self, "clip", idx, j, gi, c, -1 if pr.active else 1))
             if pr.active and P.mu > 0:
-
-                def slip(t, y, j=j, gi=gi, c=pr.damping):
-                    ut = self.kin(y).contact(P, y, j, gi, c)[3]
-                    return (ut @ ut) / P.vs**2 - 1.0
-
-                slip.direction = -1 if pr.slip else 1
-                evs.append((slip, ("slip", idx)))
+                evs.append(_Event(self, "slip", idx, j, gi, c, -1 if pr.slip else 1))
         for j in range(len(P.probes)):
             inside, slow = self.cap[j]
-
-            def dist(t, y, j=j):
-                d = self.kin(y).c[j] - P.capture_point
-                return (d @ d) / P.capture_radius**2 - 1.0
-
-            def speed(t, y, j=j):
-                s = self.kin(y).cdot[j]
-                return (s @ s) / P.capture_speed**2 - 1.0
-
-            dist.direction = 1 if inside else -1
-            speed.direction = 1 if slow else -1
-            evs += [(dist, ("dist", j)), (speed, ("speed", j))]
-        for fn, _ in evs:
-            fn.terminal = True
+            evs.append(_Event(self, "dist", j, j, 0, 0.0, 1 if inside else -1))
+            evs.append(_Event(self, "speed", j, j, 0, 0.0, 1 if slow else -1))
         return evs
 
     def capture_flags(self, j, y) -> tuple[bool, bool]:
@@ -461,7 +468,7 @@ class Model:
         atol = 1e-14 * scale if atol is None else atol
         # the modes at t = 0
         K = self.kin(y0)
-        for idx, pr in enumerate(self.pairs):
+        for pr in self.pairs:
             G = P.guides[pr.guide]
             d = K.pair(P, pr.probe, pr.guide)
             pr.inside = G.shape == "plane" or 0 <= d["x"] <= G.extent
@@ -480,7 +487,7 @@ class Model:
         while not captured and t < duration:
             self._y = y
             evs = self.events()
-            fns = [f for f, _ in evs]
+            fns = evs
             sol = solve_ivp(
                 self.rhs,
                 (t, duration),
@@ -505,14 +512,16 @@ class Model:
             te, k = min(hits)
             ye = sol.y_events[k][0]
             t, y = te, ye
-            kind, idx = evs[k][1]
+            kind, idx = evs[k].kind, evs[k].index
+            if kind in ("xhi", "xlo"):
+                kind = "extent"
             self.log.append((te, kind, idx))
             n_events += 1
             if n_events > max_events:
                 raise RuntimeError("too many events")
             if kind in ("dist", "speed"):
                 # the crossing switches one flag (its function is ~0 here: not re-read)
-                self.cap[idx][0 if kind == "dist" else 1] = evs[k][0].direction < 0
+                self.cap[idx][0 if kind == "dist" else 1] = evs[k].direction < 0
                 if all(self.cap[idx]):
                     captured, t_capture = True, te
                 continue
@@ -727,9 +736,7 @@ def histories(model: Model, times) -> dict:
     for ep in model.episodes:
         damping.setdefault((ep["probe"], ep["guide"]), []).append((ep["start"], ep["damping"]))
     for n, t in enumerate(times):
-        for t0, t1, sol, snap in model.pieces:
-            if t0 <= t <= t1:
-                break
+        t0, _, sol, snap = next(p for p in model.pieces if p[0] <= t <= p[1])
         y = sol.sol(t)
         for pr, (con, act, sl) in zip(model.pairs, snap, strict=True):
             pr.contact, pr.active, pr.slip = con, act, sl
@@ -759,3 +766,213 @@ def state_at(model: Model, t: float) -> np.ndarray:
         if t0 <= t <= t1:
             return sol.sol(t)
     raise ValueError(f"t = {t} outside the run")
+
+
+# ---------------------------------------------------------------- random cases
+def _rotation(rng: np.random.Generator) -> np.ndarray:
+    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] *= -1
+    return q
+
+
+def _inertia(rng: np.random.Generator, mass: float, gyration: float) -> np.ndarray:
+    """A non-principal tensor of a real body (principal moments obey the triangle inequality)."""
+    a, b = rng.uniform(0.4, 1.0, 2)
+    c = rng.uniform(abs(a - b) + 0.05, a + b - 0.05)
+    R = _rotation(rng)
+    return R @ np.diag([a, b, c]) @ R.T * mass * gyration**2
+
+
+def _perpendicular(rng: np.random.Generator, a: np.ndarray) -> np.ndarray:
+    t = np.cross(a, rng.standard_normal(3))
+    return t / np.linalg.norm(t)
+
+
+def initial_gaps(case: dict) -> list[tuple[int, int, float | None]]:
+    """(probe, guide, g at t = 0) of every pair; g None outside a cone's extent."""
+    C0 = np.asarray(case["rendezvous"]["attitude"], float)
+    out = []
+    for j, p in enumerate(case["probes"]):
+        c = np.asarray(case["position"], float) + C0 @ np.asarray(p["center"], float)
+        for gi, g in enumerate(case["guides"]):
+            a = _unit(g["axis"])
+            w = c - np.asarray(g["point"], float)
+            x = float(w @ a)
+            if g["shape"] == "plane":
+                out.append((j, gi, x - p["radius"]))
+                continue
+            al = math.radians(g["half_angle_deg"])
+            if not 0 <= x <= g["length"] * math.cos(al):
+                out.append((j, gi, None))
+                continue
+            rho = float(np.linalg.norm(w - x * a))
+            out.append((j, gi, x * math.sin(al) - rho * math.cos(al) - p["radius"]))
+    return out
+
+
+def random_case(rng: np.random.Generator, kind: str = "cone") -> dict:
+    """:func:`draw_case` until every initial gap exceeds 1 cm."""
+    for _ in range(1000):
+        case = draw_case(rng, kind)
+        if all(g is None or g > 0.01 for _, _, g in initial_gaps(case)):
+            return case
+    raise RuntimeError("no valid case drawn")
+
+
+def draw_case(rng: np.random.Generator, kind: str = "cone") -> dict:
+    """A seeded random 3-D approach (plain lists, ``docking.capture``'s argument names
+    plus the vehicles as ``main``/``rendezvous`` dicts), aimed so that probe 0 meets
+    guide 0 within the horizon.
+
+    ``kind``: ``"cone"`` (probe 0 inside a funnel, moving into it with a lateral
+    drift: bumps off its wall), ``"plane"`` (probe 0 towards a plane, two probes on
+    m: the rebound's spin may bring the other down) or ``"mixed"`` (a cone and a
+    plane).  Masses 300..3e4 kg, random inertias and attitudes, rates ~0.01
+    rad/s, k log-uniform 3e4..1e6 N/m, damping from zeta in [0, 1.2] or a
+    restitution in [0.2, 0.95], mu 0 (a third of the draws) or up to 0.4.  The
+    initial gaps are positive (checked).
+    """
+    M, m = 10 ** rng.uniform(3.0, 4.5), 10 ** rng.uniform(2.5, 4.0)
+    gM, gm = rng.uniform(1.0, 3.0), rng.uniform(0.5, 2.0)
+    C0 = _rotation(rng)
+    main = {
+        "mass": M,
+        "inertia": _inertia(rng, M, gM),
+        "velocity": rng.normal(0, 0.02, 3),
+        "angular_velocity": rng.normal(0, 0.004, 3),
+    }
+    lam = rng.normal(0, 0.01, 3)
+    probes = [
+        {
+            "center": _unit(rng.normal(size=3)) * rng.uniform(1.0, 3.0) * gm,
+            "radius": rng.uniform(0.03, 0.12),
+        }
+    ]
+    a = _unit(rng.normal(size=3))
+    if kind != "cone":
+        # probe 1 beside probe 0 (main axes at t = 0), on the free side of a plane
+        # through probe 0 normal to a
+        d = _perpendicular(rng, a) * rng.uniform(1.0, 3.0) * gm + rng.uniform(0.05, 1.0) * a
+        probes.append(
+            {
+                "center": np.asarray(probes[0]["center"]) + C0.T @ d,
+                "radius": rng.uniform(0.03, 0.12),
+            }
+        )
+    A = rng.normal(0, 1.5, 3)
+    t_hat = _perpendicular(rng, a)
+    r0 = probes[0]["radius"]
+    if kind in ("cone", "mixed"):
+        alpha = math.radians(rng.uniform(20, 45))
+        L = rng.uniform(0.5, 1.2)
+        x0 = rng.uniform(0.5, 0.9) * L * math.cos(alpha)
+        rho_max = x0 * math.tan(alpha) - r0 / math.cos(alpha)
+        if rho_max <= 0.05:
+            x0 = (r0 / math.cos(alpha) + 0.1) / math.tan(alpha)
+            L = x0 / math.cos(alpha) / 0.8
+            rho_max = 0.1
+        c0 = A + x0 * a + rng.uniform(0.0, 0.6) * rho_max * t_hat
+        guides = [
+            {
+                "shape": "cone",
+                "point": A,
+                "axis": a,
+                "half_angle_deg": math.degrees(alpha),
+                "length": L,
+            }
+        ]
+        rel = -rng.uniform(0.05, 0.2) * a + rng.uniform(0.02, 0.1) * _perpendicular(rng, a)
+        x_cap = r0 / math.sin(alpha) + rng.uniform(0.0, 0.05)
+        capture = {
+            "point": A + x_cap * a,
+            "radius": rng.uniform(0.03, 0.1),
+            "max_speed": rng.uniform(0.03, 0.1),
+        }
+        duration = rng.uniform(4.0, 8.0)
+    else:
+        gap0 = rng.uniform(0.05, 0.3)
+        c0 = A + (gap0 + r0) * a
+        guides = [{"shape": "plane", "point": A, "axis": a}]
+        rel = -rng.uniform(0.05, 0.2) * a + rng.uniform(0.0, 0.1) * t_hat
+        capture = {"point": A + r0 * a + 0.1 * t_hat, "radius": 0.05, "max_speed": 0.05}
+        duration = rng.uniform(3.0, 6.0)
+    if kind == "mixed":
+        # a plane behind probe 1, facing it
+        b = _unit(rng.normal(size=3) + a)
+        guides.append({"shape": "plane", "point": None, "axis": b})
+    # place m so that probe 0's centre is c0 moving at rel relative to M (t = 0: main = inertial)
+    arm = C0 @ probes[0]["center"]
+    position = c0 - arm
+    p_dot = main["velocity"] + np.cross(main["angular_velocity"], c0) + rel
+    velocity = p_dot - np.cross(lam, arm)
+    if kind == "mixed":
+        c1 = position + C0 @ probes[1]["center"]
+        guides[1]["point"] = c1 - (probes[1]["radius"] + rng.uniform(0.05, 0.3)) * guides[1]["axis"]
+    k = 10 ** rng.uniform(4.5, 6.0)
+    mu = 0.0 if rng.uniform() < 1 / 3 else rng.uniform(0.05, 0.4)
+    case = {
+        "main": main,
+        "rendezvous": {
+            "mass": m,
+            "inertia": _inertia(rng, m, gm),
+            "attitude": C0,
+            "velocity": velocity,
+            "angular_velocity": lam,
+        },
+        "position": position,
+        "probes": probes,
+        "guides": guides,
+        "capture": capture,
+        "stiffness": k,
+        "friction": mu,
+        "friction_velocity": 10 ** rng.uniform(-3.5, -2.0),
+        "duration": duration,
+    }
+    if rng.uniform() < 0.5:
+        mr = M * m / (M + m)
+        case["damping"] = 2 * rng.uniform(0.0, 1.2) * math.sqrt(k * mr)
+    else:
+        case["restitution"] = rng.uniform(0.2, 0.95)
+    return _plain(case)
+
+
+def _plain(x):
+    """Nested lists and floats (numpy arrays converted)."""
+    if isinstance(x, dict):
+        return {k: _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.floating):
+        return float(x)
+    return x
+
+
+def capture_case(case: dict, **kwargs) -> dict:
+    """:func:`capture` of a :func:`random_case` dict (or any dict of those names)."""
+    mn, rd = case["main"], case["rendezvous"]
+    opts = {
+        k: case[k] for k in ("damping", "restitution", "friction", "friction_velocity") if k in case
+    }
+    return capture(
+        mn["mass"],
+        mn["inertia"],
+        mn.get("velocity", [0, 0, 0]),
+        mn.get("angular_velocity", [0, 0, 0]),
+        rd["mass"],
+        rd["inertia"],
+        rd.get("attitude", np.eye(3)),
+        rd.get("velocity", [0, 0, 0]),
+        rd.get("angular_velocity", [0, 0, 0]),
+        case["position"],
+        case["probes"],
+        case["guides"],
+        case["capture"],
+        stiffness=case["stiffness"],
+        duration=case["duration"],
+        **opts,
+        **kwargs,
+    )
