@@ -976,3 +976,99 @@ def capture_case(case: dict, **kwargs) -> dict:
         **opts,
         **kwargs,
     )
+
+
+# ---------------------------------------------------------------- invariants
+def _gap(case: dict, final: dict, j: int, gi: int) -> float | None:
+    """g of probe j on guide gi in the state ``final`` (None outside a cone's extent)."""
+    C_M = np.asarray(final["main_attitude"], float)
+    p = np.asarray(final["rendezvous_position"], float) + np.asarray(
+        final["rendezvous_attitude"], float
+    ) @ np.asarray(case["probes"][j]["center"], float)
+    c = C_M.T @ (p - np.asarray(final["main_position"], float))
+    G = case["guides"][gi]
+    a = _unit(G["axis"])
+    w = c - np.asarray(G["point"], float)
+    x = float(w @ a)
+    rad = float(case["probes"][j]["radius"])
+    if G["shape"] == "plane":
+        return x - rad
+    al = math.radians(G["half_angle_deg"])
+    if not 0 <= x <= G["length"] * math.cos(al):
+        return None
+    return x * math.sin(al) - float(np.linalg.norm(w - x * a)) * math.cos(al) - rad
+
+
+def energy(case: dict, final: dict) -> tuple[float, float]:
+    """(kinetic energy of both bodies, spring energy k delta^2 / 2 of every pair with
+    delta > 0) [J] of a state in the contract's names (``CaptureResult.final``)."""
+    M, m = float(case["main"]["mass"]), float(case["rendezvous"]["mass"])
+    I, i = (
+        np.asarray(case["main"]["inertia"], float),
+        np.asarray(case["rendezvous"]["inertia"], float),
+    )
+    V, v = np.asarray(final["main_velocity"]), np.asarray(final["rendezvous_velocity"])
+    W, w = (
+        np.asarray(final["main_angular_velocity"]),
+        np.asarray(final["rendezvous_angular_velocity"]),
+    )
+    kinetic = 0.5 * (M * V @ V + m * v @ v + W @ I @ W + w @ i @ w)
+    spring = 0.0
+    for j in range(len(case["probes"])):
+        for gi in range(len(case["guides"])):
+            g = _gap(case, final, j, gi)
+            if g is not None and g < 0:
+                spring += 0.5 * float(case["stiffness"]) * g * g
+    return float(kinetic), spring
+
+
+def momenta(case: dict, final: dict, point=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, np.ndarray]:
+    """(linear momentum, angular momentum about the inertial ``point``) of both
+    bodies, inertial components, of a state in the contract's names."""
+    M, m = float(case["main"]["mass"]), float(case["rendezvous"]["mass"])
+    I, i = (
+        np.asarray(case["main"]["inertia"], float),
+        np.asarray(case["rendezvous"]["inertia"], float),
+    )
+    O = np.asarray(point, float)
+    R, V = np.asarray(final["main_position"]), np.asarray(final["main_velocity"])
+    r, v = np.asarray(final["rendezvous_position"]), np.asarray(final["rendezvous_velocity"])
+    CM, Cm = np.asarray(final["main_attitude"]), np.asarray(final["rendezvous_attitude"])
+    W, w = (
+        np.asarray(final["main_angular_velocity"]),
+        np.asarray(final["rendezvous_angular_velocity"]),
+    )
+    P = M * V + m * v
+    H = CM @ I @ W + Cm @ i @ w + M * np.cross(R - O, V) + m * np.cross(r - O, v)
+    return P, H
+
+
+def initial_state(case: dict) -> dict:
+    """The state at t = 0 in the contract's names (``CaptureResult.final`` 's)."""
+    mn, rd = case["main"], case["rendezvous"]
+    C0 = np.asarray(rd.get("attitude", np.eye(3)), float)
+    return {
+        "main_position": np.zeros(3),
+        "main_velocity": np.asarray(mn.get("velocity", [0, 0, 0]), float),
+        "main_attitude": np.eye(3),
+        "main_angular_velocity": np.asarray(mn.get("angular_velocity", [0, 0, 0]), float),
+        "rendezvous_position": np.asarray(case["position"], float),
+        "rendezvous_velocity": np.asarray(rd.get("velocity", [0, 0, 0]), float),
+        "rendezvous_attitude": C0,
+        "rendezvous_angular_velocity": C0.T
+        @ np.asarray(rd.get("angular_velocity", [0, 0, 0]), float),
+    }
+
+
+def state_dict(y: np.ndarray) -> dict:
+    """A state vector of :class:`Model` in the contract's names."""
+    return {
+        "main_position": y[R_],
+        "main_velocity": y[V_],
+        "main_attitude": qmat(y[QM_]),
+        "main_angular_velocity": y[W_],
+        "rendezvous_position": y[r_],
+        "rendezvous_velocity": y[v_],
+        "rendezvous_attitude": qmat(y[qm_]),
+        "rendezvous_angular_velocity": y[w_],
+    }
