@@ -38,6 +38,7 @@ MODULES: tuple[str, ...] = (
     "benchmarks.cli",
     "benchmarks.sensitivity",
     "benchmarks.impact",
+    "benchmarks.compliant",
 )
 
 
