@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-from scipy.optimize import brentq, minimize_scalar
+from scipy.optimize import brentq, minimize, minimize_scalar
 
 from independent import compliant as ic
 
@@ -118,6 +118,56 @@ def test_restitution_decreases_from_one_to_zero():
     for bad in (0.0, -0.1, 1.1):
         with pytest.raises(ValueError, match="restitution"):
             ic.damping_ratio(bad)
+
+
+# ---------------------------------------------------------------- the cone's gap
+@pytest.mark.parametrize("seed", range(8))
+def test_cone_gap_is_the_distance_to_the_surface_and_its_normal_the_gradient(seed):
+    """g + r of a point inside a funnel is its distance to the (infinite) cone
+    surface, found here by brute force over the surface's generators; the
+    normal is the gradient of g (central differences)."""
+    rng = np.random.default_rng(seed)
+    a = ic._unit(rng.normal(size=3))
+    alpha = math.radians(rng.uniform(10, 80))
+    G = ic.Guide("cone", rng.normal(size=3), a, alpha, 2.0)
+    P = ic.Problem(
+        1.0, np.eye(3), 1.0, np.eye(3), [(np.zeros(3), 0.05)], [G],
+        np.zeros(3), 1.0, 1.0, 1.0, 0.0, None, 0.0, 1e-3,
+    )  # fmt: skip
+    t1 = np.cross(a, [1.0, 0.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(a, t1)
+    x = rng.uniform(0.1, 1.5)
+    phi = rng.uniform(0, 2 * math.pi)
+    rho = rng.uniform(0, 0.95) * x * math.tan(alpha)
+    c = G.point + x * a + rho * (math.cos(phi) * t1 + math.sin(phi) * t2)
+
+    def gap(c):
+        y = np.zeros(ic.NBODY + 3)
+        y[ic.QM_] = y[ic.qm_] = [1, 0, 0, 0]
+        y[ic.r_] = c
+        return ic.Kinematics(P, y).pair(P, 0, 0)
+
+    def distance(s, psi):
+        """|c - the surface point at slant s on the generator at angle psi|."""
+        u = np.multiply.outer(np.cos(psi), t1) + np.multiply.outer(np.sin(psi), t2)
+        axial = np.multiply.outer(s * math.cos(alpha), a)
+        return np.linalg.norm(c - (G.point + axial + (s * math.sin(alpha))[..., None] * u), axis=-1)
+
+    d = gap(c)
+    S, PSI = np.meshgrid(np.linspace(0, 4, 401), np.linspace(0, 2 * math.pi, 361))
+    k = np.unravel_index(np.argmin(distance(S, PSI)), S.shape)
+    res = minimize(
+        lambda q: float(distance(np.array(q[0]), np.array(q[1]))),
+        [S[k], PSI[k]],
+        method="Nelder-Mead",
+        options={"xatol": 1e-12, "fatol": 1e-14},
+    )
+    assert res.fun == pytest.approx(d["g"] + 0.05, rel=1e-8)
+    h = 1e-6
+    grad = [(gap(c + h * e)["g"] - gap(c - h * e)["g"]) / (2 * h) for e in np.eye(3)]
+    assert np.allclose(grad, d["n"], atol=1e-8)
+    assert d["x"] == pytest.approx(x, rel=1e-12)
 
 
 # ---------------------------------------------------------------- head-on bounce
