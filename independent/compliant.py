@@ -71,7 +71,7 @@ def restitution(zeta: float) -> float:
     if z == 1:
         return math.exp(-2.0)
     q = math.sqrt(z * z - 1)
-    s1, s2 = -z + q, -z - q  # |s1| < |s2|
+    s1, s2 = -1.0 / (z + q), -z - q  # |s1| < |s2|, s1 s2 = 1 (no cancellation in -z + q)
     # delta = (e^{s1 t} - e^{s2 t}) / (s1 - s2); delta'' = 0 at e^{(s1 - s2) t} = s2^2 / s1^2
     ts = 2 * math.log(s2 / s1) / (s1 - s2)
     return math.exp(s1 * ts) * s1 / s2
