@@ -736,6 +736,7 @@ def histories(model: Model, times) -> dict:
     for ep in model.episodes:
         damping.setdefault((ep["probe"], ep["guide"]), []).append((ep["start"], ep["damping"]))
     for n, t in enumerate(times):
+        t = min(max(t, 0.0), model.t_end)  # another side's last sample may lie a hair beyond
         t0, _, sol, snap = next(p for p in model.pieces if p[0] <= t <= p[1])
         y = sol.sol(t)
         for pr, (con, act, sl) in zip(model.pairs, snap, strict=True):
