@@ -175,7 +175,33 @@ def _rss_mb(who: int) -> float:
     return resource.getrusage(who).ru_maxrss / 1024.0
 
 
-def bench_sweep(samples: int, runs: int) -> dict:
+def _sweep_spec(d: dict, table_: dict):
+    """The sweep's spec, and a note if the scenario had to be changed to run.
+
+    The chain's inner scenario (after the capture) refused ``limits.contact_force``
+    in the build this was written against (``limits.contact_force: only a
+    compliant contact loads it``); a limit changes no record but the exit
+    status, so it is then dropped for the sweep and the figure says so.
+    """
+    from docking.io.specs import ScenarioError
+    from docking.studies import sweep as sw
+
+    spec = sw.load_spec({**d, "dispersions": table_}, seed=22)
+    try:
+        sw.run_chunk(spec, 0, 4)  # warm: compiles or loads the libraries
+        return spec, None
+    except ScenarioError as exc:
+        if "limits.contact_force" not in str(exc) or "contact_force" not in d.get("limits", {}):
+            raise
+    limits = {k: v for k, v in d["limits"].items() if k != "contact_force"}
+    spec = sw.load_spec({**d, "limits": limits, "dispersions": table_}, seed=22)
+    sw.run_chunk(spec, 0, 4)
+    return spec, "limits.contact_force dropped: the run after the capture refused it"
+
+
+def bench_sweep(samples: int, runs: int, workers: int = 2) -> dict:
+    from docking.io.scenario import Scenario
+    from docking.phases.simulate import simulate
     from docking.studies import dispersions as dsp
     from docking.studies import sweep as sw
 
@@ -183,34 +209,35 @@ def bench_sweep(samples: int, runs: int) -> dict:
     table_ = dict(DISPERSIONS)
     if "rendezvous.position" in dsp.KEYS:
         table_["rendezvous.position"] = {"distribution": "normal", "sigma": [0.0, 0.03, 0.03]}
-    print(
-        f"compliant: {SCENARIO} sweep of {samples} samples: compiling (untimed) ...",
-        file=sys.stderr,
-    )
-    spec = sw.load_spec({**d, "dispersions": table_}, seed=22)
-    sw.run_chunk(spec, 0, 4)  # warm
-    case = case_of(d)
-    product_capture(case)
+    print(f"compliant: {SCENARIO} sweep: compiling (untimed) ...", file=sys.stderr)
+    spec, note = _sweep_spec(d, table_)
+    sc = Scenario.from_dict(spec.scenario)
+    simulate(sc)
     last = {}
 
     def run_sweep():
-        rss0 = _rss_mb(resource.RUSAGE_SELF)
         c0 = time.process_time()
         t0 = time.perf_counter()
-        last["result"] = sw.sweep(spec, samples, workers=1)
+        last["result"] = sw.sweep(spec, samples, workers=workers)
         last["wall"] = time.perf_counter() - t0
-        last["cpu"] = time.process_time() - c0
-        last["rss_before"], last["rss_peak"] = rss0, _rss_mb(resource.RUSAGE_SELF)
+        last["cpu_self"] = time.process_time() - c0
 
-    print(f"compliant: running the {samples}-sample sweep ({runs} runs) ...", file=sys.stderr)
+    print(
+        f"compliant: the {samples}-sample sweep, {workers} workers, {runs} run(s) ...",
+        file=sys.stderr,
+    )
+    children0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     measured, base = sides(
         [
-            (f"docking sweep {SCENARIO}, {samples} samples, 1 process (Python API)", run_sweep),
-            (f"docking.capture {SCENARIO}, the nominal run", lambda: product_capture(case)),
+            (f"docking sweep {SCENARIO}, {samples} samples, {workers} workers (Python API)",
+             run_sweep),
+            (f"simulate() of the nominal {SCENARIO} (capture, maneuver, latch), one call",
+             lambda: simulate(sc)),
         ],
         runs,
         warmup=False,
-    )
+    )  # fmt: skip
+    children1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cols = last["result"].columns
     extra = {}
     if "captured" in cols:
@@ -224,23 +251,32 @@ def bench_sweep(samples: int, runs: int) -> dict:
             x = x[np.isfinite(x)]
             if x.size:
                 extra[key] = {"median": float(np.median(x)), "max": float(np.max(x))}
+    if note:
+        extra["scenario_change"] = note
+    cpu_children = (children1.ru_utime + children1.ru_stime) - (
+        children0.ru_utime + children0.ru_stime
+    )
     return figure(
-        f"docking sweep {SCENARIO}, {samples} capture envelopes, 1 process, Python API",
+        f"docking sweep {SCENARIO}, {samples} capture envelopes (capture, maneuver, latch), "
+        f"{workers} workers, Python API",
         "samples/s",
-        20.0,
+        1.0,
         "higher",
         "scale / measured",
         measured,
         base,
         scale=float(samples),
         samples=samples,
+        workers=workers,
         dispersions=sorted(table_),
         wall_s=last["wall"],
-        cpu_s=last["cpu"],
-        peak_rss_mb=last["rss_peak"],
-        rss_before_mb=last["rss_before"],
-        memory_note="peak resident set size of this process (resource.getrusage ru_maxrss), "
-        "which holds every record of the sweep",
+        cpu_s_this_process=last["cpu_self"],
+        cpu_s_workers=cpu_children / runs,
+        peak_rss_mb_this_process=_rss_mb(resource.RUSAGE_SELF),
+        peak_rss_mb_largest_worker=_rss_mb(resource.RUSAGE_CHILDREN),
+        memory_note="peak resident set sizes (resource.getrusage ru_maxrss): this process, "
+        "which holds every record, and the largest worker process",
+        target_note="no target in the issue (the sweep must complete); 1 sample/s is a floor",
         **extra,
     )
 
