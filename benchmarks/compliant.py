@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from benchmarks import figure, sides
-from benchmarks.targets import README, load_results, machine, readme_with_table, table
+from benchmarks.targets import machine, table
 
 NAME = "compliant"
 RESULTS = Path(__file__).resolve().parent / "results-compliant.json"
@@ -286,13 +286,13 @@ def measure(runs: int = 7, samples: int = SWEEP_SAMPLES, sweep_runs: int = 1) ->
 
 
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
-    results = measure(
-        repeat or 7, cases or SWEEP_SAMPLES, 1 if repeat is None else max(1, repeat // 3)
-    )
+    sweep_runs = 1 if repeat is None else max(1, repeat // 3)
+    results = measure(repeat or 7, cases or SWEEP_SAMPLES, sweep_runs)
     RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    README.write_text(readme_with_table(README.read_text(), load_results()))
-    print(table(results))
-    print(f"written {RESULTS.name} and the table of README.md")
+    # the README's table lists benchmarks.targets.OTHER_RESULTS: once this file is
+    # among them, ``python -m benchmarks.targets --readme`` adds these rows
+    print(table(dict(results, source=RESULTS.name)))
+    print(f"written {RESULTS.name}")
     return results["figures"]
 
 
