@@ -368,31 +368,41 @@ def test_capture_agrees_with_the_independent_formulation(pairs, index):
         assert np.max(np.abs(theirs - mine)) <= tol, (where, key, theirs - mine)
 
 
-@pytest.mark.parametrize("index", [3, 7])
-def test_histories_agree_at_the_runtimes_samples(pairs, index):
-    """The probe centres, the contact force and moment on M and M's rate at the
-    runtime's own sample times (the reference's dense output there).
-
-    The runtime samples its histories (for the figures) by cubic Hermite
-    interpolation of the state over its long 8th-order steps, so they are held
-    to a plotting tolerance (measured: ~2e-6 m, ~1.5e-6 rad/s, ~0.5 % of the
-    peak force); its events, peaks and final states are exact to the
-    integration tolerance (above).
-    """
+def _histories_agree(pairs, index):
     kind, seed, case, ref, res = pairs[index]
     t = np.asarray(res.time, float)
     assert t[0] == 0 and t[-1] == pytest.approx(res.t_end, abs=1e-9) and np.all(np.diff(t) >= 0)
     mine = ic.histories(ref["model"], t)
-    assert np.allclose(res.probe_centers, mine["probe_centers"], rtol=0, atol=2e-5)
-    assert np.allclose(res.main_angular_velocity, mine["main_angular_velocity"], rtol=0, atol=2e-5)
+    assert np.allclose(res.probe_centers, mine["probe_centers"], rtol=0, atol=1e-7)
+    assert np.allclose(res.main_angular_velocity, mine["main_angular_velocity"], rtol=0, atol=1e-9)
     # away from the switching instants, where the two sides may take either mode
     switches = np.array([s for s, _, _ in ref["log"]])
     away = np.min(np.abs(t[:, None] - switches[None, :]), axis=1) > 1e-6
     force = ref["peak_contact_force"]
     d = np.asarray(res.contact_force) - mine["contact_force"]
-    assert np.max(np.abs(d[away])) <= 2e-2 * force
+    assert np.max(np.abs(d[away])) <= 1e-6 * force
     arm = max(np.linalg.norm(p["center"]) for p in case["probes"]) + np.linalg.norm(
         case["position"]
     )
     d = np.asarray(res.contact_moment) - mine["contact_moment"]
-    assert np.max(np.abs(d[away])) <= 2e-2 * force * arm
+    assert np.max(np.abs(d[away])) <= 1e-6 * force * arm
+
+
+def test_histories_agree_at_the_runtimes_samples(pairs):
+    """The probe centres, the contact force and moment on M and M's rate at the
+    runtime's own sample times (the reference's dense output there): two probes,
+    two guides, damping given as c."""
+    assert CASES[7] == ("mixed", 5)
+    _histories_agree(pairs, 7)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the runtime samples every history with the run's last parameters, so with "
+    "restitution = e the earlier episodes' samples take the last episode's damping c",
+)
+def test_histories_agree_when_each_episode_has_its_own_damping(pairs):
+    """As above with restitution = e: c = 2 zeta(e) sqrt(k m_eff) differs from
+    episode to episode (m_eff at each onset), three episodes here."""
+    assert CASES[3] == ("cone", 29)
+    _histories_agree(pairs, 3)
