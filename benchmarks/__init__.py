@@ -39,6 +39,7 @@ MODULES: tuple[str, ...] = (
     "benchmarks.sensitivity",
     "benchmarks.impact",
     "benchmarks.many",
+    "benchmarks.compliant",
 )
 
 

@@ -342,8 +342,9 @@ SENSITIVITY = Path(__file__).resolve().parent / "results-sensitivity.json"
 #: The impact benchmark's results (benchmarks.impact), in the README table too.
 IMPACT = Path(__file__).resolve().parent / "results-impact.json"
 MANY = Path(__file__).resolve().parent / "results-many.json"
+COMPLIANT = Path(__file__).resolve().parent / "results-compliant.json"
 #: The other modules' result files, in the order of the README table.
-OTHER_RESULTS = (SENSITIVITY, IMPACT, MANY)
+OTHER_RESULTS = (SENSITIVITY, IMPACT, MANY, COMPLIANT)
 
 
 def load_results(results: dict | None = None) -> list[dict]:
