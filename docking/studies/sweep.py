@@ -57,12 +57,11 @@ from docking.studies import sweep_records as rc
 from docking.studies.pool import cores
 from docking.studies.records_file import check_records_path, read_records, write_records
 from docking.studies.sweep_records import records
+from docking.studies.sweep_summary import PERCENTILES, percentiles, summary_table, wilson
 
 #: Deepest nesting of a scenario dict given to :func:`load_spec`.
 MAX_SPEC_DEPTH = 32
 
-#: Percentiles of the summary table.
-PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
 
 #: Key outputs (scalars): name -> description [unit] (``docking.io.schema.OUTPUTS``).
 OUTPUTS: dict[str, str] = {k: f"{text} [{unit}]" for k, (unit, text) in schema.OUTPUTS.items()}
@@ -363,20 +362,6 @@ def impact_columns(rec: dict, out: Mapping[str, np.ndarray], normal: np.ndarray)
     rec["contact_separating"] = sep.astype(float)
 
 
-#: z of a two-sided 95 % interval.
-_Z95 = 1.959963984540054
-
-
-def wilson(k: int, n: int, z: float = _Z95) -> tuple[float, float]:
-    """The Wilson score interval of a fraction k/n (95 % by default)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p, z2 = k / n, z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
-
-
 #: Cases evaluated and reduced to records together in :func:`run_chunk`: the
 #: engine's outputs of a block stay in the cache while they are reduced.
 REDUCE_BLOCK = 64
@@ -643,56 +628,6 @@ def _chunk_quietly(spec: SweepSpec, a: int, b: int) -> dict[str, np.ndarray]:
 # --------------------------------------------------------------------------
 
 
-def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[str, float]]:
-    out = {}
-    for name in outputs:
-        a = np.asarray(columns[name], dtype=float)
-        a = a[~np.isnan(a)] if np.isnan(a.sum()) else a  # NaN: a phase an escape never reached
-        a = a if a.size else np.array([np.nan])
-        # one partition for every percentile (the same values as one call each)
-        values = np.percentile(a, PERCENTILES)
-        row = {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, values, strict=True)}
-        row["max"] = float(np.max(a))
-        out[name] = row
-    return out
-
-
-def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
-    """Text table: output, p50, p90, p99, p99.87, max (of the cases that have
-    it); for an impact, the fraction of cases separating, for a compliant
-    contact the capture probability, each with its Wilson 95 % interval."""
-    sep, cap = columns.get("contact_separating"), columns.get("captured")
-    outputs = [o for o in outputs if o not in ("contact_separating", "captured")]
-    stats = percentiles(columns, outputs)
-    heads = ["output", *(f"p{p:g}" for p in PERCENTILES), "max"]
-    rows = [[name, *(f"{v:.6g}" for v in stats[name].values())] for name in outputs]
-    n = len(next(iter(columns.values())))
-    widths = [max(len(r[j]) for r in [heads, *rows]) for j in range(len(heads))]
-    lines = [f"{n} samples"]
-    lines.append(
-        "  ".join(
-            h.ljust(w) if j == 0 else h.rjust(w)
-            for j, (h, w) in enumerate(zip(heads, widths, strict=True))
-        )
-    )
-    for r in rows:
-        lines.append(
-            "  ".join(
-                c.ljust(w) if j == 0 else c.rjust(w)
-                for j, (c, w) in enumerate(zip(r, widths, strict=True))
-            )
-        )
-    for what, col in (("separating", sep), ("capture probability", cap)):
-        if col is None:
-            continue
-        k, m = int(np.count_nonzero(np.asarray(col) > 0)), len(col)
-        lo, hi = wilson(k, m)
-        lines.append(
-            f"{what}: {k}/{m} = {100 * k / m:.4g} % (Wilson 95 %: {100 * lo:.4g}-{100 * hi:.4g} %)"
-        )
-    return "\n".join(lines)
-
-
 def write_plots(
     result: SweepResult, outdir: str | Path, fmt: str = "png", map_keys=None
 ) -> list[Path]:
@@ -717,6 +652,7 @@ __all__ = [
     "run_chunk",
     "summary_table",
     "sweep",
+    "wilson",
     "MAX_SWEEP_SAMPLES",
     "check_records_path",
     "cores",
