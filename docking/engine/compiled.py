@@ -38,6 +38,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from docking.model import notices
+
 DEFAULT_FLAGS: tuple[str, ...] = ("-O2",)
 #: C compiler flags of the compiled engine and the impact's integration (part
 #: of their cache keys): no fast-math and no FMA contraction, so the compiled
@@ -100,7 +102,7 @@ def compiler_command(compiler: str | None = None) -> str:
 def _notice(key: str, text: str) -> None:
     if key not in _NOTIFIED:
         _NOTIFIED.add(key)
-        print(f"docking: {text}; using the CasADi virtual machine (slower)", file=sys.stderr)
+        notices.warn(f"{text}; using the CasADi virtual machine (slower)")
 
 
 def _source(fn: ca.Function) -> str:
@@ -147,11 +149,14 @@ def compile_keyed(
     compiler: str | None = None,
     flags: Sequence[str] = DEFAULT_FLAGS,
     build: bool = True,
+    announce: str | None = None,
 ) -> tuple[ca.Function, bool]:
     """Like :func:`compile_function`, but the library is found by ``key`` (a
     description of what ``make()`` builds) without building the function:
     a warm start only loads the library.  ``build=False`` never compiles
-    (returns ``(None, False)`` when the library is not on disk).
+    (returns ``(None, False)`` when the library is not on disk).  A build says
+    so first (``announce``, else a line naming the library; ``""``: the caller
+    has said it).
     """
     cc = compiler_command(compiler)
     h = hashlib.sha256()
@@ -161,7 +166,7 @@ def compile_keyed(
     if (name, digest) in _LOADED:
         return _LOADED[(name, digest)], True
     lib = cache_dir() / f"{name}-{digest}.so"
-    loaded = _cached_or_built(name, lib, make, cc, flags, build=build)
+    loaded = _cached_or_built(name, lib, make, cc, flags, build=build, announce=announce)
     if loaded is None:
         return None, False
     _LOADED[(name, digest)] = loaded
@@ -284,6 +289,7 @@ def _cached_or_built(
     build: bool,
     signature=None,
     kind: str = "casadi",
+    announce: str | None = None,
 ):
     """The library ``lib`` loaded after its check, else (``build``) compiled
     from ``make()`` (a Function, or the C source of a lane kernel) and loaded;
@@ -298,6 +304,7 @@ def _cached_or_built(
         return None
     if why is not None:
         _bad_library(lib, why, "rebuilding it once")
+        announce = ""  # (that notice says what is being done)
     import shutil  # only when building: not on a cold start's path
     import subprocess
 
@@ -305,6 +312,11 @@ def _cached_or_built(
     if exe is None:
         _notice(cc, f"C compiler {cc!r} not found")
         return None
+    if announce is None:
+        what = "lane kernels" if kind == "lanes" else "function"
+        announce = f"compiling the {what} {name} to C, once per machine (seconds to a minute)..."
+    if announce:
+        notices.say(announce)
     made = make()
     if kind == "lanes":  # (its record has no signature: the hash and the symbol vouch)
         source = made

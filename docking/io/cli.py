@@ -30,6 +30,7 @@ from docking.io import schema
 from docking.io.cli_app import FORMAT, app, load, problems
 from docking.io.report import LimitExceeded
 from docking.model.interrupts import keeps_interrupts
+from docking.model.notices import say
 from docking.model.validate import InputError, clip
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -104,6 +105,8 @@ def run(
             if res.maneuver is not None:
                 paths += write_plots(res, d, fmt)
             return paths
+
+        say(f"drawing the figures into {plot}...")
 
         for path in _paths.write_dir(plot, draw):
             print(f"wrote {path}", file=sys.stderr)

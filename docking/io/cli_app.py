@@ -34,7 +34,9 @@ def plot_option(help_: str):
     context_settings={"help_option_names": ["-h", "--help"]},
 )
 @click.version_option(VERSION, "--version", prog_name="docking", message="%(prog)s %(version)s")
-def app() -> None:
+@click.option("-v", "--verbose", count=True, help="Say more of what is being done.")
+@click.option("-q", "--quiet", is_flag=True, help="Only warnings and errors on stderr.")
+def app(verbose: int = 0, quiet: bool = False) -> None:
     """Rigid-body spacecraft docking dynamics (Grubin): initial contact,
     continuous maneuver and latching, from a TOML scenario.
 
@@ -42,6 +44,9 @@ def app() -> None:
     Exit codes: 0 success, 2 usage or scenario error, 1 internal failure,
     3 a load limit ([limits]) exceeded, 130 interrupted (SIGINT or SIGTERM).
     """
+    from docking.model.notices import set_verbosity
+
+    set_verbosity(verbose, quiet)
 
 
 def problems(d) -> list[InputError]:

@@ -22,6 +22,7 @@ from docking.io.cli_app import (
     problems,
     source,
 )
+from docking.model.notices import say
 from docking.model.validate import InputError
 
 
@@ -53,11 +54,6 @@ def compile_(scenario: str) -> None:
         if engine.prepare(st, outputs, "cached"):
             print(f"already compiled for {what}", file=sys.stderr)
             continue
-        print(
-            f"compiling the docking engine for {what}, once per machine (~5-60 s)...",
-            file=sys.stderr,
-            flush=True,
-        )
         t0 = time.perf_counter()
         if not engine.prepare(st, outputs, True):
             raise InputError(
@@ -198,6 +194,8 @@ def sweep(
         def draw(d):
             return sw.write_plots(res.for_plots(), d, map_keys=keys)
 
+        say(f"drawing the figures into {plot}...")
+
         for path in _paths.write_dir(plot, draw):
             print(f"wrote {path}", file=sys.stderr)
 
@@ -279,6 +277,7 @@ def optimize(
         _paths.write_text_atomic(out, res.to_toml())
         print(f"wrote {out}", file=sys.stderr)
     if plot is not None:
+        say(f"drawing the figures into {plot}...")
         for path in _paths.write_dir(plot, lambda d: write_plots(res, d, fmt)):
             print(f"wrote {path}", file=sys.stderr)
 
@@ -412,5 +411,6 @@ def sensitivity(
         result = lc.lincov(source(scenario), list(sens), rtol=rtol)
         for note in result.notes:
             print(f"note: {note}", file=sys.stderr)
+        say(f"drawing the figures into {plot}...")
         for path in _paths.write_dir(plot, lambda d: lc.write_tornado(result, d, fmt)):
             print(f"wrote {path}", file=sys.stderr)

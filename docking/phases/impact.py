@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import sys
 from pathlib import Path
 
 import casadi as ca
@@ -143,17 +142,12 @@ def runner(compiled: bool = True) -> ca.Function:
     case: about 100x faster compiled), else the CasADi virtual machine."""
     if compiled:
         fn, ok = _compiled.compile_keyed(
-            "contact_impact", [_key()], contact_function, flags=_compiled.ENGINE_FLAGS, build=False
+            "contact_impact",
+            [_key()],
+            contact_function,
+            flags=_compiled.ENGINE_FLAGS,
+            announce="compiling the frictional impact to C (once per machine, about 10 s)...",
         )
-        if not ok:
-            print(
-                "docking: compiling the frictional impact to C (once per machine, about 10 s)...",
-                file=sys.stderr,
-                flush=True,
-            )
-            fn, ok = _compiled.compile_keyed(
-                "contact_impact", [_key()], contact_function, flags=_compiled.ENGINE_FLAGS
-            )
         if ok:
             return fn
     return contact_function()

@@ -64,6 +64,7 @@ import numpy as np
 
 from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
+from docking.model import notices
 from docking.model.interrupts import keeps_interrupts
 from docking.model.validate import InputError, choice, scalar, short
 from docking.phases import bezier as bz
@@ -393,6 +394,10 @@ def optimize(
         from docking.io.scenario import ScenarioError
 
         raise ScenarioError(problems)
+    notices.say(
+        f"building the {objective} problem (the maneuver and its sensitivities as one "
+        "CasADi graph) before IPOPT starts..."
+    )
 
     samples = sc.maneuver.samples | 1  # Simpson needs an odd count
     if "force" in lim or "torque" in lim:
