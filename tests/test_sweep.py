@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import independent as ind
-from docking.io import schema
+from docking.io import report, schema
 from docking.io.cli import main
 from docking.io.scenario import builtin_dict, builtin_path
 from docking.phases.simulate import simulate
@@ -251,7 +251,9 @@ def test_cli_percentiles_match_numpy_on_the_written_file(sweep_file, tmp_path, c
         want = [np.percentile(a, p) for p in sw.PERCENTILES] + [a.max()]
         line = re.search(rf"^{name}\s+(.*)$", text, re.M)
         assert line, name
-        printed = [float(x) for x in line.group(1).split()]
+        unit = report.column_unit(name)  # the unit column, then the numbers
+        assert line.group(1).startswith(unit + " "), (name, unit)
+        printed = [float(x) for x in line.group(1)[len(unit) :].split()]
         assert np.allclose(printed, want, rtol=5e-6, atol=0), name
         exact = sw.percentiles(cols, [name])[name]
         assert list(exact.values()) == [float(w) for w in want]

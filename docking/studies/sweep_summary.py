@@ -8,7 +8,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from docking.io.report import wilson
+from docking.io.report import column_unit, wilson
 
 #: Percentiles of the summary table.
 PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
@@ -29,27 +29,30 @@ def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[st
 
 
 def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
-    """Text table: output, p50, p90, p99, p99.87, max (of the cases that have
+    """Text table: output, unit, p50, p90, p99, p99.87, max (of the cases that have
     it); for an impact, the fraction of cases separating, for a compliant
     contact the capture probability, each with its Wilson 95 % interval."""
     sep, cap = columns.get("contact_separating"), columns.get("captured")
     outputs = [o for o in outputs if o not in ("contact_separating", "captured")]
     stats = percentiles(columns, outputs)
-    heads = ["output", *(f"p{p:g}" for p in PERCENTILES), "max"]
-    rows = [[name, *(f"{v:.6g}" for v in stats[name].values())] for name in outputs]
+    heads = ["output", "unit", *(f"p{p:g}" for p in PERCENTILES), "max"]
+    rows = [
+        [name, column_unit(name), *(f"{v + 0.0:.6g}" for v in stats[name].values())]
+        for name in outputs
+    ]
     n = len(next(iter(columns.values())))
     widths = [max(len(r[j]) for r in [heads, *rows]) for j in range(len(heads))]
     lines = [f"{n} samples"]
     lines.append(
         "  ".join(
-            h.ljust(w) if j == 0 else h.rjust(w)
+            h.ljust(w) if j < 2 else h.rjust(w)
             for j, (h, w) in enumerate(zip(heads, widths, strict=True))
         )
     )
     for r in rows:
         lines.append(
             "  ".join(
-                c.ljust(w) if j == 0 else c.rjust(w)
+                c.ljust(w) if j < 2 else c.rjust(w)
                 for j, (c, w) in enumerate(zip(r, widths, strict=True))
             )
         )
