@@ -4,14 +4,15 @@ VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: help venv test demo regenerate-equations lint format bench clean docs
+.PHONY: help venv test demo regenerate-equations lint format bench bench-update clean docs
 
 help:
 	@echo "make demo                  run the built-in scenarios"
 	@echo "make test                  run the test suite"
 	@echo "make regenerate-equations  re-derive with sympy and rewrite generated/"
 	@echo "make lint | format         ruff check / ruff format"
-	@echo "make bench                 benchmarks (ratios against in-process baselines)"
+	@echo "make bench                 benchmarks (ratios against in-process baselines; results in benchmarks/out/)"
+	@echo "make bench-update          the same, writing benchmarks/results*.json and the README table"
 	@echo "make docs                  docs/derivation.pdf from the LaTeX export (needs pdflatex)"
 
 $(STAMP): pyproject.toml
@@ -50,6 +51,10 @@ format: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m benchmarks
+
+# The same, writing the tracked benchmarks/results*.json and the README's table.
+bench-update: $(STAMP)
+	$(PY) -m benchmarks --update
 
 # The standalone LaTeX document (docking.latex(standalone=True)) -> docs/derivation.pdf,
 # and the Example 2 latch figure of docs/derivation.md (docs/render.py).

@@ -28,6 +28,31 @@ from pathlib import Path
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
+#: Whether results are written to the tracked files (``benchmarks/results*.json``
+#: and the README's table): only when asked (``python -m benchmarks --update``,
+#: ``make bench-update``, or ``DOCKING_BENCH_UPDATE=1``).  Otherwise a run writes
+#: them to ``benchmarks/out/`` (git-ignored) and the repository is untouched.
+UPDATE = os.environ.get("DOCKING_BENCH_UPDATE") == "1"
+OUT = Path(__file__).resolve().parent / "out"
+
+
+def save_results(path: Path, results: dict) -> Path:
+    """Write ``results`` as ``path`` (with :data:`UPDATE`, and the README's
+    table from every results file) or as ``benchmarks/out/<name>``; returns
+    where it went."""
+    import json
+
+    target = path if UPDATE else OUT / path.name
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(json.dumps(results, indent=2) + "\n")
+    if UPDATE:
+        from benchmarks.targets import write_readme
+
+        write_readme()
+    print(f"written {target}" + (" and the table of README.md" if UPDATE else ""))
+    return target
+
+
 #: Benchmark modules run by ``python -m benchmarks``, in order.
 MODULES: tuple[str, ...] = (
     "benchmarks.targets",

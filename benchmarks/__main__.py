@@ -1,4 +1,5 @@
-"""``python -m benchmarks [NAME ...] [--cases N] [--repeat R]``: run the benchmarks."""
+"""``python -m benchmarks [NAME ...] [--cases N] [--repeat R] [--update]``: run the benchmarks
+(results in ``benchmarks/out/``; ``--update`` writes the tracked results and README table)."""
 
 from __future__ import annotations
 
@@ -17,7 +18,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--repeat", type=int, default=None, help="runs per side (interleaved; the median is judged)"
     )
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="write benchmarks/results*.json and the README's table (default: benchmarks/out/)",
+    )
     args = ap.parse_args(argv)
+    if args.update:
+        import benchmarks
+
+        benchmarks.UPDATE = True
     mods = [importlib.import_module(m) for m in MODULES]
     by_name = {getattr(m, "NAME", m.__name__.rsplit(".", 1)[-1]): m for m in mods}
     unknown = sorted(set(args.names) - set(by_name))

@@ -24,7 +24,6 @@ Writes ``benchmarks/results-compliant.json`` in the format of
 
 from __future__ import annotations
 
-import json
 import math
 import resource
 import sys
@@ -33,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks import figure, sides
+from benchmarks import figure, save_results, sides
 from benchmarks.targets import machine, table
 
 NAME = "compliant"
@@ -288,11 +287,10 @@ def measure(runs: int = 7, samples: int = SWEEP_SAMPLES, sweep_runs: int = 1) ->
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
     sweep_runs = 1 if repeat is None else max(1, repeat // 3)
     results = measure(repeat or 7, cases or SWEEP_SAMPLES, sweep_runs)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
+    save_results(RESULTS, results)
     # the README's table lists benchmarks.targets.OTHER_RESULTS: once this file is
     # among them, ``python -m benchmarks.targets --readme`` adds these rows
     print(table(dict(results, source=RESULTS.name)))
-    print(f"written {RESULTS.name}")
     return results["figures"]
 
 

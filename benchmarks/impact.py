@@ -44,14 +44,13 @@ relative to the largest of them per case) is recorded with each figure.
 
 from __future__ import annotations
 
-import json
 import os
 
 import numpy as np
 
-from benchmarks import figure, loaded_library, sides
+from benchmarks import figure, loaded_library, save_results, sides
 from benchmarks.contact import _skew
-from benchmarks.targets import IMPACT, README, load_results, machine, readme_with_table, table
+from benchmarks.targets import IMPACT, machine, table
 
 NAME = "impact"
 RESULTS = IMPACT
@@ -307,10 +306,8 @@ def measure(cases: int = 200_000, runs: int = 9, general_cases: int = 40) -> dic
 
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
     results = measure(cases or 200_000, repeat or 9)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    README.write_text(readme_with_table(README.read_text(), load_results()))
+    save_results(RESULTS, results)
     print(table(results))
-    print(f"written {RESULTS.name} and the table of README.md")
     return results["figures"]
 
 

@@ -28,9 +28,9 @@ import tempfile
 
 import numpy as np
 
-from benchmarks import Side, figure
+from benchmarks import Side, figure, save_results
 from benchmarks.targets import MANY as RESULTS
-from benchmarks.targets import README, ROOT, load_results, machine, readme_with_table, table
+from benchmarks.targets import ROOT, machine, table
 
 NAME = "many"
 SEED = 24
@@ -132,10 +132,8 @@ def measure(n: int = 1000, runs: int = 5) -> dict:
 
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
     results = measure(cases or 1000, repeat or 5)
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    README.write_text(readme_with_table(README.read_text(), load_results()))
+    save_results(RESULTS, results)
     print(table(results))
-    print(f"written {RESULTS.name} and the table of README.md")
     return results["figures"]
 
 

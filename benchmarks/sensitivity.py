@@ -43,20 +43,16 @@ the CPU-time ratio, ``time.process_time``, beside it).
 
 from __future__ import annotations
 
-import json
 import time
 
 import numpy as np
 
-from benchmarks import figure, sides
+from benchmarks import figure, save_results, sides
 from benchmarks.docking import scenario_dict
 from benchmarks.targets import (
     DISPERSIONS,
-    README,
     SENSITIVITY,
-    load_results,
     machine,
-    readme_with_table,
     table,
 )
 
@@ -199,13 +195,11 @@ _FIELDS = ("name", "value", "unit", "target", "better", "met", "measured", "base
 
 def main(repeat: int | None = None) -> list[dict]:
     results = measure(repeat or 21, mc_runs=min(repeat or 5, 5))
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    README.write_text(readme_with_table(README.read_text(), load_results()))
+    save_results(RESULTS, results)
     print(table(results))
     for f in results["figures"]:
         extra = {k: v for k, v in f.items() if k not in _FIELDS}
         print(f"  {f['name']}: {extra}")
-    print(f"written {RESULTS.name} and the table of README.md")
     return results["figures"]
 
 

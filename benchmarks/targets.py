@@ -47,7 +47,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from benchmarks import figure, loaded_library, sides
+from benchmarks import figure, loaded_library, save_results, sides
 
 NAME = "targets"
 RESULTS = Path(__file__).resolve().parent / "results.json"
@@ -383,10 +383,8 @@ def write_readme() -> None:
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
     runs = repeat or 9
     results = measure(cases or 200_000, runs, sweep_runs=min(runs, 5))
-    RESULTS.write_text(json.dumps(results, indent=2) + "\n")
-    write_readme()
+    save_results(RESULTS, results)
     print(table(results))
-    print(f"written {RESULTS.relative_to(ROOT)} and the table of README.md")
     return results["figures"]
 
 
