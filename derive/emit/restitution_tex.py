@@ -99,19 +99,19 @@ PROPERTIES = (
     "$\\zeta(e)$ is defined on $0 < e \\le 1$ ($e = 0$ only as $\\zeta \\to \\infty$):"
 )
 NUMERIC = (
-    "\\paragraph{Emitted functions.}  \\texttt{compliant\\_restitution} returns $e$ and "
-    "$de/d\\zeta = -2 e (G + \\zeta G')$, \\texttt{compliant\\_contact\\_duration} "
-    "$t_{s} = 2 G / \\omega_{n}$.  They evaluate $G$ without cancellation: "
-    "$\\arccos(\\zeta)/\\sqrt{(1 - \\zeta)(1 + \\zeta)}$ below $1$, "
-    "$\\operatorname{log1p}(\\zeta - 1 + \\sqrt{(\\zeta - 1)(\\zeta + 1)})"
-    "/\\sqrt{(\\zeta - 1)(\\zeta + 1)}$ above, and, within "
-    f"$|\\zeta - 1| < {sp.latex(SERIES_RADIUS)}$, the Taylor polynomial of degree "
-    f"{SERIES_DEGREE} of $G$ at $1$: both pieces solve "
+    "\\paragraph{Emitted functions.}  Two functions are emitted: one returns $e$ and its "
+    "derivative $de/d\\zeta = -2 e (G + \\zeta G')$, the other the contact duration "
+    "$t_{s} = 2 G / \\omega_{n}$.  Both evaluate $G$ without cancellation: below $1$ as "
+    "$\\arccos(\\zeta)/\\sqrt{(1 - \\zeta)(1 + \\zeta)}$, above $1$ as "
+    "$\\operatorname{log1p}(\\zeta - 1 + r)/r$ with $r = \\sqrt{(\\zeta - 1)(\\zeta + 1)}$, "
+    f"and within $|\\zeta - 1| < {sp.latex(SERIES_RADIUS)}$ as the Taylor polynomial of "
+    f"degree {SERIES_DEGREE} of $G$ at $1$.  Both pieces solve "
     "$(1 - \\zeta^{2}) G' = \\zeta G - 1$, which gives $G = \\sum_k a_k (\\zeta - 1)^k$ with "
-    "$a_0 = 1$, $a_k = -\\frac{k}{2k + 1} a_{k-1}$, and a truncation error below $10^{-20}$ "
-    "($10^{-17}$ for $G'$, which is $(\\zeta G - 1)/(1 - \\zeta^{2})$ elsewhere).  The "
-    "inverse $\\zeta(e)$ has no closed form; the runtime solves $e(\\zeta) = e$ by "
-    "safeguarded Newton steps (\\texttt{docking.phases.compliant\\_restitution})."
+    "$a_0 = 1$ and $a_k = -\\frac{k}{2k + 1} a_{k-1}$; the truncation error is below "
+    "$10^{-20}$ ($10^{-17}$ for $G'$, which is $(\\zeta G - 1)/(1 - \\zeta^{2})$ elsewhere).  "
+    "The inverse $\\zeta(e)$ has no closed form; the runtime solves $e(\\zeta) = e$ by "
+    "safeguarded Newton steps (\\texttt{docking.\\allowbreak phases.\\allowbreak "
+    "compliant\\_\\allowbreak restitution})."
 )
 
 
@@ -162,5 +162,5 @@ def restitution_section(w: Writer, forms: Sequence[ClosedForm]) -> None:
             ),
         )
     )
-    names = ", ".join(f"\\texttt{{{cf.name.replace('_', chr(92) + '_')}}}" for cf in forms)
-    w.text(NUMERIC + f"  (Derivations {names}.)")
+    names = ", ".join("\\texttt{" + cf.name.replace("_", "\\_\\allowbreak ") + "}" for cf in forms)
+    w.text(NUMERIC + f"  (The derivations: {names}.)")
