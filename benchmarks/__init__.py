@@ -38,6 +38,8 @@ MODULES: tuple[str, ...] = (
     "benchmarks.cli",
     "benchmarks.sensitivity",
     "benchmarks.impact",
+    "benchmarks.many",
+    "benchmarks.compliant",
 )
 
 

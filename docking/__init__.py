@@ -38,10 +38,14 @@ _SOURCES = {
     "LatchResult": "docking.model.results",
     "SimulationResult": "docking.phases.simulate",
     "simulate": "docking.phases.simulate",
+    "simulate_many": "docking.phases.many",
     "SweepResult": "docking.studies.sweep",  # docking.studies.sweep.sweep runs one
     "SweepSpec": "docking.studies.sweep",
     "Vehicle": "docking.model.vehicle",
     "inertia_tensor": "docking.model.vehicle",
+    "capture": "docking.phases.compliant",  # compliant contact until capture or escape
+    "CaptureResult": "docking.model.compliant_result",
+    "CaptureEpisode": "docking.model.compliant_result",
 }
 
 __all__ = ["ContactResult", "InputError", "Vehicle", "contact", "inertia_tensor", "latex"]
@@ -59,10 +63,12 @@ __all__ += [
     "SimulationResult",
     "load_scenario",
     "simulate",
+    "simulate_many",
 ]
 __all__ += ["SweepResult", "SweepSpec"]
 __all__ += ["OptimizationError", "OptimizationResult", "optimize"]
 __all__ += ["lincov", "sensitivity"]
+__all__ += ["CaptureEpisode", "CaptureResult", "capture"]
 __version__ = VERSION
 
 

@@ -15,8 +15,9 @@ from tests.conftest import ROOT
 
 #: The built-ins with a maneuver and a latch (figures, latch loads).
 DOCKINGS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
-#: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone).
-BUILTINS = (*DOCKINGS, "impact-bounce")
+#: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone;
+#: probe-drogue: compliant contact until capture, tests/test_compliant_io.py).
+BUILTINS = (*DOCKINGS, "impact-bounce", "probe-drogue")
 
 
 def docking(*args: str, cwd=None) -> subprocess.CompletedProcess:
@@ -213,13 +214,16 @@ def _documented_keys() -> dict[str, list[str]]:
 
 #: The section of docs/json-output.md with the keys only an impact contact adds.
 IMPACT_SECTION = "contact (impact)"
+#: The section only a compliant contact has (tests/test_compliant_io.py checks it).
+CAPTURE_SECTION = "capture (compliant)"
 
 
 def test_json_schema_document_matches_the_output():
     p = docking("run", "paper-example-2", "--json", "-")
     d = json.loads(p.stdout)
     doc = _documented_keys()
-    assert doc.pop(IMPACT_SECTION)
+    assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION)
+    assert doc["peaks"].pop() == "contact_force"  # a compliant contact's only
     assert list(doc) == list(d)
     for section, keys in doc.items():
         assert keys == list(d[section]), section

@@ -1,4 +1,4 @@
-"""The project's LaTeX printer: symbol names (NOTATION.md) and arranged expressions.
+"""The project's LaTeX printer: symbol names (docs/notation.md) and arranged expressions.
 
 - :func:`symbol_names` maps derive's symbols to their printed spelling: a
   vector or tensor is bold as a whole (the ``latex`` of its Port or Block) and
@@ -226,7 +226,7 @@ def inline_math(tex: str) -> str:
     return f"${tex}$" if tex else ""
 
 
-#: Formulas that derive's descriptions write in ASCII, as math (NOTATION.md).
+#: Formulas that derive's descriptions write in ASCII, as math (docs/notation.md).
 ASCII_MATH = {
     "C i C^T nu + mu_r q x qdot'": r"\mathbf{C} \, \mathbf{i} \, \mathbf{C}^{T} \boldsymbol{\nu}"
     r" + \mu_r \mathbf{q} \times \dot{\mathbf{q}}'",
@@ -252,6 +252,10 @@ ASCII_MATH = {
     "J Omega_dot = b": r"\mathbf{J} \cdot \dot{\boldsymbol{\Omega}} = \mathbf{b}",
     "J Omega = b": r"\mathbf{J} \cdot \boldsymbol{\Omega} = \mathbf{b}",
     "kg m^2/s": r"kg m$^{2}$/s",
+    "L_k x F_k": r"\mathbf{L}_k \times \mathbf{F}_k",
+    "rate of nu": r"\dot{\boldsymbol{\nu}}",
+    "q''": r"\ddot{\mathbf{q}}'",
+    "->": r"\to",
 }
 _ASCII_MATH = re.compile("|".join(re.escape(k) for k in sorted(ASCII_MATH, key=len, reverse=True)))
 

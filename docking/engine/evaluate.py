@@ -40,6 +40,7 @@ from docking.engine.core import (
     slot_map,
     structure,
 )
+from docking.model.interrupts import raise_if_interrupted
 from docking.model.results import ContactResult, LatchResult
 from docking.model.validate import InputError, check_finite, extreme_inputs
 from docking.phases import maneuver as mv
@@ -94,7 +95,8 @@ def evaluate(
             failed = buf.ret() != 0
         except RuntimeError:
             failed = True
-        if failed:  # find the case, one at a time
+        if failed:  # find the case, one at a time (unless it was an interrupt)
+            raise_if_interrupted()
             _evaluate_one_by_one(st, fn, p, res, b0, b1, index)
     return dict(zip(names_, res, strict=True))
 
@@ -189,12 +191,32 @@ def closed_form_checked(
         return _batch.evaluate(gen, args, batch), False
     ins = [np.ascontiguousarray(args[pname], dtype=float) for pname, _, _ in gen.inputs]
     sizes = [shape[0] * shape[1] for _, shape, _ in gen.outputs]
-    block = _output_block(name, n * sum(sizes))
-    out, start = {}, 0
-    for (pname, shape, _), size in zip(gen.outputs, sizes, strict=True):
-        out[pname] = block[start : start + n * size].reshape((n, *_loader.logical_shape(shape)))
+    zero = _zero_outputs(name)
+    block = _output_block(name, n * sum(s for s, z in zip(sizes, zero, strict=True) if not z))
+    out, into, start = {}, [], 0
+    for (pname, shape, _), size, z in zip(gen.outputs, sizes, zero, strict=True):
+        logical = (n, *_loader.logical_shape(shape))
+        if z:
+            # an output that is zero by construction (the point impact's
+            # torque): the kernel writes it to a scratch of one case, and the
+            # result is a fresh zero array, not n cases written to memory
+            into.append(np.empty(size))
+            out[pname] = np.zeros(logical)
+            continue
+        out[pname] = block[start : start + n * size].reshape(logical)
+        into.append(out[pname])
         start += n * size
-    return out, kernel(n, ins, list(out.values())) < 0
+    return out, kernel(n, ins, into) < 0
+
+
+@functools.cache
+def _zero_outputs(name: str) -> tuple[bool, ...]:
+    """Which outputs of the generated function ``name`` are zero in every entry
+    by construction (its expressions, not a value at some point)."""
+    fn = _loader.load(name).function
+    if not fn.is_a("SXFunction"):
+        return (False,) * fn.n_out()
+    return tuple(all(x[i].is_zero() for i in range(x.numel())) for x in fn.call(fn.sx_in()))
 
 
 #: The last output block of each closed form, recycled by the next call of
@@ -304,7 +326,9 @@ def run(scenario, compiled: Compiled = "cached"):
     """One scenario through the engine: (ContactResult, ManeuverResult, LatchResult)."""
     st = structure(scenario)
     p = pack(scenario, st)
-    fn = function(st, compiled)  # named outputs: a warm start builds no graph
+    fn, is_compiled = engine_function(st, compiled, None, None)  # a warm start builds no graph
+    if not is_compiled:
+        _count_vm_run(st)
     plan = _plan(st, fn)
     try:
         if st.maneuver and st.method == "cvodes":
@@ -312,6 +336,7 @@ def run(scenario, compiled: Compiled = "cached"):
         else:
             flat = _call_flat(fn, plan, p)
     except RuntimeError as exc:
+        raise_if_interrupted()
         extreme = extreme_inputs(_named_inputs(st, p), None)
         if extreme:
             raise InputError(
@@ -328,6 +353,48 @@ def run(scenario, compiled: Compiled = "cached"):
         # the step-budget verdict of maneuver.integrate, whatever the output samples
         mv.check_turns(flat[plan.Omega0], float(p[plan.T]), st.rtol, st.method)
     return _results_of(st, plan, flat, p)
+
+
+def run_many(scenarios: Sequence, compiled: Compiled = True) -> list[tuple]:
+    """Scenarios of ONE structure through the engine mapped over the batch
+    (:func:`evaluate`): one (ContactResult, ManeuverResult, LatchResult) each,
+    the same numbers as :func:`run` of each.  ``compiled=True`` compiles the
+    engine once per machine (announced on stderr)."""
+    st = structure(scenarios[0])
+    P = np.stack([pack(sc, st) for sc in scenarios])
+    fn, _ = engine_function(st, compiled, None, None)
+    plan = _plan(st, fn)
+    out = evaluate(st, P, compiled=compiled)
+    flat = np.concatenate([out[name] for name in _ports_out(fn)[0]], axis=1)
+    results = []
+    for j in range(P.shape[0]):
+        row = flat[j]
+        if not math.isfinite(row.sum()) and not np.all(np.isfinite(row)):
+            check_finite("docking", _views(plan, row), _named_inputs(st, P[j]), None)
+        if st.maneuver:
+            mv.check_turns(row[plan.Omega0], float(P[j, plan.T]), st.rtol, st.method)
+        results.append(_results_of(st, plan, row, P[j]))
+    return results
+
+
+#: VM runs of one structure by :func:`run` after which it suggests the compiled engine.
+VM_HINT_AFTER = 20
+_VM_RUNS: dict[Structure, int] = {}
+
+
+def _count_vm_run(st: Structure) -> None:
+    """The N-th VM run of one structure in a process says, once, how to get the
+    compiled engine (a loop over ``simulate()`` never compiles by itself: a
+    silent multi-second compile inside a user's loop would be a surprise)."""
+    n = _VM_RUNS[st] = _VM_RUNS.get(st, 0) + 1
+    if n == VM_HINT_AFTER:
+        print(
+            f"docking: simulate() has run this scenario structure {n} times on the CasADi "
+            "virtual machine; docking.simulate_many(scenarios) runs many at once on the "
+            "compiled engine, and `docking compile SCENARIO` builds it ahead of time "
+            "(once per machine)",
+            file=sys.stderr,
+        )
 
 
 def _named_inputs(st: Structure, p: np.ndarray) -> list[tuple[str, np.ndarray, int]]:

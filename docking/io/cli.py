@@ -27,7 +27,9 @@ import click
 
 from docking.io import paths as _paths
 from docking.io import schema
+from docking.io.cli_app import FORMAT, app, load, problems
 from docking.io.report import LimitExceeded
+from docking.model.interrupts import keeps_interrupts
 from docking.model.validate import InputError, clip
 
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -41,74 +43,6 @@ EXIT_CODES: list[tuple[type[BaseException], int, str]] = [
 ]
 
 
-#: ``--format`` of every command that draws figures.
-_FORMAT = click.option(
-    "--format",
-    "fmt",
-    type=click.Choice(["png", "svg"]),
-    default="png",
-    show_default=True,
-    help="Figure format.",
-)
-
-
-def _plot_option(help_: str):
-    """``--plot DIR`` with the command's own help text."""
-    return click.option("--plot", type=click.Path(path_type=Path), metavar="DIR", help=help_)
-
-
-@click.group(
-    name="docking",
-    context_settings={"help_option_names": ["-h", "--help"]},
-)
-def app() -> None:
-    """Rigid-body spacecraft docking dynamics (Grubin): initial contact,
-    continuous maneuver and latching, from a TOML scenario.
-
-    SI units; every vector is in main axes at the instant concerned.
-    Exit codes: 0 success, 2 usage or scenario error, 1 internal failure,
-    3 a load limit ([limits]) exceeded.
-    """
-
-
-def _problems(d) -> list[InputError]:
-    """Every problem of a scenario file's dict, those of a sweep file's
-    ``[dispersions]`` table included (checked against the nominal scenario
-    when that is valid, else as far as they can be without it)."""
-    from docking.io.scenario import Scenario
-
-    errors = Scenario.validate(d)
-    if isinstance(d, dict) and "dispersions" in d:
-        from docking.studies import dispersions as ds
-
-        nominal = None if errors else Scenario.from_dict(d)
-        try:
-            ds.parse(d["dispersions"], nominal)
-        except InputError as exc:
-            errors = [*errors, *getattr(exc, "errors", [exc])]
-    return errors
-
-
-def _load(spec: str):
-    """A built-in scenario name or a TOML path."""
-    from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, read_toml
-
-    if spec in builtin_names():
-        return builtin(spec)
-    path = Path(spec)
-    if not path.exists():
-        raise InputError(
-            "SCENARIO",
-            f"{spec!r} is neither a file nor a built-in scenario "
-            f"(built-ins: {', '.join(builtin_names())})",
-        )
-    d = read_toml(path)
-    errors = _problems(d)
-    if errors:
-        raise ScenarioError(errors)
-    return Scenario.from_dict(d, name=path.stem)
-
-
 @app.command()
 @click.argument("scenario")
 @click.option(
@@ -120,7 +54,7 @@ def _load(spec: str):
 @click.option(
     "--plot", type=click.Path(path_type=Path), metavar="DIR", help="Write the figures into DIR."
 )
-@_FORMAT
+@FORMAT
 @click.option(
     "--csv",
     "csv_dir",
@@ -138,16 +72,15 @@ def run(
     from docking.io.summary import summary
     from docking.phases.simulate import simulate
 
-    if json_out is not None and json_out != "-":
-        _paths.check_output_file(json_out, "--json")
+    json_out = _paths.check_json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
     if csv_dir is not None:
         _paths.check_output_dir(csv_dir, "--csv")
-    sc = _load(scenario)
+    sc = load(scenario)
     if csv_dir is not None and sc.maneuver is None:
         raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
-    if plot is not None and sc.maneuver is None:
+    if plot is not None and sc.maneuver is None and sc.contact.model != "compliant":
         raise InputError("--plot", "the scenario has no [maneuver]: no time histories to draw")
     _warn(sc)
     res = simulate(sc)
@@ -162,10 +95,23 @@ def run(
     if plot is not None:
         from docking.io.plots import write_plots
 
-        for path in write_plots(res, plot, fmt):
+        def draw(d):
+            paths = []
+            if getattr(res, "capture", None) is not None:  # compliant: first touch to capture
+                from docking.io.capture_plots import write_capture_plots
+
+                paths += write_capture_plots(res, d, fmt)
+            if res.maneuver is not None:
+                paths += write_plots(res, d, fmt)
+            return paths
+
+        for path in _paths.write_dir(plot, draw):
             print(f"wrote {path}", file=sys.stderr)
-    if csv_dir is not None:
-        print(f"wrote {report.write_csv(res, csv_dir)}", file=sys.stderr)
+    if csv_dir is not None and res.maneuver is None:  # a compliant contact that escaped
+        print("no maneuver: the compliant contact escaped; no time series written", file=sys.stderr)
+    elif csv_dir is not None:
+        (path,) = _paths.write_dir(csv_dir, lambda d: [report.write_csv(res, d)])
+        print(f"wrote {path}", file=sys.stderr)
     report.check_limits(res)
 
 
@@ -197,7 +143,7 @@ def show(name: str) -> None:
         from docking.io.toml_writer import dumps_toml
 
         d = read_toml(name)
-        errors = _problems(d)
+        errors = problems(d)
         if errors:
             raise ScenarioError(errors)
         sys.stdout.write(dumps_toml(d))
@@ -212,7 +158,7 @@ def check(scenario: str) -> None:
     from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 
     d = builtin_dict(scenario) if scenario in builtin_names() else read_toml(scenario)
-    errors = _problems(d)
+    errors = problems(d)
     if errors:
         for e in errors:
             print(f"{e.field}: {e.reason}", file=sys.stderr)
@@ -238,6 +184,7 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
     """Print the derivation as LaTeX (the fragments emitted into generated/latex)."""
     from docking.io.latex import latex as render
 
+    output = None if output is None or _paths.is_stdout(output) else output
     if output is not None:
         _paths.check_output_file(output, "--output")
     try:
@@ -251,318 +198,7 @@ def latex(phase: str, standalone: bool, output: Path | None) -> None:
         print(f"wrote {output}", file=sys.stderr)
 
 
-@app.command()
-@click.argument("scenario")
-@click.option(
-    "--samples", "-n", type=int, default=None, help="Number of dispersed dockings (mc, both)."
-)
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed (>= 0).")
-@click.option(
-    "--workers",
-    type=int,
-    default=None,
-    help="Processes of the local pool (default: the core count; 1 = no pool).",
-)
-@click.option(
-    "--scheduler",
-    metavar="ADDRESS",
-    help="An existing Dask cluster (tcp://host:port) instead of the local pool.",
-)
-@click.option(
-    "--out",
-    type=click.Path(path_type=Path),
-    metavar="FILE",
-    help="Write the per-sample records (.parquet or .csv).",
-)
-@_plot_option("Write histograms and scatter plots into DIR.")
-@click.option(
-    "--method",
-    type=click.Choice(["mc", "lincov", "both"]),
-    default="mc",
-    show_default=True,
-    help="Monte Carlo, linear covariance (one exact Jacobian), or both side by side.",
-)
-def sweep(
-    scenario: str,
-    samples: int | None,
-    seed: int,
-    workers: int | None,
-    scheduler: str | None,
-    out: Path | None,
-    plot: Path | None,
-    method: str = "mc",
-) -> None:
-    """Monte Carlo sweep of SCENARIO (a TOML file with a [dispersions] table);
-    progress and the estimated duration on stderr, percentile table on stdout.
-    Records stream to --out (written whole or not at all); Ctrl-C stops it.
-    With --method lincov|both also (or only) the linear covariance of the
-    outputs; the Monte Carlo run adds each output's correlations and
-    standardised regression coefficients on the dispersed inputs."""
-    from docking.studies import sweep as sw
-
-    # every option is checked before the (long) computation starts
-    if out is not None:
-        sw.check_records_path(out, "--out")
-    if plot is not None:
-        _paths.check_output_dir(plot, "--plot")
-    if seed < 0:
-        raise InputError("--seed", f"must be an integer >= 0, got {seed}")
-    if method == "lincov":
-        _lincov_report(scenario, sw.OUTPUTS, None)
-        return
-    if samples is None:
-        raise InputError("--samples", "required with --method mc or both")
-    res = sw.sweep(
-        scenario,
-        samples,
-        seed=seed,
-        workers=workers,
-        scheduler=scheduler,
-        progress=True,
-        out=out,
-        keep="outputs",
-    )
-    import numpy as np
-
-    from docking.io import report
-
-    # Round-off prints as 0 (the records keep the raw numbers).
-    noise = report.sweep_roundoff(res.columns, res.spec.scenario if res.spec else None)
-    shown = {**res.columns, **{k: np.zeros_like(res.columns[k]) for k in noise}}
-    sys.stdout.write(sw.summary_table(shown, res.outputs) + "\n")
-    for name in noise:
-        print(f"{name}: round-off in every sample (below 1e-9 of its scale): 0", file=sys.stderr)
-    limits = (res.spec.scenario.get("limits") if res.spec is not None else None) or {}
-    if limits:
-        sys.stdout.write(report.exceedance_table(report.exceedance(res.columns, limits), limits))
-        sys.stdout.write("\n")
-    _mc_sensitivity_report(res)
-    if method == "both":
-        _lincov_report(scenario, res.outputs, res.columns)
-    if out is not None:
-        print(f"wrote {out}", file=sys.stderr)
-    if plot is not None:
-        for path in sw.write_plots(res.for_plots(), plot):
-            print(f"wrote {path}", file=sys.stderr)
-
-
-@app.command()
-@click.argument("scenario")
-@click.option(
-    "--objective",
-    required=True,
-    metavar="NAME",
-    help="force-l2, torque-l2, peak-force, peak-torque, attitude, latch-impulse or "
-    "latch-torque (formulas and units: docking.optimize).",
-)
-@click.option("--degree", type=int, default=7, show_default=True, help="Bezier degree.")
-@click.option(
-    "--limit",
-    "limits",
-    multiple=True,
-    metavar="NAME=VALUE",
-    help="A limit (SI): stroke, speed, rate, acceleration, angular-acceleration, force, "
-    "torque. Repeatable.",
-)
-@click.option(
-    "--free-ends", is_flag=True, help="Let the rates at 0+ and T- change (keep_ends=False)."
-)
-@click.option(
-    "--out",
-    type=click.Path(path_type=Path),
-    metavar="FILE",
-    help="Write the optimised scenario (TOML, runnable with docking run).",
-)
-@_plot_option("Write the baseline and optimised profiles and loads into DIR.")
-@_FORMAT
-@click.option("--quiet", is_flag=True, help="Do not show the solver's iterations.")
-def optimize(
-    scenario: str,
-    objective: str,
-    degree: int,
-    limits: tuple[str, ...],
-    free_ends: bool,
-    out: Path | None,
-    plot: Path | None,
-    fmt: str,
-    quiet: bool,
-) -> None:
-    """Design the maneuver of SCENARIO (a TOML file or a built-in name) that
-    minimises an objective: Bezier profiles chosen by IPOPT on the docking
-    engine.  Prints baseline against optimised; exit 2 if the solver fails."""
-    from docking.studies.optimization_result import comparison, write_plots
-    from docking.studies.optimize import optimize
-
-    parsed: dict[str, float] = {}
-    for item in limits:
-        name, eq, value = item.partition("=")
-        try:
-            parsed[name.strip()] = float(value)
-        except ValueError:
-            eq = ""
-        if not eq:
-            raise InputError("--limit", f"expected NAME=VALUE (e.g. stroke=0.5), got {item!r}")
-    if out is not None:
-        _paths.check_output_file(out, "--out")
-    if plot is not None:
-        _paths.check_output_dir(plot, "--plot")
-    if not (scenario in _builtin_names() or Path(scenario).exists()):
-        _load(scenario)  # the one-line message for a missing file
-    res = optimize(
-        scenario,
-        objective,
-        degree=degree,
-        limits=parsed or None,
-        keep_ends=not free_ends,
-        verbose=not quiet,
-    )
-    sys.stdout.flush()
-    print(comparison(res))
-    if out is not None:
-        _paths.write_text_atomic(out, res.to_toml())
-        print(f"wrote {out}", file=sys.stderr)
-    if plot is not None:
-        for path in write_plots(res, plot, fmt):
-            print(f"wrote {path}", file=sys.stderr)
-
-
-def _builtin_names() -> tuple[str, ...]:
-    from docking.io.scenario import builtin_names
-
-    return builtin_names()
-
-
-def _mc_sensitivity_report(res) -> None:
-    from docking.studies import covariance as lc
-
-    # the inputs are kept only in the preview records (the first samples, i.i.d.)
-    cols = res.for_plots().columns
-    s = lc.mc_sensitivity(cols, res.inputs, res.outputs)
-    sys.stdout.write("\n" + lc.mc_sensitivity_table(s) + "\n")
-
-
-def _lincov_report(scenario: str, outputs, columns) -> None:
-    from docking.studies import covariance as lc
-
-    names = [n for n in outputs if columns is None or n in columns]
-    result, rows = lc.sweep_lincov(scenario, _present(scenario, names))
-    sys.stdout.write("\n" + lc.lincov_table(rows, columns) + "\n")
-    for note in result.notes:
-        print(f"note: {note}", file=sys.stderr)
-
-
-def _present(scenario: str, names) -> list[str]:
-    """The sweep outputs the scenario's phases produce."""
-    from docking.studies import covariance as lc
-    from docking.studies import sensitivities as sn
-
-    sc, _ = lc.split(scenario)
-    have = set(sn.output_keys(sc))
-    keep = []
-    for n in names:
-        key = lc.SWEEP_OUTPUTS.get(n)
-        if n in schema.IMPACT_COLUMNS:  # an impact's own outputs
-            phase_ok = sc.contact.model == "impact" and (key is None or key in have)
-        else:
-            phase_ok = key in have if key else sc.maneuver is not None
-        if n == "peak_control_force":  # a record column only with control forces
-            phase_ok = phase_ok and bool(sc.maneuver.forces)
-        if phase_ok:
-            keep.append(n)
-    return keep
-
-
-@app.command()
-@click.argument("scenario")
-@click.option(
-    "--output",
-    "outputs",
-    multiple=True,
-    metavar="KEY",
-    help="Output key (repeat, or comma-separated); default every differentiable output.",
-)
-@click.option(
-    "--wrt",
-    multiple=True,
-    metavar="KEY",
-    help="Input key (repeat, or comma-separated); default every differentiable input.",
-)
-@click.option(
-    "--json",
-    "json_out",
-    metavar="PATH|-",
-    help="Write the derivatives as JSON ('-' = stdout, table suppressed).",
-)
-@click.option(
-    "--rtol",
-    type=float,
-    default=None,
-    metavar="TOL",
-    help=f"Relative tolerance of the sensitivity equations, in {schema.RTOL_RANGE.text} "
-    "(default 1e-7, or maneuver.rtol when looser; the values stay at maneuver.rtol).",
-)
-@_plot_option("Tornado charts of the variance contributions (needs [dispersions]).")
-@_FORMAT
-def sensitivity(
-    scenario: str,
-    outputs: tuple[str, ...],
-    wrt: tuple[str, ...],
-    json_out: str | None,
-    rtol: float | None,
-    plot: Path | None,
-    fmt: str,
-) -> None:
-    """Exact derivatives (automatic differentiation) of SCENARIO's outputs with
-    respect to its inputs: a table per output with units and elasticities."""
-    from docking.studies import covariance as lc
-    from docking.studies import sensitivities as sn
-
-    def keys(given):
-        flat = [k.strip() for g in given for k in g.split(",") if k.strip()]
-        return flat or None
-
-    if json_out is not None and json_out != "-":
-        _paths.check_output_file(json_out, "--json")
-    if plot is not None:
-        _paths.check_output_dir(plot, "--plot")
-    nominal, disp = lc.split(_source(scenario))
-    try:
-        sn.sensitivity_rtol(nominal, rtol)
-    except InputError as exc:
-        if exc.field != "rtol":
-            raise
-        raise InputError("--rtol", exc.reason) from exc
-    sens = sn.sensitivity(nominal, keys(outputs), keys(wrt), rtol=rtol)
-    if json_out == "-":
-        sys.stdout.write(json.dumps(sn.to_dict(sens), allow_nan=False) + "\n")
-    else:
-        sys.stdout.write(sn.table(sens))
-        if json_out is not None:
-            _paths.write_text_atomic(json_out, json.dumps(sn.to_dict(sens), indent=1) + "\n")
-            print(f"wrote {json_out}", file=sys.stderr)
-    if plot is not None:
-        if not disp:
-            raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
-        result = lc.lincov(_source(scenario), list(sens), rtol=rtol)
-        for note in result.notes:
-            print(f"note: {note}", file=sys.stderr)
-        for path in lc.write_tornado(result, plot, fmt):
-            print(f"wrote {path}", file=sys.stderr)
-
-
-def _source(spec: str):
-    """A built-in name as it stands, else a path that must exist."""
-    from docking.io.scenario import builtin_names
-
-    if spec in builtin_names():
-        return spec
-    if not Path(spec).exists():
-        raise InputError(
-            "SCENARIO",
-            f"{spec!r} is neither a file nor a built-in scenario "
-            f"(built-ins: {', '.join(builtin_names())})",
-        )
-    return Path(spec)
+from docking.io import cli_studies  # noqa: E402,F401  (registers compile, sweep, optimize, sensitivity)
 
 
 class Interrupted(KeyboardInterrupt):
@@ -579,6 +215,7 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 
 
 def _exit_code(exc: BaseException) -> int:
+    exc = _paths.as_input_error(exc)  # a refused write: its path and the reason (exit 2)
     for cls, code, prefix in EXIT_CODES:
         if isinstance(exc, cls):
             print(f"{prefix}: {_one_line(exc)}", file=sys.stderr)
@@ -625,7 +262,9 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None) -> int:
     stdout = sys.stdout
     try:
-        rv = app.main(args=argv, prog_name="docking", standalone_mode=False)
+        # (an interrupt that CasADi made a failure is still an interrupt)
+        rv = keeps_interrupts(app.main)(args=argv, prog_name="docking", standalone_mode=False)
+        sys.stdout.flush()  # a full disk behind stdout is an error, not a success
         return rv if isinstance(rv, int) else EXIT_OK
     except click.exceptions.Exit as exc:
         return exc.exit_code

@@ -22,16 +22,17 @@ P = -r), hence C_pᵀ (τ + (r - r_p) × I) about the interface point.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
+from docking.io import capture_report, schema
 from docking.io import paths as _paths
-from docking.io import schema
+from docking.io.stability import UNSTABLE_EFOLDS, closed_loop_eigenvalues, stability_warning
+from docking.model.validate import InputError
 from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
@@ -51,6 +52,7 @@ SWEEP_COLUMNS: dict[str, str] = {
     "contact_torque": "contact_torque",
     "latch_impulse": "latch_impulse",
     "latch_torque": "latch_torque",
+    "contact_force": "peak_contact_force",
 }
 
 
@@ -137,8 +139,9 @@ def port_loads(result) -> dict[str, dict[str, np.ndarray]]:
     r_p, C_p = port_frame(sc)
     out: dict[str, dict[str, np.ndarray]] = {}
     c = result.contact
-    imp, tor = at_port(r_p, C_p, c.impulse, c.torque, sc.contact.main_point)
-    out["contact"] = {"port_impulse": imp, "port_torque": tor}
+    if c is not None:  # None: a compliant contact that escaped (no socket impulse)
+        imp, tor = at_port(r_p, C_p, c.impulse, c.torque, sc.contact.main_point)
+        out["contact"] = {"port_impulse": imp, "port_torque": tor}
     m = result.maneuver
     if m is not None:
         f, n = at_port(r_p, C_p, m.mechanism_force, m.mechanism_torque)
@@ -166,7 +169,13 @@ def _peak(t: np.ndarray, x: np.ndarray) -> dict[str, float]:
 
 def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
     """name -> {"value": largest magnitude, "t": its time [s]} for each load of
-    :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T)."""
+    :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T; a
+    compliant contact's ``contact_force`` at its time from the start of the run)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # a non-finite peak is named below
+        return _peaks(result, ports)
+
+
+def _peaks(result, ports: Mapping | None) -> dict[str, dict[str, float]]:
     ports = port_loads(result) if ports is None else ports
     c, m, la = result.contact, result.maneuver, result.latch
     out: dict[str, dict[str, float]] = {}
@@ -177,17 +186,63 @@ def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
         out["mechanism_force"] = _peak(t, m.mechanism_force)
         out["mechanism_torque"] = _peak(t, m.mechanism_torque)
         out["control_force"] = _peak(t, m.control_force)
-    out["contact_impulse"] = {"value": _norm(c.impulse), "t": 0.0}
-    out["contact_torque"] = {"value": _norm(c.torque), "t": 0.0}
+    if c is not None:
+        out["contact_impulse"] = {"value": _norm(c.impulse), "t": 0.0}
+        out["contact_torque"] = {"value": _norm(c.torque), "t": 0.0}
+    capture = getattr(result, "capture", None)
+    if capture is not None:  # compliant: its time is the run's, from the vehicles apart
+        out["contact_force"] = capture_report.force_peak(capture)
     if la is not None:
         T = float(m.t[-1])
         out["latch_impulse"] = {"value": _norm(la.impulse), "t": T}
         out["latch_torque"] = {"value": _norm(la.torque), "t": T}
+    bad = [k for k, r in out.items() if not math.isfinite(r["value"])]
+    if bad:
+        _out_of_range(result.scenario, f"the peak {bad[0]}")
     return {k: out[k] for k in LOADS if k in out}
 
 
 def _norm(x) -> float:
-    return float(np.linalg.norm(np.asarray(x, dtype=float)))
+    # scaled by the largest component: |(5e301, 0, 0)| is 5e301, not an overflow to inf
+    a = np.abs(np.asarray(x, dtype=float))
+    big = float(a.max()) if a.size else 0.0
+    if not 0.0 < big < math.inf:
+        return big
+    return big * float(np.linalg.norm(a / big))
+
+
+#: The scenario's vector and scalar inputs that can carry a magnitude (for messages).
+_MAGNITUDE_INPUTS = (
+    ("main", ("mass", "inertia", "velocity", "angular_velocity")),
+    ("rendezvous", ("mass", "inertia", "velocity", "angular_velocity")),
+    ("contact", ("main_point", "rendezvous_point", "relative_velocity")),
+    ("latch", ("main_point", "port_position")),
+    ("port", ("point",)),
+    ("maneuver", ("duration", "gravity")),
+)
+
+
+def _out_of_range(sc, what: str) -> NoReturn:
+    """Raise the InputError of a non-finite output: the inputs whose magnitude
+    is out of floating-point range, named (else the scenario)."""
+    from docking.model.validate import extreme_inputs
+
+    inputs = []
+    for section, names in _MAGNITUDE_INPUTS:
+        part = getattr(sc, section, None)
+        for name in names:
+            val = getattr(part, name, None) if part is not None else None
+            if val is None or isinstance(val, str):
+                continue
+            try:
+                a = np.asarray(val, dtype=float)
+            except (TypeError, ValueError):
+                continue
+            inputs.append((f"{section}.{name}", a, a.ndim))
+    extreme = extreme_inputs(inputs, None)
+    field = extreme[0].split(":", 1)[0] if extreme else "scenario"
+    why = "; ".join(extreme) if extreme else "a numerically degenerate scenario"
+    raise InputError(field, f"drives {what} out of floating-point range ({why})")
 
 
 def margin(limit: float, peak: float) -> float | None:
@@ -201,7 +256,7 @@ def limits(result, pk: Mapping | None = None) -> dict[str, dict[str, Any]]:
     lim = getattr(result.scenario, "limits", None) or {}
     out = {}
     for k in LOADS:
-        if k in lim:
+        if k in lim and k in pk:  # no peak: a phase the run did not reach (an escape)
             peak = pk[k]["value"]
             out[k] = {"limit": float(lim[k]), "peak": peak, "margin": margin(lim[k], peak)}
     return out
@@ -334,10 +389,15 @@ def scales(result) -> dict[str, float]:
     if sc.latch is not None:
         arms.append(sc.latch.main_point)
     L = max(max(_norm(a) for a in arms), 1e-300)
-    imp = max(_norm(c.impulse), _norm(la.impulse) if la is not None else 0.0)
-    ang = max(_norm(c.torque), _norm(la.torque) if la is not None else 0.0, L * imp)
-    rates = [sc.main.angular_velocity, sc.rendezvous.angular_velocity, c.Omega0, c.omega0]
-    vels = [sc.main.velocity, sc.rendezvous.velocity, c.V0, c.v0]
+    zero = np.zeros(3)
+    c_imp, c_tor = (zero, zero) if c is None else (c.impulse, c.torque)
+    imp = max(_norm(c_imp), _norm(la.impulse) if la is not None else 0.0)
+    ang = max(_norm(c_tor), _norm(la.torque) if la is not None else 0.0, L * imp)
+    rates = [sc.main.angular_velocity, sc.rendezvous.angular_velocity]
+    vels = [sc.main.velocity, sc.rendezvous.velocity]
+    if c is not None:
+        rates += [c.Omega0, c.omega0]
+        vels += [c.V0, c.v0]
     force, moment, T = 0.0, 0.0, 1.0
     if m is not None:
         T = float(m.t[-1])
@@ -354,7 +414,11 @@ def scales(result) -> dict[str, float]:
     ke += 0.5 * float(sc.main.angular_velocity @ sc.main.inertia @ sc.main.angular_velocity)
     lam, C = sc.rendezvous.angular_velocity, sc.rendezvous.attitude
     ke += 0.5 * float(lam @ C @ sc.rendezvous.inertia @ C.T @ lam)
-    energy = max(ke, abs(float(c.energy_loss)), abs(float(la.energy_loss)) if la else 0.0)
+    lost = 0.0 if c is None else abs(float(c.energy_loss))
+    energy = max(ke, lost, abs(float(la.energy_loss)) if la else 0.0)
+    capture = getattr(result, "capture", None)
+    if capture is not None:
+        force = max(force, float(capture.peak_contact_force))
     return {
         "impulse": imp,
         "angular_impulse": ang,
@@ -382,103 +446,6 @@ def is_roundoff(values, scale: float, rel: float = ROUNDOFF) -> bool:
     """True when every value is below ``rel * scale`` (round-off, not a result)."""
     a = np.abs(np.asarray(values, dtype=float))
     return bool(a.size == 0 or np.max(a) < rel * scale)
-
-
-# --------------------------------------------------------------------------
-# control-law stability
-# --------------------------------------------------------------------------
-
-
-@functools.cache
-def _loop_jacobian(n_forces: int):
-    """(Ω0, p) -> the state matrix A of :func:`closed_loop_eigenvalues`: the
-    Jacobian of the maneuver's right-hand side (:func:`docking.phases.maneuver.ode_function`,
-    the generated ``maneuver_rates`` with the Eq. (44) forces) in (θ, Ω) at θ = 0,
-    for m held at its contact configuration (profiles ``none``) and T = 1."""
-    import casadi as ca
-
-    from docking.model.rotations import rotation_vector
-    from docking.phases import maneuver, profiles
-
-    held = profiles.motion(
-        duration=1.0, rendezvous_point=np.zeros(3), main_point=np.zeros(3), attitude=np.eye(3)
-    )
-    ode = maneuver.ode_function(held, n_forces, first_integral=False)
-    theta, Omega = ca.SX.sym("theta", 3), ca.SX.sym("Omega", 3)
-    quat = ca.vertcat(1, theta / 2)  # rotation vector θ + O(θ³): exact to first order
-    quat = quat / ca.norm_2(quat)
-    P = ca.SX.sym("P", ode.size1_in(2))
-    rates = ode(0.0, ca.vertcat(quat, Omega, ca.SX.zeros(3)), P)
-    q = ca.SX.sym("q", 4)
-    dtheta_dq = ca.Function("dtheta_dq", [q], [ca.jacobian(rotation_vector(q), q)])(quat)
-    z = ca.vertcat(theta, Omega)
-    J = ca.jacobian(ca.vertcat(dtheta_dq @ rates[0:4], rates[4:7]), z)
-    # θ's own drift at the operating point (θ̇ = Ω0, not an equilibrium) is not
-    # a mode of the control loop: the attitude block keeps only θ̇ = Ω.
-    A = ca.vertcat(ca.horzcat(ca.SX.zeros(3, 3), J[0:3, 3:6]), J[3:6, :])
-    at = ca.substitute(A, theta, ca.SX.zeros(3))
-    return ca.Function("closed_loop", [Omega, P], [at], ["Omega0", "P"], ["A"])
-
-
-def closed_loop_eigenvalues(scenario, Omega0=None) -> np.ndarray:
-    """Eigenvalues [1/s] of M's attitude loop under the scenario's control
-    forces (Eq. 44 in 3-D), linearised about the initial state.
-
-    Model: m held at its contact configuration (both vehicles one rigid body
-    about the CMC), state (θ, Ω) with θ̇ = Ω and Ω̇ from Eq. (16) with the
-    Eq. (44) forces: the Jacobian of the maneuver's own right-hand side
-    (:func:`docking.phases.maneuver.ode_function`), taken at θ = 0, Ω = Ω0
-    (``Omega0``, default the contact's).  A positive real part means the law
-    drives M away: usually a sign error in ``k_attitude``/``k_rate``.  Empty
-    without control forces."""
-    from docking.phases import forces, maneuver, profiles
-
-    mv = scenario.maneuver
-    if mv is None or callable(mv.forces) or not mv.forces:
-        return np.zeros(0, dtype=complex)
-    if Omega0 is None:
-        Omega0 = np.asarray(scenario.solve_contact().Omega0, dtype=float)
-    held = profiles.motion(
-        duration=1.0,
-        rendezvous_point=scenario.contact.rendezvous_point,
-        main_point=scenario.contact.main_point,
-        attitude=scenario.rendezvous.attitude,
-    )
-    P = maneuver.parameter_vector(
-        M=float(scenario.main.mass),
-        I=np.ravel(scenario.main.inertia),
-        m=float(scenario.rendezvous.mass),
-        i=np.ravel(scenario.rendezvous.inertia),
-        g=np.zeros(3),
-        T=1.0,
-        vs=1.0,
-        VC0=np.zeros(3),
-        H0c=np.zeros(3),
-        motion=held.params,
-        forces=forces.params(mv.forces),
-    )
-    A = _loop_jacobian(len(mv.forces))(np.asarray(Omega0, dtype=float), P)
-    return np.linalg.eigvals(np.asarray(A, dtype=float))
-
-
-def stability_warning(scenario) -> str | None:
-    """A one-line warning when :func:`closed_loop_eigenvalues` has one with a
-    positive real part (above 1e-9 per maneuver duration), else None."""
-    eig = closed_loop_eigenvalues(scenario)
-    if eig.size == 0:
-        return None
-    k = int(np.argmax(eig.real))
-    lam = eig[k]
-    if lam.real <= 1e-9 / scenario.maneuver.duration:
-        return None
-    text = f"{lam.real:.4g}" + (
-        f" {'+' if lam.imag >= 0 else '-'} {abs(lam.imag):.4g}j" if abs(lam.imag) > 1e-12 else ""
-    )
-    return (
-        f"the control law is unstable about the initial state: eigenvalue {text} 1/s "
-        f"(grows e-fold every {1 / lam.real:.3g} s, {scenario.maneuver.duration * lam.real:.3g} "
-        "e-folds over the maneuver); check the signs of k_attitude and k_rate (Eq. 44)"
-    )
 
 
 # --------------------------------------------------------------------------
@@ -523,7 +490,7 @@ def write_csv(result, outdir: str | Path) -> Path:
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{result.scenario.name or 'scenario'}-maneuver.csv"
-    data = np.column_stack(list(cols.values()))
+    data = np.column_stack(list(cols.values())) + 0.0  # no "-0" rows
     # through a temporary file and a rename: an interrupted run leaves no partial CSV
     tmp = _paths.temporary_beside(path)
     try:
@@ -598,12 +565,16 @@ def meta(result) -> dict[str, Any]:
 
 
 def extend(out: dict[str, Any], result) -> dict[str, Any]:
-    """Add the port loads, ``peaks``, ``limits`` and ``meta`` to a
-    :meth:`SimulationResult.to_dict` dict (in place; also returned)."""
+    """Add the port loads, the compliant contact's ``capture`` section,
+    ``peaks``, ``limits`` and ``meta`` to a :meth:`SimulationResult.to_dict`
+    dict (in place; also returned)."""
     ports = port_loads(result)
     for phase, loads in ports.items():
         if phase in out:
             out[phase].update({k: np.asarray(val).tolist() for k, val in loads.items()})
+    capture = getattr(result, "capture", None)
+    if capture is not None:
+        out["capture"] = capture_report.to_json(capture)
     pk = peaks(result, ports)
     out["peaks"] = pk
     out["limits"] = limits(result, pk)
@@ -633,6 +604,7 @@ __all__ = [
     "port_loads",
     "scales",
     "stability_warning",
+    "UNSTABLE_EFOLDS",
     "sweep_roundoff",
     "wilson",
     "write_csv",

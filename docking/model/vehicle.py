@@ -20,7 +20,7 @@ class Vehicle:
     mass : kg, positive.  Shape () or (N,).
     inertia : kg m^2, 3x3 tensor about the vehicle's mass centre in its own
         axes, with off-diagonal entries equal to **minus** the products of
-        inertia (the paper's convention, NOTATION.md): the ordinary
+        inertia (the paper's convention, docs/notation.md): the ordinary
         positive-definite tensor.  Use :func:`inertia_tensor` to build one from
         moments and products.  Shape (3, 3) or (N, 3, 3).
     velocity : m/s, mass-centre velocity in main axes at contact (U0 or u0).
@@ -93,8 +93,7 @@ def inertia_tensor(
 
     The result is validated (symmetric, positive-definite, triangle inequality).
     """
-    if convention not in ("integral", "tensor"):
-        raise v.InputError("convention", f"must be 'integral' or 'tensor', got {convention!r}")
+    v.choice(convention, "convention", ("integral", "tensor"))
     d = v.vector(moments, "moments")
     p = v.vector(products, "products")
     s = -1.0 if convention == "integral" else 1.0

@@ -39,8 +39,9 @@ from pathlib import Path
 import numpy as np
 
 from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
+from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import skew
-from docking.model.validate import InputError
+from docking.model.validate import InputError, compiled_flag
 from docking.studies import dispersions as ds
 from docking.studies import sensitivities as sn
 
@@ -143,6 +144,11 @@ class LinCov:
     units: dict[str, str]
     notes: list[str] = field(default_factory=list)
 
+    def __repr__(self) -> str:
+        n = self.covariance.shape[0]
+        k = len(self.outputs)
+        return f"<LinCov of {k} outputs ({n} components); .mean, .sigma, .covariance>"
+
     def norm(self, output: str) -> tuple[float, float, float]:
         """(nominal, mean, σ) of |y|, linearised about the nominal y (u = y/|y|)."""
         y = np.asarray(self.nominal[output], dtype=float).reshape(-1)
@@ -156,8 +162,13 @@ class LinCov:
         return float(r), mean, float(math.sqrt(max(u @ cov @ u, 0.0)))
 
 
-def split(source: str | Path | Mapping) -> tuple[Scenario, tuple[ds.Dispersion, ...]]:
-    """(nominal scenario, dispersions) of a sweep source: TOML path, built-in name or dict."""
+def split(
+    source: Scenario | str | Path | Mapping,
+) -> tuple[Scenario, tuple[ds.Dispersion, ...]]:
+    """(nominal scenario, dispersions) of a sweep source: a :class:`Scenario` (no
+    dispersions of its own), TOML path, built-in name or dict."""
+    if isinstance(source, Scenario):
+        return source, ()
     if isinstance(source, Mapping):
         d = dict(source)
         name = ""
@@ -171,8 +182,9 @@ def split(source: str | Path | Mapping) -> tuple[Scenario, tuple[ds.Dispersion, 
     return sc, ds.parse(table, sc)
 
 
+@keeps_interrupts
 def lincov(
-    scenario: str | Path | Mapping,
+    scenario: Scenario | str | Path | Mapping,
     outputs: Sequence[str] | None = None,
     *,
     dispersions: Mapping | None = None,
@@ -184,16 +196,28 @@ def lincov(
     of the same form).  ``rtol``: the sensitivity tolerance of the Jacobian
     (:func:`docking.studies.sensitivities.sensitivity_rtol`; None, the default there).
     See the module docstring."""
+    compiled_flag(compiled)
     sc, disp = split(scenario)
     if dispersions is not None:
         disp = ds.parse(dispersions, sc)
     if not disp:
-        raise InputError("dispersions", "the scenario has no [dispersions] to propagate")
+        raise InputError(
+            "dispersions",
+            "the scenario has no [dispersions] to propagate (a Scenario object carries none:"
+            " pass dispersions={...})",
+        )
+    grids = ds.grid_keys(disp)
+    if grids:
+        raise InputError(
+            f"dispersions.{grids[0]}.distribution",
+            "a grid is not random: LinCov propagates random dispersions only (the Monte "
+            "Carlo sweep runs the grid)",
+        )
     keys = sorted({d.key for d in disp})
     sens = sn.sensitivity(sc, outputs, keys, rtol=rtol, compiled=compiled)
     outs = tuple(sens)
     var = [v for d in disp for v in variables(d)]
-    sizes = [int(np.prod(np.shape(sens.values[o]), dtype=int)) for o in outs]
+    sizes = [int(np.prod(np.shape(sens.nominal[o]), dtype=int)) for o in outs]
     index, k = {}, 0
     for o, s in zip(outs, sizes, strict=True):
         index[o] = slice(k, k + s)
@@ -208,19 +232,19 @@ def lincov(
     variances = np.array([v.variance for v in var])
     means = np.array([v.mean for v in var])
     cov = (A * variances) @ A.T
-    y0 = np.concatenate([np.asarray(sens.values[o], dtype=float).reshape(-1) for o in outs])
+    y0 = np.concatenate([np.asarray(sens.nominal[o], dtype=float).reshape(-1) for o in outs])
     mean = y0 + A @ means
     contrib = {
         o: {
-            v.label: (A[index[o], j] ** 2 * v.variance).reshape(np.shape(sens.values[o]))
+            v.label: (A[index[o], j] ** 2 * v.variance).reshape(np.shape(sens.nominal[o]))
             for j, v in enumerate(var)
         }
         for o in outs
     }
-    shape = {o: np.shape(sens.values[o]) for o in outs}
+    shape = {o: np.shape(sens.nominal[o]) for o in outs}
     return LinCov(
         outputs=outs,
-        nominal={o: np.asarray(sens.values[o]) for o in outs},
+        nominal={o: np.asarray(sens.nominal[o]) for o in outs},
         mean={o: mean[index[o]].reshape(shape[o]) for o in outs},
         sigma={o: np.sqrt(np.maximum(np.diag(cov)[index[o]], 0.0)).reshape(shape[o]) for o in outs},
         covariance=cov,
@@ -259,7 +283,7 @@ SWEEP_OUTPUTS: dict[str, str | None] = {
 
 def sweep_lincov(source: str | Path | Mapping, names: Sequence[str]) -> tuple[LinCov, dict]:
     """LinCov of the sweep outputs ``names``: (result, {name: row}) where a row
-    holds nominal, mean, sigma and mean + 3 sigma of the norm (or the scalar),
+    holds the unit, nominal, mean, sigma and mean -/+ 3 sigma of the norm (or the scalar),
     and of each component ``name.x`` ... (NaN where not differentiable)."""
     wanted = [SWEEP_OUTPUTS[n] for n in names if SWEEP_OUTPUTS.get(n)]
     lc = lincov(source, list(dict.fromkeys(wanted)))
@@ -267,28 +291,32 @@ def sweep_lincov(source: str | Path | Mapping, names: Sequence[str]) -> tuple[Li
     for n in names:
         key = SWEEP_OUTPUTS.get(n)
         if key is None:
-            rows[n] = {"nominal": math.nan, "mean": math.nan, "sigma": math.nan}
+            rows[n] = {"nominal": math.nan, "mean": math.nan, "sigma": math.nan, "unit": ""}
             continue
         y = np.asarray(lc.nominal[key], dtype=float)
         if y.ndim == 0:
             nom, mean, sig = float(y), float(lc.mean[key]), float(lc.sigma[key])
         else:
             nom, mean, sig = lc.norm(key)
-        rows[n] = {"nominal": nom, "mean": mean, "sigma": sig}
+        rows[n] = {"nominal": nom, "mean": mean, "sigma": sig, "unit": lc.units[key]}
         if y.ndim:
             for j in range(3):
                 rows[f"{n}.{_AXES[j]}"] = {
                     "nominal": float(y[j]),
                     "mean": float(lc.mean[key][j]),
                     "sigma": float(lc.sigma[key][j]),
+                    "unit": lc.units[key],
                 }
+    # Both ends: for a component that can be negative, mean + 3 sigma alone is no bound.
     for r in rows.values():
+        r["mean-3sigma"] = r["mean"] - 3 * r["sigma"]
         r["mean+3sigma"] = r["mean"] + 3 * r["sigma"]
     return lc, rows
 
 
 def _fmt(x: float) -> str:
-    return "n/a" if not np.isfinite(x) else f"{x:.6g}"
+    # + 0.0 turns a -0 (a zero component's round-off sign) into 0
+    return "n/a" if not np.isfinite(x) else f"{x + 0.0:.6g}"
 
 
 def _table(heads: list[str], rows: list[list[str]]) -> list[str]:
@@ -306,12 +334,13 @@ def _table(heads: list[str], rows: list[list[str]]) -> list[str]:
 def lincov_table(rows: Mapping[str, Mapping[str, float]], mc: Mapping | None = None) -> str:
     """Text table of :func:`sweep_lincov` rows; with ``mc`` (sweep columns) the
     Monte Carlo mean, σ, p99.87 and max beside them."""
-    heads = ["output", "nominal", "LinCov mean", "sigma", "mean+3sigma"]
+    heads = ["output", "unit", "nominal", "LinCov mean", "sigma", "mean-3sigma", "mean+3sigma"]
     if mc is not None:
         heads += ["MC mean", "MC sigma", "MC p99.87", "MC max"]
     body = []
     for name, r in rows.items():
-        cells = [name, *(_fmt(r[k]) for k in ("nominal", "mean", "sigma", "mean+3sigma"))]
+        keys = ("nominal", "mean", "sigma", "mean-3sigma", "mean+3sigma")
+        cells = [name, r.get("unit", ""), *(_fmt(r[k]) for k in keys)]
         if mc is not None:
             if name in mc:
                 a = np.asarray(mc[name], dtype=float)
@@ -324,7 +353,7 @@ def lincov_table(rows: Mapping[str, Mapping[str, float]], mc: Mapping | None = N
             else:
                 cells += ["n/a"] * 4
         body.append(cells)
-    lines = ["LinCov (linear covariance, one exact Jacobian): sigma and the 3-sigma bound"]
+    lines = ["LinCov (linear covariance, one exact Jacobian): sigma and the 3-sigma interval"]
     lines += _table(heads, body)
     lines.append("  n/a: a maximum over time, or the norm of a zero vector, has no derivative")
     return "\n".join(lines)
@@ -421,11 +450,9 @@ def mc_sensitivity_table(s: MCSensitivity) -> str:
 def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 10) -> list[Path]:
     """One tornado chart per output: the ±1σ swing due to each random variable
     (largest contributions to the variance first), labelled with its share."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
+
+    from docking.io import figstyle
 
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
@@ -433,7 +460,7 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
     for o in lc.outputs:
         y = np.asarray(lc.nominal[o], dtype=float)
         comps = [()] if y.ndim == 0 else [(j,) for j in range(y.size)]
-        fig, axes = plt.subplots(1, len(comps), figsize=(5.6 * len(comps), 4.5), squeeze=False)
+        fig, axes = figstyle.subplots(1, len(comps), figsize=(5.6 * len(comps), 4.6), squeeze=False)
         for ax, c in zip(axes[0], comps, strict=True):
             contrib = {k: float(np.asarray(v)[c]) for k, v in lc.contributions[o].items()}
             total = sum(contrib.values())
@@ -445,14 +472,19 @@ def write_tornado(lc: LinCov, outdir: str | Path, fmt: str = "png", top: int = 1
             ax.xaxis.set_major_locator(MaxNLocator(4))
             ax.set_yticks(range(len(order)))
             share = [100 * contrib[k] / total if total > 0 else 0.0 for k in order]
-            ax.set_yticklabels([f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)])
+            ax.set_yticklabels(
+                [f"{k} ({p:.0f}%)" for k, p in zip(order, share, strict=True)],
+                fontsize="small",
+            )
             comp = "" if not c else f".{_AXES[c[0]]}"
-            ax.set_title(f"{o}{comp}: sigma {math.sqrt(max(total, 0)):.3g} {lc.units[o]}")
-            ax.set_xlabel(f"[{lc.units[o]}]: nominal +/- 1 sigma of each input")
-        fig.tight_layout()
+            # two lines: the output's dotted name is as long as the axes are wide
+            ax.set_title(
+                f"{o}{comp}\nσ = {math.sqrt(max(total, 0)):.3g} {lc.units[o]}",
+                fontsize="medium",
+            )
+            ax.set_xlabel(f"nominal ± 1σ of each input [{lc.units[o]}]")
         path = out / f"tornado_{o.replace('.', '_')}.{fmt}"
-        fig.savefig(path)
-        plt.close(fig)
+        figstyle.save(fig, path, dpi=100)
         written.append(path)
     return written
 

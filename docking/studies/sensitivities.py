@@ -94,6 +94,7 @@ import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -101,8 +102,9 @@ from docking.engine import api as engine
 from docking.engine import loader as _loader
 from docking.io import schema
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.model.interrupts import keeps_interrupts, raise_if_interrupted
 from docking.model.rotations import skew, vee
-from docking.model.validate import InputError
+from docking.model.validate import InputError, compiled_flag
 from docking.phases import maneuver as mv
 from docking.phases.simulate import LATCH_KEYS
 from docking.studies import derivatives as dv
@@ -531,6 +533,16 @@ def _rtol(sc: Scenario, rtol) -> float:
 Compiled = bool | str
 
 
+def _named_failure(sc: Scenario, what: str) -> NoReturn:
+    """Raise the InputError simulate() raises for ``sc`` (the same contract for
+    the same scenario: the key that drives it out of range, or the step budget);
+    if simulate() succeeds, an InputError naming the scenario with ``what``."""
+    raise_if_interrupted()  # (not a failure: not worth the re-run)
+    engine.run(sc, compiled="cached")  # raises the named InputError when there is one
+    raise InputError("scenario", f"sensitivity: {what}")
+
+
+@keeps_interrupts
 def sensitivity(
     scenario: Scenario | str | Path | Mapping,
     outputs: Sequence[str] | str | None = None,
@@ -553,6 +565,7 @@ def sensitivity(
     compiles it once (C compiler; falls back to the VM), False always runs the
     CasADi VM.
     """
+    compiled_flag(compiled)
     sc = as_scenario(scenario)
     st = engine.structure(sc)
     tol = _rtol(sc, rtol)
@@ -572,13 +585,16 @@ def sensitivity(
         # enough (the adaptive steps do not depend on the grid, so the numbers
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
-    y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
+    try:
+        y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
+    except RuntimeError as exc:
+        _named_failure(sc, f"the sensitivity equations could not be integrated ({exc})")
     y = np.asarray(y, dtype=float).reshape(-1)
     J = np.asarray(J, dtype=float).reshape(y.size, nz)
     if not (np.all(np.isfinite(y)) and np.all(np.isfinite(J))):
-        raise RuntimeError("sensitivity: the derivatives are not finite (degenerate scenario)")
+        _named_failure(sc, "the derivatives are not finite (a degenerate scenario)")
     sens = Sensitivity()
-    sens.values, sens.inputs, sens.scenario, sens.rtol = {}, {}, sc, tol
+    sens.nominal, sens.inputs, sens.scenario, sens.rtol = {}, {}, sc, tol
     sens.output_units = {o.key: o.unit for o in outs}
     sens.descriptions = {o.key: o.description for o in outs}
     sens.input_units = {i.key: i.unit for i in ins}
@@ -588,7 +604,7 @@ def sensitivity(
     r = 0
     for o in outs:
         rows = slice(r, r + o.size)
-        sens.values[o.key] = y[rows].reshape(o.shape)
+        sens.nominal[o.key] = y[rows].reshape(o.shape)
         block = {}
         c = 0
         for i in ins:

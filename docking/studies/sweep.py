@@ -47,6 +47,7 @@ from docking.io.scenario import (
     builtin_names,
     read_toml,
 )
+from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import axis_angle, relative_rotation
 from docking.model.validate import InputError, short
 from docking.studies import dispersions as ds
@@ -56,12 +57,11 @@ from docking.studies import sweep_records as rc
 from docking.studies.pool import cores
 from docking.studies.records_file import check_records_path, read_records, write_records
 from docking.studies.sweep_records import records
+from docking.studies.sweep_summary import PERCENTILES, percentiles, summary_table, wilson
 
 #: Deepest nesting of a scenario dict given to :func:`load_spec`.
 MAX_SPEC_DEPTH = 32
 
-#: Percentiles of the summary table.
-PERCENTILES: tuple[float, ...] = (50.0, 90.0, 99.0, 99.87)
 
 #: Key outputs (scalars): name -> description [unit] (``docking.io.schema.OUTPUTS``).
 OUTPUTS: dict[str, str] = {k: f"{text} [{unit}]" for k, (unit, text) in schema.OUTPUTS.items()}
@@ -112,7 +112,7 @@ def load_spec(
         d, name = builtin_dict(source), source
     elif isinstance(source, (str, Path)):
         p = Path(source)
-        d, name = read_toml(p), p.stem
+        d, name = _plain(read_toml(p), "", 0), p.stem
     else:
         raise InputError(
             "scenario", f"expected a TOML path, a built-in name or a dict, got {short(source)}"
@@ -137,14 +137,17 @@ def _plain(x: Any, key: str, depth: int) -> Any:
     if depth > MAX_SPEC_DEPTH:
         raise InputError(key, f"nested deeper than {MAX_SPEC_DEPTH} levels")
     if isinstance(x, Mapping):
-        return {str(k): _plain(val, f"{key}.{k}", depth + 1) for k, val in x.items()}
+        return {str(k): _plain(val, f"{key}.{k}".lstrip("."), depth + 1) for k, val in x.items()}
     if isinstance(x, (list, tuple)):
         return [_plain(val, f"{key}[{j}]", depth + 1) for j, val in enumerate(x)]
     if isinstance(x, (np.ndarray, np.generic)):
         if x.dtype.kind not in "iuf":  # bools, strings, ...: refused by the scenario checks
             return x.tolist()
         return np.asarray(x, dtype=float).tolist()
-    return x
+    if x is None or isinstance(x, (str, int, float)):
+        return x
+    what = "expected a number, a string, a boolean, an array or a table"  # not a date, Decimal...
+    raise InputError(key or "scenario", f"{short(x)} is a {type(x).__name__}: {what}")
 
 
 def dispersed_scenario(spec: SweepSpec, index: int) -> Scenario:
@@ -172,7 +175,7 @@ class _Engine:
     spec: SweepSpec
     scenario: Scenario
     dispersions: tuple
-    structure: engine.Structure
+    structure: engine.Structure | None  # None: a compliant contact (no batch engine)
     compiled: bool = False
 
 
@@ -200,12 +203,20 @@ def _engine(spec: SweepSpec) -> _Engine:
 def _build_engine(spec: SweepSpec) -> _Engine:
     sc = Scenario.from_dict(spec.scenario, name=spec.name)
     disp = ds.parse(spec.dispersions, sc)
+    if sc.contact.model == "compliant":  # no batch engine: one simulate() a case
+        return _Engine(spec, sc, disp, None)
     if not engine.supports(sc):
         raise InputError("maneuver", "a sweep needs a maneuver given by profiles and ControlForces")
     st = engine.structure(sc)
     # builds (and compiles, once per machine) the function run_chunk evaluates, now
     ok = engine.prepare(st, _wanted(st), spec.compiled, spec.compiler)
     return _Engine(spec, sc, disp, st, ok)
+
+
+def engine_outputs(st: engine.Structure) -> list[str]:
+    """The engine outputs a sweep of this structure evaluates (its compiled
+    function is keyed by them: ``docking compile`` builds it ahead of time)."""
+    return _wanted(st)
 
 
 def _wanted(st: engine.Structure) -> list[str]:
@@ -351,20 +362,6 @@ def impact_columns(rec: dict, out: Mapping[str, np.ndarray], normal: np.ndarray)
     rec["contact_separating"] = sep.astype(float)
 
 
-#: z of a two-sided 95 % interval.
-_Z95 = 1.959963984540054
-
-
-def wilson(k: int, n: int, z: float = _Z95) -> tuple[float, float]:
-    """The Wilson score interval of a fraction k/n (95 % by default)."""
-    if n == 0:
-        return (0.0, 1.0)
-    p, z2 = k / n, z * z
-    centre = (p + z2 / (2 * n)) / (1 + z2 / n)
-    half = z * np.sqrt(p * (1 - p) / n + z2 / (4 * n * n)) / (1 + z2 / n)
-    return float(max(0.0, centre - half)), float(min(1.0, centre + half))
-
-
 #: Cases evaluated and reduced to records together in :func:`run_chunk`: the
 #: engine's outputs of a block stay in the cache while they are reduced.
 REDUCE_BLOCK = 64
@@ -381,9 +378,11 @@ def run_chunk(spec: SweepSpec, start: int, stop: int) -> dict[str, np.ndarray]:
     index = np.arange(start, stop, dtype=np.int64)
     n = index.size
     s = ds.sample(eng.dispersions, spec.seed, index)
-    val = _values(eng, s, n)
     rec: dict[str, np.ndarray] = {"sample": index}
     rec.update(s.columns)
+    if st is None:  # compliant
+        return {**rec, **rc.capture_chunk(spec.scenario, spec.name, s.values, index)}
+    val = _values(eng, s, n)
     P = _parameters(eng, val, n)
     port = None
     if st.maneuver:
@@ -499,6 +498,7 @@ class SweepResult:
         return SweepResult(self.preview, self.inputs, self.outputs, self.compiled, None, self.spec)
 
 
+@keeps_interrupts
 def sweep(
     source: str | Path | Mapping | SweepSpec,
     samples: int,
@@ -556,6 +556,13 @@ def sweep(
         if isinstance(source, SweepSpec)
         else load_spec(source, seed=seed, compiled=compiled, compiler=compiler)
     )
+    grid = grid_size(spec)
+    if samples % grid:
+        raise InputError(
+            "--samples",
+            f"must be a multiple of the {grid} points of the grid dispersions (the full "
+            f"factorial, times replicates per point), got {samples}",
+        )
     if chunk is None:
         parts = pool.guided_chunks(int(samples), workers)
     elif isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
@@ -591,6 +598,14 @@ def sweep(
     return result
 
 
+def grid_size(spec: SweepSpec | str | Path | Mapping) -> int:
+    """G, the points of the full factorial of the sweep's grid dispersions (1: none)."""
+    if not isinstance(spec, SweepSpec):
+        spec = load_spec(spec)
+    sc = Scenario.from_dict(spec.scenario, name=spec.name)
+    return ds.grid_size(ds.parse(spec.dispersions, sc))
+
+
 def _is_output(name: str) -> bool:
     return name.split(".")[0] in OUTPUTS
 
@@ -599,7 +614,7 @@ def _result(sink: pool.Sink, compiled: bool, spec: SweepSpec | None = None) -> S
     sink.finished()
     names = sink.names or []
     outputs = tuple(k for k in OUTPUTS if k in names)
-    inputs = tuple(k for k in names if k != "sample" and not _is_output(k))
+    inputs = tuple(k for k in names if k not in ("sample", "grid_point") and not _is_output(k))
     return SweepResult(sink.columns, inputs, outputs, compiled, sink.preview, spec)
 
 
@@ -613,58 +628,14 @@ def _chunk_quietly(spec: SweepSpec, a: int, b: int) -> dict[str, np.ndarray]:
 # --------------------------------------------------------------------------
 
 
-def percentiles(columns: Mapping[str, np.ndarray], outputs) -> dict[str, dict[str, float]]:
-    out = {}
-    for name in outputs:
-        a = np.asarray(columns[name], dtype=float)
-        # one partition for every percentile (the same values as one call each)
-        values = np.percentile(a, PERCENTILES)
-        row = {f"p{p:g}": float(v) for p, v in zip(PERCENTILES, values, strict=True)}
-        row["max"] = float(np.max(a))
-        out[name] = row
-    return out
-
-
-def summary_table(columns: Mapping[str, np.ndarray], outputs) -> str:
-    """Text table: output, p50, p90, p99, p99.87, max; for an impact, the
-    fraction of cases separating with its Wilson 95 % interval."""
-    sep = columns.get("contact_separating")
-    outputs = [o for o in outputs if o != "contact_separating"]
-    stats = percentiles(columns, outputs)
-    heads = ["output", *(f"p{p:g}" for p in PERCENTILES), "max"]
-    rows = [[name, *(f"{v:.6g}" for v in stats[name].values())] for name in outputs]
-    n = len(next(iter(columns.values())))
-    widths = [max(len(r[j]) for r in [heads, *rows]) for j in range(len(heads))]
-    lines = [f"{n} samples"]
-    lines.append(
-        "  ".join(
-            h.ljust(w) if j == 0 else h.rjust(w)
-            for j, (h, w) in enumerate(zip(heads, widths, strict=True))
-        )
-    )
-    for r in rows:
-        lines.append(
-            "  ".join(
-                c.ljust(w) if j == 0 else c.rjust(w)
-                for j, (c, w) in enumerate(zip(r, widths, strict=True))
-            )
-        )
-    if sep is not None:
-        k, m = int(np.count_nonzero(np.asarray(sep) > 0)), len(sep)
-        lo, hi = wilson(k, m)
-        lines.append(
-            f"separating: {k}/{m} = {100 * k / m:.4g} % (Wilson 95 %: {100 * lo:.4g}-"
-            f"{100 * hi:.4g} %)"
-        )
-    return "\n".join(lines)
-
-
-def write_plots(result: SweepResult, outdir: str | Path, fmt: str = "png") -> list[Path]:
-    """One histogram per key output and one scatter against its most correlated input
-    (:func:`docking.io.sweep_plots.write_plots`)."""
+def write_plots(
+    result: SweepResult, outdir: str | Path, fmt: str = "png", map_keys=None
+) -> list[Path]:
+    """One histogram per key output and one scatter against its most correlated input,
+    and a compliant contact's capture map (:func:`docking.io.sweep_plots.write_plots`)."""
     from docking.io.sweep_plots import write_plots as _write
 
-    return _write(result, outdir, fmt)
+    return _write(result, outdir, fmt, map_keys)
 
 
 __all__ = [
@@ -673,6 +644,7 @@ __all__ = [
     "SweepResult",
     "SweepSpec",
     "dispersed_scenario",
+    "grid_size",
     "load_spec",
     "percentiles",
     "read_records",
@@ -680,6 +652,7 @@ __all__ = [
     "run_chunk",
     "summary_table",
     "sweep",
+    "wilson",
     "MAX_SWEEP_SAMPLES",
     "check_records_path",
     "cores",
