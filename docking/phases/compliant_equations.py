@@ -591,6 +591,66 @@ def interpolant_function(st: Structure) -> ca.Function:
     )
 
 
+#: Illinois iterations of :func:`locate_function` (each an evaluation of the
+#: event functions on the interpolant; the bracket stops shrinking at tol).
+#: Enough for most roots; the caller goes on from the bracket if not.
+LOCATE_ITERATIONS = 12
+
+
+def locate_function(st: Structure) -> ca.Function:
+    """(F, y0, h, hi, sel, f0, f1, zero_side, tol, p, mode) -> (a, b): the bracket
+    (b - a <= tol, in step length) of the first sign change on (0, hi] of the
+    event function ``sel . events`` along the step's interpolant, by Illinois
+    steps (as :func:`docking.phases.compliant_integration._illinois`: once an
+    estimate moves less than tol, a trial tol/2 inside the moving end closes
+    the bracket).  ``zero_side`` (+1 or -1) is the side an exact zero counts on."""
+    Fs = ca.SX.sym("F", 7 * st.n_state)
+    y0 = ca.SX.sym("y0", st.n_state)
+    h = ca.SX.sym("h")
+    hi = ca.SX.sym("hi")
+    sel = ca.SX.sym("sel", st.n_events)
+    f0, f1 = ca.SX.sym("f0"), ca.SX.sym("f1")
+    zs = ca.SX.sym("zero_side")
+    tol = ca.SX.sym("tol")
+    p = ca.SX.sym("p", st.n_param)
+    mode = ca.SX.sym("mode", 2 * st.pairs)
+    ev_fn = interpolant_function(st)
+
+    def g(x):
+        return ca.dot(sel, ev_fn(Fs, y0, x, p, mode)[0])
+
+    def side(v):
+        return ca.logic_or(v > 0, ca.logic_and(v == 0, zs > 0))
+
+    p0 = side(f0)
+    a, fa, b, fb = ca.SX(0), f0, hi, f1
+    last, sd = ca.SX(-1.0), ca.SX(0)
+    for _ in range(LOCATE_ITERATIONS):
+        active = b - a > tol
+        x = ca.if_else(fb != fa, (a * fb - b * fa) / ca.if_else(fb != fa, fb - fa, 1), (a + b) / 2)
+        x = ca.if_else(ca.logic_and(a < x, x < b), x, (a + b) / 2)
+        near = ca.logic_and(last >= 0, ca.fabs(x - last) < tol)
+        x = ca.if_else(near, ca.if_else(sd < 0, b - tol / 2, a + tol / 2), x)
+        fx = g(x / h)
+        same = side(fx) == p0
+        a_new = ca.if_else(same, x, a)
+        fa_new = ca.if_else(same, fx, ca.if_else(sd < 0, fa / 2, fa))
+        b_new = ca.if_else(same, b, x)
+        fb_new = ca.if_else(same, ca.if_else(sd > 0, fb / 2, fb), fx)
+        sd_new = ca.if_else(same, 1, -1)
+        a, fa = ca.if_else(active, a_new, a), ca.if_else(active, fa_new, fa)
+        b, fb = ca.if_else(active, b_new, b), ca.if_else(active, fb_new, fb)
+        last, sd = ca.if_else(active, x, last), ca.if_else(active, sd_new, sd)
+    return ca.Function(
+        f"compliant_locate_{st.tag}",
+        [Fs, y0, h, hi, sel, f0, f1, zs, tol, p, mode],
+        [a, b],
+        ["F", "y0", "h", "hi", "sel", "f0", "f1", "zero_side", "tol", "p", "mode"],
+        ["a", "b"],
+        {"cse": True},
+    )
+
+
 def loads_function(st: Structure) -> ca.Function:
     """(y, p, mode) -> the probe centres and the contact force and moment on M
     (main axes): the time histories at a sample."""
@@ -619,6 +679,7 @@ def mapped(kind: str, st: Structure, n: int, compiled: bool = True) -> ca.Functi
         "loads": loads_function,
         "interpolant": interpolant_function,
         "geometry": geometry_function,
+        "locate": locate_function,
     }[kind]
     fn = None
     if compiled:

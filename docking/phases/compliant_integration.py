@@ -182,6 +182,21 @@ def integrate(
     outputs = Fast(outputs_fn, (1, p))
     dense = Fast(mapped("dense", st, 1, compiled), (2, p))
     interp = Fast(mapped("interpolant", st, 1, compiled), (3, p))
+    locate = Fast(mapped("locate", st, 1, compiled), (9, p))
+    sel = np.zeros(st.n_events)
+
+    def root(F, y_start, h, hi, j, f0, f1, kind, tol):
+        """The bracket's far end of the event function j's first root on the
+        interpolant (compiled Illinois; finished here if it has not closed)."""
+        sel[:] = 0.0
+        sel[j] = 1.0
+        a, b = (float(v[0]) for v in locate(F, y_start, h, hi, sel, f0, f1, _ZERO_SIDE[kind],
+                                              tol, None, mode))  # fmt: skip
+        if b - a <= tol:
+            return b
+        value = _on_dense(interp, F, y_start, h, mode, 0, j)
+        return _illinois(value, f0, f1, hi, _PREDICATES.get(kind, _rising_down), tol)[1]
+
     P = st.pairs
     ne = len(PAIR_EVENTS)
     c_slot = 20 + 4 * st.probes + 8 * len(st.shapes) + 1  # p index of c[0]
@@ -259,8 +274,7 @@ def integrate(
             best = h
             for c in changed:
                 j, kind = index_of[c], kind_of[c]
-                value = _on_dense(interp, F, y_start, h, mode, 0, j)
-                _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
+                b = root(F, y_start, h, h, j, ev[j], float(ev_end[j]), kind, EVENT_TOL)
                 best = min(best, b)
             trial = step(t, y, best, None, mode, ev)
             if trial[8][0] == 0:  # the interpolant's root is not the step's: exact trials
@@ -280,8 +294,7 @@ def integrate(
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
                 for k in np.flatnonzero(res[9] > 0.5):
                     j = E.rate.start + k if k < P else E.total_rate
-                    value = _on_dense(interp, F, y_start, h, mode, 0, j)
-                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down, PEAK_TOL)[1]
+                    x = root(F, y_start, h, h_used, j, ev[j], ev1[j], "rate", PEAK_TOL)
                     r = interp(F, y_start, x / h, None, mode)
                     track(r[1], mode)
                     peak = max(peak, float(np.linalg.norm(r[2])))
@@ -326,6 +339,10 @@ def integrate(
         rejected,
     )
 
+
+#: The side an exact zero of each kind of event function counts on (as the
+#: predicates below; "rate": a force's rate at a maximum).
+_ZERO_SIDE = {0: 1.0, 1: 1.0, 2: 1.0, 3: -1.0, 4: -1.0, -1: 1.0, "rate": -1.0}
 
 #: The sign predicate of each kind of mode-changing event function (by its
 #: index in PAIR_EVENTS; -1 the capture), as the step function computes them.
