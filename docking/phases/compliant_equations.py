@@ -598,8 +598,9 @@ LOCATE_ITERATIONS = 12
 
 
 def locate_function(st: Structure) -> ca.Function:
-    """(F, y0, h, hi, sel, f0, f1, zero_side, tol, p, mode) -> (a, b): the bracket
-    (b - a <= tol, in step length) of the first sign change on (0, hi] of the
+    """(F, y0, h, lo, hi, sel, f0, f1, zero_side, tol, p, mode) -> (a, b, fa, fb):
+    the bracket (b - a <= tol, in step length; the function's values at its
+    ends) of the sign change on (lo, hi] (f0, f1 the values there) of the
     event function ``sel . events`` along the step's interpolant, by Illinois
     steps (as :func:`docking.phases.compliant_integration._illinois`: once an
     estimate moves less than tol, a trial tol/2 inside the moving end closes
@@ -607,6 +608,7 @@ def locate_function(st: Structure) -> ca.Function:
     Fs = ca.SX.sym("F", 7 * st.n_state)
     y0 = ca.SX.sym("y0", st.n_state)
     h = ca.SX.sym("h")
+    lo = ca.SX.sym("lo")
     hi = ca.SX.sym("hi")
     sel = ca.SX.sym("sel", st.n_events)
     f0, f1 = ca.SX.sym("f0"), ca.SX.sym("f1")
@@ -623,7 +625,7 @@ def locate_function(st: Structure) -> ca.Function:
         return ca.logic_or(v > 0, ca.logic_and(v == 0, zs > 0))
 
     p0 = side(f0)
-    a, fa, b, fb = ca.SX(0), f0, hi, f1
+    a, fa, b, fb = lo, f0, hi, f1
     last, sd = ca.SX(-1.0), ca.SX(0)
     for _ in range(LOCATE_ITERATIONS):
         active = b - a > tol
@@ -643,10 +645,10 @@ def locate_function(st: Structure) -> ca.Function:
         last, sd = ca.if_else(active, x, last), ca.if_else(active, sd_new, sd)
     return ca.Function(
         f"compliant_locate_{st.tag}",
-        [Fs, y0, h, hi, sel, f0, f1, zs, tol, p, mode],
-        [a, b],
-        ["F", "y0", "h", "hi", "sel", "f0", "f1", "zero_side", "tol", "p", "mode"],
-        ["a", "b"],
+        [Fs, y0, h, lo, hi, sel, f0, f1, zs, tol, p, mode],
+        [a, b, fa, fb],
+        ["F", "y0", "h", "lo", "hi", "sel", "f0", "f1", "zero_side", "tol", "p", "mode"],
+        ["a", "b", "fa", "fb"],
         {"cse": True},
     )
 

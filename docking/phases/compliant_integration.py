@@ -182,18 +182,20 @@ def integrate(
     outputs = Fast(outputs_fn, (1, p))
     dense = Fast(mapped("dense", st, 1, compiled), (2, p))
     interp = Fast(mapped("interpolant", st, 1, compiled), (3, p))
-    locate = Fast(mapped("locate", st, 1, compiled), (9, p))
+    locate = Fast(mapped("locate", st, 1, compiled), (10, p))
     sel = np.zeros(st.n_events)
 
     def root(F, y_start, h, hi, j, f0, f1, kind, tol):
         """The bracket's far end of the event function j's first root on the
-        interpolant (compiled Illinois; finished here if it has not closed)."""
+        interpolant (compiled Illinois, resumed from its bracket if not closed)."""
         sel[:] = 0.0
         sel[j] = 1.0
-        a, b = (float(v[0]) for v in locate(F, y_start, h, hi, sel, f0, f1, _ZERO_SIDE[kind],
-                                              tol, None, mode))  # fmt: skip
-        if b - a <= tol:
-            return b
+        a, b, fa, fb = 0.0, hi, f0, f1
+        for _ in range(8):
+            r = locate(F, y_start, h, a, b, sel, fa, fb, _ZERO_SIDE[kind], tol, None, mode)
+            a, b, fa, fb = (float(v[0]) for v in r)
+            if b - a <= tol:
+                return b
         value = _on_dense(interp, F, y_start, h, mode, 0, j)
         return _illinois(value, f0, f1, hi, _PREDICATES.get(kind, _rising_down), tol)[1]
 
