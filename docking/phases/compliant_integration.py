@@ -142,6 +142,24 @@ def _rising_down(v: float) -> bool:
     return v > 0
 
 
+@functools.lru_cache(maxsize=32)
+def _callers(st: Structure, compiled: bool):
+    """The parameter array and the buffered step, outputs, dense, interpolant
+    and locate functions of a structure, made once (every buffer reads the
+    one parameter array, which :func:`integrate` fills: runs of one process
+    are sequential)."""
+    step_fn, outputs_fn = functions(st, compiled)
+    p = np.zeros(st.n_param)
+    return (
+        p,
+        Fast(step_fn, (3, p)),
+        Fast(outputs_fn, (1, p)),
+        Fast(mapped("dense", st, 1, compiled), (2, p)),
+        Fast(mapped("interpolant", st, 1, compiled), (3, p)),
+        Fast(mapped("locate", st, 1, compiled), (10, p)),
+    )
+
+
 @dataclass
 class Run:
     """The raw record of :func:`integrate` (all times in s)."""
@@ -175,14 +193,9 @@ def integrate(
     at the onset of each of its episodes (``restitution = e``); ``params``
     then carries it in place.
     """
-    step_fn, outputs_fn = functions(st, compiled)
     E = EventIndex(st)
-    p = np.array(params, dtype=float)
-    step = Fast(step_fn, (3, p))
-    outputs = Fast(outputs_fn, (1, p))
-    dense = Fast(mapped("dense", st, 1, compiled), (2, p))
-    interp = Fast(mapped("interpolant", st, 1, compiled), (3, p))
-    locate = Fast(mapped("locate", st, 1, compiled), (10, p))
+    p, step, outputs, dense, interp, locate = _callers(st, compiled)
+    p[:] = params
     sel = np.zeros(st.n_events)
 
     def root(F, y_start, h, hi, j, f0, f1, kind, tol):
@@ -336,7 +349,7 @@ def integrate(
         t,
         episodes,
         peak,
-        p,
+        p.copy(),
         steps,
         rejected,
     )
