@@ -38,6 +38,7 @@ from docking.model.compliant_result import CaptureEpisode, CaptureResult
 from docking.model.rotations import matrix_to_quaternion, quaternion_matrix_np
 from docking.model.validate import InputError
 from docking.model.vehicle import Vehicle
+from docking.phases import compliant_dense as cd
 from docking.phases import compliant_equations as ce
 from docking.phases import compliant_integration as ci
 
@@ -316,7 +317,7 @@ def _damping_ratio(e: float) -> float:
 
 def _restitution_damping(st, main, rendezvous, params, z):
     zeta = _damping_ratio(float(z["e"]))
-    geometry = ci.Fast(ce.mapped("geometry", st, 1), (1, params))
+    geometry = ci.Fast(cd.mapped("geometry", st, 1), (1, params))
 
     def at_onset(k: int, y: np.ndarray) -> float:
         res = geometry(y, None)

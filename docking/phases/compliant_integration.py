@@ -3,14 +3,16 @@ located inside the steps (see :mod:`docking.phases.compliant_equations` for the
 state, the mode and the event functions).
 
 Each step is a Dormand-Prince 8(5,3) step (DOP853's tableau and error
-estimate) of the compiled step function.  When an event function that can
-change the mode changes sign in a step, its first root is located by the
-Illinois method on the step length (each trial an exact DOP853 step of that
-length from the step's start, so the root is one of the integrated solution,
-not of an interpolant) to EVENT_TOL s; the step is cut at the bracket's far
-end, where the function has its new sign, and the mode re-evaluated there.
-Maxima of the forces (roots of their rates) are located the same way, without
-cutting the step.
+estimate) of the compiled step function, which also says which mode-changing
+event functions changed sign over it and which force maxima lie in it.  Such
+a root is located on the step's dense output (its 7th-order interpolant) by
+Illinois steps to EVENT_TOL s (PEAK_TOL for a maximum, where the force is
+flat), compiled; a step changing the mode is then re-taken exactly to the
+bracket's far end, where the function has its new sign (if the exact step
+shows no change there, the root is located again by exact DOP853 trials of
+the step length), and the mode re-evaluated there.  Maxima are recorded
+without cutting the step.  The time histories come from the same dense
+output of each accepted step.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from docking.phases.compliant_dense import mapped
 from docking.phases.compliant_equations import (
     EVENT_TOL,
     MAX_STEPS,
@@ -28,7 +31,6 @@ from docking.phases.compliant_equations import (
     PEAK_TOL,
     Structure,
     functions,
-    mapped,
 )
 
 
