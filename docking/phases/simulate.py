@@ -21,6 +21,7 @@ contact (:func:`after_capture`).  An escape ends the run at the horizon.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +40,9 @@ from docking.phases.contact import ContactResult
 from docking.phases.latch import LatchResult, latch
 from docking.phases.maneuver import ManeuverResult, integrate
 from docking.phases.profiles import CONSISTENCY_TOL
+
+#: [limits] keys that only the compliant contact loads (checked on the capture).
+COMPLIANT_LIMITS = ("contact_force",)
 
 #: Keys of the ``latch`` part of :meth:`SimulationResult.to_dict` (the scenario output).
 LATCH_KEYS = ("OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss")
@@ -272,6 +276,10 @@ def _simulate_compliant(sc: Scenario) -> SimulationResult:
         return SimulationResult(sc, None, None, None, cap)
     inner = after_capture(sc, cap, kw)
     res = simulate(inner)
+    # the result carries the scenario after capture with every limit (the
+    # contact force's too: the report checks it against the capture's peak)
+    if sc.limits != inner.limits:
+        inner = dataclasses.replace(inner, limits=sc.limits)
     return SimulationResult(inner, res.contact, res.maneuver, res.latch, cap)
 
 
@@ -317,7 +325,10 @@ def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scena
         latch=sc.latch,
         name=sc.name,
         port=sc.port,
-        limits=sc.limits,
+        # the compliant contact's own load is not the socket contact's
+        limits={k: x for k, x in sc.limits.items() if k not in COMPLIANT_LIMITS}
+        if sc.limits
+        else sc.limits,
     )
 
 
