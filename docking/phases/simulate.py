@@ -21,7 +21,6 @@ contact (:func:`after_capture`).  An escape ends the run at the horizon.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -274,13 +273,11 @@ def _simulate_compliant(sc: Scenario) -> SimulationResult:
     cap = capture(sc.main, sc.rendezvous, **kw, samples=samples)
     if not cap.captured:
         return SimulationResult(sc, None, None, None, cap)
-    inner = after_capture(sc, cap, kw)
-    res = simulate(inner)
-    # the result carries the scenario after capture with every limit (the
-    # contact force's too: the report checks it against the capture's peak)
-    if sc.limits != inner.limits:
-        inner = dataclasses.replace(inner, limits=sc.limits)
-    return SimulationResult(inner, res.contact, res.maneuver, res.latch, cap)
+    res = simulate(after_capture(sc, cap, kw))
+    # the result carries the compliant scenario (its keys, its limits: the
+    # report reads the capture's from it); the phases after capture are the
+    # socket contact's, in main axes at the capture instant
+    return SimulationResult(sc, res.contact, res.maneuver, res.latch, cap)
 
 
 def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scenario:
