@@ -146,22 +146,35 @@ def compliant_gap_cone() -> ClosedForm:
     a_len = sp.Symbol("a_n", positive=True)
     e = a / a_len
     d = c - p
-    s_ax = d.dot(e)
-    radial = d - s_ax * e
-    rho = sp.sqrt(radial.dot(radial) + eps**2)
+    s_sym = sp.Symbol("xi", real=True)
+    d_sym = sp.Matrix([sp.Symbol(f"d_{j}", real=True) for j in (1, 2, 3)])
     rho_s = sp.Symbol("rho", positive=True)
+    n_sym = sp.Matrix([sp.Symbol(f"n_{j}", real=True) for j in (1, 2, 3)])
+    radial = d - s_sym * e
+    rho = sp.sqrt(d_sym.dot(d_sym) + eps**2)
+    n = sp.sin(alpha) * e - sp.cos(alpha) * d_sym / rho_s
     blocks = [
         Block("a_n", sp.Matrix([a_len]), sp.Matrix([sp.sqrt(a.dot(a))]), "|a|", "|a|"),
+        Block("xi", sp.Matrix([s_sym]), sp.Matrix([d.dot(e)]), "axial coordinate", r"\xi"),
+        Block("d", d_sym, radial, "radial vector of the centre", r"\mathbf{d}"),
         Block("rho", sp.Matrix([rho_s]), sp.Matrix([rho]), "radial distance", r"\rho"),
+        Block("n", n_sym, n, "unit normal", r"\mathbf{n}"),
     ]
+    s_ax = s_sym
     dist = s_ax * sp.sin(alpha) - rho_s * sp.cos(alpha)
-    n = sp.sin(alpha) * e - sp.cos(alpha) * radial / rho_s
     g = dist - r
-    g_dot = w.dot(n)
-    # the checks see |a| and rho as the functions they name (rho without its floor)
-    full = {rho_s: rho.xreplace({eps: 0}), a_len: sp.sqrt(a.dot(a))}
+    g_dot = w.dot(n_sym)
+    # the checks see the blocks as the functions they name (rho without its floor),
+    # substituted in turn (a later one appears in an earlier one's value)
+    full = {
+        **dict(zip(n_sym, n, strict=True)),
+        rho_s: sp.sqrt(d_sym.dot(d_sym)),
+        **dict(zip(d_sym, radial, strict=True)),
+        s_sym: d.dot(e),
+        a_len: sp.sqrt(a.dot(a)),
+    }
     _check_rate(g, g_dot, c, w, "compliant_gap_cone", full)
-    _check_normal(dist, n, c, "compliant_gap_cone", full)
+    _check_normal(dist, n_sym, c, "compliant_gap_cone", full)
     lo = s_ax
     hi = L * sp.cos(alpha) - s_ax
     return ClosedForm(
@@ -187,12 +200,12 @@ def compliant_gap_cone() -> ClosedForm:
             ),
         ],
         outputs=[
-            *_gap_outputs(g, g_dot, n, c - r * n),
+            *_gap_outputs(g, g_dot, n_sym, c - r * n_sym),
             Port(
                 "axial_from_apex",
                 sp.Matrix([lo]),
                 "axial coordinate of the centre from the apex [m]",
-                "s",
+                r"\xi",
             ),
             Port(
                 "axial_to_mouth",
@@ -214,8 +227,16 @@ def compliant_contact_force() -> ClosedForm:
     mu, s = scalar("mu"), scalar("s", positive=True)
     delta, delta_dot = -g, -g_dot
     Fn = k * delta + c_d * delta_dot
-    u_t = u - u.dot(n) * n
-    force = Fn * n - mu * Fn * u_t / s
+    un_s = sp.Symbol("u_n", real=True)
+    ut_s = sp.Matrix([sp.Symbol(f"t_{j}", real=True) for j in (1, 2, 3)])
+    Fn_s = sp.Symbol("F_n", real=True)
+    u_t = u - un_s * n
+    blocks = [
+        Block("u_n", sp.Matrix([un_s]), sp.Matrix([u.dot(n)]), "normal relative velocity", "u_n"),
+        Block("t", ut_s, u_t, "tangential relative velocity", r"\mathbf{u}_t"),
+        Block("F_n", sp.Matrix([Fn_s]), sp.Matrix([Fn]), "normal force", "F_n"),
+    ]
+    force = Fn_s * n - mu * Fn_s * ut_s / s
     return ClosedForm(
         name="compliant_contact_force",
         module=__name__,
@@ -243,18 +264,19 @@ def compliant_contact_force() -> ClosedForm:
         outputs=[
             Port(
                 "normal_force",
-                sp.Matrix([Fn]),
+                sp.Matrix([Fn_s]),
                 "normal force k delta + c delta_dot, unclipped [N]",
                 "F_n",
             ),
             Port(
                 "tangential_velocity",
-                u_t,
+                ut_s,
                 "tangential relative velocity u_t, main axes [m/s]",
                 r"\mathbf{u}_t",
             ),
             Port("force", force, "contact force on m, main axes [N]", r"\mathbf{F}"),
         ],
+        blocks=blocks,
     )
 
 

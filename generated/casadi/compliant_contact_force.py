@@ -48,20 +48,25 @@ def build() -> ca.Function:
     c = damping[0]
     mu = friction[0]
     s = slip_scale[0]
+    # u_n: normal relative velocity
+    u_n = n_1*u_1 + n_2*u_2 + n_3*u_3
+    # t: tangential relative velocity
+    t_1 = -n_1*u_n + u_1
+    t_2 = -n_2*u_n + u_2
+    t_3 = -n_3*u_n + u_3
+    # F_n: normal force
+    F_n = -c*g_dot - g*k
     # outputs
-    _normal_force_0 = -c*g_dot - g*k
+    _normal_force_0 = F_n
     _normal_force = ca.vertcat(_normal_force_0)
-    cse0 = n_1*u_1 + n_2*u_2 + n_3*u_3
-    _tangential_velocity_0 = -cse0*n_1 + u_1
-    _tangential_velocity_1 = -cse0*n_2 + u_2
-    _tangential_velocity_2 = -cse0*n_3 + u_3
+    _tangential_velocity_0 = t_1
+    _tangential_velocity_1 = t_2
+    _tangential_velocity_2 = t_3
     _tangential_velocity = ca.vertcat(_tangential_velocity_0, _tangential_velocity_1, _tangential_velocity_2)
-    cse1 = -c*g_dot - g*k
-    cse2 = n_1*u_1 + n_2*u_2 + n_3*u_3
-    cse3 = cse1*mu/s
-    _force_0 = cse1*n_1 - cse3*(-cse2*n_1 + u_1)
-    _force_1 = cse1*n_2 - cse3*(-cse2*n_2 + u_2)
-    _force_2 = cse1*n_3 - cse3*(-cse2*n_3 + u_3)
+    cse0 = F_n*mu/s
+    _force_0 = F_n*n_1 - cse0*t_1
+    _force_1 = F_n*n_2 - cse0*t_2
+    _force_2 = F_n*n_3 - cse0*t_3
     _force = ca.vertcat(_force_0, _force_1, _force_2)
     return ca.Function(
         NAME,

@@ -56,46 +56,37 @@ def build() -> ca.Function:
     L = length[0]
     # a_n: |a|
     a_n = ca.sqrt(a_1**2 + a_2**2 + a_3**2)
+    # xi: axial coordinate
+    xi = a_1*(c_1 - p_1)/a_n + a_2*(c_2 - p_2)/a_n + a_3*(c_3 - p_3)/a_n
+    # d: radial vector of the centre
+    cse1 = xi/a_n
+    d_1 = -a_1*cse1 + c_1 - p_1
+    d_2 = -a_2*cse1 + c_2 - p_2
+    d_3 = -a_3*cse1 + c_3 - p_3
     # rho: radial distance
-    cse1 = a_1/a_n
-    cse2 = a_2/a_n
-    cse3 = a_3/a_n
-    cse4 = cse1*(c_1 - p_1) + cse2*(c_2 - p_2) + cse3*(c_3 - p_3)
-    rho = ca.sqrt(epsilon**2 + (c_1 - cse1*cse4 - p_1)**2 + (c_2 - cse2*cse4 - p_2)**2 + (c_3 - cse3*cse4 - p_3)**2)
+    rho = ca.sqrt(d_1**2 + d_2**2 + d_3**2 + epsilon**2)
+    # n: unit normal
+    cse2 = ca.sin(alpha)/a_n
+    cse3 = ca.cos(alpha)/rho
+    n_1 = a_1*cse2 - cse3*d_1
+    n_2 = a_2*cse2 - cse3*d_2
+    n_3 = a_3*cse2 - cse3*d_3
     # outputs
-    _gap_0 = -r - rho*ca.cos(alpha) + (a_1*(c_1 - p_1)/a_n + a_2*(c_2 - p_2)/a_n + a_3*(c_3 - p_3)/a_n)*ca.sin(alpha)
+    _gap_0 = -r - rho*ca.cos(alpha) + xi*ca.sin(alpha)
     _gap = ca.vertcat(_gap_0)
-    cse6 = ca.sin(alpha)
-    cse8 = a_1/a_n
-    cse9 = a_2/a_n
-    cse10 = a_3/a_n
-    cse11 = cse10*(c_3 - p_3) + cse8*(c_1 - p_1) + cse9*(c_2 - p_2)
-    cse12 = ca.cos(alpha)/rho
-    _gap_rate_0 = w_1*(-cse12*(c_1 - cse11*cse8 - p_1) + cse6*cse8) + w_2*(-cse12*(c_2 - cse11*cse9 - p_2) + cse6*cse9) + w_3*(cse10*cse6 - cse12*(c_3 - cse10*cse11 - p_3))
+    _gap_rate_0 = n_1*w_1 + n_2*w_2 + n_3*w_3
     _gap_rate = ca.vertcat(_gap_rate_0)
-    cse13 = ca.sin(alpha)
-    cse15 = a_1/a_n
-    cse16 = a_2/a_n
-    cse17 = a_3/a_n
-    cse18 = cse15*(c_1 - p_1) + cse16*(c_2 - p_2) + cse17*(c_3 - p_3)
-    cse19 = ca.cos(alpha)/rho
-    _normal_0 = cse13*cse15 - cse19*(c_1 - cse15*cse18 - p_1)
-    _normal_1 = cse13*cse16 - cse19*(c_2 - cse16*cse18 - p_2)
-    _normal_2 = cse13*cse17 - cse19*(c_3 - cse17*cse18 - p_3)
+    _normal_0 = n_1
+    _normal_1 = n_2
+    _normal_2 = n_3
     _normal = ca.vertcat(_normal_0, _normal_1, _normal_2)
-    cse20 = ca.sin(alpha)
-    cse22 = a_1/a_n
-    cse23 = a_2/a_n
-    cse24 = a_3/a_n
-    cse25 = cse22*(c_1 - p_1) + cse23*(c_2 - p_2) + cse24*(c_3 - p_3)
-    cse26 = ca.cos(alpha)/rho
-    _contact_point_0 = c_1 - r*(cse20*cse22 - cse26*(c_1 - cse22*cse25 - p_1))
-    _contact_point_1 = c_2 - r*(cse20*cse23 - cse26*(c_2 - cse23*cse25 - p_2))
-    _contact_point_2 = c_3 - r*(cse20*cse24 - cse26*(c_3 - cse24*cse25 - p_3))
+    _contact_point_0 = c_1 - n_1*r
+    _contact_point_1 = c_2 - n_2*r
+    _contact_point_2 = c_3 - n_3*r
     _contact_point = ca.vertcat(_contact_point_0, _contact_point_1, _contact_point_2)
-    _axial_from_apex_0 = a_1*(c_1 - p_1)/a_n + a_2*(c_2 - p_2)/a_n + a_3*(c_3 - p_3)/a_n
+    _axial_from_apex_0 = xi
     _axial_from_apex = ca.vertcat(_axial_from_apex_0)
-    _axial_to_mouth_0 = L*ca.cos(alpha) - a_1*(c_1 - p_1)/a_n - a_2*(c_2 - p_2)/a_n - a_3*(c_3 - p_3)/a_n
+    _axial_to_mouth_0 = L*ca.cos(alpha) - xi
     _axial_to_mouth = ca.vertcat(_axial_to_mouth_0)
     return ca.Function(
         NAME,
