@@ -3,14 +3,16 @@ located inside the steps (see :mod:`docking.phases.compliant_equations` for the
 state, the mode and the event functions).
 
 Each step is a Dormand-Prince 8(5,3) step (DOP853's tableau and error
-estimate) of the compiled step function.  When an event function that can
-change the mode changes sign in a step, its first root is located by the
-Illinois method on the step length (each trial an exact DOP853 step of that
-length from the step's start, so the root is one of the integrated solution,
-not of an interpolant) to EVENT_TOL s; the step is cut at the bracket's far
-end, where the function has its new sign, and the mode re-evaluated there.
-Maxima of the forces (roots of their rates) are located the same way, without
-cutting the step.
+estimate) of the compiled step function, which also says which mode-changing
+event functions changed sign over it and which force maxima lie in it.  Such
+a root is located on the step's dense output (its 7th-order interpolant) by
+Illinois steps to EVENT_TOL s (PEAK_TOL for a maximum, where the force is
+flat), compiled; a step changing the mode is then re-taken exactly to the
+bracket's far end, where the function has its new sign (if the exact step
+shows no change there, the root is located again by exact DOP853 trials of
+the step length), and the mode re-evaluated there.  Maxima are recorded
+without cutting the step.  The time histories come from the same dense
+output of each accepted step.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from docking.phases.compliant_dense import mapped
 from docking.phases.compliant_equations import (
     EVENT_TOL,
     MAX_STEPS,
@@ -28,7 +31,6 @@ from docking.phases.compliant_equations import (
     PEAK_TOL,
     Structure,
     functions,
-    mapped,
 )
 
 
@@ -142,6 +144,24 @@ def _rising_down(v: float) -> bool:
     return v > 0
 
 
+@functools.lru_cache(maxsize=32)
+def _callers(st: Structure, compiled: bool):
+    """The parameter array and the buffered step, outputs, dense, interpolant
+    and locate functions of a structure, made once (every buffer reads the
+    one parameter array, which :func:`integrate` fills: runs of one process
+    are sequential)."""
+    step_fn, outputs_fn = functions(st, compiled)
+    p = np.zeros(st.n_param)
+    return (
+        p,
+        Fast(step_fn, (3, p)),
+        Fast(outputs_fn, (1, p)),
+        Fast(mapped("dense", st, 1, compiled), (2, p)),
+        Fast(mapped("interpolant", st, 1, compiled), (3, p)),
+        Fast(mapped("locate", st, 1, compiled), (10, p)),
+    )
+
+
 @dataclass
 class Run:
     """The raw record of :func:`integrate` (all times in s)."""
@@ -175,13 +195,25 @@ def integrate(
     at the onset of each of its episodes (``restitution = e``); ``params``
     then carries it in place.
     """
-    step_fn, outputs_fn = functions(st, compiled)
     E = EventIndex(st)
-    p = np.array(params, dtype=float)
-    step = Fast(step_fn, (3, p))
-    outputs = Fast(outputs_fn, (1, p))
-    dense = Fast(mapped("dense", st, 1, compiled), (2, p))
-    interp = Fast(mapped("interpolant", st, 1, compiled), (3, p))
+    p, step, outputs, dense, interp, locate = _callers(st, compiled)
+    p[:] = params
+    sel = np.zeros(st.n_events)
+
+    def root(F, y_start, h, hi, j, f0, f1, kind, tol):
+        """The bracket's far end of the event function j's first root on the
+        interpolant (compiled Illinois, resumed from its bracket if not closed)."""
+        sel[:] = 0.0
+        sel[j] = 1.0
+        a, b, fa, fb = 0.0, hi, f0, f1
+        for _ in range(8):
+            r = locate(F, y_start, h, a, b, sel, fa, fb, _ZERO_SIDE[kind], tol, None, mode)
+            a, b, fa, fb = (float(v[0]) for v in r)
+            if b - a <= tol:
+                return b
+        value = _on_dense(interp, F, y_start, h, mode, 0, j)
+        return _illinois(value, f0, f1, hi, _PREDICATES.get(kind, _rising_down), tol)[1]
+
     P = st.pairs
     ne = len(PAIR_EVENTS)
     c_slot = 20 + 4 * st.probes + 8 * len(st.shapes) + 1  # p index of c[0]
@@ -259,8 +291,7 @@ def integrate(
             best = h
             for c in changed:
                 j, kind = index_of[c], kind_of[c]
-                value = _on_dense(interp, F, y_start, h, mode, 0, j)
-                _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
+                b = root(F, y_start, h, h, j, ev[j], float(ev_end[j]), kind, EVENT_TOL)
                 best = min(best, b)
             trial = step(t, y, best, None, mode, ev)
             if trial[8][0] == 0:  # the interpolant's root is not the step's: exact trials
@@ -280,8 +311,7 @@ def integrate(
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
                 for k in np.flatnonzero(res[9] > 0.5):
                     j = E.rate.start + k if k < P else E.total_rate
-                    value = _on_dense(interp, F, y_start, h, mode, 0, j)
-                    x = _illinois(value, ev[j], ev1[j], h_used, _rising_down, PEAK_TOL)[1]
+                    x = root(F, y_start, h, h_used, j, ev[j], ev1[j], "rate", PEAK_TOL)
                     r = interp(F, y_start, x / h, None, mode)
                     track(r[1], mode)
                     peak = max(peak, float(np.linalg.norm(r[2])))
@@ -321,11 +351,15 @@ def integrate(
         t,
         episodes,
         peak,
-        p,
+        p.copy(),
         steps,
         rejected,
     )
 
+
+#: The side an exact zero of each kind of event function counts on (as the
+#: predicates below; "rate": a force's rate at a maximum).
+_ZERO_SIDE = {0: 1.0, 1: 1.0, 2: 1.0, 3: -1.0, 4: -1.0, -1: 1.0, "rate": -1.0}
 
 #: The sign predicate of each kind of mode-changing event function (by its
 #: index in PAIR_EVENTS; -1 the capture), as the step function computes them.

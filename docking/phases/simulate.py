@@ -41,6 +41,9 @@ from docking.phases.latch import LatchResult, latch
 from docking.phases.maneuver import ManeuverResult, integrate
 from docking.phases.profiles import CONSISTENCY_TOL
 
+#: [limits] keys that only the compliant contact loads (checked on the capture).
+COMPLIANT_LIMITS = ("contact_force",)
+
 #: Keys of the ``latch`` part of :meth:`SimulationResult.to_dict` (the scenario output).
 LATCH_KEYS = ("OmegaC_T", "V_T", "U_T", "impulse", "torque", "energy_loss")
 
@@ -272,9 +275,10 @@ def _simulate_compliant(sc: Scenario) -> SimulationResult:
     cap = capture(sc.main, sc.rendezvous, **kw, samples=samples)
     if not cap.captured:
         return SimulationResult(sc, None, None, None, cap)
-    inner = after_capture(sc, cap, kw)
-    res = simulate(inner)
-    # the result is the compliant scenario's: its [limits] (contact_force too) and names
+    res = simulate(after_capture(sc, cap, kw))
+    # the result carries the compliant scenario (its keys, its limits: the
+    # report reads the capture's from it); the phases after capture are the
+    # socket contact's, in main axes at the capture instant
     return SimulationResult(sc, res.contact, res.maneuver, res.latch, cap)
 
 
@@ -320,8 +324,10 @@ def after_capture(sc: Scenario, cap: CaptureResult, kw: dict[str, Any]) -> Scena
         latch=sc.latch,
         name=sc.name,
         port=sc.port,
-        # contact_force is the compliant run's load: the socket's impulsive contact has none
-        limits={k: x for k, x in (sc.limits or {}).items() if k != "contact_force"} or None,
+        # the compliant contact's own load is not the socket contact's
+        limits={k: x for k, x in sc.limits.items() if k not in COMPLIANT_LIMITS}
+        if sc.limits
+        else sc.limits,
     )
 
 
