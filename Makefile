@@ -22,8 +22,10 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# One worker per core (pytest-xdist); a module's tests stay on one worker, and
+# the modules sharing the session's derivation on one (tests/conftest.py).
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadgroup
 
 # The built-in scenarios: summaries on stdout, figures in demo-output/
 # (impact-bounce is an impact alone: no maneuver, no time histories to draw).

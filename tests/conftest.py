@@ -1,5 +1,7 @@
 import os
+import shutil
 import sys
+import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -8,6 +10,46 @@ if str(ROOT) not in sys.path:
 
 
 import pytest  # noqa: E402
+
+#: Environment variable naming the run's scratch directory: set by the
+#: controlling process, inherited by pytest-xdist workers and by the
+#: subprocesses tests start, so that all of them share one cache.
+_RUN_DIR = "DOCKING_TEST_RUN_DIR"
+
+#: Caches redirected into the run's directory: the compiled libraries and the
+#: LaTeX parses (docking.engine.compiled, derive.emit.roundtrip), and every
+#: XDG cache (pip's in the packaging test, matplotlib's font list), so a test
+#: run never writes into the user's ~/.cache.
+_CACHE_VARS = {
+    "DOCKING_CACHE_DIR": "docking",
+    "XDG_CACHE_HOME": "xdg-cache",
+    "MPLCONFIGDIR": "matplotlib",
+}
+_SAVED_ENV: dict[str, str | None] = {}
+_OWNED: list[Path] = []
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # At configure time, before any test module is imported and before xdist
+    # starts its workers (they inherit os.environ), so that nothing a test does
+    # at import, in a worker or in a subprocess reaches the user's cache.
+    run_dir = os.environ.get(_RUN_DIR)
+    if run_dir is None or not Path(run_dir).is_dir():
+        run_dir = tempfile.mkdtemp(prefix="docking-tests-")
+        _OWNED.append(Path(run_dir))
+    for name, sub in {_RUN_DIR: "", **_CACHE_VARS}.items():
+        _SAVED_ENV[name] = os.environ.get(name)
+        os.environ[name] = str(Path(run_dir) / sub) if sub else run_dir
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    for name, value in _SAVED_ENV.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
+    for path in _OWNED:  # only the process that made it (not an xdist worker)
+        shutil.rmtree(path, ignore_errors=True)
 
 
 def loaded_idss_text() -> str:
@@ -24,16 +66,12 @@ def loaded_idss_text() -> str:
 
 
 @pytest.fixture(scope="session")
-def compiled_cache(tmp_path_factory):
-    """One compiled-library cache for the session (spawned workers inherit it)."""
-    path = tmp_path_factory.getbasetemp() / "docking-cache"
-    old = os.environ.get("DOCKING_CACHE_DIR")
-    os.environ["DOCKING_CACHE_DIR"] = str(path)
-    yield path
-    if old is None:
-        os.environ.pop("DOCKING_CACHE_DIR", None)
-    else:
-        os.environ["DOCKING_CACHE_DIR"] = old
+def compiled_cache() -> Path:
+    """The run's compiled-library cache (pytest_configure points
+    $DOCKING_CACHE_DIR at it; spawned workers inherit it), shared by the
+    pytest-xdist workers: a library is built into a private directory and
+    renamed into place, so concurrent builds of one library are safe."""
+    return Path(os.environ[_RUN_DIR]) / _CACHE_VARS["DOCKING_CACHE_DIR"]
 
 
 def c_compiler() -> str | None:
@@ -55,3 +93,49 @@ needs_cc = pytest.mark.skipif(
     not HAVE_CC,
     reason="no C compiler ($DOCKING_CC, $CC or cc on PATH): the compiled path is not tested",
 )
+
+
+# --------------------------------------------------------------------------
+# One derivation shared by the tests that read it (each is a full sympy
+# derivation of every closed form: about a minute).
+
+
+@pytest.fixture(scope="session")
+def derived_forms():
+    """Every registered closed form, derived once for the session
+    (``derive.emit.build_all()``).  Read only: nothing may change them."""
+    from derive.emit import build_all
+
+    return build_all()
+
+
+@pytest.fixture(scope="session")
+def rendered_tree(derived_forms) -> dict[str, str]:
+    """``render(derived_forms)``: every emitted file of that derivation."""
+    from derive.emit import render
+
+    return render(derived_forms)
+
+
+#: The xdist group of the modules that use the shared derivation: one worker
+#: runs them all, so it is derived once per run, not once per worker.
+SHARED_DERIVATION_GROUP = "derived-forms"
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Group tests for ``--dist loadgroup`` (the Makefile's): a module's tests
+    stay on one worker (its module-scoped fixtures are computed once), and
+    every module that uses the shared derivation goes to the same worker."""
+    shared = {
+        item.module.__name__
+        for item in items
+        if isinstance(item, pytest.Function)
+        and {"derived_forms", "rendered_tree"} & set(item.fixturenames)
+    }
+    for item in items:
+        module = getattr(item, "module", None)
+        name = module.__name__ if module is not None else item.nodeid.split("::")[0]
+        if any(m.name == "xdist_group" for m in item.iter_markers()):
+            continue  # a test's own grouping wins
+        group = SHARED_DERIVATION_GROUP if name in shared else name
+        item.add_marker(pytest.mark.xdist_group(group))

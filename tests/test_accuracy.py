@@ -489,10 +489,8 @@ def test_maneuver_conserves_hc_as_well_as_two_free_bodies(kappa, ratio):
 
 # ---------------------------------------------------------------- emitted == paper's arrangement
 @pytest.fixture(scope="module")
-def forms():
-    from derive.registry import derivations  # noqa: PLC0415
-
-    return {name: build() for name, build in derivations().items()}
+def forms(derived_forms):
+    return derived_forms  # every registered derivation, once a session (tests/conftest.py)
 
 
 def _chain_values(blocks, outputs, point):

@@ -10,7 +10,7 @@ import functools
 import json
 import warnings
 
-from derive.emit import build_all, regenerate, render
+from derive.emit import regenerate
 from tests.conftest import ROOT
 
 GENERATED = ROOT / "generated"
@@ -72,9 +72,10 @@ def test_generated_tree_matches_a_fresh_regeneration():
     )
 
 
-def test_regeneration_is_deterministic():
-    # A second regeneration, compared with the first (whichever test made it).
-    assert render(build_all()) == _fresh()
+def test_regeneration_is_deterministic(rendered_tree):
+    # A second, independent derivation (the session's, conftest.rendered_tree,
+    # which test_latex and test_accuracy read too), compared with the first.
+    assert rendered_tree == _fresh()
 
 
 def test_a_tool_version_difference_alone_is_not_a_difference():

@@ -11,8 +11,6 @@
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 import pytest
 import sympy as sp
@@ -25,17 +23,24 @@ from derive.impact import (
     impact_collision,
     planar_modes,
 )
+from derive.registry import derivations
 from docking.engine.loader import load
 
 
-@functools.cache
-def form(name: str):
-    return {
+@pytest.fixture(scope="module")
+def form(derived_forms):
+    """The registered closed form by name: the session's derivation
+    (tests/conftest.py), which is these functions' own output."""
+    builders = {
         "impact_collision": impact_collision,
         "contact_impact_frictionless": contact_impact_frictionless,
         "contact_impact_sticking": contact_impact_sticking,
         "contact_torque_free": contact_torque_free,
-    }[name]()
+    }
+    registered = derivations()
+    for name, fn in builders.items():
+        assert registered[name] is fn, name  # the session's forms are these functions'
+    return derived_forms.__getitem__
 
 
 def zero(expr) -> bool:
@@ -52,7 +57,7 @@ def _blocks(cf, *names):
 # Symbolic
 
 
-def test_frictionless_normal_impulse_and_energy_loss():
+def test_frictionless_normal_impulse_and_energy_loss(form):
     cf = form("contact_impact_frictionless")
     K = cf.block("K").symbols
     n = cf.block("n").symbols
@@ -70,7 +75,7 @@ def test_frictionless_normal_impulse_and_energy_loss():
     assert cf.output("energy_loss_friction").value[0] == 0
 
 
-def test_collision_matrix_is_the_torque_free_K0():
+def test_collision_matrix_is_the_torque_free_K0(form):
     K = form("impact_collision")
     K0 = form("contact_torque_free")
     light = lambda cf: [b for b in cf.blocks if b.name != "iM"]  # noqa: E731
@@ -79,7 +84,7 @@ def test_collision_matrix_is_the_torque_free_K0():
     assert all(sp.cancel(sp.expand(x)) == 0 for x in a - b)
 
 
-def test_sticking_conditions():
+def test_sticking_conditions(form):
     cf = form("contact_impact_sticking")
     n = cf.block("n")
     e = cf.input("restitution").value[0]

@@ -22,7 +22,6 @@ import pytest
 import sympy as sp
 
 from derive.closed_form import expand_blocks
-from derive.emit import build_all, render
 from derive.emit.latex import examples_fragment, fragments, phase_fragment, phase_of
 from derive.emit.layout import LINE_BUDGET, Fragment, pieces, tex_width
 from derive.emit.printer import DockingLatexPrinter
@@ -158,8 +157,8 @@ def round_trip(text: str, frag: Fragment) -> list[tuple[str, object]]:
 
 
 @pytest.fixture(scope="module")
-def forms():
-    return build_all()
+def forms(derived_forms):
+    return derived_forms  # the session's derivation (tests/conftest.py)
 
 
 @pytest.fixture(scope="module")
@@ -178,9 +177,9 @@ def planar():
 # What is emitted
 
 
-def test_one_fragment_per_registered_phase_is_emitted(forms, frags):
+def test_one_fragment_per_registered_phase_is_emitted(forms, frags, rendered_tree):
     """(test_golden compares the files themselves with generated/.)"""
-    files = render(forms)
+    files = rendered_tree  # render(forms)
     # derive.frames holds the shared plumbing (Eq. 12, quaternion -> DCM), not exported
     phases = {phase_of(cf) for cf in forms.values() if cf.module != "derive.frames"}
     assert "" not in phases, "a derivation that belongs to no paper phase"
