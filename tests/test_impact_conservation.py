@@ -179,19 +179,49 @@ def test_conservation_closed_forms_1e5(friction):
     check_conservation(d, r)
 
 
+def batch_collision_matrix(d: dict) -> np.ndarray:
+    """K = J 𝕄⁻¹ Jᵀ of every case (N, 3, 3): independent.impact.collision_matrix's
+    12x12 mass matrix and contact Jacobian, stacked (a Python loop over 1e5
+    cases took most of this module's time)."""
+    n_cases = len(d["M"])
+    E = np.broadcast_to(np.eye(3), (n_cases, 3, 3))
+    C = d["C"]
+    r_M, r_m = d["main_point"], mv(C, d["rendezvous_point"])
+
+    def skew(w):
+        z = np.zeros(len(w))
+        return np.stack(
+            [
+                np.stack([z, -w[:, 2], w[:, 1]], -1),
+                np.stack([w[:, 2], z, -w[:, 0]], -1),
+                np.stack([-w[:, 1], w[:, 0], z], -1),
+            ],
+            -2,
+        )
+
+    mass = np.zeros((n_cases, 12, 12))
+    mass[:, 0:3, 0:3] = d["M"][:, None, None] * E
+    mass[:, 3:6, 3:6] = d["I"]
+    mass[:, 6:9, 6:9] = d["m"][:, None, None] * E
+    mass[:, 9:12, 9:12] = C @ d["i"] @ np.swapaxes(C, 1, 2)
+    J = np.concatenate([-E, skew(r_M), E, -skew(r_m)], axis=2)
+    K = J @ np.linalg.solve(mass, np.swapaxes(J, 1, 2))
+    return 0.5 * (K + np.swapaxes(K, 1, 2))
+
+
 def rough_approaching(d: dict) -> np.ndarray:
     """Whether u_n1 < 0 in each case (K from the independent 12x12 formulation)."""
     n = d["normal"] / norm(d["normal"])[:, None]
     u = ii.batch_pre_contact_velocity(d)
-    out = np.empty(len(n), dtype=bool)
-    for k in range(len(n)):
+    K = batch_collision_matrix(d)
+    for k in range(min(len(n), 20)):  # the stacked K is the independent function's
         c = ii.case(d, k)
-        K = ii.collision_matrix(
+        Kk = ii.collision_matrix(
             c["M"], c["I"], c["m"], c["i"], c["C"], c["main_point"], c["rendezvous_point"]
         )
-        w = np.linalg.solve(K, n[k])
-        out[k] = w @ u[k] / (w @ n[k]) < 0
-    return out
+        np.testing.assert_allclose(K[k], Kk, rtol=1e-13, atol=1e-13 * np.abs(Kk).max())
+    w = np.linalg.solve(K, n[..., None])[..., 0]
+    return dot(w, u) / dot(w, n) < 0
 
 
 def test_rough_contact_that_separates_at_once_is_refused():
