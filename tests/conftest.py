@@ -16,10 +16,11 @@ import pytest  # noqa: E402
 #: subprocesses tests start, so that all of them share one cache.
 _RUN_DIR = "DOCKING_TEST_RUN_DIR"
 
-#: Caches redirected into the run's directory: the compiled libraries and the
-#: LaTeX parses (docking.engine.compiled, derive.emit.roundtrip), and every
-#: XDG cache (pip's in the packaging test, matplotlib's font list), so a test
-#: run never writes into the user's ~/.cache.
+#: Caches redirected into the run's directory, so a test run never writes into
+#: the user's ~/.cache: the compiled libraries and the LaTeX parses
+#: (docking.engine.compiled, derive.emit.roundtrip; kept in pytest's cache
+#: directory when there is one, see pytest_configure), and every XDG cache
+#: (pip's in the packaging test, matplotlib's font list).
 _CACHE_VARS = {
     "DOCKING_CACHE_DIR": "docking",
     "XDG_CACHE_HOME": "xdg-cache",
@@ -34,12 +35,22 @@ def pytest_configure(config: pytest.Config) -> None:
     # starts its workers (they inherit os.environ), so that nothing a test does
     # at import, in a worker or in a subprocess reaches the user's cache.
     run_dir = os.environ.get(_RUN_DIR)
-    if run_dir is None or not Path(run_dir).is_dir():
-        run_dir = tempfile.mkdtemp(prefix="docking-tests-")
-        _OWNED.append(Path(run_dir))
-    for name, sub in {_RUN_DIR: "", **_CACHE_VARS}.items():
+    if run_dir is not None and Path(run_dir).is_dir():
+        return  # an xdist worker (or a nested run): the controller's caches
+    run_dir = tempfile.mkdtemp(prefix="docking-tests-")
+    _OWNED.append(Path(run_dir))
+    paths = {_RUN_DIR: run_dir, **{k: str(Path(run_dir) / v) for k, v in _CACHE_VARS.items()}}
+    cache = getattr(config, "cache", None)
+    if cache is not None:
+        # The compiled libraries and LaTeX parses are keyed by everything they
+        # depend on (source hash, compiler, flags, casadi/sympy versions), so
+        # they can be kept between runs: in pytest's own cache directory
+        # (.pytest_cache/, git-ignored), like the one the runtime keeps in
+        # ~/.cache.  A fresh checkout (CI) starts it empty.
+        paths["DOCKING_CACHE_DIR"] = str(cache.mkdir("docking"))
+    for name, value in paths.items():
         _SAVED_ENV[name] = os.environ.get(name)
-        os.environ[name] = str(Path(run_dir) / sub) if sub else run_dir
+        os.environ[name] = value
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
@@ -71,7 +82,7 @@ def compiled_cache() -> Path:
     $DOCKING_CACHE_DIR at it; spawned workers inherit it), shared by the
     pytest-xdist workers: a library is built into a private directory and
     renamed into place, so concurrent builds of one library are safe."""
-    return Path(os.environ[_RUN_DIR]) / _CACHE_VARS["DOCKING_CACHE_DIR"]
+    return Path(os.environ["DOCKING_CACHE_DIR"])
 
 
 def c_compiler() -> str | None:
