@@ -47,5 +47,7 @@ def test_a_non_finite_peak_is_an_error_naming_the_input(name, section, key, tmp_
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err
     assert f"{section}.{key}" in err and "floating-point range" in err
-    assert len(err.strip().splitlines()) == 1 and "Warning" not in err
+    # one line of error (a "docking: ..." notice of an earlier in-process run aside)
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("docking: ")]
+    assert len(lines) == 1 and "Warning" not in err
     assert main(["run", str(path), "--json", "-"]) == 2

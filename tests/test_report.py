@@ -460,7 +460,7 @@ def test_sweep_prints_roundoff_as_zero_and_does_not_plot_it(tmp_path, capsys):
     text = capsys.readouterr().out
     cols = sw.read_records(out)
     assert np.max(cols["latch_impulse"]) < 1e-9 * np.min(cols["contact_impulse"])
-    assert re.search(r"^latch_impulse(\s+0){5}$", text, re.M)
+    assert re.search(r"^latch_impulse\s+N s(\s+0){5}$", text, re.M)
     names = {p.name for p in plots.iterdir()}
     assert "hist_latch_impulse.png" not in names and "hist_latch_torque.png" not in names
     assert "hist_contact_impulse.png" in names and "hist_theta_T.png" in names
