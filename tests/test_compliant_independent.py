@@ -396,11 +396,6 @@ def test_histories_agree_at_the_runtimes_samples(pairs):
     _histories_agree(pairs, 7)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the runtime samples every history with the run's last parameters, so with "
-    "restitution = e the earlier episodes' samples take the last episode's damping c",
-)
 def test_histories_agree_when_each_episode_has_its_own_damping(pairs):
     """As above with restitution = e: c = 2 zeta(e) sqrt(k m_eff) differs from
     episode to episode (m_eff at each onset), three episodes here."""

@@ -178,6 +178,9 @@ class Run:
     params: np.ndarray
     steps: int
     rejected: int
+    #: the parameters each step from each point ran with (n, size): an onset
+    #: with ``restitution = e`` sets its pair's damping from there on
+    step_params: np.ndarray | None = None
 
 
 def integrate(
@@ -262,7 +265,7 @@ def integrate(
 
     track(fn, mode)
     peak = Fn
-    times, states, modes = [t], [y.copy()], []
+    times, states, modes, pars = [t], [y.copy()], [], []
     captured = bool((ev[E.capture] >= 0).any())
     cap_probe = int(np.argmax(ev[E.capture] >= 0)) if captured else -1
     h = min(1e-2, duration)
@@ -316,6 +319,7 @@ def integrate(
                     track(r[1], mode)
                     peak = max(peak, float(np.linalg.norm(r[2])))
         modes.append(mode)
+        pars.append(p.copy())
         t += h_used
         y = y1
         times.append(t)
@@ -339,6 +343,7 @@ def integrate(
         else:
             h = h * min(10.0, max(0.2, 0.9 * max(err, 1e-30) ** (-1 / 8)))
     modes.append(mode)
+    pars.append(p.copy())
     for k in list(open_ep):
         close(k, y, float("nan"))  # still in contact at the end
     return Run(
@@ -354,6 +359,7 @@ def integrate(
         p.copy(),
         steps,
         rejected,
+        np.array(pars),
     )
 
 
@@ -388,7 +394,8 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
     T, Y, Mo = run.times, run.states, run.modes
     ts = np.linspace(0.0, run.t_end, n)
     ts[-1] = run.t_end
-    pa = run.params[:, None]
+    # each sample under the parameters of its own step (the damping of its episode)
+    Pa = run.step_params if run.step_params is not None else np.repeat(run.params[None], len(T), 0)
     if len(T) == 1:
         ys = np.repeat(Y[:1], n, axis=0)
         seg = np.zeros(n, dtype=int)
@@ -398,7 +405,7 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
         m = len(used)
         hs = T[used + 1] - T[used]
         dense = _fast("dense", st, m, compiled)
-        args = (Y[used], hs, np.repeat(pa.T, m, 0), Mo[used])
+        args = (Y[used], hs, Pa[used], Mo[used])
         F = dense(*(x.ravel() for x in args))[0].reshape(m, 7, st.n_state)
         where = np.searchsorted(used, seg)
         x = ((ts - T[seg]) / hs[where])[:, None]
@@ -408,7 +415,7 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
             ys += Fs[:, i]
             ys *= x if (6 - i) % 2 == 0 else 1 - x
         ys += Y[seg]
-    args = (ys, np.repeat(pa.T, n, 0), Mo[seg])
+    args = (ys, Pa[seg], Mo[seg])
     res = _fast("loads", st, n, compiled)(*(x.ravel() for x in args))
     return {
         "time": ts,
