@@ -136,6 +136,35 @@ compression, as exported:
 @PLANAR@
 ```
 
+## The compliant contact's apparent restitution
+
+`contact.tex` then derives the apparent coefficient of restitution of the
+clipped Kelvin-Voigt contact (`derive/compliant_restitution.py`, issue 22). One
+contact reduced to its normal direction, with the effective mass
+$m_{\\mathrm{eff}} = 1/(\\mathbf{n}^T \\mathbf{K} \\mathbf{n})$, is
+$m_{\\mathrm{eff}} \\ddot\\delta + c \\dot\\delta + k \\delta = 0$ from
+$\\delta(0) = 0$, $\\dot\\delta(0) = v_0$; the clipped force
+$\\max(0, k\\delta + c\\dot\\delta)$ lets the bodies go when
+$k\\delta + c\\dot\\delta$ returns to zero, while $\\delta$ is still positive, and
+$e = -\\dot\\delta(t_s)/v_0$. With $\\zeta = c/(2\\sqrt{k m_{\\mathrm{eff}}})$ each
+damping regime is solved and checked (motion, separation, $e$); in all three
+$e = \\exp(-\\zeta\\omega_n t_s)$, $\\omega_n t_s = 2G(\\zeta)$ with
+$G = \\arccos\\zeta/\\sqrt{1-\\zeta^2}$, $1$, $\\operatorname{arccosh}\\zeta/\\sqrt{\\zeta^2-1}$,
+continuous at $\\zeta = 1$ ($e = e^{-2}$), from $e(0) = 1$ down to
+$e \\sim 1/(4\\zeta^2)$, strictly decreasing. The over-damped restitution, as
+exported:
+
+```latex
+@RESTITUTION@
+```
+
+`restitution = e` in a compliant scenario inverts it:
+`docking.phases.compliant_restitution.damping_ratio_from_restitution(e)` solves
+$e(\\zeta) = e$ by safeguarded Newton steps on the emitted
+`compliant_restitution` (which also gives $de/d\\zeta$), and
+$c = 2\\zeta\\sqrt{k m_{\\mathrm{eff}}}$ with $m_{\\mathrm{eff}}$ at each episode's
+onset. For example, $e = 0.5$ is $\\zeta \\approx 0.2553$.
+
 Every display in `generated/latex/` is printed from the symbolic derivation and,
 in `examples.tex`, checked equal to the derived expression before it is written.
 Every display of every fragment is also read back from the text (sympy's LaTeX
@@ -181,6 +210,12 @@ def write_markdown(pages: int) -> None:
         + mode.split("\\paragraph{", 1)[0].rstrip()
     )
     md = md.replace("@FRICTIONLESS@", frictionless).replace("@PLANAR@", planar)
+    (restitution,) = [
+        line
+        for line in contact.splitlines()
+        if line.startswith("e &= \\exp{\\left(- \\frac{2 \\zeta \\log")
+    ]
+    md = md.replace("@RESTITUTION@", restitution)
     (DOCS / "derivation.md").write_text(md, encoding="utf-8")
     print("wrote docs/derivation.md")
 
