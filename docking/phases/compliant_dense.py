@@ -198,6 +198,7 @@ def mapped(kind: str, st: Structure, n: int, compiled: bool = True) -> ca.Functi
             [ce.source_key(), _own_source(), repr(st)],
             lambda: make(st),
             flags=_compiled.ENGINE_FLAGS,
+            announce="",  # (the step function's build announced the structure)
         )
         fn = fn if ok else None
     return (fn or make(st)).map(n, "serial")

@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -491,15 +490,14 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
         fn, ok = _compiled.compile_keyed(
             name, key, lambda: step_function(st), flags=_compiled.ENGINE_FLAGS, build=False
         )
-        if not ok:
-            print(
-                f"docking: compiling the compliant contact ({st.probes} probe(s), "
-                f"{len(st.shapes)} guide(s)) to C (once per machine, about 30 s)...",
-                file=sys.stderr,
-                flush=True,
-            )
+        if not ok:  # one line for the whole structure: its other pieces follow silently
             fn, ok = _compiled.compile_keyed(
-                name, key, lambda: step_function(st), flags=_compiled.ENGINE_FLAGS
+                name,
+                key,
+                lambda: step_function(st),
+                flags=_compiled.ENGINE_FLAGS,
+                announce=f"compiling the compliant contact ({st.probes} probe(s), "
+                f"{len(st.shapes)} guide(s)) to C (once per machine, about 30 s)...",
             )
         if ok:
             out, ok2 = _compiled.compile_keyed(
@@ -507,6 +505,7 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
                 key,
                 lambda: outputs_function(st),
                 flags=_compiled.ENGINE_FLAGS,
+                announce="",
             )
             return fn, (out if ok2 else outputs_function(st))
     return step_function(st), outputs_function(st)
