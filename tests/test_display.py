@@ -38,9 +38,14 @@ def test_a_zero_peak_has_no_margin_and_the_summary_no_negative_zero():
 
 
 def test_elasticities_of_zero_derivatives_show_no_negative_zero():
-    sens = docking.sensitivity("paper-example-2", ["latch.torque"], ["rendezvous.mass"])
+    import numpy as np
+
     from docking.studies.sensitivity_result import table
 
+    # Example 1's contact impulse has exactly-zero derivatives that come out as -0.0
+    sens = docking.sensitivity("paper-example-1", ["contact.impulse"], ["main.velocity"])
+    E = np.ravel(sens.elasticity("contact.impulse", "main.velocity"))
+    assert np.any((E == 0) & np.signbit(E))  # the case the table must clean
     assert "-0" not in _cells(table(sens))
 
 

@@ -346,6 +346,12 @@ def run(scenario, compiled: Compiled = "cached"):
         if st.maneuver:
             raise mv.integration_failure(float(p[plan.T])) from exc
         raise
+    return _checked_results(st, plan, flat, p)
+
+
+def _checked_results(st: Structure, plan, flat: np.ndarray, p: np.ndarray):
+    """:func:`_results_of` after the checks every engine result gets: finite
+    outputs (naming the inputs), and the maneuver's step-budget verdict."""
     # a finite sum has finite terms; only a non-finite one needs the element test
     if not math.isfinite(flat.sum()) and not np.all(np.isfinite(flat)):
         check_finite("docking", _views(plan, flat), _named_inputs(st, p), None)
@@ -366,15 +372,7 @@ def run_many(scenarios: Sequence, compiled: Compiled = True) -> list[tuple]:
     plan = _plan(st, fn)
     out = evaluate(st, P, compiled=compiled)
     flat = np.concatenate([out[name] for name in _ports_out(fn)[0]], axis=1)
-    results = []
-    for j in range(P.shape[0]):
-        row = flat[j]
-        if not math.isfinite(row.sum()) and not np.all(np.isfinite(row)):
-            check_finite("docking", _views(plan, row), _named_inputs(st, P[j]), None)
-        if st.maneuver:
-            mv.check_turns(row[plan.Omega0], float(P[j, plan.T]), st.rtol, st.method)
-        results.append(_results_of(st, plan, row, P[j]))
-    return results
+    return [_checked_results(st, plan, flat[j], P[j]) for j in range(P.shape[0])]
 
 
 #: VM runs of one structure by :func:`run` after which it suggests the compiled engine.

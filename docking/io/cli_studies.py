@@ -152,8 +152,9 @@ def sweep(
             for path in lc.write_tornado(result, plot):
                 print(f"wrote {path}", file=sys.stderr)
         return
-    if samples is None and sw.grid_size(scenario) > 1:
-        samples = sw.grid_size(scenario)  # the full factorial, one replicate per point
+    if samples is None:
+        grid = sw.grid_size(scenario)
+        samples = grid if grid > 1 else None  # the full factorial, one replicate per point
     if samples is None:
         raise InputError("--samples", "required with --method mc or both")
     with _paths.naming_failures(out):  # of the records' stream, by its path

@@ -34,10 +34,14 @@ def _axis(d: ds.Dispersion) -> tuple[np.ndarray, str]:
     return np.arange(len(d.points), dtype=float), f"{d.key} (grid point)"
 
 
-def grid_means(spec, columns, output: str) -> tuple[list[ds.Dispersion], np.ndarray, int]:
-    """(the two grids, the mean of ``output`` per grid cell (n0, n1), replicates)."""
+def _dispersions(spec) -> tuple[ds.Dispersion, ...]:
     sc = Scenario.from_dict(spec.scenario, name=spec.name)
-    disp = ds.parse(spec.dispersions, sc)
+    return ds.parse(spec.dispersions, sc)
+
+
+def grid_means(disp, columns, output: str) -> tuple[list[ds.Dispersion], np.ndarray, int]:
+    """(the two grids of the dispersions ``disp``, the mean of ``output`` per
+    grid cell (n0, n1), the fewest replicates of a cell)."""
     grids = [d for d in disp if d.distribution == "grid"]
     G = ds.grid_size(disp)
     g = np.asarray(columns["sample"], dtype=np.int64) % G
@@ -49,21 +53,14 @@ def grid_means(spec, columns, output: str) -> tuple[list[ds.Dispersion], np.ndar
     return grids, means.reshape(len(grids[0].points), len(grids[1].points)), int(counts.min())
 
 
-def is_two_d(spec) -> bool:
-    """Whether the sweep has exactly two grid dispersions."""
-    if spec is None:
-        return False
-    sc = Scenario.from_dict(spec.scenario, name=spec.name)
-    return len(ds.grid_keys(ds.parse(spec.dispersions, sc))) == 2
-
-
 def write_heatmaps(
     result, outdir: str | Path, fmt: str = "png", labels=None, skip=()
 ) -> list[Path]:
     """One heat-map per key output of a two-input grid sweep (none otherwise),
     except the outputs ``skip`` (round-off in every sample)."""
     spec = getattr(result, "spec", None)
-    if not is_two_d(spec):
+    disp = () if spec is None else _dispersions(spec)
+    if len(ds.grid_keys(disp)) != 2:
         return []
     import matplotlib
 
@@ -77,7 +74,7 @@ def write_heatmaps(
     for name in result.outputs:
         if name in skip:
             continue
-        grids, z, reps = grid_means(spec, result.columns, name)
+        grids, z, reps = grid_means(disp, result.columns, name)
         (x0, l0), (x1, l1) = _axis(grids[0]), _axis(grids[1])
         fig, ax = plt.subplots(figsize=(6.8, 4.8), layout="constrained")
         mesh = ax.pcolormesh(x1, x0, z, shading="nearest", cmap="viridis")
