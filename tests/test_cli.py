@@ -17,7 +17,7 @@ from tests.conftest import ROOT
 DOCKINGS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
 #: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone;
 #: probe-drogue: compliant contact until capture, tests/test_compliant_io.py).
-BUILTINS = (*DOCKINGS, "impact-bounce", "probe-drogue")
+BUILTINS = (*DOCKINGS, "impact-bounce", "probe-drogue", "soft-capture")
 
 
 def docking(*args: str, cwd=None) -> subprocess.CompletedProcess:

@@ -51,6 +51,7 @@ def test_builtins_are_valid_and_described():
         "torque-free-capture",
         "impact-bounce",
         "probe-drogue",
+        "soft-capture",
     }
     for name in builtin_names():
         assert Scenario.validate(builtin_dict(name)) == []

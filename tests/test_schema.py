@@ -37,6 +37,7 @@ NESTED = {
     ("contact", "probe"): "contact.probe[]",
     ("contact", "guide"): "contact.guide[]",
     ("contact", "capture"): "contact.capture",
+    ("maneuver", "mechanism"): "maneuver.mechanism",
 }
 
 
@@ -126,8 +127,14 @@ COMPLIANT_ROWS = {
 }
 
 
+#: The rows that only an impedance mechanism gives (the built-in soft-capture).
+MECHANISM_ROWS = {k for k in schema.FIELDS if k.startswith("maneuver.mechanism.")}
+
+
 def maximal_for(key: str) -> dict:
     """The maximal scenario that gives ``key``."""
+    if key in MECHANISM_ROWS:
+        return builtin_dict("soft-capture")
     if key in COMPLIANT_ROWS:
         return maximal_compliant()
     return maximal_impact() if key in schema.IMPACT_KEYS else maximal()
@@ -137,9 +144,12 @@ def test_maximal_scenario_is_valid_and_gives_every_row_once():
     d, di, dc = maximal(), maximal_impact(), maximal_compliant()
     assert Scenario.validate(d) == [] and Scenario.validate(di) == []
     assert Scenario.validate(dc) == []
-    assert leaf_keys(d) == set(schema.FIELDS) - set(schema.IMPACT_KEYS) - COMPLIANT_ROWS
-    assert COMPLIANT_ROWS <= leaf_keys(dc)
-    assert leaf_keys(d) | leaf_keys(di) | leaf_keys(dc) == set(schema.FIELDS)
+    dm = builtin_dict("soft-capture")
+    assert leaf_keys(d) == set(schema.FIELDS) - set(schema.IMPACT_KEYS) - COMPLIANT_ROWS - (
+        MECHANISM_ROWS
+    )
+    assert COMPLIANT_ROWS <= leaf_keys(dc) and MECHANISM_ROWS <= leaf_keys(dm)
+    assert leaf_keys(d) | leaf_keys(di) | leaf_keys(dc) | leaf_keys(dm) == set(schema.FIELDS)
     assert len(schema.FIELDS) == len(schema.FIELDS_LIST)  # no key twice
 
 
@@ -216,7 +226,10 @@ def test_the_range_bounds_that_belong_to_it_are_accepted(key):
         if not r.open_low:
             inside.append(r.low)
     for good in inside:
-        assert f.check(good) == good
+        if f.shape:  # a vector row's range holds for each entry
+            assert np.array_equal(f.check([good] * f.shape[0]), [good] * f.shape[0])
+        else:
+            assert f.check(good) == good
 
 
 SPECS = {"contact": ContactSpec, "maneuver": ManeuverSpec, "latch": LatchSpec, "port": PortSpec}

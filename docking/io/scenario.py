@@ -78,6 +78,7 @@ from docking.io.specs import (
     GuideSpec,
     LatchSpec,
     ManeuverSpec,
+    MechanismSpec,
     PortSpec,
     ProbeSpec,
     ScenarioError,
@@ -294,6 +295,8 @@ class Scenario:
                     for f in mv.forces
                 ],
             }
+            if mv.mechanism is not None:
+                out["maneuver"]["mechanism"] = mv.mechanism.to_dict()
         la = self.latch
         if la is not None:
             out["latch"] = {"main_point": lst(la.main_point)}
@@ -673,6 +676,7 @@ __all__ = [
     "InputError",
     "LatchSpec",
     "ManeuverSpec",
+    "MechanismSpec",
     "PortSpec",
     "ProbeSpec",
     "Scenario",

@@ -22,6 +22,7 @@ from docking.io.specs import (
     ContactSpec,
     LatchSpec,
     ManeuverSpec,
+    MechanismSpec,
     PortSpec,
     errors_of,
 )
@@ -304,8 +305,20 @@ def _contact(ct: Mapping, e: _Errors) -> Any:
     return e.run(lambda: ContactSpec(**val, **extra))
 
 
+def _mechanism(mv: Mapping, e: _Errors) -> Any:
+    """[maneuver.mechanism] -> a MechanismSpec (None when not given), or _BAD."""
+    if "mechanism" not in mv:
+        return None
+    sec = _table(mv["mechanism"], "maneuver.mechanism", e)
+    if sec is _BAD:
+        return _BAD
+    val = _values(sec, "maneuver.mechanism", e)
+    return _BAD if _bad(*val.values()) else e.run(lambda: MechanismSpec(**val))
+
+
 def _maneuver(mv: Mapping, e: _Errors) -> Any:
-    val = _values(mv, "maneuver", e, tables=("force",))
+    val = _values(mv, "maneuver", e, tables=("force", "mechanism"))
+    mechanism = _mechanism(mv, e)
     forces_raw = mv.get("force", [])
     forces: list = []
     if not isinstance(forces_raw, list):
@@ -321,9 +334,9 @@ def _maneuver(mv: Mapping, e: _Errors) -> Any:
             forces.append(_BAD)
             continue
         forces.append(e.run(lambda fv=fv, key=key: ControlForce(**fv, name=key)))
-    if _bad(*val.values(), *forces):
+    if _bad(*val.values(), *forces, mechanism):
         return _BAD
-    return ManeuverSpec(**val, forces=tuple(forces))
+    return e.run(lambda: ManeuverSpec(**val, forces=tuple(forces), mechanism=mechanism))
 
 
 def _limits(x, e: _Errors) -> Any:

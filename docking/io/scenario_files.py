@@ -51,6 +51,11 @@ BUILTINS: dict[str, str] = {
         "Compliant contact (issue 22): a 7 t vehicle's probe bumps in a 20 t station's 30 deg "
         "drogue (k = 2e5 N/m, e = 0.5, mu = 0.1) until captured, then retracts and latches"
     ),
+    "soft-capture": (
+        "idss-3d with the mechanism as an impedance (a soft-capture ring: 5e3 N/m, "
+        "2e4 N m/rad, damping ratio 0.7) tracking the retraction; tracking error, latch "
+        "misalignment"
+    ),
 }
 
 

@@ -126,6 +126,7 @@ KINDS: dict[str, tuple[tuple[int, ...] | None, str]] = {
     "number": ((), "a number"),
     "integer": ((), "an integer"),
     "vector": ((3,), "a list of 3 numbers"),
+    "vector6": ((6,), "a list of 6 numbers"),
     "inertia": ((3, 3), "a 3x3 list of lists of numbers"),
     "rotation": ((3, 3), "a 3x3 list of lists of numbers"),
     "choice": ((), "a name"),
@@ -202,6 +203,11 @@ class Field:
             if self.range is not None and float(a) not in self.range:
                 raise v.InputError(key, self.range.reason(x))
             return float(a)
+        if kind == "vector6" and self.range is not None:
+            bad = [k for k, x in enumerate(a) if float(x) not in self.range]
+            if bad:
+                k = bad[0]
+                raise v.InputError(key, f"entry {k} (of 6) {self.range.reason(float(a[k]))}")
         if kind == "inertia":
             return v.inertia(a, key)
         if kind == "rotation":
@@ -442,6 +448,14 @@ FIELDS_LIST: tuple[Field, ...] = (
     Field("maneuver.rtol", "number", "-", "relative tolerance of the integrator", 1e-10,
           range=Range(1e-15, 1e-3)),
     Field("maneuver.method", "choice", "-", "integrator: erk or cvodes", "erk", choices=METHODS),
+    Field("maneuver.mechanism.stiffness", "vector6", "N/m, N m/rad", "impedance mechanism: "
+          "diag K_t (3 entries, N/m) then K_r (3, N m/rad) in port axes; on m at its port, "
+          "F = C_p K_t C_p^T (s_ref - s) + ..., N = C_p K_r C_p^T theta + ..., theta = "
+          "rotvec(C_ref C^T) (README, Mechanism models)", REQUIRED, "port axes",
+          range=NONNEGATIVE),
+    Field("maneuver.mechanism.damping", "vector6", "N s/m, N m s/rad", "impedance mechanism: "
+          "diag C_t (3 entries, N s/m) then C_r (3, N m s/rad) in port axes, acting on "
+          "s_ref' - s' and nu_ref - nu", REQUIRED, "port axes", range=NONNEGATIVE),
     Field("maneuver.force[].k_attitude", "number", "N/rad", "attitude gain, Eq. (44)", 0.0,
           differentiable=True),
     Field("maneuver.force[].k_rate", "number", "N s/rad", "rate gain, Eq. (44)", 0.0,
@@ -489,6 +503,11 @@ SECTIONS: dict[str, tuple[bool, str]] = {
     ),
     "contact.capture": (False, "the capture condition (model compliant: required)"),
     "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
+    "maneuver.mechanism": (
+        False,
+        "an impedance mechanism tracking the profiles (stiffness and damping, both required); "
+        "without it the relative motion is prescribed (the paper's model)",
+    ),
     "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
     "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
     "port": (False, "M's docking port: loads in port axes (docking.io.report)"),

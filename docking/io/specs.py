@@ -444,6 +444,54 @@ def _get(ct: ContactSpec, key: str):
 
 
 @dataclass(frozen=True, eq=False)
+class MechanismSpec:
+    """[maneuver.mechanism]: the docking mechanism as an impedance in port axes.
+
+    ``stiffness`` = diag K_t [N/m] (3 entries) then diag K_r [N m/rad] (3),
+    ``damping`` = diag C_t [N s/m] then diag C_r [N m s/rad], all >= 0.  The
+    mechanism tracks the prescribed profile s_ref(t), C_ref(t) of
+    ``translation`` and ``rotation`` with the wrench on m at its port point
+
+        F = C_p K_t C_pᵀ (s_ref - s) + C_p C_t C_pᵀ (ṡ_ref - ṡ)
+        N = C_p K_r C_pᵀ θ + C_p C_r C_pᵀ (ν_ref - ν),   θ = rotvec(C_ref Cᵀ)
+
+    (main axes; C_p = ``port.attitude``) and the opposite wrench on M at the
+    same point.  The prescribed model (Eqs. 11-22) is its stiff limit.
+    """
+
+    stiffness: np.ndarray
+    damping: np.ndarray
+
+    def __post_init__(self) -> None:
+        names = ("stiffness", "damping")
+        errors = [
+            InputError(f"maneuver.mechanism.{n}", "missing (required)")
+            for n in names
+            if getattr(self, n) is None
+        ]
+        errors += check_fields(self, "maneuver.mechanism", names)
+        raise_all(errors)
+
+    def to_dict(self) -> dict:
+        return {
+            "stiffness": np.asarray(self.stiffness, float).tolist(),
+            "damping": np.asarray(self.damping, float).tolist(),
+        }
+
+
+def _mechanism(x) -> MechanismSpec | None:
+    if x is None or isinstance(x, MechanismSpec):
+        return x
+    if isinstance(x, Mapping):
+        _only(x, "maneuver.mechanism", ("stiffness", "damping"))
+        return MechanismSpec(x.get("stiffness"), x.get("damping"))
+    raise InputError(
+        "maneuver.mechanism",
+        f"expected a MechanismSpec or a table {{stiffness, damping}}, got {v.short(x)}",
+    )
+
+
+@dataclass(frozen=True, eq=False)
 class ManeuverSpec:
     """[maneuver] (``docs/scenario.md``).
 
@@ -454,7 +502,10 @@ class ManeuverSpec:
     relative_attitude are not used).  ``forces`` may be a force law
     ``law(t, state)`` (:data:`docking.phases.forces.ForceLaw`).  ``method`` selects the
     integrator (``"erk"``, the default, or ``"cvodes"``; see
-    :func:`docking.phases.maneuver.integrate`).
+    :func:`docking.phases.maneuver.integrate`).  ``mechanism`` (a
+    :class:`MechanismSpec` or its table) makes the mechanism an impedance that
+    tracks the profiles; ``None``, the default, prescribes them (the paper).
+    The impedance takes neither a force law nor the q(t), ν(t) form.
     """
 
     duration: float
@@ -467,10 +518,17 @@ class ManeuverSpec:
     relative_position: TimeFunction | None = None
     relative_angular_velocity: TimeFunction | None = None
     method: str = schema.default("maneuver.method")
+    mechanism: MechanismSpec | None = None
 
     def __post_init__(self) -> None:
         names = ("duration", "translation", "rotation", "gravity", "samples", "rtol", "method")
         errors = check_fields(self, "maneuver", names)
+        try:
+            object.__setattr__(self, "mechanism", _mechanism(self.mechanism))
+        except InputError as exc:
+            errors.extend(errors_of(exc))
+        if self.mechanism is not None:
+            errors += _impedance_problems(self)
         if not callable(self.forces):
             forces = tuple(self.forces)
             for k, f in enumerate(forces):
@@ -482,6 +540,30 @@ class ManeuverSpec:
                     )
             object.__setattr__(self, "forces", forces)
         raise_all(errors)
+
+
+def _impedance_problems(mv: ManeuverSpec) -> list[InputError]:
+    """What the impedance mechanism does not take: a force law (its state is
+    the prescribed model's) and a maneuver given as q(t), ν(t) (no reference
+    port path s_ref, C_ref to track)."""
+    errors = []
+    if callable(mv.forces):
+        errors.append(
+            InputError(
+                "maneuver.mechanism",
+                "the impedance mechanism takes control forces as ControlForce "
+                "([[maneuver.force]]), not a force law law(t, state)",
+            )
+        )
+    if mv.relative_position is not None or mv.relative_angular_velocity is not None:
+        errors.append(
+            InputError(
+                "maneuver.mechanism",
+                "the impedance mechanism tracks translation and rotation profiles: "
+                "give those, not relative_position and relative_angular_velocity",
+            )
+        )
+    return errors
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,8 +1,8 @@
 """A scenario dict written as TOML: the writer behind ``docking show`` and
 optimised scenario files (the standard library reads TOML but does not write it).
 
-Top-level tables become sections, a table holding multi-line arrays a
-sub-section, and lists of tables ``[[...]]``; numbers are written with
+Top-level tables become sections, a table holding multi-line arrays (or too
+long for one line) a sub-section, and lists of tables ``[[...]]``; numbers are written with
 ``repr``, so ``tomllib.loads(dumps_toml(d)) == d`` for the plain data of a
 scenario (finite floats, ints, bools, strings, lists and tables).
 """
@@ -51,9 +51,22 @@ def _is_tables(v) -> bool:
     return isinstance(v, list) and bool(v) and all(isinstance(x, Mapping) for x in v)
 
 
+#: An inline table longer than this (``key = { ... }``) is written as a sub-section.
+LINE = 100
+
+
+def _long(k: str, v: Mapping) -> bool:
+    """Whether the table ``k = v`` reads better as a ``[section.k]`` of its own:
+    it holds multi-line arrays, or its inline form is a long line (the six
+    stiffnesses of ``[maneuver.mechanism]``)."""
+    text = _toml_value(v)
+    return "\n" in text or len(k) + 3 + len(text) > LINE
+
+
 def dumps_toml(d: Mapping) -> str:
     """A scenario dict as TOML (top-level tables as sections; a table value
-    holding multi-line arrays as a sub-section; lists of tables as ``[[...]]``).
+    holding multi-line arrays or longer than :data:`LINE` as a sub-section;
+    lists of tables as ``[[...]]``).
     ``tomllib.loads`` of the text gives ``d`` back."""
     lines: list[str] = []
 
@@ -63,7 +76,7 @@ def dumps_toml(d: Mapping) -> str:
         for k, v in sec.items():
             if _is_tables(v):
                 arrays.append((k, v))
-            elif isinstance(v, Mapping) and "\n" in _toml_value(v):
+            elif isinstance(v, Mapping) and _long(k, v):
                 subs.append((k, v))
             else:
                 lines.append(f"{_toml_key(k)} = {_toml_value(v)}")
