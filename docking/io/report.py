@@ -37,6 +37,8 @@ from docking.version import VERSION
 
 #: The loads with a peak and an optional rated limit: name -> (unit, meaning, phase).
 LOADS: dict[str, tuple[str, str, str]] = schema.LOADS
+#: The impedance mechanism's tracking peaks (no limit): name -> (unit, meaning).
+PEAKS: dict[str, tuple[str, str]] = schema.PEAKS
 
 #: Below this fraction of its phase's natural scale a number is round-off.
 ROUNDOFF = 1e-9
@@ -170,7 +172,9 @@ def _peak(t: np.ndarray, x: np.ndarray) -> dict[str, float]:
 def peaks(result, ports: Mapping | None = None) -> dict[str, dict[str, float]]:
     """name -> {"value": largest magnitude, "t": its time [s]} for each load of
     :data:`LOADS` whose phase the scenario has (impulses at t = 0 and T; a
-    compliant contact's ``contact_force`` at its time from the start of the run)."""
+    compliant contact's ``contact_force`` at its time from the start of the run),
+    then, for an impedance mechanism, the tracking peaks of :data:`PEAKS`
+    (:func:`tracking_peaks`)."""
     with np.errstate(over="ignore", invalid="ignore"):  # a non-finite peak is named below
         return _peaks(result, ports)
 
@@ -196,10 +200,35 @@ def _peaks(result, ports: Mapping | None) -> dict[str, dict[str, float]]:
         T = float(m.t[-1])
         out["latch_impulse"] = {"value": _norm(la.impulse), "t": T}
         out["latch_torque"] = {"value": _norm(la.torque), "t": T}
+    if m is not None:
+        out.update(tracking_peaks(m))
     bad = [k for k, r in out.items() if not math.isfinite(r["value"])]
     if bad:
         _out_of_range(result.scenario, f"the peak {bad[0]}")
-    return {k: out[k] for k in LOADS if k in out}
+    return {k: out[k] for k in (*LOADS, *PEAKS) if k in out}
+
+
+def is_impedance(maneuver) -> bool:
+    """True for a maneuver of the impedance mechanism ([maneuver.mechanism])."""
+    return getattr(maneuver, "mechanism", "prescribed") == "impedance"
+
+
+def tracking_peaks(maneuver) -> dict[str, dict[str, float]]:
+    """The impedance mechanism's tracking error (port axes): its largest
+    magnitudes over the maneuver and its values at T, where the latch takes the
+    actual relative state; ``{}`` for the prescribed model (no error)."""
+    if not is_impedance(maneuver):
+        return {}
+    t = np.asarray(maneuver.t, dtype=float)
+    T = float(t[-1])
+    pos = np.asarray(maneuver.tracking_position, dtype=float)
+    ang = np.asarray(maneuver.tracking_angle, dtype=float)
+    return {
+        "peak_tracking_position": _peak(t, pos),
+        "peak_tracking_angle": _peak(t, ang),
+        "latch_misalignment_position": {"value": _norm(pos[-1]), "t": T},
+        "latch_misalignment_angle": {"value": _norm(ang[-1]), "t": T},
+    }
 
 
 def _norm(x) -> float:
@@ -456,7 +485,9 @@ def is_roundoff(values, scale: float, rel: float = ROUNDOFF) -> bool:
 def maneuver_columns(result) -> dict[str, np.ndarray]:
     """The maneuver's time series as named columns with units, one row per
     sample: ``"t [s]"``, ``"Omega_1 [rad/s]"``, ... (main axes at t unless the
-    name says port; the attitude quaternion is scalar first)."""
+    name says port; the attitude quaternion is scalar first; an impedance
+    mechanism adds ``tracking_position_k [m]`` and ``tracking_angle_k [rad]``,
+    port axes)."""
     m = result.maneuver
     if m is None:
         raise ValueError("the scenario has no maneuver: no time series")
@@ -480,6 +511,9 @@ def maneuver_columns(result) -> dict[str, np.ndarray]:
     cf = np.asarray(m.control_force, dtype=float)
     for j in range(cf.shape[1] if cf.ndim == 3 else 0):
         vec(f"control_force{j + 1}", "N", cf[:, j])
+    if is_impedance(m):  # port axes: s - s_ref and rotvec(C C_ref^T)
+        vec("tracking_position", "m", m.tracking_position)
+        vec("tracking_angle", "rad", m.tracking_angle)
     return cols
 
 
@@ -585,6 +619,7 @@ def extend(out: dict[str, Any], result) -> dict[str, Any]:
 __all__ = [
     "LOADS",
     "LimitExceeded",
+    "PEAKS",
     "at_port",
     "check_limits",
     "clean",
@@ -593,6 +628,7 @@ __all__ = [
     "exceedance",
     "exceedance_table",
     "extend",
+    "is_impedance",
     "is_roundoff",
     "limits",
     "maneuver_columns",
@@ -606,6 +642,7 @@ __all__ = [
     "stability_warning",
     "UNSTABLE_EFOLDS",
     "sweep_roundoff",
+    "tracking_peaks",
     "wilson",
     "write_csv",
 ]

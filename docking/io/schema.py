@@ -284,6 +284,15 @@ LOADS: dict[str, tuple[str, str, str]] = {
     ),
 }
 
+#: Peaks of the impedance mechanism only (``[maneuver.mechanism]``): name ->
+#: (unit, description).  Not loads: no ``[limits]`` key rates them.
+PEAKS: dict[str, tuple[str, str]] = {
+    "peak_tracking_position": ("m", "max over the maneuver of |s - s_ref|, m's port off its path"),
+    "peak_tracking_angle": ("rad", "max over the maneuver of |rotvec(C C_ref^T)|"),
+    "latch_misalignment_position": ("m", "|s - s_ref| at T: the offset the latch absorbs"),
+    "latch_misalignment_angle": ("rad", "|rotvec(C C_ref^T)| at T: the latch's angle"),
+}
+
 _ZERO = (0.0, 0.0, 0.0)
 _EYE = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 _MAIN, _RDV, _TURN = "main axes", "rendezvous axes", "rendezvous -> main axes"

@@ -42,7 +42,10 @@ def summary(result) -> str:
     if m is not None:
         theta_T = m.rotation_vector[-1]
         lines += [
-            f"Continuous maneuver, T = {m.t[-1]:.6g} s ({len(m.t)} samples)",
+            # the prescribed mechanism (the paper's) goes unsaid, as it always has
+            f"Continuous maneuver, T = {m.t[-1]:.6g} s ({len(m.t)} samples)"
+            + ("" if sc.maneuver.mechanism is None else ", mechanism impedance"),
+            *_mechanism_rows(sc),
             r("M rotation vector at T, theta_T", "rad", theta_T, "angle"),
             r(
                 "M rotation angle at T, |theta_T|",
@@ -65,7 +68,35 @@ def summary(result) -> str:
         if float(la.energy_loss) < -report.ROUNDOFF * s["energy"]:
             lines.append("    (negative: the mechanism adds energy)")
     lines += _loads_table(result, s)
+    lines += _tracking_rows(result)
     return "\n".join(lines)
+
+
+def _mechanism_rows(sc) -> list[str]:
+    """The impedance mechanism's stiffness and damping (none for the prescribed one)."""
+    mech = sc.maneuver.mechanism
+    if mech is None:
+        return []
+    k, c = np.asarray(mech.stiffness), np.asarray(mech.damping)
+    return [
+        _row("stiffness K_t, port axes", "N/m", k[:3]),
+        _row("stiffness K_r, port axes", "N m/rad", k[3:]),
+        _row("damping C_t, port axes", "N s/m", c[:3]),
+        _row("damping C_r, port axes", "N m s/rad", c[3:]),
+    ]
+
+
+def _tracking_rows(result) -> list[str]:
+    """The impedance mechanism's tracking error: its peaks and what the latch absorbs."""
+    tp = report.tracking_peaks(result.maneuver) if result.maneuver is not None else {}
+    if not tp:
+        return []
+    lines = ["Tracking error of the impedance mechanism (m's port from its reference, port axes)"]
+    lines.append(f"  {'quantity':<28s} {'unit':<6s} {'value':>12s} {'at t [s]':>9s}")
+    for k, p in tp.items():
+        unit = report.PEAKS[k][0]
+        lines.append(f"  {k:<28s} {unit:<6s} {p['value']:>12.6g} {p['t']:>9.4g}")
+    return lines
 
 
 def _contact_rows(result, r, s) -> list[str]:
@@ -139,6 +170,8 @@ def _loads_table(result, s) -> list[str]:
         head += f" {'limit':>12s} {'margin':>9s}"
     lines.append(head)
     for k, p in pk.items():
+        if k not in report.LOADS:  # the tracking peaks: _tracking_rows
+            continue
         value = float(report.clean(p["value"], s[_KIND[k]]))
         row = f"  {k:<18s} {report.LOADS[k][0]:<6s} {value:>12.6g} {p['t']:>9.4g}"
         if k in lim:
