@@ -63,8 +63,21 @@ EXIT_CODES: list[tuple[type[BaseException], int, str]] = [
     metavar="DIR",
     help="Write the maneuver time series to DIR/<scenario>-maneuver.csv (header with units).",
 )
+@click.option(
+    "--compare-stiffness",
+    "compare",
+    metavar="F,F,...",
+    help="With --plot and a [maneuver.mechanism]: also draw the prescribed model against "
+    "the impedance at these multiples of its stiffness, damping ratio held "
+    "(DIR/<scenario>-mechanism-comparison; e.g. 0.1,1,10).",
+)
 def run(
-    scenario: str, json_out: str | None, plot: Path | None, fmt: str, csv_dir: Path | None
+    scenario: str,
+    json_out: str | None,
+    plot: Path | None,
+    fmt: str,
+    csv_dir: Path | None,
+    compare: str | None = None,
 ) -> None:
     """Run SCENARIO (a TOML file or a built-in name): contact, maneuver and
     latch; print a summary table with the peak loads and, with [limits], each
@@ -83,6 +96,7 @@ def run(
         raise InputError("--csv", "the scenario has no [maneuver]: no time series to write")
     if plot is not None and sc.maneuver is None and sc.contact.model != "compliant":
         raise InputError("--plot", "the scenario has no [maneuver]: no time histories to draw")
+    factors = _compare_factors(compare, plot, sc)
     _warn(sc)
     res = simulate(sc)
     d = res.to_dict()
@@ -104,6 +118,11 @@ def run(
                 paths += write_capture_plots(res, d, fmt)
             if res.maneuver is not None:
                 paths += write_plots(res, d, fmt)
+            if factors:
+                from docking.io.mechanism_plots import write_comparison
+
+                say("running the prescribed and scaled impedance maneuvers to compare...")
+                paths.append(write_comparison(sc, d, fmt, factors))
             return paths
 
         say(f"drawing the figures into {plot}...")
@@ -116,6 +135,25 @@ def run(
         (path,) = _paths.write_dir(csv_dir, lambda d: [report.write_csv(res, d)])
         print(f"wrote {path}", file=sys.stderr)
     report.check_limits(res)
+
+
+def _compare_factors(text: str | None, plot: Path | None, sc) -> tuple[float, ...]:
+    """The stiffness factors of ``--compare-stiffness`` (checked before any run)."""
+    if text is None:
+        return ()
+    if plot is None:
+        raise InputError("--compare-stiffness", "draws a figure: give --plot DIR too")
+    if sc.maneuver is None or sc.maneuver.mechanism is None:
+        raise InputError(
+            "--compare-stiffness",
+            "needs an impedance mechanism ([maneuver.mechanism]) whose stiffness it scales",
+        )
+    from docking.io.mechanism_plots import check_factors
+
+    try:
+        return check_factors(text.split(","), "--compare-stiffness")
+    except InputError as exc:
+        raise InputError("--compare-stiffness", f"{exc.reason} (e.g. 0.1,1,10)") from exc
 
 
 def _warn(sc) -> None:

@@ -4,7 +4,8 @@ Each figure's title names the scenario; axes carry units.  Angular velocity
 is drawn with its impulsive jumps: Λ0 -> Ω0 at contact (t = 0) and
 Ω_T -> Ω_T^c at latching (t = T).  The load figures mark the contact and
 latch impulses (at the port on the port-loads figure) and draw the scenario's
-``[limits]`` of the loads they show as labelled horizontal lines.  Layout and
+``[limits]`` of the loads they show as labelled horizontal lines.  An
+impedance mechanism adds its tracking error.  Layout and
 number formatting: :mod:`docking.io.figstyle`.
 """
 
@@ -95,6 +96,34 @@ def _marks(result, ports, T: float, at_port: bool):
 def capture_of(result):
     """The compliant contact's CaptureResult of ``result`` (None for the other models)."""
     return getattr(result, "capture", None)
+
+
+def tracking_figure(m, name: str, since: str):
+    """The impedance mechanism's tracking error in port axes: m's port from its
+    reference, s - s_ref [mm], and its rotation from the reference attitude,
+    rotvec(C C_refᵀ) [mrad], components and magnitude; the values at T are
+    the misalignment the latch absorbs."""
+    t = np.asarray(m.t, dtype=float)
+    fig, (a1, a2) = figstyle.subplots(2, 1, figsize=(8.5, 6), sharex=True)
+    for ax, y, sym, unit in (
+        (a1, 1e3 * np.asarray(m.tracking_position, dtype=float), "e", "mm"),
+        (a2, 1e3 * np.asarray(m.tracking_angle, dtype=float), "\\vartheta", "mrad"),
+    ):
+        for k in range(3):
+            ax.plot(t, y[:, k], color=_COLORS[k], lw=1.1, label=f"${sym}_{k + 1}$")
+        mag = np.linalg.norm(y, axis=1)
+        ax.plot(t, mag, color="k", lw=1.8, label=f"$|{sym}|$")
+        at_latch = f"at latch: {mag[-1]:.3g} {unit}"
+        ax.plot([t[-1]], [mag[-1]], "o", color="tab:purple", label=at_latch)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    a1.set_ylabel("$e = s - s_{ref}$ [mm]")
+    a2.set_ylabel("$\\vartheta$ = rotvec$(C C_{ref}^T)$ [mrad]")
+    a2.set_xlabel(since)
+    a1.set_title(
+        f"{name}: tracking error of the impedance mechanism (port axes)", fontsize="medium"
+    )
+    return fig
 
 
 def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
@@ -209,7 +238,12 @@ def write_plots(result, outdir: str | Path, fmt: str = "png") -> list[Path]:
         a1.set_title(f"{name}: {what}", fontsize="medium")
         save(fig, stem)
 
-    # 4. Control forces (only when there are any).
+    # 4. The impedance mechanism's tracking error (the prescribed one has none).
+    if report.is_impedance(m):
+        fig = tracking_figure(m, name, since)
+        save(fig, "tracking-error")
+
+    # 5. Control forces (only when there are any).
     cf = np.asarray(m.control_force)
     if cf.size == 0 or not np.any(cf):
         return written
