@@ -216,13 +216,15 @@ def _documented_keys() -> dict[str, list[str]]:
 IMPACT_SECTION = "contact (impact)"
 #: The section only a compliant contact has (tests/test_compliant_io.py checks it).
 CAPTURE_SECTION = "capture (compliant)"
+#: The keys only an impedance mechanism adds (tests/test_mechanism_io.py checks them).
+MECHANISM_SECTION = "maneuver (impedance)"
 
 
 def test_json_schema_document_matches_the_output():
     p = docking("run", "paper-example-2", "--json", "-")
     d = json.loads(p.stdout)
     doc = _documented_keys()
-    assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION)
+    assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION) and doc.pop(MECHANISM_SECTION)
     assert doc["peaks"].pop() == "contact_force"  # a compliant contact's only
     assert list(doc) == list(d)
     for section, keys in doc.items():
