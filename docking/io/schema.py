@@ -203,11 +203,8 @@ class Field:
             if self.range is not None and float(a) not in self.range:
                 raise v.InputError(key, self.range.reason(x))
             return float(a)
-        if kind == "vector6" and self.range is not None:
-            bad = [k for k, x in enumerate(a) if float(x) not in self.range]
-            if bad:
-                k = bad[0]
-                raise v.InputError(key, f"entry {k} (of 6) {self.range.reason(float(a[k]))}")
+        if kind == "vector6" and (bad := [k for k, x in enumerate(a) if x not in self.range]):
+            raise v.InputError(key, f"entry {bad[0]} (of 6) {self.range.reason(float(a[bad[0]]))}")
         if kind == "inertia":
             return v.inertia(a, key)
         if kind == "rotation":
@@ -284,8 +281,7 @@ LOADS: dict[str, tuple[str, str, str]] = {
     ),
 }
 
-#: Peaks of the impedance mechanism only (``[maneuver.mechanism]``): name ->
-#: (unit, description).  Not loads: no ``[limits]`` key rates them.
+#: Peaks of an impedance mechanism ([maneuver.mechanism]), not loads: name -> (unit, meaning).
 PEAKS: dict[str, tuple[str, str]] = {
     "peak_tracking_position": ("m", "max over the maneuver of |s - s_ref|, m's port off its path"),
     "peak_tracking_angle": ("rad", "max over the maneuver of |rotvec(C C_ref^T)|"),
@@ -457,14 +453,13 @@ FIELDS_LIST: tuple[Field, ...] = (
     Field("maneuver.rtol", "number", "-", "relative tolerance of the integrator", 1e-10,
           range=Range(1e-15, 1e-3)),
     Field("maneuver.method", "choice", "-", "integrator: erk or cvodes", "erk", choices=METHODS),
-    Field("maneuver.mechanism.stiffness", "vector6", "N/m, N m/rad", "impedance mechanism: "
-          "diag K_t (3 entries, N/m) then K_r (3, N m/rad) in port axes; on m at its port, "
-          "F = C_p K_t C_p^T (s_ref - s) + ..., N = C_p K_r C_p^T theta + ..., theta = "
-          "rotvec(C_ref C^T) (README, Mechanism models)", REQUIRED, "port axes",
+    Field("maneuver.mechanism.stiffness", "vector6", "N/m, N m/rad", "impedance: diag K_t (N/m) "
+          "then K_r (N m/rad); on m's port F = K_t (s_ref - s) + ..., N = K_r theta + ..., theta "
+          "= rotvec(C_ref C^T) (README, Mechanism models)", REQUIRED, "port axes",
           range=NONNEGATIVE),
-    Field("maneuver.mechanism.damping", "vector6", "N s/m, N m s/rad", "impedance mechanism: "
-          "diag C_t (3 entries, N s/m) then C_r (3, N m s/rad) in port axes, acting on "
-          "s_ref' - s' and nu_ref - nu", REQUIRED, "port axes", range=NONNEGATIVE),
+    Field("maneuver.mechanism.damping", "vector6", "N s/m, N m s/rad", "impedance: diag C_t "
+          "(N s/m) then C_r (N m s/rad), on s_ref' - s' and nu_ref - nu", REQUIRED, "port axes",
+          range=NONNEGATIVE),
     Field("maneuver.force[].k_attitude", "number", "N/rad", "attitude gain, Eq. (44)", 0.0,
           differentiable=True),
     Field("maneuver.force[].k_rate", "number", "N s/rad", "rate gain, Eq. (44)", 0.0,
@@ -512,11 +507,7 @@ SECTIONS: dict[str, tuple[bool, str]] = {
     ),
     "contact.capture": (False, "the capture condition (model compliant: required)"),
     "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
-    "maneuver.mechanism": (
-        False,
-        "an impedance mechanism tracking the profiles (stiffness and damping, both required); "
-        "without it the relative motion is prescribed (the paper's model)",
-    ),
+    "maneuver.mechanism": (False, "an impedance tracking the profiles (default: prescribed)"),
     "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
     "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
     "port": (False, "M's docking port: loads in port axes (docking.io.report)"),
