@@ -281,7 +281,8 @@ def _impedance_result(samples: int = 21):
     ang[12] = [0.0, 0.0, -3e-3]
     ang[-1] = [4.8e-4, 0.0, -6.4e-4]
     fields_ = {f.name: getattr(res.maneuver, f.name) for f in dataclasses.fields(res.maneuver)}
-    m = SimpleNamespace(**fields_, mechanism="impedance", tracking_position=pos, tracking_angle=ang)
+    fields_.update(mechanism="impedance", tracking_position=pos, tracking_angle=ang)
+    m = SimpleNamespace(**fields_)
     return SimpleNamespace(scenario=sc, contact=res.contact, maneuver=m, latch=res.latch)
 
 
