@@ -30,9 +30,11 @@ test: $(STAMP)
 
 # The built-in scenarios: summaries on stdout, figures in demo-output/
 # (impact-bounce is an impact alone: no maneuver, no time histories to draw;
-# probe-drogue: from first touch through the bumps to capture, retraction and latch).
+# probe-drogue: from first touch through the bumps to capture, retraction and latch;
+# soft-capture: the impedance mechanism, its tracking error; README figure: docking run
+# soft-capture --plot docs --compare-stiffness 0.1,1,10, keeping the comparison figure).
 demo: $(STAMP)
-	@for s in paper-example-1 paper-example-2 idss-3d torque-free-capture probe-drogue; do \
+	@for s in paper-example-1 paper-example-2 idss-3d torque-free-capture probe-drogue soft-capture; do \
 	  echo "== docking run $$s --plot demo-output"; \
 	  $(VENV)/bin/docking run $$s --plot demo-output || exit $$?; \
 	  echo; \
