@@ -417,6 +417,12 @@ def test_run_soft_capture_reports_the_tracking(capsys, tmp_path):
     assert list(d["peaks"])[-4:] == list(schema.PEAKS)
     # the built-in's design: a millimetre-scale tracking error
     assert 1e-4 < d["peaks"]["peak_tracking_position"]["value"] < 1e-2
+    # the loads are the wrench law's, with their peaks and [limits] as for any maneuver
+    f = np.linalg.norm(d["maneuver"]["mechanism_force"], axis=1)
+    assert d["peaks"]["mechanism_force"]["value"] == f.max()
+    assert d["peaks"]["port_force"]["value"] == pytest.approx(f.max(), rel=1e-12)  # C_p = 1
+    assert set(d["limits"]) == {"port_force", "port_moment", "latch_impulse"}
+    assert d["limits"]["latch_impulse"]["peak"] == d["peaks"]["latch_impulse"]["value"] > 0
     pos = np.asarray(d["maneuver"]["tracking_position"])
     assert d["peaks"]["latch_misalignment_position"]["value"] == pytest.approx(
         float(np.linalg.norm(pos[-1])), rel=1e-12
