@@ -129,10 +129,19 @@ class Force:
     axis: np.ndarray
     k_attitude: float
     k_rate: float
+    #: "main" (L, d, a in M's main axes) or "rendezvous" (in m's rendezvous axes)
+    body: str = "main"
 
 
 class TwoBodies:
-    """M and m as free rigid bodies held by the constraint wrench (f, n) on M."""
+    """M and m as free rigid bodies held by the constraint wrench (f, n) on M.
+
+    Control forces act on M, or on m (``body = "rendezvous"``): for those the
+    law of Eq. (44) reads m's rotation since contact θ_m = rotvec(C0ᵀ A_m) and
+    its body rate ω, and L, d, a are in rendezvous axes; the force enters m's
+    Newton-Euler equations, so the constraint wrench (the mechanism's load on
+    M) follows from Newton's law for each body as for forces on M.
+    """
 
     def __init__(self, M, I, m, i, motion: Prescribed, forces, g):
         self.M, self.I, self.m, self.i = M, I, m, i
@@ -144,33 +153,45 @@ class TwoBodies:
                 _unit(f.axis),
                 f.k_attitude,
                 f.k_rate,
+                getattr(f, "body", "main"),
             )
             for f in forces
         ]
+        for f in self.forces:
+            if f.body not in ("main", "rendezvous"):
+                raise ValueError(f"force body {f.body!r}")
         self.Iinv = np.linalg.inv(I)
 
-    def control(self, qM, Om):
-        """Per-force vectors in main (body) axes, Eq. (44) in 3-D."""
+    def control(self, qM, Om, qm=None, om=None):
+        """Per-force vectors in the axes of the body each acts on, Eq. (44) in 3-D."""
         th = rotvec(qM)
-        return [
-            -(f.k_attitude * th @ f.axis + f.k_rate * Om @ f.axis) * f.direction
-            for f in self.forces
-        ]
+        th_m = None
+        if qm is not None:
+            th_m = Rotation.from_matrix(self.motion.C0.T @ qmat(qm)).as_rotvec()
+        out = []
+        for f in self.forces:
+            if f.body == "main":
+                out.append(-(f.k_attitude * th @ f.axis + f.k_rate * Om @ f.axis) * f.direction)
+            else:
+                out.append(-(f.k_attitude * th_m @ f.axis + f.k_rate * om @ f.axis) * f.direction)
+        return out
 
     def accelerations(self, t, y):
         qM, Om, qm, om = y[6:10], y[10:13], y[13:17], y[17:20]  # velocities do not enter
         RM, Rm = qmat(qM), qmat(qm)
         pr = self.motion.at(t)
         q, qd, qdd, nu, nud = pr["q"], pr["qdot"], pr["qddot"], pr["nu"], pr["nudot"]
-        Fb = self.control(qM, Om)
-        Ftot = RM @ np.sum(Fb, axis=0) if Fb else np.zeros(3)
-        Nb = (
-            np.sum(
-                [np.cross(f.lever_arm, Fk) for f, Fk in zip(self.forces, Fb, strict=True)], axis=0
-            )
-            if Fb
-            else np.zeros(3)
-        )
+        Fk = self.control(qM, Om, qm, om)
+        on_M = [(f, F) for f, F in zip(self.forces, Fk, strict=True) if f.body == "main"]
+        on_m = [(f, F) for f, F in zip(self.forces, Fk, strict=True) if f.body != "main"]
+        Ftot = RM @ np.sum([F for _, F in on_M], axis=0) if on_M else np.zeros(3)
+        Nb = np.sum([np.cross(f.lever_arm, F) for f, F in on_M], axis=0) if on_M else np.zeros(3)
+        # m's forces: inertial force, moment about m's centre in m's axes
+        Fm = Rm @ np.sum([F for _, F in on_m], axis=0) if on_m else np.zeros(3)
+        Nm = np.sum([np.cross(f.lever_arm, F) for f, F in on_m], axis=0) if on_m else np.zeros(3)
+        # every force in main axes at t, in the order given
+        C = RM.T @ Rm
+        Fb = [F if f.body == "main" else C @ F for f, F in zip(self.forces, Fk, strict=True)]
         q_in = RM @ q
         E = np.eye(3)
         A = np.zeros((18, 18))
@@ -178,11 +199,11 @@ class TwoBodies:
         Vd, vd, Omd, omd, f, n = (slice(3 * k, 3 * k + 3) for k in range(6))
         r = [slice(3 * k, 3 * k + 3) for k in range(6)]
         A[r[0], Vd], A[r[0], f], b[r[0]] = self.M * E, -E, Ftot + self.M * self.g
-        A[r[1], vd], A[r[1], f], b[r[1]] = self.m * E, E, self.m * self.g
+        A[r[1], vd], A[r[1], f], b[r[1]] = self.m * E, E, self.m * self.g + Fm
         A[r[2], Omd], A[r[2], n], b[r[2]] = self.I, -RM.T, -np.cross(Om, self.I @ Om) + Nb
         # m: torque about its centre -n + q x f (inertial), in m's axes
         A[r[3], omd], A[r[3], n], A[r[3], f] = self.i, Rm.T, -Rm.T @ cross_matrix(q_in)
-        b[r[3]] = -np.cross(om, self.i @ om)
+        b[r[3]] = -np.cross(om, self.i @ om) + Nm
         A[r[4], vd], A[r[4], Vd], A[r[4], Omd] = E, -E, RM @ cross_matrix(q)
         b[r[4]] = RM @ (qdd + 2 * np.cross(Om, qd) + np.cross(Om, np.cross(Om, q)))
         A[r[5], omd], A[r[5], Omd], b[r[5]] = Rm, -RM, RM @ (nud + np.cross(Om, nu))
@@ -269,11 +290,19 @@ def simulate(s: dict, *, samples=201, rtol=1e-12, atol=1e-14, method="DOP853") -
     )
     # The constraint wrench on M (the docking mechanism's load) and the control
     # forces at the samples, in main axes at t.
-    wrench, control = [], []
+    wrench, control, arms = [], [], []
     for tk, yk in zip(t, Y, strict=True):
         z, RMk, Fb = bodies.accelerations(tk, yk)
         wrench.append(np.concatenate([RMk.T @ z[12:15], RMk.T @ z[15:18]]))
         control.append(np.array(Fb).reshape(len(Fb), 3))
+        # points of application from M's mass centre, main axes at t (m's: q + C L)
+        Ck = RMk.T @ qmat(yk[13:17])
+        qk = mo.at(tk)["q"]
+        arms.append(
+            np.array(
+                [f.lever_arm if f.body == "main" else qk + Ck @ f.lever_arm for f in bodies.forces]
+            ).reshape(len(bodies.forces), 3)
+        )
     wrench = np.array(wrench)
     return dict(
         contact=c,
@@ -281,6 +310,7 @@ def simulate(s: dict, *, samples=201, rtol=1e-12, atol=1e-14, method="DOP853") -
         mechanism_force=wrench[:, :3],
         mechanism_torque=wrench[:, 3:],
         control_force=np.array(control),
+        lever_arm=np.array(arms),
         Omega=Y[:, 10:13],
         attitude=quat,
         rotation_vector=np.array([rotvec(qq) for qq in quat]),
@@ -355,6 +385,7 @@ def from_scenario(d: dict) -> dict:
                 np.asarray(f["axis"], float),
                 float(f.get("k_attitude", 0.0)),
                 float(f.get("k_rate", 0.0)),
+                f.get("body", "main"),
             )
             for f in mv.get("force", [])
         ],
