@@ -318,18 +318,27 @@ def initial_state(s: dict, contact: dict) -> np.ndarray:
 
 
 def simulate(
-    s: dict, *, samples: int | None = None, rtol=1e-12, atol=1e-14, method="DOP853"
+    s: dict,
+    *,
+    samples: int | None = None,
+    rtol: float = 1e-12,
+    atol: float = 1e-14,
+    method: str = "DOP853",
+    y0: np.ndarray | None = None,
 ) -> dict:
     """Contact, the impedance maneuver and the latch from :func:`from_scenario`'s dict.
 
     Everything the product's ``ManeuverResult`` reports is returned under the
     same name (main axes at t unless noted), plus the raw states ``y``
-    (samples, 26), the ``contact`` and ``latch`` dicts and ``nfev``.
+    (samples, 26), the ``contact`` and ``latch`` dicts, ``nfev`` and the
+    :class:`Impedance` ``model``.  ``y0`` replaces the state after contact
+    (the conservation tests start from a perturbed one).
     """
     motion = motion_of(s)
     model = Impedance(s, motion)
     c = contact_of(s, motion)
-    y0 = initial_state(s, c)
+    if y0 is None:
+        y0 = initial_state(s, c)
     n = samples or s.get("samples", 201)
     t = np.linspace(0.0, s["T"], n)
     sol = solve_ivp(model.rhs, (0.0, s["T"]), y0, method=method, t_eval=t, rtol=rtol, atol=atol)
@@ -446,3 +455,44 @@ def random_mechanism(
         "mechanism": {"stiffness": k.tolist(), "damping": c.tolist()},
         "port_attitude": ind.random_rotation(rng).tolist(),
     }
+
+
+def random_force(rng: np.random.Generator, mass: float, body: str) -> dict:
+    """A ``[[maneuver.force]]`` table on ``body`` with gains on the scale of ``mass``."""
+    return {
+        "body": body,
+        "lever_arm": rng.uniform(-3, 3, 3).tolist(),
+        "direction": rng.normal(size=3).tolist(),
+        "axis": rng.normal(size=3).tolist(),
+        "k_attitude": rng.uniform(0, 20) * mass / 1000,
+        "k_rate": rng.uniform(0, 100) * mass / 1000,
+    }
+
+
+def random_case(
+    rng: np.random.Generator,
+    translation: str,
+    rotation: str,
+    *,
+    main_forces: int = 1,
+    rendezvous_forces: int = 1,
+    gravity: bool = True,
+    samples: int = 21,
+    duration: tuple[float, float] = (5.0, 15.0),
+    omega_n: tuple[float, float] = (0.3, 1.2),
+    zeta: tuple[float, float] = (0.2, 0.9),
+) -> dict:
+    """A random 3-D impedance scenario (the runtime's schema, plain lists):
+    :func:`independent.random_scenario` (random inertias obeying the triangle
+    inequality, attitudes, port geometry) with ``main_forces`` control forces
+    on M, ``rendezvous_forces`` on m, a random mechanism and port attitude."""
+    d = ind.random_scenario(
+        rng, translation, rotation, n_forces=main_forces, gravity=gravity, samples=samples
+    )
+    d["maneuver"]["duration"] = float(rng.uniform(*duration))
+    m = float(d["rendezvous"]["mass"])
+    d["maneuver"]["force"] += [random_force(rng, m, "rendezvous") for _ in range(rendezvous_forces)]
+    mech = random_mechanism(rng, d, omega_n=omega_n, zeta=zeta)
+    d["maneuver"]["mechanism"] = mech["mechanism"]
+    d["port"] = {"attitude": mech["port_attitude"]}
+    return d
