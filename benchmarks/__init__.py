@@ -65,6 +65,7 @@ MODULES: tuple[str, ...] = (
     "benchmarks.impact",
     "benchmarks.many",
     "benchmarks.compliant",
+    "benchmarks.mechanism",
 )
 
 

@@ -343,8 +343,11 @@ SENSITIVITY = Path(__file__).resolve().parent / "results-sensitivity.json"
 IMPACT = Path(__file__).resolve().parent / "results-impact.json"
 MANY = Path(__file__).resolve().parent / "results-many.json"
 COMPLIANT = Path(__file__).resolve().parent / "results-compliant.json"
+#: The impedance mechanism's results (benchmarks.mechanism: simulate() of
+#: soft-capture >= 100x the independent scipy formulation), in the README table too.
+MECHANISM = Path(__file__).resolve().parent / "results-mechanism.json"
 #: The other modules' result files, in the order of the README table.
-OTHER_RESULTS = (SENSITIVITY, IMPACT, MANY, COMPLIANT)
+OTHER_RESULTS = (SENSITIVITY, IMPACT, MANY, COMPLIANT, MECHANISM)
 
 
 def load_results(results: dict | None = None) -> list[dict]:
