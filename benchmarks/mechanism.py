@@ -90,17 +90,20 @@ def agreement(res, ref: dict, d: dict) -> dict:
 
 
 def compiled_libraries() -> list[str]:
-    """The docking libraries this process has loaded (what ran, not what is on disk)."""
+    """The compiled libraries of the runtime's cache this process has loaded
+    (what ran, not what lies on disk); empty where /proc/self/maps cannot be read."""
     from pathlib import Path
+
+    from docking.engine.compiled import cache_dir
 
     try:
         maps = Path("/proc/self/maps").read_text()
     except OSError:
         return []
+    cache = str(cache_dir().resolve())
     fields = (line.split(maxsplit=5) for line in maps.splitlines())
-    names = {Path(f[5]).name for f in fields if len(f) == 6}
-    cache_like = ("maneuver", "mechanism", "impedance", "docking")
-    return sorted(n for n in names if n.endswith(".so") and n.startswith(cache_like))
+    paths = {f[5] for f in fields if len(f) == 6 and f[5].endswith(".so")}
+    return sorted(Path(p).name for p in paths if p.startswith(cache))
 
 
 def bench_run(runs: int) -> dict:
@@ -129,6 +132,7 @@ def bench_run(runs: int) -> dict:
         runs,
     )
     extra = {"note": note} if note else {}
+    libraries = compiled_libraries()
     return figure(
         f"simulate() {name}, impedance mechanism (warm): x independent scipy",
         "x",
@@ -139,7 +143,8 @@ def bench_run(runs: int) -> dict:
         base,
         scenario=name,
         agreement=agree,
-        compiled_libraries=compiled_libraries(),
+        compiled=bool(libraries),
+        compiled_libraries=libraries,
         reference_nfev=int(ref["nfev"]),
         peak_tracking_position=float(np.max(np.linalg.norm(ref["tracking_position"], axis=1))),
         **extra,
