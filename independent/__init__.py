@@ -14,6 +14,10 @@ It shares nothing with ``derive`` or the runtime beyond the scenario's numbers:
   prescribed relative motion at acceleration level.  The 18 accelerations and
   wrench components are solved each step and the 20 states integrated with
   scipy's DOP853.
+- control forces act on M, or on m (``body = "rendezvous"``: Eq. (44) read in
+  m's axes), each in its own body's Newton-Euler equations;
+- :mod:`independent.mechanism` is the impedance mechanism (issue 23): the two
+  bodies free, held by a spring-damper wrench instead of the constraint.
 
 All inputs are numpy arrays in main axes at contact (the inertial frame).
 """
