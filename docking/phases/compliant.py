@@ -35,14 +35,14 @@ import numpy as np
 
 from docking.model import validate as v
 from docking.model.compliant_result import CaptureEpisode, CaptureResult
-from docking.model.rotations import matrix_to_quaternion, quaternion_matrix_np
+from docking.model.rotations import quaternion_matrix_np
 from docking.model.validate import InputError
 from docking.model.vehicle import Vehicle
-from docking.phases import compliant_dense as cd
 from docking.phases import compliant_equations as ce
 from docking.phases import compliant_integration as ci
 
 SHAPES = ("plane", "cone")
+_EYE = np.eye(3)
 
 
 def _finite_scalar(value, field: str, *, low=None, low_open=True, high=None, high_open=True):
@@ -96,7 +96,8 @@ def validate(
     normalised inputs (guide axes unit, angles in rad)."""
     _one(main, "main")
     _one(rendezvous, "rendezvous")
-    if not np.allclose(np.asarray(main.attitude, dtype=float), np.eye(3), atol=1e-12):
+    att = np.asarray(main.attitude, dtype=float)
+    if not (np.array_equal(att, _EYE) or np.allclose(att, _EYE, atol=1e-12)):
         raise InputError("main.attitude", "must be identity (M's axes define the frame)")
     out: dict = {"position": _vec3(position, "rendezvous.position")}
     if isinstance(probes, (str, bytes, Mapping)) or not isinstance(probes, Sequence):
@@ -174,6 +175,32 @@ def validate(
     return out
 
 
+def _quaternion(R: np.ndarray) -> np.ndarray:
+    """:func:`docking.model.rotations.matrix_to_quaternion` of one matrix, in
+    scalar arithmetic (the same branches and operations, so the same bits; the
+    vectorised one costs ~0.1 ms of masks for a single case)."""
+    R = R.tolist()
+    tr = R[0][0] + R[1][1] + R[2][2]
+    cands = (tr, R[0][0], R[1][1], R[2][2])
+    best = cands.index(max(cands))
+    q = [0.0] * 4
+    if best == 0:
+        w = math.sqrt(max(1.0 + tr, 0.0)) / 2
+        q = [w, (R[2][1] - R[1][2]) / (4 * w), (R[0][2] - R[2][0]) / (4 * w),
+             (R[1][0] - R[0][1]) / (4 * w)]  # fmt: skip
+    else:
+        i = best - 1
+        j, l = (i + 1) % 3, (i + 2) % 3  # noqa: E741 (rotations' names)
+        x = math.sqrt(max(1.0 + 2 * R[i][i] - tr, 0.0)) / 2
+        q[0] = (R[l][j] - R[j][l]) / (4 * x)
+        q[1 + i] = x
+        q[1 + j] = (R[j][i] + R[i][j]) / (4 * x)
+        q[1 + l] = (R[l][i] + R[i][l]) / (4 * x)
+    norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    out = np.array(q) / norm
+    return -out if out[0] < 0 else out
+
+
 def initial_state(main: Vehicle, rendezvous: Vehicle, position: np.ndarray, pairs: int):
     """y0 (see :mod:`docking.phases.compliant_integration`) at t = 0."""
     C = np.asarray(rendezvous.attitude, dtype=float)
@@ -183,7 +210,7 @@ def initial_state(main: Vehicle, rendezvous: Vehicle, position: np.ndarray, pair
     y[10:13] = np.asarray(main.angular_velocity, dtype=float)
     y[13:16] = position
     y[16:19] = np.asarray(rendezvous.velocity, dtype=float)
-    y[19:23] = matrix_to_quaternion(C)
+    y[19:23] = _quaternion(C)
     y[23:26] = C.T @ np.asarray(rendezvous.angular_velocity, dtype=float)
     return y
 
@@ -191,21 +218,23 @@ def initial_state(main: Vehicle, rendezvous: Vehicle, position: np.ndarray, pair
 def effective_mass(main: Vehicle, rendezvous: Vehicle, y, normal, point, CM=None, Cm=None) -> float:
     """1/(n^T K n) at a contact point (main axes), K the two bodies' collision
     matrix (Stronge; as in the impulsive impact) at the current attitudes
-    (``CM``, ``Cm``: the DCMs of y's quaternions, if known)."""
+    (``CM``, ``Cm``: the DCMs of y's quaternions, if known).
+
+    With K = (1/M + 1/m) 1 - [r_m]x I_m^-1 [r_m]x - [r_M]x I_M^-1 [r_M]x (inertial
+    inverse inertias) and n^T [r]x = -(r x n)^T, n^T K n = 1/M + 1/m + the two
+    quadratic forms of r x n in the inverse inertias, each taken in its body's
+    own axes (one 3x3 solve per body, not two)."""
     CM = quaternion_matrix_np(y[6:10]) if CM is None else CM
     Cm = quaternion_matrix_np(y[19:23]) if Cm is None else Cm
     x = CM @ point + y[0:3]
     n = CM @ normal
-    rM, rm = x - y[0:3], x - y[13:16]
-    I_I = CM @ np.asarray(main.inertia, dtype=float) @ CM.T
-    i_I = Cm @ np.asarray(rendezvous.inertia, dtype=float) @ Cm.T
-
-    def sk(a):
-        return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
-
-    K = (1 / float(main.mass) + 1 / float(rendezvous.mass)) * np.eye(3)
-    K -= sk(rm) @ np.linalg.solve(i_I, sk(rm)) + sk(rM) @ np.linalg.solve(I_I, sk(rM))
-    return 1.0 / float(n @ K @ n)
+    wM = CM.T @ np.cross(x - y[0:3], n)
+    wm = Cm.T @ np.cross(x - y[13:16], n)
+    I = np.asarray(main.inertia, dtype=float)  # noqa: E741 (the paper's name)
+    i = np.asarray(rendezvous.inertia, dtype=float)
+    nKn = 1 / float(main.mass) + 1 / float(rendezvous.mass)
+    nKn += float(wM @ np.linalg.solve(I, wM)) + float(wm @ np.linalg.solve(i, wm))
+    return 1.0 / nKn
 
 
 def capture(
@@ -253,8 +282,7 @@ def capture(
         z["cap_speed"],
     )  # fmt: skip
     y0 = initial_state(main, rendezvous, z["position"], st.pairs)
-    _, outputs = ce.functions(st, compiled)
-    ev0 = np.asarray(outputs(y0, params, np.zeros(2 * st.pairs))[0]).ravel()
+    ev0 = ci.events_at(st, y0, params, compiled)
     contact0, _ = ci.EventIndex(st).bits(ev0, z["mu"])
     for k in np.flatnonzero(contact0):
         j, g = divmod(int(k), G)
@@ -273,8 +301,7 @@ def capture(
     )  # fmt: skip
     hist = ci.sample(run, int(samples), compiled)
     y = run.states[-1]
-    geo = ce.geometry_function(st)(y, run.params)
-    CM, Cm = (np.asarray(g, dtype=float).reshape(3, 3) for g in geo[2:4])
+    _, _, CM, Cm = ci.geometry_at(st, y, run.params, compiled)
     final = {
         "main_position": y[0:3].copy(),
         "main_velocity": y[3:6].copy(),
@@ -317,14 +344,10 @@ def _damping_ratio(e: float) -> float:
 
 def _restitution_damping(st, main, rendezvous, params, z):
     zeta = _damping_ratio(float(z["e"]))
-    geometry = ci.Fast(cd.mapped("geometry", st, 1), (1, params))
 
     def at_onset(k: int, y: np.ndarray) -> float:
-        res = geometry(y, None)
-        normal = res[0].reshape(-1, 3)[k]  # (3, pairs) column-major: pair k's 3 entries
-        point = res[1].reshape(-1, 3)[k]
-        CM, Cm = res[2].reshape(3, 3).T, res[3].reshape(3, 3).T
-        m_eff = effective_mass(main, rendezvous, y, normal, point, CM, Cm)
+        normals, points, CM, Cm = ci.geometry_at(st, y, params)
+        m_eff = effective_mass(main, rendezvous, y, normals[k], points[k], CM, Cm)
         return 2.0 * zeta * math.sqrt(z["k"] * m_eff)
 
     return at_onset

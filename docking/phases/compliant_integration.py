@@ -18,6 +18,7 @@ output of each accepted step.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,6 +95,47 @@ def _illinois(
     return a, b
 
 
+def _seeded(
+    value, f0: float, f1: float, h: float, x0: float, pred, f_x0=None, tol: float = EVENT_TOL
+) -> tuple[float, float]:
+    """Bracket [a, b] (b - a <= tol) of a change of ``pred(value(x))`` on (0, h]
+    (values f0, f1 at 0 and h, ``pred(f1) != pred(f0)``), starting at the
+    estimate x0 (``f_x0``: the value there, if known).
+
+    Secant steps through the last two trials (regula falsi on the bracket when
+    the secant leaves it); once the estimate r is within tol/2 of an end of
+    the bracket, the next trial is tol/4 on the other side of r, which closes
+    the bracket when the estimate is good.  From a seed within ~1e-9 s of the
+    root (the interpolant's), three or four trials, where bracketing from
+    (0, h] takes eight or nine."""
+    a, fa, b, fb = 0.0, f0, h, f1
+    p0 = pred(f0)
+    x, fx = x0, f_x0
+    prev = None
+    for _ in range(200):
+        if fx is None:
+            if not a < x < b:
+                x = 0.5 * (a + b)
+            fx = value(x)
+        if pred(fx) == p0:
+            a, fa = x, fx
+        else:
+            b, fb = x, fx
+        if b - a <= tol:
+            break
+        r = None
+        if prev is not None and prev[1] != fx:
+            r = x - fx * (x - prev[0]) / (fx - prev[1])
+        if r is None or not a < r < b:
+            r = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            if not a < r < b:
+                r = 0.5 * (a + b)
+        prev = (x, fx)
+        x = r - 0.25 * tol if b - r <= 0.5 * tol else r + 0.25 * tol
+        fx = None
+    return a, b
+
+
 class Fast:
     """A CasADi function called through its buffer: preallocated numpy inputs
     and outputs, so that a call costs the evaluation and a few copies, not the
@@ -121,10 +163,13 @@ class Fast:
         return self.outs
 
 
-def _trial(step, t, y, mode, ev, out: int, j: int):
-    """x -> entry j of output ``out`` of the step of length x from (t, y)."""
+def _trial(step, t, y, mode, ev, out: int, j: int, last: list | None = None):
+    """x -> entry j of output ``out`` of the step of length x from (t, y)
+    (``last[0]``: the last x tried, if given)."""
 
     def value(x: float) -> float:
+        if last is not None:
+            last[0] = x
         return float(step(t, y, x, None, mode, ev)[out][j])
 
     return value
@@ -159,6 +204,30 @@ def _callers(st: Structure, compiled: bool):
         Fast(mapped("dense", st, 1, compiled), (2, p)),
         Fast(mapped("interpolant", st, 1, compiled), (3, p)),
         Fast(mapped("locate", st, 1, compiled), (10, p)),
+    )
+
+
+def events_at(
+    st: Structure, y: np.ndarray, params: np.ndarray, compiled: bool = True
+) -> np.ndarray:
+    """The event functions at ``y`` with no force acting (a copy)."""
+    p, _, outputs, *_ = _callers(st, compiled)
+    p[:] = params
+    return outputs(y, None, np.zeros(2 * st.pairs))[0].copy()
+
+
+def geometry_at(
+    st: Structure, y: np.ndarray, params: np.ndarray, compiled: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per pair the unit normal and the contact point (main axes; (pairs, 3)),
+    and the DCMs of M and m at ``y`` (:func:`docking.phases.compliant_equations.geometry_function`,
+    compiled, through its buffers)."""
+    res = _fast("geometry", st, 1, compiled)(y, params)
+    return (
+        res[0].reshape(-1, 3).copy(),  # (3, pairs) column-major: pair k's 3 entries
+        res[1].reshape(-1, 3).copy(),
+        res[2].reshape(3, 3).T.copy(),
+        res[3].reshape(3, 3).T.copy(),
     )
 
 
@@ -226,7 +295,8 @@ def integrate(
     def at(y, mode):
         """(events, normal forces, |F|, contact, mode) at a state under ``mode``."""
         r = outputs(y, None, mode)
-        return r[0].copy(), r[1].copy(), float(np.linalg.norm(r[2])), r[6] > 0.5, r[7].copy()
+        f = r[2]
+        return r[0].copy(), r[1].copy(), math.hypot(f[0], f[1], f[2]), r[6] > 0.5, r[7].copy()
 
     y = np.array(y0, dtype=float)
     t = 0.0
@@ -261,14 +331,20 @@ def integrate(
     ev, fn, Fn, _, _ = at(y, mode)
 
     def track(fn, mode) -> None:
-        np.maximum(peak_pair, np.where(mode[0::2] > 0.5, fn, 0.0), out=peak_pair)
+        for k in range(P):  # (a loop: P is small, and numpy's calls cost more)
+            if mode[2 * k] > 0.5 and fn[k] > peak_pair[k]:
+                peak_pair[k] = fn[k]
 
     track(fn, mode)
     peak = Fn
+    pushing = bool(mode[0::2].any())
     times, states, modes, pars = [t], [y.copy()], [], []
     captured = bool((ev[E.capture] >= 0).any())
     cap_probe = int(np.argmax(ev[E.capture] >= 0)) if captured else -1
     h = min(1e-2, duration)
+    # a fifth of the contact's time scale sqrt(m_r / k) (m_r the reduced mass, an
+    # upper bound of the effective mass at any point): the step from an onset
+    h_contact = 0.2 * math.sqrt(p[0] * p[10] / (p[0] + p[10]) / p[c_slot - 1])
     steps = rejected = 0
     while not captured and t < duration:
         if steps + rejected > MAX_STEPS:
@@ -283,7 +359,7 @@ def integrate(
         steps += 1
         h_used = h
         cut = res[8][0] > 0
-        if cut or (res[10][0] > 0 and mode[0::2].any()):
+        if cut or (pushing and res[10][0] > 0):
             # the step's dense output: trials on its interpolant cost an
             # evaluation of the event functions, not a step
             F = dense(y, h, None, mode)[0].copy()
@@ -291,24 +367,32 @@ def integrate(
         if cut:
             changed = np.flatnonzero(res[7] > 0.5)
             ev_end = res[2].copy()  # (the step's outputs are overwritten by the trials)
-            best = h
+            seeds_of = []
             for c in changed:
                 j, kind = index_of[c], kind_of[c]
-                b = root(F, y_start, h, h, j, ev[j], float(ev_end[j]), kind, EVENT_TOL)
-                best = min(best, b)
+                seeds_of.append(root(F, y_start, h, h, j, ev[j], float(ev_end[j]), kind, EVENT_TOL))
+            best = seeds_min = min([h, *seeds_of])
             trial = step(t, y, best, None, mode, ev)
-            if trial[8][0] == 0:  # the interpolant's root is not the step's: exact trials
-                best = h
-                for c in changed:
+            if trial[8][0] == 0:
+                # the interpolant's root is not the step's (its error, O(h^8), can
+                # exceed EVENT_TOL): exact trials, seeded at the interpolant's root
+                at_best, best, last = trial[2].copy(), h, [None]
+                for b0, c in sorted(zip(seeds_of, changed, strict=True)):
+                    if b0 > best + 1e-3 * h:
+                        # far beyond the root found (the interpolant's error is
+                        # ~1e-9 of the step): this function changes later
+                        continue
                     j, kind = index_of[c], kind_of[c]
-                    value = _trial(step, t, y, mode, ev, 2, j)
-                    _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
+                    value = _trial(step, t, y, mode, ev, 2, j, last)
+                    known = float(at_best[j]) if b0 == seeds_min else None
+                    _, b = _seeded(value, ev[j], float(ev_end[j]), h, b0, _PREDICATES[kind], known)
                     best = min(best, b)
-                trial = step(t, y, best, None, mode, ev)
+                # the search's last trial, if it was the step to best (its outputs are current)
+                trial = step.outs if last[0] == best else step(t, y, best, None, mode, ev)
             h_used = best
             res = trial
         y1, ev1 = res[0].copy(), res[2].copy()
-        if mode[0::2].any():
+        if pushing:
             track(res[3], mode)
             peak = max(peak, float(res[4][0]))
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
@@ -317,7 +401,8 @@ def integrate(
                     x = root(F, y_start, h, h_used, j, ev[j], ev1[j], "rate", PEAK_TOL)
                     r = interp(F, y_start, x / h, None, mode)
                     track(r[1], mode)
-                    peak = max(peak, float(np.linalg.norm(r[2])))
+                    f = r[2]
+                    peak = max(peak, math.hypot(f[0], f[1], f[2]))
         modes.append(mode)
         pars.append(p.copy())
         t += h_used
@@ -326,14 +411,24 @@ def integrate(
         states.append(y)
         ev = ev1
         if cut:
-            _, _, _, contact1, mode1 = at(y, mode)
+            # the contact and the mode at the step's end, as the step found them
+            # (neither depends on the mode held: gaps, extents, k delta + c delta_dot, |u_t|)
+            contact1, mode1 = res[5] > 0.5, res[6].copy()
+            began = np.flatnonzero(~contact & contact1)
             for k in np.flatnonzero(contact & ~contact1):
                 close(int(k), y, t)
-            for k in np.flatnonzero(~contact & contact1):
+            for k in began:
                 onset(int(k), y)
             # the events under the new mode (their rates depend on it; an onset may set c)
+            pushed = mode[0::2]
             ev, fn, Fn, contact, mode = at(y, mode1)
-            ev, fn, Fn, _, _ = at(y, mode)
+            if not np.array_equal(mode, mode1):  # (else the same call again)
+                ev, fn, Fn, _, _ = at(y, mode)
+            pushing = bool(mode[0::2].any())
+            if (mode[0::2] > pushed).any():
+                # a force starts: the step that suited the flight before is far too
+                # long for the contact (rejections at err ~1e10), so start near its scale
+                h = min(h, h_contact)
             track(fn, mode)
             peak = max(peak, Fn)
             cap = ev[E.capture] >= 0
