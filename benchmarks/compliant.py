@@ -25,6 +25,7 @@ Writes ``benchmarks/results-compliant.json`` in the format of
 from __future__ import annotations
 
 import math
+import os
 import resource
 import sys
 import time
@@ -143,6 +144,7 @@ def bench_run(runs: int) -> dict:
     res = product_capture(case)  # compiles or loads the library once, untimed
     ref = ic.capture_case(case)
     agree = agreement(res, ref)
+    load0 = list(os.getloadavg())
     measured, base = sides(
         [
             (f"docking.capture {SCENARIO} (compiled, warm), both Vehicles built",
@@ -166,6 +168,9 @@ def bench_run(runs: int) -> dict:
         bumps=int(res.bumps),
         peak_contact_force=float(res.peak_contact_force),
         reference_nfev=int(ref["nfev"]),
+        # the machine is shared: /proc/loadavg (1, 5, 15 min) around the timed runs
+        load_average_before=load0,
+        load_average_after=list(os.getloadavg()),
     )
 
 
@@ -280,13 +285,41 @@ def bench_sweep(samples: int, runs: int, workers: int = 2) -> dict:
     )
 
 
+#: Samples of the short sweep that re-measures the per-sample cost when the
+#: recorded 10^4-sample figure is carried over (``--cases 0``).
+SHORT_SWEEP = 400
+
+
+def carried_sweep(runs: int) -> dict:
+    """The recorded 10^4-sample sweep figure (it takes ~15 minutes on the shared
+    machine), kept as measured, with the per-sample wall time of a
+    SHORT_SWEEP-sample sweep of this build beside it (same spec and workers)."""
+    import json
+
+    old = json.loads(RESULTS.read_text())
+    fig = next(f for f in old["figures"] if f["name"].startswith("docking sweep"))
+    short = bench_sweep(SHORT_SWEEP, runs)
+    return dict(
+        fig,
+        carried_over="the 10^4-sample sweep was not re-run with this build: its figure is "
+        "the recorded one; per_sample_s_this_build is a short sweep's, measured now",
+        per_sample_s_recorded=fig["wall_s"] / fig["samples"],
+        per_sample_s_this_build=short["wall_s"] / short["samples"],
+        short_sweep_samples=short["samples"],
+        short_sweep_load_average_1min=os.getloadavg()[0],
+    )
+
+
 def measure(runs: int = 7, samples: int = SWEEP_SAMPLES, sweep_runs: int = 1) -> dict:
-    return {"machine": machine(), "figures": [bench_run(runs), bench_sweep(samples, sweep_runs)]}
+    sweep = carried_sweep(sweep_runs) if samples == 0 else bench_sweep(samples, sweep_runs)
+    return {"machine": machine(), "figures": [bench_run(runs), sweep]}
 
 
 def main(cases: int | None = None, repeat: int | None = None) -> list[dict]:
+    """``cases``: the sweep's samples (default 10^4; 0 keeps the recorded sweep
+    figure and re-measures its per-sample cost on SHORT_SWEEP samples)."""
     sweep_runs = 1 if repeat is None else max(1, repeat // 3)
-    results = measure(repeat or 7, cases or SWEEP_SAMPLES, sweep_runs)
+    results = measure(repeat or 7, SWEEP_SAMPLES if cases is None else cases, sweep_runs)
     save_results(RESULTS, results)
     # the README's table lists benchmarks.targets.OTHER_RESULTS: once this file is
     # among them, ``python -m benchmarks.targets --readme`` adds these rows

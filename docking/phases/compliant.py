@@ -43,12 +43,17 @@ from docking.phases import compliant_integration as ci
 
 SHAPES = ("plane", "cone")
 _EYE = np.eye(3)
+#: Plain numbers (bool excluded: it is an error, which the general checks name).
+_PLAIN = (float, int)
 
 
 def _finite_scalar(value, field: str, *, low=None, low_open=True, high=None, high_open=True):
     if value is None:
         raise InputError(field, "is required")
-    a = float(v.scalar(value, field))
+    if type(value) in _PLAIN and math.isfinite(value):
+        a = float(value)  # (the common case, without the general checks' numpy calls)
+    else:
+        a = float(v.scalar(value, field))
     if low is not None and (a <= low if low_open else a < low):
         raise InputError(field, f"must be {'>' if low_open else '>='} {low}, got {a}")
     if high is not None and (a >= high if high_open else a > high):
@@ -59,6 +64,12 @@ def _finite_scalar(value, field: str, *, low=None, low_open=True, high=None, hig
 def _vec3(value, field: str) -> np.ndarray:
     if value is None:
         raise InputError(field, "is required")
+    if (
+        type(value) in (list, tuple)
+        and len(value) == 3
+        and all(type(x) in _PLAIN and math.isfinite(x) for x in value)
+    ):
+        return np.array(value, dtype=float)  # (as _finite_scalar)
     a = v.vector(value, field)
     if a.shape != (3,):
         raise InputError(field, f"expected 3 components, got shape {a.shape}")
@@ -226,15 +237,40 @@ def effective_mass(main: Vehicle, rendezvous: Vehicle, y, normal, point, CM=None
     own axes (one 3x3 solve per body, not two)."""
     CM = quaternion_matrix_np(y[6:10]) if CM is None else CM
     Cm = quaternion_matrix_np(y[19:23]) if Cm is None else Cm
-    x = CM @ point + y[0:3]
     n = CM @ normal
-    wM = CM.T @ np.cross(x - y[0:3], n)
-    wm = Cm.T @ np.cross(x - y[13:16], n)
+    rM = CM @ point  # the contact point from M's mass centre (inertial)
+    rm = rM + (y[0:3] - y[13:16])  # ... and from m's
+    wM = CM.T @ _cross(rM, n)
+    wm = Cm.T @ _cross(rm, n)
     I = np.asarray(main.inertia, dtype=float)  # noqa: E741 (the paper's name)
     i = np.asarray(rendezvous.inertia, dtype=float)
     nKn = 1 / float(main.mass) + 1 / float(rendezvous.mass)
-    nKn += float(wM @ np.linalg.solve(I, wM)) + float(wm @ np.linalg.solve(i, wm))
+    nKn += float(wM @ _solve3(I, wM)) + float(wm @ _solve3(i, wm))
     return 1.0 / nKn
+
+
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs ~20 us of broadcasting set-up)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def _solve3(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A^-1 b for a symmetric positive-definite 3x3 A (an inertia), by Cramer's
+    rule (np.linalg.solve costs ~10 us of set-up for a 3x3)."""
+    (a, b_, c), (_, d, e), (_, _, f) = A.tolist()
+    x, y, z = b.tolist()
+    # cofactors of the symmetric matrix [[a, b_, c], [b_, d, e], [c, e, f]]
+    A00, A01, A02 = d * f - e * e, c * e - b_ * f, b_ * e - c * d
+    A11, A12, A22 = a * f - c * c, b_ * c - a * e, a * d - b_ * b_
+    det = a * A00 + b_ * A01 + c * A02
+    return (
+        np.array(
+            [A00 * x + A01 * y + A02 * z, A01 * x + A11 * y + A12 * z, A02 * x + A12 * y + A22 * z]
+        )
+        / det
+    )
 
 
 def capture(

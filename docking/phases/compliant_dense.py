@@ -68,6 +68,36 @@ def dense_function(st: Structure) -> ca.Function:
     )
 
 
+def _at_interpolant(st: Structure, Fs, y0, x):
+    """The state at the fraction x of a step (Hairer's nested form, as scipy's
+    Dop853DenseOutput)."""
+    y = ca.SX.zeros(st.n_state)
+    for i in range(6, -1, -1):
+        y = y + Fs[i * st.n_state : (i + 1) * st.n_state]
+        y = y * (x if (6 - i) % 2 == 0 else 1 - x)
+    return y + y0
+
+
+def mode_events_function(st: Structure) -> ca.Function:
+    """(y, p, mode) -> the event functions with the force rates set to 0: the
+    mode-changing ones (gaps, extents, unclipped normal forces, slips) and the
+    capture, which need the geometry only, not the right-hand side and its
+    derivatives (the root search of a mode change evaluates them a dozen times)."""
+    y = ca.SX.sym("y", st.n_state)
+    p = ca.SX.sym("p", st.n_param)
+    mode = ca.SX.sym("mode", 2 * st.pairs)
+    ev, _ = ce.events(st, y, p, mode)
+    n = len(ce.PAIR_EVENTS) * st.pairs + st.probes
+    return ca.Function(
+        f"compliant_mode_events_{st.tag}",
+        [y, p, mode],
+        [ca.vertcat(ev[:n], ca.SX.zeros(st.n_events - n))],
+        ["y", "p", "mode"],
+        ["events"],
+        {"cse": True},
+    )
+
+
 def interpolant_function(st: Structure) -> ca.Function:
     """(F, y0, x, p, mode) -> the outputs (:func:`outputs_function`) at the
     DOP853 interpolant of a step at the fraction x (Hairer's nested form, as
@@ -77,11 +107,7 @@ def interpolant_function(st: Structure) -> ca.Function:
     x = ca.SX.sym("x")
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
-    y = ca.SX.zeros(st.n_state)
-    for i in range(6, -1, -1):
-        y = y + Fs[i * st.n_state : (i + 1) * st.n_state]
-        y = y * (x if (6 - i) % 2 == 0 else 1 - x)
-    out = ce.outputs_function(st)(y=y + y0, p=p, mode=mode)
+    out = ce.outputs_function(st)(y=_at_interpolant(st, Fs, y0, x), p=p, mode=mode)
     names = ["events", "normal_force", "force"]
     return ca.Function(
         f"compliant_interpolant_{st.tag}",
@@ -99,14 +125,16 @@ def interpolant_function(st: Structure) -> ca.Function:
 LOCATE_ITERATIONS = 12
 
 
-def locate_function(st: Structure) -> ca.Function:
+def locate_function(st: Structure, rates: bool = True) -> ca.Function:
     """(F, y0, h, lo, hi, sel, f0, f1, zero_side, tol, p, mode) -> (a, b, fa, fb):
     the bracket (b - a <= tol, in step length; the function's values at its
     ends) of the sign change on (lo, hi] (f0, f1 the values there) of the
     event function ``sel . events`` along the step's interpolant, by Illinois
     steps (as :func:`docking.phases.compliant_integration._illinois`: once an
     estimate moves less than tol, a trial tol/2 inside the moving end closes
-    the bracket).  ``zero_side`` (+1 or -1) is the side an exact zero counts on."""
+    the bracket).  ``zero_side`` (+1 or -1) is the side an exact zero counts on.
+    ``rates=False``: for the mode-changing functions and the capture only
+    (:func:`mode_events_function`), which do not need the right-hand side."""
     Fs = ca.SX.sym("F", 7 * st.n_state)
     y0 = ca.SX.sym("y0", st.n_state)
     h = ca.SX.sym("h")
@@ -118,10 +146,17 @@ def locate_function(st: Structure) -> ca.Function:
     tol = ca.SX.sym("tol")
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
-    ev_fn = interpolant_function(st)
+    if rates:
+        ev_fn = interpolant_function(st)
 
-    def g(x):
-        return ca.dot(sel, ev_fn(Fs, y0, x, p, mode)[0])
+        def g(x):
+            return ca.dot(sel, ev_fn(Fs, y0, x, p, mode)[0])
+
+    else:
+        ev_fn = mode_events_function(st)
+
+        def g(x):
+            return ca.dot(sel, ev_fn(_at_interpolant(st, Fs, y0, x), p, mode))
 
     def side(v):
         return ca.logic_or(v > 0, ca.logic_and(v == 0, zs > 0))
@@ -146,7 +181,7 @@ def locate_function(st: Structure) -> ca.Function:
         b, fb = ca.if_else(active, b_new, b), ca.if_else(active, fb_new, fb)
         last, sd = ca.if_else(active, x, last), ca.if_else(active, sd_new, sd)
     return ca.Function(
-        f"compliant_locate_{st.tag}",
+        f"compliant_locate{'' if rates else '_events'}_{st.tag}",
         [Fs, y0, h, lo, hi, sel, f0, f1, zs, tol, p, mode],
         [a, b, fa, fb],
         ["F", "y0", "h", "lo", "hi", "sel", "f0", "f1", "zero_side", "tol", "p", "mode"],
@@ -190,6 +225,7 @@ def mapped(kind: str, st: Structure, n: int, compiled: bool = True) -> ca.Functi
         "interpolant": interpolant_function,
         "geometry": ce.geometry_function,
         "locate": locate_function,
+        "locate_events": functools.partial(locate_function, rates=False),
     }[kind]
     fn = None
     if compiled:

@@ -147,6 +147,7 @@ class Fast:
         self.outs = [np.zeros(fn.sparsity_out(i).numel()) for i in range(fn.n_out())]
         for i, arr in fixed:  # arrays the caller keeps and changes in place
             self.ins[i] = arr
+        self.scalar = [a.size == 1 for a in self.ins]
         self.buf, self.run = fn.buffer()
         for i, a in enumerate(self.ins):
             self.buf.set_arg(i, memoryview(a))
@@ -156,9 +157,16 @@ class Fast:
     def __call__(self, *args) -> list[np.ndarray]:
         """The outputs (views, overwritten by the next call), for ``args`` in
         port order (None: keep the array given at construction)."""
-        for dst, a in zip(self.ins, args, strict=True):
-            if a is not None:
-                dst[:] = a  # a scalar, or as many entries (mapped: C-ordered, raveled)
+        ins, scalar = self.ins, self.scalar
+        if len(args) != len(ins):
+            raise TypeError(f"{self.fn.name()}: {len(ins)} inputs, got {len(args)}")
+        for i, a in enumerate(args):
+            if a is None:
+                continue
+            if scalar[i] and isinstance(a, float):  # an element write: a tenth of a slice's
+                ins[i][0] = a
+            else:
+                ins[i][...] = a  # as many entries (mapped: C-ordered, raveled)
         self.run()
         return self.outs
 
@@ -192,9 +200,9 @@ def _rising_down(v: float) -> bool:
 @functools.lru_cache(maxsize=32)
 def _callers(st: Structure, compiled: bool):
     """The parameter array and the buffered step, outputs, dense, interpolant
-    and locate functions of a structure, made once (every buffer reads the
-    one parameter array, which :func:`integrate` fills: runs of one process
-    are sequential)."""
+    and locate functions (of a force rate; of the other event functions) of a
+    structure, made once (every buffer reads the one parameter array, which
+    :func:`integrate` fills: runs of one process are sequential)."""
     step_fn, outputs_fn = functions(st, compiled)
     p = np.zeros(st.n_param)
     return (
@@ -204,6 +212,7 @@ def _callers(st: Structure, compiled: bool):
         Fast(mapped("dense", st, 1, compiled), (2, p)),
         Fast(mapped("interpolant", st, 1, compiled), (3, p)),
         Fast(mapped("locate", st, 1, compiled), (10, p)),
+        Fast(mapped("locate_events", st, 1, compiled), (10, p)),
     )
 
 
@@ -268,8 +277,9 @@ def integrate(
     then carries it in place.
     """
     E = EventIndex(st)
-    p, step, outputs, dense, interp, locate = _callers(st, compiled)
+    p, step, outputs, dense, interp, locate_rates, locate_events = _callers(st, compiled)
     p[:] = params
+    first_rate = EventIndex(st).rate.start
     sel = np.zeros(st.n_events)
 
     def root(F, y_start, h, hi, j, f0, f1, kind, tol):
@@ -278,9 +288,10 @@ def integrate(
         sel[:] = 0.0
         sel[j] = 1.0
         a, b, fa, fb = 0.0, hi, f0, f1
+        locate = locate_events if j < first_rate else locate_rates
         for _ in range(8):
             r = locate(F, y_start, h, a, b, sel, fa, fb, _ZERO_SIDE[kind], tol, None, mode)
-            a, b, fa, fb = (float(v[0]) for v in r)
+            a, b, fa, fb = r[0][0], r[1][0], r[2][0], r[3][0]
             if b - a <= tol:
                 return b
         value = _on_dense(interp, F, y_start, h, mode, 0, j)
@@ -365,7 +376,7 @@ def integrate(
             F = dense(y, h, None, mode)[0].copy()
             y_start = y
         if cut:
-            changed = np.flatnonzero(res[7] > 0.5)
+            changed = np.nonzero(res[7] > 0.5)[0].tolist()
             ev_end = res[2].copy()  # (the step's outputs are overwritten by the trials)
             seeds_of = []
             for c in changed:
@@ -396,7 +407,7 @@ def integrate(
             track(res[3], mode)
             peak = max(peak, float(res[4][0]))
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
-                for k in np.flatnonzero(res[9] > 0.5):
+                for k in np.nonzero(res[9] > 0.5)[0].tolist():
                     j = E.rate.start + k if k < P else E.total_rate
                     x = root(F, y_start, h, h_used, j, ev[j], ev1[j], "rate", PEAK_TOL)
                     r = interp(F, y_start, x / h, None, mode)
@@ -414,17 +425,19 @@ def integrate(
             # the contact and the mode at the step's end, as the step found them
             # (neither depends on the mode held: gaps, extents, k delta + c delta_dot, |u_t|)
             contact1, mode1 = res[5] > 0.5, res[6].copy()
-            began = np.flatnonzero(~contact & contact1)
-            for k in np.flatnonzero(contact & ~contact1):
-                close(int(k), y, t)
-            for k in began:
-                onset(int(k), y)
+            was, now = contact.tolist(), contact1.tolist()
+            for k in range(P):
+                if was[k] and not now[k]:
+                    close(k, y, t)
+            for k in range(P):
+                if now[k] and not was[k]:
+                    onset(k, y)
             # the events under the new mode (their rates depend on it; an onset may set c)
             pushed = mode[0::2]
             ev, fn, Fn, contact, mode = at(y, mode1)
-            if not np.array_equal(mode, mode1):  # (else the same call again)
+            if mode.tolist() != mode1.tolist():  # (else the same call again)
                 ev, fn, Fn, _, _ = at(y, mode)
-            pushing = bool(mode[0::2].any())
+            pushing = max(mode[0::2].tolist()) > 0.5
             if (mode[0::2] > pushed).any():
                 # a force starts: the step that suited the flight before is far too
                 # long for the contact (rejections at err ~1e10), so start near its scale
@@ -491,8 +504,12 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
     ts[-1] = run.t_end
     # each sample under the parameters of its own step (the damping of its episode)
     Pa = run.step_params if run.step_params is not None else np.repeat(run.params[None], len(T), 0)
+    loads = _fast("loads", st, n, compiled)
+    # the inputs are gathered straight into the functions' buffers (each a
+    # C-ordered (count, size) block; mode="clip" gathers without a temporary)
+    ys = loads.ins[0].reshape(n, st.n_state)
     if len(T) == 1:
-        ys = np.repeat(Y[:1], n, axis=0)
+        ys[...] = Y[:1]
         seg = np.zeros(n, dtype=int)
     else:
         seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 2)
@@ -500,18 +517,23 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
         m = len(used)
         hs = T[used + 1] - T[used]
         dense = _fast("dense", st, m, compiled)
-        args = (Y[used], hs, Pa[used], Mo[used])
-        F = dense(*(x.ravel() for x in args))[0].reshape(m, 7, st.n_state)
+        for port, src in ((0, Y), (2, Pa), (3, Mo)):
+            np.take(src, used, axis=0, out=dense.ins[port].reshape(m, -1), mode="clip")
+        dense.ins[1][...] = hs
+        dense.run()
+        F = dense.outs[0].reshape(m, 7, st.n_state)
         where = np.searchsorted(used, seg)
         x = ((ts - T[seg]) / hs[where])[:, None]
-        Fs = F[where]
-        ys = np.zeros((n, st.n_state))
+        ys[...] = 0.0
         for i in range(6, -1, -1):  # Hairer's nested form (scipy's Dop853DenseOutput)
-            ys += Fs[:, i]
+            ys += F[where, i]
             ys *= x if (6 - i) % 2 == 0 else 1 - x
         ys += Y[seg]
-    args = (ys, Pa[seg], Mo[seg])
-    res = _fast("loads", st, n, compiled)(*(x.ravel() for x in args))
+    for port, src in ((1, Pa), (2, Mo)):
+        np.take(src, seg, axis=0, out=loads.ins[port].reshape(n, -1), mode="clip")
+    loads.run()
+    res = loads.outs
+    ys = ys.copy()  # (the buffer is the next call's)
     return {
         "time": ts,
         "states": ys,
