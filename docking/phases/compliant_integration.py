@@ -10,9 +10,11 @@ Illinois steps to EVENT_TOL s (PEAK_TOL for a maximum, where the force is
 flat), compiled; a step changing the mode is then re-taken exactly to the
 bracket's far end, where the function has its new sign (if the exact step
 shows no change there, the root is located again by exact DOP853 trials of
-the step length), and the mode re-evaluated there.  Maxima are recorded
-without cutting the step.  The time histories come from the same dense
-output of each accepted step.
+the step length, seeded at the interpolant's root: secant steps, then one
+trial each side of the estimate), and the mode re-evaluated there.  Maxima
+are recorded without cutting the step.  After an onset the step starts from
+a fifth of the contact's time scale sqrt(m_r/k) rather than the flight's.
+The time histories come from the same dense output of each accepted step.
 """
 
 from __future__ import annotations
