@@ -43,25 +43,11 @@ def dense_function(st: Structure) -> ca.Function:
     for b_, kj in zip(tab.B, ks, strict=True):
         if b_:
             y1 = y1 + h * b_ * kj
-    ks.append(f(y1, p, mode))
-    for row in tab.A_EXTRA:
-        yi = y
-        for a_, kj in zip(row, ks, strict=False):
-            if a_:
-                yi = yi + h * a_ * kj
-        ks.append(f(yi, p, mode))
-    dy = y1 - y
-    F = [dy, h * ks[0] - dy, 2 * dy - h * (ks[12] + ks[0])]
-    for drow in tab.D:
-        acc = ca.SX.zeros(st.n_state)
-        for d_, kj in zip(drow, ks, strict=True):
-            if d_:
-                acc = acc + d_ * kj
-        F.append(h * acc)
+    F = [ce.dense_coefficients(y, y1, h, ks, lambda z: f(z, p, mode))]
     return ca.Function(
         f"compliant_dense_{st.tag}",
         [y, h, p, mode],
-        [ca.vertcat(*F)],
+        F,
         ["y", "h", "p", "mode"],
         ["F"],
         {"cse": True},

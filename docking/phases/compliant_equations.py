@@ -358,7 +358,30 @@ def _dop853(st, t, y, h, p, mode, f):
     den = err5 + 0.01 * err3
     # den is NaN when the trial step overflowed: the error is then NaN (rejected)
     err = ca.fabs(h) * err5 / ca.sqrt(ca.if_else(den == 0, 1, den) * n)
-    return y8, ca.if_else(den == 0, 0, err)
+    return y8, ca.if_else(den == 0, 0, err), ks
+
+
+def dense_coefficients(y, y1, h, ks, f):
+    """The DOP853 dense output of the step from y to y1 (stages ``ks``, f the
+    right-hand side of a state): F (7 x n_state, row-major), y(t0 + x h) = y +
+    the nested polynomial of :func:`docking.phases.compliant_integration.sample`
+    (Hairer's 7th-order interpolant: f at the step's end and three more stages)."""
+    ks = [*ks, f(y1)]
+    for row in tab.A_EXTRA:
+        yi = y
+        for a_, kj in zip(row, ks, strict=False):
+            if a_:
+                yi = yi + h * a_ * kj
+        ks.append(f(yi))
+    dy = y1 - y
+    F = [dy, h * ks[0] - dy, 2 * dy - h * (ks[12] + ks[0])]
+    for drow in tab.D:
+        acc = ca.SX.zeros(y.shape[0])
+        for d_, kj in zip(drow, ks, strict=True):
+            if d_:
+                acc = acc + d_ * kj
+        F.append(h * acc)
+    return ca.vertcat(*F)
 
 
 def _bits(st: Structure, ev, mu):
@@ -390,7 +413,8 @@ def step_function(st: Structure) -> ca.Function:
     end state and scaled error; the event functions, normal forces and |F| at
     its end; the mode they imply; which mode-changing event functions changed
     sign over the step (``changed``, counted in ``n_changed``) and which force
-    maxima lie in it (``peaks``, per pair and for |F|, counted in ``n_peaks``).
+    maxima lie in it (``peaks``, per pair and for |F|, counted in ``n_peaks``);
+    its dense output ``F`` (:func:`dense_coefficients`).
     ``ev0``: the event functions at the step's start under ``mode``."""
     y = ca.SX.sym("y", st.n_state)
     p = ca.SX.sym("p", st.n_param)
@@ -400,7 +424,7 @@ def step_function(st: Structure) -> ca.Function:
     h = ca.SX.sym("h")
     ys = ca.SX.sym("ys", st.n_state)
     f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], {"cse": True})
-    y1, err = _dop853(st, t, y, h, p, mode, lambda z: f(z, p, mode))
+    y1, err, ks = _dop853(st, t, y, h, p, mode, lambda z: f(z, p, mode))
     at_end = outputs_function(st)(y=y1, p=p, mode=mode)
     ev1 = at_end["events"]
     mu = _unpack(st, p)["mu"]
@@ -442,6 +466,9 @@ def step_function(st: Structure) -> ca.Function:
         "n_changed": ca.sum1(changed_v),
         "peaks": peaks_v,
         "n_peaks": ca.sum1(peaks_v),
+        # the step's dense output (three more stages; f at its end is the
+        # events' already): the event search and the histories need no other
+        "F": dense_coefficients(y, y1, h, ks, lambda z: f(z, p, mode)),
     }
     return ca.Function(
         f"compliant_step_{st.tag}",

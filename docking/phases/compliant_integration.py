@@ -201,7 +201,7 @@ def _rising_down(v: float) -> bool:
 
 @functools.lru_cache(maxsize=32)
 def _callers(st: Structure, compiled: bool):
-    """The parameter array and the buffered step, outputs, dense, interpolant
+    """The parameter array and the buffered step, outputs, interpolant
     and locate functions (of a force rate; of the other event functions) of a
     structure, made once (every buffer reads the one parameter array, which
     :func:`integrate` fills: runs of one process are sequential)."""
@@ -211,7 +211,6 @@ def _callers(st: Structure, compiled: bool):
         p,
         Fast(step_fn, (3, p)),
         Fast(outputs_fn, (1, p)),
-        Fast(mapped("dense", st, 1, compiled), (2, p)),
         Fast(mapped("interpolant", st, 1, compiled), (3, p)),
         Fast(mapped("locate", st, 1, compiled), (10, p)),
         Fast(mapped("locate_events", st, 1, compiled), (10, p)),
@@ -261,6 +260,9 @@ class Run:
     #: the parameters each step from each point ran with (n, size): an onset
     #: with ``restitution = e`` sets its pair's damping from there on
     step_params: np.ndarray | None = None
+    #: the dense output of each accepted step (n - 1, 7 n_state; the step
+    #: function's F); None: :func:`sample` evaluates it again
+    dense: np.ndarray | None = None
 
 
 def integrate(
@@ -279,7 +281,7 @@ def integrate(
     then carries it in place.
     """
     E = EventIndex(st)
-    p, step, outputs, dense, interp, locate_rates, locate_events = _callers(st, compiled)
+    p, step, outputs, interp, locate_rates, locate_events = _callers(st, compiled)
     p[:] = params
     first_rate = EventIndex(st).rate.start
     sel = np.zeros(st.n_events)
@@ -351,7 +353,7 @@ def integrate(
     track(fn, mode)
     peak = Fn
     pushing = bool(mode[0::2].any())
-    times, states, modes, pars = [t], [y.copy()], [], []
+    times, states, modes, pars, dense_out = [t], [y.copy()], [], [], []
     captured = bool((ev[E.capture] >= 0).any())
     cap_probe = int(np.argmax(ev[E.capture] >= 0)) if captured else -1
     h = min(1e-2, duration)
@@ -373,9 +375,9 @@ def integrate(
         h_used = h
         cut = res[8][0] > 0
         if cut or (pushing and res[10][0] > 0):
-            # the step's dense output: trials on its interpolant cost an
-            # evaluation of the event functions, not a step
-            F = dense(y, h, None, mode)[0].copy()
+            # the step's dense output (the step function's): trials on its
+            # interpolant cost an evaluation of the event functions, not a step
+            F = res[11].copy()
             y_start = y
         if cut:
             changed = np.nonzero(res[7] > 0.5)[0].tolist()
@@ -405,6 +407,7 @@ def integrate(
             h_used = best
             res = trial
         y1, ev1 = res[0].copy(), res[2].copy()
+        dense_out.append(res[11].copy())  # the accepted step's, for the histories
         if pushing:
             track(res[3], mode)
             peak = max(peak, float(res[4][0]))
@@ -470,6 +473,7 @@ def integrate(
         steps,
         rejected,
         np.array(pars),
+        np.array(dense_out).reshape(len(dense_out), 7 * st.n_state),
     )
 
 
@@ -518,12 +522,15 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
         used = np.unique(seg)
         m = len(used)
         hs = T[used + 1] - T[used]
-        dense = _fast("dense", st, m, compiled)
-        for port, src in ((0, Y), (2, Pa), (3, Mo)):
-            np.take(src, used, axis=0, out=dense.ins[port].reshape(m, -1), mode="clip")
-        dense.ins[1][...] = hs
-        dense.run()
-        F = dense.outs[0].reshape(m, 7, st.n_state)
+        if run.dense is not None and len(run.dense) == len(T) - 1:
+            F = run.dense[used].reshape(m, 7, st.n_state)  # the steps' own
+        else:
+            dense = _fast("dense", st, m, compiled)
+            for port, src in ((0, Y), (2, Pa), (3, Mo)):
+                np.take(src, used, axis=0, out=dense.ins[port].reshape(m, -1), mode="clip")
+            dense.ins[1][...] = hs
+            dense.run()
+            F = dense.outs[0].reshape(m, 7, st.n_state)
         where = np.searchsorted(used, seg)
         x = ((ts - T[seg]) / hs[where])[:, None]
         ys[...] = 0.0
