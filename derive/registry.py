@@ -20,6 +20,7 @@ MODULES: tuple[str, ...] = (
     "derive.frames",
     "derive.compliant",
     "derive.compliant_restitution",
+    "derive.mechanism",
 )
 
 _REGISTRY: dict[str, Callable[[], ClosedForm]] = {}

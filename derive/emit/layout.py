@@ -22,11 +22,19 @@ import sympy as sp
 from derive.emit.printer import DockingLatexPrinter, component_latex, plain
 from derive.vector import Vec, chunks, named_spellings
 
-PHASES: tuple[str, ...] = ("contact", "compliant", "maneuver", "latch", "examples")
+PHASES: tuple[str, ...] = (
+    "contact",
+    "compliant",
+    "maneuver",
+    "mechanism",
+    "latch",
+    "examples",
+)
 PHASE_TITLES = {
     "contact": "Initial contact",
     "compliant": "Compliant contact and capture",
     "maneuver": "Continuous maneuver",
+    "mechanism": "The mechanism as a spring-damper",
     "latch": "Latching",
     "examples": "The paper's examples, planar",
 }
@@ -34,6 +42,7 @@ PHASE_EQUATIONS = {
     "contact": "Eqs. (1)--(10) and the appendix",
     "compliant": "Eq. (C.1), issue 22 (beyond the paper)",
     "maneuver": "Eqs. (11)--(22)",
+    "mechanism": "Eqs. (W.1), (W.2), issue 23 (beyond the paper)",
     "latch": "Eqs. (23)--(33)",
     "examples": "Eqs. (34)--(60)",
 }

@@ -28,6 +28,7 @@ _AXES = (
     "main axes at T",
     "inertial axes",
     "rendezvous axes",
+    "port axes",
     "main axes",
 )
 
@@ -42,6 +43,7 @@ _DEFAULT = {
     "latch": "main axes at T",
     "maneuver_rates": "main axes at t",
     "maneuver_angular_velocity": "main axes at t",
+    "mechanism_wrench": "main axes at t",
     "cmc_velocity": "main axes",
 }
 

@@ -197,6 +197,8 @@ def supports(scenario) -> bool:
     mvs = scenario.maneuver
     if mvs is None:
         return True
+    if getattr(mvs, "mechanism", None) is not None:
+        return False  # the impedance mechanism: docking.phases.mechanism, outside the engine
     return (
         isinstance(mvs.translation, (str, pf.Bezier))
         and isinstance(mvs.rotation, (str, pf.Bezier))
@@ -205,8 +207,23 @@ def supports(scenario) -> bool:
     )
 
 
+def refuse_mechanism(scenario, what: str) -> None:
+    """Refuse a scenario with the impedance mechanism (``maneuver.mechanism``,
+    issue 23) for ``what`` (sensitivities, LinCov, optimize, sweeps): the
+    engine does not build its integrator yet, so no derivative or batch of it
+    exists.  Its ``simulate()`` runs outside the engine."""
+    mvs = scenario.maneuver
+    if mvs is not None and getattr(mvs, "mechanism", None) is not None:
+        raise InputError(
+            "maneuver.mechanism",
+            f"{what} do not support the impedance mechanism yet (only simulate() does); "
+            "remove [maneuver.mechanism] for the prescribed model",
+        )
+
+
 def structure(scenario) -> Structure:
     """The :class:`Structure` of a :class:`~docking.Scenario`."""
+    refuse_mechanism(scenario, "the docking engine and the studies built on it")
     if not supports(scenario):
         raise InputError(
             "maneuver",

@@ -12,7 +12,7 @@ from importlib import resources
 from docking.model.validate import InputError
 
 #: Phases in the paper's order; ``examples`` holds the planar Examples 1 and 2.
-PHASES: tuple[str, ...] = ("contact", "compliant", "maneuver", "latch", "examples")
+PHASES: tuple[str, ...] = ("contact", "compliant", "maneuver", "mechanism", "latch", "examples")
 CHOICES: tuple[str, ...] = (*PHASES, "all")
 
 #: Preamble of the standalone document: A4 with 25 mm margins is the width the

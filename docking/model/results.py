@@ -109,6 +109,15 @@ class ManeuverResult:
     C: np.ndarray = field(repr=False)  #: (samples, 3, 3) m's attitude relative to M
     nu: np.ndarray = field(repr=False)  #: ν [rad/s]
     lever_arm: np.ndarray = field(repr=False)  #: (samples, K, 3) lever arms of the forces [m]
+    #: "prescribed" (the paper's, Eqs. 11-22) or "impedance" (issue 23: a
+    #: spring-damper tracks the prescription; q ... nu are then the actual state).
+    mechanism: str = "prescribed"
+    #: Impedance only: C_p^T (s - s_ref), the port's position error, port axes [m].
+    tracking_position: np.ndarray | None = field(default=None, repr=False)
+    #: Impedance only: rotvec(C C_ref^T), the port's angle error, port axes [rad].
+    tracking_angle: np.ndarray | None = field(default=None, repr=False)
+    #: Impedance only: m's angular velocity, rendezvous axes [rad/s].
+    omega: np.ndarray | None = field(default=None, repr=False)
 
     #: The keys of the scenario output, ``to_dict()``.
     KEYS: ClassVar[tuple[str, ...]] = (
@@ -123,9 +132,14 @@ class ManeuverResult:
         "VC_T",
     )
 
+    #: The keys ``to_dict()`` adds for the impedance mechanism.
+    TRACKING_KEYS: ClassVar[tuple[str, ...]] = ("tracking_position", "tracking_angle")
+
     def to_dict(self) -> dict:
-        """JSON-ready dict of the scenario output keys."""
-        return {k: np.asarray(getattr(self, k)).tolist() for k in self.KEYS}
+        """JSON-ready dict of the scenario output keys (and, for the
+        impedance mechanism, the tracking errors)."""
+        keys = self.KEYS + (self.TRACKING_KEYS if self.mechanism == "impedance" else ())
+        return {k: np.asarray(getattr(self, k)).tolist() for k in keys}
 
     def __repr__(self) -> str:
         # The time histories are thousands of numbers: show their extent, not them.

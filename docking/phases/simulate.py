@@ -82,8 +82,9 @@ class SimulationResult:
 
 
 def _latch(scenario: Scenario, maneuver: ManeuverResult) -> LatchResult:
-    """The latch at the end of ``maneuver``: prescribed q_T, q̇'_T, ν_T, C_T
-    (t -> T-) and the integrated Ω_T, V^c_T, all in main axes at T."""
+    """The latch at the end of ``maneuver``: q_T, q̇'_T, ν_T, C_T (t -> T-;
+    prescribed, or for the impedance mechanism the actual ones) and the
+    integrated Ω_T, V^c_T, all in main axes at T."""
     return latch(
         scenario.main,
         scenario.rendezvous,
@@ -150,6 +151,8 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
         return SimulationResult(sc, res_c, None, None)
 
     mv = sc.maneuver
+    if getattr(mv, "mechanism", None) is not None:
+        return _simulate_impedance(sc, res_c)
     M, m = float(sc.main.mass), float(sc.rendezvous.mass)
     res_m = integrate(
         main_mass=M,
@@ -169,6 +172,22 @@ def simulate(scenario: Scenario | str | Path) -> SimulationResult:
     _finite("maneuver", res_m.to_dict())
     if sc.relative_form and sc.latch is not None:
         _check_relative_end(sc, res_m)
+    res_l = None
+    if sc.latch is not None:
+        res_l = _latch(sc, res_m)
+        _finite("latch", res_l.to_dict())
+    return SimulationResult(sc, res_c, res_m, res_l)
+
+
+def _simulate_impedance(sc: Scenario, res_c: ContactResult) -> SimulationResult:
+    """The maneuver with the impedance mechanism (issue 23), then the latch
+    at the ACTUAL relative state at T (q, q', nu, C integrated, not the
+    prescribed ones): the latch absorbs the tracking error.  The end of the
+    reference is not checked against [latch]: the actual end differs from it."""
+    from docking.phases import mechanism  # local: only impedance scenarios need it
+
+    res_m = mechanism.integrate(**mechanism.mechanism_arguments(sc, res_c))
+    _finite("maneuver", res_m.to_dict())
     res_l = None
     if sc.latch is not None:
         res_l = _latch(sc, res_m)

@@ -383,6 +383,7 @@ def optimize(
         hessian = "exact" if objective in _LOAD_OBJECTIVES else "limited-memory"
     if sc.maneuver is None:
         raise InputError("maneuver", "the scenario has no maneuver to design")
+    engine.refuse_mechanism(sc, "optimize and its objectives")
     if not engine.supports(sc):
         raise InputError(
             "maneuver", "optimize needs a maneuver given by profiles (not user functions)"

@@ -494,6 +494,7 @@ def as_scenario(scenario: Scenario | str | Path | Mapping) -> Scenario:
         raise ScenarioError(problems)
     if sc.contact.model == "impact":
         engine.structure(sc)  # a finite friction and from-contact profiles (InputError)
+    engine.refuse_mechanism(sc, "sensitivities and LinCov")
     if not engine.supports(sc):
         raise InputError(
             "maneuver",

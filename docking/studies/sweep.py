@@ -205,6 +205,7 @@ def _build_engine(spec: SweepSpec) -> _Engine:
     disp = ds.parse(spec.dispersions, sc)
     if sc.contact.model == "compliant":  # no batch engine: one simulate() a case
         return _Engine(spec, sc, disp, None)
+    engine.refuse_mechanism(sc, "sweeps")
     if not engine.supports(sc):
         raise InputError("maneuver", "a sweep needs a maneuver given by profiles and ControlForces")
     st = engine.structure(sc)
