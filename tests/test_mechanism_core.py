@@ -77,6 +77,10 @@ def _momenta(sc: Scenario, res):
     return P, H, A, w, mu, I, i
 
 
+def _skew(a) -> np.ndarray:
+    return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+
 def _scale(x: np.ndarray) -> float:
     return max(float(np.max(np.abs(x))), 1e-300)
 
@@ -127,12 +131,21 @@ def test_energy_conserved_without_damping_constant_reference_isotropic(seed):
 def test_tracking_starts_at_zero_and_latch_takes_actual_state():
     sc, rng = _case(7, "minimum-jerk", "minimum-jerk", n_forces=2, gravity=True)
     k = np.array([4e4, 5e4, 6e4, 2e4, 3e4, 2.5e4])
-    res = mechanism.integrate(**_kwargs(sc, k, 0.2 * k, random_rotation(rng)))
+    Cp = random_rotation(rng)
+    res = mechanism.integrate(**_kwargs(sc, k, 0.2 * k, Cp))
     assert np.allclose(res.tracking_position[0], 0, atol=1e-12)
     assert np.allclose(res.tracking_angle[0], 0, atol=1e-12)
     ref = sc.motion().at(sc.maneuver.duration)
     # the actual port at T is the reference plus the tracking error (port axes)
-    assert np.allclose(res.port_position[-1], ref["s"] + res.tracking_position[-1], atol=1e-12)
+    assert np.allclose(res.port_position[-1], ref["s"] + Cp @ res.tracking_position[-1], atol=1e-12)
+    # and the actual attitude the reference turned by the tracking angle
+    C_err = res.C[-1] @ ref["C"].T
+    theta = Cp @ res.tracking_angle[-1]
+    assert np.allclose(
+        C_err - C_err.T,
+        2 * np.sin(np.linalg.norm(theta)) * _skew(theta / np.linalg.norm(theta)),
+        atol=1e-12,
+    )
     assert np.max(np.abs(res.port_position[-1] - ref["s"])) > 1e-9
     d = res.to_dict()
     assert {"tracking_position", "tracking_angle"} <= set(d)
@@ -172,14 +185,14 @@ def _with_mechanism(sc: Scenario, k, c) -> Scenario:
 
 
 def test_stiff_limit_converges_to_the_prescribed_maneuver():
-    sc, _ = _case(11, "minimum-jerk", "minimum-jerk", n_forces=1, gravity=True, samples=61)
+    sc, _ = _case(11, "constant-velocity", "constant-rate", n_forces=1, gravity=True, samples=61)
     pre = simulate(sc)
     M, m = float(sc.main.mass), float(sc.rendezvous.mass)
     m_eff = M * m / (M + m)
     j_eff = float(np.min(np.linalg.eigvalsh(np.asarray(sc.rendezvous.inertia))))
     zeta = 0.7
     errors = []
-    for k_t in (1e6, 1e7, 1e8):
+    for k_t in (1e5, 1e6, 1e7):
         k_r = k_t * j_eff / m_eff
         k = np.array([k_t] * 3 + [k_r] * 3)
         c = 2 * zeta * np.sqrt(k * np.array([m_eff] * 3 + [j_eff] * 3))

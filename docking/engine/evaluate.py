@@ -289,7 +289,7 @@ def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
     if not st.maneuver:
         return c, None, None
     m = d["maneuver"]
-    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
+    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult) if k in m})
     lat = None
     if st.latch:
         la = d["latch"]
@@ -524,7 +524,7 @@ def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
     for k, a in enumerate(plan.levers):
         levers[k] = p[a : a + 3]
     m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
-    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
+    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult) if k in m})
     lat = LatchResult(**d["latch"]) if st.latch else None
     return c, man, lat
 
