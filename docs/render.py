@@ -171,9 +171,11 @@ onset. For example, $e = 0.5$ is $\\zeta \\approx 0.2553$.
 prescription by an impedance in port axes that tracks it: with
 $\\mathbf{K}_t = \\mathbf{C}_p\\,\\mathrm{diag}(k_1, k_2, k_3)\\,\\mathbf{C}_p^T$ and so on,
 the force on m at its port point $\\mathbf{p}$ is
-$\\mathbf{F} = \\mathbf{K}_t(\\mathbf{s}_{\\mathrm{ref}} - \\mathbf{s}) + \\mathbf{C}_t(\\dot{\\mathbf{s}}_{\\mathrm{ref}} - \\dot{\\mathbf{s}})$
+$\\mathbf{F} = \\mathbf{K}_t(\\mathbf{s}_{\\mathrm{ref}} - \\mathbf{s})$
+${} + \\mathbf{C}_t(\\dot{\\mathbf{s}}_{\\mathrm{ref}} - \\dot{\\mathbf{s}})$
 and the couple on m is
-$\\mathbf{N} = \\mathbf{K}_r\\boldsymbol{\\theta} + \\mathbf{C}_r(\\boldsymbol{\\nu}_{\\mathrm{ref}} - \\boldsymbol{\\nu})$,
+$\\mathbf{N} = \\mathbf{K}_r\\boldsymbol{\\theta}$
+${} + \\mathbf{C}_r(\\boldsymbol{\\nu}_{\\mathrm{ref}} - \\boldsymbol{\\nu})$,
 $\\boldsymbol{\\theta}$ the rotation vector of $\\mathbf{C}_{\\mathrm{ref}}\\mathbf{C}^T$.
 $-\\mathbf{F}$ acts on M at the same point $\\mathbf{p}$ and $-\\mathbf{N}$ is a couple
 on M: the derivation checks that the four loads have no resultant and no moment
@@ -181,7 +183,8 @@ on M: the derivation checks that the four loads have no resultant and no moment
 $\\boldsymbol{\\nu}$ are the rates of $\\mathbf{s}$ and $\\mathbf{C}$ along the two free
 bodies' kinematics, and that the loads' power is
 $\\mathbf{F}\\cdot\\dot{\\mathbf{s}} + \\mathbf{N}\\cdot\\boldsymbol{\\nu}$. With no damping
-and a constant reference, $\\tfrac12\\mathbf{e}^T\\mathbf{K}_t\\mathbf{e} + \\tfrac12 k_r|\\boldsymbol{\\theta}|^2$
+and a constant reference,
+$\\tfrac12\\mathbf{e}^T\\mathbf{K}_t\\mathbf{e} + \\tfrac12 k_r|\\boldsymbol{\\theta}|^2$
 plus the kinetic energy is then an integral for an isotropic $\\mathbf{K}_r$;
 for an anisotropic one $\\mathbf{K}_r\\boldsymbol{\\theta}$ is not the gradient of
 $\\tfrac12\\boldsymbol{\\theta}^T\\mathbf{K}_r\\boldsymbol{\\theta}$ at finite angles, and
