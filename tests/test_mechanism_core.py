@@ -19,6 +19,7 @@ import pytest
 from docking.io.scenario import Scenario
 from docking.model.rotations import quaternion_matrix_np
 from docking.model.validate import InputError
+from docking.phases import forces as fz
 from docking.phases import mechanism
 from docking.phases.latch import latch
 from docking.phases.simulate import simulate
@@ -227,3 +228,40 @@ def test_latch_of_impedance_is_the_latch_of_its_actual_state():
     )
     assert np.array_equal(la.impulse, res.latch.impulse)
     assert np.max(np.abs(mv.q[-1] - sc.motion().at(sc.maneuver.duration)["q"])) > 1e-9
+
+
+def _integral(t: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Cumulative Simpson's rule on an even number of equal steps (at the even samples)."""
+    dt = t[1] - t[0]
+    pieces = (f[0:-2:2] + 4 * f[1:-1:2] + f[2::2]) * dt / 3
+    return np.concatenate([np.zeros((1, f.shape[1])), np.cumsum(pieces, axis=0)])
+
+
+@pytest.mark.parametrize("body", ["main", "rendezvous"])
+def test_momenta_change_by_the_control_forces_impulse(body):
+    """With a control force (on M or on m) and gravity: the linear momentum
+    changes by the force's and gravity's impulse, and the angular momentum
+    about the CMC by the moment of the control force about the CMC (gravity,
+    uniform, has none there)."""
+    fields = {f.name for f in dataclasses.fields(fz.ControlForce)}
+    if body != "main" and "body" not in fields:
+        pytest.skip("forces on m arrive with docking.phases.forces.wrenches")
+    sc, rng = _case(13, "minimum-jerk", "minimum-jerk", gravity=True)
+    L = rng.uniform(-1, 1, 3)
+    extra = {"body": body} if "body" in fields else {}
+    force = fz.ControlForce(L, rng.normal(size=3), rng.normal(size=3), 4e3, 3e4, **extra)
+    k = np.full(6, 3e4)
+    res = mechanism.integrate(**_kwargs(sc, k, 0.2 * k, forces=[force], samples=801, rtol=RTOL))
+    P, H, A, *_ = _momenta(sc, res)
+    M, m = float(sc.main.mass), float(sc.rendezvous.mass)
+    fI = np.einsum("njk,nk->nj", A, res.control_force[:, 0])
+    g = np.asarray(sc.maneuver.gravity)
+    arm = np.einsum("njk,nk->nj", A, res.lever_arm[:, 0] - m / (M + m) * res.q)
+    if body != "main":  # the point of m's force: q + C L
+        assert np.allclose(res.lever_arm[:, 0], res.q + res.C @ force.lever_arm, atol=1e-12)
+    impulse = _integral(res.t, fI) + (M + m) * g * res.t[::2, None]
+    angular = _integral(res.t, np.cross(arm, fI))
+    assert np.max(np.abs(impulse[:, 0])) > 0
+    # Simpson's error at 800 steps (the force oscillates at the mechanism's frequency)
+    assert np.max(np.abs(P[::2] - P[0] - impulse)) <= 1e-7 * _scale(P - P[0])
+    assert np.max(np.abs(H[::2] - H[0] - angular)) <= 1e-7 * _scale(angular)

@@ -96,18 +96,20 @@ def _bodies(forces: Sequence[fz.ControlForce]) -> tuple[str, ...]:
     return tuple(str(getattr(f, "body", "main")) for f in forces)
 
 
-def _force_vectors(p, bodies: tuple[str, ...], *, quat, Omega, C, omega, theta_m):
-    """Per force (f_k, L_k), main axes at t: L_k from its own body's mass
-    centre (forces.py's ``force_vectors``, or Eq. 44 for forces on M)."""
-    if hasattr(fz, "force_vectors"):
-        return fz.force_vectors(
-            p, bodies, quat=quat, Omega=Omega, C=C, omega=omega, theta_m=theta_m
-        )
+def _control_loads(p, bodies: tuple[str, ...], *, quat, Omega, quat_m, omega, C):
+    """Each control force and its lever arm from its own body's mass centre,
+    and the resultants and moments on M and on m about their mass centres,
+    all in main axes at t (forces.py's ``wrenches``; Eq. 44 for forces on M
+    where that is not there)."""
+    if hasattr(fz, "wrenches"):
+        w = fz.wrenches(quat, Omega, quat_m, omega, C, p, bodies)
+        return list(w.each), list(w.levers), w.F, w.N, w.f, w.n
     if any(b != "main" for b in bodies):
-        raise v.InputError("maneuver.force", "forces on m need docking.phases.forces.force_vectors")
-    each, _, _ = fz.expressions(quat, Omega, p, len(bodies))
+        raise v.InputError("maneuver.force", "forces on m need docking.phases.forces.wrenches")
+    each, F, N = fz.expressions(quat, Omega, p, len(bodies))
     n = fz.N_FORCE_PARAMS
-    return [(f, p[k * n : k * n + 3]) for k, f in enumerate(each)]
+    levers = [p[k * n : k * n + 3] for k in range(len(bodies))]
+    return each, levers, F, N, ca.SX.zeros(3), ca.SX.zeros(3)
 
 
 def _dynamics(tau, x, P, motion: Motion, bodies: tuple[str, ...]):
@@ -146,27 +148,20 @@ def _dynamics(tau, x, P, motion: Motion, bodies: tuple[str, ...]):
     w = wrench.call({**args, "theta": _matrix_rotation_vector(C_ref @ C.T)})
     AM = quaternion_matrix(y["Q"])
     # the loads of the control forces: on M, and on m (about each mass centre)
-    theta_m = rotation_vector(quaternion_product(_conjugate(b["qm0"]), y["q"]))
-    vecs = _force_vectors(
+    each, own, F, N, f, n = _control_loads(
         p_forces,
         bodies,
         quat=y["Q"],
         Omega=y["Omega"],
-        C=C,
+        quat_m=quaternion_product(_conjugate(b["qm0"]), y["q"]),
         omega=y["omega"],
-        theta_m=theta_m,
+        C=C,
     )
-    F_M, T_M, F_m, T_m = w["force_M"], w["moment_M"], w["force_m"], w["moment_m"]
-    each, levers = [], []
-    for body, (f, L) in zip(bodies, vecs, strict=True):
-        fI, mI = AM @ f, AM @ ca.cross(L, f)
-        if body == "main":
-            F_M, T_M = F_M + fI, T_M + mI
-            levers.append(L)
-        else:
-            F_m, T_m = F_m + fI, T_m + mI
-            levers.append(w["qrel"] + L)
-        each.append(f)
+    F_M = w["force_M"] + AM @ F
+    T_M = w["moment_M"] + AM @ N
+    F_m = w["force_m"] + AM @ f
+    T_m = w["moment_m"] + AM @ n
+    levers = [L if body == "main" else w["qrel"] + L for body, L in zip(bodies, own, strict=True)]
     rates = _fn("compliant_body_rates")
     dM = rates.call(
         {"mass": b["M"], "inertia": b["I"], "quat": y["Q"], "omega": y["Omega"],
