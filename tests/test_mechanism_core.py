@@ -26,6 +26,7 @@ from docking.phases.simulate import simulate
 from independent import random_rotation, random_scenario
 
 RTOL = 1e-12
+SAMPLES = 3201  # Simpson's rule on the samples resolves the mechanism's oscillation
 
 
 def _case(seed: int, translation: str, rotation: str, *, n_forces=0, gravity=False, samples=41):
@@ -251,7 +252,7 @@ def test_momenta_change_by_the_control_forces_impulse(body):
     extra = {"body": body} if "body" in fields else {}
     force = fz.ControlForce(L, rng.normal(size=3), rng.normal(size=3), 4e3, 3e4, **extra)
     k = np.full(6, 3e4)
-    res = mechanism.integrate(**_kwargs(sc, k, 0.2 * k, forces=[force], samples=801, rtol=RTOL))
+    res = mechanism.integrate(**_kwargs(sc, k, 0.2 * k, forces=[force], samples=SAMPLES, rtol=RTOL))
     P, H, A, *_ = _momenta(sc, res)
     M, m = float(sc.main.mass), float(sc.rendezvous.mass)
     fI = np.einsum("njk,nk->nj", A, res.control_force[:, 0])
@@ -263,5 +264,5 @@ def test_momenta_change_by_the_control_forces_impulse(body):
     angular = _integral(res.t, np.cross(arm, fI))
     assert np.max(np.abs(impulse[:, 0])) > 0
     # Simpson's error at 800 steps (the force oscillates at the mechanism's frequency)
-    assert np.max(np.abs(P[::2] - P[0] - impulse)) <= 1e-7 * _scale(P - P[0])
-    assert np.max(np.abs(H[::2] - H[0] - angular)) <= 1e-7 * _scale(angular)
+    assert np.max(np.abs(P[::2] - P[0] - impulse)) <= 1e-8 * _scale(P - P[0])
+    assert np.max(np.abs(H[::2] - H[0] - angular)) <= 1e-8 * _scale(angular)
