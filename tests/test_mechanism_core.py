@@ -266,3 +266,21 @@ def test_momenta_change_by_the_control_forces_impulse(body):
     # Simpson's error at 800 steps (the force oscillates at the mechanism's frequency)
     assert np.max(np.abs(P[::2] - P[0] - impulse)) <= 1e-8 * _scale(P - P[0])
     assert np.max(np.abs(H[::2] - H[0] - angular)) <= 1e-8 * _scale(angular)
+
+
+def test_compiled_run_gives_the_virtual_machines_numbers():
+    """The integrator and its outputs compiled to C (mechanism.prepare, then
+    simulate's ``compiled="cached"`` loads it) run the same operations."""
+    sc, _ = _case(14, "minimum-jerk", "constant-rate", n_forces=1, samples=11)
+    k = np.full(6, 2e4)
+    kw = _kwargs(sc, k, 0.3 * k)
+    vm = mechanism.integrate(**kw, compiled=False)
+    c = mechanism.integrate(**kw, compiled=True)
+    warm = mechanism.integrate(**kw)  # "cached": the library is on disk now
+    for name in ("Omega", "attitude", "mechanism_torque", "tracking_angle", "Hc", "q"):
+        a = getattr(vm, name)
+        assert np.max(np.abs(getattr(c, name) - a)) <= 1e-12 * _scale(a), name
+        assert np.array_equal(getattr(warm, name), getattr(c, name)), name
+    with pytest.raises(InputError) as exc:
+        mechanism.integrate(**kw, compiled="always")
+    assert exc.value.field == "compiled"

@@ -30,13 +30,18 @@ Numerical set-up (why, not what):
 
 from __future__ import annotations
 
+import functools
+import hashlib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from docking.engine import compiled as _compiled
 from docking.engine import loader as _loader
 from docking.io import schema
 from docking.model import validate as v
@@ -50,6 +55,7 @@ from docking.model.rotations import (
 )
 from docking.phases import forces as fz
 from docking.phases import maneuver as mn
+from docking.phases import profiles as pf
 from docking.phases.profiles import Motion
 
 _KAPPA = 1.0  # quaternion norm stabilisation gain, per unit τ
@@ -231,11 +237,13 @@ def _outputs(b, y, w, AM, each, levers) -> dict:
 @dataclass(frozen=True)
 class _Model:
     integrator: ca.Function
-    outputs: ca.Function
+    outputs: ca.Function  # mapped over the samples: (tau row, xs, P) -> ...
 
 
 _CACHE: dict[tuple, _Model] = {}
 _CACHE_SIZE = 16
+
+Compiled = bool | Literal["cached"]
 
 
 def _n_param(motion: Motion, n_forces: int) -> int:
@@ -267,6 +275,46 @@ def _model(motion: Motion, bodies, samples: int, rtol: float, method: str) -> _M
             _CACHE.pop(next(iter(_CACHE)))
         model = _CACHE[key] = _build(motion, bodies, samples, rtol, method)
     return model
+
+
+def _run_function(model: _Model, samples: int) -> ca.Function:
+    """(x0, P) -> the states on the grid and every sampled output: the
+    integrator and the outputs in one function, for the C code generator."""
+    x0 = ca.MX.sym("x0", model.integrator.size1_in("x0"))
+    P = ca.MX.sym("P", model.integrator.size1_in("p"))
+    xs = model.integrator(x0=x0, p=P)["xf"]
+    outs = model.outputs(ca.DM(np.linspace(0.0, 1.0, samples)).T, xs, P)
+    names = list(model.outputs.name_out())
+    return ca.Function("mechanism_run", [x0, P], [xs, *outs], ["x0", "P"], ["xs", *names])
+
+
+@functools.cache
+def _source_key() -> str:
+    """What the compiled maneuver is built from: the generated functions and
+    the sources of the right-hand side."""
+    h = hashlib.sha256(repr(sorted(_loader.manifest()["files"].items())).encode())
+    for path in (__file__, mn.__file__, pf.__file__, fz.__file__):
+        h.update(Path(path).read_bytes())
+    return h.hexdigest()
+
+
+def _compiled_run(motion: Motion, bodies, samples, rtol, method, compiled: Compiled):
+    """The compiled (x0, P) -> (xs, outputs) of this structure, or None: erk
+    only (CVODES is not code-generated), profiles only (a user function of
+    time has no key); ``"cached"`` only loads a library already on disk."""
+    if not compiled or method != "erk" or motion.key is None:
+        return None
+    key = [_source_key(), repr((motion.key, bodies, samples, rtol, method))]
+    fn, ok = _compiled.compile_keyed(
+        "mechanism_run",
+        key,
+        lambda: _run_function(_model(motion, bodies, samples, rtol, method), samples),
+        flags=_compiled.ENGINE_FLAGS,
+        build=compiled is True,
+        announce="compiling the impedance maneuver to C (once per machine and structure, "
+        "about a minute)...",
+    )
+    return fn if ok else None
 
 
 def _six(value, key: str) -> np.ndarray:
@@ -308,6 +356,7 @@ def integrate(
     samples: int = 201,
     rtol: float = 1e-10,
     method: mn.Method = "erk",
+    compiled: Compiled = "cached",
 ) -> ManeuverResult:
     """Integrate both vehicles from just after contact (t = 0+) to T under
     the impedance mechanism (issue 23; the prescribed model, Eqs. 11-22, is
@@ -329,6 +378,11 @@ def integrate(
         M or on m (``force.body``).
     gravity : uniform g, main axes at contact [m/s^2], on both vehicles.
     samples, rtol, method : as for :func:`docking.phases.maneuver.integrate`.
+    compiled : ``True`` runs the integrator and its outputs compiled to C
+        (built once per machine and structure, then loaded; erk and profiles
+        only), ``"cached"`` (default) only when that library is already on
+        disk (:func:`prepare` builds it), ``False`` the CasADi virtual machine.
+        The numbers are the same to rounding.
 
     Returns
     -------
@@ -406,13 +460,23 @@ def integrate(
             motion.aux0,
         ]
     )
-    model = _model(motion, bodies, samples, rtol, method)
-    xs = _run(model.integrator, x0, P, T)
-    out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
-    res = {
-        k: np.asarray(val, dtype=float).T
-        for k, val in zip(model.outputs.name_out(), out, strict=True)
-    }
+    if compiled not in (True, False, "cached"):
+        raise v.InputError("compiled", f"must be True, False or 'cached', got {compiled!r}")
+    run = _compiled_run(motion, bodies, samples, rtol, method, compiled)
+    if run is not None:
+        try:
+            out = run(x0, P)
+        except RuntimeError as exc:
+            raise mn.integration_failure(T) from exc
+        _finite_states(np.asarray(out[0], dtype=float))
+        names = run.name_out()[1:]
+        out = out[1:]
+    else:
+        model = _model(motion, bodies, samples, rtol, method)
+        xs = _run(model.integrator, x0, P, T)
+        out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
+        names = model.outputs.name_out()
+    res = {k: np.asarray(val, dtype=float).T for k, val in zip(names, out, strict=True)}
     t = np.linspace(0.0, T, samples)
     res["VC"] = VC0 + g * t[:, None] + res.pop("dVC")
     return _result(res, t, len(forces))
@@ -426,7 +490,10 @@ def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray, T: float) -> np.ndar
     except RuntimeError as exc:
         raise mn.integration_failure(T) from exc
     mn.check_steps(integ, T)
-    xs = np.asarray(xf, dtype=float)
+    return _finite_states(np.asarray(xf, dtype=float))
+
+
+def _finite_states(xs: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
             "maneuver.mechanism",
@@ -497,4 +564,20 @@ def mechanism_arguments(sc, contact) -> dict:
     }
 
 
-__all__ = ["integrate", "mechanism_arguments"]
+def prepare(sc, contact=None) -> bool:
+    """Compile (once per machine) the impedance maneuver of scenario ``sc``,
+    so that :func:`integrate` (and ``simulate``) with ``compiled="cached"``
+    runs it compiled; returns whether it is.  ``contact``: its contact
+    result (solved when not given)."""
+    contact = sc.solve_contact() if contact is None else contact
+    kw = mechanism_arguments(sc, contact)
+    forces = tuple(kw["forces"])
+    motion = kw["motion"]
+    rtol = float(kw["rtol"])
+    return (
+        _compiled_run(motion, _bodies(forces), int(kw["samples"]), rtol, kw["method"], True)
+        is not None
+    )
+
+
+__all__ = ["integrate", "mechanism_arguments", "prepare"]
