@@ -422,7 +422,12 @@ def integrate(
     V0, v0 = v.vector(V0, "V0"), v.vector(v0, "v0")
     Om0, om0 = v.vector(Omega0, "Omega0"), v.vector(omega0, "omega0")
     rho = v.vector(rendezvous_point, "contact.rendezvous_point")
-    M, m = float(main_mass), float(rendezvous_mass)
+    M = float(v.scalar(main_mass, "main.mass", positive=True))
+    m = float(v.scalar(rendezvous_mass, "rendezvous.mass", positive=True))
+    I_M, i_m = (
+        v.matrix(main_inertia, "main.inertia"),
+        v.matrix(rendezvous_inertia, "rendezvous.inertia"),
+    )
     T = motion.duration
     mn.check_turns(Om0, T, rtol, method)
     mn.check_turns(om0, T, rtol, method)
@@ -434,9 +439,9 @@ def integrate(
     P = np.concatenate(
         [
             [M],
-            np.asarray(main_inertia, dtype=float).reshape(9),
+            I_M.reshape(9),
             [m],
-            np.asarray(rendezvous_inertia, dtype=float).reshape(9),
+            i_m.reshape(9),
             [T, vs],
             rho,
             Cp.reshape(9),
