@@ -284,3 +284,22 @@ def test_compiled_run_gives_the_virtual_machines_numbers():
     with pytest.raises(InputError) as exc:
         mechanism.integrate(**kw, compiled="always")
     assert exc.value.field == "compiled"
+
+
+def test_studies_refuse_the_impedance_mechanism():
+    """Until the engine builds the impedance maneuver, its derivatives do not
+    exist: each study says so, naming the key (not a silent prescribed answer)."""
+    import docking
+
+    sc, _ = _case(15, "minimum-jerk", "minimum-jerk", samples=11)
+    imp = _with_mechanism(sc, np.full(6, 1e4), np.full(6, 1e3))
+    for call in (
+        lambda: docking.sensitivity(imp),
+        lambda: docking.lincov(
+            imp, dispersions={"main.mass": {"distribution": "normal", "sigma": 10.0}}
+        ),
+        lambda: docking.optimize(imp, "peak-force"),
+    ):
+        with pytest.raises(InputError) as exc:
+            call()
+        assert exc.value.field == "maneuver.mechanism", exc.value
