@@ -134,8 +134,6 @@ def sweep(
         if plot is None:
             raise InputError("--map", "draws the capture map: give --plot DIR too")
         check_map(map_keys)
-    if method != "mc":
-        not_compliant(scenario, "linear covariances")
     if method == "lincov":
         # One Jacobian, no samples: the Monte Carlo options have nothing to act on.
         given = {"--samples": samples, "--out": out, "--workers": workers}
@@ -308,7 +306,6 @@ def _lincov_report(scenario: str, outputs, columns):
     """Print the LinCov table of the sweep outputs; returns the LinCov."""
     from docking.studies import covariance as lc
 
-    not_compliant(scenario, "linear covariances")
     names = [n for n in outputs if columns is None or n in columns]
     result, rows = lc.sweep_lincov(scenario, present_outputs(scenario, names))
     sys.stdout.write("\n" + lc.lincov_table(rows, columns) + "\n")
@@ -390,7 +387,6 @@ def sensitivity(
     json_out = _paths.check_json_target(json_out, scenario)
     if plot is not None:
         _paths.check_output_dir(plot, "--plot")
-    not_compliant(scenario, "sensitivities")
     nominal, disp = lc.split(source(scenario))
     if plot is not None and not disp:  # before the (long) table, not after it
         raise InputError("--plot", "tornado charts need a [dispersions] table in the scenario")
@@ -401,12 +397,14 @@ def sensitivity(
             raise
         raise InputError("--rtol", exc.reason) from exc
     sens = sn.sensitivity(nominal, keys(outputs), keys(wrt), rtol=rtol)
+    notes = list(getattr(sens, "notes", ()))  # a compliant contact's: validity, undefined entries
+    payload = {**sn.to_dict(sens), **({"notes": notes} if notes else {})}
     if json_out == "-":
-        sys.stdout.write(json.dumps(sn.to_dict(sens), allow_nan=False) + "\n")
+        sys.stdout.write(json.dumps(payload, allow_nan=False) + "\n")
     else:
-        sys.stdout.write(sn.table(sens))
+        sys.stdout.write(sn.table(sens) + "".join(f"note: {n}\n" for n in notes))
         if json_out is not None:
-            _paths.write_text_atomic(json_out, json.dumps(sn.to_dict(sens), indent=1) + "\n")
+            _paths.write_text_atomic(json_out, json.dumps(payload, indent=1) + "\n")
             print(f"wrote {json_out}", file=sys.stderr)
     if plot is not None:
         result = lc.lincov(source(scenario), list(sens), rtol=rtol)

@@ -371,9 +371,9 @@ def sensitivity(
     sens.rotations = frozenset(i for i in in_keys if i in ROTATIONS)
     sens.notes = notes
     sens.steps = steps
-    sens.errors = {o: {i: err[i][n] for i in in_keys} for n, o in enumerate(out_keys)}
+    sens.errors = {o: {i: np.asarray(err[i][n]) for i in in_keys} for n, o in enumerate(out_keys)}
     for n, o in enumerate(out_keys):
-        sens[o] = {i: J[i][n] for i in in_keys}
+        sens[o] = {i: np.asarray(J[i][n]) for i in in_keys}
     return sens
 
 

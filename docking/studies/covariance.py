@@ -251,7 +251,8 @@ def lincov(
         index=index,
         contributions=contrib,
         units=dict(sens.output_units),
-        notes=_notes(disp),
+        # a compliant contact's Jacobian notes its validity and any undefined entry
+        notes=_notes(disp) + list(getattr(sens, "notes", ())),
     )
 
 
@@ -278,6 +279,10 @@ SWEEP_OUTPUTS: dict[str, str | None] = {
     "latch_torque": "latch.torque",
     "latch_energy_loss": "latch.energy_loss",
     "final_rate": "latch.OmegaC_T",
+    "captured": None,  # compliant contact: integers of the episode sequence
+    "bumps": None,
+    "peak_contact_force": "capture.peak_contact_force",
+    "t_capture": "capture.t_capture",
 }
 
 

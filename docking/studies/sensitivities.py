@@ -200,6 +200,8 @@ def output_keys(scenario=None) -> tuple[str, ...]:
     if scenario is None:
         return keys
     sc = as_scenario(scenario)
+    if sc.contact.model == "compliant":  # central differences of the capture (issue 22)
+        return _compliant().output_keys(sc)
     phases = {"contact"}
     if sc.maneuver is not None:
         phases.add("maneuver")
@@ -267,6 +269,8 @@ _FORCE_KEY = re.compile(r"^maneuver\.force\[(\d+)\]\.(\w+)$")
 def input_keys(scenario) -> tuple[str, ...]:
     """The differentiable inputs of ``scenario`` (every key :func:`sensitivity` accepts)."""
     sc = as_scenario(scenario)
+    if sc.contact.model == "compliant":
+        return _compliant().input_keys(sc)
     st = engine.structure(sc)
     out = []
     for key in INPUTS:
@@ -567,6 +571,9 @@ def sensitivity(
     """
     compiled_flag(compiled)
     sc = as_scenario(scenario)
+    if sc.contact.model == "compliant":  # no engine graph: docking.studies.compliant_sensitivity
+        outs, ins = _keys(outputs, lambda: output_keys(sc)), _keys(wrt, lambda: input_keys(sc))
+        return _compliant().sensitivity(sc, outs, ins, rtol=rtol, compiled=compiled)
     st = engine.structure(sc)
     tol = _rtol(sc, rtol)
     out_keys = _keys(outputs, lambda: output_keys(sc))
@@ -613,6 +620,12 @@ def sensitivity(
         sens[o.key] = block
         r += o.size
     return sens
+
+
+def _compliant():
+    from docking.studies import compliant_sensitivity  # local: compliant scenarios only
+
+    return compliant_sensitivity
 
 
 def _keys(given, default: Callable[[], tuple[str, ...]]) -> list[str]:
