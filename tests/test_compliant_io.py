@@ -481,12 +481,12 @@ def test_an_escape_reports_no_capture(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv",
     [
-        ["sensitivity", "probe-drogue"],
+        # sensitivity and lincov take central differences of the capture
+        # (tests/test_compliant_sensitivity.py); the optimiser needs the engine
         ["optimize", "probe-drogue", "--objective", "peak-force"],
-        ["sweep", "probe-drogue", "--method", "lincov"],
     ],
 )
-def test_the_derivative_studies_refuse_a_compliant_contact(argv, capsys):
+def test_the_optimiser_refuses_a_compliant_contact(argv, capsys):
     from docking.io.cli import main
 
     assert main(argv) == 2

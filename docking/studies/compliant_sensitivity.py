@@ -30,8 +30,8 @@ rates and the relative speed over the distance, a position the smallest probe
 radius, an attitude that radius over the probe's lever arm, k, c and e their
 values.  Each of the four perturbed runs of an input component must have the
 nominal sequence of episodes; if one does not, or if D(h) and D(h/2) disagree
-by more than :data:`SMOOTH_TOL` beyond the runs' scatter (a kink the sequence does not show), the entry
-is NaN and ``sens.notes`` names the input and the reason ("the sequence of
+by more than :data:`SMOOTH_TOL` beyond the runs' scatter (a kink the sequence
+does not show), the entry is NaN and ``sens.notes`` names the input and the reason ("the sequence of
 episodes changes within ±h ...").  Never a silent number.
 
 Inputs are the scenario's keys (:data:`INPUTS`, units from the schema), with
@@ -338,7 +338,7 @@ def sensitivity(
     rows = [list(OUTPUTS).index(k) for k in out_keys]
     notes = [VALIDITY]
     if not nominal_run.captured and "capture.t_capture" in out_keys:
-        notes.append("capture.t_capture: the nominal run escapes (no capture time to differentiate)")
+        notes.append("capture.t_capture: the nominal run escapes (no capture time)")
 
     nom_in, J, err, steps = {}, {}, {}, {}
     for key in in_keys:
@@ -417,9 +417,13 @@ def _difference(case, key, idx, h, seq0, y0, rows, fast):
         bad = np.abs(D2 - D1) > SMOOTH_TOL * np.abs(D) + floor
     if bad.any():
         which = ", ".join(k for k, b in zip(np.array(list(OUTPUTS))[rows], bad, strict=True) if b)
-        return nan, nan, (
-            f"the central differences at h and h/2 ({label}) disagree for {which}: "
-            "not smooth within ±h (a kink the sequence of episodes does not show)"
+        return (
+            nan,
+            nan,
+            (
+                f"the central differences at h and h/2 ({label}) disagree for {which}: "
+                "not smooth within ±h (a kink the sequence of episodes does not show)"
+            ),
         )
     return D, error, ""
 
