@@ -157,7 +157,8 @@ def test_an_entry_near_an_episode_sequence_change_is_undefined_with_its_note():
     note = [n for n in s.notes if n.startswith("rendezvous.position.x")]
     assert len(note) == 1, s.notes
     assert "the sequence of episodes changes within ±5e-05 m (1 episodes -> 0)" in note[0]
-    assert not any(n.startswith(("rendezvous.position.y", "rendezvous.position.z")) for n in s.notes)
+    sideways = ("rendezvous.position.y", "rendezvous.position.z")
+    assert not any(n.startswith(sideways) for n in s.notes)
 
 
 def test_keys_without_a_derivative_are_refused_by_name(drogue):
