@@ -132,7 +132,8 @@ def test_a_head_on_impact_has_the_closed_form_elasticities():
     1/2 for k, 1 for the closing speed and M / (2 (M + m)) for m.  The run
     escapes: t_capture has no derivative, and the note says so."""
     sc = Scenario.from_dict(head_on())
-    s = docking.sensitivity(sc, wrt=["contact.stiffness", "rendezvous.velocity", "rendezvous.mass"])
+    wrt = ["contact.stiffness", "rendezvous.velocity", "rendezvous.mass", "contact.friction"]
+    s = docking.sensitivity(sc, wrt=wrt)
     M, m = float(sc.main.mass), float(sc.rendezvous.mass)
     assert s.elasticity(PEAK, "contact.stiffness") == pytest.approx(0.5, abs=1e-6)
     assert s.elasticity(PEAK, "rendezvous.velocity")[0] == pytest.approx(1.0, abs=1e-6)
@@ -142,6 +143,9 @@ def test_a_head_on_impact_has_the_closed_form_elasticities():
     assert math.isnan(float(s.nominal[TCAP]))
     assert np.all(np.isnan(s[TCAP]["rendezvous.velocity"]))
     assert any("escapes" in n for n in s.notes)
+    # mu = 0 is the end of its range: no central difference, undefined with its note
+    assert math.isnan(float(s[PEAK]["contact.friction"]))
+    assert any(n.startswith("contact.friction [-]: its scale is 0") for n in s.notes), s.notes
 
 
 def test_an_entry_near_an_episode_sequence_change_is_undefined_with_its_note():

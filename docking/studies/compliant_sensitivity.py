@@ -223,7 +223,10 @@ def step(key: str, case: _Case) -> float:
     else:
         scale = abs(float(kw[name]))
     if not (np.isfinite(scale) and scale > 0):
-        raise InputError(key, f"has no scale for a central difference (scale {scale:g})")
+        raise InputError(
+            key,
+            f"its scale is {scale:g} (the end of its range, or no motion): no central difference",
+        )
     return REL_STEP * scale
 
 
@@ -349,7 +352,12 @@ def sensitivity(
         steps[key] = np.full(x0.shape, np.nan)
         if kinds[key] == "zero":
             continue
-        h = step(key, case)
+        try:
+            h = step(key, case)
+        except InputError as exc:  # (mu = 0, c = 0: the end of the range)
+            J[key][...], err[key][...] = np.nan, np.nan
+            notes.append(f"{key} [{_unit(key)}]: {exc.reason}; derivatives undefined")
+            continue
         for idx in _components(key, x0.shape):
             d, e, reason = _difference(case, key, idx, h, seq0, y0, rows, fast)
             where = (slice(None), *idx)
