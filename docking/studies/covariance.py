@@ -360,7 +360,10 @@ def lincov_table(rows: Mapping[str, Mapping[str, float]], mc: Mapping | None = N
         body.append(cells)
     lines = ["LinCov (linear covariance, one exact Jacobian): sigma and the 3-sigma interval"]
     lines += _table(heads, body)
-    lines.append("  n/a: a maximum over time, or the norm of a zero vector, has no derivative")
+    lines.append(
+        "  n/a: a maximum over time (but a compliant contact's peak force), an integer, or the "
+        "norm of a zero vector, has no derivative"
+    )
     return "\n".join(lines)
 
 
