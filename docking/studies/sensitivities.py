@@ -83,6 +83,11 @@ branch the nominal impact lies on.  At a switch it is the one-sided
 derivative of that branch, and a finite difference across the switch mixes
 the two; so is it at the ends of the ranges (μ = 0, e = 0 or 1).  A
 linearisation (LinCov) holds as long as the dispersion stays on one branch.
+
+The ``compliant`` contact has no engine graph: its capture's peak force and
+capture time are differentiated by central differences of the event-located
+run, valid while the sequence of episodes does not change
+(:mod:`docking.studies.compliant_sensitivity`).
 """
 
 from __future__ import annotations
