@@ -313,8 +313,9 @@ def sensitivity(
     :class:`~docking.studies.sensitivity_result.Sensitivity`; an entry with no
     derivative is NaN, and ``sens.notes`` says which and why.  Also
     ``sens.errors[output][input]`` (the Richardson error estimates) and
-    ``sens.steps[input]`` (h of each component).  ``rtol`` does not apply (the
-    runs are at the integrator's own tolerances): InputError if given.
+    ``sens.steps[input]`` (h of each component); ``sens.rtol`` is the runs'
+    integration tolerance.  ``rtol`` does not apply (the runs are at the
+    integrator's own tolerances): InputError if given.
     """
     if rtol is not None:
         raise InputError(
