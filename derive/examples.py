@@ -557,6 +557,8 @@ def _maneuver_data(s, M, I, m, i, motion, extra) -> dict[sp.Symbol, sp.Expr]:
             (r.C, motion["C"]),
             (r.nu, motion["nu"]),
             (s.nudot, motion["nudot"]),
+            (s.f_m, sp.zeros(3, 1)),  # the paper's examples: no control force on m
+            (s.n_m, sp.zeros(3, 1)),
             *extra,
         ]
     )

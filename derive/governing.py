@@ -178,13 +178,17 @@ def _maneuver(cf: ClosedForm, n: _Names) -> VectorForms:
     f.equations["16"] = VecEquation(
         "16",
         n.J_dot.dot(Om) + J.dot(Omd) + n.h_rel_dot + Om.cross(hc),
-        n.N + n.R.cross(n.F),
+        n.N + n.R.cross(n.F) + n.n_m + n.r.cross(n.f_m),
         "",
     )
-    b["b"] = n.R.cross(n.F) + n.N - n.J_dot.dot(Om) - Om.cross(hc) - n.h_rel_dot
+    b["r"] = (1 / (1 + eps)) * q
+    b["b"] = (
+        n.R.cross(n.F) + n.N + n.n_m + n.r.cross(n.f_m) - n.J_dot.dot(Om) - Om.cross(hc)
+        - n.h_rel_dot
+    )
     b["qddot"] = n.qddot_rel + 2 * Om.cross(qd) + Om.cross(Om.cross(q)) + Omd.cross(q)
     o = f.outputs
-    o["mechanism_force"] = (-eps / (1 + eps)) * n.F - mu_r * n.qddot
+    o["mechanism_force"] = (-eps / (1 + eps)) * n.F + (1 / (1 + eps)) * n.f_m - mu_r * n.qddot
     o["mechanism_torque"] = I.dot(Omd) + Om.cross(I.dot(Om)) - n.N
     o["hc"] = J.dot(Om) + n.h_rel
     return f

@@ -11,9 +11,16 @@ velocity ν and its rate ν̇ as seen in main axes.  From the body descriptions:
   system inertia about the CMC J = I + C i Cᵀ + μ_r(|q|² 1 - q qᵀ);
 - its rate as seen in main axes by the chain rule (Ċ = [ν]x C gives the rate
   of C i Cᵀ), and the balance of angular momentum about the CMC,
-  d/dt(h^c) + Ω x h^c = N + R x F (uniform gravity acts at the CMC and
-  gives no torque about it), solved for Ω̇ with explicit cofactors of J;
-- Eq. (11) and the docking-mechanism wrench from Newton's law for each body.
+  d/dt(h^c) + Ω x h^c = N + R x F + n_m + r x f_m (uniform gravity acts at
+  the CMC and gives no torque about it), solved for Ω̇ with explicit
+  cofactors of J;
+- Eq. (11), with the CMC accelerated by (F + f_m)/(M + m), and the
+  docking-mechanism wrench from Newton's law for each body.
+
+The control forces act on both bodies (the paper's generalisation, issue 23):
+F and N = Σ L_k x F_k on M about its mass centre, f_m and n_m on m about its
+mass centre (main axes at t).  With f_m = n_m = 0 every expression reduces
+to the paper's: the extra terms are products with them, added last.
 
 Two functions are registered: ``maneuver_rates`` (the right-hand side, with
 the mechanism loads and h^c) and ``maneuver_angular_velocity`` (the
@@ -153,6 +160,8 @@ def system_momentum(chain: Chain, s: RelativeMotion, emit_qdot: bool = True) -> 
     R = recognise(R_sol, -eps / (1 + eps) * s.q, chain.blocks)
     r = recognise(r_sol, s.q / (1 + eps), chain.blocks)
     R = chain.add(BlockSpec("R", "CMC to M's mass centre", r"\mathbf{R}", "15"), R)
+    if emit_qdot:  # the moment arm of m's control forces about the CMC (rates only)
+        chain.add(BlockSpec("r", "CMC to m's mass centre", r"\mathbf{r}", "15"), r)
     # Eq. (21): q̇ by the transport theorem, q' being q as seen in main axes.
     qdot_value = inertial_rate(s.q, rates_of(s.q, s.qdot_rel), s.Omega)
     qspec = BlockSpec("qdot", "inertial velocity of m relative to M", r"\dot{\mathbf{q}}", "21")
@@ -206,6 +215,8 @@ class ManeuverSymbols:
     F: sp.Matrix
     N: sp.Matrix
     g: sp.Matrix  # main axes at contact (inertial)
+    f_m: sp.Matrix  # resultant control force on m
+    n_m: sp.Matrix  # moment of m's control forces about m's mass centre
     Hc: sp.Matrix  # inertial axes
     Omega_dot: sp.Matrix  # unknown
 
@@ -228,6 +239,8 @@ def maneuver_symbols() -> ManeuverSymbols:
         F=translation("F"),
         N=rotation("N"),
         g=translation("g"),
+        f_m=translation("f_m"),
+        n_m=rotation("n_m"),
         Hc=rotation("Hc"),
         Omega_dot=rotation("Omega_dot"),
     )
@@ -298,6 +311,19 @@ def _rate_inputs(s: ManeuverSymbols) -> list[Port]:
     ]
 
 
+def _rendezvous_force_inputs(s: ManeuverSymbols) -> list[Port]:
+    # after g: the inputs of the paper's model keep their order (zero: no force on m)
+    return [
+        Port("f_m", s.f_m, "resultant control force on m, main axes at t [N]", r"\mathbf{f}_m"),
+        Port(
+            "n_m",
+            s.n_m,
+            "moment of m's control forces about m's mass centre, main axes at t [N m]",
+            r"\mathbf{n}_m",
+        ),
+    ]
+
+
 def solve_rates(s: ManeuverSymbols) -> ClosedForm:
     """Ω̇ from Eq. (16) in main axes, the attitude kinematics, Eq. (11) and the
     mechanism wrench."""
@@ -338,10 +364,12 @@ def solve_rates(s: ManeuverSymbols) -> ClosedForm:
         time_derivative(h_rel_value, rates),
     )
     # Eq. (16) in main axes: the rate of h^c as seen in M plus Ω x h^c equals
-    # the torque about the CMC (R + L_k) x F_k summed, N + R x F.
+    # the torque about the CMC: M's forces (R + L_k) x F_k summed, N + R x F,
+    # then m's, n_m + r x f_m (r: CMC to m's mass centre).
     hc = hs.J_form * r.Omega + h_rel_value
     hc_dot = time_derivative(hc, rates)
-    torque_c = s.N + hs.R.cross(s.F)
+    r_cmc = _sym(chain.blocks, "r")
+    torque_c = s.N + hs.R.cross(s.F) + (s.n_m + r_cmc.cross(s.f_m))
     balance = Equation(
         "16",
         hc_dot + r.Omega.cross(hc),
@@ -398,22 +426,31 @@ def solve_rates(s: ManeuverSymbols) -> ClosedForm:
         qddot,
     )
     # Newton's law for each body, with the mechanism force f_M on M (-f_M on
-    # m) and gravity g_t (main axes at t) on both; v̇ - V̇ = q̈.
+    # m), the control forces F on M and f_m on m, and gravity g_t (main axes
+    # at t) on both; v̇ - V̇ = q̈.
     Vd, vd, fM = (translation(n) for n in ("_Vdot", "_vdot", "_fM"))
     g_t = translation("_g_t")
-    newton = [*(M * Vd - s.F - fM - M * g_t), *(m * vd + fM - m * g_t), *(vd - Vd - qddot)]
+    newton = [
+        *(M * Vd - s.F - fM - M * g_t),
+        *(m * vd + fM - s.f_m - m * g_t),
+        *(vd - Vd - qddot),
+    ]
     sol = sp.solve(newton, [*Vd, *vd, *fM], dict=True)[0]
     masses = chain.blocks[:2]  # eps, mu_r: q̈ stays a named symbol in the check
-    f_M = recognise(fM.xreplace(sol), -eps / (1 + eps) * s.F - mu_r * qddot, masses)
+    f_M = recognise(
+        fM.xreplace(sol), -eps / (1 + eps) * s.F - mu_r * qddot + s.f_m / (1 + eps), masses
+    )
     # Eq. (11): gravity cancels from f_M and only accelerates the CMC; in
-    # inertial components R(quat) (g_t + F/(M+m)) = g + R(quat) F/(M+m).
-    recognise((M * Vd + m * vd).xreplace(sol) / (M + m), g_t + s.F / (M + m), masses)
-    VC_dot = s.g + quat_dcm(s.quat) * s.F / (M + m)
+    # inertial components R(quat) (g_t + (F + f_m)/(M+m)) = g + R(quat) (F + f_m)/(M+m).
+    recognise(
+        (M * Vd + m * vd).xreplace(sol) / (M + m), g_t + (s.F + s.f_m) / (M + m), masses
+    )
+    VC_dot = s.g + quat_dcm(s.quat) * (s.F + s.f_m) / (M + m)
     # Euler's law for M alone about its mass centre (Eq. 19): Ḣ = N + n_M.
     H_dot = inertial_rate(r.main.angular_momentum(r.Omega), rates, r.Omega)
     n_M = H_dot - s.N
 
-    inputs = [*_common_inputs(s), *_rate_inputs(s)]
+    inputs = [*_common_inputs(s), *_rate_inputs(s), *_rendezvous_force_inputs(s)]
     outputs = [
         Port(
             "quat_dot",

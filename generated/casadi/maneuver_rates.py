@@ -25,6 +25,8 @@ INPUTS = (
     ('F', (3, 1), 'resultant control force on M, main axes at t', 'N', 'main axes at t'),
     ('N', (3, 1), "control torque about M's mass centre, sum of L_k x F_k, main axes at t", 'N m', 'main axes at t'),
     ('g', (3, 1), 'uniform gravitational acceleration, main axes at contact', 'm/s^2', 'main axes at contact'),
+    ('f_m', (3, 1), 'resultant control force on m, main axes at t', 'N', 'main axes at t'),
+    ('n_m', (3, 1), "moment of m's control forces about m's mass centre, main axes at t", 'N m', 'main axes at t'),
 )
 OUTPUTS = (
     ('quat_dot', (4, 1), 'attitude rate, 1/2 quat x [0, Omega]', '1/s', 'main axes at t'),
@@ -53,6 +55,8 @@ def build() -> ca.Function:
     F = ca.SX.sym('F', 3)
     N = ca.SX.sym('N', 3)
     g = ca.SX.sym('g', 3)
+    f_m = ca.SX.sym('f_m', 3)
+    n_m = ca.SX.sym('n_m', 3)
     I_11 = I[0]
     I_12 = I[1]
     I_13 = I[2]
@@ -105,6 +109,12 @@ def build() -> ca.Function:
     g_1 = g[0]
     g_2 = g[1]
     g_3 = g[2]
+    f_m_1 = f_m[0]
+    f_m_2 = f_m[1]
+    f_m_3 = f_m[2]
+    n_m_1 = n_m[0]
+    n_m_2 = n_m[1]
+    n_m_3 = n_m[2]
     # eps: mass ratio m/M, Eq. (15)
     eps_1 = m/M
     # mu_r: reduced mass M m/(M+m) = m/(1+eps), Eq. (16)
@@ -127,6 +137,10 @@ def build() -> ca.Function:
     R_1 = -cse6*q_1
     R_2 = -cse6*q_2
     R_3 = -cse6*q_3
+    # r: CMC to m's mass centre, Eq. (15)
+    r_1 = q_1/(eps_1 + 1)
+    r_2 = q_2/(eps_1 + 1)
+    r_3 = q_3/(eps_1 + 1)
     # qdot: inertial velocity of m relative to M, Eq. (21)
     qdot_1 = Omega_2*q_3 - Omega_3*q_2 + qdot_rel_1
     qdot_2 = -Omega_1*q_3 + Omega_3*q_1 + qdot_rel_2
@@ -136,53 +150,53 @@ def build() -> ca.Function:
     h_rel_2 = iM_12*nu_1 + iM_22*nu_2 + iM_23*nu_3 + mu_r_1*(-q_1*qdot_rel_3 + q_3*qdot_rel_1)
     h_rel_3 = iM_13*nu_1 + iM_23*nu_2 + iM_33*nu_3 + mu_r_1*(q_1*qdot_rel_2 - q_2*qdot_rel_1)
     # iM_dot: rate of C i C^T as seen in main axes
-    cse7 = 2*iM_12*nu_3
-    cse8 = 2*iM_13*nu_2
-    cse9 = -2*iM_23*nu_1
-    iM_dot_11 = -cse7 + cse8
+    cse8 = 2*iM_12*nu_3
+    cse9 = 2*iM_13*nu_2
+    cse10 = -2*iM_23*nu_1
+    iM_dot_11 = -cse8 + cse9
     iM_dot_12 = iM_11*nu_3 - iM_13*nu_1 - iM_22*nu_3 + iM_23*nu_2
     iM_dot_13 = -iM_11*nu_2 + iM_12*nu_1 - iM_23*nu_3 + iM_33*nu_2
-    iM_dot_22 = cse7 + cse9
+    iM_dot_22 = cse10 + cse8
     iM_dot_23 = -iM_12*nu_2 + iM_13*nu_3 + iM_22*nu_1 - iM_33*nu_1
-    iM_dot_33 = -cse8 - cse9
+    iM_dot_33 = -cse10 - cse9
     # J_dot: rate of J as seen in main axes
-    cse10 = mu_r_1*q_2
-    cse11 = 2*cse10*qdot_rel_2
-    cse12 = mu_r_1*q_3
-    cse13 = 2*cse12*qdot_rel_3
-    cse14 = mu_r_1*q_1
-    cse15 = mu_r_1*qdot_rel_1
-    cse16 = 2*cse14*qdot_rel_1
-    J_dot_11 = cse11 + cse13 + iM_dot_11
-    J_dot_12 = -cse14*qdot_rel_2 - cse15*q_2 + iM_dot_12
-    J_dot_13 = -cse14*qdot_rel_3 - cse15*q_3 + iM_dot_13
-    J_dot_22 = cse13 + cse16 + iM_dot_22
-    J_dot_23 = -cse10*qdot_rel_3 - cse12*qdot_rel_2 + iM_dot_23
-    J_dot_33 = cse11 + cse16 + iM_dot_33
+    cse11 = mu_r_1*q_2
+    cse12 = 2*cse11*qdot_rel_2
+    cse13 = mu_r_1*q_3
+    cse14 = 2*cse13*qdot_rel_3
+    cse15 = mu_r_1*q_1
+    cse16 = mu_r_1*qdot_rel_1
+    cse17 = 2*cse15*qdot_rel_1
+    J_dot_11 = cse12 + cse14 + iM_dot_11
+    J_dot_12 = -cse15*qdot_rel_2 - cse16*q_2 + iM_dot_12
+    J_dot_13 = -cse15*qdot_rel_3 - cse16*q_3 + iM_dot_13
+    J_dot_22 = cse14 + cse17 + iM_dot_22
+    J_dot_23 = -cse11*qdot_rel_3 - cse13*qdot_rel_2 + iM_dot_23
+    J_dot_33 = cse12 + cse17 + iM_dot_33
     # h_rel_dot: rate of h_rel as seen in main axes
-    cse17 = mu_r_1*qddot_rel_3
-    cse18 = mu_r_1*q_3
-    h_rel_dot_1 = cse17*q_2 - cse18*qddot_rel_2 + iM_11*nudot_1 + iM_12*nudot_2 + iM_13*nudot_3 + iM_dot_11*nu_1 + iM_dot_12*nu_2 + iM_dot_13*nu_3
-    h_rel_dot_2 = -cse17*q_1 + cse18*qddot_rel_1 + iM_12*nudot_1 + iM_22*nudot_2 + iM_23*nudot_3 + iM_dot_12*nu_1 + iM_dot_22*nu_2 + iM_dot_23*nu_3
+    cse18 = mu_r_1*qddot_rel_3
+    cse19 = mu_r_1*q_3
+    h_rel_dot_1 = cse18*q_2 - cse19*qddot_rel_2 + iM_11*nudot_1 + iM_12*nudot_2 + iM_13*nudot_3 + iM_dot_11*nu_1 + iM_dot_12*nu_2 + iM_dot_13*nu_3
+    h_rel_dot_2 = -cse18*q_1 + cse19*qddot_rel_1 + iM_12*nudot_1 + iM_22*nudot_2 + iM_23*nudot_3 + iM_dot_12*nu_1 + iM_dot_22*nu_2 + iM_dot_23*nu_3
     h_rel_dot_3 = iM_13*nudot_1 + iM_23*nudot_2 + iM_33*nudot_3 + iM_dot_13*nu_1 + iM_dot_23*nu_2 + iM_dot_33*nu_3 + mu_r_1*q_1*qddot_rel_2 - mu_r_1*q_2*qddot_rel_1
     # J: system inertia about the CMC, I + C i C^T + mu_r(|q|^2 1 - q q^T), Eq. (16)
-    cse19 = q_2**2
-    cse20 = q_3**2
-    cse21 = mu_r_1*q_1
-    cse22 = q_1**2
-    J_11 = I_11 + iM_11 + mu_r_1*(cse19 + cse20)
-    J_12 = I_12 - cse21*q_2 + iM_12
-    J_13 = I_13 - cse21*q_3 + iM_13
-    J_22 = I_22 + iM_22 + mu_r_1*(cse20 + cse22)
+    cse20 = q_2**2
+    cse21 = q_3**2
+    cse22 = mu_r_1*q_1
+    cse23 = q_1**2
+    J_11 = I_11 + iM_11 + mu_r_1*(cse20 + cse21)
+    J_12 = I_12 - cse22*q_2 + iM_12
+    J_13 = I_13 - cse22*q_3 + iM_13
+    J_22 = I_22 + iM_22 + mu_r_1*(cse21 + cse23)
     J_23 = I_23 + iM_23 - mu_r_1*q_2*q_3
-    J_33 = I_33 + iM_33 + mu_r_1*(cse19 + cse22)
+    J_33 = I_33 + iM_33 + mu_r_1*(cse20 + cse23)
     # b: right-hand side of J Omega_dot = b
-    cse23 = J_13*Omega_1 + J_23*Omega_2 + J_33*Omega_3 + h_rel_3
-    cse24 = J_12*Omega_1 + J_22*Omega_2 + J_23*Omega_3 + h_rel_2
-    cse25 = J_11*Omega_1 + J_12*Omega_2 + J_13*Omega_3 + h_rel_1
-    b_1 = -F_2*R_3 + F_3*R_2 - J_dot_11*Omega_1 - J_dot_12*Omega_2 - J_dot_13*Omega_3 + N_1 - Omega_2*cse23 + Omega_3*cse24 - h_rel_dot_1
-    b_2 = F_1*R_3 - F_3*R_1 - J_dot_12*Omega_1 - J_dot_22*Omega_2 - J_dot_23*Omega_3 + N_2 + Omega_1*cse23 - Omega_3*cse25 - h_rel_dot_2
-    b_3 = -F_1*R_2 + F_2*R_1 - J_dot_13*Omega_1 - J_dot_23*Omega_2 - J_dot_33*Omega_3 + N_3 - Omega_1*cse24 + Omega_2*cse25 - h_rel_dot_3
+    cse24 = J_13*Omega_1 + J_23*Omega_2 + J_33*Omega_3 + h_rel_3
+    cse25 = J_12*Omega_1 + J_22*Omega_2 + J_23*Omega_3 + h_rel_2
+    cse26 = J_11*Omega_1 + J_12*Omega_2 + J_13*Omega_3 + h_rel_1
+    b_1 = -F_2*R_3 + F_3*R_2 - J_dot_11*Omega_1 - J_dot_12*Omega_2 - J_dot_13*Omega_3 + N_1 - Omega_2*cse24 + Omega_3*cse25 - f_m_2*r_3 + f_m_3*r_2 - h_rel_dot_1 + n_m_1
+    b_2 = F_1*R_3 - F_3*R_1 - J_dot_12*Omega_1 - J_dot_22*Omega_2 - J_dot_23*Omega_3 + N_2 + Omega_1*cse24 - Omega_3*cse26 + f_m_1*r_3 - f_m_3*r_1 - h_rel_dot_2 + n_m_2
+    b_3 = -F_1*R_2 + F_2*R_1 - J_dot_13*Omega_1 - J_dot_23*Omega_2 - J_dot_33*Omega_3 + N_3 - Omega_1*cse25 + Omega_2*cse26 - f_m_1*r_2 + f_m_2*r_1 - h_rel_dot_3 + n_m_3
     # ldl_Omega_dot_d1: LDL^T pivot 1 of J x = b (substituted below)
     # ldl_Omega_dot_r1: reciprocal of LDL^T pivot 1 of J x = b
     Omega_dot_r1 = 1/J_11
@@ -202,80 +216,83 @@ def build() -> ca.Function:
     # ldl_Omega_dot_r3: reciprocal of LDL^T pivot 3 of J x = b
     Omega_dot_r3 = 1/Omega_dot_d3
     # ldl_Omega_dot_y: forward substitution for J x = b
-    cse26 = -Omega_dot_l21*b_1 + b_2
-    Omega_dot_y2 = cse26
-    Omega_dot_y3 = -Omega_dot_l31*b_1 - Omega_dot_l32*cse26 + b_3
+    cse27 = -Omega_dot_l21*b_1 + b_2
+    Omega_dot_y2 = cse27
+    Omega_dot_y3 = -Omega_dot_l31*b_1 - Omega_dot_l32*cse27 + b_3
     # Omega_dot_yx: solution of J x = b by LDL^T
-    cse27 = Omega_dot_r3*Omega_dot_y3
-    cse28 = -Omega_dot_l32*cse27 + Omega_dot_r2*Omega_dot_y2
-    Omega_dot_x0_1 = -Omega_dot_l21*cse28 - Omega_dot_l31*cse27 + Omega_dot_r1*b_1
-    Omega_dot_x0_2 = cse28
-    Omega_dot_x0_3 = cse27
+    cse28 = Omega_dot_r3*Omega_dot_y3
+    cse29 = -Omega_dot_l32*cse28 + Omega_dot_r2*Omega_dot_y2
+    Omega_dot_x0_1 = -Omega_dot_l21*cse29 - Omega_dot_l31*cse28 + Omega_dot_r1*b_1
+    Omega_dot_x0_2 = cse29
+    Omega_dot_x0_3 = cse28
     # ldl_Omega_dot_res: residual B - A X0 of J x = b
     Omega_dot_res1 = -J_11*Omega_dot_x0_1 - J_12*Omega_dot_x0_2 - J_13*Omega_dot_x0_3 + b_1
     Omega_dot_res2 = -J_12*Omega_dot_x0_1 - J_22*Omega_dot_x0_2 - J_23*Omega_dot_x0_3 + b_2
     Omega_dot_res3 = -J_13*Omega_dot_x0_1 - J_23*Omega_dot_x0_2 - J_33*Omega_dot_x0_3 + b_3
     # ldl_Omega_dot_z: forward substitution for the refinement of J x = b
-    cse29 = -Omega_dot_l21*Omega_dot_res1 + Omega_dot_res2
-    Omega_dot_z2 = cse29
-    Omega_dot_z3 = -Omega_dot_l31*Omega_dot_res1 - Omega_dot_l32*cse29 + Omega_dot_res3
+    cse30 = -Omega_dot_l21*Omega_dot_res1 + Omega_dot_res2
+    Omega_dot_z2 = cse30
+    Omega_dot_z3 = -Omega_dot_l31*Omega_dot_res1 - Omega_dot_l32*cse30 + Omega_dot_res3
     # Omega_dot_zx: solution of the refinement of J x = b by LDL^T
-    cse30 = Omega_dot_r3*Omega_dot_z3
-    cse31 = -Omega_dot_l32*cse30 + Omega_dot_r2*Omega_dot_z2
-    Omega_dot_dx1 = -Omega_dot_l21*cse31 - Omega_dot_l31*cse30 + Omega_dot_r1*Omega_dot_res1
-    Omega_dot_dx2 = cse31
-    Omega_dot_dx3 = cse30
+    cse31 = Omega_dot_r3*Omega_dot_z3
+    cse32 = -Omega_dot_l32*cse31 + Omega_dot_r2*Omega_dot_z2
+    Omega_dot_dx1 = -Omega_dot_l21*cse32 - Omega_dot_l31*cse31 + Omega_dot_r1*Omega_dot_res1
+    Omega_dot_dx2 = cse32
+    Omega_dot_dx3 = cse31
     # Omega_dot: solution of J x = b by LDL^T, refined once
     Omega_dot_1 = Omega_dot_dx1 + Omega_dot_x0_1
     Omega_dot_2 = Omega_dot_dx2 + Omega_dot_x0_2
     Omega_dot_3 = Omega_dot_dx3 + Omega_dot_x0_3
     # qddot: inertial acceleration of m relative to M, Eq. (22)
-    cse32 = 2*qdot_rel_3
-    cse33 = 2*Omega_3
-    cse34 = Omega_1*q_2 - Omega_2*q_1
-    cse35 = -Omega_1*q_3 + Omega_3*q_1
-    cse36 = Omega_2*q_3 - Omega_3*q_2
-    qddot_1 = Omega_2*cse32 + Omega_2*cse34 - Omega_3*cse35 + Omega_dot_2*q_3 - Omega_dot_3*q_2 - cse33*qdot_rel_2 + qddot_rel_1
-    qddot_2 = -Omega_1*cse32 - Omega_1*cse34 + Omega_3*cse36 - Omega_dot_1*q_3 + Omega_dot_3*q_1 + cse33*qdot_rel_1 + qddot_rel_2
-    qddot_3 = Omega_1*cse35 + 2*Omega_1*qdot_rel_2 - Omega_2*cse36 - 2*Omega_2*qdot_rel_1 + Omega_dot_1*q_2 - Omega_dot_2*q_1 + qddot_rel_3
+    cse33 = 2*qdot_rel_3
+    cse34 = 2*Omega_3
+    cse35 = Omega_1*q_2 - Omega_2*q_1
+    cse36 = -Omega_1*q_3 + Omega_3*q_1
+    cse37 = Omega_2*q_3 - Omega_3*q_2
+    qddot_1 = Omega_2*cse33 + Omega_2*cse35 - Omega_3*cse36 + Omega_dot_2*q_3 - Omega_dot_3*q_2 - cse34*qdot_rel_2 + qddot_rel_1
+    qddot_2 = -Omega_1*cse33 - Omega_1*cse35 + Omega_3*cse37 - Omega_dot_1*q_3 + Omega_dot_3*q_1 + cse34*qdot_rel_1 + qddot_rel_2
+    qddot_3 = Omega_1*cse36 + 2*Omega_1*qdot_rel_2 - Omega_2*cse37 - 2*Omega_2*qdot_rel_1 + Omega_dot_1*q_2 - Omega_dot_2*q_1 + qddot_rel_3
     # outputs
-    cse37 = 0.5*Omega_1
-    cse38 = 0.5*quat_3
-    cse39 = 0.5*quat_4
-    cse40 = 0.5*Omega_2
-    cse41 = 0.5*Omega_3
-    _quat_dot_0 = -Omega_2*cse38 - Omega_3*cse39 - cse37*quat_2
-    _quat_dot_1 = -Omega_2*cse39 + Omega_3*cse38 + cse37*quat_1
-    _quat_dot_2 = cse37*quat_4 + cse40*quat_1 - cse41*quat_2
-    _quat_dot_3 = -cse37*quat_3 + cse40*quat_2 + cse41*quat_1
+    cse38 = 0.5*Omega_1
+    cse39 = 0.5*quat_3
+    cse40 = 0.5*quat_4
+    cse41 = 0.5*Omega_2
+    cse42 = 0.5*Omega_3
+    _quat_dot_0 = -Omega_2*cse39 - Omega_3*cse40 - cse38*quat_2
+    _quat_dot_1 = -Omega_2*cse40 + Omega_3*cse39 + cse38*quat_1
+    _quat_dot_2 = cse38*quat_4 + cse41*quat_1 - cse42*quat_2
+    _quat_dot_3 = -cse38*quat_3 + cse41*quat_2 + cse42*quat_1
     _quat_dot = ca.vertcat(_quat_dot_0, _quat_dot_1, _quat_dot_2, _quat_dot_3)
     _Omega_dot_0 = Omega_dot_1
     _Omega_dot_1 = Omega_dot_2
     _Omega_dot_2 = Omega_dot_3
     _Omega_dot = ca.vertcat(_Omega_dot_0, _Omega_dot_1, _Omega_dot_2)
-    cse43 = 2*quat_1
-    cse44 = cse43*quat_4
-    cse45 = cse43*quat_3
-    cse46 = 2*quat_2
-    cse47 = 2*quat_3**2
-    cse48 = 2*quat_4**2 - 1
-    cse49 = cse43*quat_2
-    cse50 = 2*quat_2**2
-    _VC_dot_0 = g_1 + (F_1*(-cse47 - cse48) + F_2*(-cse44 + 2*quat_2*quat_3) + F_3*(cse45 + cse46*quat_4))/(M + m)
-    _VC_dot_1 = g_2 + (F_1*(cse44 + cse46*quat_3) + F_2*(-cse48 - cse50) + F_3*(-cse49 + 2*quat_3*quat_4))/(M + m)
-    _VC_dot_2 = g_3 + (F_1*(-cse45 + 2*quat_2*quat_4) + F_2*(cse49 + 2*quat_3*quat_4) + F_3*(-cse47 - cse50 + 1))/(M + m)
+    cse44 = F_2 + f_m_2
+    cse45 = 2*quat_1
+    cse46 = cse45*quat_4
+    cse47 = F_3 + f_m_3
+    cse48 = cse45*quat_3
+    cse49 = 2*quat_2
+    cse50 = F_1 + f_m_1
+    cse51 = 2*quat_3**2
+    cse52 = 2*quat_4**2 - 1
+    cse53 = cse45*quat_2
+    cse54 = 2*quat_2**2
+    _VC_dot_0 = g_1 + (cse44*(-cse46 + 2*quat_2*quat_3) + cse47*(cse48 + cse49*quat_4) + cse50*(-cse51 - cse52))/(M + m)
+    _VC_dot_1 = g_2 + (cse44*(-cse52 - cse54) + cse47*(-cse53 + 2*quat_3*quat_4) + cse50*(cse46 + cse49*quat_3))/(M + m)
+    _VC_dot_2 = g_3 + (cse44*(cse53 + 2*quat_3*quat_4) + cse47*(-cse51 - cse54 + 1) + cse50*(-cse48 + 2*quat_2*quat_4))/(M + m)
     _VC_dot = ca.vertcat(_VC_dot_0, _VC_dot_1, _VC_dot_2)
-    cse51 = eps_1/(eps_1 + 1)
-    _mechanism_force_0 = -F_1*cse51 - mu_r_1*qddot_1
-    _mechanism_force_1 = -F_2*cse51 - mu_r_1*qddot_2
-    _mechanism_force_2 = -F_3*cse51 - mu_r_1*qddot_3
+    cse56 = eps_1/(eps_1 + 1)
+    _mechanism_force_0 = -F_1*cse56 + f_m_1/(eps_1 + 1) - mu_r_1*qddot_1
+    _mechanism_force_1 = -F_2*cse56 + f_m_2/(eps_1 + 1) - mu_r_1*qddot_2
+    _mechanism_force_2 = -F_3*cse56 + f_m_3/(eps_1 + 1) - mu_r_1*qddot_3
     _mechanism_force = ca.vertcat(_mechanism_force_0, _mechanism_force_1, _mechanism_force_2)
-    cse52 = I_13*Omega_1 + I_23*Omega_2 + I_33*Omega_3
-    cse53 = I_12*Omega_1 + I_22*Omega_2 + I_23*Omega_3
-    cse54 = I_11*Omega_1 + I_12*Omega_2 + I_13*Omega_3
-    _mechanism_torque_0 = I_11*Omega_dot_1 + I_12*Omega_dot_2 + I_13*Omega_dot_3 - N_1 + Omega_2*cse52 - Omega_3*cse53
-    _mechanism_torque_1 = I_12*Omega_dot_1 + I_22*Omega_dot_2 + I_23*Omega_dot_3 - N_2 - Omega_1*cse52 + Omega_3*cse54
-    _mechanism_torque_2 = I_13*Omega_dot_1 + I_23*Omega_dot_2 + I_33*Omega_dot_3 - N_3 + Omega_1*cse53 - Omega_2*cse54
+    cse57 = I_13*Omega_1 + I_23*Omega_2 + I_33*Omega_3
+    cse58 = I_12*Omega_1 + I_22*Omega_2 + I_23*Omega_3
+    cse59 = I_11*Omega_1 + I_12*Omega_2 + I_13*Omega_3
+    _mechanism_torque_0 = I_11*Omega_dot_1 + I_12*Omega_dot_2 + I_13*Omega_dot_3 - N_1 + Omega_2*cse57 - Omega_3*cse58
+    _mechanism_torque_1 = I_12*Omega_dot_1 + I_22*Omega_dot_2 + I_23*Omega_dot_3 - N_2 - Omega_1*cse57 + Omega_3*cse59
+    _mechanism_torque_2 = I_13*Omega_dot_1 + I_23*Omega_dot_2 + I_33*Omega_dot_3 - N_3 + Omega_1*cse58 - Omega_2*cse59
     _mechanism_torque = ca.vertcat(_mechanism_torque_0, _mechanism_torque_1, _mechanism_torque_2)
     _hc_0 = J_11*Omega_1 + J_12*Omega_2 + J_13*Omega_3 + h_rel_1
     _hc_1 = J_12*Omega_1 + J_22*Omega_2 + J_23*Omega_3 + h_rel_2
@@ -283,7 +300,7 @@ def build() -> ca.Function:
     _hc = ca.vertcat(_hc_0, _hc_1, _hc_2)
     return ca.Function(
         NAME,
-        [M, I, m, i, quat, Omega, q, qdot_rel, qddot_rel, C, nu, nudot, F, N, g],
+        [M, I, m, i, quat, Omega, q, qdot_rel, qddot_rel, C, nu, nudot, F, N, g, f_m, n_m],
         [_quat_dot, _Omega_dot, _VC_dot, _mechanism_force, _mechanism_torque, _hc],
         [p[0] for p in INPUTS],
         [p[0] for p in OUTPUTS],
