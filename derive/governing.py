@@ -183,7 +183,12 @@ def _maneuver(cf: ClosedForm, n: _Names) -> VectorForms:
     )
     b["r"] = (1 / (1 + eps)) * q
     b["b"] = (
-        n.R.cross(n.F) + n.N + n.n_m + n.r.cross(n.f_m) - n.J_dot.dot(Om) - Om.cross(hc)
+        n.R.cross(n.F)
+        + n.N
+        + n.n_m
+        + n.r.cross(n.f_m)
+        - n.J_dot.dot(Om)
+        - Om.cross(hc)
         - n.h_rel_dot
     )
     b["qddot"] = n.qddot_rel + 2 * Om.cross(qd) + Om.cross(Om.cross(q)) + Omd.cross(q)

@@ -442,9 +442,7 @@ def solve_rates(s: ManeuverSymbols) -> ClosedForm:
     )
     # Eq. (11): gravity cancels from f_M and only accelerates the CMC; in
     # inertial components R(quat) (g_t + (F + f_m)/(M+m)) = g + R(quat) (F + f_m)/(M+m).
-    recognise(
-        (M * Vd + m * vd).xreplace(sol) / (M + m), g_t + (s.F + s.f_m) / (M + m), masses
-    )
+    recognise((M * Vd + m * vd).xreplace(sol) / (M + m), g_t + (s.F + s.f_m) / (M + m), masses)
     VC_dot = s.g + quat_dcm(s.quat) * (s.F + s.f_m) / (M + m)
     # Euler's law for M alone about its mass centre (Eq. 19): Ḣ = N + n_M.
     H_dot = inertial_rate(r.main.angular_momentum(r.Omega), rates, r.Omega)

@@ -141,6 +141,8 @@ def _random_case(rng, forces=True):
         "F": rng.normal(size=3) * 20 * forces,
         "N": rng.normal(size=3) * 30 * forces,
         "g": rng.normal(size=3) * 0.5,
+        "f_m": rng.normal(size=3) * 15 * forces,
+        "n_m": rng.normal(size=3) * 25 * forces,
     }
 
 
@@ -148,7 +150,8 @@ def _newton_euler(c):
     """Two free rigid bodies and an unknown mechanism wrench (f on M, n_M about
     M's mass centre; -f and -n_M + q x f about m's) that makes m follow the
     prescribed q(t), C(t).  Unknowns V̇, v̇, Ω̇, f, n_M (main axes at t,
-    inertial accelerations); the relative kinematics are the textbook ones."""
+    inertial accelerations); the relative kinematics are the textbook ones.
+    Control forces: F, N on M, f_m, n_m on m (about its mass centre)."""
     M, m, I, q, Om = c["M"], c["m"], c["I"], c["q"], c["Omega"]
     iM = c["C"] @ c["i"] @ c["C"].T
     nu, om = c["nu"], c["Omega"] + c["nu"]
@@ -171,9 +174,9 @@ def _newton_euler(c):
     b = np.concatenate(
         [
             c["F"] + M * g_t,
-            m * g_t,
+            m * g_t + c["f_m"],
             c["N"] - np.cross(Om, I @ Om),
-            -np.cross(om, iM @ om) - iM @ alpha_rest,
+            c["n_m"] - np.cross(om, iM @ om) - iM @ alpha_rest,
             qddot_rest,
         ]
     )
@@ -244,11 +247,14 @@ def test_hc_constant_in_inertial_axes_without_forces(seed):
 
 @pytest.mark.parametrize("seed", range(3))
 def test_hc_changes_at_the_torque_about_the_cmc(seed):
-    """Eq. (16): d/dt H^c = R(quat) (N + R x F), R = -m/(M+m) q (gravity: none)."""
+    """Eq. (16): d/dt H^c = R(quat) (N + R x F + n_m + r x f_m), R = -m/(M+m) q,
+    r = M/(M+m) q (gravity: none; forces on both bodies)."""
     case = _random_case(np.random.default_rng(200 + seed))
     dHc, _ = _flow_derivative(case)
     R_cmc = -case["m"] / (case["M"] + case["m"]) * case["q"]
-    want = _dcm(case["quat"]) @ (case["N"] + np.cross(R_cmc, case["F"]))
+    r_cmc = case["M"] / (case["M"] + case["m"]) * case["q"]
+    moment = case["N"] + np.cross(R_cmc, case["F"]) + case["n_m"] + np.cross(r_cmc, case["f_m"])
+    want = _dcm(case["quat"]) @ moment
     np.testing.assert_allclose(dHc, want, rtol=0, atol=1e-10 * np.abs(want).max())
 
 
@@ -279,7 +285,7 @@ def test_generated_signatures_are_the_contract():
     """The runtime calls these by name and order (inputs fixed; outputs may grow)."""
     rates = load("maneuver_rates")
     assert [p[0] for p in rates.inputs] == (
-        "M I m i quat Omega q qdot_rel qddot_rel C nu nudot F N g".split()
+        "M I m i quat Omega q qdot_rel qddot_rel C nu nudot F N g f_m n_m".split()
     )
     outputs = "quat_dot Omega_dot VC_dot mechanism_force mechanism_torque hc".split()
     assert [p[0] for p in rates.outputs][:6] == outputs

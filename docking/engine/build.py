@@ -150,7 +150,7 @@ def graph(
             forces=ca.vertcat(*forces) if forces else ca.MX(0, 1),
         )
         model = mv.model(
-            profile_motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral
+            profile_motion(st), st.forces, st.samples, st.rtol, st.method, st.first_integral
         )
         x0 = mv.initial_state(c["Omega0"], T, st.first_integral)
         xs = model.integrator(x0=x0, p=P)["xf"]
@@ -265,7 +265,7 @@ def split(st: Structure) -> Split:
         raise ValueError("engine.split: the structure has no maneuver")
     fn = graph(st)
     model = mv.model(
-        profile_motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral
+        profile_motion(st), st.forces, st.samples, st.rtol, st.method, st.first_integral
     )
     p = fn.mx_in(0)
     outs = fn.call([p], True, False)  # inlined: the integrator is one call node in it
@@ -278,7 +278,7 @@ def split(st: Structure) -> Split:
     return Split(
         ca.Function("docking_engine_pre", [p], [x0, P], ["p"], ["x0", "P"]),
         ca.Function("docking_engine_post", [p, Ps, xs], cut, ["p", "P", "xs"], fn.name_out()),
-        mv.ode_function(profile_motion(st), st.n_forces, st.first_integral),
+        mv.ode_function(profile_motion(st), st.forces, st.first_integral),
         mv.integrator_options(st.method, st.rtol),
     )
 

@@ -84,6 +84,9 @@ class Structure:
 
     ``translation``/``rotation`` are None for a contact-only scenario;
     ``samples``, ``rtol`` and ``method`` then do not matter (0, 0.0, "").
+    ``force_bodies``: the body of each force when some act on m (structural:
+    it fixes the graph; every force has the same parameters in p); () when
+    all act on M, so the paper's structures keep their key.
     """
 
     model: Literal["prescribed", "torque-free", "impact"]
@@ -94,10 +97,26 @@ class Structure:
     rtol: float = 0.0
     method: str = ""
     latch: bool = False
+    force_bodies: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.force_bodies and len(self.force_bodies) != self.n_forces:
+            raise ValueError(f"{len(self.force_bodies)} force bodies for {self.n_forces} forces")
 
     @property
     def maneuver(self) -> bool:
         return self.translation is not None
+
+    @property
+    def forces(self) -> int | tuple[str, ...]:
+        """The forces as :func:`docking.phases.maneuver.model` takes them:
+        their number when all act on M, else the body of each."""
+        return self.force_bodies or self.n_forces
+
+    @property
+    def bodies(self) -> tuple[str, ...]:
+        """The body of each force."""
+        return self.force_bodies or ("main",) * self.n_forces
 
     @property
     def first_integral(self) -> bool:
@@ -225,6 +244,7 @@ def structure(scenario) -> Structure:
         return Structure(model)
     translation, rotation = pf.profile_kind(mvs.translation), pf.profile_kind(mvs.rotation)
     check_chain(model, translation, rotation)
+    bodies = fz.bodies(mvs.forces)
     return Structure(
         model,
         translation,
@@ -234,6 +254,7 @@ def structure(scenario) -> Structure:
         float(mvs.rtol),
         str(mvs.method),
         scenario.latch is not None,
+        bodies if "rendezvous" in bodies else (),
     )
 
 
@@ -283,6 +304,22 @@ def layout(st: Structure) -> tuple[Slot, ...]:
         if st.latch:
             add_port(_loader.ports("latch").port("latch_point"))
     return tuple(slots)
+
+
+def lever_arms(st: Structure, p: np.ndarray, q=None, C=None) -> np.ndarray:
+    """(samples, K, 3): each force's point of application from M's mass
+    centre, main axes at t: L for a force on M, q + C L for one on m (``q``
+    (samples, 3) and ``C`` (samples, 3, 3) the sampled relative motion; NaN
+    for m's forces without them)."""
+    L = slot_map(st)
+    levers = np.array(
+        [p[L[f"force[{k}].lever_arm"].start :][:3] for k in range(st.n_forces)]
+    ).reshape(st.n_forces, 3)
+    out = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+    for k, body in enumerate(st.bodies):
+        if body == "rendezvous":
+            out[:, k] = np.nan if q is None or C is None else q + C @ levers[k]
+    return out
 
 
 def size(st: Structure) -> int:

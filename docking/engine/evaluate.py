@@ -36,6 +36,7 @@ from docking.engine.core import (
     MODE_NAMES,
     Structure,
     layout,
+    lever_arms,
     pack,
     slot_map,
     structure,
@@ -274,10 +275,7 @@ def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str
         T = p[L["T"].start]
         m = out["maneuver"]
         m["t"] = np.linspace(0.0, T, st.samples)
-        levers = np.array(
-            [p[L[f"force[{k}].lever_arm"].start :][:3] for k in range(st.n_forces)]
-        ).reshape(st.n_forces, 3)
-        m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+        m["lever_arm"] = lever_arms(st, p, m.get("q"), m.get("C"))
     return out
 
 
@@ -499,7 +497,7 @@ def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> 
     one graph reports no count.  A failed integration raises RuntimeError."""
     sp = split(st)
     integ = mv.model(
-        profile_motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral
+        profile_motion(st), st.forces, st.samples, st.rtol, st.method, st.first_integral
     ).integrator
     x0, P = sp.pre(p)
     xs = integ(x0=x0, p=P)["xf"]
@@ -520,10 +518,13 @@ def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
         return c, None, None
     m = d["maneuver"]
     m["t"] = np.linspace(0.0, p[plan.T], st.samples)
-    levers = np.empty((st.n_forces, 3))
-    for k, a in enumerate(plan.levers):
-        levers[k] = p[a : a + 3]
-    m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+    if st.force_bodies:  # forces on m move with it: q + C L
+        m["lever_arm"] = lever_arms(st, p, m["q"], m["C"])
+    else:
+        levers = np.empty((st.n_forces, 3))
+        for k, a in enumerate(plan.levers):
+            levers[k] = p[a : a + 3]
+        m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
     man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
     lat = LatchResult(**d["latch"]) if st.latch else None
     return c, man, lat

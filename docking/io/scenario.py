@@ -290,6 +290,8 @@ class Scenario:
                         "axis": lst(f.axis),
                         "k_attitude": f.k_attitude,
                         "k_rate": f.k_rate,
+                        # only off the default: files written before forces on m stay as they were
+                        **({} if f.body == "main" else {"body": f.body}),
                     }
                     for f in mv.forces
                 ],

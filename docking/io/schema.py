@@ -71,6 +71,8 @@ GUIDE_SHAPES: tuple[str, ...] = ("plane", "cone")
 ARRAYS: tuple[str, ...] = ("maneuver.force", "contact.probe", "contact.guide")
 #: Integrators of the maneuver (docking.phases.maneuver.integrate).
 METHODS: tuple[str, ...] = ("cvodes", "erk")
+#: The bodies a control force acts on (``maneuver.force[].body``).
+FORCE_BODIES: tuple[str, ...] = ("main", "rendezvous")
 #: Most output times of a maneuver.
 MAX_SAMPLES = 100_000
 
@@ -446,12 +448,15 @@ FIELDS_LIST: tuple[Field, ...] = (
           differentiable=True),
     Field("maneuver.force[].k_rate", "number", "N s/rad", "rate gain, Eq. (44)", 0.0,
           differentiable=True),
-    Field("maneuver.force[].lever_arm", "vector", "m", "point of application from M's mass "
-          "centre", REQUIRED, _MAIN, differentiable=True),
-    Field("maneuver.force[].direction", "vector", "-", "line of action, fixed in M "
+    Field("maneuver.force[].lever_arm", "vector", "m", "point of application from its body's "
+          "mass centre, in its body's axes", REQUIRED, _MAIN, differentiable=True),
+    Field("maneuver.force[].direction", "vector", "-", "line of action, fixed in its body "
           "(normalised)", REQUIRED, _MAIN),
-    Field("maneuver.force[].axis", "vector", "-", "feedback axis a (normalised)", REQUIRED,
-          _MAIN),
+    Field("maneuver.force[].axis", "vector", "-", "feedback axis a, fixed in its body "
+          "(normalised)", REQUIRED, _MAIN),
+    Field("maneuver.force[].body", "choice", "-", "the body the force acts on: main (M; "
+          "main axes, M's theta and Omega) or rendezvous (m; rendezvous axes, m's theta_m and "
+          "omega)", "main", choices=FORCE_BODIES),
     Field("latch.main_point", "vector", "m", "latching point on M from M's mass centre "
           "(P_L = -main_point)", REQUIRED, _MAIN, slot="latch_point", differentiable=True),
     Field("latch.port_position", "vector", "m", "s(T), where m's port ends (default: "
@@ -489,7 +494,10 @@ SECTIONS: dict[str, tuple[bool, str]] = {
     ),
     "contact.capture": (False, "the capture condition (model compliant: required)"),
     "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
-    "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
+    "maneuver.force": (
+        False,
+        "[[maneuver.force]]: any number of control forces on M or m, Eq. (44)",
+    ),
     "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
     "port": (False, "M's docking port: loads in port axes (docking.io.report)"),
     "limits": (False, "rated magnitudes of the loads, SI"),

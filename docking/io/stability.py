@@ -11,7 +11,7 @@ import numpy as np
 
 
 @functools.cache
-def _loop_jacobian(n_forces: int):
+def _loop_jacobian(n_forces: int, bodies: tuple[str, ...] | None = None):
     """(Ω0, p) -> the state matrix A of :func:`closed_loop_eigenvalues`: the
     Jacobian of the maneuver's right-hand side (:func:`docking.phases.maneuver.ode_function`,
     the generated ``maneuver_rates`` with the Eq. (44) forces) in (θ, Ω) at θ = 0,
@@ -24,7 +24,8 @@ def _loop_jacobian(n_forces: int):
     held = profiles.motion(
         duration=1.0, rendezvous_point=np.zeros(3), main_point=np.zeros(3), attitude=np.eye(3)
     )
-    ode = maneuver.ode_function(held, n_forces, first_integral=False)
+    # the scenario's C(0) is in P: m's forces (bodies) act in its rendezvous axes
+    ode = maneuver.ode_function(held, n_forces, first_integral=False, bodies=bodies)
     theta, Omega = ca.SX.sym("theta", 3), ca.SX.sym("Omega", 3)
     quat = ca.vertcat(1, theta / 2)  # rotation vector θ + O(θ³): exact to first order
     quat = quat / ca.norm_2(quat)
@@ -78,7 +79,7 @@ def closed_loop_eigenvalues(scenario, Omega0=None) -> np.ndarray:
         motion=held.params,
         forces=forces.params(mv.forces),
     )
-    A = _loop_jacobian(len(mv.forces))(np.asarray(Omega0, dtype=float), P)
+    A = _loop_jacobian(len(mv.forces), forces.bodies(mv.forces))(np.asarray(Omega0, dtype=float), P)
     return np.linalg.eigvals(np.asarray(A, dtype=float))
 
 

@@ -52,6 +52,7 @@ from docking.model.rotations import (
     rotation_vector_np,
 )
 from docking.phases import forces as fz
+from docking.phases import profiles as pf
 from docking.phases.profiles import N_PARAMS as N_MOTION_PARAMS
 from docking.phases.profiles import Motion
 
@@ -98,6 +99,10 @@ _P_MOTION = slice(31, 31 + N_MOTION_PARAMS)
 _P_FORCES0 = 31 + N_MOTION_PARAMS
 
 
+_NAMES = [name for name, *_ in pf.PARAMETERS]  # C(0), row-major, is in every motion's p
+_C0 = slice(sum(row[1] for row in pf.PARAMETERS[: _NAMES.index("C")]), None)
+
+
 def _motion_slots(motion: Motion) -> tuple[slice, int]:
     """(motion slice, first force slot) of P: a Bézier motion carries its
     interior control points after the common motion parameters."""
@@ -116,12 +121,13 @@ def _generated(name: str) -> ca.Function:
     return _loader.load(name).function
 
 
-def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN=None):
+def _dynamics(tau, x, P, motion: Motion, bodies, first_integral: bool, FN=None):
     """The scaled ODE right-hand side and everything the outputs need (SX).
 
     State: quaternion (4), then Ω̃ = Ω T (3, rates formulation only), then
     ΔV (3), then the motion's auxiliary state.  ``FN`` = (F, N) symbols when
-    the forces come from outside (a force law); else the Eq. (44) forces.
+    the forces come from outside (a force law); else the Eq. (44) forces,
+    on the body ``bodies[k]`` each (:func:`docking.phases.forces.wrenches`).
     """
     T = P[_P_T]
     t = tau * T
@@ -149,9 +155,11 @@ def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN
     else:
         Omega = x[4:7] / T
     if FN is None:
-        each, F, N = fz.expressions(qn, Omega, P[p_forces0:], n_forces)
+        C0 = P[p_motion][_C0][:9]
+        w, levers = fz.prescribed_wrenches(qn, Omega, mo, C0, P[p_forces0:], _bodies(bodies))
+        each, F, N, f_m, n_m = w.each, w.F, w.N, w.f, w.n
     else:
-        each, (F, N) = [], FN
+        each, levers, (F, N), f_m, n_m = [], [], FN, ca.SX.zeros(3), ca.SX.zeros(3)
     r = _generated("maneuver_rates").call(
         {
             **body,
@@ -161,6 +169,8 @@ def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN
             "F": F,
             "N": N,
             "g": P[_P_g],
+            "f_m": f_m,
+            "n_m": n_m,
         }
     )
     parts = [T * r["quat_dot"] + _KAPPA * (1 - ca.dot(quat, quat)) * quat]
@@ -170,11 +180,11 @@ def _dynamics(tau, x, P, motion: Motion, n_forces: int, first_integral: bool, FN
     if motion.n_aux:
         rate = motion.aux_rate(t, P[p_motion], c)
         parts.append(T * rate + _KAPPA * (1 - ca.dot(c, c)) * c)
-    outs = _outputs(P, x[k : k + 3], r, mo, qn, Omega, each)
+    outs = _outputs(P, x[k : k + 3], r, mo, qn, Omega, each, levers)
     return ca.vertcat(*parts), outs
 
 
-def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
+def _outputs(P, dV, r, mo, qn, Omega, each, levers) -> dict:
     R = quaternion_matrix(qn)
     return {
         "Omega": Omega,
@@ -191,6 +201,7 @@ def _outputs(P, dV, r, mo, qn, Omega, each) -> dict:
         "qdot_rel": mo["qdot_rel"],
         "C": mo["C"],
         "nu": mo["nu"],
+        "lever_arm": ca.vertcat(*levers) if levers else ca.SX.zeros(0),
     }
 
 
@@ -244,13 +255,21 @@ def _n_state(motion: Motion, first_integral: bool) -> int:
     return (7 if first_integral else 10) + motion.n_aux
 
 
+def _bodies(forces) -> tuple[str, ...]:
+    """The body of each force, from a number (all on M) or the bodies."""
+    if isinstance(forces, (int, np.integer)):
+        return ("main",) * int(forces)
+    return tuple(forces)
+
+
 def _build(
-    motion: Motion, n_forces: int, samples: int, rtol: float, method: str, first_integral: bool
+    motion: Motion, forces, samples: int, rtol: float, method: str, first_integral: bool
 ) -> _Model:
     tau = ca.SX.sym("tau")
     x = ca.SX.sym("x", _n_state(motion, first_integral))
-    P = ca.SX.sym("P", _motion_slots(motion)[1] + fz.N_FORCE_PARAMS * n_forces)
-    rhs, outs = _dynamics(tau, x, P, motion, n_forces, first_integral)
+    bodies = _bodies(forces)
+    P = ca.SX.sym("P", _motion_slots(motion)[1] + fz.N_FORCE_PARAMS * len(bodies))
+    rhs, outs = _dynamics(tau, x, P, motion, bodies, first_integral)
     dae = {"t": tau, "x": x, "p": P, "ode": rhs}
     integ = ca.integrator("maneuver", method, dae, 0.0, _grid(samples), _opts(method, rtol))
     out = ca.Function(
@@ -263,38 +282,49 @@ _CACHE: dict[tuple, _Model] = {}
 _CACHE_SIZE = 32
 
 
+def _forces_key(forces) -> int | tuple[str, ...]:
+    """A structure's forces: their number when all act on M (the key of the
+    paper's structures), else the body of each (a tuple of names)."""
+    if isinstance(forces, (int, np.integer)):
+        return int(forces)
+    bodies = tuple(forces)
+    return len(bodies) if all(b == "main" for b in bodies) else bodies
+
+
 def _model(
-    motion: Motion, n_forces: int, samples: int, rtol: float, method: str, first_integral: bool
+    motion: Motion, forces, samples: int, rtol: float, method: str, first_integral: bool
 ) -> _Model:
+    forces = _forces_key(forces)
     if motion.key is None:
-        return _build(motion, n_forces, samples, rtol, method, first_integral)
-    key = (motion.key, n_forces, samples, rtol, method, first_integral)
+        return _build(motion, forces, samples, rtol, method, first_integral)
+    key = (motion.key, forces, samples, rtol, method, first_integral)
     model = _CACHE.get(key)
     if model is None:
         if len(_CACHE) >= _CACHE_SIZE:
             _CACHE.pop(next(iter(_CACHE)))
-        model = _CACHE[key] = _build(motion, n_forces, samples, rtol, method, first_integral)
+        model = _CACHE[key] = _build(motion, forces, samples, rtol, method, first_integral)
     return model
 
 
-def model(
-    motion: Motion, n_forces: int, samples: int, rtol: float, method: str, first_integral: bool
-):
+def model(motion: Motion, forces, samples: int, rtol: float, method: str, first_integral: bool):
     """The integrator and the sampled-output function of a maneuver structure
     (cached by ``motion.key``): ``.integrator`` maps (x0, p) to the states on
     the grid of :func:`grid`; ``.outputs`` maps (τ row, states, p) to the
     sampled outputs, ``.per_sample`` is the same at one sample.  p is laid out
-    by :func:`parameter_vector`."""
-    return _model(motion, n_forces, samples, rtol, method, first_integral)
+    by :func:`parameter_vector`.  ``forces``: their number when all act on M,
+    or the body of each (:func:`docking.phases.forces.bodies`)."""
+    return _model(motion, forces, samples, rtol, method, first_integral)
 
 
-def ode_function(motion: Motion, n_forces: int, first_integral: bool) -> ca.Function:
+def ode_function(motion: Motion, forces, first_integral: bool) -> ca.Function:
     """The scaled right-hand side ``maneuver_ode(tau, x, P) -> ode`` (SX) that the
-    integrator of :func:`model` integrates: for variational equations built on it."""
+    integrator of :func:`model` integrates: for variational equations built on it
+    (``forces`` as in :func:`model`)."""
     tau = ca.SX.sym("tau")
     x = ca.SX.sym("x", _n_state(motion, first_integral))
-    P = ca.SX.sym("P", _motion_slots(motion)[1] + fz.N_FORCE_PARAMS * n_forces)
-    rhs, _ = _dynamics(tau, x, P, motion, n_forces, first_integral)
+    bodies = _bodies(forces)
+    P = ca.SX.sym("P", _motion_slots(motion)[1] + fz.N_FORCE_PARAMS * len(bodies))
+    rhs, _ = _dynamics(tau, x, P, motion, bodies, first_integral)
     return ca.Function("maneuver_ode", [tau, x, P], [rhs], ["tau", "x", "P"], ["ode"])
 
 
@@ -386,8 +416,10 @@ def integrate(
     H0c : system angular momentum about the CMC after contact, main axes at
         contact [kg m^2/s] (the constant of Eq. 17).
     motion : the prescribed relative motion (:mod:`docking.phases.profiles`).
-    forces : control forces (:class:`~docking.phases.forces.ControlForce`), or a force
-        law ``law(t, state)`` (integrated through a Python callback: slower).
+    forces : control forces (:class:`~docking.phases.forces.ControlForce`, on M or on m,
+        ``body``), or a force law ``law(t, state)`` on M (integrated through a
+        Python callback: slower).  Forces on m enter Eqs. (11), (16) and the
+        mechanism wrench through f_m and n_m (generated ``maneuver_rates``).
     gravity : uniform g, main axes at contact [m/s^2] (acts at the CMC, Eq. 11).
     samples : number of output times, evenly spaced over [0, T], >= 2.
     rtol : relative tolerance of the integrator.
@@ -400,8 +432,9 @@ def integrate(
         (generated ``maneuver_rates``); ``"first-integral"`` integrates only
         the attitude and takes Ω from Eq. (17) (generated
         ``maneuver_angular_velocity``), which holds only without control
-        forces and conserves h^c exactly.  ``"auto"`` (default) uses the first
-        integral when there are no control forces.
+        forces and conserves h^c exactly (forces on m change h^c too, by
+        n_m + r x f_m).  ``"auto"`` (default) uses the first integral when
+        there are no control forces on either body.
     """
     if method not in METHODS:
         raise v.InputError(
@@ -454,15 +487,18 @@ def integrate(
         res = _integrate_law(base, x0, motion, forces, samples, rtol, method)
     else:
         P = np.concatenate([base, fz.params(forces)])
-        model = _model(motion, len(forces), samples, rtol, method, first_integral)
+        model = _model(motion, fz.bodies(forces), samples, rtol, method, first_integral)
         xs = _run(model.integrator, x0, P)
         out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
         res = {
             k: np.asarray(val, dtype=float).T
             for k, val in zip(model.outputs.name_out(), out, strict=True)
         }
-        levers = np.array([f.lever_arm for f in forces]).reshape(len(forces), 3)
-        res["lever_arm"] = np.broadcast_to(levers, (samples, len(forces), 3)).copy()
+        if all(f.body == "main" for f in forces):  # L itself, not L + 0 through the graph
+            levers = np.array([f.lever_arm for f in forces]).reshape(len(forces), 3)
+            res["lever_arm"] = np.broadcast_to(levers, (samples, len(forces), 3)).copy()
+        else:  # m's forces move with m: q + C L
+            res["lever_arm"] = res["lever_arm"].reshape(samples, len(forces), 3)
         res["control_force"] = res["control_force"].reshape(samples, len(forces), 3)
     return _result(res, T, samples)
 
