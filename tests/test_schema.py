@@ -92,6 +92,7 @@ def maximal() -> dict:
             "axis": [0.0, 0.0, 1.0],
             "k_attitude": 0.0,
             "k_rate": 0.0,
+            "body": "main",
         }
     ]
     d["port"] = {"point": d["latch"]["main_point"], "attitude": np.eye(3).tolist()}
