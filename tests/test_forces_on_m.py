@@ -211,6 +211,31 @@ def test_force_on_held_m_is_the_same_force_on_m_as_on_M():
     )
 
 
+def test_stability_check_takes_m_forces_in_rendezvous_axes():
+    """The closed-loop eigenvalues (m held at contact) of a force on m given
+    in rendezvous axes equal those of the same force on M."""
+    from docking.io.stability import closed_loop_eigenvalues
+
+    rng = np.random.default_rng(8)
+    d = ind.random_scenario(rng, "minimum-jerk", "constant-rate", n_forces=1, samples=5)
+    d["maneuver"]["force"][0]["k_attitude"] *= -1  # an unstable law: a real growth rate
+    sc = Scenario.from_dict(d)
+    C0 = np.asarray(sc.rendezvous.attitude)
+    q0 = np.asarray(sc.contact.main_point) - C0 @ np.asarray(sc.contact.rendezvous_point)
+    f = d["maneuver"]["force"][0]
+    on_m = copy.deepcopy(d)
+    on_m["maneuver"]["force"][0].update(
+        body="rendezvous",
+        lever_arm=(C0.T @ (np.asarray(f["lever_arm"]) - q0)).tolist(),
+        direction=(C0.T @ np.asarray(f["direction"])).tolist(),
+        axis=(C0.T @ np.asarray(f["axis"])).tolist(),
+    )
+    a = np.sort_complex(closed_loop_eigenvalues(sc))
+    b = np.sort_complex(closed_loop_eigenvalues(Scenario.from_dict(on_m)))
+    assert np.abs(a).max() > 0
+    np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max())
+
+
 # ------------------------------------------------------------ sensitivities
 
 

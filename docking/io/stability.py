@@ -25,7 +25,7 @@ def _loop_jacobian(n_forces: int, bodies: tuple[str, ...] | None = None):
         duration=1.0, rendezvous_point=np.zeros(3), main_point=np.zeros(3), attitude=np.eye(3)
     )
     # the scenario's C(0) is in P: m's forces (bodies) act in its rendezvous axes
-    ode = maneuver.ode_function(held, n_forces, first_integral=False, bodies=bodies)
+    ode = maneuver.ode_function(held, bodies or n_forces, first_integral=False)
     theta, Omega = ca.SX.sym("theta", 3), ca.SX.sym("Omega", 3)
     quat = ca.vertcat(1, theta / 2)  # rotation vector θ + O(θ³): exact to first order
     quat = quat / ca.norm_2(quat)
