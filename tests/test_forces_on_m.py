@@ -114,12 +114,11 @@ def test_zero_gain_force_on_m_changes_nothing():
 # ------------------------------------------------------------ momentum
 
 
-def _momentum_residuals(sc: Scenario, res) -> tuple[float, float]:
+def _momentum_residuals(M: float, m: float, res) -> tuple[float, float]:
     """Relative residuals of the linear and angular momentum balances of the
     whole system over [0, T], from the sampled outputs: control_force and
     lever_arm (points of application from M's mass centre, main axes at t),
     the attitude, q, V^c and H^c (inertial)."""
-    M, m = float(sc.main.mass), float(sc.rendezvous.mass)
     T = float(res.t[-1])
     A = np.array([ind.qmat(a) for a in res.attitude])  # main axes at t -> inertial
     F_t = res.control_force.sum(axis=1)  # main axes at t
@@ -157,7 +156,7 @@ def test_momentum_balances_with_forces_on_m(seed, bodies):
     assert engine.supports(sc) and engine.structure(sc).bodies == tuple(bodies)
     via_engine, direct = simulate(sc).maneuver, _direct(sc)
     for res in (via_engine, direct):
-        lin, ang = _momentum_residuals(sc, res)
+        lin, ang = _momentum_residuals(float(sc.main.mass), float(sc.rendezvous.mass), res)
         assert lin < 1e-8 and ang < 1e-8, (lin, ang)
         # a force on m acts at q + C L (rendezvous axes -> main axes)
         for k, body in enumerate(bodies):
@@ -170,6 +169,63 @@ def test_momentum_balances_with_forces_on_m(seed, bodies):
     f_scale = np.abs(direct.mechanism_force).max()
     np.testing.assert_allclose(
         via_engine.mechanism_force, direct.mechanism_force, rtol=0, atol=1e-9 * f_scale
+    )
+
+
+def test_q_nu_form_with_large_relative_turn():
+    """The (q, ν) form of the prescription (C(t) integrated) with m turning
+    about 1.5 rad relative to M: the momentum balances hold, and m's force is
+    Eq. (44) with θ_m = rotvec(C(0)ᵀ A_M C) and ω = Cᵀ(Ω + ν) (scipy)."""
+    import casadi as ca
+    from scipy.spatial.transform import Rotation
+
+    from docking.phases.profiles import relative_motion
+
+    rng = np.random.default_rng(21)
+    C0 = ind.random_rotation(rng)
+    rho, s0 = rng.uniform(-1, 1, 3), rng.uniform(-2, 2, 3)
+    q0, v = s0 - C0 @ rho, rng.uniform(-0.05, 0.05, 3)
+    w0, w1 = rng.normal(size=3), rng.normal(size=3)
+    T = 20.0
+    scale = 1.5 / T / np.linalg.norm(w0 + 0.5 * w1)
+    motion = relative_motion(
+        duration=T,
+        rendezvous_point=tuple(rho),
+        main_point=tuple(s0),
+        attitude=tuple(map(tuple, C0)),
+        relative_position=lambda t: ca.DM(q0) + ca.DM(v) * t,
+        relative_angular_velocity=lambda t: scale * (ca.DM(w0) + ca.DM(w1) * (t / T)),
+    )
+    M, m = 8000.0, 3000.0
+    forces = [
+        ControlForce(rng.uniform(-2, 2, 3), rng.normal(size=3), rng.normal(size=3), 40.0, 300.0,
+                     body="rendezvous"),
+        ControlForce(rng.uniform(-2, 2, 3), rng.normal(size=3), rng.normal(size=3), 80.0, 900.0),
+    ]  # fmt: skip
+    res = integrate(
+        main_mass=M,
+        main_inertia=ind.random_inertia(rng, 1.5 * M),
+        rendezvous_mass=m,
+        rendezvous_inertia=ind.random_inertia(rng, m),
+        Omega0=rng.uniform(-0.01, 0.01, 3),
+        VC0=np.zeros(3),
+        H0c=np.zeros(3),
+        motion=motion,
+        forces=forces,
+        samples=401,
+    )
+    turn = Rotation.from_matrix(res.C[-1] @ C0.T).magnitude()
+    assert 1.0 < turn < 3.0
+    lin, ang = _momentum_residuals(M, m, res)
+    assert lin < 1e-8 and ang < 1e-8, (lin, ang)
+    f = forces[0]
+    A = np.array([ind.qmat(a) for a in res.attitude])
+    theta_m = Rotation.from_matrix(np.einsum("ji,sjk,skl->sil", C0, A, res.C)).as_rotvec()
+    omega = np.einsum("sji,sj->si", res.C, res.Omega + res.nu)
+    mag = -(f.k_attitude * theta_m @ f.axis + f.k_rate * omega @ f.axis)
+    want = np.einsum("sij,j->si", res.C, f.direction) * mag[:, None]
+    np.testing.assert_allclose(
+        res.control_force[:, 0], want, rtol=0, atol=1e-12 * np.abs(want).max()
     )
 
 
