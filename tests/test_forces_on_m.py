@@ -341,3 +341,40 @@ def test_body_round_trips_through_the_scenario_dict():
     assert [f.body for f in sc.maneuver.forces] == ["rendezvous", "main"]
     again = Scenario.from_dict(sc.to_dict())
     assert [f.body for f in again.maneuver.forces] == ["rendezvous", "main"]
+
+
+def test_rendezvous_state_at_any_relative_angle():
+    """θ_m from :func:`rendezvous_state` is the rotation vector of
+    C(0)ᵀ A_M C (scipy) for relative turns up to π (every branch of the
+    matrix -> quaternion conversion), and ω = Cᵀ(Ω + ν)."""
+    import casadi as ca
+    from scipy.spatial.transform import Rotation
+
+    from docking.model.rotations import rotation_vector
+    from docking.phases.forces import rendezvous_state
+
+    quat, Om, nu = ca.SX.sym("quat", 4), ca.SX.sym("Omega", 3), ca.SX.sym("nu", 3)
+    C, C0 = ca.SX.sym("C", 3, 3), ca.SX.sym("C0", 3, 3)
+    quat_m, omega = rendezvous_state(quat, Om, C, nu, C0)
+    fn = ca.Function("state", [quat, Om, C, nu, C0], [rotation_vector(quat_m), omega])
+    rng = np.random.default_rng(4)
+    for angle in [0.0, 1e-9, 0.3, 1.5, 2.2, 2.9, 3.1, np.pi - 1e-6]:
+        for _ in range(4):
+            C0_ = ind.random_rotation(rng)
+            axis = rng.normal(size=3)
+            delta = Rotation.from_rotvec(axis / np.linalg.norm(axis) * angle).as_matrix()
+            qM = rng.normal(size=4) * [1, 0.05, 0.05, 0.05]  # M turned a little
+            qM *= np.sign(qM[0]) / np.linalg.norm(qM)
+            Om_, nu_ = rng.normal(size=3), rng.normal(size=3)
+            theta, w = (np.asarray(a).ravel() for a in fn(qM, Om_, delta @ C0_, nu_, C0_))
+            A_m0_A_m = C0_.T @ ind.qmat(qM) @ delta @ C0_
+            want = Rotation.from_matrix(A_m0_A_m).as_rotvec()
+            # scipy's angle is in [0, π]; θ_m's runs on past π with M's turn (as θ's)
+            if np.linalg.norm(theta) < 3.1:
+                np.testing.assert_allclose(theta, want, rtol=0, atol=1e-12)
+            else:
+                assert np.linalg.norm(theta) < 2 * np.pi
+            np.testing.assert_allclose(
+                Rotation.from_rotvec(theta).as_matrix(), A_m0_A_m, rtol=0, atol=1e-12
+            )
+            np.testing.assert_allclose(w, (delta @ C0_).T @ (Om_ + nu_), rtol=0, atol=1e-14)

@@ -197,7 +197,9 @@ def wrenches(quat, Omega, quat_m, omega, C, p, bodies: Sequence[str]) -> Wrenche
 
     ``quat``, ``Omega``: M's attitude (main axes at t -> at contact) and
     angular velocity (main axes); ``quat_m``: m's rotation since contact,
-    rendezvous axes at t -> at contact (:func:`relative_quaternion`), and
+    rendezvous axes at t -> at contact (:func:`relative_quaternion`, of a
+    continuous q_m(t); θ_m is its rotation vector, 2 atan2(|v|, w) v/|v|, the
+    angle in [0, 2π) as for M's θ), and
     ``omega``: m's angular velocity (rendezvous axes); ``C``: rendezvous ->
     main axes at t (3x3).  m's state is used only by forces on m (give
     anything of the right shape when there are none).
@@ -210,6 +212,8 @@ def wrenches(quat, Omega, quat_m, omega, C, p, bodies: Sequence[str]) -> Wrenche
     on_main = [k for k, body in enumerate(bodies) if body == "main"]
     on_rdv = [k for k, body in enumerate(bodies) if body == "rendezvous"]
     theta = rotation_vector(quat) if on_main else None
+    # θ_m follows the sign of quat_m, as M's θ follows its integrated quaternion:
+    # the angle runs on continuously past π (a jump there would stall the integrator)
     theta_m = rotation_vector(quat_m) if on_rdv else None
     for k, body in enumerate(bodies):
         b = k * N_FORCE_PARAMS
@@ -267,7 +271,8 @@ def rendezvous_state(quat, Omega, C, nu, C0):
     A_m = A_M C = A_M Δ C(0) with Δ = C C(0)ᵀ, so A_m(0)ᵀ A_m = C(0)ᵀ (A_M Δ)
     C(0): the quaternion of A_M Δ, q_M ⊗ q_Δ, with its vector part turned by
     C(0)ᵀ (a similarity keeps the angle).  q_Δ is the identity at t = 0 and
-    taken with w >= 0 (Δ's angle in [0, π]); q_M is the integrated attitude.
+    taken with w >= 0 (Δ's angle in [0, π]); q_M is the integrated attitude,
+    continuous: past π of M's turn the angle of θ_m runs on (w < 0), as θ's.
     """
     X = quaternion_product(quat, _dcm_quaternion(C @ C0.T))
     return ca.vertcat(X[0], C0.T @ X[1:4]), C.T @ (Omega + nu)
