@@ -170,6 +170,45 @@ def public_impact(d: dict[str, np.ndarray]):
     )
 
 
+def _vehicles(d: dict[str, np.ndarray]):
+    """Both ``Vehicle`` s of the cases ``d``, built (validated) as in :func:`public_impact`."""
+    from docking import Vehicle
+
+    main = Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
+    rdv = Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
+    return main, rdv
+
+
+def _contact_of(main, rdv, d: dict[str, np.ndarray]):
+    """``docking.contact(model="impact")`` of the cases ``d`` on Vehicles built already."""
+    from docking import contact
+
+    return contact(
+        main,
+        rdv,
+        main_point=d["main_point"],
+        rendezvous_point=d["rendezvous_point"],
+        model="impact",
+        normal=d["normal"],
+        restitution=d["restitution"],
+        friction=d["friction"],
+    )
+
+
+def parts(d: dict[str, np.ndarray], runs: int) -> dict[str, float]:
+    """Where the measured side's time goes (median seconds of ``runs``
+    interleaved runs each, recorded beside a figure, never part of it): both
+    Vehicles built (their validation: one compiled pass over each vehicle's
+    fields), and contact() on Vehicles built already (the checks of the other
+    inputs, the closed form's lane kernel, the result)."""
+    built = _vehicles(d)
+    a, b = sides(
+        [("vehicles", lambda: _vehicles(d)), ("contact", lambda: _contact_of(*built, d))],
+        runs,
+    )
+    return {"vehicles_built": a.median, "contact_on_built_vehicles": b.median}
+
+
 def scipy_impacts(d: dict[str, np.ndarray]) -> list[dict]:
     """:func:`independent.impact` of every case of ``d``, one call per case."""
     from independent import impact as ind
@@ -218,6 +257,7 @@ def bench_closed(n: int, runs: int) -> list[dict]:
             runs,
         )  # fmt: skip
         kind = path.split()[0]
+        split = parts(cases, runs)
         # the lane kernel the path runs, loaded in this process: the compiled
         # path ran; else the CasADi VM did (a long batch needs no collision
         # matrix: the closed form's P_n, and for sticking its u^-.n, say
@@ -244,6 +284,7 @@ def bench_closed(n: int, runs: int) -> list[dict]:
                 compiled=ran,
                 compiled_libraries=compiled,
                 path=what,
+                parts_seconds=split,
             )
         )
     return out
