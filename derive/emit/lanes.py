@@ -157,6 +157,14 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = T
     the compiler may or may not vectorise.  When every input holds ``n`` packed
     cases (the usual batch) the loop runs a copy of the block whose input
     strides are compile-time constants; any other layout, a copy that reads them.
+
+    The vector form moves memory in whole vectors where it can (a closed form
+    on a long batch is bound by memory traffic, not arithmetic): a packed
+    input port of 1 or 3 numbers is read as whole vectors, transposed in
+    registers (:data:`_PACKED_LOADS`), a packed output port of 1 or 3 numbers
+    written so (:data:`_PACKED_STORES`), and every input is prefetched
+    :data:`PREFETCH_BLOCKS` blocks ahead.  Only loads and stores change: the
+    arithmetic, and so every number, is the same.
     """
     if vector and lanes == 4:
         try:
@@ -186,6 +194,10 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
     tested = 0  # how many values the finiteness test has summed so far
     truths: set[str] = set()  # the variables holding a truth value (1.0 or 0.0) now
     loop = "for (l = 0; l < W; l++) "
+    ports_in: set[int] = set()  # the ports the body reads and writes
+    ports_out: set[int] = set()
+    held: dict[str, dict[int, str]] = {}  # output entries held for a packed store
+    loaded: set[str] = set()  # input ports read in one piece so far
     for raw in body.strip().splitlines():
         line = raw.strip()
         if line.startswith("casadi_real "):
@@ -199,16 +211,43 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             tested += 1
             truths.discard(var)
             if vector:
-                lanes_ = ", ".join(f"in[{port}][(i0 + {k}) * st[{port}] + {j}]" for k in range(4))
-                lines.append(f"a{var} = (V){{{lanes_}}};")
+                ports_in.add(int(port))
+                size = sizes_in[int(port)]
+                if size in _PACKED_LOADS:
+                    # the port's W cases read in one piece at its first use
+                    if port not in loaded:
+                        loaded.add(port)
+                        parts = ", ".join(f"r{port}_{k}" for k in range(size))
+                        lines.append(f"LOAD{size}(q{port}, s{port}, {parts});")
+                    lines.append(f"a{var} = r{port}_{j};")
+                else:
+                    lanes_ = ", ".join(
+                        f"q{port}[{_lane_offset(k, f's{port}')}{j}]" for k in range(4)
+                    )
+                    lines.append(f"a{var} = (V){{{lanes_}}};")
                 lines.append(f"{z} += a{var} * ZERO;")
             else:
-                lines.append(f"{loop}a{var}[l] = in[{port}][(i0 + l) * st[{port}] + {j}];")
+                ports_in.add(int(port))
+                lines.append(f"{loop}a{var}[l] = q{port}[l * s{port} + {j}];")
                 lines.append(f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         if m := _LANE_OUTPUT.match(line):
             port, j, var = m.groups()
-            lines.append(f"{loop}out[{port}][(i0 + l) * ost[{port}] + {j}] = a{var}[l];")
+            ports_out.add(int(port))
+            size = sizes_out[int(port)]
+            if vector and size in _PACKED_STORES:
+                # held until the port's last entry, then stored in one piece
+                held.setdefault(port, {})[int(j)] = f"w{port}_{j}"
+                lines.append(f"w{port}_{j} = a{var};")
+                if len(held[port]) == size:
+                    parts = ", ".join(held[port][k] for k in range(size))
+                    lines.append(f"STORE{size}(o{port}, t{port}, {parts});")
+            elif vector:
+                lines.extend(
+                    f"o{port}[{_lane_offset(k, f't{port}')}{j}] = a{var}[{k}];" for k in range(4)
+                )
+            else:
+                lines.append(f"{loop}o{port}[l * t{port} + {j}] = a{var}[l];")
             z = f"z{tested % _LANE_SUMS}"
             tested += 1
             lines.append(f"{z} += a{var} * ZERO;" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
@@ -237,9 +276,13 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
         else:
             truths.discard(var)
     n_in, n_out = len(sizes_in), len(sizes_out)
+    if vector:
+        lines_pre = _PACKED_STORE_MACROS + _PACKED_LOAD_MACROS
+    else:
+        lines_pre = ""
     return _LANE_TEMPLATE.substitute(
         function=fn.name(),
-        preamble=_LANE_PREAMBLE.format(lanes=lanes),
+        preamble=_LANE_PREAMBLE.format(lanes=lanes) + lines_pre,
         n_in=n_in,
         n_out=n_out,
         size_in=", ".join(map(str, sizes_in)),
@@ -251,7 +294,15 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
         decl=(
             ""
             if not names
-            else f"  V {', '.join(sorted(names))};"
+            else "  V "
+            + ", ".join(
+                [
+                    *sorted(names),
+                    *(w for h in held.values() for w in h.values()),
+                    *(f"r{p}_{k}" for p in sorted(loaded) for k in range(sizes_in[int(p)])),
+                ]
+            )
+            + ";"
             if vector
             else f"  double {', '.join(f'{v}[W]' for v in sorted(names))};"
         ),
@@ -265,7 +316,14 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             if vector
             else f"{loop}z[l] = {' + '.join(f'z{k}[l]' for k in range(_LANE_SUMS))};"
         ),
-        body="\n".join(f"  {x}" for x in lines),
+        body="\n".join(
+            f"  {x}"
+            for x in [
+                *_port_pointers(ports_in, ports_out),
+                *(_prefetches(ports_in, sizes_in) if vector else []),
+                *lines,
+            ]
+        ),
         name=name,
         n_ports=2 + n_in + n_out,
     )
@@ -343,6 +401,113 @@ long long ${name}(long long n, const double* const* in, const long long* st,
 /* n_in, n_out, then the size of every input and output port */
 const long long ${name}_ports[${n_ports}] = {${n_in}, ${n_out}, ${size_in}, ${size_out}};
 """
+)
+
+
+def _lane_offset(k: int, stride: str) -> str:
+    """The offset of lane ``k``'s case from the block's first, ``stride`` apart."""
+    return "" if k == 0 else f"{stride} + " if k == 1 else f"{k} * {stride} + "
+
+
+def _port_pointers(ports_in: set[int], ports_out: set[int]) -> list[str]:
+    """The block's first case of every port it uses, and the port's stride, as
+    locals: the body then addresses each number at a fixed offset from them.
+    Inputs and outputs never overlap (the runtime writes into fresh arrays or
+    scratch), hence ``restrict``."""
+    lines = [
+        f"const double* restrict q{p} = in[{p}] + i0 * st[{p}]; const long long s{p} = st[{p}];"
+        for p in sorted(ports_in)
+    ]
+    lines += [
+        f"double* restrict o{p} = out[{p}] + i0 * ost[{p}]; const long long t{p} = ost[{p}];"
+        for p in sorted(ports_out)
+    ]
+    return lines
+
+
+#: Blocks ahead of the one being evaluated whose inputs a vector kernel asks
+#: the memory system for (software prefetch: a closed form reads a dozen
+#: input streams at once, more than the hardware's stream detectors follow).
+PREFETCH_BLOCKS = 8
+
+
+def _prefetches(ports_in: set[int], sizes_in: list[int]) -> list[str]:
+    """Prefetches of every input port's numbers PREFETCH_BLOCKS blocks ahead:
+    a block of a port of size s spans 32 s bytes, one prefetch per 64-byte
+    line (a prefetch beyond the array's end is a hint, never a fault)."""
+    out = []
+    for p in sorted(ports_in):
+        lines = (32 * sizes_in[p] + 63) // 64
+        for k in range(lines):
+            out.append(f"__builtin_prefetch(q{p} + {PREFETCH_BLOCKS * 4} * s{p} + {8 * k}, 0, 0);")
+    return out
+
+
+#: Input port sizes whose W cases a vector kernel loads as whole vectors
+#: when the port is packed (stride = size), transposed in registers.
+_PACKED_LOADS = (1, 3)
+
+
+def _packed_load_macro(size: int) -> str:
+    """``LOAD<size>(q, s, x0, ...)``: component j of the W = 4 cases from q
+    into xj.  Packed (s = size): ``size`` whole-vector loads, then each
+    component gathered from them by two-source shuffles (lanes 0-1 from one
+    pair of vectors, 2-3 from another, then joined); else one number at a time."""
+    names = [f"x{j}" for j in range(size)]
+    loads = [f"V r{k}_ = p_[{k}];" for k in range(size)]
+    picks = []
+    for j in range(size):
+        src = [divmod(c * size + j, 4) for c in range(4)]  # (vector, lane) of lane c
+
+        def pair(a, b, at):
+            (va, la), (vb, lb) = a, b
+            mask = [0, 0, 0, 0]
+            mask[at], mask[at + 1] = la, 4 + lb
+            return f"__builtin_shuffle(r{va}_, r{vb}_, (M){{{', '.join(map(str, mask))}}})"
+
+        if src == [(src[0][0], lane) for lane in range(4)]:  # one vector, in order
+            picks.append(f"({names[j]}) = r{src[0][0]}_;")
+            continue
+        lo, hi = pair(src[0], src[1], 0), pair(src[2], src[3], 2)
+        picks.append(f"({names[j]}) = __builtin_shuffle({lo}, {hi}, (M){{0, 1, 6, 7}});")
+    strided = [
+        f"({names[j]}) = (V){{(q)[{j}], (q)[(s) + {j}], (q)[2 * (s) + {j}], (q)[3 * (s) + {j}]}};"
+        for j in range(size)
+    ]
+    body = " \\\n    ".join([*loads, *picks])
+    other = " \\\n    ".join(strided)
+    return (
+        f"#define LOAD{size}(q, s, {', '.join(names)}) do {{ if ((s) == {size}) {{ "
+        f"const VU* p_ = (const VU*)(q); \\\n    {body} }} \\\n"
+        f"  else {{ {other} }} }} while (0)\n"
+    )
+
+
+_PACKED_LOAD_MACROS = (
+    "/* an input port's W cases: whole vectors when packed (stride = size), else per number */\n"
+    + "".join(_packed_load_macro(k) for k in _PACKED_LOADS)
+)
+
+#: Output port sizes whose W cases a vector kernel stores as whole vectors
+#: when the port is packed (stride = size).
+_PACKED_STORES = (1, 3)
+
+_PACKED_STORE_MACROS = (
+    "/* an output port's W cases: whole vectors when packed (stride = size), else per number */\n"
+    "typedef double VU __attribute__((vector_size(32), aligned(8)));\n"
+    "#define STORE1(o, t, x) do { if ((t) == 1) *(VU*)(o) = (x); \\\n"
+    "  else { (o)[0] = (x)[0]; (o)[t] = (x)[1]; (o)[2 * (t)] = (x)[2]; (o)[3 * (t)] = (x)[3]; }"
+    " } while (0)\n"
+    "#define STORE3(o, t, x, y, z) do { if ((t) == 3) { VU* p_ = (VU*)(o); \\\n"
+    "    p_[0] = __builtin_shuffle(__builtin_shuffle(x, y, (M){0, 4, 0, 1}), z, (M){0, 1, 4, 3});"
+    " \\\n"
+    "    p_[1] = __builtin_shuffle(__builtin_shuffle(y, z, (M){1, 5, 1, 2}), x, (M){0, 1, 6, 3});"
+    " \\\n"
+    "    p_[2] = __builtin_shuffle(__builtin_shuffle(z, x, (M){2, 7, 2, 3}), y, (M){0, 1, 7, 3}); }"
+    " \\\n"
+    "  else { int l_; for (l_ = 0; l_ < 4; l_++) { \\\n"
+    "    (o)[l_ * (t)] = (x)[l_]; (o)[l_ * (t) + 1] = (y)[l_]; (o)[l_ * (t) + 2] = (z)[l_]; }"
+    " } } while (0)\n"
 )
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import math
+import mmap
 import sys
 import threading
 from collections.abc import Mapping, Sequence
@@ -151,8 +152,20 @@ def _evaluate_one_by_one(st, fn, p, res, b0, b1, index) -> None:
 CLOSED_FORM_BLOCK = 4096
 
 
+#: The lane kernels loaded so far, by (name, compiler): finding one through
+#: :func:`docking.engine.compiled.lane_kernel` hashes its C source, a
+#: millisecond per call of a long closed form (a kernel not found is looked
+#: for again: it may be built later).
+_KERNELS: dict[tuple[str, str | None], cc.LaneKernel] = {}
+
+
 def _closed_form_kernel(name: str, compiler: str | None, build: bool):
-    return cc.lane_kernel(f"{name}_lanes", compiler=compiler, flags=FLAGS, build=build)
+    kernel = _KERNELS.get((name, compiler))
+    if kernel is None:
+        kernel = cc.lane_kernel(f"{name}_lanes", compiler=compiler, flags=FLAGS, build=build)
+        if kernel is not None:
+            _KERNELS[(name, compiler)] = kernel
+    return kernel
 
 
 def closed_form(
@@ -201,12 +214,27 @@ def closed_form_checked(
             # torque): the kernel writes it to a scratch of one case, and the
             # result is a fresh zero array, not n cases written to memory
             into.append(np.empty(size))
-            out[pname] = np.zeros(logical)
+            out[pname] = _zeros(logical)
             continue
         out[pname] = block[start : start + n * size].reshape(logical)
         into.append(out[pname])
         start += n * size
     return out, kernel(n, ins, into) < 0
+
+
+#: Zero outputs at least this large [bytes] are fresh anonymous memory.
+_MAPPED_ZEROS = 1 << 20
+
+
+def _zeros(shape: tuple[int, ...]) -> np.ndarray:
+    """A writable array of zeros.  A large one is fresh anonymous memory,
+    whose pages the OS hands out zero-filled when first touched: calloc from
+    a heap that has held large arrays before clears the memory itself, a
+    write of every byte (a millisecond per output at 10^5 cases)."""
+    size = math.prod(shape)
+    if size * 8 < _MAPPED_ZEROS:
+        return np.zeros(shape)
+    return np.frombuffer(mmap.mmap(-1, size * 8), dtype=float).reshape(shape)
 
 
 @functools.cache

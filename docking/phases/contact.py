@@ -288,7 +288,7 @@ def _impact_contact(
         _check_approach(col["u_minus"], n, batch)
     if not certified:
         v.check_finite("contact", out, fields_, batch)
-    separating = _dot(out["separation_velocity"], n) > 0
+    separating = _separation_rate(out["separation_velocity"], n) > 0
     if batch is None:
         for name in ("energy_loss", "normal_impulse", "energy_loss_friction"):
             out[name] = float(np.asarray(out[name]).reshape(()))
@@ -328,7 +328,7 @@ def _closed_batch(path, args, n, e, batch) -> tuple[ContactResult | None, dict]:
     # follow from a slip, stopped at once, that turns separating points inwards)
     if path == "sticking" and not np.all(out["approach_velocity"] < 0):
         return None, out
-    separating = _dot(out["separation_velocity"], n) > 0
+    separating = _separation_rate(out["separation_velocity"], n) > 0
     first = "slip" if path == "frictionless" else "stick"
     result = ContactResult(
         **{name: out[name] for name in _impact.OUTPUTS},
@@ -342,6 +342,23 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of (..., 3) arrays (a broadcast one case included),
     in one pass and without temporaries."""
     return np.einsum("...k,...k->...", a, b)
+
+
+def _separation_rate(u_plus: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """u+ . n of every case (n as given, one case or one per case), the three
+    products summed in order, one column at a time: the same numbers for a
+    batch of any length (einsum's loop over three-element rows costs about
+    twice as much at 10^5 cases)."""
+    u_plus, n = np.asarray(u_plus), np.asarray(n)
+    n = np.broadcast_to(n, u_plus.shape)
+    if u_plus.ndim == 1:  # one case
+        return u_plus[0] * n[0] + u_plus[1] * n[1] + u_plus[2] * n[2]
+    out = np.multiply(u_plus[..., 0], n[..., 0])
+    tmp = np.multiply(u_plus[..., 1], n[..., 1])
+    out += tmp
+    np.multiply(u_plus[..., 2], n[..., 2], out=tmp)
+    out += tmp
+    return out
 
 
 def _check_normal(n) -> None:

@@ -21,6 +21,31 @@ static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
 static inline double casadi_fmax(double x, double y) { return (x >= y || y != y) ? x : y; }
 static inline double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
+/* an output port's W cases: whole vectors when packed (stride = size), else per number */
+typedef double VU __attribute__((vector_size(32), aligned(8)));
+#define STORE1(o, t, x) do { if ((t) == 1) *(VU*)(o) = (x); \
+  else { (o)[0] = (x)[0]; (o)[t] = (x)[1]; (o)[2 * (t)] = (x)[2]; (o)[3 * (t)] = (x)[3]; } } while (0)
+#define STORE3(o, t, x, y, z) do { if ((t) == 3) { VU* p_ = (VU*)(o); \
+    p_[0] = __builtin_shuffle(__builtin_shuffle(x, y, (M){0, 4, 0, 1}), z, (M){0, 1, 4, 3}); \
+    p_[1] = __builtin_shuffle(__builtin_shuffle(y, z, (M){1, 5, 1, 2}), x, (M){0, 1, 6, 3}); \
+    p_[2] = __builtin_shuffle(__builtin_shuffle(z, x, (M){2, 7, 2, 3}), y, (M){0, 1, 7, 3}); } \
+  else { int l_; for (l_ = 0; l_ < 4; l_++) { \
+    (o)[l_ * (t)] = (x)[l_]; (o)[l_ * (t) + 1] = (y)[l_]; (o)[l_ * (t) + 2] = (z)[l_]; } } } while (0)
+/* an input port's W cases: whole vectors when packed (stride = size), else per number */
+#define LOAD1(q, s, x0) do { if ((s) == 1) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    (x0) = r0_; } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; } } while (0)
+#define LOAD3(q, s, x0, x1, x2) do { if ((s) == 3) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    V r1_ = p_[1]; \
+    V r2_ = p_[2]; \
+    (x0) = __builtin_shuffle(__builtin_shuffle(r0_, r0_, (M){0, 7, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 2, 5}), (M){0, 1, 6, 7}); \
+    (x1) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){1, 4, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 3, 6}), (M){0, 1, 6, 7}); \
+    (x2) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){2, 5, 0, 0}), __builtin_shuffle(r2_, r2_, (M){0, 0, 0, 7}), (M){0, 1, 6, 7}); } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; \
+    (x1) = (V){(q)[1], (q)[(s) + 1], (q)[2 * (s) + 1], (q)[3 * (s) + 1]}; \
+    (x2) = (V){(q)[2], (q)[(s) + 2], (q)[2 * (s) + 2], (q)[3 * (s) + 2]}; } } while (0)
 
 static const long long size_in[1] = {9};
 static const long long size_out[1] = {1};
@@ -33,15 +58,22 @@ static inline __attribute__((always_inline)) long long block(
     double* const* out, const long long* ost, long long i0) {
   int l;
   V z0 = ZERO, z1 = ZERO, z2 = ZERO, z3 = ZERO, z;
-  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13;
-  a00 = (V){in[0][(i0 + 0) * st[0] + 0], in[0][(i0 + 1) * st[0] + 0], in[0][(i0 + 2) * st[0] + 0], in[0][(i0 + 3) * st[0] + 0]};
+  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, w0_0;
+  const double* restrict q0 = in[0] + i0 * st[0]; const long long s0 = st[0];
+  double* restrict o0 = out[0] + i0 * ost[0]; const long long t0 = ost[0];
+  __builtin_prefetch(q0 + 32 * s0 + 0, 0, 0);
+  __builtin_prefetch(q0 + 32 * s0 + 8, 0, 0);
+  __builtin_prefetch(q0 + 32 * s0 + 16, 0, 0);
+  __builtin_prefetch(q0 + 32 * s0 + 24, 0, 0);
+  __builtin_prefetch(q0 + 32 * s0 + 32, 0, 0);
+  a00 = (V){q0[0], q0[s0 + 0], q0[2 * s0 + 0], q0[3 * s0 + 0]};
   z0 += a00 * ZERO;
   a01 = a00 * a00;
-  a02 = (V){in[0][(i0 + 0) * st[0] + 1], in[0][(i0 + 1) * st[0] + 1], in[0][(i0 + 2) * st[0] + 1], in[0][(i0 + 3) * st[0] + 1]};
+  a02 = (V){q0[1], q0[s0 + 1], q0[2 * s0 + 1], q0[3 * s0 + 1]};
   z1 += a02 * ZERO;
   a03 = a02 * a02;
   a01 = a01 + a03;
-  a03 = (V){in[0][(i0 + 0) * st[0] + 2], in[0][(i0 + 1) * st[0] + 2], in[0][(i0 + 2) * st[0] + 2], in[0][(i0 + 3) * st[0] + 2]};
+  a03 = (V){q0[2], q0[s0 + 2], q0[2 * s0 + 2], q0[3 * s0 + 2]};
   z2 += a03 * ZERO;
   a04 = a03 * a03;
   a01 = a01 + a04;
@@ -50,14 +82,14 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)((M)a01 & ABS_BITS);
   a05 = (V){1.0000000000000001e-09, 1.0000000000000001e-09, 1.0000000000000001e-09, 1.0000000000000001e-09};
   a01 = TRUTH(a01 <= a05);
-  a06 = (V){in[0][(i0 + 0) * st[0] + 3], in[0][(i0 + 1) * st[0] + 3], in[0][(i0 + 2) * st[0] + 3], in[0][(i0 + 3) * st[0] + 3]};
+  a06 = (V){q0[3], q0[s0 + 3], q0[2 * s0 + 3], q0[3 * s0 + 3]};
   z3 += a06 * ZERO;
   a07 = a06 * a06;
-  a08 = (V){in[0][(i0 + 0) * st[0] + 4], in[0][(i0 + 1) * st[0] + 4], in[0][(i0 + 2) * st[0] + 4], in[0][(i0 + 3) * st[0] + 4]};
+  a08 = (V){q0[4], q0[s0 + 4], q0[2 * s0 + 4], q0[3 * s0 + 4]};
   z0 += a08 * ZERO;
   a09 = a08 * a08;
   a07 = a07 + a09;
-  a09 = (V){in[0][(i0 + 0) * st[0] + 5], in[0][(i0 + 1) * st[0] + 5], in[0][(i0 + 2) * st[0] + 5], in[0][(i0 + 3) * st[0] + 5]};
+  a09 = (V){q0[5], q0[s0 + 5], q0[2 * s0 + 5], q0[3 * s0 + 5]};
   z1 += a09 * ZERO;
   a10 = a09 * a09;
   a07 = a07 + a10;
@@ -65,14 +97,14 @@ static inline __attribute__((always_inline)) long long block(
   a07 = (V)((M)a07 & ABS_BITS);
   a07 = TRUTH(a07 <= a05);
   a01 = (V)((M)a01 & (M)a07);
-  a07 = (V){in[0][(i0 + 0) * st[0] + 6], in[0][(i0 + 1) * st[0] + 6], in[0][(i0 + 2) * st[0] + 6], in[0][(i0 + 3) * st[0] + 6]};
+  a07 = (V){q0[6], q0[s0 + 6], q0[2 * s0 + 6], q0[3 * s0 + 6]};
   z2 += a07 * ZERO;
   a10 = a07 * a07;
-  a11 = (V){in[0][(i0 + 0) * st[0] + 7], in[0][(i0 + 1) * st[0] + 7], in[0][(i0 + 2) * st[0] + 7], in[0][(i0 + 3) * st[0] + 7]};
+  a11 = (V){q0[7], q0[s0 + 7], q0[2 * s0 + 7], q0[3 * s0 + 7]};
   z3 += a11 * ZERO;
   a12 = a11 * a11;
   a10 = a10 + a12;
-  a12 = (V){in[0][(i0 + 0) * st[0] + 8], in[0][(i0 + 1) * st[0] + 8], in[0][(i0 + 2) * st[0] + 8], in[0][(i0 + 3) * st[0] + 8]};
+  a12 = (V){q0[8], q0[s0 + 8], q0[2 * s0 + 8], q0[3 * s0 + 8]};
   z0 += a12 * ZERO;
   a13 = a12 * a12;
   a10 = a10 + a13;
@@ -124,7 +156,8 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)((M)a01 ^ ONE_BITS);
   a10 = (V){casadi_nan, casadi_nan, casadi_nan, casadi_nan};
   a01 = (V)(NONZERO(a01) & (M)a10);
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 0] = a01[l];
+  w0_0 = a01;
+  STORE1(o0, t0, w0_0);
   z1 += a01 * ZERO;
   z = z0 + z1 + z2 + z3;
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;

@@ -21,6 +21,31 @@ static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
 static inline double casadi_fmax(double x, double y) { return (x >= y || y != y) ? x : y; }
 static inline double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
+/* an output port's W cases: whole vectors when packed (stride = size), else per number */
+typedef double VU __attribute__((vector_size(32), aligned(8)));
+#define STORE1(o, t, x) do { if ((t) == 1) *(VU*)(o) = (x); \
+  else { (o)[0] = (x)[0]; (o)[t] = (x)[1]; (o)[2 * (t)] = (x)[2]; (o)[3 * (t)] = (x)[3]; } } while (0)
+#define STORE3(o, t, x, y, z) do { if ((t) == 3) { VU* p_ = (VU*)(o); \
+    p_[0] = __builtin_shuffle(__builtin_shuffle(x, y, (M){0, 4, 0, 1}), z, (M){0, 1, 4, 3}); \
+    p_[1] = __builtin_shuffle(__builtin_shuffle(y, z, (M){1, 5, 1, 2}), x, (M){0, 1, 6, 3}); \
+    p_[2] = __builtin_shuffle(__builtin_shuffle(z, x, (M){2, 7, 2, 3}), y, (M){0, 1, 7, 3}); } \
+  else { int l_; for (l_ = 0; l_ < 4; l_++) { \
+    (o)[l_ * (t)] = (x)[l_]; (o)[l_ * (t) + 1] = (y)[l_]; (o)[l_ * (t) + 2] = (z)[l_]; } } } while (0)
+/* an input port's W cases: whole vectors when packed (stride = size), else per number */
+#define LOAD1(q, s, x0) do { if ((s) == 1) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    (x0) = r0_; } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; } } while (0)
+#define LOAD3(q, s, x0, x1, x2) do { if ((s) == 3) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    V r1_ = p_[1]; \
+    V r2_ = p_[2]; \
+    (x0) = __builtin_shuffle(__builtin_shuffle(r0_, r0_, (M){0, 7, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 2, 5}), (M){0, 1, 6, 7}); \
+    (x1) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){1, 4, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 3, 6}), (M){0, 1, 6, 7}); \
+    (x2) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){2, 5, 0, 0}), __builtin_shuffle(r2_, r2_, (M){0, 0, 0, 7}), (M){0, 1, 6, 7}); } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; \
+    (x1) = (V){(q)[1], (q)[(s) + 1], (q)[2 * (s) + 1], (q)[3 * (s) + 1]}; \
+    (x2) = (V){(q)[2], (q)[(s) + 2], (q)[2 * (s) + 2], (q)[3 * (s) + 2]}; } } while (0)
 
 static const long long size_in[4] = {1, 9, 3, 3};
 static const long long size_out[1] = {1};
@@ -33,17 +58,33 @@ static inline __attribute__((always_inline)) long long block(
     double* const* out, const long long* ost, long long i0) {
   int l;
   V z0 = ZERO, z1 = ZERO, z2 = ZERO, z3 = ZERO, z;
-  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16;
+  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, w0_0, r0_0, r2_0, r2_1, r2_2, r3_0, r3_1, r3_2;
+  const double* restrict q0 = in[0] + i0 * st[0]; const long long s0 = st[0];
+  const double* restrict q1 = in[1] + i0 * st[1]; const long long s1 = st[1];
+  const double* restrict q2 = in[2] + i0 * st[2]; const long long s2 = st[2];
+  const double* restrict q3 = in[3] + i0 * st[3]; const long long s3 = st[3];
+  double* restrict o0 = out[0] + i0 * ost[0]; const long long t0 = ost[0];
+  __builtin_prefetch(q0 + 32 * s0 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 8, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 16, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 24, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 32, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 0, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 8, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 0, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 8, 0, 0);
   a00 = (V){0., 0., 0., 0.};
-  a01 = (V){in[0][(i0 + 0) * st[0] + 0], in[0][(i0 + 1) * st[0] + 0], in[0][(i0 + 2) * st[0] + 0], in[0][(i0 + 3) * st[0] + 0]};
+  LOAD1(q0, s0, r0_0);
+  a01 = r0_0;
   z0 += a01 * ZERO;
   a01 = TRUTH(a00 < a01);
-  a02 = (V){in[1][(i0 + 0) * st[1] + 0], in[1][(i0 + 1) * st[1] + 0], in[1][(i0 + 2) * st[1] + 0], in[1][(i0 + 3) * st[1] + 0]};
+  a02 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
   z1 += a02 * ZERO;
-  a03 = (V){in[1][(i0 + 0) * st[1] + 4], in[1][(i0 + 1) * st[1] + 4], in[1][(i0 + 2) * st[1] + 4], in[1][(i0 + 3) * st[1] + 4]};
+  a03 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
   z2 += a03 * ZERO;
   a04 = a02 + a03;
-  a05 = (V){in[1][(i0 + 0) * st[1] + 8], in[1][(i0 + 1) * st[1] + 8], in[1][(i0 + 2) * st[1] + 8], in[1][(i0 + 3) * st[1] + 8]};
+  a05 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
   z3 += a05 * ZERO;
   a04 = a04 + a05;
   a06 = TRUTH(a00 < a04);
@@ -74,7 +115,7 @@ static inline __attribute__((always_inline)) long long block(
   a03 = a03 * a07;
   a12 = a03 + a04;
   a13 = a10 * a12;
-  a14 = (V){in[1][(i0 + 0) * st[1] + 1], in[1][(i0 + 1) * st[1] + 1], in[1][(i0 + 2) * st[1] + 1], in[1][(i0 + 3) * st[1] + 1]};
+  a14 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
   z0 += a14 * ZERO;
   a14 = a14 * a09;
   a14 = a14 * a07;
@@ -86,7 +127,7 @@ static inline __attribute__((always_inline)) long long block(
   a05 = a05 * a07;
   a04 = a05 + a04;
   a13 = a12 * a04;
-  a15 = (V){in[1][(i0 + 0) * st[1] + 5], in[1][(i0 + 1) * st[1] + 5], in[1][(i0 + 2) * st[1] + 5], in[1][(i0 + 3) * st[1] + 5]};
+  a15 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
   z1 += a15 * ZERO;
   a15 = a15 * a09;
   a15 = a15 * a07;
@@ -94,7 +135,7 @@ static inline __attribute__((always_inline)) long long block(
   a13 = a13 - a16;
   a10 = a10 * a13;
   a04 = a14 * a04;
-  a13 = (V){in[1][(i0 + 0) * st[1] + 2], in[1][(i0 + 1) * st[1] + 2], in[1][(i0 + 2) * st[1] + 2], in[1][(i0 + 3) * st[1] + 2]};
+  a13 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
   z2 += a13 * ZERO;
   a13 = a13 * a09;
   a13 = a13 * a07;
@@ -137,7 +178,7 @@ static inline __attribute__((always_inline)) long long block(
   a00 = TRUTH(a00 < a02);
   a10 = (V)((M)a10 & (M)a00);
   a06 = (V)((M)a06 & (M)a10);
-  a10 = (V){in[1][(i0 + 0) * st[1] + 3], in[1][(i0 + 1) * st[1] + 3], in[1][(i0 + 2) * st[1] + 3], in[1][(i0 + 3) * st[1] + 3]};
+  a10 = (V){q1[3], q1[s1 + 3], q1[2 * s1 + 3], q1[3 * s1 + 3]};
   z3 += a10 * ZERO;
   a10 = a10 * a09;
   a10 = a10 * a07;
@@ -145,7 +186,7 @@ static inline __attribute__((always_inline)) long long block(
   a14 = (V)((M)a14 & ABS_BITS);
   a10 = (V){3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10};
   a14 = TRUTH(a14 <= a10);
-  a00 = (V){in[1][(i0 + 0) * st[1] + 6], in[1][(i0 + 1) * st[1] + 6], in[1][(i0 + 2) * st[1] + 6], in[1][(i0 + 3) * st[1] + 6]};
+  a00 = (V){q1[6], q1[s1 + 6], q1[2 * s1 + 6], q1[3 * s1 + 6]};
   z0 += a00 * ZERO;
   a00 = a00 * a09;
   a00 = a00 * a07;
@@ -153,7 +194,7 @@ static inline __attribute__((always_inline)) long long block(
   a13 = (V)((M)a13 & ABS_BITS);
   a13 = TRUTH(a13 <= a10);
   a14 = (V)((M)a14 & (M)a13);
-  a13 = (V){in[1][(i0 + 0) * st[1] + 7], in[1][(i0 + 1) * st[1] + 7], in[1][(i0 + 2) * st[1] + 7], in[1][(i0 + 3) * st[1] + 7]};
+  a13 = (V){q1[7], q1[s1 + 7], q1[2 * s1 + 7], q1[3 * s1 + 7]};
   z1 += a13 * ZERO;
   a13 = a13 * a09;
   a13 = a13 * a07;
@@ -163,40 +204,43 @@ static inline __attribute__((always_inline)) long long block(
   a14 = (V)((M)a14 & (M)a15);
   a06 = (V)((M)a06 & (M)a14);
   a01 = (V)((M)a01 & (M)a06);
-  a06 = (V){in[2][(i0 + 0) * st[2] + 0], in[2][(i0 + 1) * st[2] + 0], in[2][(i0 + 2) * st[2] + 0], in[2][(i0 + 3) * st[2] + 0]};
+  LOAD3(q2, s2, r2_0, r2_1, r2_2);
+  a06 = r2_0;
   z2 += a06 * ZERO;
   a06 = (V)((M)a06 & ABS_BITS);
   a14 = (V){casadi_inf, casadi_inf, casadi_inf, casadi_inf};
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
-  a06 = (V){in[2][(i0 + 0) * st[2] + 1], in[2][(i0 + 1) * st[2] + 1], in[2][(i0 + 2) * st[2] + 1], in[2][(i0 + 3) * st[2] + 1]};
+  a06 = r2_1;
   z3 += a06 * ZERO;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
-  a06 = (V){in[2][(i0 + 0) * st[2] + 2], in[2][(i0 + 1) * st[2] + 2], in[2][(i0 + 2) * st[2] + 2], in[2][(i0 + 3) * st[2] + 2]};
+  a06 = r2_2;
   z0 += a06 * ZERO;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
-  a06 = (V){in[3][(i0 + 0) * st[3] + 0], in[3][(i0 + 1) * st[3] + 0], in[3][(i0 + 2) * st[3] + 0], in[3][(i0 + 3) * st[3] + 0]};
+  LOAD3(q3, s3, r3_0, r3_1, r3_2);
+  a06 = r3_0;
   z1 += a06 * ZERO;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
-  a06 = (V){in[3][(i0 + 0) * st[3] + 1], in[3][(i0 + 1) * st[3] + 1], in[3][(i0 + 2) * st[3] + 1], in[3][(i0 + 3) * st[3] + 1]};
+  a06 = r3_1;
   z2 += a06 * ZERO;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
-  a06 = (V){in[3][(i0 + 0) * st[3] + 2], in[3][(i0 + 1) * st[3] + 2], in[3][(i0 + 2) * st[3] + 2], in[3][(i0 + 3) * st[3] + 2]};
+  a06 = r3_2;
   z3 += a06 * ZERO;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
   a01 = (V)((M)a01 ^ ONE_BITS);
   a01 = (V)(NONZERO(a01) & (M)a08);
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 0] = a01[l];
+  w0_0 = a01;
+  STORE1(o0, t0, w0_0);
   z0 += a01 * ZERO;
   z = z0 + z1 + z2 + z3;
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;

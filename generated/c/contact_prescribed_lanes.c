@@ -21,6 +21,31 @@ static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
 static inline double casadi_fmax(double x, double y) { return (x >= y || y != y) ? x : y; }
 static inline double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
+/* an output port's W cases: whole vectors when packed (stride = size), else per number */
+typedef double VU __attribute__((vector_size(32), aligned(8)));
+#define STORE1(o, t, x) do { if ((t) == 1) *(VU*)(o) = (x); \
+  else { (o)[0] = (x)[0]; (o)[t] = (x)[1]; (o)[2 * (t)] = (x)[2]; (o)[3 * (t)] = (x)[3]; } } while (0)
+#define STORE3(o, t, x, y, z) do { if ((t) == 3) { VU* p_ = (VU*)(o); \
+    p_[0] = __builtin_shuffle(__builtin_shuffle(x, y, (M){0, 4, 0, 1}), z, (M){0, 1, 4, 3}); \
+    p_[1] = __builtin_shuffle(__builtin_shuffle(y, z, (M){1, 5, 1, 2}), x, (M){0, 1, 6, 3}); \
+    p_[2] = __builtin_shuffle(__builtin_shuffle(z, x, (M){2, 7, 2, 3}), y, (M){0, 1, 7, 3}); } \
+  else { int l_; for (l_ = 0; l_ < 4; l_++) { \
+    (o)[l_ * (t)] = (x)[l_]; (o)[l_ * (t) + 1] = (y)[l_]; (o)[l_ * (t) + 2] = (z)[l_]; } } } while (0)
+/* an input port's W cases: whole vectors when packed (stride = size), else per number */
+#define LOAD1(q, s, x0) do { if ((s) == 1) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    (x0) = r0_; } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; } } while (0)
+#define LOAD3(q, s, x0, x1, x2) do { if ((s) == 3) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    V r1_ = p_[1]; \
+    V r2_ = p_[2]; \
+    (x0) = __builtin_shuffle(__builtin_shuffle(r0_, r0_, (M){0, 7, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 2, 5}), (M){0, 1, 6, 7}); \
+    (x1) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){1, 4, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 3, 6}), (M){0, 1, 6, 7}); \
+    (x2) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){2, 5, 0, 0}), __builtin_shuffle(r2_, r2_, (M){0, 0, 0, 7}), (M){0, 1, 6, 7}); } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; \
+    (x1) = (V){(q)[1], (q)[(s) + 1], (q)[2 * (s) + 1], (q)[3 * (s) + 1]}; \
+    (x2) = (V){(q)[2], (q)[(s) + 2], (q)[2 * (s) + 2], (q)[3 * (s) + 2]}; } } while (0)
 
 static const long long size_in[13] = {1, 9, 3, 3, 1, 9, 9, 3, 3, 3, 3, 3, 3};
 static const long long size_out[8] = {3, 3, 3, 3, 3, 3, 1, 3};
@@ -33,74 +58,133 @@ static inline __attribute__((always_inline)) long long block(
     double* const* out, const long long* ost, long long i0) {
   int l;
   V z0 = ZERO, z1 = ZERO, z2 = ZERO, z3 = ZERO, z;
-  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35, a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47, a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59, a60, a61, a62, a63, a64, a65, a66, a67, a68, a69;
-  a00 = (V){in[4][(i0 + 0) * st[4] + 0], in[4][(i0 + 1) * st[4] + 0], in[4][(i0 + 2) * st[4] + 0], in[4][(i0 + 3) * st[4] + 0]};
+  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35, a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47, a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59, a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, w0_0, w0_1, w0_2, w1_0, w1_1, w1_2, w2_0, w2_1, w2_2, w3_0, w3_1, w3_2, w4_0, w4_1, w4_2, w5_0, w5_1, w5_2, w6_0, w7_0, w7_1, w7_2, r0_0, r10_0, r10_1, r10_2, r11_0, r11_1, r11_2, r12_0, r12_1, r12_2, r2_0, r2_1, r2_2, r3_0, r3_1, r3_2, r4_0, r7_0, r7_1, r7_2, r8_0, r8_1, r8_2, r9_0, r9_1, r9_2;
+  const double* restrict q0 = in[0] + i0 * st[0]; const long long s0 = st[0];
+  const double* restrict q1 = in[1] + i0 * st[1]; const long long s1 = st[1];
+  const double* restrict q2 = in[2] + i0 * st[2]; const long long s2 = st[2];
+  const double* restrict q3 = in[3] + i0 * st[3]; const long long s3 = st[3];
+  const double* restrict q4 = in[4] + i0 * st[4]; const long long s4 = st[4];
+  const double* restrict q5 = in[5] + i0 * st[5]; const long long s5 = st[5];
+  const double* restrict q6 = in[6] + i0 * st[6]; const long long s6 = st[6];
+  const double* restrict q7 = in[7] + i0 * st[7]; const long long s7 = st[7];
+  const double* restrict q8 = in[8] + i0 * st[8]; const long long s8 = st[8];
+  const double* restrict q9 = in[9] + i0 * st[9]; const long long s9 = st[9];
+  const double* restrict q10 = in[10] + i0 * st[10]; const long long s10 = st[10];
+  const double* restrict q11 = in[11] + i0 * st[11]; const long long s11 = st[11];
+  const double* restrict q12 = in[12] + i0 * st[12]; const long long s12 = st[12];
+  double* restrict o0 = out[0] + i0 * ost[0]; const long long t0 = ost[0];
+  double* restrict o1 = out[1] + i0 * ost[1]; const long long t1 = ost[1];
+  double* restrict o2 = out[2] + i0 * ost[2]; const long long t2 = ost[2];
+  double* restrict o3 = out[3] + i0 * ost[3]; const long long t3 = ost[3];
+  double* restrict o4 = out[4] + i0 * ost[4]; const long long t4 = ost[4];
+  double* restrict o5 = out[5] + i0 * ost[5]; const long long t5 = ost[5];
+  double* restrict o6 = out[6] + i0 * ost[6]; const long long t6 = ost[6];
+  double* restrict o7 = out[7] + i0 * ost[7]; const long long t7 = ost[7];
+  __builtin_prefetch(q0 + 32 * s0 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 8, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 16, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 24, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 32, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 0, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 8, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 0, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 8, 0, 0);
+  __builtin_prefetch(q4 + 32 * s4 + 0, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 0, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 8, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 16, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 24, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 32, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 0, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 8, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 16, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 24, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 32, 0, 0);
+  __builtin_prefetch(q7 + 32 * s7 + 0, 0, 0);
+  __builtin_prefetch(q7 + 32 * s7 + 8, 0, 0);
+  __builtin_prefetch(q8 + 32 * s8 + 0, 0, 0);
+  __builtin_prefetch(q8 + 32 * s8 + 8, 0, 0);
+  __builtin_prefetch(q9 + 32 * s9 + 0, 0, 0);
+  __builtin_prefetch(q9 + 32 * s9 + 8, 0, 0);
+  __builtin_prefetch(q10 + 32 * s10 + 0, 0, 0);
+  __builtin_prefetch(q10 + 32 * s10 + 8, 0, 0);
+  __builtin_prefetch(q11 + 32 * s11 + 0, 0, 0);
+  __builtin_prefetch(q11 + 32 * s11 + 8, 0, 0);
+  __builtin_prefetch(q12 + 32 * s12 + 0, 0, 0);
+  __builtin_prefetch(q12 + 32 * s12 + 8, 0, 0);
+  LOAD1(q4, s4, r4_0);
+  a00 = r4_0;
   z0 += a00 * ZERO;
-  a01 = (V){in[0][(i0 + 0) * st[0] + 0], in[0][(i0 + 1) * st[0] + 0], in[0][(i0 + 2) * st[0] + 0], in[0][(i0 + 3) * st[0] + 0]};
+  LOAD1(q0, s0, r0_0);
+  a01 = r0_0;
   z1 += a01 * ZERO;
   a02 = a00 / a01;
   a03 = (V){1., 1., 1., 1.};
   a02 = a02 + a03;
   a02 = a00 / a02;
-  a03 = (V){in[8][(i0 + 0) * st[8] + 1], in[8][(i0 + 1) * st[8] + 1], in[8][(i0 + 2) * st[8] + 1], in[8][(i0 + 3) * st[8] + 1]};
+  LOAD3(q8, s8, r8_0, r8_1, r8_2);
+  a03 = r8_1;
   z2 += a03 * ZERO;
-  a04 = (V){in[3][(i0 + 0) * st[3] + 1], in[3][(i0 + 1) * st[3] + 1], in[3][(i0 + 2) * st[3] + 1], in[3][(i0 + 3) * st[3] + 1]};
+  LOAD3(q3, s3, r3_0, r3_1, r3_2);
+  a04 = r3_1;
   z3 += a04 * ZERO;
   a05 = a03 - a04;
-  a06 = (V){in[12][(i0 + 0) * st[12] + 1], in[12][(i0 + 1) * st[12] + 1], in[12][(i0 + 2) * st[12] + 1], in[12][(i0 + 3) * st[12] + 1]};
+  LOAD3(q12, s12, r12_0, r12_1, r12_2);
+  a06 = r12_1;
   z0 += a06 * ZERO;
   a05 = a05 - a06;
-  a07 = (V){in[6][(i0 + 0) * st[6] + 6], in[6][(i0 + 1) * st[6] + 6], in[6][(i0 + 2) * st[6] + 6], in[6][(i0 + 3) * st[6] + 6]};
+  a07 = (V){q6[6], q6[s6 + 6], q6[2 * s6 + 6], q6[3 * s6 + 6]};
   z1 += a07 * ZERO;
-  a08 = (V){in[6][(i0 + 0) * st[6] + 3], in[6][(i0 + 1) * st[6] + 3], in[6][(i0 + 2) * st[6] + 3], in[6][(i0 + 3) * st[6] + 3]};
+  a08 = (V){q6[3], q6[s6 + 3], q6[2 * s6 + 3], q6[3 * s6 + 3]};
   z2 += a08 * ZERO;
-  a09 = (V){in[5][(i0 + 0) * st[5] + 0], in[5][(i0 + 1) * st[5] + 0], in[5][(i0 + 2) * st[5] + 0], in[5][(i0 + 3) * st[5] + 0]};
+  a09 = (V){q5[0], q5[s5 + 0], q5[2 * s5 + 0], q5[3 * s5 + 0]};
   z3 += a09 * ZERO;
   a10 = a08 * a09;
-  a11 = (V){in[6][(i0 + 0) * st[6] + 4], in[6][(i0 + 1) * st[6] + 4], in[6][(i0 + 2) * st[6] + 4], in[6][(i0 + 3) * st[6] + 4]};
+  a11 = (V){q6[4], q6[s6 + 4], q6[2 * s6 + 4], q6[3 * s6 + 4]};
   z0 += a11 * ZERO;
-  a12 = (V){in[5][(i0 + 0) * st[5] + 1], in[5][(i0 + 1) * st[5] + 1], in[5][(i0 + 2) * st[5] + 1], in[5][(i0 + 3) * st[5] + 1]};
+  a12 = (V){q5[1], q5[s5 + 1], q5[2 * s5 + 1], q5[3 * s5 + 1]};
   z1 += a12 * ZERO;
   a13 = a11 * a12;
   a10 = a10 + a13;
-  a13 = (V){in[6][(i0 + 0) * st[6] + 5], in[6][(i0 + 1) * st[6] + 5], in[6][(i0 + 2) * st[6] + 5], in[6][(i0 + 3) * st[6] + 5]};
+  a13 = (V){q6[5], q6[s6 + 5], q6[2 * s6 + 5], q6[3 * s6 + 5]};
   z2 += a13 * ZERO;
-  a14 = (V){in[5][(i0 + 0) * st[5] + 2], in[5][(i0 + 1) * st[5] + 2], in[5][(i0 + 2) * st[5] + 2], in[5][(i0 + 3) * st[5] + 2]};
+  a14 = (V){q5[2], q5[s5 + 2], q5[2 * s5 + 2], q5[3 * s5 + 2]};
   z3 += a14 * ZERO;
   a15 = a13 * a14;
   a10 = a10 + a15;
   a15 = a07 * a10;
-  a16 = (V){in[6][(i0 + 0) * st[6] + 7], in[6][(i0 + 1) * st[6] + 7], in[6][(i0 + 2) * st[6] + 7], in[6][(i0 + 3) * st[6] + 7]};
+  a16 = (V){q6[7], q6[s6 + 7], q6[2 * s6 + 7], q6[3 * s6 + 7]};
   z0 += a16 * ZERO;
   a17 = a08 * a12;
-  a18 = (V){in[5][(i0 + 0) * st[5] + 4], in[5][(i0 + 1) * st[5] + 4], in[5][(i0 + 2) * st[5] + 4], in[5][(i0 + 3) * st[5] + 4]};
+  a18 = (V){q5[4], q5[s5 + 4], q5[2 * s5 + 4], q5[3 * s5 + 4]};
   z1 += a18 * ZERO;
   a19 = a11 * a18;
   a17 = a17 + a19;
-  a19 = (V){in[5][(i0 + 0) * st[5] + 5], in[5][(i0 + 1) * st[5] + 5], in[5][(i0 + 2) * st[5] + 5], in[5][(i0 + 3) * st[5] + 5]};
+  a19 = (V){q5[5], q5[s5 + 5], q5[2 * s5 + 5], q5[3 * s5 + 5]};
   z2 += a19 * ZERO;
   a20 = a13 * a19;
   a17 = a17 + a20;
   a20 = a16 * a17;
   a15 = a15 + a20;
-  a20 = (V){in[6][(i0 + 0) * st[6] + 8], in[6][(i0 + 1) * st[6] + 8], in[6][(i0 + 2) * st[6] + 8], in[6][(i0 + 3) * st[6] + 8]};
+  a20 = (V){q6[8], q6[s6 + 8], q6[2 * s6 + 8], q6[3 * s6 + 8]};
   z3 += a20 * ZERO;
   a21 = a08 * a14;
   a22 = a11 * a19;
   a21 = a21 + a22;
-  a22 = (V){in[5][(i0 + 0) * st[5] + 8], in[5][(i0 + 1) * st[5] + 8], in[5][(i0 + 2) * st[5] + 8], in[5][(i0 + 3) * st[5] + 8]};
+  a22 = (V){q5[8], q5[s5 + 8], q5[2 * s5 + 8], q5[3 * s5 + 8]};
   z0 += a22 * ZERO;
   a23 = a13 * a22;
   a21 = a21 + a23;
   a23 = a20 * a21;
   a15 = a15 + a23;
   a23 = a05 * a15;
-  a24 = (V){in[8][(i0 + 0) * st[8] + 2], in[8][(i0 + 1) * st[8] + 2], in[8][(i0 + 2) * st[8] + 2], in[8][(i0 + 3) * st[8] + 2]};
+  a24 = r8_2;
   z1 += a24 * ZERO;
-  a25 = (V){in[3][(i0 + 0) * st[3] + 2], in[3][(i0 + 1) * st[3] + 2], in[3][(i0 + 2) * st[3] + 2], in[3][(i0 + 3) * st[3] + 2]};
+  a25 = r3_2;
   z2 += a25 * ZERO;
   a26 = a24 - a25;
-  a27 = (V){in[12][(i0 + 0) * st[12] + 2], in[12][(i0 + 1) * st[12] + 2], in[12][(i0 + 2) * st[12] + 2], in[12][(i0 + 3) * st[12] + 2]};
+  a27 = r12_2;
   z3 += a27 * ZERO;
   a26 = a26 - a27;
   a28 = a07 * a09;
@@ -125,22 +209,22 @@ static inline __attribute__((always_inline)) long long block(
   a28 = a28 + a29;
   a29 = a26 * a28;
   a23 = a23 + a29;
-  a29 = (V){in[8][(i0 + 0) * st[8] + 0], in[8][(i0 + 1) * st[8] + 0], in[8][(i0 + 2) * st[8] + 0], in[8][(i0 + 3) * st[8] + 0]};
+  a29 = r8_0;
   z0 += a29 * ZERO;
-  a30 = (V){in[3][(i0 + 0) * st[3] + 0], in[3][(i0 + 1) * st[3] + 0], in[3][(i0 + 2) * st[3] + 0], in[3][(i0 + 3) * st[3] + 0]};
+  a30 = r3_0;
   z1 += a30 * ZERO;
   a31 = a29 - a30;
-  a32 = (V){in[12][(i0 + 0) * st[12] + 0], in[12][(i0 + 1) * st[12] + 0], in[12][(i0 + 2) * st[12] + 0], in[12][(i0 + 3) * st[12] + 0]};
+  a32 = r12_0;
   z2 += a32 * ZERO;
   a31 = a31 - a32;
-  a33 = (V){in[6][(i0 + 0) * st[6] + 0], in[6][(i0 + 1) * st[6] + 0], in[6][(i0 + 2) * st[6] + 0], in[6][(i0 + 3) * st[6] + 0]};
+  a33 = (V){q6[0], q6[s6 + 0], q6[2 * s6 + 0], q6[3 * s6 + 0]};
   z3 += a33 * ZERO;
   a09 = a33 * a09;
-  a34 = (V){in[6][(i0 + 0) * st[6] + 1], in[6][(i0 + 1) * st[6] + 1], in[6][(i0 + 2) * st[6] + 1], in[6][(i0 + 3) * st[6] + 1]};
+  a34 = (V){q6[1], q6[s6 + 1], q6[2 * s6 + 1], q6[3 * s6 + 1]};
   z0 += a34 * ZERO;
   a35 = a34 * a12;
   a09 = a09 + a35;
-  a35 = (V){in[6][(i0 + 0) * st[6] + 2], in[6][(i0 + 1) * st[6] + 2], in[6][(i0 + 2) * st[6] + 2], in[6][(i0 + 3) * st[6] + 2]};
+  a35 = (V){q6[2], q6[s6 + 2], q6[2 * s6 + 2], q6[3 * s6 + 2]};
   z1 += a35 * ZERO;
   a36 = a35 * a14;
   a09 = a09 + a36;
@@ -161,21 +245,23 @@ static inline __attribute__((always_inline)) long long block(
   a36 = a36 + a22;
   a22 = a31 * a36;
   a23 = a23 + a22;
-  a22 = (V){in[9][(i0 + 0) * st[9] + 0], in[9][(i0 + 1) * st[9] + 0], in[9][(i0 + 2) * st[9] + 0], in[9][(i0 + 3) * st[9] + 0]};
+  LOAD3(q9, s9, r9_0, r9_1, r9_2);
+  a22 = r9_0;
   z2 += a22 * ZERO;
-  a19 = (V){in[10][(i0 + 0) * st[10] + 0], in[10][(i0 + 1) * st[10] + 0], in[10][(i0 + 2) * st[10] + 0], in[10][(i0 + 3) * st[10] + 0]};
+  LOAD3(q10, s10, r10_0, r10_1, r10_2);
+  a19 = r10_0;
   z3 += a19 * ZERO;
   a18 = a33 * a19;
-  a37 = (V){in[10][(i0 + 0) * st[10] + 1], in[10][(i0 + 1) * st[10] + 1], in[10][(i0 + 2) * st[10] + 1], in[10][(i0 + 3) * st[10] + 1]};
+  a37 = r10_1;
   z0 += a37 * ZERO;
   a38 = a34 * a37;
   a18 = a18 + a38;
-  a38 = (V){in[10][(i0 + 0) * st[10] + 2], in[10][(i0 + 1) * st[10] + 2], in[10][(i0 + 2) * st[10] + 2], in[10][(i0 + 3) * st[10] + 2]};
+  a38 = r10_2;
   z1 += a38 * ZERO;
   a39 = a35 * a38;
   a18 = a18 + a39;
   a39 = a22 - a18;
-  a40 = (V){in[9][(i0 + 0) * st[9] + 2], in[9][(i0 + 1) * st[9] + 2], in[9][(i0 + 2) * st[9] + 2], in[9][(i0 + 3) * st[9] + 2]};
+  a40 = r9_2;
   z2 += a40 * ZERO;
   a07 = a07 * a19;
   a16 = a16 * a37;
@@ -186,21 +272,24 @@ static inline __attribute__((always_inline)) long long block(
   a16 = a30 * a20;
   a41 = a25 * a39;
   a16 = a16 - a41;
-  a41 = (V){in[7][(i0 + 0) * st[7] + 1], in[7][(i0 + 1) * st[7] + 1], in[7][(i0 + 2) * st[7] + 1], in[7][(i0 + 3) * st[7] + 1]};
+  LOAD3(q7, s7, r7_0, r7_1, r7_2);
+  a41 = r7_1;
   z3 += a41 * ZERO;
-  a42 = (V){in[2][(i0 + 0) * st[2] + 1], in[2][(i0 + 1) * st[2] + 1], in[2][(i0 + 2) * st[2] + 1], in[2][(i0 + 3) * st[2] + 1]};
+  LOAD3(q2, s2, r2_0, r2_1, r2_2);
+  a42 = r2_1;
   z0 += a42 * ZERO;
   a43 = a41 - a42;
   a16 = a16 + a43;
   a44 = a32 * a07;
   a45 = a27 * a18;
   a44 = a44 - a45;
-  a45 = (V){in[11][(i0 + 0) * st[11] + 1], in[11][(i0 + 1) * st[11] + 1], in[11][(i0 + 2) * st[11] + 1], in[11][(i0 + 3) * st[11] + 1]};
+  LOAD3(q11, s11, r11_0, r11_1, r11_2);
+  a45 = r11_1;
   z1 += a45 * ZERO;
   a44 = a44 + a45;
   a16 = a16 - a44;
   a44 = a39 * a16;
-  a46 = (V){in[9][(i0 + 0) * st[9] + 1], in[9][(i0 + 1) * st[9] + 1], in[9][(i0 + 2) * st[9] + 1], in[9][(i0 + 3) * st[9] + 1]};
+  a46 = r9_1;
   z2 += a46 * ZERO;
   a19 = a08 * a19;
   a37 = a11 * a37;
@@ -211,16 +300,16 @@ static inline __attribute__((always_inline)) long long block(
   a37 = a25 * a38;
   a47 = a04 * a20;
   a37 = a37 - a47;
-  a47 = (V){in[7][(i0 + 0) * st[7] + 0], in[7][(i0 + 1) * st[7] + 0], in[7][(i0 + 2) * st[7] + 0], in[7][(i0 + 3) * st[7] + 0]};
+  a47 = r7_0;
   z3 += a47 * ZERO;
-  a48 = (V){in[2][(i0 + 0) * st[2] + 0], in[2][(i0 + 1) * st[2] + 0], in[2][(i0 + 2) * st[2] + 0], in[2][(i0 + 3) * st[2] + 0]};
+  a48 = r2_0;
   z0 += a48 * ZERO;
   a49 = a47 - a48;
   a37 = a37 + a49;
   a50 = a27 * a19;
   a51 = a06 * a07;
   a50 = a50 - a51;
-  a51 = (V){in[11][(i0 + 0) * st[11] + 0], in[11][(i0 + 1) * st[11] + 0], in[11][(i0 + 2) * st[11] + 0], in[11][(i0 + 3) * st[11] + 0]};
+  a51 = r11_0;
   z1 += a51 * ZERO;
   a50 = a50 + a51;
   a37 = a37 - a50;
@@ -228,7 +317,7 @@ static inline __attribute__((always_inline)) long long block(
   a44 = a44 - a50;
   a44 = a02 * a44;
   a23 = a23 + a44;
-  a44 = (V){in[1][(i0 + 0) * st[1] + 2], in[1][(i0 + 1) * st[1] + 2], in[1][(i0 + 2) * st[1] + 2], in[1][(i0 + 3) * st[1] + 2]};
+  a44 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
   z2 += a44 * ZERO;
   a50 = a44 + a36;
   a52 = a02 * a39;
@@ -252,16 +341,16 @@ static inline __attribute__((always_inline)) long long block(
   a35 = a04 * a39;
   a14 = a30 * a38;
   a35 = a35 - a14;
-  a14 = (V){in[7][(i0 + 0) * st[7] + 2], in[7][(i0 + 1) * st[7] + 2], in[7][(i0 + 2) * st[7] + 2], in[7][(i0 + 3) * st[7] + 2]};
+  a14 = r7_2;
   z3 += a14 * ZERO;
-  a34 = (V){in[2][(i0 + 0) * st[2] + 2], in[2][(i0 + 1) * st[2] + 2], in[2][(i0 + 2) * st[2] + 2], in[2][(i0 + 3) * st[2] + 2]};
+  a34 = r2_2;
   z0 += a34 * ZERO;
   a12 = a14 - a34;
   a35 = a35 + a12;
   a09 = a06 * a18;
   a55 = a32 * a19;
   a09 = a09 - a55;
-  a55 = (V){in[11][(i0 + 0) * st[11] + 2], in[11][(i0 + 1) * st[11] + 2], in[11][(i0 + 2) * st[11] + 2], in[11][(i0 + 3) * st[11] + 2]};
+  a55 = r11_2;
   z1 += a55 * ZERO;
   a09 = a09 + a55;
   a35 = a35 - a09;
@@ -270,7 +359,7 @@ static inline __attribute__((always_inline)) long long block(
   a09 = a09 - a56;
   a09 = a02 * a09;
   a54 = a54 + a09;
-  a09 = (V){in[1][(i0 + 0) * st[1] + 0], in[1][(i0 + 1) * st[1] + 0], in[1][(i0 + 2) * st[1] + 0], in[1][(i0 + 3) * st[1] + 0]};
+  a09 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
   z2 += a09 * ZERO;
   a56 = a02 * a38;
   a57 = a56 * a38;
@@ -298,7 +387,7 @@ static inline __attribute__((always_inline)) long long block(
   a31 = a31 - a26;
   a31 = a02 * a31;
   a05 = a05 + a31;
-  a31 = (V){in[1][(i0 + 0) * st[1] + 1], in[1][(i0 + 1) * st[1] + 1], in[1][(i0 + 2) * st[1] + 1], in[1][(i0 + 3) * st[1] + 1]};
+  a31 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
   z3 += a31 * ZERO;
   a26 = a31 + a53;
   a13 = a52 * a38;
@@ -306,14 +395,14 @@ static inline __attribute__((always_inline)) long long block(
   a13 = a26 / a58;
   a21 = a54 * a13;
   a21 = a05 - a21;
-  a11 = (V){in[1][(i0 + 0) * st[1] + 5], in[1][(i0 + 1) * st[1] + 5], in[1][(i0 + 2) * st[1] + 5], in[1][(i0 + 3) * st[1] + 5]};
+  a11 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
   z0 += a11 * ZERO;
   a17 = a11 + a15;
   a10 = a56 * a20;
   a17 = a17 - a10;
   a10 = a26 * a62;
   a10 = a17 - a10;
-  a64 = (V){in[1][(i0 + 0) * st[1] + 4], in[1][(i0 + 1) * st[1] + 4], in[1][(i0 + 2) * st[1] + 4], in[1][(i0 + 3) * st[1] + 4]};
+  a64 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
   z1 += a64 * ZERO;
   a60 = a64 + a60;
   a65 = a52 * a39;
@@ -324,7 +413,7 @@ static inline __attribute__((always_inline)) long long block(
   a67 = a10 / a66;
   a68 = a21 * a67;
   a63 = a63 - a68;
-  a68 = (V){in[1][(i0 + 0) * st[1] + 8], in[1][(i0 + 1) * st[1] + 8], in[1][(i0 + 2) * st[1] + 8], in[1][(i0 + 3) * st[1] + 8]};
+  a68 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
   z2 += a68 * ZERO;
   a57 = a68 + a57;
   a57 = a57 + a65;
@@ -378,7 +467,7 @@ static inline __attribute__((always_inline)) long long block(
   a65 = a02 * a65;
   a37 = a65 / a01;
   a37 = a37 + a48;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 0] = a37[l];
+  w0_0 = a37;
   z3 += a37 * ZERO;
   a54 = a54 / a58;
   a23 = a23 * a62;
@@ -393,7 +482,7 @@ static inline __attribute__((always_inline)) long long block(
   a20 = a02 * a20;
   a16 = a20 / a01;
   a16 = a16 + a42;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 1] = a16[l];
+  w0_1 = a16;
   z0 += a16 * ZERO;
   a39 = a21 * a39;
   a38 = a54 * a38;
@@ -402,43 +491,48 @@ static inline __attribute__((always_inline)) long long block(
   a02 = a02 * a39;
   a01 = a02 / a01;
   a01 = a01 + a34;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 2] = a01[l];
+  w0_2 = a01;
+  STORE3(o0, t0, w0_0, w0_1, w0_2);
   z1 += a01 * ZERO;
   a01 = a65 / a00;
   a47 = a47 - a01;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 0] = a47[l];
+  w1_0 = a47;
   z2 += a47 * ZERO;
   a47 = a20 / a00;
   a41 = a41 - a47;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 1] = a41[l];
+  w1_1 = a41;
   z3 += a41 * ZERO;
   a00 = a02 / a00;
   a14 = a14 - a00;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 2] = a14[l];
+  w1_2 = a14;
+  STORE3(o1, t1, w1_0, w1_1, w1_2);
   z0 += a14 * ZERO;
   a14 = a30 + a54;
-  for (l = 0; l < W; l++) out[2][(i0 + l) * ost[2] + 0] = a14[l];
+  w2_0 = a14;
   z1 += a14 * ZERO;
   a00 = a04 + a21;
-  for (l = 0; l < W; l++) out[2][(i0 + l) * ost[2] + 1] = a00[l];
+  w2_1 = a00;
   z2 += a00 * ZERO;
   a41 = a25 + a63;
-  for (l = 0; l < W; l++) out[2][(i0 + l) * ost[2] + 2] = a41[l];
+  w2_2 = a41;
+  STORE3(o2, t2, w2_0, w2_1, w2_2);
   z3 += a41 * ZERO;
   a14 = a14 + a32;
-  for (l = 0; l < W; l++) out[3][(i0 + l) * ost[3] + 0] = a14[l];
+  w3_0 = a14;
   z0 += a14 * ZERO;
   a00 = a00 + a06;
-  for (l = 0; l < W; l++) out[3][(i0 + l) * ost[3] + 1] = a00[l];
+  w3_1 = a00;
   z1 += a00 * ZERO;
   a41 = a41 + a27;
-  for (l = 0; l < W; l++) out[3][(i0 + l) * ost[3] + 2] = a41[l];
+  w3_2 = a41;
+  STORE3(o3, t3, w3_0, w3_1, w3_2);
   z2 += a41 * ZERO;
-  for (l = 0; l < W; l++) out[4][(i0 + l) * ost[4] + 0] = a65[l];
+  w4_0 = a65;
   z3 += a65 * ZERO;
-  for (l = 0; l < W; l++) out[4][(i0 + l) * ost[4] + 1] = a20[l];
+  w4_1 = a20;
   z0 += a20 * ZERO;
-  for (l = 0; l < W; l++) out[4][(i0 + l) * ost[4] + 2] = a02[l];
+  w4_2 = a02;
+  STORE3(o4, t4, w4_0, w4_1, w4_2);
   z1 += a02 * ZERO;
   a41 = a20 * a40;
   a00 = a02 * a46;
@@ -449,7 +543,7 @@ static inline __attribute__((always_inline)) long long block(
   a14 = a44 * a63;
   a00 = a00 + a14;
   a41 = a41 + a00;
-  for (l = 0; l < W; l++) out[5][(i0 + l) * ost[5] + 0] = a41[l];
+  w5_0 = a41;
   z2 += a41 * ZERO;
   a14 = a02 * a22;
   a40 = a65 * a40;
@@ -460,7 +554,7 @@ static inline __attribute__((always_inline)) long long block(
   a47 = a11 * a63;
   a40 = a40 + a47;
   a14 = a14 + a40;
-  for (l = 0; l < W; l++) out[5][(i0 + l) * ost[5] + 1] = a14[l];
+  w5_1 = a14;
   z3 += a14 * ZERO;
   a46 = a65 * a46;
   a22 = a20 * a22;
@@ -471,7 +565,8 @@ static inline __attribute__((always_inline)) long long block(
   a63 = a68 * a63;
   a54 = a54 + a63;
   a46 = a46 + a54;
-  for (l = 0; l < W; l++) out[5][(i0 + l) * ost[5] + 2] = a46[l];
+  w5_2 = a46;
+  STORE3(o5, t5, w5_0, w5_1, w5_2);
   z0 += a46 * ZERO;
   a63 = (V){5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01};
   a21 = a03 * a07;
@@ -510,7 +605,8 @@ static inline __attribute__((always_inline)) long long block(
   a46 = a46 * a27;
   a65 = a65 + a46;
   a63 = a63 * a65;
-  for (l = 0; l < W; l++) out[6][(i0 + l) * ost[6] + 0] = a63[l];
+  w6_0 = a63;
+  STORE1(o6, t6, w6_0);
   z1 += a63 * ZERO;
   a09 = a09 * a30;
   a63 = a31 * a04;
@@ -527,7 +623,7 @@ static inline __attribute__((always_inline)) long long block(
   a63 = a36 * a24;
   a33 = a33 + a63;
   a09 = a09 + a33;
-  for (l = 0; l < W; l++) out[7][(i0 + l) * ost[7] + 0] = a09[l];
+  w7_0 = a09;
   z2 += a09 * ZERO;
   a31 = a31 * a30;
   a64 = a64 * a04;
@@ -544,7 +640,7 @@ static inline __attribute__((always_inline)) long long block(
   a08 = a15 * a24;
   a53 = a53 + a08;
   a31 = a31 + a53;
-  for (l = 0; l < W; l++) out[7][(i0 + l) * ost[7] + 1] = a31[l];
+  w7_1 = a31;
   z3 += a31 * ZERO;
   a44 = a44 * a30;
   a11 = a11 * a04;
@@ -561,7 +657,8 @@ static inline __attribute__((always_inline)) long long block(
   a28 = a28 * a24;
   a36 = a36 + a28;
   a44 = a44 + a36;
-  for (l = 0; l < W; l++) out[7][(i0 + l) * ost[7] + 2] = a44[l];
+  w7_2 = a44;
+  STORE3(o7, t7, w7_0, w7_1, w7_2);
   z0 += a44 * ZERO;
   z = z0 + z1 + z2 + z3;
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;

@@ -21,6 +21,31 @@ static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
 static inline double casadi_fmax(double x, double y) { return (x >= y || y != y) ? x : y; }
 static inline double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
+/* an output port's W cases: whole vectors when packed (stride = size), else per number */
+typedef double VU __attribute__((vector_size(32), aligned(8)));
+#define STORE1(o, t, x) do { if ((t) == 1) *(VU*)(o) = (x); \
+  else { (o)[0] = (x)[0]; (o)[t] = (x)[1]; (o)[2 * (t)] = (x)[2]; (o)[3 * (t)] = (x)[3]; } } while (0)
+#define STORE3(o, t, x, y, z) do { if ((t) == 3) { VU* p_ = (VU*)(o); \
+    p_[0] = __builtin_shuffle(__builtin_shuffle(x, y, (M){0, 4, 0, 1}), z, (M){0, 1, 4, 3}); \
+    p_[1] = __builtin_shuffle(__builtin_shuffle(y, z, (M){1, 5, 1, 2}), x, (M){0, 1, 6, 3}); \
+    p_[2] = __builtin_shuffle(__builtin_shuffle(z, x, (M){2, 7, 2, 3}), y, (M){0, 1, 7, 3}); } \
+  else { int l_; for (l_ = 0; l_ < 4; l_++) { \
+    (o)[l_ * (t)] = (x)[l_]; (o)[l_ * (t) + 1] = (y)[l_]; (o)[l_ * (t) + 2] = (z)[l_]; } } } while (0)
+/* an input port's W cases: whole vectors when packed (stride = size), else per number */
+#define LOAD1(q, s, x0) do { if ((s) == 1) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    (x0) = r0_; } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; } } while (0)
+#define LOAD3(q, s, x0, x1, x2) do { if ((s) == 3) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    V r1_ = p_[1]; \
+    V r2_ = p_[2]; \
+    (x0) = __builtin_shuffle(__builtin_shuffle(r0_, r0_, (M){0, 7, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 2, 5}), (M){0, 1, 6, 7}); \
+    (x1) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){1, 4, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 3, 6}), (M){0, 1, 6, 7}); \
+    (x2) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){2, 5, 0, 0}), __builtin_shuffle(r2_, r2_, (M){0, 0, 0, 7}), (M){0, 1, 6, 7}); } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; \
+    (x1) = (V){(q)[1], (q)[(s) + 1], (q)[2 * (s) + 1], (q)[3 * (s) + 1]}; \
+    (x2) = (V){(q)[2], (q)[(s) + 2], (q)[2 * (s) + 2], (q)[3 * (s) + 2]}; } } while (0)
 
 static const long long size_in[12] = {1, 9, 3, 3, 1, 9, 9, 3, 3, 3, 3, 3};
 static const long long size_out[8] = {3, 3, 3, 3, 3, 3, 1, 3};
@@ -33,104 +58,164 @@ static inline __attribute__((always_inline)) long long block(
     double* const* out, const long long* ost, long long i0) {
   int l;
   V z0 = ZERO, z1 = ZERO, z2 = ZERO, z3 = ZERO, z;
-  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35, a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47, a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59, a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71, a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83, a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94;
-  a00 = (V){in[4][(i0 + 0) * st[4] + 0], in[4][(i0 + 1) * st[4] + 0], in[4][(i0 + 2) * st[4] + 0], in[4][(i0 + 3) * st[4] + 0]};
+  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35, a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47, a48, a49, a50, a51, a52, a53, a54, a55, a56, a57, a58, a59, a60, a61, a62, a63, a64, a65, a66, a67, a68, a69, a70, a71, a72, a73, a74, a75, a76, a77, a78, a79, a80, a81, a82, a83, a84, a85, a86, a87, a88, a89, a90, a91, a92, a93, a94, w0_0, w0_1, w0_2, w1_0, w1_1, w1_2, w2_0, w2_1, w2_2, w3_0, w3_1, w3_2, w4_0, w4_1, w4_2, w5_0, w5_1, w5_2, w6_0, w7_0, w7_1, w7_2, r0_0, r10_0, r10_1, r10_2, r11_0, r11_1, r11_2, r2_0, r2_1, r2_2, r3_0, r3_1, r3_2, r4_0, r7_0, r7_1, r7_2, r8_0, r8_1, r8_2, r9_0, r9_1, r9_2;
+  const double* restrict q0 = in[0] + i0 * st[0]; const long long s0 = st[0];
+  const double* restrict q1 = in[1] + i0 * st[1]; const long long s1 = st[1];
+  const double* restrict q2 = in[2] + i0 * st[2]; const long long s2 = st[2];
+  const double* restrict q3 = in[3] + i0 * st[3]; const long long s3 = st[3];
+  const double* restrict q4 = in[4] + i0 * st[4]; const long long s4 = st[4];
+  const double* restrict q5 = in[5] + i0 * st[5]; const long long s5 = st[5];
+  const double* restrict q6 = in[6] + i0 * st[6]; const long long s6 = st[6];
+  const double* restrict q7 = in[7] + i0 * st[7]; const long long s7 = st[7];
+  const double* restrict q8 = in[8] + i0 * st[8]; const long long s8 = st[8];
+  const double* restrict q9 = in[9] + i0 * st[9]; const long long s9 = st[9];
+  const double* restrict q10 = in[10] + i0 * st[10]; const long long s10 = st[10];
+  const double* restrict q11 = in[11] + i0 * st[11]; const long long s11 = st[11];
+  double* restrict o0 = out[0] + i0 * ost[0]; const long long t0 = ost[0];
+  double* restrict o1 = out[1] + i0 * ost[1]; const long long t1 = ost[1];
+  double* restrict o2 = out[2] + i0 * ost[2]; const long long t2 = ost[2];
+  double* restrict o3 = out[3] + i0 * ost[3]; const long long t3 = ost[3];
+  double* restrict o4 = out[4] + i0 * ost[4]; const long long t4 = ost[4];
+  double* restrict o5 = out[5] + i0 * ost[5]; const long long t5 = ost[5];
+  double* restrict o6 = out[6] + i0 * ost[6]; const long long t6 = ost[6];
+  double* restrict o7 = out[7] + i0 * ost[7]; const long long t7 = ost[7];
+  __builtin_prefetch(q0 + 32 * s0 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 8, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 16, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 24, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 32, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 0, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 8, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 0, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 8, 0, 0);
+  __builtin_prefetch(q4 + 32 * s4 + 0, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 0, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 8, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 16, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 24, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 32, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 0, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 8, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 16, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 24, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 32, 0, 0);
+  __builtin_prefetch(q7 + 32 * s7 + 0, 0, 0);
+  __builtin_prefetch(q7 + 32 * s7 + 8, 0, 0);
+  __builtin_prefetch(q8 + 32 * s8 + 0, 0, 0);
+  __builtin_prefetch(q8 + 32 * s8 + 8, 0, 0);
+  __builtin_prefetch(q9 + 32 * s9 + 0, 0, 0);
+  __builtin_prefetch(q9 + 32 * s9 + 8, 0, 0);
+  __builtin_prefetch(q10 + 32 * s10 + 0, 0, 0);
+  __builtin_prefetch(q10 + 32 * s10 + 8, 0, 0);
+  __builtin_prefetch(q11 + 32 * s11 + 0, 0, 0);
+  __builtin_prefetch(q11 + 32 * s11 + 8, 0, 0);
+  LOAD1(q4, s4, r4_0);
+  a00 = r4_0;
   z0 += a00 * ZERO;
-  a01 = (V){in[0][(i0 + 0) * st[0] + 0], in[0][(i0 + 1) * st[0] + 0], in[0][(i0 + 2) * st[0] + 0], in[0][(i0 + 3) * st[0] + 0]};
+  LOAD1(q0, s0, r0_0);
+  a01 = r0_0;
   z1 += a01 * ZERO;
   a02 = a00 / a01;
   a03 = (V){1., 1., 1., 1.};
   a02 = a02 + a03;
   a02 = a00 / a02;
-  a03 = (V){in[3][(i0 + 0) * st[3] + 2], in[3][(i0 + 1) * st[3] + 2], in[3][(i0 + 2) * st[3] + 2], in[3][(i0 + 3) * st[3] + 2]};
+  LOAD3(q3, s3, r3_0, r3_1, r3_2);
+  a03 = r3_2;
   z2 += a03 * ZERO;
-  a04 = (V){in[9][(i0 + 0) * st[9] + 1], in[9][(i0 + 1) * st[9] + 1], in[9][(i0 + 2) * st[9] + 1], in[9][(i0 + 3) * st[9] + 1]};
+  LOAD3(q9, s9, r9_0, r9_1, r9_2);
+  a04 = r9_1;
   z3 += a04 * ZERO;
   a05 = a03 * a04;
-  a06 = (V){in[3][(i0 + 0) * st[3] + 1], in[3][(i0 + 1) * st[3] + 1], in[3][(i0 + 2) * st[3] + 1], in[3][(i0 + 3) * st[3] + 1]};
+  a06 = r3_1;
   z0 += a06 * ZERO;
-  a07 = (V){in[9][(i0 + 0) * st[9] + 2], in[9][(i0 + 1) * st[9] + 2], in[9][(i0 + 2) * st[9] + 2], in[9][(i0 + 3) * st[9] + 2]};
+  a07 = r9_2;
   z1 += a07 * ZERO;
   a08 = a06 * a07;
   a05 = a05 - a08;
-  a08 = (V){in[7][(i0 + 0) * st[7] + 0], in[7][(i0 + 1) * st[7] + 0], in[7][(i0 + 2) * st[7] + 0], in[7][(i0 + 3) * st[7] + 0]};
+  LOAD3(q7, s7, r7_0, r7_1, r7_2);
+  a08 = r7_0;
   z2 += a08 * ZERO;
-  a09 = (V){in[2][(i0 + 0) * st[2] + 0], in[2][(i0 + 1) * st[2] + 0], in[2][(i0 + 2) * st[2] + 0], in[2][(i0 + 3) * st[2] + 0]};
+  LOAD3(q2, s2, r2_0, r2_1, r2_2);
+  a09 = r2_0;
   z3 += a09 * ZERO;
   a10 = a08 - a09;
   a05 = a05 + a10;
-  a11 = (V){in[8][(i0 + 0) * st[8] + 1], in[8][(i0 + 1) * st[8] + 1], in[8][(i0 + 2) * st[8] + 1], in[8][(i0 + 3) * st[8] + 1]};
+  LOAD3(q8, s8, r8_0, r8_1, r8_2);
+  a11 = r8_1;
   z0 += a11 * ZERO;
-  a12 = (V){in[6][(i0 + 0) * st[6] + 6], in[6][(i0 + 1) * st[6] + 6], in[6][(i0 + 2) * st[6] + 6], in[6][(i0 + 3) * st[6] + 6]};
+  a12 = (V){q6[6], q6[s6 + 6], q6[2 * s6 + 6], q6[3 * s6 + 6]};
   z1 += a12 * ZERO;
-  a13 = (V){in[10][(i0 + 0) * st[10] + 0], in[10][(i0 + 1) * st[10] + 0], in[10][(i0 + 2) * st[10] + 0], in[10][(i0 + 3) * st[10] + 0]};
+  LOAD3(q10, s10, r10_0, r10_1, r10_2);
+  a13 = r10_0;
   z2 += a13 * ZERO;
   a14 = a12 * a13;
-  a15 = (V){in[6][(i0 + 0) * st[6] + 7], in[6][(i0 + 1) * st[6] + 7], in[6][(i0 + 2) * st[6] + 7], in[6][(i0 + 3) * st[6] + 7]};
+  a15 = (V){q6[7], q6[s6 + 7], q6[2 * s6 + 7], q6[3 * s6 + 7]};
   z3 += a15 * ZERO;
-  a16 = (V){in[10][(i0 + 0) * st[10] + 1], in[10][(i0 + 1) * st[10] + 1], in[10][(i0 + 2) * st[10] + 1], in[10][(i0 + 3) * st[10] + 1]};
+  a16 = r10_1;
   z0 += a16 * ZERO;
   a17 = a15 * a16;
   a14 = a14 + a17;
-  a17 = (V){in[6][(i0 + 0) * st[6] + 8], in[6][(i0 + 1) * st[6] + 8], in[6][(i0 + 2) * st[6] + 8], in[6][(i0 + 3) * st[6] + 8]};
+  a17 = (V){q6[8], q6[s6 + 8], q6[2 * s6 + 8], q6[3 * s6 + 8]};
   z1 += a17 * ZERO;
-  a18 = (V){in[10][(i0 + 0) * st[10] + 2], in[10][(i0 + 1) * st[10] + 2], in[10][(i0 + 2) * st[10] + 2], in[10][(i0 + 3) * st[10] + 2]};
+  a18 = r10_2;
   z2 += a18 * ZERO;
   a19 = a17 * a18;
   a14 = a14 + a19;
   a19 = a11 * a14;
   a05 = a05 + a19;
-  a19 = (V){in[8][(i0 + 0) * st[8] + 2], in[8][(i0 + 1) * st[8] + 2], in[8][(i0 + 2) * st[8] + 2], in[8][(i0 + 3) * st[8] + 2]};
+  a19 = r8_2;
   z3 += a19 * ZERO;
-  a20 = (V){in[6][(i0 + 0) * st[6] + 3], in[6][(i0 + 1) * st[6] + 3], in[6][(i0 + 2) * st[6] + 3], in[6][(i0 + 3) * st[6] + 3]};
+  a20 = (V){q6[3], q6[s6 + 3], q6[2 * s6 + 3], q6[3 * s6 + 3]};
   z0 += a20 * ZERO;
   a21 = a20 * a13;
-  a22 = (V){in[6][(i0 + 0) * st[6] + 4], in[6][(i0 + 1) * st[6] + 4], in[6][(i0 + 2) * st[6] + 4], in[6][(i0 + 3) * st[6] + 4]};
+  a22 = (V){q6[4], q6[s6 + 4], q6[2 * s6 + 4], q6[3 * s6 + 4]};
   z1 += a22 * ZERO;
   a23 = a22 * a16;
   a21 = a21 + a23;
-  a23 = (V){in[6][(i0 + 0) * st[6] + 5], in[6][(i0 + 1) * st[6] + 5], in[6][(i0 + 2) * st[6] + 5], in[6][(i0 + 3) * st[6] + 5]};
+  a23 = (V){q6[5], q6[s6 + 5], q6[2 * s6 + 5], q6[3 * s6 + 5]};
   z2 += a23 * ZERO;
   a24 = a23 * a18;
   a21 = a21 + a24;
   a24 = a19 * a21;
   a05 = a05 - a24;
-  a24 = (V){in[11][(i0 + 0) * st[11] + 0], in[11][(i0 + 1) * st[11] + 0], in[11][(i0 + 2) * st[11] + 0], in[11][(i0 + 3) * st[11] + 0]};
+  LOAD3(q11, s11, r11_0, r11_1, r11_2);
+  a24 = r11_0;
   z3 += a24 * ZERO;
   a25 = a05 - a24;
   a26 = a25 * a02;
   a27 = a26 * a21;
-  a28 = (V){in[3][(i0 + 0) * st[3] + 0], in[3][(i0 + 1) * st[3] + 0], in[3][(i0 + 2) * st[3] + 0], in[3][(i0 + 3) * st[3] + 0]};
+  a28 = r3_0;
   z0 += a28 * ZERO;
   a29 = a28 * a07;
-  a30 = (V){in[9][(i0 + 0) * st[9] + 0], in[9][(i0 + 1) * st[9] + 0], in[9][(i0 + 2) * st[9] + 0], in[9][(i0 + 3) * st[9] + 0]};
+  a30 = r9_0;
   z1 += a30 * ZERO;
   a31 = a03 * a30;
   a29 = a29 - a31;
-  a31 = (V){in[7][(i0 + 0) * st[7] + 1], in[7][(i0 + 1) * st[7] + 1], in[7][(i0 + 2) * st[7] + 1], in[7][(i0 + 3) * st[7] + 1]};
+  a31 = r7_1;
   z2 += a31 * ZERO;
-  a32 = (V){in[2][(i0 + 0) * st[2] + 1], in[2][(i0 + 1) * st[2] + 1], in[2][(i0 + 2) * st[2] + 1], in[2][(i0 + 3) * st[2] + 1]};
+  a32 = r2_1;
   z3 += a32 * ZERO;
   a33 = a31 - a32;
   a29 = a29 + a33;
-  a34 = (V){in[8][(i0 + 0) * st[8] + 0], in[8][(i0 + 1) * st[8] + 0], in[8][(i0 + 2) * st[8] + 0], in[8][(i0 + 3) * st[8] + 0]};
+  a34 = r8_0;
   z0 += a34 * ZERO;
   a35 = a34 * a14;
   a29 = a29 - a35;
-  a35 = (V){in[6][(i0 + 0) * st[6] + 0], in[6][(i0 + 1) * st[6] + 0], in[6][(i0 + 2) * st[6] + 0], in[6][(i0 + 3) * st[6] + 0]};
+  a35 = (V){q6[0], q6[s6 + 0], q6[2 * s6 + 0], q6[3 * s6 + 0]};
   z1 += a35 * ZERO;
   a13 = a35 * a13;
-  a36 = (V){in[6][(i0 + 0) * st[6] + 1], in[6][(i0 + 1) * st[6] + 1], in[6][(i0 + 2) * st[6] + 1], in[6][(i0 + 3) * st[6] + 1]};
+  a36 = (V){q6[1], q6[s6 + 1], q6[2 * s6 + 1], q6[3 * s6 + 1]};
   z2 += a36 * ZERO;
   a16 = a36 * a16;
   a13 = a13 + a16;
-  a16 = (V){in[6][(i0 + 0) * st[6] + 2], in[6][(i0 + 1) * st[6] + 2], in[6][(i0 + 2) * st[6] + 2], in[6][(i0 + 3) * st[6] + 2]};
+  a16 = (V){q6[2], q6[s6 + 2], q6[2 * s6 + 2], q6[3 * s6 + 2]};
   z3 += a16 * ZERO;
   a18 = a16 * a18;
   a13 = a13 + a18;
   a18 = a19 * a13;
   a29 = a29 + a18;
-  a18 = (V){in[11][(i0 + 0) * st[11] + 1], in[11][(i0 + 1) * st[11] + 1], in[11][(i0 + 2) * st[11] + 1], in[11][(i0 + 3) * st[11] + 1]};
+  a18 = r11_1;
   z0 += a18 * ZERO;
   a37 = a29 - a18;
   a38 = a37 * a02;
@@ -139,9 +224,9 @@ static inline __attribute__((always_inline)) long long block(
   a39 = a06 * a30;
   a40 = a28 * a04;
   a39 = a39 - a40;
-  a40 = (V){in[7][(i0 + 0) * st[7] + 2], in[7][(i0 + 1) * st[7] + 2], in[7][(i0 + 2) * st[7] + 2], in[7][(i0 + 3) * st[7] + 2]};
+  a40 = r7_2;
   z1 += a40 * ZERO;
-  a41 = (V){in[2][(i0 + 0) * st[2] + 2], in[2][(i0 + 1) * st[2] + 2], in[2][(i0 + 2) * st[2] + 2], in[2][(i0 + 3) * st[2] + 2]};
+  a41 = r2_2;
   z2 += a41 * ZERO;
   a42 = a40 - a41;
   a39 = a39 + a42;
@@ -149,7 +234,7 @@ static inline __attribute__((always_inline)) long long block(
   a39 = a39 + a43;
   a43 = a11 * a13;
   a39 = a39 - a43;
-  a43 = (V){in[11][(i0 + 0) * st[11] + 2], in[11][(i0 + 1) * st[11] + 2], in[11][(i0 + 2) * st[11] + 2], in[11][(i0 + 3) * st[11] + 2]};
+  a43 = r11_2;
   z3 += a43 * ZERO;
   a44 = a39 - a43;
   a45 = a44 * a04;
@@ -158,7 +243,7 @@ static inline __attribute__((always_inline)) long long block(
   a47 = a37 * a46;
   a45 = a45 - a47;
   a47 = a46 * a13;
-  a48 = (V){in[1][(i0 + 0) * st[1] + 0], in[1][(i0 + 1) * st[1] + 0], in[1][(i0 + 2) * st[1] + 0], in[1][(i0 + 3) * st[1] + 0]};
+  a48 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
   z0 += a48 * ZERO;
   a49 = a04 * a04;
   a49 = a49 * a02;
@@ -173,7 +258,7 @@ static inline __attribute__((always_inline)) long long block(
   a54 = a44 * a02;
   a55 = a30 * a54;
   a53 = a53 - a55;
-  a55 = (V){in[1][(i0 + 0) * st[1] + 1], in[1][(i0 + 1) * st[1] + 1], in[1][(i0 + 2) * st[1] + 1], in[1][(i0 + 3) * st[1] + 1]};
+  a55 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
   z1 += a55 * ZERO;
   a56 = a30 * a02;
   a57 = a04 * a56;
@@ -184,7 +269,7 @@ static inline __attribute__((always_inline)) long long block(
   a59 = a46 * a21;
   a60 = a57 * a52;
   a59 = a59 - a60;
-  a60 = (V){in[1][(i0 + 0) * st[1] + 4], in[1][(i0 + 1) * st[1] + 4], in[1][(i0 + 2) * st[1] + 4], in[1][(i0 + 3) * st[1] + 4]};
+  a60 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
   z2 += a60 * ZERO;
   a61 = a30 * a30;
   a61 = a61 * a02;
@@ -199,14 +284,14 @@ static inline __attribute__((always_inline)) long long block(
   a63 = a63 * a02;
   a64 = a04 * a26;
   a63 = a63 - a64;
-  a64 = (V){in[1][(i0 + 0) * st[1] + 2], in[1][(i0 + 1) * st[1] + 2], in[1][(i0 + 2) * st[1] + 2], in[1][(i0 + 3) * st[1] + 2]};
+  a64 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
   z3 += a64 * ZERO;
   a65 = a07 * a56;
   a65 = a64 - a65;
   a66 = a65 / a50;
   a67 = a45 * a66;
   a63 = a63 - a67;
-  a67 = (V){in[1][(i0 + 0) * st[1] + 5], in[1][(i0 + 1) * st[1] + 5], in[1][(i0 + 2) * st[1] + 5], in[1][(i0 + 3) * st[1] + 5]};
+  a67 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
   z0 += a67 * ZERO;
   a68 = a04 * a02;
   a69 = a07 * a68;
@@ -223,7 +308,7 @@ static inline __attribute__((always_inline)) long long block(
   a71 = a71 + a74;
   a74 = a51 * a69;
   a71 = a71 + a74;
-  a74 = (V){in[1][(i0 + 0) * st[1] + 8], in[1][(i0 + 1) * st[1] + 8], in[1][(i0 + 2) * st[1] + 8], in[1][(i0 + 3) * st[1] + 8]};
+  a74 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
   z1 += a74 * ZERO;
   a61 = a74 + a61;
   a61 = a61 + a49;
@@ -257,24 +342,24 @@ static inline __attribute__((always_inline)) long long block(
   a79 = a63 * a56;
   a76 = a76 - a79;
   a79 = a72 * a52;
-  a80 = (V){in[5][(i0 + 0) * st[5] + 0], in[5][(i0 + 1) * st[5] + 0], in[5][(i0 + 2) * st[5] + 0], in[5][(i0 + 3) * st[5] + 0]};
+  a80 = (V){q5[0], q5[s5 + 0], q5[2 * s5 + 0], q5[3 * s5 + 0]};
   z2 += a80 * ZERO;
   a81 = a35 * a80;
-  a82 = (V){in[5][(i0 + 0) * st[5] + 1], in[5][(i0 + 1) * st[5] + 1], in[5][(i0 + 2) * st[5] + 1], in[5][(i0 + 3) * st[5] + 1]};
+  a82 = (V){q5[1], q5[s5 + 1], q5[2 * s5 + 1], q5[3 * s5 + 1]};
   z3 += a82 * ZERO;
   a83 = a36 * a82;
   a81 = a81 + a83;
-  a83 = (V){in[5][(i0 + 0) * st[5] + 2], in[5][(i0 + 1) * st[5] + 2], in[5][(i0 + 2) * st[5] + 2], in[5][(i0 + 3) * st[5] + 2]};
+  a83 = (V){q5[2], q5[s5 + 2], q5[2 * s5 + 2], q5[3 * s5 + 2]};
   z0 += a83 * ZERO;
   a84 = a16 * a83;
   a81 = a81 + a84;
   a84 = a12 * a81;
   a85 = a35 * a82;
-  a86 = (V){in[5][(i0 + 0) * st[5] + 4], in[5][(i0 + 1) * st[5] + 4], in[5][(i0 + 2) * st[5] + 4], in[5][(i0 + 3) * st[5] + 4]};
+  a86 = (V){q5[4], q5[s5 + 4], q5[2 * s5 + 4], q5[3 * s5 + 4]};
   z1 += a86 * ZERO;
   a87 = a36 * a86;
   a85 = a85 + a87;
-  a87 = (V){in[5][(i0 + 0) * st[5] + 5], in[5][(i0 + 1) * st[5] + 5], in[5][(i0 + 2) * st[5] + 5], in[5][(i0 + 3) * st[5] + 5]};
+  a87 = (V){q5[5], q5[s5 + 5], q5[2 * s5 + 5], q5[3 * s5 + 5]};
   z2 += a87 * ZERO;
   a88 = a16 * a87;
   a85 = a85 + a88;
@@ -283,7 +368,7 @@ static inline __attribute__((always_inline)) long long block(
   a88 = a35 * a83;
   a89 = a36 * a87;
   a88 = a88 + a89;
-  a89 = (V){in[5][(i0 + 0) * st[5] + 8], in[5][(i0 + 1) * st[5] + 8], in[5][(i0 + 2) * st[5] + 8], in[5][(i0 + 3) * st[5] + 8]};
+  a89 = (V){q5[8], q5[s5 + 8], q5[2 * s5 + 8], q5[3 * s5 + 8]};
   z3 += a89 * ZERO;
   a90 = a16 * a89;
   a88 = a88 + a90;
@@ -473,7 +558,7 @@ static inline __attribute__((always_inline)) long long block(
   a25 = a02 * a25;
   a53 = a25 / a01;
   a53 = a53 + a09;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 0] = a53[l];
+  w0_0 = a53;
   z0 += a53 * ZERO;
   a53 = a30 * a49;
   a37 = a37 - a53;
@@ -497,7 +582,7 @@ static inline __attribute__((always_inline)) long long block(
   a37 = a02 * a37;
   a58 = a37 / a01;
   a58 = a58 + a32;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 1] = a58[l];
+  w0_1 = a58;
   z1 += a58 * ZERO;
   a58 = a30 * a46;
   a44 = a44 + a58;
@@ -510,50 +595,56 @@ static inline __attribute__((always_inline)) long long block(
   a44 = a02 * a44;
   a01 = a44 / a01;
   a01 = a01 + a41;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 2] = a01[l];
+  w0_2 = a01;
+  STORE3(o0, t0, w0_0, w0_1, w0_2);
   z2 += a01 * ZERO;
   a01 = a25 / a00;
   a08 = a08 - a01;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 0] = a08[l];
+  w1_0 = a08;
   z3 += a08 * ZERO;
   a08 = a37 / a00;
   a31 = a31 - a08;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 1] = a31[l];
+  w1_1 = a31;
   z0 += a31 * ZERO;
   a00 = a44 / a00;
   a40 = a40 - a00;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 2] = a40[l];
+  w1_2 = a40;
+  STORE3(o1, t1, w1_0, w1_1, w1_2);
   z1 += a40 * ZERO;
   a45 = a28 + a45;
-  for (l = 0; l < W; l++) out[2][(i0 + l) * ost[2] + 0] = a45[l];
+  w2_0 = a45;
   z2 += a45 * ZERO;
   a46 = a06 + a46;
-  for (l = 0; l < W; l++) out[2][(i0 + l) * ost[2] + 1] = a46[l];
+  w2_1 = a46;
   z3 += a46 * ZERO;
   a49 = a03 + a49;
-  for (l = 0; l < W; l++) out[2][(i0 + l) * ost[2] + 2] = a49[l];
+  w2_2 = a49;
+  STORE3(o2, t2, w2_0, w2_1, w2_2);
   z0 += a49 * ZERO;
   a76 = a34 + a76;
-  for (l = 0; l < W; l++) out[3][(i0 + l) * ost[3] + 0] = a76[l];
+  w3_0 = a76;
   z1 += a76 * ZERO;
   a54 = a11 + a54;
-  for (l = 0; l < W; l++) out[3][(i0 + l) * ost[3] + 1] = a54[l];
+  w3_1 = a54;
   z2 += a54 * ZERO;
   a27 = a19 + a27;
-  for (l = 0; l < W; l++) out[3][(i0 + l) * ost[3] + 2] = a27[l];
+  w3_2 = a27;
+  STORE3(o3, t3, w3_0, w3_1, w3_2);
   z3 += a27 * ZERO;
-  for (l = 0; l < W; l++) out[4][(i0 + l) * ost[4] + 0] = a25[l];
+  w4_0 = a25;
   z0 += a25 * ZERO;
-  for (l = 0; l < W; l++) out[4][(i0 + l) * ost[4] + 1] = a37[l];
+  w4_1 = a37;
   z1 += a37 * ZERO;
-  for (l = 0; l < W; l++) out[4][(i0 + l) * ost[4] + 2] = a44[l];
+  w4_2 = a44;
+  STORE3(o4, t4, w4_0, w4_1, w4_2);
   z2 += a44 * ZERO;
   a27 = (V){0., 0., 0., 0.};
-  for (l = 0; l < W; l++) out[5][(i0 + l) * ost[5] + 0] = a27[l];
+  w5_0 = a27;
   z3 += a27 * ZERO;
-  for (l = 0; l < W; l++) out[5][(i0 + l) * ost[5] + 1] = a27[l];
+  w5_1 = a27;
   z0 += a27 * ZERO;
-  for (l = 0; l < W; l++) out[5][(i0 + l) * ost[5] + 2] = a27[l];
+  w5_2 = a27;
+  STORE3(o5, t5, w5_0, w5_1, w5_2);
   z1 += a27 * ZERO;
   a27 = (V){5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01};
   a24 = a24 + a05;
@@ -565,7 +656,8 @@ static inline __attribute__((always_inline)) long long block(
   a44 = a44 * a43;
   a25 = a25 + a44;
   a27 = a27 * a25;
-  for (l = 0; l < W; l++) out[6][(i0 + l) * ost[6] + 0] = a27[l];
+  w6_0 = a27;
+  STORE1(o6, t6, w6_0);
   z2 += a27 * ZERO;
   a48 = a48 * a28;
   a27 = a55 * a06;
@@ -586,7 +678,7 @@ static inline __attribute__((always_inline)) long long block(
   a21 = a84 * a19;
   a35 = a35 + a21;
   a48 = a48 + a35;
-  for (l = 0; l < W; l++) out[7][(i0 + l) * ost[7] + 0] = a48[l];
+  w7_0 = a48;
   z3 += a48 * ZERO;
   a55 = a55 * a28;
   a60 = a60 * a06;
@@ -605,7 +697,7 @@ static inline __attribute__((always_inline)) long long block(
   a20 = a90 * a19;
   a81 = a81 + a20;
   a55 = a55 + a81;
-  for (l = 0; l < W; l++) out[7][(i0 + l) * ost[7] + 1] = a55[l];
+  w7_1 = a55;
   z0 += a55 * ZERO;
   a64 = a64 * a28;
   a67 = a67 * a06;
@@ -622,7 +714,8 @@ static inline __attribute__((always_inline)) long long block(
   a80 = a80 * a19;
   a84 = a84 + a80;
   a64 = a64 + a84;
-  for (l = 0; l < W; l++) out[7][(i0 + l) * ost[7] + 2] = a64[l];
+  w7_2 = a64;
+  STORE3(o7, t7, w7_0, w7_1, w7_2);
   z1 += a64 * ZERO;
   z = z0 + z1 + z2 + z3;
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;

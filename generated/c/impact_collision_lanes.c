@@ -21,6 +21,31 @@ static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
 static inline double casadi_fmax(double x, double y) { return (x >= y || y != y) ? x : y; }
 static inline double casadi_fmin(double x, double y) { return (x <= y || y != y) ? x : y; }
+/* an output port's W cases: whole vectors when packed (stride = size), else per number */
+typedef double VU __attribute__((vector_size(32), aligned(8)));
+#define STORE1(o, t, x) do { if ((t) == 1) *(VU*)(o) = (x); \
+  else { (o)[0] = (x)[0]; (o)[t] = (x)[1]; (o)[2 * (t)] = (x)[2]; (o)[3 * (t)] = (x)[3]; } } while (0)
+#define STORE3(o, t, x, y, z) do { if ((t) == 3) { VU* p_ = (VU*)(o); \
+    p_[0] = __builtin_shuffle(__builtin_shuffle(x, y, (M){0, 4, 0, 1}), z, (M){0, 1, 4, 3}); \
+    p_[1] = __builtin_shuffle(__builtin_shuffle(y, z, (M){1, 5, 1, 2}), x, (M){0, 1, 6, 3}); \
+    p_[2] = __builtin_shuffle(__builtin_shuffle(z, x, (M){2, 7, 2, 3}), y, (M){0, 1, 7, 3}); } \
+  else { int l_; for (l_ = 0; l_ < 4; l_++) { \
+    (o)[l_ * (t)] = (x)[l_]; (o)[l_ * (t) + 1] = (y)[l_]; (o)[l_ * (t) + 2] = (z)[l_]; } } } while (0)
+/* an input port's W cases: whole vectors when packed (stride = size), else per number */
+#define LOAD1(q, s, x0) do { if ((s) == 1) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    (x0) = r0_; } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; } } while (0)
+#define LOAD3(q, s, x0, x1, x2) do { if ((s) == 3) { const VU* p_ = (const VU*)(q); \
+    V r0_ = p_[0]; \
+    V r1_ = p_[1]; \
+    V r2_ = p_[2]; \
+    (x0) = __builtin_shuffle(__builtin_shuffle(r0_, r0_, (M){0, 7, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 2, 5}), (M){0, 1, 6, 7}); \
+    (x1) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){1, 4, 0, 0}), __builtin_shuffle(r1_, r2_, (M){0, 0, 3, 6}), (M){0, 1, 6, 7}); \
+    (x2) = __builtin_shuffle(__builtin_shuffle(r0_, r1_, (M){2, 5, 0, 0}), __builtin_shuffle(r2_, r2_, (M){0, 0, 0, 7}), (M){0, 1, 6, 7}); } \
+  else { (x0) = (V){(q)[0], (q)[(s) + 0], (q)[2 * (s) + 0], (q)[3 * (s) + 0]}; \
+    (x1) = (V){(q)[1], (q)[(s) + 1], (q)[2 * (s) + 1], (q)[3 * (s) + 1]}; \
+    (x2) = (V){(q)[2], (q)[(s) + 2], (q)[2 * (s) + 2], (q)[3 * (s) + 2]}; } } while (0)
 
 static const long long size_in[11] = {1, 9, 3, 3, 1, 9, 9, 3, 3, 3, 3};
 static const long long size_out[2] = {9, 3};
@@ -33,31 +58,74 @@ static inline __attribute__((always_inline)) long long block(
     double* const* out, const long long* ost, long long i0) {
   int l;
   V z0 = ZERO, z1 = ZERO, z2 = ZERO, z3 = ZERO, z;
-  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
-  a00 = (V){in[1][(i0 + 0) * st[1] + 5], in[1][(i0 + 1) * st[1] + 5], in[1][(i0 + 2) * st[1] + 5], in[1][(i0 + 3) * st[1] + 5]};
+  V a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11, a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23, a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35, w1_0, w1_1, w1_2, r0_0, r10_0, r10_1, r10_2, r2_0, r2_1, r2_2, r3_0, r3_1, r3_2, r4_0, r7_0, r7_1, r7_2, r8_0, r8_1, r8_2, r9_0, r9_1, r9_2;
+  const double* restrict q0 = in[0] + i0 * st[0]; const long long s0 = st[0];
+  const double* restrict q1 = in[1] + i0 * st[1]; const long long s1 = st[1];
+  const double* restrict q2 = in[2] + i0 * st[2]; const long long s2 = st[2];
+  const double* restrict q3 = in[3] + i0 * st[3]; const long long s3 = st[3];
+  const double* restrict q4 = in[4] + i0 * st[4]; const long long s4 = st[4];
+  const double* restrict q5 = in[5] + i0 * st[5]; const long long s5 = st[5];
+  const double* restrict q6 = in[6] + i0 * st[6]; const long long s6 = st[6];
+  const double* restrict q7 = in[7] + i0 * st[7]; const long long s7 = st[7];
+  const double* restrict q8 = in[8] + i0 * st[8]; const long long s8 = st[8];
+  const double* restrict q9 = in[9] + i0 * st[9]; const long long s9 = st[9];
+  const double* restrict q10 = in[10] + i0 * st[10]; const long long s10 = st[10];
+  double* restrict o0 = out[0] + i0 * ost[0]; const long long t0 = ost[0];
+  double* restrict o1 = out[1] + i0 * ost[1]; const long long t1 = ost[1];
+  __builtin_prefetch(q0 + 32 * s0 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 0, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 8, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 16, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 24, 0, 0);
+  __builtin_prefetch(q1 + 32 * s1 + 32, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 0, 0, 0);
+  __builtin_prefetch(q2 + 32 * s2 + 8, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 0, 0, 0);
+  __builtin_prefetch(q3 + 32 * s3 + 8, 0, 0);
+  __builtin_prefetch(q4 + 32 * s4 + 0, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 0, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 8, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 16, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 24, 0, 0);
+  __builtin_prefetch(q5 + 32 * s5 + 32, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 0, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 8, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 16, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 24, 0, 0);
+  __builtin_prefetch(q6 + 32 * s6 + 32, 0, 0);
+  __builtin_prefetch(q7 + 32 * s7 + 0, 0, 0);
+  __builtin_prefetch(q7 + 32 * s7 + 8, 0, 0);
+  __builtin_prefetch(q8 + 32 * s8 + 0, 0, 0);
+  __builtin_prefetch(q8 + 32 * s8 + 8, 0, 0);
+  __builtin_prefetch(q9 + 32 * s9 + 0, 0, 0);
+  __builtin_prefetch(q9 + 32 * s9 + 8, 0, 0);
+  __builtin_prefetch(q10 + 32 * s10 + 0, 0, 0);
+  __builtin_prefetch(q10 + 32 * s10 + 8, 0, 0);
+  a00 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
   z0 += a00 * ZERO;
-  a01 = (V){in[1][(i0 + 0) * st[1] + 1], in[1][(i0 + 1) * st[1] + 1], in[1][(i0 + 2) * st[1] + 1], in[1][(i0 + 3) * st[1] + 1]};
+  a01 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
   z1 += a01 * ZERO;
-  a02 = (V){in[1][(i0 + 0) * st[1] + 2], in[1][(i0 + 1) * st[1] + 2], in[1][(i0 + 2) * st[1] + 2], in[1][(i0 + 3) * st[1] + 2]};
+  a02 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
   z2 += a02 * ZERO;
-  a03 = (V){in[1][(i0 + 0) * st[1] + 0], in[1][(i0 + 1) * st[1] + 0], in[1][(i0 + 2) * st[1] + 0], in[1][(i0 + 3) * st[1] + 0]};
+  a03 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
   z3 += a03 * ZERO;
   a04 = a02 / a03;
   a05 = a01 * a04;
   a00 = a00 - a05;
-  a05 = (V){in[1][(i0 + 0) * st[1] + 4], in[1][(i0 + 1) * st[1] + 4], in[1][(i0 + 2) * st[1] + 4], in[1][(i0 + 3) * st[1] + 4]};
+  a05 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
   z0 += a05 * ZERO;
   a06 = a01 / a03;
   a01 = a01 * a06;
   a05 = a05 - a01;
   a01 = a00 / a05;
-  a07 = (V){in[9][(i0 + 0) * st[9] + 2], in[9][(i0 + 1) * st[9] + 2], in[9][(i0 + 2) * st[9] + 2], in[9][(i0 + 3) * st[9] + 2]};
+  LOAD3(q9, s9, r9_0, r9_1, r9_2);
+  a07 = r9_2;
   z1 += a07 * ZERO;
   a08 = a01 * a07;
-  a09 = (V){in[9][(i0 + 0) * st[9] + 1], in[9][(i0 + 1) * st[9] + 1], in[9][(i0 + 2) * st[9] + 1], in[9][(i0 + 3) * st[9] + 1]};
+  a09 = r9_1;
   z2 += a09 * ZERO;
   a08 = a08 + a09;
-  a10 = (V){in[1][(i0 + 0) * st[1] + 8], in[1][(i0 + 1) * st[1] + 8], in[1][(i0 + 2) * st[1] + 8], in[1][(i0 + 3) * st[1] + 8]};
+  a10 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
   z3 += a10 * ZERO;
   a02 = a02 * a04;
   a10 = a10 - a02;
@@ -70,58 +138,58 @@ static inline __attribute__((always_inline)) long long block(
   a00 = a00 * a07;
   a08 = a08 * a09;
   a00 = a00 + a08;
-  a08 = (V){in[6][(i0 + 0) * st[6] + 6], in[6][(i0 + 1) * st[6] + 6], in[6][(i0 + 2) * st[6] + 6], in[6][(i0 + 3) * st[6] + 6]};
+  a08 = (V){q6[6], q6[s6 + 6], q6[2 * s6 + 6], q6[3 * s6 + 6]};
   z0 += a08 * ZERO;
-  a02 = (V){in[6][(i0 + 0) * st[6] + 3], in[6][(i0 + 1) * st[6] + 3], in[6][(i0 + 2) * st[6] + 3], in[6][(i0 + 3) * st[6] + 3]};
+  a02 = (V){q6[3], q6[s6 + 3], q6[2 * s6 + 3], q6[3 * s6 + 3]};
   z1 += a02 * ZERO;
-  a11 = (V){in[5][(i0 + 0) * st[5] + 0], in[5][(i0 + 1) * st[5] + 0], in[5][(i0 + 2) * st[5] + 0], in[5][(i0 + 3) * st[5] + 0]};
+  a11 = (V){q5[0], q5[s5 + 0], q5[2 * s5 + 0], q5[3 * s5 + 0]};
   z2 += a11 * ZERO;
   a12 = a02 * a11;
-  a13 = (V){in[6][(i0 + 0) * st[6] + 4], in[6][(i0 + 1) * st[6] + 4], in[6][(i0 + 2) * st[6] + 4], in[6][(i0 + 3) * st[6] + 4]};
+  a13 = (V){q6[4], q6[s6 + 4], q6[2 * s6 + 4], q6[3 * s6 + 4]};
   z3 += a13 * ZERO;
-  a14 = (V){in[5][(i0 + 0) * st[5] + 1], in[5][(i0 + 1) * st[5] + 1], in[5][(i0 + 2) * st[5] + 1], in[5][(i0 + 3) * st[5] + 1]};
+  a14 = (V){q5[1], q5[s5 + 1], q5[2 * s5 + 1], q5[3 * s5 + 1]};
   z0 += a14 * ZERO;
   a15 = a13 * a14;
   a12 = a12 + a15;
-  a15 = (V){in[6][(i0 + 0) * st[6] + 5], in[6][(i0 + 1) * st[6] + 5], in[6][(i0 + 2) * st[6] + 5], in[6][(i0 + 3) * st[6] + 5]};
+  a15 = (V){q6[5], q6[s6 + 5], q6[2 * s6 + 5], q6[3 * s6 + 5]};
   z1 += a15 * ZERO;
-  a16 = (V){in[5][(i0 + 0) * st[5] + 2], in[5][(i0 + 1) * st[5] + 2], in[5][(i0 + 2) * st[5] + 2], in[5][(i0 + 3) * st[5] + 2]};
+  a16 = (V){q5[2], q5[s5 + 2], q5[2 * s5 + 2], q5[3 * s5 + 2]};
   z2 += a16 * ZERO;
   a17 = a15 * a16;
   a12 = a12 + a17;
   a17 = a08 * a12;
-  a18 = (V){in[6][(i0 + 0) * st[6] + 7], in[6][(i0 + 1) * st[6] + 7], in[6][(i0 + 2) * st[6] + 7], in[6][(i0 + 3) * st[6] + 7]};
+  a18 = (V){q6[7], q6[s6 + 7], q6[2 * s6 + 7], q6[3 * s6 + 7]};
   z3 += a18 * ZERO;
   a19 = a02 * a14;
-  a20 = (V){in[5][(i0 + 0) * st[5] + 4], in[5][(i0 + 1) * st[5] + 4], in[5][(i0 + 2) * st[5] + 4], in[5][(i0 + 3) * st[5] + 4]};
+  a20 = (V){q5[4], q5[s5 + 4], q5[2 * s5 + 4], q5[3 * s5 + 4]};
   z0 += a20 * ZERO;
   a21 = a13 * a20;
   a19 = a19 + a21;
-  a21 = (V){in[5][(i0 + 0) * st[5] + 5], in[5][(i0 + 1) * st[5] + 5], in[5][(i0 + 2) * st[5] + 5], in[5][(i0 + 3) * st[5] + 5]};
+  a21 = (V){q5[5], q5[s5 + 5], q5[2 * s5 + 5], q5[3 * s5 + 5]};
   z1 += a21 * ZERO;
   a22 = a15 * a21;
   a19 = a19 + a22;
   a22 = a18 * a19;
   a17 = a17 + a22;
-  a22 = (V){in[6][(i0 + 0) * st[6] + 8], in[6][(i0 + 1) * st[6] + 8], in[6][(i0 + 2) * st[6] + 8], in[6][(i0 + 3) * st[6] + 8]};
+  a22 = (V){q6[8], q6[s6 + 8], q6[2 * s6 + 8], q6[3 * s6 + 8]};
   z2 += a22 * ZERO;
   a23 = a02 * a16;
   a24 = a13 * a21;
   a23 = a23 + a24;
-  a24 = (V){in[5][(i0 + 0) * st[5] + 8], in[5][(i0 + 1) * st[5] + 8], in[5][(i0 + 2) * st[5] + 8], in[5][(i0 + 3) * st[5] + 8]};
+  a24 = (V){q5[8], q5[s5 + 8], q5[2 * s5 + 8], q5[3 * s5 + 8]};
   z3 += a24 * ZERO;
   a25 = a15 * a24;
   a23 = a23 + a25;
   a25 = a22 * a23;
   a17 = a17 + a25;
-  a25 = (V){in[6][(i0 + 0) * st[6] + 0], in[6][(i0 + 1) * st[6] + 0], in[6][(i0 + 2) * st[6] + 0], in[6][(i0 + 3) * st[6] + 0]};
+  a25 = (V){q6[0], q6[s6 + 0], q6[2 * s6 + 0], q6[3 * s6 + 0]};
   z0 += a25 * ZERO;
   a26 = a25 * a11;
-  a27 = (V){in[6][(i0 + 0) * st[6] + 1], in[6][(i0 + 1) * st[6] + 1], in[6][(i0 + 2) * st[6] + 1], in[6][(i0 + 3) * st[6] + 1]};
+  a27 = (V){q6[1], q6[s6 + 1], q6[2 * s6 + 1], q6[3 * s6 + 1]};
   z1 += a27 * ZERO;
   a28 = a27 * a14;
   a26 = a26 + a28;
-  a28 = (V){in[6][(i0 + 0) * st[6] + 2], in[6][(i0 + 1) * st[6] + 2], in[6][(i0 + 2) * st[6] + 2], in[6][(i0 + 3) * st[6] + 2]};
+  a28 = (V){q6[2], q6[s6 + 2], q6[2 * s6 + 2], q6[3 * s6 + 2]};
   z2 += a28 * ZERO;
   a29 = a28 * a16;
   a26 = a26 + a29;
@@ -162,14 +230,15 @@ static inline __attribute__((always_inline)) long long block(
   a26 = a23 * a26;
   a12 = a12 - a26;
   a26 = a17 / a12;
-  a19 = (V){in[10][(i0 + 0) * st[10] + 0], in[10][(i0 + 1) * st[10] + 0], in[10][(i0 + 2) * st[10] + 0], in[10][(i0 + 3) * st[10] + 0]};
+  LOAD3(q10, s10, r10_0, r10_1, r10_2);
+  a19 = r10_0;
   z3 += a19 * ZERO;
   a31 = a08 * a19;
-  a30 = (V){in[10][(i0 + 0) * st[10] + 1], in[10][(i0 + 1) * st[10] + 1], in[10][(i0 + 2) * st[10] + 1], in[10][(i0 + 3) * st[10] + 1]};
+  a30 = r10_1;
   z0 += a30 * ZERO;
   a34 = a18 * a30;
   a31 = a31 + a34;
-  a34 = (V){in[10][(i0 + 0) * st[10] + 2], in[10][(i0 + 1) * st[10] + 2], in[10][(i0 + 2) * st[10] + 2], in[10][(i0 + 3) * st[10] + 2]};
+  a34 = r10_2;
   z1 += a34 * ZERO;
   a35 = a22 * a34;
   a31 = a31 + a35;
@@ -212,9 +281,11 @@ static inline __attribute__((always_inline)) long long block(
   a00 = a00 + a29;
   a35 = a35 * a02;
   a00 = a00 + a35;
-  a35 = (V){in[4][(i0 + 0) * st[4] + 0], in[4][(i0 + 1) * st[4] + 0], in[4][(i0 + 2) * st[4] + 0], in[4][(i0 + 3) * st[4] + 0]};
+  LOAD1(q4, s4, r4_0);
+  a35 = r4_0;
   z2 += a35 * ZERO;
-  a29 = (V){in[0][(i0 + 0) * st[0] + 0], in[0][(i0 + 1) * st[0] + 0], in[0][(i0 + 2) * st[0] + 0], in[0][(i0 + 3) * st[0] + 0]};
+  LOAD1(q0, s0, r0_0);
+  a29 = r0_0;
   z3 += a29 * ZERO;
   a29 = a35 / a29;
   a17 = (V){1., 1., 1., 1.};
@@ -222,14 +293,17 @@ static inline __attribute__((always_inline)) long long block(
   a35 = a35 / a29;
   a35 = (V){1., 1., 1., 1.} / a35;
   a00 = a00 + a35;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 0] = a00[l];
+  o0[0] = a00[0];
+  o0[t0 + 0] = a00[1];
+  o0[2 * t0 + 0] = a00[2];
+  o0[3 * t0 + 0] = a00[3];
   z0 += a00 * ZERO;
   a00 = a06 * a07;
   a29 = a00 / a05;
   a17 = a04 * a07;
   a00 = a01 * a00;
   a17 = a17 - a00;
-  a00 = (V){in[9][(i0 + 0) * st[9] + 0], in[9][(i0 + 1) * st[9] + 0], in[9][(i0 + 2) * st[9] + 0], in[9][(i0 + 3) * st[9] + 0]};
+  a00 = r9_0;
   z1 += a00 * ZERO;
   a17 = a17 + a00;
   a17 = a17 / a10;
@@ -257,7 +331,10 @@ static inline __attribute__((always_inline)) long long block(
   a22 = a22 + a34;
   a34 = a08 * a02;
   a22 = a22 + a34;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 1] = a22[l];
+  o0[1] = a22[0];
+  o0[t0 + 1] = a22[1];
+  o0[2 * t0 + 1] = a22[2];
+  o0[3 * t0 + 1] = a22[3];
   z2 += a22 * ZERO;
   a34 = a33 * a02;
   a27 = a23 * a02;
@@ -284,9 +361,15 @@ static inline __attribute__((always_inline)) long long block(
   a26 = a27 * a31;
   a30 = a30 + a26;
   a11 = a11 - a30;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 2] = a11[l];
+  o0[2] = a11[0];
+  o0[t0 + 2] = a11[1];
+  o0[2 * t0 + 2] = a11[2];
+  o0[3 * t0 + 2] = a11[3];
   z3 += a11 * ZERO;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 3] = a22[l];
+  o0[3] = a22[0];
+  o0[t0 + 3] = a22[1];
+  o0[2 * t0 + 3] = a22[2];
+  o0[3 * t0 + 3] = a22[3];
   z0 += a22 * ZERO;
   a29 = a06 * a29;
   a22 = a04 * a17;
@@ -306,7 +389,10 @@ static inline __attribute__((always_inline)) long long block(
   a08 = a08 * a25;
   a29 = a29 - a08;
   a29 = a29 + a35;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 4] = a29[l];
+  o0[4] = a29[0];
+  o0[t0 + 4] = a29[1];
+  o0[2 * t0 + 4] = a29[2];
+  o0[3 * t0 + 4] = a29[3];
   z1 += a29 * ZERO;
   a29 = a19 * a00;
   a06 = a06 * a01;
@@ -325,11 +411,20 @@ static inline __attribute__((always_inline)) long long block(
   a29 = a29 - a32;
   a34 = a34 * a25;
   a29 = a29 - a34;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 5] = a29[l];
+  o0[5] = a29[0];
+  o0[t0 + 5] = a29[1];
+  o0[2 * t0 + 5] = a29[2];
+  o0[3 * t0 + 5] = a29[3];
   z2 += a29 * ZERO;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 6] = a11[l];
+  o0[6] = a11[0];
+  o0[t0 + 6] = a11[1];
+  o0[2 * t0 + 6] = a11[2];
+  o0[3 * t0 + 6] = a11[3];
   z3 += a11 * ZERO;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 7] = a29[l];
+  o0[7] = a29[0];
+  o0[t0 + 7] = a29[1];
+  o0[2 * t0 + 7] = a29[2];
+  o0[3 * t0 + 7] = a29[3];
   z0 += a29 * ZERO;
   a06 = a06 * a09;
   a01 = a01 * a00;
@@ -339,56 +434,63 @@ static inline __attribute__((always_inline)) long long block(
   a27 = a27 * a25;
   a06 = a06 + a27;
   a06 = a06 + a35;
-  for (l = 0; l < W; l++) out[0][(i0 + l) * ost[0] + 8] = a06[l];
+  o0[8] = a06[0];
+  o0[t0 + 8] = a06[1];
+  o0[2 * t0 + 8] = a06[2];
+  o0[3 * t0 + 8] = a06[3];
   z1 += a06 * ZERO;
-  a06 = (V){in[3][(i0 + 0) * st[3] + 2], in[3][(i0 + 1) * st[3] + 2], in[3][(i0 + 2) * st[3] + 2], in[3][(i0 + 3) * st[3] + 2]};
+  LOAD3(q3, s3, r3_0, r3_1, r3_2);
+  a06 = r3_2;
   z2 += a06 * ZERO;
   a35 = a06 * a09;
-  a27 = (V){in[3][(i0 + 0) * st[3] + 1], in[3][(i0 + 1) * st[3] + 1], in[3][(i0 + 2) * st[3] + 1], in[3][(i0 + 3) * st[3] + 1]};
+  a27 = r3_1;
   z3 += a27 * ZERO;
   a23 = a27 * a07;
   a35 = a35 - a23;
-  a23 = (V){in[7][(i0 + 0) * st[7] + 0], in[7][(i0 + 1) * st[7] + 0], in[7][(i0 + 2) * st[7] + 0], in[7][(i0 + 3) * st[7] + 0]};
+  LOAD3(q7, s7, r7_0, r7_1, r7_2);
+  a23 = r7_0;
   z0 += a23 * ZERO;
-  a01 = (V){in[2][(i0 + 0) * st[2] + 0], in[2][(i0 + 1) * st[2] + 0], in[2][(i0 + 2) * st[2] + 0], in[2][(i0 + 3) * st[2] + 0]};
+  LOAD3(q2, s2, r2_0, r2_1, r2_2);
+  a01 = r2_0;
   z1 += a01 * ZERO;
   a23 = a23 - a01;
   a35 = a35 + a23;
-  a23 = (V){in[8][(i0 + 0) * st[8] + 1], in[8][(i0 + 1) * st[8] + 1], in[8][(i0 + 2) * st[8] + 1], in[8][(i0 + 3) * st[8] + 1]};
+  LOAD3(q8, s8, r8_0, r8_1, r8_2);
+  a23 = r8_1;
   z2 += a23 * ZERO;
   a01 = a23 * a31;
   a35 = a35 + a01;
-  a01 = (V){in[8][(i0 + 0) * st[8] + 2], in[8][(i0 + 1) * st[8] + 2], in[8][(i0 + 2) * st[8] + 2], in[8][(i0 + 3) * st[8] + 2]};
+  a01 = r8_2;
   z3 += a01 * ZERO;
   a29 = a01 * a02;
   a35 = a35 - a29;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 0] = a35[l];
+  w1_0 = a35;
   z0 += a35 * ZERO;
-  a35 = (V){in[3][(i0 + 0) * st[3] + 0], in[3][(i0 + 1) * st[3] + 0], in[3][(i0 + 2) * st[3] + 0], in[3][(i0 + 3) * st[3] + 0]};
+  a35 = r3_0;
   z1 += a35 * ZERO;
   a07 = a35 * a07;
   a06 = a06 * a00;
   a07 = a07 - a06;
-  a06 = (V){in[7][(i0 + 0) * st[7] + 1], in[7][(i0 + 1) * st[7] + 1], in[7][(i0 + 2) * st[7] + 1], in[7][(i0 + 3) * st[7] + 1]};
+  a06 = r7_1;
   z2 += a06 * ZERO;
-  a29 = (V){in[2][(i0 + 0) * st[2] + 1], in[2][(i0 + 1) * st[2] + 1], in[2][(i0 + 2) * st[2] + 1], in[2][(i0 + 3) * st[2] + 1]};
+  a29 = r2_1;
   z3 += a29 * ZERO;
   a06 = a06 - a29;
   a07 = a07 + a06;
-  a06 = (V){in[8][(i0 + 0) * st[8] + 0], in[8][(i0 + 1) * st[8] + 0], in[8][(i0 + 2) * st[8] + 0], in[8][(i0 + 3) * st[8] + 0]};
+  a06 = r8_0;
   z0 += a06 * ZERO;
   a31 = a06 * a31;
   a07 = a07 - a31;
   a01 = a01 * a25;
   a07 = a07 + a01;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 1] = a07[l];
+  w1_1 = a07;
   z1 += a07 * ZERO;
   a27 = a27 * a00;
   a35 = a35 * a09;
   a27 = a27 - a35;
-  a35 = (V){in[7][(i0 + 0) * st[7] + 2], in[7][(i0 + 1) * st[7] + 2], in[7][(i0 + 2) * st[7] + 2], in[7][(i0 + 3) * st[7] + 2]};
+  a35 = r7_2;
   z2 += a35 * ZERO;
-  a09 = (V){in[2][(i0 + 0) * st[2] + 2], in[2][(i0 + 1) * st[2] + 2], in[2][(i0 + 2) * st[2] + 2], in[2][(i0 + 3) * st[2] + 2]};
+  a09 = r2_2;
   z3 += a09 * ZERO;
   a35 = a35 - a09;
   a27 = a27 + a35;
@@ -396,7 +498,8 @@ static inline __attribute__((always_inline)) long long block(
   a27 = a27 + a06;
   a23 = a23 * a25;
   a27 = a27 - a23;
-  for (l = 0; l < W; l++) out[1][(i0 + l) * ost[1] + 2] = a27[l];
+  w1_2 = a27;
+  STORE3(o1, t1, w1_0, w1_1, w1_2);
   z0 += a27 * ZERO;
   z = z0 + z1 + z2 + z3;
   for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
