@@ -399,11 +399,95 @@ class Model:
             evs.append(_Event(self, "speed", j, j, 0, 0.0, 1 if slow else -1))
         return evs
 
-    def capture_flags(self, j, y) -> tuple[bool, bool]:
-        K = self.kin(y)
-        d = K.c[j] - self.P.capture_point
-        s = K.cdot[j]
-        return bool(d @ d <= self.P.capture_radius**2), bool(s @ s <= self.P.capture_speed**2)
+    # ------------------------------------------------------------ the capture condition
+    #: |f| of a capture function (dimensionless, O(1) across the sphere) at or below
+    #: which the state counts as on its root: the side is then the one the flow enters
+    CAP_TOL = 1e-9
+    CAP_KINDS = ("dist", "speed")
+
+    def capture_value(self, kind: str, j: int, y: np.ndarray) -> float:
+        """The capture function ``kind`` ("dist" or "speed") of probe j at y (< 0: met)."""
+        self._kin_now, self._y_now = self.kin(y), y
+        return self.switch(kind, j)
+
+    def flow_rate(self, kind: str, j: int, y: np.ndarray) -> float:
+        """d f / dt of a capture function along the current mode's vector field at y
+        (the right-sided rate at a switch: the mode is already the new one)."""
+        dy = self.rhs(0.0, y)
+        h = 1e-7  # s: the decision needs the sign only
+        return (self.capture_value(kind, j, y + h * dy) - self.capture_value(kind, j, y - h * dy)) / (
+            2 * h
+        )
+
+    def capture_flags(self, j: int, y: np.ndarray, fired: str | None = None) -> list[bool]:
+        """(inside the sphere, slow enough) of probe j, recomputed from the state.
+
+        A function off its root by more than CAP_TOL is on its sign's side.  One
+        on its root (a simultaneous root of the event that fired, or a restart a
+        hair before or after the located root) takes the side the flow is going
+        to, so that its event, watched in the direction leaving that side, neither
+        re-fires at the restart nor misses the crossing.  ``fired`` (the kind whose
+        event stopped the integration here) is left to the caller: its side is the
+        event's direction, not the sign of a value ~0."""
+        out = []
+        for b, kind in enumerate(self.CAP_KINDS):
+            if kind == fired:
+                out.append(self.cap[j][b])
+                continue
+            f = self.capture_value(kind, j, y)
+            if abs(f) > self.CAP_TOL:
+                out.append(f < 0)
+            else:
+                rate = self.flow_rate(kind, j, y)
+                out.append(rate < 0 or (rate == 0 and f <= 0))
+        return out
+
+    def missed_capture_crossing(self, sol, t0: float, t_stop: float):
+        """The earliest crossing of a capture function in (t0, t_stop) that no event
+        reported, as (t, kind, probe), or None.
+
+        solve_ivp sees a root only as a sign change between the ends of a step.
+        In free flight DOP853's steps grow long (the motion is nearly polynomial),
+        so one step may carry the probe into the capture sphere and out again, or
+        to where another event (a gap closing) stops the piece with the probe
+        already inside: the entry is then never reported.  So every step of the
+        piece is checked here on the dense output: a sign change of the margin m
+        (f on the side of its flag, > 0 there) between its ends, or an interior
+        minimum of m below 0 (m falling at the start, rising at the end: Brent)."""
+        grid = [t0, *[float(x) for x in sol.t if t0 < x < t_stop], t_stop]
+        dt_tol = 1e-12 * max(1.0, abs(t_stop))
+        best = None
+        for j in range(len(self.P.probes)):
+            for b, kind in enumerate(self.CAP_KINDS):
+                sgn = -1.0 if self.cap[j][b] else 1.0
+
+                def m(t, kind=kind, j=j, sgn=sgn):
+                    return sgn * self.capture_value(kind, j, sol.sol(t))
+
+                ma = m(grid[0])
+                for a, bb in zip(grid[:-1], grid[1:], strict=True):
+                    if best is not None and a >= best[0]:
+                        break
+                    mb = m(bb)
+                    root = None
+                    if ma >= 0 > mb:
+                        root = (a, bb)
+                    elif ma >= 0 and mb >= 0 and bb - a > 2 * dt_tol:
+                        d = 1e-6 * (bb - a)
+                        if m(a + d) < ma and m(bb - d) < mb:
+                            res = minimize_scalar(
+                                m, bounds=(a, bb), method="bounded", options={"xatol": dt_tol}
+                            )
+                            if res.fun < 0:
+                                root = (a, float(res.x))
+                    ma = mb
+                    if root is None:
+                        continue
+                    tc = brentq(m, *root, xtol=1e-15, rtol=1e-15, maxiter=200)
+                    if t0 + dt_tol < tc < t_stop - dt_tol and (best is None or tc < best[0]):
+                        best = (tc, kind, j)
+                    break
+        return best
 
     # ------------------------------------------------------------ episode bookkeeping
     def effective_mass(self, y, pr: Pair) -> float:
@@ -479,7 +563,7 @@ class Model:
         self.pieces = []  # (t0, t1, OdeSolution, mode snapshot)
         t, y = 0.0, y0.copy()
         captured, t_capture = False, math.nan
-        self.cap = [list(self.capture_flags(j, y)) for j in range(len(P.probes))]
+        self.cap = [self.capture_flags(j, y) for j in range(len(P.probes))]
         if any(a and b for a, b in self.cap):
             captured, t_capture = True, 0.0
         n_events = 0
@@ -502,31 +586,41 @@ class Model:
                 raise RuntimeError(sol.message)
             snapshot = [(p.contact, p.active, p.slip) for p in self.pairs]
             t1 = float(sol.t[-1])
-            self.pieces.append((t, t1, sol, snapshot))
-            self._peaks(sol, t, t1)
-            if sol.status == 0:
+            missed = self.missed_capture_crossing(sol, t, t1)
+            if missed is not None:
+                # a capture crossing before the stop: the earliest event, the piece ends there
+                te, kind, idx = missed
+                ye = sol.sol(te)
+                direction = 1 if self.cap[idx][self.CAP_KINDS.index(kind)] else -1
+            elif sol.status == 0:
+                self.pieces.append((t, t1, sol, snapshot))
+                self._peaks(sol, t, t1)
                 t, y = t1, sol.y[:, -1]
                 break
-            # the terminal event: the earliest root
-            hits = [(float(te[0]), k) for k, te in enumerate(sol.t_events) if len(te)]
-            te, k = min(hits)
-            ye = sol.y_events[k][0]
+            else:
+                # the terminal event: the earliest root
+                hits = [(float(te[0]), k) for k, te in enumerate(sol.t_events) if len(te)]
+                te, k = min(hits)
+                ye = sol.y_events[k][0]
+                kind, idx, direction = evs[k].kind, evs[k].index, evs[k].direction
+            self.pieces.append((t, te, sol, snapshot))
+            self._peaks(sol, t, te)
             t, y = te, ye
-            kind, idx = evs[k].kind, evs[k].index
             if kind in ("xhi", "xlo"):
                 kind = "extent"
             self.log.append((te, kind, idx))
             n_events += 1
             if n_events > max_events:
                 raise RuntimeError("too many events")
-            if kind in ("dist", "speed"):
-                # the crossing switches one flag (its function is ~0 here: not re-read)
-                self.cap[idx][0 if kind == "dist" else 1] = evs[k].direction < 0
-                if all(self.cap[idx]):
-                    captured, t_capture = True, te
-                continue
-            pr = self.pairs[idx]
-            if kind == "extent":
+            fired = kind if kind in self.CAP_KINDS else None
+            if fired:
+                # the crossing sets its own flag from its direction (its function is ~0
+                # here: its sign is not read)
+                self.cap[idx][self.CAP_KINDS.index(kind)] = direction < 0
+            pr = None if fired else self.pairs[idx]
+            if fired:
+                pass  # no mode of a pair changes
+            elif kind == "extent":
                 pr.inside = not pr.inside
                 if pr.inside:
                     if self.kin(y).pair(P, pr.probe, pr.guide)["g"] < 0:
@@ -546,6 +640,13 @@ class Model:
                     pr.active = True
             elif kind == "slip":
                 pr.slip = not pr.slip
+            # after any event, every other capture flag from the state in the new mode:
+            # a root shared with this event (or one a hair away) lands on the side the
+            # flow goes to
+            for j in range(len(P.probes)):
+                self.cap[j] = self.capture_flags(j, y, fired if j == idx else None)
+            if any(a and b for a, b in self.cap):
+                captured, t_capture = True, te
         # open episodes at the end
         for idx, pr in enumerate(self.pairs):
             if pr.contact:
@@ -575,7 +676,7 @@ class Model:
                 F += Fk
             return math.sqrt(F @ F)
 
-        ts = sol.t
+        ts = np.array([t0, *[x for x in sol.t if t0 < x < t1], t1])  # the piece may end early
         for idx in actives:
             val = _peak(lambda t, idx=idx: fn_of(t, idx), ts)
             ep = self.pairs[idx].episode
