@@ -415,9 +415,9 @@ class Model:
         (the right-sided rate at a switch: the mode is already the new one)."""
         dy = self.rhs(0.0, y)
         h = 1e-7  # s: the decision needs the sign only
-        return (self.capture_value(kind, j, y + h * dy) - self.capture_value(kind, j, y - h * dy)) / (
-            2 * h
-        )
+        return (
+            self.capture_value(kind, j, y + h * dy) - self.capture_value(kind, j, y - h * dy)
+        ) / (2 * h)
 
     def capture_flags(self, j: int, y: np.ndarray, fired: str | None = None) -> list[bool]:
         """(inside the sphere, slow enough) of probe j, recomputed from the state.

@@ -401,3 +401,63 @@ def test_histories_agree_when_each_episode_has_its_own_damping(pairs):
     episode to episode (m_eff at each onset), three episodes here."""
     assert CASES[3] == ("cone", 29)
     _histories_agree(pairs, 3)
+
+
+# ---------------------------------------------------------------- the capture decision
+def test_a_pass_through_the_capture_sphere_in_free_flight_is_captured_at_the_entry():
+    """m drifts at 0.02 m/s (below the capture speed 0.05 m/s) straight through
+    the capture sphere, 3 m away, with no guide in reach: captured when the probe
+    centre enters the sphere, t = (3 - 0.05) / 0.02 s.  The motion is linear, so
+    DOP853's free-flight steps grow far longer than the 5 s spent inside: both
+    sign changes of the distance function fall in one step, which reports none."""
+    out = ic.capture(
+        M_, np.diag([1e5, 2e5, 2.5e5]), [0, 0, 0], [0, 0, 0],
+        m_, np.diag([2e4, 3e4, 4e4]), np.eye(3), [0, -0.02, 0], [0, 0, 0], [7.2, 0, 0],
+        [{"center": [-2, 0, 0], "radius": 0.1}],
+        [{"shape": "plane", "point": [-5, 0, 0], "axis": [1, 0, 0]}],
+        {"point": [5.2, -3.0, 0.0], "radius": 0.05, "max_speed": 0.05},
+        stiffness=K_, damping=0.0, duration=400.0, samples=2,
+    )  # fmt: skip
+    assert out["captured"] and out["bumps"] == 0
+    assert out["t_capture"] == pytest.approx((3.0 - 0.05) / 0.02, abs=1e-9)
+    assert [kind for _, kind, _ in out["log"]] == ["dist"]
+
+
+def _perturbed_drogue(key: str, d: float):
+    """The built-in probe-drogue with contact.stiffness or rendezvous.mass moved by
+    d: (the reference's capture, the runtime's), from the scenario's numbers."""
+    from docking import Vehicle, capture
+    from docking.io.scenario import builtin
+
+    sc = builtin("probe-drogue")
+    kw = sc.capture_arguments()
+    M, m = sc.main, sc.rendezvous
+    mass = float(m.mass) + (d if key == "rendezvous.mass" else 0.0)
+    if key == "contact.stiffness":
+        kw["stiffness"] = float(kw["stiffness"]) + d
+    ref = ic.capture(
+        M.mass, M.inertia, M.velocity, M.angular_velocity,
+        mass, m.inertia, m.attitude, m.velocity, m.angular_velocity,
+        kw["position"], kw["probes"], kw["guides"], kw["capture"],
+        stiffness=kw["stiffness"], damping=kw["damping"], restitution=kw["restitution"],
+        friction=kw["friction"], friction_velocity=kw["friction_velocity"],
+        duration=kw["duration"], samples=2,
+    )  # fmt: skip
+    rdv = Vehicle(mass, m.inertia, m.velocity, m.angular_velocity, m.attitude, name="rendezvous")
+    return ref, capture(M, rdv, **kw)
+
+
+@pytest.mark.parametrize(("key", "d"), [("contact.stiffness", -200.0), ("rendezvous.mass", 7.0)])
+def test_the_perturbed_probe_drogue_captures_as_the_runtime_does(key, d):
+    """Regression: with k - 200 N/m or m + 7 kg the free-flight step after the
+    second bump carried the probe from outside the capture sphere to the third
+    contact, inside it; the entry was never reported, the reference missed the
+    capture at the speed crossing and escaped after 6 bumps.  Now the same
+    capture, instant and bumps as the runtime."""
+    if not have_capture():
+        pytest.skip("docking.capture is not in this build")
+    ref, res = _perturbed_drogue(key, d)
+    assert ref["captured"] and res.captured, (key, d)
+    assert abs(ref["t_capture"] - res.t_capture) <= 1e-6, (key, d, ref["t_capture"], res.t_capture)
+    assert ref["bumps"] == res.bumps == 3, (key, d)
+    assert [k for _, k, _ in ref["log"]].count("dist") == 1  # entered once, never left
