@@ -59,10 +59,11 @@ def independent_run(sc: Scenario, key: str, index: int | None, d: float) -> dict
     )  # fmt: skip
 
 
-# Steps of the reference differences.  (The reference decides a capture by
-# re-evaluating s^2 <= max_speed^2 at the located root of the speed event, which
-# can fall on the wrong side: at k - 200 N/m or m + 7 kg it misses the capture
-# the product finds at the same instant and escapes; these steps avoid that.)
+# Steps of the reference differences.  (They were chosen when the reference
+# missed the capture at k - 200 N/m or m + 7 kg: a long free-flight step hid the
+# probe's entry into the capture sphere.  That is fixed, independent/compliant.py
+# checks every step for capture crossings; tests/test_compliant_independent.py
+# holds those two cases to the product.  The steps are kept.)
 @pytest.fixture(scope="module")
 def independent_nominal(drogue) -> dict:
     return independent_run(drogue, "contact.stiffness", None, 0.0)
