@@ -289,6 +289,9 @@ def _energies(out: dict, case: dict, n: int = 400) -> np.ndarray:
 def test_reference_conserves_momentum_and_dissipates_energy():
     case = ic.random_case(np.random.default_rng(6), "cone")
     assert case["friction"] > 0
+    # its capture sphere off the path: captured in the first bump, the case has
+    # one episode (the runtime too); without it the probe bumps on
+    case["capture"]["point"] = [100.0, 0.0, 0.0]
     out = ic.capture_case(case, samples=11)
     assert len(out["episodes"]) >= 2
     y0, yT = ic.initial_state(case), out["final"]
