@@ -24,7 +24,11 @@ beyond the numbers (the contract's conventions):
   entering or leaving a cone's extent, and the two halves of the capture
   condition), and the integration stops at each and restarts in the new mode
   with the switched law written without max(), so that no step straddles a
-  kink or a jump;
+  kink or a jump; the capture condition's two functions are also checked on
+  every step's dense output (a long free-flight step can enter and leave, or
+  enter and reach another event, with no sign change at its ends), and after
+  every event both capture flags are recomputed from the state (a function on
+  its root takes the side the flow goes to);
 - a peak is found from the dense output (the step points, then a bounded
   Brent search around the largest).
 
