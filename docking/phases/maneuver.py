@@ -33,6 +33,7 @@ Numerical set-up (why, not what):
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -43,6 +44,7 @@ from numpy.typing import ArrayLike
 
 from docking.engine import loader as _loader
 from docking.io import schema
+from docking.model import solver_output
 from docking.model import validate as v
 from docking.model.results import ManeuverResult
 from docking.model.rotations import (
@@ -455,7 +457,8 @@ def integrate(
     else:
         P = np.concatenate([base, fz.params(forces)])
         model = _model(motion, len(forces), samples, rtol, method, first_integral)
-        xs = _run(model.integrator, x0, P)
+        shape = (motion, len(forces), samples, rtol, method, first_integral)
+        xs = _run(model.integrator, x0, P, lambda: budget_first(*shape, x0, P, T))
         out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
         res = {
             k: np.asarray(val, dtype=float).T
@@ -470,13 +473,17 @@ def integrate(
 def integration_failure(T: float, case: str = "") -> v.InputError:
     """The error for an integrator that failed on valid input: the scenario is
     too long, too fast or too stiff for the method (CLI exit 2, naming the keys
-    to change), never a bare casadi error.  ``case`` names a sweep sample."""
+    to change), never a bare casadi error.  ``case`` names a sweep sample.
+    What the integrator printed in this thread's latest captured call
+    (:mod:`docking.model.solver_output`) is folded in, on the same line."""
+    said = re.sub(r"\bAt t = ([^,\s]+),", r"at t/T = \1:", solver_output.last())
     return v.InputError(
         "maneuver.duration",
         f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
         f"in total (with erk: a step shorter than T/{_MAX_STEPS:,}) (README: 'Numerical "
         "accuracy and envelope'): shorten maneuver.duration or loosen maneuver.rtol; with "
-        "erk, stiff control gains may need maneuver.method = 'cvodes'",
+        "erk, stiff control gains may need maneuver.method = 'cvodes'"
+        + (f" (the integrator: {said})" if said else ""),
     )
 
 
@@ -496,17 +503,59 @@ def check_steps(integ: ca.Function, T: float, case: str = "") -> None:
         raise integration_failure(T, case)
 
 
-def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Integrate; a failure of the integrator on valid input is the scenario's
-    (too long, too fast or too stiff for the method), reported as an
-    InputError naming the keys to change (CLI exit 2), never a bare casadi error."""
+def counted_call(integ: ca.Function, x0, P, T: float, case: str = "", named: bool = True):
+    """``integ(x0, P)["xf"]`` with what CasADi prints kept off stderr
+    (folded into the error instead), its step count checked against the
+    budget in total (:func:`check_steps`); a failure is the scenario's
+    (:func:`integration_failure`; ``named=False``: casadi's RuntimeError is
+    passed on, for a caller that first looks for an input out of range)."""
+    with solver_output.captured():
+        try:
+            xf = integ(x0=x0, p=P)["xf"]
+        except RuntimeError as exc:
+            if not named:
+                raise
+            raise integration_failure(T, case) from exc
+    check_steps(integ, T, case)
+    return xf
+
+
+def budget_first(
+    motion: Motion,
+    n_forces: int,
+    samples: int,
+    rtol: float,
+    method: str,
+    first_integral: bool,
+    x0,
+    P,
+    T: float,
+    case: str = "",
+    named: bool = True,
+) -> None:
+    """CVODES on more than two samples: integrate to T on the two-point grid
+    first, so that a case over the step budget fails after at most the budget's
+    steps whatever ``samples`` is.  (``max_num_steps`` counts per output
+    interval: on n samples CVODES would go on for up to (n - 1) budgets before
+    the total is checked, which is how the time to the error grew with the
+    samples.  Its steps do not depend on the grid (see ``_opts``), so on two
+    points its one interval holds exactly the total, and the verdict is that of
+    the sampled run.)  erk's budget is its step floor, global already."""
+    if method == "erk" or samples <= 2:
+        return
+    two = _model(motion, n_forces, 2, rtol, method, first_integral).integrator
+    counted_call(two, x0, P, T, case, named)
+
+
+def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray, first=None) -> np.ndarray:
+    """Integrate (``first``: the budget's two-point pass, :func:`budget_first`);
+    a failure of the integrator on valid input is the scenario's (too long, too
+    fast or too stiff for the method), reported as an InputError naming the keys
+    to change (CLI exit 2), never a bare casadi error."""
     T = float(P[_P_T])
-    try:
-        xf = integ(x0=x0, p=P)["xf"]
-    except RuntimeError as exc:
-        raise integration_failure(T) from exc
-    check_steps(integ, T)
-    xs = np.asarray(xf, dtype=float)
+    if first is not None:
+        first()
+    xs = np.asarray(counted_call(integ, x0, P, T), dtype=float)
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
             "maneuver",
@@ -612,7 +661,11 @@ def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict
     F_m, N_m = cb(tau_m, x_m)
     dae = {"t": tau_m, "x": x_m, "p": P_m, "ode": ode_fn(tau_m, x_m, P_m, F_m, N_m)}
     integ = ca.integrator("maneuver_law", method, dae, 0.0, _grid(samples), _opts(method, rtol))
-    xs = _run(integ, x0, base)
+    first = None
+    if method != "erk" and samples > 2:  # the budget first (budget_first)
+        two = ca.integrator("maneuver_law", method, dae, 0.0, _grid(2), _opts(method, rtol))
+        first = lambda: counted_call(two, x0, base, float(base[_P_T]))  # noqa: E731
+    xs = _run(integ, x0, base, first)
     grid = np.linspace(0.0, 1.0, samples)
     T, vs, VC0 = float(base[_P_T]), float(base[_P_VS]), np.asarray(base[_P_VC0])
     rows: list[dict] = []
@@ -646,8 +699,10 @@ __all__ = [
     "initial_state",
     "integrate",
     "integrator_options",
+    "budget_first",
     "check_steps",
     "check_turns",
+    "counted_call",
     "integration_failure",
     "model",
     "ode_function",
