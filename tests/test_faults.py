@@ -706,3 +706,101 @@ def test_a_fifo_whose_reader_leaves_is_exit_2_naming_it(scenario, tmp_path):
     assert r.returncode == 2, r.stderr
     assert r.stderr.strip().splitlines()[-1] == "error: 'pipe.json': cannot write: Broken pipe"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.json", "s.toml"]
+
+
+# --------------------------------------------------------------------------
+# CVODES at the step limit (item 11): the time to the error does not grow
+# with the samples, and CasADi's own lines stay off stderr.
+
+#: The CLI in a child with a step budget of 3,000 (the real one, 500,000,
+#: takes seconds of CVODES steps to exhaust: the verdict is the same).
+BUDGET_CLI = textwrap.dedent(
+    """
+    import runpy, sys
+    import docking.phases.maneuver as mv
+    mv._MAX_STEPS = 3000
+    sys.argv = ["docking", *sys.argv[1:]]
+    runpy.run_module("docking", run_name="__main__")
+    """
+)
+
+
+@pytest.mark.parametrize("samples", [2, 20000])
+def test_cli_cvodes_step_limit_is_one_line_naming_the_key(tmp_path, samples):
+    """Exit 2 with our one line, naming maneuver.duration, CVODES's own reason
+    folded into it; no "mxstep" line, no WARNING, no dump of inputs."""
+    path = _long_cvodes(tmp_path, "1.0e7")
+    path.write_text(path.read_text().replace("samples = 201", f"samples = {samples}"))
+    proc = subprocess.run(
+        [sys.executable, "-c", BUDGET_CLI, "run", str(path)],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: maneuver.duration: "), lines
+    assert "needs more than 3,000 integrator steps in total" in lines[0]
+    assert "CVODES used up the step budget at t = " in lines[0]
+    for raw in ("mxstep", "WARNING", "Input 0", "Function maneuver"):
+        assert raw not in proc.stderr, proc.stderr
+    assert proc.stdout == ""
+
+
+@pytest.fixture
+def small_budget(monkeypatch):
+    """A step budget of 3,000 for the test, every cached integrator rebuilt."""
+    import docking.phases.maneuver as mv
+    from docking.engine import build as eng
+
+    def clear():
+        eng.graph.cache_clear()
+        eng.split.cache_clear()
+
+    monkeypatch.setattr(mv, "_MAX_STEPS", 3000)
+    monkeypatch.setattr(mv, "_CACHE", {})
+    monkeypatch.setattr(eng, "_LOADED", {})
+    clear()
+    yield 3000
+    clear()
+
+
+@pytest.mark.parametrize("path", ["engine", "integrate"])
+def test_cvodes_step_limit_is_found_before_the_sampled_run(
+    tmp_path, monkeypatch, small_budget, path
+):
+    """At samples = 2 and 20,000 the same single integration runs, on the
+    two-point grid, and stops at the budget: the sampled integration (whose
+    per-interval ``max_num_steps`` would let it go on for 19,999 budgets) is
+    never started, so the work to the error does not depend on ``samples``."""
+    import docking
+    import docking.phases.maneuver as mv
+    from docking import InputError
+    from docking.engine import api as eng
+
+    if path == "integrate":
+        monkeypatch.setattr(eng, "supports", lambda scenario: False)
+    calls: list[int] = []
+    real = mv.counted_call
+
+    def spy(integ, *args, **kwargs):
+        calls.append(integ.size2_out(0))  # output times of the integrator called
+        return real(integ, *args, **kwargs)
+
+    monkeypatch.setattr(mv, "counted_call", spy)
+    said = {}
+    for samples in (2, 20000):
+        calls.clear()
+        sc = _long_cvodes(tmp_path, "1.0e7")
+        sc.write_text(sc.read_text().replace("samples = 201", f"samples = {samples}"))
+        with pytest.raises(InputError) as err:
+            docking.simulate(str(sc))
+        assert str(err.value).startswith("maneuver.duration: "), err.value
+        assert calls == [2], calls  # one integration, on the grid {0, T}
+        said[samples] = str(err.value)
+    # CVODES stopped at the same time, its budget used up: the same steps
+    assert said[2] == said[20000], said
+    assert "CVODES used up the step budget at t = " in said[2]

@@ -470,13 +470,24 @@ def integrate(
     return _result(res, T, samples)
 
 
+#: CVODES's own line at its per-call step limit, said in the scenario's terms.
+_MXSTEP = re.compile(r"At t = ([^,\s]+), mxstep steps taken before reaching tout\.?")
+
+
+def _mxstep(m: re.Match, T: float) -> str:
+    try:
+        return f"CVODES used up the step budget at t = {float(m.group(1)) * T:.6g} s"
+    except ValueError:
+        return "CVODES used up the step budget"
+
+
 def integration_failure(T: float, case: str = "") -> v.InputError:
     """The error for an integrator that failed on valid input: the scenario is
     too long, too fast or too stiff for the method (CLI exit 2, naming the keys
     to change), never a bare casadi error.  ``case`` names a sweep sample.
     What the integrator printed in this thread's latest captured call
     (:mod:`docking.model.solver_output`) is folded in, on the same line."""
-    said = re.sub(r"\bAt t = ([^,\s]+),", r"at t/T = \1:", solver_output.last())
+    said = re.sub(_MXSTEP, lambda m: _mxstep(m, T), solver_output.last())
     return v.InputError(
         "maneuver.duration",
         f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
@@ -509,13 +520,13 @@ def counted_call(integ: ca.Function, x0, P, T: float, case: str = "", named: boo
     budget in total (:func:`check_steps`); a failure is the scenario's
     (:func:`integration_failure`; ``named=False``: casadi's RuntimeError is
     passed on, for a caller that first looks for an input out of range)."""
-    with solver_output.captured():
-        try:
+    try:
+        with solver_output.captured():
             xf = integ(x0=x0, p=P)["xf"]
-        except RuntimeError as exc:
-            if not named:
-                raise
-            raise integration_failure(T, case) from exc
+    except RuntimeError as exc:
+        if not named:
+            raise
+        raise integration_failure(T, case) from exc  # what it printed is in last()
     check_steps(integ, T, case)
     return xf
 
