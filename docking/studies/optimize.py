@@ -65,6 +65,7 @@ import numpy as np
 from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
 from docking.model import notices
+from docking.model import solver_output
 from docking.model.interrupts import keeps_interrupts
 from docking.model.validate import InputError, choice, scalar, short
 from docking.phases import bezier as bz
@@ -493,7 +494,8 @@ def optimize(
         args["lbx"] = np.concatenate([-np.inf * np.ones(n), [0.0]])
     t0 = time.perf_counter()
     try:
-        sol = solver(**args)
+        with solver_output.captured():  # CasADi's WARNING lines: off stderr
+            sol = solver(**args)
     except RuntimeError as exc:
         raise OptimizationError("objective", f"the solver failed: {exc}") from exc
     stats = solver.stats()

@@ -102,6 +102,7 @@ from docking.engine import api as engine
 from docking.engine import loader as _loader
 from docking.io import schema
 from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.model import solver_output
 from docking.model.interrupts import keeps_interrupts, raise_if_interrupted
 from docking.model.rotations import skew, vee
 from docking.model.validate import InputError, compiled_flag
@@ -586,7 +587,8 @@ def sensitivity(
         # are those of the full grid), and its sensitivities cost less.
         st = dataclasses.replace(st, samples=2)
     try:
-        y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
+        with solver_output.captured():  # CasADi's lines: off stderr (engine.run names it)
+            y, J = dv.evaluate(st, outs, p0, D, tol, compiled, SENSITIVITY_RTOL)
     except RuntimeError as exc:
         _named_failure(sc, f"the sensitivity equations could not be integrated ({exc})")
     y = np.asarray(y, dtype=float).reshape(-1)
