@@ -64,8 +64,7 @@ import numpy as np
 
 from docking.engine import api as engine
 from docking.io.scenario import Scenario, builtin, builtin_dict, builtin_names, read_toml
-from docking.model import notices
-from docking.model import solver_output
+from docking.model import notices, solver_output
 from docking.model.interrupts import keeps_interrupts
 from docking.model.validate import InputError, choice, scalar, short
 from docking.phases import bezier as bz
