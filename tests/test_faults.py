@@ -16,8 +16,10 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from docking.io.scenario import Scenario
 from tests.conftest import ROOT, needs_cc
 
 #: Compiles the generated ``latch`` and ``contact_prescribed`` functions (and,
@@ -804,3 +806,98 @@ def test_cvodes_step_limit_is_found_before_the_sampled_run(
     # CVODES stopped at the same time, its budget used up: the same steps
     assert said[2] == said[20000], said
     assert "CVODES used up the step budget at t = " in said[2]
+
+
+# --------------------------------------------------------------------------
+# Accuracy of the Eq. (16) path (item 14): any [[maneuver.force]], even with
+# zero gains, integrates Ω from Eq. (16); against the independent two-body
+# formulation (independent/, no product code) at rtol 1e-13.
+
+
+def _with_gains(d: dict, zero: bool) -> dict:
+    import copy
+
+    d = copy.deepcopy(d)
+    if zero:
+        for f in d["maneuver"]["force"]:
+            f["k_attitude"] = f["k_rate"] = 0.0
+    return d
+
+
+def _errors(d: dict, ref: dict, rtol: float, forces: bool = True) -> dict[str, float]:
+    """Global errors of the product's maneuver against ``ref``, relative to
+    each quantity's scale, and the drift of H^c about the CMC (meaningful
+    with zero gains: then H^c is constant)."""
+    import copy
+
+    from docking import simulate
+
+    d = copy.deepcopy(d)
+    d["maneuver"]["rtol"] = rtol
+    if not forces:
+        d["maneuver"]["force"] = []  # Eq. (17), the first integral
+    r = simulate(Scenario.from_dict(d)).maneuver
+    rel = lambda a, b: float(np.max(np.abs(a - b)) / np.max(np.abs(b)))  # noqa: E731
+    return {
+        "Omega": rel(r.Omega, ref["Omega"]),
+        "attitude": float(np.max(np.abs(r.attitude - ref["attitude"]))),
+        "VC": rel(r.VC, ref["VC"]),
+        "Hc drift": float(np.max(np.linalg.norm(r.Hc - r.Hc[0], axis=1)) / np.linalg.norm(r.Hc[0])),
+    }
+
+
+@pytest.mark.parametrize("zero", [True, False], ids=["zero-gains", "real-gains"])
+def test_eq16_path_global_error_is_about_rtol(zero):
+    """Seeded random 3-D scenarios (two attitude controllers, gravity, both
+    profiles minimum-jerk): Ω, the attitude and V^c within 2 rtol of the
+    independent formulation at rtol 1e-6 and 1e-9 (measured: under 0.9), and
+    with zero gains H^c about the CMC conserved to 2 rtol (it used to be
+    claimed, not tested)."""
+    import independent as ind
+
+    for seed in (2500, 2501, 2502):
+        d = _with_gains(ind.random_scenario(np.random.default_rng(seed), *MJ, samples=21), zero)
+        ref = ind.simulate(ind.from_scenario(d), samples=21, rtol=1e-13, atol=1e-15)
+        for rtol in (1e-6, 1e-9):
+            err = _errors(d, ref, rtol)
+            if not zero:
+                del err["Hc drift"]  # the controllers' torque changes H^c
+            bad = {k: e / rtol for k, e in err.items() if e > 2 * rtol}
+            assert not bad, (seed, rtol, bad)
+
+
+MJ = ("minimum-jerk", "minimum-jerk")
+
+
+def _tumbling(seed: int) -> dict:
+    """A random scenario whose M tumbles: |Ω0| T about 50 rad (150 under
+    DOCKING_SLOW_TESTS), a rod-like inertia of principal-moment condition 1e5
+    (the kind of case the fuzzing found 35-45 rtol on), zero-gain controllers."""
+    import independent as ind
+
+    rng = np.random.default_rng(seed)
+    d = _with_gains(ind.random_scenario(rng, *MJ, n_forces=1, samples=41), True)
+    a = 1e-5
+    R = ind.random_rotation(rng)
+    J = R @ np.diag(np.array([a, 1.0, 1.0 + a / 2]) * d["main"]["mass"] * 4.0) @ R.T
+    d["main"]["inertia"] = ((J + J.T) / 2).tolist()
+    d["main"]["angular_velocity"] = (rng.normal(size=3) * 0.6).tolist()
+    d["maneuver"]["duration"] = 150.0 if os.environ.get("DOCKING_SLOW_TESTS") == "1" else 50.0
+    return d
+
+
+def test_eq16_path_is_no_less_accurate_than_eq17_on_a_tumbling_body():
+    """On a tumbling, ill-conditioned body the global error in Ω grows past
+    rtol for both formulations (the attitude error is amplified by J's
+    condition through Ω = J⁻¹ Rᵀ H^c): the Eq. (16) path (zero-gain forces)
+    stays within twice the first integral's (Eq. 17) error, and its H^c within
+    5 rtol (measured at 50 rad: Ω 13 and 3 rtol against 27 and 30 for Eq. 17,
+    H^c 1.6 and 0.6 rtol, at rtol 1e-6 and 1e-9); docs/accuracy.md states it."""
+    import independent as ind
+
+    d = _tumbling(7)
+    ref = ind.simulate(ind.from_scenario(d), samples=41, rtol=1e-12, atol=1e-15)
+    for rtol in (1e-6, 1e-9):
+        e16, e17 = _errors(d, ref, rtol), _errors(d, ref, rtol, forces=False)
+        assert e16["Omega"] <= 2 * e17["Omega"] + 3 * rtol, (rtol, e16, e17)
+        assert e16["Hc drift"] <= 5 * rtol, (rtol, e16)

@@ -26,9 +26,11 @@ Numerical set-up (why, not what):
   pass through zero, where the relative tolerance alone would be meaningless.
 - The default method is ``erk`` (adaptive Runge-Kutta 5(4)): the problem is
   smooth and, for realistic gains, not stiff, and at equal ``rtol`` it was the
-  more accurate of the two (global error about ``rtol`` on the paper's
-  examples and random 3-D cases, against 10-30 ``rtol`` for CVODES) at the
-  same cost.  ``cvodes`` (BDF) is there for stiff cases.
+  more accurate of the two (global error within 2 ``rtol`` on the paper's
+  examples and random 3-D cases, on Eq. (16) as on Eq. (17), against 10-80
+  ``rtol`` for CVODES; 10-100 ``rtol`` with either formulation for a body
+  tumbling through ~100 rad at inertia condition 1e5, docs/accuracy.md) at
+  the same cost.  ``cvodes`` (BDF) is there for stiff cases.
 """
 
 from __future__ import annotations
@@ -394,10 +396,11 @@ def integrate(
     samples : number of output times, evenly spaced over [0, T], >= 2.
     rtol : relative tolerance of the integrator.
     method : ``"erk"`` (default: CasADi's adaptive explicit Runge-Kutta 5(4);
-        the global error of the results is about ``rtol``) or ``"cvodes"``
+        the global error is within 2 ``rtol`` on the tests' random scenarios,
+        more for a tumbling body, docs/accuracy.md) or ``"cvodes"``
         (Sundials CVODES, BDF with Newton iterations on the AD Jacobian: for
         stiff cases such as very high feedback gains; at equal ``rtol`` its
-        global error is typically 10-30 times larger).
+        global error is typically 10-80 times larger).
     formulation : ``"rates"`` integrates Ω from Eq. (16) solved for Ω̇
         (generated ``maneuver_rates``); ``"first-integral"`` integrates only
         the attitude and takes Ω from Eq. (17) (generated
