@@ -126,13 +126,54 @@ LEAKY = [
     np.eye(3) * 1e300,
 ]
 
+#: Of those, the ones that are neither a real number, numpy numeric data nor
+#: a name anywhere a scenario or the API takes a value: where one of them is
+#: passed, the outcome must be an InputError (a result means it leaked
+#: through, as bytearray(b"abc") used to pass for [97, 98, 99]).
+MUST_REFUSE = [
+    v
+    for v in LEAKY
+    if isinstance(
+        v,
+        (bytearray, memoryview, np.timedelta64, Decimal, Fraction, complex, datetime.date),
+    )
+    or isinstance(v, (datetime.time, np.datetime64, bool, np.bool_, bytes))
+    or v is None
+    or (isinstance(v, np.ndarray) and v.dtype.kind in "mUO")
+    or (isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10**300)
+    or (
+        isinstance(v, list)
+        and any(isinstance(x, (np.ndarray, np.bool_, Decimal, complex, datetime.date)) for x in v)
+    )
+    or (
+        isinstance(v, list)
+        and any(isinstance(x, list) and True in x and any(y is True for y in x) for x in v)
+    )
+    or type(v) is object
+]
+
+
+def _poisoned(x) -> bool:
+    """Whether ``x`` holds (by identity) one of :data:`MUST_REFUSE`."""
+    if any(x is v for v in MUST_REFUSE):
+        return True
+    if isinstance(x, dict):
+        return any(_poisoned(v) for v in x.values())
+    if isinstance(x, list):
+        return any(_poisoned(v) for v in x)
+    return False
+
+
 numbers = st.one_of(
     st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False),
     st.floats(allow_nan=True, allow_infinity=True),
     st.integers(-(10**6), 10**6),
 )
+#: Half of the draws are the leaky types (the ones a fuzzer rarely makes).
 values = st.one_of(
     st.sampled_from(LEAKY),
+    st.sampled_from(MUST_REFUSE),
+    st.sampled_from(MUST_REFUSE),
     numbers,
     st.lists(numbers, min_size=0, max_size=4),
     st.text(max_size=8),
@@ -192,22 +233,16 @@ def mutated_scenarios(draw):
     """A built-in scenario dict with one to three values replaced (by a value of
     ``values``, a scaled copy, another key's value, or nothing)."""
     d = builtin_dict(draw(st.sampled_from(builtin_names())))
-    for _ in range(draw(st.integers(1, 3))):
+    for _ in range(draw(st.sampled_from([1, 1, 1, 2, 3]))):
         paths = list(_leaves(d))
         path = draw(st.sampled_from(paths))
         parent = d
         for k in path[:-1]:
             parent = parent[k]
         key = path[-1]
-        how = draw(st.sampled_from(["replace", "scale", "delete", "swap"]))
+        how = draw(st.sampled_from(["replace", "replace", "replace", "scale", "delete", "swap"]))
         if key in TIMED and how == "replace":
             how = "scale"
-        slow = path[0] == "contact" and d["contact"].get("model") == "compliant"
-        if slow and how in ("replace", "scale"):
-            # a valid but far longer compliant run (capture.max_speed = 2637:
-            # 72 s on the VM); the leaky types are still drawn
-            parent[key] = draw(st.sampled_from(LEAKY))
-            continue
         if how == "delete":
             del parent[key]
         elif how == "scale":
@@ -235,6 +270,7 @@ def mutated_scenarios(draw):
 
 
 def _simulate(d: dict):
+    refuse = _poisoned(d)
     try:
         sc = Scenario.from_dict(d)
     except InputError as err:
@@ -245,6 +281,7 @@ def _simulate(d: dict):
     except InputError as err:
         _named(err)
         return None
+    assert not refuse, f"a value that is not a number was accepted: {d}"
     _finite(r.contact, "contact")
     _finite(r.maneuver, "maneuver")
     _finite(r.latch, "latch")
@@ -279,6 +316,15 @@ CONTACT = {
     "normal": [1.0, 0.0, 0.0],
     "restitution": 0.5,
     "friction": 0.3,
+    "relative_velocity": [0.01, 0.0, 0.0],
+    "relative_angular_velocity": [0.0, 0.0, 0.001],
+}
+
+#: The arguments each contact model takes beyond the vehicles and points.
+MODEL_ARGS = {
+    "prescribed": ("relative_velocity", "relative_angular_velocity"),
+    "torque-free": ("relative_velocity", "relative_angular_velocity"),
+    "impact": ("normal", "restitution", "friction"),
 }
 
 
@@ -296,23 +342,29 @@ def _vehicles(kw: dict) -> tuple[Vehicle, Vehicle]:
     model=st.sampled_from(["prescribed", "torque-free", "impact", np.array("impact"), 3]),
 )
 def test_contact_api(changes, model):
+    """A finite contact result, or an InputError; an InputError whenever a
+    value that is not a number (or a model that is not a string) is passed.
+    Unchanged, every model succeeds (the test is not vacuous)."""
     kw = {**CONTACT, "model": model, **changes}
+    name = kw["model"] if isinstance(kw["model"], str) else "prescribed"
+    extra = MODEL_ARGS.get(name, ())
+    other = {a for args in MODEL_ARGS.values() for a in args} - set(extra)
+    used = {k: v for k, v in kw.items() if k not in other}
+    refuse = _poisoned(list(used.values())) or not isinstance(kw["model"], str)
     try:
         main_v, rdv = _vehicles(kw)
-        extra = {}
-        if isinstance(kw["model"], str) and kw["model"] == "impact":
-            extra = {k: kw[k] for k in ("normal", "restitution", "friction")}
         r = docking.contact(
             main_v,
             rdv,
             main_point=kw["main_point"],
             rendezvous_point=kw["rendezvous_point"],
             model=kw["model"],
-            **extra,
+            **{k: kw[k] for k in extra},
         )
     except InputError as err:
         _named(err)
         return
+    assert not refuse, f"accepted: {used}"
     _finite(r, "contact")
 
 
@@ -345,6 +397,7 @@ def test_latch_api(changes):
     except InputError as err:
         _named(err)
         return
+    assert not _poisoned([*changes.values(), *vehicles.values()]), f"accepted: {changes, vehicles}"
     _finite(r, "latch")
 
 
@@ -381,6 +434,11 @@ RAW = [
 
 _MARK = "@@raw@@"
 
+#: Raw literals no key takes (dates and times, bools inside arrays): exit 2.
+RAW_REFUSED = {
+    r for r in RAW if r[:1].isdigit() and ("-" in r[1:] or ":" in r) or "true" in r[1:]
+} | {"[1979-05-27, 0.0, 0.0]"}
+
 
 @st.composite
 def mutated_files(draw):
@@ -396,11 +454,11 @@ def mutated_files(draw):
             _set(d, path, _MARK)
     try:
         text = dumps_toml(_plain(d))
-    except (TypeError, ValueError):
-        text = dumps_toml(builtin_dict("idss-3d"))
+    except (TypeError, ValueError):  # a value no TOML file can hold
+        return dumps_toml(builtin_dict("idss-3d")), False
     if raw is not None:
         text = text.replace(f'"{_MARK}"', raw)
-    return text
+    return text, raw in RAW_REFUSED or _poisoned(d)
 
 
 def _get(d, path):
@@ -430,6 +488,7 @@ def _plain(x):
 @bounded(50)
 @given(text=mutated_files(), command=st.sampled_from(["run", "check"]))
 def test_cli_on_mutated_scenario_files(small_budget, tmp_path, text, command):
+    text, refuse = text
     path = tmp_path / "s.toml"
     path.write_text(text)
     out, err = io.StringIO(), io.StringIO()
@@ -438,6 +497,7 @@ def test_cli_on_mutated_scenario_files(small_budget, tmp_path, text, command):
     stderr = err.getvalue()
     assert "Traceback" not in stderr, stderr
     assert code in (0, 2, 3), (code, stderr)
+    assert code == 2 or not refuse, f"accepted:\n{text}"
     if code == 2:
         lines = [ln for ln in stderr.splitlines() if ln.strip()]
         assert lines, "exit 2 without a message"
