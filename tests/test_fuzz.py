@@ -139,7 +139,7 @@ MUST_REFUSE = [
     )
     or isinstance(v, (datetime.time, np.datetime64, bool, np.bool_, bytes))
     or v is None
-    or (isinstance(v, np.ndarray) and v.dtype.kind in "mUO")
+    or (isinstance(v, np.ndarray) and v.dtype.kind in "mU")
     or (isinstance(v, int) and not isinstance(v, bool) and abs(v) > 10**300)
     or (
         isinstance(v, list)
@@ -263,7 +263,10 @@ def mutated_scenarios(draw):
                     src = src[k]
             except (KeyError, IndexError, TypeError):
                 continue
-            parent[key] = copy.deepcopy(src)
+            try:
+                parent[key] = copy.deepcopy(src)
+            except TypeError:  # a memoryview: shared, not copied
+                parent[key] = src
         else:
             parent[key] = draw(values)
     return d

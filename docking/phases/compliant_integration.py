@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from docking.model.validate import InputError
 from docking.phases.compliant_dense import mapped
 from docking.phases.compliant_equations import (
     EVENT_TOL,
@@ -272,7 +273,12 @@ def integrate(
     steps = rejected = 0
     while not captured and t < duration:
         if steps + rejected > MAX_STEPS:
-            raise RuntimeError(f"compliant contact: more than {MAX_STEPS} steps")
+            raise InputError(  # valid input the method cannot resolve: the scenario's
+                "contact.stiffness",
+                f"the compliant contact needs more than {MAX_STEPS:,} integrator steps before "
+                "capture or contact.duration (its contact frequency is far too high for the "
+                "horizon): lower contact.stiffness or shorten contact.duration",
+            )
         h = min(h, duration - t)
         res = step(t, y, h, None, mode, ev)
         err = float(res[1][0])
