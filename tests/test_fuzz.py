@@ -265,8 +265,9 @@ def mutated_scenarios(draw):
                 continue
             try:
                 parent[key] = copy.deepcopy(src)
-            except TypeError:  # a memoryview: shared, not copied
-                parent[key] = src
+            except TypeError:  # it holds a memoryview: only a leaf may be shared
+                if not isinstance(src, (dict, list)):
+                    parent[key] = src
         else:
             parent[key] = draw(values)
     return d
