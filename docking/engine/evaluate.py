@@ -503,7 +503,7 @@ def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> 
     ).integrator
     x0, P = sp.pre(p)
     T, shape = float(p[plan.T]), (st.n_forces, st.samples, st.rtol, st.method, st.first_integral)
-    mv.budget_first(profile_motion(st), *shape, x0, P, T, case, named=False)
+    mv.budget_first((profile_motion(st), *shape), x0, P, T, case, named=False)
     xs = mv.counted_call(integ, x0, P, T, case, named=False)
     out = sp.post(p=p, P=P, xs=xs)
     return np.concatenate([np.asarray(out[k], dtype=float).ravel(order="F") for k in plan.names])

@@ -73,10 +73,26 @@ def captured() -> Iterator[list[str]]:
         _LAST.text = summary(mine)
 
 
-def last() -> str:
+#: CVODES's own line at its per-call step limit (t in normalised time t/T).
+_MXSTEP = re.compile(r"At t = ([^,\s]+), mxstep steps taken before reaching tout\.?")
+
+
+def last(T: float | None = None) -> str:
     """:func:`summary` of the latest :func:`captured` block of this thread
-    ("" if it printed nothing): for the error that reports its failure."""
-    return getattr(_LAST, "text", "")
+    ("" if it printed nothing): for the error that reports its failure.  With
+    the maneuver's duration ``T``, CVODES's step-limit line is said in the
+    scenario's terms (the time reached, in seconds)."""
+    text = getattr(_LAST, "text", "")
+    if T is None:
+        return text
+
+    def said(m: re.Match) -> str:
+        try:
+            return f"CVODES used up the step budget at t = {float(m.group(1)) * T:.6g} s"
+        except ValueError:
+            return "CVODES used up the step budget"
+
+    return _MXSTEP.sub(said, text)
 
 
 _NOISE = re.compile(r"^(Function \S+ \(0x[0-9a-f]+\)|Input \d+ \(|Output \d+ \()")

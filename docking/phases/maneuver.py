@@ -26,16 +26,13 @@ Numerical set-up (why, not what):
   pass through zero, where the relative tolerance alone would be meaningless.
 - The default method is ``erk`` (adaptive Runge-Kutta 5(4)): the problem is
   smooth and, for realistic gains, not stiff, and at equal ``rtol`` it was the
-  more accurate of the two (global error within 2 ``rtol`` on the paper's
-  examples and random 3-D cases, on Eq. (16) as on Eq. (17), against 10-80
-  ``rtol`` for CVODES; 10-100 ``rtol`` with either formulation for a body
-  tumbling through ~100 rad at inertia condition 1e5, docs/accuracy.md) at
-  the same cost.  ``cvodes`` (BDF) is there for stiff cases.
+  more accurate of the two (global error within 2 ``rtol`` on random 3-D
+  cases, Eq. 16 or 17, against 10-80 for CVODES; docs/accuracy.md) at the
+  same cost.  ``cvodes`` (BDF) is there for stiff cases.
 """
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -461,7 +458,7 @@ def integrate(
         P = np.concatenate([base, fz.params(forces)])
         model = _model(motion, len(forces), samples, rtol, method, first_integral)
         shape = (motion, len(forces), samples, rtol, method, first_integral)
-        xs = _run(model.integrator, x0, P, lambda: budget_first(*shape, x0, P, T))
+        xs = _run(model.integrator, x0, P, lambda: budget_first(shape, x0, P, T))
         out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
         res = {
             k: np.asarray(val, dtype=float).T
@@ -473,24 +470,13 @@ def integrate(
     return _result(res, T, samples)
 
 
-#: CVODES's own line at its per-call step limit, said in the scenario's terms.
-_MXSTEP = re.compile(r"At t = ([^,\s]+), mxstep steps taken before reaching tout\.?")
-
-
-def _mxstep(m: re.Match, T: float) -> str:
-    try:
-        return f"CVODES used up the step budget at t = {float(m.group(1)) * T:.6g} s"
-    except ValueError:
-        return "CVODES used up the step budget"
-
-
 def integration_failure(T: float, case: str = "") -> v.InputError:
     """The error for an integrator that failed on valid input: the scenario is
     too long, too fast or too stiff for the method (CLI exit 2, naming the keys
     to change), never a bare casadi error.  ``case`` names a sweep sample.
     What the integrator printed in this thread's latest captured call
     (:mod:`docking.model.solver_output`) is folded in, on the same line."""
-    said = re.sub(_MXSTEP, lambda m: _mxstep(m, T), solver_output.last())
+    said = solver_output.last(T)
     return v.InputError(
         "maneuver.duration",
         f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
@@ -534,31 +520,16 @@ def counted_call(integ: ca.Function, x0, P, T: float, case: str = "", named: boo
     return xf
 
 
-def budget_first(
-    motion: Motion,
-    n_forces: int,
-    samples: int,
-    rtol: float,
-    method: str,
-    first_integral: bool,
-    x0,
-    P,
-    T: float,
-    case: str = "",
-    named: bool = True,
-) -> None:
-    """CVODES on more than two samples: integrate to T on the two-point grid
-    first, so that a case over the step budget fails after at most the budget's
-    steps whatever ``samples`` is.  (``max_num_steps`` counts per output
-    interval: on n samples CVODES would go on for up to (n - 1) budgets before
-    the total is checked, which is how the time to the error grew with the
-    samples.  Its steps do not depend on the grid (see ``_opts``), so on two
-    points its one interval holds exactly the total, and the verdict is that of
-    the sampled run.)  erk's budget is its step floor, global already."""
-    if method == "erk" or samples <= 2:
-        return
-    two = _model(motion, n_forces, 2, rtol, method, first_integral).integrator
-    counted_call(two, x0, P, T, case, named)
+def budget_first(shape: tuple, x0, P, T: float, case: str = "", named: bool = True) -> None:
+    """CVODES on more than two samples: integrate to T on the grid {0, T} first,
+    so that a case over the budget fails within the budget's steps whatever
+    ``samples`` (``max_num_steps`` counts per output interval: n samples let
+    it run n - 1 budgets).  Its steps do not depend on the grid (``_opts``):
+    this one interval holds the total, the verdict of the sampled run."""
+    motion, n_forces, samples, rtol, method, first_integral = shape  # as model() takes them
+    if method != "erk" and samples > 2:
+        two = _model(motion, n_forces, 2, rtol, method, first_integral).integrator
+        counted_call(two, x0, P, T, case, named)
 
 
 def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray, first=None) -> np.ndarray:
