@@ -901,3 +901,19 @@ def test_eq16_path_is_no_less_accurate_than_eq17_on_a_tumbling_body():
         e16, e17 = _errors(d, ref, rtol), _errors(d, ref, rtol, forces=False)
         assert e16["Omega"] <= 2 * e17["Omega"] + 3 * rtol, (rtol, e16, e17)
         assert e16["Hc drift"] <= 5 * rtol, (rtol, e16)
+
+
+def test_compliant_contact_at_its_step_limit_names_a_key(monkeypatch):
+    """The compliant contact past its step budget (the fuzz test found it with
+    a rendezvous inertia of 1e-3 times probe-drogue's) is the scenario's, an
+    InputError naming contact.stiffness (CLI exit 2), not a RuntimeError
+    ("internal error", exit 1)."""
+    from docking import InputError, simulate
+    from docking.io.scenario import builtin_dict
+    from docking.phases import compliant_integration as ci
+
+    monkeypatch.setattr(ci, "MAX_STEPS", 20)
+    with pytest.raises(InputError) as err:
+        simulate(Scenario.from_dict(builtin_dict("probe-drogue")))
+    assert err.value.field == "contact.stiffness", err.value
+    assert "more than 20 integrator steps" in str(err.value)
