@@ -917,3 +917,28 @@ def test_compliant_contact_at_its_step_limit_names_a_key(monkeypatch):
         simulate(Scenario.from_dict(builtin_dict("probe-drogue")))
     assert err.value.field == "contact.stiffness", err.value
     assert "more than 20 integrator steps" in str(err.value)
+
+
+def test_solver_output_is_captured_per_thread():
+    """What the capturing thread writes to sys.stderr is kept (and summarised
+    on one line, input dumps dropped); another thread's lines pass through,
+    and sys.stderr is given back after the block."""
+    import contextlib
+    import io
+    import threading
+
+    from docking.model import solver_output
+
+    outer = io.StringIO()
+    with contextlib.redirect_stderr(outer):
+        with solver_output.captured() as pieces:
+            print("At t = 0.5, mxstep steps taken before reaching tout.", file=sys.stderr)
+            print("Function maneuver (0x55d0)\nInput 0 (x0): [1, 0]", file=sys.stderr)
+            t = threading.Thread(target=lambda: print("docking: a notice", file=sys.stderr))
+            t.start()
+            t.join()
+        assert sys.stderr is outer
+    assert outer.getvalue() == "docking: a notice\n"
+    assert "Input 0" in "".join(pieces)
+    assert solver_output.last(10.0) == "CVODES used up the step budget at t = 5 s"
+    assert solver_output.last() == ""  # taken by the error that reported it

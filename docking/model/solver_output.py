@@ -79,10 +79,11 @@ _MXSTEP = re.compile(r"At t = ([^,\s]+), mxstep steps taken before reaching tout
 
 def last(T: float | None = None) -> str:
     """:func:`summary` of the latest :func:`captured` block of this thread
-    ("" if it printed nothing): for the error that reports its failure.  With
-    the maneuver's duration ``T``, CVODES's step-limit line is said in the
-    scenario's terms (the time reached, in seconds)."""
-    text = getattr(_LAST, "text", "")
+    ("" if it printed nothing), taken (a later failure does not report it
+    again): for the error that reports its failure.  With the maneuver's
+    duration ``T``, CVODES's step-limit line is said in the scenario's terms
+    (the time reached, in seconds)."""
+    text, _LAST.text = getattr(_LAST, "text", ""), ""
     if T is None:
         return text
 
