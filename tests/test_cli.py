@@ -17,7 +17,7 @@ from tests.conftest import ROOT
 DOCKINGS = ("paper-example-1", "paper-example-2", "idss-3d", "torque-free-capture")
 #: Every built-in, as `docking examples` lists them (impact-bounce: an impact alone;
 #: probe-drogue: compliant contact until capture, tests/test_compliant_io.py).
-BUILTINS = (*DOCKINGS, "impact-bounce", "probe-drogue")
+BUILTINS = (*DOCKINGS, "impact-bounce", "probe-drogue", "soft-capture")
 
 
 def docking(*args: str, cwd=None) -> subprocess.CompletedProcess:
@@ -216,13 +216,15 @@ def _documented_keys() -> dict[str, list[str]]:
 IMPACT_SECTION = "contact (impact)"
 #: The section only a compliant contact has (tests/test_compliant_io.py checks it).
 CAPTURE_SECTION = "capture (compliant)"
+#: The keys only an impedance mechanism adds (tests/test_mechanism_io.py checks them).
+MECHANISM_SECTION = "maneuver (impedance)"
 
 
 def test_json_schema_document_matches_the_output():
     p = docking("run", "paper-example-2", "--json", "-")
     d = json.loads(p.stdout)
     doc = _documented_keys()
-    assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION)
+    assert doc.pop(IMPACT_SECTION) and doc.pop(CAPTURE_SECTION) and doc.pop(MECHANISM_SECTION)
     assert doc["peaks"].pop() == "contact_force"  # a compliant contact's only
     assert list(doc) == list(d)
     for section, keys in doc.items():

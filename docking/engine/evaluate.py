@@ -36,6 +36,7 @@ from docking.engine.core import (
     MODE_NAMES,
     Structure,
     layout,
+    lever_arms,
     pack,
     slot_map,
     structure,
@@ -274,10 +275,7 @@ def unpack(st: Structure, outputs: Mapping[str, Any], p: np.ndarray) -> dict[str
         T = p[L["T"].start]
         m = out["maneuver"]
         m["t"] = np.linspace(0.0, T, st.samples)
-        levers = np.array(
-            [p[L[f"force[{k}].lever_arm"].start :][:3] for k in range(st.n_forces)]
-        ).reshape(st.n_forces, 3)
-        m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+        m["lever_arm"] = lever_arms(st, p, m.get("q"), m.get("C"))
     return out
 
 
@@ -289,7 +287,7 @@ def results(st: Structure, outputs: Mapping[str, Any], p: np.ndarray):
     if not st.maneuver:
         return c, None, None
     m = d["maneuver"]
-    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
+    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult) if k in m})
     lat = None
     if st.latch:
         la = d["latch"]
@@ -498,12 +496,11 @@ def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> 
     ``max_num_steps`` counts per output interval, and the integrator inside
     one graph reports no count.  A failed integration raises RuntimeError."""
     sp = split(st)
-    integ = mv.model(
-        profile_motion(st), st.n_forces, st.samples, st.rtol, st.method, st.first_integral
-    ).integrator
+    shape = (profile_motion(st), st.forces, st.samples, st.rtol, st.method, st.first_integral)
+    integ = mv.model(*shape).integrator
     x0, P = sp.pre(p)
-    T, shape = float(p[plan.T]), (st.n_forces, st.samples, st.rtol, st.method, st.first_integral)
-    mv.budget_first((profile_motion(st), *shape), x0, P, T, case, named=False)
+    T = float(p[plan.T])
+    mv.budget_first(shape, x0, P, T, case, named=False)
     xs = mv.counted_call(integ, x0, P, T, case, named=False)
     out = sp.post(p=p, P=P, xs=xs)
     return np.concatenate([np.asarray(out[k], dtype=float).ravel(order="F") for k in plan.names])
@@ -521,11 +518,14 @@ def _results_of(st: Structure, plan: _Plan, flat: np.ndarray, p: np.ndarray):
         return c, None, None
     m = d["maneuver"]
     m["t"] = np.linspace(0.0, p[plan.T], st.samples)
-    levers = np.empty((st.n_forces, 3))
-    for k, a in enumerate(plan.levers):
-        levers[k] = p[a : a + 3]
-    m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
-    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult)})
+    if st.force_bodies:  # forces on m move with it: q + C L
+        m["lever_arm"] = lever_arms(st, p, m["q"], m["C"])
+    else:
+        levers = np.empty((st.n_forces, 3))
+        for k, a in enumerate(plan.levers):
+            levers[k] = p[a : a + 3]
+        m["lever_arm"] = np.broadcast_to(levers, (st.samples, st.n_forces, 3)).copy()
+    man = mv.ManeuverResult(**{k: m[k] for k in _field_names(mv.ManeuverResult) if k in m})
     lat = LatchResult(**d["latch"]) if st.latch else None
     return c, man, lat
 

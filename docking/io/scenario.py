@@ -78,6 +78,7 @@ from docking.io.specs import (
     GuideSpec,
     LatchSpec,
     ManeuverSpec,
+    MechanismSpec,
     PortSpec,
     ProbeSpec,
     ScenarioError,
@@ -290,10 +291,14 @@ class Scenario:
                         "axis": lst(f.axis),
                         "k_attitude": f.k_attitude,
                         "k_rate": f.k_rate,
+                        # only off the default: files written before forces on m stay as they were
+                        **({} if f.body == "main" else {"body": f.body}),
                     }
                     for f in mv.forces
                 ],
             }
+            if mv.mechanism is not None:
+                out["maneuver"]["mechanism"] = mv.mechanism.to_dict()
         la = self.latch
         if la is not None:
             out["latch"] = {"main_point": lst(la.main_point)}
@@ -673,6 +678,7 @@ __all__ = [
     "InputError",
     "LatchSpec",
     "ManeuverSpec",
+    "MechanismSpec",
     "PortSpec",
     "ProbeSpec",
     "Scenario",

@@ -71,6 +71,8 @@ GUIDE_SHAPES: tuple[str, ...] = ("plane", "cone")
 ARRAYS: tuple[str, ...] = ("maneuver.force", "contact.probe", "contact.guide")
 #: Integrators of the maneuver (docking.phases.maneuver.integrate).
 METHODS: tuple[str, ...] = ("cvodes", "erk")
+#: The bodies a control force acts on (``maneuver.force[].body``).
+FORCE_BODIES: tuple[str, ...] = ("main", "rendezvous")
 #: Most output times of a maneuver.
 MAX_SAMPLES = 100_000
 
@@ -126,6 +128,7 @@ KINDS: dict[str, tuple[tuple[int, ...] | None, str]] = {
     "number": ((), "a number"),
     "integer": ((), "an integer"),
     "vector": ((3,), "a list of 3 numbers"),
+    "vector6": ((6,), "a list of 6 numbers"),
     "inertia": ((3, 3), "a 3x3 list of lists of numbers"),
     "rotation": ((3, 3), "a 3x3 list of lists of numbers"),
     "choice": ((), "a name"),
@@ -202,6 +205,8 @@ class Field:
             if self.range is not None and float(a) not in self.range:
                 raise v.InputError(key, self.range.reason(x))
             return float(a)
+        if kind == "vector6" and (bad := [k for k, x in enumerate(a) if x not in self.range]):
+            raise v.InputError(key, f"entry {bad[0]} (of 6) {self.range.reason(float(a[bad[0]]))}")
         if kind == "inertia":
             return v.inertia(a, key)
         if kind == "rotation":
@@ -276,6 +281,14 @@ LOADS: dict[str, tuple[str, str, str]] = {
         "compliant contact force on M (largest |total| before capture)",
         "capture",
     ),
+}
+
+#: Peaks of an impedance mechanism ([maneuver.mechanism]), not loads: name -> (unit, meaning).
+PEAKS: dict[str, tuple[str, str]] = {
+    "peak_tracking_position": ("m", "max over the maneuver of |s - s_ref|, m's port off its path"),
+    "peak_tracking_angle": ("rad", "max over the maneuver of |rotvec(C C_ref^T)|"),
+    "latch_misalignment_position": ("m", "|s - s_ref| at T: the offset the latch absorbs"),
+    "latch_misalignment_angle": ("rad", "|rotvec(C C_ref^T)| at T: the latch's angle"),
 }
 
 _ZERO = (0.0, 0.0, 0.0)
@@ -442,16 +455,26 @@ FIELDS_LIST: tuple[Field, ...] = (
     Field("maneuver.rtol", "number", "-", "relative tolerance of the integrator", 1e-10,
           range=Range(1e-15, 1e-3)),
     Field("maneuver.method", "choice", "-", "integrator: erk or cvodes", "erk", choices=METHODS),
+    Field("maneuver.mechanism.stiffness", "vector6", "N/m, N m/rad", "impedance: diag K_t (N/m) "
+          "then K_r (N m/rad); on m's port F = K_t (s_ref - s) + ..., N = K_r theta + ..., theta "
+          "= rotvec(C_ref C^T) (README, Mechanism models)", REQUIRED, "port axes",
+          range=NONNEGATIVE),
+    Field("maneuver.mechanism.damping", "vector6", "N s/m, N m s/rad", "impedance: diag C_t "
+          "(N s/m) then C_r (N m s/rad), on s_ref' - s' and nu_ref - nu", REQUIRED, "port axes",
+          range=NONNEGATIVE),
     Field("maneuver.force[].k_attitude", "number", "N/rad", "attitude gain, Eq. (44)", 0.0,
           differentiable=True),
     Field("maneuver.force[].k_rate", "number", "N s/rad", "rate gain, Eq. (44)", 0.0,
           differentiable=True),
-    Field("maneuver.force[].lever_arm", "vector", "m", "point of application from M's mass "
-          "centre", REQUIRED, _MAIN, differentiable=True),
-    Field("maneuver.force[].direction", "vector", "-", "line of action, fixed in M "
+    Field("maneuver.force[].lever_arm", "vector", "m", "point of application from its body's "
+          "mass centre, in its body's axes", REQUIRED, _MAIN, differentiable=True),
+    Field("maneuver.force[].direction", "vector", "-", "line of action, fixed in its body "
           "(normalised)", REQUIRED, _MAIN),
-    Field("maneuver.force[].axis", "vector", "-", "feedback axis a (normalised)", REQUIRED,
-          _MAIN),
+    Field("maneuver.force[].axis", "vector", "-", "feedback axis a, fixed in its body "
+          "(normalised)", REQUIRED, _MAIN),
+    Field("maneuver.force[].body", "choice", "-", "the body the force acts on: main (M; "
+          "main axes, M's theta and Omega) or rendezvous (m; rendezvous axes, m's theta_m and "
+          "omega)", "main", choices=FORCE_BODIES),
     Field("latch.main_point", "vector", "m", "latching point on M from M's mass centre "
           "(P_L = -main_point)", REQUIRED, _MAIN, slot="latch_point", differentiable=True),
     Field("latch.port_position", "vector", "m", "s(T), where m's port ends (default: "
@@ -489,7 +512,11 @@ SECTIONS: dict[str, tuple[bool, str]] = {
     ),
     "contact.capture": (False, "the capture condition (model compliant: required)"),
     "maneuver": (False, "the maneuver (Eqs. 11-22); without it only the contact is solved"),
-    "maneuver.force": (False, "[[maneuver.force]]: any number of control forces on M, Eq. (44)"),
+    "maneuver.mechanism": (False, "an impedance tracking the profiles (default: prescribed)"),
+    "maneuver.force": (
+        False,
+        "[[maneuver.force]]: any number of control forces on M or m, Eq. (44)",
+    ),
     "latch": (False, "latching (Eqs. 23-33; needs [maneuver])"),
     "port": (False, "M's docking port: loads in port axes (docking.io.report)"),
     "limits": (False, "rated magnitudes of the loads, SI"),

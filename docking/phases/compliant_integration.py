@@ -10,14 +10,17 @@ Illinois steps to EVENT_TOL s (PEAK_TOL for a maximum, where the force is
 flat), compiled; a step changing the mode is then re-taken exactly to the
 bracket's far end, where the function has its new sign (if the exact step
 shows no change there, the root is located again by exact DOP853 trials of
-the step length), and the mode re-evaluated there.  Maxima are recorded
-without cutting the step.  The time histories come from the same dense
-output of each accepted step.
+the step length, seeded at the interpolant's root: secant steps, then one
+trial each side of the estimate), and the mode re-evaluated there.  Maxima
+are recorded without cutting the step.  After an onset the step starts from
+a fifth of the contact's time scale sqrt(m_r/k) rather than the flight's.
+The time histories come from the same dense output of each accepted step.
 """
 
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,6 +98,47 @@ def _illinois(
     return a, b
 
 
+def _seeded(
+    value, f0: float, f1: float, h: float, x0: float, pred, f_x0=None, tol: float = EVENT_TOL
+) -> tuple[float, float]:
+    """Bracket [a, b] (b - a <= tol) of a change of ``pred(value(x))`` on (0, h]
+    (values f0, f1 at 0 and h, ``pred(f1) != pred(f0)``), starting at the
+    estimate x0 (``f_x0``: the value there, if known).
+
+    Secant steps through the last two trials (regula falsi on the bracket when
+    the secant leaves it); once the estimate r is within tol/2 of an end of
+    the bracket, the next trial is tol/4 on the other side of r, which closes
+    the bracket when the estimate is good.  From a seed within ~1e-9 s of the
+    root (the interpolant's), three or four trials, where bracketing from
+    (0, h] takes eight or nine."""
+    a, fa, b, fb = 0.0, f0, h, f1
+    p0 = pred(f0)
+    x, fx = x0, f_x0
+    prev = None
+    for _ in range(200):
+        if fx is None:
+            if not a < x < b:
+                x = 0.5 * (a + b)
+            fx = value(x)
+        if pred(fx) == p0:
+            a, fa = x, fx
+        else:
+            b, fb = x, fx
+        if b - a <= tol:
+            break
+        r = None
+        if prev is not None and prev[1] != fx:
+            r = x - fx * (x - prev[0]) / (fx - prev[1])
+        if r is None or not a < r < b:
+            r = (a * fb - b * fa) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            if not a < r < b:
+                r = 0.5 * (a + b)
+        prev = (x, fx)
+        x = r - 0.25 * tol if b - r <= 0.5 * tol else r + 0.25 * tol
+        fx = None
+    return a, b
+
+
 class Fast:
     """A CasADi function called through its buffer: preallocated numpy inputs
     and outputs, so that a call costs the evaluation and a few copies, not the
@@ -106,6 +150,7 @@ class Fast:
         self.outs = [np.zeros(fn.sparsity_out(i).numel()) for i in range(fn.n_out())]
         for i, arr in fixed:  # arrays the caller keeps and changes in place
             self.ins[i] = arr
+        self.scalar = [a.size == 1 for a in self.ins]
         self.buf, self.run = fn.buffer()
         for i, a in enumerate(self.ins):
             self.buf.set_arg(i, memoryview(a))
@@ -115,17 +160,27 @@ class Fast:
     def __call__(self, *args) -> list[np.ndarray]:
         """The outputs (views, overwritten by the next call), for ``args`` in
         port order (None: keep the array given at construction)."""
-        for dst, a in zip(self.ins, args, strict=True):
-            if a is not None:
-                dst[:] = a  # a scalar, or as many entries (mapped: C-ordered, raveled)
+        ins, scalar = self.ins, self.scalar
+        if len(args) != len(ins):
+            raise TypeError(f"{self.fn.name()}: {len(ins)} inputs, got {len(args)}")
+        for i, a in enumerate(args):
+            if a is None:
+                continue
+            if scalar[i] and isinstance(a, float):  # an element write: a tenth of a slice's
+                ins[i][0] = a
+            else:
+                ins[i][...] = a  # as many entries (mapped: C-ordered, raveled)
         self.run()
         return self.outs
 
 
-def _trial(step, t, y, mode, ev, out: int, j: int):
-    """x -> entry j of output ``out`` of the step of length x from (t, y)."""
+def _trial(step, t, y, mode, ev, out: int, j: int, last: list | None = None):
+    """x -> entry j of output ``out`` of the step of length x from (t, y)
+    (``last[0]``: the last x tried, if given)."""
 
     def value(x: float) -> float:
+        if last is not None:
+            last[0] = x
         return float(step(t, y, x, None, mode, ev)[out][j])
 
     return value
@@ -147,19 +202,43 @@ def _rising_down(v: float) -> bool:
 
 @functools.lru_cache(maxsize=32)
 def _callers(st: Structure, compiled: bool):
-    """The parameter array and the buffered step, outputs, dense, interpolant
-    and locate functions of a structure, made once (every buffer reads the
-    one parameter array, which :func:`integrate` fills: runs of one process
-    are sequential)."""
+    """The parameter array and the buffered step, outputs, interpolant
+    and locate functions (of a force rate; of the other event functions) of a
+    structure, made once (every buffer reads the one parameter array, which
+    :func:`integrate` fills: runs of one process are sequential)."""
     step_fn, outputs_fn = functions(st, compiled)
     p = np.zeros(st.n_param)
     return (
         p,
         Fast(step_fn, (3, p)),
         Fast(outputs_fn, (1, p)),
-        Fast(mapped("dense", st, 1, compiled), (2, p)),
         Fast(mapped("interpolant", st, 1, compiled), (3, p)),
         Fast(mapped("locate", st, 1, compiled), (10, p)),
+        Fast(mapped("locate_events", st, 1, compiled), (10, p)),
+    )
+
+
+def events_at(
+    st: Structure, y: np.ndarray, params: np.ndarray, compiled: bool = True
+) -> np.ndarray:
+    """The event functions at ``y`` with no force acting (a copy)."""
+    p, _, outputs, *_ = _callers(st, compiled)
+    p[:] = params
+    return outputs(y, None, np.zeros(2 * st.pairs))[0].copy()
+
+
+def geometry_at(
+    st: Structure, y: np.ndarray, params: np.ndarray, compiled: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per pair the unit normal and the contact point (main axes; (pairs, 3)),
+    and the DCMs of M and m at ``y`` (:func:`docking.phases.compliant_equations.geometry_function`,
+    compiled, through its buffers)."""
+    res = _fast("geometry", st, 1, compiled)(y, params)
+    return (
+        res[0].reshape(-1, 3).copy(),  # (3, pairs) column-major: pair k's 3 entries
+        res[1].reshape(-1, 3).copy(),
+        res[2].reshape(3, 3).T.copy(),
+        res[3].reshape(3, 3).T.copy(),
     )
 
 
@@ -182,6 +261,9 @@ class Run:
     #: the parameters each step from each point ran with (n, size): an onset
     #: with ``restitution = e`` sets its pair's damping from there on
     step_params: np.ndarray | None = None
+    #: the dense output of each accepted step (n - 1, 7 n_state; the step
+    #: function's F); None: :func:`sample` evaluates it again
+    dense: np.ndarray | None = None
 
 
 def integrate(
@@ -200,8 +282,9 @@ def integrate(
     then carries it in place.
     """
     E = EventIndex(st)
-    p, step, outputs, dense, interp, locate = _callers(st, compiled)
+    p, step, outputs, interp, locate_rates, locate_events = _callers(st, compiled)
     p[:] = params
+    first_rate = EventIndex(st).rate.start
     sel = np.zeros(st.n_events)
 
     def root(F, y_start, h, hi, j, f0, f1, kind, tol):
@@ -210,9 +293,10 @@ def integrate(
         sel[:] = 0.0
         sel[j] = 1.0
         a, b, fa, fb = 0.0, hi, f0, f1
+        locate = locate_events if j < first_rate else locate_rates
         for _ in range(8):
             r = locate(F, y_start, h, a, b, sel, fa, fb, _ZERO_SIDE[kind], tol, None, mode)
-            a, b, fa, fb = (float(v[0]) for v in r)
+            a, b, fa, fb = r[0][0], r[1][0], r[2][0], r[3][0]
             if b - a <= tol:
                 return b
         value = _on_dense(interp, F, y_start, h, mode, 0, j)
@@ -227,7 +311,8 @@ def integrate(
     def at(y, mode):
         """(events, normal forces, |F|, contact, mode) at a state under ``mode``."""
         r = outputs(y, None, mode)
-        return r[0].copy(), r[1].copy(), float(np.linalg.norm(r[2])), r[6] > 0.5, r[7].copy()
+        f = r[2]
+        return r[0].copy(), r[1].copy(), math.hypot(f[0], f[1], f[2]), r[6] > 0.5, r[7].copy()
 
     y = np.array(y0, dtype=float)
     t = 0.0
@@ -262,14 +347,20 @@ def integrate(
     ev, fn, Fn, _, _ = at(y, mode)
 
     def track(fn, mode) -> None:
-        np.maximum(peak_pair, np.where(mode[0::2] > 0.5, fn, 0.0), out=peak_pair)
+        for k in range(P):  # (a loop: P is small, and numpy's calls cost more)
+            if mode[2 * k] > 0.5 and fn[k] > peak_pair[k]:
+                peak_pair[k] = fn[k]
 
     track(fn, mode)
     peak = Fn
-    times, states, modes, pars = [t], [y.copy()], [], []
+    pushing = bool(mode[0::2].any())
+    times, states, modes, pars, dense_out = [t], [y.copy()], [], [], []
     captured = bool((ev[E.capture] >= 0).any())
     cap_probe = int(np.argmax(ev[E.capture] >= 0)) if captured else -1
     h = min(1e-2, duration)
+    # a fifth of the contact's time scale sqrt(m_r / k) (m_r the reduced mass, an
+    # upper bound of the effective mass at any point): the step from an onset
+    h_contact = 0.2 * math.sqrt(p[0] * p[10] / (p[0] + p[10]) / p[c_slot - 1])
     steps = rejected = 0
     while not captured and t < duration:
         if steps + rejected > MAX_STEPS:
@@ -289,41 +380,51 @@ def integrate(
         steps += 1
         h_used = h
         cut = res[8][0] > 0
-        if cut or (res[10][0] > 0 and mode[0::2].any()):
-            # the step's dense output: trials on its interpolant cost an
-            # evaluation of the event functions, not a step
-            F = dense(y, h, None, mode)[0].copy()
+        if cut or (pushing and res[10][0] > 0):
+            # the step's dense output (the step function's): trials on its
+            # interpolant cost an evaluation of the event functions, not a step
+            F = res[11].copy()
             y_start = y
         if cut:
-            changed = np.flatnonzero(res[7] > 0.5)
+            changed = np.nonzero(res[7] > 0.5)[0].tolist()
             ev_end = res[2].copy()  # (the step's outputs are overwritten by the trials)
-            best = h
+            seeds_of = []
             for c in changed:
                 j, kind = index_of[c], kind_of[c]
-                b = root(F, y_start, h, h, j, ev[j], float(ev_end[j]), kind, EVENT_TOL)
-                best = min(best, b)
+                seeds_of.append(root(F, y_start, h, h, j, ev[j], float(ev_end[j]), kind, EVENT_TOL))
+            best = seeds_min = min([h, *seeds_of])
             trial = step(t, y, best, None, mode, ev)
-            if trial[8][0] == 0:  # the interpolant's root is not the step's: exact trials
-                best = h
-                for c in changed:
+            if trial[8][0] == 0:
+                # the interpolant's root is not the step's (its error, O(h^8), can
+                # exceed EVENT_TOL): exact trials, seeded at the interpolant's root
+                at_best, best, last = trial[2].copy(), h, [None]
+                for b0, c in sorted(zip(seeds_of, changed, strict=True)):
+                    if b0 > best + 1e-3 * h:
+                        # far beyond the root found (the interpolant's error is
+                        # ~1e-9 of the step): this function changes later
+                        continue
                     j, kind = index_of[c], kind_of[c]
-                    value = _trial(step, t, y, mode, ev, 2, j)
-                    _, b = _illinois(value, ev[j], float(ev_end[j]), h, _PREDICATES[kind])
+                    value = _trial(step, t, y, mode, ev, 2, j, last)
+                    known = float(at_best[j]) if b0 == seeds_min else None
+                    _, b = _seeded(value, ev[j], float(ev_end[j]), h, b0, _PREDICATES[kind], known)
                     best = min(best, b)
-                trial = step(t, y, best, None, mode, ev)
+                # the search's last trial, if it was the step to best (its outputs are current)
+                trial = step.outs if last[0] == best else step(t, y, best, None, mode, ev)
             h_used = best
             res = trial
         y1, ev1 = res[0].copy(), res[2].copy()
-        if mode[0::2].any():
+        dense_out.append(res[11].copy())  # the accepted step's, for the histories
+        if pushing:
             track(res[3], mode)
             peak = max(peak, float(res[4][0]))
             if res[10][0] > 0:  # maxima of the forces inside the step (not cut there)
-                for k in np.flatnonzero(res[9] > 0.5):
+                for k in np.nonzero(res[9] > 0.5)[0].tolist():
                     j = E.rate.start + k if k < P else E.total_rate
                     x = root(F, y_start, h, h_used, j, ev[j], ev1[j], "rate", PEAK_TOL)
                     r = interp(F, y_start, x / h, None, mode)
                     track(r[1], mode)
-                    peak = max(peak, float(np.linalg.norm(r[2])))
+                    f = r[2]
+                    peak = max(peak, math.hypot(f[0], f[1], f[2]))
         modes.append(mode)
         pars.append(p.copy())
         t += h_used
@@ -332,14 +433,26 @@ def integrate(
         states.append(y)
         ev = ev1
         if cut:
-            _, _, _, contact1, mode1 = at(y, mode)
-            for k in np.flatnonzero(contact & ~contact1):
-                close(int(k), y, t)
-            for k in np.flatnonzero(~contact & contact1):
-                onset(int(k), y)
+            # the contact and the mode at the step's end, as the step found them
+            # (neither depends on the mode held: gaps, extents, k delta + c delta_dot, |u_t|)
+            contact1, mode1 = res[5] > 0.5, res[6].copy()
+            was, now = contact.tolist(), contact1.tolist()
+            for k in range(P):
+                if was[k] and not now[k]:
+                    close(k, y, t)
+            for k in range(P):
+                if now[k] and not was[k]:
+                    onset(k, y)
             # the events under the new mode (their rates depend on it; an onset may set c)
+            pushed = mode[0::2]
             ev, fn, Fn, contact, mode = at(y, mode1)
-            ev, fn, Fn, _, _ = at(y, mode)
+            if mode.tolist() != mode1.tolist():  # (else the same call again)
+                ev, fn, Fn, _, _ = at(y, mode)
+            pushing = max(mode[0::2].tolist()) > 0.5
+            if (mode[0::2] > pushed).any():
+                # a force starts: the step that suited the flight before is far too
+                # long for the contact (rejections at err ~1e10), so start near its scale
+                h = min(h, h_contact)
             track(fn, mode)
             peak = max(peak, Fn)
             cap = ev[E.capture] >= 0
@@ -366,6 +479,7 @@ def integrate(
         steps,
         rejected,
         np.array(pars),
+        np.array(dense_out).reshape(len(dense_out), 7 * st.n_state),
     )
 
 
@@ -402,27 +516,39 @@ def sample(run: Run, n: int, compiled: bool = True) -> dict[str, np.ndarray]:
     ts[-1] = run.t_end
     # each sample under the parameters of its own step (the damping of its episode)
     Pa = run.step_params if run.step_params is not None else np.repeat(run.params[None], len(T), 0)
+    loads = _fast("loads", st, n, compiled)
+    # the inputs are gathered straight into the functions' buffers (each a
+    # C-ordered (count, size) block; mode="clip" gathers without a temporary)
+    ys = loads.ins[0].reshape(n, st.n_state)
     if len(T) == 1:
-        ys = np.repeat(Y[:1], n, axis=0)
+        ys[...] = Y[:1]
         seg = np.zeros(n, dtype=int)
     else:
         seg = np.clip(np.searchsorted(T, ts, side="right") - 1, 0, len(T) - 2)
         used = np.unique(seg)
         m = len(used)
         hs = T[used + 1] - T[used]
-        dense = _fast("dense", st, m, compiled)
-        args = (Y[used], hs, Pa[used], Mo[used])
-        F = dense(*(x.ravel() for x in args))[0].reshape(m, 7, st.n_state)
+        if run.dense is not None and len(run.dense) == len(T) - 1:
+            F = run.dense[used].reshape(m, 7, st.n_state)  # the steps' own
+        else:
+            dense = _fast("dense", st, m, compiled)
+            for port, src in ((0, Y), (2, Pa), (3, Mo)):
+                np.take(src, used, axis=0, out=dense.ins[port].reshape(m, -1), mode="clip")
+            dense.ins[1][...] = hs
+            dense.run()
+            F = dense.outs[0].reshape(m, 7, st.n_state)
         where = np.searchsorted(used, seg)
         x = ((ts - T[seg]) / hs[where])[:, None]
-        Fs = F[where]
-        ys = np.zeros((n, st.n_state))
+        ys[...] = 0.0
         for i in range(6, -1, -1):  # Hairer's nested form (scipy's Dop853DenseOutput)
-            ys += Fs[:, i]
+            ys += F[where, i]
             ys *= x if (6 - i) % 2 == 0 else 1 - x
         ys += Y[seg]
-    args = (ys, Pa[seg], Mo[seg])
-    res = _fast("loads", st, n, compiled)(*(x.ravel() for x in args))
+    for port, src in ((1, Pa), (2, Mo)):
+        np.take(src, seg, axis=0, out=loads.ins[port].reshape(n, -1), mode="clip")
+    loads.run()
+    res = loads.outs
+    ys = ys.copy()  # (the buffer is the next call's)
     return {
         "time": ts,
         "states": ys,
