@@ -16,8 +16,10 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from docking.io.scenario import Scenario
 from tests.conftest import ROOT, needs_cc
 
 #: Compiles the generated ``latch`` and ``contact_prescribed`` functions (and,
@@ -706,3 +708,237 @@ def test_a_fifo_whose_reader_leaves_is_exit_2_naming_it(scenario, tmp_path):
     assert r.returncode == 2, r.stderr
     assert r.stderr.strip().splitlines()[-1] == "error: 'pipe.json': cannot write: Broken pipe"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe.json", "s.toml"]
+
+
+# --------------------------------------------------------------------------
+# CVODES at the step limit (item 11): the time to the error does not grow
+# with the samples, and CasADi's own lines stay off stderr.
+
+#: The CLI in a child with a step budget of 3,000 (the real one, 500,000,
+#: takes seconds of CVODES steps to exhaust: the verdict is the same).
+BUDGET_CLI = textwrap.dedent(
+    """
+    import runpy, sys
+    import docking.phases.maneuver as mv
+    mv._MAX_STEPS = 3000
+    sys.argv = ["docking", *sys.argv[1:]]
+    runpy.run_module("docking", run_name="__main__")
+    """
+)
+
+
+@pytest.mark.parametrize("samples", [2, 20000])
+def test_cli_cvodes_step_limit_is_one_line_naming_the_key(tmp_path, samples):
+    """Exit 2 with our one line, naming maneuver.duration, CVODES's own reason
+    folded into it; no "mxstep" line, no WARNING, no dump of inputs."""
+    path = _long_cvodes(tmp_path, "1.0e7")
+    path.write_text(path.read_text().replace("samples = 201", f"samples = {samples}"))
+    proc = subprocess.run(
+        [sys.executable, "-c", BUDGET_CLI, "run", str(path)],
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("error: maneuver.duration: "), lines
+    assert "needs more than 3,000 integrator steps in total" in lines[0]
+    assert "CVODES used up the step budget at t = " in lines[0]
+    for raw in ("mxstep", "WARNING", "Input 0", "Function maneuver"):
+        assert raw not in proc.stderr, proc.stderr
+    assert proc.stdout == ""
+
+
+@pytest.fixture
+def small_budget(monkeypatch):
+    """A step budget of 3,000 for the test, every cached integrator rebuilt."""
+    import docking.phases.maneuver as mv
+    from docking.engine import build as eng
+
+    def clear():
+        eng.graph.cache_clear()
+        eng.split.cache_clear()
+
+    monkeypatch.setattr(mv, "_MAX_STEPS", 3000)
+    monkeypatch.setattr(mv, "_CACHE", {})
+    monkeypatch.setattr(eng, "_LOADED", {})
+    clear()
+    yield 3000
+    clear()
+
+
+@pytest.mark.parametrize("path", ["engine", "integrate"])
+def test_cvodes_step_limit_is_found_before_the_sampled_run(
+    tmp_path, monkeypatch, small_budget, path
+):
+    """At samples = 2 and 20,000 the same single integration runs, on the
+    two-point grid, and stops at the budget: the sampled integration (whose
+    per-interval ``max_num_steps`` would let it go on for 19,999 budgets) is
+    never started, so the work to the error does not depend on ``samples``."""
+    import docking
+    import docking.phases.maneuver as mv
+    from docking import InputError
+    from docking.engine import api as eng
+
+    if path == "integrate":
+        monkeypatch.setattr(eng, "supports", lambda scenario: False)
+    calls: list[int] = []
+    real = mv.counted_call
+
+    def spy(integ, *args, **kwargs):
+        calls.append(integ.size2_out(0))  # output times of the integrator called
+        return real(integ, *args, **kwargs)
+
+    monkeypatch.setattr(mv, "counted_call", spy)
+    said = {}
+    for samples in (2, 20000):
+        calls.clear()
+        sc = _long_cvodes(tmp_path, "1.0e7")
+        sc.write_text(sc.read_text().replace("samples = 201", f"samples = {samples}"))
+        with pytest.raises(InputError) as err:
+            docking.simulate(str(sc))
+        assert str(err.value).startswith("maneuver.duration: "), err.value
+        assert calls == [2], calls  # one integration, on the grid {0, T}
+        said[samples] = str(err.value)
+    # CVODES stopped at the same time, its budget used up: the same steps
+    assert said[2] == said[20000], said
+    assert "CVODES used up the step budget at t = " in said[2]
+
+
+# --------------------------------------------------------------------------
+# Accuracy of the Eq. (16) path (item 14): any [[maneuver.force]], even with
+# zero gains, integrates Ω from Eq. (16); against the independent two-body
+# formulation (independent/, no product code) at rtol 1e-13.
+
+
+def _with_gains(d: dict, zero: bool) -> dict:
+    import copy
+
+    d = copy.deepcopy(d)
+    if zero:
+        for f in d["maneuver"]["force"]:
+            f["k_attitude"] = f["k_rate"] = 0.0
+    return d
+
+
+def _errors(d: dict, ref: dict, rtol: float, forces: bool = True) -> dict[str, float]:
+    """Global errors of the product's maneuver against ``ref``, relative to
+    each quantity's scale, and the drift of H^c about the CMC (meaningful
+    with zero gains: then H^c is constant)."""
+    import copy
+
+    from docking import simulate
+
+    d = copy.deepcopy(d)
+    d["maneuver"]["rtol"] = rtol
+    if not forces:
+        d["maneuver"]["force"] = []  # Eq. (17), the first integral
+    r = simulate(Scenario.from_dict(d)).maneuver
+    rel = lambda a, b: float(np.max(np.abs(a - b)) / np.max(np.abs(b)))  # noqa: E731
+    return {
+        "Omega": rel(r.Omega, ref["Omega"]),
+        "attitude": float(np.max(np.abs(r.attitude - ref["attitude"]))),
+        "VC": rel(r.VC, ref["VC"]),
+        "Hc drift": float(np.max(np.linalg.norm(r.Hc - r.Hc[0], axis=1)) / np.linalg.norm(r.Hc[0])),
+    }
+
+
+@pytest.mark.parametrize("zero", [True, False], ids=["zero-gains", "real-gains"])
+def test_eq16_path_global_error_is_about_rtol(zero):
+    """Seeded random 3-D scenarios (two attitude controllers, gravity, both
+    profiles minimum-jerk): Ω, the attitude and V^c within 2 rtol of the
+    independent formulation at rtol 1e-6 and 1e-9 (measured: under 0.9), and
+    with zero gains H^c about the CMC conserved to 2 rtol (it used to be
+    claimed, not tested)."""
+    import independent as ind
+
+    for seed in (2500, 2501, 2502):
+        d = _with_gains(ind.random_scenario(np.random.default_rng(seed), *MJ, samples=21), zero)
+        ref = ind.simulate(ind.from_scenario(d), samples=21, rtol=1e-13, atol=1e-15)
+        for rtol in (1e-6, 1e-9):
+            err = _errors(d, ref, rtol)
+            if not zero:
+                del err["Hc drift"]  # the controllers' torque changes H^c
+            bad = {k: e / rtol for k, e in err.items() if e > 2 * rtol}
+            assert not bad, (seed, rtol, bad)
+
+
+MJ = ("minimum-jerk", "minimum-jerk")
+
+
+def _tumbling(seed: int) -> dict:
+    """A random scenario whose M tumbles: |Ω0| T about 50 rad (150 under
+    DOCKING_SLOW_TESTS), a rod-like inertia of principal-moment condition 1e5
+    (the kind of case the fuzzing found 35-45 rtol on), zero-gain controllers."""
+    import independent as ind
+
+    rng = np.random.default_rng(seed)
+    d = _with_gains(ind.random_scenario(rng, *MJ, n_forces=1, samples=41), True)
+    a = 1e-5
+    R = ind.random_rotation(rng)
+    J = R @ np.diag(np.array([a, 1.0, 1.0 + a / 2]) * d["main"]["mass"] * 4.0) @ R.T
+    d["main"]["inertia"] = ((J + J.T) / 2).tolist()
+    d["main"]["angular_velocity"] = (rng.normal(size=3) * 0.6).tolist()
+    d["maneuver"]["duration"] = 150.0 if os.environ.get("DOCKING_SLOW_TESTS") == "1" else 50.0
+    return d
+
+
+def test_eq16_path_is_no_less_accurate_than_eq17_on_a_tumbling_body():
+    """On a tumbling, ill-conditioned body the global error in Ω grows past
+    rtol for both formulations (the attitude error is amplified by J's
+    condition through Ω = J⁻¹ Rᵀ H^c): the Eq. (16) path (zero-gain forces)
+    stays within twice the first integral's (Eq. 17) error, and its H^c within
+    5 rtol (measured at 50 rad: Ω 13 and 3 rtol against 27 and 30 for Eq. 17,
+    H^c 1.6 and 0.6 rtol, at rtol 1e-6 and 1e-9); docs/accuracy.md states it."""
+    import independent as ind
+
+    d = _tumbling(7)
+    ref = ind.simulate(ind.from_scenario(d), samples=41, rtol=1e-12, atol=1e-15)
+    for rtol in (1e-6, 1e-9):
+        e16, e17 = _errors(d, ref, rtol), _errors(d, ref, rtol, forces=False)
+        assert e16["Omega"] <= 2 * e17["Omega"] + 3 * rtol, (rtol, e16, e17)
+        assert e16["Hc drift"] <= 5 * rtol, (rtol, e16)
+
+
+def test_compliant_contact_at_its_step_limit_names_a_key(monkeypatch):
+    """The compliant contact past its step budget (the fuzz test found it with
+    a rendezvous inertia of 1e-3 times probe-drogue's) is the scenario's, an
+    InputError naming contact.stiffness (CLI exit 2), not a RuntimeError
+    ("internal error", exit 1)."""
+    from docking import InputError, simulate
+    from docking.io.scenario import builtin_dict
+    from docking.phases import compliant_integration as ci
+
+    monkeypatch.setattr(ci, "MAX_STEPS", 20)
+    with pytest.raises(InputError) as err:
+        simulate(Scenario.from_dict(builtin_dict("probe-drogue")))
+    assert err.value.field == "contact.stiffness", err.value
+    assert "more than 20 integrator steps" in str(err.value)
+
+
+def test_solver_output_is_captured_per_thread():
+    """What the capturing thread writes to sys.stderr is kept (and summarised
+    on one line, input dumps dropped); another thread's lines pass through,
+    and sys.stderr is given back after the block."""
+    import contextlib
+    import io
+    import threading
+
+    from docking.model import solver_output
+
+    outer = io.StringIO()
+    with contextlib.redirect_stderr(outer):
+        with solver_output.captured() as pieces:
+            print("At t = 0.5, mxstep steps taken before reaching tout.", file=sys.stderr)
+            print("Function maneuver (0x55d0)\nInput 0 (x0): [1, 0]", file=sys.stderr)
+            t = threading.Thread(target=lambda: print("docking: a notice", file=sys.stderr))
+            t.start()
+            t.join()
+        assert sys.stderr is outer
+    assert outer.getvalue() == "docking: a notice\n"
+    assert "Input 0" in "".join(pieces)
+    assert solver_output.last(10.0) == "CVODES used up the step budget at t = 5 s"
+    assert solver_output.last() == ""  # taken by the error that reported it

@@ -524,12 +524,12 @@ def _call_counted(st: Structure, plan: _Plan, p: np.ndarray, case: str = "") -> 
     ``max_num_steps`` counts per output interval, and the integrator inside
     one graph reports no count.  A failed integration raises RuntimeError."""
     sp = split(st)
-    integ = mv.model(
-        profile_motion(st), st.forces, st.samples, st.rtol, st.method, st.first_integral
-    ).integrator
+    shape = (profile_motion(st), st.forces, st.samples, st.rtol, st.method, st.first_integral)
+    integ = mv.model(*shape).integrator
     x0, P = sp.pre(p)
-    xs = integ(x0=x0, p=P)["xf"]
-    mv.check_steps(integ, float(p[plan.T]), case)
+    T = float(p[plan.T])
+    mv.budget_first(shape, x0, P, T, case, named=False)
+    xs = mv.counted_call(integ, x0, P, T, case, named=False)
     out = sp.post(p=p, P=P, xs=xs)
     return np.concatenate([np.asarray(out[k], dtype=float).ravel(order="F") for k in plan.names])
 

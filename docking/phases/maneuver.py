@@ -26,8 +26,8 @@ Numerical set-up (why, not what):
   pass through zero, where the relative tolerance alone would be meaningless.
 - The default method is ``erk`` (adaptive Runge-Kutta 5(4)): the problem is
   smooth and, for realistic gains, not stiff, and at equal ``rtol`` it was the
-  more accurate of the two (global error about ``rtol`` on the paper's
-  examples and random 3-D cases, against 10-30 ``rtol`` for CVODES) at the
+  more accurate of the two (global error within 2 ``rtol`` on random 3-D
+  cases, Eq. 16 or 17, against 10-80 for CVODES; docs/accuracy.md) at the
   same cost.  ``cvodes`` (BDF) is there for stiff cases.
 """
 
@@ -43,14 +43,15 @@ from numpy.typing import ArrayLike
 
 from docking.engine import loader as _loader
 from docking.io import schema
+from docking.model import solver_output
 from docking.model import validate as v
 from docking.model.results import ManeuverResult
 from docking.model.rotations import (
     quaternion_matrix,
     quaternion_matrix_np,
     rotation_vector,
-    rotation_vector_np,
 )
+from docking.phases import force_law
 from docking.phases import forces as fz
 from docking.phases import profiles as pf
 from docking.phases.profiles import N_PARAMS as N_MOTION_PARAMS
@@ -424,10 +425,11 @@ def integrate(
     samples : number of output times, evenly spaced over [0, T], >= 2.
     rtol : relative tolerance of the integrator.
     method : ``"erk"`` (default: CasADi's adaptive explicit Runge-Kutta 5(4);
-        the global error of the results is about ``rtol``) or ``"cvodes"``
+        the global error is within 2 ``rtol`` on the tests' random scenarios,
+        more for a tumbling body, docs/accuracy.md) or ``"cvodes"``
         (Sundials CVODES, BDF with Newton iterations on the AD Jacobian: for
         stiff cases such as very high feedback gains; at equal ``rtol`` its
-        global error is typically 10-30 times larger).
+        global error is typically 10-80 times larger).
     formulation : ``"rates"`` integrates Ω from Eq. (16) solved for Ω̇
         (generated ``maneuver_rates``); ``"first-integral"`` integrates only
         the attitude and takes Ω from Eq. (17) (generated
@@ -487,8 +489,9 @@ def integrate(
         res = _integrate_law(base, x0, motion, forces, samples, rtol, method)
     else:
         P = np.concatenate([base, fz.params(forces)])
-        model = _model(motion, fz.bodies(forces), samples, rtol, method, first_integral)
-        xs = _run(model.integrator, x0, P)
+        shape = (motion, fz.bodies(forces), samples, rtol, method, first_integral)
+        model = _model(*shape)
+        xs = _run(model.integrator, x0, P, lambda: budget_first(shape, x0, P, T))
         out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
         res = {
             k: np.asarray(val, dtype=float).T
@@ -506,13 +509,17 @@ def integrate(
 def integration_failure(T: float, case: str = "") -> v.InputError:
     """The error for an integrator that failed on valid input: the scenario is
     too long, too fast or too stiff for the method (CLI exit 2, naming the keys
-    to change), never a bare casadi error.  ``case`` names a sweep sample."""
+    to change), never a bare casadi error.  ``case`` names a sweep sample.
+    What the integrator printed in this thread's latest captured call
+    (:mod:`docking.model.solver_output`) is folded in, on the same line."""
+    said = solver_output.last(T)
     return v.InputError(
         "maneuver.duration",
         f"{case}the maneuver (T = {T:.6g} s) needs more than {_MAX_STEPS:,} integrator steps "
         f"in total (with erk: a step shorter than T/{_MAX_STEPS:,}) (README: 'Numerical "
         "accuracy and envelope'): shorten maneuver.duration or loosen maneuver.rtol; with "
-        "erk, stiff control gains may need maneuver.method = 'cvodes'",
+        "erk, stiff control gains may need maneuver.method = 'cvodes'"
+        + (f" (the integrator: {said})" if said else ""),
     )
 
 
@@ -532,17 +539,44 @@ def check_steps(integ: ca.Function, T: float, case: str = "") -> None:
         raise integration_failure(T, case)
 
 
-def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Integrate; a failure of the integrator on valid input is the scenario's
-    (too long, too fast or too stiff for the method), reported as an
-    InputError naming the keys to change (CLI exit 2), never a bare casadi error."""
-    T = float(P[_P_T])
+def counted_call(integ: ca.Function, x0, P, T: float, case: str = "", named: bool = True):
+    """``integ(x0, P)["xf"]`` with what CasADi prints kept off stderr
+    (folded into the error instead), its step count checked against the
+    budget in total (:func:`check_steps`); a failure is the scenario's
+    (:func:`integration_failure`; ``named=False``: casadi's RuntimeError is
+    passed on, for a caller that first looks for an input out of range)."""
     try:
-        xf = integ(x0=x0, p=P)["xf"]
+        with solver_output.captured():
+            xf = integ(x0=x0, p=P)["xf"]
     except RuntimeError as exc:
-        raise integration_failure(T) from exc
-    check_steps(integ, T)
-    xs = np.asarray(xf, dtype=float)
+        if not named:
+            raise
+        raise integration_failure(T, case) from exc  # what it printed is in last()
+    check_steps(integ, T, case)
+    return xf
+
+
+def budget_first(shape: tuple, x0, P, T: float, case: str = "", named: bool = True) -> None:
+    """CVODES on more than two samples: integrate to T on the grid {0, T} first,
+    so that a case over the budget fails within the budget's steps whatever
+    ``samples`` (``max_num_steps`` counts per output interval: n samples let
+    it run n - 1 budgets).  Its steps do not depend on the grid (``_opts``):
+    this one interval holds the total, the verdict of the sampled run."""
+    motion, bodies, samples, rtol, method, first_integral = shape  # as model() takes them
+    if method != "erk" and samples > 2:
+        two = _model(motion, bodies, 2, rtol, method, first_integral).integrator
+        counted_call(two, x0, P, T, case, named)
+
+
+def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray, first=None) -> np.ndarray:
+    """Integrate (``first``: the budget's two-point pass, :func:`budget_first`);
+    a failure of the integrator on valid input is the scenario's (too long, too
+    fast or too stiff for the method), reported as an InputError naming the keys
+    to change (CLI exit 2), never a bare casadi error."""
+    T = float(P[_P_T])
+    if first is not None:
+        first()
+    xs = np.asarray(counted_call(integ, x0, P, T), dtype=float)
     if not np.all(np.isfinite(xs)):
         raise v.InputError(
             "maneuver",
@@ -584,49 +618,6 @@ def _result(res: dict, T: float, samples: int) -> ManeuverResult:
 # --------------------------------------------------------------------------
 
 
-class _LawCallback(ca.Callback):
-    """F and N of a user force law, as a CasADi node (numeric only; finite
-    differences if a Jacobian is asked for)."""
-
-    def __init__(self, law, base: np.ndarray, nx: int):
-        ca.Callback.__init__(self)
-        self.law = law
-        self.T = float(base[_P_T])
-        self.vs = float(base[_P_VS])
-        self.VC0 = np.asarray(base[_P_VC0], dtype=float)
-        self.nx = nx
-        self.construct("force_law", {"enable_fd": True})
-
-    def get_n_in(self):
-        return 2
-
-    def get_n_out(self):
-        return 2
-
-    def get_sparsity_in(self, i):
-        return ca.Sparsity.dense(1, 1) if i == 0 else ca.Sparsity.dense(self.nx, 1)
-
-    def get_sparsity_out(self, i):
-        return ca.Sparsity.dense(3, 1)
-
-    def eval(self, arg):
-        tau = float(arg[0])
-        x = np.asarray(arg[1], dtype=float).ravel()
-        _, _, F, N = _apply_law(self.law, tau * self.T, _state(x, self.T, self.vs, self.VC0))
-        return [ca.DM(F), ca.DM(N)]
-
-
-def _state(x: np.ndarray, T: float, vs: float, VC0: np.ndarray) -> fz.ManeuverState:
-    q = x[0:4] / np.linalg.norm(x[0:4])
-    return fz.ManeuverState(q, x[4:7] / T, VC0 + x[7:10] * vs, rotation_vector_np(q))
-
-
-def _apply_law(law, t: float, state: fz.ManeuverState):
-    levers, forces = fz.evaluate_law(law, t, state)
-    F, N = fz.resultant(levers, forces) if len(forces) else (np.zeros(3), np.zeros(3))
-    return levers, forces, F, N
-
-
 def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict:
     nx = _n_state(motion, False)
     tau, x = ca.SX.sym("tau"), ca.SX.sym("x", nx)
@@ -642,20 +633,26 @@ def _integrate_law(base, x0, motion: Motion, law, samples, rtol, method) -> dict
         ["tau", "x", "P", "F", "N"],
         list(outs),
     )
-    cb = _LawCallback(law, base, nx)
+    cb = force_law.LawCallback(law, float(base[_P_T]), float(base[_P_VS]), base[_P_VC0], nx)
     # The callback cannot live in an SX graph: assemble the ODE in MX.
     tau_m, x_m, P_m = ca.MX.sym("tau"), ca.MX.sym("x", nx), ca.MX.sym("P", n_p)
     F_m, N_m = cb(tau_m, x_m)
     dae = {"t": tau_m, "x": x_m, "p": P_m, "ode": ode_fn(tau_m, x_m, P_m, F_m, N_m)}
     integ = ca.integrator("maneuver_law", method, dae, 0.0, _grid(samples), _opts(method, rtol))
-    xs = _run(integ, x0, base)
+    first = None
+    if method != "erk" and samples > 2:  # the budget first (budget_first)
+        two = ca.integrator("maneuver_law", method, dae, 0.0, _grid(2), _opts(method, rtol))
+        first = lambda: counted_call(two, x0, base, float(base[_P_T]))  # noqa: E731
+    xs = _run(integ, x0, base, first)
     grid = np.linspace(0.0, 1.0, samples)
     T, vs, VC0 = float(base[_P_T]), float(base[_P_VS]), np.asarray(base[_P_VC0])
     rows: list[dict] = []
     levers_all, forces_all = [], []
     for k in range(samples):
         xk = xs[:, k]
-        levers, forces, F, N = _apply_law(law, grid[k] * T, _state(xk, T, vs, VC0))
+        levers, forces, F, N = force_law.apply_law(
+            law, grid[k] * T, force_law.state(xk, T, vs, VC0)
+        )
         vals = out_fn(grid[k], xk, base, F, N)
         rows.append(
             {
@@ -682,8 +679,10 @@ __all__ = [
     "initial_state",
     "integrate",
     "integrator_options",
+    "budget_first",
     "check_steps",
     "check_turns",
+    "counted_call",
     "integration_failure",
     "model",
     "ode_function",
