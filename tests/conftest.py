@@ -48,6 +48,13 @@ def pytest_configure(config: pytest.Config) -> None:
         # (.pytest_cache/, git-ignored), like the one the runtime keeps in
         # ~/.cache.  A fresh checkout (CI) starts it empty.
         paths["DOCKING_CACHE_DIR"] = str(cache.mkdir("docking"))
+    # Bytecode of the sources, in the run's cache too: a shell with
+    # PYTHONDONTWRITEBYTECODE would make each of the suite's ~100 `python -m
+    # docking` subprocesses compile the package's sources again (about 0.25
+    # CPU-s a start, as no installed package does); with the prefix the tree
+    # still gets no __pycache__ directories.
+    paths["PYTHONPYCACHEPREFIX"] = str(Path(paths["DOCKING_CACHE_DIR"]).parent / "pycache")
+    _SAVED_ENV["PYTHONDONTWRITEBYTECODE"] = os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     for name, value in paths.items():
         _SAVED_ENV[name] = os.environ.get(name)
         os.environ[name] = value

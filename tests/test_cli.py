@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import re
@@ -102,45 +103,50 @@ def test_show_round_trips_through_check(tmp_path):
     assert c.returncode == 0 and "OK" in c.stdout, c.stderr
 
 
+@functools.cache
+def _shown(name: str) -> str:
+    """``docking show NAME`` (one subprocess per run, when a test first needs it,
+    not at collection in every worker)."""
+    return docking("show", name).stdout
+
+
 def _scenario_text(**edits: str) -> str:
     """paper-example-1 as TOML with line-level replacements."""
-    text = docking("show", "paper-example-1").stdout
+    text = _shown("paper-example-1")
     for old, new in edits.items():
         assert old in text, old
         text = text.replace(old, new, 1)
     return text
 
 
+#: case -> (the file: TOML text, or line edits of paper-example-1 as ``docking
+#: show`` prints it, made in the test; the key the error must name).
 BAD = {
     "toml-syntax": ("[main\nmass = 1\n", r"not valid TOML"),
-    "unknown-key": (_scenario_text(**{"[main]\n": "[main]\ncolour = 'red'\n"}), r"main\.colour"),
-    "missing-mass": (_scenario_text(**{"[main]\nmass = 1000.0\n": "[main]\n"}), r"main\.mass"),
+    "unknown-key": ({"[main]\n": "[main]\ncolour = 'red'\n"}, r"main\.colour"),
+    "missing-mass": ({"[main]\nmass = 1000.0\n": "[main]\n"}, r"main\.mass"),
     "negative-mass": (
-        _scenario_text(**{"[main]\nmass = 1000.0": "[main]\nmass = -1000.0"}),
+        {"[main]\nmass = 1000.0": "[main]\nmass = -1000.0"},
         r"main\.mass",
     ),
     "non-spd-inertia": (
-        _scenario_text(
-            **{
-                "[main]\nmass = 1000.0\ninertia = [[1200.0,": (
-                    "[main]\nmass = 1000.0\ninertia = [[-1200.0,"
-                )
-            }
-        ),
+        {
+            "[main]\nmass = 1000.0\ninertia = [[1200.0,": (
+                "[main]\nmass = 1000.0\ninertia = [[-1200.0,"
+            )
+        },
         r"main\.inertia",
     ),
     "two-vector": (
-        _scenario_text(**{"velocity = [0.5, 0.0, 0.0]": "velocity = [0.5, 0.0]"}),
+        {"velocity = [0.5, 0.0, 0.0]": "velocity = [0.5, 0.0]"},
         r"main\.velocity",
     ),
     "inconsistent-relative-velocity": (
-        _scenario_text(
-            **{"relative_velocity = [0.0, 0.1, 0.0]": "relative_velocity = [0.0, 0.2, 0.0]"}
-        ),
+        {"relative_velocity = [0.0, 0.1, 0.0]": "relative_velocity = [0.0, 0.2, 0.0]"},
         r"contact\.relative_velocity",
     ),
     "zero-duration": (
-        _scenario_text(**{"duration = 30.0": "duration = 0.0"}),
+        {"duration = 30.0": "duration = 0.0"},
         r"maneuver\.duration",
     ),
 }
@@ -148,7 +154,8 @@ BAD = {
 
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_scenarios_exit_2_naming_the_key(tmp_path, case):
-    text, key = BAD[case]
+    edits, key = BAD[case]
+    text = edits if isinstance(edits, str) else _scenario_text(**edits)
     f = tmp_path / f"{case}.toml"
     f.write_text(text)
     for cmd in ("run", "check"):
