@@ -48,8 +48,27 @@ DISPERSIONS = {
 }
 
 
-def numpy_contact(a: dict) -> np.ndarray:
-    """Eqs. (1)-(10) as batched 18x18 solves (the independent formulation, vectorised)."""
+#: Cases per batched numpy solve of :func:`numpy_contact`: the 18x18 systems of
+#: 10^6 cases would take 2.6 GB at once (``make bench`` peaked at 4 GB); in
+#: pieces of 2^16 (170 MB) numpy still makes one batched LAPACK call per piece.
+NUMPY_CHUNK = 1 << 16
+
+
+def numpy_contact(a: dict, chunk: int = NUMPY_CHUNK) -> np.ndarray:
+    """Eqs. (1)-(10) as batched 18x18 solves (the independent formulation,
+    vectorised), ``chunk`` cases per batched solve; (n, 18) unknowns
+    [V0, v0, Omega0, omega0, I_c, tau_c]."""
+    n = a["M"].size
+    if n <= chunk:
+        return _numpy_contact(a)
+    out = np.empty((n, 18))
+    for lo in range(0, n, chunk):
+        part = slice(lo, min(lo + chunk, n))
+        out[part] = _numpy_contact({k: v[part] for k, v in a.items()})
+    return out
+
+
+def _numpy_contact(a: dict) -> np.ndarray:
     n = a["M"].size
     E = np.eye(3)
 
@@ -86,6 +105,7 @@ def bench_contact(n: int, repeat: int) -> dict:
     out = engine.closed_form("contact_prescribed", a, n)  # compiles the block once
     z = numpy_contact(a)
     err = np.abs(out["impulse"] - z[:, 12:15]).max() / np.abs(z[:, 12:15]).max()
+    del out, z  # 10^6 cases: 320 MB not to hold while the timed calls make their own
     c, np_ = sides(
         [
             (
