@@ -230,10 +230,15 @@ GOVERNING = {
 }
 
 
+TAG_OR_CF = r"\\tag\{([^{}]*)\}|\\tag\*\{cf\.~\(([^{}]*)\)\}"
+
+
 def test_every_paper_equation_number_is_kept(frags):
     for phase, before in TAGS_BEFORE_ISSUE_11.items():
         committed = (COMMITTED / f"{phase}.tex").read_text()
-        now = set(re.findall(r"\\tag\{([^{}]*)\}", committed))
+        # printed as the number, or as "cf. (N)" where another display has it
+        # (tests/test_latex_document.py: no number labels two displays)
+        now = {a or b for a, b in re.findall(TAG_OR_CF, committed)}
         assert before <= now, (phase, sorted(before - now))
 
 

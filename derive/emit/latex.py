@@ -120,7 +120,9 @@ def closed_form_section(
     """
     forms = vector_forms(cf) if vector else VectorForms()
     p = w.printer
-    known = _known_names(cf)
+    # A description may name a quantity another derivation of the fragment
+    # defines ("nu0" in the impact's): typeset it as that one does.
+    known = {**w.known, **_known_names(cf)}
     # The solved unknowns are blocks without typesetting of their own; the
     # output port that carries the same symbols names them.
     by_symbols = {tuple(port.value): port for port in cf.outputs}
@@ -171,7 +173,7 @@ def closed_form_section(
                     blocks=forms.expand[("equation", eq.tag)],
                 )
                 intro = describe(sentence(eq.description), known) + f", Eq.~({eq.tag}):"
-                w.display(Display((row,), eq.tag, intro))
+                w.display(Display((row,), eq.tag, intro, governing=True))
                 continue
             lhs = eq.lhs if isinstance(eq.lhs, sp.MatrixBase) else sp.Matrix([eq.lhs])
             rhs = eq.rhs if isinstance(eq.rhs, sp.MatrixBase) else sp.Matrix([eq.rhs])
@@ -180,7 +182,7 @@ def closed_form_section(
             )
             if rows:
                 intro = describe(sentence(eq.description), known) + f", Eq.~({eq.tag}):"
-                w.display(Display(rows, eq.tag, intro))
+                w.display(Display(rows, eq.tag, intro, governing=True))
     if cf.blocks:
         w.text("\\paragraph{Closed-form solution,} through named intermediates, in order.")
         shown = {
@@ -193,10 +195,14 @@ def closed_form_section(
             if blk.name in {b.name for b in again}:
                 continue
             w.seen.add(shown[blk.name])
+            port = by_symbols.get(tuple(blk.symbols))
+            # A solved unknown has no typesetting of its own: its port's
+            # symbol is the left side ("= Omega_0 + nu_0" alone reads as nothing).
+            latex = blk.latex or (port.latex if port else "")
             if blk.name in forms.blocks:
                 rows = [
                     Row(
-                        blk.latex,
+                        latex,
                         forms.blocks[blk.name],
                         source=blk.value,
                         blocks=forms.expand[("block", blk.name)],
@@ -206,8 +212,6 @@ def closed_form_section(
                 rows = _rows_of(blk.symbols, blk.value, p)
             if not rows:
                 continue
-            port = by_symbols.get(tuple(blk.symbols))
-            latex = blk.latex or (port.latex if port else "")
             description = port.description if (port and not blk.latex) else blk.description
             label = inline_math(latex) or escape_text(blk.name)
             tag = blk.tag or _equation_tag(description)
@@ -274,12 +278,29 @@ def phase_of(cf: ClosedForm) -> str:
 
 
 def phase_fragment(
-    phase: str, forms: Sequence[ClosedForm], title: str = "", vector: bool = False
+    phase: str,
+    forms: Sequence[ClosedForm],
+    title: str = "",
+    vector: bool = False,
+    numbered: set[str] | None = None,
+    owned: set[str] | None = None,
 ) -> Fragment:
     """The fragment of one phase from its derivations (in the given order);
     ``vector`` as in :func:`closed_form_section` (the emitted fragments; a
-    specialisation, planar say, reads best in components)."""
+    specialisation, planar say, reads best in components).  ``numbered``: the
+    paper equation numbers that earlier fragments of the document already
+    showed (updated); ``owned``: the numbers this fragment may print (the
+    others another fragment prints); a display under any other is marked
+    "cf. (N)", as is one read out of a governing equation under its number."""
     w = Writer(symbol_names(forms))
+    w.reserved = {eq.tag for cf in forms for eq in cf.equations if eq.tag}
+    if numbered is not None:
+        w.numbered = numbered
+    if owned is not None:
+        w.owned = owned
+    for cf in forms:
+        for name, tex in _known_names(cf).items():
+            w.known.setdefault(name, tex)
     w.text(HEADER.rstrip())
     w.text(f"\\section{{{title or PHASE_TITLES[phase]}}}")
     w.text(
@@ -306,6 +327,45 @@ def phase_fragment(
 # Emitter
 
 
+def home_phase(tag: str) -> str:
+    """The phase of the paper whose section holds Eq. (``tag``)
+    (:data:`~derive.emit.layout.PHASE_EQUATIONS`): (1)-(10) and the appendix's
+    (I.n) contact, (C.n) compliant, (11)-(22) maneuver, (23)-(33) latch, the rest
+    the examples."""
+    if tag.startswith("I."):
+        return "contact"
+    if tag.startswith("C."):
+        return "compliant"
+    m = re.match(r"\d+", tag)
+    n = int(m.group(0)) if m else 0
+    return "contact" if n <= 10 else "maneuver" if n <= 22 else "latch" if n <= 33 else "examples"
+
+
+def _mentioned_tags(cf: ClosedForm) -> set[str]:
+    """The equation numbers the displays of ``cf`` are printed under."""
+    tags = {eq.tag for eq in cf.equations}
+    tags |= {blk.tag or _equation_tag(blk.description) for blk in cf.blocks}
+    tags |= {_equation_tag(port.description) for port in [*cf.blocks, *cf.outputs]}
+    return tags - {""}
+
+
+def number_owners(by_phase: dict[str, list[ClosedForm]]) -> dict[str, str]:
+    """equation number -> the fragment that prints it as a number: the paper
+    section's own (:func:`home_phase`) when it shows the equation (the maneuver
+    fragment prints Eq. (16), which the contact fragment borrows mu_r from),
+    else the first fragment that shows it."""
+    shown: dict[str, list[str]] = {}
+    for phase in PHASES:
+        for cf in by_phase.get(phase, []):
+            for tag in _mentioned_tags(cf):
+                if phase not in shown.setdefault(tag, []):
+                    shown[tag].append(phase)
+    return {
+        tag: home_phase(tag) if home_phase(tag) in phases else phases[0]
+        for tag, phases in shown.items()
+    }
+
+
 def iter_fragments(forms: dict[str, ClosedForm]) -> Iterator[tuple[str, Fragment]]:
     """(phase, fragment) for every phase that has content, in :data:`PHASES`
     order, each made only when asked for (the examples fragment last: it may
@@ -315,13 +375,21 @@ def iter_fragments(forms: dict[str, ClosedForm]) -> Iterator[tuple[str, Fragment
         phase = phase_of(forms[name])
         if phase:
             by_phase.setdefault(phase, []).append(forms[name])
+    # One equation number labels one display in the whole document (the
+    # fragments in this order, docking.io.latex): the others read "cf. (N)".
+    numbered: set[str] = set()
+    owners = number_owners(by_phase)
     for phase in PHASES:
         if phase == "examples":
             frag = examples_fragment()
             if frag is not None:
                 yield phase, frag
         elif phase in by_phase:
-            yield phase, phase_fragment(phase, by_phase[phase], vector=True)
+            owned = {tag for tag, owner in owners.items() if owner == phase}
+            yield (
+                phase,
+                phase_fragment(phase, by_phase[phase], vector=True, numbered=numbered, owned=owned),
+            )
 
 
 def fragments(forms: dict[str, ClosedForm]) -> dict[str, Fragment]:

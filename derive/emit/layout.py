@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
@@ -263,6 +263,13 @@ class Row:
     blocks: tuple = ()
 
 
+def cf_tag(tag: str) -> str:
+    """The number of a display that restates (or follows from) the paper's
+    Eq. (``tag``) shown earlier: ``\\tag*{cf.~(N)}``, so that no number
+    labels two different displays (:data:`derive.emit.roundtrip.TAG` reads it)."""
+    return f" \\tag*{{cf.~({tag})}}"
+
+
 @dataclass(frozen=True)
 class Display:
     """Rows shown together under one paper equation number (``tag``)."""
@@ -271,6 +278,9 @@ class Display:
     tag: str = ""
     intro: str = ""
     outro: str = ""
+    #: The paper's equation itself (a governing equation), not a quantity
+    #: read out of it: it takes the number before any other display under it.
+    governing: bool = False
 
 
 @dataclass(frozen=True)
@@ -322,6 +332,17 @@ class Writer:
         self.vectors: dict[str, sp.Matrix] = {}
         #: (symbol, value) of every definition written so far.
         self.seen: set[tuple[str, str]] = set()
+        #: Equation numbering, so that no number labels two different displays:
+        #: a display under a number already printed (``numbered``, shared by the
+        #: fragments of one document, :func:`derive.emit.latex.iter_fragments`),
+        #: under a number another fragment prints (not in ``owned``, when given),
+        #: or a quantity read out of a governing equation the fragment prints
+        #: under that number (``reserved``) is marked "cf. (N)" (:func:`cf_tag`).
+        self.numbered: set[str] = set()
+        self.owned: set[str] | None = None
+        self.reserved: set[str] = set()
+        #: Code names of the fragment's quantities -> their LaTeX, for prose.
+        self.known: dict[str, str] = {}
 
     def _tex(self, x) -> str:
         if isinstance(x, str):
@@ -343,7 +364,7 @@ class Writer:
     def display(self, disp: Display) -> None:
         if disp.intro:
             self.text(disp.intro)
-        disp = Display(tuple(self._vectors(disp.rows)), disp.tag, disp.intro, disp.outro)
+        disp = replace(disp, rows=tuple(self._vectors(disp.rows)))
         lines: list[str] = []
         lhs_texts = [self._tex(r.lhs) for r in disp.rows]
         # Equations whose left side is a long expression (the governing
@@ -396,12 +417,22 @@ class Writer:
                 )
             )
         env = "align" if disp.tag else "align*"
+        first = ""
+        if disp.tag:
+            number = (
+                disp.tag not in self.numbered
+                and (self.owned is None or disp.tag in self.owned)
+                and (disp.governing or disp.tag not in self.reserved)
+            )
+            if number:
+                self.numbered.add(disp.tag)
+            first = f" \\tag{{{disp.tag}}}" if number else cf_tag(disp.tag)
         flat: list[str] = []
         for n, row_lines in enumerate(lines):
             for k, line in enumerate(row_lines):
                 mark = ""
                 if disp.tag:
-                    mark = f" \\tag{{{disp.tag}}}" if (n, k) == (0, 0) else r" \notag"
+                    mark = first if (n, k) == (0, 0) else r" \notag"
                 flat.append(line + mark)
         self.parts.append(f"\\begin{{{env}}}\n" + " \\\\\n".join(flat) + f"\n\\end{{{env}}}\n")
         if disp.outro:

@@ -42,7 +42,7 @@ POINTS = 3
 # Reading back (round trip)
 
 _SIZING = re.compile(r"\\(?:left|right|bigl|bigr|Bigl|Bigr|biggl|biggr)(?![A-Za-z])")
-_LAYOUT = re.compile(r"\\tag\{[^{}]*\}|\\notag|\\nonumber|\\quad|\\qquad|\\\\|&")
+_LAYOUT = re.compile(r"\\tag\*?\{[^{}]*\}|\\notag|\\nonumber|\\quad|\\qquad|\\\\|&")
 _FUNC = re.compile(r"\\(?:sin|cos|tan|arcsin|arccos|arctan|sinh|cosh|tanh|exp|log|ln)(?![A-Za-z])")
 #: Juxtaposition: an operand's end, white space, an operand's start.
 _JUXTAPOSED = re.compile(
@@ -257,7 +257,9 @@ def parse_back(tex: str, names: dict[sp.Symbol, str]) -> sp.Expr | sp.Equality:
 # Checking a fragment
 
 ALIGN = re.compile(r"\\begin\{(align\*?)\}\n(.*?)\n\\end\{\1\}", re.S)
-TAG = re.compile(r" \\tag\{([^{}]*)\}$")
+#: A display's number: ``\tag{N}``, or ``\tag*{cf.~(N)}`` for a later display
+#: under the same paper number (:func:`derive.emit.layout.cf_tag`); group 1 or 2 is N.
+TAG = re.compile(r" \\tag(?:\{([^{}]*)\}|\*\{cf\.~\(([^{}]*)\)\})$")
 
 
 def rows_in(text: str) -> list[tuple[str, str]]:
@@ -266,7 +268,7 @@ def rows_in(text: str) -> list[tuple[str, str]]:
     for _, body in ALIGN.findall(text):
         for line in body.split(" \\\\\n"):
             m = TAG.search(line)
-            tag = m.group(1) if m else ""
+            tag = (m.group(1) or m.group(2)) if m else ""
             line = TAG.sub("", line).removesuffix(r" \notag")
             if line.startswith("&\\quad ") and rows:
                 rows[-1][1] += " " + line
