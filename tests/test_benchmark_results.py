@@ -179,3 +179,17 @@ def test_the_compiled_field_says_what_ran(compiled_cache):
     a = ind.random_contact_args(n, np.random.default_rng(0), distinct=8)
     engine.closed_form("contact_prescribed", a, n, compiled=True)
     assert loaded_library("contact_prescribed") is True
+
+
+def test_the_sweep_baseline_in_pieces_solves_the_same_systems():
+    """benchmarks.sweep solves its 10^6 cases in batches (memory): the pieces
+    give the numbers of one batched solve, bit for bit, including a short last one."""
+    import numpy as np
+
+    import independent as ind
+    from benchmarks.sweep import numpy_contact
+
+    a = ind.random_contact_args(23, np.random.default_rng(3))
+    whole = numpy_contact(a, chunk=23)
+    np.testing.assert_array_equal(numpy_contact(a, chunk=5), whole)
+    assert whole.shape == (23, 18) and np.all(np.isfinite(whole))
