@@ -10,6 +10,8 @@ import functools
 import json
 import warnings
 
+import pytest
+
 from derive.emit import regenerate
 from tests.conftest import ROOT
 
@@ -27,13 +29,13 @@ def _without_versions(text: str) -> tuple[str, dict]:
 
 @functools.cache
 def _fresh() -> dict[str, str]:
-    """One regeneration as `make regenerate-equations` does it, shared by the
-    tests below (each is a full derivation)."""
+    """One regeneration as `make regenerate-equations` does it (a full derivation)."""
     return regenerate()
 
 
-def test_generated_tree_matches_a_fresh_regeneration():
-    files = _fresh()
+def _differences(files: dict[str, str]) -> list[str]:
+    """How an emitted tree differs from the committed generated/ (empty: not at
+    all); the tool versions of the manifest are reported, not compared."""
     committed = {
         p.relative_to(GENERATED).as_posix(): p.read_text()
         for p in sorted(GENERATED.rglob("*"))
@@ -49,7 +51,7 @@ def test_generated_tree_matches_a_fresh_regeneration():
                 f"generated/ was emitted with {old}, this environment has {fresh}: the "
                 "equations are compared, the versions only reported",
                 UserWarning,
-                stacklevel=1,
+                stacklevel=2,
             )
     for rel in sorted(set(files) | set(committed)):
         if rel not in committed:
@@ -66,16 +68,33 @@ def test_generated_tree_matches_a_fresh_regeneration():
                 n=2,
             )
             problems.append("\n".join(list(diff)[:80]))
-    assert not problems, (
-        "generated/ is out of date with derive/. Run `make regenerate-equations` and commit.\n\n"
-        + "\n\n".join(problems)
-    )
+    return problems
+
+
+OUT_OF_DATE = "generated/ is out of date with derive/. Run `make regenerate-equations` and commit."
+
+
+# A work unit of its own for pytest-xdist (tests/conftest.py): this derivation
+# runs on one worker while the session's (derived_forms) runs on the other.
+@pytest.mark.xdist_group("golden-regeneration")
+def test_generated_tree_matches_a_fresh_regeneration():
+    problems = _differences(_fresh())
+    assert not problems, OUT_OF_DATE + "\n\n" + "\n\n".join(problems)
 
 
 def test_regeneration_is_deterministic(rendered_tree):
-    # A second, independent derivation (the session's, conftest.rendered_tree,
-    # which test_latex and test_accuracy read too), compared with the first.
-    assert rendered_tree == _fresh()
+    """A second, independent derivation (the session's, conftest.rendered_tree,
+    which test_latex and test_accuracy read too; under pytest-xdist in another
+    process, with its own hash seed) gives the same bytes: it equals the
+    committed tree too, as the fresh regeneration of the test above does."""
+    problems = _differences(rendered_tree)
+    assert not problems, (
+        "the session's derivation differs from generated/ "
+        "(see test_generated_tree_matches_a_fresh_regeneration): "
+        + OUT_OF_DATE
+        + "\n\n"
+        + "\n\n".join(problems)
+    )
 
 
 def test_a_tool_version_difference_alone_is_not_a_difference():

@@ -114,14 +114,24 @@ def test_planar_modes_cover_strong_list(modes):
     }
 
 
+#: The symbolic checks of a mode take from a fraction of a CPU-second (slide) to
+#: about 40 (stick-restitution): the longer ones are work units of their own for
+#: pytest-xdist (tests/conftest.py), so that they need not run on the worker
+#: that holds the session's derivation (this module's other tests).
+_OWN_UNIT = ("stick-restitution", "reverse-compression", "reverse-restitution")
+
+
 @pytest.mark.parametrize(
     "mode",
     [
-        "slide",
-        "stick-compression",
-        "stick-restitution",
-        "reverse-compression",
-        "reverse-restitution",
+        pytest.param(m, marks=[pytest.mark.xdist_group(f"planar-{m}")] if m in _OWN_UNIT else [])
+        for m in (
+            "slide",
+            "stick-compression",
+            "stick-restitution",
+            "reverse-compression",
+            "reverse-restitution",
+        )
     ],
 )
 def test_planar_mode_satisfies_its_impulse_space_ode(modes, mode):

@@ -542,7 +542,7 @@ def test_docs_show_the_exported_example_2_latch_result(examples):
 def visible_chars(line: str) -> int:
     """Characters a reader sees: commands count one, markup none."""
     line = re.sub(r"\\(?:left|right|bigl|bigr|mathrm|mathbf|boldsymbol|notag|quad)\b", "", line)
-    line = re.sub(r"\\tag\{[^}]*\}", "", line)
+    line = re.sub(r"\\tag\*?\{[^}]*\}", "", line)
     line = re.sub(r"\\[A-Za-z]+", "x", line)
     return len(re.sub(r"[\s{}_^&]", "", line))
 
@@ -552,7 +552,10 @@ def test_no_display_line_is_wider_than_a4(frags, planar):
     assert "examples" in frags or examples_fragment() is None
     for text in texts:
         for line in display_lines(text):
-            assert tex_width(line) <= LINE_BUDGET + 1e-9, line
+            # a number sits in the margin: tex_width counts \tag{N} as nothing, so
+            # "cf. (N)" (\tag*{...}) too
+            body = re.sub(r"\\tag\*\{[^{}]*\}", "", line)
+            assert tex_width(body) <= LINE_BUDGET + 1e-9, line
             assert visible_chars(line) <= 110, line
 
 
