@@ -3,8 +3,10 @@
 ``python -m benchmarks mechanism`` (part of ``make bench``) measures one
 ``simulate()`` of the built-in ``soft-capture`` (idss-3d with a soft-capture
 ring's impedance; contact, the compliant retraction, the latch at the actual
-state) through the public ``docking.simulate`` (warm: the first call, which
-compiles or loads whatever it compiles, is not timed), against the
+state) through the public ``docking.simulate``, compiled and warm:
+:func:`docking.phases.mechanism.prepare` compiles the impedance maneuver to
+C once per machine (untimed; simulate()'s default ``compiled="cached"`` then
+loads that library) and the first call is not timed either, against the
 independent scipy formulation (:mod:`independent.mechanism`: two free rigid
 bodies, 26 states, the same wrench law written without the product's code,
 DOP853 at rtol 1e-12) on the same numbers: target >= 100x.
@@ -106,6 +108,15 @@ def compiled_libraries() -> list[str]:
     return sorted(Path(p).name for p in paths if p.startswith(cache))
 
 
+def loadavg() -> str | None:
+    """/proc/loadavg at the end of the run (the machine is shared), or None."""
+    try:
+        with open("/proc/loadavg") as fh:
+            return fh.read().strip()
+    except OSError:
+        return None
+
+
 def bench_run(runs: int) -> dict:
     from docking.io.scenario import Scenario
     from docking.phases.simulate import simulate
@@ -115,15 +126,26 @@ def bench_run(runs: int) -> dict:
     sc = Scenario.from_dict(d)
     params = im.from_scenario(d)
     samples = int(d["maneuver"].get("samples", 201))
-    print(f"mechanism: {name}: compiling/loading (untimed) ...", file=sys.stderr)
-    res = simulate(sc)  # compiles or loads once, untimed
+    from docking.phases import mechanism as mech
+
+    print(
+        f"mechanism: {name}: mechanism.prepare(sc): compiling the impedance maneuver to C "
+        "(untimed; once per machine) ...",
+        file=sys.stderr,
+    )
+    prepared = bool(mech.prepare(sc))
+    res = simulate(sc)  # loads the compiled library, untimed
     print("mechanism: the independent reference (scipy DOP853, rtol 1e-12) ...", file=sys.stderr)
     ref = im.simulate(params, samples=samples, rtol=1e-12, atol=1e-14)
     agree = agreement(res, ref, d)
     print(f"mechanism: {runs} interleaved runs per side ...", file=sys.stderr)
     measured, base = sides(
         [
-            (f"docking.simulate {name} (impedance mechanism, warm)", lambda: simulate(sc)),
+            (
+                f"docking.simulate {name} (impedance mechanism, compiled by "
+                "mechanism.prepare, warm)",
+                lambda: simulate(sc),
+            ),
             (
                 "independent.mechanism (scipy DOP853, rtol 1e-12, 26 states)",
                 lambda: im.simulate(params, samples=samples, rtol=1e-12, atol=1e-14),
@@ -134,7 +156,7 @@ def bench_run(runs: int) -> dict:
     extra = {"note": note} if note else {}
     libraries = compiled_libraries()
     return figure(
-        f"simulate() {name}, impedance mechanism (warm): x independent scipy",
+        f"simulate() {name}, impedance mechanism (compiled, warm): x independent scipy",
         "x",
         TARGET,
         "higher",
@@ -143,10 +165,12 @@ def bench_run(runs: int) -> dict:
         base,
         scenario=name,
         agreement=agree,
+        prepared=prepared,
         compiled=bool(libraries),
         compiled_libraries=libraries,
         reference_nfev=int(ref["nfev"]),
         peak_tracking_position=float(np.max(np.linalg.norm(ref["tracking_position"], axis=1))),
+        loadavg=loadavg(),
         **extra,
     )
 
