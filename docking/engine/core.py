@@ -206,9 +206,10 @@ def _finite_friction(scenario) -> bool:
 
 def supports(scenario) -> bool:
     """Whether a :class:`~docking.Scenario` runs through the engine: a maneuver
-    given by built-in or Bezier profiles and :class:`~docking.phases.forces.ControlForce` lists,
-    on either body (``Structure.force_bodies``) (user functions of time, force laws and the (q, ν) form use
-    :func:`docking.phases.maneuver.integrate`).  An ``impact`` contact needs a
+    given by built-in or Bezier profiles and
+    :class:`~docking.phases.forces.ControlForce` lists, on either body
+    (``Structure.force_bodies``) (user functions of time, force laws and the
+    (q, ν) form use :func:`docking.phases.maneuver.integrate`).  An ``impact`` contact needs a
     finite friction coefficient (μ = inf, a rough contact, is solved by
     :func:`docking.contact` outside the engine)."""
     if scenario.contact.model == "impact" and not _finite_friction(scenario):

@@ -44,6 +44,9 @@ def compile_(scenario: str) -> None:
     if errors:
         raise ScenarioError(errors)
     sc, disp = lc.split(d)
+    if sc.maneuver is not None and sc.maneuver.mechanism is not None:
+        _compile_mechanism(sc, bool(disp))
+        return
     if not engine.supports(sc):
         raise InputError("SCENARIO", "this scenario does not run on the docking engine")
     st = engine.structure(sc)
@@ -60,6 +63,31 @@ def compile_(scenario: str) -> None:
                 "CC", "no working C compiler (set CC or DOCKING_CC): runs use the CasADi VM"
             )
         print(f"compiled for {what} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+
+
+def _compile_mechanism(sc, dispersed: bool) -> None:
+    """``docking compile`` of an impedance-mechanism scenario: its maneuver
+    (:func:`docking.phases.mechanism.prepare`; the sweeps do not take it)."""
+    import time
+
+    from docking.phases import mechanism as mech
+
+    what = "docking run, simulate (impedance mechanism)"
+    if dispersed:
+        say("the dispersions are not compiled: sweeps do not take maneuver.mechanism")
+    if mech.prepare(sc, compiled="cached"):
+        print(f"already compiled for {what}", file=sys.stderr)
+        return
+    t0 = time.perf_counter()
+    if sc.maneuver.method != "erk":
+        raise InputError(
+            "maneuver.method", "only method 'erk' is compiled (cvodes runs in the CasADi VM)"
+        )
+    if not mech.prepare(sc, compiled=True):
+        raise InputError(
+            "CC", "no working C compiler (set CC or DOCKING_CC): runs use the CasADi VM"
+        )
+    print(f"compiled for {what} in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
 
 
 @app.command()

@@ -238,6 +238,7 @@ def _outputs(b, y, w, AM, each, levers) -> dict:
 class _Model:
     integrator: ca.Function
     outputs: ca.Function  # mapped over the samples: (tau row, xs, P) -> ...
+    sample: ca.Function  # one sample: (tau, x, P) -> the outputs
 
 
 _CACHE: dict[tuple, _Model] = {}
@@ -262,7 +263,7 @@ def _build(motion: Motion, bodies, samples: int, rtol: float, method: str) -> _M
     out = ca.Function(
         "mechanism_outputs", [tau, x, P], list(outs.values()), ["tau", "x", "P"], list(outs)
     )
-    return _Model(integ, out.map(samples, "serial"))
+    return _Model(integ, out.map(samples, "serial"), out)
 
 
 def _model(motion: Motion, bodies, samples: int, rtol: float, method: str) -> _Model:
@@ -392,6 +393,104 @@ def integrate(
     ``tracking_angle`` (rotvec(C C_refᵀ), port axes), m's ``omega``
     (rendezvous axes).
     """
+    args = dict(locals())  # the keyword arguments, as problem() takes them
+    if compiled not in (True, False, "cached"):
+        raise v.InputError("compiled", f"must be True, False or 'cached', got {compiled!r}")
+    pb = problem(**{k: val for k, val in args.items() if k != "compiled"}, build=False)
+    motion, bodies, samples, rtol, method = pb.motion, pb.bodies, pb.samples, pb.rtol, pb.method
+    x0, P, T, VC0, g = pb.x0, pb.P, pb.T, pb.VC0, pb.gravity
+    run = _compiled_run(motion, bodies, samples, rtol, method, compiled)
+    if run is not None:
+        try:
+            out = run(x0, P)
+        except RuntimeError as exc:
+            raise mn.integration_failure(T) from exc
+        _finite_states(np.asarray(out[0], dtype=float))
+        names = run.name_out()[1:]
+        out = out[1:]
+    else:
+        model = _model(motion, bodies, samples, rtol, method)
+        xs = _run(model.integrator, x0, P, T)
+        out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
+        names = model.outputs.name_out()
+    res = {k: np.asarray(val, dtype=float).T for k, val in zip(names, out, strict=True)}
+    t = np.linspace(0.0, T, samples)
+    res["VC"] = VC0 + g * t[:, None] + res.pop("dVC")
+    return _result(res, t, len(bodies))
+
+
+@dataclass(frozen=True)
+class Problem:
+    """The impedance maneuver of one case as the integrator sees it: the
+    scaled initial state ``x0`` and parameter vector ``P`` (:data:`STIFFNESS`
+    and :data:`DAMPING` are the mechanism's entries in it), and, unless built
+    with ``build=False``, the CasADi functions: ``integrator`` (x0, p) -> xf on
+    the grid τ = t/T of ``samples`` points, ``outputs`` (tau row, xs, P) -> the
+    sampled outputs (``dVC``: the CMC velocity without V^c_0 + g t), and
+    ``sample`` the outputs at one (tau, x, P), and ``ode`` (tau, x, P) -> ode,
+    the right-hand side (for variational equations)."""
+
+    motion: Motion
+    bodies: tuple[str, ...]
+    samples: int
+    rtol: float
+    method: str
+    x0: np.ndarray
+    P: np.ndarray
+    T: float
+    VC0: np.ndarray
+    gravity: np.ndarray
+    integrator: ca.Function | None = None
+    outputs: ca.Function | None = None
+    sample: ca.Function | None = None
+    ode: ca.Function | None = None
+
+    @property
+    def options(self) -> dict:
+        """The integrator's options (method, tolerances, step budget)."""
+        return mn.integrator_options(self.method, self.rtol)
+
+
+def _slot(name: str) -> slice:
+    at = 0
+    for n, size in _SLOTS:
+        if n == name:
+            return slice(at, at + size)
+        at += size
+    raise KeyError(name)
+
+
+#: Where the stiffness (k_t then k_r, port axes) and the damping sit in ``Problem.P``.
+STIFFNESS = _slot("stiffness")
+DAMPING = _slot("damping")
+
+
+def problem(
+    *,
+    main_mass: float,
+    main_inertia: ArrayLike,
+    rendezvous_mass: float,
+    rendezvous_inertia: ArrayLike,
+    rendezvous_point: ArrayLike,
+    port_attitude: ArrayLike,
+    stiffness: ArrayLike,
+    damping: ArrayLike,
+    V0: ArrayLike,
+    v0: ArrayLike,
+    Omega0: ArrayLike,
+    omega0: ArrayLike,
+    relative_attitude0: ArrayLike,
+    motion: Motion,
+    forces: Sequence[fz.ControlForce] = (),
+    gravity: ArrayLike = (0.0, 0.0, 0.0),
+    samples: int = 201,
+    rtol: float = 1e-10,
+    method: mn.Method = "erk",
+    build: bool = True,
+) -> Problem:
+    """The arguments of :func:`integrate` checked (InputError naming the key)
+    and packed for the integrator (:class:`Problem`), with its functions
+    unless ``build=False``."""
     if method not in mn.METHODS:
         raise v.InputError(
             "maneuver.method", f"must be one of {', '.join(mn.METHODS)}, got {method!r}"
@@ -465,26 +564,21 @@ def integrate(
             motion.aux0,
         ]
     )
-    if compiled not in (True, False, "cached"):
-        raise v.InputError("compiled", f"must be True, False or 'cached', got {compiled!r}")
-    run = _compiled_run(motion, bodies, samples, rtol, method, compiled)
-    if run is not None:
-        try:
-            out = run(x0, P)
-        except RuntimeError as exc:
-            raise mn.integration_failure(T) from exc
-        _finite_states(np.asarray(out[0], dtype=float))
-        names = run.name_out()[1:]
-        out = out[1:]
-    else:
-        model = _model(motion, bodies, samples, rtol, method)
-        xs = _run(model.integrator, x0, P, T)
-        out = model.outputs(np.linspace(0.0, 1.0, samples), xs, P)
-        names = model.outputs.name_out()
-    res = {k: np.asarray(val, dtype=float).T for k, val in zip(names, out, strict=True)}
-    t = np.linspace(0.0, T, samples)
-    res["VC"] = VC0 + g * t[:, None] + res.pop("dVC")
-    return _result(res, t, len(forces))
+    if not build:
+        return Problem(motion, bodies, samples, rtol, method, x0, P, T, VC0, g)
+    model = _model(motion, bodies, samples, rtol, method)
+    return Problem(
+        motion, bodies, samples, rtol, method, x0, P, T, VC0, g,
+        model.integrator, model.outputs, model.sample, _ode_function(motion, bodies),
+    )  # fmt: skip
+
+
+def _ode_function(motion: Motion, bodies) -> ca.Function:
+    tau = ca.SX.sym("tau")
+    x = ca.SX.sym("x", _N_BODIES + motion.n_aux)
+    P = ca.SX.sym("P", _n_param(motion, len(bodies)))
+    rhs, _ = _dynamics(tau, x, P, motion, bodies)
+    return ca.Function("mechanism_ode", [tau, x, P], [rhs], ["tau", "x", "P"], ["ode"])
 
 
 def _run(integ: ca.Function, x0: np.ndarray, P: np.ndarray, T: float) -> np.ndarray:
@@ -569,20 +663,31 @@ def mechanism_arguments(sc, contact) -> dict:
     }
 
 
-def prepare(sc, contact=None) -> bool:
+def prepare(sc, contact=None, compiled: Compiled = True) -> bool:
     """Compile (once per machine) the impedance maneuver of scenario ``sc``,
     so that :func:`integrate` (and ``simulate``) with ``compiled="cached"``
     runs it compiled; returns whether it is.  ``contact``: its contact
-    result (solved when not given)."""
+    result (solved when not given).  ``compiled="cached"`` only asks whether
+    the library is already on disk (builds nothing)."""
+    if compiled not in (True, "cached"):
+        raise v.InputError("compiled", f"must be True or 'cached', got {compiled!r}")
     contact = sc.solve_contact() if contact is None else contact
     kw = mechanism_arguments(sc, contact)
     forces = tuple(kw["forces"])
     motion = kw["motion"]
     rtol = float(kw["rtol"])
     return (
-        _compiled_run(motion, _bodies(forces), int(kw["samples"]), rtol, kw["method"], True)
+        _compiled_run(motion, _bodies(forces), int(kw["samples"]), rtol, kw["method"], compiled)
         is not None
     )
 
 
-__all__ = ["integrate", "mechanism_arguments", "prepare"]
+__all__ = [
+    "DAMPING",
+    "STIFFNESS",
+    "Problem",
+    "integrate",
+    "mechanism_arguments",
+    "prepare",
+    "problem",
+]
