@@ -287,14 +287,20 @@ def test_compiled_run_gives_the_virtual_machines_numbers():
 
 
 def test_studies_refuse_the_impedance_mechanism():
-    """Until the engine builds the impedance maneuver, its derivatives do not
-    exist: each study says so, naming the key (not a silent prescribed answer)."""
+    """Until the engine builds the impedance maneuver, LinCov and optimize do
+    not take it, and sensitivities exist only with respect to the mechanism's
+    stiffness and damping: each says so, naming the key (not a silent
+    prescribed answer)."""
     import docking
 
     sc, _ = _case(15, "minimum-jerk", "minimum-jerk", samples=11)
     imp = _with_mechanism(sc, np.full(6, 1e4), np.full(6, 1e3))
+    # sensitivities exist for the mechanism's own stiffness and damping only
+    # (docking.studies.mechanism_sensitivity, tests/test_mechanism_sensitivity.py)
+    with pytest.raises(InputError) as exc:
+        docking.sensitivity(imp, "latch.impulse", "main.mass")
+    assert exc.value.field == "main.mass", exc.value
     for call in (
-        lambda: docking.sensitivity(imp),
         lambda: docking.lincov(
             imp, dispersions={"main.mass": {"distribution": "normal", "sigma": 10.0}}
         ),

@@ -458,10 +458,10 @@ FIELDS_LIST: tuple[Field, ...] = (
     Field("maneuver.mechanism.stiffness", "vector6", "N/m, N m/rad", "impedance: diag K_t (N/m) "
           "then K_r (N m/rad); on m's port F = K_t (s_ref - s) + ..., N = K_r theta + ..., theta "
           "= rotvec(C_ref C^T) (README, Mechanism models)", REQUIRED, "port axes",
-          range=NONNEGATIVE),
+          range=NONNEGATIVE, differentiable=True),
     Field("maneuver.mechanism.damping", "vector6", "N s/m, N m s/rad", "impedance: diag C_t "
           "(N s/m) then C_r (N m s/rad), on s_ref' - s' and nu_ref - nu", REQUIRED, "port axes",
-          range=NONNEGATIVE),
+          range=NONNEGATIVE, differentiable=True),
     Field("maneuver.force[].k_attitude", "number", "N/rad", "attitude gain, Eq. (44)", 0.0,
           differentiable=True),
     Field("maneuver.force[].k_rate", "number", "N s/rad", "rate gain, Eq. (44)", 0.0,

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from docking.engine.api import refuse_mechanism
 from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import skew
@@ -198,6 +199,7 @@ def lincov(
     See the module docstring."""
     compiled_flag(compiled)
     sc, disp = split(scenario)
+    refuse_mechanism(sc, "LinCov")  # no dispersion of the mechanism's entries yet
     if dispersions is not None:
         disp = ds.parse(dispersions, sc)
     if not disp:

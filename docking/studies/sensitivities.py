@@ -429,6 +429,8 @@ def _tangent(key: str, sc: Scenario, st: engine.Structure) -> Input:
         raise InputError(key, "a structural key (it fixes the equations, not a number in them)")
     if key not in INPUTS:
         raise InputError(key, f"not a differentiable input (known: {', '.join(INPUTS)})")
+    if key.startswith("maneuver.mechanism."):  # docking.studies.mechanism_sensitivity
+        raise InputError(key, "an input of the impedance mechanism: needs [maneuver.mechanism]")
     if section in ("maneuver", "latch") and sc.maneuver is None:
         raise InputError(key, "the scenario has no [maneuver]")
     if section == "latch" and sc.latch is None:
@@ -516,6 +518,10 @@ def sensitivity_rtol(scenario, rtol: float | None = None) -> float:
     ``rtol`` checked (a number in the range of ``maneuver.rtol``;
     else InputError naming ``rtol``), or by default the looser of
     :data:`SENSITIVITY_RTOL` and the scenario's ``maneuver.rtol``."""
+    from docking.studies import mechanism_sensitivity as ms  # local: impedance scenarios only
+
+    if ms.has_mechanism(scenario):
+        return ms.sensitivity_rtol(scenario, rtol)
     return _rtol(as_scenario(scenario), rtol)
 
 
@@ -567,6 +573,10 @@ def sensitivity(
     CasADi VM.
     """
     compiled_flag(compiled)
+    from docking.studies import mechanism_sensitivity as ms  # local: impedance scenarios only
+
+    if ms.has_mechanism(scenario):  # its own graph: docking.studies.mechanism_sensitivity
+        return ms.sensitivity(scenario, outputs, wrt, rtol=rtol)
     sc = as_scenario(scenario)
     st = engine.structure(sc)
     tol = _rtol(sc, rtol)

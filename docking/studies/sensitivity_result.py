@@ -68,6 +68,8 @@ def _components(
     """Labels and indices of an input's components (symmetric tensors: j <= k)."""
     if shape == ():
         return [(key, ())]
+    if len(shape) == 1 and shape[0] > len(_AXES):  # a mechanism's six entries: by index
+        return [(f"{key}[{j}]", (j,)) for j in range(shape[0])]
     if len(shape) == 1:
         part = "rotation." if rotation else ""
         return [(f"{key}.{part}{_AXES[j]}", (j,)) for j in range(shape[0])]
