@@ -235,8 +235,9 @@ def sweep(
     "--objective",
     required=True,
     metavar="NAME",
-    help="force-l2, torque-l2, peak-force, peak-torque, attitude, latch-impulse or "
-    "latch-torque (formulas and units: docking.optimize).",
+    help="force-l2, torque-l2, peak-force, peak-torque, peak-port-force, attitude, "
+    "latch-impulse or latch-torque (formulas and units: docking.optimize; with "
+    "[maneuver.mechanism]: peak-port-force over the six dampings, 0.1-10x the scenario's).",
 )
 @click.option("--degree", type=int, default=7, show_default=True, help="Bezier degree.")
 @click.option(

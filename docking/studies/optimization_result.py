@@ -27,6 +27,11 @@ OBJECTIVES: dict[str, tuple[str, str]] = {
     "torque-l2": ("integral over [0, T] of |n_M|^2 dt (mechanism torque on M)", "N^2 m^2 s"),
     "peak-force": ("max over t of |f_M(t)| (epigraph over the samples)", "N"),
     "peak-torque": ("max over t of |n_M(t)| (epigraph over the samples)", "N m"),
+    "peak-port-force": (
+        "max over t of |port_force(t)| = |C_p^T f_M(t)| (epigraph over the samples; with "
+        "maneuver.mechanism: over the six dampings)",
+        "N",
+    ),
     "attitude": ("|theta_T|, M's rotation at T", "rad"),
     "latch-impulse": ("|I_L|, latch impulse on M, Eq. (31)", "N s"),
     "latch-torque": ("|tau_L|, concentrated latch torque on M, Eq. (32)", "N m s"),

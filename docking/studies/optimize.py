@@ -19,6 +19,9 @@ the square of the norms, which has the same minimiser and is smooth):
 ``peak-force``     max_t |f_M(t)|, as the epigraph min z s.t.               N
                    |f_M(t_k)|² <= z at every sample (smooth, not a max)
 ``peak-torque``    max_t |n_M(t)|, likewise                                 N m
+``peak-port-force`` max_t |port_force(t)| = |C_pᵀ f_M(t)| = |f_M(t)|        N
+                   (with ``[maneuver.mechanism]``: over the six dampings,
+                   :mod:`docking.studies.mechanism_optimize`)
 ``attitude``       |θ_T|, M's rotation at T (its rotation vector since      rad
                    contact)
 ``latch-impulse``  |I_L|, the latch impulse on M, Eq. (31)                  N s
@@ -76,7 +79,7 @@ from docking.studies.optimization_result import (
     OptimizationResult,
 )
 
-_LOAD_OBJECTIVES = ("force-l2", "torque-l2", "peak-force", "peak-torque")
+_LOAD_OBJECTIVES = ("force-l2", "torque-l2", "peak-force", "peak-torque", "peak-port-force")
 _KINEMATIC = ("stroke", "speed", "rate", "acceleration", "angular-acceleration")
 
 #: Instants of the kinematic limit constraints over [0, T].
@@ -230,8 +233,9 @@ def _loads(name: str, out: Mapping[str, Any], T) -> Any:
         key = "maneuver_mechanism_force" if name == "force-l2" else "maneuver_mechanism_torque"
         v = out[key]
         return T * ca.mtimes(_sq(v), ca.DM(_simpson(v.shape[1])))
-    if name in ("peak-force", "peak-torque"):
-        key = "maneuver_mechanism_force" if name == "peak-force" else "maneuver_mechanism_torque"
+    if name in ("peak-force", "peak-torque", "peak-port-force"):
+        # |port_force| = |C_p^T f_M| = |f_M|: the port's axes do not change the norm
+        key = "maneuver_mechanism_torque" if name == "peak-torque" else "maneuver_mechanism_force"
         return _sq(out[key])  # one row: |load|^2 at each sample
     if name == "attitude":
         return _sq(out["maneuver_rotation_vector"][:, -1])
@@ -340,6 +344,7 @@ def optimize(
     hessian: str = "auto",
     max_iter: int = 300,
     tol: float = 1e-9,
+    damping_bounds=None,
 ) -> OptimizationResult:
     """Design the maneuver of ``scenario`` that minimises ``objective``.
 
@@ -354,8 +359,11 @@ def optimize(
     torque-l2 took 7 iterations against 179 with L-BFGS), L-BFGS for the
     end-state ones (attitude: 9 cheap iterations, where the exact Hessian of
     the final state cost 20 times more); ``max_iter`` and ``tol`` go to
-    IPOPT.  See the module
-    docstring.  Raises :class:`OptimizationError` (an ``InputError``) when the
+    IPOPT.  With ``[maneuver.mechanism]`` the design is the six dampings
+    instead, for ``peak-port-force`` (or ``peak-force``), within
+    ``damping_bounds`` = (lower, upper) (default 0.1 and 10 times the
+    scenario's): :func:`docking.studies.mechanism_optimize.optimize_damping`.
+    See the module docstring.  Raises :class:`OptimizationError` (an ``InputError``) when the
     solver fails, naming the reason.
     """
     sc, source = _as_scenario(scenario)
@@ -383,7 +391,12 @@ def optimize(
         hessian = "exact" if objective in _LOAD_OBJECTIVES else "limited-memory"
     if sc.maneuver is None:
         raise InputError("maneuver", "the scenario has no maneuver to design")
-    engine.refuse_mechanism(sc, "optimize and its objectives")
+    if getattr(sc.maneuver, "mechanism", None) is not None:
+        from docking.studies import mechanism_optimize as mo  # local: impedance scenarios only
+
+        return mo.optimize_damping(
+            sc, objective, bounds=damping_bounds, verbose=verbose, max_iter=max_iter, tol=tol
+        )
     if not engine.supports(sc):
         raise InputError(
             "maneuver", "optimize needs a maneuver given by profiles (not user functions)"
