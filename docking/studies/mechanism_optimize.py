@@ -61,7 +61,7 @@ def _bounds(bounds, c0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def _with_damping(sc: Scenario, c: np.ndarray) -> Scenario:
+def with_damping(sc: Scenario, c: np.ndarray) -> Scenario:
     mv = sc.maneuver
     mechanism = dataclasses.replace(mv.mechanism, damping=np.asarray(c, dtype=float))
     return dataclasses.replace(sc, maneuver=dataclasses.replace(mv, mechanism=mechanism))
@@ -116,6 +116,12 @@ def optimize_damping(
         "ipopt.hessian_approximation": "limited-memory",
         "ipopt.max_iter": int(max_iter),
         "ipopt.tol": float(tol),
+        # the Jacobian is the adaptive integrator's forward sensitivity, exact
+        # to about its tolerance, not to the last bit of the computed peak: a
+        # floor on the dual infeasibility, so an acceptable level ends the search
+        "ipopt.acceptable_tol": 1e-3,
+        "ipopt.acceptable_iter": 5,
+        "ipopt.acceptable_obj_change_tol": 1e-6,
         "ipopt.print_level": 5 if verbose else 0,
         "print_time": False,
         "ipopt.sb": "yes",
@@ -144,7 +150,7 @@ def optimize_damping(
             status,
         )
     c = np.clip(scale * np.asarray(sol["x"], dtype=float)[:6, 0], lo, hi)
-    best = _with_damping(sc, c)
+    best = with_damping(sc, c)
     return OptimizationResult(
         name=objective,
         unit="N",
@@ -159,4 +165,4 @@ def optimize_damping(
     )
 
 
-__all__ = ["DEFAULT_FACTORS", "OBJECTIVES", "optimize_damping", "peak_port_force"]
+__all__ = ["DEFAULT_FACTORS", "OBJECTIVES", "optimize_damping", "peak_port_force", "with_damping"]

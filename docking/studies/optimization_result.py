@@ -271,7 +271,8 @@ def comparison(result: OptimizationResult) -> str:
     st = result.status
     out.append(
         f"solver: IPOPT {st['return_status']}, {st['iterations']} iterations, "
-        f"{st['time']:.2f} s; Bezier degree {result.degree}"
+        f"{st['time']:.2f} s; "
+        + (f"Bezier degree {result.degree}" if result.degree else "the six dampings")
     )
     for k, c in result.limits.items():
         verdict = "holds" if c["holds"] else "EXCEEDED"
