@@ -517,3 +517,12 @@ def test_the_start_check_gap_agrees_with_the_derived_geometry():
         out = plane_fn(centre, np.zeros(3), r, apex, axis)
         assert p == pytest.approx(float(out[0]), abs=1e-12)
     assert checked > 20
+
+
+def test_the_python_optimiser_names_the_compliant_contact_model():
+    """From Python, too, the refusal names contact.model (it used to blame a
+    missing contact.relative_velocity)."""
+    import docking
+
+    with pytest.raises(docking.InputError, match=r"contact\.model"):
+        docking.optimize("probe-drogue", "peak-force")

@@ -368,6 +368,12 @@ def optimize(
     """
     sc, source = _as_scenario(scenario)
     choice(objective, "objective", OBJECTIVES)
+    if sc.contact.model == "compliant":
+        # (its peak force comes from an event-located run, not the differentiable engine)
+        raise InputError(
+            "contact.model",
+            "optimize of a compliant contact is not implemented; use docking sweep to map it",
+        )
     if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
         raise InputError("max_iter", f"must be an integer >= 1, got {short(max_iter)}")
     if (
