@@ -287,10 +287,10 @@ def test_compiled_run_gives_the_virtual_machines_numbers():
 
 
 def test_studies_refuse_the_impedance_mechanism():
-    """Until the engine builds the impedance maneuver, LinCov and optimize do
-    not take it, and sensitivities exist only with respect to the mechanism's
-    stiffness and damping: each says so, naming the key (not a silent
-    prescribed answer)."""
+    """Until the engine builds the impedance maneuver, LinCov does not take it,
+    optimize designs only the dampings for the peak force, and sensitivities
+    exist only with respect to the mechanism's stiffness and damping: each
+    says so, naming the key (not a silent prescribed answer)."""
     import docking
 
     sc, _ = _case(15, "minimum-jerk", "minimum-jerk", samples=11)
@@ -300,12 +300,10 @@ def test_studies_refuse_the_impedance_mechanism():
     with pytest.raises(InputError) as exc:
         docking.sensitivity(imp, "latch.impulse", "main.mass")
     assert exc.value.field == "main.mass", exc.value
-    for call in (
-        lambda: docking.lincov(
-            imp, dispersions={"main.mass": {"distribution": "normal", "sigma": 10.0}}
-        ),
-        lambda: docking.optimize(imp, "peak-force"),
-    ):
-        with pytest.raises(InputError) as exc:
-            call()
-        assert exc.value.field == "maneuver.mechanism", exc.value
+    with pytest.raises(InputError) as exc:
+        docking.lincov(imp, dispersions={"main.mass": {"distribution": "normal", "sigma": 10.0}})
+    assert exc.value.field == "maneuver.mechanism", exc.value
+    # optimize designs the six dampings for the peak force only (docking.studies.mechanism_optimize)
+    with pytest.raises(InputError) as exc:
+        docking.optimize(imp, "torque-l2")
+    assert exc.value.field == "objective", exc.value
