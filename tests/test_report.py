@@ -614,3 +614,22 @@ def test_sweep_port_and_control_force_limits_count_the_records_of_simulate(tmp_p
             assert cols[col][j] == mine[col][0], (col, j)  # simulate() and sweep: same bits
     units = {k: report.column_unit(k) for k in want}
     assert units == {"peak_port_force": "N", "peak_port_moment": "N m", "peak_control_force": "N"}
+
+
+def test_a_huge_latch_lever_does_not_round_the_contact_torque_to_zero():
+    """Issue 25: the display's round-off rule is per impulsive phase, so a huge
+    latch lever arm (1e8 m) scales the latch's figures, never the contact's:
+    the contact rows print as they do with the real lever (the contact does
+    not depend on the latch point at all)."""
+    from docking.io.summary import summary
+
+    d = builtin_dict("idss-3d")
+    rows = []
+    for scale in (1.0, 1e8):
+        d["latch"]["main_point"] = [scale * float(x) for x in d["latch"]["main_point"]]
+        d.get("port", {}).pop("point", None)
+        text = summary(simulate(Scenario.from_dict(d)))
+        rows.append([ln for ln in text.splitlines() if "contact torque on M" in ln])
+        d = builtin_dict("idss-3d")
+    assert rows[0] == rows[1] and rows[0]
+    assert "[ 0,  0,  0]" not in rows[1][0]

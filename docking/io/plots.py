@@ -88,8 +88,8 @@ def _marks(result, ports, T: float, at_port: bool):
             imp, tor = r.impulse, r.torque
         li = lim.get(f"{phase}_impulse")
         lt = None if at_port else lim.get(f"{phase}_torque")
-        f_marks.append((when, phase, report.clean(imp, s["impulse"]), "N s", li))
-        n_marks.append((when, phase, report.clean(tor, s["angular_impulse"]), "N m s", lt))
+        f_marks.append((when, phase, report.clean(imp, s[f"{phase}_impulse"]), "N s", li))
+        n_marks.append((when, phase, report.clean(tor, s[f"{phase}_angular_impulse"]), "N m s", lt))
     return f_marks, n_marks
 
 

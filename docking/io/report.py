@@ -408,6 +408,10 @@ def parquet_metadata(spec, columns, samples: int | None) -> dict[bytes, bytes]:
 def scales(result) -> dict[str, float]:
     """Natural scales of the run, per kind of quantity (for :func:`clean`).
 
+    contact_impulse, latch_impulse, contact_angular_impulse and
+    latch_angular_impulse: each impulsive phase's own (its impulse or the
+    relative momentum, its torque, its lever arms times its impulse, the
+    angular momentum), for that phase's figures;
     impulse: the largest of |I_c|, |I_L|; angular_impulse: of |tau_c|, |tau_L|
     and the impulse scale times the largest port lever arm; force and moment
     likewise over the maneuver (and the impulse over T); rate and velocity:
@@ -448,7 +452,26 @@ def scales(result) -> dict[str, float]:
     capture = getattr(result, "capture", None)
     if capture is not None:
         force = max(force, float(capture.peak_contact_force))
+    # Each impulsive phase's own scales too, so a huge figure of one phase (a
+    # latch lever of 1e8 m) cannot round a real load of the other to zero: the
+    # relative momentum mu_r |v| and the angular momentum |I| |rate| bound
+    # what that phase's impulse and torque can be made of.
+    mu_r = M * mm / (M + mm)
+    p_scale = mu_r * max(_norm(x) for x in vels)
+    h_scale = max(np.linalg.norm(sc.main.inertia, 2), np.linalg.norm(sc.rendezvous.inertia, 2))
+    h_scale *= max(_norm(r) for r in rates)
+    L_c = max(_norm(sc.contact.main_point), _norm(sc.contact.rendezvous_point))
+    if sc.port is not None and sc.port.point is not None:  # the port loads' lever
+        L_c = max(L_c, _norm(sc.port.point))
+    L_l = max(L_c, _norm(sc.latch.main_point)) if sc.latch is not None else L_c
+    per_phase = {}
+    for phase, res, lever in (("contact", c, L_c), ("latch", la, L_l)):
+        i_ph = max(_norm(res.impulse), p_scale) if res is not None else p_scale
+        t_ph = _norm(res.torque) if res is not None else 0.0
+        per_phase[f"{phase}_impulse"] = i_ph
+        per_phase[f"{phase}_angular_impulse"] = max(t_ph, lever * i_ph, h_scale)
     return {
+        **per_phase,
         "impulse": imp,
         "angular_impulse": ang,
         "force": force,

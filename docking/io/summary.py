@@ -59,8 +59,8 @@ def summary(result) -> str:
     if la is not None:
         lines += [
             "Latching (impulsive), main axes at T",
-            r("latch impulse on M, I_L", "N s", la.impulse, "impulse"),
-            r("latch torque on M, tau_L", "N m s", la.torque, "angular_impulse"),
+            r("latch impulse on M, I_L", "N s", la.impulse, "latch_impulse"),
+            r("latch torque on M, tau_L", "N m s", la.torque, "latch_angular_impulse"),
             r("final angular velocity, Omega_T^c", "rad/s", la.OmegaC_T, "rate"),
             r("final velocity of M, U_T", "m/s", la.U_T, "velocity"),
             r("kinetic energy lost at latch", "J", la.energy_loss, "energy"),
@@ -109,8 +109,8 @@ def _contact_rows(result, r, s) -> list[str]:
         title = f"Initial contact (impulsive, model {sc.contact.model}), main axes at contact"
     lines = [
         title,
-        r("contact impulse on M, I_c", "N s", c.impulse, "impulse"),
-        r("contact torque on M, tau_c", "N m s", c.torque, "angular_impulse"),
+        r("contact impulse on M, I_c", "N s", c.impulse, "contact_impulse"),
+        r("contact torque on M, tau_c", "N m s", c.torque, "contact_angular_impulse"),
         r("M angular velocity after, Omega0", "rad/s", c.Omega0, "rate"),
         r("m angular velocity after, omega0", "rad/s", c.omega0, "rate"),
         r("M velocity after, V0", "m/s", c.V0, "velocity"),
@@ -131,8 +131,8 @@ def _impact_rows(ct, c, r) -> list[str]:
     return [
         f"  point impact: restitution e = {ct.restitution:g}, friction mu = {ct.friction:g}, "
         f"normal n = {_vec(np.asarray(ct.normal) / np.linalg.norm(ct.normal))}",
-        r("normal impulse on m, P_n", "N s", c.normal_impulse, "impulse"),
-        r("friction impulse on M", "N s", c.friction_impulse, "impulse"),
+        r("normal impulse on m, P_n", "N s", c.normal_impulse, "contact_impulse"),
+        r("friction impulse on M", "N s", c.friction_impulse, "contact_impulse"),
         r("separation velocity, u+", "m/s", c.separation_velocity, "velocity"),
         r("relative velocity after, qdot_c", "m/s", c.relative_velocity, "velocity"),
         r("relative angular velocity after, nu0", "rad/s", c.relative_angular_velocity, "rate"),
@@ -149,10 +149,10 @@ _KIND = {
     "mechanism_force": "force",
     "mechanism_torque": "moment",
     "control_force": "force",
-    "contact_impulse": "impulse",
-    "contact_torque": "angular_impulse",
-    "latch_impulse": "impulse",
-    "latch_torque": "angular_impulse",
+    "contact_impulse": "contact_impulse",
+    "contact_torque": "contact_angular_impulse",
+    "latch_impulse": "latch_impulse",
+    "latch_torque": "latch_angular_impulse",
     "contact_force": "force",
 }
 
