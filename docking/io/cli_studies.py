@@ -349,7 +349,12 @@ def present_outputs(scenario: str, names) -> list[str]:
     from docking.studies import sensitivities as sn
 
     sc, _ = lc.split(scenario)
-    have = set(sn.output_keys(sc))
+    if sc.maneuver is not None and sc.maneuver.mechanism is not None:
+        from docking.studies import mechanism_sensitivity as ms  # its own graph (issue 23)
+
+        have = set(ms.output_keys(sc))
+    else:
+        have = set(sn.output_keys(sc))
     keep = []
     for n in names:
         key = lc.SWEEP_OUTPUTS.get(n)

@@ -38,7 +38,6 @@ from pathlib import Path
 
 import numpy as np
 
-from docking.engine.api import refuse_mechanism
 from docking.io.scenario import Scenario, builtin_dict, builtin_names, read_toml
 from docking.model.interrupts import keeps_interrupts
 from docking.model.rotations import skew
@@ -63,10 +62,11 @@ class Variable:
 def _vector_variables(d: ds.Dispersion) -> list[Variable]:
     n = d.nominal.size
     out = []
+    labels = ds.component_labels(d.key)
     for j in range(n):
         col = np.zeros(n)
         col[j] = 1.0
-        label = d.key if n == 1 else f"{d.key}.{_AXES[j]}"
+        label = labels[j]
         if d.distribution == "normal":
             mean, var = 0.0, float(d.sigma[j]) ** 2
         else:
@@ -78,7 +78,7 @@ def _vector_variables(d: ds.Dispersion) -> list[Variable]:
 
 def variables(d: ds.Dispersion) -> list[Variable]:
     """The random variables of one dispersion (module docstring)."""
-    if d.kind in ds.SCALARS or d.kind == "vector":
+    if d.kind in ds.SCALARS or d.kind in ("vector", "vector6"):
         return _vector_variables(d)
     rot_var = d.max_angle**2 / 9.0
     if d.kind == "attitude":
@@ -183,6 +183,28 @@ def split(
     return sc, ds.parse(table, sc)
 
 
+def _is_impedance(sc: Scenario) -> bool:
+    return sc.maneuver is not None and getattr(sc.maneuver, "mechanism", None) is not None
+
+
+def _mechanism_keys(sc: Scenario, disp: Sequence[ds.Dispersion]) -> None:
+    """An impedance mechanism's Jacobian (:mod:`docking.studies.mechanism_sensitivity`)
+    has only its stiffness and damping as inputs: any other dispersed key is refused,
+    naming it, rather than propagated as if it had no effect."""
+    if not _is_impedance(sc):
+        return
+    from docking.studies import mechanism_sensitivity as ms  # local: impedance scenarios only
+
+    for d in disp:
+        if d.key not in ms.INPUTS:
+            raise InputError(
+                f"dispersions.{d.key}",
+                "with maneuver.mechanism, LinCov propagates dispersions of "
+                f"{' and '.join(ms.INPUTS)} only (the other inputs are not in the "
+                "mechanism's Jacobian)",
+            )
+
+
 @keeps_interrupts
 def lincov(
     scenario: Scenario | str | Path | Mapping,
@@ -199,9 +221,9 @@ def lincov(
     See the module docstring."""
     compiled_flag(compiled)
     sc, disp = split(scenario)
-    refuse_mechanism(sc, "LinCov")  # no dispersion of the mechanism's entries yet
     if dispersions is not None:
         disp = ds.parse(dispersions, sc)
+    _mechanism_keys(sc, disp)
     if not disp:
         raise InputError(
             "dispersions",
@@ -292,11 +314,18 @@ def sweep_lincov(source: str | Path | Mapping, names: Sequence[str]) -> tuple[Li
     """LinCov of the sweep outputs ``names``: (result, {name: row}) where a row
     holds the unit, nominal, mean, sigma and mean -/+ 3 sigma of the norm (or the scalar),
     and of each component ``name.x`` ... (NaN where not differentiable)."""
-    wanted = [SWEEP_OUTPUTS[n] for n in names if SWEEP_OUTPUTS.get(n)]
+    sweep_outputs = dict(SWEEP_OUTPUTS)
+    sc, _ = split(source)
+    if _is_impedance(sc):  # only the outputs at T of the mechanism's graph are differentiable
+        from docking.studies import mechanism_sensitivity as ms  # local: impedance only
+
+        have = set(ms.output_keys(sc))
+        sweep_outputs = {n: k if k in have else None for n, k in SWEEP_OUTPUTS.items()}
+    wanted = [sweep_outputs[n] for n in names if sweep_outputs.get(n)]
     lc = lincov(source, list(dict.fromkeys(wanted)))
     rows: dict[str, dict[str, float]] = {}
     for n in names:
-        key = SWEEP_OUTPUTS.get(n)
+        key = sweep_outputs.get(n)
         if key is None:
             rows[n] = {"nominal": math.nan, "mean": math.nan, "sigma": math.nan, "unit": ""}
             continue

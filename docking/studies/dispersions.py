@@ -97,7 +97,13 @@ KEYS: dict[str, str] = {
     "latch.main_point": "vector",
     "latch.port_position": "vector",
     "latch.relative_attitude": "attitude",
+    # the impedance mechanism (issue 23): six entries, k_t (or c_t) then k_r (c_r), port axes
+    "maneuver.mechanism.stiffness": "vector6",
+    "maneuver.mechanism.damping": "vector6",
 }
+
+#: Labels of the six entries of a ``vector6`` key (translation t, rotation r; port axes).
+ENTRIES6 = ("t.x", "t.y", "t.z", "r.x", "r.y", "r.z")
 
 #: Kinds of scalar value, and the range every sample must stay in (as the scenario's).
 SCALARS: dict[str, tuple[float, float, str]] = {
@@ -111,6 +117,8 @@ _DISTRIBUTIONS = {
     "fraction": ("normal", "uniform", "grid"),
     "nonnegative": ("normal", "uniform", "grid"),
     "vector": ("normal", "uniform", "grid"),
+    # no grid: a grid is for the Monte Carlo sweep, which does not take the mechanism yet
+    "vector6": ("normal", "uniform"),
     "inertia": ("normal", "uniform", "rotation"),
     "attitude": ("rotation",),
 }
@@ -146,7 +154,7 @@ class Dispersion:
 
     def draws(self) -> tuple[int, int]:
         """(normals, uniforms) per sample."""
-        n_comp = 1 if self.kind in SCALARS else 3
+        n_comp = components(self.kind)
         normals, uniforms = 0, 0
         if self.distribution == "grid":  # not random
             return 0, 0
@@ -158,6 +166,20 @@ class Dispersion:
             normals += 3
             uniforms += 1
         return normals, uniforms
+
+
+def components(kind: str) -> int:
+    """The number of components of a value of ``kind`` (a scalar, a vector, six entries)."""
+    return 1 if kind in SCALARS else 6 if kind == "vector6" else 3
+
+
+def component_labels(key: str) -> list[str]:
+    """``key.x`` ... of a vector (``key.t.x`` ... of six entries), ``key`` of a scalar."""
+    kind = KEYS[key]
+    if kind in SCALARS:
+        return [key]
+    names = ENTRIES6 if kind == "vector6" else tuple(_AXES)
+    return [f"{key}.{a}" for a in names]
 
 
 # --------------------------------------------------------------------------
@@ -264,6 +286,11 @@ def _nominal(sc: Scenario, key: str) -> np.ndarray:
     if section == "maneuver":
         if mv is None:
             raise InputError(field_, "the scenario has no [maneuver]")
+        if name.startswith("mechanism."):
+            mech = getattr(mv, "mechanism", None)
+            if mech is None:
+                raise InputError(field_, "the scenario has no [maneuver.mechanism]")
+            return np.array(getattr(mech, name.split(".", 1)[1]), dtype=float).reshape(6)
         if not (isinstance(mv.translation, str) and isinstance(mv.rotation, str)):
             raise InputError(field_, "dispersions need a maneuver given by profile names")
         return np.array(getattr(mv, name), dtype=float)
@@ -339,7 +366,7 @@ def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | N
         deg = _components(spec["max_angle_deg"], f"{field_}.max_angle_deg", 1, nonneg=True)[0]
         spec = {k: val for k, val in spec.items() if k != "max_angle_deg"}
         spec["max_angle"] = math.radians(float(deg))
-    n = 1 if kind in SCALARS else 3
+    n = components(kind)
     if dist == "grid":
         for k in spec:
             if k != "distribution" and k not in GRID_FIELDS:
@@ -602,7 +629,7 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
     field_ = f"dispersions.{d.key}"
     n = index.size
     cols: dict[str, np.ndarray] = {}
-    if d.kind in SCALARS or d.kind == "vector":
+    if d.kind in SCALARS or d.kind in ("vector", "vector6"):
         nom = np.broadcast_to(d.nominal.reshape(-1), (n, d.nominal.size))
         if d.distribution == "normal":
             val = nom + d.sigma * z
@@ -630,8 +657,16 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
                 )
             cols[d.key] = val
         else:
-            for j in range(3):
-                cols[f"{d.key}.{_AXES[j]}"] = val[:, j]
+            if d.kind == "vector6":  # a stiffness or a damping stays >= 0, as the scenario's
+                bad = np.flatnonzero(~np.all(val >= 0, axis=1))
+                if bad.size:
+                    raise InputError(
+                        field_,
+                        f"sample {int(index[bad[0]])} gives a negative entry "
+                        f"{val[bad[0]].tolist()} (they must stay >= 0): reduce the dispersion",
+                    )
+            for j, label in enumerate(component_labels(d.key)):
+                cols[label] = val[:, j]
         return val, cols
     if d.kind == "attitude":
         R, rv = _rotations(z[:, :3], u[:, 0], d.max_angle)
