@@ -287,8 +287,8 @@ def test_compiled_run_gives_the_virtual_machines_numbers():
 
 
 def test_studies_refuse_the_impedance_mechanism():
-    """Until the engine builds the impedance maneuver, LinCov does not take it,
-    optimize designs only the dampings for the peak force, and sensitivities
+    """Until the engine builds the impedance maneuver, LinCov propagates only the
+    mechanism's own dispersions, optimize designs only the dampings for the peak force, and sensitivities
     exist only with respect to the mechanism's stiffness and damping: each
     says so, naming the key (not a silent prescribed answer)."""
     import docking
@@ -300,9 +300,11 @@ def test_studies_refuse_the_impedance_mechanism():
     with pytest.raises(InputError) as exc:
         docking.sensitivity(imp, "latch.impulse", "main.mass")
     assert exc.value.field == "main.mass", exc.value
+    # LinCov propagates dispersions of the mechanism's entries only
+    # (tests/test_mechanism_lincov.py): another dispersed key is refused, naming it
     with pytest.raises(InputError) as exc:
         docking.lincov(imp, dispersions={"main.mass": {"distribution": "normal", "sigma": 10.0}})
-    assert exc.value.field == "maneuver.mechanism", exc.value
+    assert exc.value.field == "dispersions.main.mass", exc.value
     # optimize designs the six dampings for the peak force only (docking.studies.mechanism_optimize)
     with pytest.raises(InputError) as exc:
         docking.optimize(imp, "torque-l2")
