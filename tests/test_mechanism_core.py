@@ -288,9 +288,9 @@ def test_compiled_run_gives_the_virtual_machines_numbers():
 
 def test_studies_refuse_the_impedance_mechanism():
     """Until the engine builds the impedance maneuver, LinCov propagates only the
-    mechanism's own dispersions, optimize designs only the dampings for the peak force, and sensitivities
-    exist only with respect to the mechanism's stiffness and damping: each
-    says so, naming the key (not a silent prescribed answer)."""
+    mechanism's own dispersions, optimize designs only the dampings for the peak
+    force, and sensitivities exist only with respect to the mechanism's
+    stiffness and damping: each says so, naming the key (not a silent prescribed answer)."""
     import docking
 
     sc, _ = _case(15, "minimum-jerk", "minimum-jerk", samples=11)
