@@ -23,8 +23,10 @@ Distributions
 ``rotation`` (attitudes: ``rendezvous.attitude``, ``latch.relative_attitude``)
     the nominal DCM premultiplied by a rotation about a uniformly distributed
     axis, by an angle uniform in [0, ``max_angle``] [rad] (or ``max_angle_deg``
-    [deg]): C = R C_nominal (the
-    perturbation is expressed in main axes).
+    [deg]): C = R C_nominal (the perturbation is expressed in main axes).
+``maneuver.mechanism.stiffness`` and ``.damping`` (issue 23): ``normal`` or ``uniform``
+    per entry (six: k_t or c_t, then k_r or c_r, port axes; entries stay >= 0),
+    for LinCov (:mod:`docking.studies.covariance`): the sweeps refuse the mechanism.
 
 ``grid`` (scalars and vectors)
     not random: the points ``values = [...]`` (numbers for a scalar key, 3-vectors
@@ -102,7 +104,7 @@ KEYS: dict[str, str] = {
     "maneuver.mechanism.damping": "vector6",
 }
 
-#: Labels of the six entries of a ``vector6`` key (translation t, rotation r; port axes).
+#: Component labels of a vector6 (k_t or c_t, then k_r or c_r; port axes).
 ENTRIES6 = ("t.x", "t.y", "t.z", "r.x", "r.y", "r.z")
 
 #: Kinds of scalar value, and the range every sample must stay in (as the scenario's).
@@ -117,8 +119,7 @@ _DISTRIBUTIONS = {
     "fraction": ("normal", "uniform", "grid"),
     "nonnegative": ("normal", "uniform", "grid"),
     "vector": ("normal", "uniform", "grid"),
-    # no grid: a grid is for the Monte Carlo sweep, which does not take the mechanism yet
-    "vector6": ("normal", "uniform"),
+    "vector6": ("normal", "uniform"),  # LinCov only: the sweeps refuse the mechanism
     "inertia": ("normal", "uniform", "rotation"),
     "attitude": ("rotation",),
 }
@@ -174,12 +175,9 @@ def components(kind: str) -> int:
 
 
 def component_labels(key: str) -> list[str]:
-    """``key.x`` ... of a vector (``key.t.x`` ... of six entries), ``key`` of a scalar."""
-    kind = KEYS[key]
-    if kind in SCALARS:
-        return [key]
-    names = ENTRIES6 if kind == "vector6" else tuple(_AXES)
-    return [f"{key}.{a}" for a in names]
+    """``key`` of a scalar, else ``key.x`` ... (``key.t.x`` ... ``key.r.z`` of a vector6)."""
+    names = ENTRIES6 if KEYS[key] == "vector6" else "xyz"
+    return [key] if KEYS[key] in SCALARS else [f"{key}.{a}" for a in names]
 
 
 # --------------------------------------------------------------------------
@@ -635,38 +633,22 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
             val = nom + d.sigma * z
         else:
             val = d.low + (d.high - d.low) * u
-        if d.kind == "positive":
+        if d.kind in SCALARS:
             val = val[:, 0]
-            bad = np.flatnonzero(~(val > 0))
-            if bad.size:
-                raise InputError(
-                    field_,
-                    f"sample {int(index[bad[0]])} gives {float(val[bad[0]])!r} <= 0 (it must "
-                    "stay positive): reduce the dispersion",
-                )
-            cols[d.key] = val
-        elif d.kind in SCALARS:
-            low, high, text = SCALARS[d.kind]
-            val = val[:, 0]
-            bad = np.flatnonzero(~((val >= low) & (val <= high)))
-            if bad.size:
-                raise InputError(
-                    field_,
-                    f"sample {int(index[bad[0]])} gives {float(val[bad[0]])!r} (it must stay "
-                    f"{text}): reduce the dispersion",
-                )
             cols[d.key] = val
         else:
-            if d.kind == "vector6":  # a stiffness or a damping stays >= 0, as the scenario's
-                bad = np.flatnonzero(~np.all(val >= 0, axis=1))
-                if bad.size:
-                    raise InputError(
-                        field_,
-                        f"sample {int(index[bad[0]])} gives a negative entry "
-                        f"{val[bad[0]].tolist()} (they must stay >= 0): reduce the dispersion",
-                    )
-            for j, label in enumerate(component_labels(d.key)):
-                cols[label] = val[:, j]
+            cols.update({lab: val[:, j] for j, lab in enumerate(component_labels(d.key))})
+        if d.kind in SCALARS or d.kind == "vector6":  # a stiffness or damping stays >= 0
+            low, high, text = SCALARS.get(d.kind, (0.0, math.inf, ">= 0"))
+            ok = val > 0 if d.kind == "positive" else (val >= low) & (val <= high)
+            bad = np.flatnonzero(~(ok if ok.ndim == 1 else np.all(ok, axis=1)))
+            if bad.size:
+                what = "positive" if d.kind == "positive" else text
+                raise InputError(
+                    field_,
+                    f"sample {int(index[bad[0]])} gives {val[bad[0]].tolist()!r} (it must stay "
+                    f"{what}): reduce the dispersion",
+                )
         return val, cols
     if d.kind == "attitude":
         R, rv = _rotations(z[:, :3], u[:, 0], d.max_angle)
