@@ -250,6 +250,12 @@ def sweep(
     "--free-ends", is_flag=True, help="Let the rates at 0+ and T- change (keep_ends=False)."
 )
 @click.option(
+    "--bounds",
+    metavar="LOW,HIGH",
+    help="With [maneuver.mechanism] (peak-port-force): the dampings' bounds as multiples of "
+    "the scenario's, 0 <= LOW <= HIGH (default 0.1,10).",
+)
+@click.option(
     "--out",
     type=click.Path(path_type=Path),
     metavar="FILE",
@@ -264,6 +270,7 @@ def optimize(
     degree: int,
     limits: tuple[str, ...],
     free_ends: bool,
+    bounds: str | None,
     out: Path | None,
     plot: Path | None,
     fmt: str,
@@ -291,6 +298,7 @@ def optimize(
     if not (scenario in builtin_names_() or Path(scenario).exists()):
         load(scenario)  # the one-line message for a missing file
     not_compliant(scenario, "optimised profiles")
+    extra = {} if bounds is None else {"damping_bounds": _damping_bounds(scenario, bounds)}
     res = optimize(
         scenario,
         objective,
@@ -298,6 +306,7 @@ def optimize(
         limits=parsed or None,
         keep_ends=not free_ends,
         verbose=not quiet,
+        **extra,
     )
     sys.stdout.flush()
     print(comparison(res))
@@ -308,6 +317,26 @@ def optimize(
         say(f"drawing the figures into {plot}...")
         for path in _paths.write_dir(plot, lambda d: write_plots(res, d, fmt)):
             print(f"wrote {path}", file=sys.stderr)
+
+
+def _damping_bounds(scenario: str, text: str):
+    """``--bounds LOW,HIGH`` -> (LOW c, HIGH c), c the scenario's six dampings."""
+    import math
+
+    import numpy as np
+
+    parts = text.split(",")
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise InputError("--bounds", f"expected LOW,HIGH (e.g. 0.1,10), got {text!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi and hi > 0):
+        raise InputError("--bounds", f"expected finite 0 <= LOW <= HIGH, HIGH > 0, got {text!r}")
+    sc = load(scenario)
+    if sc.maneuver is None or sc.maneuver.mechanism is None:
+        raise InputError("--bounds", "only with [maneuver.mechanism] (the dampings' bounds)")
+    c = np.asarray(sc.maneuver.mechanism.damping, dtype=float)
+    return lo * c, hi * c
 
 
 def _mc_sensitivity_report(res) -> None:
