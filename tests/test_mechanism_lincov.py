@@ -7,7 +7,9 @@ LinCov's covariance must be J Σ Jᵀ with J the blocks of ``docking.sensitivity
 per-entry variances of the dispersions (σ² for a normal, (high - low)²/12 for
 a uniform); and its standard deviations must agree with a Monte Carlo of
 ``docking.simulate`` on draws of a seeded numpy generator (not the product's
-sampler) within the sampling error of a standard deviation.
+sampler) within the sampling error of a standard deviation.  Last, the
+``docking optimize --bounds LOW,HIGH`` option of the same issue: the dampings'
+bounds of ``peak-port-force`` as multiples of the scenario's, validated.
 """
 
 from __future__ import annotations
@@ -167,3 +169,46 @@ def test_cli_sweep_lincov_prints_the_table():
     assert sigma > 0
     lc = docking.lincov(DATA, ["latch.impulse"])
     assert sigma == pytest.approx(lc.norm("latch.impulse")[2], rel=1e-5)
+
+
+# --------------------------------------------------------------------------
+# docking optimize --bounds (the dampings' bounds of peak-port-force)
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("bounds", ["x", "1", "2,1", "-1,2", "nan,2", "0,0"])
+def test_optimize_bounds_are_validated(bounds, capsys):
+    from docking.io.cli import main
+
+    argv = ["optimize", SCENARIO, "--objective", "peak-port-force", "--bounds", bounds]
+    assert main([*argv, "--quiet"]) == 2
+    assert "--bounds" in capsys.readouterr().err
+
+
+def test_optimize_bounds_need_the_mechanism(capsys):
+    from docking.io.cli import main
+
+    argv = ["optimize", "idss-3d", "--objective", "peak-port-force", "--bounds", "0.5,2"]
+    assert main(argv) == 2
+    assert "--bounds" in capsys.readouterr().err
+
+
+def test_optimize_bounds_are_multiples_of_the_scenarios_dampings(monkeypatch):
+    """The CLI hands optimize() LOW c and HIGH c (the solve itself:
+    tests/test_mechanism_optimize.py)."""
+    from docking.io.cli import main
+    from docking.studies import optimize as op
+
+    seen = {}
+
+    def fake(scenario, objective, **kw):
+        seen.update(kw)
+        raise InputError("objective", "stopped by the test")
+
+    monkeypatch.setattr(op, "optimize", fake)
+    argv = ["optimize", SCENARIO, "--objective", "peak-port-force", "--bounds", "0.5,2"]
+    assert main([*argv, "--quiet"]) == 2
+    c = np.asarray(_nominal()["maneuver"]["mechanism"]["damping"], float)
+    lo, hi = seen["damping_bounds"]
+    np.testing.assert_array_equal(lo, 0.5 * c)
+    np.testing.assert_array_equal(hi, 2.0 * c)

@@ -235,7 +235,7 @@ def sweep(
     metavar="NAME",
     help="force-l2, torque-l2, peak-force, peak-torque, peak-port-force, attitude, "
     "latch-impulse or latch-torque (formulas and units: docking.optimize; with "
-    "[maneuver.mechanism]: peak-port-force over the six dampings, 0.1-10x the scenario's).",
+    "[maneuver.mechanism]: peak-port-force over the six dampings, within --bounds).",
 )
 @click.option("--degree", type=int, default=7, show_default=True, help="Bezier degree.")
 @click.option(
