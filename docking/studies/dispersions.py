@@ -155,7 +155,7 @@ class Dispersion:
 
     def draws(self) -> tuple[int, int]:
         """(normals, uniforms) per sample."""
-        n_comp = components(self.kind)
+        n_comp = len(component_labels(self.key))
         normals, uniforms = 0, 0
         if self.distribution == "grid":  # not random
             return 0, 0
@@ -167,11 +167,6 @@ class Dispersion:
             normals += 3
             uniforms += 1
         return normals, uniforms
-
-
-def components(kind: str) -> int:
-    """The number of components of a value of ``kind`` (a scalar, a vector, six entries)."""
-    return 1 if kind in SCALARS else 6 if kind == "vector6" else 3
 
 
 def component_labels(key: str) -> list[str]:
@@ -364,7 +359,7 @@ def _parse_one(key: str, spec: Any, scenario: Scenario | None) -> Dispersion | N
         deg = _components(spec["max_angle_deg"], f"{field_}.max_angle_deg", 1, nonneg=True)[0]
         spec = {k: val for k, val in spec.items() if k != "max_angle_deg"}
         spec["max_angle"] = math.radians(float(deg))
-    n = components(kind)
+    n = len(component_labels(key))
     if dist == "grid":
         for k in spec:
             if k != "distribution" and k not in GRID_FIELDS:
@@ -643,11 +638,12 @@ def _apply(d: Dispersion, z: np.ndarray, u: np.ndarray, index: np.ndarray):
             ok = val > 0 if d.kind == "positive" else (val >= low) & (val <= high)
             bad = np.flatnonzero(~(ok if ok.ndim == 1 else np.all(ok, axis=1)))
             if bad.size:
-                what = "positive" if d.kind == "positive" else text
+                pos = d.kind == "positive"
+                got = f"{val[bad[0]].tolist()!r}{' <= 0' if pos else ''}"
                 raise InputError(
                     field_,
-                    f"sample {int(index[bad[0]])} gives {val[bad[0]].tolist()!r} (it must stay "
-                    f"{what}): reduce the dispersion",
+                    f"sample {int(index[bad[0]])} gives {got} (it must stay "
+                    f"{'positive' if pos else text}): reduce the dispersion",
                 )
         return val, cols
     if d.kind == "attitude":
