@@ -10,16 +10,13 @@ rendezvous axes (θ_m = rotvec(C0ᵀ A_m), ω), written without the product's
 code.  Over seeded random 3-D scenarios with forces on both bodies and
 gravity, the product's ``docking.simulate`` agrees with it to 1e-9.
 
-The product's tests skip until it has ``ControlForce.body``
-(``[[maneuver.force]] body = "rendezvous"``).  One exact check needs no
-product code and runs always: with both profiles "none" m is held rigidly, so
+One exact check needs no product code: with both profiles "none" m is held rigidly, so
 a force on m equals the same force on M at the same point for M's motion,
 and the mechanism passes it on to M (its wrench gains the force and moment).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import os
 
 import numpy as np
@@ -31,17 +28,6 @@ from independent import mechanism as im
 SLOW = os.environ.get("DOCKING_SLOW_TESTS") == "1"
 TOL = 1e-9
 SAMPLES = 41
-
-
-def _has_forces_on_m() -> bool:
-    from docking.phases.forces import ControlForce
-
-    return "body" in {f.name for f in dataclasses.fields(ControlForce)}
-
-
-needs_forces_on_m = pytest.mark.skipif(
-    not _has_forces_on_m(), reason="control forces on m (ControlForce.body) not in this build"
-)
 
 
 def _rel(got, want, floor: float = 0.0) -> float:
@@ -78,7 +64,7 @@ CASES = [
 
 @pytest.fixture(
     scope="module",
-    params=[pytest.param(c, marks=needs_forces_on_m) for c in CASES],
+    params=CASES,
     ids=[f"{c[0]}-{c[1]}-{c[2]}M-{c[3]}m" for c in CASES],
 )
 def case(request):
@@ -127,7 +113,6 @@ def test_forces_on_m_latch(case):
     assert _rel(res.latch.U_T, la["U_T"]) < TOL
 
 
-@needs_forces_on_m
 def test_forces_on_m_change_the_maneuver():
     """The same scenario with its forces on m removed is a different maneuver
     (the forces are not silently dropped), and body = "main" spelled out is the
@@ -210,7 +195,6 @@ def test_independent_force_on_rigidly_held_m_equals_force_on_M():
     _check_equivalent(_independent(d), _independent(d_main), d, 1e-9)
 
 
-@needs_forces_on_m
 def test_product_force_on_rigidly_held_m_equals_force_on_M():
     from docking import Scenario, simulate
 

@@ -11,7 +11,6 @@ omega (main axes at t, mu = M m/(M + m)).
 from __future__ import annotations
 
 import dataclasses
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -174,15 +173,9 @@ def test_bad_mechanism_inputs_name_the_key():
 
 
 def _with_mechanism(sc: Scenario, k, c) -> Scenario:
-    spec = SimpleNamespace(stiffness=k, damping=c)
-    mv = sc.maneuver
-    if any(f.name == "mechanism" for f in dataclasses.fields(mv)):
-        from docking.io.specs import MechanismSpec
+    from docking.io.specs import MechanismSpec
 
-        mv = dataclasses.replace(mv, mechanism=MechanismSpec(stiffness=k, damping=c))
-    else:  # (until the scenario layer has the field)
-        mv = dataclasses.replace(mv)
-        object.__setattr__(mv, "mechanism", spec)
+    mv = dataclasses.replace(sc.maneuver, mechanism=MechanismSpec(stiffness=k, damping=c))
     return dataclasses.replace(sc, maneuver=mv)
 
 
@@ -244,12 +237,9 @@ def test_momenta_change_by_the_control_forces_impulse(body):
     changes by the force's and gravity's impulse, and the angular momentum
     about the CMC by the moment of the control force about the CMC (gravity,
     uniform, has none there)."""
-    fields = {f.name for f in dataclasses.fields(fz.ControlForce)}
-    if body != "main" and "body" not in fields:
-        pytest.skip("forces on m arrive with docking.phases.forces.wrenches")
     sc, rng = _case(13, "minimum-jerk", "minimum-jerk", gravity=True)
     L = rng.uniform(-1, 1, 3)
-    extra = {"body": body} if "body" in fields else {}
+    extra = {"body": body}
     force = fz.ControlForce(L, rng.normal(size=3), rng.normal(size=3), 4e3, 3e4, **extra)
     k = np.full(6, 3e4)
     res = mechanism.integrate(**_kwargs(sc, k, 0.2 * k, forces=[force], samples=SAMPLES, rtol=RTOL))

@@ -15,17 +15,13 @@ without the product's code.
 - Then the product's ``docking.simulate`` of the same seeded random 3-D
   scenarios agrees with it to 1e-8: Ω history, attitude, final states,
   tracking error, control forces, mechanism force and torque on M, latch
-  impulse and torque.  These skip until the product has the impedance model
-  (``docking.phases.mechanism``, ``ManeuverSpec.mechanism``) and, for the
-  cases with forces on m, ``ControlForce.body``.
+  impulse and torque.
 
 ``DOCKING_SLOW_TESTS=1`` runs more random cases.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import importlib.util
 import os
 
 import numpy as np
@@ -146,28 +142,6 @@ def test_independent_rotation_helpers_match_scipy():
 # The product against it
 
 
-def _has_mechanism() -> bool:
-    if importlib.util.find_spec("docking.phases.mechanism") is None:
-        return False
-    from docking.io import specs
-
-    return hasattr(specs, "MechanismSpec") and "mechanism" in {
-        f.name for f in dataclasses.fields(specs.ManeuverSpec)
-    }
-
-
-def _has_forces_on_m() -> bool:
-    from docking.phases.forces import ControlForce
-
-    return "body" in {f.name for f in dataclasses.fields(ControlForce)}
-
-
-needs_mechanism = pytest.mark.skipif(
-    not _has_mechanism(),
-    reason="the impedance mechanism (docking.phases.mechanism, ManeuverSpec.mechanism) "
-    "is not in this build",
-)
-
 #: (translation, rotation, forces on M, forces on m, seed)
 CASES = [
     ("minimum-jerk", "minimum-jerk", 1, 1, 2310),
@@ -185,17 +159,10 @@ CASES = [
 
 
 def _case_params():
-    out = []
-    for tr, rot, nM, nm, seed in CASES:
-        marks = [needs_mechanism]
-        if nm:
-            marks.append(
-                pytest.mark.skipif(
-                    not _has_forces_on_m(), reason="control forces on m (body) not in this build"
-                )
-            )
-        out.append(pytest.param((tr, rot, nM, nm, seed), marks=marks, id=f"{tr}-{rot}-{nM}M-{nm}m"))
-    return out
+    return [
+        pytest.param((tr, rot, nM, nm, seed), id=f"{tr}-{rot}-{nM}M-{nm}m")
+        for tr, rot, nM, nm, seed in CASES
+    ]
 
 
 @pytest.fixture(scope="module", params=_case_params())

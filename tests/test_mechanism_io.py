@@ -4,16 +4,15 @@ key, the bad-file corpus through the CLI, the TOML round trip), the built-in
 soft-capture, the tracking peaks, summary rows and CSV columns, the
 tracking-error and comparison figures (text inside the figure).
 
-The tests that need the physics (docking/phases/mechanism.py) skip without it;
-the others feed the report and the figures a maneuver built here, so that
-what they print is checked against numbers this file chose.
+Some run the physics (docking/phases/mechanism.py); the others feed the
+report and the figures a maneuver built here, so that what they print is
+checked against numbers this file chose.
 """
 
 from __future__ import annotations
 
 import copy
 import dataclasses
-import importlib.util
 import json
 import math
 import re
@@ -43,11 +42,6 @@ if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
-
-needs_mechanism = pytest.mark.skipif(
-    importlib.util.find_spec("docking.phases.mechanism") is None,
-    reason="the impedance mechanism (docking/phases/mechanism.py) is not in this tree",
-)
 
 KEYS = ("maneuver.mechanism.stiffness", "maneuver.mechanism.damping")
 BAD = ROOT / "tests" / "data" / "bad"
@@ -407,7 +401,6 @@ def test_compare_stiffness_is_checked_before_running(capsys, tmp_path):
 # ------------------------------------------------- with the physics (mech23)
 
 
-@needs_mechanism
 def test_run_soft_capture_reports_the_tracking(capsys, tmp_path):
     assert main(["run", "soft-capture", "--json", "-"]) == 0
     d = json.loads(capsys.readouterr().out)
@@ -429,7 +422,6 @@ def test_run_soft_capture_reports_the_tracking(capsys, tmp_path):
     )
 
 
-@needs_mechanism
 def test_soft_capture_figures_keep_their_text_inside(checked, tmp_path):
     from docking.io.mechanism_plots import write_comparison
     from docking.io.plots import write_plots
@@ -441,7 +433,6 @@ def test_soft_capture_figures_keep_their_text_inside(checked, tmp_path):
     assert all(not problems for problems in checked.values()), checked
 
 
-@needs_mechanism
 def test_run_soft_capture_csv_and_comparison(capsys, tmp_path):
     argv = ["run", "soft-capture", "--plot", str(tmp_path), "--csv", str(tmp_path)]
     assert main([*argv, "--compare-stiffness", "1,100"]) == 0

@@ -98,24 +98,12 @@ def _matrix_rotation_vector(Rm) -> ca.SX:
     return rotation_vector(ca.vertcat(w, vee / (4 * w)))
 
 
-def _bodies(forces: Sequence[fz.ControlForce]) -> tuple[str, ...]:
-    return tuple(str(getattr(f, "body", "main")) for f in forces)
-
-
 def _control_loads(p, bodies: tuple[str, ...], *, quat, Omega, quat_m, omega, C):
     """Each control force and its lever arm from its own body's mass centre,
     and the resultants and moments on M and on m about their mass centres,
-    all in main axes at t (forces.py's ``wrenches``; Eq. 44 for forces on M
-    where that is not there)."""
-    if hasattr(fz, "wrenches"):
-        w = fz.wrenches(quat, Omega, quat_m, omega, C, p, bodies)
-        return list(w.each), list(w.levers), w.F, w.N, w.f, w.n
-    if any(b != "main" for b in bodies):
-        raise v.InputError("maneuver.force", "forces on m need docking.phases.forces.wrenches")
-    each, F, N = fz.expressions(quat, Omega, p, len(bodies))
-    n = fz.N_FORCE_PARAMS
-    levers = [p[k * n : k * n + 3] for k in range(len(bodies))]
-    return each, levers, F, N, ca.SX.zeros(3), ca.SX.zeros(3)
+    all in main axes at t (:func:`docking.phases.forces.wrenches`, Eq. 44)."""
+    w = fz.wrenches(quat, Omega, quat_m, omega, C, p, bodies)
+    return list(w.each), list(w.levers), w.F, w.N, w.f, w.n
 
 
 def _dynamics(tau, x, P, motion: Motion, bodies: tuple[str, ...]):
@@ -507,12 +495,7 @@ def problem(
     for k, f in enumerate(forces):
         if not isinstance(f, fz.ControlForce):
             raise v.InputError(f"maneuver.force[{k}]", f"expected a ControlForce, got {f!r}")
-    bodies = _bodies(forces)
-    for k, body in enumerate(bodies):
-        if body not in ("main", "rendezvous"):
-            raise v.InputError(
-                f"maneuver.force[{k}].body", f"must be 'main' or 'rendezvous', got {body!r}"
-            )
+    bodies = fz.bodies(forces)  # (ControlForce checked each body)
     k6 = _six(stiffness, "maneuver.mechanism.stiffness")
     c6 = _six(damping, "maneuver.mechanism.damping")
     Cp = _rotation(port_attitude, "port.attitude")
@@ -677,7 +660,7 @@ def prepare(sc, contact=None, compiled: Compiled = True) -> bool:
     motion = kw["motion"]
     rtol = float(kw["rtol"])
     return (
-        _compiled_run(motion, _bodies(forces), int(kw["samples"]), rtol, kw["method"], compiled)
+        _compiled_run(motion, fz.bodies(forces), int(kw["samples"]), rtol, kw["method"], compiled)
         is not None
     )
 
