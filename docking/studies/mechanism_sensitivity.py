@@ -41,12 +41,13 @@ import numpy as np
 
 from docking.engine import loader as _loader
 from docking.io import schema
-from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.io.scenario import Scenario
 from docking.model.rotations import quaternion_matrix
 from docking.model.validate import InputError
 from docking.phases import maneuver as mn
 from docking.phases import mechanism as mech
 from docking.phases.simulate import LATCH_KEYS
+from docking.studies.scenarios import checked_scenario
 from docking.studies.sensitivity_result import Sensitivity
 
 #: The differentiable inputs -> their unit (three translational, three rotational entries).
@@ -103,23 +104,7 @@ def has_mechanism(scenario) -> bool:
 
 def load(scenario: Scenario | str | Path | Mapping) -> Scenario:
     """A checked :class:`~docking.Scenario` from itself, a built-in name, a TOML path or a dict."""
-    if isinstance(scenario, Scenario):
-        sc = scenario
-    elif isinstance(scenario, Mapping):
-        sc = Scenario.from_dict(dict(scenario))
-    elif isinstance(scenario, str) and scenario in builtin_names():
-        sc = builtin(scenario)
-    elif isinstance(scenario, (str, Path)):
-        sc = load_scenario(scenario)
-    else:
-        raise InputError(
-            "scenario",
-            f"expected a Scenario, a built-in name, a TOML path or a dict, got {scenario!r}",
-        )
-    problems = sc.problems()
-    if problems:
-        raise ScenarioError(problems)
-    return sc
+    return checked_scenario(scenario)
 
 
 def output_keys(scenario) -> tuple[str, ...]:

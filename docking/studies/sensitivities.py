@@ -106,7 +106,7 @@ import numpy as np
 from docking.engine import api as engine
 from docking.engine import loader as _loader
 from docking.io import schema
-from docking.io.scenario import Scenario, ScenarioError, builtin, builtin_names, load_scenario
+from docking.io.scenario import Scenario
 from docking.model import solver_output
 from docking.model.interrupts import keeps_interrupts, raise_if_interrupted
 from docking.model.rotations import skew, vee
@@ -114,6 +114,7 @@ from docking.model.validate import InputError, compiled_flag
 from docking.phases import maneuver as mv
 from docking.phases.simulate import LATCH_KEYS
 from docking.studies import derivatives as dv
+from docking.studies.scenarios import checked_scenario
 from docking.studies.sensitivity_result import Sensitivity, table, to_dict
 
 # --------------------------------------------------------------------------
@@ -487,23 +488,8 @@ def _tangent(key: str, sc: Scenario, st: engine.Structure) -> Input:
 
 def as_scenario(scenario: Scenario | str | Path | Mapping) -> Scenario:
     """A :class:`~docking.Scenario` from itself, a built-in name, a TOML path or a dict
-    (a ``[dispersions]`` table in it is ignored here)."""
-    if isinstance(scenario, Scenario):
-        sc = scenario
-    elif isinstance(scenario, Mapping):
-        sc = Scenario.from_dict(scenario)
-    elif isinstance(scenario, str) and scenario in builtin_names():
-        sc = builtin(scenario)
-    elif isinstance(scenario, (str, Path)):
-        sc = load_scenario(scenario)
-    else:
-        raise InputError(
-            "scenario",
-            f"expected a Scenario, a built-in name, a TOML path or a dict, got {scenario!r}",
-        )
-    problems = sc.problems()
-    if problems:
-        raise ScenarioError(problems)
+    (a ``[dispersions]`` table in it is ignored here), that the engine differentiates."""
+    sc = checked_scenario(scenario)
     if sc.contact.model == "impact":
         engine.structure(sc)  # a finite friction and from-contact profiles (InputError)
     engine.refuse_mechanism(sc, "sensitivities and LinCov")
