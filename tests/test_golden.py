@@ -1,18 +1,33 @@
 """Golden-directory test: regenerating gives exactly the committed generated/.
 
+Two derivations are compared with the committed tree, each a full sympy
+derivation in its own process with its own hash seed:
+
+- the session's (tests/conftest.py ``rendered_tree``, in a pytest-xdist
+  worker, which test_latex and test_accuracy read too);
+- ``python -m derive.emit DIR``, the command of ``make regenerate-equations``,
+  run after it in a fresh interpreter with a fixed ``PYTHONHASHSEED``.
+
+The second reads sympy's LaTeX parses of the round-trip check from the run's
+cache, which the first has just written: a parse is keyed by the exact text
+and the sympy version, so a text that differs in any byte is parsed again,
+and the check is the same; only the second Earley parse of identical text goes.
+
 The manifest records the sympy and casadi versions the tree was emitted with;
 an allowed upgrade (a patch release) changes them with identical equations,
 so the versions are compared as information, not as a failure.
 """
 
 import difflib
-import functools
 import json
+import os
+import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import pytest
 
-from derive.emit import regenerate
 from tests.conftest import ROOT
 
 GENERATED = ROOT / "generated"
@@ -27,20 +42,44 @@ def _without_versions(text: str) -> tuple[str, dict]:
     return json.dumps(d, indent=1, sort_keys=True), versions
 
 
-@functools.cache
-def _fresh() -> dict[str, str]:
-    """One regeneration as `make regenerate-equations` does it (a full derivation)."""
-    return regenerate()
+#: The regeneration's hash seed: fixed, so that this derivation's set and
+#: dict orders are reproducible from run to run, while the session's (and the
+#: committer's) are random.
+HASH_SEED = "20261224"
+
+
+def _tree(root: Path) -> dict[str, str]:
+    return {
+        p.relative_to(root).as_posix(): p.read_text()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and "__pycache__" not in p.parts
+    }
+
+
+@pytest.fixture(scope="module")
+def fresh_tree(rendered_tree, tmp_path_factory) -> dict[str, str]:
+    """The tree ``python -m derive.emit DIR`` writes (what `make
+    regenerate-equations` runs: a full derivation), in a new interpreter.
+    After the session's derivation (``rendered_tree``), whose LaTeX parses it
+    finds in the run's cache (module docstring)."""
+    out = tmp_path_factory.mktemp("regenerated")
+    env = {**os.environ, "PYTHONHASHSEED": HASH_SEED}
+    proc = subprocess.run(
+        [sys.executable, "-m", "derive.emit", str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
+    assert proc.returncode == 0, f"python -m derive.emit failed:\n{proc.stderr[-4000:]}"
+    return _tree(out)
 
 
 def _differences(files: dict[str, str]) -> list[str]:
     """How an emitted tree differs from the committed generated/ (empty: not at
     all); the tool versions of the manifest are reported, not compared."""
-    committed = {
-        p.relative_to(GENERATED).as_posix(): p.read_text()
-        for p in sorted(GENERATED.rglob("*"))
-        if p.is_file() and "__pycache__" not in p.parts
-    }
+    committed = _tree(GENERATED)
     problems = []
     if "manifest.json" in files and "manifest.json" in committed:
         files = dict(files)
@@ -74,19 +113,16 @@ def _differences(files: dict[str, str]) -> list[str]:
 OUT_OF_DATE = "generated/ is out of date with derive/. Run `make regenerate-equations` and commit."
 
 
-# A work unit of its own for pytest-xdist (tests/conftest.py): this derivation
-# runs on one worker while the session's (derived_forms) runs on the other.
-@pytest.mark.xdist_group("golden-regeneration")
-def test_generated_tree_matches_a_fresh_regeneration():
-    problems = _differences(_fresh())
+def test_generated_tree_matches_a_fresh_regeneration(fresh_tree):
+    problems = _differences(fresh_tree)
     assert not problems, OUT_OF_DATE + "\n\n" + "\n\n".join(problems)
 
 
 def test_regeneration_is_deterministic(rendered_tree):
     """A second, independent derivation (the session's, conftest.rendered_tree,
-    which test_latex and test_accuracy read too; under pytest-xdist in another
-    process, with its own hash seed) gives the same bytes: it equals the
-    committed tree too, as the fresh regeneration of the test above does."""
+    which test_latex and test_accuracy read too; in another process than the
+    regeneration above, with a random hash seed) gives the same bytes: it
+    equals the committed tree too, as the fresh regeneration does."""
     problems = _differences(rendered_tree)
     assert not problems, (
         "the session's derivation differs from generated/ "
