@@ -29,7 +29,7 @@ def dense_function(st: Structure) -> ca.Function:
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
     ys = ca.SX.sym("ys", st.n_state)
-    f = ca.Function("f", [ys, p, mode], [ce.rhs(st, ys, p, mode)], {"cse": True})
+    f = ca.Function("f", [ys, p, mode], [ce.rhs(st, ys, p, mode)], ce.CALLED)
     ks = [f(y, p, mode)]
     for row in tab.A:
         if not row:
@@ -54,9 +54,7 @@ def dense_function(st: Structure) -> ca.Function:
     )
 
 
-def _at_interpolant(st: Structure, Fs, y0, x):
-    """The state at the fraction x of a step (Hairer's nested form, as scipy's
-    Dop853DenseOutput)."""
+def _nested(st: Structure, Fs, y0, x):
     y = ca.SX.zeros(st.n_state)
     for i in range(6, -1, -1):
         y = y + Fs[i * st.n_state : (i + 1) * st.n_state]
@@ -64,7 +62,22 @@ def _at_interpolant(st: Structure, Fs, y0, x):
     return y + y0
 
 
-def mode_events_function(st: Structure) -> ca.Function:
+@functools.cache
+def _interpolant_state(st: Structure) -> ca.Function:
+    Fs = ca.SX.sym("F", 7 * st.n_state)
+    y0 = ca.SX.sym("y0", st.n_state)
+    x = ca.SX.sym("x")
+    return ca.Function("state_at", [Fs, y0, x], [_nested(st, Fs, y0, x)], ce.CALLED)
+
+
+def _at_interpolant(st: Structure, Fs, y0, x):
+    """The state at the fraction x of a step (Hairer's nested form, as scipy's
+    Dop853DenseOutput; one call in the caller's graph, see
+    :data:`docking.phases.compliant_equations.CALLED`)."""
+    return _interpolant_state(st)(Fs, y0, x)
+
+
+def mode_events_function(st: Structure, called: bool = False) -> ca.Function:
     """(y, p, mode) -> the event functions with the force rates set to 0: the
     mode-changing ones (gaps, extents, unclipped normal forces, slips) and the
     capture, which need the geometry only, not the right-hand side and its
@@ -80,11 +93,11 @@ def mode_events_function(st: Structure) -> ca.Function:
         [ca.vertcat(ev[:n], ca.SX.zeros(st.n_events - n))],
         ["y", "p", "mode"],
         ["events"],
-        {"cse": True},
+        ce.CALLED if called else {"cse": True},
     )
 
 
-def interpolant_function(st: Structure) -> ca.Function:
+def interpolant_function(st: Structure, called: bool = False) -> ca.Function:
     """(F, y0, x, p, mode) -> the outputs (:func:`outputs_function`) at the
     DOP853 interpolant of a step at the fraction x (Hairer's nested form, as
     scipy's Dop853DenseOutput): the event trials inside a step."""
@@ -93,7 +106,7 @@ def interpolant_function(st: Structure) -> ca.Function:
     x = ca.SX.sym("x")
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
-    out = ce.outputs_function(st)(y=_at_interpolant(st, Fs, y0, x), p=p, mode=mode)
+    out = ce.outputs_function(st, called=True)(y=_at_interpolant(st, Fs, y0, x), p=p, mode=mode)
     names = ["events", "normal_force", "force"]
     return ca.Function(
         f"compliant_interpolant_{st.tag}",
@@ -101,7 +114,7 @@ def interpolant_function(st: Structure) -> ca.Function:
         [out[k] for k in names],
         ["F", "y0", "x", "p", "mode"],
         names,
-        {"cse": True},
+        ce.CALLED if called else {"cse": True},
     )
 
 
@@ -133,13 +146,13 @@ def locate_function(st: Structure, rates: bool = True) -> ca.Function:
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
     if rates:
-        ev_fn = interpolant_function(st)
+        ev_fn = interpolant_function(st, called=True)
 
         def g(x):
             return ca.dot(sel, ev_fn(Fs, y0, x, p, mode)[0])
 
     else:
-        ev_fn = mode_events_function(st)
+        ev_fn = mode_events_function(st, called=True)
 
         def g(x):
             return ca.dot(sel, ev_fn(_at_interpolant(st, Fs, y0, x), p, mode))

@@ -61,6 +61,12 @@ MAX_STEPS = 200_000
 
 #: Event functions per pair, in order.
 PAIR_EVENTS = ("gap", "axial_from_apex", "axial_to_mouth", "push", "slip")
+#: Options of a function that the step and the root searches call per stage or
+#: per trial: kept as a call in the caller's SX graph (never inlined), so that
+#: its C is generated once, not once per DOP853 stage or Illinois iteration.
+#: Inlined, the step and the searches were 0.3-0.8 MB of C each, most of a
+#: structure's one-time gcc -O3 compile (about a minute).
+CALLED = {"cse": True, "never_inline": True}
 
 
 @dataclass(frozen=True)
@@ -423,9 +429,9 @@ def step_function(st: Structure) -> ca.Function:
     t = ca.SX.sym("t")
     h = ca.SX.sym("h")
     ys = ca.SX.sym("ys", st.n_state)
-    f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], {"cse": True})
+    f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], CALLED)
     y1, err, ks = _dop853(st, t, y, h, p, mode, lambda z: f(z, p, mode))
-    at_end = outputs_function(st)(y=y1, p=p, mode=mode)
+    at_end = outputs_function(st, called=True)(y=y1, p=p, mode=mode)
     ev1 = at_end["events"]
     mu = _unpack(st, p)["mu"]
     c0, _, _, pr0 = _bits(st, ev0, mu)
@@ -480,9 +486,10 @@ def step_function(st: Structure) -> ca.Function:
     )
 
 
-def outputs_function(st: Structure) -> ca.Function:
+def outputs_function(st: Structure, called: bool = False) -> ca.Function:
     """(y, p, mode) -> events, loads, dy/dt at a state (not stepped), and the
-    contact and mode the events imply."""
+    contact and mode the events imply (``called``: kept as one call where a
+    function of SX calls it, see :data:`CALLED`)."""
     y = ca.SX.sym("y", st.n_state)
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
@@ -495,7 +502,7 @@ def outputs_function(st: Structure) -> ca.Function:
          rhs(st, y, p, mode), ca.vertcat(*c), _mode_vector(u, sl)],
         ["y", "p", "mode"],
         ["events", "normal_force", "force", "moment", "centers", "ydot", "contact", "mode_implied"],
-        {"cse": True},
+        CALLED if called else {"cse": True},
     )  # fmt: skip
 
 
