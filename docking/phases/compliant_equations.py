@@ -67,6 +67,12 @@ PAIR_EVENTS = ("gap", "axial_from_apex", "axial_to_mouth", "push", "slip")
 #: Inlined, the step and the searches were 0.3-0.8 MB of C each, most of a
 #: structure's one-time gcc -O3 compile (about a minute).
 CALLED = {"cse": True, "never_inline": True}
+#: C compiler flags of the compliant contact's libraries: the engine's (IEEE,
+#: no contraction) without the loop vectorizer, which made most of gcc's time
+#: on the step's ~200 short vector loops (alias-checked versions of each) and
+#: saves nothing measurable in a step called from Python; it changes no result
+#: (elementwise operations only, no reassociation).
+FLAGS = (*_compiled.ENGINE_FLAGS, "-fno-tree-vectorize")
 
 
 @dataclass(frozen=True)
@@ -343,18 +349,18 @@ def events(st: Structure, y, p, mode):
     return ca.vertcat(*ev), loads
 
 
-def _dop853(st, t, y, h, p, mode, f):
-    ks = [f(y)]
-    for s in range(1, tab.N_STAGES):
-        yi = y
-        for a, kj in zip(tab.A[s], ks, strict=False):
-            if a:
-                yi = yi + h * a * kj
-        ks.append(f(yi))
-    y8 = y
-    for b_, kj in zip(tab.B, ks, strict=True):
-        if b_:
-            y8 = y8 + h * b_ * kj
+def _combination(y, h, coefficients, ks):
+    """y + h a_1 k_1 + h a_2 k_2 + ... (left to right, zero coefficients
+    skipped): a stage's argument or the step's end (SX or MX alike: the same
+    operations on each entry)."""
+    for a, kj in zip(coefficients, ks, strict=False):
+        if a:
+            y = y + h * a * kj
+    return y
+
+
+def _error(y, y8, h, ks):
+    """The DOP853 step's scaled error (SX), from its stages ``ks``."""
     e5 = sum((e * kj for e, kj in zip(tab.E5, ks, strict=False) if e), ca.SX.zeros(y.shape[0]))
     e3 = sum((e * kj for e, kj in zip(tab.E3, ks, strict=False) if e), ca.SX.zeros(y.shape[0]))
     n = N_BODY
@@ -364,28 +370,25 @@ def _dop853(st, t, y, h, p, mode, f):
     den = err5 + 0.01 * err3
     # den is NaN when the trial step overflowed: the error is then NaN (rejected)
     err = ca.fabs(h) * err5 / ca.sqrt(ca.if_else(den == 0, 1, den) * n)
-    return y8, ca.if_else(den == 0, 0, err), ks
+    return ca.if_else(den == 0, 0, err)
 
 
 def dense_coefficients(y, y1, h, ks, f):
     """The DOP853 dense output of the step from y to y1 (stages ``ks``, f the
     right-hand side of a state): F (7 x n_state, row-major), y(t0 + x h) = y +
     the nested polynomial of :func:`docking.phases.compliant_integration.sample`
-    (Hairer's 7th-order interpolant: f at the step's end and three more stages)."""
+    (Hairer's 7th-order interpolant: f at the step's end and three more stages).
+    SX or MX alike."""
     ks = [*ks, f(y1)]
     for row in tab.A_EXTRA:
-        yi = y
-        for a_, kj in zip(row, ks, strict=False):
-            if a_:
-                yi = yi + h * a_ * kj
-        ks.append(f(yi))
+        ks.append(f(_combination(y, h, row, ks)))
     dy = y1 - y
     F = [dy, h * ks[0] - dy, 2 * dy - h * (ks[12] + ks[0])]
     for drow in tab.D:
-        acc = ca.SX.zeros(y.shape[0])
+        acc = None  # (0 + d k is d k: the first term alone)
         for d_, kj in zip(drow, ks, strict=True):
             if d_:
-                acc = acc + d_ * kj
+                acc = d_ * kj if acc is None else acc + d_ * kj
         F.append(h * acc)
     return ca.vertcat(*F)
 
@@ -422,17 +425,64 @@ def step_function(st: Structure) -> ca.Function:
     maxima lie in it (``peaks``, per pair and for |F|, counted in ``n_peaks``);
     its dense output ``F`` (:func:`dense_coefficients`).
     ``ev0``: the event functions at the step's start under ``mode``."""
+    # The step is MX over SX pieces: its stage combinations are vector
+    # operations (loops in C) and the right-hand side, the outputs and the
+    # step's logic are calls; inline SX, the stages alone were ~10^4 lines of
+    # C.  Each entry gets the same operations in the same order either way.
+    ys = ca.SX.sym("ys", st.n_state)
+    ps = ca.SX.sym("p", st.n_param)
+    ms = ca.SX.sym("mode", 2 * st.pairs)
+    f = ca.Function("f", [ys, ps, ms], [rhs(st, ys, ps, ms)], CALLED)
+    logic = _step_logic(st)
+    y = ca.MX.sym("y", st.n_state)
+    p = ca.MX.sym("p", st.n_param)
+    mode = ca.MX.sym("mode", 2 * st.pairs)
+    ev0 = ca.MX.sym("ev0", st.n_events)
+    t = ca.MX.sym("t")
+    h = ca.MX.sym("h")
+    ks = [f(y, p, mode)]
+    for s in range(1, tab.N_STAGES):
+        ks.append(f(_combination(y, h, tab.A[s], ks), p, mode))
+    y1 = _combination(y, h, tab.B, ks)
+    at_end = outputs_function(st, called=True)(y=y1, p=p, mode=mode)
+    ev1 = at_end["events"]
+    names = ["err", "force_norm", "contact", "mode1", "changed", "n_changed", "peaks", "n_peaks"]
+    K = ca.horzcat(*ks)
+    out = dict(zip(names, logic(y, y1, K, h, p, mode, ev0, ev1, at_end["force"]), strict=True))
+    outs = {
+        "y1": y1,
+        "err": out["err"],
+        "events": ev1,
+        "normal_force": at_end["normal_force"],
+        **{k: out[k] for k in names[1:]},
+        # the step's dense output (three more stages; f at its end is the
+        # events' already): the event search and the histories need no other
+        "F": dense_coefficients(y, y1, h, ks, lambda z: f(z, p, mode)),
+    }
+    return ca.Function(
+        f"compliant_step_{st.tag}",
+        [t, y, h, p, mode, ev0],
+        list(outs.values()),
+        ["t", "y", "h", "p", "mode", "ev0"],
+        list(outs),
+    )
+
+
+def _step_logic(st: Structure) -> ca.Function:
+    """(y, y1, K, h, p, mode, ev0, ev1, force) -> the step's scaled error (K:
+    its stages as columns), |F| at its end, the contact and mode there, which
+    mode-changing event functions changed sign and which force maxima lie in
+    it (with their counts): the scalar logic of :func:`step_function`, called."""
     y = ca.SX.sym("y", st.n_state)
+    y1 = ca.SX.sym("y1", st.n_state)
+    K = ca.SX.sym("K", st.n_state, tab.N_STAGES)
+    h = ca.SX.sym("h")
     p = ca.SX.sym("p", st.n_param)
     mode = ca.SX.sym("mode", 2 * st.pairs)
     ev0 = ca.SX.sym("ev0", st.n_events)
-    t = ca.SX.sym("t")
-    h = ca.SX.sym("h")
-    ys = ca.SX.sym("ys", st.n_state)
-    f = ca.Function("f", [ys, p, mode], [rhs(st, ys, p, mode)], CALLED)
-    y1, err, ks = _dop853(st, t, y, h, p, mode, lambda z: f(z, p, mode))
-    at_end = outputs_function(st, called=True)(y=y1, p=p, mode=mode)
-    ev1 = at_end["events"]
+    ev1 = ca.SX.sym("ev1", st.n_events)
+    force = ca.SX.sym("force", 3)
+    err = _error(y, y1, h, [K[:, i] for i in range(tab.N_STAGES)])
     mu = _unpack(st, p)["mu"]
     c0, _, _, pr0 = _bits(st, ev0, mu)
     c1, u1, s1, pr1 = _bits(st, ev1, mu)
@@ -460,30 +510,13 @@ def step_function(st: Structure) -> ca.Function:
     j = st.n_events - 1
     peaks.append(ca.logic_and(ca.logic_and(any_push, ev0[j] > 0), ev1[j] <= 0))
     changed_v, peaks_v = ca.vertcat(*changed), ca.vertcat(*peaks)
-    outs = {
-        "y1": y1,
-        "err": err,
-        "events": ev1,
-        "normal_force": at_end["normal_force"],
-        "force_norm": ca.norm_2(at_end["force"]),
-        "contact": ca.vertcat(*c1),
-        "mode1": _mode_vector(u1, s1),
-        "changed": changed_v,
-        "n_changed": ca.sum1(changed_v),
-        "peaks": peaks_v,
-        "n_peaks": ca.sum1(peaks_v),
-        # the step's dense output (three more stages; f at its end is the
-        # events' already): the event search and the histories need no other
-        "F": dense_coefficients(y, y1, h, ks, lambda z: f(z, p, mode)),
-    }
     return ca.Function(
-        f"compliant_step_{st.tag}",
-        [t, y, h, p, mode, ev0],
-        list(outs.values()),
-        ["t", "y", "h", "p", "mode", "ev0"],
-        list(outs),
-        {"cse": True},  # the generated functions repeat the DCMs per pair
-    )
+        "step_logic",
+        [y, y1, K, h, p, mode, ev0, ev1, force],
+        [err, ca.norm_2(force), ca.vertcat(*c1), _mode_vector(u1, s1), changed_v,
+         ca.sum1(changed_v), peaks_v, ca.sum1(peaks_v)],
+        CALLED,
+    )  # fmt: skip
 
 
 def outputs_function(st: Structure, called: bool = False) -> ca.Function:
@@ -522,23 +555,23 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
         name = f"compliant_step_{st.tag}"
         key = [source_key(), repr(st)]
         fn, ok = _compiled.compile_keyed(
-            name, key, lambda: step_function(st), flags=_compiled.ENGINE_FLAGS, build=False
+            name, key, lambda: step_function(st), flags=FLAGS, build=False
         )
         if not ok:  # one line for the whole structure: its other pieces follow silently
             fn, ok = _compiled.compile_keyed(
                 name,
                 key,
                 lambda: step_function(st),
-                flags=_compiled.ENGINE_FLAGS,
+                flags=FLAGS,
                 announce=f"compiling the compliant contact ({st.probes} probe(s), "
-                f"{len(st.shapes)} guide(s)) to C (once per machine, about 30 s)...",
+                f"{len(st.shapes)} guide(s)) to C (once per machine, about 10 s)...",
             )
         if ok:
             out, ok2 = _compiled.compile_keyed(
                 f"compliant_outputs_{st.tag}",
                 key,
                 lambda: outputs_function(st),
-                flags=_compiled.ENGINE_FLAGS,
+                flags=FLAGS,
                 announce="",
             )
             return fn, (out if ok2 else outputs_function(st))
