@@ -232,7 +232,7 @@ def mapped(kind: str, st: Structure, n: int, compiled: bool = True) -> ca.Functi
             f"compliant_{kind}_{st.tag}",
             [ce.source_key(), _own_source(), repr(st)],
             lambda: make(st),
-            flags=ce.FLAGS,
+            flags=_compiled.ENGINE_FLAGS,
             announce="",  # (the step function's build announced the structure)
         )
         fn = fn if ok else None

@@ -67,12 +67,6 @@ PAIR_EVENTS = ("gap", "axial_from_apex", "axial_to_mouth", "push", "slip")
 #: Inlined, the step and the searches were 0.3-0.8 MB of C each, most of a
 #: structure's one-time gcc -O3 compile (about a minute).
 CALLED = {"cse": True, "never_inline": True}
-#: C compiler flags of the compliant contact's libraries: the engine's (IEEE,
-#: no contraction) without the loop vectorizer, which made most of gcc's time
-#: on the step's ~200 short vector loops (alias-checked versions of each) and
-#: saves nothing measurable in a step called from Python; it changes no result
-#: (elementwise operations only, no reassociation).
-FLAGS = (*_compiled.ENGINE_FLAGS, "-fno-tree-vectorize")
 
 
 @dataclass(frozen=True)
@@ -555,14 +549,14 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
         name = f"compliant_step_{st.tag}"
         key = [source_key(), repr(st)]
         fn, ok = _compiled.compile_keyed(
-            name, key, lambda: step_function(st), flags=FLAGS, build=False
+            name, key, lambda: step_function(st), flags=_compiled.ENGINE_FLAGS, build=False
         )
         if not ok:  # one line for the whole structure: its other pieces follow silently
             fn, ok = _compiled.compile_keyed(
                 name,
                 key,
                 lambda: step_function(st),
-                flags=FLAGS,
+                flags=_compiled.ENGINE_FLAGS,
                 announce=f"compiling the compliant contact ({st.probes} probe(s), "
                 f"{len(st.shapes)} guide(s)) to C (once per machine, about 10 s)...",
             )
@@ -571,7 +565,7 @@ def functions(st: Structure, compiled: bool = True) -> tuple[ca.Function, ca.Fun
                 f"compliant_outputs_{st.tag}",
                 key,
                 lambda: outputs_function(st),
-                flags=FLAGS,
+                flags=_compiled.ENGINE_FLAGS,
                 announce="",
             )
             return fn, (out if ok2 else outputs_function(st))
