@@ -367,13 +367,13 @@ def _error(y, y8, h, ks):
     return ca.if_else(den == 0, 0, err)
 
 
-def dense_coefficients(y, y1, h, ks, f):
+def dense_coefficients(y, y1, h, ks, f, f1=None):
     """The DOP853 dense output of the step from y to y1 (stages ``ks``, f the
-    right-hand side of a state): F (7 x n_state, row-major), y(t0 + x h) = y +
-    the nested polynomial of :func:`docking.phases.compliant_integration.sample`
-    (Hairer's 7th-order interpolant: f at the step's end and three more stages).
-    SX or MX alike."""
-    ks = [*ks, f(y1)]
+    right-hand side of a state; ``f1``: f(y1), if known): F (7 x n_state,
+    row-major), y(t0 + x h) = y + the nested polynomial of
+    :func:`docking.phases.compliant_integration.sample` (Hairer's 7th-order
+    interpolant: f at the step's end and three more stages).  SX or MX alike."""
+    ks = [*ks, f(y1) if f1 is None else f1]
     for row in tab.A_EXTRA:
         ks.append(f(_combination(y, h, row, ks)))
     dy = y1 - y
@@ -451,7 +451,7 @@ def step_function(st: Structure) -> ca.Function:
         **{k: out[k] for k in names[1:]},
         # the step's dense output (three more stages; f at its end is the
         # events' already): the event search and the histories need no other
-        "F": dense_coefficients(y, y1, h, ks, lambda z: f(z, p, mode)),
+        "F": dense_coefficients(y, y1, h, ks, lambda z: f(z, p, mode), at_end["ydot"]),
     }
     return ca.Function(
         f"compliant_step_{st.tag}",
