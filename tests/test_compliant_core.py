@@ -251,6 +251,30 @@ def test_result_shapes_and_dict():
     assert np.allclose(res.probe_centers[0, 0], c0, atol=1e-12)
 
 
+def test_the_virtual_machine_gives_the_compiled_numbers():
+    """The step, outputs, interpolant and root searches on CasADi's VM
+    (``compiled=False``: the same graphs, SX pieces called from the MX step)
+    give the compiled libraries' numbers bit for bit: two probes, two guides,
+    restitution (a damping set at each onset), friction, several bumps."""
+    main, rdv, kw = case(2, damping=None, restitution=0.6)
+    vm = docking.capture(main, rdv, **kw, samples=41, compiled=False)
+    cc = docking.capture(main, rdv, **kw, samples=41)
+    assert vm.bumps >= 2 and vm.bumps == cc.bumps
+    assert (vm.captured, vm.t_end, vm.peak_contact_force) == (
+        cc.captured, cc.t_end, cc.peak_contact_force,
+    )  # fmt: skip
+    for a, b in zip(vm.episodes, cc.episodes, strict=True):
+        assert (a.probe, a.guide, a.start, a.peak_normal_force) == (
+            b.probe, b.guide, b.start, b.peak_normal_force,
+        )  # fmt: skip
+        assert np.array_equal(a.end, b.end, equal_nan=True)
+        assert np.array_equal(a.impulse_on_main, b.impulse_on_main)
+    for key, value in cc.final.items():
+        assert np.array_equal(vm.final[key], value), key
+    for name in ("time", "probe_centers", "contact_force", "contact_moment"):
+        assert np.array_equal(getattr(vm, name), getattr(cc, name)), name
+
+
 def _bad(**change):
     main, rdv, kw = case(1)
     kw = {**kw, **change}
