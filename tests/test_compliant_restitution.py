@@ -38,7 +38,9 @@ from docking.phases.compliant_restitution import (
 
 
 @pytest.fixture(scope="module")
-def derivation():
+def derivation(derived_forms):
+    # After the session's derivation, which derived it already (functools.cache):
+    # asking for derived_forms puts this module on that worker (tests/conftest.py).
     return restitution_derivation()
 
 
