@@ -36,6 +36,27 @@ def cross_matrix(w: np.ndarray) -> np.ndarray:
     return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
 
 
+def cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: written out, as ``np.cross`` costs about 20 times
+    more per call and the right-hand side takes a dozen of them per evaluation."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def rotvec_matrix(r) -> np.ndarray:
+    """exp([r]x), Rodrigues' formula (series below 1e-4 rad, where 1 - cos loses digits)."""
+    r = np.asarray(r, dtype=float)
+    th2 = float(r @ r)
+    if th2 < 1e-8:
+        a, b = 1.0 - th2 / 6.0 + th2 * th2 / 120.0, 0.5 - th2 / 24.0 + th2 * th2 / 720.0
+    else:
+        th = math.sqrt(th2)
+        a, b = math.sin(th) / th, (1.0 - math.cos(th)) / th2
+    K = cross_matrix(r)
+    return np.eye(3) + a * K + b * (K @ K)
+
+
 # ---------------------------------------------------------------- profiles
 def blend(kind: str, tau: float) -> tuple[float, float, float]:
     """f, df/dτ, d²f/dτ² of a profile."""
@@ -75,12 +96,12 @@ class Prescribed:
         g, g1, g2 = blend(self.rotation, tau)
         ds = self.sT - self.s0
         s, sd, sdd = self.s0 + ds * f, ds * f1 / self.T, ds * f2 / self.T**2
-        C = Rotation.from_rotvec(self.rotvec * g).as_matrix() @ self.C0
+        C = rotvec_matrix(self.rotvec * g) @ self.C0
         nu, nud = self.rotvec * g1 / self.T, self.rotvec * g2 / self.T**2
         c = C @ self.rho  # port from m's mass centre, main axes
         q = s - c
-        qd = sd - np.cross(nu, c)
-        qdd = sdd - np.cross(nud, c) - np.cross(nu, np.cross(nu, c))
+        qd = sd - cross(nu, c)
+        qdd = sdd - cross(nud, c) - cross(nu, cross(nu, c))
         return dict(s=s, sdot=sd, C=C, nu=nu, nudot=nud, q=q, qdot=qd, qddot=qdd)
 
 
@@ -111,19 +132,44 @@ def solve_contact(M, I, m, i, C0, U0, Lam0, u0, lam0, main_point, rho, qdot_c, n
 
 # ---------------------------------------------------------------- maneuver
 def qmul(a, b):
-    return np.concatenate(
-        [[a[0] * b[0] - a[1:] @ b[1:]], a[0] * b[1:] + b[0] * a[1:] + np.cross(a[1:], b[1:])]
+    """Hamilton product of scalar-first quaternions."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return np.array(
+        [
+            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+        ]
     )
 
 
 def qmat(q):
-    q = q / np.linalg.norm(q)
-    return Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_matrix()
+    """The rotation matrix of scalar-first quaternion q (normalised first): the
+    textbook formula, as scipy's Rotation costs tens of microseconds a call."""
+    w, x, y, z = np.asarray(q, dtype=float) / math.sqrt(float(q @ q))
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def rotvec(q):
-    q = q / np.linalg.norm(q)
-    return Rotation.from_quat([q[1], q[2], q[3], q[0]]).as_rotvec()
+    """The rotation vector (angle in [0, pi]) of scalar-first quaternion q."""
+    q = np.asarray(q, dtype=float) / math.sqrt(float(q @ q))
+    if q[0] < 0:
+        q = -q  # the same rotation, the half angle in [0, pi/2]
+    v = q[1:]
+    n = math.sqrt(float(v @ v))
+    w = float(q[0])
+    # |rotvec| / n = 2 atan2(n, w) / n; below n = 1e-6 its series, 2/w (1 - n²/(3w²)),
+    # as the quotient would lose digits
+    scale = 2.0 * math.atan2(n, w) / n if n > 1e-6 else 2.0 / w * (1.0 - n * n / (3 * w * w))
+    return scale * v
 
 
 @dataclass
@@ -165,13 +211,16 @@ class TwoBodies:
             if f.body not in ("main", "rendezvous"):
                 raise ValueError(f"force body {f.body!r}")
         self.Iinv = np.linalg.inv(I)
+        self.on_m = any(f.body != "main" for f in self.forces)
+        self.qC0_conj = mat_to_quat(motion.C0) * np.array([1.0, -1.0, -1.0, -1.0])
 
     def control(self, qM, Om, qm=None, om=None):
         """Per-force vectors in the axes of the body each acts on, Eq. (44) in 3-D."""
         th = rotvec(qM)
         th_m = None
-        if qm is not None:
-            th_m = Rotation.from_matrix(self.motion.C0.T @ qmat(qm)).as_rotvec()
+        if qm is not None and self.on_m:
+            # C0ᵀ A_m as a quaternion product, conj(q(C0)) ⊗ q_m
+            th_m = rotvec(qmul(self.qC0_conj, qm))
         out = []
         for f in self.forces:
             if f.body == "main":
@@ -189,10 +238,10 @@ class TwoBodies:
         on_M = [(f, F) for f, F in zip(self.forces, Fk, strict=True) if f.body == "main"]
         on_m = [(f, F) for f, F in zip(self.forces, Fk, strict=True) if f.body != "main"]
         Ftot = RM @ np.sum([F for _, F in on_M], axis=0) if on_M else np.zeros(3)
-        Nb = np.sum([np.cross(f.lever_arm, F) for f, F in on_M], axis=0) if on_M else np.zeros(3)
+        Nb = sum(cross(f.lever_arm, F) for f, F in on_M) if on_M else np.zeros(3)
         # m's forces: inertial force, moment about m's centre in m's axes
         Fm = Rm @ np.sum([F for _, F in on_m], axis=0) if on_m else np.zeros(3)
-        Nm = np.sum([np.cross(f.lever_arm, F) for f, F in on_m], axis=0) if on_m else np.zeros(3)
+        Nm = sum(cross(f.lever_arm, F) for f, F in on_m) if on_m else np.zeros(3)
         # every force in main axes at t, in the order given
         C = RM.T @ Rm
         Fb = [F if f.body == "main" else C @ F for f, F in zip(self.forces, Fk, strict=True)]
@@ -204,13 +253,13 @@ class TwoBodies:
         r = [slice(3 * k, 3 * k + 3) for k in range(6)]
         A[r[0], Vd], A[r[0], f], b[r[0]] = self.M * E, -E, Ftot + self.M * self.g
         A[r[1], vd], A[r[1], f], b[r[1]] = self.m * E, E, self.m * self.g + Fm
-        A[r[2], Omd], A[r[2], n], b[r[2]] = self.I, -RM.T, -np.cross(Om, self.I @ Om) + Nb
+        A[r[2], Omd], A[r[2], n], b[r[2]] = self.I, -RM.T, -cross(Om, self.I @ Om) + Nb
         # m: torque about its centre -n + q x f (inertial), in m's axes
         A[r[3], omd], A[r[3], n], A[r[3], f] = self.i, Rm.T, -Rm.T @ cross_matrix(q_in)
-        b[r[3]] = -np.cross(om, self.i @ om) + Nm
+        b[r[3]] = -cross(om, self.i @ om) + Nm
         A[r[4], vd], A[r[4], Vd], A[r[4], Omd] = E, -E, RM @ cross_matrix(q)
-        b[r[4]] = RM @ (qdd + 2 * np.cross(Om, qd) + np.cross(Om, np.cross(Om, q)))
-        A[r[5], omd], A[r[5], Omd], b[r[5]] = Rm, -RM, RM @ (nud + np.cross(Om, nu))
+        b[r[4]] = RM @ (qdd + 2 * cross(Om, qd) + cross(Om, cross(Om, q)))
+        A[r[5], omd], A[r[5], Omd], b[r[5]] = Rm, -RM, RM @ (nud + cross(Om, nu))
         z = np.linalg.solve(A, b)
         return z, RM, Fb
 
@@ -221,9 +270,9 @@ class TwoBodies:
             [
                 z[0:3],
                 z[3:6],
-                0.5 * qmul(qM, np.concatenate([[0], Om])),
+                0.5 * qmul(qM, (0.0, *Om)),
                 z[6:9],
-                0.5 * qmul(qm, np.concatenate([[0], om])),
+                0.5 * qmul(qm, (0.0, *om)),
                 z[9:12],
             ]
         )
