@@ -7,7 +7,14 @@ numbers: the reported objective is the simulated peak |port_force| (which is
 damping within its bounds, and no single damping moved by 2 % (inside the
 bounds) lowers the simulated peak by more than the solver's tolerance (a local
 minimum of the non-smooth max, entry by entry).  On ``soft-capture`` with a
-coarser output grid (41 samples), to keep the test short.
+coarser output grid (41 samples) and rtol = 1e-8, to keep the test short:
+each of IPOPT's 41 iterations integrates the maneuver with its six forward
+sensitivities, and the adaptive steps scale as rtol^(-1/5): 2.5 times fewer
+than at the scenario's 1e-10.  The integration noise at 1e-8 stays well below
+the local check's 1e-6.  (Narrower bounds, 0.8..1.25 or 0.7..1.5 times the
+dampings, take 20 to 27 iterations, but IPOPT then stops at its acceptable
+level with the peak 1.3e-6 to 3.3e-6 above that of a 2 % move, and this check
+fails.)
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ from docking.studies import mechanism_optimize as mo
 @pytest.fixture(scope="module")
 def case():
     sc = builtin("soft-capture")
-    sc = dataclasses.replace(sc, maneuver=dataclasses.replace(sc.maneuver, samples=41))
+    sc = dataclasses.replace(sc, maneuver=dataclasses.replace(sc.maneuver, samples=41, rtol=1e-8))
     c0 = np.asarray(sc.maneuver.mechanism.damping, float)
     bounds = (0.5 * c0, 2.0 * c0)
     res = docking.optimize(sc, "peak-port-force", damping_bounds=bounds, tol=1e-8)
