@@ -82,10 +82,45 @@ def cross(a, b) -> np.ndarray:
 _REVERSED = False
 
 
+def _mp_lu_solve(A, b) -> list:
+    """``mp.lu_solve``'s algorithm (Gauss with its scaled partial pivoting, 10
+    guard bits) on lists of rows, skipping the products with exact zeros:
+    ``mp.matrix`` indexing took most of this module's time, and the systems
+    are mostly zeros."""
+    n = len(b)
+    with mp.extraprec(10):
+        rows = [[mp.mpf(v) for v in row] + [mp.mpf(c)] for row, c in zip(A, b, strict=True)]
+        tol = mp.eps * max(sum(abs(rows[i][j]) for i in range(n)) for j in range(n))
+        for j in range(n):
+            # max |a_kj| / sum_l |a_kl| (a zero a_kj is never the pivot), first on ties
+            scaled = {
+                k: abs(rows[k][j]) / mp.fsum(abs(v) for v in rows[k][j:n] if v)
+                for k in range(j, n)
+                if rows[k][j]
+            }
+            if not scaled:
+                raise ZeroDivisionError("matrix is numerically singular")
+            k = max(scaled, key=lambda i: (scaled[i], -i))
+            rows[j], rows[k] = rows[k], rows[j]
+            pivot = rows[j]
+            if abs(pivot[j]) <= tol:
+                raise ZeroDivisionError("matrix is numerically singular")
+            cols = [c for c in range(j + 1, n + 1) if pivot[c]]
+            for row in rows[j + 1 :]:
+                if row[j]:
+                    f = row[j] / pivot[j]
+                    for c in cols:
+                        row[c] -= f * pivot[c]
+        x = [mp.mpf(0)] * n
+        for i in reversed(range(n)):
+            r = rows[i]
+            x[i] = (r[n] - mp.fsum(r[c] * x[c] for c in range(i + 1, n) if r[c])) / r[i]
+    return [+v for v in x]  # rounded to the working precision, as mp.lu_solve returns
+
+
 def solve(A, b, exact: bool) -> np.ndarray:
     if exact:
-        x = mp.lu_solve(mp.matrix(A.tolist()), mp.matrix(b.tolist()))
-        return np.array([x[k] for k in range(A.shape[0])], dtype=object)
+        return np.array(_mp_lu_solve(A.tolist(), b.tolist()), dtype=object)
     if _REVERSED:  # the same LAPACK solve, the columns (unknowns) listed last to first
         x = np.empty(A.shape[0])
         x[::-1] = np.linalg.solve(A.astype(float)[:, ::-1], b.astype(float))
