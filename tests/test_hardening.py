@@ -360,7 +360,9 @@ def test_model_must_be_a_name():
 
 def test_a_huge_value_is_echoed_in_about_80_characters():
     d = builtin_dict("paper-example-1")
-    d["main"]["velocity"] = [0.5] * 10_000_000
+    # a million entries (ten times a scenario file's MAX_ARRAY; its repr would be
+    # 5 MB): the dict is walked in Python for bools, about 0.6 s per million
+    d["main"]["velocity"] = [0.5] * 1_000_000
     (e,) = Scenario.validate(d)
     assert e.field == "main.velocity" and len(e.reason) < 120, e.reason
     with pytest.raises(InputError) as exc:
