@@ -7,14 +7,15 @@ numbers: the reported objective is the simulated peak |port_force| (which is
 damping within its bounds, and no single damping moved by 2 % (inside the
 bounds) lowers the simulated peak by more than the solver's tolerance (a local
 minimum of the non-smooth max, entry by entry).  On ``soft-capture`` with a
-coarser output grid (41 samples) and rtol = 1e-8, to keep the test short:
+coarser output grid (41 samples) and rtol = 1e-9, to keep the test short:
 each of IPOPT's 41 iterations integrates the maneuver with its six forward
-sensitivities, and the adaptive steps scale as rtol^(-1/5): 2.5 times fewer
-than at the scenario's 1e-10.  The integration noise at 1e-8 stays well below
-the local check's 1e-6.  (Narrower bounds, 0.8..1.25 or 0.7..1.5 times the
+sensitivities, and the adaptive steps scale as rtol^(-1/5): 1.6 times fewer
+than at the scenario's 1e-10.  The closest 2 % move stays about 1e-9 above
+the optimum, as at 1e-10 (at 1e-8 the integration noise took it to 7e-7 of
+the check's 1e-6).  Narrower bounds, 0.8..1.25 or 0.7..1.5 times the
 dampings, take 20 to 27 iterations, but IPOPT then stops at its acceptable
 level with the peak 1.3e-6 to 3.3e-6 above that of a 2 % move, and this check
-fails.)
+fails.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from docking.studies import mechanism_optimize as mo
 @pytest.fixture(scope="module")
 def case():
     sc = builtin("soft-capture")
-    sc = dataclasses.replace(sc, maneuver=dataclasses.replace(sc.maneuver, samples=41, rtol=1e-8))
+    sc = dataclasses.replace(sc, maneuver=dataclasses.replace(sc.maneuver, samples=41, rtol=1e-9))
     c0 = np.asarray(sc.maneuver.mechanism.damping, float)
     bounds = (0.5 * c0, 2.0 * c0)
     res = docking.optimize(sc, "peak-port-force", damping_bounds=bounds, tol=1e-8)
