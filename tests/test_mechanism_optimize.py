@@ -10,9 +10,9 @@ minimum of the non-smooth max, entry by entry).  On ``soft-capture`` with a
 coarser output grid (41 samples) and rtol = 1e-9, to keep the test short:
 each of IPOPT's 41 iterations integrates the maneuver with its six forward
 sensitivities, and the adaptive steps scale as rtol^(-1/5): 1.6 times fewer
-than at the scenario's 1e-10.  The closest 2 % move stays about 1e-9 above
-the optimum, as at 1e-10 (at 1e-8 the integration noise took it to 7e-7 of
-the check's 1e-6).  Narrower bounds, 0.8..1.25 or 0.7..1.5 times the
+than at the scenario's 1e-10.  No 2 % move lowers the peak by more than
+about 1e-9 of it, as at 1e-10 (at 1e-8 one lowered it by 7e-7, close to the
+check's 1e-6).  Narrower bounds, 0.8..1.25 or 0.7..1.5 times the
 dampings, take 20 to 27 iterations, but IPOPT then stops at its acceptable
 level with the peak 1.3e-6 to 3.3e-6 above that of a 2 % move, and this check
 fails.
