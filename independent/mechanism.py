@@ -77,7 +77,8 @@ def rotation_vector(C: np.ndarray) -> np.ndarray:
     """The axis-angle vector of a rotation matrix, through its quaternion
     (Shepperd's choice of the largest component, so no angle loses precision)."""
     tr = C[0, 0] + C[1, 1] + C[2, 2]
-    k = int(np.argmax([tr, C[0, 0], C[1, 1], C[2, 2]]))
+    diag = (tr, C[0, 0], C[1, 1], C[2, 2])
+    k = max(range(4), key=diag.__getitem__)  # the first of equals, as np.argmax
     if k == 0:
         w = 0.5 * np.sqrt(1 + tr)
         v = np.array([C[2, 1] - C[1, 2], C[0, 2] - C[2, 0], C[1, 0] - C[0, 1]]) / (4 * w)
@@ -162,6 +163,8 @@ class Impedance:
         for f in self.forces:
             if f.body not in ("main", "rendezvous"):
                 raise ValueError(f"force body {f.body!r}")
+        self.on_M = any(f.body == "main" for f in self.forces)
+        self.on_m = any(f.body == "rendezvous" for f in self.forces)
 
     def relative(self, y: np.ndarray) -> dict:
         """The relative state, main axes at t."""
@@ -185,8 +188,10 @@ class Impedance:
         theta = rotation_vector(ref["C"] @ C.T)
         F = self.Kt @ (ref["s"] - st["s"]) + self.Ct @ (ref["sdot"] - st["sdot"])
         N = self.Kr @ theta + self.Cr @ (ref["nu"] - st["nu"])
-        th_M = rotation_vector(st["AM"])
-        th_m = rotation_vector(self.C0.T @ st["Am"])
+        # the attitudes of Eq. (44), only for a body with forces (the
+        # right-hand side's costliest part after the impedance's own)
+        th_M = rotation_vector(st["AM"]) if self.on_M else None
+        th_m = rotation_vector(self.C0.T @ st["Am"]) if self.on_m else None
         # per force: magnitude vector in its body's axes, then main axes and the point
         control, points, forces_M, moment_M, forces_m, moment_m = [], [], [], [], [], []
         for f in self.forces:
