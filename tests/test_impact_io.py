@@ -13,7 +13,6 @@ import importlib.util
 import json
 import math
 import re
-import subprocess
 import sys
 from types import SimpleNamespace
 
@@ -451,7 +450,7 @@ def test_a_maneuver_after_an_impact_starts_from_its_state():
 
 
 @needs_impact
-def test_sweep_records_and_the_separating_fraction(tmp_path):
+def test_sweep_records_and_the_separating_fraction(tmp_path, capsys):
     text = (
         (ROOT / "docking" / "scenarios" / "impact-bounce.toml").read_text()
         + '\n[dispersions]\n"rendezvous.velocity" = { distribution = "normal", sigma = 0.005 }\n'
@@ -459,14 +458,13 @@ def test_sweep_records_and_the_separating_fraction(tmp_path):
     path = tmp_path / "bounce-sweep.toml"
     path.write_text(text)
     out = tmp_path / "r.csv"
-    p = subprocess.run(
-        [sys.executable, "-m", "docking", "sweep", str(path), "-n", "64", "--workers", "1",
-         "--out", str(out)],
-        capture_output=True, text=True, cwd=ROOT, timeout=600,
-    )  # fmt: skip
-    assert p.returncode == 0, p.stderr
-    m = re.search(r"^separating: (\d+)/64 = .* \(Wilson 95 %: ", p.stdout, re.M)
-    assert m, p.stdout
+    # the CLI's entry point in this process: the records and the printed
+    # fraction are what is tested, not the process
+    code = main(["sweep", str(path), "-n", "64", "--workers", "1", "--out", str(out)])
+    printed = capsys.readouterr()
+    assert code == 0, printed.err
+    m = re.search(r"^separating: (\d+)/64 = .* \(Wilson 95 %: ", printed.out, re.M)
+    assert m, printed.out
     from docking.studies import sweep as sw
 
     cols = sw.read_records(out)

@@ -15,8 +15,6 @@ bounds of ``peak-port-force`` as multiples of the scenario's, validated.
 from __future__ import annotations
 
 import copy
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +22,7 @@ import pytest
 
 import docking
 from docking import InputError
+from docking.io.cli import main as cli_main
 from docking.io.scenario import builtin_dict
 
 SCENARIO = "soft-capture"
@@ -155,16 +154,14 @@ def test_a_negative_entry_is_refused():
     assert f"dispersions.{K}.sigma" in str(exc.value)
 
 
-def test_cli_sweep_lincov_prints_the_table():
-    r = subprocess.run(
-        [sys.executable, "-m", "docking", "sweep", str(DATA), "--method", "lincov"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert r.returncode == 0, r.stderr
-    assert "LinCov" in r.stdout
-    row = next(line for line in r.stdout.splitlines() if line.startswith("latch_impulse "))
+def test_cli_sweep_lincov_prints_the_table(capsys):
+    # the CLI's entry point in this process (a `python -m docking` start would
+    # import everything again): the table and the exit code are what is tested
+    code = cli_main(["sweep", str(DATA), "--method", "lincov"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    assert "LinCov" in out.out
+    row = next(line for line in out.out.splitlines() if line.startswith("latch_impulse "))
     sigma = float(row.split()[-3])  # ... sigma, mean-3sigma, mean+3sigma
     assert sigma > 0
     lc = docking.lincov(DATA, ["latch.impulse"])
