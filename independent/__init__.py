@@ -6,7 +6,7 @@ not part of the wheel (``pyproject.toml`` lists the runtime packages only).
 It shares nothing with ``derive`` or the runtime beyond the scenario's numbers:
 
 - the prescribed motion is written in closed form (profiles differentiated by
-  hand, rotations through scipy);
+  hand, rotations by Rodrigues' formula and quaternions written out);
 - contact and latch are plain linear systems of the momentum balances of each
   body, with the unknown impulse and impulsive torque between them;
 - the maneuver treats M and m as two free rigid bodies (Newton-Euler, each in
