@@ -542,16 +542,20 @@ def _generated_function(cf) -> ca.Function:
 
 def emit_lanes(forms: dict) -> dict[str, str]:
     """``c/<name>.c`` of every lane kernel the runtime compiles: the closed
-    forms of :data:`LANE_FUNCTIONS` (``<function>_lanes``) and the input checks
-    of :func:`docking.model.validate.kernel_functions`."""
+    forms of :data:`LANE_FUNCTIONS` (``<function>_lanes``; the impact's closed
+    forms with the outputs of :data:`docking.phases.impact.LANE_EXTRAS` after
+    their own) and the input checks of
+    :func:`docking.model.validate.kernel_functions`."""
     from docking.model.validate import kernel_functions
+    from docking.phases.impact import LANE_EXTRAS, lane_function
 
     files: dict[str, str] = {}
     for name in LANE_FUNCTIONS:
         if name in forms:
-            files[f"c/{name}_lanes.c"] = lane_source(
-                _generated_function(forms[name]), f"{name}_lanes"
-            )
+            fn = _generated_function(forms[name])
+            if name in LANE_EXTRAS:  # outputs the runtime would otherwise compute in a second pass
+                fn = lane_function(fn)
+            files[f"c/{name}_lanes.c"] = lane_source(fn, f"{name}_lanes")
     for name, fn in kernel_functions().items():
         files[f"c/{name}.c"] = lane_source(fn, name)
     return files

@@ -193,9 +193,16 @@ def closed_form_checked(
     *,
     compiled: Compiled = True,
     compiler: str | None = None,
+    extras: Sequence[str] = (),
 ) -> tuple[dict[str, np.ndarray], bool]:
     """:func:`closed_form`, and whether every output is known to be finite
-    (the compiled kernel checks as it writes; False means not known)."""
+    (the compiled kernel checks as it writes; False means not known).
+
+    ``extras`` names the outputs the lane kernel adds after the closed
+    form's own (derive/emit/lanes.py, e.g. the impact's ``separation_rate``),
+    in order: returned too when the kernel ran, absent otherwise (the VM
+    path evaluates the closed form alone).  A kernel's extra outputs not
+    named go to a scratch."""
     gen = _loader.load(name)
     n = 0 if batch is None else batch
     kernel = None
@@ -205,8 +212,12 @@ def closed_form_checked(
         return _batch.evaluate(gen, args, batch), False
     ins = [np.ascontiguousarray(args[pname], dtype=float) for pname, _, _ in gen.inputs]
     sizes = [shape[0] * shape[1] for _, shape, _ in gen.outputs]
+    more = kernel.sizes_out[len(sizes) :]
+    if len(extras) > len(more):
+        raise ValueError(f"{name}: the lane kernel has {len(more)} extra outputs, not {extras}")
     zero = _zero_outputs(name)
-    block = _output_block(name, n * sum(s for s, z in zip(sizes, zero, strict=True) if not z))
+    kept = sum(s for s, z in zip(sizes, zero, strict=True) if not z) + sum(more[: len(extras)])
+    block = _output_block(name, n * kept)
     out, into, start = {}, [], 0
     for (pname, shape, _), size, z in zip(gen.outputs, sizes, zero, strict=True):
         logical = (n, *_loader.logical_shape(shape))
@@ -219,6 +230,13 @@ def closed_form_checked(
             continue
         out[pname] = block[start : start + n * size].reshape(logical)
         into.append(out[pname])
+        start += n * size
+    for k, size in enumerate(more):
+        if k >= len(extras):
+            into.append(np.empty(size))
+            continue
+        out[extras[k]] = block[start : start + n * size].reshape((n, size) if size > 1 else (n,))
+        into.append(out[extras[k]])
         start += n * size
     return out, kernel(n, ins, into) < 0
 

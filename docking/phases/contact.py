@@ -318,7 +318,10 @@ def _closed_batch(path, args, n, e, batch) -> tuple[ContactResult | None, dict]:
     approach): the caller then takes the general route, whose checks name the
     field and the case, with these outputs (the same evaluation)."""
     kernel_args = {**args, "normal": n, "restitution": e}
-    out, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], kernel_args, batch)
+    name = _impact.CLOSED_FORMS[path]
+    out, finite = engine.closed_form_checked(
+        name, kernel_args, batch, extras=_impact.LANE_EXTRAS[name]
+    )
     # finite: every input and output finite, so n != 0 (n/|n| would be NaN);
     # P_n > 0: the points approach (mu = 0: P_n = -(1 + e) u.n / n.K n) or
     # still do once the slip is stopped (mu = inf: P_n = -(1 + e) u_n1 k_s)
@@ -328,7 +331,11 @@ def _closed_batch(path, args, n, e, batch) -> tuple[ContactResult | None, dict]:
     # follow from a slip, stopped at once, that turns separating points inwards)
     if path == "sticking" and not np.all(out["approach_velocity"] < 0):
         return None, out
-    separating = _separation_rate(out["separation_velocity"], n) > 0
+    # u+.n from the kernel (the same operations as _separation_rate)
+    rate = out.get("separation_rate")
+    if rate is None:
+        rate = _separation_rate(out["separation_velocity"], n)
+    separating = rate > 0
     first = "slip" if path == "frictionless" else "stick"
     result = ContactResult(
         **{name: out[name] for name in _impact.OUTPUTS},

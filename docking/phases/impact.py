@@ -67,6 +67,37 @@ CLOSED_FORMS = {
     "frictionless": "contact_impact_frictionless",
     "sticking": "contact_impact_sticking",
 }
+#: Outputs the lane kernels of the closed forms add to the forms' own
+#: (derive/emit/lanes.py emits :func:`lane_function`): ``separation_rate``
+#: u+.n with n the normal as given, so that a long batch's ``separating``
+#: comes out of the kernel's one pass over memory instead of a second pass
+#: over u+ and n.
+LANE_EXTRAS: dict[str, tuple[str, ...]] = {
+    name: ("separation_rate",) for name in CLOSED_FORMS.values()
+}
+
+
+def lane_function(fn: ca.Function) -> ca.Function:
+    """The closed form ``fn`` (an SX function) with the outputs of
+    :data:`LANE_EXTRAS` appended: ``separation_rate`` = u+.n, the raw normal's
+    components times ``separation_velocity``'s summed in order,
+    ((u0 n0 + u1 n1) + u2 n2): the operations, and so the bits, of
+    the separation rate :func:`docking.phases.contact.contact` computes
+    for a short batch.  The form's own outputs
+    are the same expressions, so the kernel's numbers for them do not change."""
+    ins = fn.sx_in()
+    outs = fn.call(ins)
+    u = outs[fn.index_out("separation_velocity")]
+    n = ins[fn.index_in("normal")]
+    rate = u[0] * n[0] + u[1] * n[1]
+    rate = rate + u[2] * n[2]
+    return ca.Function(
+        fn.name(),
+        ins,
+        [*outs, rate],
+        fn.name_in(),
+        [*fn.name_out(), *LANE_EXTRAS[fn.name()]],
+    )
 
 
 def mode_names(codes) -> tuple[str, ...]:
