@@ -30,9 +30,13 @@ import casadi as ca
 #: operations in the same order per case, so the numbers are the VM's.
 LANES = 4
 
-#: Independent sums of the finiteness test (x * 0 is NaN just for NaN and inf):
-#: one running sum would chain every input and output through the FP adder's
-#: latency; four break the chain, and a NaN anywhere still makes the total NaN.
+#: Independent sums of the finiteness test: one running sum would chain every
+#: input and output through the FP adder's latency; four break the chain.  The
+#: vector form sums the numbers themselves (one add each: a NaN or inf makes the
+#: sum NaN or inf, so its case is flagged); the sum of finite numbers can
+#: overflow only near DBL_MAX, and such a case, flagged too, is then decided by
+#: the caller's own checks, as any flagged case is.  The per-lane fallback sums
+#: x * 0 (NaN just for NaN and inf).
 _LANE_SUMS = 4
 
 _LANE_STATEMENT = re.compile(r"^a(\d+)=(.*);$")
@@ -60,6 +64,17 @@ static const M ABS_BITS = {{0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {{
+  V2 lo = __builtin_ia32_sqrtpd((V2){{x[0], x[1]}}), hi = __builtin_ia32_sqrtpd((V2){{x[2], x[3]}});
+  return (V){{lo[0], lo[1], hi[0], hi[1]}};
+}}
+#else
+static inline V VSQRT(V x) {{ return (V){{sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}}; }}
+#endif
 static inline double casadi_sq(double x) {{ return x * x; }}
 static inline double casadi_fabs(double x) {{ return fabs(x); }}
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -96,10 +111,7 @@ _VECTOR_FORMS: list[tuple[re.Pattern, Callable[..., str]]] = [
     (re.compile(rf"^casadi_sq\({_V}\)$"), lambda x: f"a{x} * a{x}"),
     (re.compile(rf"^casadi_fabs\({_V}\)$"), lambda x: f"(V)((M)a{x} & ABS_BITS)"),
     # sqrt is correctly rounded (IEEE): lane by lane it is the VM's, bit for bit
-    (
-        re.compile(rf"^sqrt\({_V}\)$"),
-        lambda x: f"(V){{sqrt(a{x}[0]), sqrt(a{x}[1]), sqrt(a{x}[2]), sqrt(a{x}[3])}}",
-    ),
+    (re.compile(rf"^sqrt\({_V}\)$"), lambda x: f"VSQRT(a{x})"),
     (
         re.compile(rf"^casadi_fmax\({_V},a(\d+)\)$"),
         lambda x, y: (
@@ -149,7 +161,9 @@ def lane_source(fn: ca.Function, name: str, lanes: int = LANES, vector: bool = T
     ``in[k] + i * in_stride[k]`` (stride 0: one case for all); outputs alike.
     The kernel evaluates ``fn`` on every case, LANES cases at a time (the
     last block padded with copies of the last case) and returns the index of
-    the first case with a non-finite input or output, or -1.
+    the first case with a non-finite input or output, or -1 (a case whose
+    numbers, all finite, sum beyond DBL_MAX is flagged too: see
+    :data:`_LANE_SUMS`; every caller then checks the batch itself).
 
     With ``vector`` (and LANES = 4) every operation is written on GCC vector
     types (4 doubles: the same IEEE operations lane by lane, explicitly SIMD);
@@ -205,8 +219,8 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
             continue
         if m := _LANE_INPUT.match(line):
             var, port, j = m.groups()
-            # a non-finite input flags its case as a non-finite output does (x * 0
-            # is NaN just for NaN and inf): a caller need not scan the inputs first
+            # a non-finite input flags its case as a non-finite output does (it
+            # makes the case's sum NaN or inf): a caller need not scan the inputs first
             z = f"z{tested % _LANE_SUMS}"
             tested += 1
             truths.discard(var)
@@ -225,7 +239,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
                         f"q{port}[{_lane_offset(k, f's{port}')}{j}]" for k in range(4)
                     )
                     lines.append(f"a{var} = (V){{{lanes_}}};")
-                lines.append(f"{z} += a{var} * ZERO;")
+                lines.append(f"{z} += a{var};")
             else:
                 ports_in.add(int(port))
                 lines.append(f"{loop}a{var}[l] = q{port}[l * s{port} + {j}];")
@@ -250,7 +264,7 @@ def _lane_source(fn: ca.Function, name: str, lanes: int, vector: bool) -> str:
                 lines.append(f"{loop}o{port}[l * t{port} + {j}] = a{var}[l];")
             z = f"z{tested % _LANE_SUMS}"
             tested += 1
-            lines.append(f"{z} += a{var} * ZERO;" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
+            lines.append(f"{z} += a{var};" if vector else f"{loop}{z}[l] += a{var}[l] * 0.;")
             continue
         m = _LANE_STATEMENT.match(line)
         if m is None:
@@ -338,7 +352,8 @@ static const long long size_out[${n_out}] = {${size_out}};
 static const long long off_in[${n_in}] = {${off_in}};
 static const long long off_out[${n_out}] = {${off_out}};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -347,7 +362,7 @@ static inline __attribute__((always_inline)) long long block(
 ${decl}
 ${body}
   ${zsum}
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[1] = {1};
 static const long long off_in[1] = {0};
 static const long long off_out[1] = {0};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -68,12 +80,12 @@ static inline __attribute__((always_inline)) long long block(
   __builtin_prefetch(q0 + 32 * s0 + 32, 0, 0);
   a00 = (V){0., 0., 0., 0.};
   a01 = (V){q0[0], q0[s0 + 0], q0[2 * s0 + 0], q0[3 * s0 + 0]};
-  z0 += a01 * ZERO;
+  z0 += a01;
   a02 = (V){q0[4], q0[s0 + 4], q0[2 * s0 + 4], q0[3 * s0 + 4]};
-  z1 += a02 * ZERO;
+  z1 += a02;
   a03 = a01 + a02;
   a04 = (V){q0[8], q0[s0 + 8], q0[2 * s0 + 8], q0[3 * s0 + 8]};
-  z2 += a04 * ZERO;
+  z2 += a04;
   a03 = a03 + a04;
   a05 = TRUTH(a00 < a03);
   a06 = TRUTH(a00 < a03);
@@ -104,7 +116,7 @@ static inline __attribute__((always_inline)) long long block(
   a11 = a02 + a03;
   a12 = a09 * a11;
   a13 = (V){q0[1], q0[s0 + 1], q0[2 * s0 + 1], q0[3 * s0 + 1]};
-  z3 += a13 * ZERO;
+  z3 += a13;
   a13 = a13 * a08;
   a13 = a13 * a06;
   a14 = a13 * a13;
@@ -116,7 +128,7 @@ static inline __attribute__((always_inline)) long long block(
   a03 = a04 + a03;
   a12 = a11 * a03;
   a14 = (V){q0[5], q0[s0 + 5], q0[2 * s0 + 5], q0[3 * s0 + 5]};
-  z0 += a14 * ZERO;
+  z0 += a14;
   a14 = a14 * a08;
   a14 = a14 * a06;
   a15 = a14 * a14;
@@ -124,7 +136,7 @@ static inline __attribute__((always_inline)) long long block(
   a09 = a09 * a12;
   a03 = a13 * a03;
   a12 = (V){q0[2], q0[s0 + 2], q0[2 * s0 + 2], q0[3 * s0 + 2]};
-  z1 += a12 * ZERO;
+  z1 += a12;
   a12 = a12 * a08;
   a12 = a12 * a06;
   a15 = a14 * a12;
@@ -167,7 +179,7 @@ static inline __attribute__((always_inline)) long long block(
   a09 = (V)((M)a09 & (M)a00);
   a05 = (V)((M)a05 & (M)a09);
   a09 = (V){q0[3], q0[s0 + 3], q0[2 * s0 + 3], q0[3 * s0 + 3]};
-  z2 += a09 * ZERO;
+  z2 += a09;
   a09 = a09 * a08;
   a09 = a09 * a06;
   a13 = a13 - a09;
@@ -175,7 +187,7 @@ static inline __attribute__((always_inline)) long long block(
   a09 = (V){3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10};
   a13 = TRUTH(a13 <= a09);
   a00 = (V){q0[6], q0[s0 + 6], q0[2 * s0 + 6], q0[3 * s0 + 6]};
-  z3 += a00 * ZERO;
+  z3 += a00;
   a00 = a00 * a08;
   a00 = a00 * a06;
   a12 = a12 - a00;
@@ -183,7 +195,7 @@ static inline __attribute__((always_inline)) long long block(
   a12 = TRUTH(a12 <= a09);
   a13 = (V)((M)a13 & (M)a12);
   a12 = (V){q0[7], q0[s0 + 7], q0[2 * s0 + 7], q0[3 * s0 + 7]};
-  z0 += a12 * ZERO;
+  z0 += a12;
   a12 = a12 * a08;
   a12 = a12 * a06;
   a14 = a14 - a12;
@@ -195,9 +207,9 @@ static inline __attribute__((always_inline)) long long block(
   a05 = (V)(NONZERO(a05) & (M)a07);
   w0_0 = a05;
   STORE1(o0, t0, w0_0);
-  z1 += a05 * ZERO;
+  z1 += a05;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[1] = {1};
 static const long long off_in[1] = {0};
 static const long long off_out[1] = {0};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -67,14 +79,14 @@ static inline __attribute__((always_inline)) long long block(
   __builtin_prefetch(q0 + 32 * s0 + 24, 0, 0);
   __builtin_prefetch(q0 + 32 * s0 + 32, 0, 0);
   a00 = (V){q0[0], q0[s0 + 0], q0[2 * s0 + 0], q0[3 * s0 + 0]};
-  z0 += a00 * ZERO;
+  z0 += a00;
   a01 = a00 * a00;
   a02 = (V){q0[1], q0[s0 + 1], q0[2 * s0 + 1], q0[3 * s0 + 1]};
-  z1 += a02 * ZERO;
+  z1 += a02;
   a03 = a02 * a02;
   a01 = a01 + a03;
   a03 = (V){q0[2], q0[s0 + 2], q0[2 * s0 + 2], q0[3 * s0 + 2]};
-  z2 += a03 * ZERO;
+  z2 += a03;
   a04 = a03 * a03;
   a01 = a01 + a04;
   a04 = (V){1., 1., 1., 1.};
@@ -83,14 +95,14 @@ static inline __attribute__((always_inline)) long long block(
   a05 = (V){1.0000000000000001e-09, 1.0000000000000001e-09, 1.0000000000000001e-09, 1.0000000000000001e-09};
   a01 = TRUTH(a01 <= a05);
   a06 = (V){q0[3], q0[s0 + 3], q0[2 * s0 + 3], q0[3 * s0 + 3]};
-  z3 += a06 * ZERO;
+  z3 += a06;
   a07 = a06 * a06;
   a08 = (V){q0[4], q0[s0 + 4], q0[2 * s0 + 4], q0[3 * s0 + 4]};
-  z0 += a08 * ZERO;
+  z0 += a08;
   a09 = a08 * a08;
   a07 = a07 + a09;
   a09 = (V){q0[5], q0[s0 + 5], q0[2 * s0 + 5], q0[3 * s0 + 5]};
-  z1 += a09 * ZERO;
+  z1 += a09;
   a10 = a09 * a09;
   a07 = a07 + a10;
   a07 = a07 - a04;
@@ -98,14 +110,14 @@ static inline __attribute__((always_inline)) long long block(
   a07 = TRUTH(a07 <= a05);
   a01 = (V)((M)a01 & (M)a07);
   a07 = (V){q0[6], q0[s0 + 6], q0[2 * s0 + 6], q0[3 * s0 + 6]};
-  z2 += a07 * ZERO;
+  z2 += a07;
   a10 = a07 * a07;
   a11 = (V){q0[7], q0[s0 + 7], q0[2 * s0 + 7], q0[3 * s0 + 7]};
-  z3 += a11 * ZERO;
+  z3 += a11;
   a12 = a11 * a11;
   a10 = a10 + a12;
   a12 = (V){q0[8], q0[s0 + 8], q0[2 * s0 + 8], q0[3 * s0 + 8]};
-  z0 += a12 * ZERO;
+  z0 += a12;
   a13 = a12 * a12;
   a10 = a10 + a13;
   a10 = a10 - a04;
@@ -158,9 +170,9 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)(NONZERO(a01) & (M)a10);
   w0_0 = a01;
   STORE1(o0, t0, w0_0);
-  z1 += a01 * ZERO;
+  z1 += a01;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

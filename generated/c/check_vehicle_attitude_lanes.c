@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[1] = {1};
 static const long long off_in[5] = {0, 1, 10, 13, 16};
 static const long long off_out[1] = {0};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -83,15 +95,15 @@ static inline __attribute__((always_inline)) long long block(
   a00 = (V){0., 0., 0., 0.};
   LOAD1(q0, s0, r0_0);
   a01 = r0_0;
-  z0 += a01 * ZERO;
+  z0 += a01;
   a01 = TRUTH(a00 < a01);
   a02 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
-  z1 += a02 * ZERO;
+  z1 += a02;
   a03 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
-  z2 += a03 * ZERO;
+  z2 += a03;
   a04 = a02 + a03;
   a05 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
-  z3 += a05 * ZERO;
+  z3 += a05;
   a04 = a04 + a05;
   a06 = TRUTH(a00 < a04);
   a07 = TRUTH(a00 < a04);
@@ -122,7 +134,7 @@ static inline __attribute__((always_inline)) long long block(
   a13 = a03 + a04;
   a14 = a11 * a13;
   a15 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
-  z0 += a15 * ZERO;
+  z0 += a15;
   a15 = a15 * a09;
   a15 = a15 * a07;
   a16 = a15 * a15;
@@ -134,7 +146,7 @@ static inline __attribute__((always_inline)) long long block(
   a04 = a05 + a04;
   a14 = a13 * a04;
   a16 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
-  z1 += a16 * ZERO;
+  z1 += a16;
   a16 = a16 * a09;
   a16 = a16 * a07;
   a17 = a16 * a16;
@@ -142,7 +154,7 @@ static inline __attribute__((always_inline)) long long block(
   a11 = a11 * a14;
   a04 = a15 * a04;
   a14 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
-  z2 += a14 * ZERO;
+  z2 += a14;
   a14 = a14 * a09;
   a14 = a14 * a07;
   a17 = a16 * a14;
@@ -185,7 +197,7 @@ static inline __attribute__((always_inline)) long long block(
   a11 = (V)((M)a11 & (M)a02);
   a06 = (V)((M)a06 & (M)a11);
   a11 = (V){q1[3], q1[s1 + 3], q1[2 * s1 + 3], q1[3 * s1 + 3]};
-  z3 += a11 * ZERO;
+  z3 += a11;
   a11 = a11 * a09;
   a11 = a11 * a07;
   a15 = a15 - a11;
@@ -193,7 +205,7 @@ static inline __attribute__((always_inline)) long long block(
   a11 = (V){3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10};
   a15 = TRUTH(a15 <= a11);
   a02 = (V){q1[6], q1[s1 + 6], q1[2 * s1 + 6], q1[3 * s1 + 6]};
-  z0 += a02 * ZERO;
+  z0 += a02;
   a02 = a02 * a09;
   a02 = a02 * a07;
   a14 = a14 - a02;
@@ -201,7 +213,7 @@ static inline __attribute__((always_inline)) long long block(
   a14 = TRUTH(a14 <= a11);
   a15 = (V)((M)a15 & (M)a14);
   a14 = (V){q1[7], q1[s1 + 7], q1[2 * s1 + 7], q1[3 * s1 + 7]};
-  z1 += a14 * ZERO;
+  z1 += a14;
   a14 = a14 * a09;
   a14 = a14 * a07;
   a16 = a16 - a14;
@@ -211,14 +223,14 @@ static inline __attribute__((always_inline)) long long block(
   a06 = (V)((M)a06 & (M)a15);
   a01 = (V)((M)a01 & (M)a06);
   a06 = (V){q4[0], q4[s4 + 0], q4[2 * s4 + 0], q4[3 * s4 + 0]};
-  z2 += a06 * ZERO;
+  z2 += a06;
   a15 = a06 * a06;
   a16 = (V){q4[1], q4[s4 + 1], q4[2 * s4 + 1], q4[3 * s4 + 1]};
-  z3 += a16 * ZERO;
+  z3 += a16;
   a11 = a16 * a16;
   a15 = a15 + a11;
   a11 = (V){q4[2], q4[s4 + 2], q4[2 * s4 + 2], q4[3 * s4 + 2]};
-  z0 += a11 * ZERO;
+  z0 += a11;
   a14 = a11 * a11;
   a15 = a15 + a14;
   a15 = a15 - a10;
@@ -226,14 +238,14 @@ static inline __attribute__((always_inline)) long long block(
   a14 = (V){1.0000000000000001e-09, 1.0000000000000001e-09, 1.0000000000000001e-09, 1.0000000000000001e-09};
   a15 = TRUTH(a15 <= a14);
   a07 = (V){q4[3], q4[s4 + 3], q4[2 * s4 + 3], q4[3 * s4 + 3]};
-  z1 += a07 * ZERO;
+  z1 += a07;
   a09 = a07 * a07;
   a02 = (V){q4[4], q4[s4 + 4], q4[2 * s4 + 4], q4[3 * s4 + 4]};
-  z2 += a02 * ZERO;
+  z2 += a02;
   a12 = a02 * a02;
   a09 = a09 + a12;
   a12 = (V){q4[5], q4[s4 + 5], q4[2 * s4 + 5], q4[3 * s4 + 5]};
-  z3 += a12 * ZERO;
+  z3 += a12;
   a03 = a12 * a12;
   a09 = a09 + a03;
   a09 = a09 - a10;
@@ -241,14 +253,14 @@ static inline __attribute__((always_inline)) long long block(
   a09 = TRUTH(a09 <= a14);
   a15 = (V)((M)a15 & (M)a09);
   a09 = (V){q4[6], q4[s4 + 6], q4[2 * s4 + 6], q4[3 * s4 + 6]};
-  z0 += a09 * ZERO;
+  z0 += a09;
   a03 = a09 * a09;
   a05 = (V){q4[7], q4[s4 + 7], q4[2 * s4 + 7], q4[3 * s4 + 7]};
-  z1 += a05 * ZERO;
+  z1 += a05;
   a04 = a05 * a05;
   a03 = a03 + a04;
   a04 = (V){q4[8], q4[s4 + 8], q4[2 * s4 + 8], q4[3 * s4 + 8]};
-  z2 += a04 * ZERO;
+  z2 += a04;
   a13 = a04 * a04;
   a03 = a03 + a13;
   a03 = a03 - a10;
@@ -298,34 +310,34 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)((M)a01 & (M)a15);
   LOAD3(q2, s2, r2_0, r2_1, r2_2);
   a15 = r2_0;
-  z3 += a15 * ZERO;
+  z3 += a15;
   a15 = (V)((M)a15 & ABS_BITS);
   a00 = (V){casadi_inf, casadi_inf, casadi_inf, casadi_inf};
   a15 = TRUTH(a15 < a00);
   a01 = (V)((M)a01 & (M)a15);
   a15 = r2_1;
-  z0 += a15 * ZERO;
+  z0 += a15;
   a15 = (V)((M)a15 & ABS_BITS);
   a15 = TRUTH(a15 < a00);
   a01 = (V)((M)a01 & (M)a15);
   a15 = r2_2;
-  z1 += a15 * ZERO;
+  z1 += a15;
   a15 = (V)((M)a15 & ABS_BITS);
   a15 = TRUTH(a15 < a00);
   a01 = (V)((M)a01 & (M)a15);
   LOAD3(q3, s3, r3_0, r3_1, r3_2);
   a15 = r3_0;
-  z2 += a15 * ZERO;
+  z2 += a15;
   a15 = (V)((M)a15 & ABS_BITS);
   a15 = TRUTH(a15 < a00);
   a01 = (V)((M)a01 & (M)a15);
   a15 = r3_1;
-  z3 += a15 * ZERO;
+  z3 += a15;
   a15 = (V)((M)a15 & ABS_BITS);
   a15 = TRUTH(a15 < a00);
   a01 = (V)((M)a01 & (M)a15);
   a15 = r3_2;
-  z0 += a15 * ZERO;
+  z0 += a15;
   a15 = (V)((M)a15 & ABS_BITS);
   a15 = TRUTH(a15 < a00);
   a01 = (V)((M)a01 & (M)a15);
@@ -333,9 +345,9 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)(NONZERO(a01) & (M)a08);
   w0_0 = a01;
   STORE1(o0, t0, w0_0);
-  z1 += a01 * ZERO;
+  z1 += a01;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

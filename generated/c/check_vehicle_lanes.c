@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[1] = {1};
 static const long long off_in[4] = {0, 1, 10, 13};
 static const long long off_out[1] = {0};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -77,15 +89,15 @@ static inline __attribute__((always_inline)) long long block(
   a00 = (V){0., 0., 0., 0.};
   LOAD1(q0, s0, r0_0);
   a01 = r0_0;
-  z0 += a01 * ZERO;
+  z0 += a01;
   a01 = TRUTH(a00 < a01);
   a02 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
-  z1 += a02 * ZERO;
+  z1 += a02;
   a03 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
-  z2 += a03 * ZERO;
+  z2 += a03;
   a04 = a02 + a03;
   a05 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
-  z3 += a05 * ZERO;
+  z3 += a05;
   a04 = a04 + a05;
   a06 = TRUTH(a00 < a04);
   a07 = TRUTH(a00 < a04);
@@ -116,7 +128,7 @@ static inline __attribute__((always_inline)) long long block(
   a12 = a03 + a04;
   a13 = a10 * a12;
   a14 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
-  z0 += a14 * ZERO;
+  z0 += a14;
   a14 = a14 * a09;
   a14 = a14 * a07;
   a15 = a14 * a14;
@@ -128,7 +140,7 @@ static inline __attribute__((always_inline)) long long block(
   a04 = a05 + a04;
   a13 = a12 * a04;
   a15 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
-  z1 += a15 * ZERO;
+  z1 += a15;
   a15 = a15 * a09;
   a15 = a15 * a07;
   a16 = a15 * a15;
@@ -136,7 +148,7 @@ static inline __attribute__((always_inline)) long long block(
   a10 = a10 * a13;
   a04 = a14 * a04;
   a13 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
-  z2 += a13 * ZERO;
+  z2 += a13;
   a13 = a13 * a09;
   a13 = a13 * a07;
   a16 = a15 * a13;
@@ -179,7 +191,7 @@ static inline __attribute__((always_inline)) long long block(
   a10 = (V)((M)a10 & (M)a00);
   a06 = (V)((M)a06 & (M)a10);
   a10 = (V){q1[3], q1[s1 + 3], q1[2 * s1 + 3], q1[3 * s1 + 3]};
-  z3 += a10 * ZERO;
+  z3 += a10;
   a10 = a10 * a09;
   a10 = a10 * a07;
   a14 = a14 - a10;
@@ -187,7 +199,7 @@ static inline __attribute__((always_inline)) long long block(
   a10 = (V){3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10, 3.3000000000000005e-10};
   a14 = TRUTH(a14 <= a10);
   a00 = (V){q1[6], q1[s1 + 6], q1[2 * s1 + 6], q1[3 * s1 + 6]};
-  z0 += a00 * ZERO;
+  z0 += a00;
   a00 = a00 * a09;
   a00 = a00 * a07;
   a13 = a13 - a00;
@@ -195,7 +207,7 @@ static inline __attribute__((always_inline)) long long block(
   a13 = TRUTH(a13 <= a10);
   a14 = (V)((M)a14 & (M)a13);
   a13 = (V){q1[7], q1[s1 + 7], q1[2 * s1 + 7], q1[3 * s1 + 7]};
-  z1 += a13 * ZERO;
+  z1 += a13;
   a13 = a13 * a09;
   a13 = a13 * a07;
   a15 = a15 - a13;
@@ -206,34 +218,34 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)((M)a01 & (M)a06);
   LOAD3(q2, s2, r2_0, r2_1, r2_2);
   a06 = r2_0;
-  z2 += a06 * ZERO;
+  z2 += a06;
   a06 = (V)((M)a06 & ABS_BITS);
   a14 = (V){casadi_inf, casadi_inf, casadi_inf, casadi_inf};
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
   a06 = r2_1;
-  z3 += a06 * ZERO;
+  z3 += a06;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
   a06 = r2_2;
-  z0 += a06 * ZERO;
+  z0 += a06;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
   LOAD3(q3, s3, r3_0, r3_1, r3_2);
   a06 = r3_0;
-  z1 += a06 * ZERO;
+  z1 += a06;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
   a06 = r3_1;
-  z2 += a06 * ZERO;
+  z2 += a06;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
   a06 = r3_2;
-  z3 += a06 * ZERO;
+  z3 += a06;
   a06 = (V)((M)a06 & ABS_BITS);
   a06 = TRUTH(a06 < a14);
   a01 = (V)((M)a01 & (M)a06);
@@ -241,9 +253,9 @@ static inline __attribute__((always_inline)) long long block(
   a01 = (V)(NONZERO(a01) & (M)a08);
   w0_0 = a01;
   STORE1(o0, t0, w0_0);
-  z0 += a01 * ZERO;
+  z0 += a01;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

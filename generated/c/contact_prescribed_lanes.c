@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[8] = {3, 3, 3, 3, 3, 3, 1, 3};
 static const long long off_in[13] = {0, 1, 10, 13, 16, 17, 26, 35, 38, 41, 44, 47, 50};
 static const long long off_out[8] = {0, 3, 6, 9, 12, 15, 18, 19};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -115,77 +127,77 @@ static inline __attribute__((always_inline)) long long block(
   __builtin_prefetch(q12 + 32 * s12 + 8, 0, 0);
   LOAD1(q4, s4, r4_0);
   a00 = r4_0;
-  z0 += a00 * ZERO;
+  z0 += a00;
   LOAD1(q0, s0, r0_0);
   a01 = r0_0;
-  z1 += a01 * ZERO;
+  z1 += a01;
   a02 = a00 / a01;
   a03 = (V){1., 1., 1., 1.};
   a02 = a02 + a03;
   a02 = a00 / a02;
   LOAD3(q8, s8, r8_0, r8_1, r8_2);
   a03 = r8_1;
-  z2 += a03 * ZERO;
+  z2 += a03;
   LOAD3(q3, s3, r3_0, r3_1, r3_2);
   a04 = r3_1;
-  z3 += a04 * ZERO;
+  z3 += a04;
   a05 = a03 - a04;
   LOAD3(q12, s12, r12_0, r12_1, r12_2);
   a06 = r12_1;
-  z0 += a06 * ZERO;
+  z0 += a06;
   a05 = a05 - a06;
   a07 = (V){q6[6], q6[s6 + 6], q6[2 * s6 + 6], q6[3 * s6 + 6]};
-  z1 += a07 * ZERO;
+  z1 += a07;
   a08 = (V){q6[3], q6[s6 + 3], q6[2 * s6 + 3], q6[3 * s6 + 3]};
-  z2 += a08 * ZERO;
+  z2 += a08;
   a09 = (V){q5[0], q5[s5 + 0], q5[2 * s5 + 0], q5[3 * s5 + 0]};
-  z3 += a09 * ZERO;
+  z3 += a09;
   a10 = a08 * a09;
   a11 = (V){q6[4], q6[s6 + 4], q6[2 * s6 + 4], q6[3 * s6 + 4]};
-  z0 += a11 * ZERO;
+  z0 += a11;
   a12 = (V){q5[1], q5[s5 + 1], q5[2 * s5 + 1], q5[3 * s5 + 1]};
-  z1 += a12 * ZERO;
+  z1 += a12;
   a13 = a11 * a12;
   a10 = a10 + a13;
   a13 = (V){q6[5], q6[s6 + 5], q6[2 * s6 + 5], q6[3 * s6 + 5]};
-  z2 += a13 * ZERO;
+  z2 += a13;
   a14 = (V){q5[2], q5[s5 + 2], q5[2 * s5 + 2], q5[3 * s5 + 2]};
-  z3 += a14 * ZERO;
+  z3 += a14;
   a15 = a13 * a14;
   a10 = a10 + a15;
   a15 = a07 * a10;
   a16 = (V){q6[7], q6[s6 + 7], q6[2 * s6 + 7], q6[3 * s6 + 7]};
-  z0 += a16 * ZERO;
+  z0 += a16;
   a17 = a08 * a12;
   a18 = (V){q5[4], q5[s5 + 4], q5[2 * s5 + 4], q5[3 * s5 + 4]};
-  z1 += a18 * ZERO;
+  z1 += a18;
   a19 = a11 * a18;
   a17 = a17 + a19;
   a19 = (V){q5[5], q5[s5 + 5], q5[2 * s5 + 5], q5[3 * s5 + 5]};
-  z2 += a19 * ZERO;
+  z2 += a19;
   a20 = a13 * a19;
   a17 = a17 + a20;
   a20 = a16 * a17;
   a15 = a15 + a20;
   a20 = (V){q6[8], q6[s6 + 8], q6[2 * s6 + 8], q6[3 * s6 + 8]};
-  z3 += a20 * ZERO;
+  z3 += a20;
   a21 = a08 * a14;
   a22 = a11 * a19;
   a21 = a21 + a22;
   a22 = (V){q5[8], q5[s5 + 8], q5[2 * s5 + 8], q5[3 * s5 + 8]};
-  z0 += a22 * ZERO;
+  z0 += a22;
   a23 = a13 * a22;
   a21 = a21 + a23;
   a23 = a20 * a21;
   a15 = a15 + a23;
   a23 = a05 * a15;
   a24 = r8_2;
-  z1 += a24 * ZERO;
+  z1 += a24;
   a25 = r3_2;
-  z2 += a25 * ZERO;
+  z2 += a25;
   a26 = a24 - a25;
   a27 = r12_2;
-  z3 += a27 * ZERO;
+  z3 += a27;
   a26 = a26 - a27;
   a28 = a07 * a09;
   a29 = a16 * a12;
@@ -210,22 +222,22 @@ static inline __attribute__((always_inline)) long long block(
   a29 = a26 * a28;
   a23 = a23 + a29;
   a29 = r8_0;
-  z0 += a29 * ZERO;
+  z0 += a29;
   a30 = r3_0;
-  z1 += a30 * ZERO;
+  z1 += a30;
   a31 = a29 - a30;
   a32 = r12_0;
-  z2 += a32 * ZERO;
+  z2 += a32;
   a31 = a31 - a32;
   a33 = (V){q6[0], q6[s6 + 0], q6[2 * s6 + 0], q6[3 * s6 + 0]};
-  z3 += a33 * ZERO;
+  z3 += a33;
   a09 = a33 * a09;
   a34 = (V){q6[1], q6[s6 + 1], q6[2 * s6 + 1], q6[3 * s6 + 1]};
-  z0 += a34 * ZERO;
+  z0 += a34;
   a35 = a34 * a12;
   a09 = a09 + a35;
   a35 = (V){q6[2], q6[s6 + 2], q6[2 * s6 + 2], q6[3 * s6 + 2]};
-  z1 += a35 * ZERO;
+  z1 += a35;
   a36 = a35 * a14;
   a09 = a09 + a36;
   a36 = a07 * a09;
@@ -247,22 +259,22 @@ static inline __attribute__((always_inline)) long long block(
   a23 = a23 + a22;
   LOAD3(q9, s9, r9_0, r9_1, r9_2);
   a22 = r9_0;
-  z2 += a22 * ZERO;
+  z2 += a22;
   LOAD3(q10, s10, r10_0, r10_1, r10_2);
   a19 = r10_0;
-  z3 += a19 * ZERO;
+  z3 += a19;
   a18 = a33 * a19;
   a37 = r10_1;
-  z0 += a37 * ZERO;
+  z0 += a37;
   a38 = a34 * a37;
   a18 = a18 + a38;
   a38 = r10_2;
-  z1 += a38 * ZERO;
+  z1 += a38;
   a39 = a35 * a38;
   a18 = a18 + a39;
   a39 = a22 - a18;
   a40 = r9_2;
-  z2 += a40 * ZERO;
+  z2 += a40;
   a07 = a07 * a19;
   a16 = a16 * a37;
   a07 = a07 + a16;
@@ -274,10 +286,10 @@ static inline __attribute__((always_inline)) long long block(
   a16 = a16 - a41;
   LOAD3(q7, s7, r7_0, r7_1, r7_2);
   a41 = r7_1;
-  z3 += a41 * ZERO;
+  z3 += a41;
   LOAD3(q2, s2, r2_0, r2_1, r2_2);
   a42 = r2_1;
-  z0 += a42 * ZERO;
+  z0 += a42;
   a43 = a41 - a42;
   a16 = a16 + a43;
   a44 = a32 * a07;
@@ -285,12 +297,12 @@ static inline __attribute__((always_inline)) long long block(
   a44 = a44 - a45;
   LOAD3(q11, s11, r11_0, r11_1, r11_2);
   a45 = r11_1;
-  z1 += a45 * ZERO;
+  z1 += a45;
   a44 = a44 + a45;
   a16 = a16 - a44;
   a44 = a39 * a16;
   a46 = r9_1;
-  z2 += a46 * ZERO;
+  z2 += a46;
   a19 = a08 * a19;
   a37 = a11 * a37;
   a19 = a19 + a37;
@@ -301,16 +313,16 @@ static inline __attribute__((always_inline)) long long block(
   a47 = a04 * a20;
   a37 = a37 - a47;
   a47 = r7_0;
-  z3 += a47 * ZERO;
+  z3 += a47;
   a48 = r2_0;
-  z0 += a48 * ZERO;
+  z0 += a48;
   a49 = a47 - a48;
   a37 = a37 + a49;
   a50 = a27 * a19;
   a51 = a06 * a07;
   a50 = a50 - a51;
   a51 = r11_0;
-  z1 += a51 * ZERO;
+  z1 += a51;
   a50 = a50 + a51;
   a37 = a37 - a50;
   a50 = a38 * a37;
@@ -318,7 +330,7 @@ static inline __attribute__((always_inline)) long long block(
   a44 = a02 * a44;
   a23 = a23 + a44;
   a44 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
-  z2 += a44 * ZERO;
+  z2 += a44;
   a50 = a44 + a36;
   a52 = a02 * a39;
   a53 = a52 * a20;
@@ -342,16 +354,16 @@ static inline __attribute__((always_inline)) long long block(
   a14 = a30 * a38;
   a35 = a35 - a14;
   a14 = r7_2;
-  z3 += a14 * ZERO;
+  z3 += a14;
   a34 = r2_2;
-  z0 += a34 * ZERO;
+  z0 += a34;
   a12 = a14 - a34;
   a35 = a35 + a12;
   a09 = a06 * a18;
   a55 = a32 * a19;
   a09 = a09 - a55;
   a55 = r11_2;
-  z1 += a55 * ZERO;
+  z1 += a55;
   a09 = a09 + a55;
   a35 = a35 - a09;
   a09 = a38 * a35;
@@ -360,7 +372,7 @@ static inline __attribute__((always_inline)) long long block(
   a09 = a02 * a09;
   a54 = a54 + a09;
   a09 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
-  z2 += a09 * ZERO;
+  z2 += a09;
   a56 = a02 * a38;
   a57 = a56 * a38;
   a58 = a09 + a57;
@@ -388,7 +400,7 @@ static inline __attribute__((always_inline)) long long block(
   a31 = a02 * a31;
   a05 = a05 + a31;
   a31 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
-  z3 += a31 * ZERO;
+  z3 += a31;
   a26 = a31 + a53;
   a13 = a52 * a38;
   a26 = a26 - a13;
@@ -396,14 +408,14 @@ static inline __attribute__((always_inline)) long long block(
   a21 = a54 * a13;
   a21 = a05 - a21;
   a11 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
-  z0 += a11 * ZERO;
+  z0 += a11;
   a17 = a11 + a15;
   a10 = a56 * a20;
   a17 = a17 - a10;
   a10 = a26 * a62;
   a10 = a17 - a10;
   a64 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
-  z1 += a64 * ZERO;
+  z1 += a64;
   a60 = a64 + a60;
   a65 = a52 * a39;
   a60 = a60 + a65;
@@ -414,7 +426,7 @@ static inline __attribute__((always_inline)) long long block(
   a68 = a21 * a67;
   a63 = a63 - a68;
   a68 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
-  z2 += a68 * ZERO;
+  z2 += a68;
   a57 = a68 + a57;
   a57 = a57 + a65;
   a57 = a57 + a28;
@@ -468,7 +480,7 @@ static inline __attribute__((always_inline)) long long block(
   a37 = a65 / a01;
   a37 = a37 + a48;
   w0_0 = a37;
-  z3 += a37 * ZERO;
+  z3 += a37;
   a54 = a54 / a58;
   a23 = a23 * a62;
   a05 = a05 * a13;
@@ -483,7 +495,7 @@ static inline __attribute__((always_inline)) long long block(
   a16 = a20 / a01;
   a16 = a16 + a42;
   w0_1 = a16;
-  z0 += a16 * ZERO;
+  z0 += a16;
   a39 = a21 * a39;
   a38 = a54 * a38;
   a39 = a39 - a38;
@@ -493,47 +505,47 @@ static inline __attribute__((always_inline)) long long block(
   a01 = a01 + a34;
   w0_2 = a01;
   STORE3(o0, t0, w0_0, w0_1, w0_2);
-  z1 += a01 * ZERO;
+  z1 += a01;
   a01 = a65 / a00;
   a47 = a47 - a01;
   w1_0 = a47;
-  z2 += a47 * ZERO;
+  z2 += a47;
   a47 = a20 / a00;
   a41 = a41 - a47;
   w1_1 = a41;
-  z3 += a41 * ZERO;
+  z3 += a41;
   a00 = a02 / a00;
   a14 = a14 - a00;
   w1_2 = a14;
   STORE3(o1, t1, w1_0, w1_1, w1_2);
-  z0 += a14 * ZERO;
+  z0 += a14;
   a14 = a30 + a54;
   w2_0 = a14;
-  z1 += a14 * ZERO;
+  z1 += a14;
   a00 = a04 + a21;
   w2_1 = a00;
-  z2 += a00 * ZERO;
+  z2 += a00;
   a41 = a25 + a63;
   w2_2 = a41;
   STORE3(o2, t2, w2_0, w2_1, w2_2);
-  z3 += a41 * ZERO;
+  z3 += a41;
   a14 = a14 + a32;
   w3_0 = a14;
-  z0 += a14 * ZERO;
+  z0 += a14;
   a00 = a00 + a06;
   w3_1 = a00;
-  z1 += a00 * ZERO;
+  z1 += a00;
   a41 = a41 + a27;
   w3_2 = a41;
   STORE3(o3, t3, w3_0, w3_1, w3_2);
-  z2 += a41 * ZERO;
+  z2 += a41;
   w4_0 = a65;
-  z3 += a65 * ZERO;
+  z3 += a65;
   w4_1 = a20;
-  z0 += a20 * ZERO;
+  z0 += a20;
   w4_2 = a02;
   STORE3(o4, t4, w4_0, w4_1, w4_2);
-  z1 += a02 * ZERO;
+  z1 += a02;
   a41 = a20 * a40;
   a00 = a02 * a46;
   a41 = a41 - a00;
@@ -544,7 +556,7 @@ static inline __attribute__((always_inline)) long long block(
   a00 = a00 + a14;
   a41 = a41 + a00;
   w5_0 = a41;
-  z2 += a41 * ZERO;
+  z2 += a41;
   a14 = a02 * a22;
   a40 = a65 * a40;
   a14 = a14 - a40;
@@ -555,7 +567,7 @@ static inline __attribute__((always_inline)) long long block(
   a40 = a40 + a47;
   a14 = a14 + a40;
   w5_1 = a14;
-  z3 += a14 * ZERO;
+  z3 += a14;
   a46 = a65 * a46;
   a22 = a20 * a22;
   a46 = a46 - a22;
@@ -567,7 +579,7 @@ static inline __attribute__((always_inline)) long long block(
   a46 = a46 + a54;
   w5_2 = a46;
   STORE3(o5, t5, w5_0, w5_1, w5_2);
-  z0 += a46 * ZERO;
+  z0 += a46;
   a63 = (V){5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01};
   a21 = a03 * a07;
   a21 = a49 + a21;
@@ -607,7 +619,7 @@ static inline __attribute__((always_inline)) long long block(
   a63 = a63 * a65;
   w6_0 = a63;
   STORE1(o6, t6, w6_0);
-  z1 += a63 * ZERO;
+  z1 += a63;
   a09 = a09 * a30;
   a63 = a31 * a04;
   a09 = a09 + a63;
@@ -624,7 +636,7 @@ static inline __attribute__((always_inline)) long long block(
   a33 = a33 + a63;
   a09 = a09 + a33;
   w7_0 = a09;
-  z2 += a09 * ZERO;
+  z2 += a09;
   a31 = a31 * a30;
   a64 = a64 * a04;
   a31 = a31 + a64;
@@ -641,7 +653,7 @@ static inline __attribute__((always_inline)) long long block(
   a53 = a53 + a08;
   a31 = a31 + a53;
   w7_1 = a31;
-  z3 += a31 * ZERO;
+  z3 += a31;
   a44 = a44 * a30;
   a11 = a11 * a04;
   a44 = a44 + a11;
@@ -659,9 +671,9 @@ static inline __attribute__((always_inline)) long long block(
   a44 = a44 + a36;
   w7_2 = a44;
   STORE3(o7, t7, w7_0, w7_1, w7_2);
-  z0 += a44 * ZERO;
+  z0 += a44;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

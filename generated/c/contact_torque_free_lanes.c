@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[8] = {3, 3, 3, 3, 3, 3, 1, 3};
 static const long long off_in[12] = {0, 1, 10, 13, 16, 17, 26, 35, 38, 41, 44, 47};
 static const long long off_out[8] = {0, 3, 6, 9, 12, 15, 18, 19};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -112,111 +124,111 @@ static inline __attribute__((always_inline)) long long block(
   __builtin_prefetch(q11 + 32 * s11 + 8, 0, 0);
   LOAD1(q4, s4, r4_0);
   a00 = r4_0;
-  z0 += a00 * ZERO;
+  z0 += a00;
   LOAD1(q0, s0, r0_0);
   a01 = r0_0;
-  z1 += a01 * ZERO;
+  z1 += a01;
   a02 = a00 / a01;
   a03 = (V){1., 1., 1., 1.};
   a02 = a02 + a03;
   a02 = a00 / a02;
   LOAD3(q3, s3, r3_0, r3_1, r3_2);
   a03 = r3_2;
-  z2 += a03 * ZERO;
+  z2 += a03;
   LOAD3(q9, s9, r9_0, r9_1, r9_2);
   a04 = r9_1;
-  z3 += a04 * ZERO;
+  z3 += a04;
   a05 = a03 * a04;
   a06 = r3_1;
-  z0 += a06 * ZERO;
+  z0 += a06;
   a07 = r9_2;
-  z1 += a07 * ZERO;
+  z1 += a07;
   a08 = a06 * a07;
   a05 = a05 - a08;
   LOAD3(q7, s7, r7_0, r7_1, r7_2);
   a08 = r7_0;
-  z2 += a08 * ZERO;
+  z2 += a08;
   LOAD3(q2, s2, r2_0, r2_1, r2_2);
   a09 = r2_0;
-  z3 += a09 * ZERO;
+  z3 += a09;
   a10 = a08 - a09;
   a05 = a05 + a10;
   LOAD3(q8, s8, r8_0, r8_1, r8_2);
   a11 = r8_1;
-  z0 += a11 * ZERO;
+  z0 += a11;
   a12 = (V){q6[6], q6[s6 + 6], q6[2 * s6 + 6], q6[3 * s6 + 6]};
-  z1 += a12 * ZERO;
+  z1 += a12;
   LOAD3(q10, s10, r10_0, r10_1, r10_2);
   a13 = r10_0;
-  z2 += a13 * ZERO;
+  z2 += a13;
   a14 = a12 * a13;
   a15 = (V){q6[7], q6[s6 + 7], q6[2 * s6 + 7], q6[3 * s6 + 7]};
-  z3 += a15 * ZERO;
+  z3 += a15;
   a16 = r10_1;
-  z0 += a16 * ZERO;
+  z0 += a16;
   a17 = a15 * a16;
   a14 = a14 + a17;
   a17 = (V){q6[8], q6[s6 + 8], q6[2 * s6 + 8], q6[3 * s6 + 8]};
-  z1 += a17 * ZERO;
+  z1 += a17;
   a18 = r10_2;
-  z2 += a18 * ZERO;
+  z2 += a18;
   a19 = a17 * a18;
   a14 = a14 + a19;
   a19 = a11 * a14;
   a05 = a05 + a19;
   a19 = r8_2;
-  z3 += a19 * ZERO;
+  z3 += a19;
   a20 = (V){q6[3], q6[s6 + 3], q6[2 * s6 + 3], q6[3 * s6 + 3]};
-  z0 += a20 * ZERO;
+  z0 += a20;
   a21 = a20 * a13;
   a22 = (V){q6[4], q6[s6 + 4], q6[2 * s6 + 4], q6[3 * s6 + 4]};
-  z1 += a22 * ZERO;
+  z1 += a22;
   a23 = a22 * a16;
   a21 = a21 + a23;
   a23 = (V){q6[5], q6[s6 + 5], q6[2 * s6 + 5], q6[3 * s6 + 5]};
-  z2 += a23 * ZERO;
+  z2 += a23;
   a24 = a23 * a18;
   a21 = a21 + a24;
   a24 = a19 * a21;
   a05 = a05 - a24;
   LOAD3(q11, s11, r11_0, r11_1, r11_2);
   a24 = r11_0;
-  z3 += a24 * ZERO;
+  z3 += a24;
   a25 = a05 - a24;
   a26 = a25 * a02;
   a27 = a26 * a21;
   a28 = r3_0;
-  z0 += a28 * ZERO;
+  z0 += a28;
   a29 = a28 * a07;
   a30 = r9_0;
-  z1 += a30 * ZERO;
+  z1 += a30;
   a31 = a03 * a30;
   a29 = a29 - a31;
   a31 = r7_1;
-  z2 += a31 * ZERO;
+  z2 += a31;
   a32 = r2_1;
-  z3 += a32 * ZERO;
+  z3 += a32;
   a33 = a31 - a32;
   a29 = a29 + a33;
   a34 = r8_0;
-  z0 += a34 * ZERO;
+  z0 += a34;
   a35 = a34 * a14;
   a29 = a29 - a35;
   a35 = (V){q6[0], q6[s6 + 0], q6[2 * s6 + 0], q6[3 * s6 + 0]};
-  z1 += a35 * ZERO;
+  z1 += a35;
   a13 = a35 * a13;
   a36 = (V){q6[1], q6[s6 + 1], q6[2 * s6 + 1], q6[3 * s6 + 1]};
-  z2 += a36 * ZERO;
+  z2 += a36;
   a16 = a36 * a16;
   a13 = a13 + a16;
   a16 = (V){q6[2], q6[s6 + 2], q6[2 * s6 + 2], q6[3 * s6 + 2]};
-  z3 += a16 * ZERO;
+  z3 += a16;
   a18 = a16 * a18;
   a13 = a13 + a18;
   a18 = a19 * a13;
   a29 = a29 + a18;
   a18 = r11_1;
-  z0 += a18 * ZERO;
+  z0 += a18;
   a37 = a29 - a18;
   a38 = a37 * a02;
   a39 = a38 * a13;
@@ -225,9 +237,9 @@ static inline __attribute__((always_inline)) long long block(
   a40 = a28 * a04;
   a39 = a39 - a40;
   a40 = r7_2;
-  z1 += a40 * ZERO;
+  z1 += a40;
   a41 = r2_2;
-  z2 += a41 * ZERO;
+  z2 += a41;
   a42 = a40 - a41;
   a39 = a39 + a42;
   a43 = a34 * a21;
@@ -235,7 +247,7 @@ static inline __attribute__((always_inline)) long long block(
   a43 = a11 * a13;
   a39 = a39 - a43;
   a43 = r11_2;
-  z3 += a43 * ZERO;
+  z3 += a43;
   a44 = a39 - a43;
   a45 = a44 * a04;
   a45 = a45 * a02;
@@ -244,7 +256,7 @@ static inline __attribute__((always_inline)) long long block(
   a45 = a45 - a47;
   a47 = a46 * a13;
   a48 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
-  z0 += a48 * ZERO;
+  z0 += a48;
   a49 = a04 * a04;
   a49 = a49 * a02;
   a50 = a48 + a49;
@@ -259,7 +271,7 @@ static inline __attribute__((always_inline)) long long block(
   a55 = a30 * a54;
   a53 = a53 - a55;
   a55 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
-  z1 += a55 * ZERO;
+  z1 += a55;
   a56 = a30 * a02;
   a57 = a04 * a56;
   a57 = a55 - a57;
@@ -270,7 +282,7 @@ static inline __attribute__((always_inline)) long long block(
   a60 = a57 * a52;
   a59 = a59 - a60;
   a60 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
-  z2 += a60 * ZERO;
+  z2 += a60;
   a61 = a30 * a30;
   a61 = a61 * a02;
   a62 = a60 + a61;
@@ -285,14 +297,14 @@ static inline __attribute__((always_inline)) long long block(
   a64 = a04 * a26;
   a63 = a63 - a64;
   a64 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
-  z3 += a64 * ZERO;
+  z3 += a64;
   a65 = a07 * a56;
   a65 = a64 - a65;
   a66 = a65 / a50;
   a67 = a45 * a66;
   a63 = a63 - a67;
   a67 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
-  z0 += a67 * ZERO;
+  z0 += a67;
   a68 = a04 * a02;
   a69 = a07 * a68;
   a69 = a67 - a69;
@@ -309,7 +321,7 @@ static inline __attribute__((always_inline)) long long block(
   a74 = a51 * a69;
   a71 = a71 + a74;
   a74 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
-  z1 += a74 * ZERO;
+  z1 += a74;
   a61 = a74 + a61;
   a61 = a61 + a49;
   a49 = a65 * a66;
@@ -343,24 +355,24 @@ static inline __attribute__((always_inline)) long long block(
   a76 = a76 - a79;
   a79 = a72 * a52;
   a80 = (V){q5[0], q5[s5 + 0], q5[2 * s5 + 0], q5[3 * s5 + 0]};
-  z2 += a80 * ZERO;
+  z2 += a80;
   a81 = a35 * a80;
   a82 = (V){q5[1], q5[s5 + 1], q5[2 * s5 + 1], q5[3 * s5 + 1]};
-  z3 += a82 * ZERO;
+  z3 += a82;
   a83 = a36 * a82;
   a81 = a81 + a83;
   a83 = (V){q5[2], q5[s5 + 2], q5[2 * s5 + 2], q5[3 * s5 + 2]};
-  z0 += a83 * ZERO;
+  z0 += a83;
   a84 = a16 * a83;
   a81 = a81 + a84;
   a84 = a12 * a81;
   a85 = a35 * a82;
   a86 = (V){q5[4], q5[s5 + 4], q5[2 * s5 + 4], q5[3 * s5 + 4]};
-  z1 += a86 * ZERO;
+  z1 += a86;
   a87 = a36 * a86;
   a85 = a85 + a87;
   a87 = (V){q5[5], q5[s5 + 5], q5[2 * s5 + 5], q5[3 * s5 + 5]};
-  z2 += a87 * ZERO;
+  z2 += a87;
   a88 = a16 * a87;
   a85 = a85 + a88;
   a88 = a15 * a85;
@@ -369,7 +381,7 @@ static inline __attribute__((always_inline)) long long block(
   a89 = a36 * a87;
   a88 = a88 + a89;
   a89 = (V){q5[8], q5[s5 + 8], q5[2 * s5 + 8], q5[3 * s5 + 8]};
-  z3 += a89 * ZERO;
+  z3 += a89;
   a90 = a16 * a89;
   a88 = a88 + a90;
   a90 = a17 * a88;
@@ -559,7 +571,7 @@ static inline __attribute__((always_inline)) long long block(
   a53 = a25 / a01;
   a53 = a53 + a09;
   w0_0 = a53;
-  z0 += a53 * ZERO;
+  z0 += a53;
   a53 = a30 * a49;
   a37 = a37 - a53;
   a45 = a45 / a50;
@@ -583,7 +595,7 @@ static inline __attribute__((always_inline)) long long block(
   a58 = a37 / a01;
   a58 = a58 + a32;
   w0_1 = a58;
-  z1 += a58 * ZERO;
+  z1 += a58;
   a58 = a30 * a46;
   a44 = a44 + a58;
   a58 = a04 * a45;
@@ -597,55 +609,55 @@ static inline __attribute__((always_inline)) long long block(
   a01 = a01 + a41;
   w0_2 = a01;
   STORE3(o0, t0, w0_0, w0_1, w0_2);
-  z2 += a01 * ZERO;
+  z2 += a01;
   a01 = a25 / a00;
   a08 = a08 - a01;
   w1_0 = a08;
-  z3 += a08 * ZERO;
+  z3 += a08;
   a08 = a37 / a00;
   a31 = a31 - a08;
   w1_1 = a31;
-  z0 += a31 * ZERO;
+  z0 += a31;
   a00 = a44 / a00;
   a40 = a40 - a00;
   w1_2 = a40;
   STORE3(o1, t1, w1_0, w1_1, w1_2);
-  z1 += a40 * ZERO;
+  z1 += a40;
   a45 = a28 + a45;
   w2_0 = a45;
-  z2 += a45 * ZERO;
+  z2 += a45;
   a46 = a06 + a46;
   w2_1 = a46;
-  z3 += a46 * ZERO;
+  z3 += a46;
   a49 = a03 + a49;
   w2_2 = a49;
   STORE3(o2, t2, w2_0, w2_1, w2_2);
-  z0 += a49 * ZERO;
+  z0 += a49;
   a76 = a34 + a76;
   w3_0 = a76;
-  z1 += a76 * ZERO;
+  z1 += a76;
   a54 = a11 + a54;
   w3_1 = a54;
-  z2 += a54 * ZERO;
+  z2 += a54;
   a27 = a19 + a27;
   w3_2 = a27;
   STORE3(o3, t3, w3_0, w3_1, w3_2);
-  z3 += a27 * ZERO;
+  z3 += a27;
   w4_0 = a25;
-  z0 += a25 * ZERO;
+  z0 += a25;
   w4_1 = a37;
-  z1 += a37 * ZERO;
+  z1 += a37;
   w4_2 = a44;
   STORE3(o4, t4, w4_0, w4_1, w4_2);
-  z2 += a44 * ZERO;
+  z2 += a44;
   a27 = (V){0., 0., 0., 0.};
   w5_0 = a27;
-  z3 += a27 * ZERO;
+  z3 += a27;
   w5_1 = a27;
-  z0 += a27 * ZERO;
+  z0 += a27;
   w5_2 = a27;
   STORE3(o5, t5, w5_0, w5_1, w5_2);
-  z1 += a27 * ZERO;
+  z1 += a27;
   a27 = (V){5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01, 5.0000000000000000e-01};
   a24 = a24 + a05;
   a25 = a25 * a24;
@@ -658,7 +670,7 @@ static inline __attribute__((always_inline)) long long block(
   a27 = a27 * a25;
   w6_0 = a27;
   STORE1(o6, t6, w6_0);
-  z2 += a27 * ZERO;
+  z2 += a27;
   a48 = a48 * a28;
   a27 = a55 * a06;
   a48 = a48 + a27;
@@ -679,7 +691,7 @@ static inline __attribute__((always_inline)) long long block(
   a35 = a35 + a21;
   a48 = a48 + a35;
   w7_0 = a48;
-  z3 += a48 * ZERO;
+  z3 += a48;
   a55 = a55 * a28;
   a60 = a60 * a06;
   a55 = a55 + a60;
@@ -698,7 +710,7 @@ static inline __attribute__((always_inline)) long long block(
   a81 = a81 + a20;
   a55 = a55 + a81;
   w7_1 = a55;
-  z0 += a55 * ZERO;
+  z0 += a55;
   a64 = a64 * a28;
   a67 = a67 * a06;
   a64 = a64 + a67;
@@ -716,9 +728,9 @@ static inline __attribute__((always_inline)) long long block(
   a64 = a64 + a84;
   w7_2 = a64;
   STORE3(o7, t7, w7_0, w7_1, w7_2);
-  z1 += a64 * ZERO;
+  z1 += a64;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 

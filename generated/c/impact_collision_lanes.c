@@ -16,6 +16,17 @@ static const M ABS_BITS = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL,
 /* a comparison's mask (-1 or 0 per lane) as the 1.0 or 0.0 of C's int-to-double */
 #define TRUTH(mask) ((V)((mask) & ONE_BITS))
 #define NONZERO(x) ((x) != ZERO)
+/* IEEE's correctly rounded square root of every lane: sqrtpd (SSE2, two lanes per
+   instruction) where there is one, without the errno test of sqrt(); the same numbers */
+#if defined(__SSE2__) && defined(__GNUC__) && !defined(__clang__)
+typedef double V2 __attribute__((vector_size(16)));
+static inline V VSQRT(V x) {
+  V2 lo = __builtin_ia32_sqrtpd((V2){x[0], x[1]}), hi = __builtin_ia32_sqrtpd((V2){x[2], x[3]});
+  return (V){lo[0], lo[1], hi[0], hi[1]};
+}
+#else
+static inline V VSQRT(V x) { return (V){sqrt(x[0]), sqrt(x[1]), sqrt(x[2]), sqrt(x[3])}; }
+#endif
 static inline double casadi_sq(double x) { return x * x; }
 static inline double casadi_fabs(double x) { return fabs(x); }
 /* fmax/fmin semantics (a NaN argument loses), in a form the compiler vectorises */
@@ -52,7 +63,8 @@ static const long long size_out[2] = {9, 3};
 static const long long off_in[11] = {0, 1, 10, 13, 16, 17, 26, 35, 38, 41, 44};
 static const long long off_out[2] = {0, 9};
 
-/* W cases from i0; returns the first case with a non-finite input or output, or -1 */
+/* W cases from i0; returns the first case with a non-finite input or output (or
+   whose numbers sum beyond DBL_MAX), or -1 */
 static inline __attribute__((always_inline)) long long block(
     const double* const* in, const long long* st,
     double* const* out, const long long* ost, long long i0) {
@@ -102,31 +114,31 @@ static inline __attribute__((always_inline)) long long block(
   __builtin_prefetch(q10 + 32 * s10 + 0, 0, 0);
   __builtin_prefetch(q10 + 32 * s10 + 8, 0, 0);
   a00 = (V){q1[5], q1[s1 + 5], q1[2 * s1 + 5], q1[3 * s1 + 5]};
-  z0 += a00 * ZERO;
+  z0 += a00;
   a01 = (V){q1[1], q1[s1 + 1], q1[2 * s1 + 1], q1[3 * s1 + 1]};
-  z1 += a01 * ZERO;
+  z1 += a01;
   a02 = (V){q1[2], q1[s1 + 2], q1[2 * s1 + 2], q1[3 * s1 + 2]};
-  z2 += a02 * ZERO;
+  z2 += a02;
   a03 = (V){q1[0], q1[s1 + 0], q1[2 * s1 + 0], q1[3 * s1 + 0]};
-  z3 += a03 * ZERO;
+  z3 += a03;
   a04 = a02 / a03;
   a05 = a01 * a04;
   a00 = a00 - a05;
   a05 = (V){q1[4], q1[s1 + 4], q1[2 * s1 + 4], q1[3 * s1 + 4]};
-  z0 += a05 * ZERO;
+  z0 += a05;
   a06 = a01 / a03;
   a01 = a01 * a06;
   a05 = a05 - a01;
   a01 = a00 / a05;
   LOAD3(q9, s9, r9_0, r9_1, r9_2);
   a07 = r9_2;
-  z1 += a07 * ZERO;
+  z1 += a07;
   a08 = a01 * a07;
   a09 = r9_1;
-  z2 += a09 * ZERO;
+  z2 += a09;
   a08 = a08 + a09;
   a10 = (V){q1[8], q1[s1 + 8], q1[2 * s1 + 8], q1[3 * s1 + 8]};
-  z3 += a10 * ZERO;
+  z3 += a10;
   a02 = a02 * a04;
   a10 = a10 - a02;
   a00 = a01 * a00;
@@ -139,58 +151,58 @@ static inline __attribute__((always_inline)) long long block(
   a08 = a08 * a09;
   a00 = a00 + a08;
   a08 = (V){q6[6], q6[s6 + 6], q6[2 * s6 + 6], q6[3 * s6 + 6]};
-  z0 += a08 * ZERO;
+  z0 += a08;
   a02 = (V){q6[3], q6[s6 + 3], q6[2 * s6 + 3], q6[3 * s6 + 3]};
-  z1 += a02 * ZERO;
+  z1 += a02;
   a11 = (V){q5[0], q5[s5 + 0], q5[2 * s5 + 0], q5[3 * s5 + 0]};
-  z2 += a11 * ZERO;
+  z2 += a11;
   a12 = a02 * a11;
   a13 = (V){q6[4], q6[s6 + 4], q6[2 * s6 + 4], q6[3 * s6 + 4]};
-  z3 += a13 * ZERO;
+  z3 += a13;
   a14 = (V){q5[1], q5[s5 + 1], q5[2 * s5 + 1], q5[3 * s5 + 1]};
-  z0 += a14 * ZERO;
+  z0 += a14;
   a15 = a13 * a14;
   a12 = a12 + a15;
   a15 = (V){q6[5], q6[s6 + 5], q6[2 * s6 + 5], q6[3 * s6 + 5]};
-  z1 += a15 * ZERO;
+  z1 += a15;
   a16 = (V){q5[2], q5[s5 + 2], q5[2 * s5 + 2], q5[3 * s5 + 2]};
-  z2 += a16 * ZERO;
+  z2 += a16;
   a17 = a15 * a16;
   a12 = a12 + a17;
   a17 = a08 * a12;
   a18 = (V){q6[7], q6[s6 + 7], q6[2 * s6 + 7], q6[3 * s6 + 7]};
-  z3 += a18 * ZERO;
+  z3 += a18;
   a19 = a02 * a14;
   a20 = (V){q5[4], q5[s5 + 4], q5[2 * s5 + 4], q5[3 * s5 + 4]};
-  z0 += a20 * ZERO;
+  z0 += a20;
   a21 = a13 * a20;
   a19 = a19 + a21;
   a21 = (V){q5[5], q5[s5 + 5], q5[2 * s5 + 5], q5[3 * s5 + 5]};
-  z1 += a21 * ZERO;
+  z1 += a21;
   a22 = a15 * a21;
   a19 = a19 + a22;
   a22 = a18 * a19;
   a17 = a17 + a22;
   a22 = (V){q6[8], q6[s6 + 8], q6[2 * s6 + 8], q6[3 * s6 + 8]};
-  z2 += a22 * ZERO;
+  z2 += a22;
   a23 = a02 * a16;
   a24 = a13 * a21;
   a23 = a23 + a24;
   a24 = (V){q5[8], q5[s5 + 8], q5[2 * s5 + 8], q5[3 * s5 + 8]};
-  z3 += a24 * ZERO;
+  z3 += a24;
   a25 = a15 * a24;
   a23 = a23 + a25;
   a25 = a22 * a23;
   a17 = a17 + a25;
   a25 = (V){q6[0], q6[s6 + 0], q6[2 * s6 + 0], q6[3 * s6 + 0]};
-  z0 += a25 * ZERO;
+  z0 += a25;
   a26 = a25 * a11;
   a27 = (V){q6[1], q6[s6 + 1], q6[2 * s6 + 1], q6[3 * s6 + 1]};
-  z1 += a27 * ZERO;
+  z1 += a27;
   a28 = a27 * a14;
   a26 = a26 + a28;
   a28 = (V){q6[2], q6[s6 + 2], q6[2 * s6 + 2], q6[3 * s6 + 2]};
-  z2 += a28 * ZERO;
+  z2 += a28;
   a29 = a28 * a16;
   a26 = a26 + a29;
   a29 = a08 * a26;
@@ -232,14 +244,14 @@ static inline __attribute__((always_inline)) long long block(
   a26 = a17 / a12;
   LOAD3(q10, s10, r10_0, r10_1, r10_2);
   a19 = r10_0;
-  z3 += a19 * ZERO;
+  z3 += a19;
   a31 = a08 * a19;
   a30 = r10_1;
-  z0 += a30 * ZERO;
+  z0 += a30;
   a34 = a18 * a30;
   a31 = a31 + a34;
   a34 = r10_2;
-  z1 += a34 * ZERO;
+  z1 += a34;
   a35 = a22 * a34;
   a31 = a31 + a35;
   a35 = a26 * a31;
@@ -283,10 +295,10 @@ static inline __attribute__((always_inline)) long long block(
   a00 = a00 + a35;
   LOAD1(q4, s4, r4_0);
   a35 = r4_0;
-  z2 += a35 * ZERO;
+  z2 += a35;
   LOAD1(q0, s0, r0_0);
   a29 = r0_0;
-  z3 += a29 * ZERO;
+  z3 += a29;
   a29 = a35 / a29;
   a17 = (V){1., 1., 1., 1.};
   a29 = a29 + a17;
@@ -297,14 +309,14 @@ static inline __attribute__((always_inline)) long long block(
   o0[t0 + 0] = a00[1];
   o0[2 * t0 + 0] = a00[2];
   o0[3 * t0 + 0] = a00[3];
-  z0 += a00 * ZERO;
+  z0 += a00;
   a00 = a06 * a07;
   a29 = a00 / a05;
   a17 = a04 * a07;
   a00 = a01 * a00;
   a17 = a17 - a00;
   a00 = r9_0;
-  z1 += a00 * ZERO;
+  z1 += a00;
   a17 = a17 + a00;
   a17 = a17 / a10;
   a22 = a01 * a17;
@@ -335,7 +347,7 @@ static inline __attribute__((always_inline)) long long block(
   o0[t0 + 1] = a22[1];
   o0[2 * t0 + 1] = a22[2];
   o0[3 * t0 + 1] = a22[3];
-  z2 += a22 * ZERO;
+  z2 += a22;
   a34 = a33 * a02;
   a27 = a23 * a02;
   a27 = a27 + a25;
@@ -365,12 +377,12 @@ static inline __attribute__((always_inline)) long long block(
   o0[t0 + 2] = a11[1];
   o0[2 * t0 + 2] = a11[2];
   o0[3 * t0 + 2] = a11[3];
-  z3 += a11 * ZERO;
+  z3 += a11;
   o0[3] = a22[0];
   o0[t0 + 3] = a22[1];
   o0[2 * t0 + 3] = a22[2];
   o0[3 * t0 + 3] = a22[3];
-  z0 += a22 * ZERO;
+  z0 += a22;
   a29 = a06 * a29;
   a22 = a04 * a17;
   a29 = a29 + a22;
@@ -393,7 +405,7 @@ static inline __attribute__((always_inline)) long long block(
   o0[t0 + 4] = a29[1];
   o0[2 * t0 + 4] = a29[2];
   o0[3 * t0 + 4] = a29[3];
-  z1 += a29 * ZERO;
+  z1 += a29;
   a29 = a19 * a00;
   a06 = a06 * a01;
   a04 = a04 * a19;
@@ -415,17 +427,17 @@ static inline __attribute__((always_inline)) long long block(
   o0[t0 + 5] = a29[1];
   o0[2 * t0 + 5] = a29[2];
   o0[3 * t0 + 5] = a29[3];
-  z2 += a29 * ZERO;
+  z2 += a29;
   o0[6] = a11[0];
   o0[t0 + 6] = a11[1];
   o0[2 * t0 + 6] = a11[2];
   o0[3 * t0 + 6] = a11[3];
-  z3 += a11 * ZERO;
+  z3 += a11;
   o0[7] = a29[0];
   o0[t0 + 7] = a29[1];
   o0[2 * t0 + 7] = a29[2];
   o0[3 * t0 + 7] = a29[3];
-  z0 += a29 * ZERO;
+  z0 += a29;
   a06 = a06 * a09;
   a01 = a01 * a00;
   a06 = a06 + a01;
@@ -438,60 +450,60 @@ static inline __attribute__((always_inline)) long long block(
   o0[t0 + 8] = a06[1];
   o0[2 * t0 + 8] = a06[2];
   o0[3 * t0 + 8] = a06[3];
-  z1 += a06 * ZERO;
+  z1 += a06;
   LOAD3(q3, s3, r3_0, r3_1, r3_2);
   a06 = r3_2;
-  z2 += a06 * ZERO;
+  z2 += a06;
   a35 = a06 * a09;
   a27 = r3_1;
-  z3 += a27 * ZERO;
+  z3 += a27;
   a23 = a27 * a07;
   a35 = a35 - a23;
   LOAD3(q7, s7, r7_0, r7_1, r7_2);
   a23 = r7_0;
-  z0 += a23 * ZERO;
+  z0 += a23;
   LOAD3(q2, s2, r2_0, r2_1, r2_2);
   a01 = r2_0;
-  z1 += a01 * ZERO;
+  z1 += a01;
   a23 = a23 - a01;
   a35 = a35 + a23;
   LOAD3(q8, s8, r8_0, r8_1, r8_2);
   a23 = r8_1;
-  z2 += a23 * ZERO;
+  z2 += a23;
   a01 = a23 * a31;
   a35 = a35 + a01;
   a01 = r8_2;
-  z3 += a01 * ZERO;
+  z3 += a01;
   a29 = a01 * a02;
   a35 = a35 - a29;
   w1_0 = a35;
-  z0 += a35 * ZERO;
+  z0 += a35;
   a35 = r3_0;
-  z1 += a35 * ZERO;
+  z1 += a35;
   a07 = a35 * a07;
   a06 = a06 * a00;
   a07 = a07 - a06;
   a06 = r7_1;
-  z2 += a06 * ZERO;
+  z2 += a06;
   a29 = r2_1;
-  z3 += a29 * ZERO;
+  z3 += a29;
   a06 = a06 - a29;
   a07 = a07 + a06;
   a06 = r8_0;
-  z0 += a06 * ZERO;
+  z0 += a06;
   a31 = a06 * a31;
   a07 = a07 - a31;
   a01 = a01 * a25;
   a07 = a07 + a01;
   w1_1 = a07;
-  z1 += a07 * ZERO;
+  z1 += a07;
   a27 = a27 * a00;
   a35 = a35 * a09;
   a27 = a27 - a35;
   a35 = r7_2;
-  z2 += a35 * ZERO;
+  z2 += a35;
   a09 = r2_2;
-  z3 += a09 * ZERO;
+  z3 += a09;
   a35 = a35 - a09;
   a27 = a27 + a35;
   a06 = a06 * a02;
@@ -500,9 +512,9 @@ static inline __attribute__((always_inline)) long long block(
   a27 = a27 - a23;
   w1_2 = a27;
   STORE3(o1, t1, w1_0, w1_1, w1_2);
-  z0 += a27 * ZERO;
+  z0 += a27;
   z = z0 + z1 + z2 + z3;
-  for (l = 0; l < W; l++) if (z[l] != z[l]) return i0 + l;
+  for (l = 0; l < W; l++) if (z[l] * 0. != z[l] * 0.) return i0 + l;
   return -1;
 }
 
