@@ -85,3 +85,21 @@ def test_long_batch_separating_matches_its_cases_one_by_one(friction):
             **{key: a[k] for key, a in kw.items()},
         )
         assert one.separating == bool(res.separating[k])
+
+
+@needs_cc
+def test_an_overflowing_sum_of_finite_numbers_is_flagged_and_then_accepted():
+    # the kernels' finiteness test sums each case's numbers: finite numbers near
+    # DBL_MAX overflow that sum, the kernel flags the case, and the caller's
+    # field-by-field checks then accept it (finite) instead of refusing it
+    from docking.engine import compiled as cc
+    from docking.model import validate as v
+
+    n = engine.CLOSED_FORM_BLOCK
+    d = _cases(n, 0.0)
+    velocity = d["U0"].copy()
+    velocity[7] = [1e308, 1e308, 0.0]
+    kernel = cc.lane_kernel("check_vehicle_lanes", flags=v.KERNEL_FLAGS)
+    assert kernel(n, [d["M"], d["I"], velocity, d["Lambda0"]], [np.empty(1)]) == 7
+    main = docking.Vehicle(d["M"], d["I"], velocity, d["Lambda0"], name="main")
+    assert np.array_equal(main.velocity, velocity)
