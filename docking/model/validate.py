@@ -321,8 +321,11 @@ def _rotation_flags(c, o=_NumpyOps):
 #: formulas, four cases at a time in C, one pass over the batch: the lane
 #: kernels of :func:`kernel_functions` that derive emits into ``generated/c/``);
 #: only a batch it flags, or any batch without a C compiler, goes through the
-#: numpy checks, which name the problem and the case.
-KERNEL_BATCH = 4096
+#: numpy checks, which name the problem and the case.  A kernel call costs
+#: microseconds at any length, the numpy checks about 0.2 ms per vehicle even
+#: for a few dozen cases; below this length (and for one case) the numpy
+#: checks run, so that building a vehicle or two never waits for a first compile.
+KERNEL_BATCH = 32
 
 
 def _kernel_ok(c, kind: str):
