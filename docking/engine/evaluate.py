@@ -194,6 +194,7 @@ def closed_form_checked(
     compiled: Compiled = True,
     compiler: str | None = None,
     extras: Sequence[str] = (),
+    min_batch: int = CLOSED_FORM_BLOCK,
 ) -> tuple[dict[str, np.ndarray], bool]:
     """:func:`closed_form`, and whether every output is known to be finite
     (the compiled kernel checks as it writes; False means not known).
@@ -202,11 +203,13 @@ def closed_form_checked(
     form's own (derive/emit/lanes.py, e.g. the impact's ``separation_rate``),
     in order: returned too when the kernel ran, absent otherwise (the VM
     path evaluates the closed form alone).  A kernel's extra outputs not
-    named go to a scratch."""
+    named go to a scratch.  ``min_batch`` is the shortest batch run through
+    the lane kernel (a caller that compiles C anyway may take it lower: the
+    kernel's numbers are the VM's, bit for bit)."""
     gen = _loader.load(name)
     n = 0 if batch is None else batch
     kernel = None
-    if compiled and n >= CLOSED_FORM_BLOCK:
+    if compiled and n >= min_batch:
         kernel = _closed_form_kernel(name, compiler, compiled is True)
     if kernel is None:
         return _batch.evaluate(gen, args, batch), False

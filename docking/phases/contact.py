@@ -234,8 +234,16 @@ def _impact_contact(
     if not frictionless:
         # the approach velocity (and K, for a rough contact) for the checks; the
         # frictionless closed form says whether the points approach itself:
-        # P_n = -(1 + e) u.n / n.K n > 0 exactly when u.n < 0
-        col, _ = engine.closed_form_checked("impact_collision", args, batch)
+        # P_n = -(1 + e) u.n / n.K n > 0 exactly when u.n < 0.  A batch with
+        # general cases runs compiled C anyway (contact_impact): the collision
+        # matrix's lane kernel then serves from _SMALL_KERNEL_BATCH cases on.
+        general_any = bool(np.any((mu_all > 0) & (mu_all < np.inf)))
+        col, _ = engine.closed_form_checked(
+            "impact_collision",
+            args,
+            batch,
+            min_batch=_SMALL_KERNEL_BATCH if general_any else engine.CLOSED_FORM_BLOCK,
+        )
         _check_approach(col["u_minus"], n, batch)
         if np.any(mu == np.inf):
             _check_rough(col["K"], col["u_minus"], n, mu, batch)
@@ -461,5 +469,10 @@ def _take(args: dict[str, np.ndarray], mask: np.ndarray, batch: int | None) -> d
         out[name] = a[mask] if batched else a
     return out
 
+
+#: The shortest batch whose collision-matrix checks run through the lane kernel
+#: when the batch has general (frictional) cases: a kernel call costs
+#: microseconds, the VM's about 4 us per case.
+_SMALL_KERNEL_BATCH = 32
 
 _PER_CASE_NDIM = {"M": 0, "m": 0, "I": 2, "i": 2, "C": 2, "restitution": 0, "friction": 0}

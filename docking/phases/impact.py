@@ -217,7 +217,9 @@ def general(
     keep = []
     for k, (name, size) in enumerate(ins):
         a = np.asarray(args[name], dtype=float).reshape(-1, size)
-        a = np.ascontiguousarray(np.broadcast_to(a, (n, size)))
+        if a.shape[0] != n:  # one case for all: n copies (the map reads n)
+            a = np.broadcast_to(a, (n, size))
+        a = np.ascontiguousarray(a)  # no copy when it is already
         keep.append(a)
         buf.set_arg(k, memoryview(a.reshape(-1)))
     out = {}
