@@ -215,12 +215,16 @@ def _impact_contact(
     batch = v.batch_size(fields_)
     rows = 1 if batch is None else batch
     # (NaN fails both comparisons: the detailed checks then name it)
-    if not (e.size and mu.size and e.min() >= 0 and e.max() <= 1 and mu.min() >= 0):
+    mu_lo, mu_hi = (mu.min(), mu.max()) if mu.size else (np.nan, np.nan)
+    if not (e.size and mu.size and e.min() >= 0 and e.max() <= 1 and mu_lo >= 0):
         _inputs_finite(args)
         _check_normal(n)
         _check_coefficients(e, mu)
-    frictionless = not mu.any()
-    rough = not frictionless and bool(np.all(mu == np.inf))
+    if mu.size:  # mu >= 0 and not NaN here: its range says which path
+        frictionless, rough = bool(mu_hi == 0), bool(mu_lo == np.inf)
+    else:
+        frictionless = not mu.any()
+        rough = not frictionless and bool(np.all(mu == np.inf))
     closed = "frictionless" if frictionless else "sticking" if rough else None
     if closed is not None and batch is not None and batch >= engine.CLOSED_FORM_BLOCK:
         fast, done = _closed_batch(closed, args, n, e, batch)
