@@ -103,3 +103,18 @@ def test_an_overflowing_sum_of_finite_numbers_is_flagged_and_then_accepted():
     assert kernel(n, [d["M"], d["I"], velocity, d["Lambda0"]], [np.empty(1)]) == 7
     main = docking.Vehicle(d["M"], d["I"], velocity, d["Lambda0"], name="main")
     assert np.array_equal(main.velocity, velocity)
+
+
+@needs_cc
+def test_a_frictional_batch_names_the_case_that_does_not_approach():
+    # from 32 cases the collision-matrix check of a frictional batch runs through
+    # its lane kernel; the refusal still names the field and the case
+    n = 40
+    d = _cases(n, 0.3)
+    d["normal"][17] *= -1.0  # now the points separate along it
+    main = docking.Vehicle(d["M"], d["I"], d["U0"], d["Lambda0"], name="main")
+    rdv = docking.Vehicle(d["m"], d["i"], d["u0"], d["lambda0"], d["C"], name="rendezvous")
+    kw = {k: d[k] for k in ("main_point", "rendezvous_point", "normal", "restitution", "friction")}
+    with pytest.raises(docking.InputError, match="batch sample 17: the contact points") as err:
+        docking.contact(main, rdv, model="impact", **kw)
+    assert err.value.field == "normal"
