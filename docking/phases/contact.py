@@ -215,12 +215,16 @@ def _impact_contact(
     batch = v.batch_size(fields_)
     rows = 1 if batch is None else batch
     # (NaN fails both comparisons: the detailed checks then name it)
-    if not (e.size and mu.size and e.min() >= 0 and e.max() <= 1 and mu.min() >= 0):
+    mu_lo, mu_hi = (mu.min(), mu.max()) if mu.size else (np.nan, np.nan)
+    if not (e.size and mu.size and e.min() >= 0 and e.max() <= 1 and mu_lo >= 0):
         _inputs_finite(args)
         _check_normal(n)
         _check_coefficients(e, mu)
-    frictionless = not mu.any()
-    rough = not frictionless and bool(np.all(mu == np.inf))
+    if mu.size:  # mu >= 0 and not NaN here: its range says which path
+        frictionless, rough = bool(mu_hi == 0), bool(mu_lo == np.inf)
+    else:
+        frictionless = not mu.any()
+        rough = not frictionless and bool(np.all(mu == np.inf))
     closed = "frictionless" if frictionless else "sticking" if rough else None
     if closed is not None and batch is not None and batch >= engine.CLOSED_FORM_BLOCK:
         fast, done = _closed_batch(closed, args, n, e, batch)
@@ -234,8 +238,16 @@ def _impact_contact(
     if not frictionless:
         # the approach velocity (and K, for a rough contact) for the checks; the
         # frictionless closed form says whether the points approach itself:
-        # P_n = -(1 + e) u.n / n.K n > 0 exactly when u.n < 0
-        col, _ = engine.closed_form_checked("impact_collision", args, batch)
+        # P_n = -(1 + e) u.n / n.K n > 0 exactly when u.n < 0.  A batch with
+        # general cases runs compiled C anyway (contact_impact): the collision
+        # matrix's lane kernel then serves from _SMALL_KERNEL_BATCH cases on.
+        general_any = bool(np.any((mu_all > 0) & (mu_all < np.inf)))
+        col, _ = engine.closed_form_checked(
+            "impact_collision",
+            args,
+            batch,
+            min_batch=_SMALL_KERNEL_BATCH if general_any else engine.CLOSED_FORM_BLOCK,
+        )
         _check_approach(col["u_minus"], n, batch)
         if np.any(mu == np.inf):
             _check_rough(col["K"], col["u_minus"], n, mu, batch)
@@ -318,7 +330,10 @@ def _closed_batch(path, args, n, e, batch) -> tuple[ContactResult | None, dict]:
     approach): the caller then takes the general route, whose checks name the
     field and the case, with these outputs (the same evaluation)."""
     kernel_args = {**args, "normal": n, "restitution": e}
-    out, finite = engine.closed_form_checked(_impact.CLOSED_FORMS[path], kernel_args, batch)
+    name = _impact.CLOSED_FORMS[path]
+    out, finite = engine.closed_form_checked(
+        name, kernel_args, batch, extras=_impact.LANE_EXTRAS[name]
+    )
     # finite: every input and output finite, so n != 0 (n/|n| would be NaN);
     # P_n > 0: the points approach (mu = 0: P_n = -(1 + e) u.n / n.K n) or
     # still do once the slip is stopped (mu = inf: P_n = -(1 + e) u_n1 k_s)
@@ -328,7 +343,11 @@ def _closed_batch(path, args, n, e, batch) -> tuple[ContactResult | None, dict]:
     # follow from a slip, stopped at once, that turns separating points inwards)
     if path == "sticking" and not np.all(out["approach_velocity"] < 0):
         return None, out
-    separating = _separation_rate(out["separation_velocity"], n) > 0
+    # u+.n from the kernel (the same operations as _separation_rate)
+    rate = out.get("separation_rate")
+    if rate is None:
+        rate = _separation_rate(out["separation_velocity"], n)
+    separating = rate > 0
     first = "slip" if path == "frictionless" else "stick"
     result = ContactResult(
         **{name: out[name] for name in _impact.OUTPUTS},
@@ -454,5 +473,10 @@ def _take(args: dict[str, np.ndarray], mask: np.ndarray, batch: int | None) -> d
         out[name] = a[mask] if batched else a
     return out
 
+
+#: The shortest batch whose collision-matrix checks run through the lane kernel
+#: when the batch has general (frictional) cases: a kernel call costs
+#: microseconds, the VM's about 4 us per case.
+_SMALL_KERNEL_BATCH = 32
 
 _PER_CASE_NDIM = {"M": 0, "m": 0, "I": 2, "i": 2, "C": 2, "restitution": 0, "friction": 0}
