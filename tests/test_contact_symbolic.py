@@ -15,6 +15,12 @@ import sympy as sp
 from derive.closed_form import expand_blocks
 from derive.contact import contact_prescribed, contact_torque_free
 from derive.examples import EX1, EX2, example_1_contact, example_2_contact
+from tests.conftest import SHARED_DERIVATION_GROUP
+
+# On the worker of the session's derivation (tests/conftest.py): the paper's
+# examples (derive.examples, functools-cached) are derived there for the
+# LaTeX document already, so these tests read them instead of deriving again.
+pytestmark = pytest.mark.xdist_group(SHARED_DERIVATION_GROUP)
 
 
 @functools.cache

@@ -29,6 +29,12 @@ from derive.examples import (
 )
 from docking.engine.batch import evaluate
 from docking.engine.loader import load
+from tests.conftest import SHARED_DERIVATION_GROUP
+
+# On the worker of the session's derivation (tests/conftest.py): the paper's
+# examples (derive.examples, functools-cached) are derived there for the
+# LaTeX document already, so these tests read them instead of deriving again.
+pytestmark = pytest.mark.xdist_group(SHARED_DERIVATION_GROUP)
 
 
 def _result(results, name):
