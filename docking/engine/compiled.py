@@ -513,8 +513,10 @@ class LaneKernel:
         self._fn.argtypes = [ctypes.c_longlong, *[ctypes.c_void_p] * 4]
 
     def __call__(self, n: int, inputs: Sequence, outputs: Sequence) -> int:
-        """Evaluate ``n`` cases; returns the first case with a non-finite input or
-        output, or -1.
+        """Evaluate ``n`` cases; returns the first flagged case, or -1.  A case is
+        flagged when an input or output is not finite, or when the finite
+        numbers' running sum overflows (only near DBL_MAX: the caller's own
+        checks then decide, as for any flagged case).
 
         ``inputs[k]`` is a C-contiguous float64 array holding either ``n``
         cases of port k (``n * size`` numbers) or one case for all
