@@ -16,6 +16,8 @@ from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
+from derive.zero import all_zero
+
 
 @dataclass(frozen=True)
 class Port:
@@ -230,8 +232,9 @@ def expand_blocks(expr, blocks: Sequence[Block]):
 
 
 def same(a: sp.Matrix, b: sp.Matrix) -> bool:
-    """Exact symbolic equality of two matrices of rational functions."""
-    return all(sp.cancel(sp.expand(e)) == 0 for e in sp.Matrix(a - b))
+    """Exact symbolic equality of two matrices of rational functions
+    (:func:`derive.zero.all_zero`: cancel's verdict, without its gcds)."""
+    return all_zero(sp.Matrix(a - b))
 
 
 def recognise(value: sp.Matrix, structured: sp.Matrix, blocks: Sequence[Block]) -> sp.Matrix:

@@ -1,0 +1,206 @@
+"""An exact test that a rational function is identically zero.
+
+``sympy.cancel(sympy.expand(e)) == 0`` decides it, but most of cancel's time
+goes to what a zero test does not need: it expands the whole tree as sympy
+expressions, then brings everything over one *least* common denominator
+(polynomial gcds) and factors out common terms (``factor_terms``,
+``gcd_terms``) to present the result.  Here the expression is read once,
+bottom up, into sparse integer polynomials (``sympy.polys.rings``), each
+sub-expression as ``num / (c * prod_k b_k**e_k)``: an integer ``c`` and a
+multiset of *normalised* denominator polynomials ``b_k`` (primitive, positive
+leading coefficient, no monomial factor, each variable of a monomial factor a
+``b_k`` of its own).  A sum brings its terms over the product of the largest
+power of each ``b_k`` that occurs, which is a common multiple but not
+necessarily the least one: it takes no gcd at all.  Since every ``b_k`` is a
+non-zero polynomial, ``e == 0`` if and only if its numerator is the zero
+polynomial, which is exact integer arithmetic.
+
+The variables are what cancel takes as independent: the symbols, every
+function application (``sin(x)``, ...) and, for a rational power ``b**(p/q)``,
+``b**(1/q)`` raised to ``p``.  Treating them as independent can only miss a
+relation between them (``sqrt(x)**2 = x`` is applied by sympy when the
+expression is built, not here), never invent one, so a True verdict is a
+proof; a False verdict is confirmed by cancel, so that this test and cancel
+always agree.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import sympy as sp
+from sympy.core.exprtools import decompose_power
+from sympy.polys.domains import ZZ
+from sympy.polys.rings import PolyElement, PolyRing
+
+#: A converted sub-expression: numerator, integer denominator, and the
+#: exponents of the normalised denominator polynomials (keys of ``_Reader.base``).
+_Value = tuple[PolyElement, int, dict[PolyElement, int]]
+
+
+class _Unsupported(Exception):
+    """A number that is not rational (floating point, imaginary): cancel decides."""
+
+
+def _variables(exprs: Iterable[sp.Expr]) -> list[sp.Expr]:
+    """The polynomial variables of ``exprs`` (see the module docstring), sorted."""
+    found: set[sp.Expr] = set()
+    seen: set[sp.Expr] = set()
+    stack = list(exprs)
+    while stack:
+        e = stack.pop()
+        if e in seen:
+            continue
+        seen.add(e)
+        if e.is_Rational:
+            continue
+        if e.is_Number or e is sp.I or e in (sp.zoo, sp.nan, sp.oo, -sp.oo):
+            raise _Unsupported
+        if e.is_Add or e.is_Mul:
+            stack.extend(e.args)
+        elif e.is_Pow and e.exp.is_Rational:
+            if e.exp.is_Integer:
+                stack.append(e.base)
+            else:
+                found.add(decompose_power(e)[0])
+        elif e.is_Pow:
+            found.add(decompose_power(e)[0])
+        else:
+            found.add(e)
+    return sorted(found, key=sp.default_sort_key)
+
+
+class _Reader:
+    """Converts sympy expressions over one ring, memoised per node (the
+    derivations' expressions share sub-trees)."""
+
+    def __init__(self, gens: list[sp.Expr]) -> None:
+        self.ring = PolyRing(gens, ZZ, "lex") if gens else PolyRing([sp.Dummy("one")], ZZ, "lex")
+        self.index = {g: i for i, g in enumerate(gens)}
+        self.memo: dict[sp.Expr, _Value] = {}
+        #: Powers of each denominator polynomial already computed.
+        self.powers: dict[tuple[PolyElement, int], PolyElement] = {}
+
+    def power(self, b: PolyElement, k: int) -> PolyElement:
+        if k == 1:
+            return b
+        key = (b, k)
+        p = self.powers.get(key)
+        if p is None:
+            p = self.powers[key] = b**k
+        return p
+
+    def value(self, e: sp.Expr) -> _Value:
+        v = self.memo.get(e)
+        if v is None:
+            v = self.memo[e] = self._value(e)
+        return v
+
+    def _value(self, e: sp.Expr) -> _Value:
+        R = self.ring
+        if e.is_Rational:
+            return R(int(e.p)), int(e.q), {}
+        if e.is_Add:
+            return self._add([self.value(a) for a in e.args])
+        if e.is_Mul:
+            num, c, den = R.one, 1, {}
+            for a in e.args:
+                n, ca, da = self.value(a)
+                num, c = num * n, c * ca
+                for b, k in da.items():
+                    den[b] = den.get(b, 0) + k
+            return num, c, den
+        if e.is_Pow and e.exp.is_Integer:
+            k = int(e.exp)
+            n, c, den = self.value(e.base)
+            if k >= 0:
+                return n**k, c**k, {b: x * k for b, x in den.items()}
+            return self._inverse(n, c, den, -k)
+        if e.is_Pow:
+            g, k = decompose_power(e)
+            return self._variable_power(g, int(k))
+        return self._variable_power(e, 1)
+
+    def _variable_power(self, g: sp.Expr, k: int) -> _Value:
+        x = self.ring.gens[self.index[g]]
+        if k >= 0:
+            return x**k, 1, {}
+        return self.ring.one, 1, {x: -k}
+
+    def _inverse(self, n: PolyElement, c: int, den: dict[PolyElement, int], k: int) -> _Value:
+        """``(n / (c * den))**-k``: den moves up; n is split into its integer
+        content, its monomial factor (one variable at a time) and a primitive
+        rest with a positive leading coefficient, so that equal factors
+        reached by different routes are one key."""
+        if not n:
+            raise ZeroDivisionError("division by an expression that is identically zero")
+        R = self.ring
+        num = R(c**k)
+        for b, x in den.items():
+            num *= self.power(b, x * k)
+        content, rest = n.primitive()
+        if rest.LC < 0:
+            content, rest = -content, -rest
+        monom = tuple(map(min, zip(*rest.itermonoms(), strict=True)))
+        if any(monom):
+            rest = rest.quo_term((monom, ZZ.one))
+        out: dict[PolyElement, int] = {}
+        for i, a in enumerate(monom):
+            if a:
+                out[R.gens[i]] = a * k
+        if rest != R.one:
+            out[rest] = out.get(rest, 0) + k
+        content = int(content) ** k
+        if content < 0:
+            num, content = -num, -content
+        return num, content, out
+
+    def _add(self, terms: list[_Value]) -> _Value:
+        R = self.ring
+        c = math.lcm(*(t[1] for t in terms))
+        den: dict[PolyElement, int] = {}
+        for _, _, d in terms:
+            for b, k in d.items():
+                if k > den.get(b, 0):
+                    den[b] = k
+        # Terms with the same denominator share one multiplication by the
+        # factors they lack.
+        groups: dict[frozenset, PolyElement] = {}
+        for n, ct, d in terms:
+            key = frozenset(d.items())
+            scaled = n * (c // ct) if c != ct else n
+            groups[key] = groups[key] + scaled if key in groups else scaled
+        num = R.zero
+        for key, n in groups.items():
+            if not n:
+                continue
+            have = dict(key)
+            for b, k in den.items():
+                lack = k - have.get(b, 0)
+                if lack:
+                    n = n * self.power(b, lack)
+            num += n
+        return num, c, den
+
+
+def all_zero(exprs: Iterable[sp.Expr]) -> bool:
+    """Whether every expression is identically zero as a rational function
+    (the verdict of ``sympy.cancel(sympy.expand(e)) == 0``, decided exactly
+    without gcds; see the module docstring)."""
+    exprs = [sp.sympify(e) for e in exprs]
+    try:
+        reader = _Reader(_variables(exprs))
+        if all(not reader.value(e)[0] for e in exprs):
+            return True
+    except _Unsupported:
+        pass
+    # Not zero as a polynomial identity in independent variables (or a number
+    # the integer reading does not take): cancel has the last word, so the
+    # verdict is always cancel's.
+    return all(sp.cancel(sp.expand(e)) == 0 for e in exprs)
+
+
+def is_zero(expr: sp.Expr) -> bool:
+    """Whether ``expr`` is identically zero as a rational function (see :func:`all_zero`)."""
+    return all_zero([expr])
