@@ -31,27 +31,16 @@ formed at run time (docking.phases.mechanism).
 
 from __future__ import annotations
 
-import random
-
 import sympy as sp
 
 from derive.bodies import cross, scalar, skew, translation
 from derive.closed_form import Block, ClosedForm, Equation, Port
 from derive.kinematics import quat_dcm, quat_rate, time_derivative
 from derive.registry import register
+from derive.zero import zero_modulo
 
 #: The emitted functions, in the order the LaTeX section shows them.
 MECHANISM_FUNCTIONS = ("mechanism_wrench",)
-
-#: Rational unit quaternions (Pythagorean quadruples): the checks need
-#: orthonormal DCMs, exactly.
-_UNIT_QUATERNIONS = (
-    (1, 2, 2, 4, 5),
-    (2, 3, 6, 0, 7),
-    (2, 4, 5, 6, 9),
-    (1, 4, 8, 0, 9),
-    (4, 4, 7, 0, 9),
-)
 
 
 def _vec(name: str) -> sp.Matrix:
@@ -67,23 +56,12 @@ def _mat(name: str) -> sp.Matrix:
 
 
 def _vanishes(expr: sp.Matrix, quats: tuple[sp.Matrix, ...], what: str) -> None:
-    """``expr`` is 0 at seeded rational points where every quaternion in
-    ``quats`` is a unit quaternion (exact arithmetic): the expressions are
-    polynomial in their symbols, so a non-zero one does not vanish there."""
-    rng = random.Random(23)
-    syms = sorted(set().union(*(e.free_symbols for e in expr)), key=str)
-    qsyms = {s for q in quats for s in q}
-    for _ in range(3):
-        point = {
-            s: sp.Rational(rng.randint(-97, 97), rng.randint(1, 61)) for s in syms if s not in qsyms
-        }
-        for q in quats:
-            *c, n = rng.choice(_UNIT_QUATERNIONS)
-            signs = [rng.choice((-1, 1)) for _ in c]
-            point.update({s: sp.Rational(sg * x, n) for s, sg, x in zip(q, signs, c, strict=True)})
-        for e in expr:
-            if sp.expand(e.xreplace(point)) != 0:
-                raise AssertionError(what)
+    """``expr`` is 0 wherever every quaternion in ``quats`` is a unit
+    quaternion: exactly, its entries lie in the ideal of the unit norms
+    (:func:`derive.zero.zero_modulo`), which holds every polynomial that
+    vanishes on unit quaternions."""
+    if not zero_modulo(expr, [q.dot(q) - 1 for q in quats]):
+        raise AssertionError(what)
 
 
 def _state_ports(R, V, Q, Om, r, v, q, om) -> list[Port]:
@@ -182,8 +160,13 @@ def mechanism_wrench() -> ClosedForm:
     force_m, moment_m = FIs, cross(bs, FIs) + NIs
     force_M, moment_M = -FIs, cross(ds, -FIs) - NIs
 
+    # The balances below hold for any F and N, so they are proven with F and N
+    # (and the errors y behind them) kept as symbols: the same identities,
+    # without multiplying out the spring-damper law.
+    kinematic = [blk for blk in blocks if blk.name not in ("y", "F", "N")]
+
     def expand(e: sp.Matrix) -> sp.Matrix:
-        for blk in reversed(blocks):
+        for blk in reversed(kinematic):
             e = e.xreplace(dict(blk.pairs()))
         return e
 

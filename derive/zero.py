@@ -204,3 +204,40 @@ def all_zero(exprs: Iterable[sp.Expr]) -> bool:
 def is_zero(expr: sp.Expr) -> bool:
     """Whether ``expr`` is identically zero as a rational function (see :func:`all_zero`)."""
     return all_zero([expr])
+
+
+def zero_modulo(exprs: Iterable[sp.Expr], relations: Iterable[sp.Expr]) -> bool:
+    """Whether every expression vanishes wherever every relation does
+    (``relations``: polynomials, e.g. ``|q|**2 - 1`` for a unit quaternion).
+
+    Exact: the numerator of each expression, read as in :func:`all_zero`, is
+    reduced to its normal form modulo a Gröbner basis of the relations (lex
+    order); a zero normal form means the numerator lies in the ideal they
+    generate, so it vanishes wherever they do.  A denominator that lies in
+    the ideal (undefined wherever the relations hold) is an error.  False
+    means the numerator is not in the ideal: for relations such as unit
+    norms, whose ideal holds every polynomial vanishing on their real points,
+    the expression is then not zero there.
+    """
+    from sympy.polys.groebnertools import groebner
+
+    exprs = [sp.sympify(e) for e in exprs]
+    relations = [sp.sympify(r) for r in relations]
+    reader = _Reader(_variables([*exprs, *relations]))
+    basis = []
+    for r in relations:
+        num, _, den = reader.value(r)
+        if den:
+            raise ValueError(f"relation {r} is not a polynomial")
+        basis.append(num)
+    basis = groebner(basis, reader.ring)
+    if basis == [reader.ring.one]:
+        raise ValueError("the relations have no common zero")
+    for e in exprs:
+        num, _, den = reader.value(e)
+        for b in den:
+            if not b.rem(basis):
+                raise ZeroDivisionError(f"a denominator of {e} vanishes wherever the relations do")
+        if num.rem(basis):
+            return False
+    return True
