@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from derive.zero import zero_modulo
+
 
 def _pick(roots, above: sp.Expr, point: dict) -> sp.Expr:
     """The root of a quadratic in the impulse that lies beyond ``above`` (the
@@ -150,7 +152,12 @@ class PlanarModes:
         bad: list[str] = []
 
         def zero(x, what: str) -> None:
-            x = _sig(sp.together(mo.expand(x)), sigma)
+            # Exactly, in the ring of the symbols and of sqrt(beta) with
+            # sigma^2 = 1 and sqrt(beta)^2 = beta; simplify only if that fails.
+            x = mo.expand(x)
+            if zero_modulo([x], [sigma**2 - 1]):
+                return
+            x = _sig(sp.together(x), sigma)
             if x != 0 and _sig(sp.simplify(x), sigma) != 0:
                 bad.append(f"{name}: {what}")
 

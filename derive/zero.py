@@ -60,14 +60,16 @@ def _variables(exprs: Iterable[sp.Expr]) -> list[sp.Expr]:
         if e.is_Add or e.is_Mul:
             stack.extend(e.args)
         elif e.is_Pow and e.exp.is_Rational:
-            if e.exp.is_Integer:
-                stack.append(e.base)
-            else:
+            if not e.exp.is_Integer:
                 found.add(decompose_power(e)[0])
+            # A root's radicand too: zero_modulo reads it for the root's relation.
+            stack.append(e.base)
         elif e.is_Pow:
             found.add(decompose_power(e)[0])
         else:
             found.add(e)
+            if isinstance(e, sp.Abs):  # its argument too, for the relation |x|**2 = x**2
+                stack.append(e.args[0])
     return sorted(found, key=sp.default_sort_key)
 
 
@@ -208,7 +210,8 @@ def is_zero(expr: sp.Expr) -> bool:
 
 def zero_modulo(exprs: Iterable[sp.Expr], relations: Iterable[sp.Expr]) -> bool:
     """Whether every expression vanishes wherever every relation does
-    (``relations``: polynomials, e.g. ``|q|**2 - 1`` for a unit quaternion).
+    (``relations``: polynomials, e.g. ``|q|**2 - 1`` for a unit quaternion),
+    and every root ``b**(1/q)`` among the variables is a ``q``-th root of ``b``.
 
     Exact: the numerator of each expression, read as in :func:`all_zero`, is
     reduced to its normal form modulo a Gröbner basis of the relations (lex
@@ -230,6 +233,23 @@ def zero_modulo(exprs: Iterable[sp.Expr], relations: Iterable[sp.Expr]) -> bool:
         if den:
             raise ValueError(f"relation {r} is not a polynomial")
         basis.append(num)
+    R = reader.ring
+    for g, x in reader.index.items():
+        # A root r = b**(1/q) is a variable with its relation r**q = b, which
+        # every branch of the root satisfies.
+        if g.is_Pow and g.exp.is_Rational and not g.exp.is_Integer and g.exp.p == 1:
+            num, c, den = reader.value(g.base)
+            lhs = R.gens[x] ** int(g.exp.q) * c
+            for b, k in den.items():
+                lhs *= b**k
+            basis.append(lhs - num)
+        elif isinstance(g, sp.Abs) and g.args[0].is_extended_real:
+            # |x|**2 = x**2 for a real x.
+            num, c, den = reader.value(g.args[0] ** 2)
+            lhs = R.gens[x] ** 2 * c
+            for b, k in den.items():
+                lhs *= b**k
+            basis.append(lhs - num)
     basis = groebner(basis, reader.ring)
     if basis == [reader.ring.one]:
         raise ValueError("the relations have no common zero")
