@@ -186,20 +186,29 @@ class _Reader:
         return num, c, den
 
 
+def polynomial_zero(exprs: Iterable[sp.Expr]) -> bool | None:
+    """The gcd-free verdict alone: whether every expression's numerator, read
+    with its variables independent (see the module docstring), is the zero
+    polynomial; None for a number the integer reading does not take (a
+    float, the imaginary unit)."""
+    exprs = [sp.sympify(e) for e in exprs]
+    try:
+        reader = _Reader(_variables(exprs))
+        return all(not reader.value(e)[0] for e in exprs)
+    except _Unsupported:
+        return None
+
+
 def all_zero(exprs: Iterable[sp.Expr]) -> bool:
     """Whether every expression is identically zero as a rational function
     (the verdict of ``sympy.cancel(sympy.expand(e)) == 0``, decided exactly
     without gcds; see the module docstring)."""
     exprs = [sp.sympify(e) for e in exprs]
-    try:
-        reader = _Reader(_variables(exprs))
-        if all(not reader.value(e)[0] for e in exprs):
-            return True
-    except _Unsupported:
-        pass
+    if polynomial_zero(exprs):
+        return True
     # Not zero as a polynomial identity in independent variables (or a number
     # the integer reading does not take): cancel has the last word, so the
-    # verdict is always cancel's.
+    # verdict is always cancel's.  (Only a failing proof gets here.)
     return all(sp.cancel(sp.expand(e)) == 0 for e in exprs)
 
 

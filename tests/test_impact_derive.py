@@ -11,6 +11,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -23,6 +25,7 @@ from derive.impact import (
     impact_collision,
     planar_modes,
 )
+from derive.impact_planar import MODES
 from derive.registry import derivations
 from docking.engine.loader import load
 
@@ -114,26 +117,9 @@ def test_planar_modes_cover_strong_list(modes):
     }
 
 
-#: The symbolic checks of a mode take from a fraction of a CPU-second (slide) to
-#: about 40 (stick-restitution): the longer ones are work units of their own for
-#: pytest-xdist (tests/conftest.py), so that they need not run on the worker
-#: that holds the session's derivation (this module's other tests).
-_OWN_UNIT = ("stick-restitution", "reverse-compression", "reverse-restitution")
-
-
-@pytest.mark.parametrize(
-    "mode",
-    [
-        pytest.param(m, marks=[pytest.mark.xdist_group(f"planar-{m}")] if m in _OWN_UNIT else [])
-        for m in (
-            "slide",
-            "stick-compression",
-            "stick-restitution",
-            "reverse-compression",
-            "reverse-restitution",
-        )
-    ],
-)
+# Each mode's symbolic checks are exact reductions (derive.zero.zero_modulo):
+# a fraction of a CPU-second, so no mode needs a pytest-xdist work unit of its own.
+@pytest.mark.parametrize("mode", MODES)
 def test_planar_mode_satisfies_its_impulse_space_ode(modes, mode):
     """Integrated back, segment by segment: du/dP_n = K (n - mu sigma_k t) on
     each segment reproduces u_t^+, u_n^+ and the tangential impulse; the work
@@ -144,6 +130,15 @@ def test_planar_mode_satisfies_its_impulse_space_ode(modes, mode):
     errors = modes.verify(mode)
     assert errors == [], errors
     assert mo.point, "each mode has a point where it applies"
+
+
+def test_planar_verify_rejects_a_mode_with_a_wrong_result(modes):
+    """The checks above can fail: u_n^+ off by e/1000 is reported (and
+    nothing else is)."""
+    mo = modes.modes["stick-restitution"]
+    wrong = dataclasses.replace(mo, u_n=mo.u_n + modes.e / 1000)
+    broken = dataclasses.replace(modes, modes={**modes.modes, "stick-restitution": wrong})
+    assert broken.verify("stick-restitution") == ["stick-restitution: u_n^+ = u_n^- + (K P)_n"]
 
 
 # --------------------------------------------------------------------------
