@@ -488,7 +488,7 @@ def ldl_replacement(
         A = next(b for b in blocks if b.name == matrix).symbols
     dets = [b for b in blocks if b.name in (f"adj_{matrix}", f"det_{matrix}", f"{matrix}_inv")]
     gap = A * expand_blocks(solution, dets) - rhs
-    if any(sp.cancel(sp.together(e)) != 0 for e in gap):
+    if not all_zero(gap):
         raise AssertionError(f"the paper's solution does not solve the {matrix} system")
     new, _ = ldl_solve(str(target[0]).rsplit("_", 1)[0], A, rhs, f"{matrix} x = b", target)
     return new
@@ -506,7 +506,7 @@ def _prove_ldl(A, B, L, t, d, inv, ys, Y, X, target, blocks, name) -> None:
         return sp.Integer(1) if r == c else L.get((r, c), sp.Integer(0))
 
     def zero(e: sp.Expr) -> bool:
-        return sp.cancel(sp.together(e)) == 0
+        return all_zero([e])
 
     def lval(r: int, c: int) -> sp.Expr:  # L_rc = t_rc / d_c
         return value[L[r, c]].xreplace(recip)

@@ -25,6 +25,7 @@ from derive.closed_form import (
     same,
     symbol_matrix,
 )
+from derive.zero import all_zero, polynomial_zero
 
 
 class Chain:
@@ -101,19 +102,19 @@ def prove_numeric(
         lhs = lhs.xreplace(solved)
         a = expand_blocks(lhs, paper_blocks)
         b = expand_blocks(paper_def[s_], paper_blocks)
-        d = sp.expand(a - b)
-        if d != 0:
-            # K's symmetric block takes its lower triangle from the upper one:
-            # equal once W_M, W_m are written through the (symmetric) inverses.
-            d = sp.expand(expand_blocks(d, [b for b in shared if b.name in ("W_M", "W_m")]))
-        if d != 0 and sp.cancel(d) != 0:
+        if polynomial_zero([a - b]):
+            continue
+        # K's symmetric block takes its lower triangle from the upper one:
+        # equal once W_M, W_m are written through the (symmetric) inverses.
+        d = expand_blocks(a - b, [b for b in shared if b.name in ("W_M", "W_m")])
+        if not all_zero([d]):
             raise AssertionError(f"impact: {what}: {s_} differs from the paper's arrangement")
 
 
 def solves_like(A: sp.Matrix, rhs: sp.Matrix, solution, blocks: Sequence[Block], what: str):
     """Check that the paper's ``solution`` (cofactor blocks expanded) solves A x = rhs."""
     gap = A * expand_blocks(solution, blocks) - rhs
-    if any(sp.cancel(sp.together(sp.expand(g))) != 0 for g in gap):
+    if not all_zero(gap):
         raise AssertionError(f"impact: the paper's {what} does not solve its system")
 
 
