@@ -235,7 +235,10 @@ def zero_modulo(exprs: Iterable[sp.Expr], relations: Iterable[sp.Expr]) -> bool:
 
     exprs = [sp.sympify(e) for e in exprs]
     relations = [sp.sympify(r) for r in relations]
-    reader = _Reader(_variables([*exprs, *relations]))
+    try:
+        reader = _Reader(_variables([*exprs, *relations]))
+    except _Unsupported:
+        raise ValueError("zero_modulo takes rational numbers only (no floats, no I)") from None
     basis = []
     for r in relations:
         num, _, den = reader.value(r)

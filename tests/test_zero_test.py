@@ -180,3 +180,5 @@ def test_zero_modulo_refuses_a_denominator_that_vanishes_on_the_set():
         zero_modulo([x], [x, x - 1])
     with pytest.raises(ValueError, match="not a polynomial"):
         zero_modulo([x], [1 / x - 1])
+    with pytest.raises(ValueError, match="rational numbers only"):
+        zero_modulo([sp.Float(0.5) * x], [])
