@@ -423,6 +423,22 @@ def test_contact_as_accurate_as_lapack(model):
     )
 
 
+def test_the_40_digit_reference_solve_is_mpmaths():
+    """The reference solve (:func:`_mp_lu_solve`, mp.lu_solve's algorithm on
+    lists) gives mp.lu_solve's answer on ill-conditioned systems that are
+    mostly zeros, as the momentum systems are, and on a dense one."""
+    rng = np.random.default_rng(9005)
+    for density in (0.3, 0.3, 1.0):
+        n = 12
+        A = rng.normal(size=(n, n)) * (rng.random((n, n)) < density)
+        A += np.diag(10.0 ** rng.uniform(-4, 4, n))
+        b = rng.normal(size=n)
+        got = _mp_lu_solve(A.tolist(), b.tolist())
+        want = mp.lu_solve(mp.matrix(A.tolist()), mp.matrix(b.tolist()))
+        scale = max(abs(want[k]) for k in range(n))
+        assert max(abs(got[k] - want[k]) for k in range(n)) <= mp.mpf(10) ** -38 * scale
+
+
 def test_latch_as_accurate_as_lapack():
     _sweep(9003, latch_case, "latch", latch_system)
 
