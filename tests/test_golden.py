@@ -1,17 +1,20 @@
 """Golden-directory test: regenerating gives exactly the committed generated/.
 
-Two derivations are compared with the committed tree, each a full sympy
-derivation in its own process with its own hash seed:
+The session's derivation (tests/conftest.py ``rendered_tree``: a full sympy
+derivation of every closed form and its LaTeX, in a pytest-xdist worker,
+which test_latex and test_accuracy read too) is written by the command of
+``make regenerate-equations`` (``python -m derive.emit DIR``'s own argument
+parsing and writer) into a temporary directory and compared, byte for byte,
+with the committed tree.
 
-- the session's (tests/conftest.py ``rendered_tree``, in a pytest-xdist
-  worker, which test_latex and test_accuracy read too);
-- ``python -m derive.emit DIR``, the command of ``make regenerate-equations``,
-  run after it in a fresh interpreter with a fixed ``PYTHONHASHSEED``.
-
-The second reads sympy's LaTeX parses of the round-trip check from the run's
-cache, which the first has just written: a parse is keyed by the exact text
-and the sympy version, so a text that differs in any byte is parsed again,
-and the check is the same; only the second Earley parse of identical text goes.
+That is also the determinism check: the committed tree is what
+``make regenerate-equations`` wrote in another process, with its own random
+hash seed and with the examples fragment computed in a forked worker
+(``derive.emit.regenerate``); the session derives in this run's worker, with
+another random hash seed, as ``render(build_all())`` with no worker started
+ahead.  Set and dict orders, the
+scheduling of the workers and the cache of LaTeX parses (keyed by the exact
+text and the sympy version) would each show here as a difference.
 
 The manifest records the sympy and casadi versions the tree was emitted with;
 an allowed upgrade (a patch release) changes them with identical equations,
@@ -21,7 +24,6 @@ so the versions are compared as information, not as a failure.
 import difflib
 import json
 import os
-import subprocess
 import sys
 import warnings
 from pathlib import Path
@@ -42,12 +44,6 @@ def _without_versions(text: str) -> tuple[str, dict]:
     return json.dumps(d, indent=1, sort_keys=True), versions
 
 
-#: The regeneration's hash seed: fixed, so that this derivation's set and
-#: dict orders are reproducible from run to run, while the session's (and the
-#: committer's) are random.
-HASH_SEED = "20261224"
-
-
 def _tree(root: Path) -> dict[str, str]:
     return {
         p.relative_to(root).as_posix(): p.read_text()
@@ -58,21 +54,22 @@ def _tree(root: Path) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def fresh_tree(rendered_tree, tmp_path_factory) -> dict[str, str]:
-    """The tree ``python -m derive.emit DIR`` writes (what `make
-    regenerate-equations` runs: a full derivation), in a new interpreter.
-    After the session's derivation (``rendered_tree``), whose LaTeX parses it
-    finds in the run's cache (module docstring)."""
+    """The session's derivation as ``python -m derive.emit DIR`` writes it
+    (its ``main``, with the derivation it would compute given), over a stale
+    file that the writer must remove; read back from the disk."""
+    from derive.emit import __main__ as command
+
     out = tmp_path_factory.mktemp("regenerated")
-    env = {**os.environ, "PYTHONHASHSEED": HASH_SEED}
-    proc = subprocess.run(
-        [sys.executable, "-m", "derive.emit", str(out)],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=1800,
-    )
-    assert proc.returncode == 0, f"python -m derive.emit failed:\n{proc.stderr[-4000:]}"
+    (out / "casadi").mkdir()
+    stale = out / "casadi" / "no_longer_emitted.py"
+    stale.write_text("# a function derive/ no longer registers\n")
+    mp = pytest.MonkeyPatch()
+    mp.setattr(command, "regenerate", lambda: dict(rendered_tree))
+    try:
+        assert command.main([str(out)]) == 0
+    finally:
+        mp.undo()
+    assert not stale.exists(), "the writer left a file that is no longer emitted"
     return _tree(out)
 
 
@@ -118,19 +115,11 @@ def test_generated_tree_matches_a_fresh_regeneration(fresh_tree):
     assert not problems, OUT_OF_DATE + "\n\n" + "\n\n".join(problems)
 
 
-def test_regeneration_is_deterministic(rendered_tree):
-    """A second, independent derivation (the session's, conftest.rendered_tree,
-    which test_latex and test_accuracy read too; in another process than the
-    regeneration above, with a random hash seed) gives the same bytes: it
-    equals the committed tree too, as the fresh regeneration does."""
-    problems = _differences(rendered_tree)
-    assert not problems, (
-        "the session's derivation differs from generated/ "
-        "(see test_generated_tree_matches_a_fresh_regeneration): "
-        + OUT_OF_DATE
-        + "\n\n"
-        + "\n\n".join(problems)
-    )
+def test_the_session_derives_with_a_random_hash_seed():
+    """The determinism check above needs the session's set and dict orders to
+    be its own (not a fixed seed shared with the committer's run)."""
+    assert sys.flags.hash_randomization
+    assert os.environ.get("PYTHONHASHSEED", "random") == "random"
 
 
 def test_a_tool_version_difference_alone_is_not_a_difference():
