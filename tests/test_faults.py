@@ -206,17 +206,18 @@ SWEEP = """
 @needs_cc
 def test_cli_sweep_after_truncating_the_engine_library(tmp_path, compiled_cache):
     """The issue's reproducer: every library truncated to half, then the same
-    sweep (from a copy of the session's cache: the first run may only load)."""
+    sweep.  The first run uses the session's cache (whatever it compiles is
+    there for the other tests, and what they compiled it loads); the
+    truncation and the second run happen in a copy of it."""
     from docking.io.scenario import builtin_path
 
     spec = tmp_path / "sweep.toml"
     spec.write_text(builtin_path("paper-example-1").read_text() + SWEEP)
-    cache = tmp_path / "cache"
-    if compiled_cache.is_dir():
-        shutil.copytree(compiled_cache, cache, ignore=shutil.ignore_patterns(".build-*"))
     cmd = [sys.executable, "-m", "docking", "sweep", str(spec), "-n", "20", "--workers", "1"]
-    first = subprocess.run(cmd, env=_env(cache), capture_output=True, text=True, cwd=ROOT)
+    first = subprocess.run(cmd, env=_env(compiled_cache), capture_output=True, text=True, cwd=ROOT)
     assert first.returncode == 0, first.stderr
+    cache = tmp_path / "cache"
+    shutil.copytree(compiled_cache, cache, ignore=shutil.ignore_patterns(".build-*"))
     libs = list(cache.glob("*.so"))
     assert libs
     for lib in libs:
