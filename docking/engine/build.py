@@ -386,7 +386,8 @@ def engine_function(
     if not compiled or st.method == "cvodes":
         return graph(st, outputs), False
     env = tuple(
-        os.environ.get(k) for k in ("DOCKING_CACHE_DIR", "XDG_CACHE_HOME", "DOCKING_CC", "CC")
+        os.environ.get(k)
+        for k in ("DOCKING_CACHE_DIR", "XDG_CACHE_HOME", "DOCKING_CC", "CC", cc.OPT_LEVEL_ENV)
     )
     memo = (st, compiler, outputs, env)
     if memo in _LOADED:

@@ -17,7 +17,10 @@ of compiles that were killed are removed on the next start.
 
 The compiler is ``compiler=`` if given, else ``$DOCKING_CC``, else ``$CC``,
 else ``cc``; flags default to ``-O2`` (never ``-ffast-math``: results must stay
-IEEE, within 1e-12 of the virtual machine).  Without a working compiler the
+IEEE, within 1e-12 of the virtual machine).  ``$DOCKING_OPT_LEVEL`` (1, 2 or
+3) sets the optimisation level of every library instead of its own
+(:func:`effective_flags`): IEEE arithmetic without contraction gives the same
+numbers at every level, so only the compile and run times change.  Without a working compiler the
 functions fall back, with a one-line notice on stderr, to the CasADi virtual
 machine: slower, same numbers.
 
@@ -31,6 +34,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -46,6 +50,37 @@ DEFAULT_FLAGS: tuple[str, ...] = ("-O2",)
 #: numbers are the VM's IEEE numbers; ``-fno-semantic-interposition`` lets
 #: CasADi's small helpers be inlined.
 ENGINE_FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-contract=off")
+
+#: The environment variable that sets every library's optimisation level.
+OPT_LEVEL_ENV = "DOCKING_OPT_LEVEL"
+_OPT_LEVELS = ("1", "2", "3")
+_OPT_FLAG = re.compile(r"-O[0-9sgz]?|-Ofast")
+
+
+def effective_flags(flags: Sequence[str]) -> tuple[str, ...]:
+    """``flags`` with the optimisation level of ``$DOCKING_OPT_LEVEL`` when it
+    is set (every ``-O`` flag replaced by ``-O<level>``; one added if there is
+    none).  The flags are part of a library's cache key, so libraries of
+    different levels never stand in for each other.  At ``-O1`` gcc compiles a
+    generated function two to three times faster than at the engine's
+    ``-O3`` and the library runs somewhat slower; the numbers are the same
+    bits (no fast-math, no FMA contraction: tests/test_opt_level.py builds
+    both and compares).  Raises :class:`~docking.InputError` naming the
+    variable for a value other than 1, 2 or 3."""
+    level = os.environ.get(OPT_LEVEL_ENV, "").strip()
+    if not level:
+        return tuple(flags)
+    if level not in _OPT_LEVELS:
+        from docking.model.validate import InputError
+
+        raise InputError(
+            OPT_LEVEL_ENV,
+            f"must be 1, 2 or 3 (the C compiler's -O level of the compiled libraries), "
+            f"got {level!r}",
+        )
+    kept = [f for f in flags if not _OPT_FLAG.fullmatch(f)]
+    return (f"-O{level}", *kept)
+
 
 _NOTIFIED: set[str] = set()
 _LOADED: dict[tuple, ca.Function | LaneKernel] = {}  # lane kernels keyed ('lanes', ...)
@@ -123,6 +158,7 @@ def compile_function(
     name, ports and port names as ``fn``.
     """
     cc = compiler_command(compiler)
+    flags = effective_flags(flags)
     source = _source(fn)
     h = hashlib.sha256()
     for part in (source, ca.__version__, cc, "\0".join(flags), sys.platform):
@@ -159,6 +195,7 @@ def compile_keyed(
     has said it).
     """
     cc = compiler_command(compiler)
+    flags = effective_flags(flags)
     h = hashlib.sha256()
     for part in (*key, ca.__version__, cc, "\0".join(flags), sys.platform):
         h.update(part.encode() + b"\0")
@@ -579,6 +616,7 @@ def compile_lanes(
     """The lane kernel ``name`` of the C ``source`` (as :mod:`derive.emit.lanes`
     writes it), compiled once and cached on disk like :func:`lane_kernel`."""
     cc = compiler_command(compiler)
+    flags = effective_flags(flags)
     h = hashlib.sha256()
     for part in ("lanes", source, cc, "\0".join(flags), sys.platform):
         h.update(part.encode() + b"\0")
