@@ -93,8 +93,9 @@ def test_cache_key_and_reuse(tmp_path, monkeypatch):
     f2, ok2 = cc.compile_function(fn)  # found on disk, not rebuilt
     assert ok2 and libs[0].stat().st_mtime_ns == mtime
     assert f2.name_in() == fn.name_in() and f2.name_out() == fn.name_out()
-    # other flags -> another library
-    cc.compile_function(fn, flags=("-O1",))
+    # other flags -> another library (not only another -O level: the suite
+    # may set one for every library, $DOCKING_OPT_LEVEL)
+    cc.compile_function(fn, flags=("-O2", "-fno-semantic-interposition"))
     assert len(list(tmp_path.glob("*.so"))) == 2
 
 

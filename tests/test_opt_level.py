@@ -18,7 +18,6 @@ import sys
 import numpy as np
 import pytest
 
-from docking import InputError
 from docking.engine import compiled as cc
 from tests.conftest import ROOT, needs_cc
 
@@ -38,16 +37,19 @@ def test_the_level_replaces_every_o_flag_and_keeps_the_rest(monkeypatch):
 
 
 @pytest.mark.parametrize("value", ["0", "4", "fast", "-O3", "1.5"])
-def test_a_bad_level_is_an_input_error_naming_the_variable(monkeypatch, value):
+def test_a_bad_level_is_ignored_with_a_notice_naming_the_variable(monkeypatch, capsys, value):
+    """It cannot change a number, only a compile's time: like a compiler that
+    does not work, it is reported once and the libraries keep their flags."""
     monkeypatch.setenv(cc.OPT_LEVEL_ENV, value)
-    with pytest.raises(InputError) as err:
-        cc.effective_flags(cc.ENGINE_FLAGS)
-    assert err.value.field == "DOCKING_OPT_LEVEL"
-    assert repr(value) in str(err.value)
+    monkeypatch.setattr(cc, "_NOTIFIED", set())
+    assert cc.effective_flags(cc.ENGINE_FLAGS) == cc.ENGINE_FLAGS
+    assert cc.effective_flags(cc.DEFAULT_FLAGS) == cc.DEFAULT_FLAGS
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1 and "DOCKING_OPT_LEVEL" in lines[0] and repr(value) in lines[0]
 
 
 @needs_cc
-def test_the_cli_refuses_a_bad_level_with_exit_2_naming_it(tmp_path):
+def test_the_cli_reports_a_bad_level_once_and_compiles(tmp_path):
     env = {
         **os.environ,
         "DOCKING_OPT_LEVEL": "9",
@@ -61,9 +63,10 @@ def test_the_cli_refuses_a_bad_level_with_exit_2_naming_it(tmp_path):
         text=True,
         cwd=tmp_path,
     )
-    assert proc.returncode == 2, proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("error")]
-    assert len(lines) == 1 and "DOCKING_OPT_LEVEL" in lines[0], proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    named = [ln for ln in proc.stderr.splitlines() if "DOCKING_OPT_LEVEL" in ln]
+    assert len(named) == 1, proc.stderr
+    assert list(tmp_path.glob("docking_engine-*.so"))
 
 
 #: Engine outputs of every phase, the maneuver's integration among them (the

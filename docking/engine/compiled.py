@@ -20,7 +20,8 @@ else ``cc``; flags default to ``-O2`` (never ``-ffast-math``: results must stay
 IEEE, within 1e-12 of the virtual machine).  ``$DOCKING_OPT_LEVEL`` (1, 2 or
 3) sets the optimisation level of every library instead of its own
 (:func:`effective_flags`): IEEE arithmetic without contraction gives the same
-numbers at every level, so only the compile and run times change.  Without a working compiler the
+numbers at every level, so only the compile and run times change (any other
+value is ignored with a notice).  Without a working compiler the
 functions fall back, with a one-line notice on stderr, to the CasADi virtual
 machine: slower, same numbers.
 
@@ -34,7 +35,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -54,7 +54,6 @@ ENGINE_FLAGS: tuple[str, ...] = ("-O3", "-fno-semantic-interposition", "-ffp-con
 #: The environment variable that sets every library's optimisation level.
 OPT_LEVEL_ENV = "DOCKING_OPT_LEVEL"
 _OPT_LEVELS = ("1", "2", "3")
-_OPT_FLAG = re.compile(r"-O[0-9sgz]?|-Ofast")
 
 
 def effective_flags(flags: Sequence[str]) -> tuple[str, ...]:
@@ -62,24 +61,33 @@ def effective_flags(flags: Sequence[str]) -> tuple[str, ...]:
     is set (every ``-O`` flag replaced by ``-O<level>``; one added if there is
     none).  The flags are part of a library's cache key, so libraries of
     different levels never stand in for each other.  At ``-O1`` gcc compiles a
-    generated function two to three times faster than at the engine's
-    ``-O3`` and the library runs somewhat slower; the numbers are the same
-    bits (no fast-math, no FMA contraction: tests/test_opt_level.py builds
-    both and compares).  Raises :class:`~docking.InputError` naming the
-    variable for a value other than 1, 2 or 3."""
+    generated function up to four times faster than at the engine's ``-O3``
+    and the library runs somewhat slower; the numbers are the same bits (no
+    fast-math, no FMA contraction: tests/test_opt_level.py builds both and
+    compares).  A value other than 1, 2 or 3 is ignored with a one-line
+    notice naming the variable (as a compiler that does not work is): it
+    cannot change a number, only the time a compile takes."""
     level = os.environ.get(OPT_LEVEL_ENV, "").strip()
     if not level:
         return tuple(flags)
     if level not in _OPT_LEVELS:
-        from docking.model.validate import InputError
-
-        raise InputError(
-            OPT_LEVEL_ENV,
-            f"must be 1, 2 or 3 (the C compiler's -O level of the compiled libraries), "
-            f"got {level!r}",
-        )
-    kept = [f for f in flags if not _OPT_FLAG.fullmatch(f)]
+        key = f"opt-level:{level}"
+        if key not in _NOTIFIED:
+            _NOTIFIED.add(key)
+            notices.warn(
+                f"{OPT_LEVEL_ENV}={level!r} is not 1, 2 or 3 (the C compiler's -O level): "
+                "ignored, each library is compiled at its own level"
+            )
+        return tuple(flags)
+    kept = [f for f in flags if not _is_opt_flag(f)]
     return (f"-O{level}", *kept)
+
+
+def _is_opt_flag(flag: str) -> bool:
+    """``-O``, ``-O<n>``, ``-Os``, ``-Og``, ``-Oz`` or ``-Ofast``."""
+    return flag in ("-O", "-Os", "-Og", "-Oz", "-Ofast") or (
+        flag.startswith("-O") and flag[2:].isdigit()
+    )
 
 
 _NOTIFIED: set[str] = set()
