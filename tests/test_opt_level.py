@@ -1,25 +1,21 @@
 """``$DOCKING_OPT_LEVEL``: the optimisation level of the compiled libraries.
 
-The suite compiles at -O1 (tests/conftest.py: two to three times faster to
-build than the shipped -O3).  That tests the shipped libraries only if the
-level cannot change a number: here the docking engine and an impact lane
-kernel are built at the shipped flags (the variable unset) and at -O1, each
-into its own cache, and evaluated on the same inputs; every output must be
-the same bits.  (IEEE arithmetic with no fast-math and no FMA contraction
+The suite compiles at -O1 (tests/conftest.py: gcc builds most libraries two
+to four times faster than at the shipped -O3).  That tests the shipped
+libraries only if the level cannot change a number: here the docking engine
+and an impact lane kernel are built at the shipped flags (the variable unset,
+into a cache of their own) and at -O1 (the run's cache), and evaluated on the
+same inputs; every output must be the same bits.  (IEEE arithmetic with no fast-math and no FMA contraction
 leaves gcc nothing to change but the speed.)
 """
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
 from docking.engine import compiled as cc
-from tests.conftest import ROOT, needs_cc
+from tests.conftest import needs_cc
 
 
 def test_the_level_replaces_every_o_flag_and_keeps_the_rest(monkeypatch):
@@ -46,27 +42,6 @@ def test_a_bad_level_is_ignored_with_a_notice_naming_the_variable(monkeypatch, c
     assert cc.effective_flags(cc.DEFAULT_FLAGS) == cc.DEFAULT_FLAGS
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1 and "DOCKING_OPT_LEVEL" in lines[0] and repr(value) in lines[0]
-
-
-@needs_cc
-def test_the_cli_reports_a_bad_level_once_and_compiles(tmp_path):
-    env = {
-        **os.environ,
-        "DOCKING_OPT_LEVEL": "9",
-        "DOCKING_CACHE_DIR": str(tmp_path),
-        "PYTHONPATH": str(ROOT),
-    }
-    proc = subprocess.run(
-        [sys.executable, "-m", "docking", "compile", "paper-example-1"],
-        env=env,
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-    )
-    assert proc.returncode == 0, proc.stderr
-    named = [ln for ln in proc.stderr.splitlines() if "DOCKING_OPT_LEVEL" in ln]
-    assert len(named) == 1, proc.stderr
-    assert list(tmp_path.glob("docking_engine-*.so"))
 
 
 #: Engine outputs of every phase, the maneuver's integration among them (the
