@@ -12,9 +12,9 @@ That is also the determinism check: the committed tree is what
 hash seed and with the examples fragment computed in a forked worker
 (``derive.emit.regenerate``); the session derives in this run's worker, with
 another random hash seed, as ``render(build_all())`` with no worker started
-ahead.  Set and dict orders, the
-scheduling of the workers and the cache of LaTeX parses (keyed by the exact
-text and the sympy version) would each show here as a difference.
+ahead.  Set and dict orders, the scheduling of the workers and the cache of
+LaTeX parses (keyed by the exact text and the sympy version) would each show
+here as a difference.
 
 The manifest records the sympy and casadi versions the tree was emitted with;
 an allowed upgrade (a patch release) changes them with identical equations,
