@@ -5,8 +5,8 @@ to four times faster than at the shipped -O3).  That tests the shipped
 libraries only if the level cannot change a number: here the docking engine
 and an impact lane kernel are built at the shipped flags (the variable unset,
 into a cache of their own) and at -O1 (the run's cache), and evaluated on the
-same inputs; every output must be the same bits.  (IEEE arithmetic with no fast-math and no FMA contraction
-leaves gcc nothing to change but the speed.)
+same inputs; every output must be the same bits.  (IEEE arithmetic with no
+fast-math and no FMA contraction leaves gcc nothing to change but the speed.)
 """
 
 from __future__ import annotations
