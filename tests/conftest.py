@@ -55,8 +55,9 @@ def pytest_configure(config: pytest.Config) -> None:
     # still gets no __pycache__ directories.
     paths["PYTHONPYCACHEPREFIX"] = str(Path(paths["DOCKING_CACHE_DIR"]).parent / "pycache")
     # The compiled libraries at -O1 (docking.engine.compiled.effective_flags):
-    # gcc builds most of the suite's libraries two to four times faster than
-    # at their own -O2/-O3, with the same numbers bit for bit, which
+    # gcc built the libraries measured 1.4 to 3.6 times faster than at their
+    # own -O3 (the suite's compile time fell by a third), with the same
+    # numbers bit for bit, which
     # tests/test_opt_level.py shows by building at the shipped flags too.  A
     # level set by the caller is kept (DOCKING_OPT_LEVEL=3 make test runs the
     # whole suite on the shipped optimisation).

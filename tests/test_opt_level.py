@@ -1,7 +1,7 @@
 """``$DOCKING_OPT_LEVEL``: the optimisation level of the compiled libraries.
 
-The suite compiles at -O1 (tests/conftest.py: gcc builds most libraries two
-to four times faster than at the shipped -O3).  That tests the shipped
+The suite compiles at -O1 (tests/conftest.py: gcc built the libraries
+measured 1.4 to 3.6 times faster than at the shipped -O3).  That tests the shipped
 libraries only if the level cannot change a number: here the docking engine
 and an impact lane kernel are built at the shipped flags (the variable unset,
 into a cache of their own) and at -O1 (the run's cache), and evaluated on the

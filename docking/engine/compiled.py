@@ -60,8 +60,8 @@ def effective_flags(flags: Sequence[str]) -> tuple[str, ...]:
     """``flags`` with the optimisation level of ``$DOCKING_OPT_LEVEL`` when it
     is set (every ``-O`` flag replaced by ``-O<level>``; one added if there is
     none).  The flags are part of a library's cache key, so libraries of
-    different levels never stand in for each other.  At ``-O1`` gcc compiles a
-    generated function up to four times faster than at the engine's ``-O3``
+    different levels never stand in for each other.  At ``-O1`` gcc compiled the
+    libraries measured 1.4 to 3.6 times faster than at the engine's ``-O3``
     and the library runs somewhat slower; the numbers are the same bits (no
     fast-math, no FMA contraction: tests/test_opt_level.py builds both and
     compares).  A value other than 1, 2 or 3 is ignored with a one-line
